@@ -1,0 +1,58 @@
+# SPDX-License-Identifier: Apache-2.0
+# plumb: camera-network calibration from a swinging bead string.
+cmake_minimum_required(VERSION 3.25)
+project(plumb VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+option(PLUMB_WERROR "Treat compiler warnings as errors" OFF)
+option(PLUMB_BUILD_TESTS "Build unit and integration tests" ON)
+option(PLUMB_BUILD_BENCHMARKS "Build Google Benchmark targets" ON)
+include(PlumbDependencies)
+include(PlumbHelpers)
+
+
+enable_testing()
+
+add_subdirectory(proto)
+add_subdirectory(solver)
+add_subdirectory(capture)
+add_subdirectory(daemon)
+add_subdirectory(tools)
+if(PLUMB_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+
+# The layering of DESIGN.md / ARCHITECTURE.md, checked on every test run.
+add_test(NAME architecture_layering
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+                 -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake)
+set_tests_properties(architecture_layering PROPERTIES LABELS "unit")
+
+find_program(CLANG_FORMAT_EXECUTABLE clang-format)
+if(CLANG_FORMAT_EXECUTABLE)
+  add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/tools/check_format.sh)
+  set_tests_properties(format_check PROPERTIES LABELS "unit")
+endif()
+
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/plumbConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/plumbConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/plumbConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/plumbConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/plumbConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
+install(EXPORT plumbTargets NAMESPACE plumb:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
+
+message(STATUS "plumb backends: aravis=${PLUMB_WITH_ARAVIS} libcamera=${PLUMB_WITH_LIBCAMERA} "
+               "v4l2=${PLUMB_WITH_V4L2} systemd=${PLUMB_WITH_SYSTEMD}")

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: Apache-2.0
+// The calibration input: the rig (cameras, bead string) and every bead observation, grouped by
+// instant and hanging. This is what `plumb solve` reads (OBS.csv + RIG.yaml), what the daemon
+// accumulates, and what every solver stage takes.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "solver/ids.h"
+#include "solver/status.h"
+
+namespace plumb {
+
+struct CameraInfo {
+  std::string id;  // User-facing name, as in RIG.yaml `cameras[].id` and OBS.csv `camera`.
+  int width = 0;   // Image size, pixels.
+  int height = 0;
+};
+
+// The 1D object. Bead k lies at bead_distances_m[k] metres from the fixed point along the
+// string; a bead at distance 0 *is* the fixed point (then the fixed point is visible).
+struct BeadString {
+  std::vector<double> bead_distances_m;
+
+  int NumBeads() const { return static_cast<int>(bead_distances_m.size()); }
+  bool FixedPointVisible() const {
+    return !bead_distances_m.empty() && bead_distances_m.front() == 0.0;
+  }
+  // Non-empty, finite, >= 0, strictly increasing, at least two beads away from the fixed point.
+  Status Validate() const;
+};
+
+struct Rig {
+  std::vector<CameraInfo> cameras;
+  BeadString string;
+
+  int NumCameras() const { return static_cast<int>(cameras.size()); }
+  // Index of the camera with this id, or -1.
+  int FindCamera(const std::string& id) const;
+  Status Validate() const;
+};
+
+// One detected bead of one camera at one instant.
+struct BeadPoint {
+  CameraIndex camera{0};
+  InstantId instant{0};
+  HangingId hanging{0};
+  int bead = 0;              // Index into BeadString::bead_distances_m.
+  Eigen::Vector2d uv{0, 0};  // Pixels, OpenCV convention.
+  int64_t time_ns = -1;      // Optional timestamp of the frame, -1 when unknown.
+};
+
+struct Dataset {
+  Rig rig;
+  std::vector<BeadPoint> points;
+
+  // Finite coordinates, camera and bead indices in range, no duplicate (camera, instant, bead),
+  // one hanging per instant. Messages name the offending row when `points` came from a file.
+  Status Validate() const;
+  // Sorts points by (hanging, instant, camera, bead).
+  void Sort();
+};
+
+}  // namespace plumb

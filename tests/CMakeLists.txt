@@ -1,0 +1,24 @@
+# SPDX-License-Identifier: Apache-2.0
+# End-to-end and integration tests (they may use every library), shared test helpers, and
+# benchmarks that span folders. Unit tests sit beside their code.
+file(GLOB _helpers CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/helpers/*.cc)
+set(_all_libs plumb_solver plumb_capture_backends plumb_proto opencv_imgcodecs opencv_calib3d
+    yaml-cpp nlohmann_json::nlohmann_json)
+if(TARGET plumb_daemon)
+  list(APPEND _all_libs plumb_daemon)
+endif()
+if(_helpers)
+  add_library(plumb_test_helpers ${_helpers})
+  target_link_libraries(plumb_test_helpers PUBLIC ${_all_libs} GTest::gtest)
+  target_include_directories(plumb_test_helpers PUBLIC ${PROJECT_SOURCE_DIR})
+  plumb_target_warnings(plumb_test_helpers)
+  list(APPEND _all_libs plumb_test_helpers)
+endif()
+file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+foreach(t ${_tests})
+  plumb_add_gtest(SOURCE ${t} LINK ${_all_libs} LABELS integration TIMEOUT 600)
+endforeach()
+file(GLOB _benchmarks CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*_benchmark.cc)
+foreach(b ${_benchmarks})
+  plumb_add_benchmark(SOURCE ${b} LINK ${_all_libs})
+endforeach()
