@@ -1,0 +1,314 @@
+// SPDX-License-Identifier: Apache-2.0
+// Reader and writer of OBS.csv (one row per detected bead).
+#include "solver/io/observations_csv.h"
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <tuple>
+#include <unordered_map>
+
+#include "solver/io/text_file.h"
+#include "solver/logging.h"
+
+namespace plumb {
+namespace {
+
+constexpr const char* kLogCategory = "io";
+
+// Splits one CSV line into fields (RFC 4180 quoting within the line; fields are trimmed, and
+// spaces around a quoted field are ignored). Returns false with `error` on a malformed quote.
+bool SplitCsvLine(std::string_view line, std::vector<std::string>* fields, std::string* error) {
+  fields->clear();
+  size_t i = 0;
+  const size_t n = line.size();
+  while (true) {
+    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::string field;
+    if (i < n && line[i] == '"') {
+      ++i;
+      bool closed = false;
+      while (i < n) {
+        if (line[i] == '"') {
+          if (i + 1 < n && line[i + 1] == '"') {
+            field.push_back('"');
+            i += 2;
+          } else {
+            ++i;
+            closed = true;
+            break;
+          }
+        } else {
+          field.push_back(line[i++]);
+        }
+      }
+      if (!closed) {
+        *error = "unterminated quoted field";
+        return false;
+      }
+      while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+      if (i < n && line[i] != ',') {
+        *error = "unexpected text after a quoted field";
+        return false;
+      }
+    } else {
+      const size_t start = i;
+      while (i < n && line[i] != ',') ++i;
+      field = std::string(io::Trim(line.substr(start, i - start)));
+    }
+    fields->push_back(std::move(field));
+    if (i >= n) break;
+    ++i;  // The comma.
+  }
+  return true;
+}
+
+std::string Lowercase(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// Quotes a field when it would not read back as itself.
+std::string QuoteIfNeeded(const std::string& field) {
+  const bool needs = field.empty() || field.find_first_of(",\"\r\n#") != std::string::npos ||
+                     field.front() == ' ' || field.back() == ' ' || field.front() == '\t' ||
+                     field.back() == '\t';
+  if (!needs) return field;
+  std::string out = "\"";
+  for (char c : field) {
+    if (c == '"') out.push_back('"');
+    out.push_back(c);
+  }
+  out.push_back('"');
+  return out;
+}
+
+std::string KnownCameraList(const Rig& rig) {
+  std::string list;
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    if (i > 0) list += ", ";
+    list += "'" + rig.cameras[i].id + "'";
+  }
+  return list.empty() ? "(none)" : list;
+}
+
+}  // namespace
+
+StatusOr<ObservationsCsvReadResult> ParseObservationsCsv(const std::string& text, const Rig& rig,
+                                                         const std::string& source) {
+  ObservationsCsvReadResult result;
+  std::string_view rest(text);
+  if (rest.size() >= 3 && static_cast<unsigned char>(rest[0]) == 0xEF &&
+      static_cast<unsigned char>(rest[1]) == 0xBB && static_cast<unsigned char>(rest[2]) == 0xBF) {
+    rest.remove_prefix(3);
+  }
+
+  std::unordered_map<std::string, int> camera_index;
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    camera_index.emplace(rig.cameras[i].id, static_cast<int>(i));
+  }
+  const int num_beads = rig.string.NumBeads();
+
+  enum Column { kCamera, kInstant, kBead, kU, kV, kTimeNs, kHanging, kNumColumns };
+  const char* const kNames[kNumColumns] = {"camera", "instant", "bead",   "u",
+                                           "v",      "time_ns", "hanging"};
+  int column_of[kNumColumns];
+  for (int& c : column_of) c = -1;
+  size_t num_fields = 0;
+  bool have_header = false;
+
+  // (camera, instant, bead) -> line, and instant -> (hanging, line), for duplicate checks.
+  std::map<std::tuple<int, int64_t, int>, int> seen;
+  std::unordered_map<int64_t, std::pair<int, int>> hanging_of_instant;
+
+  std::vector<std::string> fields;
+  std::string split_error;
+  int line_number = 0;
+  while (!rest.empty()) {
+    const size_t eol = rest.find('\n');
+    std::string_view line = rest.substr(0, eol);
+    rest = eol == std::string_view::npos ? std::string_view() : rest.substr(eol + 1);
+    ++line_number;
+    const std::string where = source + ":" + std::to_string(line_number);
+    const std::string_view trimmed = io::Trim(line);
+    if (trimmed.empty() || trimmed.front() == '#') continue;
+    if (!SplitCsvLine(trimmed, &fields, &split_error)) {
+      return InvalidArgument(where + ": " + split_error);
+    }
+
+    if (!have_header) {
+      have_header = true;
+      num_fields = fields.size();
+      for (size_t f = 0; f < fields.size(); ++f) {
+        const std::string name = Lowercase(fields[f]);
+        bool known = false;
+        for (int c = 0; c < kNumColumns; ++c) {
+          if (name != kNames[c]) continue;
+          known = true;
+          if (column_of[c] >= 0) {
+            return InvalidArgument(where + ": column '" + name + "' appears twice in the header");
+          }
+          column_of[c] = static_cast<int>(f);
+        }
+        if (!known) {
+          const std::string w = where + ": ignoring unknown column '" + fields[f] + "'";
+          PLUMB_LOG(kWarning, kLogCategory) << w;
+          result.warnings.push_back(w);
+        }
+      }
+      std::string missing;
+      for (int c = 0; c <= kV; ++c) {
+        if (column_of[c] < 0)
+          missing += (missing.empty() ? "'" : ", '") + std::string(kNames[c]) + "'";
+      }
+      if (!missing.empty()) {
+        return InvalidArgument(where + ": the header lacks the column(s) " + missing +
+                               " (expected camera,instant,bead,u,v[,time_ns,hanging], got '" +
+                               std::string(trimmed) + "')");
+      }
+      continue;
+    }
+
+    if (fields.size() != num_fields) {
+      return InvalidArgument(where + ": expected " + std::to_string(num_fields) +
+                             " fields as in the header, got " + std::to_string(fields.size()));
+    }
+    auto field = [&](Column c) -> const std::string& { return fields[column_of[c]]; };
+
+    BeadPoint p;
+    const std::string& camera = field(kCamera);
+    if (camera.empty()) return InvalidArgument(where + ": the camera field is empty");
+    auto cam_it = camera_index.find(camera);
+    if (cam_it == camera_index.end()) {
+      return NotFound(where + ": camera '" + camera +
+                      "' is not in the rig (cameras: " + KnownCameraList(rig) + ")");
+    }
+    p.camera = CameraIndex(cam_it->second);
+
+    int64_t instant = 0;
+    if (!io::ParseInt64(field(kInstant), &instant)) {
+      return InvalidArgument(where + ": instant '" + field(kInstant) + "' is not an integer");
+    }
+    p.instant = InstantId(instant);
+
+    if (!io::ParseInt(field(kBead), &p.bead)) {
+      return InvalidArgument(where + ": bead '" + field(kBead) + "' is not an integer");
+    }
+    if (p.bead < 0 || p.bead >= num_beads) {
+      return OutOfRange(where + ": bead index " + std::to_string(p.bead) + " is outside 0.." +
+                        std::to_string(num_beads - 1) + " (the beads of string.bead_distances_m)");
+    }
+
+    for (Column c : {kU, kV}) {
+      double value = 0.0;
+      if (!io::ParseDouble(field(c), &value)) {
+        return InvalidArgument(where + ": " + kNames[c] + " '" + field(c) + "' is not a number");
+      }
+      if (!std::isfinite(value)) {
+        return InvalidArgument(where + ": " + kNames[c] + " = '" + field(c) + "' is not finite");
+      }
+      p.uv[c == kU ? 0 : 1] = value;
+    }
+
+    if (column_of[kTimeNs] >= 0 && !field(kTimeNs).empty()) {
+      if (!io::ParseInt64(field(kTimeNs), &p.time_ns)) {
+        return InvalidArgument(where + ": time_ns '" + field(kTimeNs) + "' is not an integer");
+      }
+    }
+    if (column_of[kHanging] >= 0 && !field(kHanging).empty()) {
+      int hanging = 0;
+      if (!io::ParseInt(field(kHanging), &hanging) || hanging < 0) {
+        return InvalidArgument(where + ": hanging '" + field(kHanging) +
+                               "' is not a non-negative integer");
+      }
+      p.hanging = HangingId(hanging);
+    }
+
+    auto [seen_it, fresh] =
+        seen.emplace(std::make_tuple(p.camera.value(), instant, p.bead), line_number);
+    if (!fresh) {
+      return InvalidArgument(where + ": duplicate observation of bead " + std::to_string(p.bead) +
+                             " by camera '" + camera + "' at instant " + std::to_string(instant) +
+                             " (first at line " + std::to_string(seen_it->second) + ")");
+    }
+    auto [h_it, h_fresh] =
+        hanging_of_instant.emplace(instant, std::make_pair(p.hanging.value(), line_number));
+    if (!h_fresh && h_it->second.first != p.hanging.value()) {
+      return InvalidArgument(where + ": instant " + std::to_string(instant) + " has hanging " +
+                             std::to_string(p.hanging.value()) + " but hanging " +
+                             std::to_string(h_it->second.first) + " at line " +
+                             std::to_string(h_it->second.second));
+    }
+    result.points.push_back(p);
+  }
+  if (!have_header) {
+    return InvalidArgument(source + ": empty file (expected the header camera,instant,bead,u,v)");
+  }
+  return result;
+}
+
+StatusOr<ObservationsCsvReadResult> ReadObservationsCsv(const std::string& path, const Rig& rig) {
+  StatusOr<std::string> text = io::ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  return ParseObservationsCsv(*text, rig, path);
+}
+
+StatusOr<Dataset> ReadDataset(const std::string& observations_path, const Rig& rig) {
+  StatusOr<ObservationsCsvReadResult> read = ReadObservationsCsv(observations_path, rig);
+  if (!read.ok()) return read.status();
+  Dataset dataset;
+  dataset.rig = rig;
+  dataset.points = std::move(read->points);
+  return dataset;
+}
+
+Status WriteObservationsCsv(std::ostream& out, const Dataset& dataset,
+                            const ObservationsCsvWriteOptions& options) {
+  using Column = ObservationsCsvWriteOptions::Column;
+  bool any_time = false;
+  bool any_hanging = false;
+  for (const BeadPoint& p : dataset.points) {
+    any_time |= p.time_ns >= 0;
+    any_hanging |= p.hanging.value() != 0;
+  }
+  const bool write_time =
+      options.time_ns == Column::kAlways || (options.time_ns == Column::kAuto && any_time);
+  const bool write_hanging =
+      options.hanging == Column::kAlways || (options.hanging == Column::kAuto && any_hanging);
+
+  std::ostringstream text;
+  text << "camera,instant,bead,u,v";
+  if (write_time) text << ",time_ns";
+  if (write_hanging) text << ",hanging";
+  text << '\n';
+  for (size_t i = 0; i < dataset.points.size(); ++i) {
+    const BeadPoint& p = dataset.points[i];
+    const int c = p.camera.value();
+    if (c < 0 || c >= dataset.rig.NumCameras()) {
+      return InvalidArgument("observation " + std::to_string(i) + ": camera index " +
+                             std::to_string(c) + " is not in the rig");
+    }
+    text << QuoteIfNeeded(dataset.rig.cameras[c].id) << ',' << p.instant.value() << ',' << p.bead
+         << ',' << io::FormatDouble(p.uv.x()) << ',' << io::FormatDouble(p.uv.y());
+    if (write_time) {
+      text << ',';
+      if (p.time_ns >= 0) text << p.time_ns;
+    }
+    if (write_hanging) text << ',' << p.hanging.value();
+    text << '\n';
+  }
+  out << text.str();
+  if (!out) return IoError("writing OBS.csv failed");
+  return Status::Ok();
+}
+
+Status WriteObservationsCsv(const std::string& path, const Dataset& dataset,
+                            const ObservationsCsvWriteOptions& options) {
+  std::ostringstream text;
+  PLUMB_RETURN_IF_ERROR(WriteObservationsCsv(text, dataset, options));
+  return io::WriteTextFile(path, text.str());
+}
+
+}  // namespace plumb
