@@ -1,0 +1,32 @@
+// SPDX-License-Identifier: Apache-2.0
+// RIG.yaml of the offline contract: the bead string and the cameras of a rig.
+//
+//   string:
+//     bead_distances_m: [0.0, 0.35, 0.70]   # metres from the fixed point, strictly increasing
+//   cameras:
+//     - id: cam0                            # text; a number (id: 0) is taken as its text "0"
+//       image_size: [640, 480]              # [width, height] pixels
+//
+// Unknown extra keys are warnings (other tools add their own sections, e.g. `tracker:`); a
+// missing or mistyped required key is an error naming the file, the line and the key.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "solver/dataset.h"
+#include "solver/status.h"
+
+namespace plumb {
+
+// Parses RIG.yaml text; `source` names it in messages. Warnings (unknown keys) are logged under
+// "io" and appended to `warnings` when given. The returned rig passes Rig::Validate().
+StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source = "RIG.yaml",
+                           std::vector<std::string>* warnings = nullptr);
+StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* warnings = nullptr);
+
+// The RIG.yaml text of `rig` (reads back to the same rig, distances bit-exact).
+std::string RigToYaml(const Rig& rig);
+Status WriteRigYaml(const std::string& path, const Rig& rig);
+
+}  // namespace plumb

@@ -1,0 +1,111 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of the RIG.yaml reader and writer: accepted variations, each error, round trip.
+#include "solver/io/rig_yaml.h"
+
+#include <gtest/gtest.h>
+
+namespace plumb {
+namespace {
+
+void ExpectError(const std::string& text, const std::string& fragment) {
+  auto r = ParseRigYaml(text, "rig.yaml");
+  ASSERT_FALSE(r.ok()) << "accepted:\n" << text;
+  EXPECT_NE(r.status().message().find(fragment), std::string::npos)
+      << "message '" << r.status().message() << "' lacks '" << fragment << "'";
+}
+
+TEST(RigYaml, ReadsContractExample) {
+  std::vector<std::string> warnings;
+  auto r = ParseRigYaml(
+      "string:\n  bead_distances_m: [0.0, 0.35, 0.7]\ncameras:\n"
+      "  - id: cam0\n    image_size: [640, 480]\n"
+      "  - {id: 3, image_size: [1280, 1024]}\n",
+      "rig.yaml", &warnings);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(warnings.empty());
+  ASSERT_EQ(r->cameras.size(), 2u);
+  EXPECT_EQ(r->cameras[0].id, "cam0");
+  EXPECT_EQ(r->cameras[0].width, 640);
+  EXPECT_EQ(r->cameras[0].height, 480);
+  EXPECT_EQ(r->cameras[1].id, "3");  // A numeric id is its text.
+  EXPECT_EQ(r->cameras[1].width, 1280);
+  ASSERT_EQ(r->string.bead_distances_m.size(), 3u);
+  EXPECT_DOUBLE_EQ(r->string.bead_distances_m[1], 0.35);
+  EXPECT_TRUE(r->string.FixedPointVisible());
+}
+
+TEST(RigYaml, UnknownKeysAreWarnings) {
+  std::vector<std::string> warnings;
+  auto r = ParseRigYaml(
+      "version: 2\nstring:\n  bead_distances_m: [0.2, 0.4]\n  colour: red\n"
+      "tracker:\n  polarity: bright\n"
+      "cameras:\n  - id: a\n    image_size: {width: 64, height: 48}\n    serial: X1\n",
+      "rig.yaml", &warnings);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(warnings.size(), 3u);  // `tracker` belongs to plumb track: no warning.
+  EXPECT_NE(warnings[0].find("'version'"), std::string::npos);
+  EXPECT_NE(warnings[1].find("'string.colour'"), std::string::npos);
+  EXPECT_NE(warnings[2].find("'cameras[0].serial'"), std::string::npos);
+  EXPECT_EQ(r->cameras[0].height, 48);
+}
+
+TEST(RigYaml, RejectsMissingAndMistypedKeys) {
+  const std::string cams = "cameras:\n  - id: c\n    image_size: [640, 480]\n";
+  const std::string str = "string:\n  bead_distances_m: [0.1, 0.2, 0.3]\n";
+  ExpectError("", "expected a mapping");
+  ExpectError("string: [\n", "not valid YAML");
+  ExpectError(cams, "missing required key 'string'");
+  ExpectError("string: 3\n" + cams, "'string' must be a mapping");
+  ExpectError("string:\n  beads: [1]\n" + cams, "missing required key 'string.bead_distances_m'");
+  ExpectError("string:\n  bead_distances_m: 0.5\n" + cams, "must be a list of numbers");
+  ExpectError("string:\n  bead_distances_m: [0.1, abc]\n" + cams,
+              "rig.yaml:2: string.bead_distances_m[1] must be a number, got 'abc'");
+  ExpectError("string:\n  bead_distances_m: [0.1, .nan]\n" + cams, "must be");
+  ExpectError("string:\n  bead_distances_m: [0.1, 0.3, 0.2]\n" + cams, "strictly increasing");
+  ExpectError("string:\n  bead_distances_m: [0.1, 0.1, 0.2]\n" + cams, "strictly increasing");
+  ExpectError("string:\n  bead_distances_m: [-0.1, 0.1, 0.2]\n" + cams, "negative");
+  ExpectError("string:\n  bead_distances_m: [0.0, 0.1]\n" + cams, "at least two beads");
+  ExpectError("string:\n  bead_distances_m: []\n" + cams, "empty");
+  ExpectError(str, "missing required key 'cameras'");
+  ExpectError(str + "cameras: {id: c}\n", "'cameras' must be a list");
+  ExpectError(str + "cameras: []\n", "no camera");
+  ExpectError(str + "cameras:\n  - image_size: [1, 1]\n", "missing required key 'cameras[0].id'");
+  ExpectError(str + "cameras:\n  - id: [1]\n    image_size: [1, 1]\n", "'cameras[0].id' must be");
+  ExpectError(str + "cameras:\n  - id: c\n", "missing required key 'cameras[0].image_size'");
+  ExpectError(str + "cameras:\n  - id: c\n    image_size: 640\n",
+              "'cameras[0].image_size' must be [width, height]");
+  ExpectError(str + "cameras:\n  - id: c\n    image_size: [640, 480, 3]\n", "[width, height]");
+  ExpectError(str + "cameras:\n  - id: c\n    image_size: [640.5, 480]\n",
+              "image_size[0] (width) must be a positive integer");
+  ExpectError(str + "cameras:\n  - id: c\n    image_size: [640, -480]\n", "image_size[1] (height)");
+  ExpectError(str +
+                  "cameras:\n  - id: c\n    image_size: [1, 1]\n  - id: c\n    image_size: [1, "
+                  "1]\n",
+              "'c' appears twice");
+}
+
+TEST(RigYaml, MissingFileIsNotFound) {
+  auto r = ReadRigYaml("/nonexistent/rig.yaml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+}
+
+TEST(RigYaml, RoundTrip) {
+  Rig rig;
+  rig.string.bead_distances_m = {0.0, 0.1 + 0.2, 1.0 / 3.0};
+  rig.cameras = {{"0", 640, 480}, {"cam: \"x\"", 1, 2}, {"yes", 3, 4}};
+  const std::string path = ::testing::TempDir() + "/rig_yaml_roundtrip.yaml";
+  ASSERT_TRUE(WriteRigYaml(path, rig).ok());
+  auto back = ReadRigYaml(path);
+  ASSERT_TRUE(back.ok()) << back.status().ToString() << "\n" << RigToYaml(rig);
+  ASSERT_EQ(back->cameras.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(back->cameras[i].id, rig.cameras[i].id);
+    EXPECT_EQ(back->cameras[i].width, rig.cameras[i].width);
+    EXPECT_EQ(back->cameras[i].height, rig.cameras[i].height);
+  }
+  EXPECT_EQ(back->string.bead_distances_m, rig.string.bead_distances_m);
+}
+
+}  // namespace
+}  // namespace plumb
