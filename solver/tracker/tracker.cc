@@ -1,0 +1,591 @@
+// SPDX-License-Identifier: Apache-2.0
+// The bead tracker: ROI tracking, full-frame fallback, fixed-point learning and the bootstrap
+// buffer.
+#include "solver/tracker/tracker.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+#include "solver/logging.h"
+
+namespace plumb::tracker {
+namespace {
+
+constexpr char kLog[] = "tracker";
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  return v[mid];
+}
+
+}  // namespace
+
+const char* FallbackDirectionName(FallbackDirection direction) {
+  switch (direction) {
+    case FallbackDirection::kIndexZeroUp:
+      return "up";
+    case FallbackDirection::kIndexZeroDown:
+      return "down";
+    case FallbackDirection::kNone:
+      return "none";
+  }
+  return "?";
+}
+
+StatusOr<FallbackDirection> ParseFallbackDirection(const std::string& name) {
+  std::string n;
+  for (char c : name) n += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (n == "up") return FallbackDirection::kIndexZeroUp;
+  if (n == "down") return FallbackDirection::kIndexZeroDown;
+  if (n == "none") return FallbackDirection::kNone;
+  return InvalidArgument("unknown fallback direction '" + name + "' (expected up, down or none)");
+}
+
+const char* FrameModeName(FrameReport::Mode mode) {
+  switch (mode) {
+    case FrameReport::Mode::kTracked:
+      return "tracked";
+    case FrameReport::Mode::kFullFrame:
+      return "full_frame";
+    case FrameReport::Mode::kBootstrap:
+      return "bootstrap";
+    case FrameReport::Mode::kFallback:
+      return "fallback";
+  }
+  return "?";
+}
+
+Status TrackerOptions::Check() const {
+  PLUMB_RETURN_IF_ERROR(score.Check());
+  PLUMB_RETURN_IF_ERROR(detector.Check());
+  PLUMB_RETURN_IF_ERROR(localizer.Check());
+  PLUMB_RETURN_IF_ERROR(identifier.Check());
+  if (!(roi_min_half_px >= 2.0)) return InvalidArgument("tracker roi_min_half_px must be >= 2");
+  if (!(roi_radius_factor >= 0)) return InvalidArgument("tracker roi_radius_factor must be >= 0");
+  if (!(roi_motion_factor >= 0)) return InvalidArgument("tracker roi_motion_factor must be >= 0");
+  if (!(roi_max_half_px >= roi_min_half_px)) {
+    return InvalidArgument("tracker roi_max_half_px must be >= roi_min_half_px");
+  }
+  if (bootstrap_min_frames < 2) return InvalidArgument("tracker bootstrap_min_frames must be >= 2");
+  if (!(bootstrap_support > 0.0 && bootstrap_support <= 1.0)) {
+    return InvalidArgument("tracker bootstrap_support must be in (0, 1]");
+  }
+  if (bootstrap_max_frames < bootstrap_min_frames) {
+    return InvalidArgument("tracker bootstrap_max_frames must be >= bootstrap_min_frames");
+  }
+  if (relearn_after_frames < 1) return InvalidArgument("tracker relearn_after_frames must be >= 1");
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------------------------------------
+
+FrameDetector::FrameDetector(const TrackerOptions& options)
+    : options_(options), detector_(options.detector) {}
+
+Status FrameDetector::MakePlane(const ImageView& image, Plane* plane) {
+  StatusOr<Plane> p = MakeScorePlane(image, options_.score, &buffer_);
+  if (!p.ok()) return p.status();
+  *plane = *p;
+  return Status::Ok();
+}
+
+Status FrameDetector::DetectIn(const Plane& plane, const Rect& roi, int threshold,
+                               std::vector<BeadCandidate>* out, int* num_blobs) {
+  out->clear();
+  *num_blobs = 0;
+  PLUMB_RETURN_IF_ERROR(detector_.Detect(plane, roi, threshold, &blobs_));
+  *num_blobs = static_cast<int>(blobs_.size());
+  for (const Blob& blob : blobs_) {
+    BeadCandidate c;
+    if (LocalizeBlob(plane, blob, options_.localizer, &c)) out->push_back(c);
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::vector<BeadCandidate>> FrameDetector::Detect(const ImageView& image, int* threshold) {
+  Plane plane;
+  PLUMB_RETURN_IF_ERROR(MakePlane(image, &plane));
+  const int t = ThresholdFor(plane, EstimateBackground(plane), options_.detector);
+  if (threshold) *threshold = t;
+  std::vector<BeadCandidate> candidates;
+  int num_blobs = 0;
+  PLUMB_RETURN_IF_ERROR(DetectIn(plane, Rect::Of(plane), t, &candidates, &num_blobs));
+  return candidates;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+StatusOr<std::unique_ptr<BeadTracker>> BeadTracker::Create(const BeadString& string,
+                                                           const TrackerOptions& options) {
+  PLUMB_RETURN_IF_ERROR(string.Validate());
+  if (string.NumBeads() < 3) {
+    return InvalidArgument("the tracker needs a string of at least 3 beads, got " +
+                           std::to_string(string.NumBeads()));
+  }
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  return std::unique_ptr<BeadTracker>(new BeadTracker(string, options));
+}
+
+BeadTracker::BeadTracker(const BeadString& string, const TrackerOptions& options)
+    : string_(string), options_(options), detector_(options) {
+  tracks_.resize(string_.NumBeads());
+}
+
+void BeadTracker::Reset() {
+  fixed_point_.reset();
+  samples_.clear();
+  recent_fixed_points_.clear();
+  misses_fixed_point_ = 0;
+  MissTracks();
+}
+
+void BeadTracker::MissTracks() {
+  tracking_ = false;
+  for (BeadTrack& t : tracks_) {
+    t.seen_last = false;
+    t.seen_before = false;
+  }
+}
+
+void BeadTracker::Accept(const std::vector<BeadCandidate>& candidates, const StringHypothesis& h,
+                         BeadObservation* observation) {
+  observation->beads.clear();
+  for (int k = 0; k < string_.NumBeads(); ++k) {
+    BeadTrack& t = tracks_[k];
+    const int c = h.candidate_of_bead[k];
+    if (c < 0) {
+      t.seen_before = false;
+      t.seen_last = false;
+      continue;
+    }
+    const BeadCandidate& cand = candidates[c];
+    DetectedBead bead;
+    bead.bead = k;
+    bead.uv = cand.uv;
+    bead.sigma_px = cand.sigma_px;
+    bead.quality = cand.quality;
+    observation->beads.push_back(bead);
+    t.before = t.last;
+    t.seen_before = t.seen_last;
+    t.last = cand.uv;
+    t.seen_last = true;
+    t.radius = cand.radius_px;
+  }
+  tracking_ = true;
+  last_hypothesis_ = h;
+  if (fixed_point_.has_value()) {
+    // Follow the fixed point with the median of the recent predictions (it does not move, but
+    // the first estimate came from fewer frames).
+    recent_fixed_points_.push_back(h.fixed_point_image);
+    if (recent_fixed_points_.size() > 64) recent_fixed_points_.pop_front();
+    if (recent_fixed_points_.size() >= 8 && recent_fixed_points_.size() % 8 == 0) {
+      std::vector<double> xs, ys;
+      for (const auto& p : recent_fixed_points_) {
+        xs.push_back(p.x());
+        ys.push_back(p.y());
+      }
+      fixed_point_ = Eigen::Vector2d(Median(xs), Median(ys));
+    }
+  }
+}
+
+bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candidates,
+                           StringHypothesis* hypothesis) {
+  const int n = string_.NumBeads();
+  candidates->clear();
+  std::vector<int> assignment(n, -1);
+  std::vector<BeadCandidate> found;
+  int num_blobs = 0;
+  // The candidate nearest `pred` in its search square, if any.
+  auto search = [&](const Eigen::Vector2d& pred, double half, BeadCandidate* out) {
+    const Rect roi{static_cast<int>(std::floor(pred.x() - half)),
+                   static_cast<int>(std::floor(pred.y() - half)),
+                   static_cast<int>(std::ceil(pred.x() + half)) + 1,
+                   static_cast<int>(std::ceil(pred.y() + half)) + 1};
+    if (!detector_.DetectIn(plane, roi, threshold_, &found, &num_blobs).ok()) return false;
+    int best = -1;
+    double best_d = half * 1.5;
+    for (int i = 0; i < static_cast<int>(found.size()); ++i) {
+      const double d = (found[i].uv - pred).norm();
+      if (d < best_d) {
+        best_d = d;
+        best = i;
+      }
+    }
+    if (best < 0) return false;
+    *out = found[best];
+    return true;
+  };
+  double radius_sum = 0;
+  int radius_n = 0;
+  for (int k = 0; k < n; ++k) {
+    const BeadTrack& t = tracks_[k];
+    if (!t.seen_last) continue;
+    const Eigen::Vector2d motion =
+        t.seen_before ? Eigen::Vector2d(t.last - t.before) : Eigen::Vector2d::Zero();
+    const Eigen::Vector2d pred = t.last + motion;
+    const double half =
+        std::clamp(options_.roi_min_half_px + options_.roi_radius_factor * t.radius +
+                       options_.roi_motion_factor * motion.norm(),
+                   options_.roi_min_half_px, options_.roi_max_half_px);
+    BeadCandidate c;
+    if (search(pred, half, &c)) {
+      assignment[k] = static_cast<int>(candidates->size());
+      candidates->push_back(c);
+    }
+    radius_sum += t.radius;
+    ++radius_n;
+  }
+  // Two beads on one blob: they merged; neither is trustworthy.
+  for (int a = 0; a < n; ++a) {
+    for (int b = a + 1; b < n; ++b) {
+      if (assignment[a] >= 0 && assignment[b] >= 0 &&
+          ((*candidates)[assignment[a]].uv - (*candidates)[assignment[b]].uv).norm() < 0.5) {
+        assignment[a] = assignment[b] = -1;
+      }
+    }
+  }
+  StringHypothesis h;
+  if (!VerifyAssignment(*candidates, assignment, string_.bead_distances_m, options_.identifier,
+                        fixed_point_, &h)) {
+    return false;
+  }
+  // Beads missing from the last frame: search where this frame's string puts them.
+  const double r_avg = radius_n > 0 ? radius_sum / radius_n : 2.0;
+  const double half = options_.roi_min_half_px + options_.roi_radius_factor * r_avg;
+  std::vector<int> extended = assignment;
+  std::vector<BeadCandidate> extended_candidates = *candidates;
+  bool added = false;
+  for (int k = 0; k < n; ++k) {
+    if (assignment[k] >= 0) continue;
+    const Eigen::Vector2d pred = h.Predict(string_.bead_distances_m[k]);
+    if (pred.x() < -half || pred.y() < -half || pred.x() > plane.width + half ||
+        pred.y() > plane.height + half) {
+      continue;
+    }
+    BeadCandidate c;
+    if (!search(pred, half, &c)) continue;
+    bool duplicate = false;
+    for (const BeadCandidate& other : extended_candidates) {
+      duplicate |= (other.uv - c.uv).norm() < 0.5;
+    }
+    if (duplicate) continue;
+    extended[k] = static_cast<int>(extended_candidates.size());
+    extended_candidates.push_back(c);
+    added = true;
+  }
+  if (added) {
+    StringHypothesis h2;
+    if (VerifyAssignment(extended_candidates, extended, string_.bead_distances_m,
+                         options_.identifier, fixed_point_, &h2)) {
+      *candidates = std::move(extended_candidates);
+      h = std::move(h2);
+    }
+  }
+  *hypothesis = std::move(h);
+  return true;
+}
+
+void BeadTracker::AddSample(const Identification& id) {
+  if (id.ties.empty() || id.ties.size() > 8) return;
+  const int n = string_.NumBeads();
+  if (id.best.num_matched < std::min(n, 4)) return;
+  Sample s;
+  double tol = 0;
+  for (const StringHypothesis& h : id.ties) {
+    s.fixed_points.push_back(h.fixed_point_image);
+    s.far_ends.push_back(h.Predict(string_.bead_distances_m.back()));
+    tol = std::max(tol, h.fixed_point_tolerance_px);
+  }
+  s.tolerance = std::max(tol, 1.0);
+  samples_.push_back(std::move(s));
+  if (samples_.size() > 200) samples_.pop_front();
+}
+
+bool BeadTracker::LearnFixedPoint(bool final_attempt) {
+  const int needed = final_attempt ? std::max(3, options_.bootstrap_min_frames / 2)
+                                   : options_.bootstrap_min_frames;
+  const int num_samples = static_cast<int>(samples_.size());
+  if (num_samples < needed) return false;
+  // Support of a point: the samples with a predicted fixed point within tolerance of it.
+  auto support = [&](const Eigen::Vector2d& c, double tol, std::vector<int>* which,
+                     std::vector<Eigen::Vector2d>* points) {
+    int count = 0;
+    for (int j = 0; j < num_samples; ++j) {
+      const Sample& s = samples_[j];
+      double best = 1e300;
+      int best_t = -1;
+      for (int t = 0; t < static_cast<int>(s.fixed_points.size()); ++t) {
+        const double d = (s.fixed_points[t] - c).norm();
+        if (d < best) {
+          best = d;
+          best_t = t;
+        }
+      }
+      if (best <= std::max(tol, s.tolerance)) {
+        ++count;
+        if (which) which->push_back(j * 16 + best_t);
+        if (points) points->push_back(s.fixed_points[best_t]);
+      }
+    }
+    return count;
+  };
+  int best_count = 0;
+  Eigen::Vector2d best_point(0, 0);
+  double best_tol = 0;
+  for (int i = 0; i < num_samples; ++i) {
+    for (const Eigen::Vector2d& c : samples_[i].fixed_points) {
+      const int count = support(c, samples_[i].tolerance, nullptr, nullptr);
+      if (count > best_count) {
+        best_count = count;
+        best_point = c;
+        best_tol = samples_[i].tolerance;
+      }
+    }
+  }
+  if (best_count < needed || best_count < options_.bootstrap_support * num_samples) return false;
+  // Refine on the supporting predictions, then check the string moved: the far ends of the
+  // supporting assignments must spread well beyond the tolerance, else every point of a still
+  // string would look static.
+  std::vector<int> which;
+  std::vector<Eigen::Vector2d> points;
+  support(best_point, best_tol, nullptr, &points);
+  std::vector<double> xs, ys;
+  for (const auto& p : points) {
+    xs.push_back(p.x());
+    ys.push_back(p.y());
+  }
+  const Eigen::Vector2d refined(Median(xs), Median(ys));
+  points.clear();
+  const int count = support(refined, best_tol, &which, &points);
+  if (count < needed || count < options_.bootstrap_support * num_samples) return false;
+  Eigen::Vector2d mean_far = Eigen::Vector2d::Zero();
+  for (int w : which) mean_far += samples_[w / 16].far_ends[w % 16];
+  mean_far /= static_cast<double>(which.size());
+  double spread2 = 0;
+  std::vector<double> tols;
+  for (int w : which) {
+    spread2 += (samples_[w / 16].far_ends[w % 16] - mean_far).squaredNorm();
+    tols.push_back(samples_[w / 16].tolerance);
+  }
+  const double spread = std::sqrt(spread2 / which.size());
+  if (spread < std::max(5.0, 3.0 * Median(tols))) {
+    if (final_attempt) {
+      PLUMB_LOG(kInfo, kLog) << "fixed point not learned: the string did not move (far-end spread "
+                             << spread << " px)";
+    }
+    return false;
+  }
+  fixed_point_ = refined;
+  recent_fixed_points_.assign(points.begin(), points.end());
+  while (recent_fixed_points_.size() > 64) recent_fixed_points_.pop_front();
+  samples_.clear();
+  ++summary_.fixed_point_learned;
+  summary_.fixed_point_image = fixed_point_;
+  PLUMB_LOG(kInfo, kLog) << "fixed point image learned at (" << refined.x() << ", " << refined.y()
+                         << ") from " << count << " of " << num_samples << " frames";
+  return true;
+}
+
+bool BeadTracker::FallbackPick(const Identification& id, StringHypothesis* pick) const {
+  if (id.ties.empty()) return false;
+  if (id.ties.size() == 1) {
+    *pick = id.ties.front();
+    return true;
+  }
+  if (id.ties.size() != 2 || options_.fallback_direction == FallbackDirection::kNone) return false;
+  // Only the two directions of one set of candidates.
+  std::vector<int> a, b;
+  for (int c : id.ties[0].candidate_of_bead) {
+    if (c >= 0) a.push_back(c);
+  }
+  for (int c : id.ties[1].candidate_of_bead) {
+    if (c >= 0) b.push_back(c);
+  }
+  std::reverse(b.begin(), b.end());
+  if (a != b) return false;
+  const double d0 = string_.bead_distances_m.front();
+  const double dn = string_.bead_distances_m.back();
+  for (const StringHypothesis& h : id.ties) {
+    const bool zero_up = h.Predict(d0).y() < h.Predict(dn).y();
+    if (zero_up == (options_.fallback_direction == FallbackDirection::kIndexZeroUp)) {
+      *pick = h;
+      return true;
+    }
+  }
+  return false;
+}
+
+void BeadTracker::Emit(Pending* p, std::vector<BeadObservation>* ready) {
+  FrameReport& r = p->report;
+  if (r.success) {
+    ++summary_.frames_identified;
+    summary_.beads_reported += static_cast<int64_t>(p->observation.beads.size());
+    if (r.mode == FrameReport::Mode::kTracked) ++summary_.frames_tracked;
+    if (r.mode == FrameReport::Mode::kFallback) ++summary_.frames_fallback;
+    summary_.success = true;
+  } else if (r.message.rfind("ambiguous", 0) == 0) {
+    ++summary_.frames_ambiguous;
+  } else {
+    ++summary_.frames_no_string;
+  }
+  summary_.message = std::to_string(summary_.frames_identified) + " of " +
+                     std::to_string(summary_.frames) + " frames identified";
+  ready->push_back(std::move(p->observation));
+}
+
+void BeadTracker::ResolvePending(bool use_fallback, std::vector<BeadObservation>* ready) {
+  while (!pending_.empty()) {
+    Pending p = std::move(pending_.front());
+    pending_.pop_front();
+    Identification id =
+        IdentifyString(p.candidates, string_.bead_distances_m, options_.identifier, fixed_point_);
+    StringHypothesis pick;
+    bool ok = id.success;
+    if (ok) {
+      pick = id.best;
+      p.report.mode = FrameReport::Mode::kBootstrap;
+    } else if (use_fallback && !fixed_point_.has_value() && FallbackPick(id, &pick)) {
+      ok = true;
+      p.report.mode = FrameReport::Mode::kFallback;
+    }
+    p.report.success = ok;
+    p.report.message = ok ? "ok" : id.message;
+    if (ok) {
+      Accept(p.candidates, pick, &p.observation);
+      p.report.num_identified = pick.num_matched;
+      p.report.spacing_rms = pick.spacing_rms;
+      p.report.perp_rms_px = pick.perp_rms_px;
+    } else {
+      MissTracks();
+    }
+    Emit(&p, ready);
+  }
+}
+
+Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* ready) {
+  Plane plane;
+  Status status = detector_.MakePlane(frame.image, &plane);
+  if (!status.ok()) {
+    return status.WithContext("camera '" + frame.camera_id + "' frame " +
+                              std::to_string(frame.sequence));
+  }
+  if (plane.width != width_ || plane.height != height_) {
+    if (width_ != 0) {
+      PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': image size changed to "
+                                << plane.width << "x" << plane.height << "; tracker reset";
+      ResolvePending(true, ready);
+      Reset();
+    }
+    width_ = plane.width;
+    height_ = plane.height;
+  }
+  ++summary_.frames;
+  Pending p;
+  p.observation.camera_id = frame.camera_id;
+  p.observation.frame_sequence = frame.sequence;
+  p.observation.timestamp_ns = frame.timestamp_ns;
+  FrameReport& report = p.report;
+  const std::vector<double>& dist = string_.bead_distances_m;
+
+  if (options_.enable_tracking && tracking_ && fixed_point_.has_value() && threshold_ > 0) {
+    StringHypothesis h;
+    if (TryTrack(plane, &p.candidates, &h)) {
+      report.mode = FrameReport::Mode::kTracked;
+      report.success = true;
+      report.message = "ok";
+      report.threshold = threshold_;
+      report.num_candidates = static_cast<int>(p.candidates.size());
+      report.num_identified = h.num_matched;
+      report.spacing_rms = h.spacing_rms;
+      report.perp_rms_px = h.perp_rms_px;
+      Accept(p.candidates, h, &p.observation);
+      last_report_ = report;
+      Emit(&p, ready);
+      return Status::Ok();
+    }
+  }
+
+  // Full-frame detection.
+  ++summary_.frames_full_frame;
+  report.mode = FrameReport::Mode::kFullFrame;
+  threshold_ = ThresholdFor(plane, EstimateBackground(plane), options_.detector);
+  report.threshold = threshold_;
+  Status detect =
+      detector_.DetectIn(plane, Rect::Of(plane), threshold_, &p.candidates, &report.num_blobs);
+  if (!detect.ok()) {
+    p.candidates.clear();
+    report.message = detect.message();
+  }
+  report.num_candidates = static_cast<int>(p.candidates.size());
+
+  if (fixed_point_.has_value()) {
+    Identification id = IdentifyString(p.candidates, dist, options_.identifier, fixed_point_);
+    if (id.success) {
+      misses_fixed_point_ = 0;
+      report.success = true;
+      report.message = "ok";
+      report.num_identified = id.best.num_matched;
+      report.spacing_rms = id.best.spacing_rms;
+      report.perp_rms_px = id.best.perp_rms_px;
+      Accept(p.candidates, id.best, &p.observation);
+      last_report_ = report;
+      Emit(&p, ready);
+      return Status::Ok();
+    }
+    MissTracks();
+    if (detect.ok()) report.message = id.message;
+    // A string that fits its spacing but not the fixed point, frame after frame: re-hung.
+    Identification free = IdentifyString(p.candidates, dist, options_.identifier, std::nullopt);
+    const int strong = std::min(string_.NumBeads(), std::max(4, options_.identifier.min_beads));
+    if (!free.ties.empty() && free.ties.size() <= 4 && free.best.num_matched >= strong) {
+      if (++misses_fixed_point_ >= options_.relearn_after_frames) {
+        PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': the string no longer "
+                                  << "passes through the learned fixed point; learning it again";
+        Reset();
+        AddSample(free);
+        report.mode = FrameReport::Mode::kBootstrap;
+        last_report_ = report;
+        pending_.push_back(std::move(p));
+        return Status::Ok();
+      }
+    }
+    last_report_ = report;
+    Emit(&p, ready);
+    return Status::Ok();
+  }
+
+  // Bootstrap: buffer the frame until the fixed point is known.
+  report.mode = FrameReport::Mode::kBootstrap;
+  Identification id = IdentifyString(p.candidates, dist, options_.identifier, std::nullopt);
+  if (detect.ok()) report.message = id.message;
+  AddSample(id);
+  last_report_ = report;
+  pending_.push_back(std::move(p));
+  if (++frames_since_learn_attempt_ >= 4) {
+    frames_since_learn_attempt_ = 0;
+    if (LearnFixedPoint(false)) {
+      ResolvePending(false, ready);
+      return Status::Ok();
+    }
+  }
+  if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
+    PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': fixed point not learned in "
+                              << pending_.size() << " frames; using the "
+                              << FallbackDirectionName(options_.fallback_direction)
+                              << " direction prior";
+    ResolvePending(true, ready);
+  }
+  return Status::Ok();
+}
+
+void BeadTracker::Flush(std::vector<BeadObservation>* ready) {
+  if (pending_.empty()) return;
+  if (!fixed_point_.has_value()) LearnFixedPoint(true);
+  ResolvePending(true, ready);
+}
+
+}  // namespace plumb::tracker
