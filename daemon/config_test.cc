@@ -1,0 +1,183 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of plumbd.yaml parsing: the embedded default, overrides, and every kind of bad input
+// refused with the file and the key in the message.
+#include "daemon/config.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace plumb::plumbd {
+namespace {
+
+const char kSolverConfig[] = R"(
+role: solver
+name: solver-a
+string: {bead_distances_m: [0.2, 0.4, 0.6]}
+cameras:
+  - {id: left, image_size: [1280, 1024]}
+  - {id: right, image_size: [640, 480]}
+)";
+
+void ExpectError(const std::string& yaml, const std::string& key, const std::string& problem) {
+  const StatusOr<DaemonConfig> c = ParseConfig(yaml, "test.yaml");
+  ASSERT_FALSE(c.ok()) << "accepted:\n" << yaml;
+  EXPECT_EQ(c.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(c.status().message().find("test.yaml"), std::string::npos) << c.status().message();
+  EXPECT_NE(c.status().message().find(key), std::string::npos) << c.status().message();
+  EXPECT_NE(c.status().message().find(problem), std::string::npos) << c.status().message();
+}
+
+TEST(ConfigTest, EmbeddedDefaultIsASyntheticRoomInRoleAll) {
+  const StatusOr<DaemonConfig> c = LoadConfig("default");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->role, Role::kAll);
+  EXPECT_EQ(c->name, "plumbd");
+  ASSERT_EQ(c->cameras.size(), 1u);
+  EXPECT_EQ(c->cameras[0].backend, "synthetic");
+  EXPECT_EQ(c->cameras[0].device, "*");
+  EXPECT_EQ(c->string.NumBeads(), 4);
+  EXPECT_EQ(c->lcm.observations_channel, "PLUMB_OBSERVATIONS");
+  EXPECT_NE(c->lcm.url.find("recv_buf_size"), std::string::npos);
+  EXPECT_EQ(c->backend_options.at("synthetic").at("room"), "default");
+  EXPECT_TRUE(c->collection.auto_solve);
+}
+
+TEST(ConfigTest, InstalledFileEqualsTheEmbeddedDefault) {
+  const char* src = std::getenv("PLUMB_SOURCE_DIR");
+  if (src == nullptr) GTEST_SKIP() << "PLUMB_SOURCE_DIR not set (run through ctest)";
+  std::ifstream in(std::string(src) + "/daemon/plumbd.yaml", std::ios::binary);
+  ASSERT_TRUE(in);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, EmbeddedDefaultConfigText());
+}
+
+TEST(ConfigTest, SolverRoleNeedsTheRigButNoBackend) {
+  const StatusOr<DaemonConfig> c = ParseConfig(kSolverConfig, "test.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->role, Role::kSolver);
+  EXPECT_FALSE(c->RunsCapture());
+  EXPECT_TRUE(c->RunsSolver());
+  ASSERT_EQ(c->cameras.size(), 2u);
+  EXPECT_EQ(c->cameras[1].id, "right");
+  EXPECT_EQ(c->cameras[1].width, 640);
+  EXPECT_EQ(c->cameras[1].height, 480);
+}
+
+TEST(ConfigTest, CameraStreamFields) {
+  const StatusOr<DaemonConfig> c = ParseConfig(R"(
+string: {bead_distances_m: [0, 0.5, 1.0]}
+cameras:
+  - id: top
+    backend: aravis
+    device: 127.0.0.2
+    pixel_format: MONO8
+    roi: [8, 16, 640, 480]
+    frame_rate_hz: 60
+    exposure_us: 2000
+    gain_db: 3
+    trigger: hardware
+    trigger_source: Line2
+    buffer_count: 16
+    options: {packet_size: 1500}
+)",
+                                               "test.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  const CameraConfig& cam = c->cameras[0];
+  EXPECT_EQ(cam.id, "top");
+  EXPECT_EQ(cam.stream.offset_x, 8);
+  EXPECT_EQ(cam.stream.height, 480);
+  EXPECT_DOUBLE_EQ(cam.stream.frame_rate_hz, 60);
+  EXPECT_EQ(cam.stream.trigger, TriggerMode::kHardware);
+  EXPECT_EQ(cam.stream.trigger_source, "Line2");
+  EXPECT_EQ(cam.stream.buffer_count, 16);
+  EXPECT_EQ(cam.stream.options.at("packet_size"), "1500");
+}
+
+TEST(ConfigTest, OverridesApplyBeforeValidation) {
+  std::vector<ConfigOverride> o;
+  for (const char* s : {"collection.instants_per_camera=42", "role=solver", "name=x",
+                        "cameras=[{id: a, image_size: [10, 20]}]", "lcm.channels.status=S2"}) {
+    const auto parsed = ParseConfigOverride(s);
+    ASSERT_TRUE(parsed.ok());
+    o.push_back(*parsed);
+  }
+  const StatusOr<DaemonConfig> c = LoadConfig("default", o);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->collection.instants_per_camera, 42);
+  EXPECT_EQ(c->role, Role::kSolver);
+  EXPECT_EQ(c->lcm.status_channel, "S2");
+  EXPECT_EQ(c->cameras.at(0).id, "a");
+
+  EXPECT_FALSE(ParseConfigOverride("no_equals_sign").ok());
+  const auto bad = LoadConfig("default", {{"collection.instants_per_camera", "lots"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("collection.instants_per_camera"), std::string::npos);
+}
+
+TEST(ConfigTest, MalformedInputNamesTheKey) {
+  ExpectError("role: [all", "line", "not valid YAML");
+  ExpectError("- just\n- a list\n", "top level", "mapping");
+  ExpectError(std::string(kSolverConfig) + "colection: {}\n", "colection", "unknown key");
+  ExpectError(std::string(kSolverConfig) + "collection: {instants_per_camera: many}\n",
+              "collection.instants_per_camera", "must be an integer");
+  ExpectError(std::string(kSolverConfig) + "collection: {instants_per_camera: -5}\n",
+              "collection.instants_per_camera", "must be in");
+  ExpectError(std::string(kSolverConfig) + "collection: {min_coverage: 1.5}\n",
+              "collection.min_coverage", "must be in");
+  ExpectError(std::string(kSolverConfig) + "collection: {auto_solve: perhaps}\n",
+              "collection.auto_solve", "true or false");
+  ExpectError(std::string(kSolverConfig) + "lcm: {channels: {status: [a]}}\n",
+              "lcm.channels.status", "must be a string");
+  ExpectError(std::string(kSolverConfig) + "publish: {exports: [opencv, pdf]}\n",
+              "publish.exports[1]", "must be one of");
+  ExpectError(std::string(kSolverConfig) + "solver: {distortion: fisheye}\n", "solver.distortion",
+              "must be one of");
+  ExpectError("role: master\n", "role", "must be one of all, capture, solver");
+  ExpectError("role: solver\nstring: {bead_distances_m: [0.5, 0.25, 1]}\ncameras: []\n",
+              "string.bead_distances_m", "increasing");
+  ExpectError("role: solver\nstring: {bead_distances_m: [0.25, x]}\n", "string.bead_distances_m[1]",
+              "must be a number");
+  ExpectError("role: solver\nstring: {bead_distances_m: [0.25, 0.5]}\ncameras: {a: 1}\n", "cameras",
+              "must be a list");
+  ExpectError("role: solver\nstring: {bead_distances_m: [0.25, 0.5, 1]}\n", "cameras",
+              "list the cameras");
+  ExpectError("role: solver\nstring: {bead_distances_m: [0.25, 0.5, 1]}\ncameras: [{id: a}]\n",
+              "cameras[0].image_size", "required for role solver");
+  ExpectError(
+      "role: solver\nstring: {bead_distances_m: [0.25, 0.5, 1]}\n"
+      "cameras: [{id: a, image_size: [640]}]\n",
+      "cameras[0].image_size", "[width, height]");
+  ExpectError(
+      "role: solver\nstring: {bead_distances_m: [0.25, 0.5, 1]}\n"
+      "cameras: [{id: a, image_size: [640, 480]}, {id: a, image_size: [640, 480]}]\n",
+      "cameras[1].id", "listed twice");
+  ExpectError("role: capture\ncameras: [{device: '0'}]\n", "cameras[0].backend", "required");
+  ExpectError("role: capture\ncameras: [{backend: v4l2, device: '0', trigger: sometimes}]\n",
+              "cameras[0].trigger", "free_run");
+  ExpectError("role: capture\ncameras: [{backend: v4l2, device: '0', pixel_format: XYZ9}]\n",
+              "cameras[0].pixel_format", "");
+  ExpectError("role: capture\ncameras: [{backend: v4l2, device: '0', colour: red}]\n",
+              "cameras[0].colour", "unknown key");
+  ExpectError("role: capture\ncameras: [{backend: v4l2, device: '*', id: x}]\n", "cameras[0].id",
+              "every device");
+  ExpectError(
+      "role: capture\ncameras: [{backend: v4l2, device: '0'}]\n"
+      "backends: {v4l2: {nested: {a: 1}}}\n",
+      "backends.v4l2.nested", "single value");
+  ExpectError("role: capture\ncameras: [{backend: v4l2, device: '0'}]\nstatus_period_s: 0\n",
+              "status_period_s", "must be in");
+  ExpectError(
+      std::string(kSolverConfig) + "collection: {instants_per_camera: 500, max_instants: 100}\n",
+      "collection.max_instants", "below");
+}
+
+TEST(ConfigTest, MissingFileIsNotFound) {
+  const auto c = LoadConfig("/nonexistent/plumbd.yaml");
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(c.status().message().find("/nonexistent/plumbd.yaml"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace plumb::plumbd

@@ -1,0 +1,66 @@
+// SPDX-License-Identifier: Apache-2.0
+// The boundary between LCM and plumb's types: safe decoding of untrusted packets (a structural
+// walk of the wire format before lcm-gen's decoder, which trusts length fields), field
+// validation, and conversion between the LCM messages and the solver's types.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "plumb/bead_observation_t.hpp"
+#include "plumb/calibration_t.hpp"
+#include "plumb/command_t.hpp"
+#include "plumb/status_t.hpp"
+#include "solver/calibration.h"
+#include "solver/observation.h"
+#include "solver/status.h"
+
+namespace plumb::plumbd {
+
+// Limits of what a valid message may hold; anything larger is refused before allocation.
+constexpr int kMaxBeadsPerObservation = 1024;
+constexpr int kMaxIdLength = 128;
+constexpr int kMaxCamerasPerMessage = 4096;
+constexpr int kMaxTextLength = 4096;
+
+// Decodes bytes received on an LCM channel. kInvalidArgument (saying what is wrong: size,
+// fingerprint, a length field) for truncated, random or foreign packets; never throws, never
+// allocates more than the packet justifies.
+StatusOr<bead_observation_t> DecodeBeadObservation(const void* data, int size);
+StatusOr<command_t> DecodeCommand(const void* data, int size);
+StatusOr<status_t> DecodeStatus(const void* data, int size);
+StatusOr<calibration_t> DecodeCalibration(const void* data, int size);
+
+// Encodes any lcm-gen message into bytes (for logs and tests).
+template <typename Message>
+std::vector<uint8_t> Encode(const Message& m) {
+  std::vector<uint8_t> bytes(static_cast<size_t>(m.getEncodedSize()));
+  m.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+// The fields of a decoded observation: camera id printable and short, timestamp positive,
+// num_beads within limits, every coordinate finite, sigma >= 0, quality in [0, 1], no bead index
+// twice, indices in [0, num_string_beads) when num_string_beads > 0.
+Status ValidateObservation(const bead_observation_t& m, int num_string_beads);
+// A command in [START, STATUS], printable target and argument.
+Status ValidateCommand(const command_t& m);
+const char* CommandName(int8_t command);  // "start", ..., or "unknown".
+// Parses "start", "stop", "solve", "reset", "status"; -1 when unknown.
+int8_t ParseCommandName(const std::string& name);
+const char* StateName(int8_t state);  // "idle", "collecting", ...
+
+BeadObservation ToBeadObservation(const bead_observation_t& m);
+bead_observation_t ToLcm(const BeadObservation& o, const std::string& source, int hanging,
+                         int64_t utime);
+
+// The calibration as published: K row-major, distortion in OpenCV order (model "opencv"),
+// poses as quaternions w x y z, status OK / WARNINGS / FAILED from success and warnings.
+calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime);
+// The inverse (for subscribers written in C++ and for tests); standard deviations included.
+Calibration FromLcm(const calibration_t& m);
+
+int64_t NowMicros();  // CLOCK_REALTIME, microseconds since the epoch.
+
+}  // namespace plumb::plumbd

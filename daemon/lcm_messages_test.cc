@@ -1,0 +1,251 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of the LCM boundary: every message round-trips through the safe decoders; truncated,
+// random and hostile packets (valid fingerprint, lying length fields) are refused without a
+// crash or a huge allocation; field validation; Calibration <-> calibration_t.
+#include "daemon/lcm_messages.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace plumb::plumbd {
+namespace {
+
+bead_observation_t SampleObservation() {
+  BeadObservation o;
+  o.camera_id = "cam3";
+  o.frame_sequence = 77;
+  o.timestamp_ns = 1700000000123456789;
+  for (int b = 0; b < 4; ++b) {
+    DetectedBead d;
+    d.bead = b;
+    d.uv = Eigen::Vector2d(100.25 * (b + 1), 50.5 + b);
+    d.sigma_px = 0.05;
+    d.quality = 0.9f;
+    o.beads.push_back(d);
+  }
+  return ToLcm(o, "host-a", 2, 42);
+}
+
+command_t SampleCommand() {
+  command_t c;
+  c.utime = 1;
+  c.request_id = 9;
+  c.target = "plumbd";
+  c.command = command_t::SOLVE;
+  c.argument = "";
+  return c;
+}
+
+Calibration SampleCalibration() {
+  Calibration c;
+  c.world_frame = "origin at the fixed point, +Z up";
+  c.fixed_points_world = {Eigen::Vector3d(0, 0, 0)};
+  for (int i = 0; i < 3; ++i) {
+    CameraCalibration cc;
+    cc.camera = {"cam" + std::to_string(i), 1280, 1024};
+    cc.intrinsics.fx = 1000 + i;
+    cc.intrinsics.fy = 1001 + i;
+    cc.intrinsics.cx = 640.5;
+    cc.intrinsics.cy = 511.5;
+    cc.intrinsics.skew = 0.1;
+    cc.intrinsics.dist = {-0.1, 0.01, 0.001, -0.001, 0.0};
+    cc.intrinsics_stddev = {0.5, 0.5, 0.3, 0.3, 0.0};
+    cc.cam_from_world.rotation =
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.3 * i + 0.1, Eigen::Vector3d(1, 2, 3).normalized()));
+    cc.cam_from_world.translation = Eigen::Vector3d(0.1 * i, -0.5, 3.0);
+    cc.pose_covariance = Eigen::Matrix<double, 6, 6>::Identity() * 1e-6;
+    cc.rms_px = 0.2 + i;
+    cc.calibrated = true;
+    c.cameras.push_back(cc);
+  }
+  c.rms_px = 0.31;
+  c.bead_spacing_error_pct = 0.12;
+  c.bead_spacing_error_mm = 0.3;
+  c.num_instants = 1500;
+  c.num_observations = 40000;
+  c.success = true;
+  return c;
+}
+
+TEST(LcmMessagesTest, RoundTripsThroughTheSafeDecoders) {
+  const auto obs = Encode(SampleObservation());
+  auto o = DecodeBeadObservation(obs.data(), static_cast<int>(obs.size()));
+  ASSERT_TRUE(o.ok()) << o.status().ToString();
+  EXPECT_EQ(o->camera_id, "cam3");
+  EXPECT_EQ(o->hanging, 2);
+  EXPECT_EQ(o->num_beads, 4);
+  EXPECT_DOUBLE_EQ(o->u[3], 401.0);
+  EXPECT_TRUE(ValidateObservation(*o, 4).ok());
+  const BeadObservation back = ToBeadObservation(*o);
+  EXPECT_EQ(back.timestamp_ns, 1700000000123456789);
+  EXPECT_EQ(back.beads[2].bead, 2);
+
+  const auto cmd = Encode(SampleCommand());
+  auto c = DecodeCommand(cmd.data(), static_cast<int>(cmd.size()));
+  ASSERT_TRUE(c.ok());
+  EXPECT_EQ(c->request_id, 9);
+  EXPECT_TRUE(ValidateCommand(*c).ok());
+
+  const auto cal = Encode(ToLcm(SampleCalibration(), 5, 123));
+  auto m = DecodeCalibration(cal.data(), static_cast<int>(cal.size()));
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->calibration_id, 5);
+  EXPECT_EQ(m->status, +calibration_t::STATUS_OK);
+
+  status_t s;
+  s.source = "x";
+  s.message = "collecting";
+  s.num_cameras = 2;
+  s.camera_ids = {"a", "b"};
+  s.frames = {1, 2};
+  s.drops = {0, 1};
+  s.observations = {3, 4};
+  s.coverage = {0.5f, 0.25f};
+  s.num_warnings = 1;
+  s.warnings = {"w"};
+  const auto st = Encode(s);
+  auto sd = DecodeStatus(st.data(), static_cast<int>(st.size()));
+  ASSERT_TRUE(sd.ok()) << sd.status().ToString();
+  EXPECT_EQ(sd->camera_ids[1], "b");
+}
+
+TEST(LcmMessagesTest, CalibrationConversionIsExact) {
+  const Calibration c = SampleCalibration();
+  const Calibration back = FromLcm(ToLcm(c, 7, 99));
+  ASSERT_EQ(back.cameras.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    const auto& a = c.cameras[static_cast<size_t>(i)];
+    const auto& b = back.cameras[static_cast<size_t>(i)];
+    EXPECT_EQ(a.camera.id, b.camera.id);
+    EXPECT_EQ(b.camera.width, 1280);
+    EXPECT_NEAR((a.intrinsics.K() - b.intrinsics.K()).norm(), 0, 1e-12);
+    for (int k = 0; k < 5; ++k) EXPECT_DOUBLE_EQ(a.intrinsics.dist[k], b.intrinsics.dist[k]);
+    EXPECT_NEAR(a.cam_from_world.rotation.angularDistance(b.cam_from_world.rotation), 0, 1e-12);
+    EXPECT_NEAR((a.cam_from_world.translation - b.cam_from_world.translation).norm(), 0, 1e-15);
+    EXPECT_DOUBLE_EQ(a.intrinsics_stddev[0], b.intrinsics_stddev[0]);
+    EXPECT_DOUBLE_EQ(a.pose_covariance(3, 3), b.pose_covariance(3, 3));
+    EXPECT_DOUBLE_EQ(a.rms_px, b.rms_px);
+  }
+  EXPECT_EQ(back.calibration_id, "7");
+  EXPECT_DOUBLE_EQ(back.bead_spacing_error_pct, 0.12);
+
+  Calibration failed = c;
+  failed.success = false;
+  failed.message = "planar swing";
+  const calibration_t f = ToLcm(failed, 8, 1);
+  EXPECT_EQ(f.status, +calibration_t::STATUS_FAILED);
+  ASSERT_GE(f.num_warnings, 1);
+  EXPECT_EQ(f.warnings[0], "planar swing");
+  Calibration warned = c;
+  warned.cameras[1].warnings.push_back("weak coverage");
+  const calibration_t w = ToLcm(warned, 9, 1);
+  EXPECT_EQ(w.status, +calibration_t::STATUS_WARNINGS);
+  EXPECT_EQ(w.warnings.at(0), "cam1: weak coverage");
+}
+
+TEST(LcmMessagesTest, EveryTruncationIsRefused) {
+  for (const auto& bytes : {Encode(SampleObservation()), Encode(SampleCommand()),
+                            Encode(ToLcm(SampleCalibration(), 1, 1))}) {
+    for (size_t n = 0; n < bytes.size(); ++n) {
+      EXPECT_FALSE(DecodeBeadObservation(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeCommand(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeCalibration(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeStatus(bytes.data(), static_cast<int>(n)).ok());
+    }
+  }
+}
+
+TEST(LcmMessagesTest, RandomAndMutatedPacketsNeverCrash) {
+  std::mt19937 rng(12345);
+  const std::vector<std::vector<uint8_t>> seeds = {Encode(SampleObservation()),
+                                                   Encode(SampleCommand()),
+                                                   Encode(ToLcm(SampleCalibration(), 1, 1))};
+  int accepted = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    std::vector<uint8_t> b;
+    if (trial % 2 == 0) {
+      b.resize(rng() % 400);
+      for (auto& x : b) x = static_cast<uint8_t>(rng());
+    } else {
+      b = seeds[static_cast<size_t>(trial) % seeds.size()];  // Valid fingerprint, then mutated.
+      const int flips = 1 + static_cast<int>(rng() % 4);
+      for (int f = 0; f < flips; ++f) b[8 + rng() % (b.size() - 8)] = static_cast<uint8_t>(rng());
+    }
+    const int n = static_cast<int>(b.size());
+    auto o = DecodeBeadObservation(b.data(), n);
+    if (o.ok()) {
+      ++accepted;
+      (void)ValidateObservation(*o, 4);  // Must not crash either.
+    }
+    auto c = DecodeCommand(b.data(), n);
+    if (c.ok()) (void)ValidateCommand(*c);
+    (void)DecodeCalibration(b.data(), n);
+    (void)DecodeStatus(b.data(), n);
+  }
+  EXPECT_GT(accepted, 0);  // Mutated payload bytes still decode; the validator judges them.
+}
+
+TEST(LcmMessagesTest, LyingLengthFieldsAreRefusedBeforeAllocation) {
+  // num_beads = 2^31-1 with a valid fingerprint: lcm-gen's decoder would resize to gigabytes.
+  auto b = Encode(SampleObservation());
+  const size_t num_beads_at =
+      8 + 8 + (4 + 5) + (4 + 7) + 8 + 8 + 4;  // hash utime ids seq ts hanging
+  ASSERT_EQ(b[num_beads_at + 3], 4);
+  b[num_beads_at] = 0x7f;
+  b[num_beads_at + 1] = b[num_beads_at + 2] = b[num_beads_at + 3] = 0xff;
+  auto o = DecodeBeadObservation(b.data(), static_cast<int>(b.size()));
+  ASSERT_FALSE(o.ok());
+  EXPECT_NE(o.status().message().find("num_beads"), std::string::npos);
+  // A string length of 0 (lcm-gen would assign length -1).
+  auto c = Encode(SampleCommand());
+  const size_t target_len_at = 8 + 16;
+  c[target_len_at] = c[target_len_at + 1] = c[target_len_at + 2] = c[target_len_at + 3] = 0;
+  EXPECT_FALSE(DecodeCommand(c.data(), static_cast<int>(c.size())).ok());
+  // Negative length.
+  c[target_len_at] = 0xff;
+  EXPECT_FALSE(DecodeCommand(c.data(), static_cast<int>(c.size())).ok());
+  // Another type on the channel.
+  const auto cmd = Encode(SampleCommand());
+  EXPECT_FALSE(DecodeBeadObservation(cmd.data(), static_cast<int>(cmd.size())).ok());
+}
+
+TEST(LcmMessagesTest, FieldValidation) {
+  auto m = SampleObservation();
+  EXPECT_FALSE(ValidateObservation(m, 3).ok());  // Bead index 3 of a 3-bead string.
+  m = SampleObservation();
+  m.u[1] = std::nan("");
+  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  m = SampleObservation();
+  m.bead_index[2] = 1;
+  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  m = SampleObservation();
+  m.timestamp_ns = 0;
+  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  m = SampleObservation();
+  m.quality[0] = 2.0f;
+  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  m = SampleObservation();
+  m.camera_id = "cam\n3";
+  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  m = SampleObservation();
+  m.hanging = -1;
+  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+
+  command_t c = SampleCommand();
+  c.command = 42;
+  const Status s = ValidateCommand(c);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("unknown command 42"), std::string::npos);
+  c = SampleCommand();
+  c.argument = std::string("a\x01", 2);
+  EXPECT_FALSE(ValidateCommand(c).ok());
+
+  EXPECT_EQ(ParseCommandName("solve"), +command_t::SOLVE);
+  EXPECT_EQ(ParseCommandName("explode"), -1);
+  EXPECT_STREQ(CommandName(command_t::RESET), "reset");
+}
+
+}  // namespace
+}  // namespace plumb::plumbd

@@ -1,0 +1,111 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of the state directory: atomic files, the session, archiving, and calibration history.
+#include "daemon/state_directory.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace plumb::plumbd {
+namespace {
+namespace fs = std::filesystem;
+
+std::string Fresh(const std::string& name) {
+  const std::string d =
+      ::testing::TempDir() + "/state_dir_test_" + std::to_string(::getpid()) + "_" + name;
+  fs::remove_all(d);
+  return d;
+}
+std::string Read(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(StateDirectoryTest, AtomicWriteReplacesAndLeavesNoTemporary) {
+  const std::string d = Fresh("atomic");
+  fs::create_directories(d);
+  ASSERT_TRUE(WriteFileAtomically(d + "/a.json", "one").ok());
+  ASSERT_TRUE(WriteFileAtomically(d + "/a.json", "two").ok());
+  EXPECT_EQ(Read(d + "/a.json"), "two");
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(d)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+  EXPECT_EQ(WriteFileAtomically("/nonexistent/dir/a.json", "x").code(), StatusCode::kIoError);
+}
+
+TEST(StateDirectoryTest, SessionRoundTripAndCorruption) {
+  const std::string d = Fresh("session");
+  auto sd = StateDirectory::Open(d);
+  ASSERT_TRUE(sd.ok()) << sd.status().ToString();
+  auto s = sd->LoadSession();
+  ASSERT_TRUE(s.ok());
+  EXPECT_FALSE(s->collecting);
+  EXPECT_EQ(s->last_calibration_id, -1);
+  Session saved{true, 3, 17, 123};
+  ASSERT_TRUE(sd->SaveSession(saved).ok());
+  s = sd->LoadSession();
+  ASSERT_TRUE(s.ok());
+  EXPECT_TRUE(s->collecting);
+  EXPECT_EQ(s->hanging, 3);
+  EXPECT_EQ(s->last_calibration_id, 17);
+  std::ofstream(d + "/session.json") << "{\"collecting\": tru";
+  s = sd->LoadSession();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("session.json"), std::string::npos);
+}
+
+TEST(StateDirectoryTest, UnwritableDirectoryIsAnError) {
+  if (::geteuid() == 0) {
+    // Root writes anywhere; use a path below a regular file instead.
+    const std::string f = Fresh("file");
+    std::ofstream(f) << "x";
+    EXPECT_FALSE(StateDirectory::Open(f + "/state").ok());
+  } else {
+    EXPECT_FALSE(StateDirectory::Open("/proc/plumb-state").ok());
+  }
+}
+
+TEST(StateDirectoryTest, ArchiveAndHistory) {
+  const std::string d = Fresh("history");
+  auto sd = StateDirectory::Open(d);
+  ASSERT_TRUE(sd.ok());
+  std::ofstream(sd->ObservationLogPath()) << "events";
+  ASSERT_TRUE(sd->ArchiveObservationLog().ok());
+  EXPECT_FALSE(fs::exists(sd->ObservationLogPath()));
+  int archived = 0;
+  for (const auto& e : fs::directory_iterator(sd->HistoryPath())) {
+    archived += e.path().filename().string().rfind("observations-", 0) == 0;
+  }
+  EXPECT_EQ(archived, 1);
+  EXPECT_TRUE(sd->ArchiveObservationLog().ok());  // Nothing to archive: fine.
+
+  for (int id = 0; id < 5; ++id) {
+    auto folder = sd->PublishCalibration(
+        id,
+        [&](const std::string& dir) {
+          std::ofstream(dir + "/calibration.json") << "{\"id\": " << id << "}";
+          fs::create_directories(dir + "/opencv");
+          std::ofstream(dir + "/opencv/cam0.yaml") << "%YAML:1.0\n";
+          return Status::Ok();
+        },
+        3);
+    ASSERT_TRUE(folder.ok()) << folder.status().ToString();
+    EXPECT_EQ(Read(d + "/calibration.json"), "{\"id\": " + std::to_string(id) + "}");
+    EXPECT_EQ(Read(d + "/current/calibration.json"), Read(d + "/calibration.json"));
+    EXPECT_TRUE(fs::exists(d + "/current/opencv/cam0.yaml"));
+  }
+  int kept = 0;
+  for (const auto& e : fs::directory_iterator(sd->HistoryPath())) kept += e.is_directory();
+  EXPECT_EQ(kept, 3);
+
+  // A writer that fails leaves the current calibration in place.
+  auto failed = sd->PublishCalibration(
+      9, [](const std::string&) { return IoError("disk full"); }, 3);
+  EXPECT_FALSE(failed.ok());
+  EXPECT_EQ(Read(d + "/current/calibration.json"), "{\"id\": 4}");
+}
+
+}  // namespace
+}  // namespace plumb::plumbd
