@@ -1,0 +1,889 @@
+// SPDX-License-Identifier: Apache-2.0
+// The Aravis backend: enumeration, opening, GenICam configuration, the GVSP stream and its
+// buffer pool, timestamps and drop accounting.
+#include "capture/aravis/aravis_backend.h"
+
+#include <arpa/inet.h>
+#include <arv.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <set>
+#include <sstream>
+
+#include "capture/device_clock.h"
+#include "solver/logging.h"
+
+namespace plumb {
+namespace {
+
+constexpr char kLog[] = "capture.aravis";
+constexpr int64_t kProbeIntervalNs = 1'000'000'000;
+
+// Aravis keeps process-wide interface lists; enumeration and opening are serialized.
+std::mutex& AravisSystemMutex() {
+  static std::mutex* m = new std::mutex();
+  return *m;
+}
+
+std::string TakeError(GError** error) {
+  std::string m = (*error != nullptr && (*error)->message != nullptr) ? (*error)->message
+                                                                      : "unknown Aravis error";
+  g_clear_error(error);
+  return m;
+}
+
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s.empty() ? "none" : s;
+}
+
+struct PixelMapping {
+  PixelFormat plumb;
+  ArvPixelFormat arv;
+};
+constexpr PixelMapping kPixelMappings[] = {
+    {PixelFormat::kMono8, ARV_PIXEL_FORMAT_MONO_8},
+    {PixelFormat::kMono16, ARV_PIXEL_FORMAT_MONO_16},
+    {PixelFormat::kRgb8, ARV_PIXEL_FORMAT_RGB_8_PACKED},
+    {PixelFormat::kBgr8, ARV_PIXEL_FORMAT_BGR_8_PACKED},
+    {PixelFormat::kYuyv, ARV_PIXEL_FORMAT_YUV_422_YUYV_PACKED},
+    {PixelFormat::kBayerRggb8, ARV_PIXEL_FORMAT_BAYER_RG_8},
+};
+
+bool FromArvPixelFormat(ArvPixelFormat f, PixelFormat* out) {
+  for (const PixelMapping& m : kPixelMappings) {
+    if (m.arv == f) {
+      *out = m.plumb;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool IsIpv4(const std::string& s) {
+  in_addr a{};
+  return inet_pton(AF_INET, s.c_str(), &a) == 1;
+}
+
+bool IsLoopback(const std::string& ip) { return ip.rfind("127.", 0) == 0; }
+
+struct AravisOptions {
+  std::string packet_size;  // "", "auto" or a number.
+  int64_t packet_delay_ns = -1;
+  int packet_resend = -1;
+  int64_t packet_timeout_us = -1;
+  int64_t initial_packet_timeout_us = -1;
+  int64_t frame_retention_us = -1;
+  int64_t socket_buffer_bytes = 0;
+  int packet_socket = -1;
+  bool clock_host = false;
+  bool ptp = false;
+  double ptp_utc_offset_s = 37.0;
+  bool copy = false;
+  std::string features;
+};
+
+StatusOr<int64_t> ParseInt(const std::string& camera, const std::string& key,
+                           const std::string& value, int64_t min_value) {
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(value.c_str(), &end, 10);
+  if (value.empty() || end == nullptr || *end != '\0' || errno != 0 || v < min_value) {
+    return InvalidArgument("camera '" + camera + "': aravis option " + key + "=" + value +
+                           " is not an integer >= " + std::to_string(min_value));
+  }
+  return static_cast<int64_t>(v);
+}
+
+StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& options,
+                                     const std::string& camera) {
+  static const std::set<std::string> kKeys = {"packet_size",
+                                              "packet_delay_ns",
+                                              "packet_resend",
+                                              "packet_timeout_us",
+                                              "initial_packet_timeout_us",
+                                              "frame_retention_us",
+                                              "socket_buffer_bytes",
+                                              "packet_socket",
+                                              "clock",
+                                              "ptp",
+                                              "ptp_utc_offset_s",
+                                              "copy",
+                                              "features"};
+  AravisOptions o;
+  for (const auto& [key, value] : options) {
+    if (kKeys.count(key) == 0) {
+      std::vector<std::string> known(kKeys.begin(), kKeys.end());
+      return InvalidArgument("camera '" + camera + "': unknown aravis option '" + key +
+                             "' (known: " + Join(known) + ")");
+    }
+    auto flag = [&](int* out) -> Status {
+      if (value != "0" && value != "1") {
+        return InvalidArgument("camera '" + camera + "': aravis option " + key + "=" + value +
+                               " must be 0 or 1");
+      }
+      *out = value == "1" ? 1 : 0;
+      return Status::Ok();
+    };
+    auto integer = [&](int64_t* out, int64_t min_value) -> Status {
+      StatusOr<int64_t> v = ParseInt(camera, key, value, min_value);
+      if (!v.ok()) return v.status();
+      *out = *v;
+      return Status::Ok();
+    };
+    if (key == "packet_size") {
+      if (value != "auto") {
+        int64_t v = 0;
+        PLUMB_RETURN_IF_ERROR(integer(&v, 64));
+      }
+      o.packet_size = value;
+    } else if (key == "packet_delay_ns") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.packet_delay_ns, 0));
+    } else if (key == "packet_resend") {
+      PLUMB_RETURN_IF_ERROR(flag(&o.packet_resend));
+    } else if (key == "packet_timeout_us") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.packet_timeout_us, 0));
+    } else if (key == "initial_packet_timeout_us") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.initial_packet_timeout_us, 0));
+    } else if (key == "frame_retention_us") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.frame_retention_us, 1000));
+    } else if (key == "socket_buffer_bytes") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.socket_buffer_bytes, 65536));
+    } else if (key == "packet_socket") {
+      PLUMB_RETURN_IF_ERROR(flag(&o.packet_socket));
+    } else if (key == "clock") {
+      if (value != "device" && value != "host") {
+        return InvalidArgument("camera '" + camera + "': aravis option clock=" + value +
+                               " must be device or host");
+      }
+      o.clock_host = value == "host";
+    } else if (key == "ptp") {
+      int v = 0;
+      PLUMB_RETURN_IF_ERROR(flag(&v));
+      o.ptp = v == 1;
+    } else if (key == "ptp_utc_offset_s") {
+      char* end = nullptr;
+      o.ptp_utc_offset_s = std::strtod(value.c_str(), &end);
+      if (value.empty() || *end != '\0' || !std::isfinite(o.ptp_utc_offset_s)) {
+        return InvalidArgument("camera '" + camera + "': aravis option ptp_utc_offset_s=" + value +
+                               " is not a number");
+      }
+    } else if (key == "copy") {
+      int v = 0;
+      PLUMB_RETURN_IF_ERROR(flag(&v));
+      o.copy = v == 1;
+    } else if (key == "features") {
+      o.features = value;
+    }
+  }
+  return o;
+}
+
+std::vector<std::string> TakeStrings(const char** strings, guint n) {
+  std::vector<std::string> out;
+  if (strings == nullptr) return out;
+  for (guint i = 0; i < n; ++i) {
+    if (strings[i] != nullptr) out.emplace_back(strings[i]);
+  }
+  g_free(strings);
+  return out;
+}
+
+bool HasProperty(gpointer object, const char* name) {
+  return g_object_class_find_property(G_OBJECT_GET_CLASS(object), name) != nullptr;
+}
+
+class AravisSourceImpl : public AravisSource {
+ public:
+  AravisSourceImpl(ArvCamera* camera, DeviceInfo info)
+      : camera_(camera), device_(arv_camera_get_device(camera)), info_(std::move(info)) {
+    is_gv_ = arv_camera_is_gv_device(camera_) != FALSE;
+    control_lost_handler_ = g_signal_connect(device_, "control-lost",
+                                             G_CALLBACK(&AravisSourceImpl::OnControlLost), this);
+    GError* error = nullptr;
+    const char* mode =
+        is_gv_ && arv_camera_is_feature_available(camera_, "GevGVSPExtendedIDMode", nullptr)
+            ? arv_camera_get_string(camera_, "GevGVSPExtendedIDMode", &error)
+            : nullptr;
+    g_clear_error(&error);
+    extended_ids_ = !is_gv_ || (mode != nullptr && std::string(mode) == "On");
+  }
+
+  ~AravisSourceImpl() override {
+    if (running_) (void)Stop();
+    if (control_lost_handler_ != 0) g_signal_handler_disconnect(device_, control_lost_handler_);
+    g_object_unref(camera_);
+  }
+
+  const DeviceInfo& info() const override { return info_; }
+
+  Status Configure(const StreamConfig& config) override {
+    if (running_) {
+      return FailedPrecondition(Name() + ": Configure() while streaming; call Stop() first");
+    }
+    std::lock_guard<std::mutex> lock(control_mutex_);
+    Status s = ConfigureLocked(config);
+    if (!s.ok() && control_lost_) return Unavailable(Name() + " stopped answering: " + s.message());
+    return s;
+  }
+
+  Status Start() override {
+    if (running_) return FailedPrecondition(Name() + " is already streaming");
+    if (!configured_) PLUMB_RETURN_IF_ERROR(Configure(config_));
+    std::lock_guard<std::mutex> lock(control_mutex_);
+    if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
+    GError* error = nullptr;
+    if (is_gv_) {
+      const bool loopback = IsLoopback(info_.address);
+      const bool packet_socket =
+          options_.packet_socket >= 0 ? options_.packet_socket == 1 : !loopback;
+      arv_camera_gv_set_stream_options(camera_, packet_socket
+                                                    ? ARV_GV_STREAM_OPTION_NONE
+                                                    : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+    }
+    ArvStream* stream = arv_camera_create_stream(camera_, nullptr, nullptr, &error);
+    if (stream == nullptr) {
+      return Unavailable(Name() + ": cannot create the stream: " + TakeError(&error));
+    }
+    if (is_gv_) {
+      const int64_t socket_buffer =
+          options_.socket_buffer_bytes > 0
+              ? options_.socket_buffer_bytes
+              : std::max<int64_t>(4 * static_cast<int64_t>(payload_), 4 << 20);
+      g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
+                   static_cast<gint>(std::min<int64_t>(socket_buffer, 1 << 30)), nullptr);
+      if (options_.packet_resend >= 0 && HasProperty(stream, "packet-resend")) {
+        g_object_set(stream, "packet-resend",
+                     options_.packet_resend == 1 ? ARV_GV_STREAM_PACKET_RESEND_ALWAYS
+                                                 : ARV_GV_STREAM_PACKET_RESEND_NEVER,
+                     nullptr);
+      }
+      auto set_uint = [&](const char* property, int64_t value) {
+        if (value >= 0 && HasProperty(stream, property)) {
+          g_object_set(stream, property, static_cast<guint>(value), nullptr);
+        }
+      };
+      set_uint("packet-timeout", options_.packet_timeout_us);
+      set_uint("initial-packet-timeout", options_.initial_packet_timeout_us);
+      set_uint("frame-retention", options_.frame_retention_us);
+    }
+    for (int i = 0; i < config_.buffer_count; ++i) {
+      arv_stream_push_buffer(stream, arv_buffer_new_allocate(payload_));
+    }
+    {
+      std::lock_guard<std::mutex> stats_lock(stats_mutex_);
+      stats_ = CaptureStats();
+      stream_ = stream;
+    }
+    unwrapper_ = CounterUnwrapper(extended_ids_ ? 64 : 16, !extended_ids_);
+    clock_.Reset();
+    arv_camera_start_acquisition(camera_, &error);
+    if (error != nullptr) {
+      const std::string m = TakeError(&error);
+      ReleaseStream();
+      return Unavailable(Name() + ": cannot start acquisition: " + m);
+    }
+    last_alive_ns_ = MonotonicNowNs();
+    running_ = true;
+    return Status::Ok();
+  }
+
+  StatusOr<Frame> NextFrame(std::chrono::milliseconds timeout) override {
+    if (!running_) return FailedPrecondition(Name() + ": NextFrame() before Start()");
+    const int64_t deadline = MonotonicNowNs() + static_cast<int64_t>(timeout.count()) * 1'000'000;
+    while (true) {
+      if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
+      const int64_t remaining_us = std::max<int64_t>(0, (deadline - MonotonicNowNs()) / 1000);
+      ArvBuffer* buffer =
+          arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(remaining_us));
+      if (buffer == nullptr) {
+        {
+          std::lock_guard<std::mutex> lock(stats_mutex_);
+          ++stats_.timeouts;
+        }
+        if (MonotonicNowNs() - last_alive_ns_ > kProbeIntervalNs && !ProbeAlive()) {
+          return Unavailable(Name() + " stopped answering (no frame for " +
+                             std::to_string((MonotonicNowNs() - last_alive_ns_) / 1'000'000) +
+                             " ms and no reply on the control channel)");
+        }
+        if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
+        return DeadlineExceeded(Name() + ": no frame within " + std::to_string(timeout.count()) +
+                                " ms");
+      }
+      last_alive_ns_ = MonotonicNowNs();
+      uint64_t gap = 0;
+      const uint64_t sequence = unwrapper_.Unwrap(arv_buffer_get_frame_id(buffer), &gap);
+      const ArvBufferStatus status = arv_buffer_get_status(buffer);
+      {
+        std::lock_guard<std::mutex> lock(stats_mutex_);
+        stats_.frames_dropped += gap;
+        if (status != ARV_BUFFER_STATUS_SUCCESS) ++stats_.frames_incomplete;
+      }
+      if (status != ARV_BUFFER_STATUS_SUCCESS) {
+        PLUMB_LOG(kDebug, kLog) << Name() << ": frame " << sequence << " incomplete (status "
+                                << static_cast<int>(status) << ")";
+        arv_stream_push_buffer(stream_, buffer);
+        continue;
+      }
+      StatusOr<Frame> frame = MakeFrame(buffer, sequence);
+      if (!frame.ok()) {
+        {
+          std::lock_guard<std::mutex> lock(stats_mutex_);
+          ++stats_.frames_incomplete;
+        }
+        arv_stream_push_buffer(stream_, buffer);
+        return frame.status();
+      }
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      ++stats_.frames_delivered;
+      stats_.last_sequence = frame->sequence;
+      stats_.last_timestamp_ns = frame->timestamp_ns;
+      return frame;
+    }
+  }
+
+  Status Stop() override {
+    if (!running_) return Status::Ok();
+    running_ = false;
+    std::lock_guard<std::mutex> lock(control_mutex_);
+    GError* error = nullptr;
+    std::string failure;
+    if (!control_lost_) {
+      arv_camera_stop_acquisition(camera_, &error);
+      if (error != nullptr) failure = TakeError(&error);
+    }
+    ReleaseStream();
+    if (!failure.empty()) return IoError(Name() + ": cannot stop acquisition: " + failure);
+    return Status::Ok();
+  }
+
+  bool SupportsSoftwareTrigger() const override {
+    std::lock_guard<std::mutex> lock(control_mutex_);
+    GError* error = nullptr;
+    const bool ok = arv_camera_is_software_trigger_supported(camera_, &error) != FALSE;
+    g_clear_error(&error);
+    return ok;
+  }
+
+  Status SoftwareTrigger() override {
+    if (trigger_ != TriggerMode::kSoftware) {
+      return FailedPrecondition(Name() + " is not configured for software trigger (trigger is " +
+                                TriggerModeName(trigger_) + ")");
+    }
+    if (!running_) return FailedPrecondition(Name() + ": SoftwareTrigger() before Start()");
+    if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
+    std::lock_guard<std::mutex> lock(control_mutex_);
+    GError* error = nullptr;
+    arv_camera_software_trigger(camera_, &error);
+    if (error != nullptr) {
+      const std::string m = TakeError(&error);
+      if (control_lost_) return Unavailable(Name() + " stopped answering: " + m);
+      return IoError(Name() + ": software trigger failed: " + m);
+    }
+    return Status::Ok();
+  }
+
+  CaptureStats stats() const override {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    return stats_;
+  }
+
+  AravisStreamStatistics stream_statistics() const override {
+    AravisStreamStatistics s;
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    if (stream_ == nullptr) return last_stream_statistics_;
+    return ReadStreamStatistics(stream_);
+  }
+
+  std::string genicam_pixel_format() const override { return genicam_format_; }
+
+ private:
+  std::string Name() const { return "camera '" + info_.id + "'"; }
+
+  static void OnControlLost(ArvDevice*, gpointer self) {
+    auto* source = static_cast<AravisSourceImpl*>(self);
+    source->control_lost_ = true;
+    PLUMB_LOG(kWarning, kLog) << source->Name() << ": control channel lost";
+  }
+
+  static AravisStreamStatistics ReadStreamStatistics(ArvStream* stream) {
+    AravisStreamStatistics s;
+    guint64 completed = 0, failures = 0, underruns = 0;
+    arv_stream_get_statistics(stream, &completed, &failures, &underruns);
+    s.completed_buffers = completed;
+    s.failures = failures;
+    s.underruns = underruns;
+    if (ARV_IS_GV_STREAM(stream)) {
+      s.missing_packets = arv_stream_get_info_uint64_by_name(stream, "n_missing_packets");
+      s.resend_requests = arv_stream_get_info_uint64_by_name(stream, "n_resend_requests");
+      s.received_packets = arv_stream_get_info_uint64_by_name(stream, "n_received_packets");
+    }
+    return s;
+  }
+
+  void ReleaseStream() {
+    ArvStream* stream = nullptr;
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      stream = stream_;
+      if (stream != nullptr) last_stream_statistics_ = ReadStreamStatistics(stream);
+      stream_ = nullptr;
+    }
+    if (stream != nullptr) {
+      arv_stream_set_emit_signals(stream, FALSE);
+      g_object_unref(stream);  // Frames still out hold their own reference.
+    }
+  }
+
+  // A register read on the control channel: false (and control lost) when the camera is gone.
+  bool ProbeAlive() {
+    std::lock_guard<std::mutex> lock(control_mutex_);
+    GError* error = nullptr;
+    guint32 value = 0;
+    arv_device_read_register(device_, 0x0000, &value, &error);
+    if (error != nullptr) {
+      PLUMB_LOG(kWarning, kLog) << Name()
+                                << ": no reply on the control channel: " << TakeError(&error);
+      control_lost_ = true;
+      return false;
+    }
+    last_alive_ns_ = MonotonicNowNs();
+    return true;
+  }
+
+  StatusOr<Frame> MakeFrame(ArvBuffer* buffer, uint64_t sequence) {
+    const ArvBufferPayloadType type = arv_buffer_get_payload_type(buffer);
+    if (type != ARV_BUFFER_PAYLOAD_TYPE_IMAGE && type != ARV_BUFFER_PAYLOAD_TYPE_CHUNK_DATA &&
+        type != ARV_BUFFER_PAYLOAD_TYPE_EXTENDED_CHUNK_DATA) {
+      return InvalidArgument(Name() + ": frame " + std::to_string(sequence) +
+                             " is not an image (GVSP payload type " +
+                             std::to_string(static_cast<int>(type)) + ")");
+    }
+    const ArvPixelFormat arv_format = arv_buffer_get_image_pixel_format(buffer);
+    PixelFormat format;
+    if (!FromArvPixelFormat(arv_format, &format)) {
+      char hex[16];
+      std::snprintf(hex, sizeof(hex), "0x%08x", static_cast<unsigned>(arv_format));
+      return InvalidArgument(Name() + ": frame " + std::to_string(sequence) + " has pixel format " +
+                             hex + ", which plumb cannot represent");
+    }
+    const int width = arv_buffer_get_image_width(buffer);
+    const int height = arv_buffer_get_image_height(buffer);
+    guint32 x_padding = 0, y_padding = 0;
+    arv_buffer_get_image_padding(buffer, reinterpret_cast<gint*>(&x_padding),
+                                 reinterpret_cast<gint*>(&y_padding));
+    size_t size = 0;
+    const auto* data = static_cast<const uint8_t*>(arv_buffer_get_image_data(buffer, &size));
+    const int64_t row = static_cast<int64_t>(width) * BytesPerPixel(format);
+    const int64_t stride = row + x_padding;
+    const int64_t needed = height > 0 ? stride * (height - 1) + row : 0;
+    if (width <= 0 || height <= 0 || data == nullptr || static_cast<int64_t>(size) < needed) {
+      return InvalidArgument(Name() + ": frame " + std::to_string(sequence) + " holds " +
+                             std::to_string(size) + " bytes, but a " + std::to_string(width) + "x" +
+                             std::to_string(height) + " " + PixelFormatName(format) +
+                             " image needs " + std::to_string(needed));
+    }
+    Frame frame;
+    frame.camera_id = info_.id;
+    frame.sequence = sequence;
+    const int64_t device_ns = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
+    const int64_t system_ns = static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer));
+    const int64_t arrival_ns = system_ns > 0 ? system_ns : RealtimeNowNs();
+    frame.device_timestamp_ns = device_ns > 0 ? device_ns : -1;
+    if (options_.clock_host || device_ns <= 0) {
+      frame.timestamp_ns = arrival_ns;
+    } else if (options_.ptp) {
+      frame.timestamp_ns =
+          device_ns - static_cast<int64_t>(std::llround(options_.ptp_utc_offset_s * 1e9));
+    } else {
+      frame.timestamp_ns = clock_.Map(device_ns, arrival_ns);
+    }
+    if (options_.copy) {
+      Frame copy = Frame::FromPixels(std::vector<uint8_t>(data, data + needed), width, height,
+                                     format, static_cast<int>(stride));
+      copy.camera_id = frame.camera_id;
+      copy.sequence = frame.sequence;
+      copy.timestamp_ns = frame.timestamp_ns;
+      copy.device_timestamp_ns = frame.device_timestamp_ns;
+      arv_stream_push_buffer(stream_, buffer);
+      return copy;
+    }
+    frame.image.data = data;
+    frame.image.width = width;
+    frame.image.height = height;
+    frame.image.stride_bytes = static_cast<int>(stride);
+    frame.image.format = format;
+    ArvStream* stream = ARV_STREAM(g_object_ref(stream_));
+    frame.storage = std::shared_ptr<const void>(data, [stream, buffer](const void*) {
+      arv_stream_push_buffer(stream, buffer);  // Back into the pool of the stream it came from.
+      g_object_unref(stream);
+    });
+    return frame;
+  }
+
+  Status ConfigureLocked(const StreamConfig& config) {
+    StatusOr<AravisOptions> options = ParseOptions(config.options, info_.id);
+    if (!options.ok()) return options.status();
+    if (config.buffer_count < 1) {
+      return InvalidArgument(Name() + ": buffer_count must be >= 1, got " +
+                             std::to_string(config.buffer_count));
+    }
+    GError* error = nullptr;
+    auto fail = [&](const std::string& what) {
+      return InvalidArgument(Name() + ": cannot set " + what + ": " + TakeError(&error));
+    };
+
+    if (!config.pixel_format.empty()) {
+      StatusOr<PixelFormat> format = ParsePixelFormat(config.pixel_format);
+      if (!format.ok()) return format.status().WithContext(Name());
+      guint n = 0;
+      const char** names = arv_camera_dup_available_pixel_formats_as_strings(camera_, &n, &error);
+      std::vector<std::string> offered = TakeStrings(names, n);
+      g_clear_error(&error);
+      std::string chosen;
+      for (const std::string& name : GenicamPixelFormatNames(*format)) {
+        for (const std::string& o : offered) {
+          if (o == name && chosen.empty()) chosen = name;
+        }
+      }
+      if (chosen.empty()) {
+        return InvalidArgument(Name() + " does not offer pixel format " + config.pixel_format +
+                               " (offers: " + Join(offered) + ")");
+      }
+      arv_camera_set_pixel_format_from_string(camera_, chosen.c_str(), &error);
+      if (error != nullptr) return fail("pixel format " + chosen);
+    }
+
+    if (config.width > 0 || config.height > 0 || config.offset_x > 0 || config.offset_y > 0) {
+      gint x0 = 0, y0 = 0, w0 = 0, h0 = 0;
+      arv_camera_get_region(camera_, &x0, &y0, &w0, &h0, &error);
+      if (error != nullptr) return fail("region (reading it)");
+      const int w = config.width > 0 ? config.width : w0;
+      const int h = config.height > 0 ? config.height : h0;
+      gint wmin = 0, wmax = 0, hmin = 0, hmax = 0;
+      arv_camera_get_width_bounds(camera_, &wmin, &wmax, &error);
+      g_clear_error(&error);
+      arv_camera_get_height_bounds(camera_, &hmin, &hmax, &error);
+      g_clear_error(&error);
+      gint sensor_w = 0, sensor_h = 0;
+      arv_camera_get_sensor_size(camera_, &sensor_w, &sensor_h, &error);
+      g_clear_error(&error);
+      if (w < wmin || (wmax > 0 && w > wmax) || h < hmin || (hmax > 0 && h > hmax) ||
+          (sensor_w > 0 && config.offset_x + w > sensor_w) ||
+          (sensor_h > 0 && config.offset_y + h > sensor_h)) {
+        return InvalidArgument(
+            Name() + ": region " + std::to_string(w) + "x" + std::to_string(h) + "+" +
+            std::to_string(config.offset_x) + "+" + std::to_string(config.offset_y) +
+            " is outside the sensor (" + std::to_string(sensor_w) + "x" + std::to_string(sensor_h) +
+            ", width " + std::to_string(wmin) + ".." + std::to_string(wmax) + ", height " +
+            std::to_string(hmin) + ".." + std::to_string(hmax) + ")");
+      }
+      arv_camera_set_region(camera_, config.offset_x, config.offset_y, w, h, &error);
+      if (error != nullptr) return fail("region");
+      gint x = 0, y = 0, rw = 0, rh = 0;
+      arv_camera_get_region(camera_, &x, &y, &rw, &rh, &error);
+      g_clear_error(&error);
+      if (x != config.offset_x || y != config.offset_y || rw != w || rh != h) {
+        return InvalidArgument(Name() + " rounded the region " + std::to_string(w) + "x" +
+                               std::to_string(h) + "+" + std::to_string(config.offset_x) + "+" +
+                               std::to_string(config.offset_y) + " to " + std::to_string(rw) + "x" +
+                               std::to_string(rh) + "+" + std::to_string(x) + "+" +
+                               std::to_string(y) + " (check its increments)");
+      }
+    }
+
+    if (config.frame_rate_hz > 0) {
+      if (!arv_camera_is_frame_rate_available(camera_, &error)) {
+        g_clear_error(&error);
+        return Unimplemented(Name() + " has no frame rate control");
+      }
+      double lo = 0, hi = 0;
+      arv_camera_get_frame_rate_bounds(camera_, &lo, &hi, &error);
+      g_clear_error(&error);
+      if (hi > 0 && (config.frame_rate_hz < lo || config.frame_rate_hz > hi)) {
+        return InvalidArgument(Name() + ": frame rate " + std::to_string(config.frame_rate_hz) +
+                               " Hz is outside " + std::to_string(lo) + ".." + std::to_string(hi) +
+                               " Hz");
+      }
+      arv_camera_set_frame_rate(camera_, config.frame_rate_hz, &error);
+      if (error != nullptr) return fail("frame rate");
+    }
+
+    if (config.exposure_us > 0) {
+      if (!arv_camera_is_exposure_time_available(camera_, &error)) {
+        g_clear_error(&error);
+        return Unimplemented(Name() + " has no exposure time control");
+      }
+      if (arv_camera_is_exposure_auto_available(camera_, nullptr)) {
+        arv_camera_set_exposure_time_auto(camera_, ARV_AUTO_OFF, &error);
+        g_clear_error(&error);
+      }
+      double lo = 0, hi = 0;
+      arv_camera_get_exposure_time_bounds(camera_, &lo, &hi, &error);
+      g_clear_error(&error);
+      if (hi > 0 && (config.exposure_us < lo || config.exposure_us > hi)) {
+        return InvalidArgument(Name() + ": exposure " + std::to_string(config.exposure_us) +
+                               " us is outside " + std::to_string(lo) + ".." + std::to_string(hi) +
+                               " us");
+      }
+      arv_camera_set_exposure_time(camera_, config.exposure_us, &error);
+      if (error != nullptr) return fail("exposure time");
+    }
+
+    if (config.gain_db >= 0) {
+      if (!arv_camera_is_gain_available(camera_, &error)) {
+        g_clear_error(&error);
+        return Unimplemented(Name() + " has no gain control");
+      }
+      if (arv_camera_is_gain_auto_available(camera_, nullptr)) {
+        arv_camera_set_gain_auto(camera_, ARV_AUTO_OFF, &error);
+        g_clear_error(&error);
+      }
+      double lo = 0, hi = 0;
+      arv_camera_get_gain_bounds(camera_, &lo, &hi, &error);
+      g_clear_error(&error);
+      if (hi > lo && (config.gain_db < lo || config.gain_db > hi)) {
+        return InvalidArgument(Name() + ": gain " + std::to_string(config.gain_db) +
+                               " is outside " + std::to_string(lo) + ".." + std::to_string(hi));
+      }
+      arv_camera_set_gain(camera_, config.gain_db, &error);
+      if (error != nullptr) return fail("gain");
+    }
+
+    switch (config.trigger) {
+      case TriggerMode::kFreeRun:
+        arv_camera_clear_triggers(camera_, &error);
+        if (error != nullptr) return fail("free-run (clearing triggers)");
+        break;
+      case TriggerMode::kSoftware:
+        if (!arv_camera_is_software_trigger_supported(camera_, &error)) {
+          g_clear_error(&error);
+          return Unimplemented(Name() + " has no software trigger");
+        }
+        arv_camera_set_trigger(camera_, "Software", &error);
+        if (error != nullptr) return fail("software trigger");
+        break;
+      case TriggerMode::kHardware: {
+        guint n = 0;
+        const char** names = arv_camera_dup_available_trigger_sources(camera_, &n, &error);
+        std::vector<std::string> sources = TakeStrings(names, n);
+        g_clear_error(&error);
+        bool found = false;
+        for (const std::string& s : sources) found = found || s == config.trigger_source;
+        if (!found) {
+          return InvalidArgument(Name() + " has no trigger source '" + config.trigger_source +
+                                 "' (offers: " + Join(sources) + ")");
+        }
+        arv_camera_set_trigger(camera_, config.trigger_source.c_str(), &error);
+        if (error != nullptr) return fail("hardware trigger on " + config.trigger_source);
+        break;
+      }
+    }
+    arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
+    if (error != nullptr) return fail("continuous acquisition mode");
+
+    if (is_gv_ && !options->packet_size.empty()) {
+      if (options->packet_size == "auto") {
+        arv_camera_gv_auto_packet_size(camera_, &error);
+        if (error != nullptr) return fail("packet size (auto)");
+      } else {
+        const gint size = static_cast<gint>(std::strtol(options->packet_size.c_str(), nullptr, 10));
+        arv_camera_gv_set_packet_size(camera_, size, &error);
+        if (error != nullptr) return fail("packet size " + options->packet_size);
+      }
+    }
+    if (is_gv_ && options->packet_delay_ns >= 0) {
+      arv_camera_gv_set_packet_delay(camera_, options->packet_delay_ns, &error);
+      if (error != nullptr) return fail("packet delay");
+    }
+    if (options->ptp) {
+      const char* feature = nullptr;
+      if (arv_camera_is_feature_available(camera_, "PtpEnable", nullptr)) {
+        feature = "PtpEnable";
+      } else if (arv_camera_is_feature_available(camera_, "GevIEEE1588", nullptr)) {
+        feature = "GevIEEE1588";
+      }
+      if (feature == nullptr) {
+        return Unimplemented(Name() + " has no PTP support (neither PtpEnable nor GevIEEE1588)");
+      }
+      arv_camera_set_boolean(camera_, feature, TRUE, &error);
+      if (error != nullptr) return fail(std::string(feature) + "=true");
+    }
+    if (!options->features.empty()) {
+      if (!arv_device_set_features_from_string(device_, options->features.c_str(), &error)) {
+        return fail("features '" + options->features + "'");
+      }
+    }
+    const char* current = arv_camera_get_pixel_format_as_string(camera_, &error);
+    g_clear_error(&error);
+    genicam_format_ = current != nullptr ? current : "";
+    payload_ = arv_camera_get_payload(camera_, &error);
+    if (error != nullptr || payload_ == 0) {
+      g_clear_error(&error);
+      return Unavailable(Name() + " reports no payload size");
+    }
+    options_ = *options;
+    config_ = config;
+    trigger_ = config.trigger;
+    configured_ = true;
+    return Status::Ok();
+  }
+
+  ArvCamera* camera_;
+  ArvDevice* device_;  // Owned by camera_.
+  ArvStream* stream_ = nullptr;
+  gulong control_lost_handler_ = 0;
+  DeviceInfo info_;
+  bool is_gv_ = false;
+  bool extended_ids_ = false;
+  StreamConfig config_;
+  AravisOptions options_;
+  TriggerMode trigger_ = TriggerMode::kFreeRun;
+  std::atomic<bool> control_lost_{false};
+  std::atomic<bool> running_{false};
+  bool configured_ = false;
+  size_t payload_ = 0;
+  std::string genicam_format_;
+  std::atomic<int64_t> last_alive_ns_{0};
+  CounterUnwrapper unwrapper_{16, true};
+  DeviceClockMapper clock_;
+  mutable std::mutex control_mutex_;  // GenICam / GVCP access.
+  mutable std::mutex stats_mutex_;    // stats_, stream_ pointer, last statistics.
+  CaptureStats stats_;
+  AravisStreamStatistics last_stream_statistics_;
+};
+
+}  // namespace
+
+std::vector<std::string> GenicamPixelFormatNames(PixelFormat format) {
+  switch (format) {
+    case PixelFormat::kMono8:
+      return {"Mono8"};
+    case PixelFormat::kMono16:
+      return {"Mono16"};
+    case PixelFormat::kRgb8:
+      return {"RGB8", "RGB8Packed"};
+    case PixelFormat::kBgr8:
+      return {"BGR8", "BGR8Packed"};
+    case PixelFormat::kYuyv:
+      return {"YUV422_8", "YUV422_YUYV_Packed", "YUYV422Packed"};
+    case PixelFormat::kBayerRggb8:
+      return {"BayerRG8"};
+  }
+  return {};
+}
+
+AravisBackend::AravisBackend() = default;
+AravisBackend::~AravisBackend() = default;
+
+Status AravisBackend::Initialize(const std::map<std::string, std::string>& options) {
+  for (const auto& [key, value] : options) {
+    if (key == "enable_fake_interface") {
+      if (value == "1") {
+        arv_enable_interface("Fake");
+      } else if (value != "0") {
+        return InvalidArgument("aravis backend option enable_fake_interface=" + value +
+                               " must be 0 or 1");
+      }
+    } else {
+      return InvalidArgument("unknown aravis backend option '" + key +
+                             "' (known: enable_fake_interface)");
+    }
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::vector<DeviceInfo>> AravisBackend::Enumerate() {
+  std::lock_guard<std::mutex> lock(AravisSystemMutex());
+  arv_update_device_list();
+  std::vector<DeviceInfo> devices;
+  const unsigned n = arv_get_n_devices();
+  for (unsigned i = 0; i < n; ++i) {
+    DeviceInfo d;
+    d.backend = "aravis";
+    auto str = [](const char* s) { return s != nullptr ? std::string(s) : std::string(); };
+    d.id = str(arv_get_device_id(i));
+    d.model = str(arv_get_device_vendor(i)) + " " + str(arv_get_device_model(i));
+    d.serial = str(arv_get_device_serial_nbr(i));
+    d.address = str(arv_get_device_address(i));
+    devices.push_back(std::move(d));
+  }
+  return devices;
+}
+
+StatusOr<std::unique_ptr<FrameSource>> AravisBackend::Open(const std::string& device_id) {
+  if (device_id.empty()) return InvalidArgument("aravis: empty camera id");
+  std::lock_guard<std::mutex> lock(AravisSystemMutex());
+  std::string target = device_id;
+  std::string address;
+  if (IsIpv4(device_id)) {
+    address = device_id;
+  } else {
+    std::vector<std::string> known;
+    std::vector<unsigned> matches;
+    // The list of the last discovery first (a discovery takes a second), then a fresh one.
+    for (int attempt = 0; attempt < 2 && matches.empty(); ++attempt) {
+      if (attempt == 1 || arv_get_n_devices() == 0) arv_update_device_list();
+      known.clear();
+      for (unsigned i = 0; i < arv_get_n_devices(); ++i) {
+        auto eq = [&](const char* s) { return s != nullptr && device_id == s; };
+        if (eq(arv_get_device_id(i)) || eq(arv_get_device_serial_nbr(i)) ||
+            eq(arv_get_device_physical_id(i)) || eq(arv_get_device_address(i))) {
+          matches.push_back(i);
+        }
+        if (arv_get_device_id(i) != nullptr) known.emplace_back(arv_get_device_id(i));
+      }
+    }
+    if (matches.empty()) {
+      return NotFound("no Aravis camera matches '" + device_id + "' (found: " + Join(known) + ")");
+    }
+    if (matches.size() > 1) {
+      return InvalidArgument("camera id '" + device_id + "' matches " +
+                             std::to_string(matches.size()) + " Aravis cameras; use the full id");
+    }
+    target = arv_get_device_id(matches[0]);
+    if (arv_get_device_address(matches[0]) != nullptr) {
+      address = arv_get_device_address(matches[0]);
+    }
+  }
+  GError* error = nullptr;
+  ArvCamera* camera = arv_camera_new(target.c_str(), &error);
+  if (camera == nullptr) {
+    return NotFound("cannot open Aravis camera '" + device_id + "': " + TakeError(&error));
+  }
+  DeviceInfo info;
+  info.backend = "aravis";
+  info.id = device_id;
+  auto str = [](const char* s) { return s != nullptr ? std::string(s) : std::string(); };
+  const std::string vendor = str(arv_camera_get_vendor_name(camera, &error));
+  g_clear_error(&error);
+  const std::string model = str(arv_camera_get_model_name(camera, &error));
+  g_clear_error(&error);
+  info.model = vendor + " " + model;
+  info.serial = str(arv_camera_get_device_serial_number(camera, &error));
+  g_clear_error(&error);
+  if (arv_camera_is_gv_device(camera)) {
+    GSocketAddress* socket_address =
+        arv_gv_device_get_device_address(ARV_GV_DEVICE(arv_camera_get_device(camera)));
+    GInetAddress* inet =
+        socket_address != nullptr && G_IS_INET_SOCKET_ADDRESS(socket_address)
+            ? g_inet_socket_address_get_address(G_INET_SOCKET_ADDRESS(socket_address))
+            : nullptr;
+    if (inet != nullptr) {
+      gchar* s = g_inet_address_to_string(inet);
+      address = s;
+      g_free(s);
+    }
+  }
+  info.address = address;
+  return std::unique_ptr<FrameSource>(new AravisSourceImpl(camera, std::move(info)));
+}
+
+}  // namespace plumb
+
+PLUMB_REGISTER_BACKEND(aravis, AravisBackend)

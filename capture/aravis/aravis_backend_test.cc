@@ -1,0 +1,404 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of the Aravis backend against Aravis' GigE Vision camera emulator: real GVCP and GVSP
+// packets over loopback inside a private network namespace.
+#include "capture/aravis/aravis_backend.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstring>
+#include <thread>
+
+#include "capture/aravis/fake_gige_camera.h"
+#include "capture/device_clock.h"
+
+namespace plumb {
+namespace {
+
+using std::chrono::milliseconds;
+
+// Frames carry the emulator's frame id in their first 4 bytes; every other pixel is a function of
+// that id and the position, so a delivered frame can be checked byte for byte.
+void PaintPattern(uint64_t frame_id, int64_t, uint8_t* data, int width, int height, int stride,
+                  PixelFormat) {
+  for (int y = 0; y < height; ++y) {
+    uint8_t* row = data + static_cast<size_t>(y) * stride;
+    for (int x = 0; x < stride; ++x) row[x] = static_cast<uint8_t>(x + 3 * y + frame_id);
+  }
+  const uint32_t id = static_cast<uint32_t>(frame_id);
+  std::memcpy(data, &id, sizeof(id));
+}
+
+// Number of pixels that differ from the pattern of the frame's embedded id.
+int PatternErrors(const Frame& f) {
+  uint32_t id = 0;
+  std::memcpy(&id, f.image.data, sizeof(id));
+  int errors = 0;
+  const int row_bytes = f.image.width * BytesPerPixel(f.image.format);
+  for (int y = 0; y < f.image.height; ++y) {
+    const uint8_t* row = f.image.Row(y);
+    for (int x = (y == 0 ? 4 : 0); x < row_bytes; ++x) {
+      errors += row[x] != static_cast<uint8_t>(x + 3 * y + id) ? 1 : 0;
+    }
+  }
+  return errors;
+}
+
+uint32_t EmbeddedId(const Frame& f) {
+  uint32_t id = 0;
+  std::memcpy(&id, f.image.data, sizeof(id));
+  return id;
+}
+
+class AravisBackendTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { network_ = EnterPrivateLoopbackNetwork(8); }
+  void SetUp() override {
+    if (!network_.ok()) GTEST_SKIP() << "no private network namespace: " << network_.message();
+  }
+
+  std::unique_ptr<FakeGigeCamera> MakeCamera(int host, const std::string& serial,
+                                             double loss = 0.0) {
+    FakeGigeCameraOptions o;
+    o.address = "127.0.0." + std::to_string(host);
+    o.serial = serial;
+    o.lost_packet_ratio = loss;
+    auto camera = FakeGigeCamera::Create(o);
+    EXPECT_TRUE(camera.ok()) << camera.status().ToString();
+    if (!camera.ok()) return nullptr;
+    (*camera)->SetPainter(&PaintPattern);
+    return std::move(*camera);
+  }
+
+  std::unique_ptr<FrameSource> OpenCamera(const std::string& id) {
+    auto source = backend_.Open(id);
+    EXPECT_TRUE(source.ok()) << source.status().ToString();
+    return source.ok() ? std::move(*source) : nullptr;
+  }
+
+  static StreamConfig Config(int width = 320, int height = 240, double rate = 50) {
+    StreamConfig c;
+    c.pixel_format = "MONO8";
+    c.width = width;
+    c.height = height;
+    c.frame_rate_hz = rate;
+    c.buffer_count = 8;
+    return c;
+  }
+
+  static Status network_;
+  AravisBackend backend_;
+};
+
+Status AravisBackendTest::network_ = Status::Ok();
+
+TEST_F(AravisBackendTest, EnumeratesAndOpensByIdSerialAndAddress) {
+  auto a = MakeCamera(2, "ENUM2");
+  auto b = MakeCamera(3, "ENUM3");
+  ASSERT_TRUE(a && b);
+  auto devices = backend_.Enumerate();
+  ASSERT_TRUE(devices.ok()) << devices.status().ToString();
+  int found = 0;
+  for (const DeviceInfo& d : *devices) {
+    if (d.serial == "ENUM2") {
+      EXPECT_EQ(d.address, "127.0.0.2");
+      EXPECT_EQ(d.id, a->device_id());
+      ++found;
+    }
+    if (d.serial == "ENUM3") ++found;
+  }
+  EXPECT_EQ(found, 2);
+  for (const std::string& id : {a->device_id(), std::string("ENUM2"), std::string("127.0.0.2")}) {
+    SCOPED_TRACE(id);
+    auto source = OpenCamera(id);
+    ASSERT_TRUE(source);
+    EXPECT_EQ(source->info().serial, "ENUM2");
+    EXPECT_EQ(source->info().address, "127.0.0.2");
+    EXPECT_EQ(source->info().id, id);
+  }
+  auto missing = backend_.Open("NOSUCHCAM");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find("'NOSUCHCAM'"), std::string::npos);
+  EXPECT_NE(missing.status().message().find(a->device_id()), std::string::npos);
+  auto unreachable = backend_.Open("127.0.0.9");
+  EXPECT_EQ(unreachable.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(unreachable.status().message().find("127.0.0.9"), std::string::npos);
+
+  auto registry = BackendRegistry::Global().Create("aravis");
+  ASSERT_TRUE(registry.ok());
+  EXPECT_EQ((*registry)->name(), "aravis");
+}
+
+TEST_F(AravisBackendTest, GrabsIntactFramesWithSequenceAndHostTimestamps) {
+  auto fake = MakeCamera(2, "GRAB2");
+  ASSERT_TRUE(fake);
+  auto source = OpenCamera("127.0.0.2");
+  ASSERT_TRUE(source);
+  {
+    Status cs = source->Configure(Config(640, 480, 50));
+    ASSERT_TRUE(cs.ok()) << cs.ToString();
+  }
+  ASSERT_TRUE(source->Start().ok());
+  std::vector<Frame> frames;
+  for (int i = 0; i < 40; ++i) {
+    auto f = source->NextFrame(milliseconds(2000));
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    const int64_t now = RealtimeNowNs();
+    EXPECT_EQ(f->image.width, 640);
+    EXPECT_EQ(f->image.height, 480);
+    EXPECT_EQ(f->image.stride_bytes, 640);
+    EXPECT_EQ(f->image.format, PixelFormat::kMono8);
+    EXPECT_EQ(f->camera_id, "127.0.0.2");
+    EXPECT_EQ(PatternErrors(*f), 0);
+    // Host time of the exposure: before now, and not older than the transfer of a frame.
+    EXPECT_LE(f->timestamp_ns, now);
+    EXPECT_GT(f->timestamp_ns, now - 200'000'000);
+    EXPECT_GT(f->device_timestamp_ns, 0);
+    frames.push_back(std::move(*f));
+    if (frames.size() > 6) frames.erase(frames.begin());  // Keep fewer than the pool.
+    if (frames.size() >= 2) {
+      const Frame& p = frames[frames.size() - 2];
+      const Frame& c = frames.back();
+      EXPECT_EQ(c.sequence, p.sequence + 1);
+      EXPECT_EQ(EmbeddedId(c), EmbeddedId(p) + 1);
+      // 50 Hz: 20 ms apart, with the emulator's scheduling jitter.
+      EXPECT_NEAR(static_cast<double>(c.timestamp_ns - p.timestamp_ns), 20e6, 5e6);
+    }
+  }
+  frames.clear();
+  const CaptureStats s = source->stats();
+  EXPECT_EQ(s.frames_delivered, 40u);
+  EXPECT_EQ(s.frames_dropped, 0u);
+  EXPECT_EQ(s.frames_incomplete, 0u);
+  EXPECT_TRUE(source->Stop().ok());
+}
+
+TEST_F(AravisBackendTest, RefusesWhatTheCameraDoesNotOffer) {
+  auto fake = MakeCamera(2, "CONF2");
+  ASSERT_TRUE(fake);
+  auto source = OpenCamera("CONF2");
+  ASSERT_TRUE(source);
+  auto expect_error = [&](StreamConfig c, StatusCode code, const std::string& text) {
+    Status s = source->Configure(c);
+    EXPECT_EQ(s.code(), code) << s.ToString();
+    EXPECT_NE(s.message().find("'CONF2'"), std::string::npos) << s.message();
+    EXPECT_NE(s.message().find(text), std::string::npos) << s.message();
+  };
+  StreamConfig c = Config();
+  c.pixel_format = "YUYV";
+  expect_error(c, StatusCode::kInvalidArgument, "does not offer pixel format YUYV");
+  c = Config();
+  c.pixel_format = "NV12";
+  expect_error(c, StatusCode::kInvalidArgument, "unknown pixel format 'NV12'");
+  c = Config(4000, 240);
+  expect_error(c, StatusCode::kInvalidArgument, "outside the sensor");
+  c = Config(320, 240, 1e6);
+  expect_error(c, StatusCode::kInvalidArgument, "frame rate");
+  c = Config();
+  c.trigger = TriggerMode::kHardware;
+  c.trigger_source = "Line1";
+  expect_error(c, StatusCode::kInvalidArgument, "no trigger source 'Line1' (offers: Line0");
+  c = Config();
+  c.options["packet_sise"] = "1500";
+  expect_error(c, StatusCode::kInvalidArgument, "unknown aravis option 'packet_sise'");
+  c = Config();
+  c.options["packet_size"] = "big";
+  expect_error(c, StatusCode::kInvalidArgument, "packet_size=big");
+  c = Config();
+  c.options["ptp"] = "1";
+  expect_error(c, StatusCode::kUnimplemented, "no PTP support");
+  c = Config();
+  c.buffer_count = 0;
+  expect_error(c, StatusCode::kInvalidArgument, "buffer_count");
+  // And a configuration it does offer is still accepted afterwards.
+  EXPECT_TRUE(source->Configure(Config()).ok());
+}
+
+TEST_F(AravisBackendTest, SoftwareTriggerGivesOneFramePerTrigger) {
+  auto fake = MakeCamera(2, "SOFT2");
+  ASSERT_TRUE(fake);
+  auto source = OpenCamera("SOFT2");
+  ASSERT_TRUE(source);
+  StreamConfig c = Config();
+  c.trigger = TriggerMode::kSoftware;
+  ASSERT_TRUE(source->SupportsSoftwareTrigger());
+  EXPECT_EQ(source->SoftwareTrigger().code(), StatusCode::kFailedPrecondition);  // Not started.
+  ASSERT_TRUE(source->Configure(c).ok());
+  ASSERT_TRUE(source->Start().ok());
+  // Without a trigger the camera is silent.
+  auto none = source->NextFrame(milliseconds(300));
+  EXPECT_EQ(none.status().code(), StatusCode::kDeadlineExceeded);
+  uint64_t previous = 0;
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(source->SoftwareTrigger().ok());
+    auto f = source->NextFrame(milliseconds(2000));
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    EXPECT_EQ(PatternErrors(*f), 0);
+    if (i > 0) {
+      EXPECT_EQ(f->sequence, previous + 1);
+    }
+    previous = f->sequence;
+    // Exactly one frame per trigger.
+    EXPECT_EQ(source->NextFrame(milliseconds(150)).status().code(), StatusCode::kDeadlineExceeded);
+  }
+  EXPECT_EQ(source->stats().frames_dropped, 0u);
+}
+
+TEST_F(AravisBackendTest, HardwareTriggerLineFollowsTheTriggerRate) {
+  auto fake = MakeCamera(2, "LINE2");
+  ASSERT_TRUE(fake);
+  fake->SetTriggerFrequency(40);
+  auto source = OpenCamera("LINE2");
+  ASSERT_TRUE(source);
+  StreamConfig c = Config();
+  c.frame_rate_hz = 500;  // The emulator polls its trigger at this rate; the line sets the pace.
+  c.trigger = TriggerMode::kHardware;
+  c.trigger_source = "Line0";
+  ASSERT_TRUE(source->Configure(c).ok());
+  ASSERT_TRUE(source->Start().ok());
+  int64_t first = 0;
+  int64_t last = 0;
+  const int n = 20;
+  for (int i = 0; i < n; ++i) {
+    auto f = source->NextFrame(milliseconds(2000));
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    if (i == 0) first = f->timestamp_ns;
+    last = f->timestamp_ns;
+  }
+  EXPECT_NEAR(static_cast<double>(last - first) / (n - 1), 25e6, 3e6);
+}
+
+TEST_F(AravisBackendTest, FramesWithLostPacketsAreCountedAndNeverDelivered) {
+  // 0.2 % of GVSP packets lost, no resend: with ~210 packets per 640x480 frame, about a third of
+  // the frames miss a packet. None of them may reach the caller, and every frame the camera sent
+  // is accounted for as delivered, incomplete or dropped.
+  auto fake = MakeCamera(2, "LOSS2", 0.002);
+  ASSERT_TRUE(fake);
+  auto source = OpenCamera("LOSS2");
+  ASSERT_TRUE(source);
+  StreamConfig c = Config(640, 480, 50);
+  c.options["packet_resend"] = "0";
+  c.options["packet_size"] = "1500";
+  ASSERT_TRUE(source->Configure(c).ok());
+  ASSERT_TRUE(source->Start().ok());
+  uint64_t first_sequence = 0;
+  uint64_t last_sequence = 0;
+  int delivered = 0;
+  for (int i = 0; i < 60; ++i) {
+    auto f = source->NextFrame(milliseconds(2000));
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    EXPECT_EQ(PatternErrors(*f), 0) << "a damaged frame was delivered";
+    if (i == 0) first_sequence = f->sequence;
+    last_sequence = f->sequence;
+    ++delivered;
+  }
+  const CaptureStats s = source->stats();
+  EXPECT_GT(s.frames_incomplete + s.frames_dropped, 0u);
+  EXPECT_EQ(s.frames_delivered, static_cast<uint64_t>(delivered));
+  // Frames strictly between the first and the last delivered one that were not delivered are
+  // exactly the incomplete and dropped ones (the first delivered frame may follow losses).
+  const uint64_t sent_between = last_sequence - first_sequence + 1;
+  EXPECT_LE(sent_between, s.frames_delivered + s.frames_incomplete + s.frames_dropped);
+  EXPECT_GE(sent_between + 3, s.frames_delivered + s.frames_incomplete + s.frames_dropped);
+  auto* aravis = dynamic_cast<AravisSource*>(source.get());
+  ASSERT_NE(aravis, nullptr);
+  EXPECT_GT(aravis->stream_statistics().missing_packets, 0u);
+}
+
+TEST_F(AravisBackendTest, CameraThatStopsAnsweringIsReportedWhileTheOtherContinues) {
+  auto fake_a = MakeCamera(2, "GONE2");
+  auto fake_b = MakeCamera(3, "STAY3");
+  ASSERT_TRUE(fake_a && fake_b);
+  auto a = OpenCamera("GONE2");
+  auto b = OpenCamera("STAY3");
+  ASSERT_TRUE(a && b);
+  ASSERT_TRUE(a->Configure(Config()).ok());
+  ASSERT_TRUE(b->Configure(Config()).ok());
+  ASSERT_TRUE(a->Start().ok());
+  ASSERT_TRUE(b->Start().ok());
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(a->NextFrame(milliseconds(2000)).ok());
+    ASSERT_TRUE(b->NextFrame(milliseconds(2000)).ok());
+  }
+  fake_a->Disconnect();
+  Status a_status = Status::Ok();
+  int b_frames = 0;
+  std::thread grab_b([&] {
+    for (int i = 0; i < 150; ++i) {
+      if (b->NextFrame(milliseconds(1000)).ok()) ++b_frames;
+    }
+  });
+  const int64_t start = MonotonicNowNs();
+  while (MonotonicNowNs() - start < 15'000'000'000) {
+    auto f = a->NextFrame(milliseconds(200));
+    if (f.ok()) continue;
+    if (f.status().code() == StatusCode::kDeadlineExceeded) continue;
+    a_status = f.status();
+    break;
+  }
+  const double detect_s = (MonotonicNowNs() - start) * 1e-9;
+  RecordProperty("seconds_to_report_lost_camera", std::to_string(detect_s));
+  std::printf("lost camera reported after %.2f s\n", detect_s);
+  grab_b.join();
+  EXPECT_EQ(a_status.code(), StatusCode::kUnavailable) << a_status.ToString();
+  EXPECT_NE(a_status.message().find("'GONE2'"), std::string::npos) << a_status.message();
+  EXPECT_NE(a_status.message().find("stopped answering"), std::string::npos);
+  // b delivered its 150 frames at 50 Hz while a was failing.
+  EXPECT_EQ(b_frames, 150);
+  EXPECT_TRUE(a->Stop().ok());
+  EXPECT_TRUE(b->Stop().ok());
+}
+
+TEST_F(AravisBackendTest, HeldFramesKeepTheirBuffersAndStarveThePool) {
+  auto fake = MakeCamera(2, "POOL2");
+  ASSERT_TRUE(fake);
+  auto source = OpenCamera("POOL2");
+  ASSERT_TRUE(source);
+  StreamConfig c = Config(320, 240, 50);
+  c.buffer_count = 3;
+  ASSERT_TRUE(source->Configure(c).ok());
+  ASSERT_TRUE(source->Start().ok());
+  std::vector<Frame> held;
+  for (int i = 0; i < 3; ++i) {
+    auto f = source->NextFrame(milliseconds(2000));
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    held.push_back(std::move(*f));
+  }
+  // Every buffer is held: the camera's frames find none and are lost.
+  EXPECT_EQ(source->NextFrame(milliseconds(300)).status().code(), StatusCode::kDeadlineExceeded);
+  for (const Frame& f : held) EXPECT_EQ(PatternErrors(f), 0);  // Still intact while held.
+  held.clear();                                                // Buffers go back to the stream.
+  auto f = source->NextFrame(milliseconds(2000));
+  ASSERT_TRUE(f.ok()) << f.status().ToString();
+  EXPECT_GE(source->stats().frames_dropped, 5u);  // ~15 frames at 50 Hz in 300 ms.
+  auto* aravis = dynamic_cast<AravisSource*>(source.get());
+  EXPECT_GT(aravis->stream_statistics().underruns, 0u);
+}
+
+TEST_F(AravisBackendTest, CopyModeHoldsAnyNumberOfFramesAndRestarts) {
+  auto fake = MakeCamera(2, "COPY2");
+  ASSERT_TRUE(fake);
+  auto source = OpenCamera("COPY2");
+  ASSERT_TRUE(source);
+  StreamConfig c = Config(320, 240, 50);
+  c.buffer_count = 2;
+  c.options["copy"] = "1";
+  ASSERT_TRUE(source->Configure(c).ok());
+  for (int round = 0; round < 2; ++round) {
+    ASSERT_TRUE(source->Start().ok());
+    EXPECT_EQ(source->Configure(c).code(), StatusCode::kFailedPrecondition);
+    std::vector<Frame> held;
+    for (int i = 0; i < 10; ++i) {
+      auto f = source->NextFrame(milliseconds(2000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      held.push_back(std::move(*f));
+    }
+    for (const Frame& f : held) EXPECT_EQ(PatternErrors(f), 0);
+    EXPECT_EQ(source->stats().frames_dropped, 0u);
+    ASSERT_TRUE(source->Stop().ok());
+  }
+}
+
+}  // namespace
+}  // namespace plumb
