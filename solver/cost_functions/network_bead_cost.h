@@ -1,24 +1,22 @@
 // SPDX-License-Identifier: Apache-2.0
-// The reprojection residual of one bead in the network bundle adjustment, with a hand-written
-// Jacobian (the bundle evaluates it for every detected bead of every camera at every iteration,
-// so it is the hot loop; network_bundle_benchmark compares it with autodiff and
-// network_bead_cost_test checks it against autodiff with ceres::GradientChecker).
+// The reprojection residuals of the network bundle adjustment, with hand-written Jacobians (the
+// bundle evaluates them for every detected bead of every camera at every iteration, so this is
+// the hot loop; network_bundle_benchmark compares it with autodiff of BeadReprojectionError and
+// network_bead_cost_test checks it against autodiff and with ceres::GradientChecker).
 //
-// The bead lies at bead_in_world = fixed_point_in_world + d * direction (direction a unit vector
+// A bead lies at bead_in_world = fixed_point_in_world + d * direction (direction a unit vector
 // along the string), the camera sees it at x_cam = R(q) bead_in_world + t (cam_from_world), and
 // projects it with ProjectToPixel of solver/camera_model.h. Residual = projection - observed
 // pixel, in pixels.
-//
-// Parameter blocks, in order: intrinsics [fx fy cx cy skew] (5), distortion [k1 k2 p1 p2 k3] (5),
-// cam_from_world rotation as an Eigen quaternion [x y z w] (4, use ceres::EigenQuaternionManifold),
-// cam_from_world translation (3), fixed_point_in_world (3), direction (3, use
-// ceres::SphereManifold<3>).
 #pragma once
 
-#include <ceres/sized_cost_function.h>
+#include <ceres/cost_function.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <utility>
+#include <vector>
 
 #include "solver/camera_model.h"
 
@@ -78,85 +76,111 @@ inline bool ProjectWithJacobians(const double* intrinsics, const double* dist,
   return true;
 }
 
-class NetworkBeadCost final : public ceres::SizedCostFunction<2, 5, 5, 4, 3, 3, 3> {
+// Layout of the camera block of the network bundle: intrinsics, distortion, then
+// cam_from_world as an Eigen quaternion (x y z w) and a translation.
+constexpr int kCameraBlockSize = 17;
+constexpr int kCameraBlockIntrinsics = 0;    // fx fy cx cy skew
+constexpr int kCameraBlockDistortion = 5;    // k1 k2 p1 p2 k3
+constexpr int kCameraBlockRotation = 10;     // qx qy qz qw
+constexpr int kCameraBlockTranslation = 14;  // tx ty tz
+
+// All beads of one camera at one instant: 2 residuals per bead, three parameter blocks
+// (camera[17] as above, fixed_point_in_world[3], direction[3]). Grouping the beads of a view
+// shares the rotation and keeps the problem at one residual block per view; a bead can be
+// switched off (outlier) without rebuilding the problem: its residuals and Jacobian rows are 0.
+class NetworkViewCost final : public ceres::CostFunction {
  public:
-  NetworkBeadCost(double bead_distance_m, const Eigen::Vector2d& observed_px)
-      : distance_(bead_distance_m), observed_(observed_px) {}
+  struct Bead {
+    double distance_m = 0.0;
+    Eigen::Vector2d observed_px{0, 0};
+    bool enabled = true;
+  };
+
+  explicit NetworkViewCost(std::vector<Bead> beads) : beads_(std::move(beads)) {
+    set_num_residuals(2 * static_cast<int>(beads_.size()));
+    mutable_parameter_block_sizes()->assign({kCameraBlockSize, 3, 3});
+  }
+
+  int NumBeads() const { return static_cast<int>(beads_.size()); }
+  void SetEnabled(int k, bool enabled) { beads_[k].enabled = enabled; }
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    const double* intrinsics = parameters[0];
-    const double* dist = parameters[1];
-    const double* q = parameters[2];  // x y z w
-    const double* t = parameters[3];
-    const double* fixed_point = parameters[4];
-    const double* direction = parameters[5];
-    const Eigen::Vector3d bead(fixed_point[0] + distance_ * direction[0],
-                               fixed_point[1] + distance_ * direction[1],
-                               fixed_point[2] + distance_ * direction[2]);
+    const double* camera = parameters[0];
+    const double* intrinsics = camera + kCameraBlockIntrinsics;
+    const double* dist = camera + kCameraBlockDistortion;
+    const double* q = camera + kCameraBlockRotation;  // x y z w
+    const double* t = camera + kCameraBlockTranslation;
+    const Eigen::Map<const Eigen::Vector3d> fixed_point(parameters[1]);
+    const Eigen::Map<const Eigen::Vector3d> direction(parameters[2]);
     const Eigen::Map<const Eigen::Quaterniond> rotation(q);
-    // R(q) for a unit quaternion; the Jacobian below is that of the same unit-norm formula.
     const Eigen::Matrix3d r = rotation.toRotationMatrix();
-    const Eigen::Vector3d point_in_cam = r * bead + Eigen::Vector3d(t[0], t[1], t[2]);
-
-    Eigen::Matrix<double, 2, 5, Eigen::RowMajor> d_intr, d_dist;
-    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
+    const Eigen::Vector3d translation(t[0], t[1], t[2]);
+    const Eigen::Vector3d v(q[0], q[1], q[2]);
+    const double w = q[3];
     const bool need = jacobians != nullptr;
-    double pixel[2];
-    if (!ProjectWithJacobians(intrinsics, dist, point_in_cam.data(), pixel,
-                              need ? &d_intr : nullptr, need ? &d_dist : nullptr,
-                              need ? &d_point : nullptr)) {
-      return false;  // Behind the camera: Ceres rejects the step.
-    }
-    residuals[0] = pixel[0] - observed_[0];
-    residuals[1] = pixel[1] - observed_[1];
-    if (!need) return true;
-
-    using Mat2x3 = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
-    if (jacobians[0] != nullptr) {
-      Eigen::Map<Eigen::Matrix<double, 2, 5, Eigen::RowMajor>> j(jacobians[0]);
-      j = d_intr;
-    }
-    if (jacobians[1] != nullptr) {
-      Eigen::Map<Eigen::Matrix<double, 2, 5, Eigen::RowMajor>> j(jacobians[1]);
-      j = d_dist;
-    }
-    if (jacobians[2] != nullptr) {
-      // R(q) X = X + 2 w (v x X) + 2 v x (v x X) for q = (v, w):
-      //   d/dv = -2 w [X]x + 2 ((v.X) I + v X^T - 2 X v^T),   d/dw = 2 v x X.
-      const Eigen::Vector3d v(q[0], q[1], q[2]);
-      const double w = q[3];
-      Eigen::Matrix3d cross;
-      cross << 0.0, -bead.z(), bead.y(), bead.z(), 0.0, -bead.x(), -bead.y(), bead.x(), 0.0;
-      Eigen::Matrix<double, 3, 4> d_rot;
-      d_rot.leftCols<3>() =
-          -2.0 * w * cross + 2.0 * (v.dot(bead) * Eigen::Matrix3d::Identity() +
-                                    v * bead.transpose() - 2.0 * bead * v.transpose());
-      d_rot.col(3) = 2.0 * v.cross(bead);
-      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> j(jacobians[2]);
-      j = d_point * d_rot;
-    }
-    if (jacobians[3] != nullptr) {
-      Eigen::Map<Mat2x3> j(jacobians[3]);
-      j = d_point;
-    }
-    if (jacobians[4] != nullptr || jacobians[5] != nullptr) {
-      const Mat2x3 d_bead = d_point * r;
-      if (jacobians[4] != nullptr) {
-        Eigen::Map<Mat2x3> j(jacobians[4]);
-        j = d_bead;
+    const int nb = NumBeads();
+    for (int k = 0; k < nb; ++k) {
+      const Bead& b = beads_[k];
+      double* res = residuals + 2 * k;
+      if (!b.enabled) {
+        res[0] = res[1] = 0.0;
+        if (need) {
+          for (int blk = 0; blk < 3; ++blk) {
+            if (jacobians[blk] == nullptr) continue;
+            const int size = blk == 0 ? kCameraBlockSize : 3;
+            std::fill(jacobians[blk] + 2 * k * size, jacobians[blk] + 2 * (k + 1) * size, 0.0);
+          }
+        }
+        continue;
       }
-      if (jacobians[5] != nullptr) {
-        Eigen::Map<Mat2x3> j(jacobians[5]);
-        j = distance_ * d_bead;
+      const Eigen::Vector3d bead = fixed_point + b.distance_m * direction;
+      const Eigen::Vector3d point_in_cam = r * bead + translation;
+      Eigen::Matrix<double, 2, 5, Eigen::RowMajor> d_intr, d_dist;
+      Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
+      double pixel[2];
+      if (!ProjectWithJacobians(intrinsics, dist, point_in_cam.data(), pixel,
+                                need ? &d_intr : nullptr, need ? &d_dist : nullptr,
+                                need ? &d_point : nullptr)) {
+        return false;  // Behind the camera: Ceres rejects the step.
+      }
+      res[0] = pixel[0] - b.observed_px[0];
+      res[1] = pixel[1] - b.observed_px[1];
+      if (!need) continue;
+      if (jacobians[0] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 2, kCameraBlockSize, Eigen::RowMajor>> j(
+            jacobians[0] + 2 * k * kCameraBlockSize);
+        j.block<2, 5>(0, kCameraBlockIntrinsics) = d_intr;
+        j.block<2, 5>(0, kCameraBlockDistortion) = d_dist;
+        // R(q) X = X + 2 w (v x X) + 2 v x (v x X) for q = (v, w):
+        //   d/dv = -2 w [X]x + 2 ((v.X) I + v X^T - 2 X v^T),   d/dw = 2 v x X.
+        Eigen::Matrix3d cross;
+        cross << 0.0, -bead.z(), bead.y(), bead.z(), 0.0, -bead.x(), -bead.y(), bead.x(), 0.0;
+        Eigen::Matrix<double, 3, 4> d_rot;
+        d_rot.leftCols<3>() =
+            -2.0 * w * cross + 2.0 * (v.dot(bead) * Eigen::Matrix3d::Identity() +
+                                      v * bead.transpose() - 2.0 * bead * v.transpose());
+        d_rot.col(3) = 2.0 * v.cross(bead);
+        j.block<2, 4>(0, kCameraBlockRotation) = d_point * d_rot;
+        j.block<2, 3>(0, kCameraBlockTranslation) = d_point;
+      }
+      if (jacobians[1] != nullptr || jacobians[2] != nullptr) {
+        const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_bead = d_point * r;
+        if (jacobians[1] != nullptr) {
+          Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j(jacobians[1] + 6 * k);
+          j = d_bead;
+        }
+        if (jacobians[2] != nullptr) {
+          Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j(jacobians[2] + 6 * k);
+          j = b.distance_m * d_bead;
+        }
       }
     }
     return true;
   }
 
  private:
-  double distance_;
-  Eigen::Vector2d observed_;
+  std::vector<Bead> beads_;
 };
 
 }  // namespace plumb
