@@ -282,17 +282,28 @@ BackgroundStats EstimateBackground(const Plane& plane, int step) {
       break;
     }
   }
-  // MAD from the same histogram: grow a window around the median until it holds half.
-  acc = hist[median];
+  // MAD from the same histogram: grow a window around the median until it holds half, then
+  // interpolate inside the last step (|v - median| = m covers [m - 0.5, m + 0.5]).
+  uint64_t inside = hist[median];
+  uint64_t prev_inside = 0;
   int mad = 0;
-  while (acc < half && mad < bins) {
+  while (inside < half && mad < bins) {
     ++mad;
-    if (median - mad >= 0) acc += hist[median - mad];
-    if (median + mad < bins) acc += hist[median + mad];
+    prev_inside = inside;
+    if (median - mad >= 0) inside += hist[median - mad];
+    if (median + mad < bins) inside += hist[median + mad];
+  }
+  double mad_value;
+  if (mad == 0) {
+    mad_value = 0.5 * static_cast<double>(half) / std::max<uint64_t>(inside, 1);
+  } else {
+    const double frac = static_cast<double>(half - prev_inside) /
+                        std::max<double>(1.0, static_cast<double>(inside - prev_inside));
+    mad_value = mad - 0.5 + frac;
   }
   const double scale = static_cast<double>(1 << shift);
   stats.level = (median + (wide ? 0.5 : 0.0)) * scale;
-  stats.noise = 1.4826 * std::max(mad * scale, wide ? scale * 0.5 : 0.5);
+  stats.noise = 1.4826 * std::max(mad_value * scale, 0.25);
   return stats;
 }
 

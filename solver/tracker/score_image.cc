@@ -82,27 +82,30 @@ uint8_t* MutableRow(const Plane& p, int y) {
   return const_cast<uint8_t*>(p.Row(y));  // The plane points into the caller's buffer.
 }
 
-// (R + 2G + B)/4 luminance of an RGGB mosaic by the separable [1 2 1] x [1 2 1] / 16 filter,
-// borders replicated.
+// (R + 2G + B)/4 luminance of an RGGB mosaic by the separable [1 2 1] x [1 2 1] / 16 filter.
+// Borders are mirrored without repeating the edge (reflect-101), which keeps the mosaic's
+// colour parity, so the result stays exact for locally constant colour.
 void BayerLuminance(const ImageView& image, const Plane& out) {
   const int w = image.width;
   const int h = image.height;
   std::vector<uint16_t> vsum(static_cast<size_t>(w));
   for (int y = 0; y < h; ++y) {
-    const uint8_t* a = image.Row(std::max(y - 1, 0));
+    const int ya = y > 0 ? y - 1 : std::min(1, h - 1);
+    const int yc = y + 1 < h ? y + 1 : std::max(h - 2, 0);
+    const uint8_t* a = image.Row(ya);
     const uint8_t* b = image.Row(y);
-    const uint8_t* c = image.Row(std::min(y + 1, h - 1));
+    const uint8_t* c = image.Row(yc);
     for (int x = 0; x < w; ++x) vsum[x] = static_cast<uint16_t>(a[x] + 2 * b[x] + c[x]);
     uint8_t* o = MutableRow(out, y);
     if (w == 1) {
       o[0] = static_cast<uint8_t>((4 * vsum[0] + 8) >> 4);
       continue;
     }
-    o[0] = static_cast<uint8_t>((3 * vsum[0] + vsum[1] + 8) >> 4);
+    o[0] = static_cast<uint8_t>((2 * vsum[0] + 2 * vsum[1] + 8) >> 4);
     for (int x = 1; x + 1 < w; ++x) {
       o[x] = static_cast<uint8_t>((vsum[x - 1] + 2 * vsum[x] + vsum[x + 1] + 8) >> 4);
     }
-    o[w - 1] = static_cast<uint8_t>((vsum[w - 2] + 3 * vsum[w - 1] + 8) >> 4);
+    o[w - 1] = static_cast<uint8_t>((2 * vsum[w - 2] + 2 * vsum[w - 1] + 8) >> 4);
   }
 }
 

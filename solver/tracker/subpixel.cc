@@ -191,9 +191,11 @@ bool GaussianFit(const Plane& plane, const Blob& blob, const LocalizerOptions& o
   (void)converged;  // A fit that stalls at its best cost is still usable.
   // The centre must stay near the blob: a runaway fit is a failure.
   if ((Eigen::Vector2d(p[1], p[2]) - start.uv).norm() > 0.5 * r_in + 0.5) return false;
+  // The covariance from the noise measured in the ring: the residual variance would also count
+  // the (symmetric, centre-neutral) mismatch between a Gaussian and the real bead profile.
   const double dof = std::max(1, n - 5);
   const double residual_var = cost / dof;
-  const Mat5 cov = h.ldlt().solve(Mat5::Identity()) * residual_var;
+  const Mat5 cov = h.ldlt().solve(Mat5::Identity()) * (start.noise * start.noise);
   if (!cov.allFinite()) return false;
   out->uv = Eigen::Vector2d(p[1], p[2]);
   out->sigma_px = std::sqrt(std::max(0.0, 0.5 * (cov(1, 1) + cov(2, 2))));

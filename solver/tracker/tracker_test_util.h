@@ -17,6 +17,25 @@
 
 namespace plumb::tracker::testing {
 
+// Fast, seeded, approximately normal noise (the Irwin-Hall sum of four uniforms, unit variance,
+// bounded at +-3.46): std::normal_distribution would dominate the run time of the tests.
+class FastNormal {
+ public:
+  explicit FastNormal(uint64_t seed) : state_(seed * 0x9E3779B97F4A7C15ull + 1) {}
+  double operator()() {
+    uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    const double sum = static_cast<double>(z & 0xFFFF) + static_cast<double>((z >> 16) & 0xFFFF) +
+                       static_cast<double>((z >> 32) & 0xFFFF) + static_cast<double>(z >> 48);
+    return (sum / 65536.0 - 2.0) * 1.7320508075688772;
+  }
+
+ private:
+  uint64_t state_;
+};
+
 // A float RGB canvas; pixel (x, y) covers [x - 0.5, x + 0.5] x [y - 0.5, y + 0.5] (OpenCV
 // convention: pixel centres at integers).
 class Canvas {
@@ -98,38 +117,42 @@ class Canvas {
   // The canvas with Gaussian noise of `noise` grey levels (per channel), rounded and clamped to
   // [0, max_value] after scaling by `scale`.
   std::vector<double> Noisy(double noise, uint32_t seed) const {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> n(0.0, 1.0);
+    FastNormal n(seed);
     std::vector<double> out(rgb_.size());
-    for (size_t i = 0; i < rgb_.size(); ++i) out[i] = rgb_[i] + (noise > 0 ? noise * n(rng) : 0);
+    for (size_t i = 0; i < rgb_.size(); ++i) out[i] = rgb_[i] + (noise > 0 ? noise * n() : 0);
     return out;
   }
 
   // Frames in the tracker's pixel formats. Grey = mean of the three channels.
+  // Grey frames: the mean of the three channels, plus `noise` grey levels of noise.
+  std::vector<double> NoisyGrey(double noise, uint32_t seed) const {
+    FastNormal n(seed);
+    std::vector<double> out(static_cast<size_t>(w_) * h_);
+    for (size_t i = 0; i < out.size(); ++i) {
+      out[i] =
+          (rgb_[3 * i] + rgb_[3 * i + 1] + rgb_[3 * i + 2]) / 3.0 + (noise > 0 ? noise * n() : 0.0);
+    }
+    return out;
+  }
   Frame Mono8(double noise, uint32_t seed, int extra_stride = 0) const {
-    const std::vector<double> v = Noisy(noise, seed);
+    const std::vector<double> v = NoisyGrey(noise, seed);
     const int stride = w_ + extra_stride;
     std::vector<uint8_t> px(static_cast<size_t>(stride) * h_, 0);
     for (int y = 0; y < h_; ++y) {
       for (int x = 0; x < w_; ++x) {
-        const size_t i = 3 * (static_cast<size_t>(y) * w_ + x);
-        px[static_cast<size_t>(y) * stride + x] = Q8((v[i] + v[i + 1] + v[i + 2]) / 3.0);
+        px[static_cast<size_t>(y) * stride + x] = Q8(v[static_cast<size_t>(y) * w_ + x]);
       }
     }
     return Frame::FromPixels(std::move(px), w_, h_, PixelFormat::kMono8, stride);
   }
+  // 16-bit grey: 257 x the 8-bit scale, so that the same noise in grey levels applies.
   Frame Mono16(double noise, uint32_t seed) const {
-    const std::vector<double> v = Noisy(noise, seed);
+    const std::vector<double> v = NoisyGrey(noise, seed);
     std::vector<uint8_t> px(static_cast<size_t>(w_) * h_ * 2);
-    for (int y = 0; y < h_; ++y) {
-      for (int x = 0; x < w_; ++x) {
-        const size_t i = 3 * (static_cast<size_t>(y) * w_ + x);
-        const double g = 257.0 * (v[i] + v[i + 1] + v[i + 2]) / 3.0;
-        const uint16_t q = static_cast<uint16_t>(std::clamp(std::lround(g), 0l, 65535l));
-        const size_t o = 2 * (static_cast<size_t>(y) * w_ + x);
-        px[o] = static_cast<uint8_t>(q & 0xFF);
-        px[o + 1] = static_cast<uint8_t>(q >> 8);
-      }
+    for (size_t i = 0; i < v.size(); ++i) {
+      const long q = std::clamp(std::lround(257.0 * v[i]), 0l, 65535l);
+      px[2 * i] = static_cast<uint8_t>(q & 0xFF);
+      px[2 * i + 1] = static_cast<uint8_t>(q >> 8);
     }
     return Frame::FromPixels(std::move(px), w_, h_, PixelFormat::kMono16);
   }
@@ -178,7 +201,9 @@ class Canvas {
   }
 
  private:
-  static uint8_t Q8(double v) { return static_cast<uint8_t>(std::clamp(std::lround(v), 0l, 255l)); }
+  static uint8_t Q8(double v) {
+    return static_cast<uint8_t>(v <= 0 ? 0 : v >= 255 ? 255 : v + 0.5);
+  }
   int w_;
   int h_;
   std::vector<double> rgb_;
@@ -195,6 +220,79 @@ struct ImageString {
   Eigen::Vector2d Dir() const { return Eigen::Vector2d(-std::sin(angle_rad), std::cos(angle_rad)); }
   Eigen::Vector2d Bead(double d_m) const {
     return fixed_point + (pixels_per_m * d_m / (perspective * d_m + 1.0)) * Dir();
+  }
+};
+
+// A swinging string seen by one camera, frame by frame: the angle of the image line swings
+// about the fixed point's image, the image length and the foreshortening breathe (the swing goes
+// out of the image plane too). Deterministic.
+struct SwingScene {
+  int width = 640;
+  int height = 480;
+  std::vector<double> distances_m = {0.25, 0.45, 0.65, 0.85, 1.05};
+  Eigen::Vector2d fixed_point{320, 30};
+  double pixels_per_m = 380.0;
+  double amplitude_rad = 0.55;
+  double period_frames = 45.0;
+  double bead_radius_px = 3.5;
+  double bead_amplitude = 170.0;
+  double background = 35.0;
+  double texture = 0.0;
+  double noise = 2.0;
+  // Distractors: a lamp (large disk) and a reflective marker (bead-sized), fixed in the image.
+  bool distractors = false;
+  // Frames [occlude_from, occlude_to) lose bead occluded_bead.
+  int occluded_bead = -1;
+  int occlude_from = 0;
+  int occlude_to = 0;
+  std::array<double, 3> bead_color{1.0, 1.0, 1.0};  // Multiplies bead_amplitude per channel.
+  std::array<double, 3> background_color{1.0, 1.0, 1.0};
+
+  ImageString StringAt(int frame) const {
+    const double t = frame / period_frames * 2.0 * M_PI;
+    ImageString s;
+    s.fixed_point = fixed_point;
+    s.angle_rad = amplitude_rad * std::sin(t) + 0.1 * std::sin(0.37 * t);
+    s.pixels_per_m = pixels_per_m * (1.0 - 0.15 * std::sin(0.5 * t) * std::sin(0.5 * t));
+    s.perspective = 0.12 * std::cos(0.5 * t);
+    return s;
+  }
+  bool Visible(int frame, int bead, const Eigen::Vector2d& uv) const {
+    if (bead == occluded_bead && frame >= occlude_from && frame < occlude_to) return false;
+    const double m = bead_radius_px + 2.0;  // Beads cut by the border are not expected.
+    return uv.x() >= m && uv.y() >= m && uv.x() <= width - 1 - m && uv.y() <= height - 1 - m;
+  }
+  // Ground truth of a frame: position of every bead, and whether it is expected to be seen.
+  std::vector<std::pair<Eigen::Vector2d, bool>> Truth(int frame) const {
+    std::vector<std::pair<Eigen::Vector2d, bool>> out;
+    const ImageString s = StringAt(frame);
+    for (int k = 0; k < static_cast<int>(distances_m.size()); ++k) {
+      const Eigen::Vector2d uv = s.Bead(distances_m[k]);
+      out.emplace_back(uv, Visible(frame, k, uv));
+    }
+    return out;
+  }
+  Canvas Draw(int frame) const {
+    std::array<double, 3> bg;
+    for (int c = 0; c < 3; ++c) bg[c] = background * background_color[c];
+    Canvas canvas(width, height, bg);
+    if (texture > 0) canvas.AddTexture(texture, 99);
+    const ImageString s = StringAt(frame);
+    std::array<double, 3> col;
+    for (int c = 0; c < 3; ++c) col[c] = bead_amplitude * bead_color[c];
+    for (int k = 0; k < static_cast<int>(distances_m.size()); ++k) {
+      if (bead_occluded(frame, k)) continue;
+      canvas.AddDisk(s.Bead(distances_m[k]), bead_radius_px, col);
+    }
+    if (distractors) {
+      canvas.AddDisk({0.12 * width, 0.75 * height}, 14.0, 200.0);
+      canvas.AddDisk({0.85 * width, 0.6 * height}, bead_radius_px, 190.0);
+      canvas.AddDisk({0.9 * width, 0.15 * height}, bead_radius_px * 0.8, 150.0);
+    }
+    return canvas;
+  }
+  bool bead_occluded(int frame, int bead) const {
+    return bead == occluded_bead && frame >= occlude_from && frame < occlude_to;
   }
 };
 
