@@ -1,0 +1,650 @@
+// SPDX-License-Identifier: Apache-2.0
+// The file backend: image folders and videos, sidecar timestamps, format conversion, pacing.
+#include "capture/file/file_backend.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+#include <thread>
+
+namespace plumb {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool IsImageFile(const fs::path& p) {
+  static const char* kExtensions[] = {".png",  ".jpg", ".jpeg", ".bmp", ".tif",
+                                      ".tiff", ".pgm", ".ppm",  ".pnm", ".webp"};
+  const std::string ext = Lower(p.extension().string());
+  for (const char* e : kExtensions) {
+    if (ext == e) return true;
+  }
+  return false;
+}
+
+bool IsVideoFile(const fs::path& p) {
+  static const char* kExtensions[] = {".avi", ".mp4", ".mkv", ".mov", ".webm", ".m4v", ".mjpeg"};
+  const std::string ext = Lower(p.extension().string());
+  for (const char* e : kExtensions) {
+    if (ext == e) return true;
+  }
+  return false;
+}
+
+std::string Trim(const std::string& s) {
+  size_t a = 0, b = s.size();
+  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
+  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
+  return s.substr(a, b - a);
+}
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) out.push_back(Trim(cell));
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+bool ParseInt64(const std::string& s, int64_t* v) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long long x = std::strtoll(s.c_str(), &end, 10);
+  if (*end != '\0' || errno != 0) return false;
+  *v = x;
+  return true;
+}
+
+struct Stamp {
+  int64_t timestamp_ns = 0;
+  int64_t frame = -1;  // The camera's counter, -1 when the CSV has none.
+  std::string file;    // For folders, when the CSV names the image.
+};
+
+StatusOr<std::vector<Stamp>> ReadTimestampCsv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return NotFound("cannot read timestamp file " + path);
+  std::string line;
+  int line_no = 0;
+  int col_time = -1, col_frame = -1, col_file = -1;
+  size_t columns = 0;
+  std::vector<Stamp> stamps;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line_no == 1 && line.size() >= 3 && static_cast<unsigned char>(line[0]) == 0xEF) {
+      line = line.substr(3);  // UTF-8 byte order mark.
+    }
+    const std::string t = Trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    const std::vector<std::string> cells = SplitCsv(t);
+    if (col_time < 0 && columns == 0) {
+      for (size_t i = 0; i < cells.size(); ++i) {
+        const std::string name = Lower(cells[i]);
+        if (name == "timestamp_ns" || name == "time_ns") col_time = static_cast<int>(i);
+        if (name == "frame" || name == "sequence") col_frame = static_cast<int>(i);
+        if (name == "file" || name == "filename") col_file = static_cast<int>(i);
+      }
+      if (col_time < 0) {
+        return InvalidArgument(path + ":" + std::to_string(line_no) +
+                               ": the header has no timestamp_ns (or time_ns) column");
+      }
+      columns = cells.size();
+      continue;
+    }
+    if (cells.size() != columns) {
+      return InvalidArgument(path + ":" + std::to_string(line_no) + ": " +
+                             std::to_string(cells.size()) + " columns, the header has " +
+                             std::to_string(columns));
+    }
+    Stamp s;
+    if (!ParseInt64(cells[col_time], &s.timestamp_ns)) {
+      return InvalidArgument(path + ":" + std::to_string(line_no) + ": timestamp_ns '" +
+                             cells[col_time] + "' is not an integer");
+    }
+    if (col_frame >= 0 && (!ParseInt64(cells[col_frame], &s.frame) || s.frame < 0)) {
+      return InvalidArgument(path + ":" + std::to_string(line_no) + ": frame '" + cells[col_frame] +
+                             "' is not a non-negative integer");
+    }
+    if (col_file >= 0) s.file = cells[col_file];
+    if (!stamps.empty() && s.timestamp_ns < stamps.back().timestamp_ns) {
+      return InvalidArgument(path + ":" + std::to_string(line_no) + ": timestamp goes backwards (" +
+                             std::to_string(s.timestamp_ns) + " after " +
+                             std::to_string(stamps.back().timestamp_ns) + ")");
+    }
+    if (!stamps.empty() && s.frame >= 0 && s.frame <= stamps.back().frame) {
+      return InvalidArgument(path + ":" + std::to_string(line_no) + ": frame " +
+                             std::to_string(s.frame) + " does not increase");
+    }
+    stamps.push_back(std::move(s));
+  }
+  if (col_time < 0) return InvalidArgument(path + ": empty timestamp file (no header)");
+  return stamps;
+}
+
+class FileSource : public FrameSource {
+ public:
+  FileSource(DeviceInfo info, std::string path, bool is_video, std::vector<std::string> files)
+      : info_(std::move(info)),
+        path_(std::move(path)),
+        is_video_(is_video),
+        files_(std::move(files)) {}
+
+  const DeviceInfo& info() const override { return info_; }
+
+  Status Configure(const StreamConfig& config) override {
+    if (running_) return FailedPrecondition(Name() + ": Configure() while replaying; Stop() first");
+    Options o;
+    for (const auto& [key, value] : config.options) {
+      auto flag = [&](bool* out) -> Status {
+        if (value != "0" && value != "1") {
+          return InvalidArgument(Name() + ": file option " + key + "=" + value + " must be 0 or 1");
+        }
+        *out = value == "1";
+        return Status::Ok();
+      };
+      if (key == "timestamps") {
+        o.timestamps = value;
+      } else if (key == "fps") {
+        char* end = nullptr;
+        o.fps = std::strtod(value.c_str(), &end);
+        if (value.empty() || *end != '\0' || !(o.fps > 0)) {
+          return InvalidArgument(Name() + ": file option fps=" + value + " is not a positive rate");
+        }
+      } else if (key == "start_ns") {
+        if (!ParseInt64(value, &o.start_ns)) {
+          return InvalidArgument(Name() + ": file option start_ns=" + value + " is not an integer");
+        }
+      } else if (key == "pace") {
+        PLUMB_RETURN_IF_ERROR(flag(&o.pace));
+      } else if (key == "loop") {
+        PLUMB_RETURN_IF_ERROR(flag(&o.loop));
+      } else {
+        return InvalidArgument(Name() + ": unknown file option '" + key +
+                               "' (known: timestamps, fps, start_ns, pace, loop)");
+      }
+    }
+    if (config.frame_rate_hz > 0) o.fps = config.frame_rate_hz;
+    if (config.trigger == TriggerMode::kHardware) {
+      return Unimplemented(Name() + ": a recording has no hardware trigger");
+    }
+    if (!config.pixel_format.empty()) {
+      StatusOr<PixelFormat> f = ParsePixelFormat(config.pixel_format);
+      if (!f.ok()) return f.status().WithContext(Name());
+      if (*f != PixelFormat::kMono8 && *f != PixelFormat::kBgr8 && *f != PixelFormat::kRgb8 &&
+          *f != PixelFormat::kMono16) {
+        return InvalidArgument(Name() +
+                               ": a recording can be delivered as MONO8, MONO16, BGR8 or "
+                               "RGB8, not " +
+                               config.pixel_format);
+      }
+      o.format = *f;
+      o.has_format = true;
+    }
+    // The sidecar: explicit, else next to the recording.
+    std::string csv = o.timestamps;
+    if (csv.empty()) {
+      std::vector<fs::path> candidates;
+      if (is_video_) {
+        candidates = {fs::path(path_ + ".csv"), fs::path(path_).replace_extension(".csv")};
+      } else {
+        candidates = {fs::path(path_) / "timestamps.csv"};
+      }
+      for (const fs::path& p : candidates) {
+        std::error_code ec;
+        if (fs::is_regular_file(p, ec)) {
+          csv = p.string();
+          break;
+        }
+      }
+    }
+    std::vector<Stamp> stamps;
+    if (!csv.empty()) {
+      StatusOr<std::vector<Stamp>> read = ReadTimestampCsv(csv);
+      if (!read.ok()) return read.status().WithContext(Name());
+      stamps = std::move(*read);
+    }
+    // Open the video now, to know its rate and size and to fail early on a bad file.
+    std::unique_ptr<cv::VideoCapture> video;
+    int frame_count = static_cast<int>(files_.size());
+    if (is_video_) {
+      video = std::make_unique<cv::VideoCapture>(path_);
+      if (!video->isOpened()) {
+        return InvalidArgument(Name() + ": OpenCV cannot read the video " + path_);
+      }
+      if (o.fps <= 0 && stamps.empty()) o.fps = video->get(cv::CAP_PROP_FPS);
+      frame_count = static_cast<int>(video->get(cv::CAP_PROP_FRAME_COUNT));
+    }
+    if (stamps.empty() && !(o.fps > 0)) {
+      return InvalidArgument(Name() + ": no timestamps: give a sidecar CSV (" +
+                             (is_video_ ? path_ + ".csv" : path_ + "/timestamps.csv") +
+                             "), option fps= or StreamConfig::frame_rate_hz");
+    }
+    // Rows name files, or follow the file order one to one.
+    if (!stamps.empty() && !is_video_) {
+      const bool named = !stamps.front().file.empty();
+      if (named) {
+        std::map<std::string, size_t> index;
+        for (size_t i = 0; i < files_.size(); ++i)
+          index[fs::path(files_[i]).filename().string()] = i;
+        std::vector<std::string> ordered;
+        for (const Stamp& s : stamps) {
+          auto it = index.find(s.file);
+          if (it == index.end()) {
+            return NotFound(Name() + ": " + csv + " names " + s.file + ", which is not in " +
+                            path_);
+          }
+          ordered.push_back(files_[it->second]);
+        }
+        files_ = ordered;
+      } else if (stamps.size() != files_.size()) {
+        return InvalidArgument(Name() + ": " + csv + " has " + std::to_string(stamps.size()) +
+                               " rows for " + std::to_string(files_.size()) + " images in " +
+                               path_);
+      }
+    }
+    if (!stamps.empty() && is_video_ && frame_count > 0 &&
+        static_cast<int>(stamps.size()) < frame_count) {
+      return InvalidArgument(Name() + ": " + csv + " has " + std::to_string(stamps.size()) +
+                             " rows for " + std::to_string(frame_count) + " video frames");
+    }
+    options_ = o;
+    stamps_ = std::move(stamps);
+    video_ = std::move(video);
+    config_ = config;
+    configured_ = true;
+    return Status::Ok();
+  }
+
+  Status Start() override {
+    if (running_) return FailedPrecondition(Name() + " is already replaying");
+    if (!configured_) PLUMB_RETURN_IF_ERROR(Configure(config_));
+    if (is_video_ && (video_ == nullptr || !video_->set(cv::CAP_PROP_POS_FRAMES, 0))) {
+      video_ = std::make_unique<cv::VideoCapture>(path_);
+      if (!video_->isOpened()) return InvalidArgument(Name() + ": cannot reopen " + path_);
+    }
+    next_ = 0;
+    loops_ = 0;
+    width_ = height_ = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stats_ = CaptureStats();
+      triggers_ = 0;
+    }
+    wall_start_ = std::chrono::steady_clock::now();
+    running_ = true;
+    return Status::Ok();
+  }
+
+  StatusOr<Frame> NextFrame(std::chrono::milliseconds timeout) override {
+    if (!running_) return FailedPrecondition(Name() + ": NextFrame() before Start()");
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    if (config_.trigger == TriggerMode::kSoftware) {
+      std::unique_lock<std::mutex> lock(mutex_);
+      if (!cv_.wait_until(lock, deadline, [this] { return triggers_ > 0 || !running_; })) {
+        ++stats_.timeouts;
+        return DeadlineExceeded(Name() + ": no trigger within " + std::to_string(timeout.count()) +
+                                " ms");
+      }
+      --triggers_;
+    }
+    const size_t count = is_video_ ? SIZE_MAX : files_.size();
+    if (next_ >= count || (is_video_ && video_done_)) {
+      if (!options_.loop || delivered_in_loop_ == 0) return EndOfRecording();
+      PLUMB_RETURN_IF_ERROR(Rewind());
+    }
+    // Timestamp and sequence of frame next_.
+    const size_t k = next_;
+    int64_t t = 0;
+    uint64_t sequence = 0;
+    const uint64_t loop_offset = static_cast<uint64_t>(loops_) * loop_length_;
+    if (!stamps_.empty()) {
+      if (k >= stamps_.size()) return EndOfRecording();
+      t = stamps_[k].timestamp_ns;
+      sequence = stamps_[k].frame >= 0 ? static_cast<uint64_t>(stamps_[k].frame) : k;
+      if (loops_ > 0) t += static_cast<int64_t>(loops_) * loop_duration_ns_;
+    } else {
+      const int64_t period = static_cast<int64_t>(std::llround(1e9 / options_.fps));
+      t = options_.start_ns + static_cast<int64_t>(k + loop_offset) * period;
+      sequence = k;
+    }
+    sequence += loop_offset;
+    // Read it.
+    cv::Mat image;
+    std::string what;
+    if (is_video_) {
+      if (!video_->read(image) || image.empty()) {
+        video_done_ = true;
+        loop_length_ = next_;
+        if (config_.trigger == TriggerMode::kSoftware) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          ++triggers_;  // The trigger was for a frame that does not exist: keep it.
+        }
+        return NextFrame(std::chrono::duration_cast<std::chrono::milliseconds>(std::max(
+            deadline - std::chrono::steady_clock::now(), std::chrono::steady_clock::duration(0))));
+      }
+      what = path_ + " frame " + std::to_string(k);
+    } else {
+      what = files_[k];
+      image = cv::imread(files_[k], cv::IMREAD_UNCHANGED);
+    }
+    ++next_;
+    if (options_.pace) {
+      if (!pace_started_) {
+        pace_t0_ = t;
+        pace_started_ = true;
+      }
+      std::this_thread::sleep_until(wall_start_ + std::chrono::nanoseconds(t - pace_t0_));
+    }
+    if (image.empty()) {
+      CountIncomplete();
+      return InvalidArgument(Name() + ": cannot decode " + what);
+    }
+    if (width_ == 0) {
+      width_ = image.cols;
+      height_ = image.rows;
+      if ((config_.width > 0 && config_.width != width_) ||
+          (config_.height > 0 && config_.height != height_)) {
+        CountIncomplete();
+        return InvalidArgument(Name() + ": the recording is " + std::to_string(width_) + "x" +
+                               std::to_string(height_) + ", not the requested " +
+                               std::to_string(config_.width) + "x" +
+                               std::to_string(config_.height));
+      }
+    } else if (image.cols != width_ || image.rows != height_) {
+      CountIncomplete();
+      return InvalidArgument(Name() + ": " + what + " is " + std::to_string(image.cols) + "x" +
+                             std::to_string(image.rows) + ", the recording so far " +
+                             std::to_string(width_) + "x" + std::to_string(height_));
+    }
+    StatusOr<Frame> frame = ToFrame(image, what);
+    if (!frame.ok()) {
+      CountIncomplete();
+      return frame.status();
+    }
+    frame->camera_id = info_.id;
+    frame->sequence = sequence;
+    frame->timestamp_ns = t;
+    ++delivered_in_loop_;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stats_.frames_delivered > 0 && sequence > stats_.last_sequence + 1) {
+      stats_.frames_dropped += sequence - stats_.last_sequence - 1;
+    }
+    ++stats_.frames_delivered;
+    stats_.last_sequence = sequence;
+    stats_.last_timestamp_ns = t;
+    return frame;
+  }
+
+  Status Stop() override {
+    running_ = false;
+    std::lock_guard<std::mutex> lock(mutex_);
+    cv_.notify_all();
+    return Status::Ok();
+  }
+
+  bool SupportsSoftwareTrigger() const override { return true; }
+  Status SoftwareTrigger() override {
+    if (config_.trigger != TriggerMode::kSoftware) {
+      return FailedPrecondition(Name() + " is not configured for software trigger");
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++triggers_;
+    cv_.notify_all();
+    return Status::Ok();
+  }
+
+  CaptureStats stats() const override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stats_;
+  }
+
+ private:
+  struct Options {
+    std::string timestamps;
+    double fps = 0;
+    int64_t start_ns = 0;
+    bool pace = false;
+    bool loop = false;
+    bool has_format = false;
+    PixelFormat format = PixelFormat::kMono8;
+  };
+
+  std::string Name() const { return "camera '" + info_.id + "'"; }
+
+  Status EndOfRecording() {
+    return OutOfRange(Name() + ": end of the recording " + path_ + " after " +
+                      std::to_string(stats().frames_delivered) + " frames");
+  }
+
+  Status Rewind() {
+    if (loop_length_ == 0) loop_length_ = next_;
+    if (!stamps_.empty()) {
+      const int64_t span = stamps_.back().timestamp_ns - stamps_.front().timestamp_ns;
+      const int64_t step = stamps_.size() > 1 ? span / static_cast<int64_t>(stamps_.size() - 1) : 0;
+      loop_duration_ns_ = span + step;
+    }
+    ++loops_;
+    next_ = 0;
+    delivered_in_loop_ = 0;
+    video_done_ = false;
+    if (is_video_) {
+      video_ = std::make_unique<cv::VideoCapture>(path_);
+      if (!video_->isOpened()) return Unavailable(Name() + ": cannot reopen " + path_);
+    }
+    return Status::Ok();
+  }
+
+  void CountIncomplete() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++stats_.frames_incomplete;
+  }
+
+  StatusOr<Frame> ToFrame(const cv::Mat& image, const std::string& what) const {
+    cv::Mat out;
+    PixelFormat format;
+    const int depth = image.depth();
+    const int channels = image.channels();
+    if (depth != CV_8U && !(depth == CV_16U && channels == 1)) {
+      return InvalidArgument(Name() + ": " + what + " has an unsupported sample type (" +
+                             std::to_string(channels) + " channels of depth " +
+                             std::to_string(depth) + ")");
+    }
+    PixelFormat native = channels == 1
+                             ? (depth == CV_16U ? PixelFormat::kMono16 : PixelFormat::kMono8)
+                             : PixelFormat::kBgr8;
+    format = options_.has_format ? options_.format : native;
+    if (format == PixelFormat::kMono16) {
+      if (native != PixelFormat::kMono16) {
+        return InvalidArgument(Name() + ": " + what +
+                               " is 8-bit, it cannot be delivered as MONO16");
+      }
+      out = image;
+    } else if (native == PixelFormat::kMono16) {
+      image.convertTo(out, CV_8U, 1.0 / 256.0);
+      if (format != PixelFormat::kMono8) {
+        cv::cvtColor(out, out,
+                     format == PixelFormat::kRgb8 ? cv::COLOR_GRAY2RGB : cv::COLOR_GRAY2BGR);
+      }
+    } else if (format == PixelFormat::kMono8) {
+      if (channels == 1) {
+        out = image;
+      } else {
+        cv::cvtColor(image, out, channels == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+      }
+    } else {
+      if (channels == 1) {
+        cv::cvtColor(image, out,
+                     format == PixelFormat::kRgb8 ? cv::COLOR_GRAY2RGB : cv::COLOR_GRAY2BGR);
+      } else if (channels == 4) {
+        cv::cvtColor(image, out,
+                     format == PixelFormat::kRgb8 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGRA2BGR);
+      } else if (format == PixelFormat::kRgb8) {
+        cv::cvtColor(image, out, cv::COLOR_BGR2RGB);
+      } else {
+        out = image;
+      }
+    }
+    if (!out.isContinuous()) out = out.clone();
+    std::vector<uint8_t> pixels(out.data, out.data + out.total() * out.elemSize());
+    return Frame::FromPixels(std::move(pixels), out.cols, out.rows, format);
+  }
+
+  DeviceInfo info_;
+  std::string path_;
+  bool is_video_;
+  std::vector<std::string> files_;
+  StreamConfig config_;
+  bool configured_ = false;
+  Options options_;
+  std::vector<Stamp> stamps_;
+  std::unique_ptr<cv::VideoCapture> video_;
+  bool video_done_ = false;
+  size_t next_ = 0;
+  int loops_ = 0;
+  uint64_t loop_length_ = 0;
+  int64_t loop_duration_ns_ = 0;
+  uint64_t delivered_in_loop_ = 0;
+  int width_ = 0;
+  int height_ = 0;
+  std::chrono::steady_clock::time_point wall_start_;
+  bool pace_started_ = false;
+  int64_t pace_t0_ = 0;
+  std::atomic<bool> running_{false};
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  int triggers_ = 0;
+  CaptureStats stats_;
+};
+
+}  // namespace
+
+bool NaturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) &&
+        std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      std::string x = a.substr(i, i2 - i), y = b.substr(j, j2 - j);
+      x.erase(0, std::min(x.find_first_not_of('0'), x.size()));
+      y.erase(0, std::min(y.find_first_not_of('0'), y.size()));
+      if (x.size() != y.size()) return x.size() < y.size();
+      if (x != y) return x < y;
+      if (i2 - i != j2 - j) return i2 - i > j2 - j;  // Equal numbers: "01" before "1".
+      i = i2;
+      j = j2;
+      continue;
+    }
+    if (a[i] != b[j]) return a[i] < b[j];
+    ++i;
+    ++j;
+  }
+  return a.size() - i < b.size() - j;
+}
+
+StatusOr<std::vector<std::string>> ListImageFiles(const std::string& folder) {
+  std::error_code ec;
+  std::vector<std::string> files;
+  for (const fs::directory_entry& e : fs::directory_iterator(folder, ec)) {
+    if (e.is_regular_file(ec) && IsImageFile(e.path())) files.push_back(e.path().string());
+  }
+  if (ec) return NotFound("cannot list the folder " + folder + ": " + ec.message());
+  std::sort(files.begin(), files.end(), [](const std::string& x, const std::string& y) {
+    return NaturalLess(fs::path(x).filename().string(), fs::path(y).filename().string());
+  });
+  return files;
+}
+
+Status FileBackend::Initialize(const std::map<std::string, std::string>& options) {
+  for (const auto& [key, value] : options) {
+    if (key != "root")
+      return InvalidArgument("unknown file backend option '" + key + "' (known: root)");
+    root_ = value;
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::vector<DeviceInfo>> FileBackend::Enumerate() {
+  std::vector<DeviceInfo> devices;
+  if (root_.empty()) return devices;
+  std::error_code ec;
+  std::vector<fs::path> entries;
+  for (const fs::directory_entry& e : fs::directory_iterator(root_, ec))
+    entries.push_back(e.path());
+  if (ec) return NotFound("file backend root " + root_ + ": " + ec.message());
+  std::sort(entries.begin(), entries.end(), [](const fs::path& a, const fs::path& b) {
+    return NaturalLess(a.filename().string(), b.filename().string());
+  });
+  for (const fs::path& p : entries) {
+    DeviceInfo d;
+    d.backend = "file";
+    d.id = p.string();
+    if (fs::is_directory(p, ec)) {
+      StatusOr<std::vector<std::string>> files = ListImageFiles(p.string());
+      if (!files.ok() || files->empty()) continue;
+      d.model = "image sequence (" + std::to_string(files->size()) + " frames)";
+    } else if (IsVideoFile(p)) {
+      d.model = "video";
+    } else {
+      continue;
+    }
+    d.serial = p.filename().string();
+    devices.push_back(std::move(d));
+  }
+  return devices;
+}
+
+StatusOr<std::unique_ptr<FrameSource>> FileBackend::Open(const std::string& device_id) {
+  std::string name = device_id;
+  std::string path = device_id;
+  const size_t eq = device_id.find('=');
+  if (eq != std::string::npos && eq > 0 && device_id.find('/') > eq) {
+    name = device_id.substr(0, eq);
+    path = device_id.substr(eq + 1);
+  }
+  if (path.empty()) return InvalidArgument("file: empty recording path for camera '" + name + "'");
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    return NotFound("camera '" + name + "': no recording at " + path);
+  }
+  DeviceInfo info;
+  info.backend = "file";
+  info.id = name;
+  info.address = path;
+  info.serial = fs::path(path).filename().string();
+  if (fs::is_directory(path, ec)) {
+    StatusOr<std::vector<std::string>> files = ListImageFiles(path);
+    if (!files.ok()) return files.status();
+    if (files->empty()) {
+      return NotFound("camera '" + name + "': no image files in " + path +
+                      " (png, jpg, bmp, tif, pgm, ppm, webp)");
+    }
+    info.model = "image sequence (" + std::to_string(files->size()) + " frames)";
+    return std::unique_ptr<FrameSource>(new FileSource(info, path, false, std::move(*files)));
+  }
+  info.model = "video";
+  return std::unique_ptr<FrameSource>(new FileSource(info, path, true, {}));
+}
+
+}  // namespace plumb
+
+PLUMB_REGISTER_BACKEND(file, FileBackend)
