@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: Apache-2.0
+// The capture half of plumbd: opens the configured cameras, runs one grab thread and one bead
+// tracker per camera, and hands every identified observation to a publisher (LCM
+// bead_observation_t on the observations channel). Frames keep being grabbed while not
+// collecting (so that drops are counted honestly) but are only tracked while collecting.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "capture/frame_source.h"
+#include "daemon/config.h"
+#include "plumb/bead_observation_t.hpp"
+#include "solver/status.h"
+
+namespace plumb::plumbd {
+
+struct CameraCaptureInfo {
+  std::string id;
+  std::string backend;
+  int width = 0;  // Known after the first frame (or from the config).
+  int height = 0;
+  CaptureStats stats;          // Of the source.
+  int64_t frames_tracked = 0;  // Frames given to the tracker.
+  int64_t observations = 0;    // Observations published (string identified).
+  int64_t tracker_errors = 0;  // Frames the tracker refused.
+  bool running = true;         // False once the camera failed.
+  std::string error;           // Why it failed.
+};
+
+class CaptureRunner {
+ public:
+  // Called from the camera threads (concurrently): must be thread-safe.
+  using PublishFn = std::function<void(const bead_observation_t& observation)>;
+
+  // Initializes the backends, opens and starts every camera of the config (device "*" expands to
+  // every device its backend enumerates). A camera that cannot be opened is reported and left
+  // out; kUnavailable (naming each failure) when none could be opened.
+  static StatusOr<std::unique_ptr<CaptureRunner>> Start(const DaemonConfig& config,
+                                                        PublishFn publish);
+  ~CaptureRunner();
+
+  // Thread-safe. While collecting, frames are tracked and observations published with `hanging`.
+  void SetCollecting(bool collecting, int hanging);
+  // Thread-safe snapshot, in camera order.
+  std::vector<CameraCaptureInfo> Cameras() const;
+  // Warnings from opening (cameras left out).
+  const std::vector<std::string>& warnings() const;
+  // Stops the threads and closes the cameras (also done by the destructor).
+  void Stop();
+
+  class Impl;
+
+ private:
+  explicit CaptureRunner(std::unique_ptr<Impl> impl);
+  std::map<std::string, std::unique_ptr<Backend>> backends_;  // Outlive the sources.
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace plumb::plumbd

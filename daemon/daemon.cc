@@ -1,0 +1,852 @@
+// SPDX-License-Identifier: Apache-2.0
+// The main loop of plumbd: state machine, LCM in/out, persistence, publication, systemd.
+#include "daemon/daemon.h"
+
+#include <poll.h>
+#include <signal.h>
+#include <sys/eventfd.h>
+#include <sys/signalfd.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "daemon/capture_runner.h"
+#include "daemon/collector.h"
+#include "daemon/event_log.h"
+#include "daemon/lcm_messages.h"
+#include "daemon/sd_notify.h"
+#include "daemon/state_directory.h"
+#include "solver/logging.h"
+
+namespace plumb::plumbd {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr const char* kLog = "plumbd";
+
+enum class State : int8_t {
+  kIdle = status_t::STATE_IDLE,
+  kCollecting = status_t::STATE_COLLECTING,
+  kSolving = status_t::STATE_SOLVING,
+  kPublishing = status_t::STATE_PUBLISHING,
+  kError = status_t::STATE_ERROR,
+};
+
+// Counts repeated warnings instead of flooding the log: the first few of each kind are logged,
+// the rest only counted; status_t carries the newest distinct ones.
+class Warnings {
+ public:
+  void Add(const std::string& kind, const std::string& text) {
+    int& n = counts_[kind];
+    ++n;
+    if (n <= 3 || (n & (n - 1)) == 0) {
+      PLUMB_LOG(kWarning, kLog) << text << (n > 3 ? " (" + std::to_string(n) + " times)" : "");
+    }
+    const std::string line = n > 1 ? text + " [" + std::to_string(n) + "x]" : text;
+    for (auto it = recent_.begin(); it != recent_.end(); ++it) {
+      if (it->first == kind) {
+        recent_.erase(it);
+        break;
+      }
+    }
+    recent_.emplace_back(kind, line);
+    while (recent_.size() > 8) recent_.pop_front();
+  }
+  std::vector<std::string> Recent() const {
+    std::vector<std::string> out;
+    for (const auto& r : recent_) out.push_back(r.second);
+    return out;
+  }
+
+ private:
+  std::map<std::string, int> counts_;
+  std::deque<std::pair<std::string, std::string>> recent_;
+};
+
+// The last calibration_t as a one-event LCM log, replaced atomically.
+Status SaveCalibrationMessage(const std::string& path, const std::string& channel,
+                              const std::vector<uint8_t>& bytes) {
+  const std::string tmp = path + ".tmp";
+  std::remove(tmp.c_str());
+  auto w = EventLogWriter::Open(tmp);
+  if (!w.ok()) return w.status();
+  PLUMB_RETURN_IF_ERROR((*w)->Append(channel, NowMicros(), bytes.data(), bytes.size()));
+  PLUMB_RETURN_IF_ERROR((*w)->Close());
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    return IoError("renaming " + tmp + " to " + path + ": " + std::strerror(errno));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+class Daemon::Impl {
+ public:
+  Impl(DaemonConfig config, DaemonOptions options, DaemonHooks hooks)
+      : config_(std::move(config)), options_(std::move(options)), hooks_(std::move(hooks)) {
+    if (!options_.state_directory.empty()) config_.state_directory = options_.state_directory;
+  }
+
+  Status Run();
+
+ private:
+  // Setup / teardown of everything that depends on the config (rebuilt on SIGHUP).
+  Status Setup();
+  void Teardown();
+  Status SetupSolver(const std::vector<CameraInfo>& cameras);
+
+  // LCM handlers (main thread).
+  void OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void OnObservation(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+
+  // State machine.
+  void Start(int hanging, const std::string& why);
+  void StopCollecting(const std::string& why);
+  void BeginSolve(const std::string& why);
+  void FinishSolve();
+  void Reset();
+  void EnterError(const std::string& message);
+  void SetState(State s, const std::string& message);
+  void SaveSession();
+
+  void Tick();
+  void PublishStatus();
+  void PublishCalibrationMessage(const std::vector<uint8_t>& bytes);
+  void Publish(const std::string& channel, const std::vector<uint8_t>& bytes);
+  std::string StatusLine() const;
+  void Reply(int64_t request_id, const std::string& text);
+
+  DaemonConfig config_;
+  DaemonOptions options_;
+  DaemonHooks hooks_;
+  SystemdNotifier notifier_ = SystemdNotifier::FromEnvironment();
+
+  std::unique_ptr<lcm::LCM> lcm_;
+  std::mutex publish_mutex_;  // lcm::LCM::publish from camera threads and the main loop.
+  std::unique_ptr<CaptureRunner> capture_;
+  std::optional<StateDirectory> state_dir_;
+  std::unique_ptr<Collector> collector_;
+  std::unique_ptr<EventLogWriter> log_;
+  Session session_;
+  bool fresh_state_ = false;
+
+  State state_ = State::kIdle;
+  std::string state_message_ = "idle";
+  std::string reply_;
+  Clock::time_point reply_until_;
+  Warnings warnings_;
+  int64_t bad_messages_ = 0;
+  int64_t ignored_observations_ = 0;
+
+  // Frames and drops reported by capture hosts (role solver), by camera id.
+  struct RemoteCamera {
+    int64_t frames = 0;
+    int64_t drops = 0;
+  };
+  std::map<std::string, RemoteCamera> remote_cameras_;
+
+  // The solve in flight.
+  struct SolveJob {
+    std::thread thread;
+    std::mutex mutex;
+    bool done = false;
+    std::optional<StatusOr<Calibration>> result;
+    Clock::time_point started;
+    int64_t num_instants = 0;
+  };
+  std::unique_ptr<SolveJob> job_;
+  int wake_fd_ = -1;  // eventfd: the solve finished.
+
+  std::vector<uint8_t> last_calibration_;  // The last good calibration_t, republished.
+  Clock::time_point next_status_, next_watchdog_, next_republish_;
+  bool stop_ = false;
+  bool reload_ = false;
+};
+
+DaemonHooks DefaultHooks();  // daemon_hooks.cc
+
+Daemon::Daemon(DaemonConfig config, DaemonOptions options, DaemonHooks hooks)
+    : impl_(std::make_unique<Impl>(std::move(config), std::move(options), std::move(hooks))) {}
+Daemon::~Daemon() = default;
+Status Daemon::Run() { return impl_->Run(); }
+
+Status Daemon::Impl::Run() {
+  // Signals are taken through a signalfd by the main loop; block them before any thread exists
+  // so that every later thread inherits the mask.
+  sigset_t mask;
+  sigemptyset(&mask);
+  sigaddset(&mask, SIGTERM);
+  sigaddset(&mask, SIGINT);
+  sigaddset(&mask, SIGHUP);
+  if (pthread_sigmask(SIG_BLOCK, &mask, nullptr) != 0) return Internal("pthread_sigmask failed");
+  ::signal(SIGPIPE, SIG_IGN);
+  ::signal(SIGXFSZ, SIG_IGN);  // A file size limit shows as EFBIG from write(), like ENOSPC.
+  const int sig_fd = ::signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+  if (sig_fd < 0) return Internal(std::string("signalfd: ") + std::strerror(errno));
+  wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+  if (wake_fd_ < 0) {
+    ::close(sig_fd);
+    return Internal(std::string("eventfd: ") + std::strerror(errno));
+  }
+
+  Status status = Setup();
+  if (!status.ok()) {
+    Teardown();
+    ::close(sig_fd);
+    ::close(wake_fd_);
+    return status;
+  }
+  (void)notifier_.Ready(StatusLine());
+  PLUMB_LOG(kInfo, kLog) << "ready: role " << RoleName(config_.role) << ", " << StatusLine();
+
+  while (!stop_) {
+    const auto now = Clock::now();
+    auto next = std::min(next_status_, next_watchdog_);
+    if (config_.publish.republish_period_s > 0 && !last_calibration_.empty()) {
+      next = std::min(next, next_republish_);
+    }
+    int timeout_ms =
+        static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count());
+    timeout_ms = std::clamp(timeout_ms, 0, 50);  // The collector is drained at >= 20 Hz.
+    pollfd fds[3] = {{lcm_->getFileno(), POLLIN, 0}, {sig_fd, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
+    const int n = ::poll(fds, 3, timeout_ms);
+    if (n < 0 && errno != EINTR) {
+      status = Internal(std::string("poll: ") + std::strerror(errno));
+      break;
+    }
+    if (n > 0 && (fds[0].revents & POLLIN)) {
+      // Drain what is queued, but give the timers a turn every few hundred messages.
+      for (int i = 0; i < 500 && lcm_->handleTimeout(0) > 0; ++i) {
+      }
+    }
+    if (n > 0 && (fds[1].revents & POLLIN)) {
+      signalfd_siginfo info{};
+      while (::read(sig_fd, &info, sizeof(info)) == sizeof(info)) {
+        if (info.ssi_signo == SIGHUP) {
+          reload_ = true;
+        } else {
+          PLUMB_LOG(kInfo, kLog) << "signal " << info.ssi_signo << ": shutting down";
+          stop_ = true;
+        }
+      }
+    }
+    if (n > 0 && (fds[2].revents & POLLIN)) {
+      uint64_t v;
+      (void)::read(wake_fd_, &v, sizeof(v));
+    }
+    if (job_) {
+      bool done;
+      {
+        std::lock_guard<std::mutex> lock(job_->mutex);
+        done = job_->done;
+      }
+      if (done) FinishSolve();
+    }
+    Tick();
+    if (reload_ && !job_) {
+      reload_ = false;
+      (void)notifier_.Reloading();
+      auto fresh = LoadConfig(options_.config_path, options_.overrides);
+      if (!fresh.ok()) {
+        warnings_.Add("reload",
+                      "reload refused, keeping the running config: " + fresh.status().message());
+        (void)notifier_.Ready(StatusLine());
+        continue;
+      }
+      PLUMB_LOG(kInfo, kLog) << "SIGHUP: reloading " << fresh->source;
+      DaemonConfig previous = config_;
+      Teardown();
+      config_ = *fresh;
+      if (!options_.state_directory.empty()) config_.state_directory = options_.state_directory;
+      status = Setup();
+      if (!status.ok()) {
+        warnings_.Add("reload",
+                      "the new config failed (" + status.message() + "); back to the previous one");
+        Teardown();
+        config_ = previous;
+        status = Setup();
+        if (!status.ok()) break;
+      }
+      (void)notifier_.Ready(StatusLine());
+    }
+  }
+  (void)notifier_.Stopping();
+  if (job_ && job_->thread.joinable()) job_->thread.join();  // Finish the solve in flight.
+  if (job_) FinishSolve();
+  Teardown();
+  ::close(sig_fd);
+  ::close(wake_fd_);
+  wake_fd_ = -1;
+  PLUMB_LOG(kInfo, kLog) << "stopped";
+  return status;
+}
+
+Status Daemon::Impl::Setup() {
+  LogLevel level;
+  if (ParseLogLevel(config_.log_level, &level)) SetLogLevel(level);
+  lcm_ = std::make_unique<lcm::LCM>(config_.lcm.url);
+  if (!lcm_->good()) {
+    return Unavailable("LCM could not be started with URL '" + config_.lcm.url +
+                       "' (for udpm:// the host needs a multicast route, e.g. `ip route add "
+                       "224.0.0.0/4 dev lo` for a single host)");
+  }
+  lcm_->subscribe(config_.lcm.command_channel, &Impl::OnCommand, this);
+
+  std::vector<CameraInfo> cameras;
+  if (config_.RunsCapture()) {
+    auto runner = CaptureRunner::Start(config_, [this](const bead_observation_t& m) {
+      const std::vector<uint8_t> bytes = Encode(m);
+      Publish(config_.lcm.observations_channel, bytes);
+    });
+    if (!runner.ok()) return runner.status();
+    capture_ = std::move(*runner);
+    for (const std::string& w : capture_->warnings()) warnings_.Add("camera:" + w, w);
+    for (const CameraCaptureInfo& c : capture_->Cameras()) {
+      cameras.push_back(CameraInfo{c.id, c.width, c.height});
+    }
+  } else {
+    for (const CameraConfig& c : config_.cameras) {
+      cameras.push_back(CameraInfo{c.id, c.width, c.height});
+    }
+  }
+  if (config_.RunsSolver()) {
+    PLUMB_RETURN_IF_ERROR(SetupSolver(cameras));
+    lcm_->subscribe(config_.lcm.observations_channel, &Impl::OnObservation, this);
+    lcm_->subscribe(config_.lcm.status_channel, &Impl::OnStatus, this);
+  } else {
+    // A capture host follows its commands only; start_on_boot starts publishing at once.
+    if (config_.collection.start_on_boot) Start(0, "start_on_boot");
+  }
+  const auto now = Clock::now();
+  next_status_ = now;
+  next_republish_ = now;
+  next_watchdog_ = now;
+  return Status::Ok();
+}
+
+Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
+  auto dir = StateDirectory::Open(config_.state_directory);
+  if (!dir.ok()) return dir.status();
+  state_dir_ = std::move(*dir);
+  fresh_state_ = ::access((state_dir_->path() + "/session.json").c_str(), F_OK) != 0;
+  auto session = state_dir_->LoadSession();
+  if (!session.ok()) {
+    // A corrupt session file must not keep the service down: start idle, say why.
+    warnings_.Add("session", session.status().message() + "; starting idle");
+    session_ = Session{};
+  } else {
+    session_ = *session;
+  }
+
+  Rig rig;
+  rig.string = config_.string;
+  rig.cameras = cameras;
+  collector_ = std::make_unique<Collector>(rig, config_.collection);
+
+  // Resume: replay the observation log of the current collection.
+  auto contents = ReadEventLog(state_dir_->ObservationLogPath());
+  int64_t replayed = 0;
+  if (contents.ok()) {
+    for (const LogEvent& e : contents->events) {
+      auto m = DecodeBeadObservation(e.data.data(), static_cast<int>(e.data.size()));
+      if (!m.ok() || !ValidateObservation(*m, config_.string.NumBeads()).ok()) continue;
+      if (collector_->Add(ToBeadObservation(*m), m->hanging).ok()) ++replayed;
+    }
+    collector_->Update(/*flush=*/true);
+    if (contents->valid_bytes != contents->file_bytes) {
+      warnings_.Add("log-tail", "cut a torn tail of " +
+                                    std::to_string(contents->file_bytes - contents->valid_bytes) +
+                                    " bytes from " + state_dir_->ObservationLogPath());
+    }
+  } else if (contents.status().code() != StatusCode::kNotFound) {
+    return contents.status();
+  }
+  EventLogWriterOptions log_options;
+  log_options.fsync_every = config_.persistence.fsync_every;
+  log_options.fsync_interval =
+      std::chrono::milliseconds(static_cast<int64_t>(config_.persistence.fsync_interval_s * 1000));
+  auto writer = EventLogWriter::Open(state_dir_->ObservationLogPath(), log_options);
+  if (!writer.ok()) return writer.status();
+  log_ = std::move(*writer);
+  if (replayed > 0) {
+    PLUMB_LOG(kInfo, kLog) << "resumed " << replayed << " observations ("
+                           << collector_->NumInstants() << " instants) from "
+                           << state_dir_->ObservationLogPath();
+  }
+
+  // The last calibration, republished for late subscribers.
+  {
+    auto last = ReadEventLog(state_dir_->path() + "/calibration.lcm");
+    if (last.ok() && !last->events.empty()) last_calibration_ = last->events.back().data;
+  }
+
+  if (session_.collecting) {
+    SetState(State::kCollecting, "collecting (resumed)");
+    if (capture_) capture_->SetCollecting(true, session_.hanging);
+  } else if (fresh_state_ && config_.collection.start_on_boot) {
+    Start(session_.hanging, "start_on_boot");
+  } else {
+    SetState(State::kIdle, "idle");
+  }
+  return Status::Ok();
+}
+
+void Daemon::Impl::Teardown() {
+  if (capture_) capture_->Stop();
+  capture_.reset();
+  if (log_) {
+    const Status s = log_->Close();
+    if (!s.ok()) {
+      PLUMB_LOG(kError, kLog) << s.message();
+    }
+  }
+  log_.reset();
+  collector_.reset();
+  state_dir_.reset();
+  lcm_.reset();
+}
+
+void Daemon::Impl::Publish(const std::string& channel, const std::vector<uint8_t>& bytes) {
+  std::lock_guard<std::mutex> lock(publish_mutex_);
+  if (lcm_) lcm_->publish(channel, bytes.data(), static_cast<unsigned>(bytes.size()));
+}
+
+void Daemon::Impl::Reply(int64_t request_id, const std::string& text) {
+  reply_ = "request " + std::to_string(request_id) + ": " + text;
+  reply_until_ = Clock::now() + std::chrono::seconds(5);
+  PLUMB_LOG(kInfo, kLog) << reply_;
+}
+
+void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  auto m = DecodeCommand(rbuf->data, static_cast<int>(rbuf->data_size));
+  if (!m.ok()) {
+    ++bad_messages_;
+    warnings_.Add("bad:" + channel,
+                  "ignored a bad packet on " + channel + ": " + m.status().message());
+    return;
+  }
+  if (!m->target.empty() && m->target != config_.name) return;  // For another instance.
+  const Status valid = ValidateCommand(*m);
+  if (!valid.ok()) {
+    ++bad_messages_;
+    warnings_.Add("command", "ignored a command on " + channel + ": " + valid.message());
+    Reply(m->request_id, "refused: " + valid.message());
+    PublishStatus();
+    return;
+  }
+  const std::string name = CommandName(m->command);
+  switch (m->command) {
+    case command_t::START: {
+      int hanging = session_.hanging;
+      if (!m->argument.empty()) {
+        char* end = nullptr;
+        const long h = std::strtol(m->argument.c_str(), &end, 10);
+        if (end == m->argument.c_str() || *end != '\0' || h < 0 || h > 1000) {
+          ++bad_messages_;
+          Reply(m->request_id, "start refused: argument '" + m->argument +
+                                   "' is not a hanging number in [0, 1000]");
+          break;
+        }
+        hanging = static_cast<int>(h);
+      }
+      if (state_ == State::kSolving || state_ == State::kPublishing) {
+        Reply(m->request_id, "start refused: a solve is running");
+        break;
+      }
+      Start(hanging, "command");
+      Reply(m->request_id, "start: collecting, hanging " + std::to_string(hanging));
+      break;
+    }
+    case command_t::STOP:
+      if (state_ == State::kCollecting || state_ == State::kError) {
+        StopCollecting("stopped by command");
+        Reply(m->request_id, "stop: idle");
+      } else {
+        Reply(m->request_id, std::string("stop: nothing to stop (") +
+                                 StateName(static_cast<int8_t>(state_)) + ")");
+      }
+      break;
+    case command_t::SOLVE:
+      if (!config_.RunsSolver()) {
+        if (capture_) capture_->SetCollecting(false, session_.hanging);
+        SetState(State::kIdle, "idle (the solver solves)");
+        Reply(m->request_id, "solve: capture stopped; the solver instance solves");
+      } else if (job_) {
+        Reply(m->request_id, "solve refused: a solve is already running");
+      } else {
+        BeginSolve("command");
+        Reply(m->request_id, job_ ? "solve: solving" : "solve refused: " + state_message_);
+      }
+      break;
+    case command_t::RESET:
+      if (job_) {
+        Reply(m->request_id, "reset refused: a solve is running");
+      } else {
+        Reset();
+        Reply(m->request_id, "reset: collection discarded");
+      }
+      break;
+    case command_t::STATUS:
+      Reply(m->request_id, "status");
+      break;
+    default:
+      break;
+  }
+  PublishStatus();
+}
+
+void Daemon::Impl::OnObservation(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  auto m = DecodeBeadObservation(rbuf->data, static_cast<int>(rbuf->data_size));
+  if (!m.ok()) {
+    ++bad_messages_;
+    warnings_.Add("bad:" + channel,
+                  "ignored a bad packet on " + channel + ": " + m.status().message());
+    return;
+  }
+  const Status valid = ValidateObservation(*m, config_.string.NumBeads());
+  if (!valid.ok()) {
+    ++bad_messages_;
+    warnings_.Add("invalid-observation", "ignored an " + valid.message());
+    return;
+  }
+  if (state_ != State::kCollecting) {
+    ++ignored_observations_;
+    return;
+  }
+  if (collector_->dataset().rig.FindCamera(m->camera_id) < 0) {
+    ++bad_messages_;
+    (void)collector_->Add(ToBeadObservation(*m), m->hanging);  // Counts it.
+    warnings_.Add("unknown-camera:" + m->camera_id, "ignored observations of camera '" +
+                                                        m->camera_id + "' (from '" + m->source +
+                                                        "'), which is not in the rig");
+    return;
+  }
+  // Persist first: what is in the dataset is on disk.
+  const Status written = log_->Append(channel, NowMicros(), rbuf->data, rbuf->data_size);
+  if (!written.ok()) {
+    EnterError(written.message() + "; collection paused (free space, then `plumb ctl start`)");
+    return;
+  }
+  const Status added = collector_->Add(ToBeadObservation(*m), m->hanging);
+  if (!added.ok()) warnings_.Add("collector", added.message());
+}
+
+void Daemon::Impl::OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  auto m = DecodeStatus(rbuf->data, static_cast<int>(rbuf->data_size));
+  if (!m.ok()) {
+    ++bad_messages_;
+    warnings_.Add("bad:" + channel,
+                  "ignored a bad packet on " + channel + ": " + m.status().message());
+    return;
+  }
+  if (m->source == config_.name) return;  // Our own.
+  for (int i = 0; i < m->num_cameras; ++i) {
+    RemoteCamera& r = remote_cameras_[m->camera_ids[static_cast<size_t>(i)]];
+    r.frames = m->frames[static_cast<size_t>(i)];
+    r.drops = m->drops[static_cast<size_t>(i)];
+  }
+}
+
+void Daemon::Impl::SetState(State s, const std::string& message) {
+  state_ = s;
+  state_message_ = message;
+}
+
+void Daemon::Impl::SaveSession() {
+  if (!state_dir_) return;
+  const Status s = state_dir_->SaveSession(session_);
+  if (!s.ok()) warnings_.Add("session-save", s.message());
+}
+
+void Daemon::Impl::Start(int hanging, const std::string& why) {
+  if (config_.RunsSolver()) {
+    if (state_ == State::kError || !log_) {
+      // Retry the persistence that failed.
+      auto writer = EventLogWriter::Open(state_dir_->ObservationLogPath());
+      if (!writer.ok()) {
+        EnterError(writer.status().message() + "; collection paused");
+        return;
+      }
+      log_ = std::move(*writer);
+    }
+    if (!session_.collecting) {
+      session_.collection_started_unix_ns = NowMicros() * 1000;
+    }
+    session_.collecting = true;
+    session_.hanging = hanging;
+    SaveSession();
+  } else {
+    session_.hanging = hanging;
+  }
+  SetState(State::kCollecting, "collecting (" + why + ")");
+  if (capture_) capture_->SetCollecting(true, hanging);
+}
+
+void Daemon::Impl::StopCollecting(const std::string& why) {
+  if (capture_) capture_->SetCollecting(false, session_.hanging);
+  if (collector_) collector_->Update(/*flush=*/true);
+  if (log_) (void)log_->Sync();
+  session_.collecting = false;
+  SaveSession();
+  SetState(State::kIdle, "idle (" + why + ")");
+}
+
+void Daemon::Impl::EnterError(const std::string& message) {
+  if (capture_) capture_->SetCollecting(false, session_.hanging);
+  if (state_ != State::kError) {
+    PLUMB_LOG(kError, kLog) << message;
+  }
+  SetState(State::kError, message);
+  warnings_.Add("persist", message);
+  PublishStatus();
+}
+
+void Daemon::Impl::Reset() {
+  if (log_) {
+    (void)log_->Close();
+    log_.reset();
+  }
+  Status s = state_dir_ ? state_dir_->ArchiveObservationLog() : Status::Ok();
+  if (!s.ok()) warnings_.Add("archive", s.message());
+  if (collector_) collector_->Clear();
+  if (state_dir_) {
+    auto writer = EventLogWriter::Open(state_dir_->ObservationLogPath());
+    if (!writer.ok()) {
+      EnterError(writer.status().message());
+      return;
+    }
+    log_ = std::move(*writer);
+  }
+  if (state_ == State::kError) {
+    StopCollecting("reset");
+  }
+}
+
+void Daemon::Impl::BeginSolve(const std::string& why) {
+  if (capture_) capture_->SetCollecting(false, session_.hanging);
+  collector_->Update(/*flush=*/true);
+  if (log_) (void)log_->Sync();
+  session_.collecting = false;
+  SaveSession();
+  if (collector_->NumInstants() == 0) {
+    SetState(State::kIdle, "idle (nothing collected to solve)");
+    return;
+  }
+  job_ = std::make_unique<SolveJob>();
+  job_->started = Clock::now();
+  job_->num_instants = collector_->NumInstants();
+  SetState(State::kSolving,
+           "solving " + std::to_string(job_->num_instants) + " instants (" + why + ")");
+  PLUMB_LOG(kInfo, kLog) << state_message_;
+  SolveJob* job = job_.get();
+  Dataset dataset = collector_->dataset();
+  const SolverConfig solver = config_.solver;
+  auto solve = hooks_.solve;
+  const int wake = wake_fd_;
+  job->thread = std::thread([job, dataset = std::move(dataset), solver, solve, wake]() mutable {
+    std::optional<StatusOr<Calibration>> result;
+    try {
+      result = solve ? solve(dataset, solver) : StatusOr<Calibration>(Unimplemented("no solver"));
+    } catch (const std::exception& e) {
+      result = StatusOr<Calibration>(Internal(std::string("solver threw: ") + e.what()));
+    }
+    {
+      std::lock_guard<std::mutex> lock(job->mutex);
+      job->result = std::move(result);
+      job->done = true;
+    }
+    const uint64_t one = 1;
+    (void)::write(wake, &one, sizeof(one));
+  });
+  PublishStatus();
+}
+
+void Daemon::Impl::FinishSolve() {
+  job_->thread.join();
+  StatusOr<Calibration> result = std::move(*job_->result);
+  const double seconds = std::chrono::duration<double>(Clock::now() - job_->started).count();
+  job_.reset();
+  SetState(State::kPublishing, "publishing");
+  PublishStatus();
+
+  Calibration calibration;
+  if (result.ok()) {
+    calibration = std::move(*result);
+  } else {
+    calibration.success = false;
+    calibration.message = result.status().message();
+    calibration.num_instants = static_cast<int>(collector_->NumInstants());
+  }
+  const int64_t id = ++session_.last_calibration_id;
+  calibration.calibration_id = std::to_string(id);
+  if (calibration.created_unix_ns == 0) calibration.created_unix_ns = NowMicros() * 1000;
+  const calibration_t message = ToLcm(calibration, id, NowMicros());
+  const std::vector<uint8_t> bytes = Encode(message);
+  Publish(config_.lcm.calibration_channel, bytes);
+  std::ostringstream summary;
+  if (calibration.success) {
+    summary << "calibration " << id << " published: " << calibration.cameras.size()
+            << " cameras, rms " << calibration.rms_px << " px, solve " << seconds << " s";
+    last_calibration_ = bytes;
+    next_republish_ =
+        Clock::now() +
+        std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));
+    if (state_dir_) {
+      auto folder = state_dir_->PublishCalibration(
+          id,
+          [&](const std::string& dir) {
+            PLUMB_RETURN_IF_ERROR(hooks_.write_files
+                                      ? hooks_.write_files(calibration, config_.publish, dir)
+                                      : Status::Ok());
+            return Status::Ok();
+          },
+          std::max(1, config_.publish.history));
+      if (!folder.ok()) {
+        warnings_.Add("publish-files",
+                      "calibration " + std::to_string(id) +
+                          " published on LCM but not written: " + folder.status().message());
+      }
+      // The message itself, to republish after a restart.
+      const Status saved = SaveCalibrationMessage(state_dir_->path() + "/calibration.lcm",
+                                                  config_.lcm.calibration_channel, bytes);
+      if (!saved.ok()) warnings_.Add("publish-files", saved.message());
+    }
+  } else {
+    summary << "calibration " << id << " failed: " << calibration.message;
+    warnings_.Add("solve", summary.str());
+  }
+  PLUMB_LOG(kInfo, kLog) << summary.str();
+  SaveSession();
+  SetState(State::kIdle, summary.str());
+  PublishStatus();
+}
+
+void Daemon::Impl::Tick() {
+  const auto now = Clock::now();
+  if (collector_ && state_ == State::kCollecting) {
+    collector_->Update(/*flush=*/false);
+    if (collector_->TargetsReached()) {
+      const std::string why =
+          "targets reached: " + std::to_string(collector_->NumInstants()) + " instants";
+      PLUMB_LOG(kInfo, kLog) << why;
+      if (config_.collection.auto_solve) {
+        BeginSolve(why);
+      } else {
+        StopCollecting(why);
+      }
+    }
+  }
+  if (capture_ && collector_) {
+    for (const CameraCaptureInfo& c : capture_->Cameras()) {
+      if (c.width > 0) collector_->SetImageSize(c.id, c.width, c.height);
+    }
+  }
+  if (log_) {
+    const Status s = log_->SyncIfDue();
+    if (!s.ok() && state_ == State::kCollecting) EnterError(s.message() + "; collection paused");
+  }
+  if (now >= next_status_) {
+    PublishStatus();
+    (void)notifier_.SetStatus(StatusLine());
+    next_status_ =
+        now + std::chrono::milliseconds(static_cast<int64_t>(config_.status_period_s * 1000));
+  }
+  if (now >= next_watchdog_) {
+    (void)notifier_.Watchdog();
+    const auto timeout = notifier_.watchdog_timeout();
+    next_watchdog_ =
+        now + (timeout.count() > 0 ? std::chrono::duration_cast<Clock::duration>(timeout / 4)
+                                   : std::chrono::seconds(3600));
+  }
+  if (config_.publish.republish_period_s > 0 && !last_calibration_.empty() &&
+      now >= next_republish_) {
+    Publish(config_.lcm.calibration_channel, last_calibration_);
+    next_republish_ = now + std::chrono::milliseconds(
+                                static_cast<int64_t>(config_.publish.republish_period_s * 1000));
+  }
+}
+
+std::string Daemon::Impl::StatusLine() const {
+  std::ostringstream os;
+  os << StateName(static_cast<int8_t>(state_));
+  if (collector_) {
+    os << ", " << collector_->NumInstants() << " instants";
+    if (state_ == State::kCollecting) {
+      os << " (" << static_cast<int>(std::lround(100 * collector_->ProgressFraction()))
+         << "% of the targets)";
+    }
+  }
+  if (capture_) os << ", " << capture_->Cameras().size() << " cameras";
+  return os.str();
+}
+
+void Daemon::Impl::PublishStatus() {
+  if (!lcm_) return;
+  status_t s;
+  s.utime = NowMicros();
+  s.source = config_.name;
+  s.state = static_cast<int8_t>(state_);
+  s.message = state_message_;
+  if (!reply_.empty() && Clock::now() < reply_until_) s.message += "; " + reply_;
+  s.progress = collector_ ? static_cast<float>(collector_->ProgressFraction()) : 0.0f;
+  s.instants_collected = collector_ ? collector_->NumInstants() : 0;
+  s.instants_target = config_.collection.instants_per_camera;
+  s.last_calibration_id = session_.last_calibration_id;
+
+  std::map<std::string, CameraCaptureInfo> local;
+  if (capture_) {
+    for (const CameraCaptureInfo& c : capture_->Cameras()) local[c.id] = c;
+  }
+  std::vector<CameraProgress> progress;
+  if (collector_) {
+    progress = collector_->Progress();
+  } else {
+    for (const auto& [id, c] : local) {
+      CameraProgress p;
+      p.camera_id = id;
+      p.observations = c.observations;
+      progress.push_back(p);
+    }
+  }
+  for (const CameraProgress& p : progress) {
+    s.camera_ids.push_back(p.camera_id);
+    int64_t frames = p.observations, drops = 0;
+    if (auto it = local.find(p.camera_id); it != local.end()) {
+      frames = static_cast<int64_t>(it->second.stats.frames_delivered);
+      drops = static_cast<int64_t>(it->second.stats.frames_dropped);
+    } else if (auto r = remote_cameras_.find(p.camera_id); r != remote_cameras_.end()) {
+      frames = r->second.frames;
+      drops = r->second.drops;
+    }
+    s.frames.push_back(frames);
+    s.drops.push_back(drops);
+    s.observations.push_back(collector_ ? p.instants : p.observations);
+    s.coverage.push_back(static_cast<float>(p.coverage));
+  }
+  s.num_cameras = static_cast<int32_t>(s.camera_ids.size());
+  s.bad_messages = bad_messages_;
+  s.warnings = warnings_.Recent();
+  if (capture_) {
+    for (const CameraCaptureInfo& c : capture_->Cameras()) {
+      if (!c.running) s.warnings.push_back("camera '" + c.id + "' failed: " + c.error);
+    }
+  }
+  s.num_warnings = static_cast<int32_t>(s.warnings.size());
+  Publish(config_.lcm.status_channel, Encode(s));
+}
+
+}  // namespace plumb::plumbd

@@ -1,0 +1,243 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
+# Example LCM client of plumbd: subscribes to PLUMB_CALIBRATION, prints each camera's K and pose,
+# and optionally the error of each camera against a ground-truth JSON (e.g. the simulator's).
+"""Receive plumb calibrations over LCM.
+
+  plumb_client.py [--url URL] [--channel PLUMB_CALIBRATION] [--count N] [--timeout S]
+                  [--ground-truth truth.json] [--types build/proto/python] [--json]
+
+The ground truth is a JSON file with a list `cameras` of {id, K (3x3), dist (k1 k2 p1 p2 k3),
+R_cam_from_world (3x3), t_cam_from_world (3)}: plumb's CALIB.json, or the ground truth that
+`plumb simulate` writes. Poses are compared directly (plumb's world frame is the simulator's:
+origin at the fixed point, +Z up, +X towards the first camera) and relative to the first camera.
+Exit status: 0 when N calibrations arrived (and, with --max-*-error, every error is within
+bounds), 1 otherwise.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+
+def find_types(explicit):
+    """Adds the lcm-gen Python types (package `plumb`) to sys.path."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    candidates = [explicit] if explicit else []
+    candidates += [os.environ.get("PLUMB_LCM_PYTHON", "")]
+    root = os.path.dirname(here)
+    for build in sorted(os.listdir(root)) if os.path.isdir(root) else []:
+        if build.startswith("build"):
+            candidates.append(os.path.join(root, build, "proto", "python"))
+    for c in candidates:
+        if c and os.path.isfile(os.path.join(c, "plumb", "calibration_t.py")):
+            sys.path.insert(0, c)
+            return c
+    sys.exit("plumb_client: cannot find the generated Python LCM types (pass --types DIR, "
+             "e.g. build/proto/python)")
+
+
+def quat_to_matrix(q):
+    w, x, y, z = q
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+
+
+def matmul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def transpose(a):
+    return [[a[j][i] for j in range(3)] for i in range(3)]
+
+
+def matvec(a, v):
+    return [sum(a[i][k] * v[k] for k in range(3)) for i in range(3)]
+
+
+def rotation_angle_deg(r):
+    c = (r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def centre(r, t):
+    """Camera centre in the world: -R^T t."""
+    return [-x for x in matvec(transpose(r), t)]
+
+
+def load_truth(path):
+    with open(path) as f:
+        data = json.load(f)
+    cams = data["cameras"] if isinstance(data, dict) else data
+    truth = {}
+    for c in cams:
+        cid = str(c["id"])
+        K = c["K"]
+        if len(K) == 9:
+            K = [K[0:3], K[3:6], K[6:9]]
+        R = c["R_cam_from_world"]
+        if len(R) == 9:
+            R = [R[0:3], R[3:6], R[6:9]]
+        truth[cid] = {"K": K, "dist": c.get("dist", [0] * 5), "R": R,
+                      "t": c["t_cam_from_world"]}
+    return truth
+
+
+def describe(msg, truth, show):
+    """Prints the calibration and returns the error summary (or None without ground truth)."""
+    status = {0: "ok", 1: "with warnings", 2: "FAILED"}.get(msg.status, "?")
+    print("calibration %d (%s): %d cameras, %d instants, %d observations, rms %.3f px, "
+          "bead spacing error %.3f%% (%.2f mm)" % (
+              msg.calibration_id, status, msg.num_cameras, msg.num_instants,
+              msg.num_observations, msg.rms_px_overall, msg.bead_spacing_error_pct,
+              msg.bead_spacing_error_mm))
+    print("  world frame: %s" % msg.world_frame)
+    for w in msg.warnings:
+        print("  warning: %s" % w)
+    cams = []
+    for i in range(msg.num_cameras):
+        intr, pose = msg.intrinsics[i], msg.poses[i]
+        K = [list(intr.K[0:3]), list(intr.K[3:6]), list(intr.K[6:9])]
+        R = quat_to_matrix(pose.q_cam_from_world)
+        t = list(pose.t_cam_from_world)
+        cams.append((intr.camera_id, K, list(intr.distortion), R, t, msg.rms_px[i]))
+        if show:
+            print("  %s  %dx%d  rms %.3f px" % (intr.camera_id, intr.width, intr.height,
+                                                msg.rms_px[i]))
+            for r in range(3):
+                print("    K  [%10.3f %10.3f %10.3f]   R [%8.5f %8.5f %8.5f]  t %9.5f m" % (
+                    K[r][0], K[r][1], K[r][2], R[r][0], R[r][1], R[r][2], t[r]))
+            print("    dist [%s]  (%s)" % (" ".join("%.5f" % d for d in intr.distortion),
+                                          intr.distortion_model))
+    if not truth:
+        return None
+    print("  error against the ground truth:")
+    print("    %-10s %8s %8s %8s %8s %9s %10s %9s %10s" % (
+        "camera", "fx %", "fy %", "cx px", "cy px", "rot deg", "pos mm", "relR deg",
+        "relpos mm"))
+    ref = None
+    worst = {"focal_pct": 0.0, "pp_px": 0.0, "rot_deg": 0.0, "pos_mm": 0.0, "rel_rot_deg": 0.0,
+             "rel_pos_mm": 0.0}
+    matched = 0
+    for cid, K, dist, R, t, rms in cams:
+        if cid not in truth:
+            print("    %-10s not in the ground truth" % cid)
+            continue
+        g = truth[cid]
+        matched += 1
+        efx = 100.0 * (K[0][0] - g["K"][0][0]) / g["K"][0][0]
+        efy = 100.0 * (K[1][1] - g["K"][1][1]) / g["K"][1][1]
+        ecx = K[0][2] - g["K"][0][2]
+        ecy = K[1][2] - g["K"][1][2]
+        erot = rotation_angle_deg(matmul(R, transpose(g["R"])))
+        c_est, c_true = centre(R, t), centre(g["R"], g["t"])
+        epos = 1000.0 * math.dist(c_est, c_true)
+        # Relative to the first camera: independent of the world frame's definition.
+        if ref is None:
+            ref = (R, c_est, g["R"], c_true)
+            erel_rot, erel_pos = 0.0, 0.0
+        else:
+            r_rel_est = matmul(R, transpose(ref[0]))
+            r_rel_true = matmul(g["R"], transpose(ref[2]))
+            erel_rot = rotation_angle_deg(matmul(r_rel_est, transpose(r_rel_true)))
+            # The baseline from the first camera, in the first camera's frame.
+            d_est = matvec(ref[0], [a - b for a, b in zip(c_est, ref[1])])
+            d_true = matvec(ref[2], [a - b for a, b in zip(c_true, ref[3])])
+            erel_pos = 1000.0 * math.dist(d_est, d_true)
+        print("    %-10s %8.3f %8.3f %8.2f %8.2f %9.4f %10.2f %9.4f %10.2f" % (
+            cid, efx, efy, ecx, ecy, erot, epos, erel_rot, erel_pos))
+        worst["focal_pct"] = max(worst["focal_pct"], abs(efx), abs(efy))
+        worst["pp_px"] = max(worst["pp_px"], abs(ecx), abs(ecy))
+        worst["rot_deg"] = max(worst["rot_deg"], erot)
+        worst["pos_mm"] = max(worst["pos_mm"], epos)
+        worst["rel_rot_deg"] = max(worst["rel_rot_deg"], erel_rot)
+        worst["rel_pos_mm"] = max(worst["rel_pos_mm"], erel_pos)
+    worst["matched"] = matched
+    print("  worst: focal %.3f %%, principal point %.2f px, rotation %.4f deg, position %.2f mm "
+          "(relative: %.4f deg, %.2f mm)" % (worst["focal_pct"], worst["pp_px"], worst["rot_deg"],
+                                             worst["pos_mm"], worst["rel_rot_deg"],
+                                             worst["rel_pos_mm"]))
+    return worst
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--url", default="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304")
+    ap.add_argument("--channel", default="PLUMB_CALIBRATION")
+    ap.add_argument("--count", type=int, default=1, help="calibrations to receive, then exit")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds to wait in all")
+    ap.add_argument("--min-id", type=int, default=-1, help="ignore calibration ids <= this")
+    ap.add_argument("--ground-truth", help="JSON with the true cameras")
+    ap.add_argument("--types", help="folder of the generated Python types (package plumb)")
+    ap.add_argument("--quiet", action="store_true", help="do not print K and the poses")
+    ap.add_argument("--json", help="also write the last calibration and its errors here")
+    ap.add_argument("--max-focal-error-pct", type=float)
+    ap.add_argument("--max-position-error-mm", type=float)
+    ap.add_argument("--max-rotation-error-deg", type=float)
+    args = ap.parse_args()
+
+    find_types(args.types)
+    import lcm  # noqa: E402  (PyPI lcm)
+    from plumb import calibration_t  # noqa: E402
+
+    truth = load_truth(args.ground_truth) if args.ground_truth else None
+    received = []
+
+    def on_message(channel, data):
+        try:
+            msg = calibration_t.decode(data)
+        except Exception as e:  # A foreign or damaged packet: say so, keep listening.
+            print("plumb_client: ignored an undecodable message on %s: %s" % (channel, e),
+                  file=sys.stderr)
+            return
+        if msg.calibration_id <= args.min_id:
+            return
+        if any(r[0].calibration_id == msg.calibration_id for r in received):
+            return  # A periodic republication of one already shown.
+        worst = describe(msg, truth, not args.quiet)
+        sys.stdout.flush()
+        received.append((msg, worst))
+
+    lc = lcm.LCM(args.url)
+    lc.subscribe(args.channel, on_message)
+    deadline = time.monotonic() + args.timeout
+    while len(received) < args.count and time.monotonic() < deadline:
+        lc.handle_timeout(100)
+    if len(received) < args.count:
+        print("plumb_client: %d of %d calibrations received within %.0f s" % (
+            len(received), args.count, args.timeout), file=sys.stderr)
+        return 1
+    msg, worst = received[-1]
+    if args.json:
+        out = {"calibration_id": msg.calibration_id, "status": msg.status,
+               "rms_px": msg.rms_px_overall, "num_cameras": msg.num_cameras,
+               "num_instants": msg.num_instants, "errors": worst}
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+    if msg.status == calibration_t.STATUS_FAILED:
+        return 1
+    if worst is not None:
+        bad = []
+        if worst["matched"] == 0:
+            bad.append("no camera matched the ground truth")
+        if args.max_focal_error_pct is not None and worst["focal_pct"] > args.max_focal_error_pct:
+            bad.append("focal error %.3f %%" % worst["focal_pct"])
+        if args.max_position_error_mm is not None and worst["pos_mm"] > args.max_position_error_mm:
+            bad.append("position error %.2f mm" % worst["pos_mm"])
+        if (args.max_rotation_error_deg is not None
+                and worst["rot_deg"] > args.max_rotation_error_deg):
+            bad.append("rotation error %.4f deg" % worst["rot_deg"])
+        if bad:
+            print("plumb_client: outside the bounds: " + ", ".join(bad), file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,174 @@
+// SPDX-License-Identifier: Apache-2.0
+// `plumb ctl start|stop|solve|reset|status`: sends a command_t to plumbd over LCM and prints the
+// status_t that answers it (and, with `solve --wait`, the calibration_t that follows).
+#include <poll.h>
+
+#include <chrono>
+#include <cstdio>
+#include <lcm/lcm-cpp.hpp>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "daemon/config.h"
+#include "daemon/lcm_messages.h"
+#include "tools/cli.h"
+
+namespace {
+
+using plumb::plumbd::CommandName;
+using plumb::plumbd::StateName;
+using Clock = std::chrono::steady_clock;
+
+void PrintStatus(const plumb::status_t& s) {
+  std::printf("%s: %s (%s)\n", s.source.c_str(), StateName(s.state), s.message.c_str());
+  std::printf(
+      "  instants %lld / target %lld per camera, progress %.0f%%, last calibration %lld,"
+      " bad messages %lld\n",
+      static_cast<long long>(s.instants_collected), static_cast<long long>(s.instants_target),
+      100.0 * s.progress, static_cast<long long>(s.last_calibration_id),
+      static_cast<long long>(s.bad_messages));
+  if (s.num_cameras > 0) {
+    std::printf("  %-16s %10s %8s %10s %9s\n", "camera", "frames", "drops", "instants", "coverage");
+    for (int i = 0; i < s.num_cameras; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      std::printf("  %-16s %10lld %8lld %10lld %8.0f%%\n", s.camera_ids[k].c_str(),
+                  static_cast<long long>(s.frames[k]), static_cast<long long>(s.drops[k]),
+                  static_cast<long long>(s.observations[k]), 100.0 * s.coverage[k]);
+    }
+  }
+  for (const std::string& w : s.warnings) std::printf("  warning: %s\n", w.c_str());
+}
+
+void PrintCalibration(const plumb::calibration_t& c) {
+  static const char* kStatus[] = {"ok", "warnings", "FAILED"};
+  std::printf("calibration %lld: %s, %d cameras, %d instants, rms %.3f px, bead spacing %.3f%%\n",
+              static_cast<long long>(c.calibration_id),
+              c.status >= 0 && c.status <= 2 ? kStatus[c.status] : "?", c.num_cameras,
+              c.num_instants, c.rms_px_overall, c.bead_spacing_error_pct);
+  for (int i = 0; i < c.num_cameras; ++i) {
+    const auto& in = c.intrinsics[static_cast<size_t>(i)];
+    const auto& p = c.poses[static_cast<size_t>(i)];
+    std::printf("  %-12s fx %.2f fy %.2f cx %.2f cy %.2f  t [%.4f %.4f %.4f] m  rms %.3f px\n",
+                in.camera_id.c_str(), in.K[0], in.K[4], in.K[2], in.K[5], p.t_cam_from_world[0],
+                p.t_cam_from_world[1], p.t_cam_from_world[2], c.rms_px[static_cast<size_t>(i)]);
+  }
+  for (const std::string& w : c.warnings) std::printf("  warning: %s\n", w.c_str());
+}
+
+struct Listener {
+  int64_t request_id = 0;
+  std::string target;
+  std::optional<plumb::status_t> reply;
+  std::optional<plumb::calibration_t> calibration;
+  int64_t min_calibration_id = -1;
+
+  void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    auto s = plumb::plumbd::DecodeStatus(rbuf->data, static_cast<int>(rbuf->data_size));
+    if (!s.ok()) return;
+    if (!target.empty() && s->source != target) return;
+    const std::string tag = "request " + std::to_string(request_id) + ":";
+    if (s->message.find(tag) == std::string::npos) return;
+    if (!reply) reply = *s;
+  }
+  void OnCalibration(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    auto c = plumb::plumbd::DecodeCalibration(rbuf->data, static_cast<int>(rbuf->data_size));
+    if (c.ok() && c->calibration_id > min_calibration_id) calibration = *c;
+  }
+};
+
+int RunCtl(const std::vector<std::string>& args) {
+  plumb::cli::Flags flags(args, {"config", "lcm-url", "target", "hanging", "timeout"},
+                          {"wait", "help"});
+  if (flags.Has("help") || !flags.ok() || flags.positional().size() != 1) {
+    if (!flags.ok()) std::fprintf(stderr, "plumb ctl: %s\n", flags.error().c_str());
+    std::fprintf(flags.Has("help") ? stdout : stderr,
+                 "usage: plumb ctl start|stop|solve|reset|status [--target NAME] [--hanging N]\n"
+                 "                 [--wait] [--timeout S] [--config plumbd.yaml | --lcm-url URL]\n"
+                 "  Sends the command to plumbd over LCM and prints the status that answers it.\n"
+                 "  --wait (solve): also wait for the calibration and print it.\n"
+                 "  --config: take the LCM URL and channel names from a plumbd config.\n");
+    return flags.Has("help") ? 0 : 2;
+  }
+  const std::string name = flags.positional()[0];
+  const int8_t command = plumb::plumbd::ParseCommandName(name);
+  if (command < 0) {
+    std::fprintf(stderr, "plumb ctl: unknown command '%s' (start, stop, solve, reset, status)\n",
+                 name.c_str());
+    return 2;
+  }
+  plumb::plumbd::LcmConfig lcm_config;
+  if (flags.Has("config")) {
+    auto config = plumb::plumbd::LoadConfig(flags.Get("config"));
+    if (!config.ok()) {
+      std::fprintf(stderr, "plumb ctl: %s\n", config.status().message().c_str());
+      return 1;
+    }
+    lcm_config = config->lcm;
+  }
+  if (flags.Has("lcm-url")) lcm_config.url = flags.Get("lcm-url");
+  const double timeout_s = flags.GetDouble("timeout", 5.0);
+  const long hanging = flags.GetInt("hanging", -1);
+  if (!flags.ok()) {
+    std::fprintf(stderr, "plumb ctl: %s\n", flags.error().c_str());
+    return 2;
+  }
+
+  lcm::LCM lcm(lcm_config.url);
+  if (!lcm.good()) {
+    std::fprintf(stderr, "plumb ctl: cannot start LCM with '%s' (is there a multicast route?)\n",
+                 lcm_config.url.c_str());
+    return 1;
+  }
+  Listener listener;
+  listener.request_id = static_cast<int64_t>(std::random_device{}() & 0x7fffffff) + 1;
+  listener.target = flags.Get("target");
+  lcm.subscribe(lcm_config.status_channel, &Listener::OnStatus, &listener);
+  lcm.subscribe(lcm_config.calibration_channel, &Listener::OnCalibration, &listener);
+
+  plumb::command_t m;
+  m.utime = plumb::plumbd::NowMicros();
+  m.request_id = listener.request_id;
+  m.target = listener.target;
+  m.command = command;
+  m.argument = (command == plumb::command_t::START && hanging >= 0) ? std::to_string(hanging) : "";
+  const auto bytes = plumb::plumbd::Encode(m);
+
+  // Resend every 0.5 s until answered: UDP may drop a datagram.
+  const auto deadline =
+      Clock::now() + std::chrono::milliseconds(static_cast<int>(timeout_s * 1000));
+  auto next_send = Clock::now();
+  while (!listener.reply && Clock::now() < deadline) {
+    if (Clock::now() >= next_send) {
+      lcm.publish(lcm_config.command_channel, bytes.data(), static_cast<unsigned>(bytes.size()));
+      next_send = Clock::now() + std::chrono::milliseconds(500);
+    }
+    lcm.handleTimeout(50);
+  }
+  if (!listener.reply) {
+    std::fprintf(stderr, "plumb ctl: no answer to '%s' within %.1f s (is plumbd running on %s?)\n",
+                 name.c_str(), timeout_s, lcm_config.url.c_str());
+    return 1;
+  }
+  PrintStatus(*listener.reply);
+  const bool refused = listener.reply->message.find("refused") != std::string::npos;
+  if (command == plumb::command_t::SOLVE && flags.Has("wait") && !refused) {
+    listener.min_calibration_id = listener.reply->last_calibration_id;
+    const auto wait_deadline =
+        Clock::now() +
+        std::chrono::milliseconds(static_cast<int>(std::max(timeout_s, 600.0) * 1000));
+    while (!listener.calibration && Clock::now() < wait_deadline) lcm.handleTimeout(100);
+    if (!listener.calibration) {
+      std::fprintf(stderr, "plumb ctl: no calibration arrived\n");
+      return 1;
+    }
+    PrintCalibration(*listener.calibration);
+    return listener.calibration->status == plumb::calibration_t::STATUS_FAILED ? 1 : 0;
+  }
+  return refused ? 1 : 0;
+}
+
+}  // namespace
+
+PLUMB_CLI_COMMAND("ctl", "control a running plumbd: start, stop, solve, reset, status", RunCtl);
