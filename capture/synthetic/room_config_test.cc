@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of the room YAML: the embedded default, a full custom room, and every kind of bad input
+// refused with the file, the line, the key path and the problem.
+#include "capture/synthetic/room_config.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace plumb::synthetic {
+namespace {
+
+std::string SourceDir() {
+  const char* dir = std::getenv("PLUMB_SOURCE_DIR");
+  return dir != nullptr ? dir : ".";
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+constexpr const char* kMinimal = R"(
+cameras:
+  count: 2
+  image_size: [640, 480]
+  focal_length_px: 600
+string:
+  bead_distances_m: [0.3, 0.6]
+)";
+
+TEST(RoomConfigTest, DefaultRoomIsTheShippedFile) {
+  const std::string file = ReadFile(SourceDir() + "/capture/synthetic/rooms/default.yaml");
+  ASSERT_FALSE(file.empty()) << "PLUMB_SOURCE_DIR=" << SourceDir();
+  EXPECT_EQ(file, std::string(kDefaultRoomYaml));
+  StatusOr<SyntheticRoom> room = LoadRoom("default");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  EXPECT_EQ(room->source, kDefaultRoomSource);
+  EXPECT_EQ(room->scene.room.num_cameras, 8);
+  EXPECT_EQ(room->scene.room.image_width, 1280);
+  EXPECT_EQ(room->scene.room.image_height, 1024);
+  EXPECT_EQ(room->scene.string.bead_distances_m, (std::vector<double>{0.25, 0.5, 0.75, 1.0}));
+  EXPECT_EQ(room->render.pixel_format, PixelFormat::kMono8);
+  EXPECT_EQ(room->render.distractor_count, 1);
+  EXPECT_DOUBLE_EQ(room->observations.noise_sigma_px, 0.3);
+  // The theta/phi ranges in degrees are the seed's in radians.
+  EXPECT_NEAR(room->scene.motion.theta_min_rad, 3.14159265358979 / 6, 1e-12);
+  EXPECT_NEAR(room->scene.motion.phi_max_rad, 2 * 3.14159265358979, 1e-12);
+  EXPECT_TRUE(LoadRoom("").ok());
+}
+
+TEST(RoomConfigTest, ExampleRoomsLoad) {
+  for (const char* name : {"default", "planar", "two_hangings", "seed_experiment", "lab_rgb"}) {
+    const std::string path = SourceDir() + "/capture/synthetic/rooms/" + name + ".yaml";
+    StatusOr<SyntheticRoom> room = LoadRoom(path);
+    EXPECT_TRUE(room.ok()) << path << ": " << room.status().ToString();
+    if (room.ok()) {
+      EXPECT_TRUE(sim::BuildScene(room->scene).ok()) << path;
+    }
+  }
+}
+
+TEST(RoomConfigTest, MinimalRoomKeepsTheDefaults) {
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(kMinimal, "min.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  EXPECT_EQ(room->scene.room.num_cameras, 2);
+  EXPECT_EQ(room->scene.room.image_width, 640);
+  EXPECT_EQ(room->scene.room.focal_length_px, 600);
+  EXPECT_EQ(room->scene.hangings.size(), 1u);
+  EXPECT_EQ(room->scene.motion.mode, sim::MotionMode::kSpherical);
+  EXPECT_EQ(room->scene.seed, 1u);
+}
+
+TEST(RoomConfigTest, FullRoomIsRead) {
+  const std::string text = R"(
+seed: 42
+cameras:
+  count: 3
+  image_size: [800, 600]
+  focal_length_px: 700
+  ring_radius_m: 3
+  look_at_m: [0, 0, 1.8]
+  distortion: [-0.1, 0.01, 0, 0, 0]
+  timing: {offset_ms: 1.5, offset_spread_ms: 2, capture_jitter_ms: 0.1, timestamp_bias_ms: -3,
+           timestamp_jitter_ms: 0.05, drop_probability: 0.02}
+  overrides:
+    - {index: 1, id: side, image_size: [640, 480], fx: 650, cx: 300, distortion: [0, 0, 0, 0, 0],
+       position_m: [0, 3, 2], look_at_m: [0, 0, 2], offset_ms: -1, drop_probability: 0.5}
+string: {bead_distances_m: [0, 0.35, 0.7], bead_radius_m: 0.01}
+hangings:
+  - {fixed_point_m: [0, 0, 2.4], duration_s: 10}
+  - {fixed_point_m: [0.5, 0, 2.4]}
+motion: {mode: planar, plane_azimuth_deg: 45, damping_per_s: 0, push_rate_hz: 0.5}
+sampling: {instant_rate_hz: 25, start_time_ns: 1000}
+observations: {noise_sigma_px: 1.5, outlier_fraction: 0.1, outlier_range_px: [5, 50],
+               include_invisible: true}
+render: {pixel_format: BAYER_RGGB8, bead_color: [1, 0.8, 0.2], motion_blur: false,
+         distractors: {count: 4, radius_px: [2, 5], level: 250}, occluders: {count: 2}}
+)";
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(text, "full.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  const sim::SceneOptions& s = room->scene;
+  EXPECT_EQ(s.seed, 42u);
+  EXPECT_EQ(s.room.num_cameras, 3);
+  EXPECT_EQ(s.room.ring_radius_m, 3.0);
+  ASSERT_TRUE(s.room.look_at_in_room.has_value());
+  EXPECT_EQ(s.room.look_at_in_room->z(), 1.8);
+  EXPECT_EQ(s.room.time_offset_ns, 1500000);
+  EXPECT_EQ(s.room.time_offset_spread_ns, 2000000);
+  EXPECT_EQ(s.room.timestamp_bias_ns, -3000000);
+  EXPECT_DOUBLE_EQ(s.room.capture_jitter_ns, 100000.0);
+  ASSERT_EQ(s.room.overrides.size(), 1u);
+  const sim::CameraOverride& o = s.room.overrides[0];
+  EXPECT_EQ(o.index, 1);
+  EXPECT_EQ(*o.id, "side");
+  EXPECT_EQ(*o.width, 640);
+  EXPECT_EQ(*o.fx, 650.0);
+  EXPECT_FALSE(o.fy.has_value());
+  EXPECT_EQ(*o.time_offset_ns, -1000000);
+  EXPECT_EQ(s.string.bead_distances_m.front(), 0.0);
+  EXPECT_EQ(s.bead_radius_m, 0.01);
+  ASSERT_EQ(s.hangings.size(), 2u);
+  EXPECT_EQ(s.hangings[1].duration_s, 30.0);
+  EXPECT_EQ(s.motion.mode, sim::MotionMode::kPlanar);
+  EXPECT_EQ(s.motion.plane_azimuth_deg, 45.0);
+  EXPECT_EQ(s.instant_rate_hz, 25.0);
+  EXPECT_EQ(s.start_time_ns, 1000);
+  EXPECT_EQ(room->observations.outlier_max_px, 50.0);
+  EXPECT_TRUE(room->observations.include_invisible);
+  EXPECT_EQ(room->render.pixel_format, PixelFormat::kBayerRggb8);
+  EXPECT_FALSE(room->render.motion_blur);
+  EXPECT_EQ(room->render.distractor_count, 4);
+  EXPECT_EQ(room->render.occluder_count, 2);
+  StatusOr<sim::SimulatedScene> scene = sim::BuildScene(s);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  EXPECT_EQ(scene->cameras[1].info.id, "side");
+  EXPECT_EQ(scene->cameras[1].intrinsics.cx, 300.0);
+}
+
+// Replaces the first occurrence of `from` in the minimal room.
+std::string Edit(const std::string& from, const std::string& to) {
+  std::string text = kMinimal;
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return text.replace(at, from.size(), to);
+}
+
+struct BadCase {
+  const char* name;
+  std::string text;
+  std::vector<std::string> expected;  // Substrings of the message.
+};
+
+TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
+  const std::vector<BadCase> cases = {
+      {"missing top-level section",
+       "cameras: {count: 1, image_size: [4, 4], focal_length_px: 1}\n",
+       {"room.yaml", "string", "missing required key"}},
+      {"missing camera field",
+       Edit("  focal_length_px: 600\n", ""),
+       {"room.yaml:3", "cameras.focal_length_px", "missing required key"}},
+      {"missing bead distances",
+       Edit("  bead_distances_m: [0.3, 0.6]", "  bead_radius_m: 0.01"),
+       {"string.bead_distances_m", "missing required key"}},
+      {"wrong type (text for a number)",
+       Edit("count: 2", "count: two"),
+       {"room.yaml:3", "cameras.count", "expected an integer", "'two'"}},
+      {"wrong type (float for an integer)",
+       Edit("count: 2", "count: 2.5"),
+       {"cameras.count", "expected an integer"}},
+      {"wrong type (mapping for a list)",
+       Edit("[640, 480]", "{w: 640, h: 480}"),
+       {"room.yaml:4", "cameras.image_size", "expected [width, height]"}},
+      {"wrong type (scalar for a section)",
+       Edit("string:\n  bead_distances_m: [0.3, 0.6]", "string: 3"),
+       {"string", "expected a mapping"}},
+      {"negative size",
+       Edit("[640, 480]", "[640, -480]"),
+       {"room.yaml:4", "cameras.image_size", "2..65536", "-480"}},
+      {"zero camera count", Edit("count: 2", "count: 0"), {"cameras.count", "1..256", "0"}},
+      {"negative focal length",
+       Edit("focal_length_px: 600", "focal_length_px: -600"),
+       {"room.yaml:5", "cameras.focal_length_px", "must be in (0"}},
+      {"unknown top-level key",
+       std::string(kMinimal) + "lights: 3\n",
+       {"room.yaml:8", "lights", "unknown key", "expected one of"}},
+      {"unknown nested key",
+       Edit("  focal_length_px: 600", "  focal_length_px: 600\n  zoom: 2"),
+       {"room.yaml:6", "cameras.zoom", "unknown key"}},
+      {"misspelt render key",
+       std::string(kMinimal) + "render: {bead_lvl: 200}\n",
+       {"render.bead_lvl", "unknown key"}},
+      {"duplicate key", Edit("  count: 2", "  count: 2\n  count: 3"), {"cameras.count", "twice"}},
+      {"bead distances not increasing",
+       Edit("[0.3, 0.6]", "[0.6, 0.3]"),
+       {"string.bead_distances_m", "strictly increasing"}},
+      {"non-numeric list entry",
+       Edit("[0.3, 0.6]", "[0.3, x]"),
+       {"string.bead_distances_m[1]", "expected a finite number", "'x'"}},
+      {"vector of the wrong length",
+       std::string(kMinimal) + "hangings: [{fixed_point_m: [0, 0]}]\n",
+       {"hangings[0].fixed_point_m", "a list of 3 numbers", "a list of 2"}},
+      {"hanging without fixed point",
+       std::string(kMinimal) + "hangings: [{duration_s: 3}]\n",
+       {"hangings[0].fixed_point_m", "missing required key"}},
+      {"empty hangings", std::string(kMinimal) + "hangings: []\n", {"hangings", "non-empty list"}},
+      {"negative duration",
+       std::string(kMinimal) + "hangings: [{fixed_point_m: [0,0,2], duration_s: -1}]\n",
+       {"hangings[0].duration_s", "must be in (0"}},
+      {"unknown motion mode",
+       std::string(kMinimal) + "motion: {mode: wobbly}\n",
+       {"room.yaml:8", "motion.mode", "wobbly", "spherical"}},
+      {"probability out of range",
+       std::string(kMinimal) + "observations: {outlier_fraction: 2}\n",
+       {"observations.outlier_fraction", "must be in [0, 0.99]"}},
+      {"bad pixel format",
+       std::string(kMinimal) + "render: {pixel_format: JPEG}\n",
+       {"render.pixel_format", "JPEG"}},
+      {"bad boolean",
+       std::string(kMinimal) + "render: {motion_blur: maybe}\n",
+       {"render.motion_blur", "expected true or false"}},
+      {"override of a missing camera",
+       Edit("  focal_length_px: 600", "  focal_length_px: 600\n  overrides: [{index: 5}]"),
+       {"cameras.overrides[0].index", "0..1", "5"}},
+      {"override without index",
+       Edit("  focal_length_px: 600", "  focal_length_px: 600\n  overrides: [{fx: 5}]"),
+       {"cameras.overrides[0].index", "missing required key"}},
+      {"override twice",
+       Edit("  focal_length_px: 600",
+            "  focal_length_px: 600\n  overrides: [{index: 1}, {index: 1}]"),
+       {"cameras.overrides[1].index", "overridden twice"}},
+      {"exposure longer than a frame",
+       Edit("  focal_length_px: 600", "  focal_length_px: 600\n  exposure_us: 50000"),
+       {"room.yaml", "exposure_us", "frame period"}},
+      {"initial swing above the maximum",
+       std::string(kMinimal) + "motion: {max_swing_angle_deg: 20, initial_swing_angle_deg: 30}\n",
+       {"motion.initial_swing_angle_deg", "max_swing_angle_deg"}},
+      {"range min > max",
+       std::string(kMinimal) + "observations: {outlier_range_px: [50, 5]}\n",
+       {"observations.outlier_range_px", "min <= max"}},
+      {"YAML syntax error", "cameras: [count: 2\nstring: {\n", {"room.yaml:", "not valid YAML"}},
+      {"not a mapping", "- 1\n- 2\n", {"room.yaml", "expected a mapping at the top"}},
+      {"empty file", "", {"room.yaml", "expected a mapping"}},
+  };
+  for (const BadCase& c : cases) {
+    StatusOr<SyntheticRoom> room = ParseRoomYaml(c.text, "room.yaml");
+    ASSERT_FALSE(room.ok()) << c.name << ": accepted\n" << c.text;
+    EXPECT_EQ(room.status().code(), StatusCode::kInvalidArgument) << c.name;
+    for (const std::string& e : c.expected) {
+      EXPECT_NE(room.status().message().find(e), std::string::npos)
+          << c.name << ": '" << e << "' not in: " << room.status().message();
+    }
+  }
+}
+
+TEST(RoomConfigTest, MissingOrUnreadableFile) {
+  StatusOr<SyntheticRoom> room = LoadRoom("/nonexistent/room.yaml");
+  ASSERT_FALSE(room.ok());
+  EXPECT_EQ(room.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(room.status().message().find("/nonexistent/room.yaml"), std::string::npos);
+  room = LoadRoom("/tmp");
+  ASSERT_FALSE(room.ok());
+  EXPECT_NE(room.status().message().find("directory"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace plumb::synthetic

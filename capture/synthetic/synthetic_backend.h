@@ -1,0 +1,144 @@
+// SPDX-License-Identifier: Apache-2.0
+// The `synthetic` capture backend: the cameras of a simulated room (room_config.h) behind the
+// capture interface, rendering each frame (renderer.h) of one shared string motion, so that the
+// frames of all cameras of one instant show the same moment (modulo the room's clock offsets).
+//
+// Backend::Initialize() options (all optional):
+//   room         path of a room YAML, or "default" (the embedded 8-camera room)
+//   seed         integer; replaces the room's seed (motion, timing, noise, rendering)
+//   realtime     "true": frames are paced at the frame rate and stamped with the wall clock
+//                (CLOCK_REALTIME from Initialize() on); "false" (default): as fast as asked,
+//                stamped on the simulated clock from the room's sampling.start_time_ns
+//   frames       per camera, after which NextFrame() answers kOutOfRange (0 = unlimited)
+//   pixel_format default format of every camera (a ParsePixelFormat() name)
+//
+// Frame k of a free-running camera is exposed at k / frame_rate_hz + offset (+ jitter) on the
+// shared clock and carries sequence k, so all cameras give the same sequence number to the same
+// instant; dropped frames leave gaps. In realtime mode a consumer slower than the camera loses
+// the frames that no longer fit in `buffer_count` buffers (counted as drops). In software-trigger
+// mode each SoftwareTrigger() exposes one frame at the trigger time (realtime) or at
+// n / frame_rate_hz for the n-th trigger (simulated clock): trigger every camera once per instant.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "capture/frame_source.h"
+#include "capture/synthetic/renderer.h"
+#include "capture/synthetic/room_config.h"
+#include "solver/simulation/scene.h"
+
+namespace plumb::synthetic {
+
+// What one backend instance shares between its sources: the room, the scene and the clock.
+class SyntheticWorld {
+ public:
+  static StatusOr<std::shared_ptr<SyntheticWorld>> Create(SyntheticRoom room, bool realtime,
+                                                          uint64_t max_frames,
+                                                          std::optional<PixelFormat> format);
+
+  const SyntheticRoom& room() const { return room_; }
+  const sim::SimulatedScene& scene() const { return scene_; }
+  bool realtime() const { return realtime_; }
+  uint64_t max_frames() const { return max_frames_; }
+  PixelFormat default_format() const { return default_format_; }
+  // CLOCK_REALTIME ns of scene time 0.
+  int64_t epoch_ns() const { return epoch_ns_; }
+  // Scene time now (realtime mode), seconds.
+  double SceneTimeNow() const;
+
+  // Opened-camera bookkeeping (a camera opens once at a time).
+  bool Claim(int camera);
+  void Release(int camera);
+
+ private:
+  SyntheticRoom room_;
+  sim::SimulatedScene scene_;
+  bool realtime_ = false;
+  uint64_t max_frames_ = 0;
+  PixelFormat default_format_ = PixelFormat::kMono8;
+  int64_t epoch_ns_ = 0;
+  std::mutex mutex_;
+  std::set<int> open_;
+};
+
+// The ground truth of the last frame a source delivered.
+struct FrameTruth {
+  uint64_t sequence = 0;
+  double capture_time_s = 0.0;  // Scene time of the exposure centre.
+  sim::StringPose pose;
+  std::vector<sim::BeadProjection> beads;
+};
+
+class SyntheticFrameSource : public FrameSource {
+ public:
+  SyntheticFrameSource(std::shared_ptr<SyntheticWorld> world, int camera);
+  ~SyntheticFrameSource() override;
+
+  const DeviceInfo& info() const override { return info_; }
+  Status Configure(const StreamConfig& config) override;
+  Status Start() override;
+  StatusOr<Frame> NextFrame(std::chrono::milliseconds timeout) override;
+  Status Stop() override;
+  bool SupportsSoftwareTrigger() const override { return true; }
+  Status SoftwareTrigger() override;
+  CaptureStats stats() const override;
+
+  // The truth behind the last delivered frame (same thread as NextFrame()).
+  const FrameTruth& last_truth() const { return last_truth_; }
+  const sim::SimCamera& camera() const;
+
+ private:
+  Status MakeRenderer();
+  // Scene-clock exposure time (ns since scene start) of frame/trigger `index` at nominal t;
+  // false when that frame is dropped.
+  bool Timing(uint64_t index, int64_t nominal_ns, int64_t* capture_ns, int64_t* stamp_ns) const;
+  Frame RenderFrame(uint64_t sequence, int64_t capture_ns, int64_t stamp_ns);
+
+  std::shared_ptr<SyntheticWorld> world_;
+  int camera_ = 0;
+  DeviceInfo info_;
+  PixelFormat format_ = PixelFormat::kMono8;
+  double frame_rate_hz_ = 30.0;
+  double exposure_us_ = 3000.0;
+  double gain_ = 1.0;
+  TriggerMode trigger_ = TriggerMode::kFreeRun;
+  int buffer_count_ = 8;
+  std::unique_ptr<CameraRenderer> renderer_;
+  bool started_ = false;
+  uint64_t next_index_ = 0;  // Free run: the next frame index to expose.
+  FrameTruth last_truth_;
+
+  mutable std::mutex mutex_;  // Guards the trigger queue, the counters and started_.
+  std::condition_variable trigger_cv_;
+  std::deque<int64_t> triggers_;  // Nominal scene times (ns) of pending software triggers.
+  uint64_t trigger_count_ = 0;    // Triggers received since Start() (sequence numbers).
+  uint64_t triggers_served_ = 0;
+  CaptureStats stats_;
+};
+
+class SyntheticBackend : public Backend {
+ public:
+  std::string name() const override { return "synthetic"; }
+  Status Initialize(const std::map<std::string, std::string>& options) override;
+  StatusOr<std::vector<DeviceInfo>> Enumerate() override;
+  StatusOr<std::unique_ptr<FrameSource>> Open(const std::string& device_id) override;
+
+  // The world (nullptr before a successful Initialize(); Enumerate/Open initialize the default).
+  std::shared_ptr<SyntheticWorld> world() const { return world_; }
+
+ private:
+  Status EnsureInitialized();
+  std::shared_ptr<SyntheticWorld> world_;
+};
+
+}  // namespace plumb::synthetic

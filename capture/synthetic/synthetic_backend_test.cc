@@ -1,0 +1,285 @@
+// SPDX-License-Identifier: Apache-2.0
+// Tests of the synthetic backend through the registry: enumerate, open, configure, start,
+// NextFrame, stop; synchronized instants across cameras, drops as sequence gaps, software
+// trigger, timeouts, the recording length and bad options.
+#include "capture/synthetic/synthetic_backend.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <set>
+
+#include "capture/frame_source.h"
+
+namespace plumb::synthetic {
+namespace {
+
+using std::chrono::milliseconds;
+
+std::unique_ptr<Backend> MakeBackend(const std::map<std::string, std::string>& options) {
+  StatusOr<std::unique_ptr<Backend>> backend = BackendRegistry::Global().Create("synthetic");
+  EXPECT_TRUE(backend.ok()) << backend.status().ToString();
+  Status status = (*backend)->Initialize(options);
+  EXPECT_TRUE(status.ok()) << status.ToString();
+  return std::move(backend).value();
+}
+
+std::string WriteRoom(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+constexpr const char* kSmallRoom = R"(
+seed: 4
+cameras:
+  count: 3
+  image_size: [320, 240]
+  focal_length_px: 330
+  frame_rate_hz: 50
+  exposure_us: 2000
+  timing: {offset_spread_ms: 3, drop_probability: DROP}
+string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0]}
+render: {distractors: {count: 0}}
+)";
+
+std::string SmallRoom(double drop) {
+  std::string text = kSmallRoom;
+  text.replace(text.find("DROP"), 4, std::to_string(drop));
+  return WriteRoom("small_" + std::to_string(drop) + ".yaml", text);
+}
+
+TEST(SyntheticBackendTest, RegisteredAndEnumeratesTheDefaultRoom) {
+  const std::vector<std::string> names = BackendRegistry::Global().Names();
+  EXPECT_NE(std::find(names.begin(), names.end(), "synthetic"), names.end());
+  StatusOr<std::unique_ptr<Backend>> backend = BackendRegistry::Global().Create("synthetic");
+  ASSERT_TRUE(backend.ok());
+  EXPECT_EQ((*backend)->name(), "synthetic");
+  // Enumerate() without Initialize() uses the default room.
+  StatusOr<std::vector<DeviceInfo>> devices = (*backend)->Enumerate();
+  ASSERT_TRUE(devices.ok()) << devices.status().ToString();
+  ASSERT_EQ(devices->size(), 8u);
+  EXPECT_EQ((*devices)[0].id, "cam0");
+  EXPECT_EQ((*devices)[7].id, "cam7");
+  EXPECT_EQ((*devices)[3].backend, "synthetic");
+  EXPECT_NE((*devices)[3].model.find("1280x1024"), std::string::npos);
+}
+
+TEST(SyntheticBackendTest, FramesOfOneInstantShareItAcrossCameras) {
+  auto backend = MakeBackend({{"room", SmallRoom(0.0)}});
+  auto* synthetic = dynamic_cast<SyntheticBackend*>(backend.get());
+  ASSERT_NE(synthetic, nullptr);
+  std::vector<std::unique_ptr<FrameSource>> sources;
+  for (const char* id : {"cam0", "cam1", "cam2"}) {
+    StatusOr<std::unique_ptr<FrameSource>> s = backend->Open(id);
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    ASSERT_TRUE((*s)->Start().ok());
+    sources.push_back(std::move(s).value());
+  }
+  const int64_t epoch = synthetic->world()->epoch_ns();
+  for (uint64_t k = 0; k < 10; ++k) {
+    std::vector<Frame> frames;
+    for (auto& s : sources) {
+      StatusOr<Frame> f = s->NextFrame(milliseconds(1000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      frames.push_back(std::move(f).value());
+    }
+    for (size_t c = 0; c < frames.size(); ++c) {
+      const Frame& f = frames[c];
+      EXPECT_EQ(f.sequence, k);
+      EXPECT_EQ(f.camera_id, "cam" + std::to_string(c));
+      EXPECT_EQ(f.image.width, 320);
+      EXPECT_EQ(f.image.format, PixelFormat::kMono8);
+      // Frame k of every camera is exposed at k / 50 Hz plus that camera's offset.
+      const auto* src = static_cast<SyntheticFrameSource*>(sources[c].get());
+      const int64_t expected =
+          epoch + static_cast<int64_t>(k) * 20'000'000 + src->camera().time_offset_ns;
+      EXPECT_EQ(f.timestamp_ns, expected);
+      EXPECT_LE(std::abs(src->camera().time_offset_ns), 3'000'000);
+      // The pose behind it is the shared string's at that time.
+      EXPECT_NEAR(src->last_truth().capture_time_s, (expected - epoch) * 1e-9, 1e-12);
+    }
+    // One string for all: every camera's truth comes from the same hanging.
+    EXPECT_EQ(
+        static_cast<SyntheticFrameSource*>(sources[0].get())->last_truth().pose.fixed_point_world,
+        static_cast<SyntheticFrameSource*>(sources[2].get())->last_truth().pose.fixed_point_world);
+  }
+  for (auto& s : sources) {
+    EXPECT_EQ(s->stats().frames_delivered, 10u);
+    EXPECT_EQ(s->stats().frames_dropped, 0u);
+    EXPECT_TRUE(s->Stop().ok());
+    EXPECT_EQ(s->NextFrame(milliseconds(10)).status().code(), StatusCode::kFailedPrecondition);
+  }
+}
+
+TEST(SyntheticBackendTest, DropsShowAsSequenceGaps) {
+  auto backend = MakeBackend({{"room", SmallRoom(0.2)}, {"seed", "9"}});
+  StatusOr<std::unique_ptr<FrameSource>> s = backend->Open("cam1");
+  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE((*s)->Start().ok());
+  uint64_t previous = 0, gaps = 0;
+  bool first = true;
+  for (int i = 0; i < 200; ++i) {
+    StatusOr<Frame> f = (*s)->NextFrame(milliseconds(1000));
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    if (!first) {
+      ASSERT_GT(f->sequence, previous);
+      gaps += f->sequence - previous - 1;
+    } else {
+      gaps += f->sequence;
+    }
+    previous = f->sequence;
+    first = false;
+  }
+  const CaptureStats stats = (*s)->stats();
+  EXPECT_EQ(stats.frames_delivered, 200u);
+  EXPECT_EQ(stats.frames_dropped, gaps);
+  EXPECT_EQ(stats.last_sequence, previous);
+  // Binomial: 200 delivered of ~250 produced at p = 0.2, within 4 sigma.
+  const double produced = 200.0 + gaps;
+  EXPECT_NEAR(gaps, 0.2 * produced, 4.0 * std::sqrt(produced * 0.2 * 0.8));
+  // The same seed loses the same frames.
+  auto again = MakeBackend({{"room", SmallRoom(0.2)}, {"seed", "9"}});
+  StatusOr<std::unique_ptr<FrameSource>> s2 = again->Open("cam1");
+  ASSERT_TRUE(s2.ok() && (*s2)->Start().ok());
+  uint64_t last = 0;
+  for (int i = 0; i < 200; ++i) last = (*s2)->NextFrame(milliseconds(1000))->sequence;
+  EXPECT_EQ(last, previous);
+}
+
+TEST(SyntheticBackendTest, SoftwareTriggerAndTimeout) {
+  auto backend = MakeBackend({{"room", SmallRoom(0.0)}});
+  std::vector<std::unique_ptr<FrameSource>> sources;
+  for (const char* id : {"cam0", "cam2"}) {
+    StatusOr<std::unique_ptr<FrameSource>> s = backend->Open(id);
+    ASSERT_TRUE(s.ok());
+    ASSERT_TRUE((*s)->SupportsSoftwareTrigger());
+    StreamConfig config;
+    config.trigger = TriggerMode::kSoftware;
+    ASSERT_TRUE((*s)->Configure(config).ok());
+    EXPECT_EQ((*s)->SoftwareTrigger().code(), StatusCode::kFailedPrecondition);  // Not started.
+    ASSERT_TRUE((*s)->Start().ok());
+    sources.push_back(std::move(s).value());
+  }
+  // No trigger: no frame, a timeout.
+  StatusOr<Frame> none = sources[0]->NextFrame(milliseconds(20));
+  EXPECT_EQ(none.status().code(), StatusCode::kDeadlineExceeded);
+  EXPECT_EQ(sources[0]->stats().timeouts, 1u);
+  for (int n = 0; n < 3; ++n) {
+    for (auto& s : sources) ASSERT_TRUE(s->SoftwareTrigger().ok());
+    std::vector<int64_t> stamps;
+    for (auto& s : sources) {
+      StatusOr<Frame> f = s->NextFrame(milliseconds(1000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      EXPECT_EQ(f->sequence, static_cast<uint64_t>(n));
+      const auto* src = static_cast<SyntheticFrameSource*>(s.get());
+      stamps.push_back(f->timestamp_ns - src->camera().time_offset_ns);
+    }
+    EXPECT_EQ(stamps[0], stamps[1]);  // One trigger instant for both (offsets aside).
+  }
+  // A free-running camera refuses triggers.
+  StatusOr<std::unique_ptr<FrameSource>> free_run = backend->Open("cam1");
+  ASSERT_TRUE(free_run.ok() && (*free_run)->Start().ok());
+  EXPECT_EQ((*free_run)->SoftwareTrigger().code(), StatusCode::kFailedPrecondition);
+}
+
+TEST(SyntheticBackendTest, ConfigureFormatsAndRefusals) {
+  auto backend = MakeBackend({{"room", SmallRoom(0.0)}, {"pixel_format", "RGB8"}});
+  StatusOr<std::unique_ptr<FrameSource>> s = backend->Open("cam0");
+  ASSERT_TRUE(s.ok());
+  ASSERT_TRUE((*s)->Start().ok());
+  StatusOr<Frame> rgb = (*s)->NextFrame(milliseconds(100));
+  ASSERT_TRUE(rgb.ok());
+  EXPECT_EQ(rgb->image.format, PixelFormat::kRgb8);
+  StreamConfig config;
+  config.pixel_format = "YUYV";
+  EXPECT_EQ((*s)->Configure(config).code(), StatusCode::kFailedPrecondition);  // Started.
+  ASSERT_TRUE((*s)->Stop().ok());
+  ASSERT_TRUE((*s)->Configure(config).ok());
+  ASSERT_TRUE((*s)->Start().ok());
+  StatusOr<Frame> yuyv = (*s)->NextFrame(milliseconds(100));
+  ASSERT_TRUE(yuyv.ok());
+  EXPECT_EQ(yuyv->image.format, PixelFormat::kYuyv);
+  EXPECT_EQ(yuyv->image.stride_bytes, 640);
+  ASSERT_TRUE((*s)->Stop().ok());
+
+  auto refused = [&](StreamConfig c, StatusCode code, const std::string& text) {
+    const Status status = (*s)->Configure(c);
+    EXPECT_EQ(status.code(), code) << status.ToString();
+    EXPECT_NE(status.message().find("cam0"), std::string::npos) << status.ToString();
+    EXPECT_NE(status.message().find(text), std::string::npos) << status.ToString();
+  };
+  StreamConfig c;
+  c.width = 100;
+  refused(c, StatusCode::kInvalidArgument, "320x240");
+  c = StreamConfig();
+  c.pixel_format = "H264";
+  refused(c, StatusCode::kInvalidArgument, "H264");
+  c = StreamConfig();
+  c.exposure_us = 30000;  // Longer than 1/50 s.
+  refused(c, StatusCode::kInvalidArgument, "frame period");
+  c = StreamConfig();
+  c.trigger = TriggerMode::kHardware;
+  refused(c, StatusCode::kUnimplemented, "trigger");
+  c = StreamConfig();
+  c.options["wobble"] = "1";
+  refused(c, StatusCode::kInvalidArgument, "wobble");
+  // A new frame rate changes the timestamps' spacing.
+  c = StreamConfig();
+  c.frame_rate_hz = 25;
+  ASSERT_TRUE((*s)->Configure(c).ok());
+}
+
+TEST(SyntheticBackendTest, RecordingLengthAndOpenErrors) {
+  auto backend = MakeBackend({{"room", SmallRoom(0.0)}, {"frames", "3"}});
+  StatusOr<std::unique_ptr<FrameSource>> s = backend->Open("cam2");
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(backend->Open("cam2").status().code(), StatusCode::kFailedPrecondition);  // Busy.
+  EXPECT_EQ(backend->Open("cam9").status().code(), StatusCode::kNotFound);
+  EXPECT_NE(backend->Open("cam9").status().message().find("cam0, cam1, cam2"), std::string::npos);
+  ASSERT_TRUE((*s)->Start().ok());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE((*s)->NextFrame(milliseconds(100)).ok());
+  EXPECT_EQ((*s)->NextFrame(milliseconds(100)).status().code(), StatusCode::kOutOfRange);
+  s->reset();  // Closing frees the camera.
+  EXPECT_TRUE(backend->Open("cam2").ok());
+}
+
+TEST(SyntheticBackendTest, RealtimeFramesCarryTheWallClock) {
+  auto backend = MakeBackend({{"room", SmallRoom(0.0)}, {"realtime", "true"}});
+  StatusOr<std::unique_ptr<FrameSource>> s = backend->Open("cam0");
+  ASSERT_TRUE(s.ok() && (*s)->Start().ok());
+  const int64_t before = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  StatusOr<Frame> a = (*s)->NextFrame(milliseconds(2000));
+  StatusOr<Frame> b = (*s)->NextFrame(milliseconds(2000));
+  ASSERT_TRUE(a.ok() && b.ok()) << a.status().ToString() << b.status().ToString();
+  // CLOCK_REALTIME semantics: near now (within the 3 ms offset spread and one frame).
+  EXPECT_GT(a->timestamp_ns, before - 30'000'000);
+  EXPECT_LT(a->timestamp_ns, before + 10'000'000'000);
+  EXPECT_GE(b->sequence, a->sequence + 1);
+  EXPECT_EQ(b->timestamp_ns - a->timestamp_ns,
+            static_cast<int64_t>(b->sequence - a->sequence) * 20'000'000);
+}
+
+TEST(SyntheticBackendTest, BadBackendOptions) {
+  StatusOr<std::unique_ptr<Backend>> backend = BackendRegistry::Global().Create("synthetic");
+  ASSERT_TRUE(backend.ok());
+  Status s = (*backend)->Initialize({{"colour", "yes"}});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("colour"), std::string::npos);
+  s = (*backend)->Initialize({{"seed", "-3"}});
+  EXPECT_NE(s.message().find("seed"), std::string::npos);
+  s = (*backend)->Initialize({{"realtime", "perhaps"}});
+  EXPECT_NE(s.message().find("realtime"), std::string::npos);
+  s = (*backend)->Initialize({{"room", "/nonexistent.yaml"}});
+  EXPECT_EQ(s.code(), StatusCode::kNotFound);
+  const std::string bad = WriteRoom("bad.yaml", "cameras: {count: 1}\nstring: {}\n");
+  s = (*backend)->Initialize({{"room", bad}});
+  EXPECT_NE(s.message().find("bad.yaml"), std::string::npos) << s.ToString();
+  EXPECT_NE(s.message().find("cameras.image_size"), std::string::npos) << s.ToString();
+}
+
+}  // namespace
+}  // namespace plumb::synthetic
