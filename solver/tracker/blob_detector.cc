@@ -271,6 +271,14 @@ BackgroundStats EstimateBackground(const Plane& plane, int step) {
     total += static_cast<uint64_t>((plane.width - step / 2 + step - 1) / step);
   }
   BackgroundStats stats;
+  if (wide) {
+    uint16_t peak = 0;
+    for (int y = 0; y < plane.height; ++y) {
+      const uint16_t* r16 = reinterpret_cast<const uint16_t*>(plane.Row(y));
+      for (int x = 0; x < plane.width; ++x) peak = std::max(peak, r16[x]);
+    }
+    stats.peak = peak;
+  }
   if (total == 0) return stats;
   const uint64_t half = (total + 1) / 2;
   uint64_t acc = 0;
@@ -309,7 +317,12 @@ BackgroundStats EstimateBackground(const Plane& plane, int step) {
 
 int ThresholdFor(const Plane& plane, const BackgroundStats& background,
                  const DetectorOptions& options) {
-  const double unit = plane.max_value / 255.0;
+  double unit = plane.max_value / 255.0;
+  if (plane.bytes_per_sample == 2) {
+    int bits = 8;
+    while (bits < 16 && (background.peak >> bits) != 0) ++bits;
+    unit = ((1 << bits) - 1) / 255.0;
+  }
   double t;
   if (options.threshold > 0) {
     t = options.threshold * unit;

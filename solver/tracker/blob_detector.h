@@ -56,10 +56,14 @@ struct DetectorOptions {
 struct BackgroundStats {
   double level = 0.0;
   double noise = 0.0;
+  // 16-bit planes: the largest sample of the whole plane, which tells the bit depth of the data
+  // (a 12-bit camera in a 16-bit container). 0 for 8-bit planes.
+  int peak = 0;
 };
 BackgroundStats EstimateBackground(const Plane& plane, int step = 4);
 // The threshold for a plane: options.threshold when set, else the automatic rule; in
-// [1, plane.max_value].
+// [1, plane.max_value]. 8-bit units scale to 16-bit planes by the data's bit depth (from
+// background.peak): x257 for full 16-bit data, x16.06 for 12-bit data.
 int ThresholdFor(const Plane& plane, const BackgroundStats& background,
                  const DetectorOptions& options);
 

@@ -233,6 +233,18 @@ TEST(BeadTrackerFormatTest, Mono16) {
   ExpectFormatWorks(
       "MONO16", [](const Canvas& c, int f) { return c.Mono16(2.0, f); }, {}, 0.05);
 }
+TEST(BeadTrackerFormatTest, Mono16TwelveBitData) {
+  // A 12-bit camera in a 16-bit container: the automatic threshold follows the data's depth.
+  ExpectFormatWorks(
+      "MONO16 12-bit",
+      [](const Canvas& c, int f) {
+        Frame frame = c.Mono16(2.0, f);
+        uint16_t* px = const_cast<uint16_t*>(reinterpret_cast<const uint16_t*>(frame.image.data));
+        for (int i = 0; i < frame.image.width * frame.image.height; ++i) px[i] >>= 4;
+        return frame;
+      },
+      {}, 0.05);
+}
 TEST(BeadTrackerFormatTest, Yuyv) {
   ExpectFormatWorks(
       "YUYV", [](const Canvas& c, int f) { return c.Yuyv(2.0, f); }, {}, 0.05);

@@ -1,0 +1,224 @@
+// SPDX-License-Identifier: Apache-2.0
+// End-to-end test of `plumb track`: the real binary on folders of PNG frames (8-bit grey,
+// colour, 16-bit, different sizes per camera, frames without the string), checked against the
+// known bead positions through the real OBS.csv reader; and its errors on bad input.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+#include "solver/io/observations_csv.h"
+#include "solver/io/rig_yaml.h"
+#include "solver/tracker/tracker_test_util.h"
+
+namespace plumb {
+namespace {
+
+namespace fs = std::filesystem;
+using tracker::testing::SwingScene;
+
+// The plumb binary of this build: $PLUMB_BINARY_DIR/tools/plumb, else beside this test's
+// folder (build/tests/ -> build/tools/plumb).
+std::string PlumbBinary() {
+  const char* dir = std::getenv("PLUMB_BINARY_DIR");
+  if (dir && fs::exists(fs::path(dir) / "tools" / "plumb")) {
+    return (fs::path(dir) / "tools" / "plumb").string();
+  }
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  return (self.parent_path().parent_path() / "tools" / "plumb").string();
+}
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;
+};
+
+RunResult RunPlumb(const std::string& args) {
+  const std::string cmd = PlumbBinary() + " " + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (fgets(buf, sizeof(buf), p)) r.output += buf;
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class TrackerCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("plumb_tracker_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // Writes `frames` frames of `scene` into dir/name as PNG of the given kind.
+  void WriteFolder(const std::string& name, const SwingScene& scene, int frames,
+                   const std::string& kind, int blank_every = 0) {
+    const fs::path folder = dir_ / name;
+    fs::create_directories(folder);
+    for (int f = 0; f < frames; ++f) {
+      tracker::testing::Canvas canvas =
+          (blank_every > 0 && f % blank_every == blank_every - 1)
+              ? tracker::testing::Canvas(scene.width, scene.height,
+                                         {scene.background, scene.background, scene.background})
+              : scene.Draw(f);
+      cv::Mat img;
+      if (kind == "grey") {
+        const Frame fr = canvas.Mono8(2.0, f);
+        img = cv::Mat(scene.height, scene.width, CV_8UC1, const_cast<uint8_t*>(fr.image.data))
+                  .clone();
+      } else if (kind == "colour") {
+        const Frame fr = canvas.Rgb8(2.0, f, /*bgr=*/true);
+        img = cv::Mat(scene.height, scene.width, CV_8UC3, const_cast<uint8_t*>(fr.image.data))
+                  .clone();
+      } else {
+        const Frame fr = canvas.Mono16(2.0, f);
+        img = cv::Mat(scene.height, scene.width, CV_16UC1, const_cast<uint8_t*>(fr.image.data))
+                  .clone();
+      }
+      char file[32];
+      std::snprintf(file, sizeof(file), "frame_%d.png", f);  // Not zero-padded: natural order.
+      ASSERT_TRUE(cv::imwrite((folder / file).string(), img));
+    }
+  }
+
+  std::string WriteRig(const std::vector<std::pair<std::string, SwingScene>>& cams,
+                       const std::string& extra = "") {
+    Rig rig;
+    rig.string.bead_distances_m = cams.front().second.distances_m;
+    for (const auto& [id, scene] : cams) rig.cameras.push_back({id, scene.width, scene.height});
+    const std::string path = (dir_ / "RIG.yaml").string();
+    std::ofstream(path) << RigToYaml(rig) << extra;
+    return path;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(TrackerCliTest, TracksGreyColourAndSixteenBitFoldersOfDifferentSizes) {
+  SwingScene a;  // 640x480 grey, with frames where the string is absent.
+  SwingScene b;
+  b.width = 800;
+  b.height = 600;
+  b.fixed_point = {420, 50};
+  b.amplitude_rad = 0.4;
+  b.distractors = true;
+  SwingScene c;
+  c.width = 512;
+  c.height = 512;
+  c.fixed_point = {250, 20};
+  c.pixels_per_m = 330;
+  const int frames = 40;
+  WriteFolder("cam_a", a, frames, "grey", /*blank_every=*/10);
+  WriteFolder("cam_b", b, frames, "colour");
+  WriteFolder("cam_c", c, frames, "16bit");
+  const std::string rig = WriteRig({{"a", a}, {"b", b}, {"c", c}});
+  const std::string out = (dir_ / "OBS.csv").string();
+  const RunResult r = RunPlumb(
+      "track --input a=" + (dir_ / "cam_a").string() + " --input b=" + (dir_ / "cam_b").string() +
+      " --input c=" + (dir_ / "cam_c").string() + " --rig " + rig + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::printf("%s", r.output.c_str());
+
+  StatusOr<Rig> parsed_rig = ReadRigYaml(rig);
+  ASSERT_TRUE(parsed_rig.ok());
+  StatusOr<ObservationsCsvReadResult> obs = ReadObservationsCsv(out, *parsed_rig);
+  ASSERT_TRUE(obs.ok()) << obs.status().ToString();
+  const SwingScene* scenes[3] = {&a, &b, &c};
+  int counts[3] = {0, 0, 0};
+  int wrong = 0;
+  double sum_sq = 0;
+  for (const BeadPoint& p : obs->points) {
+    const int cam = p.camera.value();
+    const int f = static_cast<int>(p.instant.value());
+    ASSERT_GE(f, 0);
+    ASSERT_LT(f, frames);
+    if (cam == 0) {
+      EXPECT_NE(f % 10, 9) << "a bead reported in a blank frame";
+    }
+    const double err = (p.uv - scenes[cam]->Truth(f)[p.bead].first).norm();
+    wrong += err > 1.0;
+    sum_sq += err * err;
+    ++counts[cam];
+  }
+  EXPECT_EQ(wrong, 0);
+  const int beads = static_cast<int>(a.distances_m.size());
+  EXPECT_GE(counts[0], (frames - frames / 10) * beads * 0.97);
+  EXPECT_GE(counts[1], frames * beads * 0.97);
+  EXPECT_GE(counts[2], frames * beads * 0.97);
+  EXPECT_LT(std::sqrt(sum_sq / (2.0 * obs->points.size())), 0.05);
+}
+
+TEST_F(TrackerCliTest, TrackerSectionAndFlagsApply) {
+  SwingScene a;
+  WriteFolder("cam", a, 20, "grey");
+  // A threshold above the beads finds nothing; the flag overrides the file.
+  const std::string rig = WriteRig({{"cam0", a}}, "tracker:\n  threshold: 250\n");
+  const std::string out = (dir_ / "OBS.csv").string();
+  const std::string base =
+      "track --input cam0=" + (dir_ / "cam").string() + " --rig " + rig + " --out " + out;
+  RunResult r = RunPlumb(base);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  StatusOr<Rig> parsed = ReadRigYaml(rig);
+  ASSERT_TRUE(parsed.ok());
+  EXPECT_TRUE(ReadObservationsCsv(out, *parsed)->points.empty());
+  r = RunPlumb(base + " --threshold 0 --tracker localization=centroid");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_GT(ReadObservationsCsv(out, *parsed)->points.size(), 20u * 4);
+}
+
+TEST_F(TrackerCliTest, BadInputFailsClearly) {
+  SwingScene a;
+  WriteFolder("cam", a, 3, "grey");
+  const std::string rig = WriteRig({{"cam0", a}});
+  const std::string out = (dir_ / "OBS.csv").string();
+  const std::string in = " --input cam0=" + (dir_ / "cam").string();
+  struct Case {
+    std::string args;
+    int code;
+    std::string message;
+  };
+  fs::create_directories(dir_ / "cam_bad");
+  std::ofstream(dir_ / "cam_bad" / "000.png") << "not a png";
+  fs::create_directories(dir_ / "empty");
+  std::ofstream(dir_ / "badrig.yaml") << "string: {bead_distances_m: [0.5, 0.2]}\n";
+  const std::vector<Case> cases = {
+      {"track" + in + " --rig " + rig, 2, "required"},
+      {"track --input cam0 --rig " + rig + " --out " + out, 2, "CAMID=FOLDER"},
+      {"track --input cam9=" + (dir_ / "cam").string() + " --rig " + rig + " --out " + out, 1,
+       "camera 'cam9' is not in"},
+      {"track --input cam0=" + (dir_ / "missing").string() + " --rig " + rig + " --out " + out, 1,
+       "does not exist"},
+      {"track --input cam0=" + (dir_ / "empty").string() + " --rig " + rig + " --out " + out, 1,
+       "no PNG"},
+      {"track --input cam0=" + (dir_ / "cam_bad").string() + " --rig " + rig + " --out " + out, 1,
+       "cannot read PNG"},
+      {"track" + in + " --rig " + (dir_ / "nope.yaml").string() + " --out " + out, 1, "nope.yaml"},
+      {"track" + in + " --rig " + (dir_ / "badrig.yaml").string() + " --out " + out, 1,
+       "badrig.yaml"},
+      {"track" + in + " --rig " + rig + " --out " + out + " --tracker min_area_px=x", 1,
+       "min_area_px"},
+      {"track" + in + " --rig " + rig + " --out " + out + " --polarity purple", 1, "purple"},
+      {"track" + in + " --rig " + rig + " --out " + (dir_ / "no" / "dir" / "O.csv").string(), 1,
+       "O.csv"},
+      {"track" + in + in + " --rig " + rig + " --out " + out, 2, "twice"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = RunPlumb(c.args);
+    EXPECT_EQ(r.exit_code, c.code) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << "\n" << r.output;
+  }
+}
+
+}  // namespace
+}  // namespace plumb

@@ -1,0 +1,354 @@
+// SPDX-License-Identifier: Apache-2.0
+// `plumb track`: tracks the beads in folders of PNG frames (one folder per camera) and writes the
+// OBS.csv of the offline contract. Thin wiring over solver/tracker and solver/io.
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "solver/dataset.h"
+#include "solver/io/observations_csv.h"
+#include "solver/io/rig_yaml.h"
+#include "solver/tracker/tracker.h"
+#include "solver/tracker/tracker_options_io.h"
+#include "tools/cli.h"
+
+namespace plumb {
+namespace {
+
+namespace fs = std::filesystem;
+
+void PrintHelp() {
+  std::printf(
+      "usage: plumb track --input CAMID=FOLDER [--input CAMID=FOLDER ...] --rig RIG.yaml\n"
+      "                   --out OBS.csv [options]\n\n"
+      "Tracks the bead string in each camera's PNG frames (8- or 16-bit, grey or colour; frames\n"
+      "in file-name order, frame index = instant) and writes OBS.csv (camera,instant,bead,u,v;\n"
+      "OpenCV pixel centres). Tracker options come from RIG.yaml's `tracker:` section, then\n"
+      "from these flags:\n"
+      "  --tracker KEY=VALUE   any tracker option (repeatable; see the keys below)\n"
+      "  --threshold N         detection threshold, 8-bit grey level (0 = automatic)\n"
+      "  --polarity P          bright | dark\n"
+      "  --localization M      gaussian | centroid\n"
+      "  --min-area N          smallest bead blob, pixels\n"
+      "  --max-area N          largest bead blob, pixels\n"
+      "  --no-tracking         detect on every whole frame (no region-of-interest tracking)\n"
+      "  --threads N           cameras tracked in parallel (default: the number of cores)\n"
+      "  --quiet               no per-camera summary\n\n"
+      "tracker keys:\n");
+  for (const std::string& k : tracker::TrackerOptionKeys()) std::printf("  %s\n", k.c_str());
+}
+
+// File-name order, with runs of digits compared as numbers ("2.png" before "10.png"; the same
+// as plain order for zero-padded names).
+bool NaturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) &&
+        std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t ie = i, je = j;
+      while (ie < a.size() && std::isdigit(static_cast<unsigned char>(a[ie]))) ++ie;
+      while (je < b.size() && std::isdigit(static_cast<unsigned char>(b[je]))) ++je;
+      std::string na = a.substr(i, ie - i), nb = b.substr(j, je - j);
+      na.erase(0, std::min(na.find_first_not_of('0'), na.size()));
+      nb.erase(0, std::min(nb.find_first_not_of('0'), nb.size()));
+      if (na.size() != nb.size()) return na.size() < nb.size();
+      if (na != nb) return na < nb;
+      i = ie;
+      j = je;
+      continue;
+    }
+    if (a[i] != b[j]) return a[i] < b[j];
+    ++i;
+    ++j;
+  }
+  if ((a.size() - i) != (b.size() - j)) return (a.size() - i) < (b.size() - j);
+  return a < b;  // Equal up to zero padding: a total order all the same.
+}
+
+StatusOr<std::vector<std::string>> ListPngs(const std::string& folder) {
+  std::error_code ec;
+  if (!fs::exists(folder, ec)) return NotFound("input folder '" + folder + "' does not exist");
+  if (!fs::is_directory(folder, ec)) {
+    return InvalidArgument("input '" + folder + "' is not a folder");
+  }
+  std::vector<std::string> names;
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    if (!it->is_regular_file(ec)) continue;
+    std::string ext = it->path().extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == ".png") names.push_back(it->path().filename().string());
+  }
+  if (ec) return IoError("cannot list folder '" + folder + "': " + ec.message());
+  if (names.empty()) return NotFound("input folder '" + folder + "' holds no PNG frames");
+  std::sort(names.begin(), names.end(), NaturalLess);
+  std::vector<std::string> paths;
+  for (const std::string& n : names) paths.push_back((fs::path(folder) / n).string());
+  return paths;
+}
+
+// A decoded PNG as a Frame: 8-bit grey -> MONO8, 8-bit colour -> BGR8, 16-bit grey -> MONO16,
+// 16-bit colour -> its grey as MONO16; alpha is dropped.
+StatusOr<Frame> LoadPng(const std::string& path) {
+  cv::Mat img;
+  try {
+    img = cv::imread(path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return InvalidArgument("cannot read PNG '" + path + "': " + e.what());
+  }
+  if (img.empty()) return InvalidArgument("cannot read PNG '" + path + "' (not a valid image)");
+  const int depth = img.depth();
+  if (depth != CV_8U && depth != CV_16U) {
+    return InvalidArgument("PNG '" + path + "' has an unsupported sample type");
+  }
+  cv::Mat out;
+  PixelFormat format;
+  const int channels = img.channels();
+  try {
+    if (channels == 1) {
+      out = img;
+    } else if (channels == 2) {
+      cv::extractChannel(img, out, 0);  // Grey + alpha.
+    } else if (channels == 3) {
+      out = img;
+    } else if (channels == 4) {
+      cv::cvtColor(img, out, cv::COLOR_BGRA2BGR);
+    } else {
+      return InvalidArgument("PNG '" + path + "' has " + std::to_string(channels) + " channels");
+    }
+    if (depth == CV_16U && out.channels() == 3) cv::cvtColor(out, out, cv::COLOR_BGR2GRAY);
+  } catch (const cv::Exception& e) {
+    return InvalidArgument("cannot convert PNG '" + path + "': " + e.what());
+  }
+  if (depth == CV_8U) {
+    format = out.channels() == 1 ? PixelFormat::kMono8 : PixelFormat::kBgr8;
+  } else {
+    format = PixelFormat::kMono16;
+  }
+  if (!out.isContinuous()) out = out.clone();
+  const size_t bytes = out.total() * out.elemSize();
+  std::vector<uint8_t> pixels(out.data, out.data + bytes);
+  return Frame::FromPixels(std::move(pixels), out.cols, out.rows, format);
+}
+
+struct CameraJob {
+  std::string id;
+  std::string folder;
+  int camera_index = -1;
+  std::vector<std::string> files;
+  // Results.
+  Status status;
+  std::vector<BeadObservation> observations;
+  tracker::TrackerSummary summary;
+  double seconds = 0;
+  std::vector<std::string> notes;
+};
+
+void RunCamera(const BeadString& string, const tracker::TrackerOptions& options,
+               const CameraInfo& info, CameraJob* job) {
+  const auto start = std::chrono::steady_clock::now();
+  auto created = tracker::BeadTracker::Create(string, options);
+  if (!created.ok()) {
+    job->status = created.status();
+    return;
+  }
+  tracker::BeadTracker& t = **created;
+  bool size_noted = false;
+  for (size_t i = 0; i < job->files.size(); ++i) {
+    StatusOr<Frame> frame = LoadPng(job->files[i]);
+    if (!frame.ok()) {
+      job->status = frame.status().WithContext("camera '" + job->id + "'");
+      return;
+    }
+    frame->sequence = i;
+    frame->camera_id = job->id;
+    if (!size_noted && info.width > 0 &&
+        (frame->image.width != info.width || frame->image.height != info.height)) {
+      job->notes.push_back("warning: camera '" + job->id + "': frame '" + job->files[i] + "' is " +
+                           std::to_string(frame->image.width) + "x" +
+                           std::to_string(frame->image.height) + " but RIG.yaml says " +
+                           std::to_string(info.width) + "x" + std::to_string(info.height));
+      size_noted = true;
+    }
+    Status s = t.Process(*frame, &job->observations);
+    if (!s.ok()) {
+      job->status = s.WithContext(job->files[i]);
+      return;
+    }
+  }
+  t.Flush(&job->observations);
+  job->summary = t.summary();
+  job->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+int RunTrack(const std::vector<std::string>& args) {
+  cli::Flags flags(args,
+                   {"input", "rig", "out", "tracker", "threshold", "polarity", "localization",
+                    "min-area", "max-area", "threads"},
+                   {"no-tracking", "quiet", "help"});
+  if (flags.Has("help")) {
+    PrintHelp();
+    return 0;
+  }
+  if (!flags.ok()) {
+    std::fprintf(stderr, "plumb track: %s (see plumb track --help)\n", flags.error().c_str());
+    return 2;
+  }
+  if (!flags.positional().empty()) {
+    std::fprintf(stderr, "plumb track: unexpected argument '%s'\n", flags.positional()[0].c_str());
+    return 2;
+  }
+  if (!flags.Has("input") || !flags.Has("rig") || !flags.Has("out")) {
+    std::fprintf(stderr,
+                 "plumb track: --input CAMID=FOLDER, --rig RIG.yaml and --out OBS.csv are "
+                 "required (see plumb track --help)\n");
+    return 2;
+  }
+  const std::string rig_path = flags.Get("rig");
+  StatusOr<Rig> rig = ReadRigYaml(rig_path);
+  if (!rig.ok()) {
+    std::fprintf(stderr, "plumb track: %s\n", rig.status().ToString().c_str());
+    return 1;
+  }
+  tracker::TrackerOptions options;
+  Status s = tracker::ApplyTrackerYamlFile(rig_path, &options);
+  // Flags after the file.
+  for (const std::string& a : flags.GetAll("tracker")) {
+    const size_t eq = a.find('=');
+    if (s.ok() && (eq == std::string::npos || eq == 0)) {
+      s = InvalidArgument("--tracker '" + a + "' is not of the form KEY=VALUE");
+    }
+    if (s.ok()) s = tracker::SetTrackerOption(a.substr(0, eq), a.substr(eq + 1), &options);
+  }
+  const std::vector<std::pair<std::string, std::string>> direct = {{"threshold", "threshold"},
+                                                                   {"polarity", "polarity"},
+                                                                   {"localization", "localization"},
+                                                                   {"min-area", "min_area_px"},
+                                                                   {"max-area", "max_area_px"}};
+  for (const auto& [flag, key] : direct) {
+    if (s.ok() && flags.Has(flag)) s = tracker::SetTrackerOption(key, flags.Get(flag), &options);
+  }
+  if (s.ok() && flags.Has("no-tracking")) options.enable_tracking = false;
+  if (s.ok()) s = options.Check();
+  if (!s.ok()) {
+    std::fprintf(stderr, "plumb track: %s\n", s.ToString().c_str());
+    return 1;
+  }
+  const long threads_flag = flags.GetInt("threads", 0);
+  if (!flags.ok() || threads_flag < 0) {
+    std::fprintf(stderr, "plumb track: %s\n",
+                 flags.ok() ? "--threads must be >= 0" : flags.error().c_str());
+    return 2;
+  }
+
+  // The inputs.
+  std::vector<CameraJob> jobs;
+  for (const std::string& in : flags.GetAll("input")) {
+    const size_t eq = in.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == in.size()) {
+      std::fprintf(stderr, "plumb track: --input '%s' is not of the form CAMID=FOLDER\n",
+                   in.c_str());
+      return 2;
+    }
+    CameraJob job;
+    job.id = in.substr(0, eq);
+    job.folder = in.substr(eq + 1);
+    job.camera_index = rig->FindCamera(job.id);
+    if (job.camera_index < 0) {
+      std::string known;
+      for (const CameraInfo& c : rig->cameras) known += (known.empty() ? "" : ", ") + c.id;
+      std::fprintf(stderr, "plumb track: camera '%s' is not in %s (its cameras: %s)\n",
+                   job.id.c_str(), rig_path.c_str(), known.c_str());
+      return 1;
+    }
+    for (const CameraJob& other : jobs) {
+      if (other.id == job.id) {
+        std::fprintf(stderr, "plumb track: camera '%s' is given twice\n", job.id.c_str());
+        return 2;
+      }
+    }
+    StatusOr<std::vector<std::string>> files = ListPngs(job.folder);
+    if (!files.ok()) {
+      std::fprintf(stderr, "plumb track: camera '%s': %s\n", job.id.c_str(),
+                   files.status().ToString().c_str());
+      return 1;
+    }
+    job.files = std::move(*files);
+    jobs.push_back(std::move(job));
+  }
+
+  // Track, one camera per thread.
+  const int hw = std::max(1u, std::thread::hardware_concurrency());
+  const int num_threads =
+      std::min<int>(static_cast<int>(jobs.size()), threads_flag > 0 ? threads_flag : hw);
+  std::atomic<size_t> next{0};
+  std::vector<std::thread> pool;
+  for (int i = 0; i < num_threads; ++i) {
+    pool.emplace_back([&] {
+      for (size_t j = next++; j < jobs.size(); j = next++) {
+        RunCamera(rig->string, options, rig->cameras[jobs[j].camera_index], &jobs[j]);
+      }
+    });
+  }
+  for (std::thread& t : pool) t.join();
+
+  Dataset dataset;
+  dataset.rig = *rig;
+  for (const CameraJob& job : jobs) {
+    for (const std::string& n : job.notes) std::fprintf(stderr, "plumb track: %s\n", n.c_str());
+    if (!job.status.ok()) {
+      std::fprintf(stderr, "plumb track: %s\n", job.status.ToString().c_str());
+      return 1;
+    }
+    for (const BeadObservation& o : job.observations) {
+      for (const DetectedBead& b : o.beads) {
+        BeadPoint p;
+        p.camera = CameraIndex(job.camera_index);
+        p.instant = InstantId(static_cast<int64_t>(o.frame_sequence));
+        p.bead = b.bead;
+        p.uv = b.uv;
+        dataset.points.push_back(p);
+      }
+    }
+  }
+  dataset.Sort();
+  s = WriteObservationsCsv(flags.Get("out"), dataset);
+  if (!s.ok()) {
+    std::fprintf(stderr, "plumb track: %s\n", s.ToString().c_str());
+    return 1;
+  }
+  if (!flags.Has("quiet")) {
+    std::printf("%-12s %7s %10s %8s %9s %9s  %s\n", "camera", "frames", "identified", "beads",
+                "frames/s", "tracked", "fixed point image");
+    for (const CameraJob& job : jobs) {
+      const tracker::TrackerSummary& sm = job.summary;
+      char fp[64] = "not learned";
+      if (sm.fixed_point_image) {
+        std::snprintf(fp, sizeof(fp), "(%.1f, %.1f)", sm.fixed_point_image->x(),
+                      sm.fixed_point_image->y());
+      }
+      std::printf("%-12s %7lld %10lld %8lld %9.0f %9lld  %s\n", job.id.c_str(),
+                  static_cast<long long>(sm.frames), static_cast<long long>(sm.frames_identified),
+                  static_cast<long long>(sm.beads_reported),
+                  job.seconds > 0 ? sm.frames / job.seconds : 0.0,
+                  static_cast<long long>(sm.frames_tracked), fp);
+    }
+    std::printf("wrote %zu bead observations to %s\n", dataset.points.size(),
+                flags.Get("out").c_str());
+  }
+  return 0;
+}
+
+PLUMB_CLI_COMMAND("track", "track beads in PNG frame folders and write OBS.csv", RunTrack);
+
+}  // namespace
+}  // namespace plumb
