@@ -45,6 +45,8 @@ struct CaptureGroup::Camera {
   StreamConfig config;
   std::string id;
   std::thread thread;
+  std::thread trigger_worker;
+  uint64_t trigger_seen = 0;  // Under pulse_mutex_.
   // Under CaptureGroup::mutex_:
   CameraStatus status;
   std::deque<int64_t> recent_timestamps;
@@ -111,9 +113,20 @@ Status CaptureGroup::Start() {
   }
   stopping_ = false;
   running_ = true;
+  {
+    std::lock_guard<std::mutex> lock(pulse_mutex_);
+    num_trigger_workers_ = 0;
+    for (auto& c : cameras_) {
+      if (c->config.trigger == TriggerMode::kSoftware) ++num_trigger_workers_;
+      c->trigger_seen = pulse_generation_;
+    }
+  }
   for (auto& c : cameras_) {
     Camera* camera = c.get();
     camera->thread = std::thread([this, camera] { GrabLoop(camera); });
+    if (camera->config.trigger == TriggerMode::kSoftware) {
+      camera->trigger_worker = std::thread([this, camera] { TriggerWorker(camera); });
+    }
   }
   if (options_.trigger_rate_hz > 0) trigger_thread_ = std::thread([this] { TriggerLoop(); });
   return Status::Ok();
@@ -206,26 +219,45 @@ void CaptureGroup::TriggerLoop() {
   }
 }
 
-Status CaptureGroup::TriggerAll() {
-  if (!running_) return FailedPrecondition("capture group: TriggerAll() before Start()");
-  Status first = Status::Ok();
-  for (auto& c : cameras_) {
-    if (c->config.trigger != TriggerMode::kSoftware) continue;
+void CaptureGroup::TriggerWorker(Camera* camera) {
+  std::unique_lock<std::mutex> pulse(pulse_mutex_);
+  while (true) {
+    pulse_cv_.wait(pulse, [&] { return stopping_ || pulse_generation_ != camera->trigger_seen; });
+    if (stopping_) return;
+    camera->trigger_seen = pulse_generation_;
+    pulse.unlock();
+    bool running = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      if (c->status.state != CameraStatus::State::kRunning) continue;
+      running = camera->status.state == CameraStatus::State::kRunning;
     }
-    Status s = c->source->SoftwareTrigger();
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (s.ok()) {
-      ++c->status.triggers_sent;
-    } else {
-      ++c->status.trigger_failures;
-      c->status.last_error = s.message();
-      if (first.ok()) first = s;
+    Status s = running ? camera->source->SoftwareTrigger() : Status::Ok();
+    if (running) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (s.ok()) {
+        ++camera->status.triggers_sent;
+      } else {
+        ++camera->status.trigger_failures;
+        camera->status.last_error = s.message();
+      }
     }
+    pulse.lock();
+    if (!s.ok() && pulse_first_error_.ok()) pulse_first_error_ = s;
+    if (--pulse_pending_ == 0) pulse_done_cv_.notify_all();
   }
-  return first;
+}
+
+Status CaptureGroup::TriggerAll() {
+  if (!running_) return FailedPrecondition("capture group: TriggerAll() before Start()");
+  std::lock_guard<std::mutex> serial(trigger_all_mutex_);
+  std::unique_lock<std::mutex> pulse(pulse_mutex_);
+  if (num_trigger_workers_ == 0 || stopping_) return Status::Ok();
+  pulse_first_error_ = Status::Ok();
+  pulse_pending_ = num_trigger_workers_;
+  ++pulse_generation_;
+  pulse_cv_.notify_all();
+  pulse_done_cv_.wait(pulse, [this] { return pulse_pending_ == 0 || stopping_; });
+  return pulse_first_error_;
 }
 
 StatusOr<CaptureGroup::Instant> CaptureGroup::NextInstant(std::chrono::milliseconds timeout) {
@@ -259,9 +291,15 @@ Status CaptureGroup::Stop() {
     std::lock_guard<std::mutex> lock(trigger_mutex_);
     trigger_cv_.notify_all();
   }
+  {
+    std::lock_guard<std::mutex> lock(pulse_mutex_);
+    pulse_cv_.notify_all();
+    pulse_done_cv_.notify_all();
+  }
   if (trigger_thread_.joinable()) trigger_thread_.join();
   for (auto& c : cameras_) {
     if (c->thread.joinable()) c->thread.join();
+    if (c->trigger_worker.joinable()) c->trigger_worker.join();
   }
   Status first = Status::Ok();
   for (auto& c : cameras_) {

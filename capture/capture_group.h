@@ -80,8 +80,10 @@ class CaptureGroup {
   // kOutOfRange once every camera has ended or failed and every instant was taken (the message
   // says which cameras failed and why).
   StatusOr<Instant> NextInstant(std::chrono::milliseconds timeout);
-  // Triggers every running software-trigger camera, back to back. Errors of single cameras are
-  // counted in their status; the first one is returned after all were triggered.
+  // Triggers every running software-trigger camera at once: each camera has a trigger thread,
+  // and all of them are released together, so the skew between cameras is one command's latency
+  // rather than the sum of all. Returns when every camera has answered; errors of single cameras
+  // are counted in their status and the first one is returned.
   Status TriggerAll();
   // Stops the threads and the sources; the instants still queued stay available. Idempotent.
   Status Stop();
@@ -96,6 +98,7 @@ class CaptureGroup {
  private:
   struct Camera;
   void GrabLoop(Camera* camera);
+  void TriggerWorker(Camera* camera);
   void TriggerLoop();
   void PublishReadyLocked(std::vector<Instant> instants);
   void FinishCamera(Camera* camera, CameraStatus::State state, const std::string& error);
@@ -113,6 +116,15 @@ class CaptureGroup {
   std::thread trigger_thread_;
   std::mutex trigger_mutex_;
   std::condition_variable trigger_cv_;
+  // The trigger broadcast: workers wait for a new generation, TriggerAll() for all of them.
+  std::mutex trigger_all_mutex_;
+  std::mutex pulse_mutex_;
+  std::condition_variable pulse_cv_;
+  std::condition_variable pulse_done_cv_;
+  uint64_t pulse_generation_ = 0;
+  int pulse_pending_ = 0;
+  int num_trigger_workers_ = 0;
+  Status pulse_first_error_;
 };
 
 }  // namespace plumb

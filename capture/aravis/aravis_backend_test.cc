@@ -141,6 +141,8 @@ TEST_F(AravisBackendTest, GrabsIntactFramesWithSequenceAndHostTimestamps) {
   }
   ASSERT_TRUE(source->Start().ok());
   std::vector<Frame> frames;
+  int64_t first_timestamp = 0;
+  int64_t last_timestamp = 0;
   for (int i = 0; i < 40; ++i) {
     auto f = source->NextFrame(milliseconds(2000));
     ASSERT_TRUE(f.ok()) << f.status().ToString();
@@ -162,10 +164,15 @@ TEST_F(AravisBackendTest, GrabsIntactFramesWithSequenceAndHostTimestamps) {
       const Frame& c = frames.back();
       EXPECT_EQ(c.sequence, p.sequence + 1);
       EXPECT_EQ(EmbeddedId(c), EmbeddedId(p) + 1);
-      // 50 Hz: 20 ms apart, with the emulator's scheduling jitter.
-      EXPECT_NEAR(static_cast<double>(c.timestamp_ns - p.timestamp_ns), 20e6, 5e6);
+      // Increasing; the emulator's thread (two loaded cores) stamps late by up to ~15 ms.
+      EXPECT_GT(c.timestamp_ns, p.timestamp_ns);
     }
+    if (i == 0) first_timestamp = frames.back().timestamp_ns;
+    last_timestamp = frames.back().timestamp_ns;
   }
+  // The emulator schedules frames on multiples of the period: over 39 intervals the mean is 20 ms
+  // within the stamping jitter / 39.
+  EXPECT_NEAR((last_timestamp - first_timestamp) / 39.0, 20e6, 1e6);
   frames.clear();
   const CaptureStats s = source->stats();
   EXPECT_EQ(s.frames_delivered, 40u);

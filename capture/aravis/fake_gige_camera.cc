@@ -92,6 +92,10 @@ StatusOr<std::unique_ptr<FakeGigeCamera>> FakeGigeCamera::Create(
                        " (not a local address, or port 3956 is taken)");
   }
   camera->SetLostPacketRatio(options.lost_packet_ratio);
+  // In trigger mode the emulator looks for a trigger at this rate (25 Hz by default, which would
+  // delay a triggered frame by up to 40 ms): look every millisecond.
+  arv_fake_camera_set_trigger_frequency(arv_gv_fake_camera_get_fake_camera(camera->camera_),
+                                        1000.0);
   arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(camera->camera_),
                                    &FakeGigeCameraFill::Fill, camera.get());
   return camera;

@@ -46,8 +46,9 @@ class FakeGigeCamera {
   // Starts pulsing the emulated trigger line Line0 at `hz` (0 stops it). Aravis' emulator only
   // knows free-run and software trigger, so each pulse of a camera set to TriggerMode=On,
   // TriggerSource=Line0 is delivered as a software trigger (the source register reads Software
-  // for the microseconds until the emulator takes the frame). Frames follow a pulse by up to the
-  // emulator's polling period, its AcquisitionFramePeriod: set a high frame rate on the client.
+  // for the microseconds until the emulator takes the frame). The emulator looks for triggers
+  // every millisecond once it has sent a first frame (every 100 ms before that: the first
+  // triggered frame of a stream comes late).
   void SetTriggerFrequency(double hz);
   void SetLostPacketRatio(double ratio);
   // The camera vanishes from the network: no more GVCP answers, no more frames.

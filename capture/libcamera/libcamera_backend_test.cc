@@ -189,10 +189,15 @@ TEST(LibcameraBackendTest, DropsErrorsAndShortBuffersAreCounted) {
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(s->NextFrame(milliseconds(1000)).ok());
   const uint64_t base = s->stats().last_sequence;
   rig.cameras[0]->DropFrames(2);
-  auto f = s->NextFrame(milliseconds(1000));
-  ASSERT_TRUE(f.ok());
-  EXPECT_GE(s->stats().frames_dropped, 2u);
-  EXPECT_GE(f->sequence, base + 3);
+  // Up to a pool of frames completed before the drop; the gap shows within them.
+  uint64_t last = base;
+  for (int i = 0; i < 10 && s->stats().frames_dropped < 2; ++i) {
+    auto f = s->NextFrame(milliseconds(1000));
+    ASSERT_TRUE(f.ok());
+    last = f->sequence;
+  }
+  EXPECT_EQ(s->stats().frames_dropped, 2u);
+  EXPECT_GE(last, base + 3);
   rig.cameras[0]->FailNextFrame();
   for (int i = 0; i < 10; ++i) ASSERT_TRUE(s->NextFrame(milliseconds(1000)).ok());
   EXPECT_EQ(s->stats().frames_incomplete, 1u);  // Completed with FrameError, not delivered.
