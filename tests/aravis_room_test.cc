@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // Integration test over real GigE Vision traffic: a simulated room of cameras served by Aravis'
 // GigE Vision emulator on 127.0.0.x in a private network namespace, each frame painted with that
-// camera's view of the swinging bead string, grabbed through the aravis backend and a
-// CaptureGroup (software trigger broadcast), synchronized, and tracked. A second test runs the
-// group through lost packets and a camera that stops answering.
+// camera's view of the swinging bead string (capture/synthetic's renderer), grabbed through the
+// aravis backend and a CaptureGroup (software trigger broadcast), synchronized, and tracked. A
+// second test runs the group through lost packets and a camera that stops answering.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -15,9 +15,9 @@
 
 #include "capture/capture_group.h"
 #include "capture/device_clock.h"
+#include "capture/synthetic/renderer.h"
 #include "solver/simulation/scene.h"
 #include "solver/tracker/tracker.h"
-#include "solver/tracker/tracker_test_util.h"
 
 #if __has_include(<arv.h>)
 #include "capture/aravis/aravis_backend.h"
@@ -84,17 +84,24 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
   auto scene = sim::SimulateScene(options);
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
 
-  // Render every camera's view of every instant: bright soft disks on a dark textured ground.
+  // Render every camera's view of every instant with the synthetic renderer (projected spheres,
+  // motion blur over the exposure, textured background, sensor noise); keep the true bead
+  // centres at mid-exposure.
   std::vector<std::unique_ptr<RoomPainter>> painters;
+  std::vector<std::vector<std::vector<sim::BeadProjection>>> truth(kCameras);
+  synthetic::RenderOptions render;
+  render.seed = 11;
   for (int c = 0; c < kCameras; ++c) {
+    auto renderer = synthetic::CameraRenderer::Create(scene->cameras[c], options.string,
+                                                      options.bead_radius_m, render, c);
+    ASSERT_TRUE(renderer.ok()) << renderer.status().ToString();
     std::vector<Frame> frames;
     for (int k = 0; k < kFrames; ++k) {
-      tracker::testing::Canvas canvas(640, 512, {25, 25, 25});
-      canvas.AddTexture(6, 100 + c);
-      for (const sim::BeadProjection& b : scene->instants[k].cameras[c].beads) {
-        if (b.visible()) canvas.AddDisk(b.uv, std::max(2.0, b.radius_px), {200, 200, 200});
-      }
-      frames.push_back(canvas.Mono8(1.0, 1000 * c + k));
+      synthetic::RenderedFrame r =
+          (*renderer)->Render(*scene->motion, scene->instants[k].cameras[c].capture_time_s,
+                              scene->cameras[c].exposure_us, static_cast<uint64_t>(k));
+      frames.push_back(std::move(r.frame));
+      truth[c].push_back(std::move(r.beads));
     }
     painters.push_back(std::make_unique<RoomPainter>(std::move(frames)));
   }
@@ -201,16 +208,16 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
     (*tracker)->Flush(&observations);
     for (const BeadObservation& o : observations) {
       const int k = instant_of_frame.at(o.frame_sequence);
-      const auto& truth = scene->instants[k].cameras[c].beads;
+      const auto& beads = truth[c][k];
       for (const DetectedBead& b : o.beads) {
-        if (b.bead < 0 || b.bead >= static_cast<int>(truth.size())) continue;
-        errors.push_back((b.uv - truth[b.bead].uv).norm());
+        if (b.bead < 0 || b.bead >= static_cast<int>(beads.size())) continue;
+        errors.push_back((b.uv - beads[b.bead].uv).norm());
         ++found;
       }
     }
     for (int k = 0; k < kInstants; ++k) {
       const int shown = static_cast<int>(PaintedIndex(*instants[k].items[c]));
-      for (const sim::BeadProjection& b : scene->instants[shown].cameras[c].beads) {
+      for (const sim::BeadProjection& b : truth[c][shown]) {
         visible += b.visible() && b.radius_px >= 2.0 ? 1 : 0;
       }
     }
@@ -221,7 +228,7 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
   RecordProperty("median_bead_error_px", std::to_string(median));
   std::printf("tracked %d of %d visible beads, median error %.3f px, 95%% %.3f px\n", found,
               visible, median, errors[errors.size() * 95 / 100]);
-  // Noise-free geometry, 1 grey-level noise: the tracker's subpixel error is a few hundredths of
+  // Rendered beads with blur and 2 DN noise: the tracker's subpixel error is a few hundredths of
   // a pixel; a wrong pairing of frames and scene instants would be off by the motion (pixels).
   EXPECT_LT(median, 0.15);
   EXPECT_GT(found, visible * 8 / 10);
