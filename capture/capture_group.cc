@@ -2,6 +2,8 @@
 // Synchronized grabbing: grab threads, the trigger thread, the ready queue and the statistics.
 #include "capture/capture_group.h"
 
+#include <pthread.h>
+
 #include <set>
 
 #include "solver/logging.h"
@@ -157,6 +159,7 @@ void CaptureGroup::FinishCamera(Camera* camera, CameraStatus::State state,
 }
 
 void CaptureGroup::GrabLoop(Camera* camera) {
+  pthread_setname_np(pthread_self(), "plumb-grab");  // Shown by top -H, used by benchmarks.
   while (!stopping_) {
     StatusOr<Frame> frame = camera->source->NextFrame(options_.frame_timeout);
     if (frame.ok()) {
@@ -220,6 +223,7 @@ void CaptureGroup::TriggerLoop() {
 }
 
 void CaptureGroup::TriggerWorker(Camera* camera) {
+  pthread_setname_np(pthread_self(), "plumb-trigger");
   std::unique_lock<std::mutex> pulse(pulse_mutex_);
   while (true) {
     pulse_cv_.wait(pulse, [&] { return stopping_ || pulse_generation_ != camera->trigger_seen; });

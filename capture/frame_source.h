@@ -72,7 +72,10 @@ class FrameSource {
   virtual Status Configure(const StreamConfig& config) = 0;
   virtual Status Start() = 0;
   // The next frame, waiting at most `timeout`. kDeadlineExceeded when no frame came in time,
-  // kUnavailable when the device has gone (unplugged, stopped answering).
+  // kUnavailable when the device has gone (unplugged, stopped answering), kOutOfRange at the end
+  // of a recording. Any other error (kInvalidArgument, kIoError) concerns one bad frame (a buffer
+  // with the wrong size, an undecodable image): it names the camera, the frame is counted in
+  // stats() and the source goes on; call NextFrame() again.
   virtual StatusOr<Frame> NextFrame(std::chrono::milliseconds timeout) = 0;
   virtual Status Stop() = 0;
 
