@@ -98,7 +98,8 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
   impl->source = config.name;
 
   tracker::TrackerOptions tracker_options;
-  PLUMB_RETURN_IF_ERROR(tracker_options.Check());
+  PLUMB_RETURN_IF_ERROR(
+      ApplyTrackerOptions(config.tracker, &tracker_options).WithContext("tracker"));
 
   CaptureGroupOptions group_options;
   group_options.synchronize = false;  // Instants are formed by the solver, across hosts.

@@ -13,6 +13,8 @@
 #include <set>
 #include <sstream>
 
+#include "solver/tracker/tracker_options_io.h"
+
 namespace plumb::plumbd {
 
 extern const char kEmbeddedDefaultConfig[];  // Generated from daemon/plumbd.yaml by CMake.
@@ -32,6 +34,14 @@ const char* RoleName(Role role) {
 const std::string& EmbeddedDefaultConfigText() {
   static const std::string text(kEmbeddedDefaultConfig);
   return text;
+}
+
+Status ApplyTrackerOptions(const std::map<std::string, std::string>& values,
+                           tracker::TrackerOptions* options) {
+  for (const auto& [key, value] : values) {
+    PLUMB_RETURN_IF_ERROR(tracker::SetTrackerOption(key, value, options));
+  }
+  return options->Check();
 }
 
 StatusOr<ConfigOverride> ParseConfigOverride(const std::string& text) {
@@ -173,13 +183,26 @@ class Section {
   std::set<std::string> seen_;
 };
 
-// A map of scalar values as text (backend options, tracker options).
-void StringMap(Section& parent, const std::string& key, std::map<std::string, std::string>* out) {
+// A map of scalar values as text (backend options, tracker options). With `allow_lists`, a
+// list of scalars becomes "a,b,c" (tracker colours).
+void StringMap(Section& parent, const std::string& key, std::map<std::string, std::string>* out,
+               bool allow_lists = false) {
   const YAML::Node n = parent.Raw(key);
   if (!n || n.IsNull()) return;
   if (!n.IsMap()) return parent.FailKey(key, "must be a mapping of keys to values");
   for (const auto& kv : n) {
     const std::string k = kv.first.Scalar();
+    if (allow_lists && kv.second.IsSequence()) {
+      std::string joined;
+      for (const auto& item : kv.second) {
+        if (!item.IsScalar()) {
+          return parent.Fail(parent.Path(key) + "." + k, "must be a list of single values");
+        }
+        joined += (joined.empty() ? "" : ",") + item.Scalar();
+      }
+      (*out)[k] = joined;
+      continue;
+    }
     if (!kv.second.IsScalar()) {
       return parent.Fail(parent.Path(key) + "." + k, "must be a single value (string or number)");
     }
@@ -395,7 +418,12 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
         }
       }
     }
-    StringMap(top, "tracker", &config.tracker);
+    StringMap(top, "tracker", &config.tracker, /*allow_lists=*/true);
+    if (top.ok()) {
+      tracker::TrackerOptions options;
+      const Status t = ApplyTrackerOptions(config.tracker, &options);
+      if (!t.ok()) top.Fail("tracker", t.message());
+    }
 
     {
       Section c = top.Sub("collection");

@@ -11,6 +11,7 @@
 #include "capture/frame_source.h"
 #include "solver/dataset.h"
 #include "solver/status.h"
+#include "solver/tracker/tracker.h"
 
 namespace plumb::plumbd {
 
@@ -107,6 +108,11 @@ struct DaemonConfig {
   bool RunsCapture() const { return role != Role::kSolver; }
   bool RunsSolver() const { return role != Role::kCapture; }
 };
+
+// The tracker options of `tracker:` (key -> value text, see solver/tracker/tracker_options_io.h)
+// applied to `options`, then checked.
+Status ApplyTrackerOptions(const std::map<std::string, std::string>& values,
+                           tracker::TrackerOptions* options);
 
 // The default configuration compiled into plumbd (the text of daemon/plumbd.yaml): a synthetic
 // room of 8 cameras in role `all`.

@@ -172,6 +172,21 @@ TEST(ConfigTest, MalformedInputNamesTheKey) {
       "collection.max_instants", "below");
 }
 
+TEST(ConfigTest, TrackerOptionsAreValidatedByTheTracker) {
+  const auto ok = ParseConfig(std::string(kSolverConfig) +
+                                  "tracker: {polarity: dark, color_mode: rgb, "
+                                  "color_rgb: [255, 40, 40], min_area_px: 4}\n",
+                              "test.yaml");
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  EXPECT_EQ(ok->tracker.at("color_rgb"), "255,40,40");
+  tracker::TrackerOptions options;
+  EXPECT_TRUE(ApplyTrackerOptions(ok->tracker, &options).ok());
+  ExpectError(std::string(kSolverConfig) + "tracker: {polarity: sideways}\n", "tracker",
+              "sideways");
+  ExpectError(std::string(kSolverConfig) + "tracker: {no_such_option: 1}\n", "tracker",
+              "no_such_option");
+}
+
 TEST(ConfigTest, MissingFileIsNotFound) {
   const auto c = LoadConfig("/nonexistent/plumbd.yaml");
   ASSERT_FALSE(c.ok());

@@ -35,6 +35,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr const char* kLog = "plumbd";
+constexpr int kQueueCapacity = 100000;  // Messages waiting per subscription (~30 MB at most).
 
 enum class State : int8_t {
   kIdle = status_t::STATE_IDLE,
@@ -304,7 +305,10 @@ Status Daemon::Impl::Setup() {
                        "' (for udpm:// the host needs a multicast route, e.g. `ip route add "
                        "224.0.0.0/4 dev lo` for a single host)");
   }
-  lcm_->subscribe(config_.lcm.command_channel, &Impl::OnCommand, this);
+  // LCM queues at most 30 messages per subscription by default and silently drops the rest
+  // when the handler falls behind a burst; 16 cameras at 60 fps need far more.
+  lcm_->subscribe(config_.lcm.command_channel, &Impl::OnCommand, this)
+      ->setQueueCapacity(kQueueCapacity);
 
   std::vector<CameraInfo> cameras;
   if (config_.RunsCapture()) {
@@ -325,8 +329,10 @@ Status Daemon::Impl::Setup() {
   }
   if (config_.RunsSolver()) {
     PLUMB_RETURN_IF_ERROR(SetupSolver(cameras));
-    lcm_->subscribe(config_.lcm.observations_channel, &Impl::OnObservation, this);
-    lcm_->subscribe(config_.lcm.status_channel, &Impl::OnStatus, this);
+    lcm_->subscribe(config_.lcm.observations_channel, &Impl::OnObservation, this)
+        ->setQueueCapacity(kQueueCapacity);
+    lcm_->subscribe(config_.lcm.status_channel, &Impl::OnStatus, this)
+        ->setQueueCapacity(kQueueCapacity);
   } else {
     // A capture host follows its commands only; start_on_boot starts publishing at once.
     if (config_.collection.start_on_boot) Start(0, "start_on_boot");
@@ -395,12 +401,12 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
   }
 
   if (session_.collecting) {
-    SetState(State::kCollecting, "collecting (resumed)");
+    SetState(State::kCollecting, "resumed after a restart");
     if (capture_) capture_->SetCollecting(true, session_.hanging);
   } else if (fresh_state_ && config_.collection.start_on_boot) {
     Start(session_.hanging, "start_on_boot");
   } else {
-    SetState(State::kIdle, "idle");
+    SetState(State::kIdle, "waiting for `start`");
   }
   return Status::Ok();
 }
@@ -443,7 +449,9 @@ void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& 
   const Status valid = ValidateCommand(*m);
   if (!valid.ok()) {
     ++bad_messages_;
-    warnings_.Add("command", "ignored a command on " + channel + ": " + valid.message());
+    // One warning kind per problem ("unknown command 42", "unprintable target", ...).
+    warnings_.Add("command:" + valid.message().substr(0, valid.message().find(" (")),
+                  "ignored a command on " + channel + ": " + valid.message());
     Reply(m->request_id, "refused: " + valid.message());
     PublishStatus();
     return;
@@ -483,7 +491,7 @@ void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& 
     case command_t::SOLVE:
       if (!config_.RunsSolver()) {
         if (capture_) capture_->SetCollecting(false, session_.hanging);
-        SetState(State::kIdle, "idle (the solver solves)");
+        SetState(State::kIdle, "capture stopped (the solver instance solves)");
         Reply(m->request_id, "solve: capture stopped; the solver instance solves");
       } else if (job_) {
         Reply(m->request_id, "solve refused: a solve is already running");
@@ -592,7 +600,7 @@ void Daemon::Impl::Start(int hanging, const std::string& why) {
   } else {
     session_.hanging = hanging;
   }
-  SetState(State::kCollecting, "collecting (" + why + ")");
+  SetState(State::kCollecting, "started by " + why);
   if (capture_) capture_->SetCollecting(true, hanging);
 }
 
@@ -602,7 +610,7 @@ void Daemon::Impl::StopCollecting(const std::string& why) {
   if (log_) (void)log_->Sync();
   session_.collecting = false;
   SaveSession();
-  SetState(State::kIdle, "idle (" + why + ")");
+  SetState(State::kIdle, why);
 }
 
 void Daemon::Impl::EnterError(const std::string& message) {
@@ -643,7 +651,7 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
   session_.collecting = false;
   SaveSession();
   if (collector_->NumInstants() == 0) {
-    SetState(State::kIdle, "idle (nothing collected to solve)");
+    SetState(State::kIdle, "nothing collected to solve");
     return;
   }
   job_ = std::make_unique<SolveJob>();

@@ -281,8 +281,8 @@ class Peer {
   explicit Peer(const std::string& url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304")
       : lcm_(url) {
     if (!lcm_.good()) return;
-    lcm_.subscribe("PLUMB_STATUS", &Peer::OnStatus, this);
-    lcm_.subscribe("PLUMB_CALIBRATION", &Peer::OnCalibration, this);
+    lcm_.subscribe("PLUMB_STATUS", &Peer::OnStatus, this)->setQueueCapacity(10000);
+    lcm_.subscribe("PLUMB_CALIBRATION", &Peer::OnCalibration, this)->setQueueCapacity(10000);
   }
   bool good() { return lcm_.good(); }
   lcm::LCM& lcm() { return lcm_; }

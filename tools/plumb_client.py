@@ -176,6 +176,9 @@ def main():
     ap.add_argument("--ground-truth", help="JSON with the true cameras")
     ap.add_argument("--types", help="folder of the generated Python types (package plumb)")
     ap.add_argument("--quiet", action="store_true", help="do not print K and the poses")
+    ap.add_argument("--progress", action="store_true",
+                    help="also print plumbd's progress from PLUMB_STATUS every few seconds")
+    ap.add_argument("--status-channel", default="PLUMB_STATUS")
     ap.add_argument("--json", help="also write the last calibration and its errors here")
     ap.add_argument("--max-focal-error-pct", type=float)
     ap.add_argument("--max-position-error-mm", type=float)
@@ -184,7 +187,7 @@ def main():
 
     find_types(args.types)
     import lcm  # noqa: E402  (PyPI lcm)
-    from plumb import calibration_t  # noqa: E402
+    from plumb import calibration_t, status_t  # noqa: E402
 
     truth = load_truth(args.ground_truth) if args.ground_truth else None
     received = []
@@ -204,8 +207,29 @@ def main():
         sys.stdout.flush()
         received.append((msg, worst))
 
+    states = {0: "idle", 1: "collecting", 2: "solving", 3: "publishing", 4: "error"}
+    last_progress = {"t": 0.0, "state": None}
+
+    def on_status(channel, data):
+        try:
+            st = status_t.decode(data)
+        except Exception:
+            return
+        now = time.monotonic()
+        if st.state == last_progress["state"] and now - last_progress["t"] < 3.0:
+            return
+        last_progress.update(t=now, state=st.state)
+        least = min(st.observations) if st.num_cameras else 0
+        print("  [%s] %s: %d instants, fewest per camera %d of %d, drops %d, %s" % (
+            st.source, states.get(st.state, "?"), st.instants_collected, least,
+            st.instants_target, sum(st.drops), st.message))
+        sys.stdout.flush()
+
     lc = lcm.LCM(args.url)
-    lc.subscribe(args.channel, on_message)
+    if args.progress:
+        lc.subscribe(args.status_channel, on_status)
+    # LCM keeps 30 messages per subscription by default; calibrations are rare, but be generous.
+    lc.subscribe(args.channel, on_message).set_queue_capacity(100)
     deadline = time.monotonic() + args.timeout
     while len(received) < args.count and time.monotonic() < deadline:
         lc.handle_timeout(100)

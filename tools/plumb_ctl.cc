@@ -124,8 +124,9 @@ int RunCtl(const std::vector<std::string>& args) {
   Listener listener;
   listener.request_id = static_cast<int64_t>(std::random_device{}() & 0x7fffffff) + 1;
   listener.target = flags.Get("target");
-  lcm.subscribe(lcm_config.status_channel, &Listener::OnStatus, &listener);
-  lcm.subscribe(lcm_config.calibration_channel, &Listener::OnCalibration, &listener);
+  lcm.subscribe(lcm_config.status_channel, &Listener::OnStatus, &listener)->setQueueCapacity(1000);
+  lcm.subscribe(lcm_config.calibration_channel, &Listener::OnCalibration, &listener)
+      ->setQueueCapacity(1000);
 
   plumb::command_t m;
   m.utime = plumb::plumbd::NowMicros();
