@@ -1,50 +1,70 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# The main job, end to end on a simulated capture room: sets up the machine, builds `plumb`,
-# renders the embedded default room (8 cameras around a swinging bead string) and prints what a
-# calibration would get; then tracks the rendered frames and calibrates when this build has the
-# `track` and `solve` commands.
-#   PLUMB_BUILD_DIR   build folder (default: build/)
-#   PLUMB_DEMO_DIR    output folder (default: <build>/demo)
-#   PLUMB_DEMO_FRAMES instants to render (default: 120)
-#   PLUMB_DEMO_ROOM   room YAML (default: the embedded room)
+# README command (1), the main job: sets up the machine, builds plumb, then runs plumbd with the
+# simulated capture room (8 cameras, the embedded default config) collecting, solving and
+# publishing over real LCM UDP multicast, while the Python client example receives the
+# calibration and prints it with its error against the renderer's ground truth.
+#
+# The daemon and the client run inside a private network namespace when the machine allows one
+# (nothing leaves the host, and no multicast route is needed on it); otherwise on the host.
+#   PLUMB_BUILD_DIR      build folder (default: build/)
+#   PLUMB_DEMO_DIR       output folder (default: out/demo)
+#   PLUMB_DEMO_INSTANTS  instants each camera must see before the solve (default: 300)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/tools/setup.sh"
+
 build="${PLUMB_BUILD_DIR:-$root/build}"
-out="${PLUMB_DEMO_DIR:-$build/demo}"
-frames="${PLUMB_DEMO_FRAMES:-120}"
-room_args=()
-if [[ -n "${PLUMB_DEMO_ROOM:-}" ]]; then room_args=(--room "$PLUMB_DEMO_ROOM"); fi
-
-echo "== building plumb in $build"
+work="${PLUMB_DEMO_DIR:-$root/out/demo}"
+echo "demo: building plumbd and plumb in $build"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build "$build" -j "$(nproc)" --target plumb
-plumb="$build/tools/plumb"
-has_command() { "$plumb" help | grep -Eq "^  $1 "; }
+cmake --build "$build" -j "$(nproc)" --target plumbd plumb >/dev/null
 
-echo
-echo "== rendering the simulated room into $out ($frames instants)"
-rm -rf "$out"
-"$plumb" simulate "${room_args[@]}" --out "$out" --frames "$frames"
+rm -rf "$work"
+mkdir -p "$work"
+echo "demo: ground truth of the embedded room (plumb simulate, the same room and seed)"
+"$build/tools/plumb" simulate --out "$work/truth" --frames 1 --no-images --quiet >/dev/null
 
-cameras=()
-while IFS= read -r line; do cameras+=("$line"); done < <(
-  sed -n 's/^  - id: "\{0,1\}\([^"]*\)"\{0,1\}$/\1/p' "$out/RIG.yaml")
-if has_command track; then
-  echo
-  echo "== tracking the beads in the rendered frames"
-  inputs=()
-  for c in "${cameras[@]}"; do inputs+=(--input "$c=$out/$c"); done
-  "$plumb" track "${inputs[@]}" --rig "$out/RIG.yaml" --out "$out/OBS_tracked.csv"
-  echo "exact bead observations: $(($(wc -l <"$out/OBS.csv") - 1)),"\
-       "tracked: $(($(wc -l <"$out/OBS_tracked.csv") - 1))"
+python="$root/.venv/bin/python"
+cat >"$work/run.sh" <<EOS
+set -euo pipefail
+if [[ "\${PLUMB_DEMO_NETNS:-0}" == 1 ]]; then
+  ip link set lo up
+  ip link set lo multicast on
+  ip route add 224.0.0.0/4 dev lo
 fi
-if has_command solve; then
-  echo
-  echo "== calibrating from the tracked beads"
-  obs="$out/OBS_tracked.csv"
-  [[ -f "$obs" ]] || obs="$out/OBS_noisy.csv"
-  "$plumb" solve --observations "$obs" --rig "$out/RIG.yaml" --out "$out/CALIB.json"
-  echo "calibration: $out/CALIB.json (truth: $out/ground_truth.json)"
+# plumbd with the embedded default config: role all, the synthetic room of 8 cameras, collecting
+# from the start, solving and publishing as soon as every camera has seen the string often enough.
+"$build/daemon/plumbd" --config default --state-dir "$work/state" \\
+    --set collection.instants_per_camera=\${PLUMB_DEMO_INSTANTS:-300} >"$work/plumbd.log" 2>&1 &
+plumbd=\$!
+trap 'kill -TERM \$plumbd 2>/dev/null || true' EXIT
+status=0
+"$python" "$root/tools/plumb_client.py" --types "$build/proto/python" --progress \\
+    --ground-truth "$work/truth/ground_truth.json" --timeout 120 --json "$work/result.json" \\
+    --max-focal-error-pct 2 --max-position-error-mm 50 || status=\$?
+"$build/tools/plumb" ctl status --timeout 3 || true
+kill -TERM \$plumbd
+wait \$plumbd || status=\$?
+trap - EXIT
+exit \$status
+EOS
+
+echo "demo: plumbd (8 synthetic cameras, 1280x1024) and the Python client over LCM multicast"
+start=$(date +%s)
+status=0
+if [[ $(id -u) -eq 0 ]] && unshare -n true 2>/dev/null; then
+  PLUMB_DEMO_NETNS=1 unshare -n bash "$work/run.sh" || status=$?
+elif unshare -rn true 2>/dev/null; then
+  PLUMB_DEMO_NETNS=1 unshare -rn bash "$work/run.sh" || status=$?
+else
+  echo "demo: no private network namespace here; using the host's multicast route"
+  bash "$work/run.sh" || status=$?
 fi
+echo "demo: finished in $(($(date +%s) - start)) s; daemon log $work/plumbd.log;" \
+     "state (observations, calibration.json, exports, history) in $work/state"
+if [[ $status -ne 0 ]]; then
+  echo "demo: FAILED (status $status); the end of the daemon's log:" >&2
+  tail -n 20 "$work/plumbd.log" >&2 || true
+fi
+exit $status
