@@ -122,9 +122,12 @@ class RoomParser {
     if (map[key]) {
       if ((strict && !(v > lo)) || (!strict && !(v >= lo)) || v > hi) {
         std::ostringstream range;
-        range << (strict ? "(" : "[") << lo << ", " << hi << "]";
-        return Error(map[key], Join(path, key),
-                     "must be in " + range.str() + ", got " + map[key].Scalar());
+        if (std::isinf(hi)) {
+          range << "must be " << (strict ? "> " : ">= ") << lo;
+        } else {
+          range << "must be in " << (strict ? "(" : "[") << lo << ", " << hi << "]";
+        }
+        return Error(map[key], Join(path, key), range.str() + ", got " + map[key].Scalar());
       }
     }
     *out = v;
