@@ -54,7 +54,10 @@ class ScriptedSource : public FrameSource {
         return DeadlineExceeded("no trigger");
       }
       --pending_triggers_;
-      return Make(next_++, RealtimeNowNs());
+      // Stamped with the trigger's number (a sensor exposing on the pulse, the k-th pulse at
+      // k periods): how late this thread runs on a loaded machine does not matter.
+      const int k = next_++;
+      return Make(k, kBase + k * kPeriodNs);
     }
     while (true) {
       const int k = next_;
@@ -221,8 +224,6 @@ TEST(CaptureGroupTest, BadFramesAreCountedDropsShowAsMissedAndRecordingsEnd) {
 
 TEST(CaptureGroupTest, SoftwareTriggerIsBroadcastToEveryCamera) {
   CaptureGroupOptions options = Options();
-  options.sync.frame_period_ns = 0;
-  options.sync.tolerance_ns = 20'000'000;  // Triggered frames are stamped when they arrive.
   options.trigger_rate_hz = 20;
   CaptureGroup group(options);
   StreamConfig config;

@@ -135,13 +135,19 @@ void FakeGigeCamera::SetTriggerFrequency(double hz) {
       if (mode != 1 || source != 0) continue;  // Not waiting for Line0.
       arv_fake_camera_write_register(fake, kTriggerSource, 1);
       arv_fake_camera_write_register(fake, kTriggerSoftware, 1);
+      bool taken = false;
       for (int i = 0; i < 2000 && !line_stop_; ++i) {  // The emulator acknowledges the pulse.
         guint32 pending = 0;
         arv_fake_camera_read_register(fake, kTriggerSoftware, &pending);
-        if (pending == 0) break;
+        if (pending == 0) {
+          taken = true;
+          break;
+        }
         std::this_thread::sleep_for(std::chrono::microseconds(50));
       }
+      if (!taken) arv_fake_camera_write_register(fake, kTriggerSoftware, 0);  // Withdrawn.
       arv_fake_camera_write_register(fake, kTriggerSource, 0);
+      if (taken) ++trigger_pulses_;
     }
   });
 }

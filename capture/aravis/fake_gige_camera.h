@@ -60,6 +60,8 @@ class FakeGigeCamera {
   // The id Aravis lists for it.
   std::string device_id() const { return "Aravis-Fake-" + options_.serial; }
   uint64_t frames_painted() const { return frames_painted_.load(); }
+  // Line0 pulses the emulator took as triggers.
+  uint64_t trigger_pulses() const { return trigger_pulses_.load(); }
 
  private:
   explicit FakeGigeCamera(FakeGigeCameraOptions options) : options_(std::move(options)) {}
@@ -73,6 +75,7 @@ class FakeGigeCamera {
   std::thread line_thread_;
   std::atomic<bool> line_stop_{false};
   std::atomic<int64_t> line_period_ns_{0};
+  std::atomic<uint64_t> trigger_pulses_{0};
 };
 
 // Moves this process's networking (the calling thread and the threads it starts afterwards) into

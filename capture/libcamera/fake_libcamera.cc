@@ -225,8 +225,11 @@ void FakeLcCamera::Run() {
   const auto start = std::chrono::steady_clock::now();
   unsigned int frame = 0;
   std::unique_lock<std::mutex> lock(mutex_);
+  const int64_t start_ns = MonotonicNowNs();
+  int64_t due_ns = start_ns;
   while (running_) {
     if (spec_.paced) {
+      due_ns = start_ns + frame_duration_us_.load() * 1000 * static_cast<int64_t>(frame);
       const auto due = start + std::chrono::microseconds(frame_duration_us_.load() * frame);
       if (cv_.wait_until(lock, due, [this] { return !running_; })) break;
       ++frame;
@@ -251,9 +254,11 @@ void FakeLcCamera::Run() {
     painter(done.sequence, b.memory, static_cast<int>(config_.size.width),
             static_cast<int>(config_.size.height), static_cast<int>(config_.stride),
             config_.pixel_format);
+    // A sensor stamps the start of exposure in hardware: the frame's due time when paced, however
+    // late this thread runs; the buffer is stamped when it completes.
     const int64_t now = MonotonicNowNs();
     done.buffer_timestamp_ns = static_cast<uint64_t>(now);
-    if (spec_.sensor_timestamp) done.sensor_timestamp_ns = now - 1'000'000;  // Exposure start.
+    if (spec_.sensor_timestamp) done.sensor_timestamp_ns = spec_.paced ? due_ns : now - 1'000'000;
     done.bytesused = {static_cast<unsigned int>(b.length)};
     if (short_next_ >= 0) {
       done.bytesused[0] = static_cast<unsigned int>(short_next_);

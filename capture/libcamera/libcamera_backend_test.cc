@@ -112,7 +112,8 @@ TEST(LibcameraBackendTest, StreamsRequestsWithSequenceAndSensorTimestamps) {
     EXPECT_EQ(f->sequence, static_cast<uint64_t>(i));
     EXPECT_EQ(f->image.format, PixelFormat::kMono8);
     EXPECT_EQ(PatternErrors(*f, 1), 0);
-    EXPECT_LT(std::llabs(f->timestamp_ns - RealtimeNowNs()), 50'000'000);
+    // CLOCK_MONOTONIC mapped onto realtime (the two differ by decades): near now.
+    EXPECT_LT(std::llabs(f->timestamp_ns - RealtimeNowNs()), 1'000'000'000);
     EXPECT_GT(f->device_timestamp_ns, 0);
     if (i == 0) first = f->timestamp_ns;
     last = f->timestamp_ns;

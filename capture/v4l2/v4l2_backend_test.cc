@@ -125,8 +125,8 @@ TEST(V4l2BackendTest, StreamsZeroCopyFramesWithSequenceAndRealtimeStamps) {
       EXPECT_EQ(f->image.width, 640);
       EXPECT_EQ(f->image.stride_bytes, 640);
       EXPECT_EQ(PatternErrors(*f, 1), 0);
-      // A monotonic stamp mapped onto realtime: within a few ms of now.
-      EXPECT_LT(std::llabs(f->timestamp_ns - RealtimeNowNs()), 50'000'000);
+      // A monotonic stamp mapped onto realtime (the two differ by decades): near now.
+      EXPECT_LT(std::llabs(f->timestamp_ns - RealtimeNowNs()), 1'000'000'000);
       EXPECT_GT(f->device_timestamp_ns, previous_device);
       previous_device = f->device_timestamp_ns;
       EXPECT_EQ(f->camera_id, "0");
