@@ -192,23 +192,6 @@ int RunSimulate(const std::vector<std::string>& args) {
   sim::SimulatedScene scene = std::move(simulated).value();
   const int num_cameras = scene.NumCameras();
 
-  // One renderer per camera; its visibility (occluding bars included) is the truth.
-  std::vector<std::unique_ptr<synthetic::CameraRenderer>> renderers;
-  for (int c = 0; c < num_cameras; ++c) {
-    auto r = synthetic::CameraRenderer::Create(scene.cameras[c], room.scene.string,
-                                               room.scene.bead_radius_m, room.render, c);
-    if (!r.ok()) {
-      std::fprintf(stderr, "plumb simulate: %s\n", r.status().ToString().c_str());
-      return 1;
-    }
-    renderers.push_back(std::move(r).value());
-  }
-  for (sim::SimInstant& instant : scene.instants) {
-    for (int c = 0; c < num_cameras; ++c) {
-      instant.cameras[c].beads = renderers[c]->Project(instant.cameras[c].pose);
-    }
-  }
-
   const fs::path out = flags.Get("out");
   std::error_code ec;
   fs::create_directories(out, ec);
@@ -242,40 +225,50 @@ int RunSimulate(const std::vector<std::string>& args) {
       return 1;
     }
   }
-  if (images) {
-    std::atomic<int> next{0};
-    const int threads =
-        std::max(1, std::min<int>(num_cameras, std::thread::hardware_concurrency()));
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) {
-      pool.emplace_back([&] {
-        for (int c = next++; c < num_cameras; c = next++) {
-          const fs::path dir = out / scene.cameras[c].info.id;
-          for (const sim::SimInstant& instant : scene.instants) {
-            const sim::CameraCapture& cap = instant.cameras[c];
-            if (cap.dropped) continue;
-            const synthetic::RenderedFrame f = renderers[c]->Render(
-                *scene.motion, cap.capture_time_s, scene.cameras[c].exposure_us,
-                static_cast<uint64_t>(instant.id.value()));
-            char name[32];
-            std::snprintf(name, sizeof(name), "%06lld.png",
-                          static_cast<long long>(instant.id.value()));
-            Status s = WritePng((dir / name).string(), f.frame);
-            if (!s.ok()) {
-              outputs[c].status = s;
-              break;
-            }
-            ++outputs[c].frames_written;
-          }
+  // One camera per thread, one renderer alive per thread: its visibility (occluding bars
+  // included) replaces the geometric one, then its frames are rendered and written.
+  std::atomic<int> next{0};
+  const int threads = std::max(1, std::min<int>(num_cameras, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    pool.emplace_back([&] {
+      for (int c = next++; c < num_cameras; c = next++) {
+        auto created = synthetic::CameraRenderer::Create(scene.cameras[c], room.scene.string,
+                                                         room.scene.bead_radius_m, room.render, c);
+        if (!created.ok()) {
+          outputs[c].status = created.status();
+          continue;
         }
-      });
-    }
-    for (std::thread& t : pool) t.join();
-    for (const CameraOutput& o : outputs) {
-      if (!o.status.ok()) {
-        std::fprintf(stderr, "plumb simulate: %s\n", o.status.ToString().c_str());
-        return 1;
+        const std::unique_ptr<synthetic::CameraRenderer> renderer = std::move(created).value();
+        for (sim::SimInstant& instant : scene.instants) {
+          instant.cameras[c].beads = renderer->Project(instant.cameras[c].pose);
+        }
+        if (!images) continue;
+        const fs::path dir = out / scene.cameras[c].info.id;
+        for (const sim::SimInstant& instant : scene.instants) {
+          const sim::CameraCapture& cap = instant.cameras[c];
+          if (cap.dropped) continue;
+          const synthetic::RenderedFrame f =
+              renderer->Render(*scene.motion, cap.capture_time_s, scene.cameras[c].exposure_us,
+                               static_cast<uint64_t>(instant.id.value()));
+          char name[32];
+          std::snprintf(name, sizeof(name), "%06lld.png",
+                        static_cast<long long>(instant.id.value()));
+          Status s = WritePng((dir / name).string(), f.frame);
+          if (!s.ok()) {
+            outputs[c].status = s;
+            break;
+          }
+          ++outputs[c].frames_written;
+        }
       }
+    });
+  }
+  for (std::thread& t : pool) t.join();
+  for (const CameraOutput& o : outputs) {
+    if (!o.status.ok()) {
+      std::fprintf(stderr, "plumb simulate: %s\n", o.status.ToString().c_str());
+      return 1;
     }
   }
 

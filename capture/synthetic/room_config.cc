@@ -253,10 +253,12 @@ class RoomParser {
       }
       v[i] = x;
     }
-    if (v[0] < 2 || v[1] < 2 || v[0] > 65536 || v[1] > 65536) {
+    if (v[0] < 2 || v[1] < 2 || v[0] > 65536 || v[1] > 65536 ||
+        v[0] * v[1] > sim::kMaxImagePixels) {
       return Error(n, key,
-                   "width and height must be in 2..65536 pixels, got [" + n[0].Scalar() + ", " +
-                       n[1].Scalar() + "]");
+                   "width and height must be in 2..65536 pixels and at most 100 megapixels, "
+                   "got [" +
+                       n[0].Scalar() + ", " + n[1].Scalar() + "]");
     }
     *width = static_cast<int>(v[0]);
     *height = static_cast<int>(v[1]);

@@ -35,9 +35,12 @@ Status RoomOptions::Check() const {
   if (look_at_in_room && !look_at_in_room->allFinite()) {
     return InvalidArgument("room: look_at must be finite");
   }
-  if (image_width < 2 || image_height < 2 || image_width > 65536 || image_height > 65536) {
-    return InvalidArgument("room: image size must be in 2..65536 pixels, got " +
-                           std::to_string(image_width) + "x" + std::to_string(image_height));
+  if (image_width < 2 || image_height < 2 || image_width > 65536 || image_height > 65536 ||
+      static_cast<int64_t>(image_width) * image_height > kMaxImagePixels) {
+    return InvalidArgument(
+        "room: image size must be in 2..65536 pixels and at most 100 "
+        "megapixels, got " +
+        std::to_string(image_width) + "x" + std::to_string(image_height));
   }
   if (!(focal_length_px > 0.0) || !std::isfinite(focal_length_px)) {
     return InvalidArgument("room: focal_length_px must be positive, got " +
@@ -87,8 +90,11 @@ Status RoomOptions::Check() const {
     if (!seen.insert(o.index).second) {
       return InvalidArgument(where + ": camera " + std::to_string(o.index) + " overridden twice");
     }
-    if ((o.width && *o.width < 2) || (o.height && *o.height < 2)) {
-      return InvalidArgument(where + ": image size must be at least 2 pixels");
+    const int64_t w = o.width.value_or(image_width), h = o.height.value_or(image_height);
+    if (w < 2 || h < 2 || w > 65536 || h > 65536 || w * h > kMaxImagePixels) {
+      return InvalidArgument(where +
+                             ": image size must be in 2..65536 pixels and at most 100 "
+                             "megapixels");
     }
     if ((o.fx && !(*o.fx > 0.0)) || (o.fy && !(*o.fy > 0.0))) {
       return InvalidArgument(where + ": focal lengths must be positive");

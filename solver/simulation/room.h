@@ -45,6 +45,9 @@ struct SimCamera {
   Eigen::Vector3d CenterInWorld() const { return cam_from_world.Inverse().translation; }
 };
 
+// Largest simulated sensor, pixels (keeps a renderer's memory bounded).
+constexpr int64_t kMaxImagePixels = 100'000'000;
+
 // Optional per-camera settings that replace the ring's generated values.
 struct CameraOverride {
   int index = 0;  // Camera index in the ring, 0 .. num_cameras-1.
