@@ -225,8 +225,22 @@ TEST_F(AravisBackendTest, RefusesWhatTheCameraDoesNotOffer) {
   c = Config();
   c.buffer_count = 0;
   expect_error(c, StatusCode::kInvalidArgument, "buffer_count");
-  // And a configuration it does offer is still accepted afterwards.
-  EXPECT_TRUE(source->Configure(Config()).ok());
+  // And a configuration it does offer is still accepted afterwards: an offset ROI, exposure and
+  // gain (ExposureTimeAbs and GainRaw on this camera), frames of the ROI's size.
+  c = Config(256, 128, 50);
+  c.offset_x = 64;
+  c.offset_y = 32;
+  c.exposure_us = 5000;
+  c.gain_db = 2;
+  Status accepted = source->Configure(c);
+  ASSERT_TRUE(accepted.ok()) << accepted.ToString();
+  ASSERT_TRUE(source->Start().ok());
+  auto f = source->NextFrame(milliseconds(2000));
+  ASSERT_TRUE(f.ok()) << f.status().ToString();
+  EXPECT_EQ(f->image.width, 256);
+  EXPECT_EQ(f->image.height, 128);
+  EXPECT_EQ(PatternErrors(*f), 0);
+  EXPECT_TRUE(source->Stop().ok());
 }
 
 TEST_F(AravisBackendTest, SoftwareTriggerGivesOneFramePerTrigger) {
