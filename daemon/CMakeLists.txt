@@ -48,3 +48,9 @@ set(PLUMB_SYSTEMD_UNIT_DIR lib/systemd/system CACHE STRING
     "Where the plumbd.service unit is installed (relative to the prefix)")
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/plumbd.service DESTINATION ${PLUMB_SYSTEMD_UNIT_DIR})
 install(FILES plumbd.yaml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/plumb)
+if(PLUMB_BUILD_TESTS)
+  add_test(NAME plumbd_unit_verify
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/verify_unit.sh
+                   ${CMAKE_CURRENT_BINARY_DIR}/plumbd.service $<TARGET_FILE:plumbd>)
+  set_tests_properties(plumbd_unit_verify PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77)
+endif()

@@ -140,6 +140,56 @@ TEST_F(DaemonSolverTest, CommandsStateMachineAndStatus) {
   EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << plumbd.Log();
 }
 
+TEST_F(DaemonSolverTest, SeveralCaptureHostsFeedOneSolver) {
+  // Cameras 0-3 on host "left", 4-7 on host "right", published interleaved as two hosts would.
+  const auto room = MakeSimulatedRoom(40, 17, 0.2);
+  Child plumbd;
+  StartDaemon(&plumbd, daemon_test::SolverConfigYaml(room.dataset.rig, "solver-m",
+                                                     "collection: {auto_solve: false}\n"));
+  Peer peer;
+  ASSERT_TRUE(WaitReady(&peer, "solver-m", &plumbd)) << plumbd.Log();
+  peer.Command(command_t::START, 1);
+  ASSERT_TRUE(peer.WaitReply("solver-m", 1));
+  std::vector<bead_observation_t> left, right;
+  for (bead_observation_t m : room.messages) {
+    const bool is_left = m.camera_id < "cam4";
+    m.source = is_left ? "left" : "right";
+    (is_left ? left : right).push_back(m);
+  }
+  // The right host lags the left one by a few instants, as a slower network would.
+  size_t l = 0, r = 0;
+  while (l < left.size() || r < right.size()) {
+    if (l < left.size()) peer.Publish("PLUMB_OBSERVATIONS", left[l++]);
+    if (l > 12 && r < right.size()) peer.Publish("PLUMB_OBSERVATIONS", right[r++]);
+  }
+  ASSERT_TRUE(peer.WaitFor(
+      [&] {
+        auto s = peer.LastStatus("solver-m");
+        return s && Received(*s) == static_cast<int64_t>(room.messages.size());
+      },
+      seconds(10)));
+  peer.Command(command_t::STOP, 2);
+  auto reply = peer.WaitReply("solver-m", 2);
+  ASSERT_TRUE(reply);
+  // One instant per simulated instant (the two halves were joined), every camera in each
+  // (those that saw at least min_beads = 3 beads).
+  std::map<std::pair<int, int64_t>, int> beads;
+  for (const BeadPoint& p : room.dataset.points) ++beads[{p.camera.value(), p.instant.value()}];
+  std::map<std::string, int64_t> per_camera;
+  std::set<int64_t> instants;
+  for (const auto& [key, n] : beads) {
+    if (n < 3) continue;
+    ++per_camera[room.dataset.rig.cameras[static_cast<size_t>(key.first)].id];
+    instants.insert(key.second);
+  }
+  EXPECT_EQ(reply->instants_collected, static_cast<int64_t>(instants.size()));
+  for (int i = 0; i < reply->num_cameras; ++i) {
+    EXPECT_EQ(reply->observations[static_cast<size_t>(i)],
+              per_camera[reply->camera_ids[static_cast<size_t>(i)]])
+        << reply->camera_ids[static_cast<size_t>(i)];
+  }
+}
+
 TEST_F(DaemonSolverTest, SigkillMidCollectionKeepsEveryObservation) {
   const auto room = MakeSimulatedRoom(80, 12, 0.2);
   const std::string yaml =
