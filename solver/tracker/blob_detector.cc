@@ -259,16 +259,26 @@ BackgroundStats EstimateBackground(const Plane& plane, int step) {
   const int shift = wide ? 4 : 0;
   const int bins = (plane.max_value >> shift) + 1;
   std::vector<uint32_t> hist(static_cast<size_t>(bins), 0);
+  std::vector<uint32_t> diff(static_cast<size_t>(bins), 0);
   uint64_t total = 0;
+  uint64_t diffs = 0;
   for (int y = step / 2; y < plane.height; y += step) {
     const uint8_t* row = plane.Row(y);
     if (wide) {
       const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
-      for (int x = step / 2; x < plane.width; x += step) ++hist[r16[x] >> shift];
+      for (int x = step / 2; x + 1 < plane.width; x += step) {
+        ++hist[r16[x] >> shift];
+        ++diff[std::abs(r16[x + 1] - r16[x]) >> shift];
+      }
     } else {
-      for (int x = step / 2; x < plane.width; x += step) ++hist[row[x]];
+      for (int x = step / 2; x + 1 < plane.width; x += step) {
+        ++hist[row[x]];
+        ++diff[std::abs(row[x + 1] - row[x])];
+      }
     }
-    total += static_cast<uint64_t>((plane.width - step / 2 + step - 1) / step);
+    const uint64_t n = static_cast<uint64_t>((plane.width - 1 - step / 2 + step - 1) / step);
+    total += n;
+    diffs += n;
   }
   BackgroundStats stats;
   if (wide) {
@@ -310,6 +320,22 @@ BackgroundStats EstimateBackground(const Plane& plane, int step) {
     mad_value = mad - 0.5 + frac;
   }
   const double scale = static_cast<double>(1 << shift);
+  {
+    // Median of |difference|, interpolated inside its bin (bin m covers [m - 0.5, m + 0.5]).
+    const uint64_t half_d = (diffs + 1) / 2;
+    uint64_t acc_d = 0;
+    double med = 0;
+    for (int b = 0; b < bins; ++b) {
+      const uint64_t before = acc_d;
+      acc_d += diff[b];
+      if (acc_d >= half_d) {
+        const double frac = static_cast<double>(half_d - before) / std::max<uint32_t>(diff[b], 1);
+        med = b == 0 ? 0.5 * frac : b - 0.5 + frac;
+        break;
+      }
+    }
+    stats.pixel_noise = 1.4826 * std::max(med * scale, 0.25) / std::sqrt(2.0);
+  }
   stats.level = (median + (wide ? 0.5 : 0.0)) * scale;
   stats.noise = 1.4826 * std::max(mad_value * scale, 0.25);
   return stats;

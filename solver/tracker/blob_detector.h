@@ -56,6 +56,9 @@ struct DetectorOptions {
 struct BackgroundStats {
   double level = 0.0;
   double noise = 0.0;
+  // Sensor noise alone: 1.4826 * median |I(x+1, y) - I(x, y)| / sqrt(2), which smooth texture
+  // and vignetting do not inflate.
+  double pixel_noise = 0.0;
   // 16-bit planes: the largest sample of the whole plane, which tells the bit depth of the data
   // (a 12-bit camera in a 16-bit container). 0 for 8-bit planes.
   int peak = 0;

@@ -28,15 +28,22 @@ Scratch& ThreadScratch() {
 }
 
 // Background (median) and noise (1.4826 MAD) of the ring values; false when the ring is empty.
-bool RingStats(std::vector<float>* ring, double min_noise, double* level, double* noise) {
+bool RingStats(std::vector<float>* ring, double min_noise, double* level, double* noise,
+               double* spread) {
   if (ring->size() < 4) return false;
-  const size_t mid = ring->size() / 2;
+  const size_t n = ring->size();
+  std::nth_element(ring->begin(), ring->begin() + n / 10, ring->end());
+  const float p10 = (*ring)[n / 10];
+  const size_t mid = n / 2;
   std::nth_element(ring->begin(), ring->begin() + mid, ring->end());
   const float median = (*ring)[mid];
   for (float& v : *ring) v = std::fabs(v - median);
   std::nth_element(ring->begin(), ring->begin() + mid, ring->end());
   *level = median;
   *noise = std::max(1.4826 * (*ring)[mid], min_noise);
+  // Twice the dark half-spread (median - 10th percentile): light from the bead itself (motion
+  // blur, a neighbour) only raises the upper half, an edge in front of the bead lowers it.
+  *spread = 2.0 * (median - p10);
   return true;
 }
 
@@ -81,8 +88,8 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
   Scratch& s = ThreadScratch();
   Eigen::Vector2d c = blob.centroid;
   Gather(plane, c, r_in, r_out, &s.inner, &s.ring);
-  double bg, noise;
-  if (!RingStats(&s.ring, o.min_noise, &bg, &noise)) return false;
+  double bg, noise, spread;
+  if (!RingStats(&s.ring, o.min_noise, &bg, &noise, &spread)) return false;
   double w_sum = 0;
   double peak = 0;
   for (int it = 0; it < std::max(1, o.centroid_iterations); ++it) {
@@ -116,6 +123,7 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
   out->amplitude = peak;
   out->background = bg;
   out->noise = noise;
+  out->ring_spread = spread;
   return std::isfinite(c.x()) && std::isfinite(c.y());
 }
 
@@ -202,6 +210,7 @@ bool GaussianFit(const Plane& plane, const Blob& blob, const LocalizerOptions& o
   out->amplitude = p[0];
   out->background = p[4];
   out->noise = std::max(std::sqrt(residual_var), o.min_noise);
+  out->ring_spread = start.ring_spread;
   return out->uv.allFinite();
 }
 
@@ -233,6 +242,11 @@ Status LocalizerOptions::Check() const {
   if (max_iterations < 1) return InvalidArgument("tracker max_iterations must be >= 1");
   if (!(convergence_px > 0.0)) return InvalidArgument("tracker convergence_px must be > 0");
   if (!(min_noise > 0.0)) return InvalidArgument("tracker min_noise must be > 0");
+  if (!(frame_noise >= 0.0)) return InvalidArgument("tracker frame_noise must be >= 0");
+  if (!(ring_spread_sigmas > 0.0)) return InvalidArgument("tracker ring_spread_sigmas must be > 0");
+  if (!(ring_spread_contrast >= 0.0)) {
+    return InvalidArgument("tracker ring_spread_contrast must be >= 0");
+  }
   return Status::Ok();
 }
 
@@ -246,6 +260,11 @@ bool LocalizeBlob(const Plane& plane, const Blob& blob, const LocalizerOptions& 
                       ? Centroid(plane, blob, options, r_in, r_out, &c)
                       : GaussianFit(plane, blob, options, r_in, r_out, &c);
   if (!ok) return false;
+  if (options.frame_noise > 0 &&
+      c.ring_spread > std::max(options.ring_spread_sigmas * options.frame_noise,
+                               options.ring_spread_contrast * c.amplitude)) {
+    return false;  // Cut by an edge: its centre would be biased.
+  }
   c.radius_px = r_eq;
   c.roundness = blob.roundness;
   c.area = blob.area;

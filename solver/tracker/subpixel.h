@@ -38,6 +38,14 @@ struct LocalizerOptions {
   double convergence_px = 1e-4;
   // Lower bound of the measured noise, score units (quantisation of 8-bit data: 1/sqrt(12)).
   double min_noise = 0.29;
+  // A bead partly hidden behind an edge (a pole, the image of another object) has a biased
+  // centre; its background ring is then not flat. The candidate is refused when the dark spread
+  // of the ring, 2 (median - 10th percentile), exceeds max(ring_spread_sigmas * frame_noise,
+  // ring_spread_contrast * bead amplitude). frame_noise (score units) is set per frame by the
+  // tracker; 0 disables the test.
+  double frame_noise = 0.0;
+  double ring_spread_sigmas = 8.0;
+  double ring_spread_contrast = 0.1;
 
   Status Check() const;
 };
@@ -50,6 +58,7 @@ struct BeadCandidate {
   double background = 0.0;   // Local background, score units.
   double noise = 0.0;        // Local noise, score units.
   double radius_px = 0.0;    // Equivalent radius of the thresholded blob.
+  double ring_spread = 0.0;  // 2 (median - 10th percentile) of the background ring.
   double roundness = 0.0;
   int area = 0;
   float quality = 0.0f;  // 0..1 from contrast and roundness.

@@ -124,6 +124,39 @@ TEST(SubpixelTest, Mono16PlaneGivesTheSameCentre) {
   EXPECT_NEAR((c16.uv - Eigen::Vector2d(19.37, 20.81)).norm(), 0, 0.01);
 }
 
+// A bead partly behind a dark bar has a biased centre: the ring test refuses it, while a whole
+// bead on a textured background passes.
+TEST(SubpixelTest, BeadCutByAnEdgeIsRefused) {
+  for (const bool cut : {false, true}) {
+    testing::Canvas canvas(64, 64, {40, 40, 40});
+    canvas.AddTexture(12, 3);
+    canvas.AddDisk({30.3, 31.6}, 5, 170);
+    if (cut) {
+      // A bar (25 levels below the background) in front of the bead's left part.
+      canvas.FillBox(0, 0, 28, 64, 15);
+    }
+    const Frame f = canvas.Mono8(2.0, 9);
+    Plane p{f.image.data, 64, 64, 64, 1, 255};
+    const BackgroundStats bg = EstimateBackground(p, 1);
+    EXPECT_NEAR(bg.pixel_noise, 2.0, 0.5);
+    BlobDetector det;
+    std::vector<Blob> blobs;
+    ASSERT_TRUE(det.Detect(p, Rect::Of(p), 100, &blobs).ok());
+    ASSERT_EQ(blobs.size(), 1u);
+    LocalizerOptions o;
+    o.frame_noise = bg.pixel_noise;
+    BeadCandidate c;
+    EXPECT_EQ(LocalizeBlob(p, blobs[0], o, &c), !cut) << (cut ? "cut" : "whole");
+    o.frame_noise = 0;  // Test off: the cut bead is localised, and visibly biased.
+    ASSERT_TRUE(LocalizeBlob(p, blobs[0], o, &c));
+    if (cut) {
+      EXPECT_GT((c.uv - Eigen::Vector2d(30.3, 31.6)).norm(), 0.5);
+    } else {
+      EXPECT_LT((c.uv - Eigen::Vector2d(30.3, 31.6)).norm(), 0.05);
+    }
+  }
+}
+
 TEST(SubpixelTest, ParseAndCheck) {
   EXPECT_EQ(*ParseLocalizationMethod("Gaussian"), LocalizationMethod::kGaussianFit);
   EXPECT_FALSE(ParseLocalizationMethod("median").ok());

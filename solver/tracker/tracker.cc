@@ -108,7 +108,9 @@ Status FrameDetector::DetectIn(const Plane& plane, const Rect& roi, int threshol
 StatusOr<std::vector<BeadCandidate>> FrameDetector::Detect(const ImageView& image, int* threshold) {
   Plane plane;
   PLUMB_RETURN_IF_ERROR(MakePlane(image, &plane));
-  const int t = ThresholdFor(plane, EstimateBackground(plane), options_.detector);
+  const BackgroundStats background = EstimateBackground(plane);
+  options_.localizer.frame_noise = background.pixel_noise;
+  const int t = ThresholdFor(plane, background, options_.detector);
   if (threshold) *threshold = t;
   std::vector<BeadCandidate> candidates;
   int num_blobs = 0;
@@ -290,9 +292,10 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
 }
 
 void BeadTracker::AddSample(const Identification& id) {
+  // Every tied assignment predicts a fixed point; only the true one is static across frames, so
+  // a few ties per frame (both directions, a shift, three beads of four) still teach it.
   if (id.ties.empty() || id.ties.size() > 8) return;
-  const int n = string_.NumBeads();
-  if (id.best.num_matched < std::min(n, 4)) return;
+  if (id.best.num_matched < 3) return;
   Sample s;
   double tol = 0;
   for (const StringHypothesis& h : id.ties) {
@@ -512,7 +515,9 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
   // Full-frame detection.
   ++summary_.frames_full_frame;
   report.mode = FrameReport::Mode::kFullFrame;
-  threshold_ = ThresholdFor(plane, EstimateBackground(plane), options_.detector);
+  const BackgroundStats background = EstimateBackground(plane);
+  detector_.SetFrameNoise(background.pixel_noise);
+  threshold_ = ThresholdFor(plane, background, options_.detector);
   report.threshold = threshold_;
   Status detect =
       detector_.DetectIn(plane, Rect::Of(plane), threshold_, &p.candidates, &report.num_blobs);

@@ -121,6 +121,8 @@ class FrameDetector {
   // Candidates of `plane` inside `roi` at `threshold`.
   Status DetectIn(const Plane& plane, const Rect& roi, int threshold,
                   std::vector<BeadCandidate>* out, int* num_blobs);
+  // The background noise of the current frame (for the localiser's edge test).
+  void SetFrameNoise(double noise) { options_.localizer.frame_noise = noise; }
 
   TrackerOptions options_;
   BlobDetector detector_;

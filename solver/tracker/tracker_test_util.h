@@ -91,6 +91,15 @@ class Canvas {
     AddDisk(center, radius, {amplitude, amplitude, amplitude}, edge_sigma);
   }
 
+  // Sets the pixels [x0, x1) x [y0, y1) to `level` (an occluder in front of everything).
+  void FillBox(int x0, int y0, int x1, int y1, double level) {
+    for (int y = std::max(0, y0); y < std::min(h_, y1); ++y) {
+      for (int x = std::max(0, x0); x < std::min(w_, x1); ++x) {
+        for (int c = 0; c < 3; ++c) rgb_[3 * (static_cast<size_t>(y) * w_ + x) + c] = level;
+      }
+    }
+  }
+
   // An isotropic Gaussian spot (peak `amplitude`), pixel-integrated by 5x5 supersampling.
   void AddGaussian(const Eigen::Vector2d& center, double sigma, double amplitude) {
     const double reach = 4 * sigma + 1;
