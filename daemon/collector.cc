@@ -107,6 +107,30 @@ void Collector::Update(bool flush) {
   }
 }
 
+Dataset Collector::SolveDataset(std::vector<std::string>* warnings) const {
+  Dataset d;
+  d.rig.string = dataset_.rig.string;
+  std::vector<int> remap(dataset_.rig.cameras.size(), -1);
+  for (size_t i = 0; i < dataset_.rig.cameras.size(); ++i) {
+    const CameraInfo& c = dataset_.rig.cameras[i];
+    if (c.width <= 0 || c.height <= 0) {
+      if (warnings) warnings->push_back("camera '" + c.id + "' delivered no frame: left out");
+      continue;
+    }
+    remap[i] = d.rig.NumCameras();
+    d.rig.cameras.push_back(c);
+  }
+  d.points.reserve(dataset_.points.size());
+  for (const BeadPoint& p : dataset_.points) {
+    const int c = remap[static_cast<size_t>(p.camera.value())];
+    if (c < 0) continue;
+    BeadPoint q = p;
+    q.camera = CameraIndex(c);
+    d.points.push_back(q);
+  }
+  return d;
+}
+
 void Collector::SetImageSize(const std::string& camera_id, int width, int height) {
   const int i = rig_.FindCamera(camera_id);
   if (i < 0 || width <= 0 || height <= 0) return;

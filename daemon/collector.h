@@ -76,6 +76,9 @@ class Collector {
   void Clear();
 
   const Dataset& dataset() const { return dataset_; }
+  // The dataset to solve: cameras whose image size is still unknown (they never delivered a
+  // frame, so they hold no point) are left out, each named in `warnings`.
+  Dataset SolveDataset(std::vector<std::string>* warnings) const;
   int64_t NumInstants() const { return num_instants_; }
   std::vector<CameraProgress> Progress() const;
   // 0..1 towards the targets: the least advanced camera's share of instants and coverage.

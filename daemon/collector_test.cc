@@ -55,6 +55,27 @@ TEST(CollectorTest, RebuildsTheSimulatedDataset) {
   EXPECT_TRUE(a == b);
 }
 
+TEST(CollectorTest, SolveDatasetLeavesOutCamerasWithoutASize) {
+  const auto room = MakeSimulatedRoom(30, 7, 0.2);
+  Rig rig = room.dataset.rig;
+  rig.cameras[0].width = rig.cameras[0].height = 0;  // Not known yet (no frame).
+  Collector collector(rig, Targets(1000));
+  for (const bead_observation_t& m : room.messages) {
+    if (m.camera_id == rig.cameras[0].id) continue;
+    ASSERT_TRUE(collector.Add(ToBeadObservation(m), m.hanging).ok());
+  }
+  collector.Update(true);
+  std::vector<std::string> warnings;
+  Dataset d = collector.SolveDataset(&warnings);
+  EXPECT_EQ(d.rig.NumCameras(), rig.NumCameras() - 1);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find(rig.cameras[0].id), std::string::npos);
+  EXPECT_TRUE(d.Validate().ok()) << d.Validate().ToString();
+  EXPECT_EQ(d.points.size(), collector.dataset().points.size());
+  collector.SetImageSize(rig.cameras[0].id, 1280, 1024);
+  EXPECT_EQ(collector.SolveDataset(nullptr).rig.NumCameras(), rig.NumCameras());
+}
+
 TEST(CollectorTest, TargetsAndProgress) {
   const auto room = MakeSimulatedRoom(120, 4, 0.2);
   Collector collector(room.dataset.rig, Targets(50));

@@ -474,7 +474,7 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
     {
       Section s = top.Sub("solver");
       SolverConfig& sc = config.solver;
-      s.OneOf("distortion", &sc.distortion, {"none", "k1", "k1k2", "k1k2p1p2", "full"});
+      s.OneOf("distortion", &sc.distortion, {"none", "k1", "k1k2", "k1k2k3", "k1k2p1p2", "full"});
       s.Bool("fix_skew", &sc.fix_skew);
       s.OneOf("robust_loss", &sc.robust_loss, {"none", "huber", "cauchy"});
       s.Double("robust_loss_scale_px", &sc.robust_loss_scale_px, 1e-3, 1e3);

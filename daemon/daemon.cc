@@ -661,7 +661,9 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
            "solving " + std::to_string(job_->num_instants) + " instants (" + why + ")");
   PLUMB_LOG(kInfo, kLog) << state_message_;
   SolveJob* job = job_.get();
-  Dataset dataset = collector_->dataset();
+  std::vector<std::string> left_out;
+  Dataset dataset = collector_->SolveDataset(&left_out);
+  for (const std::string& w : left_out) warnings_.Add("left-out:" + w, w);
   const SolverConfig solver = config_.solver;
   auto solve = hooks_.solve;
   const int wake = wake_fd_;
