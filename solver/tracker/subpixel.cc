@@ -53,23 +53,25 @@ void Gather(const Plane& plane, const Eigen::Vector2d& c, double r_in, double r_
             std::vector<Sample>* inner, std::vector<float>* ring) {
   inner->clear();
   if (ring) ring->clear();
-  const int x0 = std::max(0, static_cast<int>(std::floor(c.x() - r_out)));
-  const int x1 = std::min(plane.width - 1, static_cast<int>(std::ceil(c.x() + r_out)));
   const int y0 = std::max(0, static_cast<int>(std::floor(c.y() - r_out)));
   const int y1 = std::min(plane.height - 1, static_cast<int>(std::ceil(c.y() + r_out)));
   const double r_in2 = r_in * r_in;
   const double r_out2 = r_out * r_out;
+  const bool wide = plane.bytes_per_sample == 2;
   for (int y = y0; y <= y1; ++y) {
     const double dy = y - c.y();
+    const double half2 = r_out2 - dy * dy;
+    if (half2 < 0) continue;
+    const double half = std::sqrt(half2);
+    // Only the columns of this row inside the outer circle.
+    const int x0 = std::max(0, static_cast<int>(std::ceil(c.x() - half)));
+    const int x1 = std::min(plane.width - 1, static_cast<int>(std::floor(c.x() + half)));
     const uint8_t* row = plane.Row(y);
+    const uint16_t* row16 = reinterpret_cast<const uint16_t*>(row);
     for (int x = x0; x <= x1; ++x) {
       const double dx = x - c.x();
-      const double d2 = dx * dx + dy * dy;
-      if (d2 > r_out2) continue;
-      const float v = plane.bytes_per_sample == 1
-                          ? static_cast<float>(row[x])
-                          : static_cast<float>(reinterpret_cast<const uint16_t*>(row)[x]);
-      if (d2 <= r_in2) {
+      const float v = wide ? static_cast<float>(row16[x]) : static_cast<float>(row[x]);
+      if (dx * dx + dy * dy <= r_in2) {
         inner->push_back(Sample{static_cast<float>(x), static_cast<float>(y), v});
       } else if (ring) {
         ring->push_back(v);
@@ -87,18 +89,28 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
               double r_out, BeadCandidate* out) {
   Scratch& s = ThreadScratch();
   Eigen::Vector2d c = blob.centroid;
-  Gather(plane, c, r_in, r_out, &s.inner, &s.ring);
+  // One read of the pixels (with a pixel of slack for the re-centring), then everything from
+  // the stored samples.
+  Gather(plane, c, r_out + 1.0, r_out + 1.0, &s.inner, nullptr);
+  const double r_in2 = r_in * r_in;
+  const double r_out2 = r_out * r_out;
+  s.ring.clear();
+  for (const Sample& p : s.inner) {
+    const double d2 = (p.x - c.x()) * (p.x - c.x()) + (p.y - c.y()) * (p.y - c.y());
+    if (d2 > r_in2 && d2 <= r_out2) s.ring.push_back(p.v);
+  }
   double bg, noise, spread;
   if (!RingStats(&s.ring, o.min_noise, &bg, &noise, &spread)) return false;
   double w_sum = 0;
   double peak = 0;
   for (int it = 0; it < std::max(1, o.centroid_iterations); ++it) {
-    if (it > 0) Gather(plane, c, r_in, r_out, &s.inner, nullptr);
     double sw = 0, sx = 0, sy = 0;
     peak = 0;
     for (const Sample& p : s.inner) {
       const double w = p.v - bg;
       if (w <= 0) continue;
+      const double d2 = (p.x - c.x()) * (p.x - c.x()) + (p.y - c.y()) * (p.y - c.y());
+      if (d2 > r_in2) continue;
       sw += w;
       sx += w * p.x;
       sy += w * p.y;
@@ -109,14 +121,17 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
     const double step = (next - c).norm();
     c = next;
     w_sum = sw;
-    if (step < 1e-3) break;
+    // The window's pull on the estimate is a small fraction of its offset: 0.01 px is plenty.
+    if (step < 0.01) break;
   }
   // Var(x) = noise^2 sum (x_i - x)^2 / W^2 over the weighted pixels.
   double sxx = 0, syy = 0;
   for (const Sample& p : s.inner) {
     if (p.v - bg <= 0) continue;
-    sxx += (p.x - c.x()) * (p.x - c.x());
-    syy += (p.y - c.y()) * (p.y - c.y());
+    const double dx = p.x - c.x(), dy = p.y - c.y();
+    if (dx * dx + dy * dy > r_in2) continue;
+    sxx += dx * dx;
+    syy += dy * dy;
   }
   out->uv = c;
   out->sigma_px = noise * std::sqrt(0.5 * (sxx + syy)) / w_sum;

@@ -77,6 +77,8 @@ Status TrackerOptions::Check() const {
     return InvalidArgument("tracker bootstrap_max_frames must be >= bootstrap_min_frames");
   }
   if (relearn_after_frames < 1) return InvalidArgument("tracker relearn_after_frames must be >= 1");
+  if (!(roi_accept_px > 0)) return InvalidArgument("tracker roi_accept_px must be > 0");
+  if (!(roi_area_ratio >= 1.0)) return InvalidArgument("tracker roi_area_ratio must be >= 1");
   return Status::Ok();
 }
 
@@ -146,10 +148,7 @@ void BeadTracker::Reset() {
 
 void BeadTracker::MissTracks() {
   tracking_ = false;
-  for (BeadTrack& t : tracks_) {
-    t.seen_last = false;
-    t.seen_before = false;
-  }
+  for (BeadTrack& t : tracks_) t.history = 0;
 }
 
 void BeadTracker::Accept(const std::vector<BeadCandidate>& candidates, const StringHypothesis& h,
@@ -159,8 +158,7 @@ void BeadTracker::Accept(const std::vector<BeadCandidate>& candidates, const Str
     BeadTrack& t = tracks_[k];
     const int c = h.candidate_of_bead[k];
     if (c < 0) {
-      t.seen_before = false;
-      t.seen_last = false;
+      t.history = 0;
       continue;
     }
     const BeadCandidate& cand = candidates[c];
@@ -170,11 +168,12 @@ void BeadTracker::Accept(const std::vector<BeadCandidate>& candidates, const Str
     bead.sigma_px = cand.sigma_px;
     bead.quality = cand.quality;
     observation->beads.push_back(bead);
+    t.before2 = t.before;
     t.before = t.last;
-    t.seen_before = t.seen_last;
     t.last = cand.uv;
-    t.seen_last = true;
+    t.history = std::min(t.history + 1, 3);
     t.radius = cand.radius_px;
+    t.area = cand.area;
   }
   tracking_ = true;
   last_hypothesis_ = h;
@@ -201,15 +200,17 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
   std::vector<int> assignment(n, -1);
   std::vector<BeadCandidate> found;
   int num_blobs = 0;
-  // The candidate nearest `pred` in its search square, if any.
-  auto search = [&](const Eigen::Vector2d& pred, double half, BeadCandidate* out) {
+  // The candidate nearest `pred` in its search square, if it is within `accept` of it and its
+  // area fits `area` (0 = unknown).
+  auto search = [&](const Eigen::Vector2d& pred, double half, double accept, int area,
+                    BeadCandidate* out) {
     const Rect roi{static_cast<int>(std::floor(pred.x() - half)),
                    static_cast<int>(std::floor(pred.y() - half)),
                    static_cast<int>(std::ceil(pred.x() + half)) + 1,
                    static_cast<int>(std::ceil(pred.y() + half)) + 1};
     if (!detector_.DetectIn(plane, roi, threshold_, &found, &num_blobs).ok()) return false;
     int best = -1;
-    double best_d = half * 1.5;
+    double best_d = accept;
     for (int i = 0; i < static_cast<int>(found.size()); ++i) {
       const double d = (found[i].uv - pred).norm();
       if (d < best_d) {
@@ -218,6 +219,10 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
       }
     }
     if (best < 0) return false;
+    if (area > 0 && (found[best].area > options_.roi_area_ratio * area ||
+                     found[best].area * options_.roi_area_ratio < area)) {
+      return false;
+    }
     *out = found[best];
     return true;
   };
@@ -225,16 +230,22 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
   int radius_n = 0;
   for (int k = 0; k < n; ++k) {
     const BeadTrack& t = tracks_[k];
-    if (!t.seen_last) continue;
-    const Eigen::Vector2d motion =
-        t.seen_before ? Eigen::Vector2d(t.last - t.before) : Eigen::Vector2d::Zero();
-    const Eigen::Vector2d pred = t.last + motion;
+    if (!t.seen_last()) continue;
+    // Constant acceleration from three positions, constant velocity from two.
+    Eigen::Vector2d motion = Eigen::Vector2d::Zero();
+    Eigen::Vector2d accel = Eigen::Vector2d::Zero();
+    if (t.history >= 2) motion = t.last - t.before;
+    if (t.history >= 3) accel = t.last - 2.0 * t.before + t.before2;
+    const Eigen::Vector2d pred = t.last + motion + accel;
     const double half =
         std::clamp(options_.roi_min_half_px + options_.roi_radius_factor * t.radius +
                        options_.roi_motion_factor * motion.norm(),
                    options_.roi_min_half_px, options_.roi_max_half_px);
+    // Without an acceleration estimate the prediction is only as good as the motion is steady.
+    const double accept =
+        t.history >= 3 ? std::min(half, options_.roi_accept_px + 2.0 * accel.norm()) : half;
     BeadCandidate c;
-    if (search(pred, half, &c)) {
+    if (search(pred, half, accept, t.area, &c)) {
       assignment[k] = static_cast<int>(candidates->size());
       candidates->push_back(c);
     }
@@ -269,7 +280,7 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
       continue;
     }
     BeadCandidate c;
-    if (!search(pred, half, &c)) continue;
+    if (!search(pred, half, options_.roi_accept_px + 0.01 * h.length_px, 0, &c)) continue;
     bool duplicate = false;
     for (const BeadCandidate& other : extended_candidates) {
       duplicate |= (other.uv - c.uv).norm() < 0.5;

@@ -64,6 +64,12 @@ struct TrackerOptions {
   double roi_radius_factor = 2.0;
   double roi_motion_factor = 0.75;
   double roi_max_half_px = 80.0;
+  // A bead found in its search square is accepted only within roi_accept_px + 2 |acceleration|
+  // of its (constant-acceleration) prediction, and with a blob area within
+  // [1 / roi_area_ratio, roi_area_ratio] of its last one (else it merged with something or was
+  // cut): a distractor next to a hidden bead must not take its place.
+  double roi_accept_px = 3.0;
+  double roi_area_ratio = 1.6;
 
   // Fixed-point learning: frames with a usable string needed, the share of them that must
   // agree on one static point, and the buffer size after which the fallback is used.
@@ -163,11 +169,13 @@ class BeadTracker {
     FrameReport report;
   };
   struct BeadTrack {
-    bool seen_last = false;  // Identified in the previous frame.
-    bool seen_before = false;
+    int history = 0;  // Consecutive frames identified (up to 3 positions kept).
     Eigen::Vector2d last{0, 0};
     Eigen::Vector2d before{0, 0};
+    Eigen::Vector2d before2{0, 0};
     double radius = 2.0;
+    int area = 0;
+    bool seen_last() const { return history >= 1; }
   };
 
   bool TryTrack(const Plane& plane, std::vector<BeadCandidate>* candidates,
