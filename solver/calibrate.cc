@@ -1,0 +1,172 @@
+// SPDX-License-Identifier: Apache-2.0
+// The dispatcher from a Dataset to a Calibration, and the single-camera path.
+#include "solver/calibrate.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "solver/logging.h"
+
+namespace plumb {
+namespace {
+
+constexpr const char* kLogCategory = "calibrate";
+constexpr const char* kDistortionNames[kNumDistortionParams] = {"k1", "k2", "p1", "p2", "k3"};
+
+struct DistortionPreset {
+  const char* name;
+  std::array<bool, kNumDistortionParams> estimate;
+};
+constexpr DistortionPreset kPresets[] = {
+    {"none", {false, false, false, false, false}}, {"k1", {true, false, false, false, false}},
+    {"k1k2", {true, true, false, false, false}},   {"k1k2k3", {true, true, false, false, true}},
+    {"k1k2p1p2", {true, true, true, true, false}}, {"full", {true, true, true, true, true}},
+};
+
+int64_t NowUnixNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+Status CalibrateOptions::Check() const { return zhang1d.Check().WithContext("zhang1d"); }
+
+bool ParseDistortionModel(const std::string& text,
+                          std::array<bool, kNumDistortionParams>* estimate) {
+  for (const DistortionPreset& p : kPresets) {
+    if (text == p.name) {
+      *estimate = p.estimate;
+      return true;
+    }
+  }
+  std::array<bool, kNumDistortionParams> out{};
+  std::stringstream list(text);
+  std::string item;
+  int count = 0;
+  while (std::getline(list, item, ',')) {
+    bool found = false;
+    for (int d = 0; d < kNumDistortionParams; ++d) {
+      if (item == kDistortionNames[d]) {
+        if (out[d]) return false;  // Named twice.
+        out[d] = true;
+        found = true;
+      }
+    }
+    if (!found) return false;
+    ++count;
+  }
+  if (count == 0) return false;
+  *estimate = out;
+  return true;
+}
+
+std::string DistortionModelName(const std::array<bool, kNumDistortionParams>& estimate) {
+  for (const DistortionPreset& p : kPresets) {
+    if (estimate == p.estimate) return p.name;
+  }
+  std::string list;
+  for (int d = 0; d < kNumDistortionParams; ++d) {
+    if (!estimate[d]) continue;
+    if (!list.empty()) list += ",";
+    list += kDistortionNames[d];
+  }
+  return list;
+}
+
+double ImageCoverage(const std::vector<Eigen::Vector2d>& points, int width, int height, int grid) {
+  if (width <= 0 || height <= 0 || grid <= 0) return 0.0;
+  std::vector<bool> cell(static_cast<size_t>(grid) * grid, false);
+  for (const auto& p : points) {
+    // Pixel centres run from -0.5 to size - 0.5 (OpenCV convention).
+    const int cx = static_cast<int>(std::floor((p.x() + 0.5) * grid / width));
+    const int cy = static_cast<int>(std::floor((p.y() + 0.5) * grid / height));
+    if (cx < 0 || cy < 0 || cx >= grid || cy >= grid) continue;
+    cell[static_cast<size_t>(cy) * grid + cx] = true;
+  }
+  int filled = 0;
+  for (bool b : cell) filled += b ? 1 : 0;
+  return static_cast<double>(filled) / cell.size();
+}
+
+StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex camera,
+                                            const CalibrateOptions& options) {
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  if (camera.value() < 0 || camera.value() >= dataset.rig.NumCameras()) {
+    return OutOfRange("camera index " + std::to_string(camera.value()) + " is not in the rig");
+  }
+  const CameraInfo& info = dataset.rig.cameras[camera.value()];
+  StatusOr<Zhang1dInput> input = Zhang1dInput::FromDataset(dataset, camera);
+  if (!input.ok()) return input.status().WithContext("camera '" + info.id + "'");
+  StatusOr<Zhang1dResult> r = CalibrateZhang1d(*input, options.zhang1d);
+  if (!r.ok()) return r.status().WithContext("camera '" + info.id + "'");
+  if (!r->summary.success) {
+    return FailedPrecondition("camera '" + info.id +
+                              "' cannot be calibrated: " + r->summary.message);
+  }
+
+  Calibration calib;
+  calib.created_unix_ns = NowUnixNs();
+  char id[64];
+  std::snprintf(id, sizeof(id), "plumb-%lld", static_cast<long long>(calib.created_unix_ns));
+  calib.calibration_id = id;
+
+  CameraCalibration cam;
+  cam.camera = info;
+  cam.intrinsics = r->state.intrinsics;
+  cam.cam_from_world = Rigid3d();  // World frame = this camera's frame.
+  cam.intrinsics_stddev = r->intrinsics_stddev;
+  cam.distortion_stddev = r->distortion_stddev;
+  cam.pose_covariance.setZero();  // The pose is the definition of the world frame: exact.
+  cam.calibrated = true;
+  cam.rms_px = r->rms_px;
+  cam.num_observations = r->num_observations;
+  cam.num_outliers = r->num_outliers;
+  cam.num_instants = r->num_instants;
+  std::vector<Eigen::Vector2d> points;
+  for (const StringObservation& o : input->observations) {
+    points.insert(points.end(), o.uv.begin(), o.uv.end());
+  }
+  cam.coverage = ImageCoverage(points, info.width, info.height);
+  cam.warnings = r->warnings;
+  if (cam.coverage < 0.25) {
+    cam.warnings.push_back("the beads cover only " +
+                           std::to_string(static_cast<int>(std::lround(100.0 * cam.coverage))) +
+                           " % of the image: the distortion and the principal point are "
+                           "poorly observed outside that area");
+  }
+  calib.cameras.push_back(cam);
+  calib.fixed_points_world = r->state.fixed_points_in_cam;
+  calib.world_frame =
+      "single camera: the frame of camera '" + info.id +
+      "' (origin at its optical centre, x right, y down, z along the optical axis, metres); "
+      "fixed points in that frame, one per hanging in ascending hanging order";
+  calib.rms_px = r->rms_px;
+  // The spacing of freely triangulated beads needs two cameras.
+  calib.bead_spacing_error_pct = std::numeric_limits<double>::quiet_NaN();
+  calib.bead_spacing_error_mm = std::numeric_limits<double>::quiet_NaN();
+  calib.num_instants = r->num_instants;
+  calib.num_observations = r->num_observations;
+  calib.num_outliers = r->num_outliers;
+  calib.success = true;
+  calib.message = "camera '" + info.id + "': " + r->summary.message;
+  for (const std::string& w : cam.warnings)
+    calib.warnings.push_back("camera '" + info.id + "': " + w);
+  PLUMB_LOG(kInfo, kLogCategory) << calib.message;
+  return calib;
+}
+
+StatusOr<Calibration> Calibrate(const Dataset& dataset, const CalibrateOptions& options) {
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  PLUMB_RETURN_IF_ERROR(dataset.Validate());
+  if (dataset.points.empty()) return InvalidArgument("the dataset holds no bead observation");
+  if (dataset.rig.NumCameras() == 1) return CalibrateSingleCamera(dataset, CameraIndex(0), options);
+  return Unimplemented("calibrating a rig of " + std::to_string(dataset.rig.NumCameras()) +
+                       " cameras needs the network path, which is not available in this build");
+}
+
+}  // namespace plumb
