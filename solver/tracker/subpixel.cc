@@ -21,6 +21,7 @@ struct Sample {
 struct Scratch {
   std::vector<Sample> inner;
   std::vector<float> ring;
+  std::vector<float> xs, ys, ws;
 };
 Scratch& ThreadScratch() {
   thread_local Scratch scratch;
@@ -101,37 +102,54 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
   }
   double bg, noise, spread;
   if (!RingStats(&s.ring, o.min_noise, &bg, &noise, &spread)) return false;
+  // Structure of arrays, background removed and clipped once: the loops below vectorise.
+  const int n = static_cast<int>(s.inner.size());
+  s.xs.resize(n);
+  s.ys.resize(n);
+  s.ws.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s.xs[i] = s.inner[i].x;
+    s.ys[i] = s.inner[i].y;
+    s.ws[i] = std::max(s.inner[i].v - static_cast<float>(bg), 0.0f);
+  }
+  const float* xs = s.xs.data();
+  const float* ys = s.ys.data();
+  const float* ws = s.ws.data();
+  const float r_in2f = static_cast<float>(r_in2);
   double w_sum = 0;
-  double peak = 0;
+  float peak = 0;
+  for (int i = 0; i < n; ++i) peak = std::max(peak, ws[i]);
   for (int it = 0; it < std::max(1, o.centroid_iterations); ++it) {
-    double sw = 0, sx = 0, sy = 0;
-    peak = 0;
-    for (const Sample& p : s.inner) {
-      const double w = p.v - bg;
-      if (w <= 0) continue;
-      const double d2 = (p.x - c.x()) * (p.x - c.x()) + (p.y - c.y()) * (p.y - c.y());
-      if (d2 > r_in2) continue;
+    // Sums relative to the current centre keep float precise (|dx| < 15 px).
+    const float cx = static_cast<float>(c.x()), cy = static_cast<float>(c.y());
+    float sw = 0, sx = 0, sy = 0;
+    for (int i = 0; i < n; ++i) {
+      const float dx = xs[i] - cx, dy = ys[i] - cy;
+      const float w = (dx * dx + dy * dy <= r_in2f) ? ws[i] : 0.0f;
       sw += w;
-      sx += w * p.x;
-      sy += w * p.y;
-      peak = std::max(peak, w);
+      sx += w * dx;
+      sy += w * dy;
     }
-    if (sw <= 0) return false;
-    const Eigen::Vector2d next(sx / sw, sy / sw);
-    const double step = (next - c).norm();
-    c = next;
+    if (!(sw > 0)) return false;
+    const Eigen::Vector2d step(sx / sw, sy / sw);
+    c += step;
     w_sum = sw;
     // The window's pull on the estimate is a small fraction of its offset: 0.01 px is plenty.
-    if (step < 0.01) break;
+    if (step.norm() < 0.01) break;
   }
   // Var(x) = noise^2 sum (x_i - x)^2 / W^2 over the weighted pixels.
   double sxx = 0, syy = 0;
-  for (const Sample& p : s.inner) {
-    if (p.v - bg <= 0) continue;
-    const double dx = p.x - c.x(), dy = p.y - c.y();
-    if (dx * dx + dy * dy > r_in2) continue;
-    sxx += dx * dx;
-    syy += dy * dy;
+  {
+    const float cx = static_cast<float>(c.x()), cy = static_cast<float>(c.y());
+    float fxx = 0, fyy = 0;
+    for (int i = 0; i < n; ++i) {
+      const float dx = xs[i] - cx, dy = ys[i] - cy;
+      const float on = (ws[i] > 0 && dx * dx + dy * dy <= r_in2f) ? 1.0f : 0.0f;
+      fxx += on * dx * dx;
+      fyy += on * dy * dy;
+    }
+    sxx = fxx;
+    syy = fyy;
   }
   out->uv = c;
   out->sigma_px = noise * std::sqrt(0.5 * (sxx + syy)) / w_sum;

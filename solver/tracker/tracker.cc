@@ -107,6 +107,21 @@ Status FrameDetector::DetectIn(const Plane& plane, const Rect& roi, int threshol
   return Status::Ok();
 }
 
+bool FrameDetector::DetectNearest(const Plane& plane, const Rect& roi, int threshold,
+                                  const Eigen::Vector2d& near, BeadCandidate* out) {
+  if (!detector_.Detect(plane, roi, threshold, &blobs_).ok()) return false;
+  const Blob* best = nullptr;
+  double best_d = 1e300;
+  for (const Blob& b : blobs_) {
+    const double d = (b.centroid - near).squaredNorm();
+    if (d < best_d) {
+      best_d = d;
+      best = &b;
+    }
+  }
+  return best != nullptr && LocalizeBlob(plane, *best, options_.localizer, out);
+}
+
 StatusOr<std::vector<BeadCandidate>> FrameDetector::Detect(const ImageView& image, int* threshold) {
   Plane plane;
   PLUMB_RETURN_IF_ERROR(MakePlane(image, &plane));
@@ -198,8 +213,6 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
   const int n = string_.NumBeads();
   candidates->clear();
   std::vector<int> assignment(n, -1);
-  std::vector<BeadCandidate> found;
-  int num_blobs = 0;
   // The candidate nearest `pred` in its search square, if it is within `accept` of it and its
   // area fits `area` (0 = unknown).
   auto search = [&](const Eigen::Vector2d& pred, double half, double accept, int area,
@@ -208,22 +221,14 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
                    static_cast<int>(std::floor(pred.y() - half)),
                    static_cast<int>(std::ceil(pred.x() + half)) + 1,
                    static_cast<int>(std::ceil(pred.y() + half)) + 1};
-    if (!detector_.DetectIn(plane, roi, threshold_, &found, &num_blobs).ok()) return false;
-    int best = -1;
-    double best_d = accept;
-    for (int i = 0; i < static_cast<int>(found.size()); ++i) {
-      const double d = (found[i].uv - pred).norm();
-      if (d < best_d) {
-        best_d = d;
-        best = i;
-      }
-    }
-    if (best < 0) return false;
-    if (area > 0 && (found[best].area > options_.roi_area_ratio * area ||
-                     found[best].area * options_.roi_area_ratio < area)) {
+    BeadCandidate c;
+    if (!detector_.DetectNearest(plane, roi, threshold_, pred, &c)) return false;
+    if ((c.uv - pred).norm() >= accept) return false;
+    if (area > 0 &&
+        (c.area > options_.roi_area_ratio * area || c.area * options_.roi_area_ratio < area)) {
       return false;
     }
-    *out = found[best];
+    *out = c;
     return true;
   };
   double radius_sum = 0;

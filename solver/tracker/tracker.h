@@ -127,6 +127,10 @@ class FrameDetector {
   // Candidates of `plane` inside `roi` at `threshold`.
   Status DetectIn(const Plane& plane, const Rect& roi, int threshold,
                   std::vector<BeadCandidate>* out, int* num_blobs);
+  // Only the blob of `roi` whose centroid is nearest `near`, localised (tracking mode: the other
+  // blobs of the square are not localised at all). False when there is none.
+  bool DetectNearest(const Plane& plane, const Rect& roi, int threshold,
+                     const Eigen::Vector2d& near, BeadCandidate* out);
   // The background noise of the current frame (for the localiser's edge test).
   void SetFrameNoise(double noise) { options_.localizer.frame_noise = noise; }
 
