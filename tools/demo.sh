@@ -42,7 +42,8 @@ trap 'kill -TERM \$plumbd 2>/dev/null || true' EXIT
 status=0
 "$python" "$root/tools/plumb_client.py" --types "$build/proto/python" --progress \\
     --ground-truth "$work/truth/ground_truth.json" --timeout 120 --json "$work/result.json" \\
-    --max-focal-error-pct 2 --max-position-error-mm 50 || status=\$?
+    --max-focal-error-pct 1 --max-relative-position-error-mm 10 \\
+    --max-relative-rotation-error-deg 0.5 || status=\$?
 "$build/tools/plumb" ctl status --timeout 3 || true
 kill -TERM \$plumbd
 wait \$plumbd || status=\$?

@@ -10,7 +10,9 @@
 The ground truth is a JSON file with a list `cameras` of {id, K (3x3), dist (k1 k2 p1 p2 k3),
 R_cam_from_world (3x3), t_cam_from_world (3)}: plumb's CALIB.json, or the ground truth that
 `plumb simulate` writes. Poses are compared directly (plumb's world frame is the simulator's:
-origin at the fixed point, +Z up, +X towards the first camera) and relative to the first camera.
+origin at the fixed point, +Z up, +X towards the first camera; its vertical is estimated from
+the mean hanging direction, so a short swing tilts it by a degree or so) and relative to the
+first camera (rotation, and the baseline in the first camera's frame), which is gauge-free.
 Exit status: 0 when N calibrations arrived (and, with --max-*-error, every error is within
 bounds), 1 otherwise.
 """
@@ -183,6 +185,9 @@ def main():
     ap.add_argument("--max-focal-error-pct", type=float)
     ap.add_argument("--max-position-error-mm", type=float)
     ap.add_argument("--max-rotation-error-deg", type=float)
+    ap.add_argument("--max-relative-position-error-mm", type=float,
+                    help="bound on the baselines from the first camera (gauge-free)")
+    ap.add_argument("--max-relative-rotation-error-deg", type=float)
     args = ap.parse_args()
 
     find_types(args.types)
@@ -257,6 +262,12 @@ def main():
         if (args.max_rotation_error_deg is not None
                 and worst["rot_deg"] > args.max_rotation_error_deg):
             bad.append("rotation error %.4f deg" % worst["rot_deg"])
+        if (args.max_relative_position_error_mm is not None
+                and worst["rel_pos_mm"] > args.max_relative_position_error_mm):
+            bad.append("relative position error %.2f mm" % worst["rel_pos_mm"])
+        if (args.max_relative_rotation_error_deg is not None
+                and worst["rel_rot_deg"] > args.max_relative_rotation_error_deg):
+            bad.append("relative rotation error %.4f deg" % worst["rel_rot_deg"])
         if bad:
             print("plumb_client: outside the bounds: " + ", ".join(bad), file=sys.stderr)
             return 1
