@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "daemon/lcmlog_dataset.h"
 #include "solver/calibrate.h"
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
@@ -134,7 +135,10 @@ int RunSolve(const std::vector<std::string>& args) {
     std::fprintf(stderr, "plumb solve: %s\n", rig.status().message().c_str());
     return 1;
   }
-  StatusOr<Dataset> dataset = ReadDataset(flags.Get("observations"), *rig);
+  // An LCM log of bead_observation_t (plumbd's observations.lcmlog, lcm-logger) or OBS.csv.
+  StatusOr<Dataset> dataset = plumbd::LooksLikeLcmLog(flags.Get("observations"))
+                                  ? plumbd::ReadObservationLog(flags.Get("observations"), *rig)
+                                  : ReadDataset(flags.Get("observations"), *rig);
   if (!dataset.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", dataset.status().message().c_str());
     return 1;
