@@ -26,7 +26,10 @@ function(plumb_add_gtest)
     DISCOVERY_MODE PRE_TEST
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
-               ENVIRONMENT "PLUMB_SOURCE_DIR=${PROJECT_SOURCE_DIR};PLUMB_BINARY_DIR=${PROJECT_BINARY_DIR}")
+               # One variable per property: a list-valued ENVIRONMENT does not survive the
+               # discovery script (its ';' splits the property list).
+               ENVIRONMENT "PLUMB_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+               ENVIRONMENT_MODIFICATION "PLUMB_BINARY_DIR=set:${PROJECT_BINARY_DIR}")
 endfunction()
 
 # plumb_add_benchmark(SOURCE foo_benchmark.cc LINK libs...)
