@@ -96,13 +96,25 @@ inline std::string EnterPrivateNetworkNamespace() {
 
 // --- Paths -------------------------------------------------------------------------------------
 
+// The build folder: $PLUMB_BINARY_DIR, else the grandparent of this test executable
+// (build/tests/x_test and build/daemon/x_test both give build/).
 inline std::string BinaryDir() {
   const char* b = std::getenv("PLUMB_BINARY_DIR");
-  return b ? b : ".";
+  if (b != nullptr && *b != '\0') return b;
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : self.parent_path().parent_path().string();
 }
+// The source folder: $PLUMB_SOURCE_DIR, else the one CMake recorded for the build folder.
 inline std::string SourceDir() {
   const char* s = std::getenv("PLUMB_SOURCE_DIR");
-  return s ? s : ".";
+  if (s != nullptr && *s != '\0') return s;
+  std::ifstream cache(BinaryDir() + "/CMakeCache.txt");
+  const std::string key = "plumb_SOURCE_DIR:STATIC=";
+  for (std::string line; std::getline(cache, line);) {
+    if (line.rfind(key, 0) == 0) return line.substr(key.size());
+  }
+  return ".";
 }
 inline std::string PlumbdPath() { return BinaryDir() + "/daemon/plumbd"; }
 inline std::string PlumbPath() { return BinaryDir() + "/tools/plumb"; }
