@@ -58,8 +58,9 @@ int64_t DeviceClockMapper::Map(int64_t device_ns, int64_t host_arrival_ns) {
 CounterUnwrapper::CounterUnwrapper(int bits, bool skips_zero)
     : bits_(bits < 1 ? 1 : (bits > 64 ? 64 : bits)), skips_zero_(skips_zero) {}
 
-uint64_t CounterUnwrapper::Unwrap(uint64_t raw, uint64_t* gap) {
+uint64_t CounterUnwrapper::Unwrap(uint64_t raw, uint64_t* gap, bool* late) {
   if (gap != nullptr) *gap = 0;
+  if (late != nullptr) *late = false;
   const uint64_t mask = bits_ == 64 ? ~uint64_t{0} : ((uint64_t{1} << bits_) - 1);
   raw &= mask;
   if (!initialized_) {
@@ -72,8 +73,13 @@ uint64_t CounterUnwrapper::Unwrap(uint64_t raw, uint64_t* gap) {
   const uint64_t half = bits_ == 64 ? (uint64_t{1} << 63) : (uint64_t{1} << (bits_ - 1));
   if (delta == 0) return value_;  // The same frame again.
   if (delta >= half) {
-    // Backwards: a reordered or repeated old frame, or a restarted device. No gap, no wrap.
-    const uint64_t back = (mask - delta) + 1;
+    // Backwards: a reordered old frame, or a restarted device. No gap, no wrap.
+    uint64_t back = (mask - delta) + 1;
+    if (skips_zero_ && raw > last_raw_ && back > 1) --back;  // Back over the reserved 0.
+    if (back <= kMaxReorder) {
+      if (late != nullptr) *late = true;
+      return value_ >= back ? value_ - back : 0;
+    }
     last_raw_ = raw;
     value_ = value_ >= back ? value_ - back : 0;
     return value_;

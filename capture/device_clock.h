@@ -59,8 +59,13 @@ class CounterUnwrapper {
   explicit CounterUnwrapper(int bits = 64, bool skips_zero = false);
 
   // The 64-bit value of `raw`; `*gap` (optional) receives the number of values skipped since the
-  // previous call (0 for consecutive values).
-  uint64_t Unwrap(uint64_t raw, uint64_t* gap = nullptr);
+  // highest value seen (0 for consecutive values). A value a little below the highest one (at most
+  // kMaxReorder back) is a late, reordered frame: `*late` (optional) is set, the highest value is
+  // kept, and the frame is one that an earlier `*gap` counted. A larger step back is a restarted
+  // counter.
+  uint64_t Unwrap(uint64_t raw, uint64_t* gap = nullptr, bool* late = nullptr);
+
+  static constexpr uint64_t kMaxReorder = 1024;
   void Reset() { initialized_ = false; }
 
  private:

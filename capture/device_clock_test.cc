@@ -69,6 +69,36 @@ TEST(CounterUnwrapperTest, ThirtyTwoBitSequenceAndLostFramesAcrossTheWrap) {
   EXPECT_EQ(gap, 0u);
 }
 
+TEST(CounterUnwrapperTest, ALateFrameIsFlaggedAndDoesNotMoveTheCounterBack) {
+  // GigE Vision streams emit a frame with missing packets after newer complete ones (the
+  // receiver waits for resends): 10, 12, 11 (late), 13. 11 was counted in the gap at 12; 13 is
+  // consecutive to 12, not a second gap.
+  CounterUnwrapper u(16, /*skips_zero=*/true);
+  uint64_t gap = 0;
+  bool late = true;
+  EXPECT_EQ(u.Unwrap(10, &gap, &late), 10u);
+  EXPECT_FALSE(late);
+  EXPECT_EQ(u.Unwrap(12, &gap, &late), 12u);
+  EXPECT_EQ(gap, 1u);
+  EXPECT_FALSE(late);
+  EXPECT_EQ(u.Unwrap(11, &gap, &late), 11u);
+  EXPECT_EQ(gap, 0u);
+  EXPECT_TRUE(late);
+  EXPECT_EQ(u.Unwrap(13, &gap, &late), 13u);
+  EXPECT_EQ(gap, 0u);
+  EXPECT_FALSE(late);
+  // Across the reserved zero: 65535, 2, 1 (late).
+  CounterUnwrapper w(16, true);
+  w.Unwrap(65535);
+  EXPECT_EQ(w.Unwrap(2, &gap, &late), 65537u);
+  EXPECT_EQ(gap, 1u);
+  EXPECT_EQ(w.Unwrap(1, &gap, &late), 65536u);
+  EXPECT_TRUE(late);
+  // A step far back (a restarted counter) is not a late frame.
+  EXPECT_EQ(w.Unwrap(40000, &gap, &late), 40000u);
+  EXPECT_FALSE(late);
+}
+
 TEST(HostClockTest, OffsetsAreConsistent) {
   const int64_t offset = RealtimeMinusMonotonicNs();
   const int64_t mono = MonotonicNowNs();

@@ -317,11 +317,15 @@ class AravisSourceImpl : public AravisSource {
       }
       last_alive_ns_ = MonotonicNowNs();
       uint64_t gap = 0;
-      const uint64_t sequence = unwrapper_.Unwrap(arv_buffer_get_frame_id(buffer), &gap);
+      bool late = false;
+      const uint64_t sequence = unwrapper_.Unwrap(arv_buffer_get_frame_id(buffer), &gap, &late);
       const ArvBufferStatus status = arv_buffer_get_status(buffer);
       {
         std::lock_guard<std::mutex> lock(stats_mutex_);
         stats_.frames_dropped += gap;
+        // A late frame (emitted after newer ones, typically once its packets timed out) was
+        // counted as dropped by the gap its absence left: it is accounted for here instead.
+        if (late && stats_.frames_dropped > 0) --stats_.frames_dropped;
         if (status != ARV_BUFFER_STATUS_SUCCESS) ++stats_.frames_incomplete;
       }
       if (status != ARV_BUFFER_STATUS_SUCCESS) {

@@ -316,22 +316,33 @@ TEST_F(AravisBackendTest, FramesWithLostPacketsAreCountedAndNeverDelivered) {
   uint64_t first_sequence = 0;
   uint64_t last_sequence = 0;
   int delivered = 0;
+  CaptureStats at_first;
   for (int i = 0; i < 60; ++i) {
     auto f = source->NextFrame(milliseconds(2000));
     ASSERT_TRUE(f.ok()) << f.status().ToString();
     EXPECT_EQ(PatternErrors(*f), 0) << "a damaged frame was delivered";
-    if (i == 0) first_sequence = f->sequence;
+    if (i == 0) {
+      first_sequence = f->sequence;
+      at_first = source->stats();  // Statistics change only inside NextFrame(), on this thread.
+    }
     last_sequence = f->sequence;
     ++delivered;
   }
   const CaptureStats s = source->stats();
   EXPECT_GT(s.frames_incomplete + s.frames_dropped, 0u);
   EXPECT_EQ(s.frames_delivered, static_cast<uint64_t>(delivered));
-  // Frames strictly between the first and the last delivered one that were not delivered are
-  // exactly the incomplete and dropped ones (the first delivered frame may follow losses).
-  const uint64_t sent_between = last_sequence - first_sequence + 1;
-  EXPECT_LE(sent_between, s.frames_delivered + s.frames_incomplete + s.frames_dropped);
-  EXPECT_GE(sent_between + 3, s.frames_delivered + s.frames_incomplete + s.frames_dropped);
+  // Every frame the camera sent after the first delivered one, up to the last delivered one, is
+  // accounted for exactly once: delivered, incomplete (popped and refused) or dropped (a gap in
+  // the block ids; a frame emitted late, after newer ones, is not counted twice). What happened
+  // before the first delivered frame (losses at stream start, a slow start under load) is left
+  // out by counting from the snapshot taken then, except frames older than the first delivered
+  // one that the stream emits late, after it (at most the few frames the receiver holds).
+  const uint64_t sent_after_first = last_sequence - first_sequence;
+  const uint64_t accounted_after_first = (s.frames_delivered - at_first.frames_delivered) +
+                                         (s.frames_incomplete - at_first.frames_incomplete) +
+                                         (s.frames_dropped - at_first.frames_dropped);
+  EXPECT_LE(sent_after_first, accounted_after_first);
+  EXPECT_LE(accounted_after_first, sent_after_first + 3);
   auto* aravis = dynamic_cast<AravisSource*>(source.get());
   ASSERT_NE(aravis, nullptr);
   EXPECT_GT(aravis->stream_statistics().missing_packets, 0u);
