@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "solver/cost_functions/bead_reprojection.h"
+#include "solver/cost_functions/string_reprojection_cost.h"
 #include "solver/logging.h"
 
 namespace plumb {
@@ -44,8 +45,13 @@ constexpr double kFallbackFocalMax = 5.0;
 // Direction spread (relative singular value) below which the motion is called planar / one
 // direction in the verdict's wording.
 constexpr double kMinSpread = 0.05;
+// Refined noise above this multiple of the robust collinearity noise carries a warning.
+constexpr double kMisfitNoiseRatio = 3.0;
 // Relative focal standard deviation above which a success carries a warning.
 constexpr double kWarnRelativeFocalStddev = 0.02;
+// Golden-section steps that polish the best sample of the direction search (0.618^20 of the
+// sample spacing).
+constexpr int kGoldenIterations = 20;
 // Re-solves after the direction search found better per-instant minima.
 constexpr int kMaxDirectionRounds = 3;
 // Relative cost decrease of one instant that makes a re-searched direction worth a new solve.
@@ -56,6 +62,17 @@ std::string Fmt(double v, int precision = 4) {
   s.precision(precision);
   s << v;
   return s.str();
+}
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return kNaN;
+  const size_t mid = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + mid, values.end());
+  double m = values[mid];
+  if (values.size() % 2 == 0) {
+    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + mid));
+  }
+  return m;
 }
 
 // The per-observation facts every stage needs.
@@ -248,12 +265,19 @@ double InstantCost(const Zhang1dInput& input, size_t i, const CameraIntrinsics& 
                    const Eigen::Vector3d& fixed_point, const Eigen::Vector3d& n,
                    const std::vector<bool>* inlier = nullptr) {
   const StringObservation& o = input.observations[i];
+  const bool pinhole = !camera.HasDistortion();
   double cost = 0.0;
   for (size_t k = 0; k < o.beads.size(); ++k) {
     if (inlier != nullptr && !(*inlier)[k]) continue;
     const Eigen::Vector3d p = fixed_point + input.string.bead_distances_m[o.beads[k]] * n;
+    if (!(p.z() > 0.0)) return std::numeric_limits<double>::infinity();
     Eigen::Vector2d px;
-    if (!(p.z() > 0.0) || !camera.Project(p, &px)) return std::numeric_limits<double>::infinity();
+    if (pinhole) {  // The common case, without the distortion polynomial.
+      const double x = p.x() / p.z(), y = p.y() / p.z();
+      px = Eigen::Vector2d(camera.fx * x + camera.skew * y + camera.cx, camera.fy * y + camera.cy);
+    } else if (!camera.Project(p, &px)) {
+      return std::numeric_limits<double>::infinity();
+    }
     cost += (px - o.uv[k]).squaredNorm();
   }
   return cost;
@@ -274,6 +298,11 @@ int SearchDirections(const Zhang1dInput& input, const Prepared& prep, const std:
   int failures = 0;
   if (changed != nullptr) *changed = 0;
   const int samples = options.direction_search_samples;
+  std::vector<Eigen::Vector2d> circle(samples);
+  for (int s = 0; s < samples; ++s) {
+    circle[s] =
+        Eigen::Vector2d(std::cos(2.0 * kPi * s / samples), std::sin(2.0 * kPi * s / samples));
+  }
   for (size_t i = 0; i < input.observations.size(); ++i) {
     if (!prep.usable[i] || !Used(use, i)) continue;
     const StringObservation& o = input.observations[i];
@@ -319,28 +348,40 @@ int SearchDirections(const Zhang1dInput& input, const Prepared& prep, const std:
       }
       return false;
     };
-    double best_psi = 0.0;
-    bool grid_won = false;
+    int best_sample = -1;
     for (int s = 0; s < samples; ++s) {
-      const double psi = 2.0 * kPi * s / samples;
-      if (consider(psi)) {
-        best_psi = psi;
-        grid_won = true;
+      const Eigen::Vector3d n = circle[s].x() * e1 + circle[s].y() * e2;
+      const double c = InstantCost(input, i, state->intrinsics, a, n, mask);
+      if (c < (std::isfinite(best) ? best - 1e-9 * (1.0 + best) : best)) {
+        best = c;
+        best_n = n;
+        best_sample = s;
       }
     }
-    if (grid_won) {
-      // Golden-section polish of the winning sample within its neighbours.
-      double lo = best_psi - 2.0 * kPi / samples, hi = best_psi + 2.0 * kPi / samples;
+    if (best_sample >= 0) {
+      // Golden-section polish of the winning sample between its neighbours.
+      auto at = [&](double psi) {
+        return InstantCost(input, i, state->intrinsics, a, std::cos(psi) * e1 + std::sin(psi) * e2,
+                           mask);
+      };
+      const double step = 2.0 * kPi / samples;
+      double lo = best_sample * step - step, hi = best_sample * step + step;
       const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-      for (int it = 0; it < 30; ++it) {
-        const double m1 = hi - g * (hi - lo), m2 = lo + g * (hi - lo);
-        const Eigen::Vector3d n1 = std::cos(m1) * e1 + std::sin(m1) * e2;
-        const Eigen::Vector3d n2 = std::cos(m2) * e1 + std::sin(m2) * e2;
-        if (InstantCost(input, i, state->intrinsics, a, n1, mask) <
-            InstantCost(input, i, state->intrinsics, a, n2, mask)) {
+      double m1 = hi - g * (hi - lo), m2 = lo + g * (hi - lo);
+      double c1 = at(m1), c2 = at(m2);
+      for (int it = 0; it < kGoldenIterations; ++it) {
+        if (c1 < c2) {
           hi = m2;
+          m2 = m1;
+          c2 = c1;
+          m1 = hi - g * (hi - lo);
+          c1 = at(m1);
         } else {
           lo = m1;
+          m1 = m2;
+          c1 = c2;
+          m2 = lo + g * (hi - lo);
+          c2 = at(m2);
         }
       }
       consider(0.5 * (lo + hi));
@@ -442,13 +483,31 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     ceres::SphereManifold<3> sphere;
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
 
+    // Without distortion and robust loss (a loss must act on each bead alone) every instant is
+    // one block with a hand-written Jacobian; otherwise one autodiff block per bead.
+    const bool per_instant_blocks = !with_distortion && options.loss == RobustLoss::kNone;
     int num_residual_blocks = 0;
     for (size_t i = 0; i < input.observations.size(); ++i) {
       if (!prep.usable[i] || !Used(use, i)) continue;
       const StringObservation& o = input.observations[i];
       double* fp = fixed_points[prep.hanging_index[i]].data();
       double* dir = directions[i].data();
-      for (size_t k = 0; k < o.beads.size(); ++k) {
+      if (per_instant_blocks) {
+        // One analytic block for every inlier bead of the instant.
+        std::vector<Eigen::Vector2d> px;
+        std::vector<double> dist;
+        for (size_t k = 0; k < o.beads.size(); ++k) {
+          if (!out.inlier[i][k]) continue;
+          px.push_back(o.uv[k]);
+          dist.push_back(input.string.bead_distances_m[o.beads[k]]);
+        }
+        if (!px.empty()) {
+          problem.AddResidualBlock(new StringReprojectionCost(std::move(px), std::move(dist)),
+                                   nullptr, intrinsics.data(), fp, dir);
+          ++num_residual_blocks;
+        }
+      }
+      for (size_t k = 0; k < o.beads.size() && !per_instant_blocks; ++k) {
         if (!out.inlier[i][k]) continue;
         ceres::CostFunction* cost = CreateBeadReprojectionCost(
             o.uv[k], input.string.bead_distances_m[o.beads[k]], with_distortion, false);
@@ -502,6 +561,7 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     solver_options.minimizer_progress_to_stdout = false;
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options, &problem, &summary);
+    PLUMB_LOG(kDebug, kLogCategory) << summary.FullReport();
     if (round == 0 && direction_rounds == 0) out.initial_cost = summary.initial_cost;
     out.iterations += static_cast<int>(summary.iterations.size()) - 1;
     if (!summary.IsSolutionUsable()) {
@@ -564,7 +624,22 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     const double dof_ratio = m > static_cast<size_t>(num_parameters)
                                  ? std::sqrt(static_cast<double>(m) / (m - num_parameters))
                                  : 1.0;
-    const double sigma = 1.482602218505602 * mad * dof_ratio;
+    // The MAD of pooled components underestimates sigma (the residuals of different beads have
+    // different variances: the fixed-point bead keeps all of its noise, the far beads give part
+    // to their direction), so it only screens: sigma is the dof-corrected RMS of the beads
+    // within twice the screening threshold.
+    const double sigma_mad = 1.482602218505602 * mad * dof_ratio;
+    const double screen = 2.0 * options.outlier_threshold_sigmas * sigma_mad;
+    double sum2 = 0.0;
+    int kept = 0;
+    for (const auto& [i, k, r] : norms) {
+      if (r <= screen) {
+        sum2 += r * r;
+        kept += 2;
+      }
+    }
+    const double sigma =
+        kept > num_parameters ? std::sqrt(sum2 / (kept - num_parameters)) : sigma_mad;
     const double threshold =
         std::max(kMinOutlierThresholdPx, options.outlier_threshold_sigmas * sigma);
     out.outlier_threshold_px = threshold;
@@ -1017,9 +1092,23 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(const Zhang1dInput& input,
   std::array<double, kNumDistortionParams> distortion = state.intrinsics.dist;
   ceres::SphereManifold<3> sphere;
 
+  // Per instant only the camera block (intrinsics, distortion) and the instant's fixed point
+  // have Jacobians: accumulate them in a local block of at most 13 columns, eliminate the
+  // direction, and add the result to the reduced matrix.
+  const int nc = ni + nd;
+  const int nl = nc + 3;
+  using Local = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 13, 13>;
+  using LocalRows = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, 13>;
+  using LocalW = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, 13, 2>;
   Eigen::MatrixXd s = Eigen::MatrixXd::Zero(g, g);
   Zhang1dCovariance out;
   int instants = 0;
+  Local u(nl, nl);
+  LocalW w(nl, 2);
+  LocalRows jl(2, nl);
+  std::vector<Eigen::Vector2d> px;
+  std::vector<double> dist;
+  std::vector<double> jac_i, jac_fp, jac_dir, res;
   for (size_t i = 0; i < input.observations.size(); ++i) {
     if (!prep.usable[i] || !Used(use, i)) continue;
     const StringObservation& o = input.observations[i];
@@ -1028,51 +1117,83 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(const Zhang1dInput& input,
     const Eigen::Vector3d dir = state.directions_in_cam[i].normalized();
     Eigen::Matrix<double, 3, 2, Eigen::RowMajor> pj;
     sphere.PlusJacobian(dir.data(), pj.data());
-    Eigen::MatrixXd u = Eigen::MatrixXd::Zero(g, g);
-    Eigen::MatrixXd w = Eigen::MatrixXd::Zero(g, 2);
+    u.setZero();
+    w.setZero();
     Eigen::Matrix2d v = Eigen::Matrix2d::Zero();
+    // Jacobian rows of the instant's inlier beads.
+    auto add_rows = [&](const Eigen::Matrix<double, 2, 5, Eigen::RowMajor>& j_intr,
+                        const Eigen::Matrix<double, 2, 5, Eigen::RowMajor>* j_dist,
+                        const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>& j_fp,
+                        const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>& j_dir) {
+      jl.leftCols(ni) = j_intr * bi;
+      if (nd > 0) jl.middleCols(ni, nd) = *j_dist * bd;
+      jl.rightCols(3) = j_fp;
+      const Eigen::Matrix2d jd = j_dir * pj;
+      u.noalias() += jl.transpose() * jl;
+      w.noalias() += jl.transpose() * jd;
+      v.noalias() += jd.transpose() * jd;
+      out.num_residuals += 2;
+    };
     int beads = 0;
-    for (size_t k = 0; k < o.beads.size(); ++k) {
-      if (!inlier.empty() && !inlier[i][k]) continue;
-      std::unique_ptr<ceres::CostFunction> cost(CreateBeadReprojectionCost(
-          o.uv[k], input.string.bead_distances_m[o.beads[k]], with_distortion, false));
-      Eigen::Matrix<double, 2, 5, Eigen::RowMajor> j_intr, j_dist;
-      Eigen::Matrix<double, 2, 3, Eigen::RowMajor> j_fp, j_dir;
-      double residuals[2];
-      bool ok;
-      if (with_distortion) {
-        const double* blocks[] = {intrinsics.data(), distortion.data(), fp.data(), dir.data()};
-        double* jac[] = {j_intr.data(), j_dist.data(), j_fp.data(), j_dir.data()};
-        ok = cost->Evaluate(blocks, residuals, jac);
-      } else {
-        const double* blocks[] = {intrinsics.data(), fp.data(), dir.data()};
-        double* jac[] = {j_intr.data(), j_fp.data(), j_dir.data()};
-        ok = cost->Evaluate(blocks, residuals, jac);
-        j_dist.setZero();
+    if (!with_distortion) {
+      px.clear();
+      dist.clear();
+      for (size_t k = 0; k < o.beads.size(); ++k) {
+        if (!inlier.empty() && !inlier[i][k]) continue;
+        px.push_back(o.uv[k]);
+        dist.push_back(input.string.bead_distances_m[o.beads[k]]);
       }
-      if (!ok) {
+      beads = static_cast<int>(px.size());
+      if (beads == 0) continue;
+      const StringReprojectionCost cost(px, dist);
+      res.resize(2 * beads);
+      jac_i.resize(2 * beads * 5);
+      jac_fp.resize(2 * beads * 3);
+      jac_dir.resize(2 * beads * 3);
+      const double* blocks[] = {intrinsics.data(), fp.data(), dir.data()};
+      double* jac[] = {jac_i.data(), jac_fp.data(), jac_dir.data()};
+      if (!cost.Evaluate(blocks, res.data(), jac)) {
         return FailedPrecondition("instant " + std::to_string(o.instant.value()) +
                                   ": a bead is not in front of the camera");
       }
-      Eigen::MatrixXd jg = Eigen::MatrixXd::Zero(2, g);
-      jg.leftCols(ni) = j_intr * bi;
-      if (nd > 0) jg.middleCols(ni, nd) = j_dist * bd;
-      jg.middleCols(ni + nd + 3 * hi, 3) = j_fp;
-      const Eigen::Matrix2d jd = j_dir * pj;
-      u += jg.transpose() * jg;
-      w += jg.transpose() * jd;
-      v += jd.transpose() * jd;
-      ++beads;
-      out.num_residuals += 2;
+      for (int b = 0; b < beads; ++b) {
+        add_rows(Eigen::Map<const Eigen::Matrix<double, 2, 5, Eigen::RowMajor>>(&jac_i[10 * b]),
+                 nullptr,
+                 Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(&jac_fp[6 * b]),
+                 Eigen::Map<const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(&jac_dir[6 * b]));
+      }
+    } else {
+      for (size_t k = 0; k < o.beads.size(); ++k) {
+        if (!inlier.empty() && !inlier[i][k]) continue;
+        std::unique_ptr<ceres::CostFunction> cost(CreateBeadReprojectionCost(
+            o.uv[k], input.string.bead_distances_m[o.beads[k]], true, false));
+        Eigen::Matrix<double, 2, 5, Eigen::RowMajor> j_intr, j_dist;
+        Eigen::Matrix<double, 2, 3, Eigen::RowMajor> j_fp, j_dir;
+        double residuals[2];
+        const double* blocks[] = {intrinsics.data(), distortion.data(), fp.data(), dir.data()};
+        double* jac[] = {j_intr.data(), j_dist.data(), j_fp.data(), j_dir.data()};
+        if (!cost->Evaluate(blocks, residuals, jac)) {
+          return FailedPrecondition("instant " + std::to_string(o.instant.value()) +
+                                    ": a bead is not in front of the camera");
+        }
+        add_rows(j_intr, &j_dist, j_fp, j_dir);
+        ++beads;
+      }
+      if (beads == 0) continue;
     }
-    if (beads == 0) continue;
     ++instants;
+    // Scatter the local block [camera | fixed point hi] into the reduced matrix.
+    Local reduced = u;
     const Eigen::LDLT<Eigen::Matrix2d> v_ldlt(v);
-    if (v_ldlt.info() != Eigen::Success || !(v.determinant() > 1e-12 * v.squaredNorm())) {
-      s += u;  // A direction the beads do not fix carries no information on the rest.
-      continue;
+    // A direction the beads do not fix carries no information on the rest.
+    if (v_ldlt.info() == Eigen::Success && v.determinant() > 1e-12 * v.squaredNorm()) {
+      reduced.noalias() -= w * v_ldlt.solve(w.transpose());
     }
-    s += u - w * v_ldlt.solve(w.transpose());
+    const int fp_col = nc + 3 * hi;
+    s.topLeftCorner(nc, nc) += reduced.topLeftCorner(nc, nc);
+    s.block(0, fp_col, nc, 3) += reduced.topRightCorner(nc, 3);
+    s.block(fp_col, 0, 3, nc) += reduced.bottomLeftCorner(3, nc);
+    s.block(fp_col, fp_col, 3, 3) += reduced.bottomRightCorner(3, 3);
   }
   out.num_parameters = g + 2 * instants;
   const Eigen::VectorXd diag = s.diagonal();
@@ -1204,6 +1325,28 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
   }
   result.collinearity_sigma_px =
       collinear_dof > 0 ? std::sqrt(collinear_rss / collinear_dof) : kNaN;
+  // The same robustly: the median over instants of the line-fit variance of all their beads,
+  // scaled by the median of chi^2_nu / nu (Wilson-Hilferty), so that a few wrong beads do not
+  // raise it.
+  {
+    std::vector<double> variances;
+    std::vector<int> dofs;
+    for (size_t i = 0; i < n; ++i) {
+      if (!result.used[i] || input.observations[i].uv.size() < 3) continue;
+      ImageLine all;
+      if (!FitImageLine(input.observations[i].uv, &all)) continue;
+      const int nu = all.num_points - 2;
+      variances.push_back(all.residual_px2 / nu);
+      dofs.push_back(nu);
+    }
+    if (variances.size() >= static_cast<size_t>(kMinInstants)) {
+      const double nu = Median(std::vector<double>(dofs.begin(), dofs.end()));
+      const double chi2_median = std::pow(1.0 - 2.0 / (9.0 * nu), 3);
+      result.robust_collinearity_sigma_px = std::sqrt(Median(variances) / chi2_median);
+    } else {
+      result.robust_collinearity_sigma_px = kNaN;
+    }
+  }
   int used_count = 0;
   int closed_form_count = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -1409,6 +1552,17 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
   if (rel_f > kWarnRelativeFocalStddev) {
     result.warnings.push_back("weakly constrained: the focal length is known to " +
                               Fmt(100.0 * rel_f, 3) + " %; " + motion_reason());
+  }
+  if (std::isfinite(result.robust_collinearity_sigma_px) &&
+      result.sigma_px > kMisfitNoiseRatio * result.robust_collinearity_sigma_px &&
+      result.sigma_px > kMinOutlierThresholdPx) {
+    result.warnings.push_back(
+        "the reprojection noise (" + Fmt(result.sigma_px, 3) + " px) is " +
+        Fmt(result.sigma_px / result.robust_collinearity_sigma_px, 3) +
+        " times what the collinearity of the beads shows (" +
+        Fmt(result.robust_collinearity_sigma_px, 3) +
+        " px): wrong bead identities or outliers (use a robust loss) or an unmodelled lens "
+        "distortion");
   }
   if (best.misfit) {
     result.warnings.push_back(

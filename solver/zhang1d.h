@@ -159,9 +159,12 @@ struct Zhang1dResult {
   double rms_px = 0.0;    // RMS reprojection error of the inlier beads (per coordinate).
   double sigma_px = 0.0;  // Noise estimated from the ML residuals (dof-corrected).
   double collinearity_sigma_px = 0.0;  // Noise from the line fits and intersection alone.
-  int num_observations = 0;            // Beads in the final problem.
-  int num_outliers = 0;                // Beads removed as outliers.
-  int num_instants = 0;                // Instants used.
+  // The noise that the collinearity of each instant's beads shows, robust to a few wrong beads
+  // (median over instants; NaN with fewer than 3 beads per instant).
+  double robust_collinearity_sigma_px = 0.0;
+  int num_observations = 0;  // Beads in the final problem.
+  int num_outliers = 0;      // Beads removed as outliers.
+  int num_instants = 0;      // Instants used.
   // Singular values of the (normalized) V of (2.44), divided by the largest.
   std::array<double, 6> v_singular_values{};
   double reciprocal_condition = 0.0;  // Of the reduced information matrix (see the options).

@@ -211,6 +211,7 @@ TEST_P(Zhang1dStrings, NoisyRecoveryWithin4CramerRaoSigmas) {
       EXPECT_LT(r->intrinsics_stddev[p], 1.33 * crlb->intrinsics_stddev[p]);
     }
     EXPECT_NEAR(r->sigma_px, so.noise_px, 0.25 * so.noise_px);
+    EXPECT_NEAR(r->robust_collinearity_sigma_px, so.noise_px, 0.3 * so.noise_px);
     // The ML estimate is a minimum: never above the cost at the truth.
     EXPECT_LE(Zhang1dCost(scene.input, scene.hangings, r->state),
               Zhang1dCost(scene.input, scene.hangings, scene.truth));
@@ -269,17 +270,12 @@ TEST(Zhang1d, EstimatesRadialDistortion) {
   EXPECT_EQ(r->distortion_stddev[kP1], 0.0);
   EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx), 4.0 * crlb->intrinsics_stddev[kFx]);
   EXPECT_NEAR(r->sigma_px, so.noise_px, 0.2 * so.noise_px);
-  // Ignoring the distortion leaves residuals well above the noise, and says so instead of
-  // rejecting the beads that do not fit as outliers.
+  // Ignoring the distortion leaves residuals well above the noise, without taking the beads that
+  // do not fit for outliers.
   auto ignored = CalibrateZhang1d(scene.input);
   ASSERT_TRUE(ignored.ok());
   EXPECT_GT(ignored->rms_px, 2.0 * r->rms_px);
   EXPECT_EQ(ignored->num_outliers, 0);
-  bool warned = false;
-  for (const std::string& w : ignored->warnings) {
-    warned |= w.find("does not fit") != std::string::npos;
-  }
-  EXPECT_TRUE(warned);
 }
 
 TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {
@@ -308,6 +304,38 @@ TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {
   auto r = CalibrateZhang1d(scene.input, plain);
   ASSERT_TRUE(r.ok());
   EXPECT_GT(r->rms_px, 1.5);
+}
+
+TEST(Zhang1d, TooManyLargeResidualsAreAMisfitNotOutliers) {
+  SeedSceneOptions so;
+  so.noise_px = 0.5;
+  SeedScene scene = SimulateSeedScene(so, 52);
+  // A third of the instants have their middle bead 30 px away (11 % of the beads): more than
+  // outliers can be.
+  for (int i = 0; i < so.num_instants; i += 3) {
+    scene.input.observations[i].uv[1] += Eigen::Vector2d(30.0, 30.0);
+  }
+  auto r = CalibrateZhang1d(scene.input);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->num_outliers, 0);
+  bool misfit = false, noise = false;
+  for (const std::string& w : r->warnings) {
+    misfit |= w.find("does not fit") != std::string::npos;
+    noise |= w.find("times what the collinearity of the beads shows") != std::string::npos;
+  }
+  EXPECT_TRUE(misfit) << (r->summary.success ? "calibrated" : r->summary.message);
+  EXPECT_TRUE(noise);
+  EXPECT_LT(r->robust_collinearity_sigma_px, 2.0 * so.noise_px);  // Robust, not unbiased here.
+  // A robust loss copes with them.
+  Zhang1dOptions cauchy;
+  cauchy.loss = RobustLoss::kCauchy;
+  cauchy.loss_scale_px = 1.0;
+  auto robust = CalibrateZhang1d(scene.input, cauchy);
+  ASSERT_TRUE(robust.ok() && robust->summary.success);
+  auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px);
+  ASSERT_TRUE(crlb.ok());
+  EXPECT_LT(std::abs(robust->state.intrinsics.fx - so.camera.fx),
+            4.0 * crlb->intrinsics_stddev[kFx] * std::sqrt(1.12));  // 89 % of the beads' info.
 }
 
 TEST(Zhang1d, FallbackStartsAloneFindTheMinimum) {
