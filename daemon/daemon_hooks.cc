@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 // The default solve and file writers of plumbd: plumb's Calibrate() with the options of the
-// config's `solver:` section, and CALIB.json.
+// config's `solver:` section, CALIB.json and the configured exports.
 #include "daemon/daemon.h"
 #include "solver/calibrate.h"
 #include "solver/io/calibration_json.h"
+#include "solver/io/export_calibration.h"
 
 namespace plumb::plumbd {
 namespace {
@@ -22,6 +23,14 @@ StatusOr<CalibrateOptions> ToCalibrateOptions(const SolverConfig& config) {
   z.loss_scale_px = config.robust_loss_scale_px;
   z.max_iterations = config.max_iterations;
   z.num_threads = config.num_threads;
+  // The network path (several cameras): the same model choice for the joint bundle.
+  NetworkCalibrationOptions& n = o.network;
+  n.parameterization.estimate_distortion = z.estimate_distortion;
+  n.parameterization.estimate_skew = !config.fix_skew;
+  n.bundle.loss = z.loss;
+  n.bundle.loss_scale_px = config.robust_loss_scale_px;
+  n.bundle.max_iterations = config.max_iterations;
+  n.bundle.num_threads = config.num_threads;
   PLUMB_RETURN_IF_ERROR(o.Check());
   return o;
 }
@@ -37,7 +46,14 @@ DaemonHooks DefaultHooks() {
   };
   hooks.write_files = [](const Calibration& calibration, const PublishConfig& config,
                          const std::string& folder) -> Status {
-    return WriteCalibrationJson(folder + "/calibration.json", calibration);
+    PLUMB_RETURN_IF_ERROR(WriteCalibrationJson(folder + "/calibration.json", calibration));
+    for (const std::string& name : config.exports) {
+      auto format = io::ParseExportFormat(name);
+      if (!format.ok()) return format.status();
+      auto report = io::ExportCalibration(calibration, *format, folder + "/" + name);
+      if (!report.ok()) return report.status().WithContext("export " + name);
+    }
+    return Status::Ok();
   };
   return hooks;
 }

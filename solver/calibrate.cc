@@ -34,7 +34,10 @@ int64_t NowUnixNs() {
 
 }  // namespace
 
-Status CalibrateOptions::Check() const { return zhang1d.Check().WithContext("zhang1d"); }
+Status CalibrateOptions::Check() const {
+  PLUMB_RETURN_IF_ERROR(zhang1d.Check().WithContext("zhang1d"));
+  return network.Check().WithContext("network");
+}
 
 bool ParseDistortionModel(const std::string& text,
                           std::array<bool, kNumDistortionParams>* estimate) {
@@ -165,8 +168,12 @@ StatusOr<Calibration> Calibrate(const Dataset& dataset, const CalibrateOptions& 
   PLUMB_RETURN_IF_ERROR(dataset.Validate());
   if (dataset.points.empty()) return InvalidArgument("the dataset holds no bead observation");
   if (dataset.rig.NumCameras() == 1) return CalibrateSingleCamera(dataset, CameraIndex(0), options);
-  return Unimplemented("calibrating a rig of " + std::to_string(dataset.rig.NumCameras()) +
-                       " cameras needs the network path, which is not available in this build");
+  NetworkCalibrationOptions network = options.network;
+  network.init.zhang = options.zhang1d;
+  StatusOr<NetworkCalibrationResult> result = CalibrateNetwork(dataset, network);
+  if (!result.ok()) return result.status();
+  PLUMB_LOG(kInfo, kLogCategory) << result->calibration.message;
+  return std::move(result->calibration);
 }
 
 }  // namespace plumb

@@ -11,6 +11,7 @@
 #include "solver/calibration.h"
 #include "solver/camera_model.h"
 #include "solver/dataset.h"
+#include "solver/network_calibrate.h"
 #include "solver/status.h"
 #include "solver/zhang1d.h"
 
@@ -20,6 +21,10 @@ struct CalibrateOptions {
   // Per-camera 1D calibration (fixed point, closed form, refinement, degeneracy verdict): the
   // whole single-camera path, and the per-camera initialization of the network path.
   Zhang1dOptions zhang1d;
+  // The network path (rigs of several cameras). Its single-camera starts take `zhang1d`
+  // (robust loss, thresholds, ...) with the skew and distortion choice of
+  // network.parameterization (by default k1 k2 p1 p2 estimated, skew held at 0).
+  NetworkCalibrationOptions network;
 
   Status Check() const;
 };
