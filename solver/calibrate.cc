@@ -136,6 +136,8 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
   }
   cam.coverage = ImageCoverage(points, info.width, info.height);
   cam.warnings = r->warnings;
+  cam.distortion_model = r->distortion_model;
+  cam.distortion_selection = r->distortion_selection;
   if (cam.coverage < 0.25) {
     cam.warnings.push_back("the beads cover only " +
                            std::to_string(static_cast<int>(std::lround(100.0 * cam.coverage))) +

@@ -36,6 +36,10 @@ struct CameraCalibration {
   int num_instants = 0;      // Instants in which this camera saw the string.
   double coverage = 0.0;     // Fraction of the cells of an image grid that hold a bead, 0..1.
   std::vector<std::string> warnings;
+  // The distortion coefficients estimated ("none", "k1k2", "k1k2p1p2", "full" or a comma list;
+  // the others are held at 0) and how that model was chosen; empty when not recorded.
+  std::string distortion_model;
+  std::string distortion_selection;
 };
 
 struct Calibration {

@@ -45,8 +45,10 @@ constexpr double kFallbackFocalMax = 5.0;
 // Direction spread (relative singular value) below which the motion is called planar / one
 // direction in the verdict's wording.
 constexpr double kMinSpread = 0.05;
-// Refined noise above this multiple of the robust collinearity noise carries a warning.
-constexpr double kMisfitNoiseRatio = 3.0;
+// Refined noise above the robust collinearity noise by this many standard errors of their
+// ratio, and at least by this ratio, carries a warning.
+constexpr double kMisfitSigmas = 4.0;
+constexpr double kMinMisfitRatio = 1.25;
 // Relative focal standard deviation above which a success carries a warning.
 constexpr double kWarnRelativeFocalStddev = 0.02;
 // Golden-section steps that polish the best sample of the direction search (0.618^20 of the
@@ -826,6 +828,9 @@ Status Zhang1dOptions::Check() const {
     return InvalidArgument("tolerances must be >= 0");
   }
   if (num_threads < 1) return InvalidArgument("num_threads must be >= 1");
+  if (!(distortion_test_level > 0.0 && distortion_test_level < 1.0)) {
+    return InvalidArgument("distortion_test_level must be in (0, 1)");
+  }
   if (num_fallback_starts < 0) return InvalidArgument("num_fallback_starts must be >= 0");
   if (!(restart_noise_ratio >= 1.0)) return InvalidArgument("restart_noise_ratio must be >= 1");
   if (direction_search_samples < 8) return InvalidArgument("direction_search_samples must be >= 8");
@@ -1246,15 +1251,21 @@ double Zhang1dCost(const Zhang1dInput& input, const std::vector<HangingId>& hang
   return 0.5 * cost;
 }
 
-StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1dOptions& options) {
-  PLUMB_RETURN_IF_ERROR(options.Check());
-  PLUMB_RETURN_IF_ERROR(input.Validate());
+namespace {
+
+// CalibrateZhang1d for the distortion model of the options as it is (no selection); the input
+// and the options are valid.
+StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
+                                            const Zhang1dOptions& options) {
   const Prepared prep = Prepare(input);
   const size_t n = input.observations.size();
 
   Zhang1dResult result;
   result.hangings = prep.hangings;
   result.used = prep.usable;
+  result.estimated_distortion = options.estimate_distortion;
+  result.distortion_model = DistortionSetName(options.estimate_distortion);
+  result.distortion_selection = "fixed by the options";
   result.intrinsics_stddev.fill(kNaN);
   result.distortion_stddev.fill(kNaN);
   auto fail = [&](const std::string& message) -> StatusOr<Zhang1dResult> {
@@ -1328,6 +1339,7 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
   // The same robustly: the median over instants of the line-fit variance of all their beads,
   // scaled by the median of chi^2_nu / nu (Wilson-Hilferty), so that a few wrong beads do not
   // raise it.
+  double robust_sigma_rel_se = kNaN;  // Its relative standard error.
   {
     std::vector<double> variances;
     std::vector<int> dofs;
@@ -1343,6 +1355,13 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
       const double nu = Median(std::vector<double>(dofs.begin(), dofs.end()));
       const double chi2_median = std::pow(1.0 - 2.0 / (9.0 * nu), 3);
       result.robust_collinearity_sigma_px = std::sqrt(Median(variances) / chi2_median);
+      // The sample median of N values of chi^2_nu / nu has the standard error
+      // 1 / (2 g(m) sqrt(N)), g its density at the median m; half of it, relative, for sigma.
+      const double y = nu * chi2_median;
+      const double g = nu * std::exp((0.5 * nu - 1.0) * std::log(y) - 0.5 * y -
+                                     0.5 * nu * std::log(2.0) - std::lgamma(0.5 * nu));
+      robust_sigma_rel_se =
+          0.5 / (2.0 * g * std::sqrt(static_cast<double>(variances.size())) * chi2_median);
     } else {
       result.robust_collinearity_sigma_px = kNaN;
     }
@@ -1497,6 +1516,7 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
                           ", and no fallback start converged (" + last_failure + ")");
   }
   result.state = best.state;
+  result.inlier = best.inlier;
   if (!best_plausible) {
     return fail("degenerate motion: the best solution is implausible (" + best_implausible + "); " +
                 motion_reason());
@@ -1553,8 +1573,14 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
     result.warnings.push_back("weakly constrained: the focal length is known to " +
                               Fmt(100.0 * rel_f, 3) + " %; " + motion_reason());
   }
-  if (std::isfinite(result.robust_collinearity_sigma_px) &&
-      result.sigma_px > kMisfitNoiseRatio * result.robust_collinearity_sigma_px &&
+  // The ML noise and the collinearity noise estimate the same sigma when the model fits: a
+  // ratio beyond kMisfitSigmas standard errors of both (and kMinMisfitRatio) is a misfit.
+  const double ml_sigma_rel_se =
+      1.0 / std::sqrt(2.0 * std::max(1, 2 * result.num_observations - num_global - 2 * used_count));
+  const double misfit_ratio = std::max(
+      kMinMisfitRatio, 1.0 + kMisfitSigmas * std::hypot(robust_sigma_rel_se, ml_sigma_rel_se));
+  if (std::isfinite(result.robust_collinearity_sigma_px) && std::isfinite(misfit_ratio) &&
+      result.sigma_px > misfit_ratio * result.robust_collinearity_sigma_px &&
       result.sigma_px > kMinOutlierThresholdPx) {
     result.warnings.push_back(
         "the reprojection noise (" + Fmt(result.sigma_px, 3) + " px) is " +
@@ -1576,6 +1602,11 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
                               " beads rejected as outliers (residual above " +
                               Fmt(best.outlier_threshold_px, 3) + " px)");
   }
+  PLUMB_LOG(kInfo, kLogCategory) << "distortion " << result.distortion_model << ": ML noise "
+                                 << Fmt(result.sigma_px, 4) << " px, collinearity noise "
+                                 << Fmt(result.collinearity_sigma_px, 4) << " px (robust "
+                                 << Fmt(result.robust_collinearity_sigma_px, 4)
+                                 << " px, misfit beyond x" << Fmt(misfit_ratio, 3) << ")";
   for (const std::string& w : result.warnings) PLUMB_LOG(kWarning, kLogCategory) << w;
   result.summary.success = true;
   result.summary.message = "calibrated from " + std::to_string(used_count) + " instants, " +
@@ -1583,6 +1614,146 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
                            Fmt(result.rms_px, 3) + " px, " + std::to_string(starts) +
                            (starts == 1 ? " start: " : " starts: ") +
                            Describe(result.state.intrinsics);
+  return result;
+}
+
+// Upper quantile of chi^2_dof at probability `level` (Wilson-Hilferty; within 3 % of the exact
+// quantile for dof >= 1 and levels >= 1e-6).
+double ChiSquareUpperQuantile(int dof, double level) {
+  // z with P(N(0,1) > z) = level, by bisection on erfc.
+  double lo = -10.0, hi = 10.0;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > level ? lo : hi) = mid;
+  }
+  const double z = 0.5 * (lo + hi);
+  const double k = dof;
+  const double c = 1.0 - 2.0 / (9.0 * k) + z * std::sqrt(2.0 / (9.0 * k));
+  return k * c * c * c;
+}
+
+// Sum of squared reprojection errors of `state` over the beads marked in `inlier`.
+double MaskedSquaredError(const Zhang1dInput& input, const Prepared& prep,
+                          const std::vector<bool>& used, const Zhang1dState& state,
+                          const std::vector<std::vector<bool>>& inlier) {
+  double sum = 0.0;
+  for (size_t i = 0; i < input.observations.size(); ++i) {
+    if (!prep.usable[i] || !used[i]) continue;
+    sum += InstantCost(input, i, state.intrinsics, state.fixed_points_in_cam[prep.hanging_index[i]],
+                       state.directions_in_cam[i], &inlier[i]);
+  }
+  return sum;
+}
+
+int CountTrue(const std::array<bool, kNumDistortionParams>& flags) {
+  int count = 0;
+  for (bool b : flags) count += b ? 1 : 0;
+  return count;
+}
+
+}  // namespace
+
+std::string DistortionSetName(const std::array<bool, kNumDistortionParams>& estimate) {
+  struct Named {
+    const char* name;
+    std::array<bool, kNumDistortionParams> set;
+  };
+  static constexpr Named kNamed[] = {
+      {"none", {false, false, false, false, false}}, {"k1", {true, false, false, false, false}},
+      {"k1k2", {true, true, false, false, false}},   {"k1k2k3", {true, true, false, false, true}},
+      {"k1k2p1p2", {true, true, true, true, false}}, {"full", {true, true, true, true, true}},
+  };
+  for (const Named& n : kNamed) {
+    if (n.set == estimate) return n.name;
+  }
+  static constexpr const char* kNames[kNumDistortionParams] = {"k1", "k2", "p1", "p2", "k3"};
+  std::string list;
+  for (int d = 0; d < kNumDistortionParams; ++d) {
+    if (!estimate[d]) continue;
+    if (!list.empty()) list += ",";
+    list += kNames[d];
+  }
+  return list;
+}
+
+StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1dOptions& options) {
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  PLUMB_RETURN_IF_ERROR(input.Validate());
+  // Without the refinement there is no likelihood to compare.
+  if (!options.select_distortion || !options.refine) return CalibrateFixedModel(input, options);
+
+  // The nested ladder within the largest model, and the largest model itself.
+  using Set = std::array<bool, kNumDistortionParams>;
+  const Set largest = options.estimate_distortion;
+  std::vector<Set> ladder;
+  for (const Set& s : {Set{false, false, false, false, false},
+                       Set{true, false, false, false, false}, Set{true, true, false, false, false},
+                       Set{true, true, true, true, false}, Set{true, true, true, true, true}}) {
+    bool within = true;
+    for (int d = 0; d < kNumDistortionParams; ++d) within &= !s[d] || largest[d];
+    if (within && s != largest) ladder.push_back(s);
+  }
+  ladder.push_back(largest);
+
+  std::vector<StatusOr<Zhang1dResult>> fits;
+  std::vector<Zhang1dModelCandidate> candidates;
+  int reference = -1;  // The largest calibrated model.
+  for (size_t j = 0; j < ladder.size(); ++j) {
+    Zhang1dOptions o = options;
+    o.estimate_distortion = ladder[j];
+    fits.push_back(CalibrateFixedModel(input, o));
+    if (!fits.back().ok()) return fits.back().status();
+    Zhang1dModelCandidate c;
+    c.estimate_distortion = ladder[j];
+    c.name = DistortionSetName(ladder[j]);
+    c.success = fits.back()->summary.success;
+    c.sigma_px = fits.back()->sigma_px;
+    c.message = fits.back()->summary.message;
+    candidates.push_back(c);
+    if (c.success && std::isfinite(c.sigma_px)) reference = static_cast<int>(j);
+  }
+  if (reference < 0) {
+    // Nothing calibrated: the simplest model's failure says why.
+    Zhang1dResult r = std::move(*fits.front());
+    r.distortion_candidates = std::move(candidates);
+    r.distortion_selection = "no distortion model could be calibrated";
+    return r;
+  }
+
+  const Prepared prep = Prepare(input);
+  const Zhang1dResult& ref = *fits[reference];
+  const double ref_sse = MaskedSquaredError(input, prep, ref.used, ref.state, ref.inlier);
+  const double variance = ref.sigma_px * ref.sigma_px;
+  int chosen = reference;
+  std::ostringstream why;
+  for (int j = 0; j < reference; ++j) {
+    Zhang1dModelCandidate& c = candidates[j];
+    if (!c.success) continue;
+    c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
+    c.threshold = ChiSquareUpperQuantile(c.dof, options.distortion_test_level);
+    const double sse = MaskedSquaredError(input, prep, ref.used, fits[j]->state, ref.inlier);
+    c.chi2 = variance > 0.0 ? (sse - ref_sse) / variance : 0.0;
+    if (c.chi2 <= c.threshold && chosen == reference) chosen = j;
+  }
+  for (size_t j = 0; j < candidates.size(); ++j) {
+    const Zhang1dModelCandidate& c = candidates[j];
+    if (j > 0) why << "; ";
+    why << c.name << ": ";
+    if (!c.success) {
+      why << "not calibrated (" << c.message << ")";
+    } else if (static_cast<int>(j) == reference) {
+      why << "sigma " << Fmt(c.sigma_px, 3) << " px (reference)";
+    } else {
+      why << "sigma " << Fmt(c.sigma_px, 3) << " px, chi2 " << Fmt(c.chi2, 4) << " on " << c.dof
+          << " dof (threshold " << Fmt(c.threshold, 3) << ")";
+    }
+  }
+  Zhang1dResult result = std::move(*fits[chosen]);
+  result.distortion_selection = "selected " + candidates[chosen].name +
+                                " as the smallest model that no larger one beats " + "at level " +
+                                Fmt(options.distortion_test_level, 2) + " [" + why.str() + "]";
+  result.distortion_candidates = std::move(candidates);
+  PLUMB_LOG(kInfo, kLogCategory) << "distortion model: " << result.distortion_selection;
   return result;
 }
 

@@ -83,6 +83,14 @@ struct Zhang1dOptions {
   // Which OpenCV distortion coefficients (k1 k2 p1 p2 k3) are estimated; the others stay 0.
   // 1D calibration constrains distortion weakly: estimate only what the lens needs.
   std::array<bool, kNumDistortionParams> estimate_distortion{};
+  // Off: estimate exactly the coefficients of `estimate_distortion`. On: take them as the largest
+  // model and estimate the smallest of the nested models none < k1 < k1 k2 < k1 k2 p1 p2 < all
+  // five (those within the largest, and the largest itself) whose fit no larger calibrated model
+  // beats by a likelihood-ratio test at `distortion_test_level` (chi-square of the cost
+  // difference on the largest model's inlier beads, in units of its noise variance). The chosen
+  // model and the test are in the result.
+  bool select_distortion = false;
+  double distortion_test_level = 1e-3;  // In (0, 1): false-selection probability per test.
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale_px = 2.0;  // Threshold of the robust loss, pixels (> 0).
   // Beads whose residual exceeds this many estimated noise sigmas are removed and the problem
@@ -141,13 +149,34 @@ struct Zhang1dState {
   std::vector<Eigen::Vector3d> directions_in_cam;    // Per observation (index in `observations`).
 };
 
+// One distortion model that the selection (Zhang1dOptions::select_distortion) calibrated.
+struct Zhang1dModelCandidate {
+  std::array<bool, kNumDistortionParams> estimate_distortion{};
+  std::string name;  // "none", "k1", "k1k2", "k1k2p1p2", "full" or a comma list.
+  bool success = false;
+  double sigma_px = 0.0;  // Noise of its ML fit.
+  // Chi-square statistic against the reference (largest calibrated) model and its degrees of
+  // freedom, the threshold at the test level; 0 for the reference itself.
+  double chi2 = 0.0;
+  int dof = 0;
+  double threshold = 0.0;
+  std::string message;  // Its summary message (why it failed, when it did).
+};
+
 struct Zhang1dResult {
-  Zhang1dState state;                               // The refined estimate (or the closed form).
+  Zhang1dState state;  // The refined estimate (or the closed form).
+  // The distortion coefficients estimated in `state` (the others are 0), with their model name
+  // and how it was chosen ("fixed by the options" or the selection's verdict).
+  std::array<bool, kNumDistortionParams> estimated_distortion{};
+  std::string distortion_model;
+  std::string distortion_selection;
+  std::vector<Zhang1dModelCandidate> distortion_candidates;  // Empty without the selection.
   CameraIntrinsics closed_form;                     // The closed-form intrinsics, for comparison.
   bool closed_form_ok = false;                      // False when the closed form was not real.
   std::vector<HangingId> hangings;                  // Hanging of each fixed point, ascending.
   std::vector<Eigen::Vector2d> fixed_point_images;  // Per hanging, pixels (step 1).
   std::vector<bool> used;                           // Per input observation: part of the estimate.
+  std::vector<std::vector<bool>> inlier;  // Per input observation and bead: kept by the refinement.
 
   // 1-sigma standard deviations (0 for fixed parameters; NaN when not computed).
   std::array<double, kNumIntrinsicParams> intrinsics_stddev{};
@@ -226,6 +255,10 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(
     const Zhang1dInput& input, const std::vector<HangingId>& hangings, const Zhang1dState& state,
     double sigma_px, const Zhang1dOptions& options = {}, const std::vector<bool>& use = {},
     const std::vector<std::vector<bool>>& inlier = {});
+
+// The name of a set of estimated distortion coefficients: "none", "k1", "k1k2", "k1k2p1p2",
+// "full" (all five), else the comma list of the coefficient names ("k1,p1,p2").
+std::string DistortionSetName(const std::array<bool, kNumDistortionParams>& estimate);
 
 // Half the sum of squared reprojection errors (Ceres' cost, px^2) of the used observations.
 double Zhang1dCost(const Zhang1dInput& input, const std::vector<HangingId>& hangings,

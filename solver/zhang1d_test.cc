@@ -212,6 +212,9 @@ TEST_P(Zhang1dStrings, NoisyRecoveryWithin4CramerRaoSigmas) {
     }
     EXPECT_NEAR(r->sigma_px, so.noise_px, 0.25 * so.noise_px);
     EXPECT_NEAR(r->robust_collinearity_sigma_px, so.noise_px, 0.3 * so.noise_px);
+    for (const std::string& w : r->warnings) {
+      EXPECT_EQ(w.find("times what the collinearity"), std::string::npos) << w;
+    }
     // The ML estimate is a minimum: never above the cost at the truth.
     EXPECT_LE(Zhang1dCost(scene.input, scene.hangings, r->state),
               Zhang1dCost(scene.input, scene.hangings, scene.truth));
@@ -276,6 +279,70 @@ TEST(Zhang1d, EstimatesRadialDistortion) {
   ASSERT_TRUE(ignored.ok());
   EXPECT_GT(ignored->rms_px, 2.0 * r->rms_px);
   EXPECT_EQ(ignored->num_outliers, 0);
+}
+
+TEST(Zhang1d, DistortionSelectionKeepsAPinholeCameraPinhole) {
+  SeedSceneOptions so;
+  so.noise_px = 0.5;
+  Zhang1dOptions select;
+  select.select_distortion = true;
+  select.estimate_distortion = {true, true, true, true, false};
+  for (uint64_t seed : {61u, 62u, 63u}) {
+    const SeedScene scene = SimulateSeedScene(so, seed);
+    auto r = CalibrateZhang1d(scene.input, select);
+    ASSERT_TRUE(r.ok() && r->summary.success) << (r.ok() ? r->summary.message : "");
+    EXPECT_EQ(r->distortion_model, "none") << r->distortion_selection;
+    ASSERT_EQ(r->distortion_candidates.size(), 4u);
+    EXPECT_EQ(r->distortion_candidates[0].name, "none");
+    EXPECT_EQ(r->distortion_candidates[0].dof, 4);
+    EXPECT_LE(r->distortion_candidates[0].chi2, r->distortion_candidates[0].threshold);
+    EXPECT_EQ(r->estimated_distortion, (std::array<bool, kNumDistortionParams>{}));
+    // The chosen fit is the fixed-model fit of that model.
+    auto fixed = CalibrateZhang1d(scene.input);
+    ASSERT_TRUE(fixed.ok());
+    EXPECT_EQ(r->state.intrinsics.IntrinsicParams(), fixed->state.intrinsics.IntrinsicParams());
+    EXPECT_EQ(fixed->distortion_selection, "fixed by the options");
+  }
+}
+
+TEST(Zhang1d, DistortionSelectionFindsTheLensDistortion) {
+  SeedSceneOptions so;
+  so.camera.dist = {-0.25, 0.1, 0.0, 0.0, 0.0};
+  so.camera.cx = 300.0;  // Off-centre, as real principal points are.
+  so.camera.cy = 260.0;
+  so.noise_px = 0.2;
+  so.num_instants = 300;
+  const SeedScene scene = SimulateSeedScene(so, 42);
+  Zhang1dOptions select;
+  select.select_distortion = true;
+  select.estimate_distortion = {true, true, true, true, false};
+  auto r = CalibrateZhang1d(scene.input, select);
+  ASSERT_TRUE(r.ok() && r->summary.success) << (r.ok() ? r->summary.message : "");
+  ASSERT_TRUE(r->estimated_distortion[kK1]) << r->distortion_selection;
+  ASSERT_EQ(r->distortion_candidates.size(), 4u);
+  EXPECT_GT(r->distortion_candidates[0].chi2, 10.0 * r->distortion_candidates[0].threshold);
+  EXPECT_NE(r->distortion_selection.find("selected " + r->distortion_model), std::string::npos);
+  // Within the bound of the model it chose (the coefficients it leaves out are 0 or negligible).
+  Zhang1dOptions chosen;
+  chosen.estimate_distortion = r->estimated_distortion;
+  auto crlb =
+      ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px, chosen);
+  ASSERT_TRUE(crlb.ok()) << crlb.status().ToString();
+  const auto est = r->state.intrinsics.IntrinsicParams();
+  const auto truth = so.camera.IntrinsicParams();
+  for (int p = 0; p < kNumIntrinsicParams; ++p) {
+    EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->intrinsics_stddev[p]) << "parameter " << p;
+  }
+  // Without distortion the same data give a confident wrong answer, which a misfit warning
+  // cannot reveal (the lines curve as well): the selection is what prevents it.
+  auto pinhole = CalibrateZhang1d(scene.input);
+  ASSERT_TRUE(pinhole.ok() && pinhole->summary.success);
+  double worst = 0.0;
+  const auto wrong = pinhole->state.intrinsics.IntrinsicParams();
+  for (int p = 0; p < kNumIntrinsicParams; ++p) {
+    worst = std::max(worst, std::abs(wrong[p] - truth[p]) / pinhole->intrinsics_stddev[p]);
+  }
+  EXPECT_GT(worst, 5.0);
 }
 
 TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {

@@ -5,11 +5,14 @@
 // offline contract names (exit status 1 and a message naming the problem; 2 for usage).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 
@@ -144,6 +147,121 @@ TEST_F(PlumbSolveCli, CalibratesVisibleAndHiddenFixedPoint) {
     EXPECT_TRUE(std::isnan(calib->bead_spacing_error_pct));
     EXPECT_GT(calib->rms_px, 0.2);
     EXPECT_LT(calib->rms_px, 0.6);
+    // A pinhole camera: the default model selection estimates no distortion.
+    EXPECT_EQ(cam.distortion_model, "none") << cam.distortion_selection;
+    EXPECT_EQ(cam.intrinsics.dist, (std::array<double, kNumDistortionParams>{}));
+  }
+}
+
+// The simulated default room's cam0 (k1 = -0.147): with one camera in RIG.yaml the default
+// estimates its distortion and every intrinsic lands within 4 of its reported sigmas; the
+// pinhole model would put cy tens of sigmas off with a confident standard deviation.
+TEST_F(PlumbSolveCli, DefaultEstimatesTheDistortionOfASimulatedLens) {
+  const RunResult sim = RunCommand(PlumbBinary() + " simulate --out " + Path("room") +
+                                   " --frames 300 --no-images --quiet");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const nlohmann::json truth = nlohmann::json::parse(ReadFile("room/ground_truth.json"));
+  const nlohmann::json& cam0 = truth["cameras"][0];
+  ASSERT_EQ(cam0["id"], "cam0");
+  ASSERT_LT(cam0["dist"][0].get<double>(), -0.05);  // A visible lens distortion.
+  // Keep cam0 only: the rig and its noisy observations.
+  std::istringstream obs(ReadFile("room/OBS_noisy.csv"));
+  std::string line, text;
+  std::getline(obs, line);
+  text = line + "\n";
+  while (std::getline(obs, line)) {
+    if (line.rfind("cam0,", 0) == 0) text += line + "\n";
+  }
+  WriteFile("obs.csv", text);
+  const int w = cam0["image_size"][0], h = cam0["image_size"][1];
+  std::string distances;
+  for (const auto& d : truth["string"]["bead_distances_m"]) {
+    distances += (distances.empty() ? "" : ", ") + nlohmann::json(d).dump();
+  }
+  WriteFile("rig.yaml", "string:\n  bead_distances_m: [" + distances +
+                            "]\ncameras:\n  - id: cam0\n    image_size: [" + std::to_string(w) +
+                            ", " + std::to_string(h) + "]\n");
+  CameraIntrinsics k;
+  k.fx = cam0["K"][0][0];
+  k.skew = cam0["K"][0][1];
+  k.cx = cam0["K"][0][2];
+  k.fy = cam0["K"][1][1];
+  k.cy = cam0["K"][1][2];
+
+  const RunResult r = Solve("--verbose");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("distortion model: selected"), std::string::npos) << r.output;
+  auto calib = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(calib.ok()) << calib.status().ToString();
+  const CameraCalibration& cam = calib->cameras[0];
+  EXPECT_NE(cam.distortion_model, "none") << cam.distortion_selection;
+  EXPECT_NE(cam.distortion_selection.find("selected " + cam.distortion_model), std::string::npos);
+  ExpectWithin4Sigma(cam, k);
+  EXPECT_LT(std::abs(cam.intrinsics.dist[kK1] - cam0["dist"][0].get<double>()),
+            4.0 * cam.distortion_stddev[kK1] + 0.01);
+
+  // The pinhole model, asked for explicitly, is the confident wrong answer.
+  ASSERT_EQ(Solve("--distortion none").exit_code, 0);
+  auto pinhole = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(pinhole.ok());
+  const CameraCalibration& p = pinhole->cameras[0];
+  EXPECT_EQ(p.distortion_model, "none");
+  EXPECT_EQ(p.distortion_selection, "fixed by the options");
+  EXPECT_GT(std::abs(p.intrinsics.cy - k.cy), 8.0 * p.intrinsics_stddev[kCy]);
+}
+
+// Any valid input of the contract: 8 beads along a hidden fixed point, each instant showing a
+// random subset of 2..8 of them, sparse and negative instant numbers, a few gross outlier beads;
+// and a visible fixed point with 5 beads.
+TEST_F(PlumbSolveCli, ToleratesAnyValidObservations) {
+  for (const std::vector<double>& distances :
+       {std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8},
+        std::vector<double>{0.0, 0.15, 0.3, 0.5, 0.7}}) {
+    SeedSceneOptions so;
+    so.noise_px = 0.5;
+    so.num_instants = 150;
+    so.bead_distances_m = distances;
+    const SeedScene scene = SimulateSeedScene(so, 12);
+    std::mt19937 rng(13);
+    std::uniform_int_distribution<int> count(2, static_cast<int>(distances.size()));
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::string text = "camera,instant,bead,u,v\n";
+    int outliers = 0, two_bead_instants = 0;
+    for (const StringObservation& o : scene.input.observations) {
+      std::vector<int> order(o.beads.size());
+      for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
+      std::shuffle(order.begin(), order.end(), rng);
+      const int shown = count(rng);
+      two_bead_instants += shown == 2 ? 1 : 0;
+      const long long instant = -5000 + 7919LL * o.instant.value();
+      for (int j = 0; j < shown; ++j) {
+        const int k = order[j];
+        Eigen::Vector2d uv = o.uv[k];
+        if (unit(rng) < 0.01) {
+          uv += Eigen::Vector2d(25.0, -20.0);
+          ++outliers;
+        }
+        char row[160];
+        std::snprintf(row, sizeof(row), "cam0,%lld,%d,%.17g,%.17g\n", instant, o.beads[k], uv.x(),
+                      uv.y());
+        text += row;
+      }
+    }
+    ASSERT_GT(outliers, 0);
+    ASSERT_GT(two_bead_instants, 0);
+    WriteFile("obs.csv", text);
+    Rig rig;
+    rig.cameras = {{"cam0", so.width, so.height}};
+    rig.string.bead_distances_m = distances;
+    ASSERT_TRUE(WriteRigYaml(Path("rig.yaml"), rig).ok());
+    const RunResult r = Solve();
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    auto calib = ReadCalibrationJson(Path("calib.json"));
+    ASSERT_TRUE(calib.ok()) << calib.status().ToString();
+    const CameraCalibration& cam = calib->cameras[0];
+    ExpectWithin4Sigma(cam, so.camera);
+    EXPECT_GE(cam.num_outliers, outliers / 2) << r.output;
+    EXPECT_LT((calib->fixed_points_world[0] - so.fixed_point_in_cam).norm(), 0.02);
   }
 }
 

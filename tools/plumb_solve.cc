@@ -25,8 +25,12 @@ void PrintHelp() {
       "Calibrates the cameras of RIG.yaml from the bead observations of OBS.csv and writes\n"
       "CALIB.json. With one camera in the rig the world frame is that camera's frame.\n\n"
       "options:\n"
-      "  --distortion MODEL     coefficients to estimate: none (default), k1, k1k2, k1k2k3,\n"
-      "                         k1k2p1p2, full, or a list such as k1,p1,p2\n"
+      "  --distortion MODEL     coefficients to estimate: auto (default), none, k1, k1k2,\n"
+      "                         k1k2k3, k1k2p1p2, full, or a list such as k1,p1,p2. auto\n"
+      "                         estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that\n"
+      "                         no larger one beats by a likelihood-ratio test; auto:MODEL\n"
+      "                         selects within MODEL (auto = auto:k1k2p1p2)\n"
+      "  --distortion-level A   false-selection probability of that test (default 0.001)\n"
       "  --robust-loss L        none (default), huber or cauchy\n"
       "  --robust-scale PX      threshold of the robust loss, pixels (default 2)\n"
       "  --outlier-sigmas S     remove beads beyond S estimated sigmas (default 5; 0 = keep all)\n"
@@ -53,6 +57,9 @@ void PrintSummary(const Calibration& c) {
       std::printf("  dist k1 %.6g k2 %.6g p1 %.6g p2 %.6g k3 %.6g\n", k.dist[0], k.dist[1],
                   k.dist[2], k.dist[3], k.dist[4]);
     }
+    if (!cam.distortion_model.empty()) {
+      std::printf("  distortion model %s\n", cam.distortion_model.c_str());
+    }
     std::printf("  rms %.3f px, %d beads (%d outliers), %d instants, coverage %.0f %%\n",
                 cam.rms_px, cam.num_observations, cam.num_outliers, cam.num_instants,
                 100.0 * cam.coverage);
@@ -71,8 +78,8 @@ void PrintSummary(const Calibration& c) {
 
 int RunSolve(const std::vector<std::string>& args) {
   cli::Flags flags(args,
-                   {"observations", "rig", "out", "distortion", "robust-loss", "robust-scale",
-                    "outlier-sigmas", "aspect-ratio", "max-iterations", "threads"},
+                   {"observations", "rig", "out", "distortion", "distortion-level", "robust-loss",
+                    "robust-scale", "outlier-sigmas", "aspect-ratio", "max-iterations", "threads"},
                    {"fix-skew", "fix-aspect-ratio", "verbose", "quiet", "help"});
   if (flags.Has("help")) {
     PrintHelp();
@@ -95,14 +102,20 @@ int RunSolve(const std::vector<std::string>& args) {
 
   CalibrateOptions options;
   Zhang1dOptions& z = options.zhang1d;
-  if (flags.Has("distortion") &&
-      !ParseDistortionModel(flags.Get("distortion"), &z.estimate_distortion)) {
+  // The default estimates what the data supports: no distortion on a pinhole camera, k1 k2 p1
+  // p2 on a real lens (a fixed model could leave a lens' distortion in the principal point).
+  std::string model = flags.Has("distortion") ? flags.Get("distortion") : "auto";
+  z.select_distortion = model == "auto" || model.rfind("auto:", 0) == 0;
+  if (model == "auto") model = "k1k2p1p2";
+  if (z.select_distortion && model.rfind("auto:", 0) == 0) model = model.substr(5);
+  if (!ParseDistortionModel(model, &z.estimate_distortion)) {
     std::fprintf(stderr,
-                 "plumb solve: --distortion '%s': expected none, k1, k1k2, k1k2k3, k1k2p1p2, "
-                 "full or a list of k1,k2,p1,p2,k3\n",
+                 "plumb solve: --distortion '%s': expected auto, auto:MODEL or a MODEL: none, k1, "
+                 "k1k2, k1k2k3, k1k2p1p2, full or a list of k1,k2,p1,p2,k3\n",
                  flags.Get("distortion").c_str());
     return 2;
   }
+  z.distortion_test_level = flags.GetDouble("distortion-level", z.distortion_test_level);
   if (flags.Has("robust-loss") && !ParseRobustLoss(flags.Get("robust-loss"), &z.loss)) {
     std::fprintf(stderr, "plumb solve: --robust-loss '%s': expected none, huber or cauchy\n",
                  flags.Get("robust-loss").c_str());

@@ -101,6 +101,8 @@ ordered_json CameraJson(const CameraCalibration& c) {
     ds[kDistortionNames[p]] = Number(c.distortion_stddev[p]);
   }
   j["dist_stddev"] = ds;
+  if (!c.distortion_model.empty()) j["distortion_model"] = c.distortion_model;
+  if (!c.distortion_selection.empty()) j["distortion_selection"] = c.distortion_selection;
   j["pose_covariance"] = MatrixJson(c.pose_covariance);
   j["num_observations"] = c.num_observations;
   j["num_outliers"] = c.num_outliers;
@@ -270,6 +272,13 @@ class Reader {
                                        &c->distortion_stddev[p]));
         }
       }
+    }
+    for (auto [name, out] :
+         {std::pair<const char*, std::string*>{"distortion_model", &c->distortion_model},
+          {"distortion_selection", &c->distortion_selection}}) {
+      if (!j.contains(name)) continue;
+      if (!j[name].is_string()) return Error(key + "." + name, "expected a string");
+      *out = j[name].get<std::string>();
     }
     if (j.contains("pose_covariance")) {
       PLUMB_RETURN_IF_ERROR(

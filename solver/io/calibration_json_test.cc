@@ -39,6 +39,8 @@ Calibration Sample() {
   cam.num_instants = 100;
   cam.coverage = 0.4;
   cam.warnings = {"weak"};
+  cam.distortion_model = "k1k2p1p2";
+  cam.distortion_selection = "selected k1k2p1p2 [none: chi2 840]";
   c.cameras.push_back(cam);
   CameraCalibration second = cam;
   second.camera.id = "7";
@@ -109,6 +111,8 @@ TEST(CalibrationJson, RoundTripIsExact) {
     EXPECT_EQ(x.num_instants, y.num_instants);
     EXPECT_EQ(x.coverage, y.coverage);
     EXPECT_EQ(x.warnings, y.warnings);
+    EXPECT_EQ(x.distortion_model, y.distortion_model);
+    EXPECT_EQ(x.distortion_selection, y.distortion_selection);
   }
   EXPECT_EQ(a.fixed_points_world, b->fixed_points_world);
   EXPECT_EQ(a.world_frame, b->world_frame);
@@ -152,6 +156,8 @@ TEST(CalibrationJson, ReaderNamesTheBadKey) {
   expect_error(with([](auto& j) { j["cameras"][0]["image_size"] = {640}; }), "image_size");
   expect_error(with([](auto& j) { j["cameras"][1]["id"] = "cam0"; }), "appears twice");
   expect_error(with([](auto& j) { j["fixed_points_world"][1] = {1, 2}; }), "fixed_points_world[1]");
+  expect_error(with([](auto& j) { j["cameras"][0]["distortion_model"] = 3; }),
+               "cameras[0].distortion_model: expected a string");
   // Unknown keys are fine (later versions and the network path may add some).
   auto ok = ParseCalibrationJson(with([](auto& j) {
     j["network"] = {{"anything", 1}};
