@@ -105,6 +105,36 @@ int Match(const LineMap& map, const std::vector<double>& s, const std::vector<in
   return matched;
 }
 
+// Unassigns the beads of `h` whose depth-normalised blob area is off the median of its beads by
+// more than `ratio` (see IdentifierOptions::max_area_ratio); true when it unassigned any.
+bool DropAreaOutliers(const std::vector<BeadCandidate>& cands, const std::vector<double>& dist,
+                      double ratio, StringHypothesis* h) {
+  std::vector<double> norm_area;
+  const int n = static_cast<int>(dist.size());
+  for (int k = 0; k < n; ++k) {
+    const int c = h->candidate_of_bead[k];
+    if (c < 0) continue;
+    if (cands[c].area <= 0) return false;  // Areas not known (candidates made elsewhere).
+    const double q = h->map.c * dist[k] + 1.0;
+    norm_area.push_back(cands[c].area * q * q);
+  }
+  if (norm_area.size() < 3) return false;
+  std::vector<double> sorted = norm_area;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  bool dropped = false;
+  int i = 0;
+  for (int k = 0; k < n; ++k) {
+    if (h->candidate_of_bead[k] < 0) continue;
+    const double a = norm_area[i++];
+    if (a > ratio * median || a * ratio < median) {
+      h->candidate_of_bead[k] = -1;
+      dropped = true;
+    }
+  }
+  return dropped;
+}
+
 // Fills the line, map and residuals of `h` from its assignment; false when the assignment is
 // not collinear, does not fit the spacing or (when known) the fixed point.
 bool Refine(const Context& ctx, StringHypothesis* h) {
@@ -133,12 +163,15 @@ bool Refine(const Context& ctx, StringHypothesis* h) {
   if (!increasing && !decreasing) return false;
   if (!LineMap::Fit(d.data(), s.data(), nullptr, m, &h->map)) return false;
   if (!MapPlausible(h->map, dist.back(), opt.max_foreshortening)) return false;
+  if (opt.max_area_ratio > 0 && DropAreaOutliers(cands, dist, opt.max_area_ratio, h)) {
+    return Refine(ctx, h);  // Fewer beads now: fit again.
+  }
 
   std::vector<double> pred, gap;
   PredictGaps(h->map, dist, &pred, &gap);
   const double s0 = h->map(0.0);
   h->length_px = std::fabs(pred.back() - s0);
-  double sum2 = 0, max_norm = 0, perp2 = 0, perp_max = 0;
+  double sum2 = 0, max_norm = 0, max_px = 0, perp2 = 0, perp_max = 0;
   int i = 0;
   for (int k = 0; k < static_cast<int>(dist.size()); ++k) {
     if (h->candidate_of_bead[k] < 0) continue;
@@ -146,6 +179,7 @@ bool Refine(const Context& ctx, StringHypothesis* h) {
     const double r = (s[i] - pred[k]) / gap[k];
     sum2 += r * r;
     max_norm = std::max(max_norm, std::fabs(r));
+    max_px = std::max(max_px, std::fabs(s[i] - pred[k]));
     const double pd = PerpDistance(cands[used[i]].uv, h->line_point, h->line_dir);
     perp2 += pd * pd;
     perp_max = std::max(perp_max, pd);
@@ -155,6 +189,8 @@ bool Refine(const Context& ctx, StringHypothesis* h) {
   h->spacing_rms = std::sqrt(sum2 / m);
   h->perp_rms_px = std::sqrt(perp2 / m);
   h->perp_max_px = perp_max;
+  h->spacing_max = max_norm;
+  h->spacing_max_px = max_px;
   const double extent = std::fabs(s.back() - s.front());
   if (max_norm > opt.spacing_tolerance) return false;
   if (perp_max > opt.collinearity_px + opt.collinearity_rel * extent) return false;
@@ -241,6 +277,9 @@ Status IdentifierOptions::Check() const {
   }
   if (!(fixed_point_px > 0)) return InvalidArgument("tracker fixed_point_px must be > 0");
   if (!(fixed_point_rel >= 0)) return InvalidArgument("tracker fixed_point_rel must be >= 0");
+  if (!(max_area_ratio == 0 || max_area_ratio >= 1.2)) {
+    return InvalidArgument("tracker max_area_ratio must be 0 (off) or >= 1.2");
+  }
   if (max_candidates < 3 || max_candidates > 64) {
     return InvalidArgument("tracker max_candidates must be in [3, 64]");
   }

@@ -66,6 +66,11 @@ struct IdentifierOptions {
   double fixed_point_rel = 0.03;
   // Candidates kept when a frame has more (the strongest by quality).
   int max_candidates = 48;
+  // A bead's blob area, normalised for its depth along the string (area (1 + c d)^2, where
+  // 1 + c d of the 1D map is proportional to the depth), may differ from the median of the
+  // string's beads by at most this factor; beyond it the bead merged with a distractor or a
+  // neighbour, or is a distractor itself, and is left unassigned. 0 disables the test.
+  double max_area_ratio = 2.2;
 
   Status Check() const;
 };
@@ -77,6 +82,8 @@ struct StringHypothesis {
   double spacing_rms = 0.0;  // RMS along-line residual, as a fraction of the local gap.
   double perp_rms_px = 0.0;  // RMS distance of the matched beads from the line, pixels.
   double perp_max_px = 0.0;
+  double spacing_max = 0.0;     // Largest |along-line residual| as a fraction of the local gap.
+  double spacing_max_px = 0.0;  // The same in pixels.
   LineMap map;
   Eigen::Vector2d line_point{0, 0};  // Image line: line_point + s * line_dir.
   Eigen::Vector2d line_dir{1, 0};

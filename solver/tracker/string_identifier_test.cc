@@ -129,6 +129,42 @@ TEST(StringIdentifierTest, DistractorsOffAndOnTheLineAreRejected) {
   EXPECT_EQ(bead_of, (std::vector<int>{0, 1, 2, 3, 4, 5, -1, -1, -1}));
 }
 
+// A bead hidden behind a lamp-sized blob that lies near its place on the line (within the
+// spacing tolerance, as in the benchmark room): the blob is not taken for the bead, because its
+// area is far from what the other beads' areas predict at that depth; the others keep theirs.
+TEST(StringIdentifierTest, BlobOfTheWrongSizeAtAHiddenBeadIsNotTheBead) {
+  ImageString string;
+  string.angle_rad = 0.2;
+  string.perspective = 0.3;
+  auto cands = Candidates(string, kUniform, {2});
+  for (int k = 0, i = 0; k < 6; ++k) {
+    if (k == 2) continue;
+    // Area of a bead of radius 4 px at the depth of bead k: depth ~ 1 + c d.
+    const double q = string.perspective * kUniform[k] + 1.0;
+    cands[i++].area = static_cast<int>(std::lround(50.0 / (q * q)));
+  }
+  BeadCandidate lamp = At(string.Bead(kUniform[2]) + 0.1 * (string.Bead(0.5) - string.Bead(0.25)));
+  lamp.area = 400;
+  cands.push_back(lamp);
+  IdentifierOptions opt;
+  const Identification id = IdentifyString(cands, kUniform, opt, string.fixed_point);
+  ASSERT_TRUE(id.success) << id.message;
+  EXPECT_EQ(id.best.candidate_of_bead[2], -1);
+  EXPECT_EQ(BeadOfCandidate(id, 6), (std::vector<int>{0, 1, 3, 4, 5, -1}));
+  // Without the area test the lamp would be taken for bead 2: the test is what rejects it.
+  opt.max_area_ratio = 0;
+  const Identification loose = IdentifyString(cands, kUniform, opt, string.fixed_point);
+  ASSERT_TRUE(loose.success) << loose.message;
+  EXPECT_EQ(loose.best.candidate_of_bead[2], 5);
+  // A bead of the right size there is accepted.
+  cands.back().area = static_cast<int>(std::lround(50.0 / std::pow(0.3 * 0.75 + 1.0, 2)));
+  cands.back().uv = string.Bead(kUniform[2]);
+  const Identification right =
+      IdentifyString(cands, kUniform, IdentifierOptions{}, string.fixed_point);
+  ASSERT_TRUE(right.success) << right.message;
+  EXPECT_EQ(right.best.candidate_of_bead[2], 5);
+}
+
 TEST(StringIdentifierTest, NearlyVerticalStringOnOneColumn) {
   ImageString string;
   string.fixed_point = {100.3, 20};

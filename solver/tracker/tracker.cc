@@ -271,8 +271,17 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
                         fixed_point_, &h)) {
     return false;
   }
-  // Beads missing from the last frame: search where this frame's string puts them.
+  // Beads missing from the last frame: search where this frame's string puts them, for a blob
+  // of the area the string's other beads predict (a distractor there is rarely of that size).
   const double r_avg = radius_n > 0 ? radius_sum / radius_n : 2.0;
+  std::vector<double> norm_area;
+  for (int k = 0; k < n; ++k) {
+    if (h.candidate_of_bead[k] < 0) continue;
+    const double q = h.map.c * string_.bead_distances_m[k] + 1.0;
+    norm_area.push_back((*candidates)[h.candidate_of_bead[k]].area * q * q);
+  }
+  std::nth_element(norm_area.begin(), norm_area.begin() + norm_area.size() / 2, norm_area.end());
+  const double median_area = norm_area.empty() ? 0.0 : norm_area[norm_area.size() / 2];
   const double half = options_.roi_min_half_px + options_.roi_radius_factor * r_avg;
   std::vector<int> extended = assignment;
   std::vector<BeadCandidate> extended_candidates = *candidates;
@@ -284,8 +293,12 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
         pred.y() > plane.height + half) {
       continue;
     }
+    const double q = h.map.c * string_.bead_distances_m[k] + 1.0;
+    const int expected_area = static_cast<int>(std::lround(median_area / (q * q)));
     BeadCandidate c;
-    if (!search(pred, half, options_.roi_accept_px + 0.01 * h.length_px, 0, &c)) continue;
+    if (!search(pred, half, options_.roi_accept_px + 0.01 * h.length_px, expected_area, &c)) {
+      continue;
+    }
     bool duplicate = false;
     for (const BeadCandidate& other : extended_candidates) {
       duplicate |= (other.uv - c.uv).norm() < 0.5;

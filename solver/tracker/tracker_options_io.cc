@@ -164,6 +164,11 @@ const std::vector<Entry>& Table() {
                    "fixed_point_rel")},
       {"max_candidates", "blobs kept per frame for identification (3..64)",
        IntField([](TrackerOptions* o) { return &o->identifier.max_candidates; }, "max_candidates")},
+      {"max_area_ratio",
+       "largest ratio of a bead's depth-normalised blob area to the string's "
+       "median (0 = off)",
+       DoubleField([](TrackerOptions* o) { return &o->identifier.max_area_ratio; },
+                   "max_area_ratio")},
       {"tracking", "search predicted regions before the whole frame (true/false)",
        BoolField([](TrackerOptions* o) { return &o->enable_tracking; }, "tracking")},
       {"roi_min_half_px", "smallest half size of a bead's search square, pixels",

@@ -215,7 +215,7 @@ struct Tally {
 // Scores one observation against the renderer's truth: a bead reported more than 1 px from its
 // index's true centre, or one the truth marks hidden, is a wrong index.
 void Score(const BeadObservation& o, const std::vector<sim::BeadProjection>& truth,
-           const std::vector<synthetic::Occluder>& occluders, Tally* t) {
+           const std::vector<synthetic::Occluder>& occluders, const std::string& mode, Tally* t) {
   ++t->frames;
   std::vector<bool> got(truth.size(), false);
   for (const DetectedBead& b : o.beads) {
@@ -227,9 +227,9 @@ void Score(const BeadObservation& o, const std::vector<sim::BeadProjection>& tru
       if (std::getenv("PLUMB_BENCH_VERBOSE")) {
         const bool known = b.bead >= 0 && b.bead < static_cast<int>(truth.size());
         std::fprintf(
-            stderr, "wrong: camera %s frame %llu bead %d at (%.1f, %.1f): %s\n",
-            o.camera_id.c_str(), static_cast<unsigned long long>(o.frame_sequence), b.bead,
-            b.uv.x(), b.uv.y(),
+            stderr, "wrong: camera %s frame %llu (%s) bead %d at (%.1f, %.1f): %s\n",
+            o.camera_id.c_str(), static_cast<unsigned long long>(o.frame_sequence), mode.c_str(),
+            b.bead, b.uv.x(), b.uv.y(),
             !known ? "no such bead"
             : !truth[b.bead].visible()
                 ? (truth[b.bead].occluded ? "bead occluded" : "bead outside the image")
@@ -265,15 +265,21 @@ Tally RunRoom(const synthetic::RenderOptions& render, int instants,
   Tally tally;
   for (int c = 0; c < room.scene.NumCameras(); ++c) {
     if (only_camera >= 0 && c != only_camera) continue;
+    if (only_camera < 0 && std::getenv("PLUMB_BENCH_CAMERA") &&
+        c != std::atoi(std::getenv("PLUMB_BENCH_CAMERA"))) {
+      continue;
+    }
     TrackerOptions o;
     o.localizer.method = method;
     auto t = BeadTracker::Create(room.scene.options.string, o);
     std::vector<std::vector<sim::BeadProjection>> truth(instants);
+    std::vector<std::string> modes(instants);
     std::vector<BeadObservation> out;
     for (int i = 0; i < instants; ++i) {
       Rendered r = RenderFrame(room, c, i);
       truth[i] = std::move(r.truth);
       (void)(*t)->Process(r.frame, &out);
+      modes[i] = tracker::FrameModeName((*t)->last_report().mode);
     }
     (*t)->Flush(&out);
     if (std::getenv("PLUMB_BENCH_VERBOSE")) {
@@ -288,13 +294,14 @@ Tally RunRoom(const synthetic::RenderOptions& render, int instants,
           sm.fixed_point_learned);
     }
     for (const BeadObservation& ob : out) {
-      Score(ob, truth[ob.frame_sequence], room.renderers[c]->occluders(), &tally);
+      Score(ob, truth[ob.frame_sequence], room.renderers[c]->occluders(), modes[ob.frame_sequence],
+            &tally);
     }
   }
   return tally;
 }
 
-void PrintTables(bool quick) {
+void PrintAccuracyTable(bool quick) {
   std::printf("Accuracy against the renderer's truth (camera 0, %d frames, motion blur on):\n",
               quick ? 60 : 300);
   std::printf("  %-10s %-9s %8s %10s %8s %8s\n", "read_noise", "method", "beads", "rms_px", "wrong",
@@ -310,6 +317,11 @@ void PrintTables(bool quick) {
                   t.expected ? static_cast<double>(t.missed) / t.expected : 0.0);
     }
   }
+}
+
+// PLUMB_BENCH_ONLY_ID=1 prints only the identification table (PLUMB_BENCH_CAMERA=c: one camera).
+void PrintTables(bool quick) {
+  if (!std::getenv("PLUMB_BENCH_ONLY_ID")) PrintAccuracyTable(quick);
   const int instants = quick ? 100 : 1250;
   const auto start = std::chrono::steady_clock::now();
   const Tally id = RunRoom(StandardRender(2.0), instants, TrackerOptions{}.localizer.method);
