@@ -272,16 +272,19 @@ TEST_F(AravisRoomTest, LostPacketsAndACameraThatStopsAnsweringLeaveTheOthersRunn
   std::vector<CaptureGroup::Instant> instants;
   const int64_t start = MonotonicNowNs();
   bool unplugged = false;
+  int64_t unplugged_ns = 0, reported_ns = 0;
   int64_t failed_at = -1;
   while (MonotonicNowNs() - start < 12'000'000'000) {
     if (!unplugged && MonotonicNowNs() - start > 1'000'000'000) {
       fakes[2]->Disconnect();
       unplugged = true;
+      unplugged_ns = MonotonicNowNs();
     }
     auto instant = group.NextInstant(milliseconds(200));
     if (instant.ok()) instants.push_back(std::move(*instant));
     if (failed_at < 0 && group.CameraStatuses()[2].state == CameraStatus::State::kFailed) {
       failed_at = static_cast<int64_t>(instants.size());
+      reported_ns = MonotonicNowNs();
     }
     // Two seconds of instants after the failure was reported.
     if (failed_at >= 0 && static_cast<int64_t>(instants.size()) > failed_at + 40) break;
@@ -328,6 +331,12 @@ TEST_F(AravisRoomTest, LostPacketsAndACameraThatStopsAnsweringLeaveTheOthersRunn
     after_failure_with_two += instants[k].NumPresent() == 2 ? 1 : 0;
   }
   EXPECT_GT(after_failure_with_two, 20);
+  // How fast the loss was noticed is printed, not asserted (wall time under load): the backend's
+  // own GVCP probe after probe_after_ms of silence, typically well under a second here.
+  std::printf("camera 2 reported lost %.2f s after it was unplugged\n",
+              static_cast<double>(reported_ns - unplugged_ns) * 1e-9);
+  RecordProperty("lost_camera_detection_s",
+                 std::to_string(static_cast<double>(reported_ns - unplugged_ns) * 1e-9));
   std::printf("camera 1: %llu incomplete, %llu dropped, missed %d of %zu instants\n",
               static_cast<unsigned long long>(st[1].source.frames_incomplete),
               static_cast<unsigned long long>(st[1].source.frames_dropped), camera_1_missed,

@@ -5,6 +5,10 @@
 
 #include <arpa/inet.h>
 #include <arv.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -13,6 +17,7 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "capture/device_clock.h"
 #include "solver/logging.h"
@@ -21,7 +26,7 @@ namespace plumb {
 namespace {
 
 constexpr char kLog[] = "capture.aravis";
-constexpr int64_t kProbeIntervalNs = 1'000'000'000;
+constexpr uint16_t kGvcpPort = 3956;
 
 // Aravis keeps process-wide interface lists; enumeration and opening are serialized.
 std::mutex& AravisSystemMutex() {
@@ -86,6 +91,12 @@ struct AravisOptions {
   double ptp_utc_offset_s = 37.0;
   bool copy = false;
   std::string features;
+  // Lost-camera detection: after probe_after_ms without a frame the control channel is probed
+  // (GVCP READREG from a socket of our own, so that Aravis' 5 x 500 ms retries do not apply),
+  // probe_timeout_ms per attempt, probe_retries attempts.
+  int64_t probe_after_ms = 500;
+  int64_t probe_timeout_ms = 200;
+  int64_t probe_retries = 3;
 };
 
 StatusOr<int64_t> ParseInt(const std::string& camera, const std::string& key,
@@ -114,7 +125,10 @@ StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& o
                                               "ptp",
                                               "ptp_utc_offset_s",
                                               "copy",
-                                              "features"};
+                                              "features",
+                                              "probe_after_ms",
+                                              "probe_timeout_ms",
+                                              "probe_retries"};
   AravisOptions o;
   for (const auto& [key, value] : options) {
     if (kKeys.count(key) == 0) {
@@ -179,6 +193,12 @@ StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& o
       o.copy = v == 1;
     } else if (key == "features") {
       o.features = value;
+    } else if (key == "probe_after_ms") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.probe_after_ms, 10));
+    } else if (key == "probe_timeout_ms") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.probe_timeout_ms, 1));
+    } else if (key == "probe_retries") {
+      PLUMB_RETURN_IF_ERROR(integer(&o.probe_retries, 1));
     }
   }
   return o;
@@ -192,6 +212,84 @@ std::vector<std::string> TakeStrings(const char** strings, guint n) {
   }
   g_free(strings);
   return out;
+}
+
+// Whether a GigE Vision camera answers on its control port: a GVCP READREG of the bootstrap
+// Version register (0x0000) sent from a socket of our own. Any acknowledge, even one refusing
+// access, proves the camera alive; "connection refused" (an ICMP port unreachable: nothing
+// listens at the address any more) and silence through every attempt prove it gone. Returns ""
+// when it answered, else why it is considered lost.
+std::string GvcpProbe(const std::string& ip, int64_t timeout_ms, int64_t attempts) {
+  in_addr address{};
+  if (inet_pton(AF_INET, ip.c_str(), &address) != 1) return "";  // Not probeable: assume alive.
+  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return "";
+  sockaddr_in peer{};
+  peer.sin_family = AF_INET;
+  peer.sin_port = htons(kGvcpPort);
+  peer.sin_addr = address;
+  // Connected, so that an ICMP port unreachable comes back as ECONNREFUSED.
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&peer), sizeof(peer)) != 0) {
+    const std::string why = std::string("cannot reach the control port: ") + std::strerror(errno);
+    ::close(fd);
+    return why;
+  }
+  static std::atomic<uint16_t> next_id{0x7000};
+  std::string why = "no reply to " + std::to_string(attempts) + " GVCP probes of " +
+                    std::to_string(timeout_ms) + " ms";
+  for (int64_t attempt = 0; attempt < attempts; ++attempt) {
+    uint16_t id = next_id.fetch_add(1);
+    if (id == 0) id = next_id.fetch_add(1);  // 0 is not a valid request id.
+    // Header: key 0x42, flags (ack required), command READREG_CMD 0x0080, length 4, request id;
+    // then the register address.
+    const uint8_t command[12] = {0x42,
+                                 0x01,
+                                 0x00,
+                                 0x80,
+                                 0x00,
+                                 0x04,
+                                 static_cast<uint8_t>(id >> 8),
+                                 static_cast<uint8_t>(id & 0xff),
+                                 0x00,
+                                 0x00,
+                                 0x00,
+                                 0x00};
+    if (::send(fd, command, sizeof(command), 0) < 0) {
+      if (errno == ECONNREFUSED) {
+        why = "its control port refuses connections";
+        break;
+      }
+      continue;
+    }
+    const int64_t deadline = MonotonicNowNs() + timeout_ms * 1'000'000;
+    while (true) {
+      const int64_t left_ms = (deadline - MonotonicNowNs()) / 1'000'000;
+      if (left_ms <= 0) break;
+      pollfd p{fd, POLLIN, 0};
+      const int n = ::poll(&p, 1, static_cast<int>(left_ms));
+      if (n <= 0) {
+        if (n < 0 && errno == EINTR) continue;
+        break;
+      }
+      uint8_t ack[64];
+      const ssize_t got = ::recv(fd, ack, sizeof(ack), 0);
+      if (got < 0) {
+        if (errno == ECONNREFUSED) {
+          ::close(fd);
+          return "its control port refuses connections";
+        }
+        break;
+      }
+      // Acknowledge: status, answer READREG_ACK 0x0081, length, ack id.
+      if (got >= 8 && ack[2] == 0x00 && ack[3] == 0x81 &&
+          (static_cast<uint16_t>(ack[6]) << 8 | ack[7]) == id) {
+        ::close(fd);
+        return "";
+      }
+    }
+  }
+  ::close(fd);
+  return why;
 }
 
 bool HasProperty(gpointer object, const char* name) {
@@ -217,6 +315,20 @@ class AravisSourceImpl : public AravisSource {
   ~AravisSourceImpl() override {
     if (running_) (void)Stop();
     if (control_lost_handler_ != 0) g_signal_handler_disconnect(device_, control_lost_handler_);
+    if (control_lost_) {
+      // The finalizers of a camera that is gone retry their GVCP commands (leaving control,
+      // clearing the stream channel) and wait out the heartbeat: seconds in which the daemon's
+      // shutdown and the other cameras' teardown would block. Nothing of ours is referenced any
+      // more, so they run on a thread of their own.
+      ArvStream* stream = lost_stream_;
+      ArvCamera* camera = camera_;
+      std::thread([stream, camera] {
+        if (stream != nullptr) g_object_unref(stream);
+        g_object_unref(camera);
+      }).detach();
+      return;
+    }
+    if (lost_stream_ != nullptr) g_object_unref(lost_stream_);
     g_object_unref(camera_);
   }
 
@@ -296,22 +408,29 @@ class AravisSourceImpl : public AravisSource {
   StatusOr<Frame> NextFrame(std::chrono::milliseconds timeout) override {
     if (!running_) return FailedPrecondition(Name() + ": NextFrame() before Start()");
     const int64_t deadline = MonotonicNowNs() + static_cast<int64_t>(timeout.count()) * 1'000'000;
+    const int64_t probe_after_ns = options_.probe_after_ms * 1'000'000;
     while (true) {
       if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
-      const int64_t remaining_us = std::max<int64_t>(0, (deadline - MonotonicNowNs()) / 1000);
-      ArvBuffer* buffer =
-          arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(remaining_us));
+      // Wait for a frame until the deadline, or until the silence calls for a probe.
+      const int64_t now = MonotonicNowNs();
+      const int64_t wake = std::min(deadline, last_alive_ns_ + probe_after_ns);
+      const int64_t wait_us = std::max<int64_t>(0, (wake - now) / 1000);
+      ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(wait_us));
       if (buffer == nullptr) {
+        if (MonotonicNowNs() - last_alive_ns_ >= probe_after_ns) {
+          const std::string lost = ProbeAlive();
+          if (!lost.empty()) {
+            return Unavailable(Name() + " stopped answering (no frame for " +
+                               std::to_string((MonotonicNowNs() - last_alive_ns_) / 1'000'000) +
+                               " ms, then " + lost + ")");
+          }
+        }
+        if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
+        if (MonotonicNowNs() < deadline) continue;
         {
           std::lock_guard<std::mutex> lock(stats_mutex_);
           ++stats_.timeouts;
         }
-        if (MonotonicNowNs() - last_alive_ns_ > kProbeIntervalNs && !ProbeAlive()) {
-          return Unavailable(Name() + " stopped answering (no frame for " +
-                             std::to_string((MonotonicNowNs() - last_alive_ns_) / 1'000'000) +
-                             " ms and no reply on the control channel)");
-        }
-        if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
         return DeadlineExceeded(Name() + ": no frame within " + std::to_string(timeout.count()) +
                                 " ms");
       }
@@ -440,24 +559,37 @@ class AravisSourceImpl : public AravisSource {
     }
     if (stream != nullptr) {
       arv_stream_set_emit_signals(stream, FALSE);
-      g_object_unref(stream);  // Frames still out hold their own reference.
+      if (control_lost_) {
+        // Released with the camera, off this thread (see the destructor).
+        if (lost_stream_ != nullptr) g_object_unref(lost_stream_);
+        lost_stream_ = stream;
+      } else {
+        g_object_unref(stream);  // Frames still out hold their own reference.
+      }
     }
   }
 
-  // A register read on the control channel: false (and control lost) when the camera is gone.
-  bool ProbeAlive() {
-    std::lock_guard<std::mutex> lock(control_mutex_);
-    GError* error = nullptr;
-    guint32 value = 0;
-    arv_device_read_register(device_, 0x0000, &value, &error);
-    if (error != nullptr) {
-      PLUMB_LOG(kWarning, kLog) << Name()
-                                << ": no reply on the control channel: " << TakeError(&error);
+  // Probes the control channel; "" when the camera answered, else why it is lost (and control
+  // is marked lost). GigE cameras get our own GVCP probe with the configured timeout; others an
+  // Aravis register read.
+  std::string ProbeAlive() {
+    std::string lost;
+    if (is_gv_ && !info_.address.empty()) {
+      lost = GvcpProbe(info_.address, options_.probe_timeout_ms, options_.probe_retries);
+    } else {
+      std::lock_guard<std::mutex> lock(control_mutex_);
+      GError* error = nullptr;
+      guint32 value = 0;
+      arv_device_read_register(device_, 0x0000, &value, &error);
+      if (error != nullptr) lost = "no reply on the control channel: " + TakeError(&error);
+    }
+    if (!lost.empty()) {
+      PLUMB_LOG(kWarning, kLog) << Name() << ": " << lost;
       control_lost_ = true;
-      return false;
+      return lost;
     }
     last_alive_ns_ = MonotonicNowNs();
-    return true;
+    return "";
   }
 
   StatusOr<Frame> MakeFrame(ArvBuffer* buffer, uint64_t sequence) {
@@ -741,6 +873,7 @@ class AravisSourceImpl : public AravisSource {
   ArvCamera* camera_;
   ArvDevice* device_;  // Owned by camera_.
   ArvStream* stream_ = nullptr;
+  ArvStream* lost_stream_ = nullptr;  // The stream of a lost camera, released with it.
   gulong control_lost_handler_ = 0;
   DeviceInfo info_;
   bool is_gv_ = false;

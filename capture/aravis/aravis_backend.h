@@ -31,6 +31,13 @@
 //   copy=0|1                   copy each frame and hand the buffer back at once (default 0:
 //                              the frame holds the Aravis buffer until its last copy is gone).
 //   features=STRING            GenICam features set last, "Name=Value Name2=Value2".
+//   probe_after_ms=MS          lost-camera detection: after this long without a frame (default
+//                              500) the control channel is probed; a GigE camera gets a GVCP
+//                              READREG from a socket of plumb's own, probe_timeout_ms=MS each
+//                              (default 200), probe_retries=N times (default 3), so a camera
+//                              that stops answering is reported within about 1.1 s (at once
+//                              when its address refuses the packet) instead of Aravis' own 5 x
+//                              500 ms register retries and 5 s heartbeat.
 // Trigger sources for TriggerMode::kHardware are the camera's TriggerSource entries (Line0, ...).
 #pragma once
 

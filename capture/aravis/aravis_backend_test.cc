@@ -220,6 +220,12 @@ TEST_F(AravisBackendTest, RefusesWhatTheCameraDoesNotOffer) {
   c.options["packet_size"] = "big";
   expect_error(c, StatusCode::kInvalidArgument, "packet_size=big");
   c = Config();
+  c.options["probe_retries"] = "0";
+  expect_error(c, StatusCode::kInvalidArgument, "probe_retries=0 is not an integer >= 1");
+  c = Config();
+  c.options["probe_after_ms"] = "soon";
+  expect_error(c, StatusCode::kInvalidArgument, "probe_after_ms=soon");
+  c = Config();
   c.options["ptp"] = "1";
   expect_error(c, StatusCode::kUnimplemented, "no PTP support");
   c = Config();
