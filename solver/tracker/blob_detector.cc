@@ -150,6 +150,29 @@ __attribute__((target("avx2"))) int Scan8Avx2(const uint8_t* p, int n, int thr, 
     }
     EmitMask(ma, 32, x, &open, runs, &count);
   }
+  // The tail (short rows of a search square are mostly tail): one load that ends at the row's
+  // end, overlapping what was scanned, its already scanned lanes shifted out.
+  if (x < n && n >= 32) {
+    const int base = n - 32;  // x - base is in (0, 32).
+    const __m256i a =
+        _mm256_subs_epu8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + base)), t);
+    const uint64_t m = static_cast<uint32_t>(~_mm256_movemask_epi8(_mm256_cmpeq_epi8(a, z)));
+    EmitMask(m >> (x - base), n - x, x, &open, runs, &count);
+    CloseOpen(n, &open, runs, &count);
+    return count;
+  }
+  if (n >= 16 && n < 32) {  // Nothing scanned yet: two overlapping 16-sample loads.
+    const __m128i t16 = _mm256_castsi256_si128(t);
+    const __m128i z16 = _mm_setzero_si128();
+    const __m128i a = _mm_subs_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), t16);
+    const __m128i b =
+        _mm_subs_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + n - 16)), t16);
+    const uint64_t ma = static_cast<uint16_t>(~_mm_movemask_epi8(_mm_cmpeq_epi8(a, z16)));
+    const uint64_t mb = static_cast<uint16_t>(~_mm_movemask_epi8(_mm_cmpeq_epi8(b, z16)));
+    EmitMask(ma | (mb << (n - 16)), n, 0, &open, runs, &count);
+    CloseOpen(n, &open, runs, &count);
+    return count;
+  }
   return ScanScalar(p, n, thr, runs, x, open, count);
 }
 

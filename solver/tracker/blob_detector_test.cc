@@ -119,6 +119,43 @@ TEST(BlobDetectorTest, Mono16AgreesWithMono8) {
   }
 }
 
+// Search squares of the tracker are short rows: every width from 1 to 100 (the SIMD scanners'
+// overlapping tail loads) at several offsets gives the same blobs with every scanner.
+TEST(BlobDetectorTest, EveryRowScannerAgreesOnNarrowRois) {
+  const int w = 300, h = 60, stride = 320;
+  const auto px = RandomImage(w, h, stride, 11);
+  const Plane plane = PlaneOf(px, w, h, stride);
+  DetectorOptions o;
+  o.min_area_px = 1;
+  o.max_area_px = 1 << 30;
+  o.min_roundness = 0;
+  o.reject_border_blobs = false;
+  BlobDetector det(o);
+  const std::string original = RowScannerName();
+  int compared = 0;
+  for (int width = 1; width <= 100; ++width) {
+    for (const int x0 : {0, 7, 131, w - width}) {
+      const Rect roi{x0, 3, x0 + width, h - 2};
+      ASSERT_TRUE(SetRowScanner("scalar"));
+      std::vector<Blob> ref;
+      ASSERT_TRUE(det.Detect(plane, roi, 100, &ref).ok());
+      for (const std::string scanner : {"sse2", "avx2"}) {
+        if (!SetRowScanner(scanner)) continue;
+        std::vector<Blob> got;
+        ASSERT_TRUE(det.Detect(plane, roi, 100, &got).ok());
+        ASSERT_EQ(got.size(), ref.size()) << scanner << " width " << width << " x0 " << x0;
+        for (size_t i = 0; i < ref.size(); ++i) {
+          EXPECT_EQ(got[i].area, ref[i].area) << scanner << " width " << width << " x0 " << x0;
+          EXPECT_EQ(got[i].centroid, ref[i].centroid) << scanner << " width " << width;
+        }
+        compared += static_cast<int>(ref.size());
+      }
+    }
+  }
+  EXPECT_GT(compared, 1000);  // The squares held blobs to compare.
+  ASSERT_TRUE(SetRowScanner(original));
+}
+
 TEST(BlobDetectorTest, RoiFindsOnlyWhatIsInside) {
   testing::Canvas canvas(200, 100, {10, 10, 10});
   canvas.AddDisk({50.3, 40.7}, 4, 200);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 namespace plumb::tracker {
@@ -21,7 +22,7 @@ struct Sample {
 struct Scratch {
   std::vector<Sample> inner;
   std::vector<float> ring;
-  std::vector<float> xs, ys, ws;
+  std::vector<int64_t> prefix;
 };
 Scratch& ThreadScratch() {
   thread_local Scratch scratch;
@@ -86,78 +87,195 @@ float Quality(double amplitude, double noise, double roundness) {
   return static_cast<float>(std::clamp(roundness, 0.0, 1.0) * (1.0 - std::exp(-snr / 10.0)));
 }
 
+// Background (median), noise (1.4826 MAD) and dark spread of 8-bit ring values from their
+// histogram: the same order statistics as RingStats, without sorting.
+bool RingStatsHistogram(const uint16_t* hist, int n, double min_noise, double* level, double* noise,
+                        double* spread) {
+  if (n < 4) return false;
+  // The value of rank k (0-based) in sorted order.
+  auto rank = [&](int k) {
+    int acc = 0;
+    for (int v = 0; v < 256; ++v) {
+      acc += hist[v];
+      if (acc > k) return v;
+    }
+    return 255;
+  };
+  const int p10 = rank(n / 10);
+  const int median = rank(n / 2);
+  // Rank n/2 of |v - median|: deviations d = 0, 1, ... take hist[median -+ d].
+  int acc = hist[median];
+  int mad = 0;
+  while (acc <= n / 2 && mad < 255) {
+    ++mad;
+    if (median - mad >= 0) acc += hist[median - mad];
+    if (median + mad <= 255) acc += hist[median + mad];
+  }
+  *level = median;
+  *noise = std::max(1.4826 * mad, min_noise);
+  *spread = 2.0 * (median - p10);
+  return true;
+}
+
+// Columns [*x0, *x1] of a row at height dy from a centre at column cx within radius r (empty
+// when *x0 > *x1), clipped to [0, w - 1].
+inline void RowSpan(double cx, double dy, double r2, int w, int* x0, int* x1) {
+  const double half2 = r2 - dy * dy;
+  if (half2 < 0) {
+    *x0 = 1;
+    *x1 = 0;
+    return;
+  }
+  const double half = std::sqrt(half2);
+  *x0 = std::max(0, static_cast<int>(std::ceil(cx - half)));
+  *x1 = std::min(w - 1, static_cast<int>(std::floor(cx + half)));
+}
+
+// Background-removed, intensity-weighted centroid over the disk of radius r_in, re-centred up to
+// centroid_iterations times; the background and noise come from the ring r_in < d <= r_out
+// around the blob's centroid. The window's pixels are read once into per-row prefix sums of the
+// (integer) weights, so that each re-centring costs one step per row, not per pixel.
 bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, double r_in,
               double r_out, BeadCandidate* out) {
   Scratch& s = ThreadScratch();
-  Eigen::Vector2d c = blob.centroid;
-  // One read of the pixels (with a pixel of slack for the re-centring), then everything from
-  // the stored samples.
-  Gather(plane, c, r_out + 1.0, r_out + 1.0, &s.inner, nullptr);
+  const Eigen::Vector2d c0 = blob.centroid;
+  const double reach = r_out + 1.0;  // A pixel of slack for the re-centring.
+  const int bx0 = std::max(0, static_cast<int>(std::ceil(c0.x() - reach)));
+  const int bx1 = std::min(plane.width - 1, static_cast<int>(std::floor(c0.x() + reach)));
+  const int by0 = std::max(0, static_cast<int>(std::ceil(c0.y() - reach)));
+  const int by1 = std::min(plane.height - 1, static_cast<int>(std::floor(c0.y() + reach)));
+  if (bx0 > bx1 || by0 > by1) return false;
+  const int bw = bx1 - bx0 + 1;
+  const int bh = by1 - by0 + 1;
+  const bool wide = plane.bytes_per_sample == 2;
   const double r_in2 = r_in * r_in;
   const double r_out2 = r_out * r_out;
-  s.ring.clear();
-  for (const Sample& p : s.inner) {
-    const double d2 = (p.x - c.x()) * (p.x - c.x()) + (p.y - c.y()) * (p.y - c.y());
-    if (d2 > r_in2 && d2 <= r_out2) s.ring.push_back(p.v);
-  }
+  const double reach2 = reach * reach;
+  const double cx0 = c0.x() - bx0;  // Centre in window columns.
+
+  // Pass 1: the ring around the blob's centroid, and the peak inside the reach.
   double bg, noise, spread;
-  if (!RingStats(&s.ring, o.min_noise, &bg, &noise, &spread)) return false;
-  // Structure of arrays, background removed and clipped once: the loops below vectorise.
-  const int n = static_cast<int>(s.inner.size());
-  s.xs.resize(n);
-  s.ys.resize(n);
-  s.ws.resize(n);
-  for (int i = 0; i < n; ++i) {
-    s.xs[i] = s.inner[i].x;
-    s.ys[i] = s.inner[i].y;
-    s.ws[i] = std::max(s.inner[i].v - static_cast<float>(bg), 0.0f);
-  }
-  const float* xs = s.xs.data();
-  const float* ys = s.ys.data();
-  const float* ws = s.ws.data();
-  const float r_in2f = static_cast<float>(r_in2);
-  double w_sum = 0;
-  float peak = 0;
-  for (int i = 0; i < n; ++i) peak = std::max(peak, ws[i]);
-  for (int it = 0; it < std::max(1, o.centroid_iterations); ++it) {
-    // Sums relative to the current centre keep float precise (|dx| < 15 px).
-    const float cx = static_cast<float>(c.x()), cy = static_cast<float>(c.y());
-    float sw = 0, sx = 0, sy = 0;
-    for (int i = 0; i < n; ++i) {
-      const float dx = xs[i] - cx, dy = ys[i] - cy;
-      const float w = (dx * dx + dy * dy <= r_in2f) ? ws[i] : 0.0f;
-      sw += w;
-      sx += w * dx;
-      sy += w * dy;
+  int peak_raw = 0;
+  uint16_t hist[256];
+  int ring_n = 0;
+  if (!wide) std::fill(hist, hist + 256, uint16_t{0});
+  s.ring.clear();
+  for (int j = 0; j < bh; ++j) {
+    const int y = by0 + j;
+    const double dy = y - c0.y();
+    int o0, o1, n0, n1, a0, a1;
+    RowSpan(cx0, dy, reach2, bw, &a0, &a1);
+    RowSpan(cx0, dy, r_out2, bw, &o0, &o1);
+    RowSpan(cx0, dy, r_in2, bw, &n0, &n1);
+    if (n0 > n1) {  // The row misses the inner disk: all of [o0, o1] is ring.
+      n0 = o1 + 1;
+      n1 = o1;
     }
-    if (!(sw > 0)) return false;
-    const Eigen::Vector2d step(sx / sw, sy / sw);
-    c += step;
+    const uint8_t* row = plane.Row(y) + static_cast<std::ptrdiff_t>(bx0) * plane.bytes_per_sample;
+    if (wide) {
+      const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
+      for (int i = a0; i <= a1; ++i) peak_raw = std::max<int>(peak_raw, r16[i]);
+      for (int i = o0; i < n0; ++i) s.ring.push_back(r16[i]);
+      for (int i = n1 + 1; i <= o1; ++i) s.ring.push_back(r16[i]);
+    } else {
+      for (int i = a0; i <= a1; ++i) peak_raw = std::max<int>(peak_raw, row[i]);
+      for (int i = o0; i < n0; ++i) ++hist[row[i]];
+      for (int i = n1 + 1; i <= o1; ++i) ++hist[row[i]];
+      ring_n += std::max(0, n0 - o0) + std::max(0, o1 - n1);
+    }
+  }
+  if (wide) {
+    if (!RingStats(&s.ring, o.min_noise, &bg, &noise, &spread)) return false;
+  } else if (!RingStatsHistogram(hist, ring_n, o.min_noise, &bg, &noise, &spread)) {
+    return false;
+  }
+
+  // Pass 2: weights w = max(v - bg, 0) (bg is a sample value, so w is an integer) and per-row
+  // prefix sums of w and w i over the window's columns i.
+  const int bg_i = static_cast<int>(bg);
+  const int stride = bw + 1;
+  s.prefix.resize(static_cast<size_t>(2) * stride * bh);
+  for (int j = 0; j < bh; ++j) {
+    int64_t* p0 = s.prefix.data() + static_cast<size_t>(2) * stride * j;
+    int64_t* p1 = p0 + stride;
+    const uint8_t* row =
+        plane.Row(by0 + j) + static_cast<std::ptrdiff_t>(bx0) * plane.bytes_per_sample;
+    int64_t a = 0, b = 0;
+    p0[0] = p1[0] = 0;
+    if (wide) {
+      const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
+      for (int i = 0; i < bw; ++i) {
+        const int w = std::max(static_cast<int>(r16[i]) - bg_i, 0);
+        a += w;
+        b += static_cast<int64_t>(w) * i;
+        p0[i + 1] = a;
+        p1[i + 1] = b;
+      }
+    } else {
+      int32_t a32 = 0, b32 = 0;  // 8-bit: a row's sums fit (255 * 2^11 * 2^11 < 2^31).
+      for (int i = 0; i < bw; ++i) {
+        const int w = std::max(static_cast<int>(row[i]) - bg_i, 0);
+        a32 += w;
+        b32 += w * i;
+        p0[i + 1] = a32;
+        p1[i + 1] = b32;
+      }
+    }
+  }
+  double cx = cx0, cy = c0.y() - by0;
+  int64_t w_sum = 0;
+  for (int it = 0; it < std::max(1, o.centroid_iterations); ++it) {
+    // Sums over the disk of radius r_in around (cx, cy), one span per row.
+    int64_t sw = 0, swx = 0, swy = 0;
+    const int j0 = std::max(0, static_cast<int>(std::ceil(cy - r_in)));
+    const int j1 = std::min(bh - 1, static_cast<int>(std::floor(cy + r_in)));
+    for (int j = j0; j <= j1; ++j) {
+      int i0, i1;
+      RowSpan(cx, j - cy, r_in2, bw, &i0, &i1);
+      if (i0 > i1) continue;
+      const int64_t* p0 = s.prefix.data() + static_cast<size_t>(2) * stride * j;
+      const int64_t* p1 = p0 + stride;
+      const int64_t w = p0[i1 + 1] - p0[i0];
+      sw += w;
+      swx += p1[i1 + 1] - p1[i0];
+      swy += w * j;
+    }
+    if (sw <= 0) return false;
+    const double nx = static_cast<double>(swx) / sw;
+    const double ny = static_cast<double>(swy) / sw;
+    const double step2 = (nx - cx) * (nx - cx) + (ny - cy) * (ny - cy);
+    cx = nx;
+    cy = ny;
     w_sum = sw;
     // The window's pull on the estimate is a small fraction of its offset: 0.01 px is plenty.
-    if (step.norm() < 0.01) break;
+    if (step2 < 1e-4) break;
   }
-  // Var(x) = noise^2 sum (x_i - x)^2 / W^2 over the weighted pixels.
+  // Var(x) = noise^2 sum (x_i - x)^2 / W^2 over the weighted pixels of the window.
   double sxx = 0, syy = 0;
   {
-    const float cx = static_cast<float>(c.x()), cy = static_cast<float>(c.y());
-    float fxx = 0, fyy = 0;
-    for (int i = 0; i < n; ++i) {
-      const float dx = xs[i] - cx, dy = ys[i] - cy;
-      const float on = (ws[i] > 0 && dx * dx + dy * dy <= r_in2f) ? 1.0f : 0.0f;
-      fxx += on * dx * dx;
-      fyy += on * dy * dy;
+    const int j0 = std::max(0, static_cast<int>(std::ceil(cy - r_in)));
+    const int j1 = std::min(bh - 1, static_cast<int>(std::floor(cy + r_in)));
+    for (int j = j0; j <= j1; ++j) {
+      int i0, i1;
+      RowSpan(cx, j - cy, r_in2, bw, &i0, &i1);
+      const int64_t* p0 = s.prefix.data() + static_cast<size_t>(2) * stride * j;
+      const double dy = j - cy;
+      for (int i = i0; i <= i1; ++i) {
+        if (p0[i + 1] == p0[i]) continue;  // w = 0.
+        const double dx = i - cx;
+        sxx += dx * dx;
+        syy += dy * dy;
+      }
     }
-    sxx = fxx;
-    syy = fyy;
   }
-  out->uv = c;
-  out->sigma_px = noise * std::sqrt(0.5 * (sxx + syy)) / w_sum;
-  out->amplitude = peak;
+  const double sigma_sum = std::sqrt(0.5 * (sxx + syy));
+  out->uv = Eigen::Vector2d(cx + bx0, cy + by0);
+  out->sigma_px = noise * sigma_sum / static_cast<double>(w_sum);
+  out->amplitude = std::max(peak_raw - bg, 0.0);
   out->background = bg;
   out->noise = noise;
   out->ring_spread = spread;
-  return std::isfinite(c.x()) && std::isfinite(c.y());
+  return std::isfinite(out->uv.x()) && std::isfinite(out->uv.y());
 }
 
 bool GaussianFit(const Plane& plane, const Blob& blob, const LocalizerOptions& o, double r_in,

@@ -242,13 +242,19 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
     if (t.history >= 2) motion = t.last - t.before;
     if (t.history >= 3) accel = t.last - 2.0 * t.before + t.before2;
     const Eigen::Vector2d pred = t.last + motion + accel;
-    const double half =
+    double half =
         std::clamp(options_.roi_min_half_px + options_.roi_radius_factor * t.radius +
                        options_.roi_motion_factor * motion.norm(),
                    options_.roi_min_half_px, options_.roi_max_half_px);
     // Without an acceleration estimate the prediction is only as good as the motion is steady.
     const double accept =
         t.history >= 3 ? std::min(half, options_.roi_accept_px + 2.0 * accel.norm()) : half;
+    // With one, a blob farther than `accept` is refused anyway: the square only needs to hold
+    // the whole of a bead centred within it (the blob's extent plus blur).
+    if (t.history >= 3) {
+      half = std::max(options_.roi_min_half_px,
+                      std::min(half, accept + options_.roi_radius_factor * t.radius + 2.0));
+    }
     BeadCandidate c;
     if (search(pred, half, accept, t.area, &c)) {
       assignment[k] = static_cast<int>(candidates->size());
