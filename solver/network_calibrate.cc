@@ -157,17 +157,49 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   // 1. Initial values.
   NetworkInitOptions init_options = options.init;
   init_options.zhang.fix_skew = !options.parameterization.estimate_skew;
+  // The starts estimate the fixed model below (no model selection): the joint bundle has the
+  // data to pin the rest.
+  init_options.zhang.select_distortion = false;
   for (int k = 0; k < kNumDistortionParams; ++k) {
     init_options.zhang.estimate_distortion[k] =
         options.init_distortion[k] && options.parameterization.estimate_distortion[k];
   }
   if (!init_options.progress) init_options.progress = options.progress;
   StatusOr<NetworkInitResult> init = InitializeNetwork(dataset, init_options);
-  if (!init.ok()) return init.status();
+  if (!init.ok()) {
+    if (init.status().message().find("one plane") != std::string::npos) {
+      return FailedPrecondition("degenerate motion (the string swung in one plane): " +
+                                init.status().message());
+    }
+    return init.status();
+  }
   for (const std::string& w : init->warnings) warnings.push_back(w);
   BundleProblem problem = std::move(init->problem);
   out.gauge_camera = init->root;
   out.init_seconds = lap();
+  // A swing in one plane cannot determine the cameras whatever the bundle does: refuse before
+  // spending time on it (the initial directions already show the plane).
+  {
+    const std::vector<Eigen::Vector3d> spread = DirectionSpreads(problem);
+    int used = 0, flat = 0;
+    double worst = 0.0;
+    for (const Eigen::Vector3d& s : spread) {
+      if (s(0) == 0.0) continue;
+      ++used;
+      if (s(1) < options.quality.min_second_spread || s(2) < options.quality.min_planar_spread) {
+        ++flat;
+        worst = std::max(worst, s(2));
+      }
+    }
+    if (used > 0 && flat == used) {
+      return FailedPrecondition(
+          "degenerate motion: in every hanging the string swung in one plane (or did not "
+          "swing; out-of-plane spread of the directions at most " +
+          Fixed(worst, 3) + ", needs " + Fixed(options.quality.min_planar_spread, 3) +
+          "), which cannot determine the cameras; swing it in ellipses or circles, not back "
+          "and forth along one line");
+    }
+  }
 
   NetworkBundleOptions bundle_options = options.bundle;
   bundle_options.parameterization = options.parameterization;

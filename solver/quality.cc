@@ -134,6 +134,26 @@ BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
   return stats;
 }
 
+std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem) {
+  std::vector<char> seen(problem.instants.size(), 0);
+  for (const BundleObservation& o : problem.observations) {
+    if (o.inlier && problem.cameras[o.camera].active) seen[o.instant] = 1;
+  }
+  std::vector<Eigen::Matrix3d> scatter(problem.fixed_points.size(), Eigen::Matrix3d::Zero());
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (!seen[i]) continue;
+    const BundleInstant& in = problem.instants[i];
+    scatter[in.hanging] += in.direction * in.direction.transpose();
+  }
+  std::vector<Eigen::Vector3d> spread(problem.fixed_points.size(), Eigen::Vector3d::Zero());
+  for (size_t h = 0; h < scatter.size(); ++h) {
+    Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter[h]).singularValues();
+    sv = sv.cwiseMax(0.0).cwiseSqrt();
+    if (sv(0) > 0.0) spread[h] = sv / sv(0);
+  }
+  return spread;
+}
+
 QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovariance* covariance,
                             const std::vector<std::string>& camera_names,
                             const std::vector<Eigen::Vector2i>& image_sizes,

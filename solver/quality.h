@@ -88,6 +88,12 @@ struct QualityReport {
   bool has_suggestion = false;
 };
 
+// Per hanging: the singular values of the 3xN matrix of the string directions of the instants
+// that an active camera saw (inlier), over the largest (1, in-plane spread, out-of-plane
+// spread); zero for a hanging no active camera saw. A swing in one plane has a third value near
+// 0; a string that hardly moved, a second one.
+std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem);
+
 // `covariance` may be null (no weak-parameter analysis). `camera_names` (optional) name the
 // cameras in messages; `image_sizes` (width, height) per camera are needed for coverage.
 QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovariance* covariance,
