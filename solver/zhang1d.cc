@@ -77,6 +77,23 @@ double Median(std::vector<double> values) {
   return m;
 }
 
+// z with P(N(0,1) <= z) = p, by bisection on erfc (p in (0, 1)).
+double NormalQuantile(double p) {
+  double lo = -40.0, hi = 40.0;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The quantile of chi^2_nu at the standard-normal quantile z (Wilson-Hilferty: within a few %
+// of the exact value for nu >= 1 where it is positive; 0 where the approximation fails).
+double ChiSquareQuantile(double nu, double z) {
+  const double c = 1.0 - 2.0 / (9.0 * nu) + z * std::sqrt(2.0 / (9.0 * nu));
+  return c > 0.0 ? nu * c * c * c : 0.0;
+}
+
 // The per-observation facts every stage needs.
 struct Prepared {
   std::vector<HangingId> hangings;       // Ascending.
@@ -1339,7 +1356,9 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   // The same robustly: the median over instants of the line-fit variance of all their beads,
   // scaled by the median of chi^2_nu / nu (Wilson-Hilferty), so that a few wrong beads do not
   // raise it.
-  double robust_sigma_rel_se = kNaN;  // Its relative standard error.
+  // How far below sigma the robust estimate may plausibly fall (its ratio to sigma at
+  // kMisfitSigmas standard errors of the sample median); NaN when not computed.
+  double robust_sigma_low_ratio = kNaN;
   {
     std::vector<double> variances;
     std::vector<int> dofs;
@@ -1355,13 +1374,15 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
       const double nu = Median(std::vector<double>(dofs.begin(), dofs.end()));
       const double chi2_median = std::pow(1.0 - 2.0 / (9.0 * nu), 3);
       result.robust_collinearity_sigma_px = std::sqrt(Median(variances) / chi2_median);
-      // The sample median of N values of chi^2_nu / nu has the standard error
-      // 1 / (2 g(m) sqrt(N)), g its density at the median m; half of it, relative, for sigma.
-      const double y = nu * chi2_median;
-      const double g = nu * std::exp((0.5 * nu - 1.0) * std::log(y) - 0.5 * y -
-                                     0.5 * nu * std::log(2.0) - std::lgamma(0.5 * nu));
-      robust_sigma_rel_se =
-          0.5 / (2.0 * g * std::sqrt(static_cast<double>(variances.size())) * chi2_median);
+      // The sample median of N values sits at a sample quantile with standard error
+      // 0.5 / sqrt(N); chi^2_nu is skewed (nu = 1, 2 for 3, 4 beads), so the low side is taken
+      // through the quantile function rather than a linearization.
+      const double q_low =
+          0.5 - kMisfitSigmas * 0.5 / std::sqrt(static_cast<double>(variances.size()));
+      robust_sigma_low_ratio =
+          q_low > 0.0
+              ? std::sqrt(ChiSquareQuantile(nu, NormalQuantile(q_low)) / ChiSquareQuantile(nu, 0.0))
+              : 0.0;
     } else {
       result.robust_collinearity_sigma_px = kNaN;
     }
@@ -1577,8 +1598,10 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   // ratio beyond kMisfitSigmas standard errors of both (and kMinMisfitRatio) is a misfit.
   const double ml_sigma_rel_se =
       1.0 / std::sqrt(2.0 * std::max(1, 2 * result.num_observations - num_global - 2 * used_count));
-  const double misfit_ratio = std::max(
-      kMinMisfitRatio, 1.0 + kMisfitSigmas * std::hypot(robust_sigma_rel_se, ml_sigma_rel_se));
+  const double misfit_ratio = robust_sigma_low_ratio > 0.0
+                                  ? std::max(kMinMisfitRatio, 1.0 / robust_sigma_low_ratio +
+                                                                  kMisfitSigmas * ml_sigma_rel_se)
+                                  : std::numeric_limits<double>::infinity();
   if (std::isfinite(result.robust_collinearity_sigma_px) && std::isfinite(misfit_ratio) &&
       result.sigma_px > misfit_ratio * result.robust_collinearity_sigma_px &&
       result.sigma_px > kMinOutlierThresholdPx) {
@@ -1615,21 +1638,6 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
                            (starts == 1 ? " start: " : " starts: ") +
                            Describe(result.state.intrinsics);
   return result;
-}
-
-// Upper quantile of chi^2_dof at probability `level` (Wilson-Hilferty; within 3 % of the exact
-// quantile for dof >= 1 and levels >= 1e-6).
-double ChiSquareUpperQuantile(int dof, double level) {
-  // z with P(N(0,1) > z) = level, by bisection on erfc.
-  double lo = -10.0, hi = 10.0;
-  for (int it = 0; it < 100; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (0.5 * std::erfc(mid / std::sqrt(2.0)) > level ? lo : hi) = mid;
-  }
-  const double z = 0.5 * (lo + hi);
-  const double k = dof;
-  const double c = 1.0 - 2.0 / (9.0 * k) + z * std::sqrt(2.0 / (9.0 * k));
-  return k * c * c * c;
 }
 
 // Sum of squared reprojection errors of `state` over the beads marked in `inlier`.
@@ -1730,7 +1738,7 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
     Zhang1dModelCandidate& c = candidates[j];
     if (!c.success) continue;
     c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
-    c.threshold = ChiSquareUpperQuantile(c.dof, options.distortion_test_level);
+    c.threshold = ChiSquareQuantile(c.dof, NormalQuantile(1.0 - options.distortion_test_level));
     const double sse = MaskedSquaredError(input, prep, ref.used, fits[j]->state, ref.inlier);
     c.chi2 = variance > 0.0 ? (sse - ref_sse) / variance : 0.0;
     if (c.chi2 <= c.threshold && chosen == reference) chosen = j;

@@ -559,6 +559,12 @@ TEST(Zhang1d, RejectsBadInput) {
   in.observations[4].uv[0].x() = std::numeric_limits<double>::infinity();
   expect_error(in, "non-finite");
   in = scene.input;
+  in.observations[4].uv[1].y() = std::numeric_limits<double>::quiet_NaN();
+  expect_error(in, "instant 4: bead 1 has non-finite pixel coordinates");
+  in = scene.input;
+  in.observations[3].beads[0] = -1;
+  expect_error(in, "instant 3: bead index -1 is outside 0..2");
+  in = scene.input;
   in.observations[5].beads[2] = in.observations[5].beads[1];
   expect_error(in, "observed twice");
   in = scene.input;
@@ -580,6 +586,12 @@ TEST(Zhang1d, RejectsBadInput) {
   bad.fix_aspect_ratio = true;
   bad.aspect_ratio = -1.0;
   EXPECT_FALSE(CalibrateZhang1d(scene.input, bad).ok());
+  bad = Zhang1dOptions();
+  bad.select_distortion = true;
+  bad.distortion_test_level = 0.0;
+  r = CalibrateZhang1d(scene.input, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("distortion_test_level"), std::string::npos);
 }
 
 TEST(Zhang1d, FromDatasetGroupsOneCamerasBeadsByInstant) {
