@@ -4,9 +4,12 @@
 #include <algorithm>
 #include <atomic>
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
@@ -33,7 +36,12 @@ void PrintHelp() {
       "                   --out OBS.csv [options]\n\n"
       "Tracks the bead string in each camera's PNG frames (8- or 16-bit, grey or colour; frames\n"
       "in file-name order, frame index = instant) and writes OBS.csv (camera,instant,bead,u,v;\n"
-      "OpenCV pixel centres). Tracker options come from RIG.yaml's `tracker:` section, then\n"
+      "OpenCV pixel centres). A folder's timestamps.csv (as written by plumb simulate and read\n"
+      "by the file backend: timestamp_ns, optional frame and file columns) gives each frame its\n"
+      "instant (frame column) and time (time_ns column). When the string is re-hung during the\n"
+      "recording, each camera's tracker learns the new fixed point; the cameras' changes are\n"
+      "merged into one hanging index per instant (hanging column; instants between the cameras'\n"
+      "changes are left out). Tracker options come from RIG.yaml's `tracker:` section, then\n"
       "from these flags:\n"
       "  --tracker KEY=VALUE   any tracker option (repeatable; see the keys below)\n"
       "  --threshold N         detection threshold, 8-bit grey level (0 = automatic)\n"
@@ -96,6 +104,125 @@ StatusOr<std::vector<std::string>> ListPngs(const std::string& folder) {
   return paths;
 }
 
+// One frame file of a camera folder: its instant and (when known) its time.
+struct FrameFile {
+  std::string path;
+  int64_t instant = 0;
+  int64_t time_ns = -1;
+};
+
+std::string Trim(const std::string& t) {
+  const size_t a = t.find_first_not_of(" \t\r");
+  if (a == std::string::npos) return "";
+  return t.substr(a, t.find_last_not_of(" \t\r") - a + 1);
+}
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    out.push_back(Trim(line.substr(start, comma == std::string::npos ? comma : comma - start)));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+bool ParseInt64(const std::string& t, int64_t* v) {
+  if (t.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long long x = std::strtoll(t.c_str(), &end, 10);
+  if (errno != 0 || end != t.c_str() + t.size()) return false;
+  *v = x;
+  return true;
+}
+
+// The frames of a folder in file order; instant = file index, unless <folder>/timestamps.csv
+// says otherwise (header with timestamp_ns or time_ns, optional frame and file columns; rows
+// without a file column follow the file order; '#' lines are comments).
+StatusOr<std::vector<FrameFile>> ListFrames(const std::string& folder) {
+  StatusOr<std::vector<std::string>> pngs = ListPngs(folder);
+  if (!pngs.ok()) return pngs.status();
+  std::vector<FrameFile> frames;
+  for (size_t i = 0; i < pngs->size(); ++i) {
+    frames.push_back({(*pngs)[i], static_cast<int64_t>(i), -1});
+  }
+  const fs::path sidecar = fs::path(folder) / "timestamps.csv";
+  std::error_code ec;
+  if (!fs::exists(sidecar, ec)) return frames;
+  std::ifstream in(sidecar);
+  if (!in) return IoError("cannot read " + sidecar.string());
+  std::string line;
+  int line_no = 0;
+  int col_time = -1, col_frame = -1, col_file = -1;
+  size_t num_cols = 0;
+  bool header = false;
+  std::map<std::string, size_t> by_name;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    by_name[fs::path(frames[i].path).filename().string()] = i;
+  }
+  size_t next_row = 0;
+  std::vector<bool> seen(frames.size(), false);
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string t = Trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    const std::vector<std::string> f = SplitCsv(t);
+    const std::string where = sidecar.string() + ":" + std::to_string(line_no);
+    if (!header) {
+      for (size_t i = 0; i < f.size(); ++i) {
+        if (f[i] == "timestamp_ns" || f[i] == "time_ns") col_time = static_cast<int>(i);
+        if (f[i] == "frame" || f[i] == "sequence") col_frame = static_cast<int>(i);
+        if (f[i] == "file" || f[i] == "filename") col_file = static_cast<int>(i);
+      }
+      if (col_time < 0) {
+        return InvalidArgument(where + ": the header has no timestamp_ns column");
+      }
+      num_cols = f.size();
+      header = true;
+      continue;
+    }
+    if (f.size() != num_cols) {
+      return InvalidArgument(where + ": " + std::to_string(f.size()) + " fields, the header has " +
+                             std::to_string(num_cols));
+    }
+    size_t index;
+    if (col_file >= 0) {
+      const auto it = by_name.find(fs::path(f[col_file]).filename().string());
+      if (it == by_name.end()) continue;  // A frame that is not in the folder (dropped).
+      index = it->second;
+    } else {
+      if (next_row >= frames.size()) {
+        return InvalidArgument(where + ": more rows than PNG frames in " + folder);
+      }
+      index = next_row++;
+    }
+    int64_t time = -1;
+    if (!f[col_time].empty() && !ParseInt64(f[col_time], &time)) {
+      return InvalidArgument(where + ": timestamp '" + f[col_time] + "' is not an integer");
+    }
+    frames[index].time_ns = time;
+    if (col_frame >= 0) {
+      int64_t instant;
+      if (!ParseInt64(f[col_frame], &instant) || instant < 0) {
+        return InvalidArgument(where + ": frame '" + f[col_frame] +
+                               "' is not a non-negative integer");
+      }
+      frames[index].instant = instant;
+    }
+    seen[index] = true;
+  }
+  for (size_t i = 1; i < frames.size(); ++i) {
+    if (frames[i].instant <= frames[i - 1].instant) {
+      return InvalidArgument(sidecar.string() + ": frame numbers of '" + frames[i - 1].path +
+                             "' and '" + frames[i].path + "' are not increasing in file order");
+    }
+  }
+  return frames;
+}
+
 // A decoded PNG as a Frame: 8-bit grey -> MONO8, 8-bit colour -> BGR8, 16-bit grey -> MONO16,
 // 16-bit colour -> its grey as MONO16; alpha is dropped.
 StatusOr<Frame> LoadPng(const std::string& path) {
@@ -144,7 +271,7 @@ struct CameraJob {
   std::string id;
   std::string folder;
   int camera_index = -1;
-  std::vector<std::string> files;
+  std::vector<FrameFile> files;
   // Results.
   Status status;
   std::vector<BeadObservation> observations;
@@ -164,16 +291,18 @@ void RunCamera(const BeadString& string, const tracker::TrackerOptions& options,
   tracker::BeadTracker& t = **created;
   bool size_noted = false;
   for (size_t i = 0; i < job->files.size(); ++i) {
-    StatusOr<Frame> frame = LoadPng(job->files[i]);
+    const FrameFile& file = job->files[i];
+    StatusOr<Frame> frame = LoadPng(file.path);
     if (!frame.ok()) {
       job->status = frame.status().WithContext("camera '" + job->id + "'");
       return;
     }
-    frame->sequence = i;
+    frame->sequence = static_cast<uint64_t>(file.instant);
+    frame->timestamp_ns = file.time_ns;
     frame->camera_id = job->id;
     if (!size_noted && info.width > 0 &&
         (frame->image.width != info.width || frame->image.height != info.height)) {
-      job->notes.push_back("warning: camera '" + job->id + "': frame '" + job->files[i] + "' is " +
+      job->notes.push_back("warning: camera '" + job->id + "': frame '" + file.path + "' is " +
                            std::to_string(frame->image.width) + "x" +
                            std::to_string(frame->image.height) + " but RIG.yaml says " +
                            std::to_string(info.width) + "x" + std::to_string(info.height));
@@ -181,7 +310,7 @@ void RunCamera(const BeadString& string, const tracker::TrackerOptions& options,
     }
     Status s = t.Process(*frame, &job->observations);
     if (!s.ok()) {
-      job->status = s.WithContext(job->files[i]);
+      job->status = s.WithContext(file.path);
       return;
     }
   }
@@ -276,7 +405,7 @@ int RunTrack(const std::vector<std::string>& args) {
         return 2;
       }
     }
-    StatusOr<std::vector<std::string>> files = ListPngs(job.folder);
+    StatusOr<std::vector<FrameFile>> files = ListFrames(job.folder);
     if (!files.ok()) {
       std::fprintf(stderr, "plumb track: camera '%s': %s\n", job.id.c_str(),
                    files.status().ToString().c_str());
@@ -301,21 +430,78 @@ int RunTrack(const std::vector<std::string>& args) {
   }
   for (std::thread& t : pool) t.join();
 
-  Dataset dataset;
-  dataset.rig = *rig;
   for (const CameraJob& job : jobs) {
     for (const std::string& n : job.notes) std::fprintf(stderr, "plumb track: %s\n", n.c_str());
     if (!job.status.ok()) {
       std::fprintf(stderr, "plumb track: %s\n", job.status.ToString().c_str());
       return 1;
     }
-    for (const BeadObservation& o : job.observations) {
+  }
+  // One hanging index per instant across cameras. Every camera's hanging starts are clustered
+  // (starts within relearn_after_frames instants of a cluster's first are one change); a camera's
+  // frame is after a change from its own start in that cluster, or from the cluster's first start
+  // when it has none there. An instant whose cameras disagree (between their starts of one
+  // change) is left out: OBS.csv holds one hanging per instant.
+  std::vector<uint64_t> starts;
+  for (const CameraJob& job : jobs) {
+    starts.insert(starts.end(), job.summary.hanging_starts.begin(),
+                  job.summary.hanging_starts.end());
+  }
+  std::sort(starts.begin(), starts.end());
+  std::vector<std::pair<uint64_t, uint64_t>> changes;  // [first, last] start of each change.
+  for (uint64_t s0 : starts) {
+    if (!changes.empty() &&
+        s0 <= changes.back().first + static_cast<uint64_t>(options.relearn_after_frames)) {
+      changes.back().second = s0;
+    } else {
+      changes.emplace_back(s0, s0);
+    }
+  }
+  // The hanging of each camera's observation, and the hangings seen at each instant.
+  std::vector<std::vector<int>> hanging_of(jobs.size());
+  std::map<uint64_t, std::pair<int, int>> instant_hangings;  // Lowest and highest.
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    const std::vector<uint64_t>& own = jobs[j].summary.hanging_starts;
+    std::vector<uint64_t> from(changes.size());
+    for (size_t k = 0; k < changes.size(); ++k) {
+      from[k] = changes[k].first;
+      for (uint64_t s0 : own) {
+        if (s0 >= changes[k].first && s0 <= changes[k].second) from[k] = s0;
+      }
+    }
+    for (const BeadObservation& o : jobs[j].observations) {
+      int h = 0;
+      for (uint64_t f : from) h += o.frame_sequence >= f;
+      hanging_of[j].push_back(h);
+      if (o.beads.empty()) continue;
+      auto [it, fresh] = instant_hangings.emplace(o.frame_sequence, std::make_pair(h, h));
+      if (!fresh) {
+        it->second.first = std::min(it->second.first, h);
+        it->second.second = std::max(it->second.second, h);
+      }
+    }
+  }
+  int64_t left_out = 0;
+  Dataset dataset;
+  dataset.rig = *rig;
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    const CameraJob& job = jobs[j];
+    for (size_t i = 0; i < job.observations.size(); ++i) {
+      const BeadObservation& o = job.observations[i];
+      if (o.beads.empty()) continue;
+      const auto& range = instant_hangings[o.frame_sequence];
+      if (range.first != range.second) {
+        left_out += static_cast<int64_t>(o.beads.size());
+        continue;
+      }
       for (const DetectedBead& b : o.beads) {
         BeadPoint p;
         p.camera = CameraIndex(job.camera_index);
         p.instant = InstantId(static_cast<int64_t>(o.frame_sequence));
+        p.hanging = HangingId(hanging_of[j][i]);
         p.bead = b.bead;
         p.uv = b.uv;
+        p.time_ns = o.timestamp_ns;
         dataset.points.push_back(p);
       }
     }
@@ -327,8 +513,8 @@ int RunTrack(const std::vector<std::string>& args) {
     return 1;
   }
   if (!flags.Has("quiet")) {
-    std::printf("%-12s %7s %10s %8s %9s %9s  %s\n", "camera", "frames", "identified", "beads",
-                "frames/s", "tracked", "fixed point image");
+    std::printf("%-12s %7s %10s %8s %9s %9s %8s  %s\n", "camera", "frames", "identified", "beads",
+                "frames/s", "tracked", "hangings", "fixed point image (last)");
     for (const CameraJob& job : jobs) {
       const tracker::TrackerSummary& sm = job.summary;
       char fp[64] = "not learned";
@@ -336,11 +522,15 @@ int RunTrack(const std::vector<std::string>& args) {
         std::snprintf(fp, sizeof(fp), "(%.1f, %.1f)", sm.fixed_point_image->x(),
                       sm.fixed_point_image->y());
       }
-      std::printf("%-12s %7lld %10lld %8lld %9.0f %9lld  %s\n", job.id.c_str(),
+      std::printf("%-12s %7lld %10lld %8lld %9.0f %9lld %8zu  %s\n", job.id.c_str(),
                   static_cast<long long>(sm.frames), static_cast<long long>(sm.frames_identified),
                   static_cast<long long>(sm.beads_reported),
                   job.seconds > 0 ? sm.frames / job.seconds : 0.0,
-                  static_cast<long long>(sm.frames_tracked), fp);
+                  static_cast<long long>(sm.frames_tracked), sm.hanging_starts.size() + 1, fp);
+    }
+    if (!changes.empty()) {
+      std::printf("%zu hangings; %lld bead observations left out (cameras disagree there)\n",
+                  changes.size() + 1, static_cast<long long>(left_out));
     }
     std::printf("wrote %zu bead observations to %s\n", dataset.points.size(),
                 flags.Get("out").c_str());

@@ -242,10 +242,9 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
     if (t.history >= 2) motion = t.last - t.before;
     if (t.history >= 3) accel = t.last - 2.0 * t.before + t.before2;
     const Eigen::Vector2d pred = t.last + motion + accel;
-    double half =
-        std::clamp(options_.roi_min_half_px + options_.roi_radius_factor * t.radius +
-                       options_.roi_motion_factor * motion.norm(),
-                   options_.roi_min_half_px, options_.roi_max_half_px);
+    double half = std::clamp(options_.roi_min_half_px + options_.roi_radius_factor * t.radius +
+                                 options_.roi_motion_factor * motion.norm(),
+                             options_.roi_min_half_px, options_.roi_max_half_px);
     // Without an acceleration estimate the prediction is only as good as the motion is steady.
     const double accept =
         t.history >= 3 ? std::min(half, options_.roi_accept_px + 2.0 * accel.norm()) : half;
@@ -417,6 +416,13 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
     }
     return false;
   }
+  // A new hanging unless the point is where the last one was (learned again after a gap).
+  if (!hanging_fixed_point_.has_value() ||
+      (*hanging_fixed_point_ - refined).norm() >
+          std::max(2.0 * options_.identifier.fixed_point_px, 2.0 * best_tol)) {
+    ++hanging_;
+  }
+  hanging_fixed_point_ = refined;
   fixed_point_ = refined;
   recent_fixed_points_.assign(points.begin(), points.end());
   while (recent_fixed_points_.size() > 64) recent_fixed_points_.pop_front();
@@ -460,6 +466,10 @@ bool BeadTracker::FallbackPick(const Identification& id, StringHypothesis* pick)
 void BeadTracker::Emit(Pending* p, std::vector<BeadObservation>* ready) {
   FrameReport& r = p->report;
   if (r.success) {
+    const int hanging = std::max(hanging_, 0);
+    while (static_cast<int>(summary_.hanging_starts.size()) < hanging) {
+      summary_.hanging_starts.push_back(p->observation.frame_sequence);
+    }
     ++summary_.frames_identified;
     summary_.beads_reported += static_cast<int64_t>(p->observation.beads.size());
     if (r.mode == FrameReport::Mode::kTracked) ++summary_.frames_tracked;
@@ -565,6 +575,12 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
   if (fixed_point_.has_value()) {
     Identification id = IdentifyString(p.candidates, dist, options_.identifier, fixed_point_);
     if (id.success) {
+      if (!pending_.empty()) {
+        // Frames were held as a possible re-hang, but the string passes through the known
+        // fixed point again: release them as they are (with the same fixed point).
+        samples_.clear();
+        ResolvePending(false, ready);
+      }
       misses_fixed_point_ = 0;
       report.success = true;
       report.message = "ok";
@@ -578,23 +594,49 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
     }
     MissTracks();
     if (detect.ok()) report.message = id.message;
-    // A string that fits its spacing but not the fixed point, frame after frame: re-hung.
+    // A string that fits its spacing but not the fixed point may have been re-hung: such frames
+    // (and every frame after them, to keep the order) are held while the new fixed point is
+    // learned from them, then identified with it; none is lost to the change.
     Identification free = IdentifyString(p.candidates, dist, options_.identifier, std::nullopt);
     const int strong = std::min(string_.NumBeads(), std::max(4, options_.identifier.min_beads));
-    if (!free.ties.empty() && free.ties.size() <= 4 && free.best.num_matched >= strong) {
-      if (++misses_fixed_point_ >= options_.relearn_after_frames) {
+    const bool suspect =
+        !free.ties.empty() && free.ties.size() <= 4 && free.best.num_matched >= strong;
+    if (!suspect && pending_.empty()) {
+      last_report_ = report;
+      Emit(&p, ready);
+      return Status::Ok();
+    }
+    last_report_ = report;
+    pending_.push_back(std::move(p));
+    if (suspect) {
+      AddSample(free);
+      ++misses_fixed_point_;
+      if (static_cast<int>(samples_.size()) >= options_.bootstrap_min_frames &&
+          ++frames_since_learn_attempt_ >= 2) {
+        frames_since_learn_attempt_ = 0;
+        if (LearnFixedPoint(false)) {
+          PLUMB_LOG(kInfo, kLog) << "camera '" << frame.camera_id << "': the string was re-hung";
+          misses_fixed_point_ = 0;
+          ResolvePending(false, ready);
+          return Status::Ok();
+        }
+      }
+      if (misses_fixed_point_ >= options_.relearn_after_frames) {
+        // Not learned from the frames so far (a string that barely moves): forget the old point
+        // and go on as at the start, keeping what was gathered.
         PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': the string no longer "
                                   << "passes through the learned fixed point; learning it again";
-        Reset();
-        AddSample(free);
-        report.mode = FrameReport::Mode::kBootstrap;
-        last_report_ = report;
-        pending_.push_back(std::move(p));
+        fixed_point_.reset();
+        recent_fixed_points_.clear();
+        misses_fixed_point_ = 0;
         return Status::Ok();
       }
     }
-    last_report_ = report;
-    Emit(&p, ready);
+    if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
+      samples_.clear();
+      misses_fixed_point_ = 0;
+      ResolvePending(false, ready);
+    }
     return Status::Ok();
   }
 
@@ -624,7 +666,8 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
 
 void BeadTracker::Flush(std::vector<BeadObservation>* ready) {
   if (pending_.empty()) return;
-  if (!fixed_point_.has_value()) LearnFixedPoint(true);
+  // At the start, or held as a possible re-hang: learn from what there is.
+  if (!fixed_point_.has_value() || !samples_.empty()) LearnFixedPoint(true);
   ResolvePending(true, ready);
 }
 

@@ -18,7 +18,9 @@
 // moves cannot teach it: after `bootstrap_max_frames` frames the tracker falls back to the
 // `fallback_direction` prior (index 0 at the top of the image) for patterns that are unique but
 // for their direction, and drops ambiguous frames. When the string is re-hung (its lines stop
-// passing through the learned point) the point is learned again.
+// passing through the learned point) the frames from the first one that misses it are held, the
+// new point is learned from them and they are identified with it: the change costs no frame.
+// Each fixed point away from the previous one starts a new hanging (TrackerSummary).
 //
 // One BeadTracker per camera; not thread-safe (call it from the camera's thread).
 #pragma once
@@ -77,8 +79,10 @@ struct TrackerOptions {
   double bootstrap_support = 0.6;
   int bootstrap_max_frames = 300;
   FallbackDirection fallback_direction = FallbackDirection::kIndexZeroUp;
-  // Consecutive frames whose string fits its spacing but misses the learned fixed point after
-  // which the point is learned again (the string was re-hung).
+  // Re-hung string: frames whose string fits its spacing but misses the learned fixed point are
+  // held (with every later frame) and the new fixed point is learned from them as at the start
+  // (bootstrap_min_frames, bootstrap_support); a frame through the old point releases them.
+  // After this many such frames without a new point, the old one is forgotten.
   int relearn_after_frames = 25;
 
   Status Check() const;
@@ -112,6 +116,17 @@ struct TrackerSummary {
   int64_t beads_reported = 0;
   int fixed_point_learned = 0;  // Times the fixed point was (re)learned.
   std::optional<Eigen::Vector2d> fixed_point_image;
+  // Hangings: identified frames belong to hanging 0 until the frame sequence
+  // hanging_starts[0], then to hanging 1 until hanging_starts[1], ... A hanging starts at the
+  // first frame identified with a newly learned fixed point that is away from the previous one
+  // (a fixed point learned again at the same place, after the string was lost, is the same
+  // hanging). HangingOf() applies it.
+  std::vector<uint64_t> hanging_starts;
+  int HangingOf(uint64_t frame_sequence) const {
+    int h = 0;
+    while (h < static_cast<int>(hanging_starts.size()) && hanging_starts[h] <= frame_sequence) ++h;
+    return h;
+  }
 };
 
 // Detection without identification: the localised bead candidates of one image (for users who
@@ -217,6 +232,8 @@ class BeadTracker {
   int frames_since_learn_attempt_ = 0;
   std::deque<Eigen::Vector2d> recent_fixed_points_;
   int misses_fixed_point_ = 0;
+  int hanging_ = -1;  // Index of the current hanging (-1 before the first fixed point).
+  std::optional<Eigen::Vector2d> hanging_fixed_point_;
 };
 
 }  // namespace plumb::tracker
