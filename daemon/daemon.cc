@@ -361,6 +361,14 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
   Rig rig;
   rig.string = config_.string;
   rig.cameras = cameras;
+  // Cameras whose size only their frames tell: the size the collection was made with.
+  for (CameraInfo& c : rig.cameras) {
+    auto known = session_.image_sizes.find(c.id);
+    if ((c.width <= 0 || c.height <= 0) && known != session_.image_sizes.end()) {
+      c.width = known->second.first;
+      c.height = known->second.second;
+    }
+  }
   collector_ = std::make_unique<Collector>(rig, config_.collection);
 
   // Resume: replay the observation log of the current collection.
@@ -761,9 +769,15 @@ void Daemon::Impl::Tick() {
     }
   }
   if (capture_ && collector_) {
+    bool learned = false;
     for (const CameraCaptureInfo& c : capture_->Cameras()) {
-      if (c.width > 0) collector_->SetImageSize(c.id, c.width, c.height);
+      if (c.width <= 0) continue;
+      collector_->SetImageSize(c.id, c.width, c.height);
+      auto& size = session_.image_sizes[c.id];
+      learned |= size != std::make_pair(c.width, c.height);
+      size = {c.width, c.height};
     }
+    if (learned) SaveSession();  // Rarely: a camera's first frame, or a new format.
   }
   if (log_) {
     const Status s = log_->SyncIfDue();

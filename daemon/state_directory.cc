@@ -112,6 +112,15 @@ StatusOr<Session> StateDirectory::LoadSession() const {
     s.hanging = j.at("hanging").get<int>();
     s.last_calibration_id = j.at("last_calibration_id").get<int64_t>();
     s.collection_started_unix_ns = j.value("collection_started_unix_ns", int64_t{0});
+    if (j.contains("image_sizes")) {
+      for (const auto& [id, size] : j.at("image_sizes").items()) {
+        const int w = size.at(0).get<int>(), h = size.at(1).get<int>();
+        if (w <= 0 || h <= 0) {
+          return InvalidArgument(file + ": image_sizes." + id + " must be two positive integers");
+        }
+        s.image_sizes[id] = {w, h};
+      }
+    }
   } catch (const std::exception& e) {
     return InvalidArgument(file + ": corrupt session file (" + e.what() + ")");
   }
@@ -125,6 +134,8 @@ Status StateDirectory::SaveSession(const Session& s) const {
   j["hanging"] = s.hanging;
   j["last_calibration_id"] = s.last_calibration_id;
   j["collection_started_unix_ns"] = s.collection_started_unix_ns;
+  j["image_sizes"] = nlohmann::json::object();
+  for (const auto& [id, size] : s.image_sizes) j["image_sizes"][id] = {size.first, size.second};
   return WriteFileAtomically(path_ + "/session.json", j.dump(2) + "\n");
 }
 

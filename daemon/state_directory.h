@@ -14,7 +14,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
+#include <utility>
 
 #include "solver/status.h"
 
@@ -30,6 +32,9 @@ struct Session {
   int hanging = 0;                   // Hanging number given with the last `start`.
   int64_t last_calibration_id = -1;  // -1 before the first solve.
   int64_t collection_started_unix_ns = 0;
+  // Image size of each camera of the collection, as learned from its frames (width, height):
+  // after a restart a `solve` may come before the cameras' first frames.
+  std::map<std::string, std::pair<int, int>> image_sizes;
 };
 
 class StateDirectory {

@@ -43,13 +43,27 @@ TEST(StateDirectoryTest, SessionRoundTripAndCorruption) {
   ASSERT_TRUE(s.ok());
   EXPECT_FALSE(s->collecting);
   EXPECT_EQ(s->last_calibration_id, -1);
-  Session saved{true, 3, 17, 123};
+  Session saved;
+  saved.collecting = true;
+  saved.hanging = 3;
+  saved.last_calibration_id = 17;
+  saved.collection_started_unix_ns = 123;
+  saved.image_sizes["cam0"] = {1280, 1024};
+  saved.image_sizes["cam 1"] = {640, 480};
   ASSERT_TRUE(sd->SaveSession(saved).ok());
   s = sd->LoadSession();
   ASSERT_TRUE(s.ok());
   EXPECT_TRUE(s->collecting);
   EXPECT_EQ(s->hanging, 3);
   EXPECT_EQ(s->last_calibration_id, 17);
+  EXPECT_EQ(s->image_sizes, saved.image_sizes);
+  std::ofstream(d + "/session.json")
+      << R"({"collecting": false, "hanging": 0, "last_calibration_id": 2,)"
+      << R"( "image_sizes": {"cam0": [0, 1024]}})";
+  s = sd->LoadSession();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("image_sizes.cam0"), std::string::npos)
+      << s.status().message();
   std::ofstream(d + "/session.json") << "{\"collecting\": tru";
   s = sd->LoadSession();
   ASSERT_FALSE(s.ok());
