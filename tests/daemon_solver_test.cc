@@ -408,7 +408,12 @@ TEST_F(DaemonSolverTest, SystemdNotifyReadyStatusWatchdogStopping) {
 TEST_F(DaemonSolverTest, FullDiskPausesCollectionWithAClearErrorAndCorruptsNothing) {
   // A private mount namespace with a 48 KiB tmpfs as the state directory.
   if (::unshare(CLONE_NEWNS) != 0) GTEST_SKIP() << "no mount namespace: " << std::strerror(errno);
-  ASSERT_EQ(::mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr), 0) << std::strerror(errno);
+  if (::mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0) {
+    // EINVAL: "/" is not a mount point (a chroot); a tmpfs mounted here would then propagate to
+    // the host's namespace, so the test cannot isolate it.
+    ASSERT_EQ(errno, EINVAL) << std::strerror(errno);
+    GTEST_SKIP() << "the root is not a mount point (chroot?): cannot make it private";
+  }
   std::filesystem::create_directories(state_);
   if (::mount("tmpfs", state_.c_str(), "tmpfs", 0, "size=48k") != 0) {
     GTEST_SKIP() << "cannot mount a tmpfs: " << std::strerror(errno);
