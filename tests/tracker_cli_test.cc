@@ -4,12 +4,16 @@
 // known bead positions through the real OBS.csv reader; and its errors on bad input.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 #include <string>
+#include <tuple>
 
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
@@ -157,6 +161,151 @@ TEST_F(TrackerCliTest, TracksGreyColourAndSixteenBitFoldersOfDifferentSizes) {
   EXPECT_GE(counts[1], frames * beads * 0.97);
   EXPECT_GE(counts[2], frames * beads * 0.97);
   EXPECT_LT(std::sqrt(sum_sq / (2.0 * obs->points.size())), 0.05);
+}
+
+// `plumb simulate` renders a room (the real renderer: perspective, lens distortion, motion
+// blur, textured background, distractors, occluding bars, dropped frames), `plumb track` tracks
+// its folders, and the result is compared with the exact OBS.csv of the simulation: no wrong
+// index, sub-0.05 px RMS, the missed rate printed (beads cut by a bar's edge are refused on
+// purpose) and bounded, the hanging column equal to the truth's.
+struct Comparison {
+  int64_t reported = 0, wrong = 0, missed = 0, truth = 0, hanging_wrong = 0;
+  double sum_sq = 0;
+  double Rms() const {
+    return reported > wrong ? std::sqrt(sum_sq / (2.0 * (reported - wrong))) : 0;
+  }
+  double MissRate() const { return truth ? static_cast<double>(missed) / truth : 0; }
+};
+
+class TrackerCliSimulateTest : public TrackerCliTest {
+ protected:
+  // Simulates `room_yaml` with `frames` instants and tracks every camera; instants in `skip`
+  // are not compared.
+  Comparison SimulateAndTrack(const std::string& room_yaml, int frames,
+                              const std::set<int64_t>& skip = {}) {
+    Comparison c;
+    const fs::path room = dir_ / "room.yaml";
+    std::ofstream(room) << room_yaml;
+    const fs::path sim = dir_ / "sim";
+    RunResult r = RunPlumb("simulate --room " + room.string() + " --out " + sim.string() +
+                           " --frames " + std::to_string(frames) + " --quiet");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    StatusOr<Rig> rig = ReadRigYaml((sim / "RIG.yaml").string());
+    EXPECT_TRUE(rig.ok()) << rig.status().ToString();
+    if (r.exit_code != 0 || !rig.ok()) return c;
+    std::string inputs;
+    for (const CameraInfo& cam : rig->cameras) {
+      inputs += " --input " + cam.id + "=" + (sim / cam.id).string();
+    }
+    const std::string out = (dir_ / "tracked.csv").string();
+    r = RunPlumb("track" + inputs + " --rig " + (sim / "RIG.yaml").string() + " --out " + out);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    std::printf("%s", r.output.c_str());
+    StatusOr<ObservationsCsvReadResult> truth =
+        ReadObservationsCsv((sim / "OBS.csv").string(), *rig);
+    StatusOr<ObservationsCsvReadResult> got = ReadObservationsCsv(out, *rig);
+    EXPECT_TRUE(truth.ok() && got.ok());
+    if (!truth.ok() || !got.ok()) return c;
+    std::map<std::tuple<int, int64_t, int>, const BeadPoint*> by_key;
+    for (const BeadPoint& p : truth->points) {
+      if (skip.count(p.instant.value())) continue;
+      by_key[{p.camera.value(), p.instant.value(), p.bead}] = &p;
+      ++c.truth;
+    }
+    int64_t matched = 0;
+    for (const BeadPoint& p : got->points) {
+      if (skip.count(p.instant.value())) continue;
+      ++c.reported;
+      const auto it = by_key.find({p.camera.value(), p.instant.value(), p.bead});
+      if (it == by_key.end() || (p.uv - it->second->uv).norm() > 1.0) {
+        ++c.wrong;
+        ADD_FAILURE() << "wrong: camera " << rig->cameras[p.camera.value()].id << " instant "
+                      << p.instant.value() << " bead " << p.bead << " at " << p.uv.transpose();
+        continue;
+      }
+      ++matched;
+      c.sum_sq += (p.uv - it->second->uv).squaredNorm();
+      c.hanging_wrong += p.hanging != it->second->hanging;
+      c.hanging_wrong += p.time_ns != it->second->time_ns;
+    }
+    c.missed = c.truth - matched;
+    std::printf("reported %lld, wrong %lld, missed %lld of %lld (%.4f), rms %.4f px\n",
+                static_cast<long long>(c.reported), static_cast<long long>(c.wrong),
+                static_cast<long long>(c.missed), static_cast<long long>(c.truth), c.MissRate(),
+                c.Rms());
+    return c;
+  }
+};
+
+TEST_F(TrackerCliSimulateTest, DefaultRoomWithDistractorsAndOccluders) {
+  // The default room (1280x1024 MONO8, 4 beads), two of its cameras, three distractors and a
+  // bar per camera.
+  const Comparison c = SimulateAndTrack(
+      "cameras: {count: 2, image_size: [1280, 1024], focal_length_px: 1300}\n"
+      "string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0]}\n"
+      "hangings: [{fixed_point_m: [0, 0, 2.5], duration_s: 30}]\n"
+      "render: {distractors: {count: 3}, occluders: {count: 1}}\n",
+      30);
+  EXPECT_EQ(c.wrong, 0);
+  EXPECT_GT(c.truth, 30 * 2 * 3);
+  EXPECT_LT(c.Rms(), 0.05);
+  EXPECT_LT(c.MissRate(), 0.1);
+  EXPECT_EQ(c.hanging_wrong, 0);
+}
+
+TEST_F(TrackerCliSimulateTest, ColourLabRoomWithDroppedFrames) {
+  // capture/synthetic/rooms/lab_rgb.yaml with two of its six cameras (one of them 640x480):
+  // RGB8 frames, orange beads, a visible bead at the fixed point, lamps, a pole, dropped frames
+  // (the folders' timestamps.csv give the instants).
+  const Comparison c = SimulateAndTrack(R"(seed: 11
+cameras:
+  count: 2
+  image_size: [1280, 1024]
+  focal_length_px: 1250
+  ring_radius_m: 2.3
+  ring_height_m: 2.0
+  exposure_us: 5000
+  timing: {offset_spread_ms: 8, capture_jitter_ms: 0.2, timestamp_jitter_ms: 0.5,
+           drop_probability: 0.05}
+  overrides:
+    - {index: 1, image_size: [640, 480], fx: 620, fy: 620}
+string:
+  bead_distances_m: [0, 0.3, 0.6, 0.9, 1.2]
+  bead_radius_m: 0.015
+hangings:
+  - {fixed_point_m: [0.1, 0.2, 2.6], duration_s: 40}
+motion: {push_rate_hz: 0.25}
+render:
+  pixel_format: RGB8
+  background_tint: [0.9, 1.0, 0.8]
+  bead_color: [1.0, 0.55, 0.1]
+  read_noise_dn: 3
+  shot_noise_gain: 0.2
+  distractors: {count: 2, radius_px: [10, 30], level: 255}
+  occluders: {count: 1, width_px: [15, 40], level: 20}
+)",
+                                        30);
+  EXPECT_EQ(c.wrong, 0);
+  EXPECT_GT(c.truth, 30 * 2 * 3);
+  EXPECT_LT(c.Rms(), 0.05);
+  EXPECT_LT(c.MissRate(), 0.1);
+  EXPECT_EQ(c.hanging_wrong, 0);
+}
+
+TEST_F(TrackerCliSimulateTest, ReHungStringGetsTheHangingColumn) {
+  // Two hangings; the simulation's exposure of the first instant of the second hanging still
+  // shows the first string (its blur samples span the change), so that instant is not compared.
+  const std::string room =
+      "cameras: {count: 2, image_size: [640, 480], focal_length_px: 650}\n"
+      "string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0]}\n"
+      "hangings:\n"
+      "  - {fixed_point_m: [0, 0, 2.5], duration_s: 4}\n"
+      "  - {fixed_point_m: [0.4, -0.3, 2.45], duration_s: 4}\n";
+  const Comparison c = SimulateAndTrack(room, 80, {40});
+  EXPECT_EQ(c.wrong, 0);
+  EXPECT_LT(c.Rms(), 0.05);
+  EXPECT_LT(c.MissRate(), 0.05);  // The change of fixed point costs (almost) no frame.
+  EXPECT_EQ(c.hanging_wrong, 0);
 }
 
 TEST_F(TrackerCliTest, TrackerSectionAndFlagsApply) {
