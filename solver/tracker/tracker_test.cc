@@ -185,6 +185,17 @@ TEST(BeadTrackerTest, ReHungStringIsLearnedAgain) {
   }
   EXPECT_EQ(wrong, 0);
   EXPECT_GT(reported_after, 45 * 5);  // Identified again well before the end.
+  // No frame lost to the change: the frames from the first one of the new hanging were held
+  // and identified with the new fixed point; they start hanging 1.
+  int identified_after_change = 0;
+  for (const BeadObservation& o : obs)
+    identified_after_change += o.frame_sequence >= 90 && !o.beads.empty();
+  EXPECT_GE(identified_after_change, 108);
+  ASSERT_EQ((*tracker)->summary().hanging_starts.size(), 1u);
+  EXPECT_GE((*tracker)->summary().hanging_starts[0], 90u);
+  EXPECT_LE((*tracker)->summary().hanging_starts[0], 92u);
+  EXPECT_EQ((*tracker)->summary().HangingOf(89), 0);
+  EXPECT_EQ((*tracker)->summary().HangingOf(150), 1);
 }
 
 TEST(BeadTrackerTest, StaticStringUsesTheFallbackDirectionOrNothing) {
