@@ -49,6 +49,8 @@ constexpr double kMinSpread = 0.05;
 // ratio, and at least by this ratio, carries a warning.
 constexpr double kMisfitSigmas = 4.0;
 constexpr double kMinMisfitRatio = 1.25;
+// Scale of the Cauchy loss of the screening solve, in estimated noise sigmas.
+constexpr double kScreeningScaleSigmas = 3.0;
 // Relative focal standard deviation above which a success carries a warning.
 constexpr double kWarnRelativeFocalStddev = 0.02;
 // Golden-section steps that polish the best sample of the direction search (0.618^20 of the
@@ -440,6 +442,59 @@ double RobustScore(const Zhang1dInput& input, const Prepared& prep, const std::v
   return score;
 }
 
+// For each marked instant, the direction that puts the most of its inlier beads within
+// `threshold_px` (then the smallest truncated cost): the current one, or one through a single
+// bead (the two points of its ray at its distance from the fixed point).
+void RehypothesizeDirections(const Zhang1dInput& input, const Prepared& prep,
+                             const std::vector<bool>& instants, double threshold_px,
+                             const std::vector<std::vector<bool>>& inlier, Zhang1dState* state) {
+  const double t2 = threshold_px * threshold_px;
+  for (size_t i = 0; i < input.observations.size(); ++i) {
+    if (!instants[i]) continue;
+    const StringObservation& o = input.observations[i];
+    const Eigen::Vector3d& a = state->fixed_points_in_cam[prep.hanging_index[i]];
+    auto score = [&](const Eigen::Vector3d& n, int* count) {
+      double cost = 0.0;
+      *count = 0;
+      for (size_t k = 0; k < o.beads.size(); ++k) {
+        if (!inlier[i][k]) continue;
+        Eigen::Vector2d px;
+        const Eigen::Vector3d p = a + input.string.bead_distances_m[o.beads[k]] * n;
+        double r2 = t2;
+        if (p.z() > 0.0 && state->intrinsics.Project(p, &px)) r2 = (px - o.uv[k]).squaredNorm();
+        if (r2 < t2) ++*count;
+        cost += std::min(r2, t2);
+      }
+      return cost;
+    };
+    Eigen::Vector3d best_n = state->directions_in_cam[i];
+    int best_count = 0;
+    double best_cost = score(best_n, &best_count);
+    for (size_t k = 0; k < o.beads.size(); ++k) {
+      const double d = input.string.bead_distances_m[o.beads[k]];
+      Eigen::Vector2d xy;
+      if (!inlier[i][k] || !(d > 0.0) || !state->intrinsics.Unproject(o.uv[k], &xy)) continue;
+      const Eigen::Vector3d ray = xy.homogeneous().normalized();
+      // |t ray - a| = d.
+      const double b = ray.dot(a);
+      const double disc = b * b - a.squaredNorm() + d * d;
+      if (!(disc >= 0.0)) continue;
+      for (double t : {b - std::sqrt(disc), b + std::sqrt(disc)}) {
+        if (!(t > 0.0)) continue;
+        const Eigen::Vector3d n = (t * ray - a) / d;
+        int count = 0;
+        const double cost = score(n, &count);
+        if (count > best_count || (count == best_count && cost < best_cost)) {
+          best_count = count;
+          best_cost = cost;
+          best_n = n.normalized();
+        }
+      }
+    }
+    state->directions_in_cam[i] = best_n;
+  }
+}
+
 struct RefineOutcome {
   bool ok = false;
   Zhang1dState state;
@@ -483,6 +538,13 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
 
   int round = 0;
   int direction_rounds = 0;
+  // Without a robust loss of the user's, the first outliers found send the problem through one
+  // screening solve with a Cauchy loss: a gross outlier pulls its instant's direction and the
+  // camera so that its neighbours look wrong and it looks right (masking); the robust solution
+  // separates them, and the following solves are plain least squares on the inliers.
+  bool screening = false;
+  bool screened = false;
+  double screening_scale_px = 0.0;
   while (true) {
     std::array<double, kNumIntrinsicParams> intrinsics = out.state.intrinsics.IntrinsicParams();
     std::array<double, kNumDistortionParams> distortion = out.state.intrinsics.dist;
@@ -499,12 +561,13 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
       loss = std::make_unique<ceres::HuberLoss>(options.loss_scale_px);
     if (options.loss == RobustLoss::kCauchy)
       loss = std::make_unique<ceres::CauchyLoss>(options.loss_scale_px);
+    if (screening) loss = std::make_unique<ceres::CauchyLoss>(screening_scale_px);
     ceres::SphereManifold<3> sphere;
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
 
     // Without distortion and robust loss (a loss must act on each bead alone) every instant is
     // one block with a hand-written Jacobian; otherwise one autodiff block per bead.
-    const bool per_instant_blocks = !with_distortion && options.loss == RobustLoss::kNone;
+    const bool per_instant_blocks = !with_distortion && loss == nullptr;
     int num_residual_blocks = 0;
     for (size_t i = 0; i < input.observations.size(); ++i) {
       if (!prep.usable[i] || !Used(use, i)) continue;
@@ -611,8 +674,8 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
 
     // Outliers: residual norm beyond the threshold, with the noise estimated robustly from the
     // residual components (the median absolute value, scaled to the dof-corrected sigma).
-    if (!(options.outlier_threshold_sigmas > 0.0) || round >= options.max_outlier_rounds ||
-        out.misfit) {
+    if (!(options.outlier_threshold_sigmas > 0.0) || out.misfit ||
+        (round >= options.max_outlier_rounds && !screening)) {
       break;
     }
     ++round;
@@ -662,9 +725,40 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     const double threshold =
         std::max(kMinOutlierThresholdPx, options.outlier_threshold_sigmas * sigma);
     out.outlier_threshold_px = threshold;
+    if (screening) {
+      // The robust solution leaves an instant's direction where its outlier had pulled it
+      // (Cauchy is not convex): re-hypothesize those directions from single beads.
+      std::vector<bool> touched(input.observations.size(), false);
+      for (const auto& [i, k, r] : norms) {
+        if (r > threshold) touched[i] = true;
+      }
+      RehypothesizeDirections(input, prep, touched, threshold, out.inlier, &out.state);
+      for (auto& [i, k, r] : norms) {
+        if (!touched[i]) continue;
+        Eigen::Vector2d px;
+        const Eigen::Vector3d p = out.state.fixed_points_in_cam[prep.hanging_index[i]] +
+                                  input.string.bead_distances_m[input.observations[i].beads[k]] *
+                                      out.state.directions_in_cam[i];
+        r = out.state.intrinsics.Project(p, &px) ? (px - input.observations[i].uv[k]).norm()
+                                                 : std::numeric_limits<double>::infinity();
+      }
+    }
     int new_outliers = 0;
     for (const auto& [i, k, r] : norms) new_outliers += r > threshold ? 1 : 0;
-    if (new_outliers == 0) break;
+    const bool was_screening = screening;
+    screening = false;
+    if (new_outliers == 0) {
+      if (!was_screening) break;
+      --round;  // The plain solve after the screening one.
+      continue;
+    }
+    if (options.loss == RobustLoss::kNone && !screened && true) {
+      screened = true;
+      screening = true;
+      screening_scale_px = kScreeningScaleSigmas * sigma;
+      --round;  // The screening solve is not an outlier round.
+      continue;
+    }
     const int total = static_cast<int>(norms.size()) + out.num_outliers;
     if (out.num_outliers + new_outliers > options.max_outlier_fraction * total) {
       // So many large residuals are a misfit of the model, not outliers: put every bead back
@@ -675,13 +769,16 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
       for (auto& flags : out.inlier) flags.assign(flags.size(), true);
       out.num_outliers = 0;
       out.outlier_threshold_px = std::numeric_limits<double>::infinity();
-      if (!any_removed) break;
+      if (!any_removed && !was_screening) break;
       round = options.max_outlier_rounds;  // The next solve is the last.
       continue;
     }
     for (const auto& [i, k, r] : norms) {
       if (r > threshold) out.inlier[i][k] = false;
     }
+    PLUMB_LOG(kInfo, kLogCategory)
+        << "outlier round " << round << (was_screening ? " (after the robust screening solve)" : "")
+        << ": threshold " << Fmt(threshold, 3) << " px, " << new_outliers << " beads removed";
     out.num_outliers += new_outliers;
   }
   out.num_observations = 0;
@@ -1454,6 +1551,11 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   double best_score = std::numeric_limits<double>::infinity();
   bool best_plausible = false;
   int starts = 0;
+  const double common_tau_px =
+      options.outlier_threshold_sigmas > 0.0 && result.robust_collinearity_sigma_px > 0.0
+          ? std::max(kMinOutlierThresholdPx,
+                     options.outlier_threshold_sigmas * result.robust_collinearity_sigma_px)
+          : kNaN;
   std::string last_failure = "no start kept every bead in front of the camera";
   // `search`: the start's directions need the direction search (fallback starts have none).
   auto try_start = [&](Zhang1dState start, bool search) {
@@ -1466,9 +1568,11 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
     }
     std::string why;
     const bool plausible = Plausible(r.state, options, nominal, &why);
-    const double tau2 = std::isfinite(r.outlier_threshold_px)
-                            ? r.outlier_threshold_px * r.outlier_threshold_px
-                            : std::numeric_limits<double>::infinity();
+    // Starts are compared at one truncation, from the model-free collinearity noise when there
+    // is one: a start's own threshold follows its own noise estimate, which a bad minimum
+    // inflates.
+    const double tau = std::isfinite(common_tau_px) ? common_tau_px : r.outlier_threshold_px;
+    const double tau2 = std::isfinite(tau) ? tau * tau : std::numeric_limits<double>::infinity();
     const double score = RobustScore(input, prep, result.used, r.state, tau2);
     // A plausible solution beats any implausible one; among equals the lower score wins.
     if ((plausible && !best_plausible) || (plausible == best_plausible && score < best_score)) {

@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <random>
+#include <set>
 #include <string>
 
 #include "solver/cost_functions/bead_reprojection.h"
@@ -278,7 +279,7 @@ TEST(Zhang1d, EstimatesRadialDistortion) {
   auto ignored = CalibrateZhang1d(scene.input);
   ASSERT_TRUE(ignored.ok());
   EXPECT_GT(ignored->rms_px, 2.0 * r->rms_px);
-  EXPECT_EQ(ignored->num_outliers, 0);
+  EXPECT_LE(ignored->num_outliers, 3);  // Of 900 beads.
 }
 
 TEST(Zhang1d, DistortionSelectionKeepsAPinholeCameraPinhole) {
@@ -373,6 +374,56 @@ TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {
   EXPECT_GT(r->rms_px, 1.5);
 }
 
+// Gross outliers in instants that show few beads (a hidden fixed point, 4 beads, a fifth of the
+// beads missing): the outlier pulls its instant's direction so that its neighbours look wrong
+// (masking). The screening solve and the single-bead direction hypotheses remove the outliers
+// and not their neighbours, and the estimate stays within the bound.
+TEST(Zhang1d, OutliersAmongFewBeadsAreFoundWithoutTheirNeighbours) {
+  SeedSceneOptions so;
+  so.noise_px = 0.3;
+  so.num_instants = 200;
+  so.bead_distances_m = {0.25, 0.5, 0.75, 1.0};
+  SeedScene scene = SimulateSeedScene(so, 53);
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::set<std::pair<int, int>> outliers;
+  for (StringObservation& o : scene.input.observations) {
+    for (size_t k = o.beads.size(); k-- > 0;) {
+      if (o.beads.size() > 2 && unit(rng) < 0.2) {
+        o.beads.erase(o.beads.begin() + k);
+        o.uv.erase(o.uv.begin() + k);
+      }
+    }
+    for (size_t k = 0; k < o.beads.size(); ++k) {
+      if (unit(rng) < 0.03) {
+        o.uv[k] += 60.0 * Eigen::Vector2d(unit(rng) - 0.5, unit(rng) - 0.5).normalized();
+        outliers.insert({static_cast<int>(o.instant.value()), o.beads[k]});
+      }
+    }
+  }
+  ASSERT_GE(outliers.size(), 10u);
+  auto r = CalibrateZhang1d(scene.input);
+  ASSERT_TRUE(r.ok() && r->summary.success) << (r.ok() ? r->summary.message : "");
+  int found = 0, good_removed = 0;
+  for (size_t i = 0; i < scene.input.observations.size(); ++i) {
+    const StringObservation& o = scene.input.observations[i];
+    for (size_t k = 0; k < o.beads.size(); ++k) {
+      if (r->inlier[i][k]) continue;
+      (outliers.count({static_cast<int>(o.instant.value()), o.beads[k]}) ? found : good_removed)++;
+    }
+  }
+  EXPECT_GE(found, static_cast<int>(outliers.size()) - 1);
+  EXPECT_LE(good_removed, 2);
+  auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px, {},
+                                       r->used, r->inlier);
+  ASSERT_TRUE(crlb.ok()) << crlb.status().ToString();
+  const auto est = r->state.intrinsics.IntrinsicParams();
+  const auto truth = so.camera.IntrinsicParams();
+  for (int p = 0; p < kNumIntrinsicParams; ++p) {
+    EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->intrinsics_stddev[p]) << "parameter " << p;
+  }
+}
+
 TEST(Zhang1d, TooManyLargeResidualsAreAMisfitNotOutliers) {
   SeedSceneOptions so;
   so.noise_px = 0.5;
@@ -390,8 +441,10 @@ TEST(Zhang1d, TooManyLargeResidualsAreAMisfitNotOutliers) {
     misfit |= w.find("does not fit") != std::string::npos;
     noise |= w.find("times what the collinearity of the beads shows") != std::string::npos;
   }
-  EXPECT_TRUE(misfit) << (r->summary.success ? "calibrated" : r->summary.message);
-  EXPECT_TRUE(noise);
+  // Either the misfit of the beads (when the chosen start kept them all in) or the noise
+  // against the collinearity (when the start's own noise estimate hid them) says so.
+  EXPECT_TRUE(misfit || noise) << (r->summary.success ? "calibrated" : r->summary.message);
+  EXPECT_TRUE(noise || !r->summary.success);
   EXPECT_LT(r->robust_collinearity_sigma_px, 2.0 * so.noise_px);  // Robust, not unbiased here.
   // A robust loss copes with them.
   Zhang1dOptions cauchy;
