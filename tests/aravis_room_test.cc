@@ -2,12 +2,15 @@
 // Integration test over real GigE Vision traffic: a simulated room of cameras served by Aravis'
 // GigE Vision emulator on 127.0.0.x in a private network namespace, each frame painted with that
 // camera's view of the swinging bead string (capture/synthetic's renderer), grabbed through the
-// aravis backend and a CaptureGroup (software trigger broadcast), synchronized, and tracked. A
-// second test runs the group through lost packets and a camera that stops answering.
+// aravis backend and a CaptureGroup (software trigger broadcast), synchronized, tracked, and the
+// room calibrated from what arrived (checked against the scene's cameras). A second test runs the
+// group through lost packets and a camera that stops answering.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -16,6 +19,7 @@
 #include "capture/capture_group.h"
 #include "capture/device_clock.h"
 #include "capture/synthetic/renderer.h"
+#include "solver/calibrate.h"
 #include "solver/simulation/scene.h"
 #include "solver/tracker/tracker.h"
 
@@ -59,6 +63,74 @@ uint32_t PaintedIndex(const Frame& f) {
   return k;
 }
 
+// A calibration of the room against the scene's cameras. Intrinsics: error <= 6 reported
+// standard deviations + a floor for the tracker's systematic error on rendered beads (which no
+// covariance can see; see tests/daemon_room_test.cc): 0.2 % of the focal length, 3 px of
+// principal point. Poses are compared relative to camera 0 (the world frame's vertical comes
+// from the mean hanging direction of the swing and is off by a degree or so): rotation within
+// 6 sigma + 0.2 deg, camera centre within 6 sigma + 1 % of its distance to camera 0. A mirrored,
+// swapped or mis-scaled camera misses these by far.
+void ExpectRoomMatchesTruth(const Calibration& c, const sim::SimulatedScene& scene) {
+  const Rigid3d ref = c.cameras[0].cam_from_world, true_ref = scene.cameras[0].cam_from_world;
+  double worst_focal_pct = 0, worst_pp_px = 0, worst_rot_deg = 0, worst_pos_mm = 0;
+  double bound_used = 0;  // Largest error / bound of all checks.
+  for (size_t i = 0; i < c.cameras.size(); ++i) {
+    const CameraCalibration& cam = c.cameras[i];
+    const sim::SimCamera& truth = scene.cameras[i];
+    ASSERT_EQ(cam.camera.id, truth.info.id);
+    EXPECT_TRUE(cam.calibrated) << cam.camera.id;
+    const auto value = cam.intrinsics.IntrinsicParams();
+    const auto true_value = truth.intrinsics.IntrinsicParams();
+    for (int k = 0; k < 4; ++k) {
+      const double floor = k < 2 ? 2e-3 * true_value[k] : 3.0;
+      const double sd = cam.intrinsics_stddev[k];
+      EXPECT_TRUE(std::isfinite(sd) && sd > 0) << cam.camera.id << " parameter " << k;
+      bound_used = std::max(bound_used, std::abs(value[k] - true_value[k]) / (6 * sd + floor));
+      EXPECT_LE(std::abs(value[k] - true_value[k]), 6 * sd + floor)
+          << cam.camera.id << " parameter " << k << ": " << value[k] << " vs " << true_value[k]
+          << ", sd " << sd;
+    }
+    worst_focal_pct = std::max({worst_focal_pct, 100 * std::abs(value[0] / true_value[0] - 1),
+                                100 * std::abs(value[1] / true_value[1] - 1)});
+    worst_pp_px = std::max(
+        {worst_pp_px, std::abs(value[2] - true_value[2]), std::abs(value[3] - true_value[3])});
+    if (i == 0) continue;
+    // cam_from_ref, estimated and true; the centre of the camera in the reference camera.
+    const Rigid3d rel = cam.cam_from_world * ref.Inverse();
+    const Rigid3d true_rel = truth.cam_from_world * true_ref.Inverse();
+    const double rot_deg =
+        Eigen::AngleAxisd(rel.rotation * true_rel.rotation.inverse()).angle() * 180 / M_PI;
+    const Eigen::Vector3d centre = rel.Inverse().translation;
+    const Eigen::Vector3d true_centre = true_rel.Inverse().translation;
+    const double pos_mm = 1000 * (centre - true_centre).norm();
+    // The sigmas: those of the camera's and the reference's poses, added (both are relative to
+    // the bundle's gauge camera).
+    const double sd_rot_deg =
+        std::sqrt(cam.pose_covariance.topLeftCorner<3, 3>().trace() +
+                  c.cameras[0].pose_covariance.topLeftCorner<3, 3>().trace()) *
+        180 / M_PI;
+    const double sd_pos_mm =
+        1000 * std::sqrt(cam.pose_covariance.bottomRightCorner<3, 3>().trace() +
+                         c.cameras[0].pose_covariance.bottomRightCorner<3, 3>().trace());
+    bound_used = std::max({bound_used, rot_deg / (6 * sd_rot_deg + 0.2),
+                           pos_mm / (6 * sd_pos_mm + 10 * true_centre.norm())});
+    EXPECT_LE(rot_deg, 6 * sd_rot_deg + 0.2) << cam.camera.id << ", sd " << sd_rot_deg;
+    EXPECT_LE(pos_mm, 6 * sd_pos_mm + 10 * true_centre.norm())
+        << cam.camera.id << ", sd " << sd_pos_mm << " mm";
+    worst_rot_deg = std::max(worst_rot_deg, rot_deg);
+    worst_pos_mm = std::max(worst_pos_mm, pos_mm);
+  }
+  std::printf(
+      "calibrated from GigE Vision frames: rms %.3f px; worst focal %.3f %%, principal "
+      "point %.2f px, relative rotation %.3f deg, relative position %.2f mm; %.0f %% of the "
+      "tightest bound used\n",
+      c.rms_px, worst_focal_pct, worst_pp_px, worst_rot_deg, worst_pos_mm, 100 * bound_used);
+  ::testing::Test::RecordProperty("focal_error_pct", std::to_string(worst_focal_pct));
+  ::testing::Test::RecordProperty("principal_point_error_px", std::to_string(worst_pp_px));
+  ::testing::Test::RecordProperty("relative_rotation_error_deg", std::to_string(worst_rot_deg));
+  ::testing::Test::RecordProperty("relative_position_error_mm", std::to_string(worst_pos_mm));
+}
+
 class AravisRoomTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() { network_ = EnterPrivateLoopbackNetwork(8); }
@@ -69,9 +141,10 @@ class AravisRoomTest : public ::testing::Test {
 };
 Status AravisRoomTest::network_ = Status::Ok();
 
-TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
+TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedTrackedAndCalibrated) {
   constexpr int kCameras = 4;
-  constexpr int kInstants = 40;
+  // Enough instants of the swing for the 1D method and the joint bundle of 4 cameras.
+  constexpr int kInstants = 100;
   constexpr int kFrames = kInstants + 20;  // Scene instants painted in turn (warm-up included).
   sim::SceneOptions options;
   options.room.num_cameras = kCameras;
@@ -113,8 +186,8 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
   // frames over up to ~25 ms, too close to the tolerance for a deterministic test.)
   group_options.sync.mode = SyncMode::kFrameCounter;
   group_options.sync.counters_aligned = true;
-  group_options.sync.frame_period_ns = 100'000'000;  // The trigger rate.
-  group_options.sync.tolerance_ns = 40'000'000;
+  group_options.sync.frame_period_ns = 50'000'000;  // The trigger rate.
+  group_options.sync.tolerance_ns = 20'000'000;
   group_options.max_ready_instants = 64;
   CaptureGroup group(group_options);
   AravisBackend backend;
@@ -134,7 +207,7 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
     config.pixel_format = "MONO8";
     config.width = 640;
     config.height = 512;
-    config.frame_rate_hz = 100;  // How often the emulator looks for a trigger.
+    config.frame_rate_hz = 200;  // How often the emulator looks for a trigger.
     config.trigger = TriggerMode::kSoftware;
     config.options["packet_size"] = "8000";
     config.options["copy"] = "1";  // The test keeps every frame; the driver buffers go back.
@@ -145,15 +218,15 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
   // it has sent a frame): warm up with paced triggers until one instant is complete.
   auto last_trigger = std::chrono::steady_clock::now();
   auto trigger = [&] {
-    // At least 100 ms apart: the synchronizer's frame period.
-    std::this_thread::sleep_until(last_trigger + milliseconds(100));
+    // At least 50 ms apart: the synchronizer's frame period.
+    std::this_thread::sleep_until(last_trigger + milliseconds(50));
     last_trigger = std::chrono::steady_clock::now();
     return group.TriggerAll();
   };
   bool warm = false;
   for (int i = 0; i < 30 && !warm; ++i) {
     ASSERT_TRUE(trigger().ok());
-    std::this_thread::sleep_for(milliseconds(60));
+    std::this_thread::sleep_for(milliseconds(30));
     while (true) {
       auto instant = group.NextInstant(milliseconds(0));
       if (!instant.ok()) break;
@@ -195,14 +268,21 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
   // Track each camera's frames and compare with the true bead positions.
   int visible = 0, found = 0;
   std::vector<double> errors;
+  // What arrived, as the offline contract's dataset: the rig, and every identified bead of every
+  // camera in the synchronized instant its frame was grouped into.
+  Dataset dataset;
+  dataset.rig = scene->MakeRig();
+  ASSERT_EQ(dataset.rig.NumCameras(), kCameras);
   for (int c = 0; c < kCameras; ++c) {
     auto tracker = tracker::BeadTracker::Create(options.string);
     ASSERT_TRUE(tracker.ok()) << tracker.status().ToString();
     std::vector<BeadObservation> observations;
     std::map<uint64_t, int> instant_of_frame;  // Frame sequence -> scene instant it shows.
+    std::map<uint64_t, int> synced_of_frame;   // Frame sequence -> synchronized instant.
     for (int k = 0; k < kInstants; ++k) {
       Frame frame = *instants[k].items[c];
       instant_of_frame[frame.sequence] = static_cast<int>(PaintedIndex(frame));
+      synced_of_frame[frame.sequence] = k;
       ASSERT_TRUE((*tracker)->Process(frame, &observations).ok());
     }
     (*tracker)->Flush(&observations);
@@ -213,6 +293,13 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
         if (b.bead < 0 || b.bead >= static_cast<int>(beads.size())) continue;
         errors.push_back((b.uv - beads[b.bead].uv).norm());
         ++found;
+        BeadPoint p;
+        p.camera = CameraIndex(c);
+        p.instant = InstantId(synced_of_frame.at(o.frame_sequence));
+        p.bead = b.bead;
+        p.uv = b.uv;
+        p.time_ns = o.timestamp_ns;
+        dataset.points.push_back(p);
       }
     }
     for (int k = 0; k < kInstants; ++k) {
@@ -232,6 +319,13 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedAndTracked) {
   // a pixel; a wrong pairing of frames and scene instants would be off by the motion (pixels).
   EXPECT_LT(median, 0.15);
   EXPECT_GT(found, visible * 8 / 10);
+
+  // Calibrate the room from what arrived, and compare with the scene's cameras.
+  auto calibration = Calibrate(dataset);
+  ASSERT_TRUE(calibration.ok()) << calibration.status().ToString();
+  ASSERT_TRUE(calibration->success) << calibration->message;
+  ASSERT_EQ(calibration->cameras.size(), static_cast<size_t>(kCameras));
+  ExpectRoomMatchesTruth(*calibration, *scene);
 }
 
 TEST_F(AravisRoomTest, LostPacketsAndACameraThatStopsAnsweringLeaveTheOthersRunning) {
