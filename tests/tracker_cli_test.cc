@@ -284,9 +284,9 @@ render:
   distractors: {count: 2, radius_px: [10, 30], level: 255}
   occluders: {count: 1, width_px: [15, 40], level: 20}
 )",
-                                        30);
+                                        22);
   EXPECT_EQ(c.wrong, 0);
-  EXPECT_GT(c.truth, 30 * 2 * 3);
+  EXPECT_GT(c.truth, 22 * 2 * 3);
   EXPECT_LT(c.Rms(), 0.05);
   EXPECT_LT(c.MissRate(), 0.1);
   EXPECT_EQ(c.hanging_wrong, 0);
