@@ -5,8 +5,9 @@
 // empirical spread over seeds, bead spacing from free triangulation, and speed and memory of
 // 16 cameras x N instants x 5 beads for N, 2N, 4N.
 //
-// usage: network_bundle_benchmark [--seeds S] [--instants N] [--speed-instants N]
-//                                 [--section accuracy|speed|all] [--threads T]
+// usage: network_bundle_benchmark [--seeds S] [--first-seed S0] [--instants N]
+//                                 [--speed-instants N] [--section accuracy|speed|all]
+//                                 [--threads T] [--config 0-3] [--verbose]
 #include <sys/resource.h>
 
 #include <Eigen/Geometry>
@@ -17,6 +18,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -35,6 +37,9 @@ struct Args {
   int instants = 1500;
   int speed_instants = 750;  // N of t(N), t(2N), t(4N).
   int threads = 0;
+  int first_seed = 100;
+  int only_config = -1;  // Index into the accuracy configs, -1 = all.
+  bool verbose = false;  // One diagnostic line per seed (cost at the estimate vs. at the truth).
   std::string section = "all";
 };
 
@@ -111,6 +116,167 @@ struct ConfigResult {
   std::vector<double> per_run_mean_z2;
 };
 
+// One line per seed: the normalised error, the bundle's final cost against the least-squares
+// optimum reached from the truth over the same inliers (a lower cost there = the solver stopped
+// in another minimum or short of the optimum), iterations, and the worst parameter.
+void PrintSeedDiagnosis(uint64_t seed, const NetworkCalibrationResult& r,
+                        const BundleProblem& truth, const NetworkCovarianceOptions& bound_options,
+                        const ZStats& run, const BundleProblem& est_g, const BundleProblem& truth_g,
+                        const NetworkCovariance& bound) {
+  BundleProblem from_truth = truth;
+  from_truth.observations.clear();
+  for (size_t j = 0; j < truth.observations.size(); ++j) {
+    if (r.problem.observations[j].inlier) from_truth.observations.push_back(truth.observations[j]);
+  }
+  for (size_t c = 0; c < from_truth.cameras.size(); ++c) {
+    from_truth.cameras[c].active = r.problem.cameras[c].active;
+  }
+  // The truth's gauge frame is the bundle's up to the world frame: start from the truth in the
+  // estimate's gauge camera frame.
+  from_truth = testing::InGaugeFrame(from_truth, r.gauge_camera);
+  NetworkBundleOptions o;
+  o.parameterization = bound_options.parameterization;
+  o.loss = RobustLoss::kNone;
+  o.max_outlier_rounds = 0;
+  o.num_threads = bound_options.num_threads;
+  double truth_start = 0.0;
+  for (const BundleObservation& ob : from_truth.observations) {
+    Eigen::Vector2d res;
+    if (from_truth.Residual(ob, &res)) truth_start += 0.5 * res.squaredNorm();
+  }
+  StatusOr<NetworkBundleSummary> t = SolveNetworkBundle(o, &from_truth);
+  // Continued from the estimate with tight tolerances: reaching the cost of the truth's optimum
+  // means the solver had stopped short; staying above it means another minimum.
+  BundleProblem again = r.problem;
+  again.observations.clear();
+  for (const BundleObservation& ob : r.problem.observations) {
+    if (ob.inlier) again.observations.push_back(ob);
+  }
+  NetworkBundleOptions tight = o;
+  tight.parameterization.gauge_camera = r.gauge_camera;
+  tight.function_tolerance = 1e-14;
+  tight.parameter_tolerance = 1e-14;
+  tight.gradient_tolerance = 1e-16;
+  tight.max_iterations = 500;
+  if (const char* ls = std::getenv("PLUMB_BENCH_LS")) {
+    tight.linear_solver = ls[0] == 'd'   ? BundleLinearSolver::kDenseSchur
+                          : ls[0] == 'i' ? BundleLinearSolver::kIterativeSchur
+                                         : BundleLinearSolver::kSparseSchur;
+  }
+  if (std::getenv("PLUMB_BENCH_DEBUG")) SetLogLevel(LogLevel::kDebug);
+  StatusOr<NetworkBundleSummary> a = SolveNetworkBundle(tight, &again);
+  SetLogLevel(LogLevel::kError);
+  // Instants whose estimated direction is far from the truth, by the number of cameras that
+  // saw them.
+  std::map<int, int> bad_by_views;
+  {
+    std::vector<std::set<int>> views(est_g.instants.size());
+    for (const BundleObservation& ob : est_g.observations) {
+      if (ob.inlier) views[ob.instant].insert(ob.camera);
+    }
+    for (size_t i = 0; i < est_g.instants.size(); ++i) {
+      const double angle = std::acos(
+          std::clamp(est_g.instants[i].direction.dot(truth_g.instants[i].direction), -1.0, 1.0));
+      if (angle > 0.01) ++bad_by_views[static_cast<int>(views[i].size())];
+    }
+  }
+  std::string bad;
+  for (const auto& [v, n] : bad_by_views) {
+    bad += " " + std::to_string(n) + "@" + std::to_string(v) + "cams";
+  }
+  int worst_c = -1, worst_k = -1;
+  double worst_z = 0.0;
+  for (size_t c = 0; c < est_g.cameras.size(); ++c) {
+    if (!est_g.cameras[c].active) continue;
+    const auto e = testing::CameraErrors(est_g.cameras[c], truth_g.cameras[c]);
+    for (int k = 0; k < kNumCameraParams; ++k) {
+      const double sd = bound.StdDev(static_cast<int>(c), k);
+      if (sd > 0.0 && std::abs(e[k] / sd) > std::abs(worst_z)) {
+        worst_z = e[k] / sd;
+        worst_c = static_cast<int>(c);
+        worst_k = k;
+      }
+    }
+  }
+  std::printf(
+      "seed %3d E[z2] %8.3f  worst z %8.2f (cam %d %s)  cost %.3f  LS-from-truth %.3f (truth "
+      "%.3f)  continued %.3f (%d it)  it %d passes %d outl %d  bad directions:%s\n",
+      static_cast<int>(seed), run.MeanAll(), worst_z, worst_c,
+      worst_k >= 0 ? CameraParamName(worst_k) : "-", r.bundle.final_cost,
+      t.ok() ? t->final_cost : std::nan(""), truth_start, a.ok() ? a->final_cost : std::nan(""),
+      a.ok() ? a->iterations : 0, r.bundle.iterations, r.bundle.passes, r.bundle.num_outliers,
+      bad.empty() ? " none" : bad.c_str());
+  if (run.MeanAll() > 3.0) {
+    for (size_t c = 0; c < est_g.cameras.size(); ++c) {
+      if (!est_g.cameras[c].active) continue;
+      const auto e = testing::CameraErrors(est_g.cameras[c], truth_g.cameras[c]);
+      std::printf("   cam %zu:", c);
+      for (int k = 0; k < kNumCameraParams; ++k) {
+        const double sd = bound.StdDev(static_cast<int>(c), k);
+        if (sd > 0.0) std::printf(" %s %.1f", CameraParamName(k), e[k] / sd);
+      }
+      std::printf("  | skew %.4g", est_g.cameras[c].intrinsics.skew);
+      std::printf("  | p1 %.3g p2 %.3g k1 %.3g k2 %.3g\n", truth_g.cameras[c].intrinsics.dist[2],
+                  truth_g.cameras[c].intrinsics.dist[3], truth_g.cameras[c].intrinsics.dist[0],
+                  truth_g.cameras[c].intrinsics.dist[1]);
+    }
+    double max_angle = 0.0;
+    for (size_t i = 0; i < est_g.instants.size(); ++i) {
+      max_angle =
+          std::max(max_angle,
+                   std::acos(std::clamp(
+                       est_g.instants[i].direction.dot(truth_g.instants[i].direction), -1.0, 1.0)));
+    }
+    std::printf("   max direction error %.4f rad\n", max_angle);
+    // Cost along the straight path from the estimate to the optimum reached from the truth
+    // (both in the gauge frame): a barrier = two separate minima.
+    if (t.ok()) {
+      BundleProblem opt_g = testing::InGaugeFrame(from_truth, r.gauge_camera);
+      const char* names[] = {"all",  "cameras", "fixed points", "directions",
+                             "intr", "dist",    "rot",          "trans"};
+      for (int part = 0; part < 8; ++part) {
+        std::printf("   path cost (%s):", names[part]);
+        for (int step = 0; step <= 10; ++step) {
+          const double w = step / 10.0;
+          const double wi = part <= 1 || part == 4 ? w : 0.0, wk = part <= 1 || part == 5 ? w : 0.0,
+                       wr = part <= 1 || part == 6 ? w : 0.0, wt = part <= 1 || part == 7 ? w : 0.0;
+          const double wf = part == 0 || part == 2 ? w : 0.0, wd = part == 0 || part == 3 ? w : 0.0;
+          BundleProblem mix = est_g;
+          for (size_t c = 0; c < mix.cameras.size(); ++c) {
+            CameraIntrinsics& k = mix.cameras[c].intrinsics;
+            const CameraIntrinsics& ko = opt_g.cameras[c].intrinsics;
+            auto pa = k.IntrinsicParams();
+            const auto pb = ko.IntrinsicParams();
+            for (size_t q = 0; q < pa.size(); ++q) pa[q] = (1 - wi) * pa[q] + wi * pb[q];
+            k.SetIntrinsicParams(pa.data());
+            for (int q = 0; q < 5; ++q) k.dist[q] = (1 - wk) * k.dist[q] + wk * ko.dist[q];
+            Rigid3d& m = mix.cameras[c].cam_from_world;
+            m.rotation = m.rotation.slerp(wr, opt_g.cameras[c].cam_from_world.rotation);
+            m.translation =
+                (1 - wt) * m.translation + wt * opt_g.cameras[c].cam_from_world.translation;
+          }
+          for (size_t h = 0; h < mix.fixed_points.size(); ++h) {
+            mix.fixed_points[h] = (1 - wf) * mix.fixed_points[h] + wf * opt_g.fixed_points[h];
+          }
+          for (size_t i = 0; i < mix.instants.size(); ++i) {
+            mix.instants[i].direction =
+                ((1 - wd) * mix.instants[i].direction + wd * opt_g.instants[i].direction)
+                    .normalized();
+          }
+          double cost = 0.0;
+          for (const BundleObservation& ob : mix.observations) {
+            Eigen::Vector2d res;
+            if (ob.inlier && mix.Residual(ob, &res)) cost += 0.5 * res.squaredNorm();
+          }
+          std::printf(" %.2f", cost);
+        }
+        std::printf("\n");
+      }
+    }
+  }
+  std::fflush(stdout);
+}
+
 void RunConfig(const Args& args, int hangings, double outliers, ConfigResult* out) {
   for (int s = 0; s < args.seeds; ++s) {
     RoomSpec spec;
@@ -119,7 +285,7 @@ void RunConfig(const Args& args, int hangings, double outliers, ConfigResult* ou
     spec.num_hangings = hangings;
     spec.noise_px = 0.3;
     spec.outlier_fraction = outliers;
-    spec.seed = 100 + s;
+    spec.seed = args.first_seed + s;
     StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
     if (!room.ok()) {
       std::fprintf(stderr, "simulation failed: %s\n", room.status().ToString().c_str());
@@ -130,7 +296,9 @@ void RunConfig(const Args& args, int hangings, double outliers, ConfigResult* ou
     options.bundle.num_threads = args.threads;
     options.init.num_threads = args.threads;
     const auto t0 = std::chrono::steady_clock::now();
+    if (std::getenv("PLUMB_BENCH_DEBUG_SOLVE")) SetLogLevel(LogLevel::kDebug);
     StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    SetLogLevel(LogLevel::kError);
     out->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!r.ok() || !r->has_covariance) {
       std::fprintf(stderr, "seed %d: %s\n", s,
@@ -170,6 +338,8 @@ void RunConfig(const Args& args, int hangings, double outliers, ConfigResult* ou
       }
     }
     out->per_run_mean_z2.push_back(run.MeanAll());
+    if (args.verbose)
+      PrintSeedDiagnosis(spec.seed, *r, truth, bound_options, run, est_g, truth_g, *bound);
     out->spacing_pct += r->quality.spacing.std_over_mean_pct;
     out->spacing_mm += r->quality.spacing.rms_error_mm;
     out->rms_px += r->calibration.rms_px;
@@ -211,6 +381,8 @@ void PrintAccuracy(const Args& args) {
       "the gauge.\n\n");
   std::vector<ConfigResult> results(std::size(configs));
   for (size_t i = 0; i < std::size(configs); ++i) {
+    if (args.only_config >= 0 && static_cast<int>(i) != args.only_config) continue;
+    if (args.verbose) std::printf("-- %s\n", configs[i].name);
     RunConfig(args, configs[i].hangings, configs[i].outliers, &results[i]);
   }
   std::printf("%-26s %5s %8s %8s %8s %8s %8s %8s %8s %8s\n", "config", "runs", "E[z2]", "max|z|",
@@ -317,12 +489,18 @@ int main(int argc, char** argv) {
       args.speed_instants = std::atoi(next());
     } else if (a == "--threads") {
       args.threads = std::atoi(next());
+    } else if (a == "--first-seed") {
+      args.first_seed = std::atoi(next());
+    } else if (a == "--config") {
+      args.only_config = std::atoi(next());
+    } else if (a == "--verbose") {
+      args.verbose = true;
     } else if (a == "--section") {
       args.section = next();
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--seeds S] [--instants N] [--speed-instants N] [--threads T] "
-                   "[--section accuracy|speed|all]\n",
+                   "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
+                   "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose]\n",
                    argv[0]);
       return 2;
     }

@@ -91,6 +91,10 @@ int ResectInactiveCameras(const Dataset& dataset, const NetworkCalibrationOption
       continue;
     }
     problem->cameras[c] = *cam;
+    // The DLT estimates a skew; a skew the bundle does not estimate is held at its start, so a
+    // resected camera would keep the DLT's noisy skew (biasing all its other parameters and,
+    // through the shared beads, the other cameras'). Start it at the model's zero skew.
+    if (!options.parameterization.estimate_skew) problem->cameras[c].intrinsics.skew = 0.0;
     warnings->push_back(name + ": the 1D method could not start it; posed by resection from " +
                         std::to_string(instants) + " instants reconstructed by the other cameras");
     ++added;
@@ -175,6 +179,11 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   }
   for (const std::string& w : init->warnings) warnings.push_back(w);
   BundleProblem problem = std::move(init->problem);
+  // Parameters the bundle holds fixed keep their start: the model's values (zero skew), whatever
+  // the starts estimated.
+  if (!options.parameterization.estimate_skew) {
+    for (BundleCamera& cam : problem.cameras) cam.intrinsics.skew = 0.0;
+  }
   out.gauge_camera = init->root;
   out.init_seconds = lap();
   // A swing in one plane cannot determine the cameras whatever the bundle does: refuse before
