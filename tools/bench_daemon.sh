@@ -52,12 +52,16 @@ def throughput(pid, warmup, window):
         last["s"] = s
     lc.subscribe("PLUMB_STATUS", on_status).set_queue_capacity(1000)
     def sample():
+        # The socket buffered every status (and observation) since the last call: drain it,
+        # then take a status sent from now on, and time the counts by its own utime.
+        while lc.handle_timeout(0) > 0:
+            pass
         last.pop("s", None)
         end = time.monotonic() + 3
         while "s" not in last and time.monotonic() < end:
             lc.handle_timeout(50)
         s = last["s"]
-        return (time.monotonic(), cpu_seconds(pid), s.instants_collected, sum(s.frames),
+        return (s.utime * 1e-6, cpu_seconds(pid), s.instants_collected, sum(s.frames),
                 sum(s.drops), s.num_cameras)
     time.sleep(warmup)
     a = sample()
