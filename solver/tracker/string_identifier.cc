@@ -444,7 +444,7 @@ Identification IdentifyString(const std::vector<BeadCandidate>& candidates_in,
     if (h.num_matched != valid.front().num_matched) break;
     if (!tie_keys.insert(h.candidate_of_bead).second) continue;
     result.ties.push_back(h);
-    if (result.ties.size() >= 16) break;
+    if (static_cast<int>(result.ties.size()) >= kMaxTies) break;
   }
   result.best = result.ties.front();
   if (result.ties.size() > 1) {

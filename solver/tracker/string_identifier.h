@@ -97,6 +97,9 @@ struct StringHypothesis {
   }
 };
 
+// Most tied hypotheses an Identification lists.
+constexpr int kMaxTies = 64;
+
 struct Identification {
   bool success = false;
   std::string message;  // Why it failed, or "ok".

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <unordered_map>
 
 #include "solver/logging.h"
 
@@ -328,7 +329,9 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
 void BeadTracker::AddSample(const Identification& id) {
   // Every tied assignment predicts a fixed point; only the true one is static across frames, so
   // a few ties per frame (both directions, a shift, three beads of four) still teach it.
-  if (id.ties.empty() || id.ties.size() > 8) return;
+  // A few beads of a uniform string seen far from the fixed point tie in many ways (every
+  // shift and gap); up to kMaxTies they still teach it, though less per frame.
+  if (id.ties.empty() || static_cast<int>(id.ties.size()) >= kMaxTies) return;
   if (id.best.num_matched < 3) return;
   Sample s;
   double tol = 0;
@@ -364,23 +367,60 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
       }
       if (best <= std::max(tol, s.tolerance)) {
         ++count;
-        if (which) which->push_back(j * 16 + best_t);
+        if (which) which->push_back(j * kMaxTies + best_t);
         if (points) points->push_back(s.fixed_points[best_t]);
       }
     }
     return count;
   };
+  // The prediction with the most support, from a grid of cells as large as the largest
+  // tolerance (every support is within the 3 x 3 cells around a point).
+  double cell = 1.0;
+  for (const Sample& s : samples_) cell = std::max(cell, s.tolerance);
+  struct Prediction {
+    Eigen::Vector2d point;
+    int sample;
+  };
+  std::vector<Prediction> predictions;
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  auto key = [&](int64_t gx, int64_t gy) { return gx * 2000003 + gy; };
+  for (int i = 0; i < num_samples; ++i) {
+    for (const Eigen::Vector2d& c : samples_[i].fixed_points) {
+      if (!c.allFinite() || std::fabs(c.x()) > 1e7 || std::fabs(c.y()) > 1e7) continue;
+      grid[key(static_cast<int64_t>(std::floor(c.x() / cell)),
+               static_cast<int64_t>(std::floor(c.y() / cell)))]
+          .push_back(static_cast<int>(predictions.size()));
+      predictions.push_back({c, i});
+    }
+  }
   int best_count = 0;
   Eigen::Vector2d best_point(0, 0);
   double best_tol = 0;
-  for (int i = 0; i < num_samples; ++i) {
-    for (const Eigen::Vector2d& c : samples_[i].fixed_points) {
-      const int count = support(c, samples_[i].tolerance, nullptr, nullptr);
-      if (count > best_count) {
-        best_count = count;
-        best_point = c;
-        best_tol = samples_[i].tolerance;
+  std::vector<int> stamp(num_samples, -1);
+  for (int p = 0; p < static_cast<int>(predictions.size()); ++p) {
+    const Prediction& c = predictions[p];
+    const double tol_c = samples_[c.sample].tolerance;
+    const int64_t gx = static_cast<int64_t>(std::floor(c.point.x() / cell));
+    const int64_t gy = static_cast<int64_t>(std::floor(c.point.y() / cell));
+    int count = 0;
+    for (int64_t dx = -1; dx <= 1; ++dx) {
+      for (int64_t dy = -1; dy <= 1; ++dy) {
+        const auto it = grid.find(key(gx + dx, gy + dy));
+        if (it == grid.end()) continue;
+        for (int q : it->second) {
+          const Prediction& o = predictions[q];
+          if (stamp[o.sample] == p) continue;
+          if ((o.point - c.point).norm() <= std::max(tol_c, samples_[o.sample].tolerance)) {
+            stamp[o.sample] = p;
+            ++count;
+          }
+        }
       }
+    }
+    if (count > best_count) {
+      best_count = count;
+      best_point = c.point;
+      best_tol = tol_c;
     }
   }
   if (best_count < needed || best_count < options_.bootstrap_support * num_samples) return false;
@@ -400,13 +440,13 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
   const int count = support(refined, best_tol, &which, &points);
   if (count < needed || count < options_.bootstrap_support * num_samples) return false;
   Eigen::Vector2d mean_far = Eigen::Vector2d::Zero();
-  for (int w : which) mean_far += samples_[w / 16].far_ends[w % 16];
+  for (int w : which) mean_far += samples_[w / kMaxTies].far_ends[w % kMaxTies];
   mean_far /= static_cast<double>(which.size());
   double spread2 = 0;
   std::vector<double> tols;
   for (int w : which) {
-    spread2 += (samples_[w / 16].far_ends[w % 16] - mean_far).squaredNorm();
-    tols.push_back(samples_[w / 16].tolerance);
+    spread2 += (samples_[w / kMaxTies].far_ends[w % kMaxTies] - mean_far).squaredNorm();
+    tols.push_back(samples_[w / kMaxTies].tolerance);
   }
   const double spread = std::sqrt(spread2 / which.size());
   if (spread < std::max(5.0, 3.0 * Median(tols))) {

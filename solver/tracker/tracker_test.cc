@@ -153,6 +153,24 @@ TEST(BeadTrackerTest, StringLeavingTheImage) {
   EXPECT_LT(s.MissRate(), 0.05);
 }
 
+// A camera that sees only the three far beads of a uniform string, its fixed point far above
+// the frame: every frame ties in many ways (each shift, both directions), yet the one static
+// fixed point among the ties is learned, and the frames are identified without a wrong index.
+TEST(BeadTrackerTest, CameraSeeingOnlyThreeBeadsOfAUniformString) {
+  SwingScene scene;
+  scene.distances_m = {0.2, 0.4, 0.6, 0.8, 1.0, 1.2};
+  scene.fixed_point = {320, -230};
+  scene.pixels_per_m = 380;
+  scene.amplitude_rad = 0.35;
+  const Score s = RunScene(scene, 120, TrackerOptions{});
+  Print("three beads, fixed point out", s);
+  EXPECT_EQ(s.wrong, 0);
+  EXPECT_GT(s.expected, 120 * 3 - 10);  // Three beads in (almost) every frame.
+  EXPECT_LT(s.MissRate(), 0.05);
+  // Learned during the recording (then tracked), not only at its end: what a live camera needs.
+  EXPECT_GT(s.tracked, 80);
+}
+
 TEST(BeadTrackerTest, ReHungStringIsLearnedAgain) {
   SwingScene a;
   SwingScene b = a;
