@@ -7,7 +7,8 @@
 //
 // usage: network_bundle_benchmark [--seeds S] [--first-seed S0] [--instants N]
 //                                 [--speed-instants N] [--section accuracy|speed|all]
-//                                 [--threads T] [--config 0-3] [--verbose]
+//                                 [--threads T] [--config 0-3] [--verbose] [--speed-single]
+//                                 [--linear-solver sparse|dense|iterative]
 #include <sys/resource.h>
 
 #include <Eigen/Geometry>
@@ -17,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <set>
 #include <string>
@@ -38,7 +40,12 @@ struct Args {
   int speed_instants = 750;  // N of t(N), t(2N), t(4N).
   int threads = 0;
   int first_seed = 100;
-  int only_config = -1;  // Index into the accuracy configs, -1 = all.
+  bool speed_single = false;  // Only N (for profiling), not 2N and 4N.
+  std::string linear_solver = "default";
+  int init_instants = -1;        // NetworkInitOptions.max_instants_per_camera (-1: default).
+  double init_tolerance = -1.0;  // Zhang1dOptions.function_tolerance of the starts.  // sparse |
+                                 // dense | iterative for the speed section.
+  int only_config = -1;          // Index into the accuracy configs, -1 = all.
   bool verbose = false;  // One diagnostic line per seed (cost at the estimate vs. at the truth).
   std::string section = "all";
 };
@@ -440,9 +447,10 @@ void PrintAccuracy(const Args& args) {
 
 void PrintSpeed(const Args& args) {
   std::printf("\n== Speed: 16 cameras, 5 beads, sigma 0.3 px, whole CalibrateNetwork ==\n");
-  std::printf("%8s %10s %9s %9s %9s %9s %9s %9s %8s\n", "instants", "beads", "init s", "bundle s",
-              "cov s", "quality s", "total s", "s/1000i", "peakMB");
+  std::printf("%8s %10s %9s %9s %9s %9s %9s %9s %9s %8s\n", "instants", "beads", "init s",
+              "bundle s", "cov s", "quality s", "total s", "cpu s", "cpu/1000i", "peakMB");
   for (int factor : {1, 2, 4}) {
+    if (args.speed_single && factor > 1) break;
     RoomSpec spec;
     spec.num_cameras = 16;
     spec.num_instants = args.speed_instants * factor;
@@ -457,20 +465,34 @@ void PrintSpeed(const Args& args) {
     NetworkCalibrationOptions options;
     options.bundle.num_threads = args.threads;
     options.init.num_threads = args.threads;
+    if (args.init_instants >= 0) options.init.max_instants_per_camera = args.init_instants;
+    if (args.init_tolerance > 0) options.init.zhang.function_tolerance = args.init_tolerance;
+    if (args.linear_solver == "sparse") {
+      options.bundle.linear_solver = BundleLinearSolver::kSparseSchur;
+    } else if (args.linear_solver == "dense") {
+      options.bundle.linear_solver = BundleLinearSolver::kDenseSchur;
+    } else if (args.linear_solver == "iterative") {
+      options.bundle.linear_solver = BundleLinearSolver::kIterativeSchur;
+    }
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t cpu0 = std::clock();
     StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
     const double total =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!r.ok()) {
       std::printf("%8d failed: %s\n", spec.num_instants, r.status().ToString().c_str());
       continue;
     }
-    std::printf("%8d %10zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.0f\n", spec.num_instants,
+    std::printf("%8d %10zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.0f\n", spec.num_instants,
                 room->observations.dataset.points.size(), r->init_seconds, r->bundle_seconds,
-                r->covariance_seconds, r->quality_seconds, total,
-                1000.0 * total / spec.num_instants, PeakRssMb());
+                r->covariance_seconds, r->quality_seconds, total, cpu,
+                1000.0 * cpu / spec.num_instants, PeakRssMb());
+    if (args.verbose) std::printf("         %s\n", r->bundle.message.c_str());
   }
-  std::printf("(peakMB: the process' peak resident set so far, simulation included)\n");
+  std::printf(
+      "(stage columns: wall seconds; cpu s: process CPU time of the whole solve, all threads; "
+      "peakMB: the process' peak resident set so far, simulation included)\n");
 }
 
 }  // namespace
@@ -489,6 +511,14 @@ int main(int argc, char** argv) {
       args.speed_instants = std::atoi(next());
     } else if (a == "--threads") {
       args.threads = std::atoi(next());
+    } else if (a == "--init-instants") {
+      args.init_instants = std::atoi(next());
+    } else if (a == "--init-tolerance") {
+      args.init_tolerance = std::atof(next());
+    } else if (a == "--linear-solver") {
+      args.linear_solver = next();
+    } else if (a == "--speed-single") {
+      args.speed_single = true;
     } else if (a == "--first-seed") {
       args.first_seed = std::atoi(next());
     } else if (a == "--config") {
@@ -500,7 +530,8 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
-                   "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose]\n",
+                   "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
+                   "[--speed-single] [--linear-solver sparse|dense|iterative]\n",
                    argv[0]);
       return 2;
     }

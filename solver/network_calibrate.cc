@@ -271,7 +271,9 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
 
   // 5. Quality (bundle frame), 6. world frame.
   progress("quality: triangulating beads, coverage, weak parameters");
-  out.quality = AssessQuality(problem, &out.covariance, names, sizes, options.quality);
+  QualityOptions quality_options = options.quality;
+  if (quality_options.num_threads == 0) quality_options.num_threads = bundle_options.num_threads;
+  out.quality = AssessQuality(problem, &out.covariance, names, sizes, quality_options);
   if (out.quality.degenerate) {
     return FailedPrecondition(
         "degenerate motion: in every hanging the string swung in one plane (or did not swing), "

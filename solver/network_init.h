@@ -27,7 +27,7 @@ struct NetworkInitOptions {
   // Instants given to each single-camera solve, at most (0 = all). The joint bundle uses every
   // instant; the initial values need far fewer. The same instants are chosen for every camera
   // where possible, so that their reconstructions overlap.
-  int max_instants_per_camera = 400;
+  int max_instants_per_camera = 200;
   // Gross outliers would mislead the single-camera starts, so they use only instants whose
   // beads (three or more) lie on an image line: a bead farther from the line through the others
   // than max(min, ratio x the camera's median such distance) pixels marks the instant. Instants

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+#include <thread>
 
 namespace plumb {
 namespace {
@@ -27,6 +28,7 @@ std::string Fixed(double v, int digits) {
 }  // namespace
 
 Status QualityOptions::Check() const {
+  if (num_threads < 0) return InvalidArgument("QualityOptions.num_threads must be >= 0");
   if (coverage_cols <= 0 || coverage_rows <= 0) {
     return InvalidArgument("QualityOptions.coverage_cols and coverage_rows must be > 0");
   }
@@ -62,7 +64,7 @@ double GridCoverage(const std::vector<Eigen::Vector2d>& pixels, int width, int h
 }
 
 BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
-                                    const TriangulationOptions& options) {
+                                    const TriangulationOptions& options, int num_threads) {
   BeadSpacingStats stats;
   // Observations per (instant, bead).
   const int nb = static_cast<int>(problem.bead_distances_m.size());
@@ -72,26 +74,52 @@ BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
     if (!o.inlier || !problem.cameras[o.camera].active) continue;
     groups[{o.instant, o.bead}].push_back(static_cast<int>(j));
   }
+  // Triangulated independently, on `num_threads` threads; each writes only its own slots.
+  std::vector<const std::pair<const std::pair<int, int>, std::vector<int>>*> work;
+  work.reserve(groups.size());
+  for (const auto& g : groups) {
+    if (g.second.size() >= 2) work.push_back(&g);
+  }
+  std::vector<Eigen::Vector3d> result(work.size());
+  std::vector<double> rms(work.size(), -1.0);
+  auto triangulate = [&](size_t begin, size_t end) {
+    std::vector<TriangulationView> views;
+    for (size_t w = begin; w < end; ++w) {
+      views.clear();
+      for (int j : work[w]->second) {
+        const BundleObservation& o = problem.observations[j];
+        TriangulationView v;
+        v.intrinsics = &problem.cameras[o.camera].intrinsics;
+        v.cam_from_world = problem.cameras[o.camera].cam_from_world;
+        v.pixel = o.uv;
+        views.push_back(v);
+      }
+      StatusOr<TriangulatedPoint> t = TriangulatePoint(views, options);
+      if (!t.ok()) continue;
+      result[w] = t->point_in_world;
+      rms[w] = t->rms_px;
+    }
+  };
+  const int threads = std::max(
+      1, std::min<int>(num_threads > 0
+                           ? num_threads
+                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                       static_cast<int>(work.size() / 256 + 1)));
+  std::vector<std::thread> workers;
+  for (int k = 1; k < threads; ++k) {
+    workers.emplace_back(triangulate, work.size() * k / threads, work.size() * (k + 1) / threads);
+  }
+  triangulate(0, work.size() / threads);
+  for (std::thread& w : workers) w.join();
   std::map<std::pair<int, int>, Eigen::Vector3d> points;
   double sum_rms = 0.0;
-  for (const auto& [key, list] : groups) {
-    if (list.size() < 2) continue;
-    std::vector<TriangulationView> views;
-    for (int j : list) {
-      const BundleObservation& o = problem.observations[j];
-      TriangulationView v;
-      v.intrinsics = &problem.cameras[o.camera].intrinsics;
-      v.cam_from_world = problem.cameras[o.camera].cam_from_world;
-      v.pixel = o.uv;
-      views.push_back(v);
-    }
-    StatusOr<TriangulatedPoint> t = TriangulatePoint(views, options);
-    if (!t.ok()) {
+  for (size_t w = 0; w < work.size(); ++w) {
+    if (rms[w] < 0.0) {
       ++stats.num_failed;
       continue;
     }
-    points[key] = t->point_in_world;
-    sum_rms += t->rms_px;
+    points.emplace_hint(points.end(), work[w]->first, result[w]);
+    sum_rms += rms[w];
     ++stats.num_triangulated;
   }
   if (stats.num_triangulated > 0)
@@ -320,7 +348,7 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
   }
   report.degenerate = used_hangings > 0 && planar == used_hangings;
 
-  report.spacing = MeasureBeadSpacing(problem, options.triangulation);
+  report.spacing = MeasureBeadSpacing(problem, options.triangulation, options.num_threads);
 
   // Suggestion: put beads into the weakest camera's emptiest image region.
   if (weakest >= 0 && mean_direction.norm() > 0.0) {

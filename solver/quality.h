@@ -36,6 +36,7 @@ struct QualityOptions {
   double min_planar_spread = 0.03;
   double min_second_spread = 0.03;
   TriangulationOptions triangulation;
+  int num_threads = 0;  // Threads of the bead triangulation; 0 = the machine's hardware threads.
 
   Status Check() const;
 };
@@ -53,9 +54,11 @@ struct BeadSpacingStats {
 
 // Triangulates every bead of every instant seen (inlier) by at least two active cameras and
 // compares consecutive bead spacings with the known distances. num_pairs = 0 when no pair was
-// measured (one camera, or cameras that never see a bead together).
+// measured (one camera, or cameras that never see a bead together). Runs on `num_threads`
+// threads (0 = the machine's hardware threads).
 BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
-                                    const TriangulationOptions& options = TriangulationOptions());
+                                    const TriangulationOptions& options = TriangulationOptions(),
+                                    int num_threads = 0);
 
 // Fraction of the cells of a cols x rows grid over a width x height image holding a pixel.
 double GridCoverage(const std::vector<Eigen::Vector2d>& pixels, int width, int height, int cols,

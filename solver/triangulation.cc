@@ -95,8 +95,10 @@ StatusOr<TriangulatedPoint> TriangulatePoint(const std::vector<TriangulationView
     return FailedPrecondition("triangulation: the rays are nearly parallel (largest angle " +
                               std::to_string(max_angle) + " deg)");
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
-  const Eigen::Vector4d h = svd.matrixV().col(3);
+  // The null vector of the (row-normalized) DLT system: the eigenvector of its 4x4 normal
+  // matrix with the smallest eigenvalue (eigenvalues ascending).
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(a.transpose() * a);
+  const Eigen::Vector4d h = eig.eigenvectors().col(0);
   if (!(std::abs(h[3]) > 1e-15)) {
     return FailedPrecondition("triangulation: the point is at infinity");
   }
@@ -124,7 +126,7 @@ StatusOr<TriangulatedPoint> TriangulatePoint(const std::vector<TriangulationView
         r = r2;
         j = j2;
         in_front = front2;
-        improved = cost - cost2 > 1e-14 * (1.0 + cost);
+        improved = cost - cost2 > 1e-10 * (1.0 + cost);
         cost = cost2;
         break;
       }
