@@ -208,6 +208,8 @@ std::vector<CameraCaptureInfo> CaptureRunner::Cameras() const {
       if (s.camera_id != id) continue;
       info.stats = s.source;
       info.running = s.state != CameraStatus::State::kFailed;
+      info.ended = s.state == CameraStatus::State::kEnded;
+      info.frame_rate_hz = s.frame_rate_hz;
       info.error = s.last_error;
     }
     out.push_back(info);

@@ -28,6 +28,8 @@ struct CameraCaptureInfo {
   int64_t observations = 0;    // Observations published (string identified).
   int64_t tracker_errors = 0;  // Frames the tracker refused.
   bool running = true;         // False once the camera failed.
+  bool ended = false;          // Its source ended (a recording).
+  double frame_rate_hz = 0;    // Measured by the grab thread.
   std::string error;           // Why it failed.
 };
 

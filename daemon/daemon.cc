@@ -157,6 +157,9 @@ class Daemon::Impl {
   struct RemoteCamera {
     int64_t frames = 0;
     int64_t drops = 0;
+    int64_t incomplete = 0;
+    float frame_rate_hz = 0;
+    int8_t state = status_t::CAMERA_UNKNOWN;
   };
   std::map<std::string, RemoteCamera> remote_cameras_;
 
@@ -572,8 +575,17 @@ void Daemon::Impl::OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string& c
   if (m->source == config_.name) return;  // Our own.
   for (int i = 0; i < m->num_cameras; ++i) {
     RemoteCamera& r = remote_cameras_[m->camera_ids[static_cast<size_t>(i)]];
-    r.frames = m->frames[static_cast<size_t>(i)];
-    r.drops = m->drops[static_cast<size_t>(i)];
+    const size_t k = static_cast<size_t>(i);
+    r.frames = m->frames[k];
+    r.drops = m->drops[k];
+    r.incomplete = m->incomplete[k];
+    // Relayed from another host: keep only what means something.
+    r.frame_rate_hz =
+        std::isfinite(m->frame_rate_hz[k]) && m->frame_rate_hz[k] >= 0 ? m->frame_rate_hz[k] : 0.0f;
+    r.state = m->camera_state[k] >= status_t::CAMERA_UNKNOWN &&
+                      m->camera_state[k] <= status_t::CAMERA_ENDED
+                  ? m->camera_state[k]
+                  : static_cast<int8_t>(status_t::CAMERA_UNKNOWN);
   }
 }
 
@@ -848,16 +860,26 @@ void Daemon::Impl::PublishStatus() {
   }
   for (const CameraProgress& p : progress) {
     s.camera_ids.push_back(p.camera_id);
-    int64_t frames = p.observations, drops = 0;
+    // Frames and drops of a camera no capture host reports: what arrived of it.
+    RemoteCamera camera;
+    camera.frames = p.observations;
     if (auto it = local.find(p.camera_id); it != local.end()) {
-      frames = static_cast<int64_t>(it->second.stats.frames_delivered);
-      drops = static_cast<int64_t>(it->second.stats.frames_dropped);
+      const CameraCaptureInfo& c = it->second;
+      camera.frames = static_cast<int64_t>(c.stats.frames_delivered);
+      camera.drops = static_cast<int64_t>(c.stats.frames_dropped);
+      camera.incomplete = static_cast<int64_t>(c.stats.frames_incomplete);
+      camera.frame_rate_hz = static_cast<float>(c.frame_rate_hz);
+      camera.state = !c.running ? status_t::CAMERA_FAILED
+                     : c.ended  ? status_t::CAMERA_ENDED
+                                : status_t::CAMERA_RUNNING;
     } else if (auto r = remote_cameras_.find(p.camera_id); r != remote_cameras_.end()) {
-      frames = r->second.frames;
-      drops = r->second.drops;
+      camera = r->second;
     }
-    s.frames.push_back(frames);
-    s.drops.push_back(drops);
+    s.frames.push_back(camera.frames);
+    s.drops.push_back(camera.drops);
+    s.incomplete.push_back(camera.incomplete);
+    s.frame_rate_hz.push_back(camera.frame_rate_hz);
+    s.camera_state.push_back(camera.state);
     s.observations.push_back(collector_ ? p.instants : p.observations);
     s.coverage.push_back(static_cast<float>(p.coverage));
   }

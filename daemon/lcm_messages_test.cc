@@ -103,12 +103,22 @@ TEST(LcmMessagesTest, RoundTripsThroughTheSafeDecoders) {
   s.drops = {0, 1};
   s.observations = {3, 4};
   s.coverage = {0.5f, 0.25f};
+  s.incomplete = {0, 7};
+  s.frame_rate_hz = {60.0f, 59.5f};
+  s.camera_state = {status_t::CAMERA_RUNNING, status_t::CAMERA_FAILED};
   s.num_warnings = 1;
   s.warnings = {"w"};
   const auto st = Encode(s);
   auto sd = DecodeStatus(st.data(), static_cast<int>(st.size()));
   ASSERT_TRUE(sd.ok()) << sd.status().ToString();
   EXPECT_EQ(sd->camera_ids[1], "b");
+  EXPECT_EQ(sd->incomplete[1], 7);
+  EXPECT_EQ(sd->frame_rate_hz[1], 59.5f);
+  EXPECT_EQ(sd->camera_state[1], +status_t::CAMERA_FAILED);
+  // Cut anywhere inside the new per-camera arrays: refused, never read past the end.
+  for (size_t cut = st.size() - 40; cut < st.size(); ++cut) {
+    EXPECT_FALSE(DecodeStatus(st.data(), static_cast<int>(cut)).ok()) << cut;
+  }
 }
 
 TEST(LcmMessagesTest, CalibrationConversionIsExact) {

@@ -102,6 +102,9 @@ inline status_t Status() {
   m.drops = {0, 2};
   m.observations = {740, 700};
   m.coverage = {0.75f, 0.5f};
+  m.incomplete = {0, 1};
+  m.frame_rate_hz = {60.0f, 59.9f};
+  m.camera_state = {status_t::CAMERA_RUNNING, status_t::CAMERA_RUNNING};
   m.bad_messages = 3;
   m.num_warnings = 0;
   return m;

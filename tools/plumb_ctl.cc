@@ -30,11 +30,16 @@ void PrintStatus(const plumb::status_t& s) {
       100.0 * s.progress, static_cast<long long>(s.last_calibration_id),
       static_cast<long long>(s.bad_messages));
   if (s.num_cameras > 0) {
-    std::printf("  %-16s %10s %8s %10s %9s\n", "camera", "frames", "drops", "instants", "coverage");
+    static const char* kCameraState[] = {"?", "running", "FAILED", "ended"};
+    std::printf("  %-16s %10s %8s %10s %7s %8s %10s %9s\n", "camera", "frames", "drops",
+                "incomplete", "fps", "state", "instants", "coverage");
     for (int i = 0; i < s.num_cameras; ++i) {
       const size_t k = static_cast<size_t>(i);
-      std::printf("  %-16s %10lld %8lld %10lld %8.0f%%\n", s.camera_ids[k].c_str(),
+      const int state = s.camera_state[k];
+      std::printf("  %-16s %10lld %8lld %10lld %7.1f %8s %10lld %8.0f%%\n", s.camera_ids[k].c_str(),
                   static_cast<long long>(s.frames[k]), static_cast<long long>(s.drops[k]),
+                  static_cast<long long>(s.incomplete[k]), s.frame_rate_hz[k],
+                  state >= 0 && state <= 3 ? kCameraState[state] : "?",
                   static_cast<long long>(s.observations[k]), 100.0 * s.coverage[k]);
     }
   }
