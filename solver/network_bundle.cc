@@ -201,7 +201,20 @@ class CeresBundle {
 
     solver_options_.minimizer_type = ceres::TRUST_REGION;
     solver_options_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    switch (options.linear_solver) {
+    BundleLinearSolver linear_solver = options.linear_solver;
+    if (linear_solver == BundleLinearSolver::kAuto) {
+      int reduced = 0;
+      for (size_t c = 0; c < problem.cameras.size(); ++c) {
+        if (camera_used[c]) {
+          reduced += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
+        }
+      }
+      for (char h : hanging_used) reduced += h ? 3 : 0;
+      linear_solver = reduced <= kMaxDenseSchurSize ? BundleLinearSolver::kDenseSchur
+                                                    : BundleLinearSolver::kSparseSchur;
+    }
+    switch (linear_solver) {
+      case BundleLinearSolver::kAuto:
       case BundleLinearSolver::kSparseSchur:
         solver_options_.linear_solver_type = ceres::SPARSE_SCHUR;
         break;

@@ -83,10 +83,16 @@ struct BundleProblem {
 BundleProblem BundleProblemFromDataset(const Dataset& dataset);
 
 enum class BundleLinearSolver {
+  // Dense Schur while the reduced camera system is small (at most kMaxDenseSchurSize free
+  // camera and fixed-point parameters, e.g. 40 cameras), sparse Schur beyond.
+  kAuto,
   kSparseSchur,     // Exact Schur complement, sparse Cholesky of the reduced camera system.
   kDenseSchur,      // Same with a dense Cholesky (small networks).
   kIterativeSchur,  // Conjugate gradients on the reduced system, SCHUR_JACOBI preconditioner.
 };
+
+// Largest reduced camera system (free camera + fixed-point parameters) solved densely by kAuto.
+constexpr int kMaxDenseSchurSize = 600;
 
 struct NetworkBundleOptions {
   BundleParameterization parameterization;
@@ -120,7 +126,9 @@ struct NetworkBundleOptions {
   double initial_trust_region_radius = 1e8;
   double gradient_tolerance = 1e-12;
   double parameter_tolerance = 1e-10;
-  BundleLinearSolver linear_solver = BundleLinearSolver::kSparseSchur;
+  // 16 cameras x 3000 instants: dense 0.38 s, sparse 0.42 s, iterative (SCHUR_JACOBI) 11 s of
+  // linear solves per least-squares pass (network_bundle_benchmark --linear-solver).
+  BundleLinearSolver linear_solver = BundleLinearSolver::kAuto;
   int num_threads = 0;  // 0 = the machine's hardware threads.
   // Called after every iteration with a one-line progress message (nullptr: silent).
   std::function<void(const std::string&)> progress;

@@ -476,7 +476,9 @@ void PrintSpeed(const Args& args) {
     }
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t cpu0 = std::clock();
+    if (std::getenv("PLUMB_BENCH_DEBUG_SOLVE")) SetLogLevel(LogLevel::kDebug);
     StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    SetLogLevel(LogLevel::kError);
     const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
     const double total =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
