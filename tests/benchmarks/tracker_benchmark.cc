@@ -206,6 +206,10 @@ struct Tally {
   // Visible beads whose disk is clear of every occluder edge (the renderer's visibility only
   // looks at the centre), and how many of them were missed.
   int64_t clear = 0, clear_missed = 0;
+  // Where the clear misses are: frames with fewer than 3 visible beads (never identifiable: the
+  // identifier needs 3), and beads within their radius + 2 px of the image border (refused, as
+  // their blob is cut).
+  int64_t clear_missed_few = 0, clear_missed_border = 0;
   double sum_sq = 0;
   double Rms() const {
     return reported > wrong ? std::sqrt(sum_sq / (2.0 * (reported - wrong))) : 0.0;
@@ -215,7 +219,8 @@ struct Tally {
 // Scores one observation against the renderer's truth: a bead reported more than 1 px from its
 // index's true centre, or one the truth marks hidden, is a wrong index.
 void Score(const BeadObservation& o, const std::vector<sim::BeadProjection>& truth,
-           const std::vector<synthetic::Occluder>& occluders, const std::string& mode, Tally* t) {
+           const std::vector<synthetic::Occluder>& occluders, const std::string& mode, int width,
+           int height, Tally* t) {
   ++t->frames;
   std::vector<bool> got(truth.size(), false);
   for (const DetectedBead& b : o.beads) {
@@ -241,6 +246,8 @@ void Score(const BeadObservation& o, const std::vector<sim::BeadProjection>& tru
     got[b.bead] = true;
     t->sum_sq += (b.uv - truth[b.bead].uv).squaredNorm();
   }
+  int num_visible = 0;
+  for (const sim::BeadProjection& b : truth) num_visible += b.visible();
   for (size_t k = 0; k < truth.size(); ++k) {
     if (truth[k].visible()) {
       ++t->expected;
@@ -253,6 +260,14 @@ void Score(const BeadObservation& o, const std::vector<sim::BeadProjection>& tru
       if (clear) {
         ++t->clear;
         t->clear_missed += !got[k];
+        const double m = truth[k].radius_px + 2.0;
+        if (!got[k] && num_visible < 3) {
+          ++t->clear_missed_few;
+        } else if (!got[k] &&
+                   (truth[k].uv.x() < m || truth[k].uv.y() < m || truth[k].uv.x() > width - 1 - m ||
+                    truth[k].uv.y() > height - 1 - m)) {
+          ++t->clear_missed_border;
+        }
       }
     }
   }
@@ -295,7 +310,7 @@ Tally RunRoom(const synthetic::RenderOptions& render, int instants,
     }
     for (const BeadObservation& ob : out) {
       Score(ob, truth[ob.frame_sequence], room.renderers[c]->occluders(), modes[ob.frame_sequence],
-            &tally);
+            room.scene.cameras[c].info.width, room.scene.cameras[c].info.height, &tally);
     }
   }
   return tally;
@@ -330,14 +345,16 @@ void PrintTables(bool quick) {
       "\nIdentification, default room (8 cameras x %d instants = %lld frames, 3 distractors and "
       "1 occluder per camera, read noise 2 DN):\n"
       "  beads reported %lld, wrong indices %lld, missed-bead rate %.4f (%lld of %lld visible), "
-      "%.4f of the beads clear of occluder edges (%lld of %lld), rms %.4f px  [%.0f s incl. "
-      "rendering]\n\n",
+      "%.4f of the beads clear of occluder edges (%lld of %lld: %lld in frames with < 3 visible "
+      "beads, %lld at the image border), rms %.4f px  [%.0f s incl. rendering]\n\n",
       instants, static_cast<long long>(id.frames), static_cast<long long>(id.reported),
       static_cast<long long>(id.wrong),
       id.expected ? static_cast<double>(id.missed) / id.expected : 0.0,
       static_cast<long long>(id.missed), static_cast<long long>(id.expected),
       id.clear ? static_cast<double>(id.clear_missed) / id.clear : 0.0,
-      static_cast<long long>(id.clear_missed), static_cast<long long>(id.clear), id.Rms(), s);
+      static_cast<long long>(id.clear_missed), static_cast<long long>(id.clear),
+      static_cast<long long>(id.clear_missed_few), static_cast<long long>(id.clear_missed_border),
+      id.Rms(), s);
   std::fflush(stdout);
 }
 
