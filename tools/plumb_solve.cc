@@ -2,6 +2,7 @@
 // `plumb solve`: OBS.csv + RIG.yaml -> CALIB.json, the offline contract. Thin wiring over
 // solver/io and solver/calibrate.
 #include <glog/logging.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -38,7 +39,7 @@ void PrintHelp() {
       "  --fix-aspect-ratio     hold fy = R fx (R from --aspect-ratio, default 1)\n"
       "  --aspect-ratio R       the ratio for --fix-aspect-ratio\n"
       "  --max-iterations N     Levenberg-Marquardt iterations per solve (default 100)\n"
-      "  --threads N            Ceres threads (default 1)\n"
+      "  --threads N            Ceres threads (default 1 for one camera, all cores for several)\n"
       "  --verbose              solver progress and Ceres' own messages on stderr\n"
       "  --quiet                no summary on stdout\n\n"
       "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage\n");
@@ -128,6 +129,12 @@ int RunSolve(const std::vector<std::string>& args) {
   z.aspect_ratio = flags.GetDouble("aspect-ratio", z.aspect_ratio);
   z.max_iterations = static_cast<int>(flags.GetInt("max-iterations", z.max_iterations));
   z.num_threads = static_cast<int>(flags.GetInt("threads", z.num_threads));
+  // The network path (several cameras): the same model, iteration limit and threads reach the
+  // joint bundle (auto there = k1 k2 p1 p2, estimated jointly without a selection test).
+  NetworkCalibrationOptions& net = options.network;
+  if (flags.Has("distortion")) net.parameterization.estimate_distortion = z.estimate_distortion;
+  if (flags.Has("max-iterations")) net.bundle.max_iterations = z.max_iterations;
+  if (flags.Has("threads")) net.bundle.num_threads = net.init.num_threads = z.num_threads;
   if (!flags.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", flags.error().c_str());
     return 2;
@@ -156,7 +163,17 @@ int RunSolve(const std::vector<std::string>& args) {
     std::fprintf(stderr, "plumb solve: %s\n", dataset.status().message().c_str());
     return 1;
   }
+  // Progress of long (network) solves on a terminal: one line, rewritten in place.
+  bool progress_shown = false;
+  if (isatty(fileno(stderr)) && !flags.Has("quiet")) {
+    options.network.progress = [&progress_shown](const std::string& line) {
+      std::fprintf(stderr, "\r\033[K%s", line.substr(0, 150).c_str());
+      std::fflush(stderr);
+      progress_shown = true;
+    };
+  }
   StatusOr<Calibration> calibration = Calibrate(*dataset, options);
+  if (progress_shown) std::fprintf(stderr, "\n");
   if (!calibration.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", calibration.status().message().c_str());
     return 1;
