@@ -258,6 +258,27 @@ TEST_F(NetworkSolveCli, EightCamerasOneHangingWithDistortionWithinTheReportedUnc
   EXPECT_NE(r.output.find("camera cam7 (1280x1024): calibrated"), std::string::npos) << r.output;
 }
 
+// --distortion, --max-iterations and --threads reach the joint bundle of several cameras.
+TEST_F(NetworkSolveCli, SolverFlagsReachTheNetworkPath) {
+  Simulate("", 300, 12);
+  RunResult r = Solve(Path("sim/OBS_noisy.csv"), Path("sim/RIG.yaml"),
+                      "--distortion k1 --threads 2 --max-iterations 30");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  StatusOr<Calibration> cal = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(cal.ok()) << cal.status().message();
+  int calibrated = 0;
+  for (const CameraCalibration& cam : cal->cameras) {
+    if (!cam.calibrated) continue;
+    ++calibrated;
+    EXPECT_NE(cam.intrinsics.dist[kK1], 0.0) << cam.camera.id;
+    for (int k : {kK2, kP1, kP2, kK3}) EXPECT_EQ(cam.intrinsics.dist[k], 0.0) << cam.camera.id;
+  }
+  EXPECT_EQ(calibrated, 8) << r.output;
+  // One iteration cannot reach the optimum of the bundle: the limit is reported, not ignored.
+  r = Solve(Path("sim/OBS_noisy.csv"), Path("sim/RIG.yaml"), "--distortion k1 --max-iterations 1");
+  EXPECT_NE(r.output.find("iteration limit"), std::string::npos) << r.output;
+}
+
 TEST_F(NetworkSolveCli, FourHangingsEachGetTheirFixedPoint) {
   const std::string room =
       "seed: 4\n"
