@@ -219,7 +219,9 @@ std::vector<std::string> TakeStrings(const char** strings, guint n) {
 // access, proves the camera alive; "connection refused" (an ICMP port unreachable: nothing
 // listens at the address any more) and silence through every attempt prove it gone. Returns ""
 // when it answered, else why it is considered lost.
-std::string GvcpProbe(const std::string& ip, int64_t timeout_ms, int64_t attempts) {
+// `refused` tells the two apart: silence may also be a camera that ignores other hosts.
+std::string GvcpProbe(const std::string& ip, int64_t timeout_ms, int64_t attempts, bool* refused) {
+  *refused = false;
   in_addr address{};
   if (inet_pton(AF_INET, ip.c_str(), &address) != 1) return "";  // Not probeable: assume alive.
   const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
@@ -257,6 +259,7 @@ std::string GvcpProbe(const std::string& ip, int64_t timeout_ms, int64_t attempt
     if (::send(fd, command, sizeof(command), 0) < 0) {
       if (errno == ECONNREFUSED) {
         why = "its control port refuses connections";
+        *refused = true;
         break;
       }
       continue;
@@ -276,6 +279,7 @@ std::string GvcpProbe(const std::string& ip, int64_t timeout_ms, int64_t attempt
       if (got < 0) {
         if (errno == ECONNREFUSED) {
           ::close(fd);
+          *refused = true;
           return "its control port refuses connections";
         }
         break;
@@ -574,14 +578,27 @@ class AravisSourceImpl : public AravisSource {
   // Aravis register read.
   std::string ProbeAlive() {
     std::string lost;
-    if (is_gv_ && !info_.address.empty()) {
-      lost = GvcpProbe(info_.address, options_.probe_timeout_ms, options_.probe_retries);
-    } else {
+    bool refused = false;
+    const bool own_probe = is_gv_ && !info_.address.empty() && !gvcp_probe_unanswered_;
+    if (own_probe) {
+      lost = GvcpProbe(info_.address, options_.probe_timeout_ms, options_.probe_retries, &refused);
+    }
+    if (!own_probe || (!lost.empty() && !refused)) {
+      // No probe of our own, or silence (which a camera in exclusive access may also give to a
+      // host other than its controller): ask through Aravis' control channel, which retries.
       std::lock_guard<std::mutex> lock(control_mutex_);
       GError* error = nullptr;
       guint32 value = 0;
       arv_device_read_register(device_, 0x0000, &value, &error);
-      if (error != nullptr) lost = "no reply on the control channel: " + TakeError(&error);
+      if (error != nullptr) {
+        lost = (lost.empty() ? "" : lost + ", and ") +
+               "no reply on the control channel: " + TakeError(&error);
+      } else if (!lost.empty()) {
+        PLUMB_LOG(kInfo, kLog) << Name() << " does not answer GVCP probes from another socket; "
+                               << "probing through the control channel from now on";
+        gvcp_probe_unanswered_ = true;
+        lost.clear();
+      }
     }
     if (!lost.empty()) {
       PLUMB_LOG(kWarning, kLog) << Name() << ": " << lost;
@@ -873,7 +890,9 @@ class AravisSourceImpl : public AravisSource {
   ArvCamera* camera_;
   ArvDevice* device_;  // Owned by camera_.
   ArvStream* stream_ = nullptr;
-  ArvStream* lost_stream_ = nullptr;  // The stream of a lost camera, released with it.
+  ArvStream* lost_stream_ = nullptr;
+  bool gvcp_probe_unanswered_ = false;  // The camera ignores our own probes (grab thread only).  //
+                                        // The stream of a lost camera, released with it.
   gulong control_lost_handler_ = 0;
   DeviceInfo info_;
   bool is_gv_ = false;

@@ -34,10 +34,14 @@
 //   probe_after_ms=MS          lost-camera detection: after this long without a frame (default
 //                              500) the control channel is probed; a GigE camera gets a GVCP
 //                              READREG from a socket of plumb's own, probe_timeout_ms=MS each
-//                              (default 200), probe_retries=N times (default 3), so a camera
-//                              that stops answering is reported within about 1.1 s (at once
-//                              when its address refuses the packet) instead of Aravis' own 5 x
-//                              500 ms register retries and 5 s heartbeat.
+//                              (default 200), probe_retries=N times (default 3). A camera
+//                              whose address refuses the probe (ICMP port unreachable) is
+//                              reported lost at once; silence is confirmed through Aravis'
+//                              control channel (5 x 500 ms retries: a camera in exclusive
+//                              access may ignore other sockets, and is then probed that way
+//                              from then on), so a loss is reported within about 0.5 s when
+//                              refused and 3.6 s when silent, instead of the ~6 s of Aravis'
+//                              own register retries and heartbeat.
 // Trigger sources for TriggerMode::kHardware are the camera's TriggerSource entries (Line0, ...).
 #pragma once
 
