@@ -130,13 +130,13 @@ StatusOr<status_t> DecodeStatus(const void* data, int size) {
       w.Count(kMaxCamerasPerMessage, &n, "num_cameras")) {
     for (int i = 0; i < n && w.String(kMaxIdLength, "camera_ids"); ++i) {
     }
-    // frames, drops, observations, coverage, incomplete, frame_rate_hz, camera_state; then
-    // bad_messages.
-    w.Skip(int64_t{n} * (8 + 8 + 8 + 4 + 8 + 4 + 1)) && w.Skip(8);
+    // frames, drops, observations, coverage; then bad_messages.
+    w.Skip(int64_t{n} * (8 + 8 + 8 + 4)) && w.Skip(8);
     int32_t nw = 0;
     if (w.Count(kMaxCamerasPerMessage, &nw, "num_warnings")) {
       for (int i = 0; i < nw && w.String(kMaxTextLength, "warnings"); ++i) {
       }
+      w.Skip(int64_t{n} * (8 + 4 + 1));  // incomplete, frame_rate_hz, camera_state.
     }
   }
   return FinishDecode<status_t>(w, data, size);
