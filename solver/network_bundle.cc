@@ -480,6 +480,10 @@ BundleProblem BundleProblemFromDataset(const Dataset& dataset) {
     o.uv = pt.uv;
     o.point = static_cast<int>(j);
     p.observations.push_back(o);
+    if (pt.time_ns >= 0) {
+      int64_t& t = p.instants[o.instant].time_ns;
+      t = t < 0 ? pt.time_ns : std::min(t, pt.time_ns);
+    }
   }
   return p;
 }

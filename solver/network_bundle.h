@@ -58,6 +58,7 @@ struct BundleInstant {
   InstantId id{0};
   int hanging = 0;                            // Index into BundleProblem::fixed_points.
   Eigen::Vector3d direction{0.0, 0.0, -1.0};  // Unit, along the string, bundle frame.
+  int64_t time_ns = -1;  // When the instant was seen (earliest camera stamp), -1 if unknown.
 };
 
 // The state of the bundle: parameters (updated in place by SolveNetworkBundle) and data.

@@ -8,13 +8,18 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <random>
 
 #include "solver/network_test_util.h"
+#include "solver/simulation/pendulum.h"
 #include "solver/world_frame.h"
 
 namespace plumb {
 namespace {
 
+using sim::PendulumOptions;
+using sim::PendulumTrajectory;
+using sim::ReleaseState;
 using testing::RoomSpec;
 
 RoomSpec Room(double noise, bool planar = false) {
@@ -139,6 +144,76 @@ TEST(Quality, ReportsRmsWeakParametersAndASuggestion) {
   EXPECT_TRUE(q.has_suggestion);
   EXPECT_FALSE(q.suggestion.empty());
   EXPECT_FALSE(q.degenerate);
+}
+
+// Directions of a damped, pushed spherical pendulum sampled at 60 Hz with direction noise, in a
+// bundle frame rotated away from the world.
+BundleProblem SwingProblem(double noise_rad, bool timed, const Rigid3d& bundle_from_world) {
+  PendulumOptions po;
+  po.damping_per_s = 0.05;
+  po.push_rate_hz = 0.3;
+  po.seed = 7;
+  PendulumTrajectory swing(po,
+                           ReleaseState(0.35, 0.4, 0.3, po.gravity_mps2, po.equivalent_length_m));
+  BundleProblem p;
+  p.bead_distances_m = {0.3, 0.6, 0.9};
+  p.fixed_points.push_back(Eigen::Vector3d::Zero());
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, noise_rad);
+  for (int i = 0; i < 400; ++i) {
+    const double t = i / 60.0;
+    BundleInstant in;
+    in.id = InstantId(i);
+    Eigen::Vector3d d = swing.StateAt(t).direction;
+    d = (d + Eigen::Vector3d(n(rng), n(rng), n(rng))).normalized();
+    in.direction = bundle_from_world.rotation * d;
+    in.time_ns = timed ? static_cast<int64_t>(1e9 * t) + 1'700'000'000'000'000'000 : -1;
+    p.instants.push_back(in);
+  }
+  return p;
+}
+
+TEST(WorldFrame, GravityFromTheSwingDynamicsBeatsTheMeanDirection) {
+  const Rigid3d bundle_from_world(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, -0.5).normalized())),
+      Eigen::Vector3d::Zero());
+  const Eigen::Vector3d up_truth = bundle_from_world.rotation * Eigen::Vector3d::UnitZ();
+  const BundleProblem p = SwingProblem(1e-4, true, bundle_from_world);
+  auto g = EstimateGravityFromSwing(p, {});
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  const double error = std::acos(std::min(1.0, g->up.dot(up_truth)));
+  EXPECT_LT(error, 4.0 * g->tilt_stddev_rad + 1e-5);
+  EXPECT_LT(error, 0.2 * M_PI / 180.0);
+  EXPECT_GT(g->num_triples, 300);  // Pushes are trimmed, the rest is kept.
+  EXPECT_NEAR(g->damping_per_s, 0.05, 0.05);
+  // The mean direction of this asymmetric, pushed swing is further off.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const BundleInstant& in : p.instants) mean += in.direction;
+  EXPECT_GT(std::acos(std::min(1.0, -mean.normalized().dot(up_truth))), 5.0 * error);
+  // Without timestamps there are no dynamics to use.
+  EXPECT_EQ(
+      EstimateGravityFromSwing(SwingProblem(1e-4, false, bundle_from_world), {}).status().code(),
+      StatusCode::kFailedPrecondition);
+}
+
+TEST(WorldFrame, PlanarSwingDynamicsStillGiveGravity) {
+  // The equations across the plane force G into it; those along its normal place it there.
+  PendulumOptions po;
+  po.planar = true;
+  PendulumTrajectory swing(po,
+                           ReleaseState(0.35, 0.0, 0.0, po.gravity_mps2, po.equivalent_length_m));
+  BundleProblem p;
+  p.fixed_points.push_back(Eigen::Vector3d::Zero());
+  for (int i = 0; i < 200; ++i) {
+    BundleInstant in;
+    in.id = InstantId(i);
+    in.direction = swing.StateAt(i / 60.0).direction;
+    in.time_ns = static_cast<int64_t>(1e9 * i / 60.0);
+    p.instants.push_back(in);
+  }
+  auto g = EstimateGravityFromSwing(p, {});
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  EXPECT_LT(std::acos(std::min(1.0, g->up.z())), 1e-6);
 }
 
 }  // namespace
