@@ -27,8 +27,10 @@ int64_t WallNowNs() {
 // ---------------------------------------------------------------------------------------------
 // SyntheticWorld
 
-StatusOr<std::shared_ptr<SyntheticWorld>> SyntheticWorld::Create(
-    SyntheticRoom room, bool realtime, uint64_t max_frames, std::optional<PixelFormat> format) {
+StatusOr<std::shared_ptr<SyntheticWorld>> SyntheticWorld::Create(SyntheticRoom room, bool realtime,
+                                                                 uint64_t max_frames,
+                                                                 std::optional<PixelFormat> format,
+                                                                 uint64_t prerender_frames) {
   std::shared_ptr<SyntheticWorld> world(new SyntheticWorld());
   StatusOr<sim::SimulatedScene> scene = sim::BuildScene(room.scene);
   if (!scene.ok()) return scene.status().WithContext(room.source);
@@ -37,6 +39,24 @@ StatusOr<std::shared_ptr<SyntheticWorld>> SyntheticWorld::Create(
   world->realtime_ = realtime;
   world->max_frames_ = max_frames;
   world->default_format_ = format.value_or(world->room_.render.pixel_format);
+  world->prerender_frames_ = prerender_frames;
+  if (prerender_frames > 0) {
+    // Every camera may hold N images of the default format.
+    double bytes = 0.0;
+    for (const sim::SimCamera& c : world->scene_.cameras) {
+      bytes +=
+          static_cast<double>(c.info.width) * c.info.height * BytesPerPixel(world->default_format_);
+    }
+    bytes *= static_cast<double>(prerender_frames);
+    if (bytes > static_cast<double>(kMaxPrerenderBytes)) {
+      return InvalidArgument(
+          "synthetic backend: option 'prerender_frames' = " + std::to_string(prerender_frames) +
+          " would hold " + std::to_string(static_cast<uint64_t>(bytes / (1 << 20))) +
+          " MiB of images (" + std::to_string(world->scene_.NumCameras()) + " cameras, " +
+          PixelFormatName(world->default_format_) + "), more than the " +
+          std::to_string(kMaxPrerenderBytes >> 20) + " MiB limit; use fewer frames");
+    }
+  }
   world->epoch_ns_ = realtime ? WallNowNs() : world->room_.scene.start_time_ns;
   return world;
 }
@@ -149,6 +169,19 @@ Status SyntheticFrameSource::Configure(const StreamConfig& config) {
     return InvalidArgument(who + ": unknown option '" + config.options.begin()->first +
                            "' (the synthetic backend has no per-camera options)");
   }
+  const uint64_t loop = world_->prerender_frames();
+  if (loop > 0) {
+    const double bytes = static_cast<double>(loop) * world_->scene().NumCameras() * c.info.width *
+                         c.info.height * BytesPerPixel(format);
+    if (bytes > static_cast<double>(kMaxPrerenderBytes)) {
+      return InvalidArgument(who + ": " + PixelFormatName(format) + " with backend option " +
+                             "'prerender_frames' = " + std::to_string(loop) + " would hold " +
+                             std::to_string(static_cast<uint64_t>(bytes / (1 << 20))) +
+                             " MiB of images for " + std::to_string(world_->scene().NumCameras()) +
+                             " cameras, more than the " + std::to_string(kMaxPrerenderBytes >> 20) +
+                             " MiB limit");
+    }
+  }
   const double gain = config.gain_db < 0.0 ? 1.0 : std::pow(10.0, config.gain_db / 20.0);
   const bool rebuild = format != format_ || gain != gain_ || !renderer_;
   format_ = format;
@@ -157,6 +190,7 @@ Status SyntheticFrameSource::Configure(const StreamConfig& config) {
   exposure_us_ = exposure;
   trigger_ = config.trigger;
   buffer_count_ = config.buffer_count;
+  loop_.clear();  // The images depend on the format, gain, exposure and timing.
   if (rebuild) PLUMB_RETURN_IF_ERROR(MakeRenderer());
   return Status::Ok();
 }
@@ -240,6 +274,29 @@ Frame SyntheticFrameSource::RenderFrame(uint64_t sequence, int64_t capture_ns, i
   return std::move(r.frame);
 }
 
+Frame SyntheticFrameSource::LoopFrame(uint64_t sequence, int64_t capture_ns, int64_t stamp_ns) {
+  const uint64_t loop = world_->prerender_frames();
+  if (loop_.size() != loop) loop_.assign(loop, LoopImage());
+  const uint64_t slot = sequence % loop;
+  LoopImage& image = loop_[slot];
+  if (!image.ready) {
+    // The image frame `slot` would have, at that frame's own exposure time.
+    int64_t slot_capture_ns = 0, slot_stamp_ns = 0;
+    Timing(slot, static_cast<int64_t>(std::llround(slot * 1e9 / frame_rate_hz_)), &slot_capture_ns,
+           &slot_stamp_ns);
+    image.frame = RenderFrame(slot, slot_capture_ns, slot_stamp_ns);
+    image.truth = last_truth_;
+    image.ready = true;
+  }
+  Frame frame = image.frame;  // Shares the pixels (immutable) with the loop.
+  frame.sequence = sequence;
+  frame.timestamp_ns = stamp_ns;
+  frame.device_timestamp_ns = capture_ns;
+  last_truth_ = image.truth;
+  last_truth_.sequence = sequence;
+  return frame;
+}
+
 StatusOr<Frame> SyntheticFrameSource::NextFrame(std::chrono::milliseconds timeout) {
   const std::string who = "synthetic camera '" + info_.id + "'";
   const auto deadline = std::chrono::steady_clock::now() + timeout;
@@ -312,7 +369,8 @@ StatusOr<Frame> SyntheticFrameSource::NextFrame(std::chrono::milliseconds timeou
       ++stats_.frames_dropped;  // Lost: a gap in the sequence numbers; wait for the next one.
       continue;
     }
-    Frame frame = RenderFrame(index, capture_ns, stamp_ns);
+    Frame frame = world_->prerender_frames() > 0 ? LoopFrame(index, capture_ns, stamp_ns)
+                                                 : RenderFrame(index, capture_ns, stamp_ns);
     std::lock_guard<std::mutex> lock(mutex_);
     ++stats_.frames_delivered;
     stats_.last_sequence = frame.sequence;
@@ -330,6 +388,7 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
   uint64_t max_frames = 0;
   std::optional<uint64_t> seed;
   std::optional<PixelFormat> format;
+  uint64_t prerender_frames = 0;
   for (const auto& [key, value] : options) {
     auto integer = [&](uint64_t* out) -> Status {
       char* end = nullptr;
@@ -359,13 +418,16 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
       }
     } else if (key == "frames") {
       PLUMB_RETURN_IF_ERROR(integer(&max_frames));
+    } else if (key == "prerender_frames") {
+      PLUMB_RETURN_IF_ERROR(integer(&prerender_frames));
     } else if (key == "pixel_format") {
       StatusOr<PixelFormat> f = ParsePixelFormat(value);
       if (!f.ok()) return f.status().WithContext("synthetic backend: option 'pixel_format'");
       format = *f;
     } else {
-      return InvalidArgument("synthetic backend: unknown option '" + key +
-                             "' (known: room, seed, realtime, frames, pixel_format)");
+      return InvalidArgument(
+          "synthetic backend: unknown option '" + key +
+          "' (known: room, seed, realtime, frames, pixel_format, prerender_frames)");
     }
   }
   StatusOr<SyntheticRoom> room = LoadRoom(room_path);
@@ -375,13 +437,17 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
     room->render.seed = *seed;
     room->observations.seed = *seed + 1000;
   }
-  StatusOr<std::shared_ptr<SyntheticWorld>> world =
-      SyntheticWorld::Create(std::move(room).value(), realtime, max_frames, format);
+  StatusOr<std::shared_ptr<SyntheticWorld>> world = SyntheticWorld::Create(
+      std::move(room).value(), realtime, max_frames, format, prerender_frames);
   if (!world.ok()) return world.status();
   world_ = std::move(world).value();
   PLUMB_LOG(kInfo, kLogCategory) << "room " << world_->room().source << ": "
                                  << world_->scene().NumCameras() << " cameras, "
-                                 << (realtime ? "realtime" : "simulated clock");
+                                 << (realtime ? "realtime" : "simulated clock")
+                                 << (prerender_frames > 0
+                                         ? ", images loop over " +
+                                               std::to_string(prerender_frames) + " frames"
+                                         : std::string());
   return Status::Ok();
 }
 

@@ -11,6 +11,17 @@
 //                stamped on the simulated clock from the room's sampling.start_time_ns
 //   frames       per camera, after which NextFrame() answers kOutOfRange (0 = unlimited)
 //   pixel_format default format of every camera (a ParsePixelFormat() name)
+//   prerender_frames  N >= 0 (0 = off, the default): each camera renders the images of its
+//                frames 0..N-1 once (lazily, the first time each is needed) and then delivers
+//                them cyclically: frame k carries the image (and last_truth() pose and beads) of
+//                frame k mod N, while its sequence number, timestamps, drops and pacing continue
+//                normally. This takes the renderer's cost (~2 ms of CPU per 1280x1024 frame) out
+//                of throughput benchmarks, as a real camera delivers frames for free. The string
+//                motion jumps back at every loop (a tracker sees a discontinuity every N frames);
+//                the scene and its ground truth (the observation generator) are unchanged. The
+//                cache is bounded: N x cameras x image bytes must stay within 2 GiB
+//                (kMaxPrerenderBytes), checked at Initialize() for the default format and at
+//                Configure() for a camera's format.
 //
 // Frame k of a free-running camera is exposed at k / frame_rate_hz + offset (+ jitter) on the
 // shared clock and carries sequence k, so all cameras give the same sequence number to the same
@@ -39,18 +50,25 @@
 
 namespace plumb::synthetic {
 
+// Upper bound of the prerendered images of one backend (prerender_frames x cameras x image
+// bytes).
+inline constexpr uint64_t kMaxPrerenderBytes = uint64_t{2} << 30;
+
 // What one backend instance shares between its sources: the room, the scene and the clock.
 class SyntheticWorld {
  public:
   static StatusOr<std::shared_ptr<SyntheticWorld>> Create(SyntheticRoom room, bool realtime,
                                                           uint64_t max_frames,
-                                                          std::optional<PixelFormat> format);
+                                                          std::optional<PixelFormat> format,
+                                                          uint64_t prerender_frames = 0);
 
   const SyntheticRoom& room() const { return room_; }
   const sim::SimulatedScene& scene() const { return scene_; }
   bool realtime() const { return realtime_; }
   uint64_t max_frames() const { return max_frames_; }
   PixelFormat default_format() const { return default_format_; }
+  // Length of the cyclic image loop of every camera (0 = every frame rendered).
+  uint64_t prerender_frames() const { return prerender_frames_; }
   // CLOCK_REALTIME ns of scene time 0.
   int64_t epoch_ns() const { return epoch_ns_; }
   // Scene time now (realtime mode), seconds.
@@ -66,12 +84,14 @@ class SyntheticWorld {
   bool realtime_ = false;
   uint64_t max_frames_ = 0;
   PixelFormat default_format_ = PixelFormat::kMono8;
+  uint64_t prerender_frames_ = 0;
   int64_t epoch_ns_ = 0;
   std::mutex mutex_;
   std::set<int> open_;
 };
 
-// The ground truth of the last frame a source delivered.
+// The ground truth of the last frame a source delivered. With prerender_frames = N, sequence is
+// the delivered frame's, capture_time_s, pose and beads those of the image shown (frame k mod N).
 struct FrameTruth {
   uint64_t sequence = 0;
   double capture_time_s = 0.0;  // Scene time of the exposure centre.
@@ -103,6 +123,16 @@ class SyntheticFrameSource : public FrameSource {
   // false when that frame is dropped.
   bool Timing(uint64_t index, int64_t nominal_ns, int64_t* capture_ns, int64_t* stamp_ns) const;
   Frame RenderFrame(uint64_t sequence, int64_t capture_ns, int64_t stamp_ns);
+  // prerender_frames > 0: the image of frame `sequence` mod N (rendered on first use) with this
+  // frame's sequence number and timestamps.
+  Frame LoopFrame(uint64_t sequence, int64_t capture_ns, int64_t stamp_ns);
+
+  // One image of the prerendered loop with the truth behind it.
+  struct LoopImage {
+    bool ready = false;
+    Frame frame;
+    FrameTruth truth;
+  };
 
   std::shared_ptr<SyntheticWorld> world_;
   int camera_ = 0;
@@ -117,6 +147,7 @@ class SyntheticFrameSource : public FrameSource {
   bool started_ = false;
   uint64_t next_index_ = 0;  // Free run: the next frame index to expose.
   FrameTruth last_truth_;
+  std::vector<LoopImage> loop_;  // prerender_frames slots (grab thread only); Configure() clears.
 
   mutable std::mutex mutex_;  // Guards the trigger queue, the counters and started_.
   std::condition_variable trigger_cv_;

@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // Tests of the synthetic backend through the registry: enumerate, open, configure, start,
 // NextFrame, stop; synchronized instants across cameras, drops as sequence gaps, software
-// trigger, timeouts, the recording length and bad options.
+// trigger, timeouts, the recording length, the prerendered image loop and bad options.
 #include "capture/synthetic/synthetic_backend.h"
 
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <set>
 
@@ -261,6 +262,92 @@ TEST(SyntheticBackendTest, RealtimeFramesCarryTheWallClock) {
   EXPECT_GE(b->sequence, a->sequence + 1);
   EXPECT_EQ(b->timestamp_ns - a->timestamp_ns,
             static_cast<int64_t>(b->sequence - a->sequence) * 20'000'000);
+}
+
+bool SameImage(const Frame& a, const Frame& b) {
+  if (a.image.width != b.image.width || a.image.height != b.image.height ||
+      a.image.format != b.image.format) {
+    return false;
+  }
+  const size_t row = static_cast<size_t>(a.image.width) * BytesPerPixel(a.image.format);
+  for (int r = 0; r < a.image.height; ++r) {
+    if (std::memcmp(a.image.Row(r), b.image.Row(r), row) != 0) return false;
+  }
+  return true;
+}
+
+TEST(SyntheticBackendTest, PrerenderedFramesLoopWithContinuingStamps) {
+  constexpr uint64_t kLoop = 5;
+  auto looped = MakeBackend({{"room", SmallRoom(0.0)}, {"prerender_frames", "5"}});
+  auto plain = MakeBackend({{"room", SmallRoom(0.0)}});
+  StatusOr<std::unique_ptr<FrameSource>> s = looped->Open("cam1");
+  StatusOr<std::unique_ptr<FrameSource>> p = plain->Open("cam1");
+  ASSERT_TRUE(s.ok() && p.ok());
+  ASSERT_TRUE((*s)->Start().ok() && (*p)->Start().ok());
+  const auto* src = static_cast<SyntheticFrameSource*>(s->get());
+  std::vector<Frame> frames, reference;
+  std::vector<double> truth_times;
+  for (uint64_t k = 0; k < 3 * kLoop; ++k) {
+    StatusOr<Frame> f = (*s)->NextFrame(milliseconds(1000));
+    StatusOr<Frame> g = (*p)->NextFrame(milliseconds(1000));
+    ASSERT_TRUE(f.ok() && g.ok()) << f.status().ToString() << g.status().ToString();
+    // Sequence numbers and stamps continue as without the loop.
+    EXPECT_EQ(f->sequence, k);
+    EXPECT_EQ(f->sequence, g->sequence);
+    EXPECT_EQ(f->timestamp_ns, g->timestamp_ns);
+    EXPECT_EQ(f->device_timestamp_ns, g->device_timestamp_ns);
+    if (!frames.empty()) {
+      EXPECT_GT(f->timestamp_ns, frames.back().timestamp_ns);
+    }
+    EXPECT_EQ(src->last_truth().sequence, k);
+    truth_times.push_back(src->last_truth().capture_time_s);
+    frames.push_back(std::move(f).value());
+    reference.push_back(std::move(g).value());
+  }
+  for (uint64_t k = 0; k < kLoop; ++k) {
+    // The first loop is what the camera renders anyway; later frames repeat it.
+    EXPECT_TRUE(SameImage(frames[k], reference[k])) << "frame " << k;
+    EXPECT_TRUE(SameImage(frames[k + kLoop], frames[k])) << "frame " << k + kLoop;
+    EXPECT_TRUE(SameImage(frames[k + 2 * kLoop], frames[k])) << "frame " << k + 2 * kLoop;
+    EXPECT_FALSE(SameImage(frames[k + kLoop], reference[k + kLoop])) << "frame " << k + kLoop;
+    // The truth follows the image shown.
+    EXPECT_EQ(truth_times[k + kLoop], truth_times[k]);
+  }
+  EXPECT_FALSE(SameImage(frames[1], frames[0]));  // Noise and motion differ frame to frame.
+  EXPECT_EQ((*s)->stats().frames_delivered, 3 * kLoop);
+}
+
+TEST(SyntheticBackendTest, PrerenderBoundAndBadValues) {
+  StatusOr<std::unique_ptr<Backend>> backend = BackendRegistry::Global().Create("synthetic");
+  ASSERT_TRUE(backend.ok());
+  for (const char* bad : {"-1", "ten", "", "3x"}) {
+    const Status s = (*backend)->Initialize({{"prerender_frames", bad}});
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(s.message().find("prerender_frames"), std::string::npos) << s.ToString();
+  }
+  // The default room: 8 cameras x 1280x1024 MONO8 = 10 MiB a frame, 204 frames fit in 2 GiB.
+  EXPECT_TRUE((*backend)->Initialize({{"prerender_frames", "204"}}).ok());
+  Status s = (*backend)->Initialize({{"prerender_frames", "205"}});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("prerender_frames"), std::string::npos) << s.ToString();
+  EXPECT_NE(s.message().find("2048 MiB"), std::string::npos) << s.ToString();
+  s = (*backend)->Initialize({{"prerender_frames", "204"}, {"pixel_format", "RGB8"}});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  s = (*backend)->Initialize({{"prerender_frames", "99999999999999999"}});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  // A camera switched to a wider format must fit too: 3 cameras x 320x240 x 9000 frames fit in
+  // MONO8, not in RGB8.
+  auto small = MakeBackend({{"room", SmallRoom(0.0)}, {"prerender_frames", "9000"}});
+  StatusOr<std::unique_ptr<FrameSource>> source = small->Open("cam0");
+  ASSERT_TRUE(source.ok());
+  StreamConfig config;
+  config.pixel_format = "RGB8";
+  s = (*source)->Configure(config);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("prerender_frames"), std::string::npos) << s.ToString();
+  EXPECT_NE(s.message().find("cam0"), std::string::npos) << s.ToString();
+  config.pixel_format = "MONO8";
+  EXPECT_TRUE((*source)->Configure(config).ok());
 }
 
 TEST(SyntheticBackendTest, BadBackendOptions) {
