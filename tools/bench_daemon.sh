@@ -3,18 +3,31 @@
 # Benchmark of plumbd, printing two tables:
 #  1. throughput with the synthetic backend: 8 and 16 cameras at 1280x1024, 60 fps, tracker in
 #     ROI mode, role all (capture -> LCM -> solver in one process): instants/s and frames/s
-#     collected, CPU use of plumbd (of 2 cores), frames dropped. Paced at the frame rate
-#     ("realtime", what a capture room does) and unpaced ("max", as fast as the machine renders,
-#     tracks and collects). The synthetic renderer draws every frame inside plumbd, so its cost
-#     is part of the CPU figure (a real camera delivers frames for free).
+#     collected, CPU use of plumbd (of 2 cores), frames dropped, and "used %" (a camera's frames
+#     that ended in a dataset instant where it saw >= min_beads beads, per frame received). Paced at the frame rate
+#     ("realtime", what a capture room does) and unpaced ("max", as fast as the machine tracks
+#     and collects). The renderer is excluded: the synthetic renderer draws every frame inside
+#     plumbd (~2 ms of CPU per 1280x1024 camera-frame, so 16 x 60 renders/s alone need more than
+#     2 cores), while a real camera delivers frames for free. The backend option
+#     prerender_frames=N makes each camera render its first N frames once and then loop their
+#     images (sequence numbers, stamps and pacing continue), so the rows measure plumbd's own
+#     pipeline: grab threads, tracker ROI mode, LCM, collector. The string jumps back every N
+#     frames (the tracker re-acquires it there; "used %" shows it keeps up). The first loop is
+#     still rendered live, inside the warm-up. N x cameras x 1.25 MiB must stay within the
+#     backend's 2 GiB bound (N <= 102 for 16 cameras). BENCH_LIVE=1 adds rows with the renderer
+#     in the loop (every frame drawn), for comparison.
 #  2. latency from the `solve` command to calibration_t received, for 8 cameras x 1500 instants
 #     published to a solver instance (geometric simulation, 0.3 px noise).
 # Everything runs in a private network namespace (LCM over loopback multicast).
 #   PLUMB_BUILD_DIR  build folder (default: build/)   BENCH_SECONDS  measuring window (default 20)
+#   BENCH_PRERENDER  frames each camera loops (default 60, 1 s at 60 fps)
+#   BENCH_LIVE       1: also rows with every frame rendered (default 0)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${PLUMB_BUILD_DIR:-$root/build}"
 seconds="${BENCH_SECONDS:-20}"
+prerender="${BENCH_PRERENDER:-60}"
+live="${BENCH_LIVE:-0}"
 python="$root/.venv/bin/python"
 if [[ "${PLUMB_BENCH_INSIDE:-0}" != 1 ]]; then
   "$root/tools/setup.sh"
@@ -62,7 +75,7 @@ def throughput(pid, warmup, window):
             lc.handle_timeout(50)
         s = last["s"]
         return (s.utime * 1e-6, cpu_seconds(pid), s.instants_collected, sum(s.frames),
-                sum(s.drops), s.num_cameras)
+                sum(s.drops), s.num_cameras, sum(s.observations))
     time.sleep(warmup)
     a = sample()
     time.sleep(window)
@@ -71,7 +84,8 @@ def throughput(pid, warmup, window):
     return {"instants_per_s": (b[2] - a[2]) / dt, "frames_per_s": (b[3] - a[3]) / dt,
             "cpu_pct": 100.0 * (b[1] - a[1]) / dt, "drops": b[4] - a[4],
             "drop_pct": 100.0 * (b[4] - a[4]) / max(1, (b[3] - a[3]) + (b[4] - a[4])),
-            "cameras": b[5], "seconds": dt}
+            "cameras": b[5], "seconds": dt,
+            "used_pct": 100.0 * (b[6] - a[6]) / max(1, b[3] - a[3])}
 
 def latency(obs_csv, repeats):
     """Publishes every observation of OBS.csv, then times solve -> calibration_t."""
@@ -158,37 +172,47 @@ room_yaml() {  # cameras fps
 
 results="$work/throughput.txt"
 : >"$results"
+renders=(loop)
+[[ $live == 1 ]] && renders+=(live)
 for cams in 8 16; do
   room_yaml "$cams" 60
-  for mode in realtime max; do
-    realtime=true
-    [[ $mode == max ]] && realtime=false
-    "$build/daemon/plumbd" --config default --state-dir "$work/state_${cams}_$mode" \
-        --set "backends.synthetic.room=$work/room_$cams.yaml" \
-        --set "backends.synthetic.realtime=$realtime" \
-        --set collection.instants_per_camera=10000000 --set collection.max_instants=10000000 \
-        --set collection.auto_solve=false --set log_level=warning \
-        >"$work/plumbd_${cams}_$mode.log" 2>&1 &
-    pid=$!
-    r=$("$python" "$helper" throughput "$pid" 5 "$seconds") || r='{}'
-    kill -TERM "$pid"; wait "$pid" || true
-    echo "$cams $mode $r" >>"$results"
+  for render in "${renders[@]}"; do
+    for mode in realtime max; do
+      realtime=true
+      [[ $mode == max ]] && realtime=false
+      frames=$prerender
+      [[ $render == live ]] && frames=0
+      tag="${cams}_${mode}_$render"
+      "$build/daemon/plumbd" --config default --state-dir "$work/state_$tag" \
+          --set "backends.synthetic.room=$work/room_$cams.yaml" \
+          --set "backends.synthetic.realtime=$realtime" \
+          --set "backends.synthetic.prerender_frames=$frames" \
+          --set collection.instants_per_camera=10000000 --set collection.max_instants=10000000 \
+          --set collection.auto_solve=false --set log_level=warning \
+          >"$work/plumbd_$tag.log" 2>&1 &
+      pid=$!
+      r=$("$python" "$helper" throughput "$pid" 5 "$seconds") || r='{}'
+      kill -TERM "$pid"; wait "$pid" || true
+      echo "$cams $mode $render $r" >>"$results"
+    done
   done
 done
 
 echo
 echo "plumbd throughput, synthetic backend, 1280x1024 MONO8 at 60 fps, role all, $(nproc) cores," \
      "${seconds} s window"
-printf "%-8s %-9s %12s %12s %14s %10s %10s\n" cameras mode instants/s frames/s "cpu % (1 core)" \
-       dropped "drop %"
-while read -r cams mode json; do
-  "$python" - "$cams" "$mode" "$json" <<'EOF'
+echo "render: loop = each camera's first $prerender frames rendered once, then looped" \
+     "(renderer excluded); live = every frame drawn inside plumbd"
+printf "%-8s %-9s %-7s %12s %12s %14s %10s %10s %8s\n" cameras mode render instants/s frames/s \
+       "cpu % (1 core)" dropped "drop %" "used %"
+while read -r cams mode render json; do
+  "$python" - "$cams" "$mode" "$render" "$json" <<'EOF'
 import json, sys
-c, m, j = sys.argv[1], sys.argv[2], json.loads(sys.argv[3] or "{}")
+c, m, r, j = sys.argv[1], sys.argv[2], sys.argv[3], json.loads(sys.argv[4] or "{}")
 if not j:
-    print("%-8s %-9s %12s" % (c, m, "failed")); sys.exit()
-print("%-8s %-9s %12.1f %12.1f %14.0f %10d %10.2f" % (c, m, j["instants_per_s"],
-      j["frames_per_s"], j["cpu_pct"], j["drops"], j["drop_pct"]))
+    print("%-8s %-9s %-7s %12s" % (c, m, r, "failed")); sys.exit()
+print("%-8s %-9s %-7s %12.1f %12.1f %14.0f %10d %10.2f %8.1f" % (c, m, r, j["instants_per_s"],
+      j["frames_per_s"], j["cpu_pct"], j["drops"], j["drop_pct"], j["used_pct"]))
 EOF
 done <"$results"
 
