@@ -21,36 +21,17 @@
 #include "solver/io/rig_yaml.h"
 #include "solver/zhang1d.h"
 #include "solver/zhang1d_simulation.h"
+#include "tests/cli_test_support.h"
 
 namespace plumb {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string BuildDir() {
-  const char* dir = std::getenv("PLUMB_BINARY_DIR");
-  if (dir != nullptr) return dir;
-  std::error_code ec;
-  return fs::read_symlink("/proc/self/exe", ec).parent_path().parent_path().string();
-}
-
-std::string PlumbBinary() { return (fs::path(BuildDir()) / "tools" / "plumb").string(); }
-
-struct RunResult {
-  int exit_code = -1;
-  std::string output;
-};
-
-RunResult RunCommand(const std::string& command) {
-  RunResult r;
-  FILE* p = popen((command + " 2>&1").c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  while (fgets(buf, sizeof(buf), p)) r.output += buf;
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::PlumbBinary;
+using cli_test::RunCommand;
+using cli_test::RunPlumb;
+using cli_test::RunResult;
 
 class PlumbSolveCli : public ::testing::Test {
  protected:

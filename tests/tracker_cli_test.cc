@@ -18,6 +18,7 @@
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
 #include "solver/tracker/tracker_test_util.h"
+#include "tests/cli_test_support.h"
 
 namespace plumb {
 namespace {
@@ -25,34 +26,10 @@ namespace {
 namespace fs = std::filesystem;
 using tracker::testing::SwingScene;
 
-// The plumb binary of this build: $PLUMB_BINARY_DIR/tools/plumb, else beside this test's
-// folder (build/tests/ -> build/tools/plumb).
-std::string PlumbBinary() {
-  const char* dir = std::getenv("PLUMB_BINARY_DIR");
-  if (dir && fs::exists(fs::path(dir) / "tools" / "plumb")) {
-    return (fs::path(dir) / "tools" / "plumb").string();
-  }
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  return (self.parent_path().parent_path() / "tools" / "plumb").string();
-}
-
-struct RunResult {
-  int exit_code = -1;
-  std::string output;
-};
-
-RunResult RunPlumb(const std::string& args) {
-  const std::string cmd = PlumbBinary() + " " + args + " 2>&1";
-  RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  while (fgets(buf, sizeof(buf), p)) r.output += buf;
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using cli_test::PlumbBinary;
+using cli_test::RunCommand;
+using cli_test::RunPlumb;
+using cli_test::RunResult;
 
 class TrackerCliTest : public ::testing::Test {
  protected:
