@@ -3,13 +3,21 @@
 #   solver  -> nothing of plumb but solver (and no LCM)
 #   capture -> solver only (no daemon, tools, LCM)
 #   daemon  -> solver, capture, proto (no tools)
+# and inside solver/ the rooms of ARCHITECTURE.md (each may use the top of solver/):
+#   tracker -> io/text_file.h;  zhang1d -> nothing;  network -> zhang1d, simulation (test helpers)
+#   io, simulation -> no stage
 if(NOT ROOT)
   message(FATAL_ERROR "pass -DROOT=<source dir>")
 endif()
 set(rules
   "solver|capture/|daemon/|tools/|tests/|lcm/|plumb/[a-z_]+_t\\.hpp"
   "capture|daemon/|tools/|tests/|lcm/|plumb/[a-z_]+_t\\.hpp"
-  "daemon|tools/|tests/")
+  "daemon|tools/|tests/"
+  "solver/tracker|solver/zhang1d/|solver/network/|solver/simulation/|solver/calibrate\\.h"
+  "solver/zhang1d|solver/network/|solver/tracker/|solver/io/|solver/simulation/|solver/calibrate\\.h"
+  "solver/network|solver/tracker/|solver/io/|solver/calibrate\\.h"
+  "solver/io|solver/tracker/|solver/zhang1d/|solver/network/|solver/simulation/|solver/calibrate\\.h"
+  "solver/simulation|solver/tracker/|solver/zhang1d/|solver/network/|solver/io/|solver/calibrate\\.h")
 set(violations 0)
 foreach(rule ${rules})
   string(REPLACE "|" ";" parts "${rule}")

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Calibrate: the one entry point from a Dataset (rig + bead observations) to a Calibration.
 // `plumb solve` and plumbd call it. It dispatches on the rig: a single camera runs the 1D
-// calibration of solver/zhang1d.h in that camera's frame (world = camera: R = I, t = 0); a rig
-// of several cameras runs the network path.
+// calibration of solver/zhang1d/zhang1d.h in that camera's frame (world = camera: R = I, t = 0); a
+// rig of several cameras runs the network path.
 #pragma once
 
 #include <array>
@@ -11,9 +11,9 @@
 #include "solver/calibration.h"
 #include "solver/camera_model.h"
 #include "solver/dataset.h"
-#include "solver/network_calibrate.h"
+#include "solver/network/network_calibrate.h"
 #include "solver/status.h"
-#include "solver/zhang1d.h"
+#include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {
 

@@ -7,7 +7,7 @@
 
 #include <cmath>
 
-#include "solver/zhang1d_simulation.h"
+#include "solver/zhang1d/zhang1d_simulation.h"
 
 namespace plumb {
 namespace {

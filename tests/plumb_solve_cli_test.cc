@@ -19,8 +19,8 @@
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
-#include "solver/zhang1d.h"
-#include "solver/zhang1d_simulation.h"
+#include "solver/zhang1d/zhang1d.h"
+#include "solver/zhang1d/zhang1d_simulation.h"
 #include "tests/cli_test_support.h"
 
 namespace plumb {

@@ -1,0 +1,169 @@
+// SPDX-License-Identifier: Apache-2.0
+// The hand-written Jacobian of NetworkViewCost against autodiff of the shared bead functor
+// (BeadReprojectionError) and against numeric differentiation (ceres::GradientChecker), with
+// and without distortion and skew, and with beads switched off.
+#include "solver/network/network_bead_cost.h"
+
+#include <ceres/gradient_checker.h>
+#include <ceres/manifold.h>
+#include <ceres/product_manifold.h>
+#include <ceres/sphere_manifold.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <memory>
+#include <random>
+
+#include "solver/zhang1d/bead_reprojection.h"
+
+namespace plumb {
+namespace {
+
+struct Params {
+  double camera[kCameraBlockSize] = {1210.0, 1195.0, 640.5,  511.0,   0.0,  // intrinsics
+                                     -0.15,  0.07,   0.0011, -0.0009, -0.01};
+  double fp[3] = {0.05, 0.1, 0.2};
+  double dir[3];
+  std::vector<double*> Blocks() { return {camera, fp, dir}; }
+};
+
+Params RandomParams(std::mt19937* rng, bool distortion, bool skew) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Params p;
+  const Eigen::Quaterniond q(
+      Eigen::AngleAxisd(0.3 * g(*rng), Eigen::Vector3d(g(*rng), g(*rng), g(*rng)).normalized()));
+  double* qa = p.camera + kCameraBlockRotation;
+  qa[0] = q.x();
+  qa[1] = q.y();
+  qa[2] = q.z();
+  qa[3] = q.w();
+  double* t = p.camera + kCameraBlockTranslation;
+  t[0] = 0.12 + 0.05 * g(*rng);
+  t[1] = -0.3 + 0.05 * g(*rng);
+  t[2] = 3.1;
+  Eigen::Vector3d dir(0.3 * g(*rng), 0.3 * g(*rng), -1.0);
+  dir.normalize();
+  for (int i = 0; i < 3; ++i) p.dir[i] = dir[i];
+  if (!distortion) {
+    for (int k = 0; k < 5; ++k) p.camera[kCameraBlockDistortion + k] = 0.0;
+  }
+  if (skew) p.camera[kSkew] = 2.5;
+  return p;
+}
+
+std::vector<NetworkViewCost::Bead> Beads(int trial) {
+  std::vector<NetworkViewCost::Bead> beads;
+  for (int k = 0; k < 4; ++k) {
+    beads.push_back({0.25 * (k + 1), Eigen::Vector2d(600.0 + trial + 10 * k, 480.0 - trial), true});
+  }
+  return beads;
+}
+
+TEST(NetworkViewCost, JacobianMatchesAutoDiffOfTheSharedFunctor) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 40; ++trial) {
+    Params p = RandomParams(&rng, trial % 2 == 0, trial % 3 == 0);
+    const auto beads = Beads(trial);
+    NetworkViewCost analytic(beads);
+    const std::vector<double*> blocks = p.Blocks();
+    std::vector<double> residuals(2 * beads.size());
+    std::vector<double> j_cam(2 * beads.size() * kCameraBlockSize), j_fp(6 * beads.size()),
+        j_dir(6 * beads.size());
+    double* jacobians[3] = {j_cam.data(), j_fp.data(), j_dir.data()};
+    ASSERT_TRUE(analytic.Evaluate(blocks.data(), residuals.data(), jacobians));
+    for (size_t k = 0; k < beads.size(); ++k) {
+      // The shared functor with blocks intrinsics, distortion, rotation, translation, fp, dir.
+      std::unique_ptr<ceres::CostFunction> autodiff(CreateBeadReprojectionCost(
+          beads[k].observed_px, beads[k].distance_m, /*with_distortion=*/true,
+          /*with_pose=*/true));
+      double* ad_blocks[6] = {p.camera + kCameraBlockIntrinsics,
+                              p.camera + kCameraBlockDistortion,
+                              p.camera + kCameraBlockRotation,
+                              p.camera + kCameraBlockTranslation,
+                              p.fp,
+                              p.dir};
+      const int sizes[6] = {5, 5, 4, 3, 3, 3};
+      const int offsets[4] = {kCameraBlockIntrinsics, kCameraBlockDistortion, kCameraBlockRotation,
+                              kCameraBlockTranslation};
+      std::vector<std::vector<double>> j(6);
+      double* jp[6];
+      for (int b = 0; b < 6; ++b) {
+        j[b].resize(2 * sizes[b]);
+        jp[b] = j[b].data();
+      }
+      double r[2];
+      ASSERT_TRUE(autodiff->Evaluate(ad_blocks, r, jp));
+      EXPECT_NEAR(residuals[2 * k], r[0], 1e-9);
+      EXPECT_NEAR(residuals[2 * k + 1], r[1], 1e-9);
+      for (int row = 0; row < 2; ++row) {
+        const int arow = 2 * static_cast<int>(k) + row;
+        for (int b = 0; b < 4; ++b) {
+          for (int col = 0; col < sizes[b]; ++col) {
+            const double expected = j[b][row * sizes[b] + col];
+            const double got = j_cam[arow * kCameraBlockSize + offsets[b] + col];
+            EXPECT_NEAR(got, expected, 1e-9 * (1.0 + std::abs(expected)))
+                << "camera sub-block " << b << " row " << row << " col " << col;
+          }
+        }
+        for (int col = 0; col < 3; ++col) {
+          EXPECT_NEAR(j_fp[arow * 3 + col], j[4][row * 3 + col],
+                      1e-9 * (1 + std::abs(j[4][row * 3 + col])));
+          EXPECT_NEAR(j_dir[arow * 3 + col], j[5][row * 3 + col],
+                      1e-9 * (1 + std::abs(j[5][row * 3 + col])));
+        }
+      }
+    }
+  }
+}
+
+TEST(NetworkViewCost, GradientCheckerAcceptsTheJacobianOnTheManifolds) {
+  std::mt19937 rng(4);
+  Params p = RandomParams(&rng, true, true);
+  NetworkViewCost cost(Beads(1));
+  ceres::ProductManifold<ceres::EuclideanManifold<10>, ceres::EigenQuaternionManifold,
+                         ceres::EuclideanManifold<3>>
+      camera_manifold;
+  ceres::SphereManifold<3> sphere;
+  std::vector<const ceres::Manifold*> manifolds = {&camera_manifold, nullptr, &sphere};
+  ceres::NumericDiffOptions numeric;
+  ceres::GradientChecker checker(&cost, &manifolds, numeric);
+  ceres::GradientChecker::ProbeResults results;
+  const std::vector<double*> blocks = p.Blocks();
+  EXPECT_TRUE(checker.Probe(blocks.data(), 1e-5, &results)) << results.error_log;
+}
+
+TEST(NetworkViewCost, DisabledBeadsContributeNothing) {
+  std::mt19937 rng(6);
+  Params p = RandomParams(&rng, true, false);
+  NetworkViewCost cost(Beads(2));
+  cost.SetEnabled(1, false);
+  const std::vector<double*> blocks = p.Blocks();
+  double residuals[8];
+  std::vector<double> j_cam(8 * kCameraBlockSize, 1.0), j_fp(24, 1.0), j_dir(24, 1.0);
+  double* jacobians[3] = {j_cam.data(), j_fp.data(), j_dir.data()};
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), residuals, jacobians));
+  EXPECT_EQ(residuals[2], 0.0);
+  EXPECT_EQ(residuals[3], 0.0);
+  EXPECT_NE(residuals[0], 0.0);
+  for (int row = 2; row < 4; ++row) {
+    for (int col = 0; col < kCameraBlockSize; ++col)
+      EXPECT_EQ(j_cam[row * kCameraBlockSize + col], 0.0);
+    for (int col = 0; col < 3; ++col) {
+      EXPECT_EQ(j_fp[row * 3 + col], 0.0);
+      EXPECT_EQ(j_dir[row * 3 + col], 0.0);
+    }
+  }
+}
+
+TEST(NetworkViewCost, RefusesPointsBehindTheCamera) {
+  std::mt19937 rng(5);
+  Params p = RandomParams(&rng, false, false);
+  p.camera[kCameraBlockTranslation + 2] = -5.0;
+  NetworkViewCost cost(Beads(0));
+  const std::vector<double*> blocks = p.Blocks();
+  double r[8];
+  EXPECT_FALSE(cost.Evaluate(blocks.data(), r, nullptr));
+}
+
+}  // namespace
+}  // namespace plumb

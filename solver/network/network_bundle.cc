@@ -1,0 +1,715 @@
+// SPDX-License-Identifier: Apache-2.0
+// The network bundle adjustment: Ceres problem construction, the robust pass and the outlier
+// rejection loop.
+#include "solver/network/network_bundle.h"
+
+#include <ceres/ceres.h>
+#include <ceres/manifold.h>
+#include <ceres/product_manifold.h>
+#include <ceres/sphere_manifold.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <thread>
+#include <unordered_map>
+
+#include "solver/logging.h"
+#include "solver/network/network_bead_cost.h"
+
+namespace plumb {
+namespace {
+
+// Median of |r| of a 2D Gaussian with unit variance per coordinate: sqrt(2 ln 2).
+constexpr double kRayleighMedian = 1.1774100225154747;
+
+// Contiguous parameter blocks for Ceres, copied from and back into a BundleProblem.
+struct ParameterBlocks {
+  std::vector<std::array<double, kCameraBlockSize>> camera;
+  std::vector<std::array<double, 3>> fixed_point, direction;
+
+  explicit ParameterBlocks(const BundleProblem& p) {
+    const size_t nc = p.cameras.size();
+    camera.resize(nc);
+    for (size_t c = 0; c < nc; ++c) {
+      const BundleCamera& cam = p.cameras[c];
+      const auto intr = cam.intrinsics.IntrinsicParams();
+      std::copy(intr.begin(), intr.end(), camera[c].begin() + kCameraBlockIntrinsics);
+      std::copy(cam.intrinsics.dist.begin(), cam.intrinsics.dist.end(),
+                camera[c].begin() + kCameraBlockDistortion);
+      const Eigen::Quaterniond q = cam.cam_from_world.rotation.normalized();
+      const double qa[4] = {q.x(), q.y(), q.z(), q.w()};
+      std::copy(qa, qa + 4, camera[c].begin() + kCameraBlockRotation);
+      for (int k = 0; k < 3; ++k) {
+        camera[c][kCameraBlockTranslation + k] = cam.cam_from_world.translation[k];
+      }
+    }
+    fixed_point.resize(p.fixed_points.size());
+    for (size_t h = 0; h < p.fixed_points.size(); ++h) {
+      for (int k = 0; k < 3; ++k) fixed_point[h][k] = p.fixed_points[h][k];
+    }
+    direction.resize(p.instants.size());
+    for (size_t i = 0; i < p.instants.size(); ++i) {
+      const Eigen::Vector3d n = p.instants[i].direction.normalized();
+      for (int k = 0; k < 3; ++k) direction[i][k] = n[k];
+    }
+  }
+
+  void LoadDirections(const BundleProblem& p) {
+    for (size_t i = 0; i < p.instants.size(); ++i) {
+      for (int k = 0; k < 3; ++k) direction[i][k] = p.instants[i].direction[k];
+    }
+  }
+
+  void CopyTo(BundleProblem* p) const {
+    for (size_t c = 0; c < p->cameras.size(); ++c) {
+      BundleCamera& cam = p->cameras[c];
+      const double* b = camera[c].data();
+      cam.intrinsics.SetIntrinsicParams(b + kCameraBlockIntrinsics);
+      std::copy(b + kCameraBlockDistortion, b + kCameraBlockDistortion + 5,
+                cam.intrinsics.dist.begin());
+      const double* q = b + kCameraBlockRotation;
+      cam.cam_from_world.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
+      const double* t = b + kCameraBlockTranslation;
+      cam.cam_from_world.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+    }
+    for (size_t h = 0; h < p->fixed_points.size(); ++h) {
+      p->fixed_points[h] = Eigen::Vector3d(fixed_point[h][0], fixed_point[h][1], fixed_point[h][2]);
+    }
+    for (size_t i = 0; i < p->instants.size(); ++i) {
+      p->instants[i].direction =
+          Eigen::Vector3d(direction[i][0], direction[i][1], direction[i][2]).normalized();
+    }
+  }
+};
+
+class ProgressCallback : public ceres::IterationCallback {
+ public:
+  ProgressCallback(const std::function<void(const std::string&)>& progress, const int* pass,
+                   const std::string* what, const int* num_beads)
+      : progress_(progress), pass_(pass), what_(what), num_beads_(num_beads) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    std::ostringstream os;
+    os << "bundle pass " << *pass_ << " (" << *what_ << "): iteration " << s.iteration << ", cost "
+       << s.cost << ", rms " << std::sqrt(2.0 * s.cost / std::max(1, *num_beads_)) << " px";
+    progress_(os.str());
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<void(const std::string&)>& progress_;
+  const int* pass_;
+  const std::string* what_;
+  const int* num_beads_;
+};
+
+struct PassResult {
+  bool usable = false;  // Ceres produced a solution (converged or ran out of iterations).
+  bool converged = false;
+  int iterations = 0;
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  std::string report;
+};
+
+// The Ceres problem of the bundle, built once: one residual block per view (camera, instant)
+// holding that view's beads. Passes change the loss (through a LossFunctionWrapper) and switch
+// beads on and off (outliers) without rebuilding it.
+class CeresBundle {
+ public:
+  CeresBundle(const NetworkBundleOptions& options, const BundleProblem& problem,
+              const std::vector<int>& used, ParameterBlocks* blocks) {
+    const BundleParameterization& par = options.parameterization;
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres_ = std::make_unique<ceres::Problem>(problem_options);
+    loss_ = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
+
+    // Group the used observations into views, instant-major.
+    std::vector<int> order = used;
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      const BundleObservation& oa = problem.observations[a];
+      const BundleObservation& ob = problem.observations[b];
+      return std::make_pair(oa.instant, oa.camera) < std::make_pair(ob.instant, ob.camera);
+    });
+    std::vector<char> camera_used(problem.cameras.size(), 0);
+    std::vector<char> instant_used(problem.instants.size(), 0);
+    std::vector<char> hanging_used(problem.fixed_points.size(), 0);
+    for (size_t s = 0; s < order.size();) {
+      const BundleObservation& first = problem.observations[order[s]];
+      size_t e = s;
+      std::vector<NetworkViewCost::Bead> beads;
+      std::vector<int> members;
+      while (e < order.size() && problem.observations[order[e]].instant == first.instant &&
+             problem.observations[order[e]].camera == first.camera) {
+        const BundleObservation& o = problem.observations[order[e]];
+        beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
+        members.push_back(order[e]);
+        ++e;
+      }
+      auto* cost = new NetworkViewCost(std::move(beads));
+      const int c = first.camera, i = first.instant, h = problem.instants[i].hanging;
+      ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                               blocks->fixed_point[h].data(), blocks->direction[i].data());
+      views_.push_back({cost, std::move(members)});
+      camera_used[c] = instant_used[i] = hanging_used[h] = 1;
+      s = e;
+    }
+
+    // Manifolds: subsets of the intrinsics and distortion, quaternion, sphere.
+    std::vector<int> fixed_intrinsics, fixed_distortion;
+    if (!par.estimate_intrinsics) fixed_intrinsics = {kFx, kFy, kCx, kCy};
+    if (!par.estimate_skew) fixed_intrinsics.push_back(kSkew);
+    for (int k = 0; k < 5; ++k) {
+      if (!par.estimate_distortion[k]) fixed_distortion.push_back(k);
+    }
+    camera_manifold_ = std::make_unique<CameraManifold>(
+        ceres::SubsetManifold(5, fixed_intrinsics), ceres::SubsetManifold(5, fixed_distortion),
+        ceres::EigenQuaternionManifold(), ceres::EuclideanManifold<3>());
+    gauge_manifold_ = std::make_unique<GaugeManifold>(
+        ceres::SubsetManifold(5, fixed_intrinsics), ceres::SubsetManifold(5, fixed_distortion),
+        ceres::SubsetManifold(7, {0, 1, 2, 3, 4, 5, 6}));
+    const bool all_intrinsics_fixed = fixed_intrinsics.size() + fixed_distortion.size() == 10;
+
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (size_t c = 0; c < problem.cameras.size(); ++c) {
+      if (!camera_used[c]) continue;
+      double* block = blocks->camera[c].data();
+      if (static_cast<int>(c) == par.gauge_camera) {
+        if (all_intrinsics_fixed) {
+          ceres_->SetParameterBlockConstant(block);
+        } else {
+          ceres_->SetManifold(block, gauge_manifold_.get());
+        }
+      } else {
+        ceres_->SetManifold(block, camera_manifold_.get());
+      }
+      ordering->AddElementToGroup(block, 1);
+    }
+    for (size_t h = 0; h < problem.fixed_points.size(); ++h) {
+      if (hanging_used[h]) ordering->AddElementToGroup(blocks->fixed_point[h].data(), 1);
+    }
+    for (size_t i = 0; i < problem.instants.size(); ++i) {
+      if (!instant_used[i]) continue;
+      ceres_->SetManifold(blocks->direction[i].data(), &sphere_manifold_);
+      ordering->AddElementToGroup(blocks->direction[i].data(), 0);
+    }
+
+    solver_options_.minimizer_type = ceres::TRUST_REGION;
+    solver_options_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    BundleLinearSolver linear_solver = options.linear_solver;
+    if (linear_solver == BundleLinearSolver::kAuto) {
+      int reduced = 0;
+      for (size_t c = 0; c < problem.cameras.size(); ++c) {
+        if (camera_used[c]) {
+          reduced += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
+        }
+      }
+      for (char h : hanging_used) reduced += h ? 3 : 0;
+      linear_solver = reduced <= kMaxDenseSchurSize ? BundleLinearSolver::kDenseSchur
+                                                    : BundleLinearSolver::kSparseSchur;
+    }
+    switch (linear_solver) {
+      case BundleLinearSolver::kAuto:
+      case BundleLinearSolver::kSparseSchur:
+        solver_options_.linear_solver_type = ceres::SPARSE_SCHUR;
+        break;
+      case BundleLinearSolver::kDenseSchur:
+        solver_options_.linear_solver_type = ceres::DENSE_SCHUR;
+        break;
+      case BundleLinearSolver::kIterativeSchur:
+        solver_options_.linear_solver_type = ceres::ITERATIVE_SCHUR;
+        solver_options_.preconditioner_type = ceres::SCHUR_JACOBI;
+        break;
+    }
+    solver_options_.linear_solver_ordering = ordering;
+    // Start close to Gauss-Newton: the initial values are good, and the default damping would
+    // crawl along the weakly determined directions (condition numbers ~1e6 are normal here).
+    solver_options_.initial_trust_region_radius = options.initial_trust_region_radius;
+    solver_options_.max_num_iterations = options.max_iterations;
+    solver_options_.function_tolerance = options.function_tolerance;
+    solver_options_.gradient_tolerance = options.gradient_tolerance;
+    solver_options_.parameter_tolerance = options.parameter_tolerance;
+    solver_options_.num_threads =
+        options.num_threads > 0
+            ? options.num_threads
+            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    solver_options_.logging_type = ceres::SILENT;
+    solver_options_.minimizer_progress_to_stdout = false;
+    if (options.progress) {
+      callback_ =
+          std::make_unique<ProgressCallback>(options.progress, &pass_, &what_, &num_enabled_);
+      solver_options_.callbacks.push_back(callback_.get());
+    }
+  }
+
+  // Switches every bead on or off from BundleObservation::inlier.
+  void SyncEnabled(const BundleProblem& problem) {
+    num_enabled_ = 0;
+    for (View& v : views_) {
+      for (size_t k = 0; k < v.members.size(); ++k) {
+        const bool in = problem.observations[v.members[k]].inlier;
+        v.cost->SetEnabled(static_cast<int>(k), in);
+        num_enabled_ += in ? 1 : 0;
+      }
+    }
+  }
+
+  // `loss` nullptr = least squares; the wrapper takes ownership.
+  PassResult Solve(ceres::LossFunction* loss, double function_tolerance, int pass,
+                   const std::string& what) {
+    loss_->Reset(loss, ceres::TAKE_OWNERSHIP);
+    solver_options_.function_tolerance = function_tolerance;
+    pass_ = pass;
+    what_ = what;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options_, ceres_.get(), &summary);
+    PLUMB_LOG(kDebug, "network") << summary.FullReport();
+    PassResult result;
+    result.usable = summary.termination_type == ceres::CONVERGENCE ||
+                    summary.termination_type == ceres::NO_CONVERGENCE ||
+                    summary.termination_type == ceres::USER_SUCCESS;
+    result.converged = summary.termination_type == ceres::CONVERGENCE;
+    result.iterations = static_cast<int>(summary.iterations.size());
+    result.initial_cost = summary.initial_cost;
+    result.final_cost = summary.final_cost;
+    result.report = summary.message;
+    return result;
+  }
+
+ private:
+  using CameraManifold =
+      ceres::ProductManifold<ceres::SubsetManifold, ceres::SubsetManifold,
+                             ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>>;
+  using GaugeManifold =
+      ceres::ProductManifold<ceres::SubsetManifold, ceres::SubsetManifold, ceres::SubsetManifold>;
+  struct View {
+    NetworkViewCost* cost;  // Owned by ceres_.
+    std::vector<int> members;
+  };
+
+  std::unique_ptr<CameraManifold> camera_manifold_;
+  std::unique_ptr<GaugeManifold> gauge_manifold_;
+  ceres::SphereManifold<3> sphere_manifold_;
+  std::unique_ptr<ceres::LossFunctionWrapper> loss_;
+  std::unique_ptr<ceres::Problem> ceres_;  // Destroyed before the manifolds and the loss.
+  std::vector<View> views_;
+  ceres::Solver::Options solver_options_;
+  std::unique_ptr<ProgressCallback> callback_;
+  int pass_ = 0;
+  std::string what_;
+  int num_enabled_ = 0;
+};
+
+// Gauss-Newton (Huber-weighted, `huber_px`) on the direction of every instant marked in `which`,
+// the cameras and fixed points held fixed: the directions of the instants the robust pass left
+// out, given the cameras it found. Runs on `threads` threads.
+void RefineDirections(const std::vector<char>& which, double huber_px, int iterations, int threads,
+                      BundleProblem* problem) {
+  const int ni = static_cast<int>(problem->instants.size());
+  std::vector<std::vector<int>> by_instant(ni);
+  for (size_t j = 0; j < problem->observations.size(); ++j) {
+    const BundleObservation& o = problem->observations[j];
+    if (which[o.instant] && o.inlier && problem->cameras[o.camera].active) {
+      by_instant[o.instant].push_back(static_cast<int>(j));
+    }
+  }
+  std::vector<Eigen::Matrix3d> rotations(problem->cameras.size());
+  for (size_t c = 0; c < problem->cameras.size(); ++c) {
+    rotations[c] = problem->cameras[c].cam_from_world.RotationMatrix();
+  }
+  auto work = [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      if (by_instant[i].empty()) continue;
+      BundleInstant& in = problem->instants[i];
+      const Eigen::Vector3d& fp = problem->fixed_points[in.hanging];
+      for (int it = 0; it < iterations; ++it) {
+        const Eigen::Vector3d n = in.direction;
+        const Eigen::Vector3d a =
+            std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+        const Eigen::Vector3d b1 = n.cross(a).normalized(), b2 = n.cross(b1);
+        Eigen::Matrix<double, 3, 2> tangent;
+        tangent << b1, b2;
+        Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d g = Eigen::Vector2d::Zero();
+        for (int j : by_instant[i]) {
+          const BundleObservation& o = problem->observations[j];
+          const BundleCamera& cam = problem->cameras[o.camera];
+          const double d = problem->bead_distances_m[o.bead];
+          const Eigen::Vector3d x =
+              rotations[o.camera] * (fp + d * n) + cam.cam_from_world.translation;
+          const auto intr = cam.intrinsics.IntrinsicParams();
+          double pixel[2];
+          Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
+          if (!ProjectWithJacobians(intr.data(), cam.intrinsics.dist.data(), x.data(), pixel,
+                                    nullptr, nullptr, &d_point)) {
+            continue;
+          }
+          const Eigen::Vector2d r(pixel[0] - o.uv.x(), pixel[1] - o.uv.y());
+          const Eigen::Matrix2d jac = d * d_point * rotations[o.camera] * tangent;
+          const double e = r.norm();
+          const double w = e <= huber_px ? 1.0 : huber_px / e;
+          h += w * jac.transpose() * jac;
+          g += w * jac.transpose() * r;
+        }
+        const Eigen::Vector2d step = -h.ldlt().solve(g);
+        if (!step.allFinite()) break;
+        in.direction = (n + tangent * step).normalized();
+        if (step.norm() < 1e-10) break;
+      }
+    }
+  };
+  std::vector<std::thread> workers;
+  const int t = std::max(1, std::min(threads, ni / 256 + 1));
+  for (int k = 0; k < t; ++k) {
+    workers.emplace_back(work, static_cast<int>(static_cast<int64_t>(ni) * k / t),
+                         static_cast<int>(static_cast<int64_t>(ni) * (k + 1) / t));
+  }
+  for (auto& w : workers) w.join();
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  return v[mid];
+}
+
+}  // namespace
+
+int BundleParameterization::NumFreeCameraParams() const {
+  int n = (estimate_intrinsics ? 4 : 0) + (estimate_skew ? 1 : 0);
+  for (bool b : estimate_distortion) n += b ? 1 : 0;
+  return n;
+}
+
+Status BundleParameterization::Check(int num_cameras) const {
+  if (gauge_camera < 0 || gauge_camera >= num_cameras) {
+    return InvalidArgument("BundleParameterization.gauge_camera " + std::to_string(gauge_camera) +
+                           " is not a camera index (0.." + std::to_string(num_cameras - 1) + ")");
+  }
+  return Status::Ok();
+}
+
+Status BundleProblem::Check() const {
+  const int nc = static_cast<int>(cameras.size());
+  const int ni = static_cast<int>(instants.size());
+  const int nh = static_cast<int>(fixed_points.size());
+  const int nb = static_cast<int>(bead_distances_m.size());
+  if (nc == 0) return InvalidArgument("bundle: no camera");
+  if (nb == 0) return InvalidArgument("bundle: no bead distance");
+  for (int c = 0; c < nc; ++c) {
+    if (!cameras[c].intrinsics.AllFinite() || !cameras[c].cam_from_world.translation.allFinite() ||
+        !cameras[c].cam_from_world.rotation.coeffs().allFinite()) {
+      return InvalidArgument("bundle: camera " + std::to_string(c) + " has non-finite parameters");
+    }
+  }
+  for (int h = 0; h < nh; ++h) {
+    if (!fixed_points[h].allFinite()) {
+      return InvalidArgument("bundle: fixed point " + std::to_string(h) + " is not finite");
+    }
+  }
+  for (int i = 0; i < ni; ++i) {
+    const BundleInstant& in = instants[i];
+    if (in.hanging < 0 || in.hanging >= nh) {
+      return InvalidArgument("bundle: instant " + std::to_string(in.id.value()) +
+                             " refers to hanging index " + std::to_string(in.hanging));
+    }
+    if (!in.direction.allFinite() || std::abs(in.direction.norm() - 1.0) > 1e-6) {
+      return InvalidArgument("bundle: instant " + std::to_string(in.id.value()) +
+                             " has no unit direction");
+    }
+  }
+  for (size_t j = 0; j < observations.size(); ++j) {
+    const BundleObservation& o = observations[j];
+    if (o.camera < 0 || o.camera >= nc || o.instant < 0 || o.instant >= ni || o.bead < 0 ||
+        o.bead >= nb || !o.uv.allFinite()) {
+      return InvalidArgument("bundle: observation " + std::to_string(j) +
+                             " has an index out of range or a non-finite pixel");
+    }
+  }
+  return Status::Ok();
+}
+
+bool BundleProblem::Residual(const BundleObservation& obs, Eigen::Vector2d* residual) const {
+  const BundleCamera& cam = cameras[obs.camera];
+  if (!cam.active) return false;
+  const BundleInstant& in = instants[obs.instant];
+  const Eigen::Vector3d bead = fixed_points[in.hanging] + bead_distances_m[obs.bead] * in.direction;
+  Eigen::Vector2d pixel;
+  if (!cam.intrinsics.Project(cam.cam_from_world * bead, &pixel)) return false;
+  *residual = pixel - obs.uv;
+  return true;
+}
+
+BundleProblem BundleProblemFromDataset(const Dataset& dataset) {
+  BundleProblem p;
+  p.bead_distances_m = dataset.rig.string.bead_distances_m;
+  p.cameras.resize(dataset.rig.cameras.size());
+  std::map<int, int> hanging_index;
+  std::map<int64_t, int> instant_hanging;
+  for (const BeadPoint& pt : dataset.points) {
+    hanging_index.emplace(pt.hanging.value(), 0);
+    instant_hanging.emplace(pt.instant.value(), pt.hanging.value());
+  }
+  for (auto& [id, index] : hanging_index) {
+    index = static_cast<int>(p.hanging_ids.size());
+    p.hanging_ids.push_back(HangingId(id));
+  }
+  p.fixed_points.assign(p.hanging_ids.size(), Eigen::Vector3d::Zero());
+  std::unordered_map<int64_t, int> instant_index;
+  instant_index.reserve(instant_hanging.size());
+  for (const auto& [id, hanging] : instant_hanging) {
+    instant_index[id] = static_cast<int>(p.instants.size());
+    BundleInstant in;
+    in.id = InstantId(id);
+    in.hanging = hanging_index[hanging];
+    p.instants.push_back(in);
+  }
+  p.observations.reserve(dataset.points.size());
+  for (size_t j = 0; j < dataset.points.size(); ++j) {
+    const BeadPoint& pt = dataset.points[j];
+    BundleObservation o;
+    o.camera = pt.camera.value();
+    o.instant = instant_index[pt.instant.value()];
+    o.bead = pt.bead;
+    o.uv = pt.uv;
+    o.point = static_cast<int>(j);
+    p.observations.push_back(o);
+    if (pt.time_ns >= 0) {
+      int64_t& t = p.instants[o.instant].time_ns;
+      t = t < 0 ? pt.time_ns : std::min(t, pt.time_ns);
+    }
+  }
+  return p;
+}
+
+Status NetworkBundleOptions::Check(int num_cameras) const {
+  PLUMB_RETURN_IF_ERROR(parameterization.Check(num_cameras));
+  if (!(loss_scale_px >= 0.0) || !std::isfinite(loss_scale_px)) {
+    return InvalidArgument("NetworkBundleOptions.loss_scale_px must be >= 0");
+  }
+  if (!(outlier_threshold_sigma >= 0.0) || !std::isfinite(outlier_threshold_sigma)) {
+    return InvalidArgument("NetworkBundleOptions.outlier_threshold_sigma must be >= 0");
+  }
+  if (!(min_outlier_threshold_px >= 0.0)) {
+    return InvalidArgument("NetworkBundleOptions.min_outlier_threshold_px must be >= 0");
+  }
+  if (max_outlier_rounds < 0) {
+    return InvalidArgument("NetworkBundleOptions.max_outlier_rounds must be >= 0");
+  }
+  if (max_iterations <= 0)
+    return InvalidArgument("NetworkBundleOptions.max_iterations must be > 0");
+  if (!(function_tolerance > 0.0) || !(robust_function_tolerance > 0.0) ||
+      !(gradient_tolerance > 0.0) || !(parameter_tolerance > 0.0)) {
+    return InvalidArgument("NetworkBundleOptions tolerances must be > 0");
+  }
+  if (num_threads < 0) return InvalidArgument("NetworkBundleOptions.num_threads must be >= 0");
+  if (robust_max_instants < 0) {
+    return InvalidArgument("NetworkBundleOptions.robust_max_instants must be >= 0");
+  }
+  return Status::Ok();
+}
+
+StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& options,
+                                                  BundleProblem* problem) {
+  const auto start = std::chrono::steady_clock::now();
+  PLUMB_RETURN_IF_ERROR(problem->Check());
+  PLUMB_RETURN_IF_ERROR(options.Check(static_cast<int>(problem->cameras.size())));
+  const BundleParameterization& par = options.parameterization;
+  if (!problem->cameras[par.gauge_camera].active) {
+    return FailedPrecondition("bundle: the gauge camera " + std::to_string(par.gauge_camera) +
+                              " is not active");
+  }
+
+  // Observations that take part: active cameras only.
+  std::vector<int> used;
+  for (size_t j = 0; j < problem->observations.size(); ++j) {
+    BundleObservation& o = problem->observations[j];
+    if (problem->cameras[o.camera].active) {
+      used.push_back(static_cast<int>(j));
+      o.inlier = true;
+    } else {
+      o.inlier = false;
+    }
+  }
+  if (used.empty()) return FailedPrecondition("bundle: no observation of an active camera");
+  const int n_used = static_cast<int>(used.size());
+
+  // Residual lengths at the current state (infinite when the bead is behind the camera).
+  std::vector<double> error(problem->observations.size(), 0.0);
+  auto compute_errors = [&]() {
+    for (int j : used) {
+      Eigen::Vector2d r;
+      error[j] = problem->Residual(problem->observations[j], &r)
+                     ? r.norm()
+                     : std::numeric_limits<double>::infinity();
+    }
+  };
+  auto inlier_median = [&]() {
+    std::vector<double> e;
+    e.reserve(used.size());
+    for (int j : used) {
+      if (problem->observations[j].inlier && std::isfinite(error[j])) e.push_back(error[j]);
+    }
+    return Median(e);
+  };
+
+  NetworkBundleSummary summary;
+  summary.num_observations = n_used;
+  const int solver_threads =
+      options.num_threads > 0 ? options.num_threads
+                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  ParameterBlocks blocks(*problem);
+  CeresBundle bundle(options, *problem, used, &blocks);
+  compute_errors();
+  // A bead behind a camera at the start cannot enter Ceres (its cost is undefined).
+  for (int j : used) {
+    if (!std::isfinite(error[j])) problem->observations[j].inlier = false;
+  }
+  double start_cost = 0.0;
+  for (int j : used) {
+    if (problem->observations[j].inlier) start_cost += 0.5 * error[j] * error[j];
+  }
+  summary.initial_cost = start_cost;
+
+  const double k_sigma = options.outlier_threshold_sigma > 0.0
+                             ? options.outlier_threshold_sigma
+                             : std::max(4.0, std::sqrt(2.0 * std::log(2.0 * n_used)));
+  int pass = 0;
+  bool final_pass_ok = false;
+  PassResult last;
+
+  // Pass 1: robust.
+  if (options.loss != RobustLoss::kNone) {
+    const double scale =
+        options.loss_scale_px > 0.0 ? options.loss_scale_px : std::max(1.0, 2.0 * inlier_median());
+    ceres::LossFunction* loss = nullptr;
+    if (options.loss == RobustLoss::kHuber) {
+      loss = new ceres::HuberLoss(scale);
+    } else {
+      loss = new ceres::CauchyLoss(scale);
+    }
+    // On a regular subsample of the instants when there are many: the robust pass only has to
+    // bring the cameras close enough to tell the outliers; the directions of the instants it
+    // leaves out are then fitted to its cameras before the least-squares passes.
+    std::vector<char> instant_used(problem->instants.size(), 0);
+    for (int j : used) instant_used[problem->observations[j].instant] = 1;
+    std::vector<int> rank(problem->instants.size(), -1);
+    int num_instants = 0;
+    for (size_t i = 0; i < rank.size(); ++i) {
+      if (instant_used[i]) rank[i] = num_instants++;
+    }
+    int stride = 1;
+    if (options.robust_max_instants > 0 && num_instants > options.robust_max_instants) {
+      stride = (num_instants + options.robust_max_instants - 1) / options.robust_max_instants;
+    }
+    std::vector<int> robust_used;
+    std::vector<char> left_out(problem->instants.size(), 0);
+    for (int j : used) {
+      const int i = problem->observations[j].instant;
+      if (rank[i] % stride == 0) {
+        robust_used.push_back(j);
+      } else {
+        left_out[i] = 1;
+      }
+    }
+    if (stride == 1) {
+      bundle.SyncEnabled(*problem);
+      last = bundle.Solve(loss, options.robust_function_tolerance, ++pass,
+                          std::string(RobustLossName(options.loss)) + " loss");
+    } else {
+      CeresBundle robust(options, *problem, robust_used, &blocks);
+      robust.SyncEnabled(*problem);
+      last = robust.Solve(loss, options.robust_function_tolerance, ++pass,
+                          std::string(RobustLossName(options.loss)) + " loss, every " +
+                              std::to_string(stride) + " instants");
+    }
+    summary.iterations += last.iterations;
+    if (!last.usable) {
+      return NotConverged("bundle: the robust pass failed: " + last.report);
+    }
+    blocks.CopyTo(problem);
+    if (stride > 1) {
+      RefineDirections(left_out, scale, 3, solver_threads, problem);
+      blocks.LoadDirections(*problem);  // In place: both Ceres problems point into `blocks`.
+    }
+    compute_errors();
+  }
+
+  // Least-squares passes with outlier rejection until the inlier set is stable.
+  const bool reject = options.max_outlier_rounds > 0;
+  if (reject || options.loss == RobustLoss::kNone) {
+    for (int round = 0;; ++round) {
+      if (reject) {
+        const double sigma = inlier_median() / kRayleighMedian;
+        const double threshold = std::max(options.min_outlier_threshold_px, k_sigma * sigma);
+        summary.outlier_threshold_px = threshold;
+        int changed = 0;
+        for (int j : used) {
+          const bool in = error[j] <= threshold;
+          if (in != problem->observations[j].inlier) ++changed;
+          problem->observations[j].inlier = in;
+        }
+        if (final_pass_ok && changed == 0) break;
+      } else if (final_pass_ok) {
+        break;
+      }
+      bundle.SyncEnabled(*problem);
+      last = bundle.Solve(nullptr, options.function_tolerance, ++pass, "least squares");
+      summary.iterations += last.iterations;
+      if (!last.usable) return NotConverged("bundle: a least-squares pass failed: " + last.report);
+      blocks.CopyTo(problem);
+      compute_errors();
+      final_pass_ok = true;
+      if (round >= options.max_outlier_rounds) break;  // This solve stands.
+    }
+  }
+
+  // Final statistics over the inliers.
+  double cost = 0.0;
+  int inliers = 0;
+  std::vector<char> camera_used(problem->cameras.size(), 0),
+      instant_used(problem->instants.size(), 0), hanging_used(problem->fixed_points.size(), 0);
+  for (int j : used) {
+    const BundleObservation& o = problem->observations[j];
+    if (!o.inlier) continue;
+    cost += 0.5 * error[j] * error[j];
+    ++inliers;
+    camera_used[o.camera] = instant_used[o.instant] = 1;
+    hanging_used[problem->instants[o.instant].hanging] = 1;
+  }
+  int num_params = 0;
+  for (size_t c = 0; c < problem->cameras.size(); ++c) {
+    if (!camera_used[c]) continue;
+    num_params += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
+  }
+  for (char h : hanging_used) num_params += h ? 3 : 0;
+  for (char i : instant_used) num_params += i ? 2 : 0;
+  summary.passes = pass;
+  summary.final_cost = cost;
+  summary.num_inliers = inliers;
+  summary.num_outliers = n_used - inliers;
+  summary.num_parameters = num_params;
+  summary.rms_px = inliers > 0 ? std::sqrt(2.0 * cost / inliers) : 0.0;
+  const int dof = 2 * inliers - num_params;
+  summary.sigma_px = dof > 0 ? std::sqrt(2.0 * cost / dof) : 0.0;
+  summary.success = last.usable;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::ostringstream msg;
+  msg << "bundle: " << pass << " passes, " << summary.iterations << " iterations, " << inliers
+      << " inlier beads, " << summary.num_outliers << " outliers (threshold "
+      << summary.outlier_threshold_px << " px), rms " << summary.rms_px << " px"
+      << (last.converged ? "" : " (iteration limit reached)");
+  summary.message = msg.str();
+  if (!last.converged) {
+    PLUMB_LOG(kWarning, "network") << summary.message;
+  }
+  return summary;
+}
+
+}  // namespace plumb

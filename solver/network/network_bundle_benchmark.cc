@@ -1,0 +1,549 @@
+// SPDX-License-Identifier: Apache-2.0
+// Benchmark of the network calibration (CalibrateNetwork, the multi-camera `plumb solve`),
+// printing tables: accuracy against the Cramér-Rao bound on simulated 8-camera rooms (one and
+// four hangings, with and without 2 % outliers), reported standard deviations against the
+// empirical spread over seeds, bead spacing from free triangulation, and speed and memory of
+// 16 cameras x N instants x 5 beads for N, 2N, 4N.
+//
+// usage: network_bundle_benchmark [--seeds S] [--first-seed S0] [--instants N]
+//                                 [--speed-instants N] [--section accuracy|speed|all]
+//                                 [--threads T] [--config 0-3] [--verbose] [--speed-single]
+//                                 [--linear-solver sparse|dense|iterative]
+#include <sys/resource.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "solver/logging.h"
+#include "solver/network/network_calibrate.h"
+#include "solver/network/network_covariance.h"
+#include "solver/network/network_test_util.h"
+
+namespace plumb {
+namespace {
+
+using testing::RoomSpec;
+
+struct Args {
+  int seeds = 20;
+  int instants = 1500;
+  int speed_instants = 750;  // N of t(N), t(2N), t(4N).
+  int threads = 0;
+  int first_seed = 100;
+  bool speed_single = false;  // Only N (for profiling), not 2N and 4N.
+  std::string linear_solver = "default";
+  int init_instants = -1;        // NetworkInitOptions.max_instants_per_camera (-1: default).
+  double init_tolerance = -1.0;  // Zhang1dOptions.function_tolerance of the starts.  // sparse |
+                                 // dense | iterative for the speed section.
+  int only_config = -1;          // Index into the accuracy configs, -1 = all.
+  bool verbose = false;  // One diagnostic line per seed (cost at the estimate vs. at the truth).
+  std::string section = "all";
+};
+
+double PeakRssMb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+// The parameter groups of the tables.
+enum Group { kGFocal, kGPrincipal, kGRadial, kGTangential, kGRotation, kGTranslation, kNumGroups };
+const char* kGroupNames[kNumGroups] = {"fx fy", "cx cy",    "k1 k2",
+                                       "p1 p2", "rotation", "translation"};
+
+int GroupOf(int param) {
+  switch (param) {
+    case kParamFx:
+    case kParamFy:
+      return kGFocal;
+    case kParamCx:
+    case kParamCy:
+      return kGPrincipal;
+    case kParamK1:
+    case kParamK2:
+    case kParamK3:
+      return kGRadial;
+    case kParamP1:
+    case kParamP2:
+      return kGTangential;
+    case kParamRx:
+    case kParamRy:
+    case kParamRz:
+      return kGRotation;
+    case kParamTx:
+    case kParamTy:
+    case kParamTz:
+      return kGTranslation;
+    default:
+      return -1;
+  }
+}
+
+// Sums of squared normalised errors per group.
+struct ZStats {
+  double sum_sq[kNumGroups] = {};
+  int n[kNumGroups] = {};
+  double all_sum_sq = 0.0;
+  int all_n = 0;
+  double worst = 0.0;
+
+  void Add(int group, double z) {
+    if (group < 0 || !std::isfinite(z)) return;
+    sum_sq[group] += z * z;
+    ++n[group];
+    all_sum_sq += z * z;
+    ++all_n;
+    worst = std::max(worst, std::abs(z));
+  }
+  double Mean(int g) const { return n[g] ? sum_sq[g] / n[g] : std::nan(""); }
+  double MeanAll() const { return all_n ? all_sum_sq / all_n : std::nan(""); }
+};
+
+struct ConfigResult {
+  int runs = 0, failures = 0;
+  ZStats crlb;      // error / CRLB sd.
+  ZStats reported;  // error / reported sd.
+  double crlb_sd_sum[kNumGroups] = {};
+  int crlb_sd_n[kNumGroups] = {};
+  double spacing_pct = 0.0, spacing_mm = 0.0;
+  int injected = 0, missed = 0, false_flags = 0;
+  double seconds = 0.0;
+  double rms_px = 0.0;
+  std::string weak_example;
+  std::vector<double> per_run_mean_z2;
+};
+
+// One line per seed: the normalised error, the bundle's final cost against the least-squares
+// optimum reached from the truth over the same inliers (a lower cost there = the solver stopped
+// in another minimum or short of the optimum), iterations, and the worst parameter.
+void PrintSeedDiagnosis(uint64_t seed, const NetworkCalibrationResult& r,
+                        const BundleProblem& truth, const NetworkCovarianceOptions& bound_options,
+                        const ZStats& run, const BundleProblem& est_g, const BundleProblem& truth_g,
+                        const NetworkCovariance& bound) {
+  BundleProblem from_truth = truth;
+  from_truth.observations.clear();
+  for (size_t j = 0; j < truth.observations.size(); ++j) {
+    if (r.problem.observations[j].inlier) from_truth.observations.push_back(truth.observations[j]);
+  }
+  for (size_t c = 0; c < from_truth.cameras.size(); ++c) {
+    from_truth.cameras[c].active = r.problem.cameras[c].active;
+  }
+  // The truth's gauge frame is the bundle's up to the world frame: start from the truth in the
+  // estimate's gauge camera frame.
+  from_truth = testing::InGaugeFrame(from_truth, r.gauge_camera);
+  NetworkBundleOptions o;
+  o.parameterization = bound_options.parameterization;
+  o.loss = RobustLoss::kNone;
+  o.max_outlier_rounds = 0;
+  o.num_threads = bound_options.num_threads;
+  double truth_start = 0.0;
+  for (const BundleObservation& ob : from_truth.observations) {
+    Eigen::Vector2d res;
+    if (from_truth.Residual(ob, &res)) truth_start += 0.5 * res.squaredNorm();
+  }
+  StatusOr<NetworkBundleSummary> t = SolveNetworkBundle(o, &from_truth);
+  // Continued from the estimate with tight tolerances: reaching the cost of the truth's optimum
+  // means the solver had stopped short; staying above it means another minimum.
+  BundleProblem again = r.problem;
+  again.observations.clear();
+  for (const BundleObservation& ob : r.problem.observations) {
+    if (ob.inlier) again.observations.push_back(ob);
+  }
+  NetworkBundleOptions tight = o;
+  tight.parameterization.gauge_camera = r.gauge_camera;
+  tight.function_tolerance = 1e-14;
+  tight.parameter_tolerance = 1e-14;
+  tight.gradient_tolerance = 1e-16;
+  tight.max_iterations = 500;
+  if (const char* ls = std::getenv("PLUMB_BENCH_LS")) {
+    tight.linear_solver = ls[0] == 'd'   ? BundleLinearSolver::kDenseSchur
+                          : ls[0] == 'i' ? BundleLinearSolver::kIterativeSchur
+                                         : BundleLinearSolver::kSparseSchur;
+  }
+  if (std::getenv("PLUMB_BENCH_DEBUG")) SetLogLevel(LogLevel::kDebug);
+  StatusOr<NetworkBundleSummary> a = SolveNetworkBundle(tight, &again);
+  SetLogLevel(LogLevel::kError);
+  // Instants whose estimated direction is far from the truth, by the number of cameras that
+  // saw them.
+  std::map<int, int> bad_by_views;
+  {
+    std::vector<std::set<int>> views(est_g.instants.size());
+    for (const BundleObservation& ob : est_g.observations) {
+      if (ob.inlier) views[ob.instant].insert(ob.camera);
+    }
+    for (size_t i = 0; i < est_g.instants.size(); ++i) {
+      const double angle = std::acos(
+          std::clamp(est_g.instants[i].direction.dot(truth_g.instants[i].direction), -1.0, 1.0));
+      if (angle > 0.01) ++bad_by_views[static_cast<int>(views[i].size())];
+    }
+  }
+  std::string bad;
+  for (const auto& [v, n] : bad_by_views) {
+    bad += " " + std::to_string(n) + "@" + std::to_string(v) + "cams";
+  }
+  int worst_c = -1, worst_k = -1;
+  double worst_z = 0.0;
+  for (size_t c = 0; c < est_g.cameras.size(); ++c) {
+    if (!est_g.cameras[c].active) continue;
+    const auto e = testing::CameraErrors(est_g.cameras[c], truth_g.cameras[c]);
+    for (int k = 0; k < kNumCameraParams; ++k) {
+      const double sd = bound.StdDev(static_cast<int>(c), k);
+      if (sd > 0.0 && std::abs(e[k] / sd) > std::abs(worst_z)) {
+        worst_z = e[k] / sd;
+        worst_c = static_cast<int>(c);
+        worst_k = k;
+      }
+    }
+  }
+  std::printf(
+      "seed %3d E[z2] %8.3f  worst z %8.2f (cam %d %s)  cost %.3f  LS-from-truth %.3f (truth "
+      "%.3f)  continued %.3f (%d it)  it %d passes %d outl %d  bad directions:%s\n",
+      static_cast<int>(seed), run.MeanAll(), worst_z, worst_c,
+      worst_k >= 0 ? CameraParamName(worst_k) : "-", r.bundle.final_cost,
+      t.ok() ? t->final_cost : std::nan(""), truth_start, a.ok() ? a->final_cost : std::nan(""),
+      a.ok() ? a->iterations : 0, r.bundle.iterations, r.bundle.passes, r.bundle.num_outliers,
+      bad.empty() ? " none" : bad.c_str());
+  if (run.MeanAll() > 3.0) {
+    for (size_t c = 0; c < est_g.cameras.size(); ++c) {
+      if (!est_g.cameras[c].active) continue;
+      const auto e = testing::CameraErrors(est_g.cameras[c], truth_g.cameras[c]);
+      std::printf("   cam %zu:", c);
+      for (int k = 0; k < kNumCameraParams; ++k) {
+        const double sd = bound.StdDev(static_cast<int>(c), k);
+        if (sd > 0.0) std::printf(" %s %.1f", CameraParamName(k), e[k] / sd);
+      }
+      std::printf("  | skew %.4g", est_g.cameras[c].intrinsics.skew);
+      std::printf("  | p1 %.3g p2 %.3g k1 %.3g k2 %.3g\n", truth_g.cameras[c].intrinsics.dist[2],
+                  truth_g.cameras[c].intrinsics.dist[3], truth_g.cameras[c].intrinsics.dist[0],
+                  truth_g.cameras[c].intrinsics.dist[1]);
+    }
+    double max_angle = 0.0;
+    for (size_t i = 0; i < est_g.instants.size(); ++i) {
+      max_angle =
+          std::max(max_angle,
+                   std::acos(std::clamp(
+                       est_g.instants[i].direction.dot(truth_g.instants[i].direction), -1.0, 1.0)));
+    }
+    std::printf("   max direction error %.4f rad\n", max_angle);
+    // Cost along the straight path from the estimate to the optimum reached from the truth
+    // (both in the gauge frame): a barrier = two separate minima.
+    if (t.ok()) {
+      BundleProblem opt_g = testing::InGaugeFrame(from_truth, r.gauge_camera);
+      const char* names[] = {"all",  "cameras", "fixed points", "directions",
+                             "intr", "dist",    "rot",          "trans"};
+      for (int part = 0; part < 8; ++part) {
+        std::printf("   path cost (%s):", names[part]);
+        for (int step = 0; step <= 10; ++step) {
+          const double w = step / 10.0;
+          const double wi = part <= 1 || part == 4 ? w : 0.0, wk = part <= 1 || part == 5 ? w : 0.0,
+                       wr = part <= 1 || part == 6 ? w : 0.0, wt = part <= 1 || part == 7 ? w : 0.0;
+          const double wf = part == 0 || part == 2 ? w : 0.0, wd = part == 0 || part == 3 ? w : 0.0;
+          BundleProblem mix = est_g;
+          for (size_t c = 0; c < mix.cameras.size(); ++c) {
+            CameraIntrinsics& k = mix.cameras[c].intrinsics;
+            const CameraIntrinsics& ko = opt_g.cameras[c].intrinsics;
+            auto pa = k.IntrinsicParams();
+            const auto pb = ko.IntrinsicParams();
+            for (size_t q = 0; q < pa.size(); ++q) pa[q] = (1 - wi) * pa[q] + wi * pb[q];
+            k.SetIntrinsicParams(pa.data());
+            for (int q = 0; q < 5; ++q) k.dist[q] = (1 - wk) * k.dist[q] + wk * ko.dist[q];
+            Rigid3d& m = mix.cameras[c].cam_from_world;
+            m.rotation = m.rotation.slerp(wr, opt_g.cameras[c].cam_from_world.rotation);
+            m.translation =
+                (1 - wt) * m.translation + wt * opt_g.cameras[c].cam_from_world.translation;
+          }
+          for (size_t h = 0; h < mix.fixed_points.size(); ++h) {
+            mix.fixed_points[h] = (1 - wf) * mix.fixed_points[h] + wf * opt_g.fixed_points[h];
+          }
+          for (size_t i = 0; i < mix.instants.size(); ++i) {
+            mix.instants[i].direction =
+                ((1 - wd) * mix.instants[i].direction + wd * opt_g.instants[i].direction)
+                    .normalized();
+          }
+          double cost = 0.0;
+          for (const BundleObservation& ob : mix.observations) {
+            Eigen::Vector2d res;
+            if (ob.inlier && mix.Residual(ob, &res)) cost += 0.5 * res.squaredNorm();
+          }
+          std::printf(" %.2f", cost);
+        }
+        std::printf("\n");
+      }
+    }
+  }
+  std::fflush(stdout);
+}
+
+void RunConfig(const Args& args, int hangings, double outliers, ConfigResult* out) {
+  for (int s = 0; s < args.seeds; ++s) {
+    RoomSpec spec;
+    spec.num_cameras = 8;
+    spec.num_instants = args.instants;
+    spec.num_hangings = hangings;
+    spec.noise_px = 0.3;
+    spec.outlier_fraction = outliers;
+    spec.seed = args.first_seed + s;
+    StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
+    if (!room.ok()) {
+      std::fprintf(stderr, "simulation failed: %s\n", room.status().ToString().c_str());
+      ++out->failures;
+      continue;
+    }
+    NetworkCalibrationOptions options;
+    options.bundle.num_threads = args.threads;
+    options.init.num_threads = args.threads;
+    const auto t0 = std::chrono::steady_clock::now();
+    if (std::getenv("PLUMB_BENCH_DEBUG_SOLVE")) SetLogLevel(LogLevel::kDebug);
+    StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    SetLogLevel(LogLevel::kError);
+    out->seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!r.ok() || !r->has_covariance) {
+      std::fprintf(stderr, "seed %d: %s\n", s,
+                   r.ok() ? "no covariance" : r.status().ToString().c_str());
+      ++out->failures;
+      continue;
+    }
+    ++out->runs;
+    const int gauge = r->gauge_camera;
+    const BundleProblem truth = testing::TruthProblem(*room);
+    const BundleProblem truth_g = testing::InGaugeFrame(truth, gauge);
+    const BundleProblem est_g = testing::InGaugeFrame(r->problem, gauge);
+    NetworkCovarianceOptions bound_options;
+    bound_options.parameterization = options.parameterization;
+    bound_options.parameterization.gauge_camera = gauge;
+    bound_options.sigma_px = spec.noise_px;
+    bound_options.num_threads = args.threads;
+    StatusOr<NetworkCovariance> bound = ComputeNetworkCovariance(truth_g, bound_options);
+    if (!bound.ok()) {
+      std::fprintf(stderr, "seed %d: bound: %s\n", s, bound.status().ToString().c_str());
+      ++out->failures;
+      continue;
+    }
+    ZStats run;
+    for (size_t c = 0; c < est_g.cameras.size(); ++c) {
+      if (!est_g.cameras[c].active) continue;
+      const auto e = testing::CameraErrors(est_g.cameras[c], truth_g.cameras[c]);
+      for (int k = 0; k < kNumCameraParams; ++k) {
+        const double sd = bound->StdDev(static_cast<int>(c), k);
+        const double rep = r->covariance.StdDev(static_cast<int>(c), k);
+        if (sd <= 0.0) continue;
+        out->crlb.Add(GroupOf(k), e[k] / sd);
+        run.Add(GroupOf(k), e[k] / sd);
+        if (rep > 0.0) out->reported.Add(GroupOf(k), e[k] / rep);
+        out->crlb_sd_sum[GroupOf(k)] += sd;
+        ++out->crlb_sd_n[GroupOf(k)];
+      }
+    }
+    out->per_run_mean_z2.push_back(run.MeanAll());
+    if (args.verbose)
+      PrintSeedDiagnosis(spec.seed, *r, truth, bound_options, run, est_g, truth_g, *bound);
+    out->spacing_pct += r->quality.spacing.std_over_mean_pct;
+    out->spacing_mm += r->quality.spacing.rms_error_mm;
+    out->rms_px += r->calibration.rms_px;
+    for (size_t j = 0; j < truth.observations.size(); ++j) {
+      const bool outlier = !truth.observations[j].inlier;
+      out->injected += outlier;
+      out->missed += outlier && r->problem.observations[j].inlier;
+      out->false_flags += !outlier && !r->problem.observations[j].inlier;
+    }
+    if (s == 0) {
+      for (size_t c = 0; c < r->quality.cameras.size(); ++c) {
+        const CameraQuality& q = r->quality.cameras[c];
+        if (q.weak_parameters.empty()) continue;
+        out->weak_example += " " + room->observations.dataset.rig.cameras[c].id + ":";
+        for (const std::string& w : q.weak_parameters) out->weak_example += " " + w;
+      }
+      if (r->quality.has_suggestion) out->weak_example += " | " + r->quality.suggestion;
+    }
+  }
+}
+
+void PrintAccuracy(const Args& args) {
+  struct Config {
+    const char* name;
+    int hangings;
+    double outliers;
+  };
+  const Config configs[] = {{"1 hanging", 1, 0.0},
+                            {"4 hangings", 4, 0.0},
+                            {"1 hanging, 2% outliers", 1, 0.02},
+                            {"4 hangings, 2% outliers", 4, 0.02}};
+  std::printf(
+      "\n== Accuracy: 8 cameras 1280x1024 with distortion, %d instants, 4 beads, sigma 0.3 px, "
+      "%d seeds each ==\n",
+      args.instants, args.seeds);
+  std::printf(
+      "CRLB: Fisher information at the truth, directions eliminated, gauge = the solver's gauge "
+      "camera;\nz = (estimate - truth) / sd over intrinsics, distortion and poses relative to "
+      "the gauge.\n\n");
+  std::vector<ConfigResult> results(std::size(configs));
+  for (size_t i = 0; i < std::size(configs); ++i) {
+    if (args.only_config >= 0 && static_cast<int>(i) != args.only_config) continue;
+    if (args.verbose) std::printf("-- %s\n", configs[i].name);
+    RunConfig(args, configs[i].hangings, configs[i].outliers, &results[i]);
+  }
+  std::printf("%-26s %5s %8s %8s %8s %8s %8s %8s %8s %8s\n", "config", "runs", "E[z2]", "max|z|",
+              "worst1", "spc %", "spc mm", "rms px", "s/solve", "peakMB");
+  for (size_t i = 0; i < std::size(configs); ++i) {
+    const ConfigResult& r = results[i];
+    const double n = std::max(1, r.runs);
+    const double worst_run =
+        r.per_run_mean_z2.empty()
+            ? std::nan("")
+            : *std::max_element(r.per_run_mean_z2.begin(), r.per_run_mean_z2.end());
+    std::printf("%-26s %5d %8.3f %8.2f %8.3f %8.4f %8.3f %8.4f %8.3f %8.0f\n", configs[i].name,
+                r.runs, r.crlb.MeanAll(), r.crlb.worst, worst_run, r.spacing_pct / n,
+                r.spacing_mm / n, r.rms_px / n, r.seconds / std::max(1, r.runs + r.failures),
+                PeakRssMb());
+  }
+  std::printf(
+      "(E[z2]: mean of z^2 over all parameters and seeds, goal <= 1.5; worst1: the "
+      "largest per-seed mean; spc: bead spacing std/mean and rms error, goal <= 0.3 %%)\n");
+
+  std::printf(
+      "\nPer parameter group: mean z^2 against the CRLB, mean CRLB sd, and reported sd / "
+      "empirical spread = 1 / rms(error / reported sd) (goal 0.7-1.4)\n");
+  std::printf("%-26s", "config");
+  for (int g = 0; g < kNumGroups; ++g) std::printf(" %20s", kGroupNames[g]);
+  std::printf("\n");
+  for (size_t i = 0; i < std::size(configs); ++i) {
+    const ConfigResult& r = results[i];
+    std::printf("%-26s", configs[i].name);
+    for (int g = 0; g < kNumGroups; ++g)
+      std::printf("   z2 %-6.3f sd %-6.2g", r.crlb.Mean(g),
+                  r.crlb_sd_n[g] ? r.crlb_sd_sum[g] / r.crlb_sd_n[g] : 0.0);
+    std::printf("\n%-26s", "");
+    for (int g = 0; g < kNumGroups; ++g) {
+      std::printf("   rep/emp %-10.3f", 1.0 / std::sqrt(r.reported.Mean(g)));
+    }
+    std::printf("\n");
+  }
+  std::printf("%-26s %10s\n", "config", "rep/emp (all)");
+  for (size_t i = 0; i < std::size(configs); ++i) {
+    std::printf("%-26s %10.3f\n", configs[i].name, 1.0 / std::sqrt(results[i].reported.MeanAll()));
+  }
+  std::printf("\nOutliers (2%% injected, 20-200 px): flagged / missed / false flags\n");
+  for (size_t i = 2; i < std::size(configs); ++i) {
+    const ConfigResult& r = results[i];
+    std::printf("%-26s injected %6d  missed %4d  false flags %4d\n", configs[i].name, r.injected,
+                r.missed, r.false_flags);
+  }
+  std::printf("\nWeak parameters and suggestion (first seed):\n");
+  for (size_t i = 0; i < 2; ++i) {
+    std::printf("%-12s%s\n", configs[i].name,
+                results[i].weak_example.empty() ? " none" : results[i].weak_example.c_str());
+  }
+}
+
+void PrintSpeed(const Args& args) {
+  std::printf("\n== Speed: 16 cameras, 5 beads, sigma 0.3 px, whole CalibrateNetwork ==\n");
+  std::printf("%8s %10s %9s %9s %9s %9s %9s %9s %9s %8s\n", "instants", "beads", "init s",
+              "bundle s", "cov s", "quality s", "total s", "cpu s", "cpu/1000i", "peakMB");
+  for (int factor : {1, 2, 4}) {
+    if (args.speed_single && factor > 1) break;
+    RoomSpec spec;
+    spec.num_cameras = 16;
+    spec.num_instants = args.speed_instants * factor;
+    spec.bead_distances_m = {0.2, 0.4, 0.6, 0.8, 1.0};
+    spec.noise_px = 0.3;
+    spec.seed = 3;
+    StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
+    if (!room.ok()) {
+      std::printf("simulation failed: %s\n", room.status().ToString().c_str());
+      return;
+    }
+    NetworkCalibrationOptions options;
+    options.bundle.num_threads = args.threads;
+    options.init.num_threads = args.threads;
+    if (args.init_instants >= 0) options.init.max_instants_per_camera = args.init_instants;
+    if (args.init_tolerance > 0) options.init.zhang.function_tolerance = args.init_tolerance;
+    if (args.linear_solver == "sparse") {
+      options.bundle.linear_solver = BundleLinearSolver::kSparseSchur;
+    } else if (args.linear_solver == "dense") {
+      options.bundle.linear_solver = BundleLinearSolver::kDenseSchur;
+    } else if (args.linear_solver == "iterative") {
+      options.bundle.linear_solver = BundleLinearSolver::kIterativeSchur;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t cpu0 = std::clock();
+    if (std::getenv("PLUMB_BENCH_DEBUG_SOLVE")) SetLogLevel(LogLevel::kDebug);
+    StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    SetLogLevel(LogLevel::kError);
+    const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+    const double total =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!r.ok()) {
+      std::printf("%8d failed: %s\n", spec.num_instants, r.status().ToString().c_str());
+      continue;
+    }
+    std::printf("%8d %10zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.0f\n", spec.num_instants,
+                room->observations.dataset.points.size(), r->init_seconds, r->bundle_seconds,
+                r->covariance_seconds, r->quality_seconds, total, cpu,
+                1000.0 * cpu / spec.num_instants, PeakRssMb());
+    if (args.verbose) std::printf("         %s\n", r->bundle.message.c_str());
+  }
+  std::printf(
+      "(stage columns: wall seconds; cpu s: process CPU time of the whole solve, all threads; "
+      "peakMB: the process' peak resident set so far, simulation included)\n");
+}
+
+}  // namespace
+}  // namespace plumb
+
+int main(int argc, char** argv) {
+  plumb::Args args;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--seeds") {
+      args.seeds = std::atoi(next());
+    } else if (a == "--instants") {
+      args.instants = std::atoi(next());
+    } else if (a == "--speed-instants") {
+      args.speed_instants = std::atoi(next());
+    } else if (a == "--threads") {
+      args.threads = std::atoi(next());
+    } else if (a == "--init-instants") {
+      args.init_instants = std::atoi(next());
+    } else if (a == "--init-tolerance") {
+      args.init_tolerance = std::atof(next());
+    } else if (a == "--linear-solver") {
+      args.linear_solver = next();
+    } else if (a == "--speed-single") {
+      args.speed_single = true;
+    } else if (a == "--first-seed") {
+      args.first_seed = std::atoi(next());
+    } else if (a == "--config") {
+      args.only_config = std::atoi(next());
+    } else if (a == "--verbose") {
+      args.verbose = true;
+    } else if (a == "--section") {
+      args.section = next();
+    } else {
+      std::fprintf(stderr,
+                   "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
+                   "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
+                   "[--speed-single] [--linear-solver sparse|dense|iterative]\n",
+                   argv[0]);
+      return 2;
+    }
+  }
+  if (args.seeds < 1 || args.instants < 10 || args.speed_instants < 10) {
+    std::fprintf(stderr, "bad arguments\n");
+    return 2;
+  }
+  plumb::SetLogLevel(plumb::LogLevel::kError);
+  if (args.section == "speed" || args.section == "all") plumb::PrintSpeed(args);
+  if (args.section == "accuracy" || args.section == "all") plumb::PrintAccuracy(args);
+  return 0;
+}

@@ -1,0 +1,385 @@
+// SPDX-License-Identifier: Apache-2.0
+// Quality figures, warnings and the next-hanging suggestion of a network calibration.
+#include "solver/network/quality.h"
+
+#include <Eigen/Dense>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <thread>
+
+namespace plumb {
+namespace {
+
+std::string Name(const std::vector<std::string>& names, int c) {
+  return c < static_cast<int>(names.size()) ? "'" + names[c] + "'" : std::to_string(c);
+}
+
+std::string Fixed(double v, int digits) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(digits);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+Status QualityOptions::Check() const {
+  if (num_threads < 0) return InvalidArgument("QualityOptions.num_threads must be >= 0");
+  if (coverage_cols <= 0 || coverage_rows <= 0) {
+    return InvalidArgument("QualityOptions.coverage_cols and coverage_rows must be > 0");
+  }
+  if (!(min_coverage >= 0.0 && min_coverage <= 1.0)) {
+    return InvalidArgument("QualityOptions.min_coverage must be in [0, 1]");
+  }
+  if (min_instants < 0 || min_shared_instants < 0) {
+    return InvalidArgument("QualityOptions.min_instants and min_shared_instants must be >= 0");
+  }
+  if (!(weak_focal_relative > 0.0) || !(weak_principal_point_px > 0.0) ||
+      !(weak_distortion > 0.0) || !(weak_rotation_rad > 0.0) || !(weak_translation_m > 0.0)) {
+    return InvalidArgument("QualityOptions weak-parameter thresholds must be > 0");
+  }
+  if (!(min_planar_spread >= 0.0) || !(min_second_spread >= 0.0)) {
+    return InvalidArgument("QualityOptions spread thresholds must be >= 0");
+  }
+  return triangulation.Check();
+}
+
+double GridCoverage(const std::vector<Eigen::Vector2d>& pixels, int width, int height, int cols,
+                    int rows) {
+  if (width <= 0 || height <= 0 || cols <= 0 || rows <= 0) return 0.0;
+  std::vector<char> hit(static_cast<size_t>(cols) * rows, 0);
+  for (const Eigen::Vector2d& p : pixels) {
+    const int cx = static_cast<int>(std::floor((p.x() + 0.5) * cols / width));
+    const int cy = static_cast<int>(std::floor((p.y() + 0.5) * rows / height));
+    if (cx < 0 || cy < 0 || cx >= cols || cy >= rows) continue;
+    hit[static_cast<size_t>(cy) * cols + cx] = 1;
+  }
+  int n = 0;
+  for (char h : hit) n += h;
+  return static_cast<double>(n) / hit.size();
+}
+
+BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
+                                    const TriangulationOptions& options, int num_threads) {
+  BeadSpacingStats stats;
+  // Observations per (instant, bead).
+  const int nb = static_cast<int>(problem.bead_distances_m.size());
+  std::map<std::pair<int, int>, std::vector<int>> groups;
+  for (size_t j = 0; j < problem.observations.size(); ++j) {
+    const BundleObservation& o = problem.observations[j];
+    if (!o.inlier || !problem.cameras[o.camera].active) continue;
+    groups[{o.instant, o.bead}].push_back(static_cast<int>(j));
+  }
+  // Triangulated independently, on `num_threads` threads; each writes only its own slots.
+  std::vector<const std::pair<const std::pair<int, int>, std::vector<int>>*> work;
+  work.reserve(groups.size());
+  for (const auto& g : groups) {
+    if (g.second.size() >= 2) work.push_back(&g);
+  }
+  std::vector<Eigen::Vector3d> result(work.size());
+  std::vector<double> rms(work.size(), -1.0);
+  auto triangulate = [&](size_t begin, size_t end) {
+    std::vector<TriangulationView> views;
+    for (size_t w = begin; w < end; ++w) {
+      views.clear();
+      for (int j : work[w]->second) {
+        const BundleObservation& o = problem.observations[j];
+        TriangulationView v;
+        v.intrinsics = &problem.cameras[o.camera].intrinsics;
+        v.cam_from_world = problem.cameras[o.camera].cam_from_world;
+        v.pixel = o.uv;
+        views.push_back(v);
+      }
+      StatusOr<TriangulatedPoint> t = TriangulatePoint(views, options);
+      if (!t.ok()) continue;
+      result[w] = t->point_in_world;
+      rms[w] = t->rms_px;
+    }
+  };
+  const int threads = std::max(
+      1, std::min<int>(num_threads > 0
+                           ? num_threads
+                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
+                       static_cast<int>(work.size() / 256 + 1)));
+  std::vector<std::thread> workers;
+  for (int k = 1; k < threads; ++k) {
+    workers.emplace_back(triangulate, work.size() * k / threads, work.size() * (k + 1) / threads);
+  }
+  triangulate(0, work.size() / threads);
+  for (std::thread& w : workers) w.join();
+  std::map<std::pair<int, int>, Eigen::Vector3d> points;
+  double sum_rms = 0.0;
+  for (size_t w = 0; w < work.size(); ++w) {
+    if (rms[w] < 0.0) {
+      ++stats.num_failed;
+      continue;
+    }
+    points.emplace_hint(points.end(), work[w]->first, result[w]);
+    sum_rms += rms[w];
+    ++stats.num_triangulated;
+  }
+  if (stats.num_triangulated > 0)
+    stats.mean_triangulation_rms_px = sum_rms / stats.num_triangulated;
+  // Consecutive pairs: per pair type, mean and variance of measured / known.
+  std::vector<double> sum(nb, 0.0), sum_sq(nb, 0.0);
+  std::vector<int> count(nb, 0);
+  double err_sum = 0.0, err_sq = 0.0;
+  for (const auto& [key, x] : points) {
+    const int k = key.second;
+    if (k + 1 >= nb) continue;
+    auto it = points.find({key.first, k + 1});
+    if (it == points.end()) continue;
+    const double known = problem.bead_distances_m[k + 1] - problem.bead_distances_m[k];
+    const double measured = (it->second - x).norm();
+    const double ratio = measured / known;
+    sum[k] += ratio;
+    sum_sq[k] += ratio * ratio;
+    ++count[k];
+    err_sum += (measured - known) * 1e3;
+    err_sq += (measured - known) * (measured - known) * 1e6;
+    ++stats.num_pairs;
+  }
+  if (stats.num_pairs == 0) return stats;
+  double pooled_var = 0.0, ratio_sum = 0.0;
+  int pooled_dof = 0;
+  for (int k = 0; k < nb; ++k) {
+    if (count[k] == 0) continue;
+    const double mean = sum[k] / count[k];
+    ratio_sum += sum[k];
+    if (count[k] > 1) {
+      pooled_var += std::max(0.0, sum_sq[k] - count[k] * mean * mean);
+      pooled_dof += count[k] - 1;
+    }
+  }
+  stats.std_over_mean_pct = pooled_dof > 0 ? 100.0 * std::sqrt(pooled_var / pooled_dof) : 0.0;
+  stats.mean_relative_error_pct = 100.0 * (ratio_sum / stats.num_pairs - 1.0);
+  stats.mean_error_mm = err_sum / stats.num_pairs;
+  stats.rms_error_mm = std::sqrt(err_sq / stats.num_pairs);
+  return stats;
+}
+
+std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem) {
+  std::vector<char> seen(problem.instants.size(), 0);
+  for (const BundleObservation& o : problem.observations) {
+    if (o.inlier && problem.cameras[o.camera].active) seen[o.instant] = 1;
+  }
+  std::vector<Eigen::Matrix3d> scatter(problem.fixed_points.size(), Eigen::Matrix3d::Zero());
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (!seen[i]) continue;
+    const BundleInstant& in = problem.instants[i];
+    scatter[in.hanging] += in.direction * in.direction.transpose();
+  }
+  std::vector<Eigen::Vector3d> spread(problem.fixed_points.size(), Eigen::Vector3d::Zero());
+  for (size_t h = 0; h < scatter.size(); ++h) {
+    Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter[h]).singularValues();
+    sv = sv.cwiseMax(0.0).cwiseSqrt();
+    if (sv(0) > 0.0) spread[h] = sv / sv(0);
+  }
+  return spread;
+}
+
+QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovariance* covariance,
+                            const std::vector<std::string>& camera_names,
+                            const std::vector<Eigen::Vector2i>& image_sizes,
+                            const QualityOptions& options) {
+  QualityReport report;
+  const int nc = static_cast<int>(problem.cameras.size());
+  report.cameras.resize(nc);
+
+  // Per camera: residuals, instants, coverage cells.
+  std::vector<double> sum_sq(nc, 0.0);
+  std::vector<std::vector<Eigen::Vector2d>> pixels(nc);
+  std::vector<std::vector<int>> cameras_of_instant(problem.instants.size());
+  std::vector<std::vector<double>> depths(nc);
+  double total_sq = 0.0;
+  int total = 0;
+  for (const BundleObservation& o : problem.observations) {
+    if (!problem.cameras[o.camera].active) continue;
+    CameraQuality& q = report.cameras[o.camera];
+    if (!o.inlier) {
+      ++q.num_outliers;
+      continue;
+    }
+    Eigen::Vector2d r;
+    if (!problem.Residual(o, &r)) continue;
+    sum_sq[o.camera] += r.squaredNorm();
+    total_sq += r.squaredNorm();
+    ++total;
+    ++q.num_observations;
+    pixels[o.camera].push_back(o.uv);
+    auto& list = cameras_of_instant[o.instant];
+    if (std::find(list.begin(), list.end(), o.camera) == list.end()) list.push_back(o.camera);
+    const BundleInstant& in = problem.instants[o.instant];
+    const Eigen::Vector3d bead =
+        problem.fixed_points[in.hanging] + problem.bead_distances_m[o.bead] * in.direction;
+    depths[o.camera].push_back((problem.cameras[o.camera].cam_from_world * bead).z());
+  }
+  report.rms_px = total > 0 ? std::sqrt(total_sq / total) : 0.0;
+  for (const auto& list : cameras_of_instant) {
+    for (int c : list) {
+      ++report.cameras[c].num_instants;
+      if (list.size() > 1) ++report.cameras[c].num_shared_instants;
+    }
+  }
+
+  int weakest = -1;
+  double weakest_score = 0.0;
+  for (int c = 0; c < nc; ++c) {
+    if (!problem.cameras[c].active) continue;
+    CameraQuality& q = report.cameras[c];
+    const std::string name = "camera " + Name(camera_names, c);
+    q.rms_px = q.num_observations > 0 ? std::sqrt(sum_sq[c] / q.num_observations) : 0.0;
+    const Eigen::Vector2i size =
+        c < static_cast<int>(image_sizes.size()) ? image_sizes[c] : Eigen::Vector2i(0, 0);
+    q.coverage =
+        GridCoverage(pixels[c], size.x(), size.y(), options.coverage_cols, options.coverage_rows);
+    // The emptiest cell: the cell farthest from every bead of this camera.
+    if (size.x() > 0 && size.y() > 0) {
+      double best = -1.0;
+      for (int gy = 0; gy < options.coverage_rows; ++gy) {
+        for (int gx = 0; gx < options.coverage_cols; ++gx) {
+          const Eigen::Vector2d centre((gx + 0.5) * size.x() / options.coverage_cols - 0.5,
+                                       (gy + 0.5) * size.y() / options.coverage_rows - 0.5);
+          double nearest = std::numeric_limits<double>::infinity();
+          for (size_t k = 0; k < pixels[c].size();
+               k += std::max<size_t>(1, pixels[c].size() / 2000)) {
+            nearest = std::min(nearest, (pixels[c][k] - centre).squaredNorm());
+          }
+          if (nearest > best) {
+            best = nearest;
+            q.emptiest_cell_px = centre;
+          }
+        }
+      }
+    }
+    if (q.coverage < options.min_coverage) {
+      q.warnings.push_back(name + ": weak image coverage, the beads filled " +
+                           Fixed(100.0 * q.coverage, 0) + " % of the image grid (fewer than " +
+                           Fixed(100.0 * options.min_coverage, 0) +
+                           " %): distortion and principal point are poorly constrained");
+    }
+    if (q.num_instants < options.min_instants) {
+      q.warnings.push_back(name + " saw the string at only " + std::to_string(q.num_instants) +
+                           " instants");
+    }
+    if (q.num_shared_instants < options.min_shared_instants) {
+      q.warnings.push_back(name + " is weakly connected: it shares only " +
+                           std::to_string(q.num_shared_instants) +
+                           " instants with the other cameras, so its pose rests on little data");
+    }
+    if (covariance != nullptr && c < static_cast<int>(covariance->camera_index.size())) {
+      const CameraIntrinsics& in = problem.cameras[c].intrinsics;
+      auto sd = [&](int p) { return covariance->StdDev(c, p); };
+      double score = 0.0;
+      auto check = [&](int p, double limit) {
+        const double s = sd(p);
+        if (s > limit) {
+          q.weak_parameters.push_back(CameraParamName(p));
+          score += s / limit;
+        }
+      };
+      check(kParamFx, options.weak_focal_relative * in.fx);
+      check(kParamFy, options.weak_focal_relative * in.fy);
+      check(kParamCx, options.weak_principal_point_px);
+      check(kParamCy, options.weak_principal_point_px);
+      check(kParamK1, options.weak_distortion);
+      check(kParamK2, options.weak_distortion);
+      check(kParamP1, 0.1 * options.weak_distortion);
+      check(kParamP2, 0.1 * options.weak_distortion);
+      check(kParamK3, options.weak_distortion);
+      for (int p = kParamRx; p <= kParamRz; ++p) check(p, options.weak_rotation_rad);
+      for (int p = kParamTx; p <= kParamTz; ++p) check(p, options.weak_translation_m);
+      if (!q.weak_parameters.empty()) {
+        std::ostringstream os;
+        os << name << ": weakly determined";
+        for (size_t k = 0; k < q.weak_parameters.size(); ++k) {
+          os << (k ? ", " : " ") << q.weak_parameters[k];
+        }
+        q.warnings.push_back(os.str());
+      }
+      score += (1.0 - q.coverage);
+      if (!q.weak_parameters.empty() && score > weakest_score) {
+        weakest_score = score;
+        weakest = c;
+      }
+    }
+    for (const std::string& w : q.warnings) report.warnings.push_back(w);
+  }
+
+  // Degenerate motion per hanging.
+  std::vector<Eigen::Matrix3d> scatter(problem.fixed_points.size(), Eigen::Matrix3d::Zero());
+  std::vector<int> n_dir(problem.fixed_points.size(), 0);
+  Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (cameras_of_instant[i].empty()) continue;
+    const BundleInstant& in = problem.instants[i];
+    scatter[in.hanging] += in.direction * in.direction.transpose();
+    ++n_dir[in.hanging];
+    mean_direction += in.direction;
+  }
+  report.direction_spread.assign(problem.fixed_points.size(), Eigen::Vector3d::Zero());
+  int planar = 0, used_hangings = 0;
+  for (size_t h = 0; h < scatter.size(); ++h) {
+    if (n_dir[h] == 0) continue;
+    ++used_hangings;
+    Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter[h]).singularValues();
+    sv = sv.cwiseMax(0.0).cwiseSqrt();
+    report.direction_spread[h] = sv / sv(0);
+    const std::string which = "hanging " + (h < problem.hanging_ids.size()
+                                                ? std::to_string(problem.hanging_ids[h].value())
+                                                : std::to_string(h));
+    if (report.direction_spread[h](1) < options.min_second_spread) {
+      report.warnings.push_back(which + ": the string hardly moved (direction spread " +
+                                Fixed(report.direction_spread[h](1), 3) +
+                                "): this hanging adds almost no information");
+      ++planar;
+    } else if (report.direction_spread[h](2) < options.min_planar_spread) {
+      report.warnings.push_back(which +
+                                ": the string swung in (nearly) one plane (out-of-plane "
+                                "spread " +
+                                Fixed(report.direction_spread[h](2), 3) +
+                                "): a planar swing is degenerate for the 1D method");
+      ++planar;
+    }
+  }
+  report.degenerate = used_hangings > 0 && planar == used_hangings;
+
+  report.spacing = MeasureBeadSpacing(problem, options.triangulation, options.num_threads);
+
+  // Suggestion: put beads into the weakest camera's emptiest image region.
+  if (weakest >= 0 && mean_direction.norm() > 0.0) {
+    const BundleCamera& cam = problem.cameras[weakest];
+    Eigen::Vector2d n;
+    std::vector<double>& d = depths[weakest];
+    if (!d.empty() && cam.intrinsics.Unproject(report.cameras[weakest].emptiest_cell_px, &n)) {
+      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+      const double depth = d[d.size() / 2];
+      const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+      const Eigen::Vector3d target = world_from_cam * (depth * Eigen::Vector3d(n.x(), n.y(), 1.0));
+      double mean_distance = 0.0;
+      for (double x : problem.bead_distances_m) mean_distance += x;
+      mean_distance /= problem.bead_distances_m.size();
+      const Eigen::Vector3d up = -mean_direction.normalized();
+      report.suggested_fixed_point = target + mean_distance * up;
+      report.has_suggestion = true;
+      std::ostringstream os;
+      os << "camera " << Name(camera_names, weakest) << " is the weakest (";
+      for (size_t k = 0; k < report.cameras[weakest].weak_parameters.size(); ++k) {
+        os << (k ? ", " : "") << report.cameras[weakest].weak_parameters[k];
+      }
+      os << " weak, coverage " << Fixed(100.0 * report.cameras[weakest].coverage, 0)
+         << " %): hang the string so that it swings through the region that this camera sees at "
+            "pixel ("
+         << Fixed(report.cameras[weakest].emptiest_cell_px.x(), 0) << ", "
+         << Fixed(report.cameras[weakest].emptiest_cell_px.y(), 0) << ")";
+      report.suggestion = os.str();
+    }
+  }
+  return report;
+}
+
+}  // namespace plumb

@@ -1,0 +1,356 @@
+// SPDX-License-Identifier: Apache-2.0
+// Line fitting with covariance and the weighted, robust estimation of the fixed-point image
+// (seed eqs. 2.47 and 2.48).
+#include "solver/zhang1d/fixed_point.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+namespace plumb {
+namespace {
+
+// 1 / Phi^-1(3/4): the median absolute deviation of a unit normal variable is 1/1.4826.
+constexpr double kMadToSigma = 1.482602218505602;
+// Smallest noise level used as the scale of the robust loss (pixels), so that noiseless data do
+// not divide by zero.
+constexpr double kMinSigmaPx = 1e-9;
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  const size_t mid = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + mid, values.end());
+  double m = values[mid];
+  if (values.size() % 2 == 0) {
+    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + mid));
+  }
+  return m;
+}
+
+// IRLS weight of a residual `r` for a loss with threshold `k` (both in the same units).
+double RobustWeight(FixedPointOptions::Loss loss, double r, double k) {
+  const double a = std::abs(r);
+  switch (loss) {
+    case FixedPointOptions::Loss::kNone:
+      return 1.0;
+    case FixedPointOptions::Loss::kHuber:
+      return a <= k ? 1.0 : k / a;
+    case FixedPointOptions::Loss::kCauchy:
+      return 1.0 / (1.0 + (a / k) * (a / k));
+  }
+  return 1.0;
+}
+
+// Residual of line i at point a normalized to unit variance (pixels at 1 px noise).
+double NormalizedLineResidual(const ImageLine& line, const Eigen::Vector2d& a) {
+  const double r = line.l.dot(a.homogeneous());
+  return r / std::sqrt(line.Variance(a));
+}
+
+// Accumulates the 2x2 normal equations of (2.47)/(2.48) and solves them.
+class NormalEquations {
+ public:
+  void AddLine(const ImageLine& line, double weight) {
+    const Eigen::Vector2d n = line.l.head<2>();
+    m_ += weight * n * n.transpose();
+    b_ -= weight * line.l[2] * n;
+  }
+  void AddPoint(const Eigen::Vector2d& p, double weight) {
+    m_ += weight * Eigen::Matrix2d::Identity();
+    b_ += weight * p;
+  }
+  // False when the system does not determine a point (ratio of eigenvalues below `min_ratio`).
+  bool Solve(double min_ratio, Eigen::Vector2d* a, Eigen::Matrix2d* inverse,
+             double* conditioning) const {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(m_);
+    const Eigen::Vector2d ev = eig.eigenvalues();
+    *conditioning = ev[1] > 0.0 ? ev[0] / ev[1] : 0.0;
+    if (!(ev[0] > 0.0) || *conditioning < min_ratio) return false;
+    *inverse = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+    *a = *inverse * b_;
+    return a->allFinite();
+  }
+
+ private:
+  Eigen::Matrix2d m_ = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d b_ = Eigen::Vector2d::Zero();
+};
+
+// Least median of squares over pairs of lines: the intersection that the most lines pass near.
+bool LeastMedianStart(const std::vector<ImageLine>& lines, const FixedPointOptions& options,
+                      Eigen::Vector2d* start) {
+  const int n = static_cast<int>(lines.size());
+  // The median is judged on at most this many lines, spread over the input.
+  constexpr int kMaxJudged = 1000;
+  std::vector<int> judged;
+  const int stride = std::max(1, n / kMaxJudged);
+  for (int i = 0; i < n; i += stride) judged.push_back(i);
+
+  std::vector<std::pair<int, int>> pairs;
+  const int64_t all_pairs = static_cast<int64_t>(n) * (n - 1) / 2;
+  if (all_pairs <= options.max_start_samples) {
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
+    }
+  } else {
+    std::mt19937_64 rng(options.seed);
+    std::uniform_int_distribution<int> pick(0, n - 1);
+    while (static_cast<int>(pairs.size()) < options.max_start_samples) {
+      const int i = pick(rng);
+      const int j = pick(rng);
+      if (i != j) pairs.emplace_back(i, j);
+    }
+  }
+
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<double> r2(judged.size());
+  for (const auto& [i, j] : pairs) {
+    const Eigen::Vector3d x = lines[i].l.cross(lines[j].l);
+    // Nearly parallel lines meet far away (or not at all): a poor candidate, skip it.
+    if (std::abs(x[2]) < 1e-12 * x.head<2>().norm()) continue;
+    const Eigen::Vector2d a = x.head<2>() / x[2];
+    if (!a.allFinite()) continue;
+    for (size_t k = 0; k < judged.size(); ++k) {
+      const double r = NormalizedLineResidual(lines[judged[k]], a);
+      r2[k] = r * r;
+    }
+    const double med = Median(r2);
+    if (med < best) {
+      best = med;
+      *start = a;
+    }
+  }
+  return std::isfinite(best);
+}
+
+Status CheckLines(const std::vector<ImageLine>& lines) {
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (!lines[i].l.allFinite() || !lines[i].covariance.allFinite() || lines[i].num_points < 2) {
+      return InvalidArgument("line " + std::to_string(i) +
+                             " is not a fitted line (use FitImageLine)");
+    }
+  }
+  return Status::Ok();
+}
+
+// The shared IRLS of (2.47) (no points) and (2.48) (points and lines).
+StatusOr<FixedPointResult> Estimate(const std::vector<ImageLine>& lines,
+                                    const std::vector<Eigen::Vector2d>& points,
+                                    const FixedPointOptions& options) {
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  PLUMB_RETURN_IF_ERROR(CheckLines(lines));
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) {
+      return InvalidArgument("fixed-point observation " + std::to_string(i) + " is not finite");
+    }
+  }
+  const bool visible = !points.empty();
+  if (!visible && lines.size() < 2) {
+    return FailedPrecondition("a hidden fixed point needs at least 2 image lines, got " +
+                              std::to_string(lines.size()));
+  }
+
+  FixedPointResult result;
+  const size_t num_lines = lines.size();
+  const size_t num_points = points.size();
+
+  // Start.
+  Eigen::Vector2d a = Eigen::Vector2d::Zero();
+  bool have_start = false;
+  if (options.robust_start) {
+    if (visible) {
+      std::vector<double> us, vs;
+      for (const auto& p : points) {
+        us.push_back(p.x());
+        vs.push_back(p.y());
+      }
+      a = Eigen::Vector2d(Median(us), Median(vs));
+      have_start = true;
+    } else {
+      have_start = LeastMedianStart(lines, options, &a);
+    }
+  }
+  if (!have_start) {
+    // The seed's first iteration: weights 1 / trace(Lambda_i).
+    NormalEquations eq;
+    for (const ImageLine& line : lines) eq.AddLine(line, 1.0 / line.covariance.trace());
+    for (const auto& p : points) eq.AddPoint(p, 1.0);
+    Eigen::Matrix2d inv;
+    double cond = 0.0;
+    if (!eq.Solve(options.min_conditioning, &a, &inv, &cond)) {
+      return FailedPrecondition(
+          "the image lines of the string are (nearly) parallel or coincide: they do not locate the "
+          "fixed "
+          "point (eigenvalue ratio " +
+          std::to_string(cond) + ")");
+    }
+  }
+
+  std::vector<double> line_r(num_lines), point_r(num_points);
+  std::vector<double> abs_values;
+  auto residuals = [&](const Eigen::Vector2d& at) {
+    abs_values.clear();
+    for (size_t i = 0; i < num_lines; ++i) {
+      line_r[i] = NormalizedLineResidual(lines[i], at);
+      abs_values.push_back(std::abs(line_r[i]));
+    }
+    for (size_t i = 0; i < num_points; ++i) {
+      const Eigen::Vector2d d = at - points[i];
+      // |d| / sqrt(2) has the variance of one coordinate, like the line residuals.
+      point_r[i] = d.norm() / std::sqrt(2.0);
+      abs_values.push_back(std::abs(d.x()));
+      abs_values.push_back(std::abs(d.y()));
+    }
+    return std::max(kMinSigmaPx, kMadToSigma * Median(abs_values));
+  };
+
+  std::vector<double> line_w(num_lines, 1.0), point_w(num_points, 1.0);
+  Eigen::Matrix2d inverse = Eigen::Matrix2d::Identity();
+  double conditioning = 0.0;
+  double sigma = residuals(a);
+  bool final_pass = false;
+  int iteration = 0;
+  while (true) {
+    ++iteration;
+    const double k = options.loss_scale_sigmas * sigma;
+    const double outlier = options.outlier_sigmas * sigma;
+    NormalEquations eq;
+    for (size_t i = 0; i < num_lines; ++i) {
+      double w = RobustWeight(options.loss, line_r[i], k);
+      if (std::abs(line_r[i]) > outlier) w = 0.0;
+      line_w[i] = w;
+      if (w > 0.0) eq.AddLine(lines[i], w / lines[i].Variance(a));
+    }
+    for (size_t i = 0; i < num_points; ++i) {
+      double w = RobustWeight(options.loss, point_r[i], k);
+      if (point_r[i] > outlier) w = 0.0;
+      point_w[i] = w;
+      if (w > 0.0) eq.AddPoint(points[i], w);
+    }
+    Eigen::Vector2d next;
+    if (!eq.Solve(options.min_conditioning, &next, &inverse, &conditioning)) {
+      return FailedPrecondition(
+          "the image lines of the string are (nearly) parallel or coincide: they do not locate the "
+          "fixed "
+          "point (eigenvalue ratio " +
+          std::to_string(conditioning) + ")");
+    }
+    const double step = (next - a).norm();
+    a = next;
+    sigma = residuals(a);
+    if (final_pass) break;
+    if (step <= options.tolerance_px || iteration >= options.max_iterations) final_pass = true;
+  }
+
+  // Outcome, noise level and covariance from the inliers.
+  double cost = 0.0;
+  int inliers = 0;
+  int scalar_residuals = 0;
+  result.line_inlier.assign(num_lines, true);
+  result.point_inlier.assign(num_points, true);
+  for (size_t i = 0; i < num_lines; ++i) {
+    if (line_w[i] == 0.0) {
+      result.line_inlier[i] = false;
+      ++result.num_outliers;
+      continue;
+    }
+    cost += line_r[i] * line_r[i];
+    ++inliers;
+    scalar_residuals += 1;
+  }
+  for (size_t i = 0; i < num_points; ++i) {
+    if (point_w[i] == 0.0) {
+      result.point_inlier[i] = false;
+      ++result.num_outliers;
+      continue;
+    }
+    cost += 2.0 * point_r[i] * point_r[i];
+    ++inliers;
+    scalar_residuals += 2;
+  }
+  const int dof = scalar_residuals - 2;
+  const double sigma_unbiased = dof > 0 ? std::sqrt(cost / dof) : sigma;
+  result.image_point = a;
+  result.sigma_px = std::max(sigma_unbiased, 0.0);
+  result.degrees_of_freedom = std::max(dof, 0);
+  result.covariance = inverse * (result.sigma_px * result.sigma_px);
+  result.summary.success = true;
+  result.summary.iterations = iteration;
+  result.summary.final_cost = cost;
+  result.summary.message = std::string(visible ? "visible" : "hidden") + " fixed point from " +
+                           std::to_string(inliers) + " inlier " +
+                           (visible ? "lines and points" : "lines") + ", " +
+                           std::to_string(result.num_outliers) + " outliers, sigma " +
+                           std::to_string(result.sigma_px) + " px";
+  return result;
+}
+
+}  // namespace
+
+double ImageLine::Distance(const Eigen::Vector2d& m) const { return l.dot(m.homogeneous()); }
+
+double ImageLine::Variance(const Eigen::Vector2d& m) const {
+  const Eigen::Vector3d mh = m.homogeneous();
+  return std::max(mh.dot(covariance * mh), std::numeric_limits<double>::min());
+}
+
+bool FitImageLine(const std::vector<Eigen::Vector2d>& points, ImageLine* line) {
+  const int n = static_cast<int>(points.size());
+  if (n < 2) return false;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  for (const auto& p : points) c += p;
+  c /= n;
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  for (const auto& p : points) scatter += (p - c) * (p - c).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
+  const double spread = eig.eigenvalues()[1];
+  if (!(spread > 0.0) || !c.allFinite()) return false;
+  const Eigen::Vector2d normal = eig.eigenvectors().col(0);
+  const Eigen::Vector2d along = eig.eigenvectors().col(1);
+
+  // l = (n, -n.c) with |n| = 1. To first order the fit has two independent errors: the angle
+  // psi (variance 1/spread), turning the line about the centroid, and the offset of the
+  // centroid across the line (variance 1/n).
+  const Eigen::Vector3d l(normal.x(), normal.y(), -normal.dot(c));
+  const Eigen::Vector3d d_psi(along.x(), along.y(), -along.dot(c));
+  const Eigen::Vector3d d_offset(0.0, 0.0, -1.0);
+
+  line->l = l;
+  line->covariance = d_psi * d_psi.transpose() / spread + d_offset * d_offset.transpose() / n;
+  line->centroid = c;
+  line->direction = along;
+  line->spread_px2 = spread;
+  line->residual_px2 = std::max(0.0, eig.eigenvalues()[0]);
+  line->num_points = n;
+  return true;
+}
+
+Status FixedPointOptions::Check() const {
+  if (!(loss_scale_sigmas > 0.0)) return InvalidArgument("loss_scale_sigmas must be > 0");
+  if (!(outlier_sigmas > 0.0)) return InvalidArgument("outlier_sigmas must be > 0");
+  if (max_start_samples < 1) return InvalidArgument("max_start_samples must be >= 1");
+  if (max_iterations < 1) return InvalidArgument("max_iterations must be >= 1");
+  if (!(tolerance_px >= 0.0)) return InvalidArgument("tolerance_px must be >= 0");
+  if (!(min_conditioning >= 0.0 && min_conditioning < 1.0)) {
+    return InvalidArgument("min_conditioning must be in [0, 1)");
+  }
+  return Status::Ok();
+}
+
+StatusOr<FixedPointResult> EstimateHiddenFixedPoint(const std::vector<ImageLine>& lines,
+                                                    const FixedPointOptions& options) {
+  return Estimate(lines, {}, options);
+}
+
+StatusOr<FixedPointResult> EstimateVisibleFixedPoint(const std::vector<ImageLine>& lines,
+                                                     const std::vector<Eigen::Vector2d>& points,
+                                                     const FixedPointOptions& options) {
+  if (points.empty() && lines.empty()) {
+    return FailedPrecondition("a visible fixed point needs observations or lines, got none");
+  }
+  if (points.empty()) return Estimate(lines, {}, options);
+  return Estimate(lines, points, options);
+}
+
+}  // namespace plumb

@@ -1,0 +1,267 @@
+// SPDX-License-Identifier: Apache-2.0
+// Single-camera calibration from a 1D object moving about a fixed point (seed section 2.5):
+// the closed form (2.37-2.45) generalized to any number of beads, the maximum-likelihood
+// refinement (2.46) in Ceres, the covariance of the intrinsics and the detection of degenerate
+// motion.
+//
+// Frames and units: everything is in the camera frame (the single-camera world frame), metres
+// and pixels (OpenCV convention). Bead k of instant i is at
+//   fixed_point_in_cam[hanging(i)] + d_k * direction_in_cam[i],  |direction| = 1.
+//
+// The pipeline of CalibrateZhang1d, per camera:
+//   1. an image line per instant (moving beads) and the fixed-point image of every hanging
+//      (solver/zhang1d/fixed_point.h: 2.47 hidden, 2.48 visible);
+//   2. the closed form on normalized image coordinates: per instant the 1D projective map from
+//      bead distance to image point gives h = A n / z_A (every bead contributes); the stacked
+//      constraints v(h)^T x = 1 with x = z_A^2 [B11 B12 B22 B13 B23 B33] (2.43-2.45) give the
+//      image of the absolute conic B = A^-T A^-1, from which A and z_A follow;
+//   3. per instant the direction that best explains its beads for that camera and fixed point
+//      (a 1D search in the plane of the image line, then Gauss-Newton in the refinement);
+//   4. Levenberg-Marquardt over intrinsics (optionally distortion), fixed points and one unit
+//      direction per instant (ceres::SphereManifold<3>), the directions eliminated by the Schur
+//      complement; outliers beyond a threshold removed and the problem solved again;
+//   5. when the closed form is not real, or the result explains the beads worse than their
+//      collinearity says it should, further starts from a range of focal lengths;
+//   6. the covariance from the Schur-reduced normal equations, and the degeneracy verdict from
+//      their conditioning.
+// Thread-compatible: no shared state; Ceres runs on `num_threads` threads.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "solver/camera_model.h"
+#include "solver/dataset.h"
+#include "solver/ids.h"
+#include "solver/status.h"
+#include "solver/zhang1d/fixed_point.h"
+
+namespace plumb {
+
+// The beads of the string one camera saw at one instant.
+struct StringObservation {
+  InstantId instant{0};
+  HangingId hanging{0};
+  std::vector<int> beads;           // Indices into BeadString::bead_distances_m, each once.
+  std::vector<Eigen::Vector2d> uv;  // Pixels, same order as `beads`.
+};
+
+struct Zhang1dInput {
+  BeadString string;
+  int image_width = 0;  // Pixels; 0 when unknown (then the fallback starts use the data).
+  int image_height = 0;
+  std::vector<StringObservation> observations;
+
+  // The observations of camera `camera` of `dataset`, one per instant (sorted by instant).
+  static StatusOr<Zhang1dInput> FromDataset(const Dataset& dataset, CameraIndex camera);
+  // A valid string, finite coordinates, bead indices in range and unique per instant, unique
+  // instants, one hanging per instant.
+  Status Validate() const;
+};
+
+enum class RobustLoss { kNone, kHuber, kCauchy };
+const char* RobustLossName(RobustLoss loss);
+// "none", "huber", "cauchy".
+bool ParseRobustLoss(const std::string& text, RobustLoss* loss);
+
+struct Zhang1dOptions {
+  FixedPointOptions fixed_point;
+
+  // --- Closed form.
+  // Hartley normalization of the image coordinates (and of the bead distances) before the
+  // linear solve; off only to compare with the seed's unnormalized equations.
+  bool normalize = true;
+
+  // --- Refinement (2.46).
+  bool refine = true;
+  bool fix_skew = false;          // Hold skew at 0.
+  bool fix_aspect_ratio = false;  // Hold fy = aspect_ratio * fx.
+  double aspect_ratio = 1.0;      // Used when fix_aspect_ratio (> 0).
+  // Which OpenCV distortion coefficients (k1 k2 p1 p2 k3) are estimated; the others stay 0.
+  // 1D calibration constrains distortion weakly: estimate only what the lens needs.
+  std::array<bool, kNumDistortionParams> estimate_distortion{};
+  // Off: estimate exactly the coefficients of `estimate_distortion`. On: take them as the largest
+  // model and estimate the smallest of the nested models none < k1 < k1 k2 < k1 k2 p1 p2 < all
+  // five (those within the largest, and the largest itself) whose fit no larger calibrated model
+  // beats by a likelihood-ratio test at `distortion_test_level` (chi-square of the cost
+  // difference on the largest model's inlier beads, in units of its noise variance). The chosen
+  // model and the test are in the result.
+  bool select_distortion = false;
+  double distortion_test_level = 1e-3;  // In (0, 1): false-selection probability per test.
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale_px = 2.0;  // Threshold of the robust loss, pixels (> 0).
+  // Beads whose residual exceeds this many estimated noise sigmas are removed and the problem
+  // solved again (<= 0 keeps every bead).
+  double outlier_threshold_sigmas = 5.0;
+  int max_outlier_rounds = 3;
+  // More beads beyond the threshold than this fraction means the model does not fit (e.g. an
+  // unmodelled lens distortion): then no bead is removed and the result carries a warning.
+  double max_outlier_fraction = 0.1;
+  int max_iterations = 100;
+  double function_tolerance = 1e-12;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 1;
+
+  // --- Initialization.
+  // Further starts from focal lengths spread over [0.3, 5] x the image diagonal (principal
+  // point at the image centre), tried when the closed form is not real or when the refined
+  // noise exceeds `restart_noise_ratio` x the noise that the collinearity of the beads shows.
+  int num_fallback_starts = 8;
+  double restart_noise_ratio = 1.15;
+  // Search each instant's direction over the circle of directions that put its beads on their
+  // image line (step 3), before the refinement and again after it (a direction caught in the
+  // mirror-image minimum is found and the problem solved again). Off: the closed form's
+  // directions are used as they are (the seed's procedure; for measurements).
+  bool search_directions = true;
+  // Samples of the 1D direction search per instant (>= 8).
+  int direction_search_samples = 48;
+  // Refine from the closed form (off: from the fallback starts only; for tests and measurements).
+  bool closed_form_start = true;
+
+  // --- Degeneracy.
+  // Smallest accepted reciprocal condition number of the Jacobi-scaled Schur-reduced
+  // information matrix of the intrinsics and fixed points.
+  double min_reciprocal_condition = 1e-10;
+  // Largest accepted standard deviation of fx and fy relative to their value.
+  double max_relative_focal_stddev = 0.1;
+  bool compute_covariance = true;
+
+  Status Check() const;
+};
+
+struct Zhang1dSummary {
+  bool success = false;
+  int iterations = 0;         // Ceres iterations of the accepted start, all outlier rounds.
+  double initial_cost = 0.0;  // Ceres cost (0.5 sum r^2, px^2) at the start.
+  double final_cost = 0.0;
+  int num_starts = 0;   // Starts refined (1 = the closed form sufficed).
+  std::string message;  // Why it failed, or a one-line summary.
+};
+
+// What a closed form or a refinement estimates.
+struct Zhang1dState {
+  CameraIntrinsics intrinsics;
+  std::vector<Eigen::Vector3d> fixed_points_in_cam;  // Per hanging (index in `hangings`).
+  std::vector<Eigen::Vector3d> directions_in_cam;    // Per observation (index in `observations`).
+};
+
+// One distortion model that the selection (Zhang1dOptions::select_distortion) calibrated.
+struct Zhang1dModelCandidate {
+  std::array<bool, kNumDistortionParams> estimate_distortion{};
+  std::string name;  // "none", "k1", "k1k2", "k1k2p1p2", "full" or a comma list.
+  bool success = false;
+  double sigma_px = 0.0;  // Noise of its ML fit.
+  // Chi-square statistic against the reference (largest calibrated) model and its degrees of
+  // freedom, the threshold at the test level; 0 for the reference itself.
+  double chi2 = 0.0;
+  int dof = 0;
+  double threshold = 0.0;
+  std::string message;  // Its summary message (why it failed, when it did).
+};
+
+struct Zhang1dResult {
+  Zhang1dState state;  // The refined estimate (or the closed form).
+  // The distortion coefficients estimated in `state` (the others are 0), with their model name
+  // and how it was chosen ("fixed by the options" or the selection's verdict).
+  std::array<bool, kNumDistortionParams> estimated_distortion{};
+  std::string distortion_model;
+  std::string distortion_selection;
+  std::vector<Zhang1dModelCandidate> distortion_candidates;  // Empty without the selection.
+  CameraIntrinsics closed_form;                     // The closed-form intrinsics, for comparison.
+  bool closed_form_ok = false;                      // False when the closed form was not real.
+  std::vector<HangingId> hangings;                  // Hanging of each fixed point, ascending.
+  std::vector<Eigen::Vector2d> fixed_point_images;  // Per hanging, pixels (step 1).
+  std::vector<bool> used;                           // Per input observation: part of the estimate.
+  std::vector<std::vector<bool>> inlier;  // Per input observation and bead: kept by the refinement.
+
+  // 1-sigma standard deviations (0 for fixed parameters; NaN when not computed).
+  std::array<double, kNumIntrinsicParams> intrinsics_stddev{};
+  std::array<double, kNumDistortionParams> distortion_stddev{};
+  // Covariance of [fx fy cx cy skew k1 k2 p1 p2 k3], px^2 and px*unit.
+  Eigen::Matrix<double, 10, 10> camera_covariance = Eigen::Matrix<double, 10, 10>::Zero();
+  std::vector<Eigen::Matrix3d> fixed_point_covariance;  // Per hanging, m^2.
+
+  double rms_px = 0.0;    // RMS reprojection error of the inlier beads (per coordinate).
+  double sigma_px = 0.0;  // Noise estimated from the ML residuals (dof-corrected).
+  double collinearity_sigma_px = 0.0;  // Noise from the line fits and intersection alone.
+  // The noise that the collinearity of each instant's beads shows, robust to a few wrong beads
+  // (median over instants; NaN with fewer than 3 beads per instant).
+  double robust_collinearity_sigma_px = 0.0;
+  int num_observations = 0;  // Beads in the final problem.
+  int num_outliers = 0;      // Beads removed as outliers.
+  int num_instants = 0;      // Instants used.
+  // Singular values of the (normalized) V of (2.44), divided by the largest.
+  std::array<double, 6> v_singular_values{};
+  double reciprocal_condition = 0.0;  // Of the reduced information matrix (see the options).
+  // Singular values of the 3xN matrix of directions, divided by the largest: a planar swing has
+  // a small third one, a nearly fixed direction small second and third ones.
+  Eigen::Vector3d direction_spread = Eigen::Vector3d::Zero();
+  std::vector<std::string> warnings;
+  Zhang1dSummary summary;
+};
+
+// The whole pipeline. A Status error for invalid input or options; otherwise a result whose
+// summary.success says whether the camera is calibrated (the message says why not: too few
+// instants, degenerate motion, a closed form that is not real and no start that converged).
+StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input,
+                                         const Zhang1dOptions& options = {});
+
+// --- The stages, for tests and for callers that build their own pipeline.
+
+// The image of the absolute conic B = A^-T A^-1 of intrinsics A (2.40-2.41).
+Eigen::Matrix3d AbsoluteConic(const CameraIntrinsics& intrinsics);
+
+// Extracts A and z_A from x = z_A^2 [B11 B12 B22 B13 B23 B33] (2.45 and the extraction after
+// it, with the squares the seed's printed formulas lose). FailedPrecondition, naming the
+// quantity, when x is not z^2 times a positive-definite conic (a root of a negative number).
+StatusOr<CameraIntrinsics> IntrinsicsFromConicVector(const Eigen::Matrix<double, 6, 1>& x,
+                                                     double* z_fixed_point);
+
+struct ClosedFormResult {
+  Zhang1dState state;
+  std::array<double, 6> v_singular_values{};  // Divided by the largest.
+  std::string message;
+};
+
+// Steps 2-3 for given fixed-point images (one per entry of `hangings`). Observations with fewer
+// than two moving beads, or not marked in `use` (when non-empty), are skipped; their directions
+// are left zero. FailedPrecondition when the recovered conic is not real.
+StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
+                                             const std::vector<HangingId>& hangings,
+                                             const std::vector<Eigen::Vector2d>& fixed_point_images,
+                                             const std::vector<bool>& use,
+                                             const Zhang1dOptions& options = {});
+
+struct Zhang1dCovariance {
+  std::array<double, kNumIntrinsicParams> intrinsics_stddev{};
+  std::array<double, kNumDistortionParams> distortion_stddev{};
+  Eigen::Matrix<double, 10, 10> camera_covariance = Eigen::Matrix<double, 10, 10>::Zero();
+  std::vector<Eigen::Matrix3d> fixed_point_covariance;
+  double reciprocal_condition = 0.0;
+  int num_residuals = 0;   // Scalar residuals.
+  int num_parameters = 0;  // Free parameters (global + 2 per direction).
+};
+
+// Covariance of the free parameters of `options` (fix_skew, fix_aspect_ratio,
+// estimate_distortion) at `state` for isotropic pixel noise `sigma_px`, the directions
+// eliminated through the Schur complement: the Cramer-Rao bound when `state` is the truth.
+// `use` (when non-empty) selects observations; `inlier` (when non-empty) is per observation
+// and per bead. FailedPrecondition when the reduced information matrix is singular.
+StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(
+    const Zhang1dInput& input, const std::vector<HangingId>& hangings, const Zhang1dState& state,
+    double sigma_px, const Zhang1dOptions& options = {}, const std::vector<bool>& use = {},
+    const std::vector<std::vector<bool>>& inlier = {});
+
+// The name of a set of estimated distortion coefficients: "none", "k1", "k1k2", "k1k2p1p2",
+// "full" (all five), else the comma list of the coefficient names ("k1,p1,p2").
+std::string DistortionSetName(const std::array<bool, kNumDistortionParams>& estimate);
+
+// Half the sum of squared reprojection errors (Ceres' cost, px^2) of the used observations.
+double Zhang1dCost(const Zhang1dInput& input, const std::vector<HangingId>& hangings,
+                   const Zhang1dState& state, const std::vector<bool>& use = {});
+
+}  // namespace plumb
