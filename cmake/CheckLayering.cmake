@@ -5,7 +5,7 @@
 #   daemon  -> solver, capture, proto (no tools)
 # and inside solver/ the rooms of ARCHITECTURE.md (each may use the top of solver/):
 #   tracker -> io/text_file.h;  zhang1d -> nothing;  network -> zhang1d, simulation (test helpers)
-#   io, simulation -> no stage
+#   io, simulation -> no stage;  math -> nothing of plumb (every room may use it)
 if(NOT ROOT)
   message(FATAL_ERROR "pass -DROOT=<source dir>")
 endif()
@@ -17,7 +17,8 @@ set(rules
   "solver/zhang1d|solver/network/|solver/tracker/|solver/io/|solver/simulation/|solver/calibrate\\.h"
   "solver/network|solver/tracker/|solver/io/|solver/calibrate\\.h"
   "solver/io|solver/tracker/|solver/zhang1d/|solver/network/|solver/simulation/|solver/calibrate\\.h"
-  "solver/simulation|solver/tracker/|solver/zhang1d/|solver/network/|solver/io/|solver/calibrate\\.h")
+  "solver/simulation|solver/tracker/|solver/zhang1d/|solver/network/|solver/io/|solver/calibrate\\.h"
+  "solver/math|solver/[a-z_]+\\.h|solver/tracker/|solver/zhang1d/|solver/network/|solver/io/|solver/simulation/")
 set(violations 0)
 foreach(rule ${rules})
   string(REPLACE "|" ";" parts "${rule}")

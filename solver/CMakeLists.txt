@@ -4,7 +4,7 @@
 # never on capture/, daemon/ or LCM (checked by the architecture_layering test).
 plumb_add_folder_library(
   NAME plumb_solver
-  DIRS . io network simulation tracker zhang1d
+  DIRS . io math network simulation tracker zhang1d
   LINK_PUBLIC Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc Threads::Threads
   LINK_PRIVATE yaml-cpp nlohmann_json::nlohmann_json
   # Tests may compare with OpenCV's own implementations (projectPoints, calibrateCamera, ...).

@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "solver/math/constants.h"
 #include "solver/zhang1d/zhang1d_simulation.h"
 
 namespace plumb {
@@ -88,7 +89,7 @@ TEST(Calibrate, ErrorsNameTheCameraAndTheProblem) {
   EXPECT_NE(c.status().message().find("too few instants"), std::string::npos);
 
   so.num_instants = 20;
-  so.phi_min = so.phi_max = 1.25 * 3.14159265358979;
+  so.phi_min = so.phi_max = 1.25 * kPi;
   c = Calibrate(SeedDataset(so, 8));
   ASSERT_FALSE(c.ok());
   EXPECT_NE(c.status().message().find("one plane"), std::string::npos) << c.status().message();

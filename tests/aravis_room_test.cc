@@ -26,6 +26,7 @@
 #if __has_include(<arv.h>)
 #include "capture/aravis/aravis_backend.h"
 #include "capture/aravis/fake_gige_camera.h"
+#include "solver/math/constants.h"
 #define PLUMB_TEST_HAVE_ARAVIS 1
 #endif
 
@@ -99,7 +100,7 @@ void ExpectRoomMatchesTruth(const Calibration& c, const sim::SimulatedScene& sce
     const Rigid3d rel = cam.cam_from_world * ref.Inverse();
     const Rigid3d true_rel = truth.cam_from_world * true_ref.Inverse();
     const double rot_deg =
-        Eigen::AngleAxisd(rel.rotation * true_rel.rotation.inverse()).angle() * 180 / M_PI;
+        Eigen::AngleAxisd(rel.rotation * true_rel.rotation.inverse()).angle() * 180 / kPi;
     const Eigen::Vector3d centre = rel.Inverse().translation;
     const Eigen::Vector3d true_centre = true_rel.Inverse().translation;
     const double pos_mm = 1000 * (centre - true_centre).norm();
@@ -108,7 +109,7 @@ void ExpectRoomMatchesTruth(const Calibration& c, const sim::SimulatedScene& sce
     const double sd_rot_deg =
         std::sqrt(cam.pose_covariance.topLeftCorner<3, 3>().trace() +
                   c.cameras[0].pose_covariance.topLeftCorner<3, 3>().trace()) *
-        180 / M_PI;
+        180 / kPi;
     const double sd_pos_mm =
         1000 * std::sqrt(cam.pose_covariance.bottomRightCorner<3, 3>().trace() +
                          c.cameras[0].pose_covariance.bottomRightCorner<3, 3>().trace());

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/lcm_messages.h"
+#include "solver/math/constants.h"
 #include "tests/daemon_test_support.h"
 
 namespace plumb {
@@ -148,7 +149,7 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
     Eigen::Vector3d t;
     pose_of(i, &R, &t);
     // The world frame itself (its vertical from the mean hanging direction): loosely.
-    EXPECT_LT(Eigen::AngleAxisd(R * g.R.transpose()).angle() * 180.0 / M_PI, 5.0) << in.camera_id;
+    EXPECT_LT(Eigen::AngleAxisd(R * g.R.transpose()).angle() * 180.0 / kPi, 5.0) << in.camera_id;
     EXPECT_LT((-R.transpose() * t + g.R.transpose() * g.t).norm(), 0.15) << in.camera_id;
     const Eigen::Matrix3d R_rel = R * R_g.transpose();  // cam_from_gauge
     const Eigen::Vector3d t_rel = t - R_rel * t_g;
@@ -158,7 +159,7 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
     e.head<3>() = RotationVector(R_aligned * g.R.transpose());
     e.tail<3>() = t_aligned - g.t;
     const Eigen::Matrix3d true_rel = g.R * true_g.R.transpose();
-    const double rel_rot_deg = Eigen::AngleAxisd(R_rel * true_rel.transpose()).angle() * 180 / M_PI;
+    const double rel_rot_deg = Eigen::AngleAxisd(R_rel * true_rel.transpose()).angle() * 180 / kPi;
     const Eigen::Vector3d centre = -R_aligned.transpose() * t_aligned;
     const Eigen::Vector3d true_centre = -g.R.transpose() * g.t;
     const double rel_pos_mm = 1000 * (centre - true_centre).norm();
@@ -188,7 +189,7 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
           std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov.topLeftCorner<3, 3>())
                         .eigenvalues()
                         .maxCoeff()) *
-          180 / M_PI;
+          180 / kPi;
       const double sd_pos_mm =
           1000 *
           std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov_c).eigenvalues().maxCoeff());

@@ -26,6 +26,7 @@
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
+#include "solver/math/constants.h"
 #include "tests/cli_test_support.h"
 
 namespace plumb {
@@ -203,7 +204,7 @@ class NetworkSolveCli : public ::testing::Test {
       const Eigen::Matrix3d world_est_from_true =
           cam.cam_from_world.RotationMatrix().transpose() * t.cam_from_world.RotationMatrix();
       const double angle =
-          Eigen::AngleAxisd(Eigen::Quaterniond(world_est_from_true)).angle() * 180.0 / M_PI;
+          Eigen::AngleAxisd(Eigen::Quaterniond(world_est_from_true)).angle() * 180.0 / kPi;
       out.worst_axis_deg = std::max(out.worst_axis_deg, angle);
       EXPECT_LT(angle, axis_deg) << id;
     }

@@ -19,6 +19,7 @@
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
+#include "solver/math/constants.h"
 #include "solver/zhang1d/zhang1d.h"
 #include "solver/zhang1d/zhang1d_simulation.h"
 #include "tests/cli_test_support.h"
@@ -383,7 +384,7 @@ TEST_F(PlumbSolveCli, CameraThatCannotBeCalibratedFails) {
 
   so.num_instants = 60;
   so.noise_px = 0.5;
-  so.phi_min = so.phi_max = 1.25 * 3.14159265358979;
+  so.phi_min = so.phi_max = 1.25 * kPi;
   WriteScene(so, 10);
   ExpectFailure("one plane");
 }

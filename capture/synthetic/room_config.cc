@@ -11,10 +11,10 @@
 #include <sstream>
 #include <vector>
 
+#include "solver/math/constants.h"
+
 namespace plumb::synthetic {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Throws nothing: every problem becomes a Status naming the file, the line and the key path.
 class RoomParser {

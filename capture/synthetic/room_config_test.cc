@@ -9,6 +9,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "solver/math/constants.h"
+
 namespace plumb::synthetic {
 namespace {
 
@@ -48,8 +50,8 @@ TEST(RoomConfigTest, DefaultRoomIsTheShippedFile) {
   EXPECT_EQ(room->render.distractor_count, 1);
   EXPECT_DOUBLE_EQ(room->observations.noise_sigma_px, 0.3);
   // The theta/phi ranges in degrees are the seed's in radians.
-  EXPECT_NEAR(room->scene.motion.theta_min_rad, 3.14159265358979 / 6, 1e-12);
-  EXPECT_NEAR(room->scene.motion.phi_max_rad, 2 * 3.14159265358979, 1e-12);
+  EXPECT_NEAR(room->scene.motion.theta_min_rad, kPi / 6, 1e-12);
+  EXPECT_NEAR(room->scene.motion.phi_max_rad, 2 * kPi, 1e-12);
   EXPECT_TRUE(LoadRoom("").ok());
 }
 

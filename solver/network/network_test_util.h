@@ -10,6 +10,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "solver/math/constants.h"
 #include "solver/network/network_bundle.h"
 #include "solver/network/network_covariance.h"
 #include "solver/network/world_frame.h"
@@ -44,7 +45,7 @@ inline sim::SceneOptions SceneOptionsFor(const RoomSpec& spec) {
     so.hangings.clear();
     for (int h = 0; h < spec.num_hangings; ++h) {
       sim::HangingOptions ho;
-      const double a = 2.0 * 3.14159265358979323846 * h / spec.num_hangings;
+      const double a = 2.0 * kPi * h / spec.num_hangings;
       ho.fixed_point_in_room = Eigen::Vector3d(spec.hanging_radius_m * std::cos(a),
                                                spec.hanging_radius_m * std::sin(a), 2.5);
       so.hangings.push_back(ho);

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <random>
 
+#include "solver/math/constants.h"
 #include "solver/network/network_test_util.h"
 #include "solver/network/world_frame.h"
 #include "solver/simulation/pendulum.h"
@@ -54,7 +55,7 @@ TEST(WorldFrame, RecoversTheSimulatorsWorldFromAnArbitraryBundleFrame) {
   const Eigen::Matrix3d world_est_from_true =
       p.cameras[0].cam_from_world.RotationMatrix().transpose() *
       truth.cameras[0].cam_from_world.RotationMatrix();
-  EXPECT_LT(Eigen::AngleAxisd(world_est_from_true).angle(), 1.0 * M_PI / 180.0);
+  EXPECT_LT(Eigen::AngleAxisd(world_est_from_true).angle(), 1.0 * kPi / 180.0);
   // Every camera agrees on that rotation (a rigid change of frame).
   for (size_t c = 1; c < p.cameras.size(); ++c) {
     const Eigen::Matrix3d r = p.cameras[c].cam_from_world.RotationMatrix().transpose() *
@@ -183,7 +184,7 @@ TEST(WorldFrame, GravityFromTheSwingDynamicsBeatsTheMeanDirection) {
   ASSERT_TRUE(g.ok()) << g.status().ToString();
   const double error = std::acos(std::min(1.0, g->up.dot(up_truth)));
   EXPECT_LT(error, 4.0 * g->tilt_stddev_rad + 1e-5);
-  EXPECT_LT(error, 0.2 * M_PI / 180.0);
+  EXPECT_LT(error, 0.2 * kPi / 180.0);
   EXPECT_GT(g->num_triples, 300);  // Pushes are trimmed, the rest is kept.
   EXPECT_NEAR(g->damping_per_s, 0.05, 0.05);
   // The mean direction of this asymmetric, pushed swing is further off.

@@ -8,10 +8,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "solver/math/constants.h"
+
 namespace plumb {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Pixel residuals of all views and their Jacobian with respect to the point (autodiff jets).
 double Residuals(const std::vector<TriangulationView>& views, const Eigen::Vector3d& point,

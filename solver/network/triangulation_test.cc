@@ -6,6 +6,8 @@
 
 #include <random>
 
+#include "solver/math/constants.h"
+
 namespace plumb {
 namespace {
 
@@ -41,7 +43,7 @@ struct Scene {
 Scene Ring(int n) {
   Scene s;
   for (int i = 0; i < n; ++i) {
-    const double a = 2.0 * 3.14159265358979 * i / n;
+    const double a = 2.0 * kPi * i / n;
     s.cameras.push_back(Camera(1000.0 + 20.0 * i));
     s.poses.push_back(LookAt({3.0 * std::cos(a), 3.0 * std::sin(a), 1.0}, {0, 0, -0.5}));
   }
@@ -122,7 +124,7 @@ TEST(Triangulation, RefusesTooFewViewsParallelRaysAndPointsBehind) {
   opposite.poses = {LookAt({3, 0, 0}, {0, 0, 0}), LookAt({0, 3, 0}, {0, 0, 0})};
   auto behind_views = Views(opposite, {0.2, 0.1, 0.05}, 0.0, &rng);
   // A pose turned by 180 degrees about its own y axis looks away from the point.
-  const Eigen::Quaterniond flip(Eigen::AngleAxisd(3.14159265358979, Eigen::Vector3d::UnitY()));
+  const Eigen::Quaterniond flip(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitY()));
   behind_views[1].cam_from_world =
       Rigid3d(flip, Eigen::Vector3d::Zero()) * behind_views[1].cam_from_world;
   auto behind = TriangulatePoint(behind_views);

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "solver/math/constants.h"
+
 namespace plumb {
 namespace {
 
@@ -210,7 +212,7 @@ StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_c
      << "; +Z against gravity (";
   if (frame.from_dynamics) {
     os << "from the swing's pendulum dynamics over " << frame.num_dynamics_triples
-       << " runs of three timed instants, tilt sd " << frame.dynamics_tilt_stddev_rad * 180.0 / M_PI
+       << " runs of three timed instants, tilt sd " << frame.dynamics_tilt_stddev_rad * 180.0 / kPi
        << " deg";
   } else {
     os << "the mean string direction over " << frame.num_directions

@@ -5,12 +5,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
 namespace plumb::sim {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 bool InsideWithMargin(const Eigen::Vector2d& uv, int width, int height, double margin) {
   return uv.x() >= -0.5 + margin && uv.x() <= width - 0.5 - margin && uv.y() >= -0.5 + margin &&

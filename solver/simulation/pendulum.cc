@@ -8,12 +8,11 @@
 #include <limits>
 #include <string>
 
+#include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
 namespace plumb::sim {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Puts a state back on its manifold after an integration step or a push.
 void Reproject(const PendulumOptions& options, PendulumState* s) {

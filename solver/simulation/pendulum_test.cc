@@ -8,10 +8,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "solver/math/constants.h"
+
 namespace plumb::sim {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 PendulumOptions FreeOptions(double step_s) {
   PendulumOptions o;

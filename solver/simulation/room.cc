@@ -7,13 +7,11 @@
 #include <cmath>
 #include <set>
 
+#include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
 namespace plumb::sim {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
 
 bool FiniteNonNegative(double x) { return std::isfinite(x) && x >= 0.0; }
 

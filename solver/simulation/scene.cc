@@ -6,13 +6,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
 namespace plumb::sim {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegToRad = kPi / 180.0;
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 

@@ -27,6 +27,7 @@
 
 #include "solver/dataset.h"
 #include "solver/ids.h"
+#include "solver/math/constants.h"
 #include "solver/rigid3.h"
 #include "solver/simulation/pendulum.h"
 #include "solver/simulation/room.h"
@@ -72,10 +73,10 @@ struct MotionOptions {
   // kRandomDirections: uniform theta in [theta_min, theta_max], phi in [phi_min, phi_max],
   // radians, in `direction_frame`. Defaults are the seed's (theta in [pi/6, 5pi/6], phi in
   // [pi, 2pi], camera frame). The direction changes at every instant (1 / instant_rate_hz).
-  double theta_min_rad = 3.14159265358979323846 / 6.0;
-  double theta_max_rad = 5.0 * 3.14159265358979323846 / 6.0;
-  double phi_min_rad = 3.14159265358979323846;
-  double phi_max_rad = 2.0 * 3.14159265358979323846;
+  double theta_min_rad = kPi / 6.0;
+  double theta_max_rad = 5.0 * kPi / 6.0;
+  double phi_min_rad = kPi;
+  double phi_max_rad = 2.0 * kPi;
   DirectionFrame direction_frame = DirectionFrame::kFirstCamera;
 
   Status Check() const;

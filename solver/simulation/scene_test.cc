@@ -12,10 +12,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "solver/math/constants.h"
+
 namespace plumb::sim {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 SceneOptions SmallScene(int instants = 60) {
   SceneOptions o;

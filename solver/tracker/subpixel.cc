@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "solver/math/constants.h"
+
 namespace plumb::tracker {
 namespace {
 
@@ -403,7 +405,7 @@ Status LocalizerOptions::Check() const {
 
 bool LocalizeBlob(const Plane& plane, const Blob& blob, const LocalizerOptions& options,
                   BeadCandidate* candidate) {
-  const double r_eq = std::sqrt(std::max(blob.area, 1) / M_PI);
+  const double r_eq = std::sqrt(std::max(blob.area, 1) / kPi);
   const double r_in = r_eq + options.window_margin_px;
   const double r_out = r_in + options.ring_width_px;
   BeadCandidate c;

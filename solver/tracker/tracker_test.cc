@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <functional>
 
+#include "solver/math/constants.h"
 #include "solver/tracker/tracker_test_util.h"
 
 namespace plumb::tracker {
@@ -232,7 +233,7 @@ TEST(BeadTrackerTest, StaticStringUsesTheFallbackDirectionOrNothing) {
   // Upside-down camera: bead 0 at the bottom of the image. With "down" it is right; with the
   // default "up" prior it would be reversed, so this also proves the prior is what decides.
   scene.fixed_point = {320, 450};
-  scene.amplitude_rad = M_PI;
+  scene.amplitude_rad = kPi;
   o.fallback_direction = FallbackDirection::kIndexZeroDown;
   const Score down = RunScene(scene, 40, o);
   EXPECT_EQ(down.wrong, 0);

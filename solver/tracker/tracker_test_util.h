@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "solver/frame.h"
+#include "solver/math/constants.h"
 
 namespace plumb::tracker::testing {
 
@@ -258,7 +259,7 @@ struct SwingScene {
   std::array<double, 3> background_color{1.0, 1.0, 1.0};
 
   ImageString StringAt(int frame) const {
-    const double t = frame / period_frames * 2.0 * M_PI;
+    const double t = frame / period_frames * 2.0 * kPi;
     ImageString s;
     s.fixed_point = fixed_point;
     s.angle_rad = amplitude_rad * std::sin(t) + 0.1 * std::sin(0.37 * t);

@@ -8,11 +8,11 @@
 #include <cmath>
 #include <random>
 
+#include "solver/math/constants.h"
+
 namespace plumb {
 namespace {
 
-// 1 / Phi^-1(3/4): the median absolute deviation of a unit normal variable is 1/1.4826.
-constexpr double kMadToSigma = 1.482602218505602;
 // Smallest noise level used as the scale of the robust loss (pixels), so that noiseless data do
 // not divide by zero.
 constexpr double kMinSigmaPx = 1e-9;

@@ -9,10 +9,10 @@
 #include <Eigen/Geometry>
 #include <random>
 
+#include "solver/math/constants.h"
+
 namespace plumb {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Image lines of a string through `a`: beads at distances `t` (pixels along the line) in random
 // directions, with Gaussian noise `sigma` on every bead.

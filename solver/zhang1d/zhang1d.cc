@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "solver/logging.h"
+#include "solver/math/constants.h"
 #include "solver/zhang1d/bead_reprojection.h"
 #include "solver/zhang1d/string_reprojection_cost.h"
 
@@ -28,7 +29,6 @@ namespace {
 
 constexpr const char* kLogCategory = "zhang1d";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kPi = 3.14159265358979323846;
 // Observations need this many usable instants (the seed's count: 6 unknowns of x).
 constexpr int kMinInstants = 6;
 // Residual threshold floor for outlier rejection (pixels), so noiseless data keep every bead.
@@ -710,7 +710,7 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     // different variances: the fixed-point bead keeps all of its noise, the far beads give part
     // to their direction), so it only screens: sigma is the dof-corrected RMS of the beads
     // within twice the screening threshold.
-    const double sigma_mad = 1.482602218505602 * mad * dof_ratio;
+    const double sigma_mad = kMadToSigma * mad * dof_ratio;
     const double screen = 2.0 * options.outlier_threshold_sigmas * sigma_mad;
     double sum2 = 0.0;
     int kept = 0;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "solver/camera_model.h"
+#include "solver/math/constants.h"
 #include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {
@@ -33,10 +34,10 @@ struct SeedSceneOptions {
   // Direction = (sin t cos p, sin t sin p, cos t), t uniform in [theta_min, theta_max], p uniform
   // in [phi_min, phi_max] (the seed: [pi/6, 5pi/6] x [pi, 2pi]). phi_min = phi_max gives a
   // swing in one plane.
-  double theta_min = 3.14159265358979323846 / 6.0;
-  double theta_max = 5.0 * 3.14159265358979323846 / 6.0;
-  double phi_min = 3.14159265358979323846;
-  double phi_max = 2.0 * 3.14159265358979323846;
+  double theta_min = kPi / 6.0;
+  double theta_max = 5.0 * kPi / 6.0;
+  double phi_min = kPi;
+  double phi_max = 2.0 * kPi;
   double noise_px = 0.0;  // Standard deviation of the Gaussian noise on each coordinate.
 };
 

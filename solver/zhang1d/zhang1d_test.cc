@@ -15,13 +15,12 @@
 #include <set>
 #include <string>
 
+#include "solver/math/constants.h"
 #include "solver/zhang1d/bead_reprojection.h"
 #include "solver/zhang1d/zhang1d_simulation.h"
 
 namespace plumb {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 CameraIntrinsics RandomCamera(std::mt19937* rng) {
   std::uniform_real_distribution<double> f(400.0, 3000.0), c(-200.0, 900.0), g(-20.0, 20.0);
