@@ -18,6 +18,7 @@
 #include <unordered_map>
 
 #include "solver/logging.h"
+#include "solver/math/statistics.h"
 #include "solver/network/network_bead_cost.h"
 
 namespace plumb {
@@ -372,13 +373,6 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
   for (auto& w : workers) w.join();
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
-}
-
 }  // namespace
 
 int BundleParameterization::NumFreeCameraParams() const {
@@ -556,7 +550,7 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
     for (int j : used) {
       if (problem->observations[j].inlier && std::isfinite(error[j])) e.push_back(error[j]);
     }
-    return Median(e);
+    return e.empty() ? 0.0 : UpperMedian(std::move(e));
   };
 
   NetworkBundleSummary summary;

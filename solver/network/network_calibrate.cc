@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "solver/logging.h"
+#include "solver/math/statistics.h"
 
 namespace plumb {
 namespace {
@@ -79,8 +80,7 @@ int ResectInactiveCameras(const Dataset& dataset, const NetworkCalibrationOption
                         ? (px - pixels[k]).norm()
                         : std::numeric_limits<double>::infinity());
     }
-    std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
-    const double median = err[err.size() / 2];
+    const double median = UpperMedian(std::move(err));
     const CameraInfo& info = dataset.rig.cameras[c];
     const double diagonal = std::hypot(info.width, info.height);
     if (!(median < 0.02 * diagonal)) {

@@ -16,6 +16,7 @@
 #include <unordered_map>
 
 #include "solver/logging.h"
+#include "solver/math/statistics.h"
 #include "solver/network/absolute_orientation.h"
 
 namespace plumb {
@@ -69,9 +70,8 @@ int KeepCollinearInstants(const NetworkInitOptions& options, Zhang1dInput* input
     if (input->observations[k].uv.size() >= 3 && std::isfinite(err[k])) checked.push_back(err[k]);
   }
   if (static_cast<int>(checked.size()) < options.min_checked_instants) return 0;
-  std::nth_element(checked.begin(), checked.begin() + checked.size() / 2, checked.end());
   const double limit = std::max(options.collinearity_min_px,
-                                options.collinearity_ratio * checked[checked.size() / 2]);
+                                options.collinearity_ratio * UpperMedian(std::move(checked)));
   std::vector<StringObservation> kept;
   int dropped = 0;
   for (size_t k = 0; k < err.size(); ++k) {
@@ -419,9 +419,7 @@ StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
       for (size_t p = 0; p < pa.size(); ++p) {
         err[instant_of_point[p]] += (pb[p] - fit->b_from_a * pa[p]).squaredNorm();
       }
-      std::vector<double> sorted = err;
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double median = sorted[sorted.size() / 2];
+      const double median = UpperMedian(err);
       const double limit =
           std::max(options.alignment_outlier_ratio * options.alignment_outlier_ratio * median,
                    1e-4 * distances.size());

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <thread>
 
+#include "solver/math/statistics.h"
+
 namespace plumb {
 namespace {
 
@@ -356,8 +358,7 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
     Eigen::Vector2d n;
     std::vector<double>& d = depths[weakest];
     if (!d.empty() && cam.intrinsics.Unproject(report.cameras[weakest].emptiest_cell_px, &n)) {
-      std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-      const double depth = d[d.size() / 2];
+      const double depth = UpperMedian(d);
       const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
       const Eigen::Vector3d target = world_from_cam * (depth * Eigen::Vector3d(n.x(), n.y(), 1.0));
       double mean_distance = 0.0;

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "solver/math/constants.h"
+#include "solver/math/statistics.h"
 
 namespace plumb {
 namespace {
@@ -97,10 +98,7 @@ StatusOr<SwingGravity> EstimateGravityFromSwing(const BundleProblem& problem,
       }
     }
     sigma2 = sum2 / std::max(1, 2 * used - 4);  // Two informative components per triple.
-    std::nth_element(inlier_residuals.begin(),
-                     inlier_residuals.begin() + inlier_residuals.size() / 2,
-                     inlier_residuals.end());
-    const double median = inlier_residuals[inlier_residuals.size() / 2];
+    const double median = UpperMedian(std::move(inlier_residuals));
     // |r| of a 2-D Gaussian residual has median 1.177 s; refuse beyond ~3.5 s (pushes).
     const double threshold = 3.5 * median / 1.177;
     bool changed = false;

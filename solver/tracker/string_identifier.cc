@@ -8,6 +8,8 @@
 #include <numeric>
 #include <set>
 
+#include "solver/math/statistics.h"
+
 namespace plumb::tracker {
 namespace {
 
@@ -119,9 +121,7 @@ bool DropAreaOutliers(const std::vector<BeadCandidate>& cands, const std::vector
     norm_area.push_back(cands[c].area * q * q);
   }
   if (norm_area.size() < 3) return false;
-  std::vector<double> sorted = norm_area;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  const double median = sorted[sorted.size() / 2];
+  const double median = UpperMedian(norm_area);
   bool dropped = false;
   int i = 0;
   for (int k = 0; k < n; ++k) {

@@ -9,18 +9,12 @@
 #include <unordered_map>
 
 #include "solver/logging.h"
+#include "solver/math/statistics.h"
 
 namespace plumb::tracker {
 namespace {
 
 constexpr char kLog[] = "tracker";
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + mid, v.end());
-  return v[mid];
-}
 
 }  // namespace
 
@@ -204,7 +198,7 @@ void BeadTracker::Accept(const std::vector<BeadCandidate>& candidates, const Str
         xs.push_back(p.x());
         ys.push_back(p.y());
       }
-      fixed_point_ = Eigen::Vector2d(Median(xs), Median(ys));
+      fixed_point_ = Eigen::Vector2d(UpperMedian(xs), UpperMedian(ys));
     }
   }
 }
@@ -286,8 +280,7 @@ bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candi
     const double q = h.map.c * string_.bead_distances_m[k] + 1.0;
     norm_area.push_back((*candidates)[h.candidate_of_bead[k]].area * q * q);
   }
-  std::nth_element(norm_area.begin(), norm_area.begin() + norm_area.size() / 2, norm_area.end());
-  const double median_area = norm_area.empty() ? 0.0 : norm_area[norm_area.size() / 2];
+  const double median_area = norm_area.empty() ? 0.0 : UpperMedian(std::move(norm_area));
   const double half = options_.roi_min_half_px + options_.roi_radius_factor * r_avg;
   std::vector<int> extended = assignment;
   std::vector<BeadCandidate> extended_candidates = *candidates;
@@ -435,7 +428,7 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
     xs.push_back(p.x());
     ys.push_back(p.y());
   }
-  const Eigen::Vector2d refined(Median(xs), Median(ys));
+  const Eigen::Vector2d refined(UpperMedian(xs), UpperMedian(ys));
   points.clear();
   const int count = support(refined, best_tol, &which, &points);
   if (count < needed || count < options_.bootstrap_support * num_samples) return false;
@@ -449,7 +442,7 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
     tols.push_back(samples_[w / kMaxTies].tolerance);
   }
   const double spread = std::sqrt(spread2 / which.size());
-  if (spread < std::max(5.0, 3.0 * Median(tols))) {
+  if (spread < std::max(5.0, 3.0 * UpperMedian(tols))) {
     if (final_attempt) {
       PLUMB_LOG(kInfo, kLog) << "fixed point not learned: the string did not move (far-end spread "
                              << spread << " px)";

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "solver/math/constants.h"
+#include "solver/math/statistics.h"
 
 namespace plumb {
 namespace {
@@ -16,17 +17,6 @@ namespace {
 // Smallest noise level used as the scale of the robust loss (pixels), so that noiseless data do
 // not divide by zero.
 constexpr double kMinSigmaPx = 1e-9;
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0.0;
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  double m = values[mid];
-  if (values.size() % 2 == 0) {
-    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + mid));
-  }
-  return m;
-}
 
 // IRLS weight of a residual `r` for a loss with threshold `k` (both in the same units).
 double RobustWeight(FixedPointOptions::Loss loss, double r, double k) {

@@ -21,6 +21,7 @@
 
 #include "solver/logging.h"
 #include "solver/math/constants.h"
+#include "solver/math/statistics.h"
 #include "solver/zhang1d/bead_reprojection.h"
 #include "solver/zhang1d/string_reprojection_cost.h"
 
@@ -66,34 +67,6 @@ std::string Fmt(double v, int precision = 4) {
   s.precision(precision);
   s << v;
   return s.str();
-}
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return kNaN;
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  double m = values[mid];
-  if (values.size() % 2 == 0) {
-    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + mid));
-  }
-  return m;
-}
-
-// z with P(N(0,1) <= z) = p, by bisection on erfc (p in (0, 1)).
-double NormalQuantile(double p) {
-  double lo = -40.0, hi = 40.0;
-  for (int it = 0; it < 100; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
-// The quantile of chi^2_nu at the standard-normal quantile z (Wilson-Hilferty: within a few %
-// of the exact value for nu >= 1 where it is positive; 0 where the approximation fails).
-double ChiSquareQuantile(double nu, double z) {
-  const double c = 1.0 - 2.0 / (9.0 * nu) + z * std::sqrt(2.0 / (9.0 * nu));
-  return c > 0.0 ? nu * c * c * c : 0.0;
 }
 
 // The per-observation facts every stage needs.
@@ -700,9 +673,7 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
       }
     }
     const size_t m = components.size();
-    const size_t mid = m / 2;
-    std::nth_element(components.begin(), components.begin() + mid, components.end());
-    const double mad = components[mid];
+    const double mad = UpperMedian(std::move(components));
     const double dof_ratio = m > static_cast<size_t>(num_parameters)
                                  ? std::sqrt(static_cast<double>(m) / (m - num_parameters))
                                  : 1.0;
@@ -1623,8 +1594,7 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
           ok = false;
           break;
         }
-        std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-        const double z = depths[depths.size() / 2];
+        const double z = UpperMedian(std::move(depths));
         start.fixed_points_in_cam.push_back(z *
                                             (k_inv * result.fixed_point_images[h].homogeneous()));
       }
