@@ -3,7 +3,6 @@
 // exact ground truth (JSON), exact and noisy OBS.csv and the RIG.yaml of the offline contract.
 // Thin wiring over solver/simulation, capture/synthetic and solver/io.
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -13,13 +12,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/room_config.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
+#include "solver/math/parallel.h"
 #include "solver/simulation/observation_generator.h"
 #include "solver/simulation/scene.h"
 #include "tools/cli.h"
@@ -227,44 +226,35 @@ int RunSimulate(const std::vector<std::string>& args) {
   }
   // One camera per thread, one renderer alive per thread: its visibility (occluding bars
   // included) replaces the geometric one, then its frames are rendered and written.
-  std::atomic<int> next{0};
-  const int threads = std::max(1, std::min<int>(num_cameras, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&] {
-      for (int c = next++; c < num_cameras; c = next++) {
-        auto created = synthetic::CameraRenderer::Create(scene.cameras[c], room.scene.string,
-                                                         room.scene.bead_radius_m, room.render, c);
-        if (!created.ok()) {
-          outputs[c].status = created.status();
-          continue;
-        }
-        const std::unique_ptr<synthetic::CameraRenderer> renderer = std::move(created).value();
-        for (sim::SimInstant& instant : scene.instants) {
-          instant.cameras[c].beads = renderer->Project(instant.cameras[c].pose);
-        }
-        if (!images) continue;
-        const fs::path dir = out / scene.cameras[c].info.id;
-        for (const sim::SimInstant& instant : scene.instants) {
-          const sim::CameraCapture& cap = instant.cameras[c];
-          if (cap.dropped) continue;
-          const synthetic::RenderedFrame f =
-              renderer->Render(*scene.motion, cap.capture_time_s, scene.cameras[c].exposure_us,
-                               static_cast<uint64_t>(instant.id.value()));
-          char name[32];
-          std::snprintf(name, sizeof(name), "%06lld.png",
-                        static_cast<long long>(instant.id.value()));
-          Status s = WritePng((dir / name).string(), f.frame);
-          if (!s.ok()) {
-            outputs[c].status = s;
-            break;
-          }
-          ++outputs[c].frames_written;
-        }
+  ParallelFor(num_cameras, ResolveNumThreads(0), [&](int c) {
+    auto created = synthetic::CameraRenderer::Create(scene.cameras[c], room.scene.string,
+                                                     room.scene.bead_radius_m, room.render, c);
+    if (!created.ok()) {
+      outputs[c].status = created.status();
+      return;
+    }
+    const std::unique_ptr<synthetic::CameraRenderer> renderer = std::move(created).value();
+    for (sim::SimInstant& instant : scene.instants) {
+      instant.cameras[c].beads = renderer->Project(instant.cameras[c].pose);
+    }
+    if (!images) return;
+    const fs::path dir = out / scene.cameras[c].info.id;
+    for (const sim::SimInstant& instant : scene.instants) {
+      const sim::CameraCapture& cap = instant.cameras[c];
+      if (cap.dropped) continue;
+      const synthetic::RenderedFrame f =
+          renderer->Render(*scene.motion, cap.capture_time_s, scene.cameras[c].exposure_us,
+                           static_cast<uint64_t>(instant.id.value()));
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(instant.id.value()));
+      Status s = WritePng((dir / name).string(), f.frame);
+      if (!s.ok()) {
+        outputs[c].status = s;
+        break;
       }
-    });
-  }
-  for (std::thread& t : pool) t.join();
+      ++outputs[c].frames_written;
+    }
+  });
   for (const CameraOutput& o : outputs) {
     if (!o.status.ok()) {
       std::fprintf(stderr, "plumb simulate: %s\n", o.status.ToString().c_str());

@@ -2,7 +2,6 @@
 // `plumb track`: tracks the beads in folders of PNG frames (one folder per camera) and writes the
 // OBS.csv of the offline contract. Thin wiring over solver/tracker and solver/io.
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <chrono>
@@ -15,12 +14,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "solver/dataset.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
+#include "solver/math/parallel.h"
 #include "solver/tracker/tracker.h"
 #include "solver/tracker/tracker_options_io.h"
 #include "tools/cli.h"
@@ -416,19 +415,9 @@ int RunTrack(const std::vector<std::string>& args) {
   }
 
   // Track, one camera per thread.
-  const int hw = std::max(1u, std::thread::hardware_concurrency());
-  const int num_threads =
-      std::min<int>(static_cast<int>(jobs.size()), threads_flag > 0 ? threads_flag : hw);
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int i = 0; i < num_threads; ++i) {
-    pool.emplace_back([&] {
-      for (size_t j = next++; j < jobs.size(); j = next++) {
-        RunCamera(rig->string, options, rig->cameras[jobs[j].camera_index], &jobs[j]);
-      }
-    });
-  }
-  for (std::thread& t : pool) t.join();
+  ParallelFor(static_cast<int>(jobs.size()), ResolveNumThreads(threads_flag), [&](int j) {
+    RunCamera(rig->string, options, rig->cameras[jobs[j].camera_index], &jobs[j]);
+  });
 
   for (const CameraJob& job : jobs) {
     for (const std::string& n : job.notes) std::fprintf(stderr, "plumb track: %s\n", n.c_str());

@@ -14,10 +14,10 @@
 #include <map>
 #include <memory>
 #include <sstream>
-#include <thread>
 #include <unordered_map>
 
 #include "solver/logging.h"
+#include "solver/math/parallel.h"
 #include "solver/math/statistics.h"
 #include "solver/network/network_bead_cost.h"
 
@@ -235,10 +235,7 @@ class CeresBundle {
     solver_options_.function_tolerance = options.function_tolerance;
     solver_options_.gradient_tolerance = options.gradient_tolerance;
     solver_options_.parameter_tolerance = options.parameter_tolerance;
-    solver_options_.num_threads =
-        options.num_threads > 0
-            ? options.num_threads
-            : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    solver_options_.num_threads = ResolveNumThreads(options.num_threads);
     solver_options_.logging_type = ceres::SILENT;
     solver_options_.minimizer_progress_to_stdout = false;
     if (options.progress) {
@@ -364,13 +361,8 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
       }
     }
   };
-  std::vector<std::thread> workers;
   const int t = std::max(1, std::min(threads, ni / 256 + 1));
-  for (int k = 0; k < t; ++k) {
-    workers.emplace_back(work, static_cast<int>(static_cast<int64_t>(ni) * k / t),
-                         static_cast<int>(static_cast<int64_t>(ni) * (k + 1) / t));
-  }
-  for (auto& w : workers) w.join();
+  ParallelFor(t, t, [&](int k) { work(ChunkBegin(ni, k, t), ChunkBegin(ni, k + 1, t)); });
 }
 
 }  // namespace
@@ -555,9 +547,7 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
 
   NetworkBundleSummary summary;
   summary.num_observations = n_used;
-  const int solver_threads =
-      options.num_threads > 0 ? options.num_threads
-                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int solver_threads = ResolveNumThreads(options.num_threads);
   ParameterBlocks blocks(*problem);
   CeresBundle bundle(options, *problem, used, &blocks);
   compute_errors();

@@ -7,8 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
-#include <thread>
 
+#include "solver/math/parallel.h"
 #include "solver/network/network_bead_cost.h"
 
 namespace plumb {
@@ -247,20 +247,15 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
   // Accumulate in parallel over instants in the full layout, then keep the free parameters.
   const int ni = static_cast<int>(problem.instants.size());
   const int n_full = kNumCameraParams * nc + 3 * static_cast<int>(problem.fixed_points.size());
-  int threads = options.num_threads > 0
-                    ? options.num_threads
-                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::max(1, std::min(threads, ni / 64 + 1));
+  // One chunk of instants per thread, summed per chunk: the sum depends on the thread count
+  // (as any parallel sum does), never on the schedule.
+  const int threads = std::max(1, std::min(ResolveNumThreads(options.num_threads), ni / 64 + 1));
   std::vector<Eigen::MatrixXd> partial(threads, Eigen::MatrixXd::Zero(n_full, n_full));
   std::vector<double> partial_sq(threads, 0.0);
-  std::vector<std::thread> workers;
-  for (int t = 0; t < threads; ++t) {
-    const int begin = static_cast<int>(static_cast<int64_t>(ni) * t / threads);
-    const int end = static_cast<int>(static_cast<int64_t>(ni) * (t + 1) / threads);
-    workers.emplace_back(AccumulateInstants, std::cref(problem), std::cref(by_instant), begin, end,
-                         &partial[t], &partial_sq[t]);
-  }
-  for (auto& w : workers) w.join();
+  ParallelFor(threads, threads, [&](int t) {
+    AccumulateInstants(problem, by_instant, ChunkBegin(ni, t, threads),
+                       ChunkBegin(ni, t + 1, threads), &partial[t], &partial_sq[t]);
+  });
   for (int t = 1; t < threads; ++t) partial[0] += partial[t];
   double sum_sq = 0.0;
   for (double x : partial_sq) sum_sq += x;

@@ -6,40 +6,20 @@
 #include <Eigen/Dense>
 #include <Eigen/SVD>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <map>
 #include <mutex>
 #include <numeric>
 #include <sstream>
-#include <thread>
 #include <unordered_map>
 
 #include "solver/logging.h"
+#include "solver/math/parallel.h"
 #include "solver/math/statistics.h"
 #include "solver/network/absolute_orientation.h"
 
 namespace plumb {
 namespace {
-
-int NumThreads(int requested) {
-  return requested > 0 ? requested
-                       : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
-
-// Runs fn(i) for i in [0, n) on `threads` threads.
-template <typename Fn>
-void ParallelFor(int n, int threads, Fn fn) {
-  std::atomic<int> next{0};
-  std::vector<std::thread> workers;
-  const int t = std::max(1, std::min(threads, n));
-  for (int w = 0; w < t; ++w) {
-    workers.emplace_back([&]() {
-      for (int i = next++; i < n; i = next++) fn(i);
-    });
-  }
-  for (auto& w : workers) w.join();
-}
 
 // Largest distance of a bead from the line through the other beads of the instant (leave one
 // out), pixels; 0 for fewer than three beads.
@@ -279,7 +259,7 @@ StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
                                               const NetworkInitOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
   const int nc = dataset.rig.NumCameras();
-  const int threads = NumThreads(options.num_threads);
+  const int threads = ResolveNumThreads(options.num_threads);
   NetworkInitResult out;
   out.cameras.resize(nc);
   auto progress = [&](const std::string& s) {

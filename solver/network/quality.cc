@@ -8,8 +8,8 @@
 #include <cmath>
 #include <map>
 #include <sstream>
-#include <thread>
 
+#include "solver/math/parallel.h"
 #include "solver/math/statistics.h"
 
 namespace plumb {
@@ -102,17 +102,11 @@ BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
       rms[w] = t->rms_px;
     }
   };
-  const int threads = std::max(
-      1, std::min<int>(num_threads > 0
-                           ? num_threads
-                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())),
-                       static_cast<int>(work.size() / 256 + 1)));
-  std::vector<std::thread> workers;
-  for (int k = 1; k < threads; ++k) {
-    workers.emplace_back(triangulate, work.size() * k / threads, work.size() * (k + 1) / threads);
-  }
-  triangulate(0, work.size() / threads);
-  for (std::thread& w : workers) w.join();
+  const int num_work = static_cast<int>(work.size());
+  const int threads = std::max(1, std::min(ResolveNumThreads(num_threads), num_work / 256 + 1));
+  ParallelFor(threads, threads, [&](int k) {
+    triangulate(ChunkBegin(num_work, k, threads), ChunkBegin(num_work, k + 1, threads));
+  });
   std::map<std::pair<int, int>, Eigen::Vector3d> points;
   double sum_rms = 0.0;
   for (size_t w = 0; w < work.size(); ++w) {
