@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "solver/math/robust_loss.h"
 #include "solver/tracker/tracker_options_io.h"
 
 namespace plumb::plumbd {
@@ -476,7 +477,7 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
       SolverConfig& sc = config.solver;
       s.OneOf("distortion", &sc.distortion, {"none", "k1", "k1k2", "k1k2k3", "k1k2p1p2", "full"});
       s.Bool("fix_skew", &sc.fix_skew);
-      s.OneOf("robust_loss", &sc.robust_loss, {"none", "huber", "cauchy"});
+      s.OneOf("robust_loss", &sc.robust_loss, RobustLossNames());
       s.Double("robust_loss_scale_px", &sc.robust_loss_scale_px, 1e-3, 1e3);
       s.Int("max_iterations", &sc.max_iterations, 1, 100000);
       s.Int("num_threads", &sc.num_threads, 1, 256);

@@ -572,12 +572,7 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
   if (options.loss != RobustLoss::kNone) {
     const double scale =
         options.loss_scale_px > 0.0 ? options.loss_scale_px : std::max(1.0, 2.0 * inlier_median());
-    ceres::LossFunction* loss = nullptr;
-    if (options.loss == RobustLoss::kHuber) {
-      loss = new ceres::HuberLoss(scale);
-    } else {
-      loss = new ceres::CauchyLoss(scale);
-    }
+    ceres::LossFunction* loss = MakeLossFunction(options.loss, scale).release();
     // On a regular subsample of the instants when there are many: the robust pass only has to
     // bring the cameras close enough to tell the outliers; the directions of the instants it
     // leaves out are then fitted to its cameras before the least-squares passes.

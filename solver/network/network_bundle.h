@@ -18,9 +18,9 @@
 #include "solver/camera_model.h"
 #include "solver/dataset.h"
 #include "solver/ids.h"
+#include "solver/math/robust_loss.h"
 #include "solver/rigid3.h"
 #include "solver/status.h"
-#include "solver/zhang1d/zhang1d.h"  // RobustLoss
 
 namespace plumb {
 

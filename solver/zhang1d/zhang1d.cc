@@ -529,11 +529,8 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.enable_fast_removal = false;
     ceres::Problem problem(problem_options);
-    std::unique_ptr<ceres::LossFunction> loss;
-    if (options.loss == RobustLoss::kHuber)
-      loss = std::make_unique<ceres::HuberLoss>(options.loss_scale_px);
-    if (options.loss == RobustLoss::kCauchy)
-      loss = std::make_unique<ceres::CauchyLoss>(options.loss_scale_px);
+    std::unique_ptr<ceres::LossFunction> loss =
+        MakeLossFunction(options.loss, options.loss_scale_px);
     if (screening) loss = std::make_unique<ceres::CauchyLoss>(screening_scale_px);
     ceres::SphereManifold<3> sphere;
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
@@ -875,28 +872,6 @@ bool Plausible(const Zhang1dState& state, const Zhang1dOptions& options,
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
-
-const char* RobustLossName(RobustLoss loss) {
-  switch (loss) {
-    case RobustLoss::kNone:
-      return "none";
-    case RobustLoss::kHuber:
-      return "huber";
-    case RobustLoss::kCauchy:
-      return "cauchy";
-  }
-  return "?";
-}
-
-bool ParseRobustLoss(const std::string& text, RobustLoss* loss) {
-  for (RobustLoss l : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
-    if (text == RobustLossName(l)) {
-      *loss = l;
-      return true;
-    }
-  }
-  return false;
-}
 
 Status Zhang1dOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(fixed_point.Check().WithContext("fixed_point"));

@@ -36,6 +36,7 @@
 #include "solver/camera_model.h"
 #include "solver/dataset.h"
 #include "solver/ids.h"
+#include "solver/math/robust_loss.h"
 #include "solver/status.h"
 #include "solver/zhang1d/fixed_point.h"
 
@@ -61,11 +62,6 @@ struct Zhang1dInput {
   // instants, one hanging per instant.
   Status Validate() const;
 };
-
-enum class RobustLoss { kNone, kHuber, kCauchy };
-const char* RobustLossName(RobustLoss loss);
-// "none", "huber", "cauchy".
-bool ParseRobustLoss(const std::string& text, RobustLoss* loss);
 
 struct Zhang1dOptions {
   FixedPointOptions fixed_point;
