@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "solver/camera_model.h"
 #include "solver/math/robust_loss.h"
 #include "solver/tracker/tracker_options_io.h"
 
@@ -475,7 +476,7 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
     {
       Section s = top.Sub("solver");
       SolverConfig& sc = config.solver;
-      s.OneOf("distortion", &sc.distortion, {"none", "k1", "k1k2", "k1k2k3", "k1k2p1p2", "full"});
+      s.OneOf("distortion", &sc.distortion, DistortionPresetNames());
       s.Bool("fix_skew", &sc.fix_skew);
       s.OneOf("robust_loss", &sc.robust_loss, RobustLossNames());
       s.Double("robust_loss_scale_px", &sc.robust_loss_scale_px, 1e-3, 1e3);

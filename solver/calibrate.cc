@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <sstream>
 
 #include "solver/logging.h"
 
@@ -14,18 +13,6 @@ namespace plumb {
 namespace {
 
 constexpr const char* kLogCategory = "calibrate";
-constexpr const char* kDistortionNames[kNumDistortionParams] = {"k1", "k2", "p1", "p2", "k3"};
-
-struct DistortionPreset {
-  const char* name;
-  std::array<bool, kNumDistortionParams> estimate;
-};
-constexpr DistortionPreset kPresets[] = {
-    {"none", {false, false, false, false, false}}, {"k1", {true, false, false, false, false}},
-    {"k1k2", {true, true, false, false, false}},   {"k1k2k3", {true, true, false, false, true}},
-    {"k1k2p1p2", {true, true, true, true, false}}, {"full", {true, true, true, true, true}},
-};
-
 int64_t NowUnixNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -37,48 +24,6 @@ int64_t NowUnixNs() {
 Status CalibrateOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(zhang1d.Check().WithContext("zhang1d"));
   return network.Check().WithContext("network");
-}
-
-bool ParseDistortionModel(const std::string& text,
-                          std::array<bool, kNumDistortionParams>* estimate) {
-  for (const DistortionPreset& p : kPresets) {
-    if (text == p.name) {
-      *estimate = p.estimate;
-      return true;
-    }
-  }
-  std::array<bool, kNumDistortionParams> out{};
-  std::stringstream list(text);
-  std::string item;
-  int count = 0;
-  while (std::getline(list, item, ',')) {
-    bool found = false;
-    for (int d = 0; d < kNumDistortionParams; ++d) {
-      if (item == kDistortionNames[d]) {
-        if (out[d]) return false;  // Named twice.
-        out[d] = true;
-        found = true;
-      }
-    }
-    if (!found) return false;
-    ++count;
-  }
-  if (count == 0) return false;
-  *estimate = out;
-  return true;
-}
-
-std::string DistortionModelName(const std::array<bool, kNumDistortionParams>& estimate) {
-  for (const DistortionPreset& p : kPresets) {
-    if (estimate == p.estimate) return p.name;
-  }
-  std::string list;
-  for (int d = 0; d < kNumDistortionParams; ++d) {
-    if (!estimate[d]) continue;
-    if (!list.empty()) list += ",";
-    list += kDistortionNames[d];
-  }
-  return list;
 }
 
 double ImageCoverage(const std::vector<Eigen::Vector2d>& points, int width, int height, int grid) {

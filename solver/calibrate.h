@@ -29,13 +29,7 @@ struct CalibrateOptions {
   Status Check() const;
 };
 
-// Estimated distortion coefficients (k1 k2 p1 p2 k3) from a model name: "none", "k1", "k1k2",
-// "k1k2k3", "k1k2p1p2", "full" (all five), or a comma list of coefficient names ("k1,p1,p2").
-// False for anything else.
-bool ParseDistortionModel(const std::string& text,
-                          std::array<bool, kNumDistortionParams>* estimate);
-// The inverse: the preset name when there is one, else the comma list ("none" for nothing).
-std::string DistortionModelName(const std::array<bool, kNumDistortionParams>& estimate);
+// The distortion model of the options, by name: ParseDistortionModel() of solver/camera_model.h.
 
 // Validates the dataset (Dataset::Validate) and the options, then calibrates. Errors: invalid
 // input (kInvalidArgument / kOutOfRange), a camera that cannot be calibrated (kFailedPrecondition

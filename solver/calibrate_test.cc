@@ -113,22 +113,6 @@ TEST(Calibrate, ErrorsNameTheCameraAndTheProblem) {
   EXPECT_FALSE(Calibrate(d).ok());
 }
 
-TEST(Calibrate, DistortionModelNames) {
-  std::array<bool, kNumDistortionParams> e{};
-  ASSERT_TRUE(ParseDistortionModel("none", &e));
-  EXPECT_EQ(e, (std::array<bool, 5>{false, false, false, false, false}));
-  ASSERT_TRUE(ParseDistortionModel("k1k2", &e));
-  EXPECT_EQ(e, (std::array<bool, 5>{true, true, false, false, false}));
-  ASSERT_TRUE(ParseDistortionModel("full", &e));
-  EXPECT_EQ(DistortionModelName(e), "full");
-  ASSERT_TRUE(ParseDistortionModel("k1,p1,p2", &e));
-  EXPECT_EQ(e, (std::array<bool, 5>{true, false, true, true, false}));
-  EXPECT_EQ(DistortionModelName(e), "k1,p1,p2");
-  EXPECT_FALSE(ParseDistortionModel("fisheye", &e));
-  EXPECT_FALSE(ParseDistortionModel("k1,k1", &e));
-  EXPECT_FALSE(ParseDistortionModel("", &e));
-}
-
 TEST(Calibrate, CoverageCountsGridCells) {
   EXPECT_EQ(ImageCoverage({}, 640, 480), 0.0);
   EXPECT_EQ(ImageCoverage({{0, 0}}, 640, 480, 2), 0.25);

@@ -120,6 +120,63 @@ bool CameraIntrinsics::UndistortPixel(const Eigen::Vector2d& pixel,
   return true;
 }
 
+const std::vector<DistortionPreset>& DistortionPresets() {
+  static const std::vector<DistortionPreset> kPresets = {
+      {"none", {false, false, false, false, false}}, {"k1", {true, false, false, false, false}},
+      {"k1k2", {true, true, false, false, false}},   {"k1k2k3", {true, true, false, false, true}},
+      {"k1k2p1p2", {true, true, true, true, false}}, {"full", {true, true, true, true, true}},
+  };
+  return kPresets;
+}
+
+std::vector<std::string> DistortionPresetNames() {
+  std::vector<std::string> names;
+  for (const DistortionPreset& p : DistortionPresets()) names.push_back(p.name);
+  return names;
+}
+
+bool ParseDistortionModel(const std::string& text,
+                          std::array<bool, kNumDistortionParams>* estimate) {
+  for (const DistortionPreset& p : DistortionPresets()) {
+    if (text == p.name) {
+      *estimate = p.estimate;
+      return true;
+    }
+  }
+  std::array<bool, kNumDistortionParams> out{};
+  std::stringstream list(text);
+  std::string item;
+  int count = 0;
+  while (std::getline(list, item, ',')) {
+    bool found = false;
+    for (int d = 0; d < kNumDistortionParams; ++d) {
+      if (item == kDistortionParamNames[d]) {
+        if (out[d]) return false;  // Named twice.
+        out[d] = true;
+        found = true;
+      }
+    }
+    if (!found) return false;
+    ++count;
+  }
+  if (count == 0) return false;
+  *estimate = out;
+  return true;
+}
+
+std::string DistortionModelName(const std::array<bool, kNumDistortionParams>& estimate) {
+  for (const DistortionPreset& p : DistortionPresets()) {
+    if (estimate == p.estimate) return p.name;
+  }
+  std::string list;
+  for (int d = 0; d < kNumDistortionParams; ++d) {
+    if (!estimate[d]) continue;
+    if (!list.empty()) list += ",";
+    list += kDistortionParamNames[d];
+  }
+  return list;
+}
+
 std::string CameraIntrinsics::ToString() const {
   std::ostringstream os;
   os << "fx=" << fx << " fy=" << fy << " cx=" << cx << " cy=" << cy << " skew=" << skew << " dist=["

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <string>
+#include <vector>
 
 namespace plumb {
 
@@ -21,6 +22,26 @@ constexpr int kNumIntrinsicParams = 5;   // fx, fy, cx, cy, skew
 constexpr int kNumDistortionParams = 5;  // k1, k2, p1, p2, k3 (OpenCV order)
 enum IntrinsicIndex { kFx = 0, kFy = 1, kCx = 2, kCy = 3, kSkew = 4 };
 enum DistortionIndex { kK1 = 0, kK2 = 1, kP1 = 2, kP2 = 3, kK3 = 4 };
+// The names of the parameters, in that order (file keys, option lists, messages).
+inline constexpr const char* kIntrinsicParamNames[kNumIntrinsicParams] = {"fx", "fy", "cx", "cy",
+                                                                          "skew"};
+inline constexpr const char* kDistortionParamNames[kNumDistortionParams] = {"k1", "k2", "p1", "p2",
+                                                                            "k3"};
+
+// Which distortion coefficients a calibration estimates (the others stay 0), by name: a preset
+// or a comma list of coefficient names ("k1,p1,p2"). The presets, smallest first: "none",
+// "k1", "k1k2", "k1k2k3", "k1k2p1p2", "full" (all five).
+struct DistortionPreset {
+  const char* name;
+  std::array<bool, kNumDistortionParams> estimate;
+};
+const std::vector<DistortionPreset>& DistortionPresets();
+std::vector<std::string> DistortionPresetNames();
+// A preset name or a comma list naming each coefficient at most once; false for anything else.
+bool ParseDistortionModel(const std::string& text,
+                          std::array<bool, kNumDistortionParams>* estimate);
+// The inverse: the preset name when there is one, else the comma list.
+std::string DistortionModelName(const std::array<bool, kNumDistortionParams>& estimate);
 
 struct CameraIntrinsics {
   double fx = 1.0;                                  // Focal length along u, pixels (seed: alpha).

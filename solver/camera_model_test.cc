@@ -76,5 +76,38 @@ TEST(CameraModel, PointBehindCameraIsNotProjected) {
   EXPECT_FALSE(cam.Project({0.1, 0.1, 0.0}, &px));
 }
 
+TEST(CameraModel, DistortionModelNames) {
+  std::array<bool, kNumDistortionParams> e{};
+  ASSERT_TRUE(ParseDistortionModel("none", &e));
+  EXPECT_EQ(e, (std::array<bool, 5>{false, false, false, false, false}));
+  ASSERT_TRUE(ParseDistortionModel("k1k2", &e));
+  EXPECT_EQ(e, (std::array<bool, 5>{true, true, false, false, false}));
+  ASSERT_TRUE(ParseDistortionModel("full", &e));
+  EXPECT_EQ(DistortionModelName(e), "full");
+  ASSERT_TRUE(ParseDistortionModel("k1,p1,p2", &e));
+  EXPECT_EQ(e, (std::array<bool, 5>{true, false, true, true, false}));
+  EXPECT_EQ(DistortionModelName(e), "k1,p1,p2");
+  EXPECT_FALSE(ParseDistortionModel("fisheye", &e));
+  EXPECT_FALSE(ParseDistortionModel("k1,k1", &e));
+  EXPECT_FALSE(ParseDistortionModel("", &e));
+}
+
+TEST(CameraModel, DistortionPresetsRoundTripInOrder) {
+  EXPECT_EQ(DistortionPresetNames(),
+            (std::vector<std::string>{"none", "k1", "k1k2", "k1k2k3", "k1k2p1p2", "full"}));
+  for (const DistortionPreset& p : DistortionPresets()) {
+    std::array<bool, kNumDistortionParams> e{};
+    ASSERT_TRUE(ParseDistortionModel(p.name, &e)) << p.name;
+    EXPECT_EQ(e, p.estimate) << p.name;
+    EXPECT_EQ(DistortionModelName(e), p.name);
+  }
+  // Each coefficient alone is named by its own name (k1 is also a preset).
+  for (int d = 0; d < kNumDistortionParams; ++d) {
+    std::array<bool, kNumDistortionParams> e{};
+    e[d] = true;
+    EXPECT_EQ(DistortionModelName(e), kDistortionParamNames[d]);
+  }
+}
+
 }  // namespace
 }  // namespace plumb

@@ -16,8 +16,6 @@ using ordered_json = nlohmann::ordered_json;
 
 constexpr const char* kFormat = "plumb-calibration";
 constexpr int kVersion = 1;
-constexpr const char* kIntrinsicNames[kNumIntrinsicParams] = {"fx", "fy", "cx", "cy", "skew"};
-constexpr const char* kDistortionNames[kNumDistortionParams] = {"k1", "k2", "p1", "p2", "k3"};
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 ordered_json Number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
@@ -94,11 +92,11 @@ ordered_json CameraJson(const CameraCalibration& c) {
   j["rms_px"] = Number(c.rms_px);
   ordered_json ks;
   for (int p = 0; p < kNumIntrinsicParams; ++p)
-    ks[kIntrinsicNames[p]] = Number(c.intrinsics_stddev[p]);
+    ks[kIntrinsicParamNames[p]] = Number(c.intrinsics_stddev[p]);
   j["K_stddev"] = ks;
   ordered_json ds;
   for (int p = 0; p < kNumDistortionParams; ++p) {
-    ds[kDistortionNames[p]] = Number(c.distortion_stddev[p]);
+    ds[kDistortionParamNames[p]] = Number(c.distortion_stddev[p]);
   }
   j["dist_stddev"] = ds;
   if (!c.distortion_model.empty()) j["distortion_model"] = c.distortion_model;
@@ -254,9 +252,9 @@ class Reader {
       if (!s.is_object()) return Error(key + ".K_stddev", "expected an object");
       for (int p = 0; p < kNumIntrinsicParams; ++p) {
         c->intrinsics_stddev[p] = kNaN;
-        if (s.contains(kIntrinsicNames[p])) {
-          PLUMB_RETURN_IF_ERROR(Number(s[kIntrinsicNames[p]],
-                                       key + ".K_stddev." + kIntrinsicNames[p],
+        if (s.contains(kIntrinsicParamNames[p])) {
+          PLUMB_RETURN_IF_ERROR(Number(s[kIntrinsicParamNames[p]],
+                                       key + ".K_stddev." + kIntrinsicParamNames[p],
                                        &c->intrinsics_stddev[p]));
         }
       }
@@ -266,9 +264,9 @@ class Reader {
       if (!s.is_object()) return Error(key + ".dist_stddev", "expected an object");
       for (int p = 0; p < kNumDistortionParams; ++p) {
         c->distortion_stddev[p] = kNaN;
-        if (s.contains(kDistortionNames[p])) {
-          PLUMB_RETURN_IF_ERROR(Number(s[kDistortionNames[p]],
-                                       key + ".dist_stddev." + kDistortionNames[p],
+        if (s.contains(kDistortionParamNames[p])) {
+          PLUMB_RETURN_IF_ERROR(Number(s[kDistortionParamNames[p]],
+                                       key + ".dist_stddev." + kDistortionParamNames[p],
                                        &c->distortion_stddev[p]));
         }
       }

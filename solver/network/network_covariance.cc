@@ -139,10 +139,12 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
 }  // namespace
 
 const char* CameraParamName(int param) {
-  static const char* const kNames[kNumCameraParams] = {"fx", "fy", "cx", "cy", "skew", "k1",
-                                                       "k2", "p1", "p2", "k3", "rx",   "ry",
-                                                       "rz", "tx", "ty", "tz"};
-  return param >= 0 && param < kNumCameraParams ? kNames[param] : "?";
+  static const char* const kPoseNames[6] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+  if (param < 0 || param >= kNumCameraParams) return "?";
+  if (param < kNumIntrinsicParams) return kIntrinsicParamNames[param];
+  param -= kNumIntrinsicParams;
+  if (param < kNumDistortionParams) return kDistortionParamNames[param];
+  return kPoseNames[param - kNumDistortionParams];
 }
 
 Status NetworkCovarianceOptions::Check(int num_cameras) const {

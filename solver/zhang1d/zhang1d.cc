@@ -1324,7 +1324,7 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   result.hangings = prep.hangings;
   result.used = prep.usable;
   result.estimated_distortion = options.estimate_distortion;
-  result.distortion_model = DistortionSetName(options.estimate_distortion);
+  result.distortion_model = DistortionModelName(options.estimate_distortion);
   result.distortion_selection = "fixed by the options";
   result.intrinsics_stddev.fill(kNaN);
   result.distortion_stddev.fill(kNaN);
@@ -1710,29 +1710,6 @@ int CountTrue(const std::array<bool, kNumDistortionParams>& flags) {
 
 }  // namespace
 
-std::string DistortionSetName(const std::array<bool, kNumDistortionParams>& estimate) {
-  struct Named {
-    const char* name;
-    std::array<bool, kNumDistortionParams> set;
-  };
-  static constexpr Named kNamed[] = {
-      {"none", {false, false, false, false, false}}, {"k1", {true, false, false, false, false}},
-      {"k1k2", {true, true, false, false, false}},   {"k1k2k3", {true, true, false, false, true}},
-      {"k1k2p1p2", {true, true, true, true, false}}, {"full", {true, true, true, true, true}},
-  };
-  for (const Named& n : kNamed) {
-    if (n.set == estimate) return n.name;
-  }
-  static constexpr const char* kNames[kNumDistortionParams] = {"k1", "k2", "p1", "p2", "k3"};
-  std::string list;
-  for (int d = 0; d < kNumDistortionParams; ++d) {
-    if (!estimate[d]) continue;
-    if (!list.empty()) list += ",";
-    list += kNames[d];
-  }
-  return list;
-}
-
 StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1dOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
   PLUMB_RETURN_IF_ERROR(input.Validate());
@@ -1743,9 +1720,9 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
   using Set = std::array<bool, kNumDistortionParams>;
   const Set largest = options.estimate_distortion;
   std::vector<Set> ladder;
-  for (const Set& s : {Set{false, false, false, false, false},
-                       Set{true, false, false, false, false}, Set{true, true, false, false, false},
-                       Set{true, true, true, true, false}, Set{true, true, true, true, true}}) {
+  for (const char* name : {"none", "k1", "k1k2", "k1k2p1p2", "full"}) {
+    Set s{};
+    ParseDistortionModel(name, &s);
     bool within = true;
     for (int d = 0; d < kNumDistortionParams; ++d) within &= !s[d] || largest[d];
     if (within && s != largest) ladder.push_back(s);
@@ -1762,7 +1739,7 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
     if (!fits.back().ok()) return fits.back().status();
     Zhang1dModelCandidate c;
     c.estimate_distortion = ladder[j];
-    c.name = DistortionSetName(ladder[j]);
+    c.name = DistortionModelName(ladder[j]);
     c.success = fits.back()->summary.success;
     c.sigma_px = fits.back()->sigma_px;
     c.message = fits.back()->summary.message;

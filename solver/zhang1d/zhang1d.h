@@ -252,10 +252,6 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(
     double sigma_px, const Zhang1dOptions& options = {}, const std::vector<bool>& use = {},
     const std::vector<std::vector<bool>>& inlier = {});
 
-// The name of a set of estimated distortion coefficients: "none", "k1", "k1k2", "k1k2p1p2",
-// "full" (all five), else the comma list of the coefficient names ("k1,p1,p2").
-std::string DistortionSetName(const std::array<bool, kNumDistortionParams>& estimate);
-
 // Half the sum of squared reprojection errors (Ceres' cost, px^2) of the used observations.
 double Zhang1dCost(const Zhang1dInput& input, const std::vector<HangingId>& hangings,
                    const Zhang1dState& state, const std::vector<bool>& use = {});
