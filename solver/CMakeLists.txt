@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
 # plumb_solver: camera model, tracker, fixed point, 1D calibration, network bundle, quality and
-# dataset I/O. Depends on Eigen, Ceres, OpenCV core/imgproc, yaml-cpp and nlohmann_json only:
+# dataset I/O. Depends on Eigen, Ceres, OpenCV core/imgproc, yaml-cpp, nlohmann_json and fmt only:
 # never on capture/, daemon/ or LCM (checked by the architecture_layering test).
 plumb_add_folder_library(
   NAME plumb_solver
   DIRS . io math network simulation tracker zhang1d
   LINK_PUBLIC Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc Threads::Threads
-  LINK_PRIVATE yaml-cpp nlohmann_json::nlohmann_json
+  LINK_PRIVATE yaml-cpp nlohmann_json::nlohmann_json fmt::fmt
   # Tests may compare with OpenCV's own implementations (projectPoints, calibrateCamera, ...).
   TEST_LINK opencv_calib3d yaml-cpp nlohmann_json::nlohmann_json)
 install(TARGETS plumb_solver EXPORT plumbTargets)

@@ -8,7 +8,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   python3 python3-venv iproute2 util-linux procps systemd
-  libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev
+  libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libfmt-dev
   liblcm-dev liblcm-bin
   libaravis-dev libusb-1.0-0-dev libcamera-dev libv4l-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev

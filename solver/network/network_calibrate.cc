@@ -3,6 +3,8 @@
 // and world frame, into a plumb::Calibration.
 #include "solver/network/network_calibrate.h"
 
+#include <fmt/format.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -15,14 +17,6 @@
 
 namespace plumb {
 namespace {
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(digits);
-  os << v;
-  return os.str();
-}
 
 Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
@@ -87,7 +81,7 @@ int ResectInactiveCameras(const Dataset& dataset, const NetworkCalibrationOption
       warnings->push_back(name +
                           ": resection from the other cameras' reconstruction explains its "
                           "beads poorly (median error " +
-                          Fixed(median, 1) + " px); left uncalibrated");
+                          fmt::format("{:.1f}", median) + " px); left uncalibrated");
       continue;
     }
     problem->cameras[c] = *cam;
@@ -204,7 +198,8 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
       return FailedPrecondition(
           "degenerate motion: in every hanging the string swung in one plane (or did not "
           "swing; out-of-plane spread of the directions at most " +
-          Fixed(worst, 3) + ", needs " + Fixed(options.quality.min_planar_spread, 3) +
+          fmt::format("{:.3f}", worst) + ", needs " +
+          fmt::format("{:.3f}", options.quality.min_planar_spread) +
           "), which cannot determine the cameras; swing it in ellipses or circles, not back "
           "and forth along one line");
     }
@@ -249,7 +244,7 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
                                     cov->StdDev(c, kParamFy) / problem.cameras[c].intrinsics.fy);
         if (rel > options.max_relative_focal_stddev && c != out.gauge_camera) {
           drop = c;
-          reason = "its focal length is uncertain by " + Fixed(100.0 * rel, 1) + " %";
+          reason = "its focal length is uncertain by " + fmt::format("{:.1f}", 100.0 * rel) + " %";
           break;
         }
       }
@@ -373,8 +368,9 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   if (out.quality.has_suggestion) {
     const Eigen::Vector3d p = world_from_bundle * out.quality.suggested_fixed_point;
     warnings.push_back("suggestion: " + out.quality.suggestion +
-                       ", e.g. with the fixed point near (" + Fixed(p.x(), 2) + ", " +
-                       Fixed(p.y(), 2) + ", " + Fixed(p.z(), 2) + ") m in the world frame");
+                       ", e.g. with the fixed point near (" + fmt::format("{:.2f}", p.x()) + ", " +
+                       fmt::format("{:.2f}", p.y()) + ", " + fmt::format("{:.2f}", p.z()) +
+                       ") m in the world frame");
   }
   if (!out.disconnected_cameras.empty()) {
     std::ostringstream os;
@@ -391,10 +387,10 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   std::ostringstream msg;
   msg << "calibrated " << calibrated << " of " << nc << " cameras from " << cal.num_observations
       << " beads at " << cal.num_instants << " instants (" << cal.num_outliers << " outliers), rms "
-      << Fixed(cal.rms_px, 3) << " px";
+      << fmt::format("{:.3f}", cal.rms_px) << " px";
   if (out.quality.spacing.num_pairs > 0) {
-    msg << ", bead spacing " << Fixed(cal.bead_spacing_error_pct, 3) << " % ("
-        << Fixed(cal.bead_spacing_error_mm, 2) << " mm rms)";
+    msg << ", bead spacing " << fmt::format("{:.3f}", cal.bead_spacing_error_pct) << " % ("
+        << fmt::format("{:.2f}", cal.bead_spacing_error_mm) << " mm rms)";
   }
   cal.message = msg.str();
   out.problem = std::move(problem);

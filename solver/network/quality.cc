@@ -2,6 +2,8 @@
 // Quality figures, warnings and the next-hanging suggestion of a network calibration.
 #include "solver/network/quality.h"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <Eigen/SVD>
 #include <algorithm>
@@ -17,14 +19,6 @@ namespace {
 
 std::string Name(const std::vector<std::string>& names, int c) {
   return c < static_cast<int>(names.size()) ? "'" + names[c] + "'" : std::to_string(c);
-}
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(digits);
-  os << v;
-  return os.str();
 }
 
 }  // namespace
@@ -254,8 +248,9 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
     }
     if (q.coverage < options.min_coverage) {
       q.warnings.push_back(name + ": weak image coverage, the beads filled " +
-                           Fixed(100.0 * q.coverage, 0) + " % of the image grid (fewer than " +
-                           Fixed(100.0 * options.min_coverage, 0) +
+                           fmt::format("{:.0f}", 100.0 * q.coverage) +
+                           " % of the image grid (fewer than " +
+                           fmt::format("{:.0f}", 100.0 * options.min_coverage) +
                            " %): distortion and principal point are poorly constrained");
     }
     if (q.num_instants < options.min_instants) {
@@ -330,14 +325,14 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
                                                 : std::to_string(h));
     if (report.direction_spread[h](1) < options.min_second_spread) {
       report.warnings.push_back(which + ": the string hardly moved (direction spread " +
-                                Fixed(report.direction_spread[h](1), 3) +
+                                fmt::format("{:.3f}", report.direction_spread[h](1)) +
                                 "): this hanging adds almost no information");
       ++planar;
     } else if (report.direction_spread[h](2) < options.min_planar_spread) {
       report.warnings.push_back(which +
                                 ": the string swung in (nearly) one plane (out-of-plane "
                                 "spread " +
-                                Fixed(report.direction_spread[h](2), 3) +
+                                fmt::format("{:.3f}", report.direction_spread[h](2)) +
                                 "): a planar swing is degenerate for the 1D method");
       ++planar;
     }
@@ -366,11 +361,11 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
       for (size_t k = 0; k < report.cameras[weakest].weak_parameters.size(); ++k) {
         os << (k ? ", " : "") << report.cameras[weakest].weak_parameters[k];
       }
-      os << " weak, coverage " << Fixed(100.0 * report.cameras[weakest].coverage, 0)
+      os << " weak, coverage " << fmt::format("{:.0f}", 100.0 * report.cameras[weakest].coverage)
          << " %): hang the string so that it swings through the region that this camera sees at "
             "pixel ("
-         << Fixed(report.cameras[weakest].emptiest_cell_px.x(), 0) << ", "
-         << Fixed(report.cameras[weakest].emptiest_cell_px.y(), 0) << ")";
+         << fmt::format("{:.0f}", report.cameras[weakest].emptiest_cell_px.x()) << ", "
+         << fmt::format("{:.0f}", report.cameras[weakest].emptiest_cell_px.y()) << ")";
       report.suggestion = os.str();
     }
   }

@@ -6,6 +6,7 @@
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
 #include <ceres/sphere_manifold.h>
+#include <fmt/format.h>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -61,13 +62,6 @@ constexpr int kGoldenIterations = 20;
 constexpr int kMaxDirectionRounds = 3;
 // Relative cost decrease of one instant that makes a re-searched direction worth a new solve.
 constexpr double kSignificantImprovement = 0.01;
-
-std::string Fmt(double v, int precision = 4) {
-  std::ostringstream s;
-  s.precision(precision);
-  s << v;
-  return s.str();
-}
 
 // The per-observation facts every stage needs.
 struct Prepared {
@@ -746,7 +740,8 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
     }
     PLUMB_LOG(kInfo, kLogCategory)
         << "outlier round " << round << (was_screening ? " (after the robust screening solve)" : "")
-        << ": threshold " << Fmt(threshold, 3) << " px, " << new_outliers << " beads removed";
+        << ": threshold " << fmt::format("{:.3g}", threshold) << " px, " << new_outliers
+        << " beads removed";
     out.num_outliers += new_outliers;
   }
   out.num_observations = 0;
@@ -759,8 +754,9 @@ RefineOutcome Refine(const Zhang1dInput& input, const Prepared& prep, const std:
 }
 
 std::string Describe(const CameraIntrinsics& c) {
-  return "fx " + Fmt(c.fx, 6) + " fy " + Fmt(c.fy, 6) + " cx " + Fmt(c.cx, 6) + " cy " +
-         Fmt(c.cy, 6) + " skew " + Fmt(c.skew, 3);
+  return "fx " + fmt::format("{:.6g}", c.fx) + " fy " + fmt::format("{:.6g}", c.fy) + " cx " +
+         fmt::format("{:.6g}", c.cx) + " cy " + fmt::format("{:.6g}", c.cy) + " skew " +
+         fmt::format("{:.3g}", c.skew);
 }
 
 // A camera that any real lens is within a factor of a few of: square pixels, the principal
@@ -842,22 +838,24 @@ bool Plausible(const Zhang1dState& state, const Zhang1dOptions& options,
   }
   const double f = std::sqrt(c.fx * c.fy);
   if (f < kMinFocalOfDiagonal * nominal.diagonal || f > kMaxFocalOfDiagonal * nominal.diagonal) {
-    *why =
-        "focal length " + Fmt(f) + " px for an image diagonal of " + Fmt(nominal.diagonal) + " px";
+    *why = "focal length " + fmt::format("{:.4g}", f) + " px for an image diagonal of " +
+           fmt::format("{:.4g}", nominal.diagonal) + " px";
     return false;
   }
   if (!options.fix_aspect_ratio &&
       (c.fy / c.fx > kMaxAspectRatio || c.fx / c.fy > kMaxAspectRatio)) {
-    *why = "aspect ratio fy/fx = " + Fmt(c.fy / c.fx);
+    *why = "aspect ratio fy/fx = " + fmt::format("{:.4g}", c.fy / c.fx);
     return false;
   }
   if (std::abs(c.skew) > kMaxSkewOfFocal * std::min(c.fx, c.fy)) {
-    *why = "skew " + Fmt(c.skew) + " px for fx " + Fmt(c.fx) + " px";
+    *why = "skew " + fmt::format("{:.4g}", c.skew) + " px for fx " + fmt::format("{:.4g}", c.fx) +
+           " px";
     return false;
   }
   if (nominal.from_image_size &&
       (Eigen::Vector2d(c.cx, c.cy) - nominal.centre).norm() > nominal.diagonal) {
-    *why = "principal point (" + Fmt(c.cx) + ", " + Fmt(c.cy) + ") far outside the image";
+    *why = "principal point (" + fmt::format("{:.4g}", c.cx) + ", " + fmt::format("{:.4g}", c.cy) +
+           ") far outside the image";
     return false;
   }
   for (const Eigen::Vector3d& a : state.fixed_points_in_cam) {
@@ -990,8 +988,8 @@ StatusOr<CameraIntrinsics> IntrinsicsFromConicVector(const Eigen::Matrix<double,
   const double x1 = x[0], x2 = x[1], x3 = x[2], x4 = x[3], x5 = x[4], x6 = x[5];
   if (!x.allFinite()) return FailedPrecondition("the closed form gave a non-finite conic");
   if (!(x1 > 0.0)) {
-    return FailedPrecondition("the closed form is not real: B11 = 1/fx^2 came out " + Fmt(x1) +
-                              " (<= 0)");
+    return FailedPrecondition("the closed form is not real: B11 = 1/fx^2 came out " +
+                              fmt::format("{:.4g}", x1) + " (<= 0)");
   }
   const double det2 = x1 * x3 - x2 * x2;
   if (!(det2 > 0.0)) {
@@ -1274,7 +1272,7 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(const Zhang1dInput& input,
   out.reciprocal_condition = ev[g - 1] > 0.0 ? std::max(0.0, ev[0]) / ev[g - 1] : 0.0;
   if (!(ev[0] > 0.0)) {
     return FailedPrecondition("the reduced information matrix is singular (reciprocal condition " +
-                              Fmt(out.reciprocal_condition) + ")");
+                              fmt::format("{:.4g}", out.reciprocal_condition) + ")");
   }
   const Eigen::MatrixXd sn_inv =
       eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
@@ -1473,12 +1471,12 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   auto motion_reason = [&]() -> std::string {
     if (motion_spread[1] < kMinSpread) {
       return "the string directions are too similar (spread about " +
-             Fmt(std::asin(std::min(1.0, motion_spread[1])) * 180.0 / kPi, 3) +
+             fmt::format("{:.3g}", std::asin(std::min(1.0, motion_spread[1])) * 180.0 / kPi) +
              " deg): swing it in all directions";
     }
     if (motion_spread[2] < kMinSpread) {
       return "the string swings (nearly) in one plane (out-of-plane spread about " +
-             Fmt(std::asin(std::min(1.0, motion_spread[2])) * 180.0 / kPi, 3) +
+             fmt::format("{:.3g}", std::asin(std::min(1.0, motion_spread[2])) * 180.0 / kPi) +
              " deg): swing it in a circle or an ellipse, not to and fro";
     }
     return "the motion or the bead identities do not determine the camera";
@@ -1622,9 +1620,10 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   }
   result.reciprocal_condition = cov->reciprocal_condition;
   if (cov->reciprocal_condition < options.min_reciprocal_condition) {
-    return fail("degenerate motion: the reciprocal condition " + Fmt(cov->reciprocal_condition) +
-                " of the information matrix is below " + Fmt(options.min_reciprocal_condition) +
-                "; " + motion_reason());
+    return fail("degenerate motion: the reciprocal condition " +
+                fmt::format("{:.4g}", cov->reciprocal_condition) +
+                " of the information matrix is below " +
+                fmt::format("{:.4g}", options.min_reciprocal_condition) + "; " + motion_reason());
   }
   if (options.compute_covariance) {
     result.intrinsics_stddev = cov->intrinsics_stddev;
@@ -1635,13 +1634,14 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   const double rel_f = std::max(cov->intrinsics_stddev[kFx] / result.state.intrinsics.fx,
                                 cov->intrinsics_stddev[kFy] / result.state.intrinsics.fy);
   if (rel_f > options.max_relative_focal_stddev) {
-    return fail("poorly constrained: the focal length is known only to " + Fmt(100.0 * rel_f, 3) +
-                " % (limit " + Fmt(100.0 * options.max_relative_focal_stddev, 3) + " %); " +
+    return fail("poorly constrained: the focal length is known only to " +
+                fmt::format("{:.3g}", 100.0 * rel_f) + " % (limit " +
+                fmt::format("{:.3g}", 100.0 * options.max_relative_focal_stddev) + " %); " +
                 motion_reason());
   }
   if (rel_f > kWarnRelativeFocalStddev) {
     result.warnings.push_back("weakly constrained: the focal length is known to " +
-                              Fmt(100.0 * rel_f, 3) + " %; " + motion_reason());
+                              fmt::format("{:.3g}", 100.0 * rel_f) + " %; " + motion_reason());
   }
   // The ML noise and the collinearity noise estimate the same sigma when the model fits: a
   // ratio beyond kMisfitSigmas standard errors of both (and kMinMisfitRatio) is a misfit.
@@ -1655,35 +1655,38 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
       result.sigma_px > misfit_ratio * result.robust_collinearity_sigma_px &&
       result.sigma_px > kMinOutlierThresholdPx) {
     result.warnings.push_back(
-        "the reprojection noise (" + Fmt(result.sigma_px, 3) + " px) is " +
-        Fmt(result.sigma_px / result.robust_collinearity_sigma_px, 3) +
+        "the reprojection noise (" + fmt::format("{:.3g}", result.sigma_px) + " px) is " +
+        fmt::format("{:.3g}", result.sigma_px / result.robust_collinearity_sigma_px) +
         " times what the collinearity of the beads shows (" +
-        Fmt(result.robust_collinearity_sigma_px, 3) +
+        fmt::format("{:.3g}", result.robust_collinearity_sigma_px) +
         " px): wrong bead identities or outliers (use a robust loss) or an unmodelled lens "
         "distortion");
   }
   if (best.misfit) {
     result.warnings.push_back(
-        Fmt(100.0 * best.misfit_fraction, 3) + " % of the beads lie beyond " +
-        Fmt(options.outlier_threshold_sigmas, 3) +
+        fmt::format("{:.3g}", 100.0 * best.misfit_fraction) + " % of the beads lie beyond " +
+        fmt::format("{:.3g}", options.outlier_threshold_sigmas) +
         " sigmas: the camera model does not fit (lens distortion not estimated?) or the bead "
         "identities are wrong; no bead was rejected");
   }
   if (result.num_outliers > 0) {
     result.warnings.push_back(std::to_string(result.num_outliers) +
                               " beads rejected as outliers (residual above " +
-                              Fmt(best.outlier_threshold_px, 3) + " px)");
+                              fmt::format("{:.3g}", best.outlier_threshold_px) + " px)");
   }
   PLUMB_LOG(kInfo, kLogCategory) << "distortion " << result.distortion_model << ": ML noise "
-                                 << Fmt(result.sigma_px, 4) << " px, collinearity noise "
-                                 << Fmt(result.collinearity_sigma_px, 4) << " px (robust "
-                                 << Fmt(result.robust_collinearity_sigma_px, 4)
-                                 << " px, misfit beyond x" << Fmt(misfit_ratio, 3) << ")";
+                                 << fmt::format("{:.4g}", result.sigma_px)
+                                 << " px, collinearity noise "
+                                 << fmt::format("{:.4g}", result.collinearity_sigma_px)
+                                 << " px (robust "
+                                 << fmt::format("{:.4g}", result.robust_collinearity_sigma_px)
+                                 << " px, misfit beyond x" << fmt::format("{:.3g}", misfit_ratio)
+                                 << ")";
   for (const std::string& w : result.warnings) PLUMB_LOG(kWarning, kLogCategory) << w;
   result.summary.success = true;
   result.summary.message = "calibrated from " + std::to_string(used_count) + " instants, " +
                            std::to_string(result.num_observations) + " beads, rms " +
-                           Fmt(result.rms_px, 3) + " px, " + std::to_string(starts) +
+                           fmt::format("{:.3g}", result.rms_px) + " px, " + std::to_string(starts) +
                            (starts == 1 ? " start: " : " starts: ") +
                            Describe(result.state.intrinsics);
   return result;
@@ -1776,16 +1779,17 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
     if (!c.success) {
       why << "not calibrated (" << c.message << ")";
     } else if (static_cast<int>(j) == reference) {
-      why << "sigma " << Fmt(c.sigma_px, 3) << " px (reference)";
+      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px (reference)";
     } else {
-      why << "sigma " << Fmt(c.sigma_px, 3) << " px, chi2 " << Fmt(c.chi2, 4) << " on " << c.dof
-          << " dof (threshold " << Fmt(c.threshold, 3) << ")";
+      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px, chi2 "
+          << fmt::format("{:.4g}", c.chi2) << " on " << c.dof << " dof (threshold "
+          << fmt::format("{:.3g}", c.threshold) << ")";
     }
   }
   Zhang1dResult result = std::move(*fits[chosen]);
-  result.distortion_selection = "selected " + candidates[chosen].name +
-                                " as the smallest model that no larger one beats " + "at level " +
-                                Fmt(options.distortion_test_level, 2) + " [" + why.str() + "]";
+  result.distortion_selection =
+      "selected " + candidates[chosen].name + " as the smallest model that no larger one beats " +
+      "at level " + fmt::format("{:.2g}", options.distortion_test_level) + " [" + why.str() + "]";
   result.distortion_candidates = std::move(candidates);
   PLUMB_LOG(kInfo, kLogCategory) << "distortion model: " << result.distortion_selection;
   return result;
