@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <mutex>
 
+#include "solver/io/text_file.h"
+
 namespace plumb {
 
 const char* TriggerModeName(TriggerMode mode) {
@@ -47,9 +49,8 @@ StatusOr<std::unique_ptr<Backend>> BackendRegistry::Create(const std::string& na
     if (it != impl_->factories.end()) factory = it->second;
   }
   if (!factory) {
-    std::string names;
-    for (const std::string& n : Names()) names += (names.empty() ? "" : ", ") + n;
-    return NotFound("unknown capture backend '" + name + "' (this build has: " + names + ")");
+    return NotFound("unknown capture backend '" + name +
+                    "' (this build has: " + io::Join(Names(), ", ") + ")");
   }
   return factory();
 }

@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <set>
 
+#include "solver/io/text_file.h"
+
 namespace plumb {
 
 const char* SyncModeName(SyncMode mode) {
@@ -92,10 +94,8 @@ StatusOr<int> InstantGrouper::CameraIndex(const std::string& camera_id) {
   auto it = index_.find(camera_id);
   if (it != index_.end()) return it->second;
   if (!options_.camera_ids.empty()) {
-    std::string known;
-    for (const std::string& id : camera_ids_) known += (known.empty() ? "" : ", ") + id;
-    return NotFound("synchronizer: unknown camera '" + camera_id + "' (expected one of: " + known +
-                    ")");
+    return NotFound("synchronizer: unknown camera '" + camera_id +
+                    "' (expected one of: " + io::Join(camera_ids_, ", ") + ")");
   }
   if (camera_id.empty()) return InvalidArgument("synchronizer: item without a camera id");
   return AddCamera(camera_id);

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "solver/camera_model.h"
+#include "solver/io/text_file.h"
 #include "solver/math/robust_loss.h"
 #include "solver/tracker/tracker_options_io.h"
 
@@ -104,8 +105,8 @@ class Section {
   void Int(const std::string& key, int* out, long lo, long hi) {
     const YAML::Node n = Raw(key);
     if (!n || n.IsNull()) return;
-    long v = 0;
-    if (!n.IsScalar() || !ParseLong(n.Scalar(), &v)) {
+    int64_t v = 0;
+    if (!n.IsScalar() || !io::ParseInt64(n.Scalar(), &v)) {
       return FailKey(key, "must be an integer, not '" + Text(n) + "'");
     }
     if (v < lo || v > hi) {
@@ -119,7 +120,7 @@ class Section {
     const YAML::Node n = Raw(key);
     if (!n || n.IsNull()) return;
     double v = 0;
-    if (!n.IsScalar() || !ParseDouble(n.Scalar(), &v)) {
+    if (!n.IsScalar() || !ParseFiniteDouble(n.Scalar(), &v)) {
       return FailKey(key, "must be a number, not '" + Text(n) + "'");
     }
     if (!(v >= lo && v <= hi)) {
@@ -140,9 +141,7 @@ class Section {
         return;
       }
     }
-    std::string list;
-    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    FailKey(key, "must be one of " + list + ", not '" + v + "'");
+    FailKey(key, "must be one of " + io::Join(allowed, ", ") + ", not '" + v + "'");
   }
 
   // Reports the first key of the mapping that was never read.
@@ -160,19 +159,8 @@ class Section {
     if (n.IsMap()) return "<mapping>";
     return "<null>";
   }
-  static bool ParseLong(const std::string& s, long* v) {
-    if (s.empty()) return false;
-    char* end = nullptr;
-    errno = 0;
-    *v = std::strtol(s.c_str(), &end, 10);
-    return errno == 0 && end == s.c_str() + s.size();
-  }
-  static bool ParseDouble(const std::string& s, double* v) {
-    if (s.empty()) return false;
-    char* end = nullptr;
-    errno = 0;
-    *v = std::strtod(s.c_str(), &end);
-    return errno == 0 && end == s.c_str() + s.size() && std::isfinite(*v);
+  static bool ParseFiniteDouble(const std::string& s, double* v) {
+    return io::ParseDouble(s, v) && std::isfinite(*v);
   }
 
  private:
@@ -218,9 +206,9 @@ void ParseCamera(Section& c, const std::string& path, CameraConfig* cam) {
   c.String("device", &cam->device);
   const YAML::Node size = c.Raw("image_size");
   if (size && !size.IsNull()) {
-    long w = 0, h = 0;
+    int64_t w = 0, h = 0;
     if (!size.IsSequence() || size.size() != 2 || !size[0].IsScalar() || !size[1].IsScalar() ||
-        !Section::ParseLong(size[0].Scalar(), &w) || !Section::ParseLong(size[1].Scalar(), &h)) {
+        !io::ParseInt64(size[0].Scalar(), &w) || !io::ParseInt64(size[1].Scalar(), &h)) {
       return c.FailKey("image_size", "must be a list [width, height] of two integers");
     }
     if (w <= 0 || h <= 0 || w > 65535 || h > 65535) {
@@ -237,11 +225,11 @@ void ParseCamera(Section& c, const std::string& path, CameraConfig* cam) {
   }
   const YAML::Node roi = c.Raw("roi");
   if (roi && !roi.IsNull()) {
-    long v[4];
+    int64_t v[4];
     bool good = roi.IsSequence() && roi.size() == 4;
     for (int i = 0; good && i < 4; ++i) {
-      good = roi[i].IsScalar() && Section::ParseLong(roi[i].Scalar(), &v[i]) && v[i] >= 0 &&
-             v[i] <= 65535;
+      good =
+          roi[i].IsScalar() && io::ParseInt64(roi[i].Scalar(), &v[i]) && v[i] >= 0 && v[i] <= 65535;
     }
     if (!good)
       return c.FailKey("roi", "must be [offset_x, offset_y, width, height], integers >= 0");
@@ -288,8 +276,8 @@ Status ApplyOverride(YAML::Node root, const ConfigOverride& o, const std::string
     const std::string& p = parts[i];
     const bool last = i + 1 == parts.size();
     if (node.IsSequence()) {
-      long index = -1;
-      if (!Section::ParseLong(p, &index) || index < 0 || index >= static_cast<long>(node.size())) {
+      int64_t index = -1;
+      if (!io::ParseInt64(p, &index) || index < 0 || index >= static_cast<int64_t>(node.size())) {
         return InvalidArgument("--set " + o.key + ": '" + p + "' is not an index of the list");
       }
       if (last) {
@@ -378,7 +366,7 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
         } else {
           for (size_t i = 0; i < d.size() && str.ok(); ++i) {
             double v = 0;
-            if (!d[i].IsScalar() || !Section::ParseDouble(d[i].Scalar(), &v)) {
+            if (!d[i].IsScalar() || !Section::ParseFiniteDouble(d[i].Scalar(), &v)) {
               str.Fail(str.Path("bead_distances_m") + "[" + std::to_string(i) + "]",
                        "must be a number");
             }

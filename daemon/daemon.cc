@@ -28,6 +28,7 @@
 #include "daemon/lcm_messages.h"
 #include "daemon/sd_notify.h"
 #include "daemon/state_directory.h"
+#include "solver/io/text_file.h"
 #include "solver/logging.h"
 
 namespace plumb::plumbd {
@@ -472,15 +473,14 @@ void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& 
     case command_t::START: {
       int hanging = session_.hanging;
       if (!m->argument.empty()) {
-        char* end = nullptr;
-        const long h = std::strtol(m->argument.c_str(), &end, 10);
-        if (end == m->argument.c_str() || *end != '\0' || h < 0 || h > 1000) {
+        int h = 0;
+        if (!io::ParseInt(m->argument, &h) || h < 0 || h > 1000) {
           ++bad_messages_;
           Reply(m->request_id, "start refused: argument '" + m->argument +
                                    "' is not a hanging number in [0, 1000]");
           break;
         }
-        hanging = static_cast<int>(h);
+        hanging = h;
       }
       if (state_ == State::kSolving || state_ == State::kPublishing) {
         Reply(m->request_id, "start refused: a solve is running");

@@ -10,6 +10,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "solver/io/text_file.h"
+
 #ifdef PLUMB_WITH_SYSTEMD
 #include <systemd/sd-daemon.h>
 #endif
@@ -52,14 +54,12 @@ SystemdNotifier SystemdNotifier::FromEnvironment() {
   const char* pid = std::getenv("WATCHDOG_PID");
   bool ours = true;
   if (pid != nullptr && *pid != '\0') {
-    char* end = nullptr;
-    const long p = std::strtol(pid, &end, 10);
-    ours = end != pid && *end == '\0' && p == static_cast<long>(::getpid());
+    int64_t p = 0;
+    ours = io::ParseInt64(pid, &p) && p == static_cast<int64_t>(::getpid());
   }
-  if (usec != nullptr && ours) {
-    char* end = nullptr;
-    const long long u = std::strtoll(usec, &end, 10);
-    if (end != usec && *end == '\0' && u > 0) n.watchdog_ = std::chrono::microseconds(u);
+  int64_t u = 0;
+  if (usec != nullptr && ours && io::ParseInt64(usec, &u) && u > 0) {
+    n.watchdog_ = std::chrono::microseconds(u);
   }
   return n;
 }

@@ -17,6 +17,8 @@
 #include <sstream>
 #include <vector>
 
+#include "solver/io/text_file.h"
+
 namespace plumb::plumbd {
 namespace fs = std::filesystem;
 namespace {
@@ -204,9 +206,12 @@ StatusOr<std::string> StateDirectory::PublishCalibration(
   for (const auto& entry : fs::directory_iterator(HistoryPath(), ec)) {
     const std::string n = entry.path().filename().string();
     if (!entry.is_directory() || n.empty() || n[0] == '.') continue;
-    char* end = nullptr;
-    const long long folder_id = std::strtoll(n.c_str(), &end, 10);
-    if (end == n.c_str() || *end != '-') continue;
+    const size_t dash = n.find('-');
+    int64_t folder_id = 0;
+    if (dash == std::string::npos ||
+        !io::ParseInt64(std::string_view(n).substr(0, dash), &folder_id)) {
+      continue;
+    }
     folders.emplace_back(folder_id, entry.path());
   }
   std::sort(folders.begin(), folders.end());

@@ -6,6 +6,8 @@
 #include <cerrno>
 #include <cstdlib>
 
+#include "solver/io/text_file.h"
+
 namespace plumb::cli {
 
 std::map<std::string, Command>& Commands() {
@@ -68,10 +70,8 @@ std::vector<std::string> Flags::GetAll(const std::string& name) const {
 double Flags::GetDouble(const std::string& name, double fallback) {
   if (!Has(name)) return fallback;
   const std::string v = Get(name);
-  char* end = nullptr;
-  errno = 0;
-  const double d = std::strtod(v.c_str(), &end);
-  if (v.empty() || end != v.c_str() + v.size() || errno != 0) {
+  double d = 0.0;
+  if (!io::ParseDouble(v, &d)) {
     if (error_.empty()) error_ = "--" + name + ": '" + v + "' is not a number";
     return fallback;
   }
@@ -81,10 +81,8 @@ double Flags::GetDouble(const std::string& name, double fallback) {
 long Flags::GetInt(const std::string& name, long fallback) {
   if (!Has(name)) return fallback;
   const std::string v = Get(name);
-  char* end = nullptr;
-  errno = 0;
-  const long n = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || end != v.c_str() + v.size() || errno != 0) {
+  int64_t n = 0;
+  if (!io::ParseInt64(v, &n)) {
     if (error_.empty()) error_ = "--" + name + ": '" + v + "' is not an integer";
     return fallback;
   }

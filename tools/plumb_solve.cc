@@ -14,6 +14,7 @@
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
+#include "solver/io/text_file.h"
 #include "solver/logging.h"
 #include "tools/cli.h"
 
@@ -111,15 +112,19 @@ int RunSolve(const std::vector<std::string>& args) {
   if (z.select_distortion && model.rfind("auto:", 0) == 0) model = model.substr(5);
   if (!ParseDistortionModel(model, &z.estimate_distortion)) {
     std::fprintf(stderr,
-                 "plumb solve: --distortion '%s': expected auto, auto:MODEL or a MODEL: none, k1, "
-                 "k1k2, k1k2k3, k1k2p1p2, full or a list of k1,k2,p1,p2,k3\n",
-                 flags.Get("distortion").c_str());
+                 "plumb solve: --distortion '%s': expected auto, auto:MODEL or a MODEL: %s or a "
+                 "list of %s\n",
+                 flags.Get("distortion").c_str(), io::Join(DistortionPresetNames(), ", ").c_str(),
+                 io::Join(std::vector<std::string>(std::begin(kDistortionParamNames),
+                                                   std::end(kDistortionParamNames)),
+                          ",")
+                     .c_str());
     return 2;
   }
   z.distortion_test_level = flags.GetDouble("distortion-level", z.distortion_test_level);
   if (flags.Has("robust-loss") && !ParseRobustLoss(flags.Get("robust-loss"), &z.loss)) {
-    std::fprintf(stderr, "plumb solve: --robust-loss '%s': expected none, huber or cauchy\n",
-                 flags.Get("robust-loss").c_str());
+    std::fprintf(stderr, "plumb solve: --robust-loss '%s': expected one of %s\n",
+                 flags.Get("robust-loss").c_str(), io::Join(RobustLossNames(), ", ").c_str());
     return 2;
   }
   z.loss_scale_px = flags.GetDouble("robust-scale", z.loss_scale_px);

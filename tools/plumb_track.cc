@@ -19,6 +19,7 @@
 #include "solver/dataset.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
+#include "solver/io/text_file.h"
 #include "solver/math/parallel.h"
 #include "solver/tracker/tracker.h"
 #include "solver/tracker/tracker_options_io.h"
@@ -55,33 +56,6 @@ void PrintHelp() {
   for (const std::string& k : tracker::TrackerOptionKeys()) std::printf("  %s\n", k.c_str());
 }
 
-// File-name order, with runs of digits compared as numbers ("2.png" before "10.png"; the same
-// as plain order for zero-padded names).
-bool NaturalLess(const std::string& a, const std::string& b) {
-  size_t i = 0, j = 0;
-  while (i < a.size() && j < b.size()) {
-    if (std::isdigit(static_cast<unsigned char>(a[i])) &&
-        std::isdigit(static_cast<unsigned char>(b[j]))) {
-      size_t ie = i, je = j;
-      while (ie < a.size() && std::isdigit(static_cast<unsigned char>(a[ie]))) ++ie;
-      while (je < b.size() && std::isdigit(static_cast<unsigned char>(b[je]))) ++je;
-      std::string na = a.substr(i, ie - i), nb = b.substr(j, je - j);
-      na.erase(0, std::min(na.find_first_not_of('0'), na.size()));
-      nb.erase(0, std::min(nb.find_first_not_of('0'), nb.size()));
-      if (na.size() != nb.size()) return na.size() < nb.size();
-      if (na != nb) return na < nb;
-      i = ie;
-      j = je;
-      continue;
-    }
-    if (a[i] != b[j]) return a[i] < b[j];
-    ++i;
-    ++j;
-  }
-  if ((a.size() - i) != (b.size() - j)) return (a.size() - i) < (b.size() - j);
-  return a < b;  // Equal up to zero padding: a total order all the same.
-}
-
 StatusOr<std::vector<std::string>> ListPngs(const std::string& folder) {
   std::error_code ec;
   if (!fs::exists(folder, ec)) return NotFound("input folder '" + folder + "' does not exist");
@@ -91,13 +65,12 @@ StatusOr<std::vector<std::string>> ListPngs(const std::string& folder) {
   std::vector<std::string> names;
   for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
     if (!it->is_regular_file(ec)) continue;
-    std::string ext = it->path().extension().string();
-    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (ext == ".png") names.push_back(it->path().filename().string());
+    const std::string ext = it->path().extension().string();
+    if (io::AsciiLower(ext) == ".png") names.push_back(it->path().filename().string());
   }
   if (ec) return IoError("cannot list folder '" + folder + "': " + ec.message());
   if (names.empty()) return NotFound("input folder '" + folder + "' holds no PNG frames");
-  std::sort(names.begin(), names.end(), NaturalLess);
+  std::sort(names.begin(), names.end(), io::NaturalLess);
   std::vector<std::string> paths;
   for (const std::string& n : names) paths.push_back((fs::path(folder) / n).string());
   return paths;
@@ -109,34 +82,6 @@ struct FrameFile {
   int64_t instant = 0;
   int64_t time_ns = -1;
 };
-
-std::string Trim(const std::string& t) {
-  const size_t a = t.find_first_not_of(" \t\r");
-  if (a == std::string::npos) return "";
-  return t.substr(a, t.find_last_not_of(" \t\r") - a + 1);
-}
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    out.push_back(Trim(line.substr(start, comma == std::string::npos ? comma : comma - start)));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
-
-bool ParseInt64(const std::string& t, int64_t* v) {
-  if (t.empty()) return false;
-  char* end = nullptr;
-  errno = 0;
-  const long long x = std::strtoll(t.c_str(), &end, 10);
-  if (errno != 0 || end != t.c_str() + t.size()) return false;
-  *v = x;
-  return true;
-}
 
 // The frames of a folder in file order; instant = file index, unless <folder>/timestamps.csv
 // says otherwise (header with timestamp_ns or time_ns, optional frame and file columns; rows
@@ -166,10 +111,12 @@ StatusOr<std::vector<FrameFile>> ListFrames(const std::string& folder) {
   std::vector<bool> seen(frames.size(), false);
   while (std::getline(in, line)) {
     ++line_no;
-    const std::string t = Trim(line);
+    const std::string_view t = io::Trim(line);
     if (t.empty() || t[0] == '#') continue;
-    const std::vector<std::string> f = SplitCsv(t);
     const std::string where = sidecar.string() + ":" + std::to_string(line_no);
+    std::vector<std::string> f;
+    std::string split_error;
+    if (!io::SplitCsvLine(t, &f, &split_error)) return InvalidArgument(where + ": " + split_error);
     if (!header) {
       for (size_t i = 0; i < f.size(); ++i) {
         if (f[i] == "timestamp_ns" || f[i] == "time_ns") col_time = static_cast<int>(i);
@@ -199,13 +146,13 @@ StatusOr<std::vector<FrameFile>> ListFrames(const std::string& folder) {
       index = next_row++;
     }
     int64_t time = -1;
-    if (!f[col_time].empty() && !ParseInt64(f[col_time], &time)) {
+    if (!f[col_time].empty() && !io::ParseInt64(f[col_time], &time)) {
       return InvalidArgument(where + ": timestamp '" + f[col_time] + "' is not an integer");
     }
     frames[index].time_ns = time;
     if (col_frame >= 0) {
       int64_t instant;
-      if (!ParseInt64(f[col_frame], &instant) || instant < 0) {
+      if (!io::ParseInt64(f[col_frame], &instant) || instant < 0) {
         return InvalidArgument(where + ": frame '" + f[col_frame] +
                                "' is not a non-negative integer");
       }

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "capture/device_clock.h"
+#include "solver/io/text_file.h"
 #include "solver/logging.h"
 
 namespace plumb {
@@ -42,9 +43,7 @@ std::string TakeError(GError** error) {
 }
 
 std::string Join(const std::vector<std::string>& v) {
-  std::string s;
-  for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s.empty() ? "none" : s;
+  return v.empty() ? "none" : io::Join(v, ", ");
 }
 
 struct PixelMapping {
@@ -101,14 +100,12 @@ struct AravisOptions {
 
 StatusOr<int64_t> ParseInt(const std::string& camera, const std::string& key,
                            const std::string& value, int64_t min_value) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(value.c_str(), &end, 10);
-  if (value.empty() || end == nullptr || *end != '\0' || errno != 0 || v < min_value) {
+  int64_t v = 0;
+  if (!io::ParseInt64(value, &v) || v < min_value) {
     return InvalidArgument("camera '" + camera + "': aravis option " + key + "=" + value +
                            " is not an integer >= " + std::to_string(min_value));
   }
-  return static_cast<int64_t>(v);
+  return v;
 }
 
 StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& options,
@@ -181,9 +178,7 @@ StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& o
       PLUMB_RETURN_IF_ERROR(flag(&v));
       o.ptp = v == 1;
     } else if (key == "ptp_utc_offset_s") {
-      char* end = nullptr;
-      o.ptp_utc_offset_s = std::strtod(value.c_str(), &end);
-      if (value.empty() || *end != '\0' || !std::isfinite(o.ptp_utc_offset_s)) {
+      if (!io::ParseDouble(value, &o.ptp_utc_offset_s) || !std::isfinite(o.ptp_utc_offset_s)) {
         return InvalidArgument("camera '" + camera + "': aravis option ptp_utc_offset_s=" + value +
                                " is not a number");
       }
@@ -845,8 +840,9 @@ class AravisSourceImpl : public AravisSource {
         arv_camera_gv_auto_packet_size(camera_, &error);
         if (error != nullptr) return fail("packet size (auto)");
       } else {
-        const gint size = static_cast<gint>(std::strtol(options->packet_size.c_str(), nullptr, 10));
-        arv_camera_gv_set_packet_size(camera_, size, &error);
+        int64_t size = 0;  // Checked by ParseOptions.
+        io::ParseInt64(options->packet_size, &size);
+        arv_camera_gv_set_packet_size(camera_, static_cast<gint>(size), &error);
         if (error != nullptr) return fail("packet size " + options->packet_size);
       }
     }

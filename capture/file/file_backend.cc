@@ -17,20 +17,17 @@
 #include <sstream>
 #include <thread>
 
+#include "solver/io/text_file.h"
+
 namespace plumb {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
 bool IsImageFile(const fs::path& p) {
   static const char* kExtensions[] = {".png",  ".jpg", ".jpeg", ".bmp", ".tif",
                                       ".tiff", ".pgm", ".ppm",  ".pnm", ".webp"};
-  const std::string ext = Lower(p.extension().string());
+  const std::string ext = io::AsciiLower(p.extension().string());
   for (const char* e : kExtensions) {
     if (ext == e) return true;
   }
@@ -39,37 +36,11 @@ bool IsImageFile(const fs::path& p) {
 
 bool IsVideoFile(const fs::path& p) {
   static const char* kExtensions[] = {".avi", ".mp4", ".mkv", ".mov", ".webm", ".m4v", ".mjpeg"};
-  const std::string ext = Lower(p.extension().string());
+  const std::string ext = io::AsciiLower(p.extension().string());
   for (const char* e : kExtensions) {
     if (ext == e) return true;
   }
   return false;
-}
-
-std::string Trim(const std::string& s) {
-  size_t a = 0, b = s.size();
-  while (a < b && std::isspace(static_cast<unsigned char>(s[a]))) ++a;
-  while (b > a && std::isspace(static_cast<unsigned char>(s[b - 1]))) --b;
-  return s.substr(a, b - a);
-}
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) out.push_back(Trim(cell));
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
-
-bool ParseInt64(const std::string& s, int64_t* v) {
-  if (s.empty()) return false;
-  char* end = nullptr;
-  errno = 0;
-  const long long x = std::strtoll(s.c_str(), &end, 10);
-  if (*end != '\0' || errno != 0) return false;
-  *v = x;
-  return true;
 }
 
 struct Stamp {
@@ -92,12 +63,16 @@ StatusOr<std::vector<Stamp>> ReadTimestampCsv(const std::string& path) {
     if (line_no == 1 && line.size() >= 3 && static_cast<unsigned char>(line[0]) == 0xEF) {
       line = line.substr(3);  // UTF-8 byte order mark.
     }
-    const std::string t = Trim(line);
+    const std::string_view t = io::Trim(line);
     if (t.empty() || t[0] == '#') continue;
-    const std::vector<std::string> cells = SplitCsv(t);
+    std::vector<std::string> cells;
+    std::string split_error;
+    if (!io::SplitCsvLine(t, &cells, &split_error)) {
+      return InvalidArgument(path + ":" + std::to_string(line_no) + ": " + split_error);
+    }
     if (col_time < 0 && columns == 0) {
       for (size_t i = 0; i < cells.size(); ++i) {
-        const std::string name = Lower(cells[i]);
+        const std::string name = io::AsciiLower(cells[i]);
         if (name == "timestamp_ns" || name == "time_ns") col_time = static_cast<int>(i);
         if (name == "frame" || name == "sequence") col_frame = static_cast<int>(i);
         if (name == "file" || name == "filename") col_file = static_cast<int>(i);
@@ -115,11 +90,11 @@ StatusOr<std::vector<Stamp>> ReadTimestampCsv(const std::string& path) {
                              std::to_string(columns));
     }
     Stamp s;
-    if (!ParseInt64(cells[col_time], &s.timestamp_ns)) {
+    if (!io::ParseInt64(cells[col_time], &s.timestamp_ns)) {
       return InvalidArgument(path + ":" + std::to_string(line_no) + ": timestamp_ns '" +
                              cells[col_time] + "' is not an integer");
     }
-    if (col_frame >= 0 && (!ParseInt64(cells[col_frame], &s.frame) || s.frame < 0)) {
+    if (col_frame >= 0 && (!io::ParseInt64(cells[col_frame], &s.frame) || s.frame < 0)) {
       return InvalidArgument(path + ":" + std::to_string(line_no) + ": frame '" + cells[col_frame] +
                              "' is not a non-negative integer");
     }
@@ -163,13 +138,11 @@ class FileSource : public FrameSource {
       if (key == "timestamps") {
         o.timestamps = value;
       } else if (key == "fps") {
-        char* end = nullptr;
-        o.fps = std::strtod(value.c_str(), &end);
-        if (value.empty() || *end != '\0' || !(o.fps > 0)) {
+        if (!io::ParseDouble(value, &o.fps) || !(o.fps > 0)) {
           return InvalidArgument(Name() + ": file option fps=" + value + " is not a positive rate");
         }
       } else if (key == "start_ns") {
-        if (!ParseInt64(value, &o.start_ns)) {
+        if (!io::ParseInt64(value, &o.start_ns)) {
           return InvalidArgument(Name() + ": file option start_ns=" + value + " is not an integer");
         }
       } else if (key == "pace") {
@@ -536,31 +509,6 @@ class FileSource : public FrameSource {
 
 }  // namespace
 
-bool NaturalLess(const std::string& a, const std::string& b) {
-  size_t i = 0, j = 0;
-  while (i < a.size() && j < b.size()) {
-    if (std::isdigit(static_cast<unsigned char>(a[i])) &&
-        std::isdigit(static_cast<unsigned char>(b[j]))) {
-      size_t i2 = i, j2 = j;
-      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
-      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
-      std::string x = a.substr(i, i2 - i), y = b.substr(j, j2 - j);
-      x.erase(0, std::min(x.find_first_not_of('0'), x.size()));
-      y.erase(0, std::min(y.find_first_not_of('0'), y.size()));
-      if (x.size() != y.size()) return x.size() < y.size();
-      if (x != y) return x < y;
-      if (i2 - i != j2 - j) return i2 - i > j2 - j;  // Equal numbers: "01" before "1".
-      i = i2;
-      j = j2;
-      continue;
-    }
-    if (a[i] != b[j]) return a[i] < b[j];
-    ++i;
-    ++j;
-  }
-  return a.size() - i < b.size() - j;
-}
-
 StatusOr<std::vector<std::string>> ListImageFiles(const std::string& folder) {
   std::error_code ec;
   std::vector<std::string> files;
@@ -569,7 +517,7 @@ StatusOr<std::vector<std::string>> ListImageFiles(const std::string& folder) {
   }
   if (ec) return NotFound("cannot list the folder " + folder + ": " + ec.message());
   std::sort(files.begin(), files.end(), [](const std::string& x, const std::string& y) {
-    return NaturalLess(fs::path(x).filename().string(), fs::path(y).filename().string());
+    return io::NaturalLess(fs::path(x).filename().string(), fs::path(y).filename().string());
   });
   return files;
 }
@@ -592,7 +540,7 @@ StatusOr<std::vector<DeviceInfo>> FileBackend::Enumerate() {
     entries.push_back(e.path());
   if (ec) return NotFound("file backend root " + root_ + ": " + ec.message());
   std::sort(entries.begin(), entries.end(), [](const fs::path& a, const fs::path& b) {
-    return NaturalLess(a.filename().string(), b.filename().string());
+    return io::NaturalLess(a.filename().string(), b.filename().string());
   });
   for (const fs::path& p : entries) {
     DeviceInfo d;

@@ -43,9 +43,7 @@ class FileBackend : public Backend {
   std::string root_;
 };
 
-// The image files of a folder in natural order (digit runs compare as numbers).
+// The image files of a folder in natural order (io::NaturalLess of solver/io/text_file.h).
 StatusOr<std::vector<std::string>> ListImageFiles(const std::string& folder);
-// Natural ("frame2" < "frame10") order of two file names.
-bool NaturalLess(const std::string& a, const std::string& b);
 
 }  // namespace plumb

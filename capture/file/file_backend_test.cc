@@ -309,15 +309,5 @@ TEST_F(FileBackendTest, RecordingsOfSeveralCamerasReplayIntoSynchronizedInstants
   EXPECT_EQ(statuses[0].state, CameraStatus::State::kEnded);
 }
 
-TEST(NaturalOrderTest, NumbersCompareAsNumbers) {
-  EXPECT_TRUE(NaturalLess("frame2.png", "frame10.png"));
-  EXPECT_FALSE(NaturalLess("frame10.png", "frame2.png"));
-  EXPECT_TRUE(NaturalLess("a.png", "b.png"));
-  EXPECT_TRUE(NaturalLess("cam1_0009", "cam1_0010"));
-  EXPECT_TRUE(NaturalLess("x01", "x1"));
-  EXPECT_FALSE(NaturalLess("x1", "x01"));
-  EXPECT_FALSE(NaturalLess("same", "same"));
-}
-
 }  // namespace
 }  // namespace plumb

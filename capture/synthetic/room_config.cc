@@ -11,6 +11,7 @@
 #include <sstream>
 #include <vector>
 
+#include "solver/io/text_file.h"
 #include "solver/math/constants.h"
 
 namespace plumb::synthetic {
@@ -84,9 +85,8 @@ class RoomParser {
       bool is_known = false;
       for (const std::string& k : known) is_known |= key == k;
       if (!is_known) {
-        std::string list;
-        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-        return Error(kv.first, Join(path, key), "unknown key (expected one of: " + list + ")");
+        return Error(kv.first, Join(path, key),
+                     "unknown key (expected one of: " + io::Join(known, ", ") + ")");
       }
       if (!seen.insert(key).second) return Error(kv.first, Join(path, key), "appears twice");
     }
@@ -108,7 +108,7 @@ class RoomParser {
     const YAML::Node n = map[key];
     if (!n) return Status::Ok();
     double v = 0.0;
-    if (!n.IsScalar() || !YAML::convert<double>::decode(n, v) || !std::isfinite(v)) {
+    if (!n.IsScalar() || !io::ParseDouble(n.Scalar(), &v) || !std::isfinite(v)) {
       return Error(n, Join(path, key), "expected a finite number, got " + Describe(n));
     }
     *out = v;
@@ -137,8 +137,8 @@ class RoomParser {
                int64_t* out) const {
     const YAML::Node n = map[key];
     if (!n) return Status::Ok();
-    long long v = 0;
-    if (!n.IsScalar() || !YAML::convert<long long>::decode(n, v)) {
+    int64_t v = 0;
+    if (!n.IsScalar() || !io::ParseInt64(n.Scalar(), &v)) {
       return Error(n, Join(path, key), "expected an integer, got " + Describe(n));
     }
     *out = v;
@@ -194,7 +194,7 @@ class RoomParser {
     std::vector<double> values;
     for (size_t i = 0; i < n.size(); ++i) {
       double v = 0.0;
-      if (!n[i].IsScalar() || !YAML::convert<double>::decode(n[i], v) || !std::isfinite(v)) {
+      if (!n[i].IsScalar() || !io::ParseDouble(n[i].Scalar(), &v) || !std::isfinite(v)) {
         return Error(n[i], Join(path, key) + "[" + std::to_string(i) + "]",
                      "expected a finite number, got " + Describe(n[i]));
       }

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <thread>
 
+#include "solver/io/text_file.h"
 #include "solver/logging.h"
 #include "solver/simulation/random.h"
 
@@ -391,10 +392,8 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
   uint64_t prerender_frames = 0;
   for (const auto& [key, value] : options) {
     auto integer = [&](uint64_t* out) -> Status {
-      char* end = nullptr;
-      errno = 0;
-      const long long v = std::strtoll(value.c_str(), &end, 10);
-      if (value.empty() || *end != '\0' || errno != 0 || v < 0) {
+      int64_t v = 0;
+      if (!io::ParseInt64(value, &v) || v < 0) {
         return InvalidArgument("synthetic backend: option '" + key +
                                "' must be a non-negative integer, got '" + value + "'");
       }

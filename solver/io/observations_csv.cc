@@ -18,58 +18,6 @@ namespace {
 
 constexpr const char* kLogCategory = "io";
 
-// Splits one CSV line into fields (RFC 4180 quoting within the line; fields are trimmed, and
-// spaces around a quoted field are ignored). Returns false with `error` on a malformed quote.
-bool SplitCsvLine(std::string_view line, std::vector<std::string>* fields, std::string* error) {
-  fields->clear();
-  size_t i = 0;
-  const size_t n = line.size();
-  while (true) {
-    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
-    std::string field;
-    if (i < n && line[i] == '"') {
-      ++i;
-      bool closed = false;
-      while (i < n) {
-        if (line[i] == '"') {
-          if (i + 1 < n && line[i + 1] == '"') {
-            field.push_back('"');
-            i += 2;
-          } else {
-            ++i;
-            closed = true;
-            break;
-          }
-        } else {
-          field.push_back(line[i++]);
-        }
-      }
-      if (!closed) {
-        *error = "unterminated quoted field";
-        return false;
-      }
-      while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
-      if (i < n && line[i] != ',') {
-        *error = "unexpected text after a quoted field";
-        return false;
-      }
-    } else {
-      const size_t start = i;
-      while (i < n && line[i] != ',') ++i;
-      field = std::string(io::Trim(line.substr(start, i - start)));
-    }
-    fields->push_back(std::move(field));
-    if (i >= n) break;
-    ++i;  // The comma.
-  }
-  return true;
-}
-
-std::string Lowercase(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
 // Quotes a field when it would not read back as itself.
 std::string QuoteIfNeeded(const std::string& field) {
   const bool needs = field.empty() || field.find_first_of(",\"\r\n#") != std::string::npos ||
@@ -134,7 +82,7 @@ StatusOr<ObservationsCsvReadResult> ParseObservationsCsv(const std::string& text
     const std::string where = source + ":" + std::to_string(line_number);
     const std::string_view trimmed = io::Trim(line);
     if (trimmed.empty() || trimmed.front() == '#') continue;
-    if (!SplitCsvLine(trimmed, &fields, &split_error)) {
+    if (!io::SplitCsvLine(trimmed, &fields, &split_error)) {
       return InvalidArgument(where + ": " + split_error);
     }
 
@@ -142,7 +90,7 @@ StatusOr<ObservationsCsvReadResult> ParseObservationsCsv(const std::string& text
       have_header = true;
       num_fields = fields.size();
       for (size_t f = 0; f < fields.size(); ++f) {
-        const std::string name = Lowercase(fields[f]);
+        const std::string name = io::AsciiLower(fields[f]);
         bool known = false;
         for (int c = 0; c < kNumColumns; ++c) {
           if (name != kNames[c]) continue;

@@ -9,14 +9,10 @@
 #include <cstring>
 #include <opencv2/imgproc.hpp>
 
+#include "solver/io/text_file.h"
+
 namespace plumb::tracker {
 namespace {
-
-std::string Lower(const std::string& s) {
-  std::string out;
-  for (char c : s) out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return out;
-}
 
 inline uint8_t Luma(int r, int g, int b) {
   return static_cast<uint8_t>((77 * r + 150 * g + 29 * b + 128) >> 8);
@@ -140,7 +136,7 @@ const char* PolarityName(Polarity polarity) {
 }
 
 StatusOr<Polarity> ParsePolarity(const std::string& name) {
-  const std::string n = Lower(name);
+  const std::string n = io::AsciiLower(name);
   if (n == "bright" || n == "light" || n == "white") return Polarity::kBright;
   if (n == "dark" || n == "black") return Polarity::kDark;
   return InvalidArgument("unknown polarity '" + name + "' (expected bright or dark)");
@@ -159,7 +155,7 @@ const char* ColorModeName(ColorMode mode) {
 }
 
 StatusOr<ColorMode> ParseColorMode(const std::string& name) {
-  const std::string n = Lower(name);
+  const std::string n = io::AsciiLower(name);
   if (n == "luminance" || n == "grey" || n == "gray" || n == "none") return ColorMode::kLuminance;
   if (n == "rgb") return ColorMode::kRgb;
   if (n == "hsv") return ColorMode::kHsv;
@@ -169,7 +165,7 @@ StatusOr<ColorMode> ParseColorMode(const std::string& name) {
 const char* BayerModeName(BayerMode mode) { return mode == BayerMode::kRaw ? "raw" : "filter"; }
 
 StatusOr<BayerMode> ParseBayerMode(const std::string& name) {
-  const std::string n = Lower(name);
+  const std::string n = io::AsciiLower(name);
   if (n == "filter" || n == "luminance" || n == "demosaic") return BayerMode::kLuminanceFilter;
   if (n == "raw") return BayerMode::kRaw;
   return InvalidArgument("unknown bayer mode '" + name + "' (expected filter or raw)");

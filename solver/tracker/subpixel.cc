@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "solver/io/text_file.h"
 #include "solver/math/constants.h"
 
 namespace plumb::tracker {
@@ -374,8 +375,7 @@ const char* LocalizationMethodName(LocalizationMethod method) {
 }
 
 StatusOr<LocalizationMethod> ParseLocalizationMethod(const std::string& name) {
-  std::string n;
-  for (char c : name) n += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string n = io::AsciiLower(name);
   if (n == "centroid") return LocalizationMethod::kCentroid;
   if (n == "gaussian" || n == "gaussian_fit" || n == "gauss") {
     return LocalizationMethod::kGaussianFit;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <unordered_map>
 
+#include "solver/io/text_file.h"
 #include "solver/logging.h"
 #include "solver/math/statistics.h"
 
@@ -31,8 +32,7 @@ const char* FallbackDirectionName(FallbackDirection direction) {
 }
 
 StatusOr<FallbackDirection> ParseFallbackDirection(const std::string& name) {
-  std::string n;
-  for (char c : name) n += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string n = io::AsciiLower(name);
   if (n == "up") return FallbackDirection::kIndexZeroUp;
   if (n == "down") return FallbackDirection::kIndexZeroDown;
   if (n == "none") return FallbackDirection::kNone;

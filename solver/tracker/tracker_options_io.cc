@@ -48,8 +48,7 @@ Setter IntField(std::function<int*(TrackerOptions*)> field, const char* key) {
 
 Setter BoolField(std::function<bool*(TrackerOptions*)> field, const char* key) {
   return [field, key](const std::string& v, TrackerOptions* o) {
-    std::string n;
-    for (char c : io::Trim(v)) n += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    const std::string n = io::AsciiLower(io::Trim(v));
     if (n == "true" || n == "yes" || n == "on" || n == "1") {
       *field(o) = true;
     } else if (n == "false" || n == "no" || n == "off" || n == "0") {
