@@ -27,6 +27,7 @@
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
 #include "solver/math/constants.h"
+#include "solver/math/geometry.h"
 #include "tests/cli_test_support.h"
 
 namespace plumb {
@@ -60,12 +61,6 @@ Eigen::Matrix3d Matrix3(const nlohmann::json& j) {
 
 Eigen::Vector3d Vector3(const nlohmann::json& j) {
   return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
-}
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
 }
 
 // What the comparison with the truth found (for messages and aggregate checks).
@@ -192,7 +187,8 @@ class NetworkSolveCli : public ::testing::Test {
         // With the world attached to the gauge, a left perturbation (w, dt) of cam_from_world
         // moves the relative translation by w x (t_rel - t) + dt.
         Eigen::Matrix<double, 6, 6> j = Eigen::Matrix<double, 6, 6>::Identity();
-        j.block<3, 3>(3, 0) = -Skew(est_rel.translation - cam.cam_from_world.translation);
+        j.block<3, 3>(3, 0) =
+            -CrossProductMatrix(est_rel.translation - cam.cam_from_world.translation);
         const Eigen::Matrix<double, 6, 6> cov = j * cam.pose_covariance * j.transpose();
         const double chi2 = e.dot(cov.ldlt().solve(e));
         out.worst_pose_chi2 = std::max(out.worst_pose_chi2, chi2);

@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "solver/logging.h"
+#include "solver/math/geometry.h"
 #include "solver/math/parallel.h"
 #include "solver/math/statistics.h"
 #include "solver/network/network_bead_cost.h"
@@ -327,9 +328,8 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
       const Eigen::Vector3d& fp = problem->fixed_points[in.hanging];
       for (int it = 0; it < iterations; ++it) {
         const Eigen::Vector3d n = in.direction;
-        const Eigen::Vector3d a =
-            std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-        const Eigen::Vector3d b1 = n.cross(a).normalized(), b2 = n.cross(b1);
+        Eigen::Vector3d b1, b2;
+        TangentBasis(n, &b1, &b2);
         Eigen::Matrix<double, 3, 2> tangent;
         tangent << b1, b2;
         Eigen::Matrix2d h = Eigen::Matrix2d::Zero();

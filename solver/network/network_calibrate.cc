@@ -13,16 +13,11 @@
 #include <sstream>
 
 #include "solver/logging.h"
+#include "solver/math/geometry.h"
 #include "solver/math/statistics.h"
 
 namespace plumb {
 namespace {
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
-}
 
 // Instants of the bundle that the active cameras reconstructed (an inlier bead each).
 std::vector<char> ReconstructedInstants(const BundleProblem& p) {
@@ -342,7 +337,7 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
     // Pose covariance in world axes (world frame held fixed relative to the gauge camera).
     const Eigen::Vector3d a = cam_from_bundle[c].rotation * bundle_from_world.translation;
     Eigen::Matrix<double, 6, 6> j = Eigen::Matrix<double, 6, 6>::Identity();
-    j.block<3, 3>(3, 0) = -Skew(a);
+    j.block<3, 3>(3, 0) = -CrossProductMatrix(a);
     cc.pose_covariance = j * out.covariance.PoseCovariance(c) * j.transpose();
     cc.rms_px = q.rms_px;
     cc.num_observations = q.num_observations;

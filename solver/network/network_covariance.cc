@@ -8,25 +8,12 @@
 #include <cmath>
 #include <sstream>
 
+#include "solver/math/geometry.h"
 #include "solver/math/parallel.h"
 #include "solver/network/network_bead_cost.h"
 
 namespace plumb {
 namespace {
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return m;
-}
-
-// Two unit vectors spanning the plane perpendicular to n.
-void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* b1, Eigen::Vector3d* b2) {
-  const Eigen::Vector3d a =
-      std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  *b1 = n.cross(a).normalized();
-  *b2 = n.cross(*b1);
-}
 
 using Mat16 = Eigen::Matrix<double, kNumCameraParams, kNumCameraParams>;
 using Mat16x2 = Eigen::Matrix<double, kNumCameraParams, 2>;
@@ -88,7 +75,7 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       Eigen::Matrix<double, 2, kNumCameraParams> j_cam;
       j_cam.block<2, 5>(0, kParamFx) = d_intr;
       j_cam.block<2, 5>(0, kParamK1) = d_dist;
-      j_cam.block<2, 3>(0, kParamRx) = -d_point * Skew(rotated);
+      j_cam.block<2, 3>(0, kParamRx) = -d_point * CrossProductMatrix(rotated);
       j_cam.block<2, 3>(0, kParamTx) = d_point;
       const Eigen::Matrix<double, 2, 3> j_fp = d_point * r;
       const Eigen::Matrix2d j_e = d * j_fp * tangent;
