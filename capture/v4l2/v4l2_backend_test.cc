@@ -366,9 +366,14 @@ TEST(V4l2BackendTest, HeldFramesStarveThePacedDriverUntilReleased) {
   ASSERT_TRUE(s->Start().ok());
   auto f = s->NextFrame(milliseconds(1000));
   ASSERT_TRUE(f.ok());
-  // While streaming, releasing frames hands buffers back; frames lost meanwhile are gaps.
+  // While streaming, releasing frames hands buffers back; frames lost meanwhile are gaps. `f`
+  // holds one of the three buffers, so two more frames take the rest.
   std::vector<Frame> more;
-  for (int i = 0; i < 3; ++i) more.push_back(std::move(*s->NextFrame(milliseconds(1000))));
+  for (int i = 0; i < 2; ++i) {
+    auto g = s->NextFrame(milliseconds(1000));
+    ASSERT_TRUE(g.ok()) << g.status().ToString();
+    more.push_back(std::move(*g));
+  }
   EXPECT_EQ(s->NextFrame(milliseconds(100)).status().code(), StatusCode::kDeadlineExceeded);
   more.clear();
   f = s->NextFrame(milliseconds(1000));
