@@ -229,8 +229,7 @@ class Synchronizer {
   // for an item without a timestamp in timestamp mode. An item that cannot be placed is counted as
   // skipped (not an error).
   Status Add(Item item) {
-    StatusOr<int> camera = grouper_.CameraIndex(Traits::CameraId(item));
-    if (!camera.ok()) return camera.status();
+    PLUMB_ASSIGN_OR_RETURN(int camera, grouper_.CameraIndex(Traits::CameraId(item)));
     const int64_t t = Traits::TimestampNs(item);
     if (t < 0) {
       return InvalidArgument("item of camera '" + Traits::CameraId(item) + "' (frame " +
@@ -240,7 +239,7 @@ class Synchronizer {
     const int64_t handle = next_handle_++;
     pending_.emplace(handle, std::move(item));
     released_.clear();
-    grouper_.Add(*camera, t, counter, handle, &released_);
+    grouper_.Add(camera, t, counter, handle, &released_);
     Release();
     return Status::Ok();
   }

@@ -112,15 +112,14 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
   auto backend_for = [&](const std::string& name) -> StatusOr<Backend*> {
     auto it = backends.find(name);
     if (it != backends.end()) return it->second.get();
-    auto created = BackendRegistry::Global().Create(name);
-    if (!created.ok()) return created.status();
+    PLUMB_ASSIGN_OR_RETURN(auto created, BackendRegistry::Global().Create(name));
     std::map<std::string, std::string> options;
     if (auto o = config.backend_options.find(name); o != config.backend_options.end()) {
       options = o->second;
     }
-    PLUMB_RETURN_IF_ERROR((*created)->Initialize(options).WithContext("backend " + name));
-    Backend* b = created->get();
-    backends[name] = std::move(*created);
+    PLUMB_RETURN_IF_ERROR(created->Initialize(options).WithContext("backend " + name));
+    Backend* b = created.get();
+    backends[name] = std::move(created);
     return b;
   };
 
@@ -157,8 +156,8 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
       }
       // Frames carry the source's own id; the configured id is what the solver sees.
       const std::string frame_id = (*source)->info().id;
-      auto tracker = tracker::BeadTracker::Create(config.string, tracker_options);
-      if (!tracker.ok()) return tracker.status();
+      PLUMB_ASSIGN_OR_RETURN(auto tracker,
+                             tracker::BeadTracker::Create(config.string, tracker_options));
       const Status added = group->AddCamera(std::move(*source), cam.stream);
       if (!added.ok()) {
         failures.push_back(added.message());
@@ -169,7 +168,7 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
       c->info.backend = cam.backend;
       c->info.width = cam.width;
       c->info.height = cam.height;
-      c->tracker = std::move(*tracker);
+      c->tracker = std::move(tracker);
       impl->order.push_back(frame_id);
       impl->ids[frame_id] = id;
       impl->cameras[frame_id] = std::move(c);

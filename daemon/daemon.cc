@@ -82,10 +82,9 @@ Status SaveCalibrationMessage(const std::string& path, const std::string& channe
                               const std::vector<uint8_t>& bytes) {
   const std::string tmp = path + ".tmp";
   std::remove(tmp.c_str());
-  auto w = EventLogWriter::Open(tmp);
-  if (!w.ok()) return w.status();
-  PLUMB_RETURN_IF_ERROR((*w)->Append(channel, NowMicros(), bytes.data(), bytes.size()));
-  PLUMB_RETURN_IF_ERROR((*w)->Close());
+  PLUMB_ASSIGN_OR_RETURN(auto w, EventLogWriter::Open(tmp));
+  PLUMB_RETURN_IF_ERROR(w->Append(channel, NowMicros(), bytes.data(), bytes.size()));
+  PLUMB_RETURN_IF_ERROR(w->Close());
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     std::remove(tmp.c_str());
     return IoError("renaming " + tmp + " to " + path + ": " + std::strerror(errno));
@@ -316,12 +315,11 @@ Status Daemon::Impl::Setup() {
 
   std::vector<CameraInfo> cameras;
   if (config_.RunsCapture()) {
-    auto runner = CaptureRunner::Start(config_, [this](const bead_observation_t& m) {
-      const std::vector<uint8_t> bytes = Encode(m);
-      Publish(config_.lcm.observations_channel, bytes);
-    });
-    if (!runner.ok()) return runner.status();
-    capture_ = std::move(*runner);
+    PLUMB_ASSIGN_OR_RETURN(capture_,
+                           CaptureRunner::Start(config_, [this](const bead_observation_t& m) {
+                             const std::vector<uint8_t> bytes = Encode(m);
+                             Publish(config_.lcm.observations_channel, bytes);
+                           }));
     for (const std::string& w : capture_->warnings()) warnings_.Add("camera:" + w, w);
     for (const CameraCaptureInfo& c : capture_->Cameras()) {
       cameras.push_back(CameraInfo{c.id, c.width, c.height});
@@ -349,9 +347,7 @@ Status Daemon::Impl::Setup() {
 }
 
 Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
-  auto dir = StateDirectory::Open(config_.state_directory);
-  if (!dir.ok()) return dir.status();
-  state_dir_ = std::move(*dir);
+  PLUMB_ASSIGN_OR_RETURN(state_dir_, StateDirectory::Open(config_.state_directory));
   fresh_state_ = ::access((state_dir_->path() + "/session.json").c_str(), F_OK) != 0;
   auto session = state_dir_->LoadSession();
   if (!session.ok()) {
@@ -397,9 +393,7 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
   log_options.fsync_every = config_.persistence.fsync_every;
   log_options.fsync_interval =
       std::chrono::milliseconds(static_cast<int64_t>(config_.persistence.fsync_interval_s * 1000));
-  auto writer = EventLogWriter::Open(state_dir_->ObservationLogPath(), log_options);
-  if (!writer.ok()) return writer.status();
-  log_ = std::move(*writer);
+  PLUMB_ASSIGN_OR_RETURN(log_, EventLogWriter::Open(state_dir_->ObservationLogPath(), log_options));
   if (replayed > 0) {
     PLUMB_LOG(kInfo, kLog) << "resumed " << replayed << " observations ("
                            << collector_->NumInstants() << " instants) from "

@@ -40,18 +40,17 @@ StatusOr<CalibrateOptions> ToCalibrateOptions(const SolverConfig& config) {
 DaemonHooks DefaultHooks() {
   DaemonHooks hooks;
   hooks.solve = [](const Dataset& dataset, const SolverConfig& config) -> StatusOr<Calibration> {
-    auto options = ToCalibrateOptions(config);
-    if (!options.ok()) return options.status();
-    return Calibrate(dataset, *options);
+    PLUMB_ASSIGN_OR_RETURN(auto options, ToCalibrateOptions(config));
+    return Calibrate(dataset, options);
   };
   hooks.write_files = [](const Calibration& calibration, const PublishConfig& config,
                          const std::string& folder) -> Status {
     PLUMB_RETURN_IF_ERROR(WriteCalibrationJson(folder + "/calibration.json", calibration));
     for (const std::string& name : config.exports) {
-      auto format = io::ParseExportFormat(name);
-      if (!format.ok()) return format.status();
-      auto report = io::ExportCalibration(calibration, *format, folder + "/" + name);
-      if (!report.ok()) return report.status().WithContext("export " + name);
+      PLUMB_ASSIGN_OR_RETURN(auto format, io::ParseExportFormat(name));
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(
+          auto report, io::ExportCalibration(calibration, format, folder + "/" + name),
+          "export " + name);
     }
     return Status::Ok();
   };

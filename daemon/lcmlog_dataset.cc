@@ -22,14 +22,13 @@ StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
   LcmlogReadSummary local;
   LcmlogReadSummary& s = summary ? *summary : local;
   s = LcmlogReadSummary{};
-  auto log = ReadEventLog(path);
-  if (!log.ok()) return log.status();
+  PLUMB_ASSIGN_OR_RETURN(auto log, ReadEventLog(path));
   CollectionConfig collection = options.collection;
   collection.max_instants = 100000000;
   collection.instants_per_camera = 1;
   Collector collector(rig, collection);
-  s.events = static_cast<int64_t>(log->events.size());
-  for (const LogEvent& e : log->events) {
+  s.events = static_cast<int64_t>(log.events.size());
+  for (const LogEvent& e : log.events) {
     if (!options.channel.empty() && e.channel != options.channel) {
       ++s.other_events;
       continue;

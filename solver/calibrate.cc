@@ -48,13 +48,13 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
     return OutOfRange("camera index " + std::to_string(camera.value()) + " is not in the rig");
   }
   const CameraInfo& info = dataset.rig.cameras[camera.value()];
-  StatusOr<Zhang1dInput> input = Zhang1dInput::FromDataset(dataset, camera);
-  if (!input.ok()) return input.status().WithContext("camera '" + info.id + "'");
-  StatusOr<Zhang1dResult> r = CalibrateZhang1d(*input, options.zhang1d);
-  if (!r.ok()) return r.status().WithContext("camera '" + info.id + "'");
-  if (!r->summary.success) {
+  PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(
+      Zhang1dInput input, Zhang1dInput::FromDataset(dataset, camera), "camera '" + info.id + "'");
+  PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(Zhang1dResult r, CalibrateZhang1d(input, options.zhang1d),
+                                      "camera '" + info.id + "'");
+  if (!r.summary.success) {
     return FailedPrecondition("camera '" + info.id +
-                              "' cannot be calibrated: " + r->summary.message);
+                              "' cannot be calibrated: " + r.summary.message);
   }
 
   Calibration calib;
@@ -65,24 +65,24 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
 
   CameraCalibration cam;
   cam.camera = info;
-  cam.intrinsics = r->state.intrinsics;
+  cam.intrinsics = r.state.intrinsics;
   cam.cam_from_world = Rigid3d();  // World frame = this camera's frame.
-  cam.intrinsics_stddev = r->intrinsics_stddev;
-  cam.distortion_stddev = r->distortion_stddev;
+  cam.intrinsics_stddev = r.intrinsics_stddev;
+  cam.distortion_stddev = r.distortion_stddev;
   cam.pose_covariance.setZero();  // The pose is the definition of the world frame: exact.
   cam.calibrated = true;
-  cam.rms_px = r->rms_px;
-  cam.num_observations = r->num_observations;
-  cam.num_outliers = r->num_outliers;
-  cam.num_instants = r->num_instants;
+  cam.rms_px = r.rms_px;
+  cam.num_observations = r.num_observations;
+  cam.num_outliers = r.num_outliers;
+  cam.num_instants = r.num_instants;
   std::vector<Eigen::Vector2d> points;
-  for (const StringObservation& o : input->observations) {
+  for (const StringObservation& o : input.observations) {
     points.insert(points.end(), o.uv.begin(), o.uv.end());
   }
   cam.coverage = ImageCoverage(points, info.width, info.height);
-  cam.warnings = r->warnings;
-  cam.distortion_model = r->distortion_model;
-  cam.distortion_selection = r->distortion_selection;
+  cam.warnings = r.warnings;
+  cam.distortion_model = r.distortion_model;
+  cam.distortion_selection = r.distortion_selection;
   if (cam.coverage < 0.25) {
     cam.warnings.push_back("the beads cover only " +
                            std::to_string(static_cast<int>(std::lround(100.0 * cam.coverage))) +
@@ -90,20 +90,20 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
                            "poorly observed outside that area");
   }
   calib.cameras.push_back(cam);
-  calib.fixed_points_world = r->state.fixed_points_in_cam;
+  calib.fixed_points_world = r.state.fixed_points_in_cam;
   calib.world_frame =
       "single camera: the frame of camera '" + info.id +
       "' (origin at its optical centre, x right, y down, z along the optical axis, metres); "
       "fixed points in that frame, one per hanging in ascending hanging order";
-  calib.rms_px = r->rms_px;
+  calib.rms_px = r.rms_px;
   // The spacing of freely triangulated beads needs two cameras.
   calib.bead_spacing_error_pct = std::numeric_limits<double>::quiet_NaN();
   calib.bead_spacing_error_mm = std::numeric_limits<double>::quiet_NaN();
-  calib.num_instants = r->num_instants;
-  calib.num_observations = r->num_observations;
-  calib.num_outliers = r->num_outliers;
+  calib.num_instants = r.num_instants;
+  calib.num_observations = r.num_observations;
+  calib.num_outliers = r.num_outliers;
   calib.success = true;
-  calib.message = "camera '" + info.id + "': " + r->summary.message;
+  calib.message = "camera '" + info.id + "': " + r.summary.message;
   for (const std::string& w : cam.warnings)
     calib.warnings.push_back("camera '" + info.id + "': " + w);
   PLUMB_LOG(kInfo, kLogCategory) << calib.message;
@@ -117,10 +117,9 @@ StatusOr<Calibration> Calibrate(const Dataset& dataset, const CalibrateOptions& 
   if (dataset.rig.NumCameras() == 1) return CalibrateSingleCamera(dataset, CameraIndex(0), options);
   NetworkCalibrationOptions network = options.network;
   network.init.zhang = options.zhang1d;
-  StatusOr<NetworkCalibrationResult> result = CalibrateNetwork(dataset, network);
-  if (!result.ok()) return result.status();
-  PLUMB_LOG(kInfo, kLogCategory) << result->calibration.message;
-  return std::move(result->calibration);
+  PLUMB_ASSIGN_OR_RETURN(NetworkCalibrationResult result, CalibrateNetwork(dataset, network));
+  PLUMB_LOG(kInfo, kLogCategory) << result.calibration.message;
+  return std::move(result.calibration);
 }
 
 }  // namespace plumb

@@ -2,6 +2,9 @@
 // Names and formatting of Status values.
 #include "solver/status.h"
 
+#include <cstdio>
+#include <cstdlib>
+
 namespace plumb {
 
 const char* StatusCodeName(StatusCode code) {
@@ -41,5 +44,15 @@ Status Status::WithContext(const std::string& context) const {
   if (ok()) return *this;
   return Status(code_, context + ": " + message_);
 }
+
+namespace internal {
+
+void DieOfStatusOrValueOnError(const Status& status) {
+  std::fprintf(stderr, "StatusOr::value() on an error: %s\n", status.ToString().c_str());
+  std::fflush(stderr);
+  std::abort();
+}
+
+}  // namespace internal
 
 }  // namespace plumb

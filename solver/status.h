@@ -68,7 +68,15 @@ inline Status NotConverged(std::string m) {
 }
 inline Status Internal(std::string m) { return Status(StatusCode::kInternal, std::move(m)); }
 
-// A value or the Status that explains why there is none.
+namespace internal {
+// Prints "StatusOr::value() on an error: <status>" to stderr and aborts. Reading the value of an
+// error is a programmer bug (check ok() first, or use PLUMB_ASSIGN_OR_RETURN), so it stops the
+// program loudly in every build type instead of reading an empty optional.
+[[noreturn]] void DieOfStatusOrValueOnError(const Status& status);
+}  // namespace internal
+
+// A value or the Status that explains why there is none. value(), * and -> on an error abort
+// with the status message (see internal::DieOfStatusOrValueOnError).
 template <typename T>
 class [[nodiscard]] StatusOr {
  public:
@@ -82,15 +90,15 @@ class [[nodiscard]] StatusOr {
   const Status& status() const { return status_; }
 
   T& value() & {
-    assert(ok());
+    CheckHasValue();
     return *value_;
   }
   const T& value() const& {
-    assert(ok());
+    CheckHasValue();
     return *value_;
   }
   T&& value() && {
-    assert(ok());
+    CheckHasValue();
     return std::move(*value_);
   }
   T* operator->() { return &value(); }
@@ -99,6 +107,10 @@ class [[nodiscard]] StatusOr {
   const T& operator*() const& { return value(); }
 
  private:
+  void CheckHasValue() const {
+    if (!value_.has_value()) internal::DieOfStatusOrValueOnError(status_);
+  }
+
   Status status_;
   std::optional<T> value_;
 };
@@ -111,3 +123,31 @@ class [[nodiscard]] StatusOr {
     ::plumb::Status plumb_status_ = (expr);        \
     if (!plumb_status_.ok()) return plumb_status_; \
   } while (false)
+
+// PLUMB_ASSIGN_OR_RETURN(lhs, expr): evaluates `expr` (a StatusOr<T>) once; when it holds an
+// error, returns that Status from the enclosing function (which returns Status or any
+// StatusOr<U>); else moves the value into `lhs`, which is a new variable (`auto x`, `Foo x`,
+// `const Foo& x`: a reference binds to the value kept alive in a hidden temporary until the end
+// of the scope) or an existing one (`x`, `member_`, `*out`).
+//   PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+// PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(lhs, expr, context) returns status.WithContext(context)
+// instead; `context` (a std::string) is evaluated only on the error path.
+// Both expand to several statements: use them as statements of a block, not as the body of an
+// unbraced if/for. `lhs` must not contain an unparenthesized comma (name a type alias instead).
+#define PLUMB_ASSIGN_OR_RETURN(lhs, expr) \
+  PLUMB_ASSIGN_OR_RETURN_IMPL_(PLUMB_STATUS_CONCAT_(plumb_statusor_, __LINE__), lhs, expr)
+#define PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(lhs, expr, context)                                   \
+  PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT_IMPL_(PLUMB_STATUS_CONCAT_(plumb_statusor_, __LINE__), lhs, \
+                                            expr, context)
+
+// Implementation details of the macros above.
+#define PLUMB_STATUS_CONCAT_INNER_(a, b) a##b
+#define PLUMB_STATUS_CONCAT_(a, b) PLUMB_STATUS_CONCAT_INNER_(a, b)
+#define PLUMB_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr) \
+  auto statusor = (expr);                                 \
+  if (!statusor.ok()) return statusor.status();           \
+  lhs = std::move(statusor).value()
+#define PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT_IMPL_(statusor, lhs, expr, context) \
+  auto statusor = (expr);                                                       \
+  if (!statusor.ok()) return statusor.status().WithContext(context);            \
+  lhs = std::move(statusor).value()

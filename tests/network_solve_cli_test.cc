@@ -131,9 +131,7 @@ class NetworkSolveCli : public ::testing::Test {
   }
 
   StatusOr<Dataset> ReadSimulated(const std::string& obs_name, Rig* rig) const {
-    StatusOr<Rig> r = ReadRigYaml(Path("sim/RIG.yaml"));
-    if (!r.ok()) return r.status();
-    *rig = *r;
+    PLUMB_ASSIGN_OR_RETURN(*rig, ReadRigYaml(Path("sim/RIG.yaml")));
     return ReadDataset(Path("sim/" + obs_name), *rig);
   }
 

@@ -87,11 +87,10 @@ struct FrameFile {
 // says otherwise (header with timestamp_ns or time_ns, optional frame and file columns; rows
 // without a file column follow the file order; '#' lines are comments).
 StatusOr<std::vector<FrameFile>> ListFrames(const std::string& folder) {
-  StatusOr<std::vector<std::string>> pngs = ListPngs(folder);
-  if (!pngs.ok()) return pngs.status();
+  PLUMB_ASSIGN_OR_RETURN(std::vector<std::string> pngs, ListPngs(folder));
   std::vector<FrameFile> frames;
-  for (size_t i = 0; i < pngs->size(); ++i) {
-    frames.push_back({(*pngs)[i], static_cast<int64_t>(i), -1});
+  for (size_t i = 0; i < pngs.size(); ++i) {
+    frames.push_back({pngs[i], static_cast<int64_t>(i), -1});
   }
   const fs::path sidecar = fs::path(folder) / "timestamps.csv";
   std::error_code ec;

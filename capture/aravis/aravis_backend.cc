@@ -142,9 +142,7 @@ StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& o
       return Status::Ok();
     };
     auto integer = [&](int64_t* out, int64_t min_value) -> Status {
-      StatusOr<int64_t> v = ParseInt(camera, key, value, min_value);
-      if (!v.ok()) return v.status();
-      *out = *v;
+      PLUMB_ASSIGN_OR_RETURN(*out, ParseInt(camera, key, value, min_value));
       return Status::Ok();
     };
     if (key == "packet_size") {
@@ -675,8 +673,7 @@ class AravisSourceImpl : public AravisSource {
   }
 
   Status ConfigureLocked(const StreamConfig& config) {
-    StatusOr<AravisOptions> options = ParseOptions(config.options, info_.id);
-    if (!options.ok()) return options.status();
+    PLUMB_ASSIGN_OR_RETURN(AravisOptions options, ParseOptions(config.options, info_.id));
     if (config.buffer_count < 1) {
       return InvalidArgument(Name() + ": buffer_count must be >= 1, got " +
                              std::to_string(config.buffer_count));
@@ -687,14 +684,14 @@ class AravisSourceImpl : public AravisSource {
     };
 
     if (!config.pixel_format.empty()) {
-      StatusOr<PixelFormat> format = ParsePixelFormat(config.pixel_format);
-      if (!format.ok()) return format.status().WithContext(Name());
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(PixelFormat format, ParsePixelFormat(config.pixel_format),
+                                          Name());
       guint n = 0;
       const char** names = arv_camera_dup_available_pixel_formats_as_strings(camera_, &n, &error);
       std::vector<std::string> offered = TakeStrings(names, n);
       g_clear_error(&error);
       std::string chosen;
-      for (const std::string& name : GenicamPixelFormatNames(*format)) {
+      for (const std::string& name : GenicamPixelFormatNames(format)) {
         for (const std::string& o : offered) {
           if (o == name && chosen.empty()) chosen = name;
         }
@@ -835,22 +832,22 @@ class AravisSourceImpl : public AravisSource {
     arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
     if (error != nullptr) return fail("continuous acquisition mode");
 
-    if (is_gv_ && !options->packet_size.empty()) {
-      if (options->packet_size == "auto") {
+    if (is_gv_ && !options.packet_size.empty()) {
+      if (options.packet_size == "auto") {
         arv_camera_gv_auto_packet_size(camera_, &error);
         if (error != nullptr) return fail("packet size (auto)");
       } else {
         int64_t size = 0;  // Checked by ParseOptions.
-        io::ParseInt64(options->packet_size, &size);
+        io::ParseInt64(options.packet_size, &size);
         arv_camera_gv_set_packet_size(camera_, static_cast<gint>(size), &error);
-        if (error != nullptr) return fail("packet size " + options->packet_size);
+        if (error != nullptr) return fail("packet size " + options.packet_size);
       }
     }
-    if (is_gv_ && options->packet_delay_ns >= 0) {
-      arv_camera_gv_set_packet_delay(camera_, options->packet_delay_ns, &error);
+    if (is_gv_ && options.packet_delay_ns >= 0) {
+      arv_camera_gv_set_packet_delay(camera_, options.packet_delay_ns, &error);
       if (error != nullptr) return fail("packet delay");
     }
-    if (options->ptp) {
+    if (options.ptp) {
       const char* feature = nullptr;
       if (arv_camera_is_feature_available(camera_, "PtpEnable", nullptr)) {
         feature = "PtpEnable";
@@ -863,9 +860,9 @@ class AravisSourceImpl : public AravisSource {
       arv_camera_set_boolean(camera_, feature, TRUE, &error);
       if (error != nullptr) return fail(std::string(feature) + "=true");
     }
-    if (!options->features.empty()) {
-      if (!arv_device_set_features_from_string(device_, options->features.c_str(), &error)) {
-        return fail("features '" + options->features + "'");
+    if (!options.features.empty()) {
+      if (!arv_device_set_features_from_string(device_, options.features.c_str(), &error)) {
+        return fail("features '" + options.features + "'");
       }
     }
     const char* current = arv_camera_get_pixel_format_as_string(camera_, &error);
@@ -876,7 +873,7 @@ class AravisSourceImpl : public AravisSource {
       g_clear_error(&error);
       return Unavailable(Name() + " reports no payload size");
     }
-    options_ = *options;
+    options_ = options;
     config_ = config;
     trigger_ = config.trigger;
     configured_ = true;

@@ -159,16 +159,16 @@ class FileSource : public FrameSource {
       return Unimplemented(Name() + ": a recording has no hardware trigger");
     }
     if (!config.pixel_format.empty()) {
-      StatusOr<PixelFormat> f = ParsePixelFormat(config.pixel_format);
-      if (!f.ok()) return f.status().WithContext(Name());
-      if (*f != PixelFormat::kMono8 && *f != PixelFormat::kBgr8 && *f != PixelFormat::kRgb8 &&
-          *f != PixelFormat::kMono16) {
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(PixelFormat f, ParsePixelFormat(config.pixel_format),
+                                          Name());
+      if (f != PixelFormat::kMono8 && f != PixelFormat::kBgr8 && f != PixelFormat::kRgb8 &&
+          f != PixelFormat::kMono16) {
         return InvalidArgument(Name() +
                                ": a recording can be delivered as MONO8, MONO16, BGR8 or "
                                "RGB8, not " +
                                config.pixel_format);
       }
-      o.format = *f;
+      o.format = f;
       o.has_format = true;
     }
     // The sidecar: explicit, else next to the recording.
@@ -190,9 +190,7 @@ class FileSource : public FrameSource {
     }
     std::vector<Stamp> stamps;
     if (!csv.empty()) {
-      StatusOr<std::vector<Stamp>> read = ReadTimestampCsv(csv);
-      if (!read.ok()) return read.status().WithContext(Name());
-      stamps = std::move(*read);
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(stamps, ReadTimestampCsv(csv), Name());
     }
     // Open the video now, to know its rate and size and to fail early on a bad file.
     std::unique_ptr<cv::VideoCapture> video;
@@ -580,14 +578,13 @@ StatusOr<std::unique_ptr<FrameSource>> FileBackend::Open(const std::string& devi
   info.address = path;
   info.serial = fs::path(path).filename().string();
   if (fs::is_directory(path, ec)) {
-    StatusOr<std::vector<std::string>> files = ListImageFiles(path);
-    if (!files.ok()) return files.status();
-    if (files->empty()) {
+    PLUMB_ASSIGN_OR_RETURN(std::vector<std::string> files, ListImageFiles(path));
+    if (files.empty()) {
       return NotFound("camera '" + name + "': no image files in " + path +
                       " (png, jpg, bmp, tif, pgm, ppm, webp)");
     }
-    info.model = "image sequence (" + std::to_string(files->size()) + " frames)";
-    return std::unique_ptr<FrameSource>(new FileSource(info, path, false, std::move(*files)));
+    info.model = "image sequence (" + std::to_string(files.size()) + " frames)";
+    return std::unique_ptr<FrameSource>(new FileSource(info, path, false, std::move(files)));
   }
   info.model = "video";
   return std::unique_ptr<FrameSource>(new FileSource(info, path, true, {}));

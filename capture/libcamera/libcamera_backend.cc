@@ -72,27 +72,26 @@ StatusOr<Choice> ChooseFormat(const std::vector<libcamera::PixelFormat>& offered
     add(lf::MJPEG, PixelFormat::kBgr8, Conversion::kMjpeg);
     add(lf::SRGGB8, PixelFormat::kBayerRggb8, Conversion::kNone);
   } else {
-    StatusOr<PixelFormat> want = ParsePixelFormat(requested);
-    if (!want.ok()) return want.status().WithContext(camera);
-    switch (*want) {
+    PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(PixelFormat want, ParsePixelFormat(requested), camera);
+    switch (want) {
       case PixelFormat::kMono8:
-        add(lf::R8, *want, Conversion::kNone);
-        add(lf::YUYV, *want, Conversion::kYuyvToGrey);
-        add(lf::MJPEG, *want, Conversion::kMjpeg);
+        add(lf::R8, want, Conversion::kNone);
+        add(lf::YUYV, want, Conversion::kYuyvToGrey);
+        add(lf::MJPEG, want, Conversion::kMjpeg);
         break;
       case PixelFormat::kYuyv:
-        add(lf::YUYV, *want, Conversion::kNone);
+        add(lf::YUYV, want, Conversion::kNone);
         break;
       case PixelFormat::kRgb8:
-        add(lf::BGR888, *want, Conversion::kNone);
-        add(lf::MJPEG, *want, Conversion::kMjpeg);
+        add(lf::BGR888, want, Conversion::kNone);
+        add(lf::MJPEG, want, Conversion::kMjpeg);
         break;
       case PixelFormat::kBgr8:
-        add(lf::RGB888, *want, Conversion::kNone);
-        add(lf::MJPEG, *want, Conversion::kMjpeg);
+        add(lf::RGB888, want, Conversion::kNone);
+        add(lf::MJPEG, want, Conversion::kMjpeg);
         break;
       case PixelFormat::kBayerRggb8:
-        add(lf::SRGGB8, *want, Conversion::kNone);
+        add(lf::SRGGB8, want, Conversion::kNone);
         break;
       case PixelFormat::kMono16:
         break;  // libcamera 0.0.3 has no 16-bit grey format.
@@ -203,17 +202,16 @@ class LibcameraSource : public FrameSource {
       return Unimplemented(Name() + ": libcamera has no " + TriggerModeName(config.trigger) +
                            " trigger; only free_run");
     }
-    StatusOr<libcamera::StreamRole> role = ParseRole(role_name, Name());
-    if (!role.ok()) return role.status();
-    std::optional<LcStreamConfig> generated = camera_->GenerateConfiguration(*role);
+    PLUMB_ASSIGN_OR_RETURN(libcamera::StreamRole role, ParseRole(role_name, Name()));
+    std::optional<LcStreamConfig> generated = camera_->GenerateConfiguration(role);
     if (!generated) {
       return Unimplemented(Name() + " has no stream for the role '" +
                            (role_name.empty() ? "video" : role_name) + "'");
     }
-    StatusOr<Choice> choice = ChooseFormat(generated->formats, config.pixel_format, Name());
-    if (!choice.ok()) return choice.status();
+    PLUMB_ASSIGN_OR_RETURN(Choice choice,
+                           ChooseFormat(generated->formats, config.pixel_format, Name()));
     LcStreamConfig want = *generated;
-    want.pixel_format = choice->format;
+    want.pixel_format = choice.format;
     if (config.width > 0) want.size.width = static_cast<unsigned int>(config.width);
     if (config.height > 0) want.size.height = static_cast<unsigned int>(config.height);
     want.buffer_count = static_cast<unsigned int>(config.buffer_count);
@@ -276,7 +274,7 @@ class LibcameraSource : public FrameSource {
     const int r = camera_->Configure();
     if (r < 0) return CameraError("configure()", r);
     stream_ = got;
-    choice_ = *choice;
+    choice_ = choice;
     controls_ = controls;
     copy_ = copy;
     boottime_ = boottime;

@@ -33,9 +33,7 @@ StatusOr<std::shared_ptr<SyntheticWorld>> SyntheticWorld::Create(SyntheticRoom r
                                                                  std::optional<PixelFormat> format,
                                                                  uint64_t prerender_frames) {
   std::shared_ptr<SyntheticWorld> world(new SyntheticWorld());
-  StatusOr<sim::SimulatedScene> scene = sim::BuildScene(room.scene);
-  if (!scene.ok()) return scene.status().WithContext(room.source);
-  world->scene_ = std::move(scene).value();
+  PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(world->scene_, sim::BuildScene(room.scene), room.source);
   world->room_ = std::move(room);
   world->realtime_ = realtime;
   world->max_frames_ = max_frames;
@@ -106,10 +104,11 @@ Status SyntheticFrameSource::MakeRenderer() {
     options.bead_level = std::min(255.0, options.bead_level * gain_);
     options.read_noise_dn = std::min(100.0, options.read_noise_dn * gain_);
   }
-  StatusOr<std::unique_ptr<CameraRenderer>> r = CameraRenderer::Create(
-      camera(), world_->room().scene.string, world_->room().scene.bead_radius_m, options, camera_);
-  if (!r.ok()) return r.status().WithContext("camera '" + info_.id + "'");
-  renderer_ = std::move(r).value();
+  PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(
+      renderer_,
+      CameraRenderer::Create(camera(), world_->room().scene.string,
+                             world_->room().scene.bead_radius_m, options, camera_),
+      "camera '" + info_.id + "'");
   return Status::Ok();
 }
 
@@ -122,9 +121,7 @@ Status SyntheticFrameSource::Configure(const StreamConfig& config) {
   const sim::SimCamera& c = camera();
   PixelFormat format = format_;
   if (!config.pixel_format.empty()) {
-    StatusOr<PixelFormat> parsed = ParsePixelFormat(config.pixel_format);
-    if (!parsed.ok()) return parsed.status().WithContext(who);
-    format = *parsed;
+    PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(format, ParsePixelFormat(config.pixel_format), who);
   }
   if (format == PixelFormat::kYuyv && c.info.width % 2 != 0) {
     return InvalidArgument(who + ": YUYV needs an even width, the sensor is " +
@@ -420,26 +417,22 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
     } else if (key == "prerender_frames") {
       PLUMB_RETURN_IF_ERROR(integer(&prerender_frames));
     } else if (key == "pixel_format") {
-      StatusOr<PixelFormat> f = ParsePixelFormat(value);
-      if (!f.ok()) return f.status().WithContext("synthetic backend: option 'pixel_format'");
-      format = *f;
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(format, ParsePixelFormat(value),
+                                          "synthetic backend: option 'pixel_format'");
     } else {
       return InvalidArgument(
           "synthetic backend: unknown option '" + key +
           "' (known: room, seed, realtime, frames, pixel_format, prerender_frames)");
     }
   }
-  StatusOr<SyntheticRoom> room = LoadRoom(room_path);
-  if (!room.ok()) return room.status();
+  PLUMB_ASSIGN_OR_RETURN(SyntheticRoom room, LoadRoom(room_path));
   if (seed) {
-    room->scene.seed = *seed;
-    room->render.seed = *seed;
-    room->observations.seed = *seed + 1000;
+    room.scene.seed = *seed;
+    room.render.seed = *seed;
+    room.observations.seed = *seed + 1000;
   }
-  StatusOr<std::shared_ptr<SyntheticWorld>> world = SyntheticWorld::Create(
-      std::move(room).value(), realtime, max_frames, format, prerender_frames);
-  if (!world.ok()) return world.status();
-  world_ = std::move(world).value();
+  PLUMB_ASSIGN_OR_RETURN(world_, SyntheticWorld::Create(std::move(room), realtime, max_frames,
+                                                        format, prerender_frames));
   PLUMB_LOG(kInfo, kLogCategory) << "room " << world_->room().source << ": "
                                  << world_->scene().NumCameras() << " cameras, "
                                  << (realtime ? "realtime" : "simulated clock")

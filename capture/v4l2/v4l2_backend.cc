@@ -111,31 +111,29 @@ StatusOr<FormatChoice> ChooseFormat(const std::vector<uint32_t>& offered,
     return InvalidArgument(camera + " offers no pixel format plumb can use (offers: " + names +
                            ")");
   }
-  StatusOr<PixelFormat> want = ParsePixelFormat(requested);
-  if (!want.ok()) return want.status().WithContext(camera);
-  c.output = *want;
-  if (has(NativeFourcc(*want))) {
-    c.fourcc = NativeFourcc(*want);
+  PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(PixelFormat want, ParsePixelFormat(requested), camera);
+  c.output = want;
+  if (has(NativeFourcc(want))) {
+    c.fourcc = NativeFourcc(want);
     return c;
   }
-  if (*want == PixelFormat::kMono8 && has(V4L2_PIX_FMT_YUYV)) {
+  if (want == PixelFormat::kMono8 && has(V4L2_PIX_FMT_YUYV)) {
     c.fourcc = V4L2_PIX_FMT_YUYV;
     c.conversion = Conversion::kYuyvToGrey;
     return c;
   }
-  if ((*want == PixelFormat::kMono8 || *want == PixelFormat::kBgr8 ||
-       *want == PixelFormat::kRgb8) &&
+  if ((want == PixelFormat::kMono8 || want == PixelFormat::kBgr8 || want == PixelFormat::kRgb8) &&
       has(V4L2_PIX_FMT_MJPEG)) {
     c.fourcc = V4L2_PIX_FMT_MJPEG;
     c.conversion = Conversion::kMjpeg;
     return c;
   }
-  if (*want == PixelFormat::kRgb8 && has(V4L2_PIX_FMT_BGR24)) {
+  if (want == PixelFormat::kRgb8 && has(V4L2_PIX_FMT_BGR24)) {
     c.fourcc = V4L2_PIX_FMT_BGR24;
     c.conversion = Conversion::kSwapRedBlue;
     return c;
   }
-  if (*want == PixelFormat::kBgr8 && has(V4L2_PIX_FMT_RGB24)) {
+  if (want == PixelFormat::kBgr8 && has(V4L2_PIX_FMT_RGB24)) {
     c.fourcc = V4L2_PIX_FMT_RGB24;
     c.conversion = Conversion::kSwapRedBlue;
     return c;
@@ -225,28 +223,27 @@ class V4l2Source : public FrameSource {
       }
       offered.push_back(d.pixelformat);
     }
-    StatusOr<FormatChoice> choice = ChooseFormat(offered, config.pixel_format, Name());
-    if (!choice.ok()) return choice.status();
+    PLUMB_ASSIGN_OR_RETURN(FormatChoice choice, ChooseFormat(offered, config.pixel_format, Name()));
 
     v4l2_format current{};
     current.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     if (io_->Ioctl(fd_, VIDIOC_G_FMT, &current) != 0) return DeviceError("VIDIOC_G_FMT", errno);
     v4l2_format f{};
     f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    f.fmt.pix.pixelformat = choice->fourcc;
+    f.fmt.pix.pixelformat = choice.fourcc;
     f.fmt.pix.width = config.width > 0 ? config.width : current.fmt.pix.width;
     f.fmt.pix.height = config.height > 0 ? config.height : current.fmt.pix.height;
     f.fmt.pix.field = V4L2_FIELD_NONE;
     const uint32_t want_w = f.fmt.pix.width;
     const uint32_t want_h = f.fmt.pix.height;
     if (io_->Ioctl(fd_, VIDIOC_S_FMT, &f) != 0) return DeviceError("VIDIOC_S_FMT", errno);
-    if (f.fmt.pix.pixelformat != choice->fourcc) {
-      return InvalidArgument(Name() + " refused pixel format " + FourccName(choice->fourcc) +
+    if (f.fmt.pix.pixelformat != choice.fourcc) {
+      return InvalidArgument(Name() + " refused pixel format " + FourccName(choice.fourcc) +
                              " (the driver chose " + FourccName(f.fmt.pix.pixelformat) + ")");
     }
     if (f.fmt.pix.width != want_w || f.fmt.pix.height != want_h) {
       return InvalidArgument(Name() + " offers no " + std::to_string(want_w) + "x" +
-                             std::to_string(want_h) + " " + FourccName(choice->fourcc) +
+                             std::to_string(want_h) + " " + FourccName(choice.fourcc) +
                              " (nearest: " + std::to_string(f.fmt.pix.width) + "x" +
                              std::to_string(f.fmt.pix.height) + ")");
     }
@@ -303,7 +300,7 @@ class V4l2Source : public FrameSource {
       PLUMB_RETURN_IF_ERROR(SetControl(&gain, "gain " + std::to_string(config.gain_db)));
     }
     format_ = f.fmt.pix;
-    choice_ = *choice;
+    choice_ = choice;
     copy_ = copy;
     config_ = config;
     configured_ = true;
@@ -520,7 +517,7 @@ class V4l2Source : public FrameSource {
       });
     } else {
       StatusOr<Frame> converted = Convert(data, b.bytesused, w, h, stride);
-      PLUMB_RETURN_IF_ERROR(Queue(static_cast<int>(b.index)));
+      PLUMB_RETURN_IF_ERROR(Queue(static_cast<int>(b.index)));  // Requeue the buffer either way.
       if (!converted.ok()) return converted.status();
       frame = std::move(*converted);
     }
@@ -678,11 +675,10 @@ StatusOr<std::unique_ptr<FrameSource>> V4l2Backend::Open(const std::string& devi
                   [](char c) { return c >= '0' && c <= '9'; })) {
     path = "/dev/video" + device_id;
   } else if (device_id[0] != '/') {
-    StatusOr<std::vector<DeviceInfo>> devices = Enumerate();
-    if (!devices.ok()) return devices.status();
+    PLUMB_ASSIGN_OR_RETURN(std::vector<DeviceInfo> devices, Enumerate());
     path.clear();
     std::string known;
-    for (const DeviceInfo& d : *devices) {
+    for (const DeviceInfo& d : devices) {
       if (d.model == device_id || d.address == device_id) path = d.id;
       known += (known.empty() ? "" : ", ") + d.id + " (" + d.model + ")";
     }

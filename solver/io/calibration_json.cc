@@ -181,39 +181,35 @@ class Reader {
       if (!j.contains(name)) return Error(key, "missing required key '" + std::string(name) + "'");
       return &j.at(name);
     };
-    StatusOr<const json*> id = need("id");
-    if (!id.ok()) return id.status();
-    if ((*id)->is_string()) {
-      c->camera.id = (*id)->get<std::string>();
-    } else if ((*id)->is_number()) {
-      c->camera.id = (*id)->dump();
+    PLUMB_ASSIGN_OR_RETURN(const json* id, need("id"));
+    if (id->is_string()) {
+      c->camera.id = id->get<std::string>();
+    } else if (id->is_number()) {
+      c->camera.id = id->dump();
     } else {
       return Error(key + ".id", "expected a string");
     }
     if (c->camera.id.empty()) return Error(key + ".id", "is empty");
 
-    StatusOr<const json*> size = need("image_size");
-    if (!size.ok()) return size.status();
-    if (!(*size)->is_array() || (*size)->size() != 2 || !(**size)[0].is_number_integer() ||
-        !(**size)[1].is_number_integer() || (**size)[0].get<int64_t>() <= 0 ||
-        (**size)[1].get<int64_t>() <= 0) {
+    PLUMB_ASSIGN_OR_RETURN(const json* size, need("image_size"));
+    if (!size->is_array() || size->size() != 2 || !(*size)[0].is_number_integer() ||
+        !(*size)[1].is_number_integer() || (*size)[0].get<int64_t>() <= 0 ||
+        (*size)[1].get<int64_t>() <= 0) {
       return Error(key + ".image_size", "expected [width, height], two positive integers");
     }
-    c->camera.width = (**size)[0].get<int>();
-    c->camera.height = (**size)[1].get<int>();
+    c->camera.width = (*size)[0].get<int>();
+    c->camera.height = (*size)[1].get<int>();
 
-    StatusOr<const json*> k = need("K");
-    if (!k.ok()) return k.status();
+    PLUMB_ASSIGN_OR_RETURN(const json* k, need("K"));
     Eigen::Matrix3d km;
-    PLUMB_RETURN_IF_ERROR(MatrixOf(**k, key + ".K", &km));
+    PLUMB_RETURN_IF_ERROR(MatrixOf(*k, key + ".K", &km));
     if (!km.allFinite() || km(1, 0) != 0.0 || km(2, 0) != 0.0 || km(2, 1) != 0.0 ||
         km(2, 2) != 1.0 || !(km(0, 0) > 0.0) || !(km(1, 1) > 0.0)) {
       return Error(key + ".K", "expected [[fx, skew, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0");
     }
     std::vector<double> dist;
-    StatusOr<const json*> d = need("dist");
-    if (!d.ok()) return d.status();
-    PLUMB_RETURN_IF_ERROR(VectorOf(**d, key + ".dist", kNumDistortionParams, &dist));
+    PLUMB_ASSIGN_OR_RETURN(const json* d, need("dist"));
+    PLUMB_RETURN_IF_ERROR(VectorOf(*d, key + ".dist", kNumDistortionParams, &dist));
     std::array<double, kNumDistortionParams> da{};
     for (int i = 0; i < kNumDistortionParams; ++i) {
       if (!std::isfinite(dist[i])) return Error(key + ".dist", "coefficients must be finite");
@@ -221,18 +217,16 @@ class Reader {
     }
     c->intrinsics = CameraIntrinsics::FromK(km, da);
 
-    StatusOr<const json*> rj = need("R_cam_from_world");
-    if (!rj.ok()) return rj.status();
+    PLUMB_ASSIGN_OR_RETURN(const json* rj, need("R_cam_from_world"));
     Eigen::Matrix3d r;
-    PLUMB_RETURN_IF_ERROR(MatrixOf(**rj, key + ".R_cam_from_world", &r));
+    PLUMB_RETURN_IF_ERROR(MatrixOf(*rj, key + ".R_cam_from_world", &r));
     if (!r.allFinite() || (r.transpose() * r - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
         r.determinant() < 0.0) {
       return Error(key + ".R_cam_from_world", "is not a rotation matrix");
     }
-    StatusOr<const json*> tj = need("t_cam_from_world");
-    if (!tj.ok()) return tj.status();
+    PLUMB_ASSIGN_OR_RETURN(const json* tj, need("t_cam_from_world"));
     std::vector<double> t;
-    PLUMB_RETURN_IF_ERROR(VectorOf(**tj, key + ".t_cam_from_world", 3, &t));
+    PLUMB_RETURN_IF_ERROR(VectorOf(*tj, key + ".t_cam_from_world", 3, &t));
     if (!std::isfinite(t[0] + t[1] + t[2])) {
       return Error(key + ".t_cam_from_world", "must be finite");
     }
@@ -440,9 +434,8 @@ StatusOr<Calibration> ParseCalibrationJson(const std::string& text, const std::s
 }
 
 StatusOr<Calibration> ReadCalibrationJson(const std::string& path) {
-  StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  return ParseCalibrationJson(*text, path);
+  PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  return ParseCalibrationJson(text, path);
 }
 
 }  // namespace plumb

@@ -198,17 +198,16 @@ StatusOr<ObservationsCsvReadResult> ParseObservationsCsv(const std::string& text
 }
 
 StatusOr<ObservationsCsvReadResult> ReadObservationsCsv(const std::string& path, const Rig& rig) {
-  StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  return ParseObservationsCsv(*text, rig, path);
+  PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  return ParseObservationsCsv(text, rig, path);
 }
 
 StatusOr<Dataset> ReadDataset(const std::string& observations_path, const Rig& rig) {
-  StatusOr<ObservationsCsvReadResult> read = ReadObservationsCsv(observations_path, rig);
-  if (!read.ok()) return read.status();
+  PLUMB_ASSIGN_OR_RETURN(ObservationsCsvReadResult read,
+                         ReadObservationsCsv(observations_path, rig));
   Dataset dataset;
   dataset.rig = rig;
-  dataset.points = std::move(read->points);
+  dataset.points = std::move(read.points);
   return dataset;
 }
 

@@ -190,9 +190,8 @@ StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source,
 }
 
 StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* warnings) {
-  StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  return ParseRigYaml(*text, path, warnings);
+  PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  return ParseRigYaml(text, path, warnings);
 }
 
 std::string RigToYaml(const Rig& rig) {

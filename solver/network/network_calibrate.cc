@@ -207,12 +207,10 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
 
   // 2. Bundle; 3. resection of the cameras the 1D method could not start, and bundle again.
   progress("bundle adjustment of " + std::to_string(problem.observations.size()) + " beads");
-  StatusOr<NetworkBundleSummary> bundle = SolveNetworkBundle(bundle_options, &problem);
-  if (!bundle.ok()) return bundle.status();
+  PLUMB_ASSIGN_OR_RETURN(NetworkBundleSummary bundle, SolveNetworkBundle(bundle_options, &problem));
   if (ResectInactiveCameras(dataset, options, &problem, &warnings) > 0) {
     progress("bundle adjustment with the resected cameras");
-    bundle = SolveNetworkBundle(bundle_options, &problem);
-    if (!bundle.ok()) return bundle.status();
+    PLUMB_ASSIGN_OR_RETURN(bundle, SolveNetworkBundle(bundle_options, &problem));
   }
 
   out.bundle_seconds = lap();
@@ -253,10 +251,9 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
     warnings.push_back("camera '" + names[drop] +
                        "' is left uncalibrated: the data do not determine it (" + reason + ")");
     problem.cameras[drop].active = false;
-    bundle = SolveNetworkBundle(bundle_options, &problem);
-    if (!bundle.ok()) return bundle.status();
+    PLUMB_ASSIGN_OR_RETURN(bundle, SolveNetworkBundle(bundle_options, &problem));
   }
-  out.bundle = *bundle;
+  out.bundle = bundle;
   out.covariance_seconds = lap();
 
   // 5. Quality (bundle frame), 6. world frame.
@@ -275,10 +272,9 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   for (int c = 0; c < nc && first_camera < 0; ++c) {
     if (problem.cameras[c].active) first_camera = c;
   }
-  StatusOr<WorldFrame> frame = ComputeWorldFrame(problem, first_camera, names);
-  if (!frame.ok()) return frame.status();
-  out.world_frame = *frame;
-  const Rigid3d& world_from_bundle = frame->world_from_bundle;
+  PLUMB_ASSIGN_OR_RETURN(WorldFrame frame, ComputeWorldFrame(problem, first_camera, names));
+  out.world_frame = frame;
+  const Rigid3d& world_from_bundle = frame.world_from_bundle;
   const Rigid3d bundle_from_world = world_from_bundle.Inverse();
   std::vector<Rigid3d> cam_from_bundle(nc);
   for (int c = 0; c < nc; ++c) cam_from_bundle[c] = problem.cameras[c].cam_from_world;
@@ -350,7 +346,7 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   for (const std::string& w : out.quality.warnings) warnings.push_back(w);
   // Fixed points in the order of the hanging ids (the bundle's order).
   for (const Eigen::Vector3d& fp : problem.fixed_points) cal.fixed_points_world.push_back(fp);
-  cal.world_frame = frame->description + "; pose uncertainties are relative to camera '" +
+  cal.world_frame = frame.description + "; pose uncertainties are relative to camera '" +
                     names[out.gauge_camera] + "' (the gauge of the bundle adjustment)";
   if (out.quality.spacing.num_pairs > 0) {
     cal.bead_spacing_error_pct = out.quality.spacing.std_over_mean_pct;

@@ -57,15 +57,13 @@ inline sim::SceneOptions SceneOptionsFor(const RoomSpec& spec) {
 }
 
 inline StatusOr<SimulatedRoom> SimulateRoom(const RoomSpec& spec) {
-  StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(SceneOptionsFor(spec));
-  if (!scene.ok()) return scene.status();
+  PLUMB_ASSIGN_OR_RETURN(sim::SimulatedScene scene, sim::SimulateScene(SceneOptionsFor(spec)));
   sim::ObservationOptions oo;
   oo.noise_sigma_px = spec.noise_px;
   oo.outlier_fraction = spec.outlier_fraction;
   oo.seed = spec.seed + 1000;
-  StatusOr<sim::SimulatedObservations> obs = sim::MakeObservations(*scene, oo);
-  if (!obs.ok()) return obs.status();
-  return SimulatedRoom{std::move(*scene), std::move(*obs)};
+  PLUMB_ASSIGN_OR_RETURN(sim::SimulatedObservations obs, sim::MakeObservations(scene, oo));
+  return SimulatedRoom{std::move(scene), std::move(obs)};
 }
 
 // The truth as a BundleProblem over the room's dataset (observation order of

@@ -273,10 +273,9 @@ StatusOr<SimulatedScene> BuildScene(const SceneOptions& options) {
   const Eigen::Vector3d first_fixed = options.hangings.front().fixed_point_in_room;
   const double max_distance = options.string.bead_distances_m.back();
   const Eigen::Vector3d default_look_at = first_fixed - Eigen::Vector3d(0, 0, 0.55 * max_distance);
-  StatusOr<std::vector<SimCamera>> cameras =
-      MakeRoomCameras(options.room, default_look_at, options.seed);
-  if (!cameras.ok()) return cameras.status();
-  scene.cameras = std::move(cameras).value();
+  PLUMB_ASSIGN_OR_RETURN(std::vector<SimCamera> cameras,
+                         MakeRoomCameras(options.room, default_look_at, options.seed));
+  scene.cameras = std::move(cameras);
   // MakeRoomCameras gives cam_from_room; move everything into the world frame.
   const Rigid3d cam0_from_room = scene.cameras.front().cam_from_world;
   scene.world_from_room = WorldFromRoom(first_fixed, cam0_from_room.Inverse().translation);
@@ -286,10 +285,8 @@ StatusOr<SimulatedScene> BuildScene(const SceneOptions& options) {
     scene.fixed_points_world.push_back(scene.world_from_room * h.fixed_point_in_room);
   }
   scene.fixed_points_world.front() = Eigen::Vector3d::Zero();  // Exactly, not to rounding.
-  StatusOr<std::shared_ptr<const StringMotion>> motion =
-      StringMotion::Create(options, scene.fixed_points_world, scene.cameras.front().cam_from_world);
-  if (!motion.ok()) return motion.status();
-  scene.motion = std::move(motion).value();
+  PLUMB_ASSIGN_OR_RETURN(scene.motion, StringMotion::Create(options, scene.fixed_points_world,
+                                                            scene.cameras.front().cam_from_world));
   scene.summary.success = true;
   scene.summary.message = "built a room of " + std::to_string(scene.cameras.size()) +
                           " cameras and " + std::to_string(options.hangings.size()) + " hanging(s)";
@@ -297,9 +294,7 @@ StatusOr<SimulatedScene> BuildScene(const SceneOptions& options) {
 }
 
 StatusOr<SimulatedScene> SimulateScene(const SceneOptions& options) {
-  StatusOr<SimulatedScene> built = BuildScene(options);
-  if (!built.ok()) return built.status();
-  SimulatedScene scene = std::move(built).value();
+  PLUMB_ASSIGN_OR_RETURN(SimulatedScene scene, BuildScene(options));
   const int num_cameras = scene.NumCameras();
   std::vector<std::mt19937_64> timing_rng;
   for (int c = 0; c < num_cameras; ++c) {

@@ -83,9 +83,7 @@ FrameDetector::FrameDetector(const TrackerOptions& options)
     : options_(options), detector_(options.detector) {}
 
 Status FrameDetector::MakePlane(const ImageView& image, Plane* plane) {
-  StatusOr<Plane> p = MakeScorePlane(image, options_.score, &buffer_);
-  if (!p.ok()) return p.status();
-  *plane = *p;
+  PLUMB_ASSIGN_OR_RETURN(*plane, MakeScorePlane(image, options_.score, &buffer_));
   return Status::Ok();
 }
 

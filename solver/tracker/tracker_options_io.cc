@@ -64,9 +64,7 @@ template <typename E>
 Setter EnumField(std::function<E*(TrackerOptions*)> field,
                  StatusOr<E> (*parse)(const std::string&)) {
   return [field, parse](const std::string& v, TrackerOptions* o) {
-    StatusOr<E> e = parse(std::string(io::Trim(v)));
-    if (!e.ok()) return e.status();
-    *field(o) = *e;
+    PLUMB_ASSIGN_OR_RETURN(*field(o), parse(std::string(io::Trim(v))));
     return Status::Ok();
   };
 }
@@ -271,9 +269,8 @@ Status ApplyTrackerYaml(const std::string& yaml_text, const std::string& source,
 
 Status ApplyTrackerYamlFile(const std::string& path, TrackerOptions* options,
                             std::vector<std::string>* warnings) {
-  StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  return ApplyTrackerYaml(*text, path, options, warnings);
+  PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  return ApplyTrackerYaml(text, path, options, warnings);
 }
 
 }  // namespace plumb::tracker

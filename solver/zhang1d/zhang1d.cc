@@ -1099,10 +1099,9 @@ StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
   const Eigen::VectorXd y = m.colPivHouseholderQr().solve(rhs);
   const Eigen::Matrix<double, 6, 1> x = y.head<6>();
   double z0 = 0.0;
-  StatusOr<CameraIntrinsics> kn = IntrinsicsFromConicVector(x, &z0);
-  if (!kn.ok()) return kn.status();
+  PLUMB_ASSIGN_OR_RETURN(CameraIntrinsics kn, IntrinsicsFromConicVector(x, &z0));
   // K = T^-1 K_n: the normalized camera back in pixels.
-  const Eigen::Matrix3d k = t.inverse() * kn->K();
+  const Eigen::Matrix3d k = t.inverse() * kn.K();
   CameraIntrinsics camera = CameraIntrinsics::FromK(k / k(2, 2));
   if (!camera.AllFinite() || !(camera.fx > 0.0) || !(camera.fy > 0.0)) {
     return FailedPrecondition("the closed form gave a camera with non-positive focal lengths");
@@ -1122,7 +1121,7 @@ StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
     result.state.fixed_points_in_cam.push_back(z[h] *
                                                (k_inv * fixed_point_images[h].homogeneous()));
   }
-  const Eigen::Matrix3d kn_inv = kn->K().inverse();
+  const Eigen::Matrix3d kn_inv = kn.K().inverse();
   result.state.directions_in_cam.assign(input.observations.size(), Eigen::Vector3d::Zero());
   for (size_t i = 0; i < input.observations.size(); ++i) {
     if (have_h[i]) result.state.directions_in_cam[i] = (kn_inv * h_of[i]).normalized();
