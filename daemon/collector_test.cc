@@ -44,7 +44,7 @@ TEST(CollectorTest, RebuildsTheSimulatedDataset) {
   }
   for (const auto& [t, ids] : by_time) EXPECT_EQ(ids.size(), 1u) << "time " << t.first;
   Dataset d = collector.dataset();
-  EXPECT_TRUE(d.Validate().ok()) << d.Validate().ToString();
+  EXPECT_TRUE(d.Check().ok()) << d.Check().ToString();
   // Every simulated point is there with its pixel position.
   std::multiset<std::tuple<int, int64_t, int, double, double>> a, b;
   for (const BeadPoint& p : room.dataset.points) {
@@ -70,7 +70,7 @@ TEST(CollectorTest, SolveDatasetLeavesOutCamerasWithoutASize) {
   EXPECT_EQ(d.rig.NumCameras(), rig.NumCameras() - 1);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find(rig.cameras[0].id), std::string::npos);
-  EXPECT_TRUE(d.Validate().ok()) << d.Validate().ToString();
+  EXPECT_TRUE(d.Check().ok()) << d.Check().ToString();
   EXPECT_EQ(d.points.size(), collector.dataset().points.size());
   collector.SetImageSize(rig.cameras[0].id, 1280, 1024);
   EXPECT_EQ(collector.SolveDataset(nullptr).rig.NumCameras(), rig.NumCameras());

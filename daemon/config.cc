@@ -373,7 +373,7 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
             config.string.bead_distances_m.push_back(v);
           }
           if (str.ok()) {
-            const Status s = config.string.Validate();
+            const Status s = config.string.Check();
             if (!s.ok()) str.FailKey("bead_distances_m", s.message());
           }
         }

@@ -377,7 +377,7 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
   if (contents.ok()) {
     for (const LogEvent& e : contents->events) {
       auto m = DecodeBeadObservation(e.data.data(), static_cast<int>(e.data.size()));
-      if (!m.ok() || !ValidateObservation(*m, config_.string.NumBeads()).ok()) continue;
+      if (!m.ok() || !CheckObservation(*m, config_.string.NumBeads()).ok()) continue;
       if (collector_->Add(ToBeadObservation(*m), m->hanging).ok()) ++replayed;
     }
     collector_->Update(/*flush=*/true);
@@ -452,7 +452,7 @@ void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& 
     return;
   }
   if (!m->target.empty() && m->target != config_.name) return;  // For another instance.
-  const Status valid = ValidateCommand(*m);
+  const Status valid = CheckCommand(*m);
   if (!valid.ok()) {
     ++bad_messages_;
     // One warning kind per problem ("unknown command 42", "unprintable target", ...).
@@ -530,7 +530,7 @@ void Daemon::Impl::OnObservation(const lcm::ReceiveBuffer* rbuf, const std::stri
                   "ignored a bad packet on " + channel + ": " + m.status().message());
     return;
   }
-  const Status valid = ValidateObservation(*m, config_.string.NumBeads());
+  const Status valid = CheckObservation(*m, config_.string.NumBeads());
   if (!valid.ok()) {
     ++bad_messages_;
     warnings_.Add("invalid-observation", "ignored an " + valid.message());

@@ -167,7 +167,7 @@ StatusOr<calibration_t> DecodeCalibration(const void* data, int size) {
   return FinishDecode<calibration_t>(w, data, size);
 }
 
-Status ValidateObservation(const bead_observation_t& m, int num_string_beads) {
+Status CheckObservation(const bead_observation_t& m, int num_string_beads) {
   const std::string who = "observation of camera '" + m.camera_id + "'";
   if (m.camera_id.empty() || !Printable(m.camera_id)) {
     return InvalidArgument("observation with an empty or unprintable camera_id");
@@ -246,7 +246,7 @@ const char* StateName(int8_t state) {
   }
 }
 
-Status ValidateCommand(const command_t& m) {
+Status CheckCommand(const command_t& m) {
   if (m.command < command_t::START || m.command > command_t::STATUS) {
     return InvalidArgument("unknown command " + std::to_string(int{m.command}) + " (request_id " +
                            std::to_string(m.request_id) + ")");

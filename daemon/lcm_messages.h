@@ -43,9 +43,9 @@ std::vector<uint8_t> Encode(const Message& m) {
 // The fields of a decoded observation: camera id printable and short, timestamp positive,
 // num_beads within limits, every coordinate finite, sigma >= 0, quality in [0, 1], no bead index
 // twice, indices in [0, num_string_beads) when num_string_beads > 0.
-Status ValidateObservation(const bead_observation_t& m, int num_string_beads);
+Status CheckObservation(const bead_observation_t& m, int num_string_beads);
 // A command in [START, STATUS], printable target and argument.
-Status ValidateCommand(const command_t& m);
+Status CheckCommand(const command_t& m);
 const char* CommandName(int8_t command);  // "start", ..., or "unknown".
 // Parses "start", "stop", "solve", "reset", "status"; -1 when unknown.
 int8_t ParseCommandName(const std::string& name);

@@ -77,7 +77,7 @@ TEST(LcmMessagesTest, RoundTripsThroughTheSafeDecoders) {
   EXPECT_EQ(o->hanging, 2);
   EXPECT_EQ(o->num_beads, 4);
   EXPECT_DOUBLE_EQ(o->u[3], 401.0);
-  EXPECT_TRUE(ValidateObservation(*o, 4).ok());
+  EXPECT_TRUE(CheckObservation(*o, 4).ok());
   const BeadObservation back = ToBeadObservation(*o);
   EXPECT_EQ(back.timestamp_ns, 1700000000123456789);
   EXPECT_EQ(back.beads[2].bead, 2);
@@ -86,7 +86,7 @@ TEST(LcmMessagesTest, RoundTripsThroughTheSafeDecoders) {
   auto c = DecodeCommand(cmd.data(), static_cast<int>(cmd.size()));
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->request_id, 9);
-  EXPECT_TRUE(ValidateCommand(*c).ok());
+  EXPECT_TRUE(CheckCommand(*c).ok());
 
   const auto cal = Encode(ToLcm(SampleCalibration(), 5, 123));
   auto m = DecodeCalibration(cal.data(), static_cast<int>(cal.size()));
@@ -187,10 +187,10 @@ TEST(LcmMessagesTest, RandomAndMutatedPacketsNeverCrash) {
     auto o = DecodeBeadObservation(b.data(), n);
     if (o.ok()) {
       ++accepted;
-      (void)ValidateObservation(*o, 4);  // Must not crash either.
+      (void)CheckObservation(*o, 4);  // Must not crash either.
     }
     auto c = DecodeCommand(b.data(), n);
-    if (c.ok()) (void)ValidateCommand(*c);
+    if (c.ok()) (void)CheckCommand(*c);
     (void)DecodeCalibration(b.data(), n);
     (void)DecodeStatus(b.data(), n);
   }
@@ -223,34 +223,34 @@ TEST(LcmMessagesTest, LyingLengthFieldsAreRefusedBeforeAllocation) {
 
 TEST(LcmMessagesTest, FieldValidation) {
   auto m = SampleObservation();
-  EXPECT_FALSE(ValidateObservation(m, 3).ok());  // Bead index 3 of a 3-bead string.
+  EXPECT_FALSE(CheckObservation(m, 3).ok());  // Bead index 3 of a 3-bead string.
   m = SampleObservation();
   m.u[1] = std::nan("");
-  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  EXPECT_FALSE(CheckObservation(m, 4).ok());
   m = SampleObservation();
   m.bead_index[2] = 1;
-  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  EXPECT_FALSE(CheckObservation(m, 4).ok());
   m = SampleObservation();
   m.timestamp_ns = 0;
-  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  EXPECT_FALSE(CheckObservation(m, 4).ok());
   m = SampleObservation();
   m.quality[0] = 2.0f;
-  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  EXPECT_FALSE(CheckObservation(m, 4).ok());
   m = SampleObservation();
   m.camera_id = "cam\n3";
-  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  EXPECT_FALSE(CheckObservation(m, 4).ok());
   m = SampleObservation();
   m.hanging = -1;
-  EXPECT_FALSE(ValidateObservation(m, 4).ok());
+  EXPECT_FALSE(CheckObservation(m, 4).ok());
 
   command_t c = SampleCommand();
   c.command = 42;
-  const Status s = ValidateCommand(c);
+  const Status s = CheckCommand(c);
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("unknown command 42"), std::string::npos);
   c = SampleCommand();
   c.argument = std::string("a\x01", 2);
-  EXPECT_FALSE(ValidateCommand(c).ok());
+  EXPECT_FALSE(CheckCommand(c).ok());
 
   EXPECT_EQ(ParseCommandName("solve"), +command_t::SOLVE);
   EXPECT_EQ(ParseCommandName("explode"), -1);

@@ -38,7 +38,7 @@ StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
       ++s.other_events;
       continue;
     }
-    const Status valid = ValidateObservation(*m, rig.string.NumBeads());
+    const Status valid = CheckObservation(*m, rig.string.NumBeads());
     if (!valid.ok()) {
       ++s.invalid;
       if (s.first_problem.empty()) {

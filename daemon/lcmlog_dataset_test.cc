@@ -45,7 +45,7 @@ TEST(LcmlogDatasetTest, GivesBackTheSimulatedDataset) {
   options.collection.min_beads = 1;
   auto d = ReadObservationLog(path, room.dataset.rig, options, &summary);
   ASSERT_TRUE(d.ok()) << d.status().ToString();
-  EXPECT_TRUE(d->Validate().ok());
+  EXPECT_TRUE(d->Check().ok());
   EXPECT_EQ(summary.observations, static_cast<int64_t>(room.messages.size()));
   EXPECT_EQ(summary.instants, 50);
   EXPECT_GT(summary.other_events, 0);

@@ -112,7 +112,7 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
 
 StatusOr<Calibration> Calibrate(const Dataset& dataset, const CalibrateOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
-  PLUMB_RETURN_IF_ERROR(dataset.Validate());
+  PLUMB_RETURN_IF_ERROR(dataset.Check());
   if (dataset.points.empty()) return InvalidArgument("the dataset holds no bead observation");
   if (dataset.rig.NumCameras() == 1) return CalibrateSingleCamera(dataset, CameraIndex(0), options);
   NetworkCalibrationOptions network = options.network;

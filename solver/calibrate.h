@@ -31,7 +31,7 @@ struct CalibrateOptions {
 
 // The distortion model of the options, by name: ParseDistortionModel() of solver/camera_model.h.
 
-// Validates the dataset (Dataset::Validate) and the options, then calibrates. Errors: invalid
+// Validates the dataset (Dataset::Check) and the options, then calibrates. Errors: invalid
 // input (kInvalidArgument / kOutOfRange), a camera that cannot be calibrated (kFailedPrecondition
 // with the camera id and the reason: too few instants, degenerate motion, ...), a rig the
 // available paths do not handle (kUnimplemented).

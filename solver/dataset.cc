@@ -12,7 +12,7 @@
 
 namespace plumb {
 
-Status BeadString::Validate() const {
+Status BeadString::Check() const {
   if (bead_distances_m.empty()) return InvalidArgument("bead_distances_m is empty");
   for (size_t k = 0; k < bead_distances_m.size(); ++k) {
     const double d = bead_distances_m[k];
@@ -46,8 +46,8 @@ int Rig::FindCamera(const std::string& id) const {
   return -1;
 }
 
-Status Rig::Validate() const {
-  PLUMB_RETURN_IF_ERROR(string.Validate().WithContext("string"));
+Status Rig::Check() const {
+  PLUMB_RETURN_IF_ERROR(string.Check().WithContext("string"));
   if (cameras.empty()) return InvalidArgument("cameras: the rig has no camera");
   std::set<std::string> ids;
   for (size_t i = 0; i < cameras.size(); ++i) {
@@ -65,8 +65,8 @@ Status Rig::Validate() const {
   return Status::Ok();
 }
 
-Status Dataset::Validate() const {
-  PLUMB_RETURN_IF_ERROR(rig.Validate());
+Status Dataset::Check() const {
+  PLUMB_RETURN_IF_ERROR(rig.Check());
   const int num_cameras = rig.NumCameras();
   const int num_beads = rig.string.NumBeads();
   std::set<std::tuple<int, int64_t, int>> seen;

@@ -30,7 +30,7 @@ struct BeadString {
     return !bead_distances_m.empty() && bead_distances_m.front() == 0.0;
   }
   // Non-empty, finite, >= 0, strictly increasing, at least two beads away from the fixed point.
-  Status Validate() const;
+  Status Check() const;
 };
 
 struct Rig {
@@ -40,7 +40,7 @@ struct Rig {
   int NumCameras() const { return static_cast<int>(cameras.size()); }
   // Index of the camera with this id, or -1.
   int FindCamera(const std::string& id) const;
-  Status Validate() const;
+  Status Check() const;
 };
 
 // One detected bead of one camera at one instant.
@@ -59,7 +59,7 @@ struct Dataset {
 
   // Finite coordinates, camera and bead indices in range, no duplicate (camera, instant, bead),
   // one hanging per instant. Messages name the offending row when `points` came from a file.
-  Status Validate() const;
+  Status Check() const;
   // Sorts points by (hanging, instant, camera, bead).
   void Sort();
 };

@@ -59,7 +59,7 @@ int BytesPerPixel(PixelFormat format) {
   return 1;
 }
 
-Status ImageView::Validate() const {
+Status ImageView::Check() const {
   if (width <= 0 || height <= 0) {
     return InvalidArgument("image has zero size (" + std::to_string(width) + "x" +
                            std::to_string(height) + ")");

@@ -41,7 +41,7 @@ struct ImageView {
   PixelFormat format = PixelFormat::kMono8;
 
   // Ok when the view is non-empty and its stride holds a whole row of its format.
-  Status Validate() const;
+  Status Check() const;
   const uint8_t* Row(int r) const { return data + static_cast<std::ptrdiff_t>(r) * stride_bytes; }
 };
 

@@ -277,7 +277,7 @@ TEST(RendererTest, PixelFormatsCarryTheSameScene) {
     o.pixel_format = format;
     const RenderedFrame out = MakeRenderer(f, 0, o)->Render(*f.scene.motion, 0.0, 0.0, 0);
     const ImageView& im = out.frame.image;
-    ASSERT_TRUE(im.Validate().ok()) << PixelFormatName(format);
+    ASSERT_TRUE(im.Check().ok()) << PixelFormatName(format);
     EXPECT_EQ(im.format, format);
     const uint8_t* row = im.Row(v);
     switch (format) {

@@ -470,7 +470,7 @@ class RoomParser {
     std::vector<double> d;
     PLUMB_RETURN_IF_ERROR(Numbers(n, p, "bead_distances_m", -1, &d));
     BeadString string{d};
-    Status valid = string.Validate();
+    Status valid = string.Check();
     if (!valid.ok()) return Error(n["bead_distances_m"], p + ".bead_distances_m", valid.message());
     s->string = string;
     PLUMB_RETURN_IF_ERROR(Bounded(n, p, "bead_radius_m", &s->bead_radius_m, 0.0, false, 1.0));

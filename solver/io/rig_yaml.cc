@@ -37,7 +37,7 @@ class RigParser {
     } catch (const YAML::Exception& e) {
       return InvalidArgument(Where(e.mark) + ": " + e.msg);
     }
-    Status valid = rig.Validate();
+    Status valid = rig.Check();
     if (!valid.ok()) return valid.WithContext(source_);
     return rig;
   }

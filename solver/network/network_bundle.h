@@ -80,7 +80,7 @@ struct BundleProblem {
 // The data of a dataset laid out for the bundle: one BundleCamera per rig camera (identity pose,
 // default intrinsics: the caller initialises them), hangings and instants in the order of their
 // ids, directions straight down (-Z), fixed points at the origin, one observation per point.
-// Expects a dataset that passed Dataset::Validate().
+// Expects a dataset that passed Dataset::Check().
 BundleProblem BundleProblemFromDataset(const Dataset& dataset);
 
 enum class BundleLinearSolver {

@@ -123,7 +123,7 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
                                                     const NetworkCalibrationOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   PLUMB_RETURN_IF_ERROR(options.Check());
-  PLUMB_RETURN_IF_ERROR(dataset.Validate());
+  PLUMB_RETURN_IF_ERROR(dataset.Check());
   const int nc = dataset.rig.NumCameras();
   std::vector<std::string> names;
   std::vector<Eigen::Vector2i> sizes;

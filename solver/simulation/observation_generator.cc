@@ -122,7 +122,7 @@ StatusOr<SimulatedObservations> MakeObservations(const SimulatedScene& scene,
                     std::to_string(summary.num_outliers) + " outliers, " +
                     std::to_string(summary.num_missing) + " missing, " +
                     std::to_string(summary.num_dropped_captures) + " dropped captures)";
-  PLUMB_RETURN_IF_ERROR(out.dataset.Validate().WithContext("simulated dataset"));
+  PLUMB_RETURN_IF_ERROR(out.dataset.Check().WithContext("simulated dataset"));
   return out;
 }
 

@@ -25,7 +25,7 @@ TEST(ObservationGeneratorTest, NoiselessPointsAreTheExactProjections) {
   StatusOr<SimulatedObservations> obs = MakeObservations(scene, ObservationOptions());
   ASSERT_TRUE(obs.ok()) << obs.status().ToString();
   const Dataset& d = obs->dataset;
-  EXPECT_TRUE(d.Validate().ok());
+  EXPECT_TRUE(d.Check().ok());
   EXPECT_EQ(d.rig.NumCameras(), 8);
   EXPECT_EQ(d.rig.string.bead_distances_m, scene.options.string.bead_distances_m);
   int expected = 0;

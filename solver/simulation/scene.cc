@@ -85,7 +85,7 @@ Status MotionOptions::Check() const {
 
 Status SceneOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(room.Check());
-  PLUMB_RETURN_IF_ERROR(string.Validate().WithContext("string"));
+  PLUMB_RETURN_IF_ERROR(string.Check().WithContext("string"));
   PLUMB_RETURN_IF_ERROR(motion.Check());
   if (!(bead_radius_m >= 0.0) || !std::isfinite(bead_radius_m)) {
     return InvalidArgument("string: bead_radius_m must be >= 0");

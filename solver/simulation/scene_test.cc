@@ -105,7 +105,7 @@ TEST(SceneTest, DefaultRoomSeesTheString) {
   EXPECT_NE(scene->cameras[0].intrinsics.fx, scene->cameras[1].intrinsics.fx);
   EXPECT_NE(scene->cameras[0].intrinsics.dist[0], scene->cameras[1].intrinsics.dist[0]);
   const Rig rig = scene->MakeRig();
-  EXPECT_TRUE(rig.Validate().ok());
+  EXPECT_TRUE(rig.Check().ok());
   EXPECT_EQ(rig.cameras[3].width, 1280);
 }
 

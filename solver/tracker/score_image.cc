@@ -173,7 +173,7 @@ StatusOr<BayerMode> ParseBayerMode(const std::string& name) {
 
 StatusOr<Plane> MakeScorePlane(const ImageView& image, const ScoreOptions& options,
                                std::vector<uint8_t>* buffer) {
-  PLUMB_RETURN_IF_ERROR(image.Validate());
+  PLUMB_RETURN_IF_ERROR(image.Check());
   const int w = image.width;
   const int h = image.height;
   const bool dark = options.polarity == Polarity::kDark;

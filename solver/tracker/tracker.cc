@@ -132,7 +132,7 @@ StatusOr<std::vector<BeadCandidate>> FrameDetector::Detect(const ImageView& imag
 
 StatusOr<std::unique_ptr<BeadTracker>> BeadTracker::Create(const BeadString& string,
                                                            const TrackerOptions& options) {
-  PLUMB_RETURN_IF_ERROR(string.Validate());
+  PLUMB_RETURN_IF_ERROR(string.Check());
   if (string.NumBeads() < 3) {
     return InvalidArgument("the tracker needs a string of at least 3 beads, got " +
                            std::to_string(string.NumBeads()));

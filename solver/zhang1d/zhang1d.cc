@@ -924,12 +924,12 @@ StatusOr<Zhang1dInput> Zhang1dInput::FromDataset(const Dataset& dataset, CameraI
     o.uv.push_back(p.uv);
   }
   for (auto& [instant, o] : by_instant) input.observations.push_back(std::move(o));
-  PLUMB_RETURN_IF_ERROR(input.Validate());
+  PLUMB_RETURN_IF_ERROR(input.Check());
   return input;
 }
 
-Status Zhang1dInput::Validate() const {
-  PLUMB_RETURN_IF_ERROR(string.Validate().WithContext("string"));
+Status Zhang1dInput::Check() const {
+  PLUMB_RETURN_IF_ERROR(string.Check().WithContext("string"));
   std::set<int64_t> instants;
   for (size_t i = 0; i < observations.size(); ++i) {
     const StringObservation& o = observations[i];
@@ -1023,7 +1023,7 @@ StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
                                              const std::vector<bool>& use,
                                              const Zhang1dOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
-  PLUMB_RETURN_IF_ERROR(input.Validate());
+  PLUMB_RETURN_IF_ERROR(input.Check());
   const Prepared prep = Prepare(input);
   if (hangings != prep.hangings || fixed_point_images.size() != hangings.size()) {
     return InvalidArgument("one fixed-point image per hanging of the observations is needed");
@@ -1714,7 +1714,7 @@ int CountTrue(const std::array<bool, kNumDistortionParams>& flags) {
 
 StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1dOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
-  PLUMB_RETURN_IF_ERROR(input.Validate());
+  PLUMB_RETURN_IF_ERROR(input.Check());
   // Without the refinement there is no likelihood to compare.
   if (!options.select_distortion || !options.refine) return CalibrateFixedModel(input, options);
 

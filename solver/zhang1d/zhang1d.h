@@ -60,7 +60,7 @@ struct Zhang1dInput {
   static StatusOr<Zhang1dInput> FromDataset(const Dataset& dataset, CameraIndex camera);
   // A valid string, finite coordinates, bead indices in range and unique per instant, unique
   // instants, one hanging per instant.
-  Status Validate() const;
+  Status Check() const;
 };
 
 struct Zhang1dOptions {
