@@ -479,8 +479,8 @@ Status NetworkBundleOptions::Check(int num_cameras) const {
   if (!(loss_scale_px >= 0.0) || !std::isfinite(loss_scale_px)) {
     return InvalidArgument("NetworkBundleOptions.loss_scale_px must be >= 0");
   }
-  if (!(outlier_threshold_sigma >= 0.0) || !std::isfinite(outlier_threshold_sigma)) {
-    return InvalidArgument("NetworkBundleOptions.outlier_threshold_sigma must be >= 0");
+  if (!(outlier_threshold_sigmas >= 0.0) || !std::isfinite(outlier_threshold_sigmas)) {
+    return InvalidArgument("NetworkBundleOptions.outlier_threshold_sigmas must be >= 0");
   }
   if (!(min_outlier_threshold_px >= 0.0)) {
     return InvalidArgument("NetworkBundleOptions.min_outlier_threshold_px must be >= 0");
@@ -561,8 +561,8 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
   }
   summary.initial_cost = start_cost;
 
-  const double k_sigma = options.outlier_threshold_sigma > 0.0
-                             ? options.outlier_threshold_sigma
+  const double k_sigma = options.outlier_threshold_sigmas > 0.0
+                             ? options.outlier_threshold_sigmas
                              : std::max(4.0, std::sqrt(2.0 * std::log(2.0 * n_used)));
   int pass = 0;
   bool final_pass_ok = false;

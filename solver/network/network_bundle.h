@@ -107,7 +107,7 @@ struct NetworkBundleOptions {
   // Outlier threshold on the residual length, in units of the robust noise estimate (median
   // residual / sqrt(2 ln 2)); 0 = automatic: sqrt(2 ln(2 N)) for N observations (about one
   // false rejection expected among Gaussian inliers), at least 4.
-  double outlier_threshold_sigma = 0.0;
+  double outlier_threshold_sigmas = 0.0;
   // Never reject a residual shorter than this, pixels (protects noiseless data).
   double min_outlier_threshold_px = 0.05;
   // Rejection is repeated until the inlier set no longer changes, at most this many times;
