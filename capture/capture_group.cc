@@ -10,7 +10,7 @@
 
 namespace plumb {
 namespace {
-constexpr char kLog[] = "capture.group";
+constexpr char kLogCategory[] = "capture";
 constexpr size_t kRateWindow = 32;
 }  // namespace
 
@@ -188,14 +188,15 @@ void CaptureGroup::GrabLoop(Camera* camera) {
       case StatusCode::kDeadlineExceeded:
         continue;
       case StatusCode::kOutOfRange:
-        PLUMB_LOG(kInfo, kLog) << "camera '" << camera->id << "' ended: " << s.message();
+        PLUMB_LOG(kInfo, kLogCategory) << "camera '" << camera->id << "' ended: " << s.message();
         FinishCamera(camera, CameraStatus::State::kEnded, s.message());
         return;
       case StatusCode::kUnavailable:
       case StatusCode::kFailedPrecondition:
       case StatusCode::kInternal:
       case StatusCode::kNotFound:
-        PLUMB_LOG(kWarning, kLog) << "camera '" << camera->id << "' failed: " << s.message();
+        PLUMB_LOG(kWarning, kLogCategory)
+            << "camera '" << camera->id << "' failed: " << s.message();
         FinishCamera(camera, CameraStatus::State::kFailed, s.message());
         return;
       default: {

@@ -14,6 +14,10 @@
 
 namespace plumb::plumbd {
 
+namespace {
+constexpr char kLogCategory[] = "daemon";
+}  // namespace
+
 class CaptureRunner::Impl {
  public:
   struct Camera {
@@ -62,7 +66,7 @@ class CaptureRunner::Impl {
       if (!s.ok()) ++cam.info.tracker_errors;
     }
     if (!s.ok()) {
-      PLUMB_LOG(kWarning, "plumbd")
+      PLUMB_LOG(kWarning, kLogCategory)
           << "tracker of camera '" << frame.camera_id << "': " << s.message();
     }
     PublishReady(cam);
@@ -181,7 +185,7 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
   }
   PLUMB_RETURN_IF_ERROR(group->Start());
   for (const auto& f : failures) {
-    PLUMB_LOG(kWarning, "plumbd") << "left out: " << f;
+    PLUMB_LOG(kWarning, kLogCategory) << "left out: " << f;
     impl->warnings.push_back("left out: " + f);
   }
   impl->group = std::move(group);
@@ -222,7 +226,7 @@ void CaptureRunner::Stop() {
   if (!impl_ || !impl_->group) return;
   const Status s = impl_->group->Stop();
   if (!s.ok()) {
-    PLUMB_LOG(kWarning, "plumbd") << "stopping the cameras: " << s.message();
+    PLUMB_LOG(kWarning, kLogCategory) << "stopping the cameras: " << s.message();
   }
   impl_->group.reset();
   backends_.clear();

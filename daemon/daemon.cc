@@ -35,7 +35,7 @@ namespace plumb::plumbd {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr const char* kLog = "plumbd";
+constexpr char kLogCategory[] = "daemon";
 constexpr int kQueueCapacity = 100000;  // Messages waiting per subscription (~30 MB at most).
 
 enum class State : int8_t {
@@ -54,7 +54,8 @@ class Warnings {
     int& n = counts_[kind];
     ++n;
     if (n <= 3 || (n & (n - 1)) == 0) {
-      PLUMB_LOG(kWarning, kLog) << text << (n > 3 ? " (" + std::to_string(n) + " times)" : "");
+      PLUMB_LOG(kWarning, kLogCategory)
+          << text << (n > 3 ? " (" + std::to_string(n) + " times)" : "");
     }
     const std::string line = n > 1 ? text + " [" + std::to_string(n) + "x]" : text;
     for (auto it = recent_.begin(); it != recent_.end(); ++it) {
@@ -215,7 +216,8 @@ Status Daemon::Impl::Run() {
     return status;
   }
   (void)notifier_.Ready(StatusLine());
-  PLUMB_LOG(kInfo, kLog) << "ready: role " << RoleName(config_.role) << ", " << StatusLine();
+  PLUMB_LOG(kInfo, kLogCategory) << "ready: role " << RoleName(config_.role) << ", "
+                                 << StatusLine();
 
   while (!stop_) {
     const auto now = Clock::now();
@@ -243,7 +245,7 @@ Status Daemon::Impl::Run() {
         if (info.ssi_signo == SIGHUP) {
           reload_ = true;
         } else {
-          PLUMB_LOG(kInfo, kLog) << "signal " << info.ssi_signo << ": shutting down";
+          PLUMB_LOG(kInfo, kLogCategory) << "signal " << info.ssi_signo << ": shutting down";
           stop_ = true;
         }
       }
@@ -271,7 +273,7 @@ Status Daemon::Impl::Run() {
         (void)notifier_.Ready(StatusLine());
         continue;
       }
-      PLUMB_LOG(kInfo, kLog) << "SIGHUP: reloading " << fresh->source;
+      PLUMB_LOG(kInfo, kLogCategory) << "SIGHUP: reloading " << fresh->source;
       DaemonConfig previous = config_;
       Teardown();
       config_ = *fresh;
@@ -295,7 +297,7 @@ Status Daemon::Impl::Run() {
   ::close(sig_fd);
   ::close(wake_fd_);
   wake_fd_ = -1;
-  PLUMB_LOG(kInfo, kLog) << "stopped";
+  PLUMB_LOG(kInfo, kLogCategory) << "stopped";
   return status;
 }
 
@@ -395,9 +397,9 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
       std::chrono::milliseconds(static_cast<int64_t>(config_.persistence.fsync_interval_s * 1000));
   PLUMB_ASSIGN_OR_RETURN(log_, EventLogWriter::Open(state_dir_->ObservationLogPath(), log_options));
   if (replayed > 0) {
-    PLUMB_LOG(kInfo, kLog) << "resumed " << replayed << " observations ("
-                           << collector_->NumInstants() << " instants) from "
-                           << state_dir_->ObservationLogPath();
+    PLUMB_LOG(kInfo, kLogCategory)
+        << "resumed " << replayed << " observations (" << collector_->NumInstants()
+        << " instants) from " << state_dir_->ObservationLogPath();
   }
 
   // The last calibration, republished for late subscribers.
@@ -423,7 +425,7 @@ void Daemon::Impl::Teardown() {
   if (log_) {
     const Status s = log_->Close();
     if (!s.ok()) {
-      PLUMB_LOG(kError, kLog) << s.message();
+      PLUMB_LOG(kError, kLogCategory) << s.message();
     }
   }
   log_.reset();
@@ -440,7 +442,7 @@ void Daemon::Impl::Publish(const std::string& channel, const std::vector<uint8_t
 void Daemon::Impl::Reply(int64_t request_id, const std::string& text) {
   reply_ = "request " + std::to_string(request_id) + ": " + text;
   reply_until_ = Clock::now() + std::chrono::seconds(5);
-  PLUMB_LOG(kInfo, kLog) << reply_;
+  PLUMB_LOG(kInfo, kLogCategory) << reply_;
 }
 
 void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
@@ -630,7 +632,7 @@ void Daemon::Impl::StopCollecting(const std::string& why) {
 void Daemon::Impl::EnterError(const std::string& message) {
   if (capture_) capture_->SetCollecting(false, session_.hanging);
   if (state_ != State::kError) {
-    PLUMB_LOG(kError, kLog) << message;
+    PLUMB_LOG(kError, kLogCategory) << message;
   }
   SetState(State::kError, message);
   warnings_.Add("persist", message);
@@ -673,7 +675,7 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
   job_->num_instants = collector_->NumInstants();
   SetState(State::kSolving,
            "solving " + std::to_string(job_->num_instants) + " instants (" + why + ")");
-  PLUMB_LOG(kInfo, kLog) << state_message_;
+  PLUMB_LOG(kInfo, kLogCategory) << state_message_;
   SolveJob* job = job_.get();
   std::vector<std::string> left_out;
   Dataset dataset = collector_->SolveDataset(&left_out);
@@ -753,7 +755,7 @@ void Daemon::Impl::FinishSolve() {
     summary << "calibration " << id << " failed: " << calibration.message;
     warnings_.Add("solve", summary.str());
   }
-  PLUMB_LOG(kInfo, kLog) << summary.str();
+  PLUMB_LOG(kInfo, kLogCategory) << summary.str();
   SaveSession();
   SetState(State::kIdle, summary.str());
   PublishStatus();
@@ -766,7 +768,7 @@ void Daemon::Impl::Tick() {
     if (collector_->TargetsReached()) {
       const std::string why =
           "targets reached: " + std::to_string(collector_->NumInstants()) + " instants";
-      PLUMB_LOG(kInfo, kLog) << why;
+      PLUMB_LOG(kInfo, kLogCategory) << why;
       if (config_.collection.auto_solve) {
         BeginSolve(why);
       } else {

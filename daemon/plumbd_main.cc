@@ -14,6 +14,8 @@
 
 namespace {
 
+constexpr char kLogCategory[] = "daemon";
+
 constexpr const char* kDefaultConfigPath = "/etc/plumb/plumbd.yaml";
 
 void Usage(FILE* out) {
@@ -86,8 +88,8 @@ int main(int argc, char** argv) {
       config_path = kDefaultConfigPath;
     } else {
       config_path = "default";
-      PLUMB_LOG(kInfo, "plumbd") << "no " << kDefaultConfigPath
-                                 << ": running the embedded default configuration";
+      PLUMB_LOG(kInfo, kLogCategory)
+          << "no " << kDefaultConfigPath << ": running the embedded default configuration";
     }
   }
   if (!log_level.empty()) overrides.push_back({"log_level", log_level});

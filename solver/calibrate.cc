@@ -12,7 +12,7 @@
 namespace plumb {
 namespace {
 
-constexpr const char* kLogCategory = "calibrate";
+constexpr char kLogCategory[] = "solver";
 int64_t NowUnixNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
              std::chrono::system_clock::now().time_since_epoch())

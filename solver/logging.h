@@ -42,7 +42,9 @@ class LogMessage {
 
 }  // namespace plumb
 
-// PLUMB_LOG(kWarning, "solver") << "message " << value;
+// PLUMB_LOG(kWarning, kLogCategory) << "message " << value;
+// with, in the anonymous namespace of each .cc that logs, the category of its folder:
+//   constexpr char kLogCategory[] = "solver.zhang1d";  // solver/zhang1d/ (see ARCHITECTURE.md)
 #define PLUMB_LOG(level, category)                         \
   if (::plumb::LogLevel::level < ::plumb::GetLogLevel()) { \
   } else                                                   \

@@ -26,7 +26,7 @@
 namespace plumb {
 namespace {
 
-constexpr char kLog[] = "capture.aravis";
+constexpr char kLogCategory[] = "capture.aravis";
 constexpr uint16_t kGvcpPort = 3956;
 
 // Aravis keeps process-wide interface lists; enumeration and opening are serialized.
@@ -445,8 +445,9 @@ class AravisSourceImpl : public AravisSource {
         if (status != ARV_BUFFER_STATUS_SUCCESS) ++stats_.frames_incomplete;
       }
       if (status != ARV_BUFFER_STATUS_SUCCESS) {
-        PLUMB_LOG(kDebug, kLog) << Name() << ": frame " << sequence << " incomplete (status "
-                                << static_cast<int>(status) << ")";
+        PLUMB_LOG(kDebug, kLogCategory)
+            << Name() << ": frame " << sequence << " incomplete (status "
+            << static_cast<int>(status) << ")";
         arv_stream_push_buffer(stream_, buffer);
         continue;
       }
@@ -528,7 +529,7 @@ class AravisSourceImpl : public AravisSource {
   static void OnControlLost(ArvDevice*, gpointer self) {
     auto* source = static_cast<AravisSourceImpl*>(self);
     source->control_lost_ = true;
-    PLUMB_LOG(kWarning, kLog) << source->Name() << ": control channel lost";
+    PLUMB_LOG(kWarning, kLogCategory) << source->Name() << ": control channel lost";
   }
 
   static AravisStreamStatistics ReadStreamStatistics(ArvStream* stream) {
@@ -587,14 +588,15 @@ class AravisSourceImpl : public AravisSource {
         lost = (lost.empty() ? "" : lost + ", and ") +
                "no reply on the control channel: " + TakeError(&error);
       } else if (!lost.empty()) {
-        PLUMB_LOG(kInfo, kLog) << Name() << " does not answer GVCP probes from another socket; "
-                               << "probing through the control channel from now on";
+        PLUMB_LOG(kInfo, kLogCategory)
+            << Name() << " does not answer GVCP probes from another socket; "
+            << "probing through the control channel from now on";
         gvcp_probe_unanswered_ = true;
         lost.clear();
       }
     }
     if (!lost.empty()) {
-      PLUMB_LOG(kWarning, kLog) << Name() << ": " << lost;
+      PLUMB_LOG(kWarning, kLogCategory) << Name() << ": " << lost;
       control_lost_ = true;
       return lost;
     }

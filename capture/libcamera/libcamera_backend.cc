@@ -27,7 +27,7 @@ namespace {
 namespace lf = libcamera::formats;
 using libcamera::CameraConfiguration;
 
-constexpr char kLog[] = "capture.libcamera";
+constexpr char kLogCategory[] = "capture.libcamera";
 
 std::string ErrorText(int r) {
   return std::string(std::strerror(-r)) + " (" + std::to_string(r) + ")";
@@ -232,8 +232,8 @@ class LibcameraSource : public FrameSource {
                              ")");
     }
     if (got.buffer_count != want.buffer_count) {
-      PLUMB_LOG(kInfo, kLog) << Name() << ": " << got.buffer_count << " buffers instead of "
-                             << want.buffer_count;
+      PLUMB_LOG(kInfo, kLogCategory)
+          << Name() << ": " << got.buffer_count << " buffers instead of " << want.buffer_count;
     }
     LcControls controls;
     const LcControlLimits limits = camera_->ControlLimits();

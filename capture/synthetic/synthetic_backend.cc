@@ -15,7 +15,7 @@
 namespace plumb::synthetic {
 namespace {
 
-constexpr const char* kLogCategory = "synthetic";
+constexpr char kLogCategory[] = "capture.synthetic";
 
 int64_t WallNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(

@@ -23,7 +23,7 @@
 namespace plumb {
 namespace {
 
-constexpr char kLog[] = "capture.v4l2";
+constexpr char kLogCategory[] = "capture.v4l2";
 
 std::string ErrnoText(int e) {
   static const std::map<int, const char*> kNames = {
@@ -651,7 +651,7 @@ StatusOr<std::vector<DeviceInfo>> V4l2Backend::Enumerate() {
   for (const std::string& path : io_->ListDevices()) {
     const int fd = io_->Open(path, O_RDWR | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) {
-      PLUMB_LOG(kDebug, kLog) << "skipping " << path << ": " << ErrnoText(errno);
+      PLUMB_LOG(kDebug, kLogCategory) << "skipping " << path << ": " << ErrnoText(errno);
       continue;
     }
     v4l2_capability cap{};

@@ -16,7 +16,7 @@
 namespace plumb {
 namespace {
 
-constexpr const char* kLogCategory = "io";
+constexpr char kLogCategory[] = "solver.io";
 
 // Quotes a field when it would not read back as itself.
 std::string QuoteIfNeeded(const std::string& field) {

@@ -13,7 +13,7 @@
 namespace plumb {
 namespace {
 
-constexpr const char* kLogCategory = "io";
+constexpr char kLogCategory[] = "solver.io";
 
 class RigParser {
  public:

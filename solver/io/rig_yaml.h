@@ -20,7 +20,7 @@
 namespace plumb {
 
 // Parses RIG.yaml text; `source` names it in messages. Warnings (unknown keys) are logged under
-// "io" and appended to `warnings` when given. The returned rig passes Rig::Check().
+// "solver.io" and appended to `warnings` when given. The returned rig passes Rig::Check().
 StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source = "RIG.yaml",
                            std::vector<std::string>* warnings = nullptr);
 StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* warnings = nullptr);

@@ -25,6 +25,8 @@
 namespace plumb {
 namespace {
 
+constexpr char kLogCategory[] = "solver.network";
+
 // Median of |r| of a 2D Gaussian with unit variance per coordinate: sqrt(2 ln 2).
 constexpr double kRayleighMedian = 1.1774100225154747;
 
@@ -267,7 +269,7 @@ class CeresBundle {
     what_ = what;
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options_, ceres_.get(), &summary);
-    PLUMB_LOG(kDebug, "network") << summary.FullReport();
+    PLUMB_LOG(kDebug, kLogCategory) << summary.FullReport();
     PassResult result;
     result.usable = summary.termination_type == ceres::CONVERGENCE ||
                     summary.termination_type == ceres::NO_CONVERGENCE ||
@@ -686,7 +688,7 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
       << (last.converged ? "" : " (iteration limit reached)");
   summary.message = msg.str();
   if (!last.converged) {
-    PLUMB_LOG(kWarning, "network") << summary.message;
+    PLUMB_LOG(kWarning, kLogCategory) << summary.message;
   }
   return summary;
 }

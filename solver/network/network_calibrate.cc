@@ -19,6 +19,8 @@
 namespace plumb {
 namespace {
 
+constexpr char kLogCategory[] = "solver.network";
+
 // Instants of the bundle that the active cameras reconstructed (an inlier bead each).
 std::vector<char> ReconstructedInstants(const BundleProblem& p) {
   std::vector<char> seen(p.instants.size(), 0);
@@ -140,8 +142,9 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
     const auto now = std::chrono::steady_clock::now();
     const double s = std::chrono::duration<double>(now - last).count();
     const std::clock_t cpu_now = std::clock();
-    PLUMB_LOG(kDebug, "network") << "stage: " << s << " s wall, "
-                                 << static_cast<double>(cpu_now - cpu) / CLOCKS_PER_SEC << " s cpu";
+    PLUMB_LOG(kDebug, kLogCategory)
+        << "stage: " << s << " s wall, " << static_cast<double>(cpu_now - cpu) / CLOCKS_PER_SEC
+        << " s cpu";
     last = now;
     cpu = cpu_now;
     return s;

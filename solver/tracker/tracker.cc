@@ -15,7 +15,7 @@
 namespace plumb::tracker {
 namespace {
 
-constexpr char kLog[] = "tracker";
+constexpr char kLogCategory[] = "solver.tracker";
 
 }  // namespace
 
@@ -442,8 +442,9 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
   const double spread = std::sqrt(spread2 / which.size());
   if (spread < std::max(5.0, 3.0 * UpperMedian(tols))) {
     if (final_attempt) {
-      PLUMB_LOG(kInfo, kLog) << "fixed point not learned: the string did not move (far-end spread "
-                             << spread << " px)";
+      PLUMB_LOG(kInfo, kLogCategory)
+          << "fixed point not learned: the string did not move (far-end spread " << spread
+          << " px)";
     }
     return false;
   }
@@ -460,8 +461,9 @@ bool BeadTracker::LearnFixedPoint(bool final_attempt) {
   samples_.clear();
   ++summary_.fixed_point_learned;
   summary_.fixed_point_image = fixed_point_;
-  PLUMB_LOG(kInfo, kLog) << "fixed point image learned at (" << refined.x() << ", " << refined.y()
-                         << ") from " << count << " of " << num_samples << " frames";
+  PLUMB_LOG(kInfo, kLogCategory) << "fixed point image learned at (" << refined.x() << ", "
+                                 << refined.y() << ") from " << count << " of " << num_samples
+                                 << " frames";
   return true;
 }
 
@@ -554,8 +556,9 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
   }
   if (plane.width != width_ || plane.height != height_) {
     if (width_ != 0) {
-      PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': image size changed to "
-                                << plane.width << "x" << plane.height << "; tracker reset";
+      PLUMB_LOG(kWarning, kLogCategory)
+          << "camera '" << frame.camera_id << "': image size changed to " << plane.width << "x"
+          << plane.height << "; tracker reset";
       ResolvePending(true, ready);
       Reset();
     }
@@ -646,7 +649,8 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
           ++frames_since_learn_attempt_ >= 2) {
         frames_since_learn_attempt_ = 0;
         if (LearnFixedPoint(false)) {
-          PLUMB_LOG(kInfo, kLog) << "camera '" << frame.camera_id << "': the string was re-hung";
+          PLUMB_LOG(kInfo, kLogCategory)
+              << "camera '" << frame.camera_id << "': the string was re-hung";
           misses_fixed_point_ = 0;
           ResolvePending(false, ready);
           return Status::Ok();
@@ -655,8 +659,9 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
       if (misses_fixed_point_ >= options_.relearn_after_frames) {
         // Not learned from the frames so far (a string that barely moves): forget the old point
         // and go on as at the start, keeping what was gathered.
-        PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': the string no longer "
-                                  << "passes through the learned fixed point; learning it again";
+        PLUMB_LOG(kWarning, kLogCategory)
+            << "camera '" << frame.camera_id << "': the string no longer "
+            << "passes through the learned fixed point; learning it again";
         fixed_point_.reset();
         recent_fixed_points_.clear();
         misses_fixed_point_ = 0;
@@ -686,10 +691,10 @@ Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* re
     }
   }
   if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
-    PLUMB_LOG(kWarning, kLog) << "camera '" << frame.camera_id << "': fixed point not learned in "
-                              << pending_.size() << " frames; using the "
-                              << FallbackDirectionName(options_.fallback_direction)
-                              << " direction prior";
+    PLUMB_LOG(kWarning, kLogCategory)
+        << "camera '" << frame.camera_id << "': fixed point not learned in " << pending_.size()
+        << " frames; using the " << FallbackDirectionName(options_.fallback_direction)
+        << " direction prior";
     ResolvePending(true, ready);
   }
   return Status::Ok();

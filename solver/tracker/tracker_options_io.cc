@@ -16,6 +16,8 @@
 namespace plumb::tracker {
 namespace {
 
+constexpr char kLogCategory[] = "solver.tracker";
+
 using Setter = std::function<Status(const std::string& value, TrackerOptions* o)>;
 
 struct Entry {
@@ -254,7 +256,7 @@ Status ApplyTrackerYaml(const std::string& yaml_text, const std::string& source,
     for (const Entry& e : Table()) known |= key == e.key;
     if (!known) {
       const std::string message = line + ": ignoring unknown key 'tracker." + key + "'";
-      PLUMB_LOG(kWarning, "tracker") << message;
+      PLUMB_LOG(kWarning, kLogCategory) << message;
       if (warnings) warnings->push_back(message);
       continue;
     }

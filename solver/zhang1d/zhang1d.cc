@@ -29,7 +29,7 @@
 namespace plumb {
 namespace {
 
-constexpr const char* kLogCategory = "zhang1d";
+constexpr char kLogCategory[] = "solver.zhang1d";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Observations need this many usable instants (the seed's count: 6 unknowns of x).
 constexpr int kMinInstants = 6;
