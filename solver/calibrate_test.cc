@@ -13,8 +13,8 @@
 namespace plumb {
 namespace {
 
-Dataset SeedDataset(const SeedSceneOptions& so, uint64_t seed) {
-  const SeedScene scene = SimulateSeedScene(so, seed);
+Dataset Zhang2004Dataset(const Zhang2004SceneOptions& so, uint64_t seed) {
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, seed);
   Dataset d;
   d.rig.cameras = {{"cam-A", so.width, so.height}};
   d.rig.string.bead_distances_m = so.bead_distances_m;
@@ -32,10 +32,10 @@ Dataset SeedDataset(const SeedSceneOptions& so, uint64_t seed) {
 }
 
 TEST(Calibrate, SingleCameraIsCalibratedInItsOwnFrame) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
   so.bead_distances_m = {0.2, 0.45, 0.7};
-  const Dataset d = SeedDataset(so, 5);
+  const Dataset d = Zhang2004Dataset(so, 5);
   auto c = Calibrate(d);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_TRUE(c->success);
@@ -66,9 +66,9 @@ TEST(Calibrate, SingleCameraIsCalibratedInItsOwnFrame) {
 }
 
 TEST(Calibrate, OptionsReachTheSolver) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.3;
-  const Dataset d = SeedDataset(so, 6);
+  const Dataset d = Zhang2004Dataset(so, 6);
   CalibrateOptions options;
   options.zhang1d.fix_skew = true;
   ASSERT_TRUE(ParseDistortionModel("k1", &options.zhang1d.estimate_distortion));
@@ -80,9 +80,9 @@ TEST(Calibrate, OptionsReachTheSolver) {
 }
 
 TEST(Calibrate, ErrorsNameTheCameraAndTheProblem) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.num_instants = 5;
-  auto c = Calibrate(SeedDataset(so, 7));
+  auto c = Calibrate(Zhang2004Dataset(so, 7));
   ASSERT_FALSE(c.ok());
   EXPECT_EQ(c.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(c.status().message().find("camera 'cam-A'"), std::string::npos);
@@ -90,25 +90,25 @@ TEST(Calibrate, ErrorsNameTheCameraAndTheProblem) {
 
   so.num_instants = 20;
   so.phi_min = so.phi_max = 1.25 * kPi;
-  c = Calibrate(SeedDataset(so, 8));
+  c = Calibrate(Zhang2004Dataset(so, 8));
   ASSERT_FALSE(c.ok());
   EXPECT_NE(c.status().message().find("one plane"), std::string::npos) << c.status().message();
 
-  Dataset d = SeedDataset(SeedSceneOptions{}, 9);
+  Dataset d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
   d.points[4].bead = 9;
   EXPECT_EQ(Calibrate(d).status().code(), StatusCode::kOutOfRange);
-  d = SeedDataset(SeedSceneOptions{}, 9);
+  d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
   d.points[5].uv.y() = std::nan("");
   EXPECT_FALSE(Calibrate(d).ok());
-  d = SeedDataset(SeedSceneOptions{}, 9);
+  d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
   d.points.push_back(d.points[3]);
   auto dup = Calibrate(d);
   ASSERT_FALSE(dup.ok());
   EXPECT_NE(dup.status().message().find("duplicate"), std::string::npos);
-  d = SeedDataset(SeedSceneOptions{}, 9);
+  d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
   d.points.clear();
   EXPECT_FALSE(Calibrate(d).ok());
-  d = SeedDataset(SeedSceneOptions{}, 9);
+  d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
   d.rig.string.bead_distances_m = {0.0, 0.7, 0.35};
   EXPECT_FALSE(Calibrate(d).ok());
 }

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// The camera model of plumb: pinhole with skew (seed eq. 2.2) and OpenCV's radial-tangential
-// distortion (k1 k2 p1 p2 k3), in templated form for Ceres autodiff and in plain form.
+// The camera model of plumb: pinhole with skew (Zhang (2004), eq. (2.2)) and OpenCV's
+// radial-tangential distortion (k1 k2 p1 p2 k3), in templated form for Ceres autodiff and in plain
+// form.
 //
 // Pixel coordinates follow OpenCV: the centre of the top-left pixel is (0, 0).
 // Projection of a point X_cam = (X, Y, Z), Z > 0:
@@ -44,14 +45,14 @@ bool ParseDistortionModel(const std::string& text,
 std::string DistortionModelName(const std::array<bool, kNumDistortionParams>& estimate);
 
 struct CameraIntrinsics {
-  double fx = 1.0;                                  // Focal length along u, pixels (seed: alpha).
-  double fy = 1.0;                                  // Focal length along v, pixels (seed: beta).
-  double cx = 0.0;                                  // Principal point, pixels (seed: u0).
-  double cy = 0.0;                                  // (seed: v0)
-  double skew = 0.0;                                // Seed: gamma; 0 for rectangular pixels.
+  double fx = 1.0;                                  // Focal length along u, pixels (Zhang: alpha).
+  double fy = 1.0;                                  // Focal length along v, pixels (Zhang: beta).
+  double cx = 0.0;                                  // Principal point, pixels (Zhang: u0).
+  double cy = 0.0;                                  // (Zhang: v0)
+  double skew = 0.0;                                // Zhang: gamma; 0 for rectangular pixels.
   std::array<double, kNumDistortionParams> dist{};  // k1 k2 p1 p2 k3; all 0 = no distortion.
 
-  // The seed's matrix A = [fx skew cx; 0 fy cy; 0 0 1].
+  // Zhang's matrix A = [fx skew cx; 0 fy cy; 0 0 1] (2004, eq. (2.2)).
   Eigen::Matrix3d K() const;
   static CameraIntrinsics FromK(const Eigen::Matrix3d& K,
                                 const std::array<double, kNumDistortionParams>& dist = {});

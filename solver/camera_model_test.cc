@@ -39,7 +39,7 @@ TEST(CameraModel, ProjectMatchesOpenCvProjectPoints) {
   }
 }
 
-TEST(CameraModel, SkewEntersAsInTheSeedMatrix) {
+TEST(CameraModel, SkewEntersAsInZhangsMatrixA) {
   CameraIntrinsics cam;
   cam.fx = 1000;
   cam.fy = 900;

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // End-to-end test of `plumb solve` with one camera: the real binary on OBS.csv + RIG.yaml files
-// (simulated with the seed's scene), CALIB.json read back by the solver's reader and by Python's
-// strict JSON parser, the tolerated variations of the input files, and every bad input the
-// offline contract names (exit status 1 and a message naming the problem; 2 for usage).
+// (simulated with the scene of Zhang (2004), §2.5.7), CALIB.json read back by the solver's reader
+// and by Python's strict JSON parser, the tolerated variations of the input files, and every bad
+// input the offline contract names (exit status 1 and a message naming the problem; 2 for usage).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -58,9 +58,10 @@ class PlumbSolveCli : public ::testing::Test {
     return s.str();
   }
 
-  // Writes obs.csv and rig.yaml of a seed scene seen by camera `id`.
-  SeedScene WriteScene(const SeedSceneOptions& so, uint64_t seed, const std::string& id = "cam0") {
-    SeedScene scene = SimulateSeedScene(so, seed);
+  // Writes obs.csv and rig.yaml of a Zhang (2004) scene seen by camera `id`.
+  Zhang2004Scene WriteScene(const Zhang2004SceneOptions& so, uint64_t seed,
+                            const std::string& id = "cam0") {
+    Zhang2004Scene scene = SimulateZhang2004Scene(so, seed);
     Dataset d;
     d.rig.cameras = {{id, so.width, so.height}};
     d.rig.string.bead_distances_m = so.bead_distances_m;
@@ -109,7 +110,7 @@ void ExpectWithin4Sigma(const CameraCalibration& cam, const CameraIntrinsics& tr
 TEST_F(PlumbSolveCli, CalibratesVisibleAndHiddenFixedPoint) {
   for (const std::vector<double>& distances :
        {std::vector<double>{0.0, 0.35, 0.7}, std::vector<double>{0.2, 0.45, 0.7, 0.9}}) {
-    SeedSceneOptions so;
+    Zhang2004SceneOptions so;
     so.noise_px = 0.5;
     so.bead_distances_m = distances;
     WriteScene(so, 3);
@@ -199,11 +200,11 @@ TEST_F(PlumbSolveCli, ToleratesAnyValidObservations) {
   for (const std::vector<double>& distances :
        {std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8},
         std::vector<double>{0.0, 0.15, 0.3, 0.5, 0.7}}) {
-    SeedSceneOptions so;
+    Zhang2004SceneOptions so;
     so.noise_px = 0.5;
     so.num_instants = 150;
     so.bead_distances_m = distances;
-    const SeedScene scene = SimulateSeedScene(so, 12);
+    const Zhang2004Scene scene = SimulateZhang2004Scene(so, 12);
     std::mt19937 rng(13);
     std::uniform_int_distribution<int> count(2, static_cast<int>(distances.size()));
     std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -248,7 +249,7 @@ TEST_F(PlumbSolveCli, ToleratesAnyValidObservations) {
 }
 
 TEST_F(PlumbSolveCli, CalibJsonIsStrictJsonForPython) {
-  WriteScene(SeedSceneOptions{}, 4);
+  WriteScene(Zhang2004SceneOptions{}, 4);
   ASSERT_EQ(Solve().exit_code, 0);
   // The project's venv when there is one (PLUMB_SOURCE_DIR is set by ctest), else the system's.
   std::string python = "python3";
@@ -276,7 +277,7 @@ TEST_F(PlumbSolveCli, CalibJsonIsStrictJsonForPython) {
 }
 
 TEST_F(PlumbSolveCli, ToleratesVariationsOfTheInputFiles) {
-  WriteScene(SeedSceneOptions{}, 5, "7");
+  WriteScene(Zhang2004SceneOptions{}, 5, "7");
   // Reorder the columns, add spaces, CRLF, blank lines, a BOM and an extra column.
   std::istringstream csv(ReadFile("obs.csv"));
   std::string line;
@@ -305,7 +306,7 @@ TEST_F(PlumbSolveCli, ToleratesVariationsOfTheInputFiles) {
 }
 
 TEST_F(PlumbSolveCli, EstimatesDistortionWhenAsked) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.camera.dist = {-0.25, 0.0, 0.0, 0.0, 0.0};
   so.noise_px = 0.2;
   so.num_instants = 200;
@@ -323,7 +324,7 @@ TEST_F(PlumbSolveCli, EstimatesDistortionWhenAsked) {
 }
 
 TEST_F(PlumbSolveCli, BadObservationsNameFileAndLine) {
-  WriteScene(SeedSceneOptions{}, 7);
+  WriteScene(Zhang2004SceneOptions{}, 7);
   const std::string good = ReadFile("obs.csv");
   const std::string header = "camera,instant,bead,u,v\n";
   auto with_row = [&](const std::string& row) { WriteFile("obs.csv", good + row + "\n"); };
@@ -358,7 +359,7 @@ TEST_F(PlumbSolveCli, BadObservationsNameFileAndLine) {
 }
 
 TEST_F(PlumbSolveCli, BadRigNamesTheKey) {
-  WriteScene(SeedSceneOptions{}, 8);
+  WriteScene(Zhang2004SceneOptions{}, 8);
   const std::string cams = "cameras:\n  - id: cam0\n    image_size: [640, 480]\n";
   WriteFile("rig.yaml", "string:\n  bead_distances_m: [0.0, 0.7, 0.35]\n" + cams);
   ExpectFailure("strictly increasing");
@@ -377,7 +378,7 @@ TEST_F(PlumbSolveCli, BadRigNamesTheKey) {
 }
 
 TEST_F(PlumbSolveCli, CameraThatCannotBeCalibratedFails) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.num_instants = 5;
   WriteScene(so, 9);
   ExpectFailure("camera 'cam0' cannot be calibrated: too few instants: 5");
@@ -390,7 +391,7 @@ TEST_F(PlumbSolveCli, CameraThatCannotBeCalibratedFails) {
 }
 
 TEST_F(PlumbSolveCli, UsageErrorsExitWith2) {
-  WriteScene(SeedSceneOptions{}, 11);
+  WriteScene(Zhang2004SceneOptions{}, 11);
   EXPECT_EQ(RunCommand(PlumbBinary() + " solve --rig " + Path("rig.yaml")).exit_code, 2);
   ExpectFailure("unknown flag --bogus", 2, "--bogus");
   ExpectFailure("--distortion 'fisheye'", 2, "--distortion fisheye");

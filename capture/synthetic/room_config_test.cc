@@ -49,14 +49,15 @@ TEST(RoomConfigTest, DefaultRoomIsTheShippedFile) {
   EXPECT_EQ(room->render.pixel_format, PixelFormat::kMono8);
   EXPECT_EQ(room->render.distractor_count, 1);
   EXPECT_DOUBLE_EQ(room->observations.noise_sigma_px, 0.3);
-  // The theta/phi ranges in degrees are the seed's in radians.
+  // The theta/phi ranges in degrees are those of Zhang (2004), §2.5.7, in radians.
   EXPECT_NEAR(room->scene.motion.theta_min_rad, kPi / 6, 1e-12);
   EXPECT_NEAR(room->scene.motion.phi_max_rad, 2 * kPi, 1e-12);
   EXPECT_TRUE(LoadRoom("").ok());
 }
 
 TEST(RoomConfigTest, ExampleRoomsLoad) {
-  for (const char* name : {"default", "planar", "two_hangings", "seed_experiment", "lab_rgb"}) {
+  for (const char* name :
+       {"default", "planar", "two_hangings", "zhang2004_experiment", "lab_rgb"}) {
     const std::string path = SourceDir() + "/capture/synthetic/rooms/" + name + ".yaml";
     StatusOr<SyntheticRoom> room = LoadRoom(path);
     EXPECT_TRUE(room.ok()) << path << ": " << room.status().ToString();

@@ -29,7 +29,8 @@ struct ObservationOptions {
   // Beads whose centre lies nearer than this to the image border are not reported, pixels.
   double border_margin_px = 0.0;
   // Also report beads outside the image, beyond the distortion's valid radius excepted, and
-  // beads hidden by other beads (as the seed's simulation does); never beads behind a camera.
+  // beads hidden by other beads (as the simulation of Zhang (2004), §2.5.7, does); never beads
+  // behind a camera.
   bool include_invisible = false;
   // Skip the captures marked dropped (false: report them as if received).
   bool apply_drops = true;

@@ -154,15 +154,15 @@ TEST(ObservationGeneratorTest, DroppedCapturesReportNothing) {
   EXPECT_GT(kept->summary.num_points, obs->summary.num_points);
 }
 
-TEST(ObservationGeneratorTest, SeedExperimentKeepsOutOfImagePointsOnRequest) {
-  StatusOr<SimulatedScene> scene = SimulateScene(SeedExperimentOptions(100, 2));
+TEST(ObservationGeneratorTest, Zhang2004ExperimentKeepsOutOfImagePointsOnRequest) {
+  StatusOr<SimulatedScene> scene = SimulateScene(Zhang2004ExperimentOptions(100, 2));
   ASSERT_TRUE(scene.ok());
   StatusOr<SimulatedObservations> visible = MakeObservations(*scene, ObservationOptions());
   ObservationOptions o;
   o.include_invisible = true;
   StatusOr<SimulatedObservations> all = MakeObservations(*scene, o);
   ASSERT_TRUE(visible.ok() && all.ok());
-  // The seed projects all three points of every orientation, in the image or not.
+  // Zhang (2004), §2.5.7, projects all three points of every orientation, in the image or not.
   EXPECT_EQ(all->summary.num_points, 300);
   EXPECT_LT(visible->summary.num_points, 300);
   int outside = 0;

@@ -123,11 +123,11 @@ void SceneOptions::SetNumInstantsPerHanging(int n) {
   for (HangingOptions& h : hangings) h.duration_s = n / instant_rate_hz;
 }
 
-SceneOptions SeedExperimentOptions(int num_instants, uint64_t seed) {
+SceneOptions Zhang2004ExperimentOptions(int num_instants, uint64_t seed) {
   SceneOptions o;
   o.seed = seed;
   o.string.bead_distances_m = {0.0, 0.35, 0.70};
-  o.bead_radius_m = 0.0;  // Points, as in the seed: no bead hides another.
+  o.bead_radius_m = 0.0;  // Points, as in Zhang (2004), §2.5.7: no bead hides another.
   o.hangings = {HangingOptions{Eigen::Vector3d(0.0, 0.0, 2.5), 1.0}};
   o.instant_rate_hz = 10.0;
   o.SetNumInstantsPerHanging(num_instants);

@@ -38,7 +38,7 @@ namespace plumb::sim {
 enum class MotionMode {
   kSpherical,         // Physical spherical pendulum with damping and random pushes.
   kPlanar,            // Physical pendulum confined to one vertical plane (degenerate data).
-  kRandomDirections,  // An independent random direction per instant (the seed's experiment).
+  kRandomDirections,  // An independent random direction per instant (Zhang (2004), §2.5.7).
 };
 const char* MotionModeName(MotionMode mode);  // "spherical", "planar", "random_directions"
 StatusOr<MotionMode> ParseMotionMode(const std::string& name);
@@ -47,7 +47,7 @@ StatusOr<MotionMode> ParseMotionMode(const std::string& name);
 // d = (sin theta cos phi, sin theta sin phi, cos theta).
 enum class DirectionFrame {
   kWorld,        // World frame (theta from +Z, i.e. upwards).
-  kFirstCamera,  // Camera 0's frame, as in the seed's simulation (theta from the optical axis).
+  kFirstCamera,  // Camera 0's frame, as in Zhang (2004), §2.5.7 (theta from the optical axis).
 };
 const char* DirectionFrameName(DirectionFrame frame);  // "world", "first_camera"
 StatusOr<DirectionFrame> ParseDirectionFrame(const std::string& name);
@@ -71,8 +71,9 @@ struct MotionOptions {
   double plane_azimuth_deg = std::nan("");
   double step_s = 0.005;  // Integrator step, seconds.
   // kRandomDirections: uniform theta in [theta_min, theta_max], phi in [phi_min, phi_max],
-  // radians, in `direction_frame`. Defaults are the seed's (theta in [pi/6, 5pi/6], phi in
-  // [pi, 2pi], camera frame). The direction changes at every instant (1 / instant_rate_hz).
+  // radians, in `direction_frame`. Defaults are those of Zhang (2004), §2.5.7 (theta in [pi/6,
+  // 5pi/6], phi in [pi, 2pi], camera frame). The direction changes at every instant (1 /
+  // instant_rate_hz).
   double theta_min_rad = kPi / 6.0;
   double theta_max_rad = 5.0 * kPi / 6.0;
   double phi_min_rad = kPi;
@@ -112,11 +113,11 @@ struct SceneOptions {
   void SetNumInstantsPerHanging(int n);
 };
 
-// The seed's simulation (section 2.5.7): one camera, alpha = beta = 1000, u0 = 320, v0 = 240,
+// The simulation of Zhang (2004), §2.5.7: one camera, alpha = beta = 1000, u0 = 320, v0 = 240,
 // 640x480, no distortion; a 70 cm stick with the fixed point A at [0, 35, 150] cm in the camera
 // frame and beads A (visible fixed point, d = 0), C (d = 0.35) and B (d = 0.70); `num_instants`
 // random directions with theta in [pi/6, 5pi/6], phi in [pi, 2pi] in the camera frame.
-SceneOptions SeedExperimentOptions(int num_instants = 100, uint64_t seed = 1);
+SceneOptions Zhang2004ExperimentOptions(int num_instants = 100, uint64_t seed = 1);
 
 // Where the string is at one time.
 struct StringPose {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Tests of the geometric simulator: projection against OpenCV, the world-frame convention,
 // visibility at the image border and behind the camera, bead occlusion, capture timing, several
-// hangings, the seed's experiment and determinism.
+// hangings, the experiment of Zhang (2004), §2.5.7, and determinism.
 #include "solver/simulation/scene.h"
 
 #include <gtest/gtest.h>
@@ -269,8 +269,8 @@ TEST(SceneTest, PlanarModeKeepsEveryInstantInOnePlane) {
   EXPECT_GT(spread, 0.2);  // It does swing.
 }
 
-TEST(SceneTest, SeedExperimentGeometry) {
-  StatusOr<SimulatedScene> scene = SimulateScene(SeedExperimentOptions(100, 7));
+TEST(SceneTest, Zhang2004ExperimentGeometry) {
+  StatusOr<SimulatedScene> scene = SimulateScene(Zhang2004ExperimentOptions(100, 7));
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
   ASSERT_EQ(scene->NumCameras(), 1);
   ASSERT_EQ(scene->instants.size(), 100u);

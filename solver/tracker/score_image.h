@@ -43,10 +43,10 @@ enum class Polarity {
 // How a colour frame becomes a score.
 enum class ColorMode {
   kLuminance,  // Grey level (Rec. 601 luma), polarity applies. The default.
-  kRgb,        // A Gaussian blob in RGB space (as in the seed's experiment): score =
-               // 255 exp(-|rgb - color_rgb|^2 / (2 color_sigma^2)).
-  kHsv,        // Hue within hue_tolerance_deg of the bead's hue, saturation and value above
-               // min_saturation / min_value: score = value, falling off linearly with hue distance.
+  kRgb,  // A Gaussian blob in RGB space (as in the experiment of Zhang (2004), §2.5.7): score =
+         // 255 exp(-|rgb - color_rgb|^2 / (2 color_sigma^2)).
+  kHsv,  // Hue within hue_tolerance_deg of the bead's hue, saturation and value above
+         // min_saturation / min_value: score = value, falling off linearly with hue distance.
 };
 
 // How a raw Bayer RGGB mosaic becomes luminance (ColorMode::kLuminance only; colour modes

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // The reprojection error of one bead of the string, as a templated functor for Ceres autodiff,
-// used by the single-camera refinement (seed eq. 2.46) and, as the autodiff reference, by the
-// test and benchmark of the network's hand-written cost (solver/network/network_bead_cost.h).
+// used by the single-camera refinement (Zhang (2004), eq. (2.46)) and, as the autodiff reference,
+// by the test and benchmark of the network's hand-written cost
+// (solver/network/network_bead_cost.h).
 //
 // Bead k of the string at one instant lies at
 //   bead_in_world = fixed_point_in_world + distance_m * direction_in_world   (|direction| = 1)

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Line fitting with covariance and the weighted, robust estimation of the fixed-point image
-// (seed eqs. 2.47 and 2.48).
+// (Zhang (2004), §2.5.6, eqs. (2.47) and (2.48)).
 #include "solver/zhang1d/fixed_point.h"
 
 #include <Eigen/Eigenvalues>
@@ -162,7 +162,7 @@ StatusOr<FixedPointResult> Estimate(const std::vector<ImageLine>& lines,
     }
   }
   if (!have_start) {
-    // The seed's first iteration: weights 1 / trace(Lambda_i).
+    // Zhang's first iteration (2004, §2.5.6): weights 1 / trace(Lambda_i).
     NormalEquations eq;
     for (const ImageLine& line : lines) eq.AddLine(line, 1.0 / line.covariance.trace());
     for (const auto& p : points) eq.AddPoint(p, 1.0);

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// The image of the fixed point of the bead string (seed section 2.5.6): the point where the
+// The image of the fixed point of the bead string (Zhang (2004), §2.5.6): the point where the
 // images of the string at all instants meet.
 //
 // Every instant gives an image line fitted to its moving beads, with the 3x3 covariance of the
@@ -27,7 +27,7 @@ namespace plumb {
 // A line fitted to the image points of the beads of one instant.
 struct ImageLine {
   // l = (n, q) with |n| = 1 (Hessian normal form), so that l^T m~ is the signed distance of m
-  // to the line in pixels. The seed normalizes |l| = 1 instead; in pixel coordinates that makes
+  // to the line in pixels. Zhang (2004) normalizes |l| = 1 instead; in pixel coordinates that makes
   // l^T m~ saturate (|l^T m~| < 1) wherever the line passes within a few pixels of the image
   // origin, and the first-order weights below would no longer describe it.
   Eigen::Vector3d l = Eigen::Vector3d::Zero();

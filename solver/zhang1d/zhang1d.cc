@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Closed form, maximum-likelihood refinement, covariance and degeneracy verdict of the
-// single-camera 1D calibration (seed section 2.5).
+// single-camera 1D calibration (Zhang (2004), §2.5).
 #include "solver/zhang1d/zhang1d.h"
 
 #include <ceres/ceres.h>
@@ -31,7 +31,7 @@ namespace {
 
 constexpr char kLogCategory[] = "solver.zhang1d";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Observations need this many usable instants (the seed's count: 6 unknowns of x).
+// Observations need this many usable instants (Zhang's count, 2004, §2.5.4: 6 unknowns of x).
 constexpr int kMinInstants = 6;
 // Residual threshold floor for outlier rejection (pixels), so noiseless data keep every bead.
 constexpr double kMinOutlierThresholdPx = 1e-2;
@@ -984,7 +984,7 @@ StatusOr<CameraIntrinsics> IntrinsicsFromConicVector(const Eigen::Matrix<double,
   //   z^2 = x6 - (x4^2 + v0 (x2 x4 - x1 x5)) / x1
   //   a = sqrt(z^2 / x1),  b = sqrt(z^2 x1 / D)
   //   g = -x2 a^2 b / z^2,  u0 = g v0 / b - x4 a^2 / z^2
-  // (the seed prints z instead of z^2 in a, b, g, u0 and g v0 / a for g v0 / b).
+  // (Zhang (2004), §2.5.4, prints z instead of z^2 in a, b, g, u0 and g v0 / a for g v0 / b).
   const double x1 = x[0], x2 = x[1], x3 = x[2], x4 = x[3], x5 = x[4], x6 = x[5];
   if (!x.allFinite()) return FailedPrecondition("the closed form gave a non-finite conic");
   if (!(x1 > 0.0)) {

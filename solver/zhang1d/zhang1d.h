@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// Single-camera calibration from a 1D object moving about a fixed point (seed section 2.5):
+// Single-camera calibration from a 1D object moving about a fixed point: Z. Zhang,
+// "Camera Calibration", in G. Medioni and S. B. Kang (eds.), Emerging Topics in Computer Vision,
+// Prentice Hall, 2004, §2.5 ("Zhang (2004)" in the comments of plumb; equation numbers are its):
 // the closed form (2.37-2.45) generalized to any number of beads, the maximum-likelihood
 // refinement (2.46) in Ceres, the covariance of the intrinsics and the detection of degenerate
 // motion.
@@ -68,7 +70,8 @@ struct Zhang1dOptions {
 
   // --- Closed form.
   // Hartley normalization of the image coordinates (and of the bead distances) before the
-  // linear solve; off only to compare with the seed's unnormalized equations.
+  // linear solve; off only to compare with Zhang's unnormalized equations (2004, eqs.
+  // (2.43)-(2.45)).
   bool normalize = true;
 
   // --- Refinement (2.46).
@@ -111,7 +114,7 @@ struct Zhang1dOptions {
   // Search each instant's direction over the circle of directions that put its beads on their
   // image line (step 3), before the refinement and again after it (a direction caught in the
   // mirror-image minimum is found and the problem solved again). Off: the closed form's
-  // directions are used as they are (the seed's procedure; for measurements).
+  // directions are used as they are (Zhang's procedure, 2004, §2.5.5; for measurements).
   bool search_directions = true;
   // Samples of the 1D direction search per instant (>= 8).
   int direction_search_samples = 48;
@@ -212,8 +215,8 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input,
 Eigen::Matrix3d AbsoluteConic(const CameraIntrinsics& intrinsics);
 
 // Extracts A and z_A from x = z_A^2 [B11 B12 B22 B13 B23 B33] (2.45 and the extraction after
-// it, with the squares the seed's printed formulas lose). FailedPrecondition, naming the
-// quantity, when x is not z^2 times a positive-definite conic (a root of a negative number).
+// it, with the squares Zhang's printed formulas (2004, §2.5.4) lose). FailedPrecondition, naming
+// the quantity, when x is not z^2 times a positive-definite conic (a root of a negative number).
 StatusOr<CameraIntrinsics> IntrinsicsFromConicVector(const Eigen::Matrix<double, 6, 1>& x,
                                                      double* z_fixed_point);
 

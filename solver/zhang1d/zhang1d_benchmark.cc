@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// The numbers of issue 3: the seed's simulation (section 2.5.7) repeated over many trials per
+// The numbers of issue 3: the simulation of Zhang (2004), §2.5.7, repeated over many trials per
 // noise level, printed as a table (closed form and refinement errors, failed/stuck trials, the
 // Cramer-Rao bound, reported vs empirical standard deviations), then Google Benchmark rows for
 // the speed of one calibration (100 and 10 000 instants, one thread) and of the cost functions.
@@ -23,7 +23,7 @@
 namespace plumb {
 namespace {
 
-// The four parameters the seed reports: alpha, beta, u0, v0.
+// The four parameters Zhang (2004), §2.5.7, reports: alpha, beta, u0, v0.
 constexpr int kReported[4] = {kFx, kFy, kCx, kCy};
 constexpr const char* kReportedNames[4] = {"alpha", "beta", "u0", "v0"};
 
@@ -52,10 +52,11 @@ struct Accumulator {
   double MeanReportedSd(int q) const { return n > 0 ? sum_reported_sd[q] / n : NAN; }
 };
 
-// The seed's closed form as printed (2.37-2.45, with the extraction's missing square restored):
+// Zhang's closed form as printed (2004, eqs. (2.37)-(2.45), with the extraction's missing
+// square restored):
 // per instant h from the observed a, b, c with C = lambda_A A + lambda_B B, then
 // x = L^2 (V^T V)^-1 V^T 1. Needs the visible fixed point at bead 0 and three beads.
-StatusOr<CameraIntrinsics> SeedLiteralClosedForm(const Zhang1dInput& input) {
+StatusOr<CameraIntrinsics> PrintedClosedForm(const Zhang1dInput& input) {
   const std::vector<double>& d = input.string.bead_distances_m;
   const double length = d[2] - d[0];
   const double lambda_b = (d[1] - d[0]) / length;  // C = (1 - lambda_b) A + lambda_b B.
@@ -84,12 +85,12 @@ struct LevelResult {
   int failed = 0;              // Pipeline did not calibrate.
   int stuck = 0;               // Final cost above the cost at the truth.
   int needed_fallback = 0;     // Trials that refined more than one start.
-  int seed_closed_form_failed = 0;
-  int seed_refined_stuck = 0;  // Plain LM from the closed form (no direction search, 1 start).
-  int seed_refined_failed = 0;
-  Accumulator seed_closed_form;  // The seed's formulas on a, b, c.
-  Accumulator closed_form;       // Normalized, every bead, combined fixed-point estimate.
-  Accumulator seed_refined;
+  int printed_closed_form_failed = 0;
+  int plain_lm_stuck = 0;  // Plain LM from the closed form (no direction search, 1 start).
+  int plain_lm_failed = 0;
+  Accumulator printed_closed_form;  // Zhang's printed formulas on a, b, c.
+  Accumulator closed_form;          // Normalized, every bead, combined fixed-point estimate.
+  Accumulator plain_lm;
   Accumulator refined;
   std::array<double, 4> crlb_var_sum{};  // Sum over trials of the CRLB variances.
   double CrlbSd(int q) const { return std::sqrt(crlb_var_sum[q] / std::max(1, trials)); }
@@ -98,17 +99,18 @@ struct LevelResult {
 LevelResult RunLevel(double sigma, int trials) {
   LevelResult level;
   level.sigma = sigma;
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = sigma;
   Zhang1dOptions options;  // The defaults: what a user gets.
-  // The seed's nonlinear procedure: Levenberg-Marquardt from the closed form alone.
-  Zhang1dOptions seed_options;
-  seed_options.search_directions = false;
-  seed_options.num_fallback_starts = 0;
-  seed_options.compute_covariance = false;
+  // Zhang's nonlinear procedure (2004, §2.5.5, eq. (2.46)): Levenberg-Marquardt from the closed
+  // form alone.
+  Zhang1dOptions plain_lm_options;
+  plain_lm_options.search_directions = false;
+  plain_lm_options.num_fallback_starts = 0;
+  plain_lm_options.compute_covariance = false;
   for (int t = 0; t < trials; ++t) {
     const uint64_t seed = 1000003ULL * static_cast<uint64_t>(std::lround(sigma * 100)) + t;
-    const SeedScene scene = SimulateSeedScene(so, seed);
+    const Zhang2004Scene scene = SimulateZhang2004Scene(so, seed);
     ++level.trials;
     auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, sigma, options);
     if (crlb.ok()) {
@@ -118,21 +120,20 @@ LevelResult RunLevel(double sigma, int trials) {
       }
     }
     const double truth_cost = Zhang1dCost(scene.input, scene.hangings, scene.truth);
-    auto seed_closed = SeedLiteralClosedForm(scene.input);
-    if (seed_closed.ok()) {
-      level.seed_closed_form.Add(*seed_closed, so.camera, nullptr);
+    auto printed = PrintedClosedForm(scene.input);
+    if (printed.ok()) {
+      level.printed_closed_form.Add(*printed, so.camera, nullptr);
     } else {
-      ++level.seed_closed_form_failed;
+      ++level.printed_closed_form_failed;
     }
-    auto seed_refined = CalibrateZhang1d(scene.input, seed_options);
-    if (seed_refined.ok() && seed_refined->summary.success) {
-      level.seed_refined.Add(seed_refined->state.intrinsics, so.camera, nullptr);
-      if (Zhang1dCost(scene.input, scene.hangings, seed_refined->state) >
-          truth_cost * (1.0 + 1e-9)) {
-        ++level.seed_refined_stuck;
+    auto plain_lm = CalibrateZhang1d(scene.input, plain_lm_options);
+    if (plain_lm.ok() && plain_lm->summary.success) {
+      level.plain_lm.Add(plain_lm->state.intrinsics, so.camera, nullptr);
+      if (Zhang1dCost(scene.input, scene.hangings, plain_lm->state) > truth_cost * (1.0 + 1e-9)) {
+        ++level.plain_lm_stuck;
       }
     } else {
-      ++level.seed_refined_failed;
+      ++level.plain_lm_failed;
     }
     auto r = CalibrateZhang1d(scene.input, options);
     if (!r.ok() || !r->summary.success) {
@@ -155,15 +156,16 @@ LevelResult RunLevel(double sigma, int trials) {
 // Prints the table; returns whether every requirement of the issue holds.
 bool PrintTable(int trials) {
   const double sigmas[] = {0.1, 0.25, 0.5, 0.75, 1.0};
-  const double alpha = 1000.0;  // Errors are relative to alpha, as in the seed.
+  const double alpha = 1000.0;  // Errors are relative to alpha, as in Zhang (2004), §2.5.7.
   std::printf(
-      "Seed simulation (alpha=beta=1000, gamma=0, u0=320, v0=240, 640x480, stick 70 cm, fixed "
+      "Zhang (2004) §2.5.7 simulation (alpha=beta=1000, gamma=0, u0=320, v0=240, 640x480, stick 70 "
+      "cm, fixed "
       "point [0,35,150] cm visible, C the midpoint, 100 orientations theta in [pi/6,5pi/6], phi "
       "in [pi,2pi]), %d trials per sigma. Errors: mean |error| / alpha in %%.\n\n",
       trials);
   std::printf("%5s | %-27s | %-27s | %-27s | %-27s | %-27s | %s\n", "sigma",
-              "seed closed form (2.39)", "closed form (all beads)", "seed LM (1 start)",
-              "refinement (ML)", "CRLB sd", "scf-x cf-x sLM-stuck fail stuck fbk");
+              "Zhang closed form (2.45)", "closed form (all beads)", "Zhang LM (2.46), 1 start",
+              "refinement (ML)", "CRLB sd", "zcf-x cf-x zLM-stuck fail stuck fbk");
   std::printf("%5s |", "px");
   for (int c = 0; c < 5; ++c) std::printf(" %6s %6s %6s %6s |", "a", "b", "u0", "v0");
   std::printf("\n");
@@ -172,19 +174,18 @@ bool PrintTable(int trials) {
     levels.push_back(RunLevel(s, trials));
     const LevelResult& l = levels.back();
     std::printf("%5.2f |", s);
-    for (const Accumulator* a :
-         {&l.seed_closed_form, &l.closed_form, &l.seed_refined, &l.refined}) {
+    for (const Accumulator* a : {&l.printed_closed_form, &l.closed_form, &l.plain_lm, &l.refined}) {
       for (int q = 0; q < 4; ++q) std::printf(" %6.3f", 100.0 * a->MeanAbs(q) / alpha);
       std::printf(" |");
     }
     for (int q = 0; q < 4; ++q) std::printf(" %6.3f", 100.0 * l.CrlbSd(q) / alpha);
-    std::printf(" | %5d %4d %9d %4d %5d %3d\n", l.seed_closed_form_failed, l.closed_form_failed,
-                l.seed_refined_stuck + l.seed_refined_failed, l.failed, l.stuck, l.needed_fallback);
+    std::printf(" | %5d %4d %9d %4d %5d %3d\n", l.printed_closed_form_failed, l.closed_form_failed,
+                l.plain_lm_stuck + l.plain_lm_failed, l.failed, l.stuck, l.needed_fallback);
     std::fflush(stdout);
   }
   std::printf(
-      "(scf-x: the seed's closed form not real; cf-x: the closed form of all beads not real; "
-      "sLM-stuck: the seed's plain LM from the closed form stuck (final cost above the cost at "
+      "(zcf-x: Zhang's printed closed form not real; cf-x: the closed form of all beads not real; "
+      "zLM-stuck: Zhang's plain LM from the closed form stuck (final cost above the cost at "
       "the truth) or failed; fail: not calibrated; stuck: final cost above the cost at the truth; "
       "fbk: trials that needed fallback starts)\n\n");
 
@@ -221,10 +222,10 @@ bool PrintTable(int trials) {
 
 // One calibration (closed form + refinement + covariance, defaults, one thread).
 void BM_CalibrateZhang1d(benchmark::State& state) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
   so.num_instants = static_cast<int>(state.range(0));
-  const SeedScene scene = SimulateSeedScene(so, 7);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 7);
   Zhang1dOptions options;
   options.num_threads = 1;
   int starts = 0;
@@ -244,10 +245,10 @@ BENCHMARK(BM_CalibrateZhang1d)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark:
 
 // The same with the distortion selection of `plumb solve` (none < k1 < k1k2 < k1k2p1p2).
 void BM_CalibrateZhang1dSelectDistortion(benchmark::State& state) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
   so.num_instants = static_cast<int>(state.range(0));
-  const SeedScene scene = SimulateSeedScene(so, 7);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 7);
   Zhang1dOptions options;
   options.select_distortion = true;
   options.estimate_distortion = {true, true, true, true, false};

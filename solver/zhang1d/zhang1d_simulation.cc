@@ -1,17 +1,17 @@
 // SPDX-License-Identifier: Apache-2.0
-// The seed's random-orientation simulation of a 1D object about a fixed point.
+// The random-orientation simulation of a 1D object about a fixed point of Zhang (2004), §2.5.7.
 #include "solver/zhang1d/zhang1d_simulation.h"
 
 #include <random>
 
 namespace plumb {
 
-SeedScene SimulateSeedScene(const SeedSceneOptions& options, uint64_t seed) {
+Zhang2004Scene SimulateZhang2004Scene(const Zhang2004SceneOptions& options, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> theta(options.theta_min, options.theta_max);
   std::uniform_real_distribution<double> phi(options.phi_min, options.phi_max);
   std::normal_distribution<double> noise(0.0, 1.0);
-  SeedScene scene;
+  Zhang2004Scene scene;
   scene.input.string.bead_distances_m = options.bead_distances_m;
   scene.input.image_width = options.width;
   scene.input.image_height = options.height;

@@ -42,7 +42,7 @@ void ExpectIntrinsicsNear(const CameraIntrinsics& a, const CameraIntrinsics& b, 
   EXPECT_NEAR(a.skew, b.skew, rel * scale);
 }
 
-// ---- The formulas of section 2.5.4, on exact data.
+// ---- The formulas of Zhang (2004), §2.5.4, on exact data.
 
 TEST(Zhang1dConic, AbsoluteConicIsInverseTransposeTimesInverse) {
   std::mt19937 rng(1);
@@ -90,7 +90,7 @@ TEST(Zhang1dConic, ExtractionRecoversIntrinsicsAndDepth) {
   }
 }
 
-TEST(Zhang1dConic, SeedPrintedExtractionLosesASquare) {
+TEST(Zhang1dConic, PrintedExtractionLosesASquare) {
   // The printed alpha = sqrt(z_A / x1) is right only for z_A = 1; the derivation gives
   // sqrt(z_A^2 / x1). Guard against "fixing" the implementation back to the print.
   CameraIntrinsics k;
@@ -155,11 +155,11 @@ std::vector<StringCase> StringCases() {
 class Zhang1dStrings : public ::testing::TestWithParam<StringCase> {};
 
 TEST_P(Zhang1dStrings, ClosedFormIsExactOnNoiselessData) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.bead_distances_m = GetParam().distances;
   so.camera.skew = 3.0;
   so.camera.fy = 950.0;
-  const SeedScene scene = SimulateSeedScene(so, 11);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 11);
   for (bool normalize : {true, false}) {
     Zhang1dOptions options;
     options.normalize = normalize;
@@ -177,9 +177,9 @@ TEST_P(Zhang1dStrings, ClosedFormIsExactOnNoiselessData) {
 }
 
 TEST_P(Zhang1dStrings, PipelineRecoversNoiselessSceneTo1e6) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.bead_distances_m = GetParam().distances;
-  const SeedScene scene = SimulateSeedScene(so, 12);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 12);
   auto r = CalibrateZhang1d(scene.input);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_TRUE(r->summary.success) << r->summary.message;
@@ -192,11 +192,11 @@ TEST_P(Zhang1dStrings, PipelineRecoversNoiselessSceneTo1e6) {
 }
 
 TEST_P(Zhang1dStrings, NoisyRecoveryWithin4CramerRaoSigmas) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.bead_distances_m = GetParam().distances;
   so.noise_px = 0.5;
   for (uint64_t seed : {21u, 22u, 23u}) {
-    const SeedScene scene = SimulateSeedScene(so, seed);
+    const Zhang2004Scene scene = SimulateZhang2004Scene(so, seed);
     auto r = CalibrateZhang1d(scene.input);
     ASSERT_TRUE(r.ok() && r->summary.success) << (r.ok() ? r->summary.message : "");
     auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px);
@@ -227,9 +227,9 @@ INSTANTIATE_TEST_SUITE_P(Strings, Zhang1dStrings, ::testing::ValuesIn(StringCase
 // ---- Options.
 
 TEST(Zhang1d, FixedSkewAndAspectRatioAreHeld) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.3;
-  const SeedScene scene = SimulateSeedScene(so, 31);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 31);
   Zhang1dOptions options;
   options.fix_skew = true;
   options.fix_aspect_ratio = true;
@@ -251,11 +251,11 @@ TEST(Zhang1d, FixedSkewAndAspectRatioAreHeld) {
 }
 
 TEST(Zhang1d, EstimatesRadialDistortion) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.camera.dist = {-0.25, 0.1, 0.0, 0.0, 0.0};
   so.noise_px = 0.2;
   so.num_instants = 300;
-  const SeedScene scene = SimulateSeedScene(so, 41);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 41);
   Zhang1dOptions options;
   options.estimate_distortion = {true, true, false, false, false};
   auto r = CalibrateZhang1d(scene.input, options);
@@ -282,13 +282,13 @@ TEST(Zhang1d, EstimatesRadialDistortion) {
 }
 
 TEST(Zhang1d, DistortionSelectionKeepsAPinholeCameraPinhole) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
   Zhang1dOptions select;
   select.select_distortion = true;
   select.estimate_distortion = {true, true, true, true, false};
   for (uint64_t seed : {61u, 62u, 63u}) {
-    const SeedScene scene = SimulateSeedScene(so, seed);
+    const Zhang2004Scene scene = SimulateZhang2004Scene(so, seed);
     auto r = CalibrateZhang1d(scene.input, select);
     ASSERT_TRUE(r.ok() && r->summary.success) << (r.ok() ? r->summary.message : "");
     EXPECT_EQ(r->distortion_model, "none") << r->distortion_selection;
@@ -306,13 +306,13 @@ TEST(Zhang1d, DistortionSelectionKeepsAPinholeCameraPinhole) {
 }
 
 TEST(Zhang1d, DistortionSelectionFindsTheLensDistortion) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.camera.dist = {-0.25, 0.1, 0.0, 0.0, 0.0};
   so.camera.cx = 300.0;  // Off-centre, as real principal points are.
   so.camera.cy = 260.0;
   so.noise_px = 0.2;
   so.num_instants = 300;
-  const SeedScene scene = SimulateSeedScene(so, 42);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 42);
   Zhang1dOptions select;
   select.select_distortion = true;
   select.estimate_distortion = {true, true, true, true, false};
@@ -346,9 +346,9 @@ TEST(Zhang1d, DistortionSelectionFindsTheLensDistortion) {
 }
 
 TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
-  SeedScene scene = SimulateSeedScene(so, 51);
+  Zhang2004Scene scene = SimulateZhang2004Scene(so, 51);
   std::mt19937 rng(5);
   std::uniform_int_distribution<int> pick(0, so.num_instants - 1);
   for (int k = 0; k < 8; ++k) {
@@ -378,11 +378,11 @@ TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {
 // (masking). The screening solve and the single-bead direction hypotheses remove the outliers
 // and not their neighbours, and the estimate stays within the bound.
 TEST(Zhang1d, OutliersAmongFewBeadsAreFoundWithoutTheirNeighbours) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.3;
   so.num_instants = 200;
   so.bead_distances_m = {0.25, 0.5, 0.75, 1.0};
-  SeedScene scene = SimulateSeedScene(so, 53);
+  Zhang2004Scene scene = SimulateZhang2004Scene(so, 53);
   std::mt19937 rng(6);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::set<std::pair<int, int>> outliers;
@@ -424,9 +424,9 @@ TEST(Zhang1d, OutliersAmongFewBeadsAreFoundWithoutTheirNeighbours) {
 }
 
 TEST(Zhang1d, TooManyLargeResidualsAreAMisfitNotOutliers) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
-  SeedScene scene = SimulateSeedScene(so, 52);
+  Zhang2004Scene scene = SimulateZhang2004Scene(so, 52);
   // A third of the instants have their middle bead 30 px away (11 % of the beads): more than
   // outliers can be.
   for (int i = 0; i < so.num_instants; i += 3) {
@@ -458,12 +458,12 @@ TEST(Zhang1d, TooManyLargeResidualsAreAMisfitNotOutliers) {
 }
 
 TEST(Zhang1d, FallbackStartsAloneFindTheMinimum) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 1.0;
   for (const std::vector<double>& distances :
        {std::vector<double>{0.0, 0.35, 0.7}, std::vector<double>{0.2, 0.45, 0.7}}) {
     so.bead_distances_m = distances;
-    const SeedScene scene = SimulateSeedScene(so, 61);
+    const Zhang2004Scene scene = SimulateZhang2004Scene(so, 61);
     Zhang1dOptions options;
     options.closed_form_start = false;
     auto r = CalibrateZhang1d(scene.input, options);
@@ -475,12 +475,12 @@ TEST(Zhang1d, FallbackStartsAloneFindTheMinimum) {
 }
 
 TEST(Zhang1d, TwoHangingsShareTheCamera) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.bead_distances_m = {0.2, 0.45, 0.7};
   so.num_instants = 40;
-  SeedScene a = SimulateSeedScene(so, 71);
+  Zhang2004Scene a = SimulateZhang2004Scene(so, 71);
   so.fixed_point_in_cam = {-0.2, 0.3, 2.1};
-  SeedScene b = SimulateSeedScene(so, 72);
+  Zhang2004Scene b = SimulateZhang2004Scene(so, 72);
   Zhang1dInput input = a.input;
   for (StringObservation o : b.input.observations) {
     o.instant = InstantId(o.instant.value() + 1000);
@@ -499,10 +499,10 @@ TEST(Zhang1d, TwoHangingsShareTheCamera) {
 // ---- Covariance.
 
 TEST(Zhang1d, SchurReducedCovarianceMatchesCeresCovariance) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.num_instants = 15;
   so.bead_distances_m = {0.2, 0.45, 0.7};
-  const SeedScene scene = SimulateSeedScene(so, 81);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 81);
   auto ours = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, 1.0);
   ASSERT_TRUE(ours.ok()) << ours.status().ToString();
 
@@ -545,11 +545,11 @@ TEST(Zhang1d, PlanarSwingFailsWithThatReason) {
   for (double noise : {0.0, 0.5}) {
     for (const std::vector<double>& distances :
          {std::vector<double>{0.0, 0.35, 0.7}, std::vector<double>{0.2, 0.45, 0.7}}) {
-      SeedSceneOptions so;
+      Zhang2004SceneOptions so;
       so.noise_px = noise;
       so.bead_distances_m = distances;
       so.phi_min = so.phi_max = 1.25 * kPi;  // One plane, not through the camera centre.
-      const SeedScene scene = SimulateSeedScene(so, 91);
+      const Zhang2004Scene scene = SimulateZhang2004Scene(so, 91);
       auto r = CalibrateZhang1d(scene.input);
       ASSERT_TRUE(r.ok()) << r.status().ToString();
       EXPECT_FALSE(r->summary.success) << r->summary.message;
@@ -559,13 +559,13 @@ TEST(Zhang1d, PlanarSwingFailsWithThatReason) {
 }
 
 TEST(Zhang1d, TooSimilarDirectionsFailWithThatReason) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.noise_px = 0.5;
   so.theta_min = 0.5 * kPi - 0.02;
   so.theta_max = 0.5 * kPi + 0.02;
   so.phi_min = 1.5 * kPi - 0.02;
   so.phi_max = 1.5 * kPi + 0.02;
-  const SeedScene scene = SimulateSeedScene(so, 92);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 92);
   auto r = CalibrateZhang1d(scene.input);
   ASSERT_TRUE(r.ok());
   EXPECT_FALSE(r->summary.success);
@@ -573,9 +573,9 @@ TEST(Zhang1d, TooSimilarDirectionsFailWithThatReason) {
 }
 
 TEST(Zhang1d, FewerThanSixInstantsFail) {
-  SeedSceneOptions so;
+  Zhang2004SceneOptions so;
   so.num_instants = 5;
-  const SeedScene scene = SimulateSeedScene(so, 93);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(so, 93);
   auto r = CalibrateZhang1d(scene.input);
   ASSERT_TRUE(r.ok());
   EXPECT_FALSE(r->summary.success);
@@ -583,7 +583,7 @@ TEST(Zhang1d, FewerThanSixInstantsFail) {
       << r->summary.message;
   // An instant with a single moving bead does not count.
   so.num_instants = 8;
-  SeedScene more = SimulateSeedScene(so, 94);
+  Zhang2004Scene more = SimulateZhang2004Scene(so, 94);
   for (int i = 0; i < 3; ++i) {
     more.input.observations[i].beads.resize(2);
     more.input.observations[i].uv.resize(2);
@@ -598,7 +598,7 @@ TEST(Zhang1d, FewerThanSixInstantsFail) {
 // ---- Bad input and options.
 
 TEST(Zhang1d, RejectsBadInput) {
-  const SeedScene scene = SimulateSeedScene(SeedSceneOptions{}, 95);
+  const Zhang2004Scene scene = SimulateZhang2004Scene(Zhang2004SceneOptions{}, 95);
   auto expect_error = [](const Zhang1dInput& input, const std::string& fragment) {
     auto r = CalibrateZhang1d(input);
     ASSERT_FALSE(r.ok());

@@ -57,7 +57,7 @@ motion:
   initial_ellipticity: 0.4       # 0: released at rest (planar until pushed), 1: circular.
   # plane_azimuth_deg: 30        # planar: the swing plane (world frame); default random.
   step_s: 0.005                  # Integrator step (RK4).
-  theta_range_deg: [30, 150]     # random_directions: theta and phi ranges (the seed's), in
+  theta_range_deg: [30, 150]     # random_directions: theta and phi ranges (Zhang 2004, §2.5.7), in
   phi_range_deg: [180, 360]      # the frame below.
   direction_frame: first_camera  # first_camera | world
 

@@ -1,4 +1,4 @@
-# The seed's computer simulation (Zhang, section 2.5.7): alpha = beta = 1000, u0 = 320, v0 = 240,
+# The computer simulation of Zhang (2004), §2.5.7: alpha = beta = 1000, u0 = 320, v0 = 240,
 # 640x480, a 70 cm stick with the fixed point A at [0, 35, 150] cm in the camera frame, C at the
 # middle, 100 random orientations with theta in [pi/6, 5pi/6] and phi in [pi, 2pi].
 seed: 1
@@ -31,6 +31,6 @@ sampling:
   instant_rate_hz: 10
 observations:
   noise_sigma_px: 1.0
-  include_invisible: true            # The seed projects every point, in the image or not.
+  include_invisible: true            # Zhang projects every point, in the image or not.
 render:
   distractors: {count: 0}
