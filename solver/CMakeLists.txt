@@ -1,14 +1,16 @@
 # SPDX-License-Identifier: Apache-2.0
-# plumb_solver: camera model, tracker, fixed point, 1D calibration, network bundle, quality and
-# dataset I/O. Depends on Eigen, Ceres, OpenCV core/imgproc, yaml-cpp and nlohmann_json only:
-# never on capture/, daemon/ or LCM (checked by the architecture_layering test).
+# plumb_solver: camera model, tracker, fixed point, 1D calibration, network bundle, plane and
+# 3D-object calibration, quality and dataset I/O. Depends on Eigen, Ceres, OpenCV
+# core/imgproc (calib3d and imgcodecs privately: chessboard corners and their images),
+# yaml-cpp and nlohmann_json only: never on capture/, daemon/ or LCM (checked by the
+# architecture_layering test).
 plumb_add_folder_library(
   NAME plumb_solver
-  DIRS . cost_functions io simulation tracker
+  DIRS . cost_functions io object3d plane simulation tracker
   LINK_PUBLIC Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc Threads::Threads
-  LINK_PRIVATE yaml-cpp nlohmann_json::nlohmann_json
+  LINK_PRIVATE opencv_calib3d opencv_imgcodecs yaml-cpp nlohmann_json::nlohmann_json
   # Tests may compare with OpenCV's own implementations (projectPoints, calibrateCamera, ...).
-  TEST_LINK opencv_calib3d yaml-cpp nlohmann_json::nlohmann_json)
+  TEST_LINK opencv_calib3d opencv_imgcodecs yaml-cpp nlohmann_json::nlohmann_json)
 install(TARGETS plumb_solver EXPORT plumbTargets)
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/plumb/solver
         FILES_MATCHING PATTERN "*.h")

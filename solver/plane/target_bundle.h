@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: Apache-2.0
+// The maximum-likelihood problem shared by every known-target calibration: one or more cameras
+// observe the points of a rigid target (a chessboard, a surveyed 3D object) in one or more
+// placements. It is (2.17) for a 3D object, (2.29) for a plane and (2.30) for a stereo pair.
+//
+// Frames: a point X of the target (target frame, metres) in placement i, seen by camera c, is at
+//   x_cam = cam_from_ref[c] * ref_from_target[i] * X
+// where `ref` is the gauge: a camera whose pose is fixed at the identity (plane, stereo) or a
+// placement whose pose is fixed at the identity (a surveyed target). Pixels follow OpenCV.
+//
+// Stages: RefineTargetBundle (Levenberg-Marquardt in Ceres, rotations as unit quaternions on
+// ceres::EigenQuaternionManifold), ComputeTargetCovariance (J^T J of the free parameters,
+// inverted, times sigma^2), EstimateDistortionLinear (the linear least squares 2.28 extended to
+// the estimated OpenCV coefficients), and SelectDistortion (the nested-model likelihood-ratio
+// test of the 1D path). Thread-compatible.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "solver/camera_model.h"
+#include "solver/rigid3.h"
+#include "solver/status.h"
+
+namespace plumb {
+
+using DistortionSet = std::array<bool, kNumDistortionParams>;
+
+struct TargetObservation {
+  int camera = 0;     // Index into TargetBundleProblem::cameras.
+  int placement = 0;  // Index into TargetBundleProblem::ref_from_target.
+  int point = 0;      // Index into TargetBundleProblem::target_points.
+  Eigen::Vector2d uv{0.0, 0.0};
+};
+
+struct TargetCamera {
+  CameraIntrinsics intrinsics;
+  Rigid3d cam_from_ref;
+  bool pose_fixed = false;   // The gauge camera.
+  bool fix_skew = true;      // Hold the skew at its value (0 for rectangular pixels).
+  DistortionSet estimate{};  // Coefficients estimated; the others are held at their value.
+};
+
+struct TargetBundleProblem {
+  std::vector<Eigen::Vector3d> target_points;  // Target frame, metres.
+  std::vector<TargetCamera> cameras;
+  std::vector<Rigid3d> ref_from_target;  // Per placement.
+  std::vector<bool> placement_fixed;     // Per placement: the gauge placement.
+  std::vector<TargetObservation> observations;
+
+  // Indices in range, finite values, exactly one gauge (a fixed camera or a fixed placement).
+  Status Validate() const;
+  // Free parameters: intrinsics, estimated distortion and non-fixed poses of the cameras and
+  // placements that have observations.
+  int NumFreeParameters() const;
+};
+
+struct TargetBundleOptions {
+  int max_iterations = 100;
+  double function_tolerance = 1e-14;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 1;
+
+  Status Check() const;
+};
+
+struct TargetBundleSummary {
+  bool success = false;
+  int iterations = 0;
+  double initial_cost = 0.0;  // 0.5 sum r^2, px^2.
+  double final_cost = 0.0;
+  std::string message;
+};
+
+// Refines the free parameters of `problem` in place. InvalidArgument for a malformed problem;
+// otherwise a summary whose success says whether Ceres found a usable solution.
+StatusOr<TargetBundleSummary> RefineTargetBundle(TargetBundleProblem* problem,
+                                                 const TargetBundleOptions& options = {});
+
+// Reprojection statistics at the current state.
+struct TargetResiduals {
+  double sum_squared = 0.0;  // Sum of squared residuals, px^2.
+  double rms_px = 0.0;       // RMS per coordinate.
+  std::vector<double> camera_rms_px;
+  std::vector<double> placement_rms_px;
+  int num_observations = 0;
+  int num_behind = 0;  // Points not in front of their camera (not in the sums).
+};
+TargetResiduals ComputeTargetResiduals(const TargetBundleProblem& problem);
+
+// The noise estimated from the residuals: sqrt(sum r^2 / (2 m - n)) for m points and n free
+// parameters (NaN without redundancy).
+double EstimateNoiseSigma(const TargetBundleProblem& problem);
+
+struct TargetCovarianceOptions {
+  double sigma_px = 0.0;  // Pixel noise per coordinate; 0 = EstimateNoiseSigma.
+  // Refuse when the Jacobi-scaled information has an eigenvalue below this fraction of the
+  // largest: a parameter combination the data do not determine.
+  double min_reciprocal_condition = 1e-12;
+};
+
+struct TargetCovariance {
+  // Per camera: covariance of [fx fy cx cy skew k1 k2 p1 p2 k3] (zero where held fixed), its
+  // standard deviations, and the 6x6 covariance of its pose [small rotation on the left of
+  // R_cam_from_ref (rad), t_cam_from_ref (m)] (zero for the gauge).
+  std::vector<Eigen::Matrix<double, 10, 10>> camera_covariance;
+  std::vector<std::array<double, kNumIntrinsicParams>> intrinsics_stddev;
+  std::vector<std::array<double, kNumDistortionParams>> distortion_stddev;
+  std::vector<Eigen::Matrix<double, 6, 6>> pose_covariance;
+  double sigma_px = 0.0;
+  double reciprocal_condition = 0.0;
+  int num_residuals = 0;
+  int num_parameters = 0;
+};
+
+// FailedPrecondition naming the weakest parameter when the information is singular.
+StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& problem,
+                                                   const TargetCovarianceOptions& options = {});
+
+// Linear least squares for the estimated distortion coefficients of camera `camera` with every
+// other parameter held (2.28, extended from k1 k2 to any subset of k1 k2 p1 p2 k3): the
+// distorted pixel minus the ideal one is linear in the coefficients. Sets them in the problem.
+// FailedPrecondition when the system is rank deficient.
+Status EstimateDistortionLinear(TargetBundleProblem* problem, int camera);
+
+// One nested distortion model fitted by SelectDistortion.
+struct DistortionCandidate {
+  DistortionSet set{};
+  std::string name;
+  bool success = false;
+  double sigma_px = 0.0;
+  double sum_squared = 0.0;
+  double chi2 = 0.0;  // Against the largest calibrated model, in its noise variance.
+  int dof = 0;
+  double threshold = 0.0;
+  std::string message;
+};
+
+struct DistortionSelection {
+  int chosen = -1;  // Index into candidates.
+  std::vector<DistortionCandidate> candidates;
+  std::string verdict;  // How the model was chosen, in words.
+};
+
+// The nested models none < k1 < k1k2 < k1k2p1p2 < full that lie within `largest`, and `largest`
+// itself (the ladder of the 1D path, Zhang1dOptions::select_distortion).
+std::vector<DistortionSet> DistortionLadder(const DistortionSet& largest);
+
+// Fits every model of DistortionLadder(largest) with `fit` (which returns the sum of squared
+// residuals and the noise sigma of its ML fit, or a failure) and chooses the smallest that no
+// larger calibrated model beats by a likelihood-ratio test at `test_level` (chi-square of the
+// cost difference in units of the largest model's noise variance).
+struct DistortionFit {
+  bool success = false;
+  double sum_squared = 0.0;
+  double sigma_px = 0.0;
+  std::string message;
+};
+DistortionSelection SelectDistortion(const DistortionSet& largest, double test_level,
+                                     const std::function<DistortionFit(const DistortionSet&)>& fit);
+
+}  // namespace plumb
