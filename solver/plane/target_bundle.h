@@ -60,7 +60,9 @@ struct TargetBundleProblem {
 
 struct TargetBundleOptions {
   int max_iterations = 100;
-  double function_tolerance = 1e-14;
+  // Those of the 1D path. A relative cost change of 1e-14 is below the rounding of a sum of
+  // hundreds of squares: LM then rejects rounding-level steps until max_iterations.
+  double function_tolerance = 1e-12;
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   int num_threads = 1;
