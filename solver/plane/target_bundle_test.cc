@@ -46,8 +46,7 @@ TEST(TargetReprojectionError, JacobiansMatchFiniteDifferencesOnTheManifolds) {
     ASSERT_TRUE(cost->Evaluate(blocks, r0, jac));
     const Eigen::Map<const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> j(
         ambient.data(), 2, sizes[b]);
-    const Eigen::MatrixXd user =
-        is_quaternion ? Eigen::MatrixXd(j * plus_jac) : Eigen::MatrixXd(j);
+    const Eigen::MatrixXd user = is_quaternion ? Eigen::MatrixXd(j * plus_jac) : Eigen::MatrixXd(j);
     for (int k = 0; k < tangent; ++k) {
       const double h = 1e-6 * std::max(1.0, std::abs(is_quaternion ? 1.0 : x0[k]));
       double rp[2], rm[2];
