@@ -17,8 +17,8 @@ constexpr const char* kLogCategory = "io";
 
 class RigParser {
  public:
-  RigParser(std::string source, std::vector<std::string>* warnings)
-      : source_(std::move(source)), warnings_(warnings) {}
+  RigParser(std::string source, std::vector<std::string>* warnings, bool require_string = true)
+      : source_(std::move(source)), warnings_(warnings), require_string_(require_string) {}
 
   StatusOr<Rig> Parse(const std::string& text) {
     YAML::Node root;
@@ -37,7 +37,13 @@ class RigParser {
     } catch (const YAML::Exception& e) {
       return InvalidArgument(Where(e.mark) + ": " + e.msg);
     }
-    Status valid = rig.Validate();
+    // Without a string section (allowed for the target-based commands) only the cameras are
+    // checked: Rig::Validate on a copy with a valid placeholder string.
+    Rig check = rig;
+    if (!require_string_ && check.string.bead_distances_m.empty()) {
+      check.string.bead_distances_m = {1.0, 2.0};
+    }
+    Status valid = check.Validate();
     if (!valid.ok()) return valid.WithContext(source_);
     return rig;
   }
@@ -100,6 +106,7 @@ class RigParser {
   Status ParseRoot(const YAML::Node& root, Rig* rig) {
     WarnUnknownKeys(root, "", {"string", "cameras", "tracker"});
     const YAML::Node string = root["string"];
+    if (!string && !require_string_) return ParseCameras(root, rig);
     if (!string) return InvalidArgument(source_ + ": missing required key 'string'");
     if (!string.IsMap()) {
       return InvalidArgument(Where(string) +
@@ -123,7 +130,10 @@ class RigParser {
           ParseNumber(distances[k], "string.bead_distances_m[" + std::to_string(k) + "]", &d));
       rig->string.bead_distances_m.push_back(d);
     }
+    return ParseCameras(root, rig);
+  }
 
+  Status ParseCameras(const YAML::Node& root, Rig* rig) {
     const YAML::Node cameras = root["cameras"];
     if (!cameras) return InvalidArgument(source_ + ": missing required key 'cameras'");
     if (!cameras.IsSequence()) {
@@ -173,6 +183,7 @@ class RigParser {
 
   std::string source_;
   std::vector<std::string>* warnings_;
+  bool require_string_ = true;
 };
 
 // A YAML scalar that reads back as the same string (quoted when YAML would retype or mangle it).
@@ -193,6 +204,15 @@ StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* war
   StatusOr<std::string> text = io::ReadTextFile(path);
   if (!text.ok()) return text.status();
   return ParseRigYaml(*text, path, warnings);
+}
+
+StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path,
+                                                     std::vector<std::string>* warnings) {
+  StatusOr<std::string> text = io::ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  StatusOr<Rig> rig = RigParser(path, warnings, /*require_string=*/false).Parse(*text);
+  if (!rig.ok()) return rig.status();
+  return rig->cameras;
 }
 
 std::string RigToYaml(const Rig& rig) {

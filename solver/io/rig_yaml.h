@@ -25,6 +25,11 @@ StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source = 
                            std::vector<std::string>* warnings = nullptr);
 StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* warnings = nullptr);
 
+// The cameras of a RIG.yaml whose `string` section is optional (the target-based calibrations,
+// `plumb calibrate-3d`); a present `string` is still checked.
+StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path,
+                                                     std::vector<std::string>* warnings = nullptr);
+
 // The RIG.yaml text of `rig` (reads back to the same rig, distances bit-exact).
 std::string RigToYaml(const Rig& rig);
 Status WriteRigYaml(const std::string& path, const Rig& rig);

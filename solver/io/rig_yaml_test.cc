@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "solver/io/text_file.h"
+
 namespace plumb {
 namespace {
 
@@ -82,6 +84,23 @@ TEST(RigYaml, RejectsMissingAndMistypedKeys) {
                   "cameras:\n  - id: c\n    image_size: [1, 1]\n  - id: c\n    image_size: [1, "
                   "1]\n",
               "'c' appears twice");
+}
+
+TEST(RigYaml, CamerasOnlyRigHasAnOptionalString) {
+  const std::string path = ::testing::TempDir() + "/plumb_cameras_only_rig.yaml";
+  auto write = [&](const std::string& text) { ASSERT_TRUE(io::WriteTextFile(path, text).ok()); };
+  write("cameras:\n  - id: cam0\n    image_size: [640, 480]\n");
+  auto cams = ReadRigCamerasYaml(path);
+  ASSERT_TRUE(cams.ok()) << cams.status().ToString();
+  ASSERT_EQ(cams->size(), 1u);
+  EXPECT_EQ((*cams)[0].width, 640);
+  EXPECT_FALSE(ReadRigYaml(path).ok());  // `plumb solve` still needs the string.
+  write("string:\n  bead_distances_m: [0.5, 0.2]\ncameras:\n  - id: a\n    image_size: [6, 4]\n");
+  EXPECT_FALSE(ReadRigCamerasYaml(path).ok());  // A present string is still checked.
+  write("cameras:\n  - id: a\n    image_size: [6, 4]\n  - id: a\n    image_size: [6, 4]\n");
+  auto dup = ReadRigCamerasYaml(path);
+  ASSERT_FALSE(dup.ok());
+  EXPECT_NE(dup.status().message().find("appears twice"), std::string::npos);
 }
 
 TEST(RigYaml, MissingFileIsNotFound) {
