@@ -1,0 +1,126 @@
+// SPDX-License-Identifier: Apache-2.0
+// `plumb calibrate-plane`: chessboard images of one camera -> CALIB.json (seed section 2.4).
+// Thin wiring over solver/plane.
+#include <glog/logging.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "solver/io/calibration_json.h"
+#include "solver/plane/chessboard_detector.h"
+#include "solver/plane/planar_calibration.h"
+#include "tools/cli.h"
+#include "tools/target_cli.h"
+
+namespace plumb {
+namespace {
+
+void PrintHelp() {
+  std::printf(
+      "usage: plumb calibrate-plane --images 'DIR/*.jpg' --board 9x6 --square 0.025\n"
+      "                             --out CALIB.json [options]\n\n"
+      "Calibrates one camera from images of a chessboard (Zhang's plane-based method): corners\n"
+      "by OpenCV, a homography per image, the closed form, the maximum-likelihood refinement\n"
+      "with distortion, the covariance. Images where the board is not found are listed and\n"
+      "skipped. CALIB.json has one camera; the world frame is that camera's frame.\n\n"
+      "  --images GLOB          the images (quote the pattern); all of one size\n"
+      "  --board WxH            inner corners per row x per column (OpenCV's pattern size)\n"
+      "  --square M             side of a square, metres\n"
+      "  --camera-id ID         the camera's id in CALIB.json (default cam0)\n"
+      "  --detector D           classic (findChessboardCorners + cornerSubPix, default) or sb\n"
+      "                         (findChessboardCornersSB)\n"
+      "%s\n"
+      "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage\n",
+      cli::kDistortionHelp);
+}
+
+int Fail(const std::string& message, int code = 1) {
+  std::fprintf(stderr, "plumb calibrate-plane: %s\n", message.c_str());
+  return code;
+}
+
+int RunCalibratePlane(const std::vector<std::string>& args) {
+  cli::Flags flags(args,
+                   {"images", "board", "square", "out", "camera-id", "detector", "distortion",
+                    "distortion-level", "max-iterations"},
+                   {"estimate-skew", "quiet", "help"});
+  if (flags.Has("help")) {
+    PrintHelp();
+    return 0;
+  }
+  if (!flags.ok()) return Fail(flags.error() + " (see plumb calibrate-plane --help)", 2);
+  if (!flags.positional().empty())
+    return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
+  if (!flags.Has("images") || !flags.Has("board") || !flags.Has("square") || !flags.Has("out")) {
+    return Fail("--images, --board, --square and --out are required (see --help)", 2);
+  }
+  ChessboardDetectorOptions detector;
+  const double square = flags.GetDouble("square", 0.0);
+  PlanarCalibrationOptions options;
+  bool select = false;
+  if (!cli::ParseDistortionFlag(flags, &options.estimate_distortion, &select)) {
+    return Fail(
+        "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL", 2);
+  }
+  options.select_distortion = select;
+  options.distortion_test_level =
+      flags.GetDouble("distortion-level", options.distortion_test_level);
+  options.fix_skew = !flags.Has("estimate-skew");
+  options.bundle.max_iterations =
+      static_cast<int>(flags.GetInt("max-iterations", options.bundle.max_iterations));
+  if (!flags.ok()) return Fail(flags.error(), 2);
+  StatusOr<ChessboardSpec> board = ParseChessboardSpec(flags.Get("board"), square);
+  if (!board.ok()) return Fail(board.status().message(), 2);
+  detector.board = *board;
+  const std::string method = flags.Get("detector", "classic");
+  if (method != "classic" && method != "sb") return Fail("--detector: expected classic or sb", 2);
+  detector.method = method == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
+  if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
+  FLAGS_minloglevel = google::GLOG_FATAL;
+
+  const auto t0 = std::chrono::steady_clock::now();
+  StatusOr<std::vector<std::string>> files = ExpandFilePattern(flags.Get("images"));
+  if (!files.ok()) return Fail("--images: " + files.status().message());
+  StatusOr<ChessboardImages> images = DetectChessboardInFiles(*files, detector);
+  if (!images.ok()) return Fail(images.status().message());
+  for (const std::string& f : images->not_found) {
+    std::fprintf(stderr, "plumb calibrate-plane: board not found, skipped: %s\n", f.c_str());
+  }
+  std::fprintf(stderr, "plumb calibrate-plane: %s (%zu skipped)\n", images->summary.message.c_str(),
+               images->not_found.size());
+  if (images->not_found.size() == images->files.size()) {
+    return Fail("the " + flags.Get("board") + " board was not found in any of the " +
+                std::to_string(images->files.size()) +
+                " images: check --board (inner corners, columns x rows, e.g. 9x6)");
+  }
+  PlanarInput input;
+  input.camera = CameraInfo{flags.Get("camera-id", "cam0"), images->width, images->height};
+  input.board_points = detector.board.BoardPoints();
+  for (const PlanarView& v : images->views) {
+    if (!v.uv.empty()) input.views.push_back(v);
+  }
+  StatusOr<PlanarCalibrationResult> result = CalibratePlanar(input, options);
+  if (!result.ok()) return Fail(result.status().message());
+  Calibration calib = MakePlanarCalibration(input, *result);
+  for (const std::string& f : images->not_found) {
+    calib.warnings.push_back("board not found, image skipped: " + f);
+  }
+  if (Status s = WriteCalibrationJson(flags.Get("out"), calib); !s.ok()) return Fail(s.message());
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!flags.Has("quiet")) {
+    cli::PrintCameraSummary(calib.cameras[0]);
+    std::printf("%zu images, %zu used, %zu skipped; %.2f s\n", images->files.size(),
+                input.views.size(), images->not_found.size(), seconds);
+  }
+  if (!result->summary.success) return Fail("not calibrated: " + result->summary.message);
+  return 0;
+}
+
+}  // namespace
+}  // namespace plumb
+
+PLUMB_CLI_COMMAND("calibrate-plane", "calibrate one camera from chessboard images",
+                  plumb::RunCalibratePlane);

@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: Apache-2.0
+// `plumb calibrate-stereo`: chessboard images of a stereo pair -> CALIB.json with cameras `left`
+// and `right` (seed eq. 2.30). Thin wiring over solver/plane.
+#include <glog/logging.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "solver/io/calibration_json.h"
+#include "solver/plane/chessboard_detector.h"
+#include "solver/plane/stereo_calibration.h"
+#include "tools/cli.h"
+#include "tools/target_cli.h"
+
+namespace plumb {
+namespace {
+
+void PrintHelp() {
+  std::printf(
+      "usage: plumb calibrate-stereo --left 'L/*.jpg' --right 'R/*.jpg' --board 9x6\n"
+      "                              --square 0.025 --out CALIB.json [options]\n\n"
+      "Calibrates a stereo pair from chessboard images: each camera alone, then both cameras,\n"
+      "the shared board poses and the relative pose together. Left and right images are\n"
+      "paired by file order (both patterns must match as many files). CALIB.json has cameras\n"
+      "left and right; the world frame is the left camera's frame.\n\n"
+      "  --left GLOB, --right GLOB   the images of each camera (quote the patterns)\n"
+      "  --board WxH            inner corners per row x per column\n"
+      "  --square M             side of a square, metres\n"
+      "  --detector D           classic (default) or sb\n"
+      "%s\n"
+      "exit status: 0 calibrated, 1 bad input or a pair that cannot be calibrated, 2 usage\n",
+      cli::kDistortionHelp);
+}
+
+int Fail(const std::string& message, int code = 1) {
+  std::fprintf(stderr, "plumb calibrate-stereo: %s\n", message.c_str());
+  return code;
+}
+
+StatusOr<ChessboardImages> Detect(const std::string& side, const std::string& pattern,
+                                  const ChessboardDetectorOptions& detector) {
+  StatusOr<std::vector<std::string>> files = ExpandFilePattern(pattern);
+  if (!files.ok()) return files.status().WithContext("--" + side);
+  StatusOr<ChessboardImages> images = DetectChessboardInFiles(*files, detector);
+  if (!images.ok()) return images.status();
+  for (const std::string& f : images->not_found) {
+    std::fprintf(stderr, "plumb calibrate-stereo: %s: board not found, skipped: %s\n", side.c_str(),
+                 f.c_str());
+  }
+  std::fprintf(stderr, "plumb calibrate-stereo: %s: %s (%zu skipped)\n", side.c_str(),
+               images->summary.message.c_str(), images->not_found.size());
+  return images;
+}
+
+int RunCalibrateStereo(const std::vector<std::string>& args) {
+  cli::Flags flags(args,
+                   {"left", "right", "board", "square", "out", "detector", "distortion",
+                    "distortion-level", "max-iterations"},
+                   {"estimate-skew", "quiet", "help"});
+  if (flags.Has("help")) {
+    PrintHelp();
+    return 0;
+  }
+  if (!flags.ok()) return Fail(flags.error() + " (see plumb calibrate-stereo --help)", 2);
+  if (!flags.positional().empty())
+    return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
+  if (!flags.Has("left") || !flags.Has("right") || !flags.Has("board") || !flags.Has("square") ||
+      !flags.Has("out")) {
+    return Fail("--left, --right, --board, --square and --out are required (see --help)", 2);
+  }
+  StereoCalibrationOptions options;
+  bool select = false;
+  if (!cli::ParseDistortionFlag(flags, &options.planar.estimate_distortion, &select)) {
+    return Fail(
+        "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL", 2);
+  }
+  options.planar.select_distortion = select;
+  options.planar.distortion_test_level =
+      flags.GetDouble("distortion-level", options.planar.distortion_test_level);
+  options.planar.fix_skew = !flags.Has("estimate-skew");
+  options.planar.bundle.max_iterations = options.bundle.max_iterations =
+      static_cast<int>(flags.GetInt("max-iterations", options.bundle.max_iterations));
+  const double square = flags.GetDouble("square", 0.0);
+  if (!flags.ok()) return Fail(flags.error(), 2);
+  ChessboardDetectorOptions detector;
+  StatusOr<ChessboardSpec> board = ParseChessboardSpec(flags.Get("board"), square);
+  if (!board.ok()) return Fail(board.status().message(), 2);
+  detector.board = *board;
+  const std::string method = flags.Get("detector", "classic");
+  if (method != "classic" && method != "sb") return Fail("--detector: expected classic or sb", 2);
+  detector.method = method == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
+  if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
+  FLAGS_minloglevel = google::GLOG_FATAL;
+
+  const auto t0 = std::chrono::steady_clock::now();
+  StatusOr<ChessboardImages> left = Detect("left", flags.Get("left"), detector);
+  if (!left.ok()) return Fail(left.status().message());
+  StatusOr<ChessboardImages> right = Detect("right", flags.Get("right"), detector);
+  if (!right.ok()) return Fail(right.status().message());
+  if (left->files.size() != right->files.size()) {
+    return Fail(std::to_string(left->files.size()) + " left images but " +
+                std::to_string(right->files.size()) +
+                " right images: the pairs are matched by file order, so both need as many");
+  }
+  for (const auto* side : {&*left, &*right}) {
+    if (side->not_found.size() == side->files.size()) {
+      return Fail("the " + flags.Get("board") + " board was not found in any " +
+                  (side == &*left ? std::string("left") : std::string("right")) +
+                  " image: check --board (inner corners, columns x rows, e.g. 9x6)");
+    }
+  }
+  StereoInput input;
+  input.left = CameraInfo{"left", left->width, left->height};
+  input.right = CameraInfo{"right", right->width, right->height};
+  input.board_points = detector.board.BoardPoints();
+  input.left_views = left->views;
+  input.right_views = right->views;
+  StatusOr<StereoCalibrationResult> result = CalibrateStereo(input, options);
+  if (!result.ok()) return Fail(result.status().message());
+  Calibration calib = MakeStereoCalibration(input, *result);
+  if (Status s = WriteCalibrationJson(flags.Get("out"), calib); !s.ok()) return Fail(s.message());
+  for (const std::string& w : result->warnings) {
+    std::fprintf(stderr, "plumb calibrate-stereo: warning: %s\n", w.c_str());
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!flags.Has("quiet")) {
+    for (const CameraCalibration& c : calib.cameras) cli::PrintCameraSummary(c);
+    const Eigen::Vector3d t = result->right_from_left.translation;
+    std::printf("right_from_left t [%.6f, %.6f, %.6f] m, baseline %.6f +- %.6f m\n", t.x(), t.y(),
+                t.z(), result->baseline_m, result->baseline_stddev_m);
+    std::printf("%d pairs seen by both, rms %.3f px per coordinate; %.2f s\n",
+                result->num_pairs_both, result->rms_px, seconds);
+  }
+  if (!result->summary.success) return Fail("not calibrated: " + result->summary.message);
+  return 0;
+}
+
+}  // namespace
+}  // namespace plumb
+
+PLUMB_CLI_COMMAND("calibrate-stereo", "calibrate a stereo pair from chessboard images",
+                  plumb::RunCalibrateStereo);
