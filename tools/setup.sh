@@ -13,6 +13,7 @@ packages=(
   libaravis-dev libusb-1.0-0-dev libcamera-dev libv4l-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy
+  opencv-doc  # OpenCV's sample chessboards: the plane/stereo tests compare with OpenCV on them
 )
 
 missing=()
