@@ -53,4 +53,8 @@ if(PLUMB_BUILD_TESTS)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/verify_unit.sh
                    ${CMAKE_CURRENT_BINARY_DIR}/plumbd.service $<TARGET_FILE:plumbd>)
   set_tests_properties(plumbd_unit_verify PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77)
+  add_test(NAME plumbd_unit_security
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security_unit.sh
+                   ${CMAKE_CURRENT_BINARY_DIR}/plumbd.service $<TARGET_FILE:plumbd>)
+  set_tests_properties(plumbd_unit_security PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77)
 endif()

@@ -18,12 +18,17 @@ if [[ -n "$out" ]]; then
   exit 1
 fi
 for line in Type=notify NotifyAccess=main WatchdogSec= 'ExecReload=/bin/kill -HUP $MAINPID' \
-            DynamicUser=yes SupplementaryGroups=video StateDirectory=plumb \
+            User=plumb SupplementaryGroups=video StateDirectory=plumb \
             ConfigurationDirectory=plumb ProtectSystem=strict DevicePolicy=closed \
-            'DeviceAllow=char-video4linux rw' NoNewPrivileges=yes; do
+            'DeviceAllow=char-video4linux rw' NoNewPrivileges=yes \
+            CapabilityBoundingSet=CAP_NET_RAW SystemCallFilter=@system-service \
+            'RestrictAddressFamilies=AF_UNIX AF_INET AF_INET6 AF_NETLINK AF_PACKET' \
+            'IPAddressAllow=localhost link-local multicast'; do
   grep -qF -- "$line" "$unit" || { echo "missing: $line"; exit 1; }
 done
-for forbidden in PrivateDevices= PrivateNetwork=; do
+# PrivateDevices= hides the cameras, PrivateNetwork= LCM and GigE Vision, PrivateUsers= makes
+# CAP_NET_RAW useless (the packet socket needs it in the host's user namespace).
+for forbidden in PrivateDevices= PrivateNetwork= PrivateUsers=; do
   if grep -q "^$forbidden" "$unit"; then echo "$forbidden breaks cameras or LCM"; exit 1; fi
 done
 echo "plumbd.service verified"
