@@ -16,6 +16,7 @@ include(GNUInstallDirs)
 option(PLUMB_WERROR "Treat compiler warnings as errors" OFF)
 option(PLUMB_BUILD_TESTS "Build unit and integration tests" ON)
 option(PLUMB_BUILD_BENCHMARKS "Build Google Benchmark targets" ON)
+include(PlumbSanitizers)
 include(PlumbDependencies)
 include(PlumbHelpers)
 
@@ -29,6 +30,9 @@ add_subdirectory(daemon)
 add_subdirectory(tools)
 if(PLUMB_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(PLUMB_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # The layering of DESIGN.md / ARCHITECTURE.md, checked on every test run.

@@ -1,0 +1,75 @@
+# SPDX-License-Identifier: Apache-2.0
+# plumbd configuration (/etc/plumb/plumbd.yaml). This file is also compiled into plumbd as its
+# embedded default: a simulated capture room of 8 cameras, collecting, solving and publishing in
+# one process. For a real room, replace `cameras` and `backends` (see the comments below).
+
+# Instance name: status_t.source and the target of command_t.
+name: plumbd
+# all = cameras + trackers + solver; capture = cameras + trackers, publishing observations;
+# solver = subscribes to the observations of any number of capture hosts and calibrates.
+role: all
+state_directory: /var/lib/plumb
+log_level: info
+status_period_s: 1.0
+
+lcm:
+  # ttl=0 keeps the traffic on this host; use ttl=1 for capture hosts on the same LAN.
+  url: "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+  channels:
+    observations: PLUMB_OBSERVATIONS
+    calibration: PLUMB_CALIBRATION
+    status: PLUMB_STATUS
+    command: PLUMB_COMMAND
+
+# The bead string: distances of the beads from the fixed point, metres (0 = the fixed point is a
+# visible bead). Must match the string that hangs in the room.
+string:
+  bead_distances_m: [0.25, 0.5, 0.75, 1.0]
+
+# Backend-wide options (Backend::Initialize), by backend name.
+backends:
+  synthetic:
+    room: default      # The embedded 8-camera room, or the path of a room YAML.
+    seed: 1
+    realtime: true     # Pace frames at the cameras' frame rate.
+
+# Cameras to open. device "*" opens every device the backend enumerates. Per camera: id,
+# backend, device, image_size [w, h] (required for role solver), pixel_format, roi
+# [x, y, w, h], frame_rate_hz, exposure_us, gain_db, trigger (free_run|software|hardware),
+# trigger_source, buffer_count, options {key: value}.
+# Example for a GigE camera:  - {id: left, backend: aravis, device: "192.168.1.20",
+#                                pixel_format: MONO8, frame_rate_hz: 60, trigger: hardware}
+cameras:
+  - backend: synthetic
+    device: "*"
+
+# Tracker options (see `plumb track --help`); empty = bright beads on a dark background.
+tracker: {}
+
+collection:
+  instants_per_camera: 300   # Stop when every camera has seen the string this often...
+  min_coverage: 0.0          # ...and its beads have hit this fraction of the image grid.
+  coverage_grid: 8
+  max_instants: 20000
+  min_beads: 3
+  min_instant_interval_s: 0.0
+  sync_tolerance_s: 0.004
+  auto_solve: true           # Solve and publish as soon as the targets are reached.
+  start_on_boot: true        # Start collecting when plumbd starts (else wait for `plumb ctl start`).
+
+solver:
+  distortion: k1k2           # none | k1 | k1k2 | k1k2p1p2 | full
+  fix_skew: true
+  robust_loss: huber         # none | huber | cauchy
+  robust_loss_scale_px: 1.0
+  max_iterations: 100
+  num_threads: 2
+
+publish:
+  republish_period_s: 5.0
+  history: 20
+  exports: [opencv, ros, kalibr, colmap]
+
+persistence:
+  fsync_every: 256
+  fsync_interval_s: 0.5

@@ -1,0 +1,27 @@
+// SPDX-License-Identifier: Apache-2.0
+// libFuzzer target: status_t packets as plumbd receives them on PLUMB_STATUS from other
+// instances (safe decoding; every per-camera array as long as num_cameras, which the daemon
+// indexes).
+#include <algorithm>
+#include <climits>
+#include <cstdint>
+
+#include "daemon/lcm_messages.h"
+#include "tests/fuzz/fuzz_support.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size > INT_MAX) return 0;
+  using namespace plumb::plumbd;
+  auto m = DecodeStatus(data, static_cast<int>(size));
+  if (!m.ok()) return 0;
+  const std::vector<uint8_t> again = Encode(*m);
+  PLUMB_FUZZ_CHECK(again.size() == size && std::equal(again.begin(), again.end(), data));
+  const size_t n = static_cast<size_t>(m->num_cameras);
+  PLUMB_FUZZ_CHECK(m->camera_ids.size() == n && m->frames.size() == n && m->drops.size() == n &&
+                   m->observations.size() == n && m->coverage.size() == n &&
+                   m->incomplete.size() == n && m->frame_rate_hz.size() == n &&
+                   m->camera_state.size() == n);
+  PLUMB_FUZZ_CHECK(m->warnings.size() == static_cast<size_t>(m->num_warnings));
+  (void)StateName(m->state);
+  return 0;
+}
