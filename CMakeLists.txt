@@ -23,11 +23,16 @@ include(PlumbHelpers)
 
 enable_testing()
 
+# Install components: `dev` (libraries, headers, LCM types, the CMake package) and `runtime`
+# (plumbd, plumb, the unit, the config: the Debian package of cmake/PlumbPackaging.cmake).
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME dev)
 add_subdirectory(proto)
 add_subdirectory(solver)
 add_subdirectory(capture)
 add_subdirectory(daemon)
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME runtime)
 add_subdirectory(tools)
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME dev)
 if(PLUMB_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
@@ -57,6 +62,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/plumbConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/plumbConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
 install(EXPORT plumbTargets NAMESPACE plumb:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
+
+include(PlumbPackaging)
 
 message(STATUS "plumb backends: aravis=${PLUMB_WITH_ARAVIS} libcamera=${PLUMB_WITH_LIBCAMERA} "
                "v4l2=${PLUMB_WITH_V4L2} systemd=${PLUMB_WITH_SYSTEMD}")

@@ -37,17 +37,24 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plumbd_main.cc)
   add_executable(plumbd plumbd_main.cc)
   target_link_libraries(plumbd PRIVATE plumb_daemon)
   plumb_target_warnings(plumbd)
-  install(TARGETS plumbd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
+  install(TARGETS plumbd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR} COMPONENT runtime)
 endif()
 
-# The systemd unit (Type=notify, hardened) and the default configuration.
+# The systemd unit (Type=notify, hardened) and the default configuration. The build tree's unit
+# (tests) names the configured prefix; the installed one is made at install time for the prefix
+# of that install (`cmake --install --prefix`, or /usr in the Debian package), config in /etc.
 set(PLUMBD_BINARY ${CMAKE_INSTALL_FULL_SBINDIR}/plumbd)
 set(PLUMBD_CONFIG ${CMAKE_INSTALL_FULL_SYSCONFDIR}/plumb/plumbd.yaml)
 configure_file(plumbd.service.in ${CMAKE_CURRENT_BINARY_DIR}/plumbd.service @ONLY)
 set(PLUMB_SYSTEMD_UNIT_DIR lib/systemd/system CACHE STRING
     "Where the plumbd.service unit is installed (relative to the prefix)")
-install(FILES ${CMAKE_CURRENT_BINARY_DIR}/plumbd.service DESTINATION ${PLUMB_SYSTEMD_UNIT_DIR})
-install(FILES plumbd.yaml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/plumb)
+install(CODE "set(PLUMB_UNIT_TEMPLATE \"${CMAKE_CURRENT_SOURCE_DIR}/plumbd.service.in\")
+  set(PLUMB_UNIT_STAGING \"${CMAKE_CURRENT_BINARY_DIR}/install/plumbd.service\")
+  set(PLUMB_CONFIG_FILE \"${CMAKE_CURRENT_SOURCE_DIR}/plumbd.yaml\")
+  set(PLUMB_SBINDIR \"${CMAKE_INSTALL_SBINDIR}\")
+  set(PLUMB_SYSCONFDIR \"${CMAKE_INSTALL_SYSCONFDIR}\")
+  set(PLUMB_UNIT_DIR \"${PLUMB_SYSTEMD_UNIT_DIR}\")" COMPONENT runtime)
+install(SCRIPT ${PROJECT_SOURCE_DIR}/cmake/PlumbInstallService.cmake COMPONENT runtime)
 if(PLUMB_BUILD_TESTS)
   add_test(NAME plumbd_unit_verify
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/verify_unit.sh
