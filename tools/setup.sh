@@ -13,6 +13,8 @@ packages=(
   libaravis-dev libusb-1.0-0-dev libcamera-dev libv4l-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy
+  clang-14 libclang-rt-14-dev llvm-14
+  dpkg-dev file init-system-helpers passwd
 )
 
 missing=()

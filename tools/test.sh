@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
-# Sets up, builds (warnings as errors) and runs every test; ends with ctest's summary.
+# Sets up, builds (warnings as errors) and runs every test; then builds the tree again with clang
+# and ASan + UBSan (build-asan), runs a short smoke run of every fuzz target and the unit tests
+# under the sanitizers; ends with that ctest's summary.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/tools/setup.sh"
@@ -8,5 +10,12 @@ build="${PLUMB_BUILD_DIR:-$root/build}"
 jobs="$(nproc)"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPLUMB_WERROR=ON >/dev/null
 cmake --build "$build" -j "$jobs"
-cd "$build"
-ctest --output-on-failure -j "$jobs" --timeout 900 "$@"
+(cd "$build" && ctest --output-on-failure -j "$jobs" --timeout 900 "$@")
+
+# The sanitizer pass: one clang tree for the fuzzers and the unit tests (tools/fuzz.sh configures
+# it), every fuzz target on its seeds plus FUZZ_SMOKE_RUNS inputs, the unit tests.
+asan="${PLUMB_ASAN_BUILD_DIR:-$root/build-asan}"
+PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --build-all --no-run
+PLUMB_FUZZ_BUILD_DIR="$asan" FUZZ_RUNS="${FUZZ_SMOKE_RUNS:-3000}" "$root/tools/fuzz.sh" --no-build
+cd "$asan"
+ctest --output-on-failure -j "$jobs" --timeout 900 -L unit
