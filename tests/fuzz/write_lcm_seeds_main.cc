@@ -13,6 +13,10 @@
 namespace {
 
 namespace s = plumb::proto_samples;
+using plumb::bead_observation_t;
+using plumb::calibration_t;
+using plumb::command_t;
+using plumb::status_t;
 
 bool Write(const std::string& dir, const std::string& name, const std::vector<uint8_t>& bytes) {
   std::filesystem::create_directories(dir);
