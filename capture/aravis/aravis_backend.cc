@@ -130,7 +130,10 @@ StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& o
                                               "probe_timeout_ms",
                                               "probe_retries"};
   AravisOptions o;
-  for (const auto& [key, value] : options) {
+  for (const auto& option : options) {
+    // Named references, not a structured binding: C++17 lambdas cannot capture those (clang).
+    const std::string& key = option.first;
+    const std::string& value = option.second;
     if (kKeys.count(key) == 0) {
       std::vector<std::string> known(kKeys.begin(), kKeys.end());
       return InvalidArgument("camera '" + camera + "': unknown aravis option '" + key +
@@ -521,7 +524,6 @@ class AravisSourceImpl : public AravisSource {
   }
 
   AravisStreamStatistics stream_statistics() const override {
-    AravisStreamStatistics s;
     std::lock_guard<std::mutex> lock(stats_mutex_);
     if (stream_ == nullptr) return last_stream_statistics_;
     return ReadStreamStatistics(stream_);

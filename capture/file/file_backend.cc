@@ -152,7 +152,10 @@ class FileSource : public FrameSource {
   Status Configure(const StreamConfig& config) override {
     if (running_) return FailedPrecondition(Name() + ": Configure() while replaying; Stop() first");
     Options o;
-    for (const auto& [key, value] : config.options) {
+    for (const auto& option : config.options) {
+      // Named references, not a structured binding: C++17 lambdas cannot capture those (clang).
+      const std::string& key = option.first;
+      const std::string& value = option.second;
       auto flag = [&](bool* out) -> Status {
         if (value != "0" && value != "1") {
           return InvalidArgument(Name() + ": file option " + key + "=" + value + " must be 0 or 1");

@@ -389,7 +389,10 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
   std::optional<uint64_t> seed;
   std::optional<PixelFormat> format;
   uint64_t prerender_frames = 0;
-  for (const auto& [key, value] : options) {
+  for (const auto& option : options) {
+    // Named references, not a structured binding: C++17 lambdas cannot capture those (clang).
+    const std::string& key = option.first;
+    const std::string& value = option.second;
     auto integer = [&](uint64_t* out) -> Status {
       char* end = nullptr;
       errno = 0;
