@@ -36,6 +36,7 @@ dpkg-deb --contents "$deb" | awk '{ print "  " $1, $2, $6 }'
 r="$tmp/root"
 mkdir -p "$r/var/lib/dpkg/info" "$r/var/lib/dpkg/updates" "$r/etc"
 cp /var/lib/dpkg/status "$r/var/lib/dpkg/status"
+dpkg-query -W -f='${binary:Package}\n' | while read -r p; do : >"$r/var/lib/dpkg/info/$p.list"; done
 : >"$r/var/lib/dpkg/available"
 printf 'root:x:0:0:root:/root:/bin/bash\n' >"$r/etc/passwd"
 printf 'root:x:0:\n' >"$r/etc/group"
@@ -68,7 +69,13 @@ unit="$r/usr/lib/systemd/system/plumbd.service"
 grep -q '^ExecStart=/usr/sbin/plumbd --config /etc/plumb/plumbd.yaml ' "$unit" ||
   fail "installed unit: $(grep ^ExecStart "$unit")"
 if command -v systemd-analyze >/dev/null; then
-  out="$(systemd-analyze verify --root="$r" /usr/lib/systemd/system/plumbd.service 2>&1)" ||
+  # verify checks that ExecStart exists on this host: point it at the scratch root's plumbd
+  # (its installed path was checked above); a bare scratch root cannot serve as --root (no
+  # sysinit.target, no /bin/kill).
+  mkdir -p "$tmp/verify"
+  sed "s#^ExecStart=/usr/sbin/plumbd #ExecStart=$r/usr/sbin/plumbd #" "$unit" \
+    >"$tmp/verify/plumbd.service"
+  out="$(systemd-analyze verify "$tmp/verify/plumbd.service" 2>&1)" ||
     { echo "$out"; fail "systemd-analyze verify"; }
   [[ -z "$out" ]] || { echo "$out"; fail "systemd-analyze verify complained"; }
   echo "systemd-analyze verify: installed unit OK"
