@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <set>
 
 namespace plumb::plumbd {
@@ -51,6 +52,11 @@ class WireWalker {
       return Fail(std::string("string ") + what + " has length field " + std::to_string(len));
     }
     if (p_[pos_ + len - 1] != 0) return Fail(std::string("string ") + what + " not terminated");
+    // lcm-gen's decoder keeps bytes after an inner NUL, its encoder stops at the first one: such
+    // a string would be logged or relayed as another message than the one received.
+    if (std::memchr(p_ + pos_, 0, static_cast<size_t>(len - 1)) != nullptr) {
+      return Fail(std::string("string ") + what + " has a NUL byte inside");
+    }
     pos_ += len;
     return true;
   }

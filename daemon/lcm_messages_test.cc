@@ -221,6 +221,36 @@ TEST(LcmMessagesTest, LyingLengthFieldsAreRefusedBeforeAllocation) {
   EXPECT_FALSE(DecodeBeadObservation(cmd.data(), static_cast<int>(cmd.size())).ok());
 }
 
+// Found by the lcm_* fuzz targets: a string with a NUL byte before its terminator decoded to a
+// message that encodes to other bytes (the encoder stops at the first NUL).
+TEST(LcmMessagesTest, StringsWithAnInnerNulAreRefused) {
+  bead_observation_t m = SampleObservation();
+  m.source = "host-a";
+  auto b = Encode(m);
+  const size_t source_at = 8 + 8 + (4 + 5) + 4;  // hash utime camera_id, source length
+  ASSERT_EQ(std::string(reinterpret_cast<const char*>(&b[source_at]), 6), "host-a");
+  ASSERT_TRUE(DecodeBeadObservation(b.data(), static_cast<int>(b.size())).ok());
+  b[source_at + 4] = 0;  // "host\0a\0"
+  auto o = DecodeBeadObservation(b.data(), static_cast<int>(b.size()));
+  ASSERT_FALSE(o.ok());
+  EXPECT_NE(o.status().message().find("source has a NUL byte inside"), std::string::npos)
+      << o.status().message();
+  auto c = Encode(SampleCommand());
+  const size_t target_at = 8 + 16 + 4;  // "plumbd"
+  c[target_at] = 0;
+  EXPECT_FALSE(DecodeCommand(c.data(), static_cast<int>(c.size())).ok());
+  // A warning "a\0b" (lcm-gen's encoder cannot write it: the bytes are made by hand), in place
+  // of the sample's empty warning list at the end of the message.
+  const std::vector<uint8_t> ok = Encode(ToLcm(SampleCalibration(), 1, 1));
+  std::vector<uint8_t> with_warning(ok.begin(), ok.end() - 4);
+  for (int x : {0, 0, 0, 1, 0, 0, 0, 4, int{'a'}, 0, int{'b'}, 0}) {
+    with_warning.push_back(static_cast<uint8_t>(x));
+  }
+  EXPECT_FALSE(DecodeCalibration(with_warning.data(), static_cast<int>(with_warning.size())).ok());
+  with_warning[with_warning.size() - 3] = 'x';  // "axb": accepted.
+  EXPECT_TRUE(DecodeCalibration(with_warning.data(), static_cast<int>(with_warning.size())).ok());
+}
+
 TEST(LcmMessagesTest, FieldValidation) {
   auto m = SampleObservation();
   EXPECT_FALSE(ValidateObservation(m, 3).ok());  // Bead index 3 of a 3-bead string.
