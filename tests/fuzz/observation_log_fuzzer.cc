@@ -50,7 +50,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto writer = EventLogWriter::Open(path);
   PLUMB_FUZZ_CHECK(writer.ok());
   PLUMB_FUZZ_CHECK((*writer)->bytes() == contents->valid_bytes);
-  plumb::bead_observation_t m;
+  plumb::bead_observation_t m{};
   m.utime = 1;
   m.camera_id = "cam0";
   m.source = "fuzz";

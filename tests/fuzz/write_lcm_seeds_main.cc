@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
   no_beads.sigma_px.clear();
   no_beads.quality.clear();
 
-  status_t no_cameras;
+  status_t no_cameras{};  // lcm-gen leaves numeric fields uninitialized: zero them.
   no_cameras.source = "plumbd";
   no_cameras.message = "idle";
   no_cameras.num_warnings = 1;
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   command_t unknown = s::Command();
   unknown.command = 42;
 
-  calibration_t failed;
+  calibration_t failed{};
   failed.status = calibration_t::STATUS_FAILED;
   failed.world_frame = "";
   failed.num_warnings = 1;
