@@ -13,6 +13,8 @@
 #   FUZZ_RUNS            executions per target (default 1000000)
 #   FUZZ_JOBS            targets run at once (default 1)
 #   FUZZ_TIMEOUT         seconds one input may take before it counts as a hang (default 30)
+#   FUZZ_MAX_TIME        stop a target after this many seconds even before FUZZ_RUNS (default:
+#                        no limit; the table shows the executions it reached)
 #   PLUMB_FUZZ_BUILD_DIR build folder (default build-fuzz); FUZZ_OUT: where each target's new
 #                        corpus entries, log and crash files go (default <build>/fuzz-out)
 #   PLUMB_BUILD_JOBS     parallel compile jobs (default: the number of cores)
@@ -22,6 +24,7 @@ build="${PLUMB_FUZZ_BUILD_DIR:-$root/build-fuzz}"
 runs="${FUZZ_RUNS:-1000000}"
 jobs="${FUZZ_JOBS:-1}"
 timeout_s="${FUZZ_TIMEOUT:-30}"
+max_time="${FUZZ_MAX_TIME:-0}"
 out_root="${FUZZ_OUT:-$build/fuzz-out}"
 do_build=1 do_run=1 build_target=plumb_fuzzers
 targets=()
@@ -75,7 +78,7 @@ run_one() {
   [[ -d "$seeds" ]] || mkdir -p "$seeds"
   local rc=0
   # New inputs go to the first folder; the committed seeds (second) are only read.
-  "$bin" -runs="$runs" -timeout="$timeout_s" -print_final_stats=1 \
+  "$bin" -runs="$runs" -max_total_time="$max_time" -timeout="$timeout_s" -print_final_stats=1 \
          -artifact_prefix="$out/artifacts/" "$out/new" "$seeds" >"$out/log" 2>&1 || rc=$?
   local execs rate artifacts reports new
   execs="$(sed -n 's/^stat::number_of_executed_units: *//p' "$out/log" | tail -1)"

@@ -38,11 +38,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   PLUMB_FUZZ_CHECK(contents->skipped_bytes >= 0 &&
                    contents->skipped_bytes <= contents->valid_bytes);
 
-  LcmlogReadOptions options;
-  options.channel = "PLUMB_OBSERVATIONS";
+  // Every event tried as bead_observation_t (channel ""), as for a log lcm-logger recorded.
   LcmlogReadSummary summary;
-  (void)ReadObservationLog(path, FuzzRig(), options, &summary);
-  (void)ReadObservationLog(path, FuzzRig(), LcmlogReadOptions{}, nullptr);
+  (void)ReadObservationLog(path, FuzzRig(), LcmlogReadOptions{}, &summary);
 
   // plumbd restarting on this log: reopen, append one observation, close. Without a corrupted
   // region in the middle (where a resynchronizing read may pair bytes differently once the file
