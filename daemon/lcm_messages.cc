@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <set>
 
 namespace plumb::plumbd {
@@ -361,7 +362,9 @@ calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime)
 
 Calibration FromLcm(const calibration_t& m) {
   Calibration c;
-  c.created_unix_ns = m.utime * 1000;
+  // A utime beyond int64 nanoseconds (a corrupt or hostile packet) is no time: 0, unknown.
+  constexpr int64_t kMaxMicros = std::numeric_limits<int64_t>::max() / 1000;
+  c.created_unix_ns = m.utime >= -kMaxMicros && m.utime <= kMaxMicros ? m.utime * 1000 : 0;
   c.calibration_id = std::to_string(m.calibration_id);
   c.world_frame = m.world_frame;
   for (const auto& p : m.fixed_points_world) c.fixed_points_world.emplace_back(p[0], p[1], p[2]);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace plumb::plumbd {
@@ -249,6 +250,17 @@ TEST(LcmMessagesTest, StringsWithAnInnerNulAreRefused) {
   EXPECT_FALSE(DecodeCalibration(with_warning.data(), static_cast<int>(with_warning.size())).ok());
   with_warning[with_warning.size() - 3] = 'x';  // "axb": accepted.
   EXPECT_TRUE(DecodeCalibration(with_warning.data(), static_cast<int>(with_warning.size())).ok());
+}
+
+// Found by the lcm_calibration fuzz target: utime * 1000 overflowed int64 (undefined behaviour).
+TEST(LcmMessagesTest, CalibrationTimeOutOfRangeIsUnknown) {
+  calibration_t m = ToLcm(SampleCalibration(), 1, 1700000000123456);
+  EXPECT_EQ(FromLcm(m).created_unix_ns, 1700000000123456000);
+  for (int64_t utime : {int64_t{1} << 54, std::numeric_limits<int64_t>::max(),
+                        std::numeric_limits<int64_t>::min(), -(int64_t{1} << 54)}) {
+    m.utime = utime;
+    EXPECT_EQ(FromLcm(m).created_unix_ns, 0) << utime;
+  }
 }
 
 TEST(LcmMessagesTest, FieldValidation) {
