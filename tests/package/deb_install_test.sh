@@ -19,9 +19,9 @@ tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 
-cpack --config "$config" -G DEB -B "$tmp/out" >"$tmp/cpack.log" 2>&1 ||
+cpack --config "$config" -G DEB -D CPACK_OUTPUT_FILE_PREFIX="$tmp/out" >"$tmp/cpack.log" 2>&1 ||
   { cat "$tmp/cpack.log"; fail "cpack"; }
-deb="$(find "$tmp/out" -maxdepth 1 -name 'plumb_*.deb' | head -1)"
+deb="$(find "$tmp/out" -maxdepth 2 -name 'plumb_*.deb' | head -1)"
 [[ -n "$deb" ]] || { cat "$tmp/cpack.log"; fail "no plumb_*.deb"; }
 echo "package: $(basename "$deb") ($(du -k "$deb" | cut -f1) KiB)"
 dpkg-deb --field "$deb" Package Version Architecture Depends
