@@ -5,6 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 #include "solver/io/text_file.h"
@@ -14,6 +15,45 @@ namespace plumb {
 namespace {
 
 constexpr const char* kLogCategory = "io";
+
+// Well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF): YAML is
+// Unicode text, and an id that is not would be written back (RigToYaml, CALIB.json) as another
+// name or not at all.
+bool IsUtf8(const std::string& s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    int n = 0;
+    uint32_t cp = 0;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if (c >= 0xC2 && c <= 0xDF) {
+      n = 1;
+      cp = c & 0x1F;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      n = 2;
+      cp = c & 0x0F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      n = 3;
+      cp = c & 0x07;
+    } else {
+      return false;
+    }
+    if (i + static_cast<size_t>(n) >= s.size()) return false;  // Cut short.
+    for (int k = 1; k <= n; ++k) {
+      const auto t = static_cast<unsigned char>(s[i + static_cast<size_t>(k)]);
+      if ((t & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (t & 0x3F);
+    }
+    if ((n == 2 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) ||
+        (n == 3 && (cp < 0x10000 || cp > 0x10FFFF))) {
+      return false;
+    }
+    i += static_cast<size_t>(n) + 1;
+  }
+  return true;
+}
 
 class RigParser {
  public:
@@ -145,6 +185,9 @@ class RigParser {
       if (!id.IsScalar() || id.Scalar().empty()) {
         return InvalidArgument(Where(id) + ": '" + key + ".id' must be a name or a number, got " +
                                Describe(id));
+      }
+      if (!IsUtf8(id.Scalar())) {
+        return InvalidArgument(Where(id) + ": '" + key + ".id' is not valid UTF-8 text");
       }
       info.id = id.Scalar();
       const YAML::Node size = cam["image_size"];

@@ -84,6 +84,25 @@ TEST(RigYaml, RejectsMissingAndMistypedKeys) {
               "'c' appears twice");
 }
 
+// Found by the rig_yaml fuzz target: an id with bytes that are not UTF-8 was accepted, and
+// RigToYaml wrote it back as another id.
+TEST(RigYaml, CameraIdsMustBeUtf8) {
+  const std::string head = "string:\n  bead_distances_m: [0.0, 0.35, 0.70]\ncameras:\n  - id: ";
+  const std::string tail = "\n    image_size: [640, 480]\n";
+  for (const std::string bad : {"cam0\xbc\xbc"
+                                "1",
+                                "\xc0\xafx", "a\xed\xa0\x80", "z\xe2\x82", "\xf4\x90\x80\x80"}) {
+    ExpectError(head + bad + tail, "'cameras[0].id' is not valid UTF-8 text");
+  }
+  for (const std::string good : {"cam0", "kam\xc3\xa9ra", "\xe2\x82\xac", "\xf0\x9f\x93\xb7"}) {
+    auto rig = ParseRigYaml(head + good + tail, "rig.yaml");
+    ASSERT_TRUE(rig.ok()) << rig.status().message();
+    auto again = ParseRigYaml(RigToYaml(*rig), "written.yaml");
+    ASSERT_TRUE(again.ok()) << again.status().message();
+    EXPECT_EQ(again->cameras[0].id, good);
+  }
+}
+
 TEST(RigYaml, MissingFileIsNotFound) {
   auto r = ReadRigYaml("/nonexistent/rig.yaml");
   ASSERT_FALSE(r.ok());
