@@ -18,4 +18,7 @@ asan="${PLUMB_ASAN_BUILD_DIR:-$root/build-asan}"
 PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --build-all --no-run
 PLUMB_FUZZ_BUILD_DIR="$asan" FUZZ_RUNS="${FUZZ_SMOKE_RUNS:-3000}" "$root/tools/fuzz.sh" --no-build
 cd "$asan"
-ctest --output-on-failure -j "$jobs" --timeout 900 -L unit
+# Leaks are checked by the fuzzers (the parsers); the unit tests also open videos, and OpenCV's
+# videoio plugins (GStreamer, libusb) leak at exit, outside plumb.
+ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0}" UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}" \
+  ctest --output-on-failure -j "$jobs" --timeout 900 -L unit
