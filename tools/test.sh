@@ -14,11 +14,23 @@ cmake --build "$build" -j "$jobs"
 
 # The sanitizer pass: one clang tree for the fuzzers and the unit tests (tools/fuzz.sh configures
 # it), every fuzz target on its seeds plus FUZZ_SMOKE_RUNS inputs, the unit tests.
+# PLUMB_ASAN_SCOPE=parsers (when CI time is short) builds and runs only the tests of the parsers
+# and decoders instead of every unit test.
 asan="${PLUMB_ASAN_BUILD_DIR:-$root/build-asan}"
-PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --build-all --no-run
+parser_tests=(observations_csv_test rig_yaml_test calibration_json_test config_test
+              lcm_messages_test event_log_test lcmlog_dataset_test state_directory_test
+              file_backend_test)
+if [[ "${PLUMB_ASAN_SCOPE:-unit}" == parsers ]]; then
+  PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --no-run
+  cmake --build "$asan" -j "$jobs" --target "${parser_tests[@]}"
+  selection=(-R 'ObservationsCsv|RigYaml|CalibrationJson|Config|LcmMessages|EventLog|Lcmlog|StateDirectory|FileBackend|fuzz_lcm_seeds')
+else
+  PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --build-all --no-run
+  selection=(-L unit)
+fi
 PLUMB_FUZZ_BUILD_DIR="$asan" FUZZ_RUNS="${FUZZ_SMOKE_RUNS:-3000}" "$root/tools/fuzz.sh" --no-build
 cd "$asan"
 # Leaks are checked by the fuzzers (the parsers); the unit tests also open videos, and OpenCV's
 # videoio plugins (GStreamer, libusb) leak at exit, outside plumb.
 ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=0}" UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}" \
-  ctest --output-on-failure -j "$jobs" --timeout 900 -L unit
+  ctest --output-on-failure -j "$jobs" --timeout 900 "${selection[@]}"
