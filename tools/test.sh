@@ -23,7 +23,7 @@ parser_tests=(observations_csv_test rig_yaml_test calibration_json_test config_t
 if [[ "${PLUMB_ASAN_SCOPE:-unit}" == parsers ]]; then
   PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --no-run
   cmake --build "$asan" -j "$jobs" --target "${parser_tests[@]}"
-  selection=(-R 'ObservationsCsv|RigYaml|CalibrationJson|Config|LcmMessages|EventLog|Lcmlog|StateDirectory|FileBackend|fuzz_lcm_seeds')
+  selection=(-L unit -R 'ObservationsCsv|RigYaml|CalibrationJson|Config|LcmMessages|EventLog|Lcmlog|StateDirectory|FileBackend|fuzz_lcm_seeds')
 else
   PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --build-all --no-run
   selection=(-L unit)
