@@ -69,7 +69,10 @@ class Section {
   bool Has(const std::string& key) const { return IsMap() && node_[key] && !node_[key].IsNull(); }
   YAML::Node Raw(const std::string& key) {
     seen_.insert(key);
-    return IsMap() ? node_[key] : YAML::Node();
+    // The const operator[]: on a mutable node yaml-cpp inserts a missing key into the map, which
+    // invalidates the iterators of a loop over that map (a use-after-free found by fuzzing).
+    const YAML::Node& node = node_;
+    return IsMap() ? node[key] : YAML::Node();
   }
   std::string Path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
   Section Sub(const std::string& key) { return Section(Raw(key), source_, Path(key), error_); }

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
+#include <iterator>
 
 namespace plumb::plumbd {
 namespace {
@@ -26,6 +28,21 @@ void ExpectError(const std::string& yaml, const std::string& key, const std::str
   EXPECT_NE(c.status().message().find("test.yaml"), std::string::npos) << c.status().message();
   EXPECT_NE(c.status().message().find(key), std::string::npos) << c.status().message();
   EXPECT_NE(c.status().message().find(problem), std::string::npos) << c.status().message();
+}
+
+// Found by the plumbd_config fuzz target (a heap-use-after-free, seen under ASan: the sanitizer
+// pass of tools/test.sh runs this test): looking up a key that a map did not hold inserted it
+// into the map being iterated. The input is the fuzzer's, kept as a seed of the corpus.
+TEST(ConfigTest, LookupsDoNotModifyTheDocumentWhileIteratingIt) {
+  const char* root = std::getenv("PLUMB_SOURCE_DIR");
+  ASSERT_NE(root, nullptr);
+  std::ifstream in(
+      std::string(root) + "/tests/fuzz/corpus/plumbd_config/regression_lookup_inserts.yaml",
+      std::ios::binary);
+  ASSERT_TRUE(in) << "regression input missing";
+  const std::string yaml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const StatusOr<DaemonConfig> c = ParseConfig(yaml, "test.yaml");
+  EXPECT_FALSE(c.ok());  // Mangled keys; what matters is that parsing it is safe.
 }
 
 TEST(ConfigTest, EmbeddedDefaultIsASyntheticRoomInRoleAll) {
