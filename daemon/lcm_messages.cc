@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <set>
 
 namespace plumb::plumbd {
@@ -51,6 +53,11 @@ class WireWalker {
       return Fail(std::string("string ") + what + " has length field " + std::to_string(len));
     }
     if (p_[pos_ + len - 1] != 0) return Fail(std::string("string ") + what + " not terminated");
+    // lcm-gen's decoder keeps bytes after an inner NUL, its encoder stops at the first one: such
+    // a string would be logged or relayed as another message than the one received.
+    if (std::memchr(p_ + pos_, 0, static_cast<size_t>(len - 1)) != nullptr) {
+      return Fail(std::string("string ") + what + " has a NUL byte inside");
+    }
     pos_ += len;
     return true;
   }
@@ -355,7 +362,9 @@ calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime)
 
 Calibration FromLcm(const calibration_t& m) {
   Calibration c;
-  c.created_unix_ns = m.utime * 1000;
+  // A utime beyond int64 nanoseconds (a corrupt or hostile packet) is no time: 0, unknown.
+  constexpr int64_t kMaxMicros = std::numeric_limits<int64_t>::max() / 1000;
+  c.created_unix_ns = m.utime >= -kMaxMicros && m.utime <= kMaxMicros ? m.utime * 1000 : 0;
   c.calibration_id = std::to_string(m.calibration_id);
   c.world_frame = m.world_frame;
   for (const auto& p : m.fixed_points_world) c.fixed_points_world.emplace_back(p[0], p[1], p[2]);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace plumb::plumbd {
@@ -219,6 +220,47 @@ TEST(LcmMessagesTest, LyingLengthFieldsAreRefusedBeforeAllocation) {
   // Another type on the channel.
   const auto cmd = Encode(SampleCommand());
   EXPECT_FALSE(DecodeBeadObservation(cmd.data(), static_cast<int>(cmd.size())).ok());
+}
+
+// Found by the lcm_* fuzz targets: a string with a NUL byte before its terminator decoded to a
+// message that encodes to other bytes (the encoder stops at the first NUL).
+TEST(LcmMessagesTest, StringsWithAnInnerNulAreRefused) {
+  bead_observation_t m = SampleObservation();
+  m.source = "host-a";
+  auto b = Encode(m);
+  const size_t source_at = 8 + 8 + (4 + 5) + 4;  // hash utime camera_id, source length
+  ASSERT_EQ(std::string(reinterpret_cast<const char*>(&b[source_at]), 6), "host-a");
+  ASSERT_TRUE(DecodeBeadObservation(b.data(), static_cast<int>(b.size())).ok());
+  b[source_at + 4] = 0;  // "host\0a\0"
+  auto o = DecodeBeadObservation(b.data(), static_cast<int>(b.size()));
+  ASSERT_FALSE(o.ok());
+  EXPECT_NE(o.status().message().find("source has a NUL byte inside"), std::string::npos)
+      << o.status().message();
+  auto c = Encode(SampleCommand());
+  const size_t target_at = 8 + 16 + 4;  // "plumbd"
+  c[target_at] = 0;
+  EXPECT_FALSE(DecodeCommand(c.data(), static_cast<int>(c.size())).ok());
+  // A warning "a\0b" (lcm-gen's encoder cannot write it: the bytes are made by hand), in place
+  // of the sample's empty warning list at the end of the message.
+  const std::vector<uint8_t> ok = Encode(ToLcm(SampleCalibration(), 1, 1));
+  std::vector<uint8_t> with_warning(ok.begin(), ok.end() - 4);
+  for (int x : {0, 0, 0, 1, 0, 0, 0, 4, int{'a'}, 0, int{'b'}, 0}) {
+    with_warning.push_back(static_cast<uint8_t>(x));
+  }
+  EXPECT_FALSE(DecodeCalibration(with_warning.data(), static_cast<int>(with_warning.size())).ok());
+  with_warning[with_warning.size() - 3] = 'x';  // "axb": accepted.
+  EXPECT_TRUE(DecodeCalibration(with_warning.data(), static_cast<int>(with_warning.size())).ok());
+}
+
+// Found by the lcm_calibration fuzz target: utime * 1000 overflowed int64 (undefined behaviour).
+TEST(LcmMessagesTest, CalibrationTimeOutOfRangeIsUnknown) {
+  calibration_t m = ToLcm(SampleCalibration(), 1, 1700000000123456);
+  EXPECT_EQ(FromLcm(m).created_unix_ns, 1700000000123456000);
+  for (int64_t utime : {int64_t{1} << 54, std::numeric_limits<int64_t>::max(),
+                        std::numeric_limits<int64_t>::min(), -(int64_t{1} << 54)}) {
+    m.utime = utime;
+    EXPECT_EQ(FromLcm(m).created_unix_ns, 0) << utime;
+  }
 }
 
 TEST(LcmMessagesTest, FieldValidation) {

@@ -14,6 +14,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy
   opencv-doc  # OpenCV's sample chessboards: the plane/stereo tests compare with OpenCV on them
+  clang-14 libclang-rt-14-dev llvm-14
+  dpkg-dev file init-system-helpers passwd
 )
 
 missing=()
