@@ -14,13 +14,14 @@ cmake --build "$build" -j "$jobs"
 
 # The sanitizer pass: one clang tree for the fuzzers and the unit tests (tools/fuzz.sh configures
 # it), every fuzz target on its seeds plus FUZZ_SMOKE_RUNS inputs, the unit tests.
-# PLUMB_ASAN_SCOPE=parsers (when CI time is short) builds and runs only the tests of the parsers
-# and decoders instead of every unit test.
+# By default (PLUMB_ASAN_SCOPE=parsers) it builds and runs the tests of the parsers and decoders,
+# which keeps the whole command under 45 minutes on 2 cores; PLUMB_ASAN_SCOPE=unit builds the
+# whole tree and runs every unit test under the sanitizers (about 25 minutes more).
 asan="${PLUMB_ASAN_BUILD_DIR:-$root/build-asan}"
 parser_tests=(observations_csv_test rig_yaml_test calibration_json_test config_test
               lcm_messages_test event_log_test lcmlog_dataset_test state_directory_test
               file_backend_test)
-if [[ "${PLUMB_ASAN_SCOPE:-unit}" == parsers ]]; then
+if [[ "${PLUMB_ASAN_SCOPE:-parsers}" == parsers ]]; then
   PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --no-run
   cmake --build "$asan" -j "$jobs" --target "${parser_tests[@]}"
   selection=(-L unit -R 'ObservationsCsv|RigYaml|CalibrationJson|Config|LcmMessages|EventLog|Lcmlog|StateDirectory|FileBackend|fuzz_lcm_seeds')

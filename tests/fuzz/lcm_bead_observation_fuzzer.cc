@@ -20,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   PLUMB_FUZZ_CHECK(m->bead_index.size() == n && m->u.size() == n && m->v.size() == n &&
                    m->sigma_px.size() == n && m->quality.size() == n);
   for (int num_string_beads : {0, 8}) {
-    if (!ValidateObservation(*m, num_string_beads).ok()) continue;
+    if (!CheckObservation(*m, num_string_beads).ok()) continue;
     const plumb::BeadObservation o = ToBeadObservation(*m);
     PLUMB_FUZZ_CHECK(o.beads.size() == n && o.camera_id == m->camera_id);
   }

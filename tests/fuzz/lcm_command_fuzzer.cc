@@ -16,7 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!m.ok()) return 0;
   const std::vector<uint8_t> again = Encode(*m);
   PLUMB_FUZZ_CHECK(again.size() == size && std::equal(again.begin(), again.end(), data));
-  if (ValidateCommand(*m).ok()) {
+  if (CheckCommand(*m).ok()) {
     const std::string name = CommandName(m->command);
     PLUMB_FUZZ_CHECK(name != "unknown" && ParseCommandName(name) == m->command);
   }

@@ -30,7 +30,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   plumb::Dataset dataset;
   dataset.rig = FuzzRig();
   dataset.points = read->points;
-  PLUMB_FUZZ_CHECK(dataset.Validate().ok());
+  PLUMB_FUZZ_CHECK(dataset.Check().ok());
   std::ostringstream out;
   PLUMB_FUZZ_CHECK(plumb::WriteObservationsCsv(out, dataset).ok());
   auto again = plumb::ParseObservationsCsv(out.str(), FuzzRig(), "written.csv");
