@@ -93,20 +93,6 @@ int ResectInactiveCameras(const Dataset& dataset, const NetworkCalibrationOption
   return added;
 }
 
-// The camera whose parameters a covariance failure names, or -1.
-int CameraNamedIn(const std::string& message, const Dataset& dataset) {
-  int found = -1;
-  size_t best = std::string::npos;
-  for (int c = 0; c < dataset.rig.NumCameras(); ++c) {
-    const size_t pos = message.find("camera '" + dataset.rig.cameras[c].id + "'");
-    if (pos != std::string::npos && pos < best) {
-      best = pos;
-      found = c;
-    }
-  }
-  return found;
-}
-
 }  // namespace
 
 Status NetworkCalibrationOptions::Check() const {
@@ -121,8 +107,8 @@ Status NetworkCalibrationOptions::Check() const {
   return Status::Ok();
 }
 
-StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
-                                                    const NetworkCalibrationOptions& options) {
+NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
+    const Dataset& dataset, const NetworkCalibrationOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   PLUMB_RETURN_IF_ERROR(options.Check());
   PLUMB_RETURN_IF_ERROR(dataset.Check());
@@ -161,13 +147,15 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
         options.init_distortion[k] && options.parameterization.estimate_distortion[k];
   }
   if (!init_options.progress) init_options.progress = options.progress;
-  StatusOr<NetworkInitResult> init = InitializeNetwork(dataset, init_options);
+  NetworkStatusOr<NetworkInitResult> init = InitializeNetwork(dataset, init_options);
   if (!init.ok()) {
-    if (init.status().message().find("one plane") != std::string::npos) {
-      return FailedPrecondition("degenerate motion (the string swung in one plane): " +
-                                init.status().message());
+    if (init.failure().kind == NetworkFailureKind::kPlanarSwing) {
+      return NetworkFailure{
+          NetworkFailureKind::kPlanarSwing, -1,
+          FailedPrecondition("degenerate motion (the string swung in one plane): " +
+                             init.status().message())};
     }
-    return init.status();
+    return init.failure();
   }
   for (const std::string& w : init->warnings) warnings.push_back(w);
   BundleProblem problem = std::move(init->problem);
@@ -193,13 +181,15 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
       }
     }
     if (used > 0 && flat == used) {
-      return FailedPrecondition(
-          "degenerate motion: in every hanging the string swung in one plane (or did not "
-          "swing; out-of-plane spread of the directions at most " +
-          fmt::format("{:.3f}", worst) + ", needs " +
-          fmt::format("{:.3f}", options.quality.min_planar_spread) +
-          "), which cannot determine the cameras; swing it in ellipses or circles, not back "
-          "and forth along one line");
+      return NetworkFailure{
+          NetworkFailureKind::kPlanarSwing, -1,
+          FailedPrecondition(
+              "degenerate motion: in every hanging the string swung in one plane (or did not "
+              "swing; out-of-plane spread of the directions at most " +
+              fmt::format("{:.3f}", worst) + ", needs " +
+              fmt::format("{:.3f}", options.quality.min_planar_spread) +
+              "), which cannot determine the cameras; swing it in ellipses or circles, not back "
+              "and forth along one line")};
     }
   }
 
@@ -224,14 +214,17 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   cov_options.camera_names = names;
   cov_options.num_threads = bundle_options.num_threads;
   for (int attempt = 0;; ++attempt) {
-    StatusOr<NetworkCovariance> cov = ComputeNetworkCovariance(problem, cov_options);
+    NetworkStatusOr<NetworkCovariance> cov = ComputeNetworkCovariance(problem, cov_options);
     int drop = -1;
     std::string reason;
     if (!cov.ok()) {
-      drop = CameraNamedIn(cov.status().message(), dataset);
+      drop = cov.failure().camera;
       reason = cov.status().message();
       if (drop < 0 || drop == out.gauge_camera) {
-        return FailedPrecondition("degenerate data: " + reason);
+        return NetworkFailure{cov.failure().kind == NetworkFailureKind::kCameraUndetermined
+                                  ? NetworkFailureKind::kCameraUndetermined
+                                  : NetworkFailureKind::kUndetermined,
+                              drop, FailedPrecondition("degenerate data: " + reason)};
       }
     } else {
       for (int c = 0; c < nc; ++c) {
@@ -250,7 +243,10 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
         break;
       }
     }
-    if (attempt >= nc) return FailedPrecondition("degenerate data: " + reason);
+    if (attempt >= nc) {
+      return NetworkFailure{NetworkFailureKind::kCameraUndetermined, drop,
+                            FailedPrecondition("degenerate data: " + reason)};
+    }
     warnings.push_back("camera '" + names[drop] +
                        "' is left uncalibrated: the data do not determine it (" + reason + ")");
     problem.cameras[drop].active = false;
@@ -265,10 +261,12 @@ StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
   if (quality_options.num_threads == 0) quality_options.num_threads = bundle_options.num_threads;
   out.quality = AssessQuality(problem, &out.covariance, names, sizes, quality_options);
   if (out.quality.degenerate) {
-    return FailedPrecondition(
-        "degenerate motion: in every hanging the string swung in one plane (or did not swing), "
-        "which cannot determine the cameras; swing it in ellipses or circles, not back and "
-        "forth along one line");
+    return NetworkFailure{
+        NetworkFailureKind::kPlanarSwing, -1,
+        FailedPrecondition(
+            "degenerate motion: in every hanging the string swung in one plane (or did not "
+            "swing), which cannot determine the cameras; swing it in ellipses or circles, not "
+            "back and forth along one line")};
   }
   out.quality_seconds = lap();
   int first_camera = -1;

@@ -18,6 +18,7 @@
 #include "solver/dataset.h"
 #include "solver/network/network_bundle.h"
 #include "solver/network/network_covariance.h"
+#include "solver/network/network_failure.h"
 #include "solver/network/network_init.h"
 #include "solver/network/quality.h"
 #include "solver/network/world_frame.h"
@@ -67,10 +68,13 @@ struct NetworkCalibrationResult {
   double seconds = 0.0;
 };
 
-// InvalidArgument for a dataset that fails validation; FailedPrecondition (with the reason)
-// when the network cannot be calibrated: no camera starts, degenerate (planar) motion, or
-// parameters the data do not determine.
-StatusOr<NetworkCalibrationResult> CalibrateNetwork(const Dataset& dataset,
-                                                    const NetworkCalibrationOptions& options);
+// InvalidArgument (kInvalidInput) for a dataset that fails validation; FailedPrecondition (with
+// the reason) when the network cannot be calibrated: no camera starts (kNoCameraStarted),
+// degenerate motion (kPlanarSwing), or parameters the data do not determine (kUndetermined,
+// or kCameraUndetermined naming a camera that cannot be left out: the gauge camera, or the last
+// one when every attempt to leave cameras out failed). A camera that can be left out is: it is
+// reported uncalibrated with the reason, and the rest calibrated.
+NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
+    const Dataset& dataset, const NetworkCalibrationOptions& options);
 
 }  // namespace plumb

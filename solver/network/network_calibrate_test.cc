@@ -59,5 +59,25 @@ TEST(NetworkCalibrate, ResectedCameraIsHeldToZeroSkewAndMeetsItsUncertainty) {
   }
 }
 
+// A planar swing is refused as such, whichever stage sees it first (the single-camera starts or
+// the initial directions), with the reason for the user.
+TEST(NetworkCalibrate, PlanarSwingIsRefusedAsAPlanarSwing) {
+  RoomSpec spec;
+  spec.num_cameras = 3;
+  spec.num_instants = 120;
+  spec.planar = true;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  auto r = CalibrateNetwork(room->observations.dataset, options);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(r.failure().kind, NetworkFailureKind::kPlanarSwing)
+      << NetworkFailureKindName(r.failure().kind) << ": " << r.status().message();
+  EXPECT_NE(r.status().message().find("one plane"), std::string::npos) << r.status().message();
+}
+
 }  // namespace
 }  // namespace plumb

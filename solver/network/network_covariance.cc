@@ -179,8 +179,8 @@ Eigen::Matrix3d NetworkCovariance::FixedPointCovariance(int hanging) const {
   return c;
 }
 
-StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& problem,
-                                                     const NetworkCovarianceOptions& options) {
+NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
+    const BundleProblem& problem, const NetworkCovarianceOptions& options) {
   PLUMB_RETURN_IF_ERROR(problem.Check());
   const int nc = static_cast<int>(problem.cameras.size());
   PLUMB_RETURN_IF_ERROR(options.Check(nc));
@@ -202,7 +202,10 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
     hanging_used[problem.instants[o.instant].hanging] = 1;
     ++num_beads;
   }
-  if (num_beads == 0) return FailedPrecondition("covariance: no inlier observation");
+  if (num_beads == 0) {
+    return NetworkFailure{NetworkFailureKind::kUndetermined, -1,
+                          FailedPrecondition("covariance: no inlier observation")};
+  }
 
   NetworkCovariance out;
   out.camera_index.assign(nc, {});
@@ -231,7 +234,10 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
   for (const auto& list : by_instant) num_instants += list.empty() ? 0 : 1;
   out.num_residuals = 2 * num_beads;
   out.num_parameters = n + 2 * num_instants;
-  if (n == 0) return FailedPrecondition("covariance: no free parameter");
+  if (n == 0) {
+    return NetworkFailure{NetworkFailureKind::kUndetermined, -1,
+                          FailedPrecondition("covariance: no free parameter")};
+  }
 
   // Accumulate in parallel over instants in the full layout, then keep the free parameters.
   const int ni = static_cast<int>(problem.instants.size());
@@ -274,9 +280,11 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
   } else {
     const int dof = out.num_residuals - out.num_parameters;
     if (dof <= 0) {
-      return FailedPrecondition("covariance: " + std::to_string(out.num_residuals) +
-                                " residuals for " + std::to_string(out.num_parameters) +
-                                " parameters leave no degree of freedom to estimate the noise");
+      return NetworkFailure{
+          NetworkFailureKind::kUndetermined, -1,
+          FailedPrecondition("covariance: " + std::to_string(out.num_residuals) +
+                             " residuals for " + std::to_string(out.num_parameters) +
+                             " parameters leave no degree of freedom to estimate the noise")};
     }
     out.sigma_px = std::sqrt(sum_sq / dof);
   }
@@ -291,13 +299,16 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
       for (int c = 0; c < nc; ++c) {
         for (int k = 0; k < kNumCameraParams; ++k) {
           if (out.camera_index[c][k] == a) {
-            return FailedPrecondition("covariance: the data do not constrain " +
-                                      std::string(CameraParamName(k)) + " of camera " +
-                                      camera_name(c));
+            return NetworkFailure{NetworkFailureKind::kCameraUndetermined, c,
+                                  FailedPrecondition("covariance: the data do not constrain " +
+                                                     std::string(CameraParamName(k)) +
+                                                     " of camera " + camera_name(c))};
           }
         }
       }
-      return FailedPrecondition("covariance: the data do not constrain a fixed point");
+      return NetworkFailure{
+          NetworkFailureKind::kUndetermined, -1,
+          FailedPrecondition("covariance: the data do not constrain a fixed point")};
     }
   }
   const Eigen::MatrixXd scaled = scale.asDiagonal() * s * scale.asDiagonal();
@@ -312,6 +323,7 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
     for (int a = 0; a < n; ++a) weight.push_back({std::abs(null[a]), a});
     std::sort(weight.rbegin(), weight.rend());
     std::ostringstream names;
+    int first_camera = -1;  // The camera of the first camera parameter named.
     for (int q = 0; q < std::min(n, 4); ++q) {
       const int a = weight[q].second;
       if (weight[q].first < 0.1) break;
@@ -320,6 +332,7 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
         for (int k = 0; k < kNumCameraParams; ++k) {
           if (out.camera_index[c][k] == a) {
             names << (q ? ", " : "") << CameraParamName(k) << " of camera " << camera_name(c);
+            if (first_camera < 0) first_camera = c;
             found = true;
             break;
           }
@@ -327,9 +340,14 @@ StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& proble
       }
       if (!found) names << (q ? ", " : "") << "a fixed point coordinate";
     }
-    return FailedPrecondition(
-        "covariance: the data do not determine the parameters (relative eigenvalue " +
-        std::to_string(lmin / lmax) + "); the undetermined combination involves " + names.str());
+    return NetworkFailure{
+        first_camera >= 0 ? NetworkFailureKind::kCameraUndetermined
+                          : NetworkFailureKind::kUndetermined,
+        first_camera,
+        FailedPrecondition(
+            "covariance: the data do not determine the parameters (relative eigenvalue " +
+            std::to_string(lmin / lmax) + "); the undetermined combination involves " +
+            names.str())};
   }
   const Eigen::MatrixXd scaled_inv = eig.eigenvectors() *
                                      eig.eigenvalues().cwiseInverse().asDiagonal() *

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "solver/network/network_bundle.h"
+#include "solver/network/network_failure.h"
 #include "solver/status.h"
 
 namespace plumb {
@@ -79,8 +80,10 @@ struct NetworkCovariance {
 };
 
 // Uses the inlier observations of active cameras. FailedPrecondition naming the parameters
-// when the information is singular (the data do not determine them).
-StatusOr<NetworkCovariance> ComputeNetworkCovariance(const BundleProblem& problem,
-                                                     const NetworkCovarianceOptions& options);
+// when the information is singular (the data do not determine them): kCameraUndetermined with
+// the camera of the first camera parameter named, kUndetermined when no camera parameter is
+// (a fixed point, no degree of freedom for the noise, no inlier or no free parameter).
+NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
+    const BundleProblem& problem, const NetworkCovarianceOptions& options);
 
 }  // namespace plumb

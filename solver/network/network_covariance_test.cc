@@ -221,7 +221,41 @@ TEST(NetworkCovariance, RefusesAPlanarSwingNamingTheUndeterminedParameters) {
     EXPECT_NE(cov.status().message().find("do not determine"), std::string::npos)
         << cov.status().message();
     EXPECT_NE(cov.status().message().find("camera '"), std::string::npos);
+    // The failure names, as a kind and an index, the camera whose name the sentence gives first.
+    EXPECT_EQ(cov.failure().kind, NetworkFailureKind::kCameraUndetermined)
+        << NetworkFailureKindName(cov.failure().kind);
+    const int c = cov.failure().camera;
+    ASSERT_TRUE(c >= 0 && c < 3) << c;
+    const std::string& message = cov.status().message();
+    const size_t named = message.find("camera '" + options.camera_names[c] + "'");
+    ASSERT_NE(named, std::string::npos) << message;
+    for (const std::string& other : options.camera_names) {
+      EXPECT_GE(message.find("camera '" + other + "'"), named) << message;
+    }
   }
+}
+
+TEST(NetworkCovariance, FailuresThatNameNoCameraSayWhatIsMissing) {
+  RoomSpec spec;
+  spec.num_cameras = 3;
+  spec.num_instants = 60;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok());
+  BundleProblem p = testing::TruthProblem(*room);
+  for (BundleObservation& o : p.observations) o.inlier = false;
+  auto cov = ComputeNetworkCovariance(p, NetworkCovarianceOptions());
+  ASSERT_FALSE(cov.ok());
+  EXPECT_EQ(cov.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(cov.failure().kind, NetworkFailureKind::kUndetermined);
+  EXPECT_EQ(cov.failure().camera, -1);
+  EXPECT_NE(cov.status().message().find("no inlier"), std::string::npos) << cov.status().message();
+
+  NetworkCovarianceOptions bad;
+  bad.sigma_px = -1.0;
+  cov = ComputeNetworkCovariance(testing::TruthProblem(*room), bad);
+  ASSERT_FALSE(cov.ok());
+  EXPECT_EQ(cov.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(cov.failure().kind, NetworkFailureKind::kInvalidInput);
 }
 
 TEST(NetworkCovariance, RefusesBadOptions) {

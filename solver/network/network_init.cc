@@ -105,6 +105,14 @@ OverlapEdge PairOverlap(const CameraInit& a, const CameraInit& b, int ia, int ib
   return edge;
 }
 
+// Why the 1D method failed on a camera. Zhang1dSummary reports its verdict as a sentence only;
+// this is the one place that turns it into a kind, until the summary carries the kind itself.
+NetworkFailureKind StartFailureKind(const Zhang1dSummary& summary) {
+  return summary.message.find("one plane") != std::string::npos
+             ? NetworkFailureKind::kPlanarSwing
+             : NetworkFailureKind::kCameraUndetermined;
+}
+
 }  // namespace
 
 Status NetworkInitOptions::Check() const {
@@ -255,8 +263,8 @@ StatusOr<BundleCamera> ResectCamera(const std::vector<Eigen::Vector3d>& points_i
   return cam;
 }
 
-StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
-                                              const NetworkInitOptions& options) {
+NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
+                                                     const NetworkInitOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
   const int nc = dataset.rig.NumCameras();
   const int threads = ResolveNumThreads(options.num_threads);
@@ -304,11 +312,15 @@ StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
     StatusOr<Zhang1dResult> result = CalibrateZhang1d(*input, zo);
     if (!result.ok()) {
       init.message = result.status().message();
+      init.failure = NetworkFailure::FromStatus(result.status()).kind;
       return;
     }
     init.calibrated = result->summary.success;
     init.message = result->summary.message;
-    if (!init.calibrated) return;
+    if (!init.calibrated) {
+      init.failure = StartFailureKind(result->summary);
+      return;
+    }
     init.intrinsics = result->state.intrinsics;
     init.hangings = result->hangings;
     init.fixed_points_in_cam = result->state.fixed_points_in_cam;
@@ -322,10 +334,14 @@ StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
     }
   });
   for (int c = 0; c < nc; ++c) {
-    if (!errors[c].ok()) return errors[c].WithContext("camera '" + dataset.rig.cameras[c].id + "'");
+    if (!errors[c].ok()) {
+      return NetworkFailure::FromStatus(
+          errors[c].WithContext("camera '" + dataset.rig.cameras[c].id + "'"), c);
+    }
   }
   out.summary.iterations = nc;
   int num_calibrated = 0;
+  bool planar = false;
   std::ostringstream failures;
   for (int c = 0; c < nc; ++c) {
     const CameraInit& init = out.cameras[c];
@@ -334,13 +350,15 @@ StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
     } else if (init.num_instants_seen > 0) {
       failures << (failures.tellp() > 0 ? "; " : "") << "camera '" << dataset.rig.cameras[c].id
                << "': " << init.message;
+      planar |= init.failure == NetworkFailureKind::kPlanarSwing;
     }
   }
   if (num_calibrated == 0) {
-    return FailedPrecondition(
-        "no camera could be calibrated on its own, so the network has no "
-        "initial values: " +
-        failures.str());
+    return NetworkFailure{
+        planar ? NetworkFailureKind::kPlanarSwing : NetworkFailureKind::kNoCameraStarted, -1,
+        FailedPrecondition("no camera could be calibrated on its own, so the network has no "
+                           "initial values: " +
+                           failures.str())};
   }
 
   // 2. Overlap graph: absolute orientation of every pair of calibrated cameras.

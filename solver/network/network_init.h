@@ -15,6 +15,7 @@
 
 #include "solver/dataset.h"
 #include "solver/network/network_bundle.h"
+#include "solver/network/network_failure.h"
 #include "solver/rigid3.h"
 #include "solver/status.h"
 #include "solver/zhang1d/zhang1d.h"
@@ -53,6 +54,9 @@ struct NetworkInitOptions {
 struct CameraInit {
   bool calibrated = false;  // The 1D solve succeeded.
   std::string message;      // Its summary or the reason it failed.
+  // Why it failed (kNone when calibrated): kPlanarSwing, kCameraUndetermined (any other reason
+  // the 1D method gave) or the kind of the error it returned.
+  NetworkFailureKind failure = NetworkFailureKind::kNone;
   CameraIntrinsics intrinsics;
   std::vector<HangingId> hangings;                   // Hangings the camera reconstructed.
   std::vector<Eigen::Vector3d> fixed_points_in_cam;  // Parallel to `hangings`.
@@ -96,9 +100,11 @@ struct NetworkInitResult {
 };
 
 // FailedPrecondition when no camera could be calibrated alone (the message gathers the
-// cameras' reasons, e.g. a planar swing).
-StatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
-                                              const NetworkInitOptions& options);
+// cameras' reasons): kPlanarSwing when a camera failed because the string swung in one plane,
+// else kNoCameraStarted. A dataset a camera's 1D input cannot be built from fails with that
+// camera's index.
+NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
+                                                     const NetworkInitOptions& options);
 
 // Directions of the given instants (indices into problem->instants) re-estimated from the
 // posed active cameras and the current fixed points: for each bead the ray from the camera
