@@ -263,75 +263,84 @@ StatusOr<BundleCamera> ResectCamera(const std::vector<Eigen::Vector3d>& points_i
   return cam;
 }
 
-NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
-                                                     const NetworkInitOptions& options) {
-  PLUMB_RETURN_IF_ERROR(options.Check());
-  const int nc = dataset.rig.NumCameras();
-  const int threads = ResolveNumThreads(options.num_threads);
-  NetworkInitResult out;
-  out.cameras.resize(nc);
-  auto progress = [&](const std::string& s) {
-    if (options.progress) options.progress(s);
-  };
+namespace {
 
-  // Global rank of every instant (for choosing the same subsets in every camera).
+// The global order of the instants (so that every camera's subset is chosen from the same
+// instants) and the hanging of each. Read-only once built: the parallel stages share it.
+struct InstantTable {
   std::map<int64_t, int> rank;
-  for (const BeadPoint& p : dataset.points) rank.emplace(p.instant.value(), 0);
-  {
+  std::unordered_map<int64_t, HangingId> hanging;
+
+  explicit InstantTable(const Dataset& dataset) {
+    for (const BeadPoint& p : dataset.points) rank.emplace(p.instant.value(), 0);
     int r = 0;
     for (auto& [id, value] : rank) value = r++;
+    for (const BeadPoint& p : dataset.points) hanging.emplace(p.instant.value(), p.hanging);
   }
-  // The hanging of each instant.
-  std::unordered_map<int64_t, HangingId> hanging_of;
-  for (const BeadPoint& p : dataset.points) hanging_of.emplace(p.instant.value(), p.hanging);
+};
 
-  // 1. Per-camera 1D calibration.
-  progress("initialization: calibrating " + std::to_string(nc) + " cameras one by one");
+// Keeps a regular subset of at most max_instants_per_camera instants (every 2^k-th in the global
+// order, the same in every camera).
+void SubsampleInstants(const NetworkInitOptions& options, const InstantTable& instants,
+                       Zhang1dInput* input) {
+  const int available = static_cast<int>(input->observations.size());
+  if (options.max_instants_per_camera <= 0 || available <= options.max_instants_per_camera) return;
+  const int stride =
+      PowerOfTwoAtLeast(static_cast<double>(available) / options.max_instants_per_camera);
+  std::vector<StringObservation> kept;
+  for (StringObservation& o : input->observations) {
+    if (instants.rank.at(o.instant.value()) % stride == 0) kept.push_back(std::move(o));
+  }
+  input->observations = std::move(kept);
+}
+
+// Step 1 for camera c: its 1D calibration and reconstruction. An error only for a dataset that
+// the camera's 1D input cannot be built from; a camera the 1D method cannot calibrate is
+// reported in `init`.
+Status StartCamera(const Dataset& dataset, int c, const InstantTable& instants,
+                   const NetworkInitOptions& options, CameraInit* init) {
+  PLUMB_ASSIGN_OR_RETURN(Zhang1dInput input, Zhang1dInput::FromDataset(dataset, CameraIndex(c)));
+  init->num_instants_seen = static_cast<int>(input.observations.size());
+  KeepCollinearInstants(options, &input);
+  SubsampleInstants(options, instants, &input);
+  Zhang1dOptions zo = options.zhang;
+  zo.num_threads = 1;
+  StatusOr<Zhang1dResult> result = CalibrateZhang1d(input, zo);
+  if (!result.ok()) {
+    init->message = result.status().message();
+    init->failure = NetworkFailure::FromStatus(result.status()).kind;
+    return Status::Ok();
+  }
+  init->calibrated = result->summary.success;
+  init->message = result->summary.message;
+  if (!init->calibrated) {
+    init->failure = StartFailureKind(result->summary);
+    return Status::Ok();
+  }
+  init->intrinsics = result->state.intrinsics;
+  init->hangings = result->hangings;
+  init->fixed_points_in_cam = result->state.fixed_points_in_cam;
+  init->rms_px = result->rms_px;
+  for (size_t k = 0; k < input.observations.size(); ++k) {
+    if (!result->used.empty() && !result->used[k]) continue;
+    const Eigen::Vector3d& n = result->state.directions_in_cam[k];
+    if (!(n.norm() > 0.5)) continue;
+    init->instants.push_back(input.observations[k].instant);
+    init->directions_in_cam.push_back(n.normalized());
+  }
+  return Status::Ok();
+}
+
+// Step 1: every camera alone, on `threads` threads. Fails when a camera's input cannot be built
+// or no camera could be calibrated.
+NetworkFailure StartCameras(const Dataset& dataset, const InstantTable& instants,
+                            const NetworkInitOptions& options, int threads,
+                            std::vector<CameraInit>* cameras, int* num_calibrated) {
+  const int nc = dataset.rig.NumCameras();
+  cameras->assign(nc, CameraInit());
   std::vector<Status> errors(nc);
   ParallelFor(nc, threads, [&](int c) {
-    CameraInit& init = out.cameras[c];
-    StatusOr<Zhang1dInput> input = Zhang1dInput::FromDataset(dataset, CameraIndex(c));
-    if (!input.ok()) {
-      errors[c] = input.status();
-      return;
-    }
-    init.num_instants_seen = static_cast<int>(input->observations.size());
-    KeepCollinearInstants(options, &*input);
-    const int available = static_cast<int>(input->observations.size());
-    if (options.max_instants_per_camera > 0 && available > options.max_instants_per_camera) {
-      const int stride =
-          PowerOfTwoAtLeast(static_cast<double>(available) / options.max_instants_per_camera);
-      std::vector<StringObservation> kept;
-      for (StringObservation& o : input->observations) {
-        if (rank[o.instant.value()] % stride == 0) kept.push_back(std::move(o));
-      }
-      input->observations = std::move(kept);
-    }
-    Zhang1dOptions zo = options.zhang;
-    zo.num_threads = 1;
-    StatusOr<Zhang1dResult> result = CalibrateZhang1d(*input, zo);
-    if (!result.ok()) {
-      init.message = result.status().message();
-      init.failure = NetworkFailure::FromStatus(result.status()).kind;
-      return;
-    }
-    init.calibrated = result->summary.success;
-    init.message = result->summary.message;
-    if (!init.calibrated) {
-      init.failure = StartFailureKind(result->summary);
-      return;
-    }
-    init.intrinsics = result->state.intrinsics;
-    init.hangings = result->hangings;
-    init.fixed_points_in_cam = result->state.fixed_points_in_cam;
-    init.rms_px = result->rms_px;
-    for (size_t k = 0; k < input->observations.size(); ++k) {
-      if (!result->used.empty() && !result->used[k]) continue;
-      const Eigen::Vector3d& n = result->state.directions_in_cam[k];
-      if (!(n.norm() > 0.5)) continue;
-      init.instants.push_back(input->observations[k].instant);
-      init.directions_in_cam.push_back(n.normalized());
-    }
+    errors[c] = StartCamera(dataset, c, instants, options, &(*cameras)[c]);
   });
   for (int c = 0; c < nc; ++c) {
     if (!errors[c].ok()) {
@@ -339,123 +348,179 @@ NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
           errors[c].WithContext("camera '" + dataset.rig.cameras[c].id + "'"), c);
     }
   }
-  out.summary.iterations = nc;
-  int num_calibrated = 0;
+  *num_calibrated = 0;
   bool planar = false;
   std::ostringstream failures;
   for (int c = 0; c < nc; ++c) {
-    const CameraInit& init = out.cameras[c];
+    const CameraInit& init = (*cameras)[c];
     if (init.calibrated) {
-      ++num_calibrated;
+      ++*num_calibrated;
     } else if (init.num_instants_seen > 0) {
       failures << (failures.tellp() > 0 ? "; " : "") << "camera '" << dataset.rig.cameras[c].id
                << "': " << init.message;
       planar |= init.failure == NetworkFailureKind::kPlanarSwing;
     }
   }
-  if (num_calibrated == 0) {
-    return NetworkFailure{
-        planar ? NetworkFailureKind::kPlanarSwing : NetworkFailureKind::kNoCameraStarted, -1,
-        FailedPrecondition("no camera could be calibrated on its own, so the network has no "
-                           "initial values: " +
-                           failures.str())};
-  }
+  if (*num_calibrated > 0) return NetworkFailure();
+  return NetworkFailure{
+      planar ? NetworkFailureKind::kPlanarSwing : NetworkFailureKind::kNoCameraStarted, -1,
+      FailedPrecondition("no camera could be calibrated on its own, so the network has no "
+                         "initial values: " +
+                         failures.str())};
+}
 
-  // 2. Overlap graph: absolute orientation of every pair of calibrated cameras.
-  progress("initialization: aligning camera pairs");
-  const std::vector<double>& distances = dataset.rig.string.bead_distances_m;
+// The bead positions of the instants that two cameras both reconstructed, in each camera's
+// frame, a block of one point per bead distance per instant.
+struct PairPoints {
+  std::vector<Eigen::Vector3d> in_a, in_b;
+  std::vector<int> instant_of_point;  // Index of the shared instant, 0..num_instants-1.
+  int num_instants = 0;
+};
+
+PairPoints SharedBeadPositions(const CameraInit& a, const CameraInit& b,
+                               const InstantTable& instants, const std::vector<double>& distances) {
+  std::unordered_map<int64_t, int> index_b;
+  for (size_t k = 0; k < b.instants.size(); ++k) {
+    index_b[b.instants[k].value()] = static_cast<int>(k);
+  }
+  auto fixed_point = [&](const CameraInit& c, int64_t instant) -> const Eigen::Vector3d* {
+    const HangingId h = instants.hanging.at(instant);
+    for (size_t k = 0; k < c.hangings.size(); ++k) {
+      if (c.hangings[k] == h) return &c.fixed_points_in_cam[k];
+    }
+    return nullptr;
+  };
+  PairPoints points;
+  for (size_t ka = 0; ka < a.instants.size(); ++ka) {
+    const int64_t id = a.instants[ka].value();
+    auto it = index_b.find(id);
+    if (it == index_b.end()) continue;
+    const Eigen::Vector3d* fa = fixed_point(a, id);
+    const Eigen::Vector3d* fb = fixed_point(b, id);
+    if (fa == nullptr || fb == nullptr) continue;
+    for (double d : distances) {
+      points.in_a.push_back(*fa + d * a.directions_in_cam[ka]);
+      points.in_b.push_back(*fb + d * b.directions_in_cam[it->second]);
+      points.instant_of_point.push_back(points.num_instants);
+    }
+    ++points.num_instants;
+  }
+  return points;
+}
+
+// Absolute orientation of the pair, refitted twice without the instants whose reconstructions
+// disagree (outliers of either camera); `weights` ends as 1 for the points kept, 0 otherwise.
+StatusOr<AbsoluteOrientation> RobustPairAlignment(const PairPoints& points, int beads_per_instant,
+                                                  const NetworkInitOptions& options,
+                                                  std::vector<double>* weights) {
+  weights->assign(points.in_a.size(), 1.0);
+  StatusOr<AbsoluteOrientation> fit =
+      EstimateAbsoluteOrientation(points.in_a, points.in_b, *weights);
+  if (!fit.ok()) return fit;
+  for (int round = 0; round < 2; ++round) {
+    std::vector<double> err(points.num_instants, 0.0);
+    for (size_t p = 0; p < points.in_a.size(); ++p) {
+      err[points.instant_of_point[p]] +=
+          (points.in_b[p] - fit->b_from_a * points.in_a[p]).squaredNorm();
+    }
+    const double median = UpperMedian(err);
+    const double limit =
+        std::max(options.alignment_outlier_ratio * options.alignment_outlier_ratio * median,
+                 1e-4 * beads_per_instant);
+    for (size_t p = 0; p < points.in_a.size(); ++p) {
+      (*weights)[p] = err[points.instant_of_point[p]] <= limit;
+    }
+    StatusOr<AbsoluteOrientation> refit =
+        EstimateAbsoluteOrientation(points.in_a, points.in_b, *weights);
+    if (!refit.ok()) break;
+    fit = refit;
+  }
+  return fit;
+}
+
+// Step 2 for one pair of calibrated cameras: their overlap and, when it is large and spread
+// enough, their relative pose.
+OverlapEdge AlignCameraPair(const std::vector<CameraInit>& cameras, int ia, int ib,
+                            const InstantTable& instants, const std::vector<double>& distances,
+                            const NetworkInitOptions& options) {
+  OverlapEdge edge = PairOverlap(cameras[ia], cameras[ib], ia, ib);
+  if (edge.shared_instants < options.min_shared_instants ||
+      edge.direction_spread < options.min_direction_spread) {
+    return edge;
+  }
+  const PairPoints points = SharedBeadPositions(cameras[ia], cameras[ib], instants, distances);
+  const int beads = static_cast<int>(distances.size());
+  std::vector<double> weights;
+  StatusOr<AbsoluteOrientation> fit = RobustPairAlignment(points, beads, options, &weights);
+  if (!fit.ok()) return edge;
+  int aligned = 0;
+  for (size_t p = 0; p < weights.size(); p += beads) aligned += weights[p] > 0.0;
+  edge.aligned_instants = aligned;
+  edge.b_from_a = fit->b_from_a;
+  edge.rms_m = fit->rms;
+  edge.usable = aligned >= options.min_shared_instants;
+  edge.weight = edge.usable ? aligned * edge.direction_spread : 0.0;
+  return edge;
+}
+
+// Step 2: the overlap graph, one edge per pair of calibrated cameras, on `threads` threads.
+std::vector<OverlapEdge> AlignCameraPairs(const Dataset& dataset,
+                                          const std::vector<CameraInit>& cameras,
+                                          const InstantTable& instants,
+                                          const NetworkInitOptions& options, int threads) {
+  const int nc = static_cast<int>(cameras.size());
   std::vector<std::pair<int, int>> pairs;
   for (int a = 0; a < nc; ++a) {
     for (int b = a + 1; b < nc; ++b) {
-      if (out.cameras[a].calibrated && out.cameras[b].calibrated) pairs.push_back({a, b});
+      if (cameras[a].calibrated && cameras[b].calibrated) pairs.push_back({a, b});
     }
   }
   std::vector<OverlapEdge> edges(pairs.size());
   ParallelFor(static_cast<int>(pairs.size()), threads, [&](int e) {
-    const int ia = pairs[e].first, ib = pairs[e].second;
-    const CameraInit& a = out.cameras[ia];
-    const CameraInit& b = out.cameras[ib];
-    OverlapEdge edge = PairOverlap(a, b, ia, ib);
-    edges[e] = edge;
-    if (edge.shared_instants < options.min_shared_instants ||
-        edge.direction_spread < options.min_direction_spread) {
-      return;
-    }
-    std::unordered_map<int64_t, int> index_b;
-    for (size_t k = 0; k < b.instants.size(); ++k)
-      index_b[b.instants[k].value()] = static_cast<int>(k);
-    auto fixed_point = [&](const CameraInit& c, int64_t instant) -> const Eigen::Vector3d* {
-      const HangingId h = hanging_of[instant];
-      for (size_t k = 0; k < c.hangings.size(); ++k) {
-        if (c.hangings[k] == h) return &c.fixed_points_in_cam[k];
-      }
-      return nullptr;
-    };
-    std::vector<Eigen::Vector3d> pa, pb;
-    std::vector<int> instant_of_point;
-    int instant_count = 0;
-    for (size_t ka = 0; ka < a.instants.size(); ++ka) {
-      const int64_t id = a.instants[ka].value();
-      auto it = index_b.find(id);
-      if (it == index_b.end()) continue;
-      const Eigen::Vector3d* fa = fixed_point(a, id);
-      const Eigen::Vector3d* fb = fixed_point(b, id);
-      if (fa == nullptr || fb == nullptr) continue;
-      for (double d : distances) {
-        pa.push_back(*fa + d * a.directions_in_cam[ka]);
-        pb.push_back(*fb + d * b.directions_in_cam[it->second]);
-        instant_of_point.push_back(instant_count);
-      }
-      ++instant_count;
-    }
-    std::vector<double> weights(pa.size(), 1.0);
-    StatusOr<AbsoluteOrientation> fit = EstimateAbsoluteOrientation(pa, pb, weights);
-    if (!fit.ok()) return;
-    // Leave out instants whose reconstructions disagree (outliers of either camera), refit.
-    for (int round = 0; round < 2; ++round) {
-      std::vector<double> err(instant_count, 0.0);
-      for (size_t p = 0; p < pa.size(); ++p) {
-        err[instant_of_point[p]] += (pb[p] - fit->b_from_a * pa[p]).squaredNorm();
-      }
-      const double median = UpperMedian(err);
-      const double limit =
-          std::max(options.alignment_outlier_ratio * options.alignment_outlier_ratio * median,
-                   1e-4 * distances.size());
-      for (size_t p = 0; p < pa.size(); ++p) weights[p] = err[instant_of_point[p]] <= limit;
-      StatusOr<AbsoluteOrientation> refit = EstimateAbsoluteOrientation(pa, pb, weights);
-      if (!refit.ok()) break;
-      fit = refit;
-    }
-    int aligned = 0;
-    for (size_t p = 0; p < pa.size(); p += distances.size()) aligned += weights[p] > 0.0;
-    edges[e].aligned_instants = aligned;
-    edges[e].b_from_a = fit->b_from_a;
-    edges[e].rms_m = fit->rms;
-    edges[e].usable = aligned >= options.min_shared_instants;
-    edges[e].weight = edges[e].usable ? aligned * edges[e].direction_spread : 0.0;
+    edges[e] = AlignCameraPair(cameras, pairs[e].first, pairs[e].second, instants,
+                               dataset.rig.string.bead_distances_m, options);
   });
-  out.edges = edges;
+  return edges;
+}
 
-  // 3. Maximum spanning forest; the component with most cameras is posed.
+// Step 3: the poses of the cameras of the largest component of the maximum spanning forest,
+// chained from its root.
+struct PoseTree {
+  int root = -1;
+  std::vector<int> parent;  // -1 for the root and the unposed.
+  std::vector<bool> posed;
+  std::vector<Rigid3d> cam_from_root;
+  std::vector<std::vector<std::pair<int, int>>> adjacency;  // Per camera: neighbour, edge index.
+};
+
+// The maximum spanning forest of the usable edges (Kruskal); returns the component of each
+// camera through `components`.
+void MaximumSpanningForest(const std::vector<OverlapEdge>& edges, UnionFind* components,
+                           PoseTree* tree) {
   std::vector<int> order(edges.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(),
             [&](int x, int y) { return edges[x].weight > edges[y].weight; });
-  UnionFind uf(nc);
-  std::vector<std::vector<std::pair<int, int>>> tree(nc);  // neighbour, edge index
   for (int e : order) {
     if (!edges[e].usable) continue;
-    if (uf.Union(edges[e].camera_a, edges[e].camera_b)) {
-      tree[edges[e].camera_a].push_back({edges[e].camera_b, e});
-      tree[edges[e].camera_b].push_back({edges[e].camera_a, e});
+    if (components->Union(edges[e].camera_a, edges[e].camera_b)) {
+      tree->adjacency[edges[e].camera_a].push_back({edges[e].camera_b, e});
+      tree->adjacency[edges[e].camera_b].push_back({edges[e].camera_a, e});
     }
   }
+}
+
+// The root: in the component with most calibrated cameras (ties: most beads seen), the camera
+// with the strongest links (ties: lowest index).
+int ChooseRoot(const Dataset& dataset, const std::vector<CameraInit>& cameras,
+               const std::vector<OverlapEdge>& edges, UnionFind* components) {
+  const int nc = static_cast<int>(cameras.size());
   std::map<int, std::pair<int, int64_t>> component_size;  // root -> (cameras, beads seen)
   std::vector<int64_t> beads_seen(nc, 0);
   for (const BeadPoint& p : dataset.points) ++beads_seen[p.camera.value()];
   for (int c = 0; c < nc; ++c) {
-    if (!out.cameras[c].calibrated) continue;
-    auto& entry = component_size[uf.Find(c)];
+    if (!cameras[c].calibrated) continue;
+    auto& entry = component_size[components->Find(c)];
     entry.first += 1;
     entry.second += beads_seen[c];
   }
@@ -467,38 +532,147 @@ NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
       best_component = root;
     }
   }
-  // Root: the camera of that component with the strongest links (ties: lowest index).
+  int root = -1;
   double best_strength = -1.0;
   for (int c = 0; c < nc; ++c) {
-    if (!out.cameras[c].calibrated || uf.Find(c) != best_component) continue;
+    if (!cameras[c].calibrated || components->Find(c) != best_component) continue;
     double strength = 0.0;
     for (const OverlapEdge& e : edges) {
       if (e.camera_a == c || e.camera_b == c) strength += e.weight;
     }
     if (strength > best_strength) {
       best_strength = strength;
-      out.root = c;
+      root = c;
     }
   }
-  out.parent.assign(nc, -1);
-  out.posed.assign(nc, false);
-  std::vector<Rigid3d> cam_from_root(nc);
-  std::vector<int> queue = {out.root};
-  out.posed[out.root] = true;
+  return root;
+}
+
+// Poses every camera of the root's tree by chaining the edges' relative poses (breadth first).
+void ChainPoses(const std::vector<OverlapEdge>& edges, PoseTree* tree) {
+  std::vector<int> queue = {tree->root};
+  tree->posed[tree->root] = true;
   for (size_t q = 0; q < queue.size(); ++q) {
     const int p = queue[q];
-    for (const auto& [child, e] : tree[p]) {
-      if (out.posed[child]) continue;
+    for (const auto& [child, e] : tree->adjacency[p]) {
+      if (tree->posed[child]) continue;
       const OverlapEdge& edge = edges[e];
       // child_from_parent from the edge (b_from_a with a, b in index order).
       const Rigid3d child_from_parent =
           edge.camera_a == p ? edge.b_from_a : edge.b_from_a.Inverse();
-      cam_from_root[child] = child_from_parent * cam_from_root[p];
-      out.parent[child] = p;
-      out.posed[child] = true;
+      tree->cam_from_root[child] = child_from_parent * tree->cam_from_root[p];
+      tree->parent[child] = p;
+      tree->posed[child] = true;
       queue.push_back(child);
     }
   }
+}
+
+PoseTree BuildPoseTree(const Dataset& dataset, const std::vector<CameraInit>& cameras,
+                       const std::vector<OverlapEdge>& edges) {
+  const int nc = static_cast<int>(cameras.size());
+  PoseTree tree;
+  tree.parent.assign(nc, -1);
+  tree.posed.assign(nc, false);
+  tree.cam_from_root.assign(nc, Rigid3d());
+  tree.adjacency.assign(nc, {});
+  UnionFind components(nc);
+  MaximumSpanningForest(edges, &components, &tree);
+  tree.root = ChooseRoot(dataset, cameras, edges, &components);
+  ChainPoses(edges, &tree);
+  return tree;
+}
+
+// Step 4, fixed points: the mean over the posed cameras of each camera's fixed point, in the
+// root's frame.
+void AverageFixedPoints(const std::vector<CameraInit>& cameras, const PoseTree& tree,
+                        BundleProblem* problem) {
+  std::vector<Eigen::Vector3d> sum(problem->fixed_points.size(), Eigen::Vector3d::Zero());
+  std::vector<int> count(problem->fixed_points.size(), 0);
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    if (!tree.posed[c]) continue;
+    const Rigid3d root_from_cam = tree.cam_from_root[c].Inverse();
+    for (size_t k = 0; k < cameras[c].hangings.size(); ++k) {
+      for (size_t h = 0; h < problem->hanging_ids.size(); ++h) {
+        if (problem->hanging_ids[h] == cameras[c].hangings[k]) {
+          sum[h] += root_from_cam * cameras[c].fixed_points_in_cam[k];
+          ++count[h];
+        }
+      }
+    }
+  }
+  for (size_t h = 0; h < problem->fixed_points.size(); ++h) {
+    if (count[h] > 0) problem->fixed_points[h] = sum[h] / count[h];
+  }
+}
+
+// Step 4, directions: the mean of the posed cameras' reconstructions, rotated into the root
+// frame.
+void AverageDirections(const std::vector<CameraInit>& cameras, const PoseTree& tree,
+                       BundleProblem* problem) {
+  std::unordered_map<int64_t, int> instant_index;
+  for (size_t i = 0; i < problem->instants.size(); ++i) {
+    instant_index[problem->instants[i].id.value()] = static_cast<int>(i);
+  }
+  std::vector<Eigen::Vector3d> dir_sum(problem->instants.size(), Eigen::Vector3d::Zero());
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    if (!tree.posed[c]) continue;
+    const Eigen::Matrix3d root_from_cam = tree.cam_from_root[c].RotationMatrix().transpose();
+    for (size_t k = 0; k < cameras[c].instants.size(); ++k) {
+      dir_sum[instant_index[cameras[c].instants[k].value()]] +=
+          root_from_cam * cameras[c].directions_in_cam[k];
+    }
+  }
+  for (size_t i = 0; i < problem->instants.size(); ++i) {
+    if (dir_sum[i].norm() > 1e-9) problem->instants[i].direction = dir_sum[i].normalized();
+  }
+}
+
+// Step 4: the bundle problem in the root's frame, posed cameras active; the directions first
+// from the per-camera reconstructions, then re-estimated from the rays of every posed camera.
+BundleProblem InitialBundleProblem(const Dataset& dataset, const std::vector<CameraInit>& cameras,
+                                   const PoseTree& tree) {
+  BundleProblem problem = BundleProblemFromDataset(dataset);
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    problem.cameras[c].active = tree.posed[c];
+    if (tree.posed[c]) {
+      problem.cameras[c].intrinsics = cameras[c].intrinsics;
+      problem.cameras[c].cam_from_world = tree.cam_from_root[c];
+    }
+  }
+  AverageFixedPoints(cameras, tree, &problem);
+  AverageDirections(cameras, tree, &problem);
+  EstimateDirectionsFromRays(&problem);
+  return problem;
+}
+
+}  // namespace
+
+NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
+                                                     const NetworkInitOptions& options) {
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  const int nc = dataset.rig.NumCameras();
+  const int threads = ResolveNumThreads(options.num_threads);
+  auto progress = [&](const std::string& s) {
+    if (options.progress) options.progress(s);
+  };
+  NetworkInitResult out;
+  const InstantTable instants(dataset);
+
+  progress("initialization: calibrating " + std::to_string(nc) + " cameras one by one");
+  int num_calibrated = 0;
+  NetworkFailure failure =
+      StartCameras(dataset, instants, options, threads, &out.cameras, &num_calibrated);
+  if (!failure.ok()) return failure;
+  out.summary.iterations = nc;
+
+  progress("initialization: aligning camera pairs");
+  out.edges = AlignCameraPairs(dataset, out.cameras, instants, options, threads);
+
+  const PoseTree tree = BuildPoseTree(dataset, out.cameras, out.edges);
+  out.root = tree.root;
+  out.parent = tree.parent;
+  out.posed = tree.posed;
   for (int c = 0; c < nc; ++c) {
     if (out.cameras[c].calibrated && !out.posed[c]) {
       out.warnings.push_back("camera '" + dataset.rig.cameras[c].id +
@@ -507,52 +681,7 @@ NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
     }
   }
 
-  // 4. The bundle problem in the root's frame.
-  out.problem = BundleProblemFromDataset(dataset);
-  BundleProblem& problem = out.problem;
-  for (int c = 0; c < nc; ++c) {
-    problem.cameras[c].active = out.posed[c];
-    if (out.posed[c]) {
-      problem.cameras[c].intrinsics = out.cameras[c].intrinsics;
-      problem.cameras[c].cam_from_world = cam_from_root[c];
-    }
-  }
-  std::vector<Eigen::Vector3d> sum(problem.fixed_points.size(), Eigen::Vector3d::Zero());
-  std::vector<int> count(problem.fixed_points.size(), 0);
-  for (int c = 0; c < nc; ++c) {
-    if (!out.posed[c]) continue;
-    const Rigid3d root_from_cam = cam_from_root[c].Inverse();
-    for (size_t k = 0; k < out.cameras[c].hangings.size(); ++k) {
-      for (size_t h = 0; h < problem.hanging_ids.size(); ++h) {
-        if (problem.hanging_ids[h] == out.cameras[c].hangings[k]) {
-          sum[h] += root_from_cam * out.cameras[c].fixed_points_in_cam[k];
-          ++count[h];
-        }
-      }
-    }
-  }
-  for (size_t h = 0; h < problem.fixed_points.size(); ++h) {
-    if (count[h] > 0) problem.fixed_points[h] = sum[h] / count[h];
-  }
-  // Directions: first the per-camera reconstructions (rotated into the root frame), then
-  // re-estimated from the rays of every posed camera.
-  std::unordered_map<int64_t, int> instant_index;
-  for (size_t i = 0; i < problem.instants.size(); ++i) {
-    instant_index[problem.instants[i].id.value()] = static_cast<int>(i);
-  }
-  std::vector<Eigen::Vector3d> dir_sum(problem.instants.size(), Eigen::Vector3d::Zero());
-  for (int c = 0; c < nc; ++c) {
-    if (!out.posed[c]) continue;
-    const Eigen::Matrix3d root_from_cam = cam_from_root[c].RotationMatrix().transpose();
-    for (size_t k = 0; k < out.cameras[c].instants.size(); ++k) {
-      dir_sum[instant_index[out.cameras[c].instants[k].value()]] +=
-          root_from_cam * out.cameras[c].directions_in_cam[k];
-    }
-  }
-  for (size_t i = 0; i < problem.instants.size(); ++i) {
-    if (dir_sum[i].norm() > 1e-9) problem.instants[i].direction = dir_sum[i].normalized();
-  }
-  EstimateDirectionsFromRays(&problem);
+  out.problem = InitialBundleProblem(dataset, out.cameras, tree);
 
   int posed = 0;
   for (bool p : out.posed) posed += p ? 1 : 0;
