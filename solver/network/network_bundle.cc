@@ -119,133 +119,55 @@ struct PassResult {
   std::string report;
 };
 
+// Which parameter blocks a set of observations touches.
+struct BlockUsage {
+  std::vector<char> camera, hanging, instant;
+
+  explicit BlockUsage(const BundleProblem& p)
+      : camera(p.cameras.size(), 0),
+        hanging(p.fixed_points.size(), 0),
+        instant(p.instants.size(), 0) {}
+  void Add(const BundleProblem& p, const BundleObservation& o) {
+    camera[o.camera] = instant[o.instant] = 1;
+    hanging[p.instants[o.instant].hanging] = 1;
+  }
+  // Free parameters of the reduced camera system: the cameras' (the gauge's pose held fixed) and
+  // the fixed points'.
+  int ReducedSize(const BundleParameterization& par) const {
+    int n = 0;
+    for (size_t c = 0; c < camera.size(); ++c) {
+      if (camera[c]) {
+        n += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
+      }
+    }
+    for (char h : hanging) n += h ? 3 : 0;
+    return n;
+  }
+  // Every free parameter: those of the reduced system and 2 per direction.
+  int NumParameters(const BundleParameterization& par) const {
+    int n = ReducedSize(par);
+    for (char i : instant) n += i ? 2 : 0;
+    return n;
+  }
+};
+
 // The Ceres problem of the bundle, built once: one residual block per view (camera, instant)
 // holding that view's beads. Passes change the loss (through a LossFunctionWrapper) and switch
-// beads on and off (outliers) without rebuilding it.
+// beads on and off (outliers) without rebuilding it. Building it has three stages: the residual
+// blocks (AddViews), the manifolds and the elimination order of the parameter blocks they touch
+// (SetManifolds), and the solver settings (ConfigureSolver).
 class CeresBundle {
  public:
   CeresBundle(const NetworkBundleOptions& options, const BundleProblem& problem,
               const std::vector<int>& used, ParameterBlocks* blocks) {
-    const BundleParameterization& par = options.parameterization;
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres_ = std::make_unique<ceres::Problem>(problem_options);
     loss_ = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
-
-    // Group the used observations into views, instant-major.
-    std::vector<int> order = used;
-    std::sort(order.begin(), order.end(), [&](int a, int b) {
-      const BundleObservation& oa = problem.observations[a];
-      const BundleObservation& ob = problem.observations[b];
-      return std::make_pair(oa.instant, oa.camera) < std::make_pair(ob.instant, ob.camera);
-    });
-    std::vector<char> camera_used(problem.cameras.size(), 0);
-    std::vector<char> instant_used(problem.instants.size(), 0);
-    std::vector<char> hanging_used(problem.fixed_points.size(), 0);
-    for (size_t s = 0; s < order.size();) {
-      const BundleObservation& first = problem.observations[order[s]];
-      size_t e = s;
-      std::vector<NetworkViewCost::Bead> beads;
-      std::vector<int> members;
-      while (e < order.size() && problem.observations[order[e]].instant == first.instant &&
-             problem.observations[order[e]].camera == first.camera) {
-        const BundleObservation& o = problem.observations[order[e]];
-        beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
-        members.push_back(order[e]);
-        ++e;
-      }
-      auto* cost = new NetworkViewCost(std::move(beads));
-      const int c = first.camera, i = first.instant, h = problem.instants[i].hanging;
-      ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
-                               blocks->fixed_point[h].data(), blocks->direction[i].data());
-      views_.push_back({cost, std::move(members)});
-      camera_used[c] = instant_used[i] = hanging_used[h] = 1;
-      s = e;
-    }
-
-    // Manifolds: subsets of the intrinsics and distortion, quaternion, sphere.
-    std::vector<int> fixed_intrinsics, fixed_distortion;
-    if (!par.estimate_intrinsics) fixed_intrinsics = {kFx, kFy, kCx, kCy};
-    if (!par.estimate_skew) fixed_intrinsics.push_back(kSkew);
-    for (int k = 0; k < 5; ++k) {
-      if (!par.estimate_distortion[k]) fixed_distortion.push_back(k);
-    }
-    camera_manifold_ = std::make_unique<CameraManifold>(
-        ceres::SubsetManifold(5, fixed_intrinsics), ceres::SubsetManifold(5, fixed_distortion),
-        ceres::EigenQuaternionManifold(), ceres::EuclideanManifold<3>());
-    gauge_manifold_ = std::make_unique<GaugeManifold>(
-        ceres::SubsetManifold(5, fixed_intrinsics), ceres::SubsetManifold(5, fixed_distortion),
-        ceres::SubsetManifold(7, {0, 1, 2, 3, 4, 5, 6}));
-    const bool all_intrinsics_fixed = fixed_intrinsics.size() + fixed_distortion.size() == 10;
-
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (size_t c = 0; c < problem.cameras.size(); ++c) {
-      if (!camera_used[c]) continue;
-      double* block = blocks->camera[c].data();
-      if (static_cast<int>(c) == par.gauge_camera) {
-        if (all_intrinsics_fixed) {
-          ceres_->SetParameterBlockConstant(block);
-        } else {
-          ceres_->SetManifold(block, gauge_manifold_.get());
-        }
-      } else {
-        ceres_->SetManifold(block, camera_manifold_.get());
-      }
-      ordering->AddElementToGroup(block, 1);
-    }
-    for (size_t h = 0; h < problem.fixed_points.size(); ++h) {
-      if (hanging_used[h]) ordering->AddElementToGroup(blocks->fixed_point[h].data(), 1);
-    }
-    for (size_t i = 0; i < problem.instants.size(); ++i) {
-      if (!instant_used[i]) continue;
-      ceres_->SetManifold(blocks->direction[i].data(), &sphere_manifold_);
-      ordering->AddElementToGroup(blocks->direction[i].data(), 0);
-    }
-
-    solver_options_.minimizer_type = ceres::TRUST_REGION;
-    solver_options_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    BundleLinearSolver linear_solver = options.linear_solver;
-    if (linear_solver == BundleLinearSolver::kAuto) {
-      int reduced = 0;
-      for (size_t c = 0; c < problem.cameras.size(); ++c) {
-        if (camera_used[c]) {
-          reduced += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
-        }
-      }
-      for (char h : hanging_used) reduced += h ? 3 : 0;
-      linear_solver = reduced <= kMaxDenseSchurSize ? BundleLinearSolver::kDenseSchur
-                                                    : BundleLinearSolver::kSparseSchur;
-    }
-    switch (linear_solver) {
-      case BundleLinearSolver::kAuto:
-      case BundleLinearSolver::kSparseSchur:
-        solver_options_.linear_solver_type = ceres::SPARSE_SCHUR;
-        break;
-      case BundleLinearSolver::kDenseSchur:
-        solver_options_.linear_solver_type = ceres::DENSE_SCHUR;
-        break;
-      case BundleLinearSolver::kIterativeSchur:
-        solver_options_.linear_solver_type = ceres::ITERATIVE_SCHUR;
-        solver_options_.preconditioner_type = ceres::SCHUR_JACOBI;
-        break;
-    }
-    solver_options_.linear_solver_ordering = ordering;
-    // Start close to Gauss-Newton: the initial values are good, and the default damping would
-    // crawl along the weakly determined directions (condition numbers ~1e6 are normal here).
-    solver_options_.initial_trust_region_radius = options.initial_trust_region_radius;
-    solver_options_.max_num_iterations = options.max_iterations;
-    solver_options_.function_tolerance = options.function_tolerance;
-    solver_options_.gradient_tolerance = options.gradient_tolerance;
-    solver_options_.parameter_tolerance = options.parameter_tolerance;
-    solver_options_.num_threads = ResolveNumThreads(options.num_threads);
-    solver_options_.logging_type = ceres::SILENT;
-    solver_options_.minimizer_progress_to_stdout = false;
-    if (options.progress) {
-      callback_ =
-          std::make_unique<ProgressCallback>(options.progress, &pass_, &what_, &num_enabled_);
-      solver_options_.callbacks.push_back(callback_.get());
-    }
+    const BlockUsage usage = AddViews(problem, used, blocks);
+    SetManifolds(options.parameterization, usage, blocks);
+    ConfigureSolver(options, usage.ReducedSize(options.parameterization));
   }
 
   // Switches every bead on or off from BundleObservation::inlier.
@@ -293,12 +215,132 @@ class CeresBundle {
     std::vector<int> members;
   };
 
+  // The residual blocks: the used observations grouped into views, instant-major, one
+  // NetworkViewCost per view on (camera, fixed point of its hanging, direction of its instant).
+  BlockUsage AddViews(const BundleProblem& problem, const std::vector<int>& used,
+                      ParameterBlocks* blocks) {
+    std::vector<int> order = used;
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+      const BundleObservation& oa = problem.observations[a];
+      const BundleObservation& ob = problem.observations[b];
+      return std::make_pair(oa.instant, oa.camera) < std::make_pair(ob.instant, ob.camera);
+    });
+    BlockUsage usage(problem);
+    for (size_t s = 0; s < order.size();) {
+      const BundleObservation& first = problem.observations[order[s]];
+      size_t e = s;
+      std::vector<NetworkViewCost::Bead> beads;
+      std::vector<int> members;
+      while (e < order.size() && problem.observations[order[e]].instant == first.instant &&
+             problem.observations[order[e]].camera == first.camera) {
+        const BundleObservation& o = problem.observations[order[e]];
+        beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
+        members.push_back(order[e]);
+        ++e;
+      }
+      auto* cost = new NetworkViewCost(std::move(beads));
+      const int c = first.camera, i = first.instant, h = problem.instants[i].hanging;
+      ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                               blocks->fixed_point[h].data(), blocks->direction[i].data());
+      views_.push_back({cost, std::move(members)});
+      usage.Add(problem, first);
+      s = e;
+    }
+    return usage;
+  }
+
+  // Manifolds of the used blocks (subsets of the intrinsics and distortion, quaternion, sphere;
+  // the gauge camera's pose held) and the Schur elimination order: directions first (group 0),
+  // then cameras and fixed points.
+  void SetManifolds(const BundleParameterization& par, const BlockUsage& usage,
+                    ParameterBlocks* blocks) {
+    std::vector<int> fixed_intrinsics, fixed_distortion;
+    if (!par.estimate_intrinsics) fixed_intrinsics = {kFx, kFy, kCx, kCy};
+    if (!par.estimate_skew) fixed_intrinsics.push_back(kSkew);
+    for (int k = 0; k < 5; ++k) {
+      if (!par.estimate_distortion[k]) fixed_distortion.push_back(k);
+    }
+    camera_manifold_ = std::make_unique<CameraManifold>(
+        ceres::SubsetManifold(5, fixed_intrinsics), ceres::SubsetManifold(5, fixed_distortion),
+        ceres::EigenQuaternionManifold(), ceres::EuclideanManifold<3>());
+    gauge_manifold_ = std::make_unique<GaugeManifold>(
+        ceres::SubsetManifold(5, fixed_intrinsics), ceres::SubsetManifold(5, fixed_distortion),
+        ceres::SubsetManifold(7, {0, 1, 2, 3, 4, 5, 6}));
+    const bool all_intrinsics_fixed = fixed_intrinsics.size() + fixed_distortion.size() == 10;
+
+    ordering_ = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (size_t c = 0; c < usage.camera.size(); ++c) {
+      if (!usage.camera[c]) continue;
+      double* block = blocks->camera[c].data();
+      if (static_cast<int>(c) == par.gauge_camera) {
+        if (all_intrinsics_fixed) {
+          ceres_->SetParameterBlockConstant(block);
+        } else {
+          ceres_->SetManifold(block, gauge_manifold_.get());
+        }
+      } else {
+        ceres_->SetManifold(block, camera_manifold_.get());
+      }
+      ordering_->AddElementToGroup(block, 1);
+    }
+    for (size_t h = 0; h < usage.hanging.size(); ++h) {
+      if (usage.hanging[h]) ordering_->AddElementToGroup(blocks->fixed_point[h].data(), 1);
+    }
+    for (size_t i = 0; i < usage.instant.size(); ++i) {
+      if (!usage.instant[i]) continue;
+      ceres_->SetManifold(blocks->direction[i].data(), &sphere_manifold_);
+      ordering_->AddElementToGroup(blocks->direction[i].data(), 0);
+    }
+  }
+
+  // Levenberg-Marquardt with the linear solver of the options (kAuto: dense Schur up to
+  // kMaxDenseSchurSize parameters of the reduced camera system, sparse beyond).
+  void ConfigureSolver(const NetworkBundleOptions& options, int reduced_size) {
+    solver_options_.minimizer_type = ceres::TRUST_REGION;
+    solver_options_.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    BundleLinearSolver linear_solver = options.linear_solver;
+    if (linear_solver == BundleLinearSolver::kAuto) {
+      linear_solver = reduced_size <= kMaxDenseSchurSize ? BundleLinearSolver::kDenseSchur
+                                                         : BundleLinearSolver::kSparseSchur;
+    }
+    switch (linear_solver) {
+      case BundleLinearSolver::kAuto:
+      case BundleLinearSolver::kSparseSchur:
+        solver_options_.linear_solver_type = ceres::SPARSE_SCHUR;
+        break;
+      case BundleLinearSolver::kDenseSchur:
+        solver_options_.linear_solver_type = ceres::DENSE_SCHUR;
+        break;
+      case BundleLinearSolver::kIterativeSchur:
+        solver_options_.linear_solver_type = ceres::ITERATIVE_SCHUR;
+        solver_options_.preconditioner_type = ceres::SCHUR_JACOBI;
+        break;
+    }
+    solver_options_.linear_solver_ordering = ordering_;
+    // Start close to Gauss-Newton: the initial values are good, and the default damping would
+    // crawl along the weakly determined directions (condition numbers ~1e6 are normal here).
+    solver_options_.initial_trust_region_radius = options.initial_trust_region_radius;
+    solver_options_.max_num_iterations = options.max_iterations;
+    solver_options_.function_tolerance = options.function_tolerance;
+    solver_options_.gradient_tolerance = options.gradient_tolerance;
+    solver_options_.parameter_tolerance = options.parameter_tolerance;
+    solver_options_.num_threads = ResolveNumThreads(options.num_threads);
+    solver_options_.logging_type = ceres::SILENT;
+    solver_options_.minimizer_progress_to_stdout = false;
+    if (options.progress) {
+      callback_ =
+          std::make_unique<ProgressCallback>(options.progress, &pass_, &what_, &num_enabled_);
+      solver_options_.callbacks.push_back(callback_.get());
+    }
+  }
+
   std::unique_ptr<CameraManifold> camera_manifold_;
   std::unique_ptr<GaugeManifold> gauge_manifold_;
   ceres::SphereManifold<3> sphere_manifold_;
   std::unique_ptr<ceres::LossFunctionWrapper> loss_;
   std::unique_ptr<ceres::Problem> ceres_;  // Destroyed before the manifolds and the loss.
   std::vector<View> views_;
+  std::shared_ptr<ceres::ParameterBlockOrdering> ordering_;
   ceres::Solver::Options solver_options_;
   std::unique_ptr<ProgressCallback> callback_;
   int pass_ = 0;
@@ -366,6 +408,221 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
   const int t = std::max(1, std::min(threads, ni / 256 + 1));
   ParallelFor(t, t, [&](int k) { work(ChunkBegin(ni, k, t), ChunkBegin(ni, k + 1, t)); });
 }
+
+// Observations that take part: those of active cameras, all marked inliers; the others are
+// marked outliers.
+std::vector<int> UsedObservations(BundleProblem* problem) {
+  std::vector<int> used;
+  for (size_t j = 0; j < problem->observations.size(); ++j) {
+    BundleObservation& o = problem->observations[j];
+    o.inlier = problem->cameras[o.camera].active;
+    if (o.inlier) used.push_back(static_cast<int>(j));
+  }
+  return used;
+}
+
+// The regular subsample of the instants that the robust pass uses: every `stride`-th instant
+// (in index order) of those the used observations see.
+struct InstantSubsample {
+  int stride = 1;
+  std::vector<int> used;       // The used observations of the kept instants.
+  std::vector<char> left_out;  // Per instant: seen, but not kept.
+};
+
+InstantSubsample SubsampleInstants(const BundleProblem& problem, const std::vector<int>& used,
+                                   int max_instants) {
+  std::vector<char> instant_used(problem.instants.size(), 0);
+  for (int j : used) instant_used[problem.observations[j].instant] = 1;
+  std::vector<int> rank(problem.instants.size(), -1);
+  int num_instants = 0;
+  for (size_t i = 0; i < rank.size(); ++i) {
+    if (instant_used[i]) rank[i] = num_instants++;
+  }
+  InstantSubsample sub;
+  if (max_instants > 0 && num_instants > max_instants) {
+    sub.stride = (num_instants + max_instants - 1) / max_instants;
+  }
+  sub.left_out.assign(problem.instants.size(), 0);
+  for (int j : used) {
+    const int i = problem.observations[j].instant;
+    if (rank[i] % sub.stride == 0) {
+      sub.used.push_back(j);
+    } else {
+      sub.left_out[i] = 1;
+    }
+  }
+  return sub;
+}
+
+// The passes of SolveNetworkBundle over one problem, and the state they share: the residual
+// length of every used observation at the current estimate, the parameter blocks and the Ceres
+// problem over them, and the pass count. Stages: RobustPass, LeastSquaresPasses, Summarize.
+class BundlePasses {
+ public:
+  // `used` (UsedObservations, not empty) are all marked inliers.
+  BundlePasses(const NetworkBundleOptions& options, std::vector<int> used, BundleProblem* problem)
+      : options_(options),
+        problem_(problem),
+        used_(std::move(used)),
+        error_(problem->observations.size(), 0.0),
+        blocks_(*problem),
+        bundle_(options, *problem, used_, &blocks_) {
+    ComputeErrors();
+    // A bead behind a camera at the start cannot enter Ceres (its cost is undefined).
+    for (int j : used_) {
+      if (!std::isfinite(error_[j])) problem_->observations[j].inlier = false;
+    }
+    for (int j : used_) {
+      if (problem_->observations[j].inlier) initial_cost_ += 0.5 * error_[j] * error_[j];
+    }
+    const int n = static_cast<int>(used_.size());
+    k_sigma_ = options.outlier_threshold_sigmas > 0.0
+                   ? options.outlier_threshold_sigmas
+                   : std::max(4.0, std::sqrt(2.0 * std::log(2.0 * n)));
+  }
+
+  // Pass 1, with the robust loss (skipped for RobustLoss::kNone). On a regular subsample of the
+  // instants when there are many: the robust pass only has to bring the cameras close enough to
+  // tell the outliers; the directions of the instants it leaves out are then fitted to its
+  // cameras before the least-squares passes.
+  Status RobustPass() {
+    if (options_.loss == RobustLoss::kNone) return Status::Ok();
+    const double scale =
+        options_.loss_scale_px > 0.0 ? options_.loss_scale_px : std::max(1.0, 2.0 * InlierMedian());
+    ceres::LossFunction* loss = MakeLossFunction(options_.loss, scale).release();
+    const InstantSubsample sub = SubsampleInstants(*problem_, used_, options_.robust_max_instants);
+    const std::string loss_name = std::string(RobustLossName(options_.loss)) + " loss";
+    if (sub.stride == 1) {
+      bundle_.SyncEnabled(*problem_);
+      last_ = bundle_.Solve(loss, options_.robust_function_tolerance, ++pass_, loss_name);
+    } else {
+      CeresBundle robust(options_, *problem_, sub.used, &blocks_);
+      robust.SyncEnabled(*problem_);
+      last_ = robust.Solve(loss, options_.robust_function_tolerance, ++pass_,
+                           loss_name + ", every " + std::to_string(sub.stride) + " instants");
+    }
+    iterations_ += last_.iterations;
+    if (!last_.usable) return NotConverged("bundle: the robust pass failed: " + last_.report);
+    blocks_.CopyTo(problem_);
+    if (sub.stride > 1) {
+      RefineDirections(sub.left_out, scale, 3, ResolveNumThreads(options_.num_threads), problem_);
+      blocks_.LoadDirections(*problem_);  // In place: both Ceres problems point into `blocks_`.
+    }
+    ComputeErrors();
+    return Status::Ok();
+  }
+
+  // Least-squares passes with outlier rejection until the inlier set is stable (at most
+  // max_outlier_rounds rejections; none when it is 0 and the robust pass ran).
+  Status LeastSquaresPasses() {
+    const bool reject = options_.max_outlier_rounds > 0;
+    if (!reject && options_.loss != RobustLoss::kNone) return Status::Ok();
+    bool final_pass_ok = false;
+    for (int round = 0;; ++round) {
+      if (reject) {
+        const double sigma = InlierMedian() / kRayleighMedian;
+        outlier_threshold_px_ = std::max(options_.min_outlier_threshold_px, k_sigma_ * sigma);
+        const int changed = FlagOutliers(outlier_threshold_px_);
+        if (final_pass_ok && changed == 0) break;
+      } else if (final_pass_ok) {
+        break;
+      }
+      bundle_.SyncEnabled(*problem_);
+      last_ = bundle_.Solve(nullptr, options_.function_tolerance, ++pass_, "least squares");
+      iterations_ += last_.iterations;
+      if (!last_.usable) {
+        return NotConverged("bundle: a least-squares pass failed: " + last_.report);
+      }
+      blocks_.CopyTo(problem_);
+      ComputeErrors();
+      final_pass_ok = true;
+      if (round >= options_.max_outlier_rounds) break;  // This solve stands.
+    }
+    return Status::Ok();
+  }
+
+  // The statistics over the final inliers.
+  NetworkBundleSummary Summarize() const {
+    NetworkBundleSummary summary;
+    summary.num_observations = static_cast<int>(used_.size());
+    summary.initial_cost = initial_cost_;
+    summary.iterations = iterations_;
+    summary.outlier_threshold_px = outlier_threshold_px_;
+    double cost = 0.0;
+    int inliers = 0;
+    BlockUsage usage(*problem_);
+    for (int j : used_) {
+      const BundleObservation& o = problem_->observations[j];
+      if (!o.inlier) continue;
+      cost += 0.5 * error_[j] * error_[j];
+      ++inliers;
+      usage.Add(*problem_, o);
+    }
+    summary.passes = pass_;
+    summary.final_cost = cost;
+    summary.num_inliers = inliers;
+    summary.num_outliers = summary.num_observations - inliers;
+    summary.num_parameters = usage.NumParameters(options_.parameterization);
+    summary.rms_px = inliers > 0 ? std::sqrt(2.0 * cost / inliers) : 0.0;
+    const int dof = 2 * inliers - summary.num_parameters;
+    summary.sigma_px = dof > 0 ? std::sqrt(2.0 * cost / dof) : 0.0;
+    summary.success = last_.usable;
+    std::ostringstream msg;
+    msg << "bundle: " << pass_ << " passes, " << summary.iterations << " iterations, " << inliers
+        << " inlier beads, " << summary.num_outliers << " outliers (threshold "
+        << summary.outlier_threshold_px << " px), rms " << summary.rms_px << " px"
+        << (last_.converged ? "" : " (iteration limit reached)");
+    summary.message = msg.str();
+    return summary;
+  }
+
+  bool Converged() const { return last_.converged; }
+
+ private:
+  // Residual lengths at the current state (infinite when the bead is behind the camera).
+  void ComputeErrors() {
+    for (int j : used_) {
+      Eigen::Vector2d r;
+      error_[j] = problem_->Residual(problem_->observations[j], &r)
+                      ? r.norm()
+                      : std::numeric_limits<double>::infinity();
+    }
+  }
+
+  double InlierMedian() const {
+    std::vector<double> e;
+    e.reserve(used_.size());
+    for (int j : used_) {
+      if (problem_->observations[j].inlier && std::isfinite(error_[j])) e.push_back(error_[j]);
+    }
+    return e.empty() ? 0.0 : UpperMedian(std::move(e));
+  }
+
+  // Marks the used observations with a residual longer than `threshold` outliers and the others
+  // inliers; returns how many changed.
+  int FlagOutliers(double threshold) {
+    int changed = 0;
+    for (int j : used_) {
+      const bool in = error_[j] <= threshold;
+      if (in != problem_->observations[j].inlier) ++changed;
+      problem_->observations[j].inlier = in;
+    }
+    return changed;
+  }
+
+  const NetworkBundleOptions& options_;
+  BundleProblem* problem_;
+  std::vector<int> used_;
+  std::vector<double> error_;  // Per observation of the problem; set for the used ones.
+  ParameterBlocks blocks_;
+  CeresBundle bundle_;  // Over every used observation; points into blocks_.
+  double initial_cost_ = 0.0;
+  double k_sigma_ = 0.0;  // Outlier threshold in robust standard deviations.
+  double outlier_threshold_px_ = 0.0;
+  int pass_ = 0;
+  int iterations_ = 0;
+  PassResult last_;
+};
 
 }  // namespace
 
@@ -513,181 +770,15 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
     return FailedPrecondition("bundle: the gauge camera " + std::to_string(par.gauge_camera) +
                               " is not active");
   }
-
-  // Observations that take part: active cameras only.
-  std::vector<int> used;
-  for (size_t j = 0; j < problem->observations.size(); ++j) {
-    BundleObservation& o = problem->observations[j];
-    if (problem->cameras[o.camera].active) {
-      used.push_back(static_cast<int>(j));
-      o.inlier = true;
-    } else {
-      o.inlier = false;
-    }
-  }
+  std::vector<int> used = UsedObservations(problem);
   if (used.empty()) return FailedPrecondition("bundle: no observation of an active camera");
-  const int n_used = static_cast<int>(used.size());
 
-  // Residual lengths at the current state (infinite when the bead is behind the camera).
-  std::vector<double> error(problem->observations.size(), 0.0);
-  auto compute_errors = [&]() {
-    for (int j : used) {
-      Eigen::Vector2d r;
-      error[j] = problem->Residual(problem->observations[j], &r)
-                     ? r.norm()
-                     : std::numeric_limits<double>::infinity();
-    }
-  };
-  auto inlier_median = [&]() {
-    std::vector<double> e;
-    e.reserve(used.size());
-    for (int j : used) {
-      if (problem->observations[j].inlier && std::isfinite(error[j])) e.push_back(error[j]);
-    }
-    return e.empty() ? 0.0 : UpperMedian(std::move(e));
-  };
-
-  NetworkBundleSummary summary;
-  summary.num_observations = n_used;
-  const int solver_threads = ResolveNumThreads(options.num_threads);
-  ParameterBlocks blocks(*problem);
-  CeresBundle bundle(options, *problem, used, &blocks);
-  compute_errors();
-  // A bead behind a camera at the start cannot enter Ceres (its cost is undefined).
-  for (int j : used) {
-    if (!std::isfinite(error[j])) problem->observations[j].inlier = false;
-  }
-  double start_cost = 0.0;
-  for (int j : used) {
-    if (problem->observations[j].inlier) start_cost += 0.5 * error[j] * error[j];
-  }
-  summary.initial_cost = start_cost;
-
-  const double k_sigma = options.outlier_threshold_sigmas > 0.0
-                             ? options.outlier_threshold_sigmas
-                             : std::max(4.0, std::sqrt(2.0 * std::log(2.0 * n_used)));
-  int pass = 0;
-  bool final_pass_ok = false;
-  PassResult last;
-
-  // Pass 1: robust.
-  if (options.loss != RobustLoss::kNone) {
-    const double scale =
-        options.loss_scale_px > 0.0 ? options.loss_scale_px : std::max(1.0, 2.0 * inlier_median());
-    ceres::LossFunction* loss = MakeLossFunction(options.loss, scale).release();
-    // On a regular subsample of the instants when there are many: the robust pass only has to
-    // bring the cameras close enough to tell the outliers; the directions of the instants it
-    // leaves out are then fitted to its cameras before the least-squares passes.
-    std::vector<char> instant_used(problem->instants.size(), 0);
-    for (int j : used) instant_used[problem->observations[j].instant] = 1;
-    std::vector<int> rank(problem->instants.size(), -1);
-    int num_instants = 0;
-    for (size_t i = 0; i < rank.size(); ++i) {
-      if (instant_used[i]) rank[i] = num_instants++;
-    }
-    int stride = 1;
-    if (options.robust_max_instants > 0 && num_instants > options.robust_max_instants) {
-      stride = (num_instants + options.robust_max_instants - 1) / options.robust_max_instants;
-    }
-    std::vector<int> robust_used;
-    std::vector<char> left_out(problem->instants.size(), 0);
-    for (int j : used) {
-      const int i = problem->observations[j].instant;
-      if (rank[i] % stride == 0) {
-        robust_used.push_back(j);
-      } else {
-        left_out[i] = 1;
-      }
-    }
-    if (stride == 1) {
-      bundle.SyncEnabled(*problem);
-      last = bundle.Solve(loss, options.robust_function_tolerance, ++pass,
-                          std::string(RobustLossName(options.loss)) + " loss");
-    } else {
-      CeresBundle robust(options, *problem, robust_used, &blocks);
-      robust.SyncEnabled(*problem);
-      last = robust.Solve(loss, options.robust_function_tolerance, ++pass,
-                          std::string(RobustLossName(options.loss)) + " loss, every " +
-                              std::to_string(stride) + " instants");
-    }
-    summary.iterations += last.iterations;
-    if (!last.usable) {
-      return NotConverged("bundle: the robust pass failed: " + last.report);
-    }
-    blocks.CopyTo(problem);
-    if (stride > 1) {
-      RefineDirections(left_out, scale, 3, solver_threads, problem);
-      blocks.LoadDirections(*problem);  // In place: both Ceres problems point into `blocks`.
-    }
-    compute_errors();
-  }
-
-  // Least-squares passes with outlier rejection until the inlier set is stable.
-  const bool reject = options.max_outlier_rounds > 0;
-  if (reject || options.loss == RobustLoss::kNone) {
-    for (int round = 0;; ++round) {
-      if (reject) {
-        const double sigma = inlier_median() / kRayleighMedian;
-        const double threshold = std::max(options.min_outlier_threshold_px, k_sigma * sigma);
-        summary.outlier_threshold_px = threshold;
-        int changed = 0;
-        for (int j : used) {
-          const bool in = error[j] <= threshold;
-          if (in != problem->observations[j].inlier) ++changed;
-          problem->observations[j].inlier = in;
-        }
-        if (final_pass_ok && changed == 0) break;
-      } else if (final_pass_ok) {
-        break;
-      }
-      bundle.SyncEnabled(*problem);
-      last = bundle.Solve(nullptr, options.function_tolerance, ++pass, "least squares");
-      summary.iterations += last.iterations;
-      if (!last.usable) return NotConverged("bundle: a least-squares pass failed: " + last.report);
-      blocks.CopyTo(problem);
-      compute_errors();
-      final_pass_ok = true;
-      if (round >= options.max_outlier_rounds) break;  // This solve stands.
-    }
-  }
-
-  // Final statistics over the inliers.
-  double cost = 0.0;
-  int inliers = 0;
-  std::vector<char> camera_used(problem->cameras.size(), 0),
-      instant_used(problem->instants.size(), 0), hanging_used(problem->fixed_points.size(), 0);
-  for (int j : used) {
-    const BundleObservation& o = problem->observations[j];
-    if (!o.inlier) continue;
-    cost += 0.5 * error[j] * error[j];
-    ++inliers;
-    camera_used[o.camera] = instant_used[o.instant] = 1;
-    hanging_used[problem->instants[o.instant].hanging] = 1;
-  }
-  int num_params = 0;
-  for (size_t c = 0; c < problem->cameras.size(); ++c) {
-    if (!camera_used[c]) continue;
-    num_params += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
-  }
-  for (char h : hanging_used) num_params += h ? 3 : 0;
-  for (char i : instant_used) num_params += i ? 2 : 0;
-  summary.passes = pass;
-  summary.final_cost = cost;
-  summary.num_inliers = inliers;
-  summary.num_outliers = n_used - inliers;
-  summary.num_parameters = num_params;
-  summary.rms_px = inliers > 0 ? std::sqrt(2.0 * cost / inliers) : 0.0;
-  const int dof = 2 * inliers - num_params;
-  summary.sigma_px = dof > 0 ? std::sqrt(2.0 * cost / dof) : 0.0;
-  summary.success = last.usable;
+  BundlePasses passes(options, std::move(used), problem);
+  PLUMB_RETURN_IF_ERROR(passes.RobustPass());
+  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
+  NetworkBundleSummary summary = passes.Summarize();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::ostringstream msg;
-  msg << "bundle: " << pass << " passes, " << summary.iterations << " iterations, " << inliers
-      << " inlier beads, " << summary.num_outliers << " outliers (threshold "
-      << summary.outlier_threshold_px << " px), rms " << summary.rms_px << " px"
-      << (last.converged ? "" : " (iteration limit reached)");
-  summary.message = msg.str();
-  if (!last.converged) {
+  if (!passes.Converged()) {
     PLUMB_LOG(kWarning, kLogCategory) << summary.message;
   }
   return summary;
