@@ -123,6 +123,217 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
   flush();
 }
 
+// The inlier observations of active cameras grouped by instant, and how many beads and instants
+// they hold.
+struct InlierViews {
+  std::vector<std::vector<int>> by_instant;
+  std::vector<char> camera_used, hanging_used;
+  int num_beads = 0;
+  int num_instants = 0;
+
+  explicit InlierViews(const BundleProblem& problem)
+      : by_instant(problem.instants.size()),
+        camera_used(problem.cameras.size(), 0),
+        hanging_used(problem.fixed_points.size(), 0) {
+    for (size_t j = 0; j < problem.observations.size(); ++j) {
+      const BundleObservation& o = problem.observations[j];
+      if (!o.inlier || !problem.cameras[o.camera].active) continue;
+      by_instant[o.instant].push_back(static_cast<int>(j));
+      camera_used[o.camera] = 1;
+      hanging_used[problem.instants[o.instant].hanging] = 1;
+      ++num_beads;
+    }
+    for (const auto& list : by_instant) num_instants += list.empty() ? 0 : 1;
+  }
+};
+
+// Numbers the free parameters (camera_index, fixed_point_index of `out`) of the cameras and
+// hangings with inliers; returns how many there are.
+int NumberFreeParameters(const BundleParameterization& par, const InlierViews& views,
+                         NetworkCovariance* out) {
+  const int nc = static_cast<int>(views.camera_used.size());
+  out->camera_index.assign(nc, {});
+  int n = 0;
+  for (int c = 0; c < nc; ++c) {
+    out->camera_index[c].fill(-1);
+    if (!views.camera_used[c]) continue;
+    auto& idx = out->camera_index[c];
+    if (par.estimate_intrinsics) {
+      for (int k : {kParamFx, kParamFy, kParamCx, kParamCy}) idx[k] = n++;
+    }
+    if (par.estimate_skew) idx[kParamSkew] = n++;
+    for (int k = 0; k < 5; ++k) {
+      if (par.estimate_distortion[k]) idx[kParamK1 + k] = n++;
+    }
+    if (c != par.gauge_camera) {
+      for (int k = kParamRx; k <= kParamTz; ++k) idx[k] = n++;
+    }
+  }
+  out->fixed_point_index.assign(views.hanging_used.size(), {-1, -1, -1});
+  for (size_t h = 0; h < views.hanging_used.size(); ++h) {
+    if (!views.hanging_used[h]) continue;
+    for (int k = 0; k < 3; ++k) out->fixed_point_index[h][k] = n++;
+  }
+  return n;
+}
+
+// The information of every parameter in the full layout (see AccumulateInstants), summed per
+// chunk of instants in parallel, and the sum of squared residuals.
+struct FullInformation {
+  Eigen::MatrixXd matrix;  // Symmetric.
+  double sum_sq = 0.0;
+};
+
+FullInformation AccumulateInformation(const BundleProblem& problem, const InlierViews& views,
+                                      int num_threads) {
+  const int ni = static_cast<int>(problem.instants.size());
+  const int nc = static_cast<int>(problem.cameras.size());
+  const int n_full = kNumCameraParams * nc + 3 * static_cast<int>(problem.fixed_points.size());
+  // One chunk of instants per thread, summed per chunk: the sum depends on the thread count
+  // (as any parallel sum does), never on the schedule.
+  const int threads = std::max(1, std::min(ResolveNumThreads(num_threads), ni / 64 + 1));
+  std::vector<Eigen::MatrixXd> partial(threads, Eigen::MatrixXd::Zero(n_full, n_full));
+  std::vector<double> partial_sq(threads, 0.0);
+  ParallelFor(threads, threads, [&](int t) {
+    AccumulateInstants(problem, views.by_instant, ChunkBegin(ni, t, threads),
+                       ChunkBegin(ni, t + 1, threads), &partial[t], &partial_sq[t]);
+  });
+  for (int t = 1; t < threads; ++t) partial[0] += partial[t];
+  FullInformation info;
+  for (double x : partial_sq) info.sum_sq += x;
+  info.matrix = partial[0].selfadjointView<Eigen::Lower>();
+  return info;
+}
+
+// What the free parameter with a given index is: parameter `param` (CameraParam) of `camera`,
+// or (camera -1) coordinate `param` of the fixed point of `hanging`.
+struct ParameterOwner {
+  int camera = -1;
+  int hanging = -1;
+  int param = 0;
+  int full_index = 0;  // In the full layout.
+};
+
+std::vector<ParameterOwner> ParameterOwners(const NetworkCovariance& out, int n) {
+  const int nc = static_cast<int>(out.camera_index.size());
+  std::vector<ParameterOwner> owners(n);
+  for (int c = 0; c < nc; ++c) {
+    for (int k = 0; k < kNumCameraParams; ++k) {
+      const int a = out.camera_index[c][k];
+      if (a >= 0) owners[a] = {c, -1, k, kNumCameraParams * c + k};
+    }
+  }
+  for (size_t h = 0; h < out.fixed_point_index.size(); ++h) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.fixed_point_index[h][k];
+      if (a >= 0) {
+        owners[a] = {-1, static_cast<int>(h), k,
+                     kNumCameraParams * nc + 3 * static_cast<int>(h) + k};
+      }
+    }
+  }
+  return owners;
+}
+
+// The noise level: the given one, or the one the residuals show.
+NetworkStatusOr<double> NoiseLevel(const NetworkCovarianceOptions& options,
+                                   const NetworkCovariance& out, double sum_sq) {
+  if (options.sigma_px > 0.0) return options.sigma_px;
+  const int dof = out.num_residuals - out.num_parameters;
+  if (dof <= 0) {
+    return NetworkFailure{
+        NetworkFailureKind::kUndetermined, -1,
+        FailedPrecondition("covariance: " + std::to_string(out.num_residuals) + " residuals for " +
+                           std::to_string(out.num_parameters) +
+                           " parameters leave no degree of freedom to estimate the noise")};
+  }
+  return std::sqrt(sum_sq / dof);
+}
+
+// The first parameter that no observation constrains (a zero diagonal), as a failure naming it.
+NetworkFailure UnconstrainedParameter(const Eigen::VectorXd& scale,
+                                      const std::vector<ParameterOwner>& owners,
+                                      const std::vector<std::string>& names) {
+  for (int a = 0; a < scale.size(); ++a) {
+    if (scale[a] != 0.0) continue;
+    if (owners[a].camera < 0) {
+      return NetworkFailure{
+          NetworkFailureKind::kUndetermined, -1,
+          FailedPrecondition("covariance: the data do not constrain a fixed point")};
+    }
+    const int c = owners[a].camera;
+    return NetworkFailure{NetworkFailureKind::kCameraUndetermined, c,
+                          FailedPrecondition("covariance: the data do not constrain " +
+                                             std::string(CameraParamName(owners[a].param)) +
+                                             " of camera " + QuotedCameraName(names, c))};
+  }
+  return NetworkFailure();
+}
+
+// The undetermined combination (the eigenvector of the smallest eigenvalue) as a failure naming
+// its largest terms, at most four; its camera is that of the first camera parameter named.
+NetworkFailure UndeterminedCombination(const Eigen::VectorXd& null, double relative_eigenvalue,
+                                       const std::vector<ParameterOwner>& owners,
+                                       const std::vector<std::string>& names) {
+  const int n = static_cast<int>(null.size());
+  std::vector<std::pair<double, int>> weight;
+  for (int a = 0; a < n; ++a) weight.push_back({std::abs(null[a]), a});
+  std::sort(weight.rbegin(), weight.rend());
+  std::ostringstream terms;
+  int first_camera = -1;
+  for (int q = 0; q < std::min(n, 4); ++q) {
+    if (weight[q].first < 0.1) break;
+    const ParameterOwner& owner = owners[weight[q].second];
+    terms << (q ? ", " : "");
+    if (owner.camera < 0) {
+      terms << "a fixed point coordinate";
+      continue;
+    }
+    terms << CameraParamName(owner.param) << " of camera " << QuotedCameraName(names, owner.camera);
+    if (first_camera < 0) first_camera = owner.camera;
+  }
+  return NetworkFailure{
+      first_camera >= 0 ? NetworkFailureKind::kCameraUndetermined
+                        : NetworkFailureKind::kUndetermined,
+      first_camera,
+      FailedPrecondition(
+          "covariance: the data do not determine the parameters (relative eigenvalue " +
+          std::to_string(relative_eigenvalue) + "); the undetermined combination involves " +
+          terms.str())};
+}
+
+// Inverts the information `s` (free parameters) through the eigen-decomposition of its
+// Jacobi-scaled form, refusing combinations the data do not determine; fills `out`'s
+// covariance, information and condition number.
+NetworkFailure InvertInformation(const Eigen::MatrixXd& s, double sigma_px,
+                                 const NetworkCovarianceOptions& options,
+                                 const std::vector<ParameterOwner>& owners,
+                                 NetworkCovariance* out) {
+  const int n = static_cast<int>(s.rows());
+  const double inv_var = 1.0 / (sigma_px * sigma_px);
+  Eigen::VectorXd scale(n);
+  for (int a = 0; a < n; ++a) scale[a] = s(a, a) > 0.0 ? 1.0 / std::sqrt(s(a, a)) : 0.0;
+  NetworkFailure unconstrained = UnconstrainedParameter(scale, owners, options.camera_names);
+  if (!unconstrained.ok()) return unconstrained;
+  const Eigen::MatrixXd scaled = scale.asDiagonal() * s * scale.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
+  if (eig.info() != Eigen::Success) {
+    return NetworkFailure::FromStatus(Internal("covariance: eigen-decomposition failed"));
+  }
+  const double lmin = eig.eigenvalues()[0], lmax = eig.eigenvalues()[n - 1];
+  out->condition_number = lmin > 0.0 ? lmax / lmin : std::numeric_limits<double>::infinity();
+  if (!(lmin > options.min_relative_eigenvalue * lmax)) {
+    return UndeterminedCombination(eig.eigenvectors().col(0), lmin / lmax, owners,
+                                   options.camera_names);
+  }
+  const Eigen::MatrixXd scaled_inv = eig.eigenvectors() *
+                                     eig.eigenvalues().cwiseInverse().asDiagonal() *
+                                     eig.eigenvectors().transpose();
+  out->information = s * inv_var;
+  out->covariance = scale.asDiagonal() * scaled_inv * scale.asDiagonal() / inv_var;
+  return NetworkFailure();
+}
+
 }  // namespace
 
 const char* CameraParamName(int param) {
@@ -182,178 +393,33 @@ Eigen::Matrix3d NetworkCovariance::FixedPointCovariance(int hanging) const {
 NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
     const BundleProblem& problem, const NetworkCovarianceOptions& options) {
   PLUMB_RETURN_IF_ERROR(problem.Check());
-  const int nc = static_cast<int>(problem.cameras.size());
-  PLUMB_RETURN_IF_ERROR(options.Check(nc));
-  const BundleParameterization& par = options.parameterization;
-  auto camera_name = [&](int c) {
-    return c < static_cast<int>(options.camera_names.size()) ? "'" + options.camera_names[c] + "'"
-                                                             : std::to_string(c);
-  };
-
-  // Which cameras, hangings and instants carry inlier observations.
-  std::vector<std::vector<int>> by_instant(problem.instants.size());
-  std::vector<char> camera_used(nc, 0), hanging_used(problem.fixed_points.size(), 0);
-  int num_beads = 0;
-  for (size_t j = 0; j < problem.observations.size(); ++j) {
-    const BundleObservation& o = problem.observations[j];
-    if (!o.inlier || !problem.cameras[o.camera].active) continue;
-    by_instant[o.instant].push_back(static_cast<int>(j));
-    camera_used[o.camera] = 1;
-    hanging_used[problem.instants[o.instant].hanging] = 1;
-    ++num_beads;
-  }
-  if (num_beads == 0) {
+  PLUMB_RETURN_IF_ERROR(options.Check(static_cast<int>(problem.cameras.size())));
+  const InlierViews views(problem);
+  if (views.num_beads == 0) {
     return NetworkFailure{NetworkFailureKind::kUndetermined, -1,
                           FailedPrecondition("covariance: no inlier observation")};
   }
-
   NetworkCovariance out;
-  out.camera_index.assign(nc, {});
-  int n = 0;
-  for (int c = 0; c < nc; ++c) {
-    out.camera_index[c].fill(-1);
-    if (!camera_used[c]) continue;
-    auto& idx = out.camera_index[c];
-    if (par.estimate_intrinsics) {
-      for (int k : {kParamFx, kParamFy, kParamCx, kParamCy}) idx[k] = n++;
-    }
-    if (par.estimate_skew) idx[kParamSkew] = n++;
-    for (int k = 0; k < 5; ++k) {
-      if (par.estimate_distortion[k]) idx[kParamK1 + k] = n++;
-    }
-    if (c != par.gauge_camera) {
-      for (int k = kParamRx; k <= kParamTz; ++k) idx[k] = n++;
-    }
-  }
-  out.fixed_point_index.assign(problem.fixed_points.size(), {-1, -1, -1});
-  for (size_t h = 0; h < problem.fixed_points.size(); ++h) {
-    if (!hanging_used[h]) continue;
-    for (int k = 0; k < 3; ++k) out.fixed_point_index[h][k] = n++;
-  }
-  int num_instants = 0;
-  for (const auto& list : by_instant) num_instants += list.empty() ? 0 : 1;
-  out.num_residuals = 2 * num_beads;
-  out.num_parameters = n + 2 * num_instants;
+  const int n = NumberFreeParameters(options.parameterization, views, &out);
+  out.num_residuals = 2 * views.num_beads;
+  out.num_parameters = n + 2 * views.num_instants;
   if (n == 0) {
     return NetworkFailure{NetworkFailureKind::kUndetermined, -1,
                           FailedPrecondition("covariance: no free parameter")};
   }
 
   // Accumulate in parallel over instants in the full layout, then keep the free parameters.
-  const int ni = static_cast<int>(problem.instants.size());
-  const int n_full = kNumCameraParams * nc + 3 * static_cast<int>(problem.fixed_points.size());
-  // One chunk of instants per thread, summed per chunk: the sum depends on the thread count
-  // (as any parallel sum does), never on the schedule.
-  const int threads = std::max(1, std::min(ResolveNumThreads(options.num_threads), ni / 64 + 1));
-  std::vector<Eigen::MatrixXd> partial(threads, Eigen::MatrixXd::Zero(n_full, n_full));
-  std::vector<double> partial_sq(threads, 0.0);
-  ParallelFor(threads, threads, [&](int t) {
-    AccumulateInstants(problem, by_instant, ChunkBegin(ni, t, threads),
-                       ChunkBegin(ni, t + 1, threads), &partial[t], &partial_sq[t]);
-  });
-  for (int t = 1; t < threads; ++t) partial[0] += partial[t];
-  double sum_sq = 0.0;
-  for (double x : partial_sq) sum_sq += x;
-  const Eigen::MatrixXd full = partial[0].selfadjointView<Eigen::Lower>();
-  std::vector<int> full_index(n, -1);
-  for (int c = 0; c < nc; ++c) {
-    for (int k = 0; k < kNumCameraParams; ++k) {
-      if (out.camera_index[c][k] >= 0)
-        full_index[out.camera_index[c][k]] = kNumCameraParams * c + k;
-    }
-  }
-  for (size_t h = 0; h < problem.fixed_points.size(); ++h) {
-    for (int k = 0; k < 3; ++k) {
-      if (out.fixed_point_index[h][k] >= 0) {
-        full_index[out.fixed_point_index[h][k]] =
-            kNumCameraParams * nc + 3 * static_cast<int>(h) + k;
-      }
-    }
-  }
+  const FullInformation full = AccumulateInformation(problem, views, options.num_threads);
+  const std::vector<ParameterOwner> owners = ParameterOwners(out, n);
   Eigen::MatrixXd s(n, n);
   for (int a = 0; a < n; ++a) {
-    for (int b = 0; b < n; ++b) s(a, b) = full(full_index[a], full_index[b]);
+    for (int b = 0; b < n; ++b) s(a, b) = full.matrix(owners[a].full_index, owners[b].full_index);
   }
-
-  if (options.sigma_px > 0.0) {
-    out.sigma_px = options.sigma_px;
-  } else {
-    const int dof = out.num_residuals - out.num_parameters;
-    if (dof <= 0) {
-      return NetworkFailure{
-          NetworkFailureKind::kUndetermined, -1,
-          FailedPrecondition("covariance: " + std::to_string(out.num_residuals) +
-                             " residuals for " + std::to_string(out.num_parameters) +
-                             " parameters leave no degree of freedom to estimate the noise")};
-    }
-    out.sigma_px = std::sqrt(sum_sq / dof);
-  }
-  const double inv_var = 1.0 / (out.sigma_px * out.sigma_px);
-
-  // Jacobi scaling, eigen-decomposition, refusal of undetermined combinations.
-  Eigen::VectorXd scale(n);
-  for (int a = 0; a < n; ++a) scale[a] = s(a, a) > 0.0 ? 1.0 / std::sqrt(s(a, a)) : 0.0;
-  for (int a = 0; a < n; ++a) {
-    if (scale[a] == 0.0) {
-      // Find the name of the parameter.
-      for (int c = 0; c < nc; ++c) {
-        for (int k = 0; k < kNumCameraParams; ++k) {
-          if (out.camera_index[c][k] == a) {
-            return NetworkFailure{NetworkFailureKind::kCameraUndetermined, c,
-                                  FailedPrecondition("covariance: the data do not constrain " +
-                                                     std::string(CameraParamName(k)) +
-                                                     " of camera " + camera_name(c))};
-          }
-        }
-      }
-      return NetworkFailure{
-          NetworkFailureKind::kUndetermined, -1,
-          FailedPrecondition("covariance: the data do not constrain a fixed point")};
-    }
-  }
-  const Eigen::MatrixXd scaled = scale.asDiagonal() * s * scale.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
-  if (eig.info() != Eigen::Success) return Internal("covariance: eigen-decomposition failed");
-  const double lmin = eig.eigenvalues()[0], lmax = eig.eigenvalues()[n - 1];
-  out.condition_number = lmin > 0.0 ? lmax / lmin : std::numeric_limits<double>::infinity();
-  if (!(lmin > options.min_relative_eigenvalue * lmax)) {
-    // Name the parameters that dominate the undetermined combination.
-    const Eigen::VectorXd null = eig.eigenvectors().col(0);
-    std::vector<std::pair<double, int>> weight;
-    for (int a = 0; a < n; ++a) weight.push_back({std::abs(null[a]), a});
-    std::sort(weight.rbegin(), weight.rend());
-    std::ostringstream names;
-    int first_camera = -1;  // The camera of the first camera parameter named.
-    for (int q = 0; q < std::min(n, 4); ++q) {
-      const int a = weight[q].second;
-      if (weight[q].first < 0.1) break;
-      bool found = false;
-      for (int c = 0; c < nc && !found; ++c) {
-        for (int k = 0; k < kNumCameraParams; ++k) {
-          if (out.camera_index[c][k] == a) {
-            names << (q ? ", " : "") << CameraParamName(k) << " of camera " << camera_name(c);
-            if (first_camera < 0) first_camera = c;
-            found = true;
-            break;
-          }
-        }
-      }
-      if (!found) names << (q ? ", " : "") << "a fixed point coordinate";
-    }
-    return NetworkFailure{
-        first_camera >= 0 ? NetworkFailureKind::kCameraUndetermined
-                          : NetworkFailureKind::kUndetermined,
-        first_camera,
-        FailedPrecondition(
-            "covariance: the data do not determine the parameters (relative eigenvalue " +
-            std::to_string(lmin / lmax) + "); the undetermined combination involves " +
-            names.str())};
-  }
-  const Eigen::MatrixXd scaled_inv = eig.eigenvectors() *
-                                     eig.eigenvalues().cwiseInverse().asDiagonal() *
-                                     eig.eigenvectors().transpose();
-  out.information = s * inv_var;
-  out.covariance = scale.asDiagonal() * scaled_inv * scale.asDiagonal() / inv_var;
+  NetworkStatusOr<double> sigma = NoiseLevel(options, out, full.sum_sq);
+  if (!sigma.ok()) return sigma.failure();
+  out.sigma_px = *sigma;
+  NetworkFailure failure = InvertInformation(s, out.sigma_px, options, owners, &out);
+  if (!failure.ok()) return failure;
   return out;
 }
 

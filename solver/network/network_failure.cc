@@ -45,4 +45,8 @@ NetworkFailure NetworkFailure::FromStatus(Status status, int camera) {
   return NetworkFailure{kind, camera, std::move(status)};
 }
 
+std::string QuotedCameraName(const std::vector<std::string>& names, int c) {
+  return c >= 0 && c < static_cast<int>(names.size()) ? "'" + names[c] + "'" : std::to_string(c);
+}
+
 }  // namespace plumb

@@ -8,6 +8,7 @@
 
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "solver/status.h"
 
@@ -56,5 +57,8 @@ class [[nodiscard]] NetworkStatusOr : public StatusOr<T> {
  private:
   NetworkFailure failure_;
 };
+
+// How the network's messages name camera `c`: "'<name>'" when `names` holds it, else its index.
+std::string QuotedCameraName(const std::vector<std::string>& names, int c);
 
 }  // namespace plumb
