@@ -8,20 +8,15 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <sstream>
 
 #include "solver/math/parallel.h"
 #include "solver/math/statistics.h"
+#include "solver/network/network_failure.h"
 
 namespace plumb {
-namespace {
-
-std::string Name(const std::vector<std::string>& names, int c) {
-  return c < static_cast<int>(names.size()) ? "'" + names[c] + "'" : std::to_string(c);
-}
-
-}  // namespace
 
 Status QualityOptions::Check() const {
   if (num_threads < 0) return InvalidArgument("QualityOptions.num_threads must be >= 0");
@@ -152,24 +147,271 @@ BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
   return stats;
 }
 
+namespace {
+
+// Per hanging: the spread (singular values of the 3xN direction matrix over the largest) of the
+// directions of the instants marked in `seen`, zero for a hanging with none; `counts` (optional)
+// receives how many instants each hanging has.
+std::vector<Eigen::Vector3d> SpreadsOf(const BundleProblem& problem, const std::vector<char>& seen,
+                                       std::vector<int>* counts = nullptr) {
+  std::vector<Eigen::Matrix3d> scatter(problem.fixed_points.size(), Eigen::Matrix3d::Zero());
+  std::vector<int> n(problem.fixed_points.size(), 0);
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (!seen[i]) continue;
+    const BundleInstant& in = problem.instants[i];
+    scatter[in.hanging] += in.direction * in.direction.transpose();
+    ++n[in.hanging];
+  }
+  std::vector<Eigen::Vector3d> spread(problem.fixed_points.size(), Eigen::Vector3d::Zero());
+  for (size_t h = 0; h < scatter.size(); ++h) {
+    if (n[h] == 0) continue;
+    Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter[h]).singularValues();
+    sv = sv.cwiseMax(0.0).cwiseSqrt();
+    if (sv(0) > 0.0) spread[h] = sv / sv(0);
+  }
+  if (counts != nullptr) *counts = std::move(n);
+  return spread;
+}
+
+// What the inlier observations of the active cameras show, per camera and per instant.
+struct ObservationTally {
+  std::vector<double> sum_sq;                        // Per camera, px^2.
+  std::vector<std::vector<Eigen::Vector2d>> pixels;  // Per camera.
+  std::vector<std::vector<double>> depths;           // Per camera: the beads' depths, metres.
+  std::vector<std::vector<int>> cameras_of_instant;
+  std::vector<char> instant_seen;  // cameras_of_instant non-empty.
+};
+
+// Counts every camera's inliers and outliers into `report` and tallies the rest.
+ObservationTally TallyObservations(const BundleProblem& problem, QualityReport* report) {
+  const int nc = static_cast<int>(problem.cameras.size());
+  ObservationTally t;
+  t.sum_sq.assign(nc, 0.0);
+  t.pixels.resize(nc);
+  t.depths.resize(nc);
+  t.cameras_of_instant.resize(problem.instants.size());
+  double total_sq = 0.0;
+  int total = 0;
+  for (const BundleObservation& o : problem.observations) {
+    if (!problem.cameras[o.camera].active) continue;
+    CameraQuality& q = report->cameras[o.camera];
+    if (!o.inlier) {
+      ++q.num_outliers;
+      continue;
+    }
+    Eigen::Vector2d r;
+    if (!problem.Residual(o, &r)) continue;
+    t.sum_sq[o.camera] += r.squaredNorm();
+    total_sq += r.squaredNorm();
+    ++total;
+    ++q.num_observations;
+    t.pixels[o.camera].push_back(o.uv);
+    auto& list = t.cameras_of_instant[o.instant];
+    if (std::find(list.begin(), list.end(), o.camera) == list.end()) list.push_back(o.camera);
+    const BundleInstant& in = problem.instants[o.instant];
+    const Eigen::Vector3d bead =
+        problem.fixed_points[in.hanging] + problem.bead_distances_m[o.bead] * in.direction;
+    t.depths[o.camera].push_back((problem.cameras[o.camera].cam_from_world * bead).z());
+  }
+  report->rms_px = total > 0 ? std::sqrt(total_sq / total) : 0.0;
+  t.instant_seen.assign(problem.instants.size(), 0);
+  for (size_t i = 0; i < t.cameras_of_instant.size(); ++i) {
+    const auto& list = t.cameras_of_instant[i];
+    t.instant_seen[i] = list.empty() ? 0 : 1;
+    for (int c : list) {
+      ++report->cameras[c].num_instants;
+      if (list.size() > 1) ++report->cameras[c].num_shared_instants;
+    }
+  }
+  return t;
+}
+
+// The centre of the grid cell farthest from every pixel (a subsample of at most ~2000 of them).
+Eigen::Vector2d EmptiestCell(const std::vector<Eigen::Vector2d>& pixels,
+                             const Eigen::Vector2i& size, const QualityOptions& options) {
+  Eigen::Vector2d emptiest(0, 0);
+  double best = -1.0;
+  for (int gy = 0; gy < options.coverage_rows; ++gy) {
+    for (int gx = 0; gx < options.coverage_cols; ++gx) {
+      const Eigen::Vector2d centre((gx + 0.5) * size.x() / options.coverage_cols - 0.5,
+                                   (gy + 0.5) * size.y() / options.coverage_rows - 0.5);
+      double nearest = std::numeric_limits<double>::infinity();
+      for (size_t k = 0; k < pixels.size(); k += std::max<size_t>(1, pixels.size() / 2000)) {
+        nearest = std::min(nearest, (pixels[k] - centre).squaredNorm());
+      }
+      if (nearest > best) {
+        best = nearest;
+        emptiest = centre;
+      }
+    }
+  }
+  return emptiest;
+}
+
+// The coverage and connection warnings of camera `name`.
+void CoverageWarnings(const std::string& name, const QualityOptions& options, CameraQuality* q) {
+  if (q->coverage < options.min_coverage) {
+    q->warnings.push_back(name + ": weak image coverage, the beads filled " +
+                          fmt::format("{:.0f}", 100.0 * q->coverage) +
+                          " % of the image grid (fewer than " +
+                          fmt::format("{:.0f}", 100.0 * options.min_coverage) +
+                          " %): distortion and principal point are poorly constrained");
+  }
+  if (q->num_instants < options.min_instants) {
+    q->warnings.push_back(name + " saw the string at only " + std::to_string(q->num_instants) +
+                          " instants");
+  }
+  if (q->num_shared_instants < options.min_shared_instants) {
+    q->warnings.push_back(name + " is weakly connected: it shares only " +
+                          std::to_string(q->num_shared_instants) +
+                          " instants with the other cameras, so its pose rests on little data");
+  }
+}
+
+// The parameters of camera c whose standard deviation exceeds its limit, into q (names and a
+// warning); returns the camera's weakness score (sum of sd / limit over them, plus the empty
+// fraction of its image).
+double WeakParameters(int c, const BundleProblem& problem, const NetworkCovariance& covariance,
+                      const std::string& name, const QualityOptions& options, CameraQuality* q) {
+  const CameraIntrinsics& in = problem.cameras[c].intrinsics;
+  double score = 0.0;
+  auto check = [&](int p, double limit) {
+    const double s = covariance.StdDev(c, p);
+    if (s > limit) {
+      q->weak_parameters.push_back(CameraParamName(p));
+      score += s / limit;
+    }
+  };
+  check(kParamFx, options.weak_focal_relative * in.fx);
+  check(kParamFy, options.weak_focal_relative * in.fy);
+  check(kParamCx, options.weak_principal_point_px);
+  check(kParamCy, options.weak_principal_point_px);
+  check(kParamK1, options.weak_distortion);
+  check(kParamK2, options.weak_distortion);
+  check(kParamP1, 0.1 * options.weak_distortion);
+  check(kParamP2, 0.1 * options.weak_distortion);
+  check(kParamK3, options.weak_distortion);
+  for (int p = kParamRx; p <= kParamRz; ++p) check(p, options.weak_rotation_rad);
+  for (int p = kParamTx; p <= kParamTz; ++p) check(p, options.weak_translation_m);
+  if (!q->weak_parameters.empty()) {
+    std::ostringstream os;
+    os << name << ": weakly determined";
+    for (size_t k = 0; k < q->weak_parameters.size(); ++k) {
+      os << (k ? ", " : " ") << q->weak_parameters[k];
+    }
+    q->warnings.push_back(os.str());
+  }
+  return score + (1.0 - q->coverage);
+}
+
+// RMS, coverage, warnings and weak parameters of every active camera; returns the weakest camera
+// with weak parameters (-1 when none).
+int AssessCameras(const BundleProblem& problem, const NetworkCovariance* covariance,
+                  const std::vector<std::string>& camera_names,
+                  const std::vector<Eigen::Vector2i>& image_sizes, const QualityOptions& options,
+                  const ObservationTally& tally, QualityReport* report) {
+  int weakest = -1;
+  double weakest_score = 0.0;
+  for (int c = 0; c < static_cast<int>(problem.cameras.size()); ++c) {
+    if (!problem.cameras[c].active) continue;
+    CameraQuality& q = report->cameras[c];
+    const std::string name = "camera " + QuotedCameraName(camera_names, c);
+    q.rms_px = q.num_observations > 0 ? std::sqrt(tally.sum_sq[c] / q.num_observations) : 0.0;
+    const Eigen::Vector2i size =
+        c < static_cast<int>(image_sizes.size()) ? image_sizes[c] : Eigen::Vector2i(0, 0);
+    q.coverage = GridCoverage(tally.pixels[c], size.x(), size.y(), options.coverage_cols,
+                              options.coverage_rows);
+    if (size.x() > 0 && size.y() > 0)
+      q.emptiest_cell_px = EmptiestCell(tally.pixels[c], size, options);
+    CoverageWarnings(name, options, &q);
+    if (covariance != nullptr && c < static_cast<int>(covariance->camera_index.size())) {
+      const double score = WeakParameters(c, problem, *covariance, name, options, &q);
+      if (!q.weak_parameters.empty() && score > weakest_score) {
+        weakest_score = score;
+        weakest = c;
+      }
+    }
+    for (const std::string& w : q.warnings) report->warnings.push_back(w);
+  }
+  return weakest;
+}
+
+// Degenerate motion per hanging: the spreads of the seen directions, a warning for each hanging
+// in which the string hardly moved or swung in one plane, degenerate when all did.
+void AssessMotion(const BundleProblem& problem, const std::vector<char>& instant_seen,
+                  const QualityOptions& options, QualityReport* report) {
+  std::vector<int> counts;
+  report->direction_spread = SpreadsOf(problem, instant_seen, &counts);
+  int planar = 0, used_hangings = 0;
+  for (size_t h = 0; h < counts.size(); ++h) {
+    if (counts[h] == 0) continue;
+    ++used_hangings;
+    const Eigen::Vector3d& spread = report->direction_spread[h];
+    const std::string which = "hanging " + (h < problem.hanging_ids.size()
+                                                ? std::to_string(problem.hanging_ids[h].value())
+                                                : std::to_string(h));
+    if (spread(1) < options.min_second_spread) {
+      report->warnings.push_back(which + ": the string hardly moved (direction spread " +
+                                 fmt::format("{:.3f}", spread(1)) +
+                                 "): this hanging adds almost no information");
+      ++planar;
+    } else if (spread(2) < options.min_planar_spread) {
+      report->warnings.push_back(which +
+                                 ": the string swung in (nearly) one plane (out-of-plane "
+                                 "spread " +
+                                 fmt::format("{:.3f}", spread(2)) +
+                                 "): a planar swing is degenerate for the 1D method");
+      ++planar;
+    }
+  }
+  report->degenerate = used_hangings > 0 && planar == used_hangings;
+}
+
+// Where to hang the string next: so that its beads pass through the weakest camera's emptiest
+// image region, at the median depth of that camera's beads.
+void SuggestNextHanging(const BundleProblem& problem, int weakest,
+                        const std::vector<std::string>& camera_names, const ObservationTally& tally,
+                        QualityReport* report) {
+  Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (tally.instant_seen[i]) mean_direction += problem.instants[i].direction;
+  }
+  if (weakest < 0 || !(mean_direction.norm() > 0.0)) return;
+  const BundleCamera& cam = problem.cameras[weakest];
+  const CameraQuality& q = report->cameras[weakest];
+  const std::vector<double>& d = tally.depths[weakest];
+  Eigen::Vector2d n;
+  if (d.empty() || !cam.intrinsics.Unproject(q.emptiest_cell_px, &n)) return;
+  const double depth = UpperMedian(d);
+  const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
+  const Eigen::Vector3d target = world_from_cam * (depth * Eigen::Vector3d(n.x(), n.y(), 1.0));
+  double mean_distance = 0.0;
+  for (double x : problem.bead_distances_m) mean_distance += x;
+  mean_distance /= problem.bead_distances_m.size();
+  const Eigen::Vector3d up = -mean_direction.normalized();
+  report->suggested_fixed_point = target + mean_distance * up;
+  report->has_suggestion = true;
+  std::ostringstream os;
+  os << "camera " << QuotedCameraName(camera_names, weakest) << " is the weakest (";
+  for (size_t k = 0; k < q.weak_parameters.size(); ++k) {
+    os << (k ? ", " : "") << q.weak_parameters[k];
+  }
+  os << " weak, coverage " << fmt::format("{:.0f}", 100.0 * q.coverage)
+     << " %): hang the string so that it swings through the region that this camera sees at "
+        "pixel ("
+     << fmt::format("{:.0f}", q.emptiest_cell_px.x()) << ", "
+     << fmt::format("{:.0f}", q.emptiest_cell_px.y()) << ")";
+  report->suggestion = os.str();
+}
+
+}  // namespace
+
 std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem) {
   std::vector<char> seen(problem.instants.size(), 0);
   for (const BundleObservation& o : problem.observations) {
     if (o.inlier && problem.cameras[o.camera].active) seen[o.instant] = 1;
   }
-  std::vector<Eigen::Matrix3d> scatter(problem.fixed_points.size(), Eigen::Matrix3d::Zero());
-  for (size_t i = 0; i < problem.instants.size(); ++i) {
-    if (!seen[i]) continue;
-    const BundleInstant& in = problem.instants[i];
-    scatter[in.hanging] += in.direction * in.direction.transpose();
-  }
-  std::vector<Eigen::Vector3d> spread(problem.fixed_points.size(), Eigen::Vector3d::Zero());
-  for (size_t h = 0; h < scatter.size(); ++h) {
-    Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter[h]).singularValues();
-    sv = sv.cwiseMax(0.0).cwiseSqrt();
-    if (sv(0) > 0.0) spread[h] = sv / sv(0);
-  }
-  return spread;
+  return SpreadsOf(problem, seen);
 }
 
 QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovariance* covariance,
@@ -177,198 +419,13 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
                             const std::vector<Eigen::Vector2i>& image_sizes,
                             const QualityOptions& options) {
   QualityReport report;
-  const int nc = static_cast<int>(problem.cameras.size());
-  report.cameras.resize(nc);
-
-  // Per camera: residuals, instants, coverage cells.
-  std::vector<double> sum_sq(nc, 0.0);
-  std::vector<std::vector<Eigen::Vector2d>> pixels(nc);
-  std::vector<std::vector<int>> cameras_of_instant(problem.instants.size());
-  std::vector<std::vector<double>> depths(nc);
-  double total_sq = 0.0;
-  int total = 0;
-  for (const BundleObservation& o : problem.observations) {
-    if (!problem.cameras[o.camera].active) continue;
-    CameraQuality& q = report.cameras[o.camera];
-    if (!o.inlier) {
-      ++q.num_outliers;
-      continue;
-    }
-    Eigen::Vector2d r;
-    if (!problem.Residual(o, &r)) continue;
-    sum_sq[o.camera] += r.squaredNorm();
-    total_sq += r.squaredNorm();
-    ++total;
-    ++q.num_observations;
-    pixels[o.camera].push_back(o.uv);
-    auto& list = cameras_of_instant[o.instant];
-    if (std::find(list.begin(), list.end(), o.camera) == list.end()) list.push_back(o.camera);
-    const BundleInstant& in = problem.instants[o.instant];
-    const Eigen::Vector3d bead =
-        problem.fixed_points[in.hanging] + problem.bead_distances_m[o.bead] * in.direction;
-    depths[o.camera].push_back((problem.cameras[o.camera].cam_from_world * bead).z());
-  }
-  report.rms_px = total > 0 ? std::sqrt(total_sq / total) : 0.0;
-  for (const auto& list : cameras_of_instant) {
-    for (int c : list) {
-      ++report.cameras[c].num_instants;
-      if (list.size() > 1) ++report.cameras[c].num_shared_instants;
-    }
-  }
-
-  int weakest = -1;
-  double weakest_score = 0.0;
-  for (int c = 0; c < nc; ++c) {
-    if (!problem.cameras[c].active) continue;
-    CameraQuality& q = report.cameras[c];
-    const std::string name = "camera " + Name(camera_names, c);
-    q.rms_px = q.num_observations > 0 ? std::sqrt(sum_sq[c] / q.num_observations) : 0.0;
-    const Eigen::Vector2i size =
-        c < static_cast<int>(image_sizes.size()) ? image_sizes[c] : Eigen::Vector2i(0, 0);
-    q.coverage =
-        GridCoverage(pixels[c], size.x(), size.y(), options.coverage_cols, options.coverage_rows);
-    // The emptiest cell: the cell farthest from every bead of this camera.
-    if (size.x() > 0 && size.y() > 0) {
-      double best = -1.0;
-      for (int gy = 0; gy < options.coverage_rows; ++gy) {
-        for (int gx = 0; gx < options.coverage_cols; ++gx) {
-          const Eigen::Vector2d centre((gx + 0.5) * size.x() / options.coverage_cols - 0.5,
-                                       (gy + 0.5) * size.y() / options.coverage_rows - 0.5);
-          double nearest = std::numeric_limits<double>::infinity();
-          for (size_t k = 0; k < pixels[c].size();
-               k += std::max<size_t>(1, pixels[c].size() / 2000)) {
-            nearest = std::min(nearest, (pixels[c][k] - centre).squaredNorm());
-          }
-          if (nearest > best) {
-            best = nearest;
-            q.emptiest_cell_px = centre;
-          }
-        }
-      }
-    }
-    if (q.coverage < options.min_coverage) {
-      q.warnings.push_back(name + ": weak image coverage, the beads filled " +
-                           fmt::format("{:.0f}", 100.0 * q.coverage) +
-                           " % of the image grid (fewer than " +
-                           fmt::format("{:.0f}", 100.0 * options.min_coverage) +
-                           " %): distortion and principal point are poorly constrained");
-    }
-    if (q.num_instants < options.min_instants) {
-      q.warnings.push_back(name + " saw the string at only " + std::to_string(q.num_instants) +
-                           " instants");
-    }
-    if (q.num_shared_instants < options.min_shared_instants) {
-      q.warnings.push_back(name + " is weakly connected: it shares only " +
-                           std::to_string(q.num_shared_instants) +
-                           " instants with the other cameras, so its pose rests on little data");
-    }
-    if (covariance != nullptr && c < static_cast<int>(covariance->camera_index.size())) {
-      const CameraIntrinsics& in = problem.cameras[c].intrinsics;
-      auto sd = [&](int p) { return covariance->StdDev(c, p); };
-      double score = 0.0;
-      auto check = [&](int p, double limit) {
-        const double s = sd(p);
-        if (s > limit) {
-          q.weak_parameters.push_back(CameraParamName(p));
-          score += s / limit;
-        }
-      };
-      check(kParamFx, options.weak_focal_relative * in.fx);
-      check(kParamFy, options.weak_focal_relative * in.fy);
-      check(kParamCx, options.weak_principal_point_px);
-      check(kParamCy, options.weak_principal_point_px);
-      check(kParamK1, options.weak_distortion);
-      check(kParamK2, options.weak_distortion);
-      check(kParamP1, 0.1 * options.weak_distortion);
-      check(kParamP2, 0.1 * options.weak_distortion);
-      check(kParamK3, options.weak_distortion);
-      for (int p = kParamRx; p <= kParamRz; ++p) check(p, options.weak_rotation_rad);
-      for (int p = kParamTx; p <= kParamTz; ++p) check(p, options.weak_translation_m);
-      if (!q.weak_parameters.empty()) {
-        std::ostringstream os;
-        os << name << ": weakly determined";
-        for (size_t k = 0; k < q.weak_parameters.size(); ++k) {
-          os << (k ? ", " : " ") << q.weak_parameters[k];
-        }
-        q.warnings.push_back(os.str());
-      }
-      score += (1.0 - q.coverage);
-      if (!q.weak_parameters.empty() && score > weakest_score) {
-        weakest_score = score;
-        weakest = c;
-      }
-    }
-    for (const std::string& w : q.warnings) report.warnings.push_back(w);
-  }
-
-  // Degenerate motion per hanging.
-  std::vector<Eigen::Matrix3d> scatter(problem.fixed_points.size(), Eigen::Matrix3d::Zero());
-  std::vector<int> n_dir(problem.fixed_points.size(), 0);
-  Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < problem.instants.size(); ++i) {
-    if (cameras_of_instant[i].empty()) continue;
-    const BundleInstant& in = problem.instants[i];
-    scatter[in.hanging] += in.direction * in.direction.transpose();
-    ++n_dir[in.hanging];
-    mean_direction += in.direction;
-  }
-  report.direction_spread.assign(problem.fixed_points.size(), Eigen::Vector3d::Zero());
-  int planar = 0, used_hangings = 0;
-  for (size_t h = 0; h < scatter.size(); ++h) {
-    if (n_dir[h] == 0) continue;
-    ++used_hangings;
-    Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter[h]).singularValues();
-    sv = sv.cwiseMax(0.0).cwiseSqrt();
-    report.direction_spread[h] = sv / sv(0);
-    const std::string which = "hanging " + (h < problem.hanging_ids.size()
-                                                ? std::to_string(problem.hanging_ids[h].value())
-                                                : std::to_string(h));
-    if (report.direction_spread[h](1) < options.min_second_spread) {
-      report.warnings.push_back(which + ": the string hardly moved (direction spread " +
-                                fmt::format("{:.3f}", report.direction_spread[h](1)) +
-                                "): this hanging adds almost no information");
-      ++planar;
-    } else if (report.direction_spread[h](2) < options.min_planar_spread) {
-      report.warnings.push_back(which +
-                                ": the string swung in (nearly) one plane (out-of-plane "
-                                "spread " +
-                                fmt::format("{:.3f}", report.direction_spread[h](2)) +
-                                "): a planar swing is degenerate for the 1D method");
-      ++planar;
-    }
-  }
-  report.degenerate = used_hangings > 0 && planar == used_hangings;
-
+  report.cameras.resize(problem.cameras.size());
+  const ObservationTally tally = TallyObservations(problem, &report);
+  const int weakest =
+      AssessCameras(problem, covariance, camera_names, image_sizes, options, tally, &report);
+  AssessMotion(problem, tally.instant_seen, options, &report);
   report.spacing = MeasureBeadSpacing(problem, options.triangulation, options.num_threads);
-
-  // Suggestion: put beads into the weakest camera's emptiest image region.
-  if (weakest >= 0 && mean_direction.norm() > 0.0) {
-    const BundleCamera& cam = problem.cameras[weakest];
-    Eigen::Vector2d n;
-    std::vector<double>& d = depths[weakest];
-    if (!d.empty() && cam.intrinsics.Unproject(report.cameras[weakest].emptiest_cell_px, &n)) {
-      const double depth = UpperMedian(d);
-      const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
-      const Eigen::Vector3d target = world_from_cam * (depth * Eigen::Vector3d(n.x(), n.y(), 1.0));
-      double mean_distance = 0.0;
-      for (double x : problem.bead_distances_m) mean_distance += x;
-      mean_distance /= problem.bead_distances_m.size();
-      const Eigen::Vector3d up = -mean_direction.normalized();
-      report.suggested_fixed_point = target + mean_distance * up;
-      report.has_suggestion = true;
-      std::ostringstream os;
-      os << "camera " << Name(camera_names, weakest) << " is the weakest (";
-      for (size_t k = 0; k < report.cameras[weakest].weak_parameters.size(); ++k) {
-        os << (k ? ", " : "") << report.cameras[weakest].weak_parameters[k];
-      }
-      os << " weak, coverage " << fmt::format("{:.0f}", 100.0 * report.cameras[weakest].coverage)
-         << " %): hang the string so that it swings through the region that this camera sees at "
-            "pixel ("
-         << fmt::format("{:.0f}", report.cameras[weakest].emptiest_cell_px.x()) << ", "
-         << fmt::format("{:.0f}", report.cameras[weakest].emptiest_cell_px.y()) << ")";
-      report.suggestion = os.str();
-    }
-  }
+  SuggestNextHanging(problem, weakest, camera_names, tally, &report);
   return report;
 }
 
