@@ -50,4 +50,19 @@ inline int ChunkBegin(int n, int chunk, int num_chunks) {
   return static_cast<int>(static_cast<int64_t>(n) * chunk / num_chunks);
 }
 
+// How many chunks a reduction over n items uses on `num_threads` threads (0 = one per hardware
+// thread): one per thread, but no more than one per `min_chunk_size` items beyond the first.
+inline int NumChunks(int n, int num_threads, int min_chunk_size) {
+  return std::max(1, std::min(ResolveNumThreads(num_threads), n / min_chunk_size + 1));
+}
+
+// Calls fn(chunk, begin, end) for each of the `num_chunks` chunks [begin, end) of [0, n)
+// (ChunkBegin), one thread per chunk.
+template <typename Fn>
+void ParallelForChunks(int n, int num_chunks, Fn&& fn) {
+  ParallelFor(num_chunks, num_chunks, [&](int k) {
+    fn(k, ChunkBegin(n, k, num_chunks), ChunkBegin(n, k + 1, num_chunks));
+  });
+}
+
 }  // namespace plumb

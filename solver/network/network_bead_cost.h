@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "solver/camera_model.h"
+#include "solver/math/geometry.h"
 
 namespace plumb {
 
@@ -154,12 +155,10 @@ class NetworkViewCost final : public ceres::CostFunction {
         j.block<2, 5>(0, kCameraBlockDistortion) = d_dist;
         // R(q) X = X + 2 w (v x X) + 2 v x (v x X) for q = (v, w):
         //   d/dv = -2 w [X]x + 2 ((v.X) I + v X^T - 2 X v^T),   d/dw = 2 v x X.
-        Eigen::Matrix3d cross;
-        cross << 0.0, -bead.z(), bead.y(), bead.z(), 0.0, -bead.x(), -bead.y(), bead.x(), 0.0;
         Eigen::Matrix<double, 3, 4> d_rot;
-        d_rot.leftCols<3>() =
-            -2.0 * w * cross + 2.0 * (v.dot(bead) * Eigen::Matrix3d::Identity() +
-                                      v * bead.transpose() - 2.0 * bead * v.transpose());
+        d_rot.leftCols<3>() = -2.0 * w * CrossProductMatrix(bead) +
+                              2.0 * (v.dot(bead) * Eigen::Matrix3d::Identity() +
+                                     v * bead.transpose() - 2.0 * bead * v.transpose());
         d_rot.col(3) = 2.0 * v.cross(bead);
         j.block<2, 4>(0, kCameraBlockRotation) = d_point * d_rot;
         j.block<2, 3>(0, kCameraBlockTranslation) = d_point;

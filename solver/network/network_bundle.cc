@@ -405,8 +405,8 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
       }
     }
   };
-  const int t = std::max(1, std::min(threads, ni / 256 + 1));
-  ParallelFor(t, t, [&](int k) { work(ChunkBegin(ni, k, t), ChunkBegin(ni, k + 1, t)); });
+  ParallelForChunks(ni, NumChunks(ni, threads, 256),
+                    [&](int, int begin, int end) { work(begin, end); });
 }
 
 // Observations that take part: those of active cameras, all marked inliers; the others are
@@ -689,6 +689,14 @@ bool BundleProblem::Residual(const BundleObservation& obs, Eigen::Vector2d* resi
   if (!cam.intrinsics.Project(cam.cam_from_world * bead, &pixel)) return false;
   *residual = pixel - obs.uv;
   return true;
+}
+
+std::vector<char> BundleProblem::ObservedInstants() const {
+  std::vector<char> seen(instants.size(), 0);
+  for (const BundleObservation& o : observations) {
+    if (o.inlier && cameras[o.camera].active) seen[o.instant] = 1;
+  }
+  return seen;
 }
 
 BundleProblem BundleProblemFromDataset(const Dataset& dataset) {

@@ -75,6 +75,8 @@ struct BundleProblem {
   // Pixel residual (projection - observed) of one observation; false when the bead is behind
   // the camera or the camera is inactive.
   bool Residual(const BundleObservation& obs, Eigen::Vector2d* residual) const;
+  // Per instant: 1 when an active camera has an inlier observation of it (it is reconstructed).
+  std::vector<char> ObservedInstants() const;
 };
 
 // The data of a dataset laid out for the bundle: one BundleCamera per rig camera (identity pose,

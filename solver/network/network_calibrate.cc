@@ -69,15 +69,6 @@ void Progress(const NetworkCalibrationOptions& options, const std::string& messa
   if (options.progress) options.progress(message);
 }
 
-// Instants of the bundle that the active cameras reconstructed (an inlier bead each).
-std::vector<char> ReconstructedInstants(const BundleProblem& p) {
-  std::vector<char> seen(p.instants.size(), 0);
-  for (const BundleObservation& o : p.observations) {
-    if (o.inlier && p.cameras[o.camera].active) seen[o.instant] = 1;
-  }
-  return seen;
-}
-
 // --- Stage 1: initial values.
 
 // The initialization's options: the single-camera starts estimate the fixed model of the
@@ -189,7 +180,7 @@ double MedianReprojectionError(const BundleCamera& cam, const ResectionData& dat
 int ResectInactiveCameras(const NetworkCalibrationOptions& options, PipelineState* state) {
   if (options.min_resection_instants <= 0) return 0;
   BundleProblem& problem = state->problem;
-  const std::vector<char> reconstructed = ReconstructedInstants(problem);
+  const std::vector<char> reconstructed = problem.ObservedInstants();
   int added = 0;
   for (int c = 0; c < state->NumCameras(); ++c) {
     if (problem.cameras[c].active) continue;
@@ -447,7 +438,7 @@ void AssembleCalibration(const std::vector<Rigid3d>& cam_from_bundle, PipelineSt
                             std::chrono::system_clock::now().time_since_epoch())
                             .count();
   cal.calibration_id = "network-" + std::to_string(cal.created_unix_ns);
-  for (char s : ReconstructedInstants(state->problem)) cal.num_instants += s;
+  for (char s : state->problem.ObservedInstants()) cal.num_instants += s;
   cal.num_observations = out.bundle.num_inliers;
   cal.num_outliers = out.bundle.num_outliers;
   cal.rms_px = out.quality.rms_px;

@@ -191,12 +191,11 @@ FullInformation AccumulateInformation(const BundleProblem& problem, const Inlier
   const int n_full = kNumCameraParams * nc + 3 * static_cast<int>(problem.fixed_points.size());
   // One chunk of instants per thread, summed per chunk: the sum depends on the thread count
   // (as any parallel sum does), never on the schedule.
-  const int threads = std::max(1, std::min(ResolveNumThreads(num_threads), ni / 64 + 1));
+  const int threads = NumChunks(ni, num_threads, 64);
   std::vector<Eigen::MatrixXd> partial(threads, Eigen::MatrixXd::Zero(n_full, n_full));
   std::vector<double> partial_sq(threads, 0.0);
-  ParallelFor(threads, threads, [&](int t) {
-    AccumulateInstants(problem, views.by_instant, ChunkBegin(ni, t, threads),
-                       ChunkBegin(ni, t + 1, threads), &partial[t], &partial_sq[t]);
+  ParallelForChunks(ni, threads, [&](int t, int begin, int end) {
+    AccumulateInstants(problem, views.by_instant, begin, end, &partial[t], &partial_sq[t]);
   });
   for (int t = 1; t < threads; ++t) partial[0] += partial[t];
   FullInformation info;

@@ -92,10 +92,8 @@ BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
     }
   };
   const int num_work = static_cast<int>(work.size());
-  const int threads = std::max(1, std::min(ResolveNumThreads(num_threads), num_work / 256 + 1));
-  ParallelFor(threads, threads, [&](int k) {
-    triangulate(ChunkBegin(num_work, k, threads), ChunkBegin(num_work, k + 1, threads));
-  });
+  ParallelForChunks(num_work, NumChunks(num_work, num_threads, 256),
+                    [&](int, int begin, int end) { triangulate(begin, end); });
   std::map<std::pair<int, int>, Eigen::Vector3d> points;
   double sum_rms = 0.0;
   for (size_t w = 0; w < work.size(); ++w) {
@@ -407,11 +405,7 @@ void SuggestNextHanging(const BundleProblem& problem, int weakest,
 }  // namespace
 
 std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem) {
-  std::vector<char> seen(problem.instants.size(), 0);
-  for (const BundleObservation& o : problem.observations) {
-    if (o.inlier && problem.cameras[o.camera].active) seen[o.instant] = 1;
-  }
-  return SpreadsOf(problem, seen);
+  return SpreadsOf(problem, problem.ObservedInstants());
 }
 
 QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovariance* covariance,

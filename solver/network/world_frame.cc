@@ -9,16 +9,12 @@
 #include <sstream>
 
 #include "solver/math/constants.h"
+#include "solver/math/geometry.h"
 #include "solver/math/statistics.h"
+#include "solver/network/network_failure.h"
 
 namespace plumb {
 namespace {
-
-Eigen::Matrix3d Cross(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
 
 // One run of three consecutive instants: the middle direction, d x d' and d x d''.
 struct SwingTriple {
@@ -72,7 +68,7 @@ StatusOr<SwingGravity> EstimateGravityFromSwing(const BundleProblem& problem,
     for (size_t k = 0; k < triples.size(); ++k) {
       if (!use[k]) continue;
       Eigen::Matrix<double, 3, 4> a;
-      a.leftCols<3>() = Cross(triples[k].d);
+      a.leftCols<3>() = CrossProductMatrix(triples[k].d);
       a.col(3) = -triples[k].d_cross_rate;
       normal += a.transpose() * a;
       rhs += a.transpose() * triples[k].d_cross_acceleration;
@@ -89,7 +85,7 @@ StatusOr<SwingGravity> EstimateGravityFromSwing(const BundleProblem& problem,
     double sum2 = 0.0;
     for (size_t k = 0; k < triples.size(); ++k) {
       Eigen::Matrix<double, 3, 4> a;
-      a.leftCols<3>() = Cross(triples[k].d);
+      a.leftCols<3>() = CrossProductMatrix(triples[k].d);
       a.col(3) = -triples[k].d_cross_rate;
       residuals[k] = (a * x - triples[k].d_cross_acceleration).norm();
       if (use[k]) {
@@ -141,12 +137,10 @@ StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_c
                            " is not an active camera");
   }
   // Observed instants and hangings.
-  std::vector<char> instant_seen(problem.instants.size(), 0);
+  const std::vector<char> instant_seen = problem.ObservedInstants();
   std::vector<char> hanging_seen(problem.fixed_points.size(), 0);
-  for (const BundleObservation& o : problem.observations) {
-    if (!o.inlier || !problem.cameras[o.camera].active) continue;
-    instant_seen[o.instant] = 1;
-    hanging_seen[problem.instants[o.instant].hanging] = 1;
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (instant_seen[i]) hanging_seen[problem.instants[i].hanging] = 1;
   }
   WorldFrame frame;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -198,9 +192,7 @@ StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_c
   frame.world_from_bundle =
       Rigid3d(Eigen::Quaterniond(world_from_bundle).normalized(), -(world_from_bundle * origin));
   frame.x_camera = first_camera;
-  const std::string name = first_camera < static_cast<int>(camera_names.size())
-                               ? "'" + camera_names[first_camera] + "'"
-                               : std::to_string(first_camera);
+  const std::string name = QuotedCameraName(camera_names, first_camera);
   std::string hanging = std::to_string(frame.origin_hanging);
   if (frame.origin_hanging < static_cast<int>(problem.hanging_ids.size())) {
     hanging = std::to_string(problem.hanging_ids[frame.origin_hanging].value());
