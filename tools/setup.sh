@@ -9,6 +9,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   python3 python3-venv iproute2 util-linux procps systemd
   libeigen3-dev libceres-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libfmt-dev
+  libboost-math-dev  # Boost.Math (header-only): the exact normal and chi-square quantiles
   liblcm-dev liblcm-bin
   libaravis-dev libusb-1.0-0-dev libcamera-dev libv4l-dev libsystemd-dev
   libgtest-dev libgmock-dev libbenchmark-dev

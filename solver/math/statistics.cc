@@ -1,12 +1,26 @@
 // SPDX-License-Identifier: Apache-2.0
-// Medians and quantiles (see statistics.h for the semantics of each).
+// Medians and quantiles (see statistics.h for the semantics of each); the quantiles are
+// Boost.Math's.
 #include "solver/math/statistics.h"
 
 #include <algorithm>
+#include <boost/math/distributions/chi_squared.hpp>
+#include <boost/math/distributions/normal.hpp>
 #include <cmath>
 #include <limits>
 
 namespace plumb {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Errors become NaN or infinities instead of exceptions (the callers check the domain first).
+using QuietPolicy = boost::math::policies::policy<
+    boost::math::policies::domain_error<boost::math::policies::ignore_error>,
+    boost::math::policies::overflow_error<boost::math::policies::ignore_error>,
+    boost::math::policies::evaluation_error<boost::math::policies::ignore_error>>;
+
+}  // namespace
 
 double Median(std::vector<double> values) {
   if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
@@ -28,17 +42,16 @@ double UpperMedian(std::vector<double> values) {
 }
 
 double NormalQuantile(double p) {
-  double lo = -40.0, hi = 40.0;
-  for (int it = 0; it < 100; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
+  if (!(p >= 0.0 && p <= 1.0)) return kNaN;
+  if (p == 0.0) return -std::numeric_limits<double>::infinity();
+  if (p == 1.0) return std::numeric_limits<double>::infinity();
+  return boost::math::quantile(boost::math::normal_distribution<double, QuietPolicy>(), p);
 }
 
-double ChiSquareQuantile(double nu, double z) {
-  const double c = 1.0 - 2.0 / (9.0 * nu) + z * std::sqrt(2.0 / (9.0 * nu));
-  return c > 0.0 ? nu * c * c * c : 0.0;
+double ChiSquareQuantile(double nu, double p) {
+  if (!(nu > 0.0 && std::isfinite(nu)) || !(p >= 0.0 && p <= 1.0)) return kNaN;
+  if (p == 1.0) return std::numeric_limits<double>::infinity();
+  return boost::math::quantile(boost::math::chi_squared_distribution<double, QuietPolicy>(nu), p);
 }
 
 }  // namespace plumb

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace plumb {
@@ -56,17 +57,78 @@ TEST(Statistics, NormalQuantileInvertsTheNormalDistribution) {
   }
 }
 
-TEST(Statistics, ChiSquareQuantileIsWithinTheWilsonHilfertyAccuracy) {
-  // Tabulated chi-square quantiles (nu, p, value).
-  struct Row {
-    double nu, p, value;
-  };
-  for (const Row& r : {Row{1, 0.95, 3.841459}, Row{2, 0.99, 9.210340}, Row{5, 0.95, 11.070498},
-                       Row{10, 0.5, 9.341818}, Row{30, 0.999, 59.702910}}) {
-    const double q = ChiSquareQuantile(r.nu, NormalQuantile(r.p));
-    EXPECT_NEAR(q, r.value, 0.03 * r.value) << "nu " << r.nu << " p " << r.p;
+// A tabulated quantile: (degrees of freedom, probability, value as printed) and the number of
+// decimals printed, which bounds the comparison (half a unit of the last printed digit).
+struct TabulatedQuantile {
+  double nu, p, value;
+  int decimals;
+  double Tolerance() const { return 0.5 * std::pow(10.0, -decimals) + 1e-12; }
+};
+
+TEST(Statistics, NormalQuantileMatchesTheTables) {
+  for (const TabulatedQuantile& t :
+       {TabulatedQuantile{0, 0.975, 1.959964, 6}, TabulatedQuantile{0, 0.995, 2.575829, 6},
+        TabulatedQuantile{0, 0.999, 3.090232, 6}, TabulatedQuantile{0, 0.9995, 3.290527, 6},
+        TabulatedQuantile{0, 0.9, 1.281552, 6}, TabulatedQuantile{0, 1e-6, -4.753424, 6}}) {
+    EXPECT_NEAR(NormalQuantile(t.p), t.value, t.Tolerance()) << "p " << t.p;
   }
-  EXPECT_EQ(ChiSquareQuantile(1.0, -10.0), 0.0);  // Where the approximation fails.
+}
+
+TEST(Statistics, ChiSquareQuantileMatchesTheTables) {
+  for (const TabulatedQuantile& t : {
+           TabulatedQuantile{1, 0.95, 3.841459, 6},
+           TabulatedQuantile{1, 0.999, 10.827566, 6},
+           TabulatedQuantile{1, 0.5, 0.454936, 6},
+           TabulatedQuantile{1, 0.05, 0.003932, 6},
+           TabulatedQuantile{2, 0.99, 9.210340, 6},
+           TabulatedQuantile{2, 0.01, 0.020101, 6},
+           TabulatedQuantile{4, 0.999, 18.466827, 6},
+           TabulatedQuantile{5, 0.95, 11.070498, 6},
+           TabulatedQuantile{10, 0.5, 9.341818, 6},
+           TabulatedQuantile{10, 0.99, 23.209251, 6},
+           TabulatedQuantile{30, 0.999, 59.703064, 6},
+           TabulatedQuantile{100, 0.999, 149.4493, 4},
+           TabulatedQuantile{100, 0.025, 74.22193, 5},
+       }) {
+    EXPECT_NEAR(ChiSquareQuantile(t.nu, t.p), t.value, t.Tolerance())
+        << "nu " << t.nu << " p " << t.p;
+  }
+}
+
+TEST(Statistics, ChiSquareQuantileMatchesTheClosedFormsOfOneAndTwoDegrees) {
+  // chi^2_1 is the square of a standard normal; chi^2_2 is exponential with mean 2.
+  for (double p : {1e-9, 1e-4, 0.01, 0.2, 0.5, 0.8, 0.99, 0.9999, 1.0 - 1e-9}) {
+    const double z = NormalQuantile(0.5 * (1.0 + p));
+    EXPECT_NEAR(ChiSquareQuantile(1.0, p), z * z, 1e-12 * (1.0 + z * z)) << p;
+    const double e = -2.0 * std::log1p(-p);
+    EXPECT_NEAR(ChiSquareQuantile(2.0, p), e, 1e-12 * (1.0 + e)) << p;
+  }
+}
+
+TEST(Statistics, ChiSquareQuantileIsMonotoneInTheDegreesOfFreedom) {
+  // Non-integer degrees of freedom (the median of a count of beads minus 2 may be 1.5).
+  for (double p : {0.1, 0.5, 0.999}) {
+    double previous = 0.0;
+    for (double nu = 0.5; nu <= 8.0; nu += 0.5) {
+      const double q = ChiSquareQuantile(nu, p);
+      EXPECT_GT(q, previous) << "nu " << nu << " p " << p;
+      previous = q;
+    }
+  }
+}
+
+TEST(Statistics, QuantilesOutsideTheirDomainAreNotNumbers) {
+  EXPECT_EQ(ChiSquareQuantile(3.0, 0.0), 0.0);
+  EXPECT_EQ(ChiSquareQuantile(3.0, 1.0), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(NormalQuantile(0.0), -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(NormalQuantile(1.0), std::numeric_limits<double>::infinity());
+  for (double p : {-0.1, 1.5, std::nan("")}) {
+    EXPECT_TRUE(std::isnan(NormalQuantile(p))) << p;
+    EXPECT_TRUE(std::isnan(ChiSquareQuantile(2.0, p))) << p;
+  }
+  for (double nu : {0.0, -1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    EXPECT_TRUE(std::isnan(ChiSquareQuantile(nu, 0.5))) << nu;
+  }
 }
 
 }  // namespace

@@ -508,7 +508,7 @@ DistortionSelection SelectDistortion(
     DistortionCandidate& c = sel.candidates[j];
     if (!c.success) continue;
     c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
-    c.threshold = ChiSquareQuantile(c.dof, NormalQuantile(1.0 - test_level));
+    c.threshold = ChiSquareQuantile(c.dof, 1.0 - test_level);
     c.chi2 = variance > 0.0 ? (c.sum_squared - ref.sum_squared) / variance : 0.0;
     if (c.chi2 <= c.threshold && sel.chosen == reference) sel.chosen = j;
   }

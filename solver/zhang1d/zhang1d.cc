@@ -1394,8 +1394,7 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   result.collinearity_sigma_px =
       collinear_dof > 0 ? std::sqrt(collinear_rss / collinear_dof) : kNaN;
   // The same robustly: the median over instants of the line-fit variance of all their beads,
-  // scaled by the median of chi^2_nu / nu (Wilson-Hilferty), so that a few wrong beads do not
-  // raise it.
+  // scaled by the median of chi^2_nu / nu, so that a few wrong beads do not raise it.
   // How far below sigma the robust estimate may plausibly fall (its ratio to sigma at
   // kMisfitSigmas standard errors of the sample median); NaN when not computed.
   double robust_sigma_low_ratio = kNaN;
@@ -1412,17 +1411,15 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
     }
     if (variances.size() >= static_cast<size_t>(kMinInstants)) {
       const double nu = Median(std::vector<double>(dofs.begin(), dofs.end()));
-      const double chi2_median = std::pow(1.0 - 2.0 / (9.0 * nu), 3);
-      result.robust_collinearity_sigma_px = std::sqrt(Median(variances) / chi2_median);
+      const double chi2_median = ChiSquareQuantile(nu, 0.5);
+      result.robust_collinearity_sigma_px = std::sqrt(Median(variances) * nu / chi2_median);
       // The sample median of N values sits at a sample quantile with standard error
       // 0.5 / sqrt(N); chi^2_nu is skewed (nu = 1, 2 for 3, 4 beads), so the low side is taken
       // through the quantile function rather than a linearization.
       const double q_low =
           0.5 - kMisfitSigmas * 0.5 / std::sqrt(static_cast<double>(variances.size()));
       robust_sigma_low_ratio =
-          q_low > 0.0
-              ? std::sqrt(ChiSquareQuantile(nu, NormalQuantile(q_low)) / ChiSquareQuantile(nu, 0.0))
-              : 0.0;
+          q_low > 0.0 ? std::sqrt(ChiSquareQuantile(nu, q_low) / chi2_median) : 0.0;
     } else {
       result.robust_collinearity_sigma_px = kNaN;
     }
@@ -1766,7 +1763,7 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
     Zhang1dModelCandidate& c = candidates[j];
     if (!c.success) continue;
     c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
-    c.threshold = ChiSquareQuantile(c.dof, NormalQuantile(1.0 - options.distortion_test_level));
+    c.threshold = ChiSquareQuantile(c.dof, 1.0 - options.distortion_test_level);
     const double sse = MaskedSquaredError(input, prep, ref.used, fits[j]->state, ref.inlier);
     c.chi2 = variance > 0.0 ? (sse - ref_sse) / variance : 0.0;
     if (c.chi2 <= c.threshold && chosen == reference) chosen = j;
