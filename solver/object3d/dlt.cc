@@ -9,7 +9,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 
 namespace plumb {
 namespace {

@@ -8,7 +8,7 @@
 #include <Eigen/LU>
 #include <cmath>
 
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 
 namespace plumb {
 namespace {

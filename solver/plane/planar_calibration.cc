@@ -15,7 +15,7 @@
 
 #include "solver/calibrate.h"
 #include "solver/logging.h"
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 #include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {

@@ -12,7 +12,7 @@
 
 #include "solver/calibrate.h"
 #include "solver/logging.h"
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 
 namespace plumb {
 namespace {

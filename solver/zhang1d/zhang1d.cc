@@ -22,6 +22,7 @@
 
 #include "solver/logging.h"
 #include "solver/math/constants.h"
+#include "solver/math/geometry.h"
 #include "solver/math/statistics.h"
 #include "solver/zhang1d/bead_reprojection.h"
 #include "solver/zhang1d/string_reprojection_cost.h"
@@ -184,20 +185,6 @@ class LinearSubspaceManifold final : public ceres::Manifold {
   Eigen::MatrixXd basis_;
   Eigen::MatrixXd pseudo_inverse_;
 };
-
-// Hartley normalization: centroid to the origin, mean distance sqrt(2).
-Eigen::Matrix3d NormalizingTransform(const std::vector<Eigen::Vector2d>& points) {
-  Eigen::Vector2d c = Eigen::Vector2d::Zero();
-  for (const auto& p : points) c += p;
-  c /= std::max<size_t>(points.size(), 1);
-  double mean = 0.0;
-  for (const auto& p : points) mean += (p - c).norm();
-  mean /= std::max<size_t>(points.size(), 1);
-  const double s = mean > 0.0 ? std::sqrt(2.0) / mean : 1.0;
-  Eigen::Matrix3d t;
-  t << s, 0, -s * c.x(), 0, s, -s * c.y(), 0, 0, 1;
-  return t;
-}
 
 // Per instant, h = A n / z_A scaled by the distance unit: the 1D projective map
 // m(d) = (a + d h_12) / (1 + d h_3) through the fixed-point image a (pixels or normalized
@@ -1048,7 +1035,7 @@ StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
                               std::to_string(rows_of.size()));
   }
   const Eigen::Matrix3d t =
-      options.normalize ? NormalizingTransform(points) : Eigen::Matrix3d::Identity();
+      options.normalize ? NormalizingSimilarity2d(points) : Eigen::Matrix3d::Identity();
   const double unit = options.normalize ? input.string.bead_distances_m.back() : 1.0;
   std::vector<Eigen::Vector2d> a_frame(num_h);
   for (size_t h = 0; h < num_h; ++h)

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // Nearest rotation, Hartley normalization and null vectors (see geometry.h).
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
