@@ -7,7 +7,6 @@
 #include <ceres/manifold.h>
 #include <fmt/format.h>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <cmath>
 #include <limits>
@@ -15,6 +14,7 @@
 #include <sstream>
 
 #include "solver/logging.h"
+#include "solver/math/information.h"
 #include "solver/math/statistics.h"
 #include "solver/plane/target_reprojection_cost.h"
 #include "solver/zhang1d/zhang1d.h"
@@ -357,19 +357,15 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
     out.num_residuals += 2;
   }
   out.num_parameters = layout.size;
-  const Eigen::VectorXd diag = info.diagonal();
-  for (int k = 0; k < layout.size; ++k) {
-    if (!(diag(k) > 0.0)) return FailedPrecondition("a parameter has no information at all");
+  const InformationInverse inverse =
+      InvertInformation(info, out.sigma_px * out.sigma_px, options.min_reciprocal_condition);
+  out.reciprocal_condition = inverse.reciprocal_condition;
+  if (inverse.outcome == InformationInverse::Outcome::kNoInformation) {
+    return FailedPrecondition("a parameter has no information at all");
   }
-  const Eigen::VectorXd scale = diag.cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd scaled = scale.asDiagonal() * info * scale.asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
-  const Eigen::VectorXd ev = eig.eigenvalues();
-  out.reciprocal_condition =
-      ev(ev.size() - 1) > 0.0 ? std::max(0.0, ev(0)) / ev(ev.size() - 1) : 0.0;
-  if (!(out.reciprocal_condition > options.min_reciprocal_condition)) {
+  if (inverse.outcome == InformationInverse::Outcome::kSingular) {
     // Name the camera parameter that dominates the weakest direction.
-    const Eigen::VectorXd weak = eig.eigenvectors().col(0);
+    const Eigen::VectorXd& weak = inverse.weakest_direction;
     std::string name = "a pose";
     double best = 0.0;
     for (size_t c = 0; c < p.cameras.size(); ++c) {
@@ -385,10 +381,7 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
                               fmt::format("{:.4g}", out.reciprocal_condition) +
                               "; weakest direction mostly " + name + ")");
   }
-  const Eigen::MatrixXd inv_scaled =
-      eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
-  const Eigen::MatrixXd cov =
-      out.sigma_px * out.sigma_px * scale.asDiagonal() * inv_scaled * scale.asDiagonal();
+  const Eigen::MatrixXd& cov = inverse.covariance;
   for (size_t c = 0; c < p.cameras.size(); ++c) {
     Eigen::Matrix<double, 10, 10> cc = Eigen::Matrix<double, 10, 10>::Zero();
     for (int a = 0; a < 10; ++a) {

@@ -23,6 +23,7 @@
 #include "solver/logging.h"
 #include "solver/math/constants.h"
 #include "solver/math/geometry.h"
+#include "solver/math/information.h"
 #include "solver/math/statistics.h"
 #include "solver/zhang1d/bead_reprojection.h"
 #include "solver/zhang1d/string_reprojection_cost.h"
@@ -1245,25 +1246,19 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(const Zhang1dInput& input,
     s.block(fp_col, fp_col, 3, 3) += reduced.bottomRightCorner(3, 3);
   }
   out.num_parameters = g + 2 * instants;
-  const Eigen::VectorXd diag = s.diagonal();
-  if (!(diag.minCoeff() > 0.0)) {
+  const InformationInverse inverse =
+      InvertInformation(s, sigma_px * sigma_px, /*min_reciprocal_condition=*/0.0);
+  out.reciprocal_condition = inverse.reciprocal_condition;
+  if (inverse.outcome == InformationInverse::Outcome::kNoInformation) {
     return FailedPrecondition(
         "a parameter has no information at all (a hanging or the camera "
         "is unobserved)");
   }
-  const Eigen::VectorXd scale = diag.cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd sn = scale.asDiagonal() * s * scale.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(sn);
-  const Eigen::VectorXd ev = eig.eigenvalues();
-  out.reciprocal_condition = ev[g - 1] > 0.0 ? std::max(0.0, ev[0]) / ev[g - 1] : 0.0;
-  if (!(ev[0] > 0.0)) {
+  if (inverse.outcome == InformationInverse::Outcome::kSingular) {
     return FailedPrecondition("the reduced information matrix is singular (reciprocal condition " +
                               fmt::format("{:.4g}", out.reciprocal_condition) + ")");
   }
-  const Eigen::MatrixXd sn_inv =
-      eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
-  const Eigen::MatrixXd cov =
-      (sigma_px * sigma_px) * scale.asDiagonal() * sn_inv * scale.asDiagonal();
+  const Eigen::MatrixXd& cov = inverse.covariance;
 
   Eigen::MatrixXd basis = Eigen::MatrixXd::Zero(10, ni + nd);
   basis.topLeftCorner(5, ni) = bi;
