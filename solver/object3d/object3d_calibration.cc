@@ -135,16 +135,10 @@ StatusOr<TargetBundleProblem> BuildProblem(const Object3dInput& in, const Linear
   return p;
 }
 
-struct ModelFit {
-  TargetBundleProblem problem;
-  TargetBundleSummary summary;
-  Status status;
-};
-
 // A pinhole refinement (2.14 in A, R, t), the linear distortion, then (2.17).
-ModelFit FitModel(TargetBundleProblem problem, const DistortionSet& set,
-                  const Object3dOptions& options) {
-  ModelFit fit;
+TargetModelFit FitModel(TargetBundleProblem problem, const DistortionSet& set,
+                        const Object3dOptions& options) {
+  TargetModelFit fit;
   fit.problem = std::move(problem);
   for (TargetCamera& c : fit.problem.cameras) {
     c.estimate = DistortionSet{};
@@ -201,7 +195,7 @@ void FillCovariance(const Object3dInput& in, const TargetBundleProblem& p,
   }
 }
 
-void FillResult(const Object3dInput& in, const ModelFit& fit, Object3dResult* r) {
+void FillResult(const Object3dInput& in, const TargetModelFit& fit, Object3dResult* r) {
   const TargetBundleProblem& p = fit.problem;
   const TargetResiduals res = ComputeTargetResiduals(p);
   for (size_t c = 0; c < p.cameras.size(); ++c) {
@@ -258,9 +252,7 @@ Status Object3dInput::Check() const {
 Status Object3dOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(dlt.Check());
   PLUMB_RETURN_IF_ERROR(bundle.Check());
-  if (!(distortion_test_level > 0.0 && distortion_test_level < 1.0)) {
-    return InvalidArgument("distortion_test_level must be in (0, 1)");
-  }
+  PLUMB_RETURN_IF_ERROR(DistortionSelectionOptions{distortion_test_level}.Check());
   if (!(max_relative_focal_stddev > 0.0)) {
     return InvalidArgument("max_relative_focal_stddev must be > 0");
   }
@@ -279,21 +271,14 @@ StatusOr<Object3dResult> CalibrateObject3d(const Object3dInput& input,
   Object3dResult r;
   r.cameras = start->cameras;
   for (const auto& [key, cv] : groups) ++r.cameras[key.first].num_views;
-  ModelFit accepted;
+  TargetModelFit accepted;
   if (options.select_distortion && options.refine) {
-    std::vector<ModelFit> fits;
+    std::vector<TargetModelFit> fits;
     const DistortionSelection sel = SelectDistortion(
-        options.estimate_distortion, options.distortion_test_level, [&](const DistortionSet& s) {
+        options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
+        [&](const DistortionSet& s) {
           fits.push_back(FitModel(*problem, s, options));
-          const ModelFit& f = fits.back();
-          DistortionFit out;
-          out.success = f.status.ok() && f.summary.success;
-          out.message = f.status.ok() ? f.summary.message : f.status.message();
-          if (out.success) {
-            out.sum_squared = ComputeTargetResiduals(f.problem).sum_squared;
-            out.sigma_px = EstimateNoiseSigma(f.problem);
-          }
-          return out;
+          return fits.back().ForSelection();
         });
     if (sel.chosen < 0) return FailedPrecondition(sel.verdict);
     accepted = std::move(fits[sel.chosen]);

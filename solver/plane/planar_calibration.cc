@@ -106,17 +106,11 @@ TargetBundleProblem BuildProblem(const PlanarInput& input, const std::vector<int
   return p;
 }
 
-struct ModelFit {
-  TargetBundleProblem problem;
-  TargetBundleSummary summary;
-  Status status;
-};
-
 // Steps 5-6 of 2.4.7 for one distortion model: a pinhole refinement (the closed form ignores
 // the distortion), the linear distortion (2.28) at that estimate, the full refinement (2.29).
-ModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate,
-                  const PlanarCalibrationOptions& options) {
-  ModelFit fit;
+TargetModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate,
+                        const PlanarCalibrationOptions& options) {
+  TargetModelFit fit;
   fit.problem = std::move(start);
   TargetCamera& cam = fit.problem.cameras[0];
   cam.estimate = DistortionSet{};
@@ -172,7 +166,7 @@ void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationO
 }
 
 // Copies the state of the accepted fit into the result.
-void FillFromFit(const PlanarInput& input, const std::vector<int>& views, const ModelFit& fit,
+void FillFromFit(const PlanarInput& input, const std::vector<int>& views, const TargetModelFit& fit,
                  PlanarCalibrationResult* r) {
   const TargetBundleProblem& p = fit.problem;
   r->intrinsics = p.cameras[0].intrinsics;
@@ -272,9 +266,7 @@ Status PlanarInput::Check() const {
 Status PlanarCalibrationOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(homography.Check());
   PLUMB_RETURN_IF_ERROR(bundle.Check());
-  if (!(distortion_test_level > 0.0 && distortion_test_level < 1.0)) {
-    return InvalidArgument("distortion_test_level must be in (0, 1)");
-  }
+  PLUMB_RETURN_IF_ERROR(DistortionSelectionOptions{distortion_test_level}.Check());
   if (!(min_view_angle_deg >= 0.0 && min_view_angle_deg < 90.0)) {
     return InvalidArgument("min_view_angle_deg must be in [0, 90)");
   }
@@ -403,21 +395,14 @@ StatusOr<PlanarCalibrationResult> CalibratePlanar(const PlanarInput& input,
   const TargetBundleProblem start =
       BuildProblem(input, vh.views, r.closed_form, poses, fix_skew, DistortionSet{});
 
-  ModelFit accepted;
+  TargetModelFit accepted;
   if (options.select_distortion && options.refine) {
-    std::vector<ModelFit> fits;
+    std::vector<TargetModelFit> fits;
     const DistortionSelection sel = SelectDistortion(
-        options.estimate_distortion, options.distortion_test_level, [&](const DistortionSet& s) {
+        options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
+        [&](const DistortionSet& s) {
           fits.push_back(FitModel(start, s, options));
-          const ModelFit& f = fits.back();
-          DistortionFit out;
-          out.success = f.status.ok() && f.summary.success;
-          out.message = f.status.ok() ? f.summary.message : f.status.message();
-          if (out.success) {
-            out.sum_squared = ComputeTargetResiduals(f.problem).sum_squared;
-            out.sigma_px = EstimateNoiseSigma(f.problem);
-          }
-          return out;
+          return fits.back().ForSelection();
         });
     if (sel.chosen < 0) {
       return FailedPrecondition("camera '" + input.camera.id + "': " + sel.verdict);

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Refinement, covariance, linear distortion and distortion-model selection of the known-target
-// problem (see target_bundle.h).
+// Refinement, covariance and linear distortion of the known-target problem (see
+// target_bundle.h).
 #include "solver/plane/target_bundle.h"
 
 #include <ceres/ceres.h>
@@ -11,13 +11,10 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <sstream>
 
 #include "solver/logging.h"
 #include "solver/math/information.h"
-#include "solver/math/statistics.h"
 #include "solver/plane/target_reprojection_cost.h"
-#include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {
 namespace {
@@ -457,73 +454,15 @@ Status EstimateDistortionLinear(TargetBundleProblem* problem, int camera) {
   return Status::Ok();
 }
 
-std::vector<DistortionSet> DistortionLadder(const DistortionSet& largest) {
-  std::vector<DistortionSet> ladder;
-  for (const DistortionSet& s : {DistortionSet{false, false, false, false, false},
-                                 DistortionSet{true, false, false, false, false},
-                                 DistortionSet{true, true, false, false, false},
-                                 DistortionSet{true, true, true, true, false},
-                                 DistortionSet{true, true, true, true, true}}) {
-    bool within = true;
-    for (int d = 0; d < kNumDistortionParams; ++d) within &= !s[d] || largest[d];
-    if (within && s != largest) ladder.push_back(s);
+DistortionFit TargetModelFit::ForSelection() const {
+  DistortionFit out;
+  out.success = status.ok() && summary.success;
+  out.message = status.ok() ? summary.message : status.message();
+  if (out.success) {
+    out.sum_squared = ComputeTargetResiduals(problem).sum_squared;
+    out.sigma_px = EstimateNoiseSigma(problem);
   }
-  ladder.push_back(largest);
-  return ladder;
-}
-
-DistortionSelection SelectDistortion(
-    const DistortionSet& largest, double test_level,
-    const std::function<DistortionFit(const DistortionSet&)>& fit) {
-  DistortionSelection sel;
-  const std::vector<DistortionSet> ladder = DistortionLadder(largest);
-  int reference = -1;
-  for (size_t j = 0; j < ladder.size(); ++j) {
-    const DistortionFit f = fit(ladder[j]);
-    DistortionCandidate c;
-    c.set = ladder[j];
-    c.name = DistortionModelName(ladder[j]);
-    c.success = f.success && std::isfinite(f.sigma_px);
-    c.sigma_px = f.sigma_px;
-    c.sum_squared = f.sum_squared;
-    c.message = f.message;
-    sel.candidates.push_back(c);
-    if (c.success) reference = static_cast<int>(j);
-  }
-  if (reference < 0) {
-    sel.verdict = "no distortion model could be calibrated";
-    return sel;
-  }
-  const DistortionCandidate& ref = sel.candidates[reference];
-  const double variance = ref.sigma_px * ref.sigma_px;
-  sel.chosen = reference;
-  for (int j = 0; j < reference; ++j) {
-    DistortionCandidate& c = sel.candidates[j];
-    if (!c.success) continue;
-    c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
-    c.threshold = ChiSquareQuantile(c.dof, 1.0 - test_level);
-    c.chi2 = variance > 0.0 ? (c.sum_squared - ref.sum_squared) / variance : 0.0;
-    if (c.chi2 <= c.threshold && sel.chosen == reference) sel.chosen = j;
-  }
-  std::ostringstream why;
-  for (size_t j = 0; j < sel.candidates.size(); ++j) {
-    const DistortionCandidate& c = sel.candidates[j];
-    if (j > 0) why << "; ";
-    why << c.name << ": ";
-    if (!c.success) {
-      why << "not calibrated (" << c.message << ")";
-    } else if (static_cast<int>(j) == reference) {
-      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px (reference)";
-    } else {
-      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px, chi2 "
-          << fmt::format("{:.4g}", c.chi2) << " on " << c.dof << " dof (threshold "
-          << fmt::format("{:.3g}", c.threshold) << ")";
-    }
-  }
-  sel.verdict = "selected " + sel.candidates[sel.chosen].name +
-                " as the smallest model that no larger one beats at level " +
-                fmt::format("{:.2g}", test_level) + " [" + why.str() + "]";
-  return sel;
+  return out;
 }
 
 }  // namespace plumb

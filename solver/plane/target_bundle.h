@@ -11,23 +11,21 @@
 // Stages: RefineTargetBundle (Levenberg-Marquardt in Ceres, rotations as unit quaternions on
 // ceres::EigenQuaternionManifold), ComputeTargetCovariance (J^T J of the free parameters,
 // inverted, times sigma^2), EstimateDistortionLinear (the linear least squares 2.28 extended to
-// the estimated OpenCV coefficients), and SelectDistortion (the nested-model likelihood-ratio
-// test of the 1D path). Thread-compatible.
+// the estimated OpenCV coefficients); the distortion model is chosen by
+// solver/distortion_selection.h, as in the 1D path. Thread-compatible.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
-#include <functional>
 #include <string>
 #include <vector>
 
 #include "solver/camera_model.h"
+#include "solver/distortion_selection.h"
 #include "solver/rigid3.h"
 #include "solver/status.h"
 
 namespace plumb {
-
-using DistortionSet = std::array<bool, kNumDistortionParams>;
 
 struct TargetObservation {
   int camera = 0;     // Index into TargetBundleProblem::cameras.
@@ -129,40 +127,15 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& pr
 // FailedPrecondition when the system is rank deficient.
 Status EstimateDistortionLinear(TargetBundleProblem* problem, int camera);
 
-// One nested distortion model fitted by SelectDistortion.
-struct DistortionCandidate {
-  DistortionSet set{};
-  std::string name;
-  bool success = false;
-  double sigma_px = 0.0;
-  double sum_squared = 0.0;
-  double chi2 = 0.0;  // Against the largest calibrated model, in its noise variance.
-  int dof = 0;
-  double threshold = 0.0;
-  std::string message;
-};
+// One fit of a target problem with one distortion model (the plane and 3D-target paths fit each
+// model of the selection's ladder this way).
+struct TargetModelFit {
+  TargetBundleProblem problem;
+  TargetBundleSummary summary;
+  Status status;  // Not OK when a stage of the fit failed (then `summary` is not meaningful).
 
-struct DistortionSelection {
-  int chosen = -1;  // Index into candidates.
-  std::vector<DistortionCandidate> candidates;
-  std::string verdict;  // How the model was chosen, in words.
+  // What the distortion selection needs: success, sum of squares and noise of the fit.
+  DistortionFit ForSelection() const;
 };
-
-// The nested models none < k1 < k1k2 < k1k2p1p2 < full that lie within `largest`, and `largest`
-// itself (the ladder of the 1D path, Zhang1dOptions::select_distortion).
-std::vector<DistortionSet> DistortionLadder(const DistortionSet& largest);
-
-// Fits every model of DistortionLadder(largest) with `fit` (which returns the sum of squared
-// residuals and the noise sigma of its ML fit, or a failure) and chooses the smallest that no
-// larger calibrated model beats by a likelihood-ratio test at `test_level` (chi-square of the
-// cost difference in units of the largest model's noise variance).
-struct DistortionFit {
-  bool success = false;
-  double sum_squared = 0.0;
-  double sigma_px = 0.0;
-  std::string message;
-};
-DistortionSelection SelectDistortion(const DistortionSet& largest, double test_level,
-                                     const std::function<DistortionFit(const DistortionSet&)>& fit);
 
 }  // namespace plumb

@@ -20,6 +20,7 @@
 #include <set>
 #include <sstream>
 
+#include "solver/distortion_selection.h"
 #include "solver/logging.h"
 #include "solver/math/constants.h"
 #include "solver/math/geometry.h"
@@ -874,9 +875,7 @@ Status Zhang1dOptions::Check() const {
     return InvalidArgument("tolerances must be >= 0");
   }
   if (num_threads < 1) return InvalidArgument("num_threads must be >= 1");
-  if (!(distortion_test_level > 0.0 && distortion_test_level < 1.0)) {
-    return InvalidArgument("distortion_test_level must be in (0, 1)");
-  }
+  PLUMB_RETURN_IF_ERROR(DistortionSelectionOptions{distortion_test_level}.Check());
   if (num_fallback_starts < 0) return InvalidArgument("num_fallback_starts must be >= 0");
   if (!(restart_noise_ratio >= 1.0)) return InvalidArgument("restart_noise_ratio must be >= 1");
   if (direction_search_samples < 8) return InvalidArgument("direction_search_samples must be >= 8");
@@ -1683,12 +1682,6 @@ double MaskedSquaredError(const Zhang1dInput& input, const Prepared& prep,
   return sum;
 }
 
-int CountTrue(const std::array<bool, kNumDistortionParams>& flags) {
-  int count = 0;
-  for (bool b : flags) count += b ? 1 : 0;
-  return count;
-}
-
 }  // namespace
 
 StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1dOptions& options) {
@@ -1697,79 +1690,43 @@ StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input, const Zhang1
   // Without the refinement there is no likelihood to compare.
   if (!options.select_distortion || !options.refine) return CalibrateFixedModel(input, options);
 
-  // The nested ladder within the largest model, and the largest model itself.
-  using Set = std::array<bool, kNumDistortionParams>;
-  const Set largest = options.estimate_distortion;
-  std::vector<Set> ladder;
-  for (const char* name : {"none", "k1", "k1k2", "k1k2p1p2", "full"}) {
-    Set s{};
-    ParseDistortionModel(name, &s);
-    bool within = true;
-    for (int d = 0; d < kNumDistortionParams; ++d) within &= !s[d] || largest[d];
-    if (within && s != largest) ladder.push_back(s);
-  }
-  ladder.push_back(largest);
-
-  std::vector<StatusOr<Zhang1dResult>> fits;
-  std::vector<Zhang1dModelCandidate> candidates;
-  int reference = -1;  // The largest calibrated model.
-  for (size_t j = 0; j < ladder.size(); ++j) {
+  // Each model of the ladder calibrated alone; the smaller ones compared with the reference
+  // on the beads the reference kept.
+  std::vector<Zhang1dResult> fits;
+  Status error;
+  const auto fit = [&](const DistortionSet& set) {
+    DistortionFit out;
+    if (!error.ok()) return out;
     Zhang1dOptions o = options;
-    o.estimate_distortion = ladder[j];
-    fits.push_back(CalibrateFixedModel(input, o));
-    if (!fits.back().ok()) return fits.back().status();
-    Zhang1dModelCandidate c;
-    c.estimate_distortion = ladder[j];
-    c.name = DistortionModelName(ladder[j]);
-    c.success = fits.back()->summary.success;
-    c.sigma_px = fits.back()->sigma_px;
-    c.message = fits.back()->summary.message;
-    candidates.push_back(c);
-    if (c.success && std::isfinite(c.sigma_px)) reference = static_cast<int>(j);
-  }
-  if (reference < 0) {
-    // Nothing calibrated: the simplest model's failure says why.
-    Zhang1dResult r = std::move(*fits.front());
-    r.distortion_candidates = std::move(candidates);
-    r.distortion_selection = "no distortion model could be calibrated";
-    return r;
-  }
-
-  const Prepared prep = Prepare(input);
-  const Zhang1dResult& ref = *fits[reference];
-  const double ref_sse = MaskedSquaredError(input, prep, ref.used, ref.state, ref.inlier);
-  const double variance = ref.sigma_px * ref.sigma_px;
-  int chosen = reference;
-  std::ostringstream why;
-  for (int j = 0; j < reference; ++j) {
-    Zhang1dModelCandidate& c = candidates[j];
-    if (!c.success) continue;
-    c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
-    c.threshold = ChiSquareQuantile(c.dof, 1.0 - options.distortion_test_level);
-    const double sse = MaskedSquaredError(input, prep, ref.used, fits[j]->state, ref.inlier);
-    c.chi2 = variance > 0.0 ? (sse - ref_sse) / variance : 0.0;
-    if (c.chi2 <= c.threshold && chosen == reference) chosen = j;
-  }
-  for (size_t j = 0; j < candidates.size(); ++j) {
-    const Zhang1dModelCandidate& c = candidates[j];
-    if (j > 0) why << "; ";
-    why << c.name << ": ";
-    if (!c.success) {
-      why << "not calibrated (" << c.message << ")";
-    } else if (static_cast<int>(j) == reference) {
-      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px (reference)";
-    } else {
-      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px, chi2 "
-          << fmt::format("{:.4g}", c.chi2) << " on " << c.dof << " dof (threshold "
-          << fmt::format("{:.3g}", c.threshold) << ")";
+    o.estimate_distortion = set;
+    StatusOr<Zhang1dResult> r = CalibrateFixedModel(input, o);
+    if (!r.ok()) {
+      error = r.status();
+      return out;
     }
+    out.success = r->summary.success;
+    out.sigma_px = r->sigma_px;
+    out.sum_squared = 2.0 * r->summary.final_cost;
+    out.message = r->summary.message;
+    fits.push_back(std::move(*r));
+    return out;
+  };
+  const Prepared prep = Prepare(input);
+  const auto sum_squared_on_reference = [&](int j, int reference) {
+    const Zhang1dResult& ref = fits[reference];
+    return MaskedSquaredError(input, prep, ref.used, fits[j].state, ref.inlier);
+  };
+  DistortionSelection sel = SelectDistortion(
+      options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level}, fit,
+      sum_squared_on_reference);
+  PLUMB_RETURN_IF_ERROR(error);
+  // Nothing calibrated: the simplest model's failure says why.
+  Zhang1dResult result = std::move(fits[sel.chosen >= 0 ? sel.chosen : 0]);
+  result.distortion_selection = sel.verdict;
+  result.distortion_candidates = std::move(sel.candidates);
+  if (sel.chosen >= 0) {
+    PLUMB_LOG(kInfo, kLogCategory) << "distortion model: " << result.distortion_selection;
   }
-  Zhang1dResult result = std::move(*fits[chosen]);
-  result.distortion_selection =
-      "selected " + candidates[chosen].name + " as the smallest model that no larger one beats " +
-      "at level " + fmt::format("{:.2g}", options.distortion_test_level) + " [" + why.str() + "]";
-  result.distortion_candidates = std::move(candidates);
-  PLUMB_LOG(kInfo, kLogCategory) << "distortion model: " << result.distortion_selection;
   return result;
 }
 

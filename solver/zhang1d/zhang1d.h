@@ -37,6 +37,7 @@
 
 #include "solver/camera_model.h"
 #include "solver/dataset.h"
+#include "solver/distortion_selection.h"
 #include "solver/ids.h"
 #include "solver/math/robust_loss.h"
 #include "solver/status.h"
@@ -86,8 +87,9 @@ struct Zhang1dOptions {
   // model and estimate the smallest of the nested models none < k1 < k1 k2 < k1 k2 p1 p2 < all
   // five (those within the largest, and the largest itself) whose fit no larger calibrated model
   // beats by a likelihood-ratio test at `distortion_test_level` (chi-square of the cost
-  // difference on the largest model's inlier beads, in units of its noise variance). The chosen
-  // model and the test are in the result.
+  // difference on the largest model's inlier beads, in units of its noise variance;
+  // solver/distortion_selection.h, shared with the target-based paths). The chosen model and
+  // the test are in the result.
   bool select_distortion = false;
   double distortion_test_level = 1e-3;  // In (0, 1): false-selection probability per test.
   RobustLoss loss = RobustLoss::kNone;
@@ -148,20 +150,6 @@ struct Zhang1dState {
   std::vector<Eigen::Vector3d> directions_in_cam;    // Per observation (index in `observations`).
 };
 
-// One distortion model that the selection (Zhang1dOptions::select_distortion) calibrated.
-struct Zhang1dModelCandidate {
-  std::array<bool, kNumDistortionParams> estimate_distortion{};
-  std::string name;  // "none", "k1", "k1k2", "k1k2p1p2", "full" or a comma list.
-  bool success = false;
-  double sigma_px = 0.0;  // Noise of its ML fit.
-  // Chi-square statistic against the reference (largest calibrated) model and its degrees of
-  // freedom, the threshold at the test level; 0 for the reference itself.
-  double chi2 = 0.0;
-  int dof = 0;
-  double threshold = 0.0;
-  std::string message;  // Its summary message (why it failed, when it did).
-};
-
 struct Zhang1dResult {
   Zhang1dState state;  // The refined estimate (or the closed form).
   // The distortion coefficients estimated in `state` (the others are 0), with their model name
@@ -169,7 +157,7 @@ struct Zhang1dResult {
   std::array<bool, kNumDistortionParams> estimated_distortion{};
   std::string distortion_model;
   std::string distortion_selection;
-  std::vector<Zhang1dModelCandidate> distortion_candidates;  // Empty without the selection.
+  std::vector<DistortionCandidate> distortion_candidates;  // Empty without the selection.
   CameraIntrinsics closed_form;                     // The closed-form intrinsics, for comparison.
   bool closed_form_ok = false;                      // False when the closed form was not real.
   std::vector<HangingId> hangings;                  // Hanging of each fixed point, ascending.
