@@ -67,8 +67,8 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
   cam.camera = info;
   cam.intrinsics = r.state.intrinsics;
   cam.cam_from_world = Rigid3d();  // World frame = this camera's frame.
-  cam.intrinsics_stddev = r.intrinsics_stddev;
-  cam.distortion_stddev = r.distortion_stddev;
+  cam.intrinsics_stddev = r.covariance.camera.intrinsics_stddev;
+  cam.distortion_stddev = r.covariance.camera.distortion_stddev;
   cam.pose_covariance.setZero();  // The pose is the definition of the world frame: exact.
   cam.calibrated = true;
   cam.rms_px = r.rms_px;

@@ -180,11 +180,9 @@ void FillCovariance(const Object3dInput& in, const TargetBundleProblem& p,
   }
   for (size_t c = 0; c < p.cameras.size(); ++c) {
     Object3dCameraResult& cam = r->cameras[c];
-    cam.intrinsics_stddev = cov->intrinsics_stddev[c];
-    cam.distortion_stddev = cov->distortion_stddev[c];
+    cam.covariance = cov->cameras[c];
     cam.pose_covariance = cov->pose_covariance[c];
-    const double rel = std::max(cam.intrinsics_stddev[kFx] / cam.intrinsics.fx,
-                                cam.intrinsics_stddev[kFy] / cam.intrinsics.fy);
+    const double rel = cam.covariance.RelativeFocalStddev(cam.intrinsics);
     if (rel > options.max_relative_focal_stddev) {
       r->summary.success = false;
       r->summary.message = "camera '" + in.cameras[c].id +
@@ -203,8 +201,7 @@ void FillResult(const Object3dInput& in, const TargetModelFit& fit, Object3dResu
     cam.intrinsics = p.cameras[c].intrinsics;
     cam.cam_from_world = p.cameras[c].cam_from_ref;
     cam.rms_px = res.camera_rms_px[c];
-    cam.intrinsics_stddev.fill(kNaN);
-    cam.distortion_stddev.fill(kNaN);
+    cam.covariance = IntrinsicsCovariance();
   }
   for (const Object3dObservation& o : in.observations) ++r->cameras[o.camera].num_observations;
   r->world_from_target = p.ref_from_target;
@@ -315,8 +312,8 @@ Calibration MakeObject3dCalibration(const Object3dInput& input, const Object3dRe
     cam.camera = input.cameras[c];
     cam.intrinsics = cr.intrinsics;
     cam.cam_from_world = cr.cam_from_world;
-    cam.intrinsics_stddev = cr.intrinsics_stddev;
-    cam.distortion_stddev = cr.distortion_stddev;
+    cam.intrinsics_stddev = cr.covariance.intrinsics_stddev;
+    cam.distortion_stddev = cr.covariance.distortion_stddev;
     cam.pose_covariance = cr.pose_covariance;
     cam.calibrated = r.summary.success;
     cam.rms_px = cr.rms_px;

@@ -18,6 +18,7 @@
 
 #include "solver/calibration.h"
 #include "solver/dataset.h"
+#include "solver/intrinsics_covariance.h"
 #include "solver/object3d/dlt.h"
 #include "solver/plane/target_bundle.h"
 #include "solver/rigid3.h"
@@ -63,8 +64,7 @@ struct Object3dCameraResult {
   int linear_view = -1;            // That view (index into views).
   CameraIntrinsics intrinsics;
   Rigid3d cam_from_world;
-  std::array<double, kNumIntrinsicParams> intrinsics_stddev{};
-  std::array<double, kNumDistortionParams> distortion_stddev{};
+  IntrinsicsCovariance covariance;  // NaN standard deviations when not computed.
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   double rms_px = 0.0;
   int num_observations = 0;

@@ -151,8 +151,8 @@ TEST(Object3dCalibration, ReportedStandardDeviationsMatchTheMonteCarloSpread) {
     const auto& c = r->cameras[0];
     const double est[4] = {c.intrinsics.fx, c.intrinsics.fy, c.intrinsics.cx,
                            c.intrinsics.dist[kK1]};
-    const double sd[4] = {c.intrinsics_stddev[kFx], c.intrinsics_stddev[kFy],
-                          c.intrinsics_stddev[kCx], c.distortion_stddev[kK1]};
+    const double sd[4] = {c.covariance.intrinsics_stddev[kFx], c.covariance.intrinsics_stddev[kFy],
+                          c.covariance.intrinsics_stddev[kCx], c.covariance.distortion_stddev[kK1]};
     for (int p = 0; p < 4; ++p) {
       sum[p] += est[p];
       sum2[p] += est[p] * est[p];

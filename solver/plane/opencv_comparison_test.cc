@@ -100,18 +100,18 @@ TEST(OpenCvSamples, PlaneCalibrationAgreesWithCalibrateCamera) {
     const CameraIntrinsics& k = r->intrinsics;
     std::printf("%s, %zu views        plumb                OpenCV\n", in.camera.id.c_str(),
                 in.views.size());
-    std::printf("  fx               %12.3f +- %.3f %12.3f\n", k.fx, r->intrinsics_stddev[kFx],
-                cv.k.at<double>(0, 0));
-    std::printf("  fy               %12.3f +- %.3f %12.3f\n", k.fy, r->intrinsics_stddev[kFy],
-                cv.k.at<double>(1, 1));
-    std::printf("  cx               %12.3f +- %.3f %12.3f\n", k.cx, r->intrinsics_stddev[kCx],
-                cv.k.at<double>(0, 2));
-    std::printf("  cy               %12.3f +- %.3f %12.3f\n", k.cy, r->intrinsics_stddev[kCy],
-                cv.k.at<double>(1, 2));
+    std::printf("  fx               %12.3f +- %.3f %12.3f\n", k.fx,
+                r->covariance.intrinsics_stddev[kFx], cv.k.at<double>(0, 0));
+    std::printf("  fy               %12.3f +- %.3f %12.3f\n", k.fy,
+                r->covariance.intrinsics_stddev[kFy], cv.k.at<double>(1, 1));
+    std::printf("  cx               %12.3f +- %.3f %12.3f\n", k.cx,
+                r->covariance.intrinsics_stddev[kCx], cv.k.at<double>(0, 2));
+    std::printf("  cy               %12.3f +- %.3f %12.3f\n", k.cy,
+                r->covariance.intrinsics_stddev[kCy], cv.k.at<double>(1, 2));
     for (int d = 0; d < 5; ++d) {
       static const char* names[] = {"k1", "k2", "p1", "p2", "k3"};
-      std::printf("  %-16s %12.6f +- %.6f %12.6f\n", names[d], k.dist[d], r->distortion_stddev[d],
-                  cv.dist.at<double>(d));
+      std::printf("  %-16s %12.6f +- %.6f %12.6f\n", names[d], k.dist[d],
+                  r->covariance.distortion_stddev[d], cv.dist.at<double>(d));
     }
     std::printf("  rms/point px     %12.5f          %12.5f\n", plumb_rms, cv.rms);
     std::printf("  time ms          %12.1f          %12.1f\n", plumb_ms, cv.ms);
@@ -119,8 +119,8 @@ TEST(OpenCvSamples, PlaneCalibrationAgreesWithCalibrateCamera) {
     EXPECT_NEAR(k.fx / cv.k.at<double>(0, 0), 1.0, 0.002);
     EXPECT_NEAR(k.fy / cv.k.at<double>(1, 1), 1.0, 0.002);
     // Both are ML estimates of one model on the same corners: they agree within plumb's sd.
-    EXPECT_NEAR(k.cx, cv.k.at<double>(0, 2), 3.0 * r->intrinsics_stddev[kCx]);
-    EXPECT_NEAR(k.cy, cv.k.at<double>(1, 2), 3.0 * r->intrinsics_stddev[kCy]);
+    EXPECT_NEAR(k.cx, cv.k.at<double>(0, 2), 3.0 * r->covariance.intrinsics_stddev[kCx]);
+    EXPECT_NEAR(k.cy, cv.k.at<double>(1, 2), 3.0 * r->covariance.intrinsics_stddev[kCy]);
   }
 }
 

@@ -142,8 +142,7 @@ TargetModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate
 
 void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationOptions& options,
                     PlanarCalibrationResult* r) {
-  r->intrinsics_stddev.fill(kNaN);
-  r->distortion_stddev.fill(kNaN);
+  r->covariance = IntrinsicsCovariance();
   if (!options.compute_covariance) return;
   StatusOr<TargetCovariance> cov = ComputeTargetCovariance(problem);
   if (!cov.ok()) {
@@ -151,11 +150,8 @@ void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationO
     r->summary.message = "the views do not determine the camera: " + cov.status().message();
     return;
   }
-  r->intrinsics_stddev = cov->intrinsics_stddev[0];
-  r->distortion_stddev = cov->distortion_stddev[0];
-  r->camera_covariance = cov->camera_covariance[0];
-  const double rel = std::max(r->intrinsics_stddev[kFx] / r->intrinsics.fx,
-                              r->intrinsics_stddev[kFy] / r->intrinsics.fy);
+  r->covariance = cov->cameras[0];
+  const double rel = r->covariance.RelativeFocalStddev(r->intrinsics);
   if (rel > options.max_relative_focal_stddev) {
     r->summary.success = false;
     r->summary.message = "the views determine the focal length only to " +
@@ -440,8 +436,8 @@ Calibration MakePlanarCalibration(const PlanarInput& input, const PlanarCalibrat
   cam.camera = input.camera;
   cam.intrinsics = r.intrinsics;
   cam.cam_from_world = Rigid3d();
-  cam.intrinsics_stddev = r.intrinsics_stddev;
-  cam.distortion_stddev = r.distortion_stddev;
+  cam.intrinsics_stddev = r.covariance.intrinsics_stddev;
+  cam.distortion_stddev = r.covariance.distortion_stddev;
   cam.calibrated = r.summary.success;
   cam.rms_px = r.rms_px;
   cam.num_observations = r.num_observations;

@@ -19,6 +19,7 @@
 #include "solver/calibration.h"
 #include "solver/camera_model.h"
 #include "solver/dataset.h"
+#include "solver/intrinsics_covariance.h"
 #include "solver/plane/homography.h"
 #include "solver/plane/target_bundle.h"
 #include "solver/rigid3.h"
@@ -87,11 +88,9 @@ struct PlanarCalibrationResult {
   std::string distortion_model;      // DistortionModelName of estimated_distortion.
   std::string distortion_selection;  // "fixed by the options" or the selection's verdict.
   std::vector<DistortionCandidate> distortion_candidates;
-  std::array<double, kNumIntrinsicParams> intrinsics_stddev{};  // NaN when not computed.
-  std::array<double, kNumDistortionParams> distortion_stddev{};
-  Eigen::Matrix<double, 10, 10> camera_covariance = Eigen::Matrix<double, 10, 10>::Zero();
-  double rms_px = 0.0;    // Per coordinate, over every used point.
-  double sigma_px = 0.0;  // Noise from the residuals (dof-corrected).
+  IntrinsicsCovariance covariance;  // NaN standard deviations when not computed.
+  double rms_px = 0.0;              // Per coordinate, over every used point.
+  double sigma_px = 0.0;            // Noise from the residuals (dof-corrected).
   int num_views = 0;
   int num_observations = 0;
   double view_angle_spread_deg = 0.0;     // Largest angle between two board orientations.

@@ -119,9 +119,10 @@ TEST(PlanarCalibration, ReportedStandardDeviationsMatchTheMonteCarloSpread) {
     ASSERT_TRUE(r.ok() && r->summary.success);
     const double est[6] = {r->intrinsics.fx, r->intrinsics.fy,        r->intrinsics.cx,
                            r->intrinsics.cy, r->intrinsics.dist[kK1], r->intrinsics.dist[kK2]};
-    const double sd[6] = {r->intrinsics_stddev[kFx], r->intrinsics_stddev[kFy],
-                          r->intrinsics_stddev[kCx], r->intrinsics_stddev[kCy],
-                          r->distortion_stddev[kK1], r->distortion_stddev[kK2]};
+    const double sd[6] = {
+        r->covariance.intrinsics_stddev[kFx], r->covariance.intrinsics_stddev[kFy],
+        r->covariance.intrinsics_stddev[kCx], r->covariance.intrinsics_stddev[kCy],
+        r->covariance.distortion_stddev[kK1], r->covariance.distortion_stddev[kK2]};
     for (int p = 0; p < 6; ++p) {
       sum[p] += est[p];
       sum2[p] += est[p] * est[p];
@@ -217,7 +218,7 @@ TEST(PlanarCalibration, CalibrationHasTheCameraFrameAsWorld) {
   EXPECT_TRUE(c.success);
   EXPECT_TRUE(c.cameras[0].calibrated);
   EXPECT_EQ(c.cameras[0].cam_from_world.translation.norm(), 0.0);
-  EXPECT_EQ(c.cameras[0].intrinsics_stddev[kFx], r->intrinsics_stddev[kFx]);
+  EXPECT_EQ(c.cameras[0].intrinsics_stddev[kFx], r->covariance.intrinsics_stddev[kFx]);
   EXPECT_NE(c.world_frame.find("frame of camera 'cam'"), std::string::npos);
   EXPECT_EQ(c.num_instants, 6);
 }

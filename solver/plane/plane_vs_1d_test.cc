@@ -63,7 +63,7 @@ TEST(PlaneVs1d, TheSameCameraGetsTheSameIntrinsicsFromBothMethods) {
   const char* names[4] = {"fx", "fy", "cx", "cy"};
   std::printf("        truth      1D (string)          plane (board)        diff / combined sd\n");
   for (int p = 0; p < 4; ++p) {
-    const double s1 = a.intrinsics_stddev[p], s2 = plane->intrinsics_stddev[p];
+    const double s1 = a.intrinsics_stddev[p], s2 = plane->covariance.intrinsics_stddev[p];
     const double combined = std::hypot(s1, s2);
     std::printf("  %s %10.3f %10.3f +- %6.3f  %10.3f +- %6.3f  %6.2f\n", names[p], truth[p], one[p],
                 s1, two[p], s2, (one[p] - two[p]) / combined);

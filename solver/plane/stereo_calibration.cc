@@ -132,10 +132,8 @@ void FillCovariance(const TargetBundleProblem& p, StereoCalibrationResult* r) {
     r->summary.message = "the views do not determine the stereo pair: " + cov.status().message();
     return;
   }
-  r->left_intrinsics_stddev = cov->intrinsics_stddev[0];
-  r->left_distortion_stddev = cov->distortion_stddev[0];
-  r->right_intrinsics_stddev = cov->intrinsics_stddev[1];
-  r->right_distortion_stddev = cov->distortion_stddev[1];
+  r->left_covariance = cov->cameras[0];
+  r->right_covariance = cov->cameras[1];
   r->right_from_left_covariance = cov->pose_covariance[1];
   const Eigen::Vector3d t = r->right_from_left.translation;
   const Eigen::Vector3d j = t / t.norm();
@@ -232,10 +230,6 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const StereoInput& input,
   for (const TargetObservation& o : problem.observations) {
     (o.camera == 0 ? r.left_observations : r.right_observations) += 1;
   }
-  r.left_intrinsics_stddev.fill(kNaN);
-  r.right_intrinsics_stddev.fill(kNaN);
-  r.left_distortion_stddev.fill(kNaN);
-  r.right_distortion_stddev.fill(kNaN);
   r.baseline_stddev_m = kNaN;
   if (r.summary.success && options.compute_covariance) FillCovariance(problem, &r);
   if (r.summary.success) {
@@ -260,8 +254,9 @@ Calibration MakeStereoCalibration(const StereoInput& input, const StereoCalibrat
     c.camera = left ? input.left : input.right;
     c.intrinsics = left ? r.left : r.right;
     c.cam_from_world = left ? Rigid3d() : r.right_from_left;
-    c.intrinsics_stddev = left ? r.left_intrinsics_stddev : r.right_intrinsics_stddev;
-    c.distortion_stddev = left ? r.left_distortion_stddev : r.right_distortion_stddev;
+    const IntrinsicsCovariance& covariance = left ? r.left_covariance : r.right_covariance;
+    c.intrinsics_stddev = covariance.intrinsics_stddev;
+    c.distortion_stddev = covariance.distortion_stddev;
     if (!left) c.pose_covariance = r.right_from_left_covariance;
     c.calibrated = r.summary.success;
     c.rms_px = left ? r.left_rms_px : r.right_rms_px;

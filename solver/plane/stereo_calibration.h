@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "solver/calibration.h"
+#include "solver/intrinsics_covariance.h"
 #include "solver/plane/planar_calibration.h"
 #include "solver/plane/target_bundle.h"
 #include "solver/rigid3.h"
@@ -66,13 +67,11 @@ struct StereoCalibrationResult {
   Eigen::Matrix<double, 6, 6> right_from_left_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   double baseline_m = 0.0;  // |t_s|: distance of the optical centres.
   double baseline_stddev_m = 0.0;
-  std::array<double, kNumIntrinsicParams> left_intrinsics_stddev{};
-  std::array<double, kNumDistortionParams> left_distortion_stddev{};
-  std::array<double, kNumIntrinsicParams> right_intrinsics_stddev{};
-  std::array<double, kNumDistortionParams> right_distortion_stddev{};
-  std::vector<Rigid3d> left_from_board;  // Per pair (identity when neither camera saw it).
-  int num_pairs_both = 0;                // Pairs in which both cameras saw the board.
-  double rms_px = 0.0;                   // Both cameras, per coordinate.
+  IntrinsicsCovariance left_covariance;   // Of the joint refinement; NaN standard deviations when
+  IntrinsicsCovariance right_covariance;  // not computed.
+  std::vector<Rigid3d> left_from_board;   // Per pair (identity when neither camera saw it).
+  int num_pairs_both = 0;                 // Pairs in which both cameras saw the board.
+  double rms_px = 0.0;                    // Both cameras, per coordinate.
   double left_rms_px = 0.0;
   double right_rms_px = 0.0;
   double sigma_px = 0.0;

@@ -387,13 +387,7 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
         if (ca >= 0 && cb >= 0) cc(a, b) = cov(ca, cb);
       }
     }
-    out.camera_covariance.push_back(cc);
-    std::array<double, kNumIntrinsicParams> si{};
-    std::array<double, kNumDistortionParams> sd{};
-    for (int k = 0; k < 5; ++k) si[k] = std::sqrt(std::max(0.0, cc(k, k)));
-    for (int k = 0; k < 5; ++k) sd[k] = std::sqrt(std::max(0.0, cc(5 + k, 5 + k)));
-    out.intrinsics_stddev.push_back(si);
-    out.distortion_stddev.push_back(sd);
+    out.cameras.push_back(IntrinsicsCovariance::FromMatrix(cc));
     Eigen::Matrix<double, 6, 6> pc = Eigen::Matrix<double, 6, 6>::Zero();
     if (layout.camera_pose[c] >= 0)
       pc = cov.block<6, 6>(layout.camera_pose[c], layout.camera_pose[c]);

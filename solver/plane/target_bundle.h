@@ -22,6 +22,7 @@
 
 #include "solver/camera_model.h"
 #include "solver/distortion_selection.h"
+#include "solver/intrinsics_covariance.h"
 #include "solver/rigid3.h"
 #include "solver/status.h"
 
@@ -104,12 +105,10 @@ struct TargetCovarianceOptions {
 };
 
 struct TargetCovariance {
-  // Per camera: covariance of [fx fy cx cy skew k1 k2 p1 p2 k3] (zero where held fixed), its
-  // standard deviations, and the 6x6 covariance of its pose [small rotation on the left of
-  // R_cam_from_ref (rad), t_cam_from_ref (m)] (zero for the gauge).
-  std::vector<Eigen::Matrix<double, 10, 10>> camera_covariance;
-  std::vector<std::array<double, kNumIntrinsicParams>> intrinsics_stddev;
-  std::vector<std::array<double, kNumDistortionParams>> distortion_stddev;
+  // Per camera: the covariance of its intrinsics and distortion (zero where held fixed), and
+  // the 6x6 covariance of its pose [small rotation on the left of R_cam_from_ref (rad),
+  // t_cam_from_ref (m)] (zero for the gauge).
+  std::vector<IntrinsicsCovariance> cameras;
   std::vector<Eigen::Matrix<double, 6, 6>> pose_covariance;
   double sigma_px = 0.0;
   double reciprocal_condition = 0.0;

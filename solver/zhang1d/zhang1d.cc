@@ -1262,13 +1262,8 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(const Zhang1dInput& input,
   Eigen::MatrixXd basis = Eigen::MatrixXd::Zero(10, ni + nd);
   basis.topLeftCorner(5, ni) = bi;
   if (nd > 0) basis.bottomRightCorner(5, nd) = bd;
-  out.camera_covariance = basis * cov.topLeftCorner(ni + nd, ni + nd) * basis.transpose();
-  for (int p = 0; p < kNumIntrinsicParams; ++p) {
-    out.intrinsics_stddev[p] = std::sqrt(std::max(0.0, out.camera_covariance(p, p)));
-  }
-  for (int p = 0; p < kNumDistortionParams; ++p) {
-    out.distortion_stddev[p] = std::sqrt(std::max(0.0, out.camera_covariance(5 + p, 5 + p)));
-  }
+  out.camera = IntrinsicsCovariance::FromMatrix(basis * cov.topLeftCorner(ni + nd, ni + nd) *
+                                                basis.transpose());
   for (int h = 0; h < nh; ++h) {
     out.fixed_point_covariance.push_back(cov.block<3, 3>(ni + nd + 3 * h, ni + nd + 3 * h));
   }
@@ -1304,8 +1299,6 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
   result.estimated_distortion = options.estimate_distortion;
   result.distortion_model = DistortionModelName(options.estimate_distortion);
   result.distortion_selection = "fixed by the options";
-  result.intrinsics_stddev.fill(kNaN);
-  result.distortion_stddev.fill(kNaN);
   auto fail = [&](const std::string& message) -> StatusOr<Zhang1dResult> {
     result.summary.success = false;
     result.summary.message = message;
@@ -1603,13 +1596,9 @@ StatusOr<Zhang1dResult> CalibrateFixedModel(const Zhang1dInput& input,
                 fmt::format("{:.4g}", options.min_reciprocal_condition) + "; " + motion_reason());
   }
   if (options.compute_covariance) {
-    result.intrinsics_stddev = cov->intrinsics_stddev;
-    result.distortion_stddev = cov->distortion_stddev;
-    result.camera_covariance = cov->camera_covariance;
-    result.fixed_point_covariance = cov->fixed_point_covariance;
+    result.covariance = *cov;
   }
-  const double rel_f = std::max(cov->intrinsics_stddev[kFx] / result.state.intrinsics.fx,
-                                cov->intrinsics_stddev[kFy] / result.state.intrinsics.fy);
+  const double rel_f = cov->camera.RelativeFocalStddev(result.state.intrinsics);
   if (rel_f > options.max_relative_focal_stddev) {
     return fail("poorly constrained: the focal length is known only to " +
                 fmt::format("{:.3g}", 100.0 * rel_f) + " % (limit " +

@@ -39,6 +39,7 @@
 #include "solver/dataset.h"
 #include "solver/distortion_selection.h"
 #include "solver/ids.h"
+#include "solver/intrinsics_covariance.h"
 #include "solver/math/robust_loss.h"
 #include "solver/status.h"
 #include "solver/zhang1d/fixed_point.h"
@@ -150,6 +151,15 @@ struct Zhang1dState {
   std::vector<Eigen::Vector3d> directions_in_cam;    // Per observation (index in `observations`).
 };
 
+// The covariance of a 1D calibration, the directions eliminated.
+struct Zhang1dCovariance {
+  IntrinsicsCovariance camera;                          // Intrinsics and distortion.
+  std::vector<Eigen::Matrix3d> fixed_point_covariance;  // Per hanging, m^2.
+  double reciprocal_condition = 0.0;  // Of the Jacobi-scaled reduced information matrix.
+  int num_residuals = 0;              // Scalar residuals.
+  int num_parameters = 0;             // Free parameters (global + 2 per direction).
+};
+
 struct Zhang1dResult {
   Zhang1dState state;  // The refined estimate (or the closed form).
   // The distortion coefficients estimated in `state` (the others are 0), with their model name
@@ -165,12 +175,9 @@ struct Zhang1dResult {
   std::vector<bool> used;                           // Per input observation: part of the estimate.
   std::vector<std::vector<bool>> inlier;  // Per input observation and bead: kept by the refinement.
 
-  // 1-sigma standard deviations (0 for fixed parameters; NaN when not computed).
-  std::array<double, kNumIntrinsicParams> intrinsics_stddev{};
-  std::array<double, kNumDistortionParams> distortion_stddev{};
-  // Covariance of [fx fy cx cy skew k1 k2 p1 p2 k3], px^2 and px*unit.
-  Eigen::Matrix<double, 10, 10> camera_covariance = Eigen::Matrix<double, 10, 10>::Zero();
-  std::vector<Eigen::Matrix3d> fixed_point_covariance;  // Per hanging, m^2.
+  // At the refined estimate and noise (not computed, NaN standard deviations, without
+  // Zhang1dOptions::compute_covariance or when the camera is not calibrated).
+  Zhang1dCovariance covariance;
 
   double rms_px = 0.0;    // RMS reprojection error of the inlier beads (per coordinate).
   double sigma_px = 0.0;  // Noise estimated from the ML residuals (dof-corrected).
@@ -183,7 +190,9 @@ struct Zhang1dResult {
   int num_instants = 0;      // Instants used.
   // Singular values of the (normalized) V of (2.44), divided by the largest.
   std::array<double, 6> v_singular_values{};
-  double reciprocal_condition = 0.0;  // Of the reduced information matrix (see the options).
+  // Of the reduced information matrix (see the options), computed for the degeneracy verdict
+  // even without the covariance.
+  double reciprocal_condition = 0.0;
   // Singular values of the 3xN matrix of directions, divided by the largest: a planar swing has
   // a small third one, a nearly fixed direction small second and third ones.
   Eigen::Vector3d direction_spread = Eigen::Vector3d::Zero();
@@ -222,16 +231,6 @@ StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
                                              const std::vector<Eigen::Vector2d>& fixed_point_images,
                                              const std::vector<bool>& use,
                                              const Zhang1dOptions& options = {});
-
-struct Zhang1dCovariance {
-  std::array<double, kNumIntrinsicParams> intrinsics_stddev{};
-  std::array<double, kNumDistortionParams> distortion_stddev{};
-  Eigen::Matrix<double, 10, 10> camera_covariance = Eigen::Matrix<double, 10, 10>::Zero();
-  std::vector<Eigen::Matrix3d> fixed_point_covariance;
-  double reciprocal_condition = 0.0;
-  int num_residuals = 0;   // Scalar residuals.
-  int num_parameters = 0;  // Free parameters (global + 2 per direction).
-};
 
 // Covariance of the free parameters of `options` (fix_skew, fix_aspect_ratio,
 // estimate_distortion) at `state` for isotropic pixel noise `sigma_px`, the directions

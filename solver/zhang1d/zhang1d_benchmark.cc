@@ -115,7 +115,7 @@ LevelResult RunLevel(double sigma, int trials) {
     auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, sigma, options);
     if (crlb.ok()) {
       for (int q = 0; q < 4; ++q) {
-        const double sd = crlb->intrinsics_stddev[kReported[q]];
+        const double sd = crlb->camera.intrinsics_stddev[kReported[q]];
         level.crlb_var_sum[q] += sd * sd;
       }
     }
@@ -148,7 +148,7 @@ LevelResult RunLevel(double sigma, int trials) {
     if (r->summary.num_starts > 1) ++level.needed_fallback;
     const double cost = Zhang1dCost(scene.input, scene.hangings, r->state);
     if (cost > truth_cost * (1.0 + 1e-9)) ++level.stuck;
-    level.refined.Add(r->state.intrinsics, so.camera, &r->intrinsics_stddev);
+    level.refined.Add(r->state.intrinsics, so.camera, &r->covariance.camera.intrinsics_stddev);
   }
   return level;
 }

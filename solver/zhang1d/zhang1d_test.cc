@@ -204,11 +204,13 @@ TEST_P(Zhang1dStrings, NoisyRecoveryWithin4CramerRaoSigmas) {
     const auto est = r->state.intrinsics.IntrinsicParams();
     const auto truth = so.camera.IntrinsicParams();
     for (int p = 0; p < kNumIntrinsicParams; ++p) {
-      EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->intrinsics_stddev[p])
+      EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->camera.intrinsics_stddev[p])
           << "parameter " << p << " seed " << seed;
       // The reported sd (at the estimate, with the estimated noise) matches the bound.
-      EXPECT_GT(r->intrinsics_stddev[p], 0.75 * crlb->intrinsics_stddev[p]);
-      EXPECT_LT(r->intrinsics_stddev[p], 1.33 * crlb->intrinsics_stddev[p]);
+      EXPECT_GT(r->covariance.camera.intrinsics_stddev[p],
+                0.75 * crlb->camera.intrinsics_stddev[p]);
+      EXPECT_LT(r->covariance.camera.intrinsics_stddev[p],
+                1.33 * crlb->camera.intrinsics_stddev[p]);
     }
     EXPECT_NEAR(r->sigma_px, so.noise_px, 0.25 * so.noise_px);
     EXPECT_NEAR(r->robust_collinearity_sigma_px, so.noise_px, 0.3 * so.noise_px);
@@ -238,16 +240,19 @@ TEST(Zhang1d, FixedSkewAndAspectRatioAreHeld) {
   ASSERT_TRUE(r.ok() && r->summary.success) << (r.ok() ? r->summary.message : "");
   EXPECT_EQ(r->state.intrinsics.skew, 0.0);
   EXPECT_DOUBLE_EQ(r->state.intrinsics.fy, r->state.intrinsics.fx);
-  EXPECT_EQ(r->intrinsics_stddev[kSkew], 0.0);
-  EXPECT_NEAR(r->intrinsics_stddev[kFy], r->intrinsics_stddev[kFx], 1e-12);
+  EXPECT_EQ(r->covariance.camera.intrinsics_stddev[kSkew], 0.0);
+  EXPECT_NEAR(r->covariance.camera.intrinsics_stddev[kFy],
+              r->covariance.camera.intrinsics_stddev[kFx], 1e-12);
   // Fewer free parameters: a tighter focal length than with everything free.
   auto free_r = CalibrateZhang1d(scene.input);
   ASSERT_TRUE(free_r.ok() && free_r->summary.success);
-  EXPECT_LT(r->intrinsics_stddev[kFx], free_r->intrinsics_stddev[kFx]);
+  EXPECT_LT(r->covariance.camera.intrinsics_stddev[kFx],
+            free_r->covariance.camera.intrinsics_stddev[kFx]);
   auto crlb =
       ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px, options);
   ASSERT_TRUE(crlb.ok());
-  EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx), 4.0 * crlb->intrinsics_stddev[kFx]);
+  EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx),
+            4.0 * crlb->camera.intrinsics_stddev[kFx]);
 }
 
 TEST(Zhang1d, EstimatesRadialDistortion) {
@@ -265,13 +270,14 @@ TEST(Zhang1d, EstimatesRadialDistortion) {
   ASSERT_TRUE(crlb.ok()) << crlb.status().ToString();
   for (int d : {kK1, kK2}) {
     EXPECT_LT(std::abs(r->state.intrinsics.dist[d] - so.camera.dist[d]),
-              4.0 * crlb->distortion_stddev[d])
+              4.0 * crlb->camera.distortion_stddev[d])
         << "k" << d + 1;
-    EXPECT_GT(r->distortion_stddev[d], 0.0);
+    EXPECT_GT(r->covariance.camera.distortion_stddev[d], 0.0);
   }
   EXPECT_EQ(r->state.intrinsics.dist[kP1], 0.0);
-  EXPECT_EQ(r->distortion_stddev[kP1], 0.0);
-  EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx), 4.0 * crlb->intrinsics_stddev[kFx]);
+  EXPECT_EQ(r->covariance.camera.distortion_stddev[kP1], 0.0);
+  EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx),
+            4.0 * crlb->camera.intrinsics_stddev[kFx]);
   EXPECT_NEAR(r->sigma_px, so.noise_px, 0.2 * so.noise_px);
   // Ignoring the distortion leaves residuals well above the noise, without taking the beads that
   // do not fit for outliers.
@@ -331,7 +337,8 @@ TEST(Zhang1d, DistortionSelectionFindsTheLensDistortion) {
   const auto est = r->state.intrinsics.IntrinsicParams();
   const auto truth = so.camera.IntrinsicParams();
   for (int p = 0; p < kNumIntrinsicParams; ++p) {
-    EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->intrinsics_stddev[p]) << "parameter " << p;
+    EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->camera.intrinsics_stddev[p])
+        << "parameter " << p;
   }
   // Without distortion the same data give a confident wrong answer, which a misfit warning
   // cannot reveal (the lines curve as well): the selection is what prevents it.
@@ -340,7 +347,8 @@ TEST(Zhang1d, DistortionSelectionFindsTheLensDistortion) {
   double worst = 0.0;
   const auto wrong = pinhole->state.intrinsics.IntrinsicParams();
   for (int p = 0; p < kNumIntrinsicParams; ++p) {
-    worst = std::max(worst, std::abs(wrong[p] - truth[p]) / pinhole->intrinsics_stddev[p]);
+    worst = std::max(
+        worst, std::abs(wrong[p] - truth[p]) / pinhole->covariance.camera.intrinsics_stddev[p]);
   }
   EXPECT_GT(worst, 5.0);
 }
@@ -362,7 +370,8 @@ TEST(Zhang1d, RejectsOutlierBeadsAndStaysWithinTheBound) {
     EXPECT_GE(r->num_outliers, 7) << RobustLossName(loss);
     auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px);
     ASSERT_TRUE(crlb.ok());
-    EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx), 4.0 * crlb->intrinsics_stddev[kFx])
+    EXPECT_LT(std::abs(r->state.intrinsics.fx - so.camera.fx),
+              4.0 * crlb->camera.intrinsics_stddev[kFx])
         << RobustLossName(loss);
   }
   // Without outlier rejection or robust loss the same data pull the estimate away.
@@ -419,7 +428,8 @@ TEST(Zhang1d, OutliersAmongFewBeadsAreFoundWithoutTheirNeighbours) {
   const auto est = r->state.intrinsics.IntrinsicParams();
   const auto truth = so.camera.IntrinsicParams();
   for (int p = 0; p < kNumIntrinsicParams; ++p) {
-    EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->intrinsics_stddev[p]) << "parameter " << p;
+    EXPECT_LT(std::abs(est[p] - truth[p]), 4.0 * crlb->camera.intrinsics_stddev[p])
+        << "parameter " << p;
   }
 }
 
@@ -453,8 +463,9 @@ TEST(Zhang1d, TooManyLargeResidualsAreAMisfitNotOutliers) {
   ASSERT_TRUE(robust.ok() && robust->summary.success);
   auto crlb = ComputeZhang1dCovariance(scene.input, scene.hangings, scene.truth, so.noise_px);
   ASSERT_TRUE(crlb.ok());
-  EXPECT_LT(std::abs(robust->state.intrinsics.fx - so.camera.fx),
-            4.0 * crlb->intrinsics_stddev[kFx] * std::sqrt(1.12));  // 89 % of the beads' info.
+  EXPECT_LT(
+      std::abs(robust->state.intrinsics.fx - so.camera.fx),
+      4.0 * crlb->camera.intrinsics_stddev[kFx] * std::sqrt(1.12));  // 89 % of the beads' info.
 }
 
 TEST(Zhang1d, FallbackStartsAloneFindTheMinimum) {
@@ -531,8 +542,8 @@ TEST(Zhang1d, SchurReducedCovarianceMatchesCeresCovariance) {
   double c[25];
   ASSERT_TRUE(covariance.GetCovarianceBlock(intrinsics.data(), intrinsics.data(), c));
   for (int p = 0; p < 5; ++p) {
-    EXPECT_NEAR(ours->intrinsics_stddev[p], std::sqrt(c[p * 5 + p]),
-                1e-6 * ours->intrinsics_stddev[p])
+    EXPECT_NEAR(ours->camera.intrinsics_stddev[p], std::sqrt(c[p * 5 + p]),
+                1e-6 * ours->camera.intrinsics_stddev[p])
         << "parameter " << p;
   }
   EXPECT_EQ(ours->num_parameters, 5 + 3 + 2 * so.num_instants);
