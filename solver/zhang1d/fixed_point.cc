@@ -124,10 +124,17 @@ Status CheckLines(const std::vector<ImageLine>& lines) {
   return Status::Ok();
 }
 
-// The shared IRLS of (2.47) (no points) and (2.48) (points and lines).
-StatusOr<FixedPointResult> Estimate(const std::vector<ImageLine>& lines,
-                                    const std::vector<Eigen::Vector2d>& points,
-                                    const FixedPointOptions& options) {
+Status NotLocated(double conditioning) {
+  return FailedPrecondition(
+      "the image lines of the string are (nearly) parallel or coincide: they do not locate the "
+      "fixed point (eigenvalue ratio " +
+      std::to_string(conditioning) + ")");
+}
+
+// The lines and the fixed-point observations, valid for the estimation.
+Status CheckEstimateInput(const std::vector<ImageLine>& lines,
+                          const std::vector<Eigen::Vector2d>& points,
+                          const FixedPointOptions& options) {
   PLUMB_RETURN_IF_ERROR(options.Check());
   PLUMB_RETURN_IF_ERROR(CheckLines(lines));
   for (size_t i = 0; i < points.size(); ++i) {
@@ -135,138 +142,160 @@ StatusOr<FixedPointResult> Estimate(const std::vector<ImageLine>& lines,
       return InvalidArgument("fixed-point observation " + std::to_string(i) + " is not finite");
     }
   }
-  const bool visible = !points.empty();
-  if (!visible && lines.size() < 2) {
+  if (points.empty() && lines.size() < 2) {
     return FailedPrecondition("a hidden fixed point needs at least 2 image lines, got " +
                               std::to_string(lines.size()));
   }
+  return Status::Ok();
+}
 
-  FixedPointResult result;
-  const size_t num_lines = lines.size();
-  const size_t num_points = points.size();
-
-  // Start.
+// The start of the reweighting: robust (the median of the observations, or the least median
+// of squares over pairs of lines) or, without it or when it fails, Zhang's first iteration
+// (2004, §2.5.6): weights 1 / trace(Lambda_i).
+StatusOr<Eigen::Vector2d> StartPoint(const std::vector<ImageLine>& lines,
+                                     const std::vector<Eigen::Vector2d>& points,
+                                     const FixedPointOptions& options) {
   Eigen::Vector2d a = Eigen::Vector2d::Zero();
-  bool have_start = false;
   if (options.robust_start) {
-    if (visible) {
+    if (!points.empty()) {
       std::vector<double> us, vs;
       for (const auto& p : points) {
         us.push_back(p.x());
         vs.push_back(p.y());
       }
-      a = Eigen::Vector2d(Median(us), Median(vs));
-      have_start = true;
-    } else {
-      have_start = LeastMedianStart(lines, options, &a);
+      return Eigen::Vector2d(Median(us), Median(vs));
     }
+    if (LeastMedianStart(lines, options, &a)) return a;
   }
-  if (!have_start) {
-    // Zhang's first iteration (2004, §2.5.6): weights 1 / trace(Lambda_i).
-    NormalEquations eq;
-    for (const ImageLine& line : lines) eq.AddLine(line, 1.0 / line.covariance.trace());
-    for (const auto& p : points) eq.AddPoint(p, 1.0);
-    Eigen::Matrix2d inv;
-    double cond = 0.0;
-    if (!eq.Solve(options.min_conditioning, &a, &inv, &cond)) {
-      return FailedPrecondition(
-          "the image lines of the string are (nearly) parallel or coincide: they do not locate the "
-          "fixed "
-          "point (eigenvalue ratio " +
-          std::to_string(cond) + ")");
-    }
-  }
+  NormalEquations eq;
+  for (const ImageLine& line : lines) eq.AddLine(line, 1.0 / line.covariance.trace());
+  for (const auto& p : points) eq.AddPoint(p, 1.0);
+  Eigen::Matrix2d inv;
+  double cond = 0.0;
+  if (!eq.Solve(options.min_conditioning, &a, &inv, &cond)) return NotLocated(cond);
+  return a;
+}
 
-  std::vector<double> line_r(num_lines), point_r(num_points);
+// The normalized residuals of the lines and points at a point, and the robust noise they show.
+struct Residuals {
+  std::vector<double> line;   // Per line.
+  std::vector<double> point;  // Per point: |d| / sqrt(2), the variance of one coordinate.
   std::vector<double> abs_values;
-  auto residuals = [&](const Eigen::Vector2d& at) {
+
+  // The residuals at `at`; returns the MAD noise estimate (at least kMinSigmaPx).
+  double Update(const std::vector<ImageLine>& lines, const std::vector<Eigen::Vector2d>& points,
+                const Eigen::Vector2d& at) {
+    line.resize(lines.size());
+    point.resize(points.size());
     abs_values.clear();
-    for (size_t i = 0; i < num_lines; ++i) {
-      line_r[i] = NormalizedLineResidual(lines[i], at);
-      abs_values.push_back(std::abs(line_r[i]));
+    for (size_t i = 0; i < lines.size(); ++i) {
+      line[i] = NormalizedLineResidual(lines[i], at);
+      abs_values.push_back(std::abs(line[i]));
     }
-    for (size_t i = 0; i < num_points; ++i) {
+    for (size_t i = 0; i < points.size(); ++i) {
       const Eigen::Vector2d d = at - points[i];
-      // |d| / sqrt(2) has the variance of one coordinate, like the line residuals.
-      point_r[i] = d.norm() / std::sqrt(2.0);
+      point[i] = d.norm() / std::sqrt(2.0);
       abs_values.push_back(std::abs(d.x()));
       abs_values.push_back(std::abs(d.y()));
     }
     return std::max(kMinSigmaPx, kMadToSigma * Median(abs_values));
-  };
+  }
+};
 
-  std::vector<double> line_w(num_lines, 1.0), point_w(num_points, 1.0);
+// Where the reweighting ended: the point, the weights of its last iteration, the inverse of its
+// normal matrix.
+struct Reweighted {
+  Eigen::Vector2d a = Eigen::Vector2d::Zero();
+  std::vector<double> line_w, point_w;
   Eigen::Matrix2d inverse = Eigen::Matrix2d::Identity();
-  double conditioning = 0.0;
-  double sigma = residuals(a);
+  Residuals residuals;
+  double sigma = 0.0;  // The MAD noise at the point.
+  int iterations = 0;
+};
+
+// Iteratively reweighted least squares with the robust loss and the outlier cut, from `start`,
+// until the point moves less than the tolerance (then one final pass).
+StatusOr<Reweighted> Reweight(const std::vector<ImageLine>& lines,
+                              const std::vector<Eigen::Vector2d>& points,
+                              const FixedPointOptions& options, const Eigen::Vector2d& start) {
+  Reweighted out;
+  out.a = start;
+  out.line_w.assign(lines.size(), 1.0);
+  out.point_w.assign(points.size(), 1.0);
+  const std::vector<double>& line_r = out.residuals.line;
+  const std::vector<double>& point_r = out.residuals.point;
+  out.sigma = out.residuals.Update(lines, points, out.a);
   bool final_pass = false;
-  int iteration = 0;
   while (true) {
-    ++iteration;
-    const double k = options.loss_scale_sigmas * sigma;
-    const double outlier = options.outlier_sigmas * sigma;
+    ++out.iterations;
+    const double k = options.loss_scale_sigmas * out.sigma;
+    const double outlier = options.outlier_sigmas * out.sigma;
     NormalEquations eq;
-    for (size_t i = 0; i < num_lines; ++i) {
+    for (size_t i = 0; i < lines.size(); ++i) {
       double w = RobustWeight(options.loss, line_r[i], k);
       if (std::abs(line_r[i]) > outlier) w = 0.0;
-      line_w[i] = w;
-      if (w > 0.0) eq.AddLine(lines[i], w / lines[i].Variance(a));
+      out.line_w[i] = w;
+      if (w > 0.0) eq.AddLine(lines[i], w / lines[i].Variance(out.a));
     }
-    for (size_t i = 0; i < num_points; ++i) {
+    for (size_t i = 0; i < points.size(); ++i) {
       double w = RobustWeight(options.loss, point_r[i], k);
       if (point_r[i] > outlier) w = 0.0;
-      point_w[i] = w;
+      out.point_w[i] = w;
       if (w > 0.0) eq.AddPoint(points[i], w);
     }
     Eigen::Vector2d next;
-    if (!eq.Solve(options.min_conditioning, &next, &inverse, &conditioning)) {
-      return FailedPrecondition(
-          "the image lines of the string are (nearly) parallel or coincide: they do not locate the "
-          "fixed "
-          "point (eigenvalue ratio " +
-          std::to_string(conditioning) + ")");
+    double conditioning = 0.0;
+    if (!eq.Solve(options.min_conditioning, &next, &out.inverse, &conditioning)) {
+      return NotLocated(conditioning);
     }
-    const double step = (next - a).norm();
-    a = next;
-    sigma = residuals(a);
+    const double step = (next - out.a).norm();
+    out.a = next;
+    out.sigma = out.residuals.Update(lines, points, out.a);
     if (final_pass) break;
-    if (step <= options.tolerance_px || iteration >= options.max_iterations) final_pass = true;
+    if (step <= options.tolerance_px || out.iterations >= options.max_iterations) {
+      final_pass = true;
+    }
   }
+  return out;
+}
 
-  // Outcome, noise level and covariance from the inliers.
+// Outcome, noise level and covariance from the inliers of the last iteration.
+FixedPointResult Outcome(const Reweighted& r, bool visible) {
+  FixedPointResult result;
+  const size_t num_lines = r.line_w.size(), num_points = r.point_w.size();
   double cost = 0.0;
   int inliers = 0;
   int scalar_residuals = 0;
   result.line_inlier.assign(num_lines, true);
   result.point_inlier.assign(num_points, true);
   for (size_t i = 0; i < num_lines; ++i) {
-    if (line_w[i] == 0.0) {
+    if (r.line_w[i] == 0.0) {
       result.line_inlier[i] = false;
       ++result.num_outliers;
       continue;
     }
-    cost += line_r[i] * line_r[i];
+    cost += r.residuals.line[i] * r.residuals.line[i];
     ++inliers;
     scalar_residuals += 1;
   }
   for (size_t i = 0; i < num_points; ++i) {
-    if (point_w[i] == 0.0) {
+    if (r.point_w[i] == 0.0) {
       result.point_inlier[i] = false;
       ++result.num_outliers;
       continue;
     }
-    cost += 2.0 * point_r[i] * point_r[i];
+    cost += 2.0 * r.residuals.point[i] * r.residuals.point[i];
     ++inliers;
     scalar_residuals += 2;
   }
   const int dof = scalar_residuals - 2;
-  const double sigma_unbiased = dof > 0 ? std::sqrt(cost / dof) : sigma;
-  result.image_point = a;
+  const double sigma_unbiased = dof > 0 ? std::sqrt(cost / dof) : r.sigma;
+  result.image_point = r.a;
   result.sigma_px = std::max(sigma_unbiased, 0.0);
   result.degrees_of_freedom = std::max(dof, 0);
-  result.covariance = inverse * (result.sigma_px * result.sigma_px);
+  result.covariance = r.inverse * (result.sigma_px * result.sigma_px);
   result.summary.success = true;
-  result.summary.iterations = iteration;
+  result.summary.iterations = r.iterations;
   result.summary.final_cost = cost;
   result.summary.message = std::string(visible ? "visible" : "hidden") + " fixed point from " +
                            std::to_string(inliers) + " inlier " +
@@ -274,6 +303,16 @@ StatusOr<FixedPointResult> Estimate(const std::vector<ImageLine>& lines,
                            std::to_string(result.num_outliers) + " outliers, sigma " +
                            std::to_string(result.sigma_px) + " px";
   return result;
+}
+
+// The shared estimation of (2.47) (no points) and (2.48) (points and lines).
+StatusOr<FixedPointResult> Estimate(const std::vector<ImageLine>& lines,
+                                    const std::vector<Eigen::Vector2d>& points,
+                                    const FixedPointOptions& options) {
+  PLUMB_RETURN_IF_ERROR(CheckEstimateInput(lines, points, options));
+  PLUMB_ASSIGN_OR_RETURN(const Eigen::Vector2d start, StartPoint(lines, points, options));
+  PLUMB_ASSIGN_OR_RETURN(const Reweighted reweighted, Reweight(lines, points, options, start));
+  return Outcome(reweighted, !points.empty());
 }
 
 }  // namespace
