@@ -10,62 +10,49 @@
 // and pixels (OpenCV convention). Bead k of instant i is at
 //   fixed_point_in_cam[hanging(i)] + d_k * direction_in_cam[i],  |direction| = 1.
 //
-// The pipeline of CalibrateZhang1d, per camera:
-//   1. an image line per instant (moving beads) and the fixed-point image of every hanging
-//      (solver/zhang1d/fixed_point.h: 2.47 hidden, 2.48 visible);
-//   2. the closed form on normalized image coordinates: per instant the 1D projective map from
-//      bead distance to image point gives h = A n / z_A (every bead contributes); the stacked
+// The pipeline of CalibrateZhang1d, per camera, one stage per file (each with its options and
+// summary):
+//   1. FitImageLines (zhang1d_image_lines.h): an image line per instant (moving beads), the
+//      fixed-point image of every hanging (fixed_point.h: 2.47 hidden, 2.48 visible) and the
+//      collinearity noise;
+//   2. SolveClosedForm (zhang1d_closed_form.h): per instant the 1D projective map from bead
+//      distance to image point gives h = A n / z_A (every bead contributes); the stacked
 //      constraints v(h)^T x = 1 with x = z_A^2 [B11 B12 B22 B13 B23 B33] (2.43-2.45) give the
 //      image of the absolute conic B = A^-T A^-1, from which A and z_A follow;
-//   3. per instant the direction that best explains its beads for that camera and fixed point
-//      (a 1D search in the plane of the image line, then Gauss-Newton in the refinement);
-//   4. Levenberg-Marquardt over intrinsics (optionally distortion), fixed points and one unit
-//      direction per instant (ceres::SphereManifold<3>), the directions eliminated by the Schur
-//      complement; outliers beyond a threshold removed and the problem solved again;
-//   5. when the closed form is not real, or the result explains the beads worse than their
-//      collinearity says it should, further starts from a range of focal lengths;
-//   6. the covariance from the Schur-reduced normal equations, and the degeneracy verdict from
-//      their conditioning.
+//   3. SearchDirections (zhang1d_directions.h): per instant the direction that best explains
+//      its beads for that camera and fixed point (a 1D search in the plane of the image line);
+//   4. Refine (zhang1d_refinement.h): Levenberg-Marquardt over intrinsics (optionally
+//      distortion), fixed points and one unit direction per instant (ceres::SphereManifold<3>),
+//      the directions eliminated by the Schur complement, in a loop of solve, direction
+//      re-search and outlier screening;
+//   5. RefineFromStarts (zhang1d_starts.h): when the closed form is not real, or the result
+//      explains the beads worse than their collinearity says it should, further starts from a
+//      range of focal lengths;
+//   6. ComputeReducedCovariance (zhang1d_covariance.h) from the Schur-reduced normal equations,
+//      and the degeneracy verdict from their conditioning;
+// and, with Zhang1dOptions::select_distortion, the whole of it per nested distortion model,
+// SelectDistortion (solver/distortion_selection.h) choosing among them.
 // Thread-compatible: no shared state; Ceres runs on `num_threads` threads.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
-#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "solver/camera_model.h"
-#include "solver/dataset.h"
 #include "solver/distortion_selection.h"
 #include "solver/ids.h"
-#include "solver/intrinsics_covariance.h"
 #include "solver/math/robust_loss.h"
 #include "solver/status.h"
 #include "solver/zhang1d/fixed_point.h"
+#include "solver/zhang1d/zhang1d_closed_form.h"
+#include "solver/zhang1d/zhang1d_covariance.h"
+#include "solver/zhang1d/zhang1d_problem.h"
+#include "solver/zhang1d/zhang1d_refinement.h"
+#include "solver/zhang1d/zhang1d_starts.h"
 
 namespace plumb {
-
-// The beads of the string one camera saw at one instant.
-struct StringObservation {
-  InstantId instant{0};
-  HangingId hanging{0};
-  std::vector<int> beads;           // Indices into BeadString::bead_distances_m, each once.
-  std::vector<Eigen::Vector2d> uv;  // Pixels, same order as `beads`.
-};
-
-struct Zhang1dInput {
-  BeadString string;
-  int image_width = 0;  // Pixels; 0 when unknown (then the fallback starts use the data).
-  int image_height = 0;
-  std::vector<StringObservation> observations;
-
-  // The observations of camera `camera` of `dataset`, one per instant (sorted by instant).
-  static StatusOr<Zhang1dInput> FromDataset(const Dataset& dataset, CameraIndex camera);
-  // A valid string, finite coordinates, bead indices in range and unique per instant, unique
-  // instants, one hanging per instant.
-  Status Check() const;
-};
 
 struct Zhang1dOptions {
   FixedPointOptions fixed_point;
@@ -133,6 +120,12 @@ struct Zhang1dOptions {
   bool compute_covariance = true;
 
   Status Check() const;
+
+  // The options of the stages, from the fields above.
+  Zhang1dParameterization Parameterization() const;
+  ClosedFormOptions ClosedForm() const;
+  RefinementOptions Refinement() const;
+  StartsOptions Starts() const;
 };
 
 struct Zhang1dSummary {
@@ -142,22 +135,6 @@ struct Zhang1dSummary {
   double final_cost = 0.0;
   int num_starts = 0;   // Starts refined (1 = the closed form sufficed).
   std::string message;  // Why it failed, or a one-line summary.
-};
-
-// What a closed form or a refinement estimates.
-struct Zhang1dState {
-  CameraIntrinsics intrinsics;
-  std::vector<Eigen::Vector3d> fixed_points_in_cam;  // Per hanging (index in `hangings`).
-  std::vector<Eigen::Vector3d> directions_in_cam;    // Per observation (index in `observations`).
-};
-
-// The covariance of a 1D calibration, the directions eliminated.
-struct Zhang1dCovariance {
-  IntrinsicsCovariance camera;                          // Intrinsics and distortion.
-  std::vector<Eigen::Matrix3d> fixed_point_covariance;  // Per hanging, m^2.
-  double reciprocal_condition = 0.0;  // Of the Jacobi-scaled reduced information matrix.
-  int num_residuals = 0;              // Scalar residuals.
-  int num_parameters = 0;             // Free parameters (global + 2 per direction).
 };
 
 struct Zhang1dResult {
@@ -206,26 +183,15 @@ struct Zhang1dResult {
 StatusOr<Zhang1dResult> CalibrateZhang1d(const Zhang1dInput& input,
                                          const Zhang1dOptions& options = {});
 
-// --- The stages, for tests and for callers that build their own pipeline.
+// --- The stages with the options of the pipeline, for tests and for callers that build their
+// own pipeline (the stage headers have their own options). AbsoluteConic,
+// IntrinsicsFromConicVector (zhang1d_closed_form.h) and Zhang1dCost (zhang1d_problem.h) come
+// with this header.
 
-// The image of the absolute conic B = A^-T A^-1 of intrinsics A (2.40-2.41).
-Eigen::Matrix3d AbsoluteConic(const CameraIntrinsics& intrinsics);
-
-// Extracts A and z_A from x = z_A^2 [B11 B12 B22 B13 B23 B33] (2.45 and the extraction after
-// it, with the squares Zhang's printed formulas (2004, §2.5.4) lose). FailedPrecondition, naming
-// the quantity, when x is not z^2 times a positive-definite conic (a root of a negative number).
-StatusOr<CameraIntrinsics> IntrinsicsFromConicVector(const Eigen::Matrix<double, 6, 1>& x,
-                                                     double* z_fixed_point);
-
-struct ClosedFormResult {
-  Zhang1dState state;
-  std::array<double, 6> v_singular_values{};  // Divided by the largest.
-  std::string message;
-};
-
-// Steps 2-3 for given fixed-point images (one per entry of `hangings`). Observations with fewer
-// than two moving beads, or not marked in `use` (when non-empty), are skipped; their directions
-// are left zero. FailedPrecondition when the recovered conic is not real.
+// Step 2 for given fixed-point images (one per entry of `hangings`; SolveClosedForm).
+// Observations with fewer than two moving beads, or not marked in `use` (when non-empty), are
+// skipped; their directions are left zero. FailedPrecondition when the recovered conic is not
+// real.
 StatusOr<ClosedFormResult> ClosedFormZhang1d(const Zhang1dInput& input,
                                              const std::vector<HangingId>& hangings,
                                              const std::vector<Eigen::Vector2d>& fixed_point_images,
@@ -241,9 +207,5 @@ StatusOr<Zhang1dCovariance> ComputeZhang1dCovariance(
     const Zhang1dInput& input, const std::vector<HangingId>& hangings, const Zhang1dState& state,
     double sigma_px, const Zhang1dOptions& options = {}, const std::vector<bool>& use = {},
     const std::vector<std::vector<bool>>& inlier = {});
-
-// Half the sum of squared reprojection errors (Ceres' cost, px^2) of the used observations.
-double Zhang1dCost(const Zhang1dInput& input, const std::vector<HangingId>& hangings,
-                   const Zhang1dState& state, const std::vector<bool>& use = {});
 
 }  // namespace plumb
