@@ -14,7 +14,7 @@
 
 #include "solver/calibrate.h"
 #include "solver/logging.h"
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 #include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {
@@ -135,16 +135,10 @@ StatusOr<TargetBundleProblem> BuildProblem(const Object3dInput& in, const Linear
   return p;
 }
 
-struct ModelFit {
-  TargetBundleProblem problem;
-  TargetBundleSummary summary;
-  Status status;
-};
-
 // A pinhole refinement (2.14 in A, R, t), the linear distortion, then (2.17).
-ModelFit FitModel(TargetBundleProblem problem, const DistortionSet& set,
-                  const Object3dOptions& options) {
-  ModelFit fit;
+TargetModelFit FitModel(TargetBundleProblem problem, const DistortionSet& set,
+                        const Object3dOptions& options) {
+  TargetModelFit fit;
   fit.problem = std::move(problem);
   for (TargetCamera& c : fit.problem.cameras) {
     c.estimate = DistortionSet{};
@@ -186,11 +180,9 @@ void FillCovariance(const Object3dInput& in, const TargetBundleProblem& p,
   }
   for (size_t c = 0; c < p.cameras.size(); ++c) {
     Object3dCameraResult& cam = r->cameras[c];
-    cam.intrinsics_stddev = cov->intrinsics_stddev[c];
-    cam.distortion_stddev = cov->distortion_stddev[c];
+    cam.covariance = cov->cameras[c];
     cam.pose_covariance = cov->pose_covariance[c];
-    const double rel = std::max(cam.intrinsics_stddev[kFx] / cam.intrinsics.fx,
-                                cam.intrinsics_stddev[kFy] / cam.intrinsics.fy);
+    const double rel = cam.covariance.RelativeFocalStddev(cam.intrinsics);
     if (rel > options.max_relative_focal_stddev) {
       r->summary.success = false;
       r->summary.message = "camera '" + in.cameras[c].id +
@@ -201,7 +193,7 @@ void FillCovariance(const Object3dInput& in, const TargetBundleProblem& p,
   }
 }
 
-void FillResult(const Object3dInput& in, const ModelFit& fit, Object3dResult* r) {
+void FillResult(const Object3dInput& in, const TargetModelFit& fit, Object3dResult* r) {
   const TargetBundleProblem& p = fit.problem;
   const TargetResiduals res = ComputeTargetResiduals(p);
   for (size_t c = 0; c < p.cameras.size(); ++c) {
@@ -209,8 +201,7 @@ void FillResult(const Object3dInput& in, const ModelFit& fit, Object3dResult* r)
     cam.intrinsics = p.cameras[c].intrinsics;
     cam.cam_from_world = p.cameras[c].cam_from_ref;
     cam.rms_px = res.camera_rms_px[c];
-    cam.intrinsics_stddev.fill(kNaN);
-    cam.distortion_stddev.fill(kNaN);
+    cam.covariance = IntrinsicsCovariance();
   }
   for (const Object3dObservation& o : in.observations) ++r->cameras[o.camera].num_observations;
   r->world_from_target = p.ref_from_target;
@@ -258,9 +249,7 @@ Status Object3dInput::Check() const {
 Status Object3dOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(dlt.Check());
   PLUMB_RETURN_IF_ERROR(bundle.Check());
-  if (!(distortion_test_level > 0.0 && distortion_test_level < 1.0)) {
-    return InvalidArgument("distortion_test_level must be in (0, 1)");
-  }
+  PLUMB_RETURN_IF_ERROR(DistortionSelectionOptions{distortion_test_level}.Check());
   if (!(max_relative_focal_stddev > 0.0)) {
     return InvalidArgument("max_relative_focal_stddev must be > 0");
   }
@@ -279,21 +268,14 @@ StatusOr<Object3dResult> CalibrateObject3d(const Object3dInput& input,
   Object3dResult r;
   r.cameras = start->cameras;
   for (const auto& [key, cv] : groups) ++r.cameras[key.first].num_views;
-  ModelFit accepted;
+  TargetModelFit accepted;
   if (options.select_distortion && options.refine) {
-    std::vector<ModelFit> fits;
+    std::vector<TargetModelFit> fits;
     const DistortionSelection sel = SelectDistortion(
-        options.estimate_distortion, options.distortion_test_level, [&](const DistortionSet& s) {
+        options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
+        [&](const DistortionSet& s) {
           fits.push_back(FitModel(*problem, s, options));
-          const ModelFit& f = fits.back();
-          DistortionFit out;
-          out.success = f.status.ok() && f.summary.success;
-          out.message = f.status.ok() ? f.summary.message : f.status.message();
-          if (out.success) {
-            out.sum_squared = ComputeTargetResiduals(f.problem).sum_squared;
-            out.sigma_px = EstimateNoiseSigma(f.problem);
-          }
-          return out;
+          return fits.back().ForSelection();
         });
     if (sel.chosen < 0) return FailedPrecondition(sel.verdict);
     accepted = std::move(fits[sel.chosen]);
@@ -330,8 +312,8 @@ Calibration MakeObject3dCalibration(const Object3dInput& input, const Object3dRe
     cam.camera = input.cameras[c];
     cam.intrinsics = cr.intrinsics;
     cam.cam_from_world = cr.cam_from_world;
-    cam.intrinsics_stddev = cr.intrinsics_stddev;
-    cam.distortion_stddev = cr.distortion_stddev;
+    cam.intrinsics_stddev = cr.covariance.intrinsics_stddev;
+    cam.distortion_stddev = cr.covariance.distortion_stddev;
     cam.pose_covariance = cr.pose_covariance;
     cam.calibrated = r.summary.success;
     cam.rms_px = cr.rms_px;

@@ -15,7 +15,7 @@
 
 #include "solver/calibrate.h"
 #include "solver/logging.h"
-#include "solver/plane/geometry.h"
+#include "solver/math/geometry.h"
 #include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {
@@ -106,17 +106,11 @@ TargetBundleProblem BuildProblem(const PlanarInput& input, const std::vector<int
   return p;
 }
 
-struct ModelFit {
-  TargetBundleProblem problem;
-  TargetBundleSummary summary;
-  Status status;
-};
-
 // Steps 5-6 of 2.4.7 for one distortion model: a pinhole refinement (the closed form ignores
 // the distortion), the linear distortion (2.28) at that estimate, the full refinement (2.29).
-ModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate,
-                  const PlanarCalibrationOptions& options) {
-  ModelFit fit;
+TargetModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate,
+                        const PlanarCalibrationOptions& options) {
+  TargetModelFit fit;
   fit.problem = std::move(start);
   TargetCamera& cam = fit.problem.cameras[0];
   cam.estimate = DistortionSet{};
@@ -148,8 +142,7 @@ ModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate,
 
 void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationOptions& options,
                     PlanarCalibrationResult* r) {
-  r->intrinsics_stddev.fill(kNaN);
-  r->distortion_stddev.fill(kNaN);
+  r->covariance = IntrinsicsCovariance();
   if (!options.compute_covariance) return;
   StatusOr<TargetCovariance> cov = ComputeTargetCovariance(problem);
   if (!cov.ok()) {
@@ -157,11 +150,8 @@ void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationO
     r->summary.message = "the views do not determine the camera: " + cov.status().message();
     return;
   }
-  r->intrinsics_stddev = cov->intrinsics_stddev[0];
-  r->distortion_stddev = cov->distortion_stddev[0];
-  r->camera_covariance = cov->camera_covariance[0];
-  const double rel = std::max(r->intrinsics_stddev[kFx] / r->intrinsics.fx,
-                              r->intrinsics_stddev[kFy] / r->intrinsics.fy);
+  r->covariance = cov->cameras[0];
+  const double rel = r->covariance.RelativeFocalStddev(r->intrinsics);
   if (rel > options.max_relative_focal_stddev) {
     r->summary.success = false;
     r->summary.message = "the views determine the focal length only to " +
@@ -172,7 +162,7 @@ void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationO
 }
 
 // Copies the state of the accepted fit into the result.
-void FillFromFit(const PlanarInput& input, const std::vector<int>& views, const ModelFit& fit,
+void FillFromFit(const PlanarInput& input, const std::vector<int>& views, const TargetModelFit& fit,
                  PlanarCalibrationResult* r) {
   const TargetBundleProblem& p = fit.problem;
   r->intrinsics = p.cameras[0].intrinsics;
@@ -272,9 +262,7 @@ Status PlanarInput::Check() const {
 Status PlanarCalibrationOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(homography.Check());
   PLUMB_RETURN_IF_ERROR(bundle.Check());
-  if (!(distortion_test_level > 0.0 && distortion_test_level < 1.0)) {
-    return InvalidArgument("distortion_test_level must be in (0, 1)");
-  }
+  PLUMB_RETURN_IF_ERROR(DistortionSelectionOptions{distortion_test_level}.Check());
   if (!(min_view_angle_deg >= 0.0 && min_view_angle_deg < 90.0)) {
     return InvalidArgument("min_view_angle_deg must be in [0, 90)");
   }
@@ -403,21 +391,14 @@ StatusOr<PlanarCalibrationResult> CalibratePlanar(const PlanarInput& input,
   const TargetBundleProblem start =
       BuildProblem(input, vh.views, r.closed_form, poses, fix_skew, DistortionSet{});
 
-  ModelFit accepted;
+  TargetModelFit accepted;
   if (options.select_distortion && options.refine) {
-    std::vector<ModelFit> fits;
+    std::vector<TargetModelFit> fits;
     const DistortionSelection sel = SelectDistortion(
-        options.estimate_distortion, options.distortion_test_level, [&](const DistortionSet& s) {
+        options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
+        [&](const DistortionSet& s) {
           fits.push_back(FitModel(start, s, options));
-          const ModelFit& f = fits.back();
-          DistortionFit out;
-          out.success = f.status.ok() && f.summary.success;
-          out.message = f.status.ok() ? f.summary.message : f.status.message();
-          if (out.success) {
-            out.sum_squared = ComputeTargetResiduals(f.problem).sum_squared;
-            out.sigma_px = EstimateNoiseSigma(f.problem);
-          }
-          return out;
+          return fits.back().ForSelection();
         });
     if (sel.chosen < 0) {
       return FailedPrecondition("camera '" + input.camera.id + "': " + sel.verdict);
@@ -455,8 +436,8 @@ Calibration MakePlanarCalibration(const PlanarInput& input, const PlanarCalibrat
   cam.camera = input.camera;
   cam.intrinsics = r.intrinsics;
   cam.cam_from_world = Rigid3d();
-  cam.intrinsics_stddev = r.intrinsics_stddev;
-  cam.distortion_stddev = r.distortion_stddev;
+  cam.intrinsics_stddev = r.covariance.intrinsics_stddev;
+  cam.distortion_stddev = r.covariance.distortion_stddev;
   cam.calibrated = r.summary.success;
   cam.rms_px = r.rms_px;
   cam.num_observations = r.num_observations;

@@ -1,23 +1,20 @@
 // SPDX-License-Identifier: Apache-2.0
-// Refinement, covariance, linear distortion and distortion-model selection of the known-target
-// problem (see target_bundle.h).
+// Refinement, covariance and linear distortion of the known-target problem (see
+// target_bundle.h).
 #include "solver/plane/target_bundle.h"
 
 #include <ceres/ceres.h>
 #include <ceres/manifold.h>
 #include <fmt/format.h>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <sstream>
 
 #include "solver/logging.h"
-#include "solver/math/statistics.h"
+#include "solver/math/information.h"
 #include "solver/plane/target_reprojection_cost.h"
-#include "solver/zhang1d/zhang1d.h"
 
 namespace plumb {
 namespace {
@@ -357,19 +354,15 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
     out.num_residuals += 2;
   }
   out.num_parameters = layout.size;
-  const Eigen::VectorXd diag = info.diagonal();
-  for (int k = 0; k < layout.size; ++k) {
-    if (!(diag(k) > 0.0)) return FailedPrecondition("a parameter has no information at all");
+  const InformationInverse inverse =
+      InvertInformation(info, out.sigma_px * out.sigma_px, options.min_reciprocal_condition);
+  out.reciprocal_condition = inverse.reciprocal_condition;
+  if (inverse.outcome == InformationInverse::Outcome::kNoInformation) {
+    return FailedPrecondition("a parameter has no information at all");
   }
-  const Eigen::VectorXd scale = diag.cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd scaled = scale.asDiagonal() * info * scale.asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
-  const Eigen::VectorXd ev = eig.eigenvalues();
-  out.reciprocal_condition =
-      ev(ev.size() - 1) > 0.0 ? std::max(0.0, ev(0)) / ev(ev.size() - 1) : 0.0;
-  if (!(out.reciprocal_condition > options.min_reciprocal_condition)) {
+  if (inverse.outcome == InformationInverse::Outcome::kSingular) {
     // Name the camera parameter that dominates the weakest direction.
-    const Eigen::VectorXd weak = eig.eigenvectors().col(0);
+    const Eigen::VectorXd& weak = inverse.weakest_direction;
     std::string name = "a pose";
     double best = 0.0;
     for (size_t c = 0; c < p.cameras.size(); ++c) {
@@ -385,10 +378,7 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
                               fmt::format("{:.4g}", out.reciprocal_condition) +
                               "; weakest direction mostly " + name + ")");
   }
-  const Eigen::MatrixXd inv_scaled =
-      eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
-  const Eigen::MatrixXd cov =
-      out.sigma_px * out.sigma_px * scale.asDiagonal() * inv_scaled * scale.asDiagonal();
+  const Eigen::MatrixXd& cov = inverse.covariance;
   for (size_t c = 0; c < p.cameras.size(); ++c) {
     Eigen::Matrix<double, 10, 10> cc = Eigen::Matrix<double, 10, 10>::Zero();
     for (int a = 0; a < 10; ++a) {
@@ -397,13 +387,7 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
         if (ca >= 0 && cb >= 0) cc(a, b) = cov(ca, cb);
       }
     }
-    out.camera_covariance.push_back(cc);
-    std::array<double, kNumIntrinsicParams> si{};
-    std::array<double, kNumDistortionParams> sd{};
-    for (int k = 0; k < 5; ++k) si[k] = std::sqrt(std::max(0.0, cc(k, k)));
-    for (int k = 0; k < 5; ++k) sd[k] = std::sqrt(std::max(0.0, cc(5 + k, 5 + k)));
-    out.intrinsics_stddev.push_back(si);
-    out.distortion_stddev.push_back(sd);
+    out.cameras.push_back(IntrinsicsCovariance::FromMatrix(cc));
     Eigen::Matrix<double, 6, 6> pc = Eigen::Matrix<double, 6, 6>::Zero();
     if (layout.camera_pose[c] >= 0)
       pc = cov.block<6, 6>(layout.camera_pose[c], layout.camera_pose[c]);
@@ -464,73 +448,15 @@ Status EstimateDistortionLinear(TargetBundleProblem* problem, int camera) {
   return Status::Ok();
 }
 
-std::vector<DistortionSet> DistortionLadder(const DistortionSet& largest) {
-  std::vector<DistortionSet> ladder;
-  for (const DistortionSet& s : {DistortionSet{false, false, false, false, false},
-                                 DistortionSet{true, false, false, false, false},
-                                 DistortionSet{true, true, false, false, false},
-                                 DistortionSet{true, true, true, true, false},
-                                 DistortionSet{true, true, true, true, true}}) {
-    bool within = true;
-    for (int d = 0; d < kNumDistortionParams; ++d) within &= !s[d] || largest[d];
-    if (within && s != largest) ladder.push_back(s);
+DistortionFit TargetModelFit::ForSelection() const {
+  DistortionFit out;
+  out.success = status.ok() && summary.success;
+  out.message = status.ok() ? summary.message : status.message();
+  if (out.success) {
+    out.sum_squared = ComputeTargetResiduals(problem).sum_squared;
+    out.sigma_px = EstimateNoiseSigma(problem);
   }
-  ladder.push_back(largest);
-  return ladder;
-}
-
-DistortionSelection SelectDistortion(
-    const DistortionSet& largest, double test_level,
-    const std::function<DistortionFit(const DistortionSet&)>& fit) {
-  DistortionSelection sel;
-  const std::vector<DistortionSet> ladder = DistortionLadder(largest);
-  int reference = -1;
-  for (size_t j = 0; j < ladder.size(); ++j) {
-    const DistortionFit f = fit(ladder[j]);
-    DistortionCandidate c;
-    c.set = ladder[j];
-    c.name = DistortionModelName(ladder[j]);
-    c.success = f.success && std::isfinite(f.sigma_px);
-    c.sigma_px = f.sigma_px;
-    c.sum_squared = f.sum_squared;
-    c.message = f.message;
-    sel.candidates.push_back(c);
-    if (c.success) reference = static_cast<int>(j);
-  }
-  if (reference < 0) {
-    sel.verdict = "no distortion model could be calibrated";
-    return sel;
-  }
-  const DistortionCandidate& ref = sel.candidates[reference];
-  const double variance = ref.sigma_px * ref.sigma_px;
-  sel.chosen = reference;
-  for (int j = 0; j < reference; ++j) {
-    DistortionCandidate& c = sel.candidates[j];
-    if (!c.success) continue;
-    c.dof = CountTrue(ladder[reference]) - CountTrue(ladder[j]);
-    c.threshold = ChiSquareQuantile(c.dof, NormalQuantile(1.0 - test_level));
-    c.chi2 = variance > 0.0 ? (c.sum_squared - ref.sum_squared) / variance : 0.0;
-    if (c.chi2 <= c.threshold && sel.chosen == reference) sel.chosen = j;
-  }
-  std::ostringstream why;
-  for (size_t j = 0; j < sel.candidates.size(); ++j) {
-    const DistortionCandidate& c = sel.candidates[j];
-    if (j > 0) why << "; ";
-    why << c.name << ": ";
-    if (!c.success) {
-      why << "not calibrated (" << c.message << ")";
-    } else if (static_cast<int>(j) == reference) {
-      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px (reference)";
-    } else {
-      why << "sigma " << fmt::format("{:.3g}", c.sigma_px) << " px, chi2 "
-          << fmt::format("{:.4g}", c.chi2) << " on " << c.dof << " dof (threshold "
-          << fmt::format("{:.3g}", c.threshold) << ")";
-    }
-  }
-  sel.verdict = "selected " + sel.candidates[sel.chosen].name +
-                " as the smallest model that no larger one beats at level " +
-                fmt::format("{:.2g}", test_level) + " [" + why.str() + "]";
-  return sel;
+  return out;
 }
 
 }  // namespace plumb
