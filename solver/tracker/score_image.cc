@@ -105,6 +105,153 @@ void BayerLuminance(const ImageView& image, const Plane& out) {
   }
 }
 
+// 255 - v for every sample of an 8-bit plane (dark beads made bright).
+void InvertInPlace(const Plane& p) {
+  for (int y = 0; y < p.height; ++y) {
+    uint8_t* out = MutableRow(p, y);
+    for (int x = 0; x < p.width; ++x) out[x] = static_cast<uint8_t>(255 - out[x]);
+  }
+}
+
+// The samples of an 8-bit grey image into `p`, inverted when `dark`.
+void CopyGrey8(const ImageView& image, bool dark, const Plane& p) {
+  for (int y = 0; y < p.height; ++y) {
+    const uint8_t* in = image.Row(y);
+    uint8_t* out = MutableRow(p, y);
+    if (dark) {
+      for (int x = 0; x < p.width; ++x) out[x] = static_cast<uint8_t>(255 - in[x]);
+    } else {
+      std::memcpy(out, in, static_cast<size_t>(p.width));
+    }
+  }
+}
+
+// MONO8 / MONO16: the image itself (bright beads), or its inverse in `buffer` (dark beads).
+StatusOr<Plane> MonoPlane(const ImageView& image, const ScoreOptions& options,
+                          std::vector<uint8_t>* buffer) {
+  const int bps = image.format == PixelFormat::kMono8 ? 1 : 2;
+  if (options.color_mode != ColorMode::kLuminance) {
+    return InvalidArgument(std::string("colour mode '") + ColorModeName(options.color_mode) +
+                           "' needs a colour image, got " + PixelFormatName(image.format));
+  }
+  if (bps == 2 &&
+      (reinterpret_cast<uintptr_t>(image.data) % 2 != 0 || image.stride_bytes % 2 != 0)) {
+    return InvalidArgument("MONO16 image rows must be 2-byte aligned");
+  }
+  if (options.polarity == Polarity::kBright) {
+    Plane p;
+    p.data = image.data;
+    p.width = image.width;
+    p.height = image.height;
+    p.stride_bytes = image.stride_bytes;
+    p.bytes_per_sample = bps;
+    p.max_value = bps == 1 ? 255 : 65535;
+    return p;
+  }
+  Plane p = OwnedPlane(buffer, image.width, image.height, bps);
+  if (bps == 1) {
+    CopyGrey8(image, /*dark=*/true, p);
+    return p;
+  }
+  for (int y = 0; y < p.height; ++y) {
+    const uint16_t* in = reinterpret_cast<const uint16_t*>(image.Row(y));
+    uint16_t* out = reinterpret_cast<uint16_t*>(MutableRow(p, y));
+    for (int x = 0; x < p.width; ++x) out[x] = static_cast<uint16_t>(65535 - in[x]);
+  }
+  return p;
+}
+
+// YUYV: the Y samples (luminance), or the colour score of each pixel's RGB.
+Plane YuyvPlane(const ImageView& image, const ScoreOptions& options, std::vector<uint8_t>* buffer) {
+  const bool dark = options.polarity == Polarity::kDark;
+  const bool luminance = options.color_mode == ColorMode::kLuminance;
+  const ColorScorer scorer(options);
+  const int w = image.width;
+  Plane p = OwnedPlane(buffer, w, image.height, 1);
+  for (int y = 0; y < p.height; ++y) {
+    const uint8_t* in = image.Row(y);
+    uint8_t* out = MutableRow(p, y);
+    if (luminance) {
+      // The Y plane directly: every other byte.
+      if (dark) {
+        for (int x = 0; x < w; ++x) out[x] = static_cast<uint8_t>(255 - in[2 * x]);
+      } else {
+        for (int x = 0; x < w; ++x) out[x] = in[2 * x];
+      }
+      continue;
+    }
+    for (int x = 0; x + 1 < w; x += 2) {
+      const double u = in[2 * x + 1] - 128.0;
+      const double v = in[2 * x + 3] - 128.0;
+      for (int k = 0; k < 2; ++k) {
+        const double yy = in[2 * (x + k)];
+        const int r = Clamp8(yy + 1.402 * v);
+        const int g = Clamp8(yy - 0.344136 * u - 0.714136 * v);
+        const int b = Clamp8(yy + 1.772 * u);
+        out[x + k] = scorer(r, g, b);
+      }
+    }
+  }
+  return p;
+}
+
+// RGB8 / BGR8: luma (polarity applies) or the colour score.
+Plane RgbPlane(const ImageView& image, const ScoreOptions& options, std::vector<uint8_t>* buffer) {
+  const bool dark = options.polarity == Polarity::kDark;
+  const bool luminance = options.color_mode == ColorMode::kLuminance;
+  const ColorScorer scorer(options);
+  const int ri = image.format == PixelFormat::kRgb8 ? 0 : 2;
+  const int bi = 2 - ri;
+  const int w = image.width;
+  Plane p = OwnedPlane(buffer, w, image.height, 1);
+  for (int y = 0; y < p.height; ++y) {
+    const uint8_t* in = image.Row(y);
+    uint8_t* out = MutableRow(p, y);
+    if (luminance) {
+      for (int x = 0; x < w; ++x) {
+        const uint8_t l = Luma(in[3 * x + ri], in[3 * x + 1], in[3 * x + bi]);
+        out[x] = dark ? static_cast<uint8_t>(255 - l) : l;
+      }
+    } else {
+      for (int x = 0; x < w; ++x) out[x] = scorer(in[3 * x + ri], in[3 * x + 1], in[3 * x + bi]);
+    }
+  }
+  return p;
+}
+
+// BAYER_RGGB8: the filtered luminance or the raw mosaic (polarity applies), or the colour score
+// of OpenCV's demosaicing.
+StatusOr<Plane> BayerPlane(const ImageView& image, const ScoreOptions& options,
+                           std::vector<uint8_t>* buffer) {
+  const bool dark = options.polarity == Polarity::kDark;
+  const int w = image.width;
+  const int h = image.height;
+  Plane p = OwnedPlane(buffer, w, h, 1);
+  if (options.color_mode == ColorMode::kLuminance) {
+    if (options.bayer_mode == BayerMode::kRaw) {
+      CopyGrey8(image, dark, p);
+    } else {
+      BayerLuminance(image, p);
+      if (dark) InvertInPlace(p);
+    }
+    return p;
+  }
+  if (w < 2 || h < 2) return InvalidArgument("Bayer image must be at least 2x2 to demosaic");
+  const ColorScorer scorer(options);
+  // OpenCV names a mosaic by its second row's 2nd/3rd pixels: an RGGB sensor (R at 0,0) is
+  // its "BayerBG" pattern.
+  const cv::Mat raw(h, w, CV_8UC1, const_cast<uint8_t*>(image.data),
+                    static_cast<size_t>(image.stride_bytes));
+  cv::Mat rgb;
+  cv::cvtColor(raw, rgb, cv::COLOR_BayerBG2RGB);
+  for (int y = 0; y < h; ++y) {
+    const uint8_t* in = rgb.ptr<uint8_t>(y);
+    uint8_t* out = MutableRow(p, y);
+    for (int x = 0; x < w; ++x) out[x] = scorer(in[3 * x], in[3 * x + 1], in[3 * x + 2]);
+  }
+  return p;
+}
+
 }  // namespace
 
 Status ScoreOptions::Check() const {
@@ -174,130 +321,17 @@ StatusOr<BayerMode> ParseBayerMode(const std::string& name) {
 StatusOr<Plane> MakeScorePlane(const ImageView& image, const ScoreOptions& options,
                                std::vector<uint8_t>* buffer) {
   PLUMB_RETURN_IF_ERROR(image.Check());
-  const int w = image.width;
-  const int h = image.height;
-  const bool dark = options.polarity == Polarity::kDark;
-  const bool luminance = options.color_mode == ColorMode::kLuminance;
-  const ColorScorer scorer(options);
-
   switch (image.format) {
     case PixelFormat::kMono8:
-    case PixelFormat::kMono16: {
-      const int bps = image.format == PixelFormat::kMono8 ? 1 : 2;
-      if (!luminance) {
-        return InvalidArgument(std::string("colour mode '") + ColorModeName(options.color_mode) +
-                               "' needs a colour image, got " + PixelFormatName(image.format));
-      }
-      if (bps == 2 &&
-          (reinterpret_cast<uintptr_t>(image.data) % 2 != 0 || image.stride_bytes % 2 != 0)) {
-        return InvalidArgument("MONO16 image rows must be 2-byte aligned");
-      }
-      if (!dark) {
-        Plane p;
-        p.data = image.data;
-        p.width = w;
-        p.height = h;
-        p.stride_bytes = image.stride_bytes;
-        p.bytes_per_sample = bps;
-        p.max_value = bps == 1 ? 255 : 65535;
-        return p;
-      }
-      Plane p = OwnedPlane(buffer, w, h, bps);
-      for (int y = 0; y < h; ++y) {
-        if (bps == 1) {
-          const uint8_t* in = image.Row(y);
-          uint8_t* out = MutableRow(p, y);
-          for (int x = 0; x < w; ++x) out[x] = static_cast<uint8_t>(255 - in[x]);
-        } else {
-          const uint16_t* in = reinterpret_cast<const uint16_t*>(image.Row(y));
-          uint16_t* out = reinterpret_cast<uint16_t*>(MutableRow(p, y));
-          for (int x = 0; x < w; ++x) out[x] = static_cast<uint16_t>(65535 - in[x]);
-        }
-      }
-      return p;
-    }
-    case PixelFormat::kYuyv: {
-      Plane p = OwnedPlane(buffer, w, h, 1);
-      for (int y = 0; y < h; ++y) {
-        const uint8_t* in = image.Row(y);
-        uint8_t* out = MutableRow(p, y);
-        if (luminance) {
-          // The Y plane directly: every other byte.
-          if (dark) {
-            for (int x = 0; x < w; ++x) out[x] = static_cast<uint8_t>(255 - in[2 * x]);
-          } else {
-            for (int x = 0; x < w; ++x) out[x] = in[2 * x];
-          }
-          continue;
-        }
-        for (int x = 0; x + 1 < w; x += 2) {
-          const double u = in[2 * x + 1] - 128.0;
-          const double v = in[2 * x + 3] - 128.0;
-          for (int k = 0; k < 2; ++k) {
-            const double yy = in[2 * (x + k)];
-            const int r = Clamp8(yy + 1.402 * v);
-            const int g = Clamp8(yy - 0.344136 * u - 0.714136 * v);
-            const int b = Clamp8(yy + 1.772 * u);
-            out[x + k] = scorer(r, g, b);
-          }
-        }
-      }
-      return p;
-    }
+    case PixelFormat::kMono16:
+      return MonoPlane(image, options, buffer);
+    case PixelFormat::kYuyv:
+      return YuyvPlane(image, options, buffer);
     case PixelFormat::kRgb8:
-    case PixelFormat::kBgr8: {
-      const int ri = image.format == PixelFormat::kRgb8 ? 0 : 2;
-      const int bi = 2 - ri;
-      Plane p = OwnedPlane(buffer, w, h, 1);
-      for (int y = 0; y < h; ++y) {
-        const uint8_t* in = image.Row(y);
-        uint8_t* out = MutableRow(p, y);
-        if (luminance) {
-          for (int x = 0; x < w; ++x) {
-            const uint8_t l = Luma(in[3 * x + ri], in[3 * x + 1], in[3 * x + bi]);
-            out[x] = dark ? static_cast<uint8_t>(255 - l) : l;
-          }
-        } else {
-          for (int x = 0; x < w; ++x)
-            out[x] = scorer(in[3 * x + ri], in[3 * x + 1], in[3 * x + bi]);
-        }
-      }
-      return p;
-    }
-    case PixelFormat::kBayerRggb8: {
-      Plane p = OwnedPlane(buffer, w, h, 1);
-      if (luminance) {
-        if (options.bayer_mode == BayerMode::kRaw) {
-          for (int y = 0; y < h; ++y) {
-            const uint8_t* in = image.Row(y);
-            uint8_t* out = MutableRow(p, y);
-            for (int x = 0; x < w; ++x) out[x] = dark ? static_cast<uint8_t>(255 - in[x]) : in[x];
-          }
-        } else {
-          BayerLuminance(image, p);
-          if (dark) {
-            for (int y = 0; y < h; ++y) {
-              uint8_t* out = MutableRow(p, y);
-              for (int x = 0; x < w; ++x) out[x] = static_cast<uint8_t>(255 - out[x]);
-            }
-          }
-        }
-        return p;
-      }
-      if (w < 2 || h < 2) return InvalidArgument("Bayer image must be at least 2x2 to demosaic");
-      // OpenCV names a mosaic by its second row's 2nd/3rd pixels: an RGGB sensor (R at 0,0) is
-      // its "BayerBG" pattern.
-      const cv::Mat raw(h, w, CV_8UC1, const_cast<uint8_t*>(image.data),
-                        static_cast<size_t>(image.stride_bytes));
-      cv::Mat rgb;
-      cv::cvtColor(raw, rgb, cv::COLOR_BayerBG2RGB);
-      for (int y = 0; y < h; ++y) {
-        const uint8_t* in = rgb.ptr<uint8_t>(y);
-        uint8_t* out = MutableRow(p, y);
-        for (int x = 0; x < w; ++x) out[x] = scorer(in[3 * x], in[3 * x + 1], in[3 * x + 2]);
-      }
-      return p;
-    }
+    case PixelFormat::kBgr8:
+      return RgbPlane(image, options, buffer);
+    case PixelFormat::kBayerRggb8:
+      return BayerPlane(image, options, buffer);
   }
   return InvalidArgument(std::string("unsupported pixel format ") + PixelFormatName(image.format));
 }
