@@ -134,52 +134,83 @@ inline void RowSpan(double cx, double dy, double r2, int w, int* x0, int* x1) {
   *x1 = std::min(w - 1, static_cast<int>(std::floor(cx + half)));
 }
 
-// Background-removed, intensity-weighted centroid over the disk of radius r_in, re-centred up to
-// centroid_iterations times; the background and noise come from the ring r_in < d <= r_out
-// around the blob's centroid. The window's pixels are read once into per-row prefix sums of the
-// (integer) weights, so that each re-centring costs one step per row, not per pixel.
-bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, double r_in,
-              double r_out, BeadCandidate* out) {
-  Scratch& s = ThreadScratch();
-  const Eigen::Vector2d c0 = blob.centroid;
+// The box of pixels a centroid reads: the blob's centroid c0 +- reach (r_out + a pixel of slack
+// for the re-centring), clipped to the plane. Window columns and rows count from (x0, y0).
+struct CentroidWindow {
+  Eigen::Vector2d c0{0, 0};
+  int x0 = 0;
+  int y0 = 0;
+  int width = 0;
+  int height = 0;
+  bool wide = false;  // 16-bit samples.
+  double r_in2 = 0;
+  double r_out2 = 0;
+  double reach2 = 0;
+  double cx0 = 0;  // c0.x() in window columns.
+
+  // Window row j from its first column.
+  const uint8_t* Row(const Plane& plane, int j) const {
+    return plane.Row(y0 + j) + static_cast<std::ptrdiff_t>(x0) * plane.bytes_per_sample;
+  }
+};
+
+// The window of `c0` with radii r_in < r_out; false when it misses the plane.
+bool MakeCentroidWindow(const Plane& plane, const Eigen::Vector2d& c0, double r_in, double r_out,
+                        CentroidWindow* win) {
   const double reach = r_out + 1.0;  // A pixel of slack for the re-centring.
   const int bx0 = std::max(0, static_cast<int>(std::ceil(c0.x() - reach)));
   const int bx1 = std::min(plane.width - 1, static_cast<int>(std::floor(c0.x() + reach)));
   const int by0 = std::max(0, static_cast<int>(std::ceil(c0.y() - reach)));
   const int by1 = std::min(plane.height - 1, static_cast<int>(std::floor(c0.y() + reach)));
   if (bx0 > bx1 || by0 > by1) return false;
-  const int bw = bx1 - bx0 + 1;
-  const int bh = by1 - by0 + 1;
-  const bool wide = plane.bytes_per_sample == 2;
-  const double r_in2 = r_in * r_in;
-  const double r_out2 = r_out * r_out;
-  const double reach2 = reach * reach;
-  const double cx0 = c0.x() - bx0;  // Centre in window columns.
+  win->c0 = c0;
+  win->x0 = bx0;
+  win->y0 = by0;
+  win->width = bx1 - bx0 + 1;
+  win->height = by1 - by0 + 1;
+  win->wide = plane.bytes_per_sample == 2;
+  win->r_in2 = r_in * r_in;
+  win->r_out2 = r_out * r_out;
+  win->reach2 = reach * reach;
+  win->cx0 = c0.x() - bx0;
+  return true;
+}
 
-  // Pass 1: the ring around the blob's centroid, and the peak inside the reach.
-  double bg, noise, spread;
-  int peak_raw = 0;
+// The local background of a bead and the brightest sample near it.
+struct RingLevels {
+  double background = 0;
+  double noise = 0;
+  double spread = 0;
+  int peak = 0;
+};
+
+// Centroid pass 1: the ring r_in < d <= r_out around the blob's centroid (its order statistics:
+// RingStats, or RingStatsHistogram for 8-bit samples) and the peak inside the reach. False when
+// the ring is too small.
+bool MeasureRing(const Plane& plane, const CentroidWindow& win, double min_noise,
+                 std::vector<float>* ring, RingLevels* levels) {
   uint16_t hist[256];
   int ring_n = 0;
-  if (!wide) std::fill(hist, hist + 256, uint16_t{0});
-  s.ring.clear();
-  for (int j = 0; j < bh; ++j) {
-    const int y = by0 + j;
-    const double dy = y - c0.y();
+  if (!win.wide) std::fill(hist, hist + 256, uint16_t{0});
+  ring->clear();
+  int peak_raw = 0;
+  for (int j = 0; j < win.height; ++j) {
+    const int y = win.y0 + j;
+    const double dy = y - win.c0.y();
     int o0, o1, n0, n1, a0, a1;
-    RowSpan(cx0, dy, reach2, bw, &a0, &a1);
-    RowSpan(cx0, dy, r_out2, bw, &o0, &o1);
-    RowSpan(cx0, dy, r_in2, bw, &n0, &n1);
+    RowSpan(win.cx0, dy, win.reach2, win.width, &a0, &a1);
+    RowSpan(win.cx0, dy, win.r_out2, win.width, &o0, &o1);
+    RowSpan(win.cx0, dy, win.r_in2, win.width, &n0, &n1);
     if (n0 > n1) {  // The row misses the inner disk: all of [o0, o1] is ring.
       n0 = o1 + 1;
       n1 = o1;
     }
-    const uint8_t* row = plane.Row(y) + static_cast<std::ptrdiff_t>(bx0) * plane.bytes_per_sample;
-    if (wide) {
+    const uint8_t* row = win.Row(plane, j);
+    if (win.wide) {
       const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
       for (int i = a0; i <= a1; ++i) peak_raw = std::max<int>(peak_raw, r16[i]);
-      for (int i = o0; i < n0; ++i) s.ring.push_back(r16[i]);
-      for (int i = n1 + 1; i <= o1; ++i) s.ring.push_back(r16[i]);
+      for (int i = o0; i < n0; ++i) ring->push_back(r16[i]);
+      for (int i = n1 + 1; i <= o1; ++i) ring->push_back(r16[i]);
     } else {
       for (int i = a0; i <= a1; ++i) peak_raw = std::max<int>(peak_raw, row[i]);
       for (int i = o0; i < n0; ++i) ++hist[row[i]];
@@ -187,57 +218,76 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
       ring_n += std::max(0, n0 - o0) + std::max(0, o1 - n1);
     }
   }
-  if (wide) {
-    if (!RingStats(&s.ring, o.min_noise, &bg, &noise, &spread)) return false;
-  } else if (!RingStatsHistogram(hist, ring_n, o.min_noise, &bg, &noise, &spread)) {
-    return false;
+  levels->peak = peak_raw;
+  if (win.wide) {
+    return RingStats(ring, min_noise, &levels->background, &levels->noise, &levels->spread);
   }
+  return RingStatsHistogram(hist, ring_n, min_noise, &levels->background, &levels->noise,
+                            &levels->spread);
+}
 
-  // Pass 2: weights w = max(v - bg, 0) (bg is a sample value, so w is an integer) and per-row
-  // prefix sums of w and w i over the window's columns i.
-  const int bg_i = static_cast<int>(bg);
-  const int stride = bw + 1;
-  s.prefix.resize(static_cast<size_t>(2) * stride * bh);
-  for (int j = 0; j < bh; ++j) {
-    int64_t* p0 = s.prefix.data() + static_cast<size_t>(2) * stride * j;
-    int64_t* p1 = p0 + stride;
-    const uint8_t* row =
-        plane.Row(by0 + j) + static_cast<std::ptrdiff_t>(bx0) * plane.bytes_per_sample;
-    int64_t a = 0, b = 0;
-    p0[0] = p1[0] = 0;
-    if (wide) {
-      const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
-      for (int i = 0; i < bw; ++i) {
-        const int w = std::max(static_cast<int>(r16[i]) - bg_i, 0);
-        a += w;
-        b += static_cast<int64_t>(w) * i;
-        p0[i + 1] = a;
-        p1[i + 1] = b;
-      }
-    } else {
-      int32_t a32 = 0, b32 = 0;  // 8-bit: a row's sums fit (255 * 2^11 * 2^11 < 2^31).
-      for (int i = 0; i < bw; ++i) {
-        const int w = std::max(static_cast<int>(row[i]) - bg_i, 0);
-        a32 += w;
-        b32 += w * i;
-        p0[i + 1] = a32;
-        p1[i + 1] = b32;
+// Per-row prefix sums over the window's columns i of the weights w = max(v - background, 0) and
+// of w i: window row j's sums over columns [i0, i1] are W(j, i1 + 1) - W(j, i0) (likewise WI).
+class WeightPrefixSums {
+ public:
+  // Centroid pass 2. The background is a sample value, so the weights are integers.
+  void Build(const Plane& plane, const CentroidWindow& win, int background,
+             std::vector<int64_t>* storage) {
+    stride_ = win.width + 1;
+    storage->resize(static_cast<size_t>(2) * stride_ * win.height);
+    data_ = storage->data();
+    for (int j = 0; j < win.height; ++j) {
+      int64_t* p0 = W(j);
+      int64_t* p1 = WI(j);
+      const uint8_t* row = win.Row(plane, j);
+      int64_t a = 0, b = 0;
+      p0[0] = p1[0] = 0;
+      if (win.wide) {
+        const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
+        for (int i = 0; i < win.width; ++i) {
+          const int w = std::max(static_cast<int>(r16[i]) - background, 0);
+          a += w;
+          b += static_cast<int64_t>(w) * i;
+          p0[i + 1] = a;
+          p1[i + 1] = b;
+        }
+      } else {
+        int32_t a32 = 0, b32 = 0;  // 8-bit: a row's sums fit (255 * 2^11 * 2^11 < 2^31).
+        for (int i = 0; i < win.width; ++i) {
+          const int w = std::max(static_cast<int>(row[i]) - background, 0);
+          a32 += w;
+          b32 += w * i;
+          p0[i + 1] = a32;
+          p1[i + 1] = b32;
+        }
       }
     }
   }
-  double cx = cx0, cy = c0.y() - by0;
-  int64_t w_sum = 0;
-  for (int it = 0; it < std::max(1, o.centroid_iterations); ++it) {
+  int64_t* W(int j) const { return data_ + static_cast<size_t>(2) * stride_ * j; }
+  int64_t* WI(int j) const { return W(j) + stride_; }
+
+ private:
+  int64_t* data_ = nullptr;
+  int stride_ = 0;
+};
+
+// Centroid pass 3: the weighted centroid (cx, cy) (window coordinates) over the disk of radius
+// r_in around it, re-centred up to `iterations` times, and the total weight of its disk. False
+// when the disk holds no weight.
+bool Recentre(const WeightPrefixSums& sums, const CentroidWindow& win, double r_in, int iterations,
+              double* cx_io, double* cy_io, int64_t* w_sum) {
+  double cx = *cx_io, cy = *cy_io;
+  for (int it = 0; it < std::max(1, iterations); ++it) {
     // Sums over the disk of radius r_in around (cx, cy), one span per row.
     int64_t sw = 0, swx = 0, swy = 0;
     const int j0 = std::max(0, static_cast<int>(std::ceil(cy - r_in)));
-    const int j1 = std::min(bh - 1, static_cast<int>(std::floor(cy + r_in)));
+    const int j1 = std::min(win.height - 1, static_cast<int>(std::floor(cy + r_in)));
     for (int j = j0; j <= j1; ++j) {
       int i0, i1;
-      RowSpan(cx, j - cy, r_in2, bw, &i0, &i1);
+      RowSpan(cx, j - cy, win.r_in2, win.width, &i0, &i1);
       if (i0 > i1) continue;
-      const int64_t* p0 = s.prefix.data() + static_cast<size_t>(2) * stride * j;
-      const int64_t* p1 = p0 + stride;
+      const int64_t* p0 = sums.W(j);
+      const int64_t* p1 = sums.WI(j);
       const int64_t w = p0[i1 + 1] - p0[i0];
       sw += w;
       swx += p1[i1 + 1] - p1[i0];
@@ -249,35 +299,61 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
     const double step2 = (nx - cx) * (nx - cx) + (ny - cy) * (ny - cy);
     cx = nx;
     cy = ny;
-    w_sum = sw;
+    *w_sum = sw;
     // The window's pull on the estimate is a small fraction of its offset: 0.01 px is plenty.
     if (step2 < 1e-4) break;
   }
-  // Var(x) = noise^2 sum (x_i - x)^2 / W^2 over the weighted pixels of the window.
+  *cx_io = cx;
+  *cy_io = cy;
+  return true;
+}
+
+// Centroid pass 4: sqrt((sxx + syy) / 2), where sxx and syy sum (x_i - cx)^2 and (y_i - cy)^2
+// over the weighted pixels of the disk of radius r_in around (cx, cy). As Var(x) = noise^2 sxx /
+// W^2 (likewise y), noise times this over W is the RMS of the two coordinates' deviations.
+double WeightedPixelSpread(const WeightPrefixSums& sums, const CentroidWindow& win, double r_in,
+                           double cx, double cy) {
   double sxx = 0, syy = 0;
-  {
-    const int j0 = std::max(0, static_cast<int>(std::ceil(cy - r_in)));
-    const int j1 = std::min(bh - 1, static_cast<int>(std::floor(cy + r_in)));
-    for (int j = j0; j <= j1; ++j) {
-      int i0, i1;
-      RowSpan(cx, j - cy, r_in2, bw, &i0, &i1);
-      const int64_t* p0 = s.prefix.data() + static_cast<size_t>(2) * stride * j;
-      const double dy = j - cy;
-      for (int i = i0; i <= i1; ++i) {
-        if (p0[i + 1] == p0[i]) continue;  // w = 0.
-        const double dx = i - cx;
-        sxx += dx * dx;
-        syy += dy * dy;
-      }
+  const int j0 = std::max(0, static_cast<int>(std::ceil(cy - r_in)));
+  const int j1 = std::min(win.height - 1, static_cast<int>(std::floor(cy + r_in)));
+  for (int j = j0; j <= j1; ++j) {
+    int i0, i1;
+    RowSpan(cx, j - cy, win.r_in2, win.width, &i0, &i1);
+    const int64_t* p0 = sums.W(j);
+    const double dy = j - cy;
+    for (int i = i0; i <= i1; ++i) {
+      if (p0[i + 1] == p0[i]) continue;  // w = 0.
+      const double dx = i - cx;
+      sxx += dx * dx;
+      syy += dy * dy;
     }
   }
-  const double sigma_sum = std::sqrt(0.5 * (sxx + syy));
-  out->uv = Eigen::Vector2d(cx + bx0, cy + by0);
-  out->sigma_px = noise * sigma_sum / static_cast<double>(w_sum);
-  out->amplitude = std::max(peak_raw - bg, 0.0);
-  out->background = bg;
-  out->noise = noise;
-  out->ring_spread = spread;
+  return std::sqrt(0.5 * (sxx + syy));
+}
+
+// Background-removed, intensity-weighted centroid over the disk of radius r_in, re-centred up to
+// centroid_iterations times; the background and noise come from the ring r_in < d <= r_out
+// around the blob's centroid. The window's pixels are read once into per-row prefix sums of the
+// (integer) weights, so that each re-centring costs one step per row, not per pixel.
+bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, double r_in,
+              double r_out, BeadCandidate* out) {
+  Scratch& s = ThreadScratch();
+  CentroidWindow win;
+  if (!MakeCentroidWindow(plane, blob.centroid, r_in, r_out, &win)) return false;
+  RingLevels ring;
+  if (!MeasureRing(plane, win, o.min_noise, &s.ring, &ring)) return false;
+  WeightPrefixSums sums;
+  sums.Build(plane, win, static_cast<int>(ring.background), &s.prefix);
+  double cx = win.cx0, cy = win.c0.y() - win.y0;
+  int64_t w_sum = 0;
+  if (!Recentre(sums, win, r_in, o.centroid_iterations, &cx, &cy, &w_sum)) return false;
+  const double sigma_sum = WeightedPixelSpread(sums, win, r_in, cx, cy);
+  out->uv = Eigen::Vector2d(cx + win.x0, cy + win.y0);
+  out->sigma_px = ring.noise * sigma_sum / static_cast<double>(w_sum);
+  out->amplitude = std::max(ring.peak - ring.background, 0.0);
+  out->background = ring.background;
+  out->noise = ring.noise;
+  out->ring_spread = ring.spread;
   return std::isfinite(out->uv.x()) && std::isfinite(out->uv.y());
 }
 
