@@ -211,6 +211,215 @@ bool BetterThan(const StringHypothesis& a, const StringHypothesis& b) {
   return a.spacing_rms + 0.05 * a.perp_rms_px < b.spacing_rms + 0.05 * b.perp_rms_px;
 }
 
+// Stage 1 of IdentifyString: the candidates the search looks at, in index order: all of them,
+// or the opt.max_candidates strongest (by quality times contrast) when there are more.
+std::vector<int> StrongestCandidates(const std::vector<BeadCandidate>& cands, int max_candidates) {
+  std::vector<int> order(cands.size());
+  std::iota(order.begin(), order.end(), 0);
+  if (static_cast<int>(order.size()) > max_candidates) {
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      const double qa = cands[a].quality * cands[a].amplitude;
+      const double qb = cands[b].quality * cands[b].amplitude;
+      return qa > qb;
+    });
+    order.resize(max_candidates);
+    std::sort(order.begin(), order.end());
+  }
+  return order;
+}
+
+// A collinear set of candidates: its fitted line, its members sorted along the line and their
+// line coordinates.
+struct LineSet {
+  Eigen::Vector2d point{0, 0};
+  Eigen::Vector2d dir{1, 0};
+  std::vector<int> idx;   // Candidate indices, in the order of s.
+  std::vector<double> s;  // Line coordinates, increasing.
+};
+
+// Stages 2 and 3 of IdentifyString: the collinear sets through every pair of the candidates
+// `order` (each set once) and, on each, the hypotheses of three of its points as three beads
+// (each assignment once), refit on all their beads. Keeps the valid hypotheses; a hypothesis
+// two beads short of the best so far is not refit.
+class HypothesisSearch {
+ public:
+  HypothesisSearch(const Context& ctx, const std::vector<int>& order) : ctx_(ctx), order_(order) {}
+
+  // Every valid hypothesis found, in the order found.
+  std::vector<StringHypothesis> Run() {
+    const int m_all = static_cast<int>(order_.size());
+    for (int pi = 0; pi < m_all; ++pi) {
+      for (int pj = pi + 1; pj < m_all; ++pj) {
+        if (GatherSet(order_[pi], order_[pj])) SearchSet();
+      }
+    }
+    return std::move(valid_);
+  }
+
+ private:
+  // Fills set_ with the candidates near the line through candidates a and b; false when the set
+  // is too small or was seen from another pair.
+  bool GatherSet(int a_index, int b_index) {
+    const auto& cands = *ctx_.cands;
+    const IdentifierOptions& opt = *ctx_.opt;
+    const Eigen::Vector2d& a = cands[a_index].uv;
+    const Eigen::Vector2d& b = cands[b_index].uv;
+    const double len = (b - a).norm();
+    if (len < opt.min_gap_px) return false;
+    const Eigen::Vector2d dir = (b - a) / len;
+    // Generous first gather (the string may be long and bent), tightened after the fit.
+    uint64_t mask = 0;
+    members_.clear();
+    for (int q = 0; q < static_cast<int>(order_.size()); ++q) {
+      const Eigen::Vector2d& p = cands[order_[q]].uv;
+      const double along = std::fabs((p - a).dot(dir));
+      const double tol = opt.collinearity_px + opt.collinearity_rel * std::max(len, along);
+      if (PerpDistance(p, a, dir) <= tol) {
+        mask |= 1ull << q;
+        members_.push_back(order_[q]);
+      }
+    }
+    if (static_cast<int>(members_.size()) < opt.min_beads) return false;
+    if (!seen_sets_.insert(mask).second) return false;
+    FitLine(cands, members_, &set_.point, &set_.dir);
+    std::vector<std::pair<double, int>> sorted;
+    for (int i : members_) sorted.emplace_back((cands[i].uv - set_.point).dot(set_.dir), i);
+    std::sort(sorted.begin(), sorted.end());
+    const int m = static_cast<int>(sorted.size());
+    set_.s.resize(m);
+    set_.idx.assign(m, 0);
+    for (int i = 0; i < m; ++i) {
+      set_.s[i] = sorted[i].first;
+      set_.idx[i] = sorted[i].second;
+    }
+    return true;
+  }
+
+  // Hypotheses on set_: three points of the set (at most two others between neighbours) to three
+  // beads (at most max_missing_run missing between neighbours), in both directions.
+  void SearchSet() {
+    const int m = static_cast<int>(set_.s.size());
+    for (int ia = 0; ia < m; ++ia) {
+      for (int ib = ia + 1; ib < std::min(m, ia + 4); ++ib) {
+        for (int ic = ib + 1; ic < std::min(m, ib + 4); ++ic) {
+          const double s3[3] = {set_.s[ia], set_.s[ib], set_.s[ic]};
+          SearchBeadTriples(s3);
+        }
+      }
+    }
+  }
+
+  void SearchBeadTriples(const double* s3) {
+    const std::vector<double>& dist = *ctx_.dist;
+    const int n_beads = static_cast<int>(dist.size());
+    const int step = ctx_.opt->max_missing_run + 1;
+    for (int k0 = 0; k0 < n_beads; ++k0) {
+      for (int k1 = k0 + 1; k1 < std::min(n_beads, k0 + step + 1); ++k1) {
+        for (int k2 = k1 + 1; k2 < std::min(n_beads, k1 + step + 1); ++k2) {
+          const double forward[3] = {dist[k0], dist[k1], dist[k2]};
+          const double backward[3] = {dist[k2], dist[k1], dist[k0]};
+          TryPoints(forward, s3);
+          TryPoints(backward, s3);
+        }
+      }
+    }
+  }
+
+  // The hypothesis of the map through (d3[i], s3[i]): matched on set_, gated, refit, rematched.
+  void TryPoints(const double* d3, const double* s3) {
+    const std::vector<double>& dist = *ctx_.dist;
+    const IdentifierOptions& opt = *ctx_.opt;
+    LineMap map;
+    if (!LineMap::FromThree(d3, s3, &map)) return;
+    if (!MapPlausible(map, dist.back(), opt.max_foreshortening)) return;
+    bool merged = false;
+    const int count = Match(map, set_.s, set_.idx, dist, opt, &assignment_, &pred_, &gap_, &merged);
+    if (count < opt.min_beads || count + 1 < best_count_) return;
+    if (ctx_.fixed->has_value() && !NearFixedPoint(map)) return;
+    if (!seen_assignments_.insert(assignment_).second) return;
+    StringHypothesis h;
+    h.candidate_of_bead = assignment_;
+    if (!Refine(ctx_, &h)) return;
+    Rematch(&h);
+    best_count_ = std::max(best_count_, h.num_matched);
+    valid_.push_back(std::move(h));
+  }
+
+  // Cheap, loose gate on the known fixed point before the refit (pred_ holds the map's beads).
+  bool NearFixedPoint(const LineMap& map) const {
+    const IdentifierOptions& opt = *ctx_.opt;
+    const Eigen::Vector2d f = set_.point + map(0.0) * set_.dir;
+    const double length = std::fabs(pred_.back() - map(0.0));
+    const double loose = 3.0 * std::max(opt.fixed_point_px, opt.fixed_point_rel * length) +
+                         0.5 * std::fabs(pred_.front() - map(0.0));
+    return (**ctx_.fixed - f).norm() <= loose;
+  }
+
+  // Rematches set_ with the refit map of `h` along h's own line: beads the first guess missed
+  // join, and the hypothesis is refit once more (kept when it explains at least as many beads).
+  void Rematch(StringHypothesis* h) {
+    const auto& cands = *ctx_.cands;
+    const int m = static_cast<int>(set_.idx.size());
+    std::vector<double> s_line(m);
+    for (int i = 0; i < m; ++i) {
+      s_line[i] = (cands[set_.idx[i]].uv - h->line_point).dot(h->line_dir);
+    }
+    std::vector<int> sorted_idx = set_.idx;
+    std::vector<int> perm(m);
+    std::iota(perm.begin(), perm.end(), 0);
+    std::sort(perm.begin(), perm.end(), [&](int x, int y) { return s_line[x] < s_line[y]; });
+    std::vector<double> s_sorted(m);
+    for (int i = 0; i < m; ++i) {
+      s_sorted[i] = s_line[perm[i]];
+      sorted_idx[i] = set_.idx[perm[i]];
+    }
+    std::vector<int> again;
+    bool merged = false;
+    Match(h->map, s_sorted, sorted_idx, *ctx_.dist, *ctx_.opt, &again, &pred_, &gap_, &merged);
+    if (again != h->candidate_of_bead) {
+      StringHypothesis h2;
+      h2.candidate_of_bead = again;
+      if (Refine(ctx_, &h2) && h2.num_matched >= h->num_matched) *h = h2;
+      seen_assignments_.insert(again);
+    }
+  }
+
+  const Context& ctx_;
+  const std::vector<int>& order_;
+  std::set<uint64_t> seen_sets_;
+  std::set<std::vector<int>> seen_assignments_;
+  std::vector<StringHypothesis> valid_;
+  int best_count_ = 0;
+  LineSet set_;
+  // Scratch of the search.
+  std::vector<int> members_;
+  std::vector<int> assignment_;
+  std::vector<double> pred_, gap_;
+};
+
+// Stage 4 of IdentifyString: the unique assignments with the best count (at most kMaxTies, the
+// best first) into `result`; success when there is one.
+void CollectTies(std::vector<StringHypothesis> valid, bool used_fixed_point,
+                 Identification* result) {
+  std::sort(valid.begin(), valid.end(), BetterThan);
+  std::set<std::vector<int>> tie_keys;
+  for (const StringHypothesis& h : valid) {
+    if (h.num_matched != valid.front().num_matched) break;
+    if (!tie_keys.insert(h.candidate_of_bead).second) continue;
+    result->ties.push_back(h);
+    if (static_cast<int>(result->ties.size()) >= kMaxTies) break;
+  }
+  result->best = result->ties.front();
+  if (result->ties.size() > 1) {
+    result->message = "ambiguous: " + std::to_string(result->ties.size()) +
+                      " assignments of the beads fit equally well" +
+                      (used_fixed_point ? "" : " (fixed point image not known yet)");
+    return;
+  }
+  result->success = true;
+  result->message = "ok";
+}
+
 }  // namespace
 
 bool LineMap::FromThree(const double* d, const double* s, LineMap* map) {
@@ -286,175 +495,31 @@ Status IdentifierOptions::Check() const {
   return Status::Ok();
 }
 
-Identification IdentifyString(const std::vector<BeadCandidate>& candidates_in,
+Identification IdentifyString(const std::vector<BeadCandidate>& candidates,
                               const std::vector<double>& dist, const IdentifierOptions& opt,
                               const std::optional<Eigen::Vector2d>& fixed) {
   Identification result;
   result.used_fixed_point = fixed.has_value();
-  const int n_beads = static_cast<int>(dist.size());
-  if (n_beads < 3) {
+  if (dist.size() < 3) {
     result.message = "the string needs at least 3 beads to be identified";
     return result;
   }
-  // The strongest candidates, by quality then contrast.
-  std::vector<int> order(candidates_in.size());
-  std::iota(order.begin(), order.end(), 0);
-  if (static_cast<int>(order.size()) > opt.max_candidates) {
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      const double qa = candidates_in[a].quality * candidates_in[a].amplitude;
-      const double qb = candidates_in[b].quality * candidates_in[b].amplitude;
-      return qa > qb;
-    });
-    order.resize(opt.max_candidates);
-    std::sort(order.begin(), order.end());
-  }
-  const std::vector<BeadCandidate>& cands = candidates_in;
+  const std::vector<int> order = StrongestCandidates(candidates, opt.max_candidates);
   const int m_all = static_cast<int>(order.size());
   if (m_all < opt.min_beads) {
     result.message = "too few blobs (" + std::to_string(m_all) + ") for " +
                      std::to_string(opt.min_beads) + " beads";
     return result;
   }
-  const Context ctx{&cands, &dist, &opt, &fixed};
-
-  // Collinear sets from every pair of candidates, each set once.
-  std::set<uint64_t> seen_sets;
-  std::set<std::vector<int>> seen_assignments;
-  std::vector<StringHypothesis> valid;
-  int best_count = 0;
-  std::vector<int> set_idx;
-  std::vector<double> s_vals;
-  std::vector<int> assignment;
-  std::vector<double> pred, gap;
-  for (int pi = 0; pi < m_all; ++pi) {
-    for (int pj = pi + 1; pj < m_all; ++pj) {
-      const Eigen::Vector2d& a = cands[order[pi]].uv;
-      const Eigen::Vector2d& b = cands[order[pj]].uv;
-      const double len = (b - a).norm();
-      if (len < opt.min_gap_px) continue;
-      const Eigen::Vector2d dir = (b - a) / len;
-      // Generous first gather (the string may be long and bent), tightened after the fit.
-      uint64_t mask = 0;
-      set_idx.clear();
-      for (int q = 0; q < m_all; ++q) {
-        const Eigen::Vector2d& p = cands[order[q]].uv;
-        const double along = std::fabs((p - a).dot(dir));
-        const double tol = opt.collinearity_px + opt.collinearity_rel * std::max(len, along);
-        if (PerpDistance(p, a, dir) <= tol) {
-          mask |= 1ull << q;
-          set_idx.push_back(order[q]);
-        }
-      }
-      if (static_cast<int>(set_idx.size()) < opt.min_beads) continue;
-      if (!seen_sets.insert(mask).second) continue;
-      Eigen::Vector2d lp, ld;
-      FitLine(cands, set_idx, &lp, &ld);
-      std::vector<std::pair<double, int>> sorted;
-      for (int i : set_idx) sorted.emplace_back((cands[i].uv - lp).dot(ld), i);
-      std::sort(sorted.begin(), sorted.end());
-      const int m = static_cast<int>(sorted.size());
-      s_vals.resize(m);
-      std::vector<int> idx(m);
-      for (int i = 0; i < m; ++i) {
-        s_vals[i] = sorted[i].first;
-        idx[i] = sorted[i].second;
-      }
-      // Hypotheses: three points of the set (at most two others between neighbours) to three
-      // beads (at most max_missing_run missing between neighbours), in both directions.
-      const int step = opt.max_missing_run + 1;
-      for (int ia = 0; ia < m; ++ia) {
-        for (int ib = ia + 1; ib < std::min(m, ia + 4); ++ib) {
-          for (int ic = ib + 1; ic < std::min(m, ib + 4); ++ic) {
-            const double s3[3] = {s_vals[ia], s_vals[ib], s_vals[ic]};
-            for (int k0 = 0; k0 < n_beads; ++k0) {
-              for (int k1 = k0 + 1; k1 < std::min(n_beads, k0 + step + 1); ++k1) {
-                for (int k2 = k1 + 1; k2 < std::min(n_beads, k1 + step + 1); ++k2) {
-                  for (int direction = 0; direction < 2; ++direction) {
-                    double d3[3];
-                    if (direction == 0) {
-                      d3[0] = dist[k0], d3[1] = dist[k1], d3[2] = dist[k2];
-                    } else {
-                      d3[0] = dist[k2], d3[1] = dist[k1], d3[2] = dist[k0];
-                    }
-                    LineMap map;
-                    if (!LineMap::FromThree(d3, s3, &map)) continue;
-                    if (!MapPlausible(map, dist.back(), opt.max_foreshortening)) continue;
-                    bool merged = false;
-                    const int count =
-                        Match(map, s_vals, idx, dist, opt, &assignment, &pred, &gap, &merged);
-                    if (count < opt.min_beads || count + 1 < best_count) continue;
-                    if (fixed.has_value()) {
-                      // Cheap, loose gate on the fixed point before the refit.
-                      const Eigen::Vector2d f = lp + map(0.0) * ld;
-                      const double length = std::fabs(pred.back() - map(0.0));
-                      const double loose =
-                          3.0 * std::max(opt.fixed_point_px, opt.fixed_point_rel * length) +
-                          0.5 * std::fabs(pred.front() - map(0.0));
-                      if ((*fixed - f).norm() > loose) continue;
-                    }
-                    if (!seen_assignments.insert(assignment).second) continue;
-                    StringHypothesis h;
-                    h.candidate_of_bead = assignment;
-                    if (!Refine(ctx, &h)) continue;
-                    // Rematch with the refit map over the whole set: beads the first guess
-                    // missed join, then refit once more.
-                    std::vector<double> s_line(m);
-                    for (int i = 0; i < m; ++i) {
-                      s_line[i] = (cands[idx[i]].uv - h.line_point).dot(h.line_dir);
-                    }
-                    std::vector<int> sorted_idx = idx;
-                    std::vector<int> perm(m);
-                    std::iota(perm.begin(), perm.end(), 0);
-                    std::sort(perm.begin(), perm.end(),
-                              [&](int x, int y) { return s_line[x] < s_line[y]; });
-                    std::vector<double> s_sorted(m);
-                    for (int i = 0; i < m; ++i) {
-                      s_sorted[i] = s_line[perm[i]];
-                      sorted_idx[i] = idx[perm[i]];
-                    }
-                    std::vector<int> again;
-                    Match(h.map, s_sorted, sorted_idx, dist, opt, &again, &pred, &gap, &merged);
-                    if (again != h.candidate_of_bead) {
-                      StringHypothesis h2;
-                      h2.candidate_of_bead = again;
-                      if (Refine(ctx, &h2) && h2.num_matched >= h.num_matched) h = h2;
-                      seen_assignments.insert(again);
-                    }
-                    best_count = std::max(best_count, h.num_matched);
-                    valid.push_back(std::move(h));
-                  }
-                }
-              }
-            }
-          }
-        }
-      }
-    }
-  }
+  const Context ctx{&candidates, &dist, &opt, &fixed};
+  std::vector<StringHypothesis> valid = HypothesisSearch(ctx, order).Run();
   if (valid.empty()) {
     result.message = fixed.has_value()
                          ? "no collinear set of blobs fits the bead spacing and the fixed point"
                          : "no collinear set of blobs fits the bead spacing";
     return result;
   }
-  std::sort(valid.begin(), valid.end(), BetterThan);
-  // Unique assignments with the best count.
-  std::set<std::vector<int>> tie_keys;
-  for (const StringHypothesis& h : valid) {
-    if (h.num_matched != valid.front().num_matched) break;
-    if (!tie_keys.insert(h.candidate_of_bead).second) continue;
-    result.ties.push_back(h);
-    if (static_cast<int>(result.ties.size()) >= kMaxTies) break;
-  }
-  result.best = result.ties.front();
-  if (result.ties.size() > 1) {
-    result.message = "ambiguous: " + std::to_string(result.ties.size()) +
-                     " assignments of the beads fit equally well" +
-                     (fixed.has_value() ? "" : " (fixed point image not known yet)");
-    return result;
-  }
-  result.success = true;
-  result.message = "ok";
+  CollectTies(std::move(valid), fixed.has_value(), &result);
   return result;
 }
 
