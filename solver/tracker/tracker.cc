@@ -1,16 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
-// The bead tracker: ROI tracking, full-frame fallback, fixed-point learning and the bootstrap
-// buffer.
+// The bead tracker's per-frame pipeline: tracked mode, full-frame detection, identification with
+// the fixed point or the bootstrap buffer, and the re-hang hold.
 #include "solver/tracker/tracker.h"
 
 #include <algorithm>
-#include <cctype>
-#include <cmath>
-#include <unordered_map>
+#include <deque>
 
 #include "solver/io/text_file.h"
 #include "solver/logging.h"
-#include "solver/math/statistics.h"
+#include "solver/tracker/candidate_detector_internal.h"
+#include "solver/tracker/fixed_point_learner_internal.h"
+#include "solver/tracker/roi_tracker_internal.h"
 
 namespace plumb::tracker {
 namespace {
@@ -79,401 +79,114 @@ Status TrackerOptions::Check() const {
 
 // ---------------------------------------------------------------------------------------------
 
+struct FrameDetector::Impl {
+  explicit Impl(const TrackerOptions& o) : detector(o.score, o.detector, o.localizer) {}
+  internal::CandidateDetector detector;
+};
+
 FrameDetector::FrameDetector(const TrackerOptions& options)
-    : options_(options), detector_(options.detector) {}
-
-Status FrameDetector::MakePlane(const ImageView& image, Plane* plane) {
-  PLUMB_ASSIGN_OR_RETURN(*plane, MakeScorePlane(image, options_.score, &buffer_));
-  return Status::Ok();
-}
-
-Status FrameDetector::DetectIn(const Plane& plane, const Rect& roi, int threshold,
-                               std::vector<BeadCandidate>* out, int* num_blobs) {
-  out->clear();
-  *num_blobs = 0;
-  PLUMB_RETURN_IF_ERROR(detector_.Detect(plane, roi, threshold, &blobs_));
-  *num_blobs = static_cast<int>(blobs_.size());
-  for (const Blob& blob : blobs_) {
-    BeadCandidate c;
-    if (LocalizeBlob(plane, blob, options_.localizer, &c)) out->push_back(c);
-  }
-  return Status::Ok();
-}
-
-bool FrameDetector::DetectNearest(const Plane& plane, const Rect& roi, int threshold,
-                                  const Eigen::Vector2d& near, BeadCandidate* out) {
-  if (!detector_.Detect(plane, roi, threshold, &blobs_).ok()) return false;
-  const Blob* best = nullptr;
-  double best_d = 1e300;
-  for (const Blob& b : blobs_) {
-    const double d = (b.centroid - near).squaredNorm();
-    if (d < best_d) {
-      best_d = d;
-      best = &b;
-    }
-  }
-  return best != nullptr && LocalizeBlob(plane, *best, options_.localizer, out);
-}
+    : impl_(std::make_unique<Impl>(options)) {}
+FrameDetector::~FrameDetector() = default;
+FrameDetector::FrameDetector(FrameDetector&&) noexcept = default;
+FrameDetector& FrameDetector::operator=(FrameDetector&&) noexcept = default;
 
 StatusOr<std::vector<BeadCandidate>> FrameDetector::Detect(const ImageView& image, int* threshold) {
   Plane plane;
-  PLUMB_RETURN_IF_ERROR(MakePlane(image, &plane));
-  const BackgroundStats background = EstimateBackground(plane);
-  options_.localizer.frame_noise = background.pixel_noise;
-  const int t = ThresholdFor(plane, background, options_.detector);
-  if (threshold) *threshold = t;
+  PLUMB_RETURN_IF_ERROR(impl_->detector.MakePlane(image, &plane));
   std::vector<BeadCandidate> candidates;
+  int t = 0;
   int num_blobs = 0;
-  PLUMB_RETURN_IF_ERROR(DetectIn(plane, Rect::Of(plane), t, &candidates, &num_blobs));
+  const Status detected = impl_->detector.DetectFullFrame(plane, &candidates, &t, &num_blobs);
+  if (threshold) *threshold = t;
+  PLUMB_RETURN_IF_ERROR(detected);
   return candidates;
 }
 
 // ---------------------------------------------------------------------------------------------
 
-StatusOr<std::unique_ptr<BeadTracker>> BeadTracker::Create(const BeadString& string,
-                                                           const TrackerOptions& options) {
-  PLUMB_RETURN_IF_ERROR(string.Check());
-  if (string.NumBeads() < 3) {
-    return InvalidArgument("the tracker needs a string of at least 3 beads, got " +
-                           std::to_string(string.NumBeads()));
-  }
-  PLUMB_RETURN_IF_ERROR(options.Check());
-  return std::unique_ptr<BeadTracker>(new BeadTracker(string, options));
-}
+// The per-frame pipeline of BeadTracker (see tracker.h) and its state. Process() runs, per frame:
+//  1. the score plane (CandidateDetector::MakePlane);
+//  2. tracked mode, when the last frame was identified: detect, identify and verify in the
+//     search squares of its beads (TrackFrame, RoiTracker::Track), then accept;
+//  3. else detection on the whole frame (DetectFullFrame);
+//  4. identification with the known fixed point (IdentifyWithFixedPoint), holding the frames
+//     of a string that looks re-hung while its new fixed point is learned (HoldIfReHung); or,
+//     while no fixed point is known, the bootstrap buffer (Bootstrap);
+//  5. accepting an identified string (Accept): the observation's beads, the tracks, the fixed
+//     point's follow;
+//  6. the observations out, in frame order, with the summary's counts (Emit).
+class BeadTracker::Impl {
+ public:
+  Impl(const BeadString& string, const TrackerOptions& options);
 
-BeadTracker::BeadTracker(const BeadString& string, const TrackerOptions& options)
-    : string_(string), options_(options), detector_(options) {
-  tracks_.resize(string_.NumBeads());
-}
+  Status Process(const Frame& frame, std::vector<BeadObservation>* ready);
+  void Flush(std::vector<BeadObservation>* ready);
+  void Reset();
 
-void BeadTracker::Reset() {
-  fixed_point_.reset();
-  samples_.clear();
-  recent_fixed_points_.clear();
-  misses_fixed_point_ = 0;
-  MissTracks();
-}
+  const TrackerSummary& summary() const { return summary_; }
+  const FrameReport& last_report() const { return last_report_; }
+  const std::optional<Eigen::Vector2d>& fixed_point() const { return learner_.fixed_point(); }
+  const TrackerOptions& options() const { return options_; }
 
-void BeadTracker::MissTracks() {
-  tracking_ = false;
-  for (BeadTrack& t : tracks_) t.history = 0;
-}
-
-void BeadTracker::Accept(const std::vector<BeadCandidate>& candidates, const StringHypothesis& h,
-                         BeadObservation* observation) {
-  observation->beads.clear();
-  for (int k = 0; k < string_.NumBeads(); ++k) {
-    BeadTrack& t = tracks_[k];
-    const int c = h.candidate_of_bead[k];
-    if (c < 0) {
-      t.history = 0;
-      continue;
-    }
-    const BeadCandidate& cand = candidates[c];
-    DetectedBead bead;
-    bead.bead = k;
-    bead.uv = cand.uv;
-    bead.sigma_px = cand.sigma_px;
-    bead.quality = cand.quality;
-    observation->beads.push_back(bead);
-    t.before2 = t.before;
-    t.before = t.last;
-    t.last = cand.uv;
-    t.history = std::min(t.history + 1, 3);
-    t.radius = cand.radius_px;
-    t.area = cand.area;
-  }
-  tracking_ = true;
-  last_hypothesis_ = h;
-  if (fixed_point_.has_value()) {
-    // Follow the fixed point with the median of the recent predictions (it does not move, but
-    // the first estimate came from fewer frames).
-    recent_fixed_points_.push_back(h.fixed_point_image);
-    if (recent_fixed_points_.size() > 64) recent_fixed_points_.pop_front();
-    if (recent_fixed_points_.size() >= 8 && recent_fixed_points_.size() % 8 == 0) {
-      std::vector<double> xs, ys;
-      for (const auto& p : recent_fixed_points_) {
-        xs.push_back(p.x());
-        ys.push_back(p.y());
-      }
-      fixed_point_ = Eigen::Vector2d(UpperMedian(xs), UpperMedian(ys));
-    }
-  }
-}
-
-bool BeadTracker::TryTrack(const Plane& plane, std::vector<BeadCandidate>* candidates,
-                           StringHypothesis* hypothesis) {
-  const int n = string_.NumBeads();
-  candidates->clear();
-  std::vector<int> assignment(n, -1);
-  // The candidate nearest `pred` in its search square, if it is within `accept` of it and its
-  // area fits `area` (0 = unknown).
-  auto search = [&](const Eigen::Vector2d& pred, double half, double accept, int area,
-                    BeadCandidate* out) {
-    const Rect roi{static_cast<int>(std::floor(pred.x() - half)),
-                   static_cast<int>(std::floor(pred.y() - half)),
-                   static_cast<int>(std::ceil(pred.x() + half)) + 1,
-                   static_cast<int>(std::ceil(pred.y() + half)) + 1};
-    BeadCandidate c;
-    if (!detector_.DetectNearest(plane, roi, threshold_, pred, &c)) return false;
-    if ((c.uv - pred).norm() >= accept) return false;
-    if (area > 0 &&
-        (c.area > options_.roi_area_ratio * area || c.area * options_.roi_area_ratio < area)) {
-      return false;
-    }
-    *out = c;
-    return true;
+ private:
+  // A frame on its way to its observation (held in pending_ until the fixed point is known).
+  struct Pending {
+    BeadObservation observation;  // Metadata; beads filled when resolved.
+    std::vector<BeadCandidate> candidates;
+    FrameReport report;
   };
-  double radius_sum = 0;
-  int radius_n = 0;
-  for (int k = 0; k < n; ++k) {
-    const BeadTrack& t = tracks_[k];
-    if (!t.seen_last()) continue;
-    // Constant acceleration from three positions, constant velocity from two.
-    Eigen::Vector2d motion = Eigen::Vector2d::Zero();
-    Eigen::Vector2d accel = Eigen::Vector2d::Zero();
-    if (t.history >= 2) motion = t.last - t.before;
-    if (t.history >= 3) accel = t.last - 2.0 * t.before + t.before2;
-    const Eigen::Vector2d pred = t.last + motion + accel;
-    double half = std::clamp(options_.roi_min_half_px + options_.roi_radius_factor * t.radius +
-                                 options_.roi_motion_factor * motion.norm(),
-                             options_.roi_min_half_px, options_.roi_max_half_px);
-    // Without an acceleration estimate the prediction is only as good as the motion is steady.
-    const double accept =
-        t.history >= 3 ? std::min(half, options_.roi_accept_px + 2.0 * accel.norm()) : half;
-    // With one, a blob farther than `accept` is refused anyway: the square only needs to hold
-    // the whole of a bead centred within it (the blob's extent plus blur).
-    if (t.history >= 3) {
-      half = std::max(options_.roi_min_half_px,
-                      std::min(half, accept + options_.roi_radius_factor * t.radius + 2.0));
-    }
-    BeadCandidate c;
-    if (search(pred, half, accept, t.area, &c)) {
-      assignment[k] = static_cast<int>(candidates->size());
-      candidates->push_back(c);
-    }
-    radius_sum += t.radius;
-    ++radius_n;
-  }
-  // Two beads on one blob: they merged; neither is trustworthy.
-  for (int a = 0; a < n; ++a) {
-    for (int b = a + 1; b < n; ++b) {
-      if (assignment[a] >= 0 && assignment[b] >= 0 &&
-          ((*candidates)[assignment[a]].uv - (*candidates)[assignment[b]].uv).norm() < 0.5) {
-        assignment[a] = assignment[b] = -1;
-      }
-    }
-  }
-  StringHypothesis h;
-  if (!VerifyAssignment(*candidates, assignment, string_.bead_distances_m, options_.identifier,
-                        fixed_point_, &h)) {
-    return false;
-  }
-  // Beads missing from the last frame: search where this frame's string puts them, for a blob
-  // of the area the string's other beads predict (a distractor there is rarely of that size).
-  const double r_avg = radius_n > 0 ? radius_sum / radius_n : 2.0;
-  std::vector<double> norm_area;
-  for (int k = 0; k < n; ++k) {
-    if (h.candidate_of_bead[k] < 0) continue;
-    const double q = h.map.c * string_.bead_distances_m[k] + 1.0;
-    norm_area.push_back((*candidates)[h.candidate_of_bead[k]].area * q * q);
-  }
-  const double median_area = norm_area.empty() ? 0.0 : UpperMedian(std::move(norm_area));
-  const double half = options_.roi_min_half_px + options_.roi_radius_factor * r_avg;
-  std::vector<int> extended = assignment;
-  std::vector<BeadCandidate> extended_candidates = *candidates;
-  bool added = false;
-  for (int k = 0; k < n; ++k) {
-    if (assignment[k] >= 0) continue;
-    const Eigen::Vector2d pred = h.Predict(string_.bead_distances_m[k]);
-    if (pred.x() < -half || pred.y() < -half || pred.x() > plane.width + half ||
-        pred.y() > plane.height + half) {
-      continue;
-    }
-    const double q = h.map.c * string_.bead_distances_m[k] + 1.0;
-    const int expected_area = static_cast<int>(std::lround(median_area / (q * q)));
-    BeadCandidate c;
-    if (!search(pred, half, options_.roi_accept_px + 0.01 * h.length_px, expected_area, &c)) {
-      continue;
-    }
-    bool duplicate = false;
-    for (const BeadCandidate& other : extended_candidates) {
-      duplicate |= (other.uv - c.uv).norm() < 0.5;
-    }
-    if (duplicate) continue;
-    extended[k] = static_cast<int>(extended_candidates.size());
-    extended_candidates.push_back(c);
-    added = true;
-  }
-  if (added) {
-    StringHypothesis h2;
-    if (VerifyAssignment(extended_candidates, extended, string_.bead_distances_m,
-                         options_.identifier, fixed_point_, &h2)) {
-      *candidates = std::move(extended_candidates);
-      h = std::move(h2);
-    }
-  }
-  *hypothesis = std::move(h);
-  return true;
-}
 
-void BeadTracker::AddSample(const Identification& id) {
-  // Every tied assignment predicts a fixed point; only the true one is static across frames, so
-  // a few ties per frame (both directions, a shift, three beads of four) still teach it.
-  // A few beads of a uniform string seen far from the fixed point tie in many ways (every
-  // shift and gap); up to kMaxTies they still teach it, though less per frame.
-  if (id.ties.empty() || static_cast<int>(id.ties.size()) >= kMaxTies) return;
-  if (id.best.num_matched < 3) return;
-  Sample s;
-  double tol = 0;
-  for (const StringHypothesis& h : id.ties) {
-    s.fixed_points.push_back(h.fixed_point_image);
-    s.far_ends.push_back(h.Predict(string_.bead_distances_m.back()));
-    tol = std::max(tol, h.fixed_point_tolerance_px);
+  Identification Identify(const std::vector<BeadCandidate>& candidates,
+                          const std::optional<Eigen::Vector2d>& fixed_point) const {
+    return IdentifyString(candidates, string_.bead_distances_m, options_.identifier, fixed_point);
   }
-  s.tolerance = std::max(tol, 1.0);
-  samples_.push_back(std::move(s));
-  if (samples_.size() > 200) samples_.pop_front();
-}
+  // A new image size resets the tracker (after releasing what it holds).
+  void CheckImageSize(const Plane& plane, const std::string& camera_id,
+                      std::vector<BeadObservation>* ready);
+  bool TrackFrame(const Plane& plane, Pending* p);
+  Status DetectFullFrame(const Plane& plane, Pending* p);
+  void IdentifyWithFixedPoint(const std::string& camera_id, const Status& detected, Pending* p,
+                              std::vector<BeadObservation>* ready);
+  void HoldIfReHung(const std::string& camera_id, Pending* p, std::vector<BeadObservation>* ready);
+  bool LearnReHung(const std::string& camera_id, const Identification& free,
+                   std::vector<BeadObservation>* ready);
+  void Bootstrap(const std::string& camera_id, const Status& detected, Pending* p,
+                 std::vector<BeadObservation>* ready);
+  void Accept(const StringHypothesis& h, Pending* p);
+  bool LearnFixedPoint(bool final_attempt);
+  // Identifies the held frames (with the fixed point, or with the direction prior when
+  // `use_fallback` and none is known) and emits them.
+  void ResolvePending(bool use_fallback, std::vector<BeadObservation>* ready);
+  void Emit(Pending* p, std::vector<BeadObservation>* ready);
 
-bool BeadTracker::LearnFixedPoint(bool final_attempt) {
-  const int needed = final_attempt ? std::max(3, options_.bootstrap_min_frames / 2)
-                                   : options_.bootstrap_min_frames;
-  const int num_samples = static_cast<int>(samples_.size());
-  if (num_samples < needed) return false;
-  // Support of a point: the samples with a predicted fixed point within tolerance of it.
-  auto support = [&](const Eigen::Vector2d& c, double tol, std::vector<int>* which,
-                     std::vector<Eigen::Vector2d>* points) {
-    int count = 0;
-    for (int j = 0; j < num_samples; ++j) {
-      const Sample& s = samples_[j];
-      double best = 1e300;
-      int best_t = -1;
-      for (int t = 0; t < static_cast<int>(s.fixed_points.size()); ++t) {
-        const double d = (s.fixed_points[t] - c).norm();
-        if (d < best) {
-          best = d;
-          best_t = t;
-        }
-      }
-      if (best <= std::max(tol, s.tolerance)) {
-        ++count;
-        if (which) which->push_back(j * kMaxTies + best_t);
-        if (points) points->push_back(s.fixed_points[best_t]);
-      }
-    }
-    return count;
-  };
-  // The prediction with the most support, from a grid of cells as large as the largest
-  // tolerance (every support is within the 3 x 3 cells around a point).
-  double cell = 1.0;
-  for (const Sample& s : samples_) cell = std::max(cell, s.tolerance);
-  struct Prediction {
-    Eigen::Vector2d point;
-    int sample;
-  };
-  std::vector<Prediction> predictions;
-  std::unordered_map<int64_t, std::vector<int>> grid;
-  auto key = [&](int64_t gx, int64_t gy) { return gx * 2000003 + gy; };
-  for (int i = 0; i < num_samples; ++i) {
-    for (const Eigen::Vector2d& c : samples_[i].fixed_points) {
-      if (!c.allFinite() || std::fabs(c.x()) > 1e7 || std::fabs(c.y()) > 1e7) continue;
-      grid[key(static_cast<int64_t>(std::floor(c.x() / cell)),
-               static_cast<int64_t>(std::floor(c.y() / cell)))]
-          .push_back(static_cast<int>(predictions.size()));
-      predictions.push_back({c, i});
-    }
-  }
-  int best_count = 0;
-  Eigen::Vector2d best_point(0, 0);
-  double best_tol = 0;
-  std::vector<int> stamp(num_samples, -1);
-  for (int p = 0; p < static_cast<int>(predictions.size()); ++p) {
-    const Prediction& c = predictions[p];
-    const double tol_c = samples_[c.sample].tolerance;
-    const int64_t gx = static_cast<int64_t>(std::floor(c.point.x() / cell));
-    const int64_t gy = static_cast<int64_t>(std::floor(c.point.y() / cell));
-    int count = 0;
-    for (int64_t dx = -1; dx <= 1; ++dx) {
-      for (int64_t dy = -1; dy <= 1; ++dy) {
-        const auto it = grid.find(key(gx + dx, gy + dy));
-        if (it == grid.end()) continue;
-        for (int q : it->second) {
-          const Prediction& o = predictions[q];
-          if (stamp[o.sample] == p) continue;
-          if ((o.point - c.point).norm() <= std::max(tol_c, samples_[o.sample].tolerance)) {
-            stamp[o.sample] = p;
-            ++count;
-          }
-        }
-      }
-    }
-    if (count > best_count) {
-      best_count = count;
-      best_point = c.point;
-      best_tol = tol_c;
-    }
-  }
-  if (best_count < needed || best_count < options_.bootstrap_support * num_samples) return false;
-  // Refine on the supporting predictions, then check the string moved: the far ends of the
-  // supporting assignments must spread well beyond the tolerance, else every point of a still
-  // string would look static.
-  std::vector<int> which;
-  std::vector<Eigen::Vector2d> points;
-  support(best_point, best_tol, nullptr, &points);
-  std::vector<double> xs, ys;
-  for (const auto& p : points) {
-    xs.push_back(p.x());
-    ys.push_back(p.y());
-  }
-  const Eigen::Vector2d refined(UpperMedian(xs), UpperMedian(ys));
-  points.clear();
-  const int count = support(refined, best_tol, &which, &points);
-  if (count < needed || count < options_.bootstrap_support * num_samples) return false;
-  Eigen::Vector2d mean_far = Eigen::Vector2d::Zero();
-  for (int w : which) mean_far += samples_[w / kMaxTies].far_ends[w % kMaxTies];
-  mean_far /= static_cast<double>(which.size());
-  double spread2 = 0;
-  std::vector<double> tols;
-  for (int w : which) {
-    spread2 += (samples_[w / kMaxTies].far_ends[w % kMaxTies] - mean_far).squaredNorm();
-    tols.push_back(samples_[w / kMaxTies].tolerance);
-  }
-  const double spread = std::sqrt(spread2 / which.size());
-  if (spread < std::max(5.0, 3.0 * UpperMedian(tols))) {
-    if (final_attempt) {
-      PLUMB_LOG(kInfo, kLogCategory)
-          << "fixed point not learned: the string did not move (far-end spread " << spread
-          << " px)";
-    }
-    return false;
-  }
-  // A new hanging unless the point is where the last one was (learned again after a gap).
-  if (!hanging_fixed_point_.has_value() ||
-      (*hanging_fixed_point_ - refined).norm() >
-          std::max(2.0 * options_.identifier.fixed_point_px, 2.0 * best_tol)) {
-    ++hanging_;
-  }
-  hanging_fixed_point_ = refined;
-  fixed_point_ = refined;
-  recent_fixed_points_.assign(points.begin(), points.end());
-  while (recent_fixed_points_.size() > 64) recent_fixed_points_.pop_front();
-  samples_.clear();
-  ++summary_.fixed_point_learned;
-  summary_.fixed_point_image = fixed_point_;
-  PLUMB_LOG(kInfo, kLogCategory) << "fixed point image learned at (" << refined.x() << ", "
-                                 << refined.y() << ") from " << count << " of " << num_samples
-                                 << " frames";
-  return true;
-}
+  BeadString string_;
+  TrackerOptions options_;
+  internal::CandidateDetector detector_;
+  internal::RoiTracker roi_;
+  internal::FixedPointLearner learner_;
+  TrackerSummary summary_;
+  FrameReport last_report_;
+  int width_ = 0;
+  int height_ = 0;
+  int threshold_ = 0;  // Of the last full-frame detection.
+  std::deque<Pending> pending_;
+  int frames_since_learn_attempt_ = 0;
+  int misses_fixed_point_ = 0;  // Consecutive held frames that miss the known fixed point.
+};
 
-bool BeadTracker::FallbackPick(const Identification& id, StringHypothesis* pick) const {
+namespace {
+
+// Of the tied assignments of a frame without a fixed point, the one the direction prior picks:
+// the only one, or of the two directions of one set of candidates the one with bead 0 up
+// (kIndexZeroUp) or down. False when the prior cannot decide.
+bool PickByDirection(const Identification& id, const std::vector<double>& distances_m,
+                     FallbackDirection direction, StringHypothesis* pick) {
   if (id.ties.empty()) return false;
   if (id.ties.size() == 1) {
     *pick = id.ties.front();
     return true;
   }
-  if (id.ties.size() != 2 || options_.fallback_direction == FallbackDirection::kNone) return false;
+  if (id.ties.size() != 2 || direction == FallbackDirection::kNone) return false;
   // Only the two directions of one set of candidates.
   std::vector<int> a, b;
   for (int c : id.ties[0].candidate_of_bead) {
@@ -484,11 +197,11 @@ bool BeadTracker::FallbackPick(const Identification& id, StringHypothesis* pick)
   }
   std::reverse(b.begin(), b.end());
   if (a != b) return false;
-  const double d0 = string_.bead_distances_m.front();
-  const double dn = string_.bead_distances_m.back();
+  const double d0 = distances_m.front();
+  const double dn = distances_m.back();
   for (const StringHypothesis& h : id.ties) {
     const bool zero_up = h.Predict(d0).y() < h.Predict(dn).y();
-    if (zero_up == (options_.fallback_direction == FallbackDirection::kIndexZeroUp)) {
+    if (zero_up == (direction == FallbackDirection::kIndexZeroUp)) {
       *pick = h;
       return true;
     }
@@ -496,10 +209,255 @@ bool BeadTracker::FallbackPick(const Identification& id, StringHypothesis* pick)
   return false;
 }
 
-void BeadTracker::Emit(Pending* p, std::vector<BeadObservation>* ready) {
+}  // namespace
+
+BeadTracker::Impl::Impl(const BeadString& string, const TrackerOptions& options)
+    : string_(string),
+      options_(options),
+      detector_(options.score, options.detector, options.localizer),
+      roi_(string.bead_distances_m, options),
+      learner_(string.bead_distances_m, options) {}
+
+void BeadTracker::Impl::Reset() {
+  learner_.Reset();
+  misses_fixed_point_ = 0;
+  roi_.Miss();
+}
+
+Status BeadTracker::Impl::Process(const Frame& frame, std::vector<BeadObservation>* ready) {
+  Plane plane;
+  Status status = detector_.MakePlane(frame.image, &plane);
+  if (!status.ok()) {
+    return status.WithContext("camera '" + frame.camera_id + "' frame " +
+                              std::to_string(frame.sequence));
+  }
+  CheckImageSize(plane, frame.camera_id, ready);
+  ++summary_.frames;
+  Pending p;
+  p.observation.camera_id = frame.camera_id;
+  p.observation.frame_sequence = frame.sequence;
+  p.observation.timestamp_ns = frame.timestamp_ns;
+  if (TrackFrame(plane, &p)) {
+    last_report_ = p.report;
+    Emit(&p, ready);
+    return Status::Ok();
+  }
+  const Status detected = DetectFullFrame(plane, &p);
+  if (learner_.fixed_point().has_value()) {
+    IdentifyWithFixedPoint(frame.camera_id, detected, &p, ready);
+  } else {
+    Bootstrap(frame.camera_id, detected, &p, ready);
+  }
+  return Status::Ok();
+}
+
+void BeadTracker::Impl::CheckImageSize(const Plane& plane, const std::string& camera_id,
+                                       std::vector<BeadObservation>* ready) {
+  if (plane.width == width_ && plane.height == height_) return;
+  if (width_ != 0) {
+    PLUMB_LOG(kWarning, kLogCategory) << "camera '" << camera_id << "': image size changed to "
+                                      << plane.width << "x" << plane.height << "; tracker reset";
+    ResolvePending(true, ready);
+    Reset();
+  }
+  width_ = plane.width;
+  height_ = plane.height;
+}
+
+// Stage 2: the string found again in the search squares of the last frame's beads.
+bool BeadTracker::Impl::TrackFrame(const Plane& plane, Pending* p) {
+  if (!options_.enable_tracking || !roi_.tracking() || !learner_.fixed_point().has_value() ||
+      threshold_ <= 0) {
+    return false;
+  }
+  StringHypothesis h;
+  if (!roi_.Track(plane, threshold_, learner_.fixed_point(), &detector_, &p->candidates, &h)) {
+    return false;
+  }
+  p->report.mode = FrameReport::Mode::kTracked;
+  p->report.threshold = threshold_;
+  p->report.num_candidates = static_cast<int>(p->candidates.size());
+  Accept(h, p);
+  return true;
+}
+
+// Stage 3: the candidates of the whole frame (none, with the reason in the report, when the
+// frame is too cluttered).
+Status BeadTracker::Impl::DetectFullFrame(const Plane& plane, Pending* p) {
+  ++summary_.frames_full_frame;
+  FrameReport& report = p->report;
+  report.mode = FrameReport::Mode::kFullFrame;
+  Status detected =
+      detector_.DetectFullFrame(plane, &p->candidates, &threshold_, &report.num_blobs);
+  report.threshold = threshold_;
+  if (!detected.ok()) {
+    p->candidates.clear();
+    report.message = detected.message();
+  }
+  report.num_candidates = static_cast<int>(p->candidates.size());
+  return detected;
+}
+
+// Stage 4, fixed point known.
+void BeadTracker::Impl::IdentifyWithFixedPoint(const std::string& camera_id, const Status& detected,
+                                               Pending* p, std::vector<BeadObservation>* ready) {
+  Identification id = Identify(p->candidates, learner_.fixed_point());
+  if (id.success) {
+    if (!pending_.empty()) {
+      // Frames were held as a possible re-hang, but the string passes through the known
+      // fixed point again: release them as they are (with the same fixed point).
+      learner_.ClearSamples();
+      ResolvePending(false, ready);
+    }
+    misses_fixed_point_ = 0;
+    Accept(id.best, p);
+    last_report_ = p->report;
+    Emit(p, ready);
+    return;
+  }
+  roi_.Miss();
+  if (detected.ok()) p->report.message = id.message;
+  HoldIfReHung(camera_id, p, ready);
+}
+
+// A string that fits its spacing but not the fixed point may have been re-hung: such frames
+// (and every frame after them, to keep the order) are held while the new fixed point is
+// learned from them, then identified with it; none is lost to the change.
+void BeadTracker::Impl::HoldIfReHung(const std::string& camera_id, Pending* p,
+                                     std::vector<BeadObservation>* ready) {
+  const Identification free = Identify(p->candidates, std::nullopt);
+  const int strong = std::min(string_.NumBeads(), std::max(4, options_.identifier.min_beads));
+  const bool suspect =
+      !free.ties.empty() && free.ties.size() <= 4 && free.best.num_matched >= strong;
+  last_report_ = p->report;
+  if (!suspect && pending_.empty()) {
+    Emit(p, ready);
+    return;
+  }
+  pending_.push_back(std::move(*p));
+  if (suspect && LearnReHung(camera_id, free, ready)) return;
+  if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
+    learner_.ClearSamples();
+    misses_fixed_point_ = 0;
+    ResolvePending(false, ready);
+  }
+}
+
+// Learns the new fixed point of a re-hung string from the held frames; true when the frame is
+// done with (the new point was learned, or the old one forgotten).
+bool BeadTracker::Impl::LearnReHung(const std::string& camera_id, const Identification& free,
+                                    std::vector<BeadObservation>* ready) {
+  learner_.AddSample(free);
+  ++misses_fixed_point_;
+  if (learner_.num_samples() >= options_.bootstrap_min_frames &&
+      ++frames_since_learn_attempt_ >= 2) {
+    frames_since_learn_attempt_ = 0;
+    if (LearnFixedPoint(false)) {
+      PLUMB_LOG(kInfo, kLogCategory) << "camera '" << camera_id << "': the string was re-hung";
+      misses_fixed_point_ = 0;
+      ResolvePending(false, ready);
+      return true;
+    }
+  }
+  if (misses_fixed_point_ >= options_.relearn_after_frames) {
+    // Not learned from the frames so far (a string that barely moves): forget the old point
+    // and go on as at the start, keeping what was gathered.
+    PLUMB_LOG(kWarning, kLogCategory)
+        << "camera '" << camera_id << "': the string no longer "
+        << "passes through the learned fixed point; learning it again";
+    learner_.Forget();
+    misses_fixed_point_ = 0;
+    return true;
+  }
+  return false;
+}
+
+// Stage 4, no fixed point yet: buffer the frame until it is learned (or the buffer is full).
+void BeadTracker::Impl::Bootstrap(const std::string& camera_id, const Status& detected, Pending* p,
+                                  std::vector<BeadObservation>* ready) {
+  p->report.mode = FrameReport::Mode::kBootstrap;
+  const Identification id = Identify(p->candidates, std::nullopt);
+  if (detected.ok()) p->report.message = id.message;
+  learner_.AddSample(id);
+  last_report_ = p->report;
+  pending_.push_back(std::move(*p));
+  if (++frames_since_learn_attempt_ >= 4) {
+    frames_since_learn_attempt_ = 0;
+    if (LearnFixedPoint(false)) {
+      ResolvePending(false, ready);
+      return;
+    }
+  }
+  if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
+    PLUMB_LOG(kWarning, kLogCategory)
+        << "camera '" << camera_id << "': fixed point not learned in " << pending_.size()
+        << " frames; using the " << FallbackDirectionName(options_.fallback_direction)
+        << " direction prior";
+    ResolvePending(true, ready);
+  }
+}
+
+// Stage 5.
+void BeadTracker::Impl::Accept(const StringHypothesis& h, Pending* p) {
+  FrameReport& report = p->report;
+  report.success = true;
+  report.message = "ok";
+  report.num_identified = h.num_matched;
+  report.spacing_rms = h.spacing_rms;
+  report.perp_rms_px = h.perp_rms_px;
+  std::vector<DetectedBead>& beads = p->observation.beads;
+  beads.clear();
+  for (int k = 0; k < string_.NumBeads(); ++k) {
+    const int c = h.candidate_of_bead[k];
+    if (c < 0) continue;
+    const BeadCandidate& cand = p->candidates[c];
+    DetectedBead bead;
+    bead.bead = k;
+    bead.uv = cand.uv;
+    bead.sigma_px = cand.sigma_px;
+    bead.quality = cand.quality;
+    beads.push_back(bead);
+  }
+  roi_.Update(p->candidates, h);
+  learner_.Follow(h);
+}
+
+bool BeadTracker::Impl::LearnFixedPoint(bool final_attempt) {
+  if (!learner_.Learn(final_attempt)) return false;
+  ++summary_.fixed_point_learned;
+  summary_.fixed_point_image = learner_.fixed_point();
+  return true;
+}
+
+void BeadTracker::Impl::ResolvePending(bool use_fallback, std::vector<BeadObservation>* ready) {
+  while (!pending_.empty()) {
+    Pending p = std::move(pending_.front());
+    pending_.pop_front();
+    const Identification id = Identify(p.candidates, learner_.fixed_point());
+    StringHypothesis pick;
+    if (id.success) {
+      pick = id.best;
+      p.report.mode = FrameReport::Mode::kBootstrap;
+    } else if (use_fallback && !learner_.fixed_point().has_value() &&
+               PickByDirection(id, string_.bead_distances_m, options_.fallback_direction, &pick)) {
+      p.report.mode = FrameReport::Mode::kFallback;
+    } else {
+      p.report.success = false;
+      p.report.message = id.message;
+      roi_.Miss();
+      Emit(&p, ready);
+      continue;
+    }
+    Accept(pick, &p);
+    Emit(&p, ready);
+  }
+}
+
+// Stage 6.
+void BeadTracker::Impl::Emit(Pending* p, std::vector<BeadObservation>* ready) {
   FrameReport& r = p->report;
   if (r.success) {
-    const int hanging = std::max(hanging_, 0);
+    const int hanging = std::max(learner_.hanging(), 0);
     while (static_cast<int>(summary_.hanging_starts.size()) < hanging) {
       summary_.hanging_starts.push_back(p->observation.frame_sequence);
     }
@@ -518,193 +476,39 @@ void BeadTracker::Emit(Pending* p, std::vector<BeadObservation>* ready) {
   ready->push_back(std::move(p->observation));
 }
 
-void BeadTracker::ResolvePending(bool use_fallback, std::vector<BeadObservation>* ready) {
-  while (!pending_.empty()) {
-    Pending p = std::move(pending_.front());
-    pending_.pop_front();
-    Identification id =
-        IdentifyString(p.candidates, string_.bead_distances_m, options_.identifier, fixed_point_);
-    StringHypothesis pick;
-    bool ok = id.success;
-    if (ok) {
-      pick = id.best;
-      p.report.mode = FrameReport::Mode::kBootstrap;
-    } else if (use_fallback && !fixed_point_.has_value() && FallbackPick(id, &pick)) {
-      ok = true;
-      p.report.mode = FrameReport::Mode::kFallback;
-    }
-    p.report.success = ok;
-    p.report.message = ok ? "ok" : id.message;
-    if (ok) {
-      Accept(p.candidates, pick, &p.observation);
-      p.report.num_identified = pick.num_matched;
-      p.report.spacing_rms = pick.spacing_rms;
-      p.report.perp_rms_px = pick.perp_rms_px;
-    } else {
-      MissTracks();
-    }
-    Emit(&p, ready);
-  }
-}
-
-Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* ready) {
-  Plane plane;
-  Status status = detector_.MakePlane(frame.image, &plane);
-  if (!status.ok()) {
-    return status.WithContext("camera '" + frame.camera_id + "' frame " +
-                              std::to_string(frame.sequence));
-  }
-  if (plane.width != width_ || plane.height != height_) {
-    if (width_ != 0) {
-      PLUMB_LOG(kWarning, kLogCategory)
-          << "camera '" << frame.camera_id << "': image size changed to " << plane.width << "x"
-          << plane.height << "; tracker reset";
-      ResolvePending(true, ready);
-      Reset();
-    }
-    width_ = plane.width;
-    height_ = plane.height;
-  }
-  ++summary_.frames;
-  Pending p;
-  p.observation.camera_id = frame.camera_id;
-  p.observation.frame_sequence = frame.sequence;
-  p.observation.timestamp_ns = frame.timestamp_ns;
-  FrameReport& report = p.report;
-  const std::vector<double>& dist = string_.bead_distances_m;
-
-  if (options_.enable_tracking && tracking_ && fixed_point_.has_value() && threshold_ > 0) {
-    StringHypothesis h;
-    if (TryTrack(plane, &p.candidates, &h)) {
-      report.mode = FrameReport::Mode::kTracked;
-      report.success = true;
-      report.message = "ok";
-      report.threshold = threshold_;
-      report.num_candidates = static_cast<int>(p.candidates.size());
-      report.num_identified = h.num_matched;
-      report.spacing_rms = h.spacing_rms;
-      report.perp_rms_px = h.perp_rms_px;
-      Accept(p.candidates, h, &p.observation);
-      last_report_ = report;
-      Emit(&p, ready);
-      return Status::Ok();
-    }
-  }
-
-  // Full-frame detection.
-  ++summary_.frames_full_frame;
-  report.mode = FrameReport::Mode::kFullFrame;
-  const BackgroundStats background = EstimateBackground(plane);
-  detector_.SetFrameNoise(background.pixel_noise);
-  threshold_ = ThresholdFor(plane, background, options_.detector);
-  report.threshold = threshold_;
-  Status detect =
-      detector_.DetectIn(plane, Rect::Of(plane), threshold_, &p.candidates, &report.num_blobs);
-  if (!detect.ok()) {
-    p.candidates.clear();
-    report.message = detect.message();
-  }
-  report.num_candidates = static_cast<int>(p.candidates.size());
-
-  if (fixed_point_.has_value()) {
-    Identification id = IdentifyString(p.candidates, dist, options_.identifier, fixed_point_);
-    if (id.success) {
-      if (!pending_.empty()) {
-        // Frames were held as a possible re-hang, but the string passes through the known
-        // fixed point again: release them as they are (with the same fixed point).
-        samples_.clear();
-        ResolvePending(false, ready);
-      }
-      misses_fixed_point_ = 0;
-      report.success = true;
-      report.message = "ok";
-      report.num_identified = id.best.num_matched;
-      report.spacing_rms = id.best.spacing_rms;
-      report.perp_rms_px = id.best.perp_rms_px;
-      Accept(p.candidates, id.best, &p.observation);
-      last_report_ = report;
-      Emit(&p, ready);
-      return Status::Ok();
-    }
-    MissTracks();
-    if (detect.ok()) report.message = id.message;
-    // A string that fits its spacing but not the fixed point may have been re-hung: such frames
-    // (and every frame after them, to keep the order) are held while the new fixed point is
-    // learned from them, then identified with it; none is lost to the change.
-    Identification free = IdentifyString(p.candidates, dist, options_.identifier, std::nullopt);
-    const int strong = std::min(string_.NumBeads(), std::max(4, options_.identifier.min_beads));
-    const bool suspect =
-        !free.ties.empty() && free.ties.size() <= 4 && free.best.num_matched >= strong;
-    if (!suspect && pending_.empty()) {
-      last_report_ = report;
-      Emit(&p, ready);
-      return Status::Ok();
-    }
-    last_report_ = report;
-    pending_.push_back(std::move(p));
-    if (suspect) {
-      AddSample(free);
-      ++misses_fixed_point_;
-      if (static_cast<int>(samples_.size()) >= options_.bootstrap_min_frames &&
-          ++frames_since_learn_attempt_ >= 2) {
-        frames_since_learn_attempt_ = 0;
-        if (LearnFixedPoint(false)) {
-          PLUMB_LOG(kInfo, kLogCategory)
-              << "camera '" << frame.camera_id << "': the string was re-hung";
-          misses_fixed_point_ = 0;
-          ResolvePending(false, ready);
-          return Status::Ok();
-        }
-      }
-      if (misses_fixed_point_ >= options_.relearn_after_frames) {
-        // Not learned from the frames so far (a string that barely moves): forget the old point
-        // and go on as at the start, keeping what was gathered.
-        PLUMB_LOG(kWarning, kLogCategory)
-            << "camera '" << frame.camera_id << "': the string no longer "
-            << "passes through the learned fixed point; learning it again";
-        fixed_point_.reset();
-        recent_fixed_points_.clear();
-        misses_fixed_point_ = 0;
-        return Status::Ok();
-      }
-    }
-    if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
-      samples_.clear();
-      misses_fixed_point_ = 0;
-      ResolvePending(false, ready);
-    }
-    return Status::Ok();
-  }
-
-  // Bootstrap: buffer the frame until the fixed point is known.
-  report.mode = FrameReport::Mode::kBootstrap;
-  Identification id = IdentifyString(p.candidates, dist, options_.identifier, std::nullopt);
-  if (detect.ok()) report.message = id.message;
-  AddSample(id);
-  last_report_ = report;
-  pending_.push_back(std::move(p));
-  if (++frames_since_learn_attempt_ >= 4) {
-    frames_since_learn_attempt_ = 0;
-    if (LearnFixedPoint(false)) {
-      ResolvePending(false, ready);
-      return Status::Ok();
-    }
-  }
-  if (static_cast<int>(pending_.size()) >= options_.bootstrap_max_frames) {
-    PLUMB_LOG(kWarning, kLogCategory)
-        << "camera '" << frame.camera_id << "': fixed point not learned in " << pending_.size()
-        << " frames; using the " << FallbackDirectionName(options_.fallback_direction)
-        << " direction prior";
-    ResolvePending(true, ready);
-  }
-  return Status::Ok();
-}
-
-void BeadTracker::Flush(std::vector<BeadObservation>* ready) {
+void BeadTracker::Impl::Flush(std::vector<BeadObservation>* ready) {
   if (pending_.empty()) return;
   // At the start, or held as a possible re-hang: learn from what there is.
-  if (!fixed_point_.has_value() || !samples_.empty()) LearnFixedPoint(true);
+  if (!learner_.fixed_point().has_value() || learner_.num_samples() > 0) LearnFixedPoint(true);
   ResolvePending(true, ready);
 }
+
+// ---------------------------------------------------------------------------------------------
+
+StatusOr<std::unique_ptr<BeadTracker>> BeadTracker::Create(const BeadString& string,
+                                                           const TrackerOptions& options) {
+  PLUMB_RETURN_IF_ERROR(string.Check());
+  if (string.NumBeads() < 3) {
+    return InvalidArgument("the tracker needs a string of at least 3 beads, got " +
+                           std::to_string(string.NumBeads()));
+  }
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  return std::unique_ptr<BeadTracker>(new BeadTracker(std::make_unique<Impl>(string, options)));
+}
+
+BeadTracker::BeadTracker(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+BeadTracker::~BeadTracker() = default;
+
+Status BeadTracker::Process(const Frame& frame, std::vector<BeadObservation>* ready) {
+  return impl_->Process(frame, ready);
+}
+void BeadTracker::Flush(std::vector<BeadObservation>* ready) { impl_->Flush(ready); }
+const TrackerSummary& BeadTracker::summary() const { return impl_->summary(); }
+const FrameReport& BeadTracker::last_report() const { return impl_->last_report(); }
+std::optional<Eigen::Vector2d> BeadTracker::fixed_point_image() const {
+  return impl_->fixed_point();
+}
+const TrackerOptions& BeadTracker::options() const { return impl_->options(); }
+void BeadTracker::Reset() { impl_->Reset(); }
 
 }  // namespace plumb::tracker

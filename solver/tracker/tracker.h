@@ -27,7 +27,6 @@
 
 #include <Eigen/Core>
 #include <cstdint>
-#include <deque>
 #include <memory>
 #include <optional>
 #include <string>
@@ -130,29 +129,20 @@ struct TrackerSummary {
 };
 
 // Detection without identification: the localised bead candidates of one image (for users who
-// identify beads themselves, and for tests). `threshold` receives the threshold used.
+// identify beads themselves, and for tests). `threshold` receives the threshold used. Not
+// thread-safe: one per thread.
 class FrameDetector {
  public:
   explicit FrameDetector(const TrackerOptions& options);
+  ~FrameDetector();
+  FrameDetector(FrameDetector&&) noexcept;
+  FrameDetector& operator=(FrameDetector&&) noexcept;
+
   StatusOr<std::vector<BeadCandidate>> Detect(const ImageView& image, int* threshold = nullptr);
 
  private:
-  friend class BeadTracker;
-  Status MakePlane(const ImageView& image, Plane* plane);
-  // Candidates of `plane` inside `roi` at `threshold`.
-  Status DetectIn(const Plane& plane, const Rect& roi, int threshold,
-                  std::vector<BeadCandidate>* out, int* num_blobs);
-  // Only the blob of `roi` whose centroid is nearest `near`, localised (tracking mode: the other
-  // blobs of the square are not localised at all). False when there is none.
-  bool DetectNearest(const Plane& plane, const Rect& roi, int threshold,
-                     const Eigen::Vector2d& near, BeadCandidate* out);
-  // The background noise of the current frame (for the localiser's edge test).
-  void SetFrameNoise(double noise) { options_.localizer.frame_noise = noise; }
-
-  TrackerOptions options_;
-  BlobDetector detector_;
-  std::vector<uint8_t> buffer_;
-  std::vector<Blob> blobs_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 class BeadTracker {
@@ -160,6 +150,9 @@ class BeadTracker {
   // Validates the string (>= 3 beads, distances strictly increasing) and the options.
   static StatusOr<std::unique_ptr<BeadTracker>> Create(const BeadString& string,
                                                        const TrackerOptions& options = {});
+  ~BeadTracker();
+  BeadTracker(const BeadTracker&) = delete;
+  BeadTracker& operator=(const BeadTracker&) = delete;
 
   // Tracks one frame. Appends to `ready` the observations that are final, in frame order: at
   // once when the fixed point is known, after the bootstrap otherwise (see above). Every frame
@@ -171,69 +164,18 @@ class BeadTracker {
   // seen when possible, else uses the fallback.
   void Flush(std::vector<BeadObservation>* ready);
 
-  const TrackerSummary& summary() const { return summary_; }
+  const TrackerSummary& summary() const;
   // The report of the frame last given to Process().
-  const FrameReport& last_report() const { return last_report_; }
-  std::optional<Eigen::Vector2d> fixed_point_image() const { return fixed_point_; }
-  const TrackerOptions& options() const { return options_; }
+  const FrameReport& last_report() const;
+  std::optional<Eigen::Vector2d> fixed_point_image() const;
+  const TrackerOptions& options() const;
   // Forgets the fixed point and the tracks (a new hanging, a moved camera).
   void Reset();
 
  private:
-  BeadTracker(const BeadString& string, const TrackerOptions& options);
-
-  struct Pending {
-    BeadObservation observation;  // Metadata; beads filled when resolved.
-    std::vector<BeadCandidate> candidates;
-    FrameReport report;
-  };
-  struct BeadTrack {
-    int history = 0;  // Consecutive frames identified (up to 3 positions kept).
-    Eigen::Vector2d last{0, 0};
-    Eigen::Vector2d before{0, 0};
-    Eigen::Vector2d before2{0, 0};
-    double radius = 2.0;
-    int area = 0;
-    bool seen_last() const { return history >= 1; }
-  };
-
-  bool TryTrack(const Plane& plane, std::vector<BeadCandidate>* candidates,
-                StringHypothesis* hypothesis);
-  void Accept(const std::vector<BeadCandidate>& candidates, const StringHypothesis& h,
-              BeadObservation* observation);
-  void MissTracks();
-  void AddSample(const Identification& id);
-  bool LearnFixedPoint(bool final_attempt);
-  void ResolvePending(bool use_fallback, std::vector<BeadObservation>* ready);
-  void Emit(Pending* pending, std::vector<BeadObservation>* ready);
-  bool FallbackPick(const Identification& id, StringHypothesis* pick) const;
-
-  BeadString string_;
-  TrackerOptions options_;
-  FrameDetector detector_;
-  TrackerSummary summary_;
-  FrameReport last_report_;
-  int width_ = 0;
-  int height_ = 0;
-  int threshold_ = 0;  // Of the last full-frame detection.
-  std::optional<Eigen::Vector2d> fixed_point_;
-  std::vector<BeadTrack> tracks_;
-  bool tracking_ = false;  // The previous frame was identified.
-  StringHypothesis last_hypothesis_;
-  std::deque<Pending> pending_;
-  // Fixed-point samples: the predicted fixed points of each usable frame's tied assignments,
-  // with their tolerance and the predicted far end of the string.
-  struct Sample {
-    std::vector<Eigen::Vector2d> fixed_points;
-    std::vector<Eigen::Vector2d> far_ends;
-    double tolerance = 0;
-  };
-  std::deque<Sample> samples_;
-  int frames_since_learn_attempt_ = 0;
-  std::deque<Eigen::Vector2d> recent_fixed_points_;
-  int misses_fixed_point_ = 0;
-  int hanging_ = -1;  // Index of the current hanging (-1 before the first fixed point).
-  std::optional<Eigen::Vector2d> hanging_fixed_point_;
+  class Impl;
+  explicit BeadTracker(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace plumb::tracker
