@@ -390,19 +390,25 @@ int BlobDetector::Find(int i) {
   return i;
 }
 
+// Blob detection in three passes over the runs of samples >= threshold: LabelRuns (runs linked
+// into components), SumMoments (moments per component), FilterBlobs (the filters of the options).
 Status BlobDetector::Detect(const Plane& plane, const Rect& roi_in, int threshold,
                             std::vector<Blob>* blobs) {
   blobs->clear();
   counts_ = DetectionCounts{};
   const Rect roi = roi_in.Intersect(Rect::Of(plane));
   if (roi.Empty()) return Status::Ok();
-  threshold = std::clamp(threshold, 1, plane.max_value);
+  PLUMB_RETURN_IF_ERROR(LabelRuns(plane, roi, std::clamp(threshold, 1, plane.max_value)));
+  SumMoments();
+  FilterBlobs(plane, roi, blobs);
+  return Status::Ok();
+}
+
+Status BlobDetector::LabelRuns(const Plane& plane, const Rect& roi, int threshold) {
   const Scanner& scanner = ActiveScanner();
   const int w = roi.Width();
   row_scratch_.resize(static_cast<size_t>(w) + 2);
   runs_.clear();
-
-  // Pass 1: runs of each row, linked to the overlapping runs of the previous row.
   int prev_begin = 0;
   int prev_end = 0;  // Runs of row y-1 are runs_[prev_begin, prev_end).
   for (int y = roi.y0; y < roi.y1; ++y) {
@@ -442,8 +448,10 @@ Status BlobDetector::Detect(const Plane& plane, const Rect& roi_in, int threshol
     prev_end = static_cast<int>(runs_.size());
   }
   counts_.runs = static_cast<int>(runs_.size());
+  return Status::Ok();
+}
 
-  // Pass 2: moments per component.
+void BlobDetector::SumMoments() {
   blob_of_root_.assign(runs_.size(), -1);
   moments_.clear();
   for (int i = 0; i < static_cast<int>(runs_.size()); ++i) {
@@ -469,7 +477,9 @@ Status BlobDetector::Detect(const Plane& plane, const Rect& roi_in, int threshol
     m.y1 = std::max(m.y1, r.y);
   }
   counts_.components = static_cast<int>(moments_.size());
+}
 
+void BlobDetector::FilterBlobs(const Plane& plane, const Rect& roi, std::vector<Blob>* blobs) {
   for (const Moments& m : moments_) {
     Blob blob;
     blob.area = static_cast<int>(m.n);
@@ -507,7 +517,6 @@ Status BlobDetector::Detect(const Plane& plane, const Rect& roi_in, int threshol
     }
     blobs->push_back(blob);
   }
-  return Status::Ok();
 }
 
 }  // namespace plumb::tracker

@@ -116,6 +116,13 @@ class BlobDetector {
     int parent;
   };
   int Find(int i);
+  // Pass 1: the runs of each row of `roi` (clipped) at `threshold`, linked to the overlapping
+  // runs of the previous row (union-find in runs_). FailedPrecondition past max_runs.
+  Status LabelRuns(const Plane& plane, const Rect& roi, int threshold);
+  // Pass 2: the moments of each component of runs_ into moments_.
+  void SumMoments();
+  // Pass 3: moments_ -> the blobs that pass the options' filters (counting the others).
+  void FilterBlobs(const Plane& plane, const Rect& roi, std::vector<Blob>* blobs);
 
   DetectorOptions options_;
   DetectionCounts counts_;
