@@ -4,19 +4,19 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <filesystem>
-#include <fstream>
+#include <map>
 #include <mutex>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
-#include <sstream>
+#include <optional>
 #include <thread>
+#include <utility>
 
+#include "capture/file/recording_io.h"
 #include "solver/io/text_file.h"
 
 namespace plumb {
@@ -43,75 +43,46 @@ bool IsVideoFile(const fs::path& p) {
   return false;
 }
 
-struct Stamp {
-  int64_t timestamp_ns = 0;
-  int64_t frame = -1;  // The camera's counter, -1 when the CSV has none.
-  std::string file;    // For folders, when the CSV names the image.
-};
-
-StatusOr<std::vector<Stamp>> ReadTimestampCsv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return NotFound("cannot read timestamp file " + path);
-  std::string line;
-  int line_no = 0;
-  int col_time = -1, col_frame = -1, col_file = -1;
-  size_t columns = 0;
-  std::vector<Stamp> stamps;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line_no == 1 && line.size() >= 3 && static_cast<unsigned char>(line[0]) == 0xEF) {
-      line = line.substr(3);  // UTF-8 byte order mark.
-    }
-    const std::string_view t = io::Trim(line);
-    if (t.empty() || t[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::string split_error;
-    if (!io::SplitCsvLine(t, &cells, &split_error)) {
-      return InvalidArgument(path + ":" + std::to_string(line_no) + ": " + split_error);
-    }
-    if (col_time < 0 && columns == 0) {
-      for (size_t i = 0; i < cells.size(); ++i) {
-        const std::string name = io::AsciiLower(cells[i]);
-        if (name == "timestamp_ns" || name == "time_ns") col_time = static_cast<int>(i);
-        if (name == "frame" || name == "sequence") col_frame = static_cast<int>(i);
-        if (name == "file" || name == "filename") col_file = static_cast<int>(i);
-      }
-      if (col_time < 0) {
-        return InvalidArgument(path + ":" + std::to_string(line_no) +
-                               ": the header has no timestamp_ns (or time_ns) column");
-      }
-      columns = cells.size();
-      continue;
-    }
-    if (cells.size() != columns) {
-      return InvalidArgument(path + ":" + std::to_string(line_no) + ": " +
-                             std::to_string(cells.size()) + " columns, the header has " +
-                             std::to_string(columns));
-    }
-    Stamp s;
-    if (!io::ParseInt64(cells[col_time], &s.timestamp_ns)) {
-      return InvalidArgument(path + ":" + std::to_string(line_no) + ": timestamp_ns '" +
-                             cells[col_time] + "' is not an integer");
-    }
-    if (col_frame >= 0 && (!io::ParseInt64(cells[col_frame], &s.frame) || s.frame < 0)) {
-      return InvalidArgument(path + ":" + std::to_string(line_no) + ": frame '" + cells[col_frame] +
-                             "' is not a non-negative integer");
-    }
-    if (col_file >= 0) s.file = cells[col_file];
-    if (!stamps.empty() && s.timestamp_ns < stamps.back().timestamp_ns) {
-      return InvalidArgument(path + ":" + std::to_string(line_no) + ": timestamp goes backwards (" +
-                             std::to_string(s.timestamp_ns) + " after " +
-                             std::to_string(stamps.back().timestamp_ns) + ")");
-    }
-    if (!stamps.empty() && s.frame >= 0 && s.frame <= stamps.back().frame) {
-      return InvalidArgument(path + ":" + std::to_string(line_no) + ": frame " +
-                             std::to_string(s.frame) + " does not increase");
-    }
-    stamps.push_back(std::move(s));
+// The sidecar of a recording when the options name none: <folder>/timestamps.csv, or
+// <video>.csv or <video-without-extension>.csv; "" when there is none.
+std::string FindSidecar(const std::string& path, bool is_video) {
+  std::vector<fs::path> candidates;
+  if (is_video) {
+    candidates = {fs::path(path + ".csv"), fs::path(path).replace_extension(".csv")};
+  } else {
+    candidates = {fs::path(path) / "timestamps.csv"};
   }
-  if (col_time < 0) return InvalidArgument(path + ": empty timestamp file (no header)");
-  return stamps;
+  for (const fs::path& p : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(p, ec)) return p.string();
+  }
+  return "";
+}
+
+// The images of a folder in the order of the sidecar's rows: the images the rows name (a row
+// naming an image that is not in the folder is an error), or all of them, one row each.
+StatusOr<std::vector<std::string>> FilesInRowOrder(const std::vector<TimestampRow>& rows,
+                                                   const std::vector<std::string>& files,
+                                                   const std::string& csv,
+                                                   const std::string& folder) {
+  if (rows.front().file.empty()) {
+    if (rows.size() != files.size()) {
+      return InvalidArgument(csv + " has " + std::to_string(rows.size()) + " rows for " +
+                             std::to_string(files.size()) + " images in " + folder);
+    }
+    return files;
+  }
+  std::map<std::string, size_t> index;
+  for (size_t i = 0; i < files.size(); ++i) index[fs::path(files[i]).filename().string()] = i;
+  std::vector<std::string> ordered;
+  for (const TimestampRow& row : rows) {
+    auto it = index.find(fs::path(row.file).filename().string());
+    if (it == index.end()) {
+      return NotFound(csv + " names " + row.file + ", which is not in " + folder);
+    }
+    ordered.push_back(files[it->second]);
+  }
+  return ordered;
 }
 
 class FileSource : public FrameSource {
@@ -120,6 +91,7 @@ class FileSource : public FrameSource {
       : info_(std::move(info)),
         path_(std::move(path)),
         is_video_(is_video),
+        listed_files_(files),
         files_(std::move(files)) {}
 
   const DeviceInfo& info() const override { return info_; }
@@ -152,9 +124,11 @@ class FileSource : public FrameSource {
         PLUMB_RETURN_IF_ERROR(flag(&o.pace));
       } else if (key == "loop") {
         PLUMB_RETURN_IF_ERROR(flag(&o.loop));
+      } else if (key == "untimed") {
+        PLUMB_RETURN_IF_ERROR(flag(&o.untimed));
       } else {
         return InvalidArgument(Name() + ": unknown file option '" + key +
-                               "' (known: timestamps, fps, start_ns, pace, loop)");
+                               "' (known: timestamps, fps, start_ns, pace, loop, untimed)");
       }
     }
     if (config.frame_rate_hz > 0) o.fps = config.frame_rate_hz;
@@ -175,29 +149,14 @@ class FileSource : public FrameSource {
       o.has_format = true;
     }
     // The sidecar: explicit, else next to the recording.
-    std::string csv = o.timestamps;
-    if (csv.empty()) {
-      std::vector<fs::path> candidates;
-      if (is_video_) {
-        candidates = {fs::path(path_ + ".csv"), fs::path(path_).replace_extension(".csv")};
-      } else {
-        candidates = {fs::path(path_) / "timestamps.csv"};
-      }
-      for (const fs::path& p : candidates) {
-        std::error_code ec;
-        if (fs::is_regular_file(p, ec)) {
-          csv = p.string();
-          break;
-        }
-      }
-    }
-    std::vector<Stamp> stamps;
+    const std::string csv = o.timestamps.empty() ? FindSidecar(path_, is_video_) : o.timestamps;
+    std::vector<TimestampRow> stamps;
     if (!csv.empty()) {
-      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(stamps, ReadTimestampCsv(csv), Name());
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(stamps, ReadTimestampsCsv(csv), Name());
     }
     // Open the video now, to know its rate and size and to fail early on a bad file.
     std::unique_ptr<cv::VideoCapture> video;
-    int frame_count = static_cast<int>(files_.size());
+    int frame_count = static_cast<int>(listed_files_.size());
     if (is_video_) {
       video = std::make_unique<cv::VideoCapture>(path_);
       if (!video->isOpened()) {
@@ -206,39 +165,22 @@ class FileSource : public FrameSource {
       if (o.fps <= 0 && stamps.empty()) o.fps = video->get(cv::CAP_PROP_FPS);
       frame_count = static_cast<int>(video->get(cv::CAP_PROP_FRAME_COUNT));
     }
-    if (stamps.empty() && !(o.fps > 0)) {
+    if (stamps.empty() && !(o.fps > 0) && !o.untimed) {
       return InvalidArgument(Name() + ": no timestamps: give a sidecar CSV (" +
                              (is_video_ ? path_ + ".csv" : path_ + "/timestamps.csv") +
                              "), option fps= or StreamConfig::frame_rate_hz");
     }
-    // Rows name files, or follow the file order one to one.
+    std::vector<std::string> files = listed_files_;
     if (!stamps.empty() && !is_video_) {
-      const bool named = !stamps.front().file.empty();
-      if (named) {
-        std::map<std::string, size_t> index;
-        for (size_t i = 0; i < files_.size(); ++i)
-          index[fs::path(files_[i]).filename().string()] = i;
-        std::vector<std::string> ordered;
-        for (const Stamp& s : stamps) {
-          auto it = index.find(s.file);
-          if (it == index.end()) {
-            return NotFound(Name() + ": " + csv + " names " + s.file + ", which is not in " +
-                            path_);
-          }
-          ordered.push_back(files_[it->second]);
-        }
-        files_ = ordered;
-      } else if (stamps.size() != files_.size()) {
-        return InvalidArgument(Name() + ": " + csv + " has " + std::to_string(stamps.size()) +
-                               " rows for " + std::to_string(files_.size()) + " images in " +
-                               path_);
-      }
+      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(files, FilesInRowOrder(stamps, files, csv, path_),
+                                          Name());
     }
     if (!stamps.empty() && is_video_ && frame_count > 0 &&
         static_cast<int>(stamps.size()) < frame_count) {
       return InvalidArgument(Name() + ": " + csv + " has " + std::to_string(stamps.size()) +
                              " rows for " + std::to_string(frame_count) + " video frames");
     }
+    files_ = std::move(files);
     options_ = o;
     stamps_ = std::move(stamps);
     video_ = std::move(video);
@@ -284,75 +226,33 @@ class FileSource : public FrameSource {
       if (!options_.loop || delivered_in_loop_ == 0) return EndOfRecording();
       PLUMB_RETURN_IF_ERROR(Rewind());
     }
-    // Timestamp and sequence of frame next_.
     const size_t k = next_;
-    int64_t t = 0;
-    uint64_t sequence = 0;
-    const uint64_t loop_offset = static_cast<uint64_t>(loops_) * loop_length_;
-    if (!stamps_.empty()) {
-      if (k >= stamps_.size()) return EndOfRecording();
-      t = stamps_[k].timestamp_ns;
-      sequence = stamps_[k].frame >= 0 ? static_cast<uint64_t>(stamps_[k].frame) : k;
-      if (loops_ > 0) t += static_cast<int64_t>(loops_) * loop_duration_ns_;
-    } else {
-      const int64_t period = static_cast<int64_t>(std::llround(1e9 / options_.fps));
-      t = options_.start_ns + static_cast<int64_t>(k + loop_offset) * period;
-      sequence = k;
-    }
-    sequence += loop_offset;
+    if (!stamps_.empty() && k >= stamps_.size()) return EndOfRecording();
+    const auto [t, sequence] = TimeOf(k);
     // Read it.
+    const std::optional<PixelFormat> format =
+        options_.has_format ? std::optional<PixelFormat>(options_.format) : std::nullopt;
     cv::Mat image;
-    std::string what;
-    if (is_video_) {
-      if (!video_->read(image) || image.empty()) {
-        video_done_ = true;
-        loop_length_ = next_;
-        if (config_.trigger == TriggerMode::kSoftware) {
-          std::lock_guard<std::mutex> lock(mutex_);
-          ++triggers_;  // The trigger was for a frame that does not exist: keep it.
-        }
-        return NextFrame(std::chrono::duration_cast<std::chrono::milliseconds>(std::max(
-            deadline - std::chrono::steady_clock::now(), std::chrono::steady_clock::duration(0))));
+    if (is_video_ && (!video_->read(image) || image.empty())) {
+      video_done_ = true;
+      loop_length_ = next_;
+      if (config_.trigger == TriggerMode::kSoftware) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        ++triggers_;  // The trigger was for a frame that does not exist: keep it.
       }
-      what = path_ + " frame " + std::to_string(k);
-    } else {
-      what = files_[k];
-      image = cv::imread(files_[k], cv::IMREAD_UNCHANGED);
+      return NextFrame(std::chrono::duration_cast<std::chrono::milliseconds>(std::max(
+          deadline - std::chrono::steady_clock::now(), std::chrono::steady_clock::duration(0))));
     }
+    const std::string what = is_video_ ? path_ + " frame " + std::to_string(k) : files_[k];
+    StatusOr<Frame> frame =
+        is_video_ ? ImageToFrame(image, format, what) : ReadImageFrame(files_[k], format);
     ++next_;
-    if (options_.pace) {
-      if (!pace_started_) {
-        pace_t0_ = t;
-        pace_started_ = true;
-      }
-      std::this_thread::sleep_until(wall_start_ + std::chrono::nanoseconds(t - pace_t0_));
-    }
-    if (image.empty()) {
-      CountIncomplete();
-      return InvalidArgument(Name() + ": cannot decode " + what);
-    }
-    if (width_ == 0) {
-      width_ = image.cols;
-      height_ = image.rows;
-      if ((config_.width > 0 && config_.width != width_) ||
-          (config_.height > 0 && config_.height != height_)) {
-        CountIncomplete();
-        return InvalidArgument(Name() + ": the recording is " + std::to_string(width_) + "x" +
-                               std::to_string(height_) + ", not the requested " +
-                               std::to_string(config_.width) + "x" +
-                               std::to_string(config_.height));
-      }
-    } else if (image.cols != width_ || image.rows != height_) {
-      CountIncomplete();
-      return InvalidArgument(Name() + ": " + what + " is " + std::to_string(image.cols) + "x" +
-                             std::to_string(image.rows) + ", the recording so far " +
-                             std::to_string(width_) + "x" + std::to_string(height_));
-    }
-    StatusOr<Frame> frame = ToFrame(image, what);
+    Pace(t);
     if (!frame.ok()) {
       CountIncomplete();
-      return frame.status();
+      return frame.status().WithContext(Name());
     }
+    PLUMB_RETURN_IF_ERROR(CheckSize(*frame, what));
     frame->camera_id = info_.id;
     frame->sequence = sequence;
     frame->timestamp_ns = t;
@@ -397,6 +297,7 @@ class FileSource : public FrameSource {
     int64_t start_ns = 0;
     bool pace = false;
     bool loop = false;
+    bool untimed = false;
     bool has_format = false;
     PixelFormat format = PixelFormat::kMono8;
   };
@@ -431,64 +332,63 @@ class FileSource : public FrameSource {
     ++stats_.frames_incomplete;
   }
 
-  StatusOr<Frame> ToFrame(const cv::Mat& image, const std::string& what) const {
-    cv::Mat out;
-    PixelFormat format;
-    const int depth = image.depth();
-    const int channels = image.channels();
-    if (depth != CV_8U && !(depth == CV_16U && channels == 1)) {
-      return InvalidArgument(Name() + ": " + what + " has an unsupported sample type (" +
-                             std::to_string(channels) + " channels of depth " +
-                             std::to_string(depth) + ")");
+  // The timestamp (-1 when the recording has none) and sequence number of frame k of this loop.
+  std::pair<int64_t, uint64_t> TimeOf(size_t k) const {
+    const uint64_t loop_offset = static_cast<uint64_t>(loops_) * loop_length_;
+    if (!stamps_.empty()) {
+      const uint64_t counter = stamps_[k].frame >= 0 ? static_cast<uint64_t>(stamps_[k].frame) : k;
+      return {stamps_[k].timestamp_ns + static_cast<int64_t>(loops_) * loop_duration_ns_,
+              counter + loop_offset};
     }
-    PixelFormat native = channels == 1
-                             ? (depth == CV_16U ? PixelFormat::kMono16 : PixelFormat::kMono8)
-                             : PixelFormat::kBgr8;
-    format = options_.has_format ? options_.format : native;
-    if (format == PixelFormat::kMono16) {
-      if (native != PixelFormat::kMono16) {
-        return InvalidArgument(Name() + ": " + what +
-                               " is 8-bit, it cannot be delivered as MONO16");
-      }
-      out = image;
-    } else if (native == PixelFormat::kMono16) {
-      image.convertTo(out, CV_8U, 1.0 / 256.0);
-      if (format != PixelFormat::kMono8) {
-        cv::cvtColor(out, out,
-                     format == PixelFormat::kRgb8 ? cv::COLOR_GRAY2RGB : cv::COLOR_GRAY2BGR);
-      }
-    } else if (format == PixelFormat::kMono8) {
-      if (channels == 1) {
-        out = image;
-      } else {
-        cv::cvtColor(image, out, channels == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-      }
-    } else {
-      if (channels == 1) {
-        cv::cvtColor(image, out,
-                     format == PixelFormat::kRgb8 ? cv::COLOR_GRAY2RGB : cv::COLOR_GRAY2BGR);
-      } else if (channels == 4) {
-        cv::cvtColor(image, out,
-                     format == PixelFormat::kRgb8 ? cv::COLOR_BGRA2RGB : cv::COLOR_BGRA2BGR);
-      } else if (format == PixelFormat::kRgb8) {
-        cv::cvtColor(image, out, cv::COLOR_BGR2RGB);
-      } else {
-        out = image;
-      }
+    if (!(options_.fps > 0)) return {-1, k + loop_offset};  // untimed=1.
+    const int64_t period = static_cast<int64_t>(std::llround(1e9 / options_.fps));
+    return {options_.start_ns + static_cast<int64_t>(k + loop_offset) * period, k + loop_offset};
+  }
+
+  // pace=1: waits until the frame at `t` is due.
+  void Pace(int64_t t) {
+    if (!options_.pace || t < 0) return;
+    if (!pace_started_) {
+      pace_t0_ = t;
+      pace_started_ = true;
     }
-    if (!out.isContinuous()) out = out.clone();
-    std::vector<uint8_t> pixels(out.data, out.data + out.total() * out.elemSize());
-    return Frame::FromPixels(std::move(pixels), out.cols, out.rows, format);
+    std::this_thread::sleep_until(wall_start_ + std::chrono::nanoseconds(t - pace_t0_));
+  }
+
+  // The first frame fixes the recording's size (which must be the requested one); every later
+  // frame must have it.
+  Status CheckSize(const Frame& frame, const std::string& what) {
+    const int w = frame.image.width;
+    const int h = frame.image.height;
+    if (width_ == 0) {
+      width_ = w;
+      height_ = h;
+      if ((config_.width > 0 && config_.width != w) ||
+          (config_.height > 0 && config_.height != h)) {
+        CountIncomplete();
+        return InvalidArgument(Name() + ": the recording is " + std::to_string(w) + "x" +
+                               std::to_string(h) + ", not the requested " +
+                               std::to_string(config_.width) + "x" +
+                               std::to_string(config_.height));
+      }
+    } else if (w != width_ || h != height_) {
+      CountIncomplete();
+      return InvalidArgument(Name() + ": " + what + " is " + std::to_string(w) + "x" +
+                             std::to_string(h) + ", the recording so far " +
+                             std::to_string(width_) + "x" + std::to_string(height_));
+    }
+    return Status::Ok();
   }
 
   DeviceInfo info_;
   std::string path_;
   bool is_video_;
-  std::vector<std::string> files_;
+  std::vector<std::string> listed_files_;  // The folder's images in natural order.
+  std::vector<std::string> files_;         // The images replayed, in the sidecar's order.
   StreamConfig config_;
   bool configured_ = false;
   Options options_;
-  std::vector<Stamp> stamps_;
+  std::vector<TimestampRow> stamps_;
   std::unique_ptr<cv::VideoCapture> video_;
   bool video_done_ = false;
   size_t next_ = 0;
@@ -573,7 +473,7 @@ StatusOr<std::unique_ptr<FrameSource>> FileBackend::Open(const std::string& devi
   if (path.empty()) return InvalidArgument("file: empty recording path for camera '" + name + "'");
   std::error_code ec;
   if (!fs::exists(path, ec)) {
-    return NotFound("camera '" + name + "': no recording at " + path);
+    return NotFound("camera '" + name + "': the recording " + path + " does not exist");
   }
   DeviceInfo info;
   info.backend = "file";
@@ -584,7 +484,7 @@ StatusOr<std::unique_ptr<FrameSource>> FileBackend::Open(const std::string& devi
     PLUMB_ASSIGN_OR_RETURN(std::vector<std::string> files, ListImageFiles(path));
     if (files.empty()) {
       return NotFound("camera '" + name + "': no image files in " + path +
-                      " (png, jpg, bmp, tif, pgm, ppm, webp)");
+                      " (no PNG, JPEG, BMP, TIFF, PNM or WebP file)");
     }
     info.model = "image sequence (" + std::to_string(files.size()) + " frames)";
     return std::unique_ptr<FrameSource>(new FileSource(info, path, false, std::move(files)));

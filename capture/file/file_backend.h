@@ -6,18 +6,21 @@
 // Device ids: the path, or "NAME=PATH" to give the camera the id NAME (what frames carry).
 //
 // Timestamps, in order of precedence:
-//   1. a sidecar CSV: option timestamps=PATH, else <folder>/timestamps.csv for a folder,
-//      <video>.csv or <video-without-extension>.csv for a video. Header row with `timestamp_ns`
-//      (or `time_ns`), optionally `frame` (the camera's frame counter: gaps count as dropped
-//      frames) and, for folders, `file` (the image the row is for; otherwise rows follow the
-//      file order). '#' starts a comment line. Errors name the file and line.
+//   1. a sidecar CSV (format and rules: capture/file/recording_io.h): option timestamps=PATH,
+//      else <folder>/timestamps.csv for a folder, <video>.csv or <video-without-extension>.csv
+//      for a video. Its `frame` column is the camera's own counter (gaps count as dropped
+//      frames); rows with a `file` column name the image they are for (and only those images
+//      are replayed, in the rows' order), otherwise rows follow the file order one to one.
 //   2. the frame rate: StreamConfig::frame_rate_hz, option fps=HZ, or the video's own rate;
 //      frame k is at start_ns + k / rate (option start_ns, default 0).
+//   3. option untimed=1 (offline tracking, `plumb track`): frames without either carry no time
+//      (timestamp_ns -1) and their index as sequence. Without it, Configure() fails.
 // Other options: pace=0|1 (default 0: frames come as fast as they are taken; 1: at the pace of
 // their timestamps), loop=0|1 (start again at the end; sequence numbers go on).
-// Formats: images come as they are stored (8-bit grey MONO8, 16-bit grey MONO16, colour BGR8);
-// StreamConfig::pixel_format converts to MONO8, BGR8, RGB8 or MONO16 (from 16-bit grey). A
-// width/height that differs from the recording is an error (no scaling).
+// Formats: images come as they are stored (8-bit grey MONO8, 16-bit grey or colour MONO16, colour
+// BGR8; alpha dropped: ImageToFrame() of recording_io.h); StreamConfig::pixel_format converts to
+// MONO8, BGR8, RGB8 or MONO16 (from 16-bit images). A width/height that differs from the
+// recording is an error (no scaling), and so is a frame whose size differs from the first's.
 // Trigger: kSoftware delivers one frame per SoftwareTrigger() (lock-step replay of many cameras).
 // The end of the recording is NextFrame() returning kOutOfRange.
 #pragma once
