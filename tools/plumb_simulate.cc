@@ -8,12 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
+#include "capture/file/recording_io.h"
 #include "capture/synthetic/renderer.h"
 #include "capture/synthetic/room_config.h"
 #include "solver/io/observations_csv.h"
@@ -87,204 +85,204 @@ void SetTotalInstants(int total, sim::SceneOptions* scene) {
   }
 }
 
-Status WritePng(const std::string& path, const Frame& frame) {
-  const ImageView& im = frame.image;
-  cv::Mat mat;
-  switch (im.format) {
-    case PixelFormat::kMono8:
-    case PixelFormat::kBayerRggb8:
-      mat = cv::Mat(im.height, im.width, CV_8UC1, const_cast<uint8_t*>(im.data), im.stride_bytes);
-      break;
-    case PixelFormat::kMono16:
-      mat = cv::Mat(im.height, im.width, CV_16UC1, const_cast<uint8_t*>(im.data), im.stride_bytes);
-      break;
-    case PixelFormat::kBgr8:
-      mat = cv::Mat(im.height, im.width, CV_8UC3, const_cast<uint8_t*>(im.data), im.stride_bytes);
-      break;
-    case PixelFormat::kRgb8: {
-      const cv::Mat rgb(im.height, im.width, CV_8UC3, const_cast<uint8_t*>(im.data),
-                        im.stride_bytes);
-      cv::cvtColor(rgb, mat, cv::COLOR_RGB2BGR);
-      break;
-    }
-    case PixelFormat::kYuyv:
-      return InvalidArgument("YUYV frames cannot be stored as PNG");
-  }
-  try {
-    if (!cv::imwrite(path, mat, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
-      return IoError(path + ": cannot write the PNG");
-    }
-  } catch (const cv::Exception& e) {
-    return IoError(path + ": " + e.what());
-  }
-  return Status::Ok();
+std::string FrameFileName(const sim::SimInstant& instant) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(instant.id.value()));
+  return name;
 }
 
-struct CameraOutput {
-  int frames_written = 0;
-  Status status;
+int Fail(const std::string& message, int code = 1) {
+  std::fprintf(stderr, "plumb simulate: %s\n", message.c_str());
+  return code;
+}
+
+// The room to simulate, with the command line's replacements (seed, pixel format, instants).
+struct SimulateArgs {
+  std::string room = "default";
+  fs::path out;
+  long frames = 0;  // 0: the room's own.
+  long seed = -1;   // -1: the room's own.
+  std::string format;
+  bool images = true;
+  bool quiet = false;
 };
 
-int RunSimulate(const std::vector<std::string>& args) {
+// Parses the flags. Returns -1 to go on, else the exit status (0 for --help, 2 for a usage error).
+int ParseSimulateArgs(const std::vector<std::string>& args, SimulateArgs* parsed) {
   cli::Flags flags(args, {"room", "out", "frames", "seed", "format"},
                    {"no-images", "quiet", "help"});
   if (flags.Has("help")) {
     PrintHelp();
     return 0;
   }
-  if (!flags.ok()) {
-    std::fprintf(stderr, "plumb simulate: %s (see --help)\n", flags.error().c_str());
-    return 2;
+  if (!flags.ok()) return Fail(flags.error() + " (see --help)", 2);
+  if (!flags.Has("out")) return Fail("--out DIR is required (see --help)", 2);
+  parsed->frames = flags.GetInt("frames", 0);
+  parsed->seed = flags.GetInt("seed", -1);
+  if (!flags.ok()) return Fail(flags.error(), 2);
+  if (flags.Has("frames") && (parsed->frames < 1 || parsed->frames > 10000000)) {
+    return Fail("--frames must be a positive number of instants", 2);
   }
-  if (!flags.Has("out")) {
-    std::fprintf(stderr, "plumb simulate: --out DIR is required (see --help)\n");
-    return 2;
-  }
-  const long frames = flags.GetInt("frames", 0);
-  const long seed = flags.GetInt("seed", -1);
-  if (!flags.ok()) {
-    std::fprintf(stderr, "plumb simulate: %s\n", flags.error().c_str());
-    return 2;
-  }
-  if (flags.Has("frames") && (frames < 1 || frames > 10000000)) {
-    std::fprintf(stderr, "plumb simulate: --frames must be a positive number of instants\n");
-    return 2;
-  }
-  if (flags.Has("seed") && seed < 0) {
-    std::fprintf(stderr, "plumb simulate: --seed must be >= 0\n");
-    return 2;
-  }
-  StatusOr<synthetic::SyntheticRoom> loaded = synthetic::LoadRoom(flags.Get("room", "default"));
-  if (!loaded.ok()) {
-    std::fprintf(stderr, "plumb simulate: %s\n", loaded.status().ToString().c_str());
-    return 1;
-  }
-  synthetic::SyntheticRoom room = std::move(loaded).value();
-  if (flags.Has("seed")) {
-    room.scene.seed = static_cast<uint64_t>(seed);
-    room.render.seed = static_cast<uint64_t>(seed);
-    room.observations.seed = static_cast<uint64_t>(seed) + 1000;
-  }
-  if (flags.Has("format")) {
-    StatusOr<PixelFormat> format = ParsePixelFormat(flags.Get("format"));
-    if (!format.ok()) {
-      std::fprintf(stderr, "plumb simulate: --format: %s\n", format.status().ToString().c_str());
-      return 2;
-    }
-    room.render.pixel_format = *format;
-  }
-  const bool images = !flags.Has("no-images");
-  if (images && room.render.pixel_format == PixelFormat::kYuyv) {
-    std::fprintf(stderr,
-                 "plumb simulate: YUYV frames cannot be stored as PNG; use --format MONO8, "
-                 "BGR8, RGB8, MONO16 or BAYER_RGGB8\n");
-    return 2;
-  }
-  if (frames > 0) SetTotalInstants(static_cast<int>(frames), &room.scene);
+  if (flags.Has("seed") && parsed->seed < 0) return Fail("--seed must be >= 0", 2);
+  parsed->room = flags.Get("room", "default");
+  parsed->out = flags.Get("out");
+  parsed->format = flags.Get("format");
+  parsed->images = !flags.Has("no-images");
+  parsed->quiet = flags.Has("quiet");
+  return -1;
+}
 
-  StatusOr<sim::SimulatedScene> simulated = sim::SimulateScene(room.scene);
-  if (!simulated.ok()) {
-    std::fprintf(stderr, "plumb simulate: %s: %s\n", room.source.c_str(),
-                 simulated.status().ToString().c_str());
-    return 1;
+// Loads the room and applies the command line to it. Returns -1 to go on, else the exit status.
+int LoadSimulatedRoom(const SimulateArgs& args, synthetic::SyntheticRoom* room) {
+  StatusOr<synthetic::SyntheticRoom> loaded = synthetic::LoadRoom(args.room);
+  if (!loaded.ok()) return Fail(loaded.status().ToString());
+  *room = std::move(loaded).value();
+  if (args.seed >= 0) {
+    room->scene.seed = static_cast<uint64_t>(args.seed);
+    room->render.seed = static_cast<uint64_t>(args.seed);
+    room->observations.seed = static_cast<uint64_t>(args.seed) + 1000;
   }
-  sim::SimulatedScene scene = std::move(simulated).value();
-  const int num_cameras = scene.NumCameras();
+  if (!args.format.empty()) {
+    StatusOr<PixelFormat> format = ParsePixelFormat(args.format);
+    if (!format.ok()) return Fail("--format: " + format.status().ToString(), 2);
+    room->render.pixel_format = *format;
+  }
+  if (args.images && room->render.pixel_format == PixelFormat::kYuyv) {
+    return Fail(
+        "YUYV frames cannot be stored as PNG; use --format MONO8, BGR8, RGB8, MONO16 or "
+        "BAYER_RGGB8",
+        2);
+  }
+  if (args.frames > 0) SetTotalInstants(static_cast<int>(args.frames), &room->scene);
+  return -1;
+}
 
-  const fs::path out = flags.Get("out");
+// Creates DIR/<camera>/ and writes its timestamps.csv (the frames that are not dropped).
+Status WriteCameraFolders(const sim::SimulatedScene& scene, const fs::path& out) {
   std::error_code ec;
   fs::create_directories(out, ec);
-  if (ec) {
-    std::fprintf(stderr, "plumb simulate: cannot create %s: %s\n", out.c_str(),
-                 ec.message().c_str());
-    return 1;
-  }
-
-  // Frames, one camera per thread.
-  std::vector<CameraOutput> outputs(num_cameras);
-  for (int c = 0; c < num_cameras; ++c) {
+  if (ec) return IoError("cannot create " + out.string() + ": " + ec.message());
+  for (int c = 0; c < scene.NumCameras(); ++c) {
     const fs::path dir = out / scene.cameras[c].info.id;
     fs::create_directories(dir, ec);
-    if (ec) {
-      std::fprintf(stderr, "plumb simulate: cannot create %s: %s\n", dir.c_str(),
-                   ec.message().c_str());
-      return 1;
-    }
-    std::ofstream stamps(dir / "timestamps.csv");
-    stamps << "frame,file,timestamp_ns\n";
+    if (ec) return IoError("cannot create " + dir.string() + ": " + ec.message());
+    std::vector<TimestampRow> rows;
     for (const sim::SimInstant& instant : scene.instants) {
       const sim::CameraCapture& cap = instant.cameras[c];
       if (cap.dropped) continue;
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(instant.id.value()));
-      stamps << instant.id.value() << "," << name << "," << cap.timestamp_ns << "\n";
+      rows.push_back({cap.timestamp_ns, instant.id.value(), FrameFileName(instant)});
     }
-    if (!stamps) {
-      std::fprintf(stderr, "plumb simulate: cannot write %s\n", (dir / "timestamps.csv").c_str());
-      return 1;
-    }
+    PLUMB_RETURN_IF_ERROR(WriteTimestampsCsv((dir / "timestamps.csv").string(), rows));
   }
-  // One camera per thread, one renderer alive per thread: its visibility (occluding bars
-  // included) replaces the geometric one, then its frames are rendered and written.
+  return Status::Ok();
+}
+
+// One camera per thread, one renderer alive per thread: its visibility (occluding bars
+// included) replaces the geometric one in `scene`, then (with `images`) its frames are rendered
+// and written. Returns the frames written per camera.
+StatusOr<std::vector<int>> RenderCameras(const synthetic::SyntheticRoom& room, bool images,
+                                         const fs::path& out, sim::SimulatedScene* scene) {
+  const int num_cameras = scene->NumCameras();
+  std::vector<int> written(num_cameras, 0);
+  std::vector<Status> status(num_cameras);
   ParallelFor(num_cameras, ResolveNumThreads(0), [&](int c) {
-    auto created = synthetic::CameraRenderer::Create(scene.cameras[c], room.scene.string,
+    auto created = synthetic::CameraRenderer::Create(scene->cameras[c], room.scene.string,
                                                      room.scene.bead_radius_m, room.render, c);
     if (!created.ok()) {
-      outputs[c].status = created.status();
+      status[c] = created.status();
       return;
     }
     const std::unique_ptr<synthetic::CameraRenderer> renderer = std::move(created).value();
-    for (sim::SimInstant& instant : scene.instants) {
+    for (sim::SimInstant& instant : scene->instants) {
       instant.cameras[c].beads = renderer->Project(instant.cameras[c].pose);
     }
     if (!images) return;
-    const fs::path dir = out / scene.cameras[c].info.id;
-    for (const sim::SimInstant& instant : scene.instants) {
+    const fs::path dir = out / scene->cameras[c].info.id;
+    for (const sim::SimInstant& instant : scene->instants) {
       const sim::CameraCapture& cap = instant.cameras[c];
       if (cap.dropped) continue;
       const synthetic::RenderedFrame f =
-          renderer->Render(*scene.motion, cap.capture_time_s, scene.cameras[c].exposure_us,
+          renderer->Render(*scene->motion, cap.capture_time_s, scene->cameras[c].exposure_us,
                            static_cast<uint64_t>(instant.id.value()));
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(instant.id.value()));
-      Status s = WritePng((dir / name).string(), f.frame);
-      if (!s.ok()) {
-        outputs[c].status = s;
-        break;
-      }
-      ++outputs[c].frames_written;
+      status[c] = WriteFramePng((dir / FrameFileName(instant)).string(), f.frame);
+      if (!status[c].ok()) break;
+      ++written[c];
     }
   });
-  for (const CameraOutput& o : outputs) {
-    if (!o.status.ok()) {
-      std::fprintf(stderr, "plumb simulate: %s\n", o.status.ToString().c_str());
-      return 1;
-    }
-  }
+  for (const Status& s : status) PLUMB_RETURN_IF_ERROR(s);
+  return written;
+}
 
-  // Observations and rig.
+// The exact and the noisy observations of the simulation.
+struct SimulatedObservationSets {
+  sim::SimulatedObservations exact;
+  sim::SimulatedObservations noisy;
+};
+
+// Makes the observations and writes OBS.csv, OBS_noisy.csv and RIG.yaml.
+StatusOr<SimulatedObservationSets> WriteObservationsAndRig(const synthetic::SyntheticRoom& room,
+                                                           const sim::SimulatedScene& scene,
+                                                           const fs::path& out) {
   sim::ObservationOptions exact;
   exact.seed = room.observations.seed;
-  StatusOr<sim::SimulatedObservations> exact_obs = sim::MakeObservations(scene, exact);
-  StatusOr<sim::SimulatedObservations> noisy_obs = sim::MakeObservations(scene, room.observations);
-  if (!exact_obs.ok() || !noisy_obs.ok()) {
-    std::fprintf(stderr, "plumb simulate: %s\n",
-                 (exact_obs.ok() ? noisy_obs.status() : exact_obs.status()).ToString().c_str());
-    return 1;
-  }
+  SimulatedObservationSets sets;
+  PLUMB_ASSIGN_OR_RETURN(sets.exact, sim::MakeObservations(scene, exact));
+  PLUMB_ASSIGN_OR_RETURN(sets.noisy, sim::MakeObservations(scene, room.observations));
   ObservationsCsvWriteOptions csv;
   csv.time_ns = ObservationsCsvWriteOptions::Column::kAlways;
   csv.hanging = ObservationsCsvWriteOptions::Column::kAlways;
-  for (Status s : {WriteObservationsCsv((out / "OBS.csv").string(), exact_obs->dataset, csv),
-                   WriteObservationsCsv((out / "OBS_noisy.csv").string(), noisy_obs->dataset, csv),
-                   WriteRigYaml((out / "RIG.yaml").string(), scene.MakeRig())}) {
-    if (!s.ok()) {
-      std::fprintf(stderr, "plumb simulate: %s\n", s.ToString().c_str());
-      return 1;
-    }
-  }
+  PLUMB_RETURN_IF_ERROR(WriteObservationsCsv((out / "OBS.csv").string(), sets.exact.dataset, csv));
+  PLUMB_RETURN_IF_ERROR(
+      WriteObservationsCsv((out / "OBS_noisy.csv").string(), sets.noisy.dataset, csv));
+  PLUMB_RETURN_IF_ERROR(WriteRigYaml((out / "RIG.yaml").string(), scene.MakeRig()));
+  return sets;
+}
 
-  // Ground truth.
+json CameraTruth(const sim::SimCamera& c) {
+  const CameraIntrinsics& k = c.intrinsics;
+  return {{"id", c.info.id},
+          {"image_size", {c.info.width, c.info.height}},
+          {"K", Matrix(k.K())},
+          {"dist", std::vector<double>(k.dist.begin(), k.dist.end())},
+          {"R_cam_from_world", Matrix(c.cam_from_world.RotationMatrix())},
+          {"t_cam_from_world", Vector(c.cam_from_world.translation)},
+          {"center_world", Vector(c.CenterInWorld())},
+          {"frame_rate_hz", c.frame_rate_hz},
+          {"exposure_us", c.exposure_us},
+          {"time_offset_ns", c.time_offset_ns},
+          {"timestamp_bias_ns", c.timestamp_bias_ns}};
+}
+
+json InstantTruth(const synthetic::SyntheticRoom& room, const sim::SimulatedScene& scene,
+                  const sim::SimInstant& instant) {
+  json beads = json::array();
+  for (const Eigen::Vector3d& b : instant.beads_in_world) beads.push_back(Vector(b));
+  json per_camera = json::object();
+  for (int c = 0; c < scene.NumCameras(); ++c) {
+    const sim::CameraCapture& cap = instant.cameras[c];
+    json uv = json::array(), visible = json::array();
+    for (const sim::BeadProjection& b : cap.beads) {
+      uv.push_back(b.projectable ? Vector(b.uv) : json(nullptr));
+      visible.push_back(b.visible());
+    }
+    per_camera[scene.cameras[c].info.id] = {
+        {"dropped", cap.dropped},
+        {"timestamp_ns", cap.timestamp_ns},
+        {"capture_time_ns",
+         room.scene.start_time_ns + static_cast<int64_t>(std::llround(cap.capture_time_s * 1e9))},
+        {"direction_world", Vector(cap.pose.direction_world)},
+        {"uv", uv},
+        {"visible", visible}};
+  }
+  return {
+      {"instant", instant.id.value()}, {"hanging", instant.hanging.value()},
+      {"time_ns", instant.time_ns},    {"direction_world", Vector(instant.pose.direction_world)},
+      {"beads_world", beads},          {"cameras", per_camera}};
+}
+
+// Writes DIR/ground_truth.json.
+Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::SimulatedScene& scene,
+                        const fs::path& out) {
   json truth;
   truth["room"] = room.source;
   truth["seed"] = room.scene.seed;
@@ -299,100 +297,80 @@ int RunSimulate(const std::vector<std::string>& args) {
   for (const Eigen::Vector3d& f : scene.fixed_points_world) fixed.push_back(Vector(f));
   truth["fixed_points_world"] = fixed;
   json cameras = json::array();
-  for (const sim::SimCamera& c : scene.cameras) {
-    const CameraIntrinsics& k = c.intrinsics;
-    cameras.push_back({{"id", c.info.id},
-                       {"image_size", {c.info.width, c.info.height}},
-                       {"K", Matrix(k.K())},
-                       {"dist", std::vector<double>(k.dist.begin(), k.dist.end())},
-                       {"R_cam_from_world", Matrix(c.cam_from_world.RotationMatrix())},
-                       {"t_cam_from_world", Vector(c.cam_from_world.translation)},
-                       {"center_world", Vector(c.CenterInWorld())},
-                       {"frame_rate_hz", c.frame_rate_hz},
-                       {"exposure_us", c.exposure_us},
-                       {"time_offset_ns", c.time_offset_ns},
-                       {"timestamp_bias_ns", c.timestamp_bias_ns}});
-  }
+  for (const sim::SimCamera& c : scene.cameras) cameras.push_back(CameraTruth(c));
   truth["cameras"] = cameras;
   json instants = json::array();
   for (const sim::SimInstant& instant : scene.instants) {
-    json beads = json::array();
-    for (const Eigen::Vector3d& b : instant.beads_in_world) beads.push_back(Vector(b));
-    json per_camera = json::object();
-    for (int c = 0; c < num_cameras; ++c) {
-      const sim::CameraCapture& cap = instant.cameras[c];
-      json uv = json::array(), visible = json::array();
-      for (const sim::BeadProjection& b : cap.beads) {
-        uv.push_back(b.projectable ? Vector(b.uv) : json(nullptr));
-        visible.push_back(b.visible());
-      }
-      per_camera[scene.cameras[c].info.id] = {
-          {"dropped", cap.dropped},
-          {"timestamp_ns", cap.timestamp_ns},
-          {"capture_time_ns",
-           room.scene.start_time_ns + static_cast<int64_t>(std::llround(cap.capture_time_s * 1e9))},
-          {"direction_world", Vector(cap.pose.direction_world)},
-          {"uv", uv},
-          {"visible", visible}};
-    }
-    instants.push_back({{"instant", instant.id.value()},
-                        {"hanging", instant.hanging.value()},
-                        {"time_ns", instant.time_ns},
-                        {"direction_world", Vector(instant.pose.direction_world)},
-                        {"beads_world", beads},
-                        {"cameras", per_camera}});
+    instants.push_back(InstantTruth(room, scene, instant));
   }
   truth["instants"] = instants;
-  {
-    std::ofstream f(out / "ground_truth.json");
-    f << truth.dump(1) << "\n";
-    if (!f) {
-      std::fprintf(stderr, "plumb simulate: cannot write %s\n",
-                   (out / "ground_truth.json").c_str());
-      return 1;
-    }
-  }
+  const fs::path path = out / "ground_truth.json";
+  std::ofstream f(path);
+  f << truth.dump(1) << "\n";
+  if (!f) return IoError("cannot write " + path.string());
+  return Status::Ok();
+}
 
-  if (!flags.Has("quiet")) {
-    // What a calibration would get: per camera the instants where it sees at least two beads
-    // (a line), the beads, and the share of an 8x8 image grid they cover.
-    std::printf("room %s: %d cameras, %zu instants, %zu hanging(s), %s motion, seed %llu\n",
-                room.source.c_str(), num_cameras, scene.instants.size(),
-                scene.fixed_points_world.size(), sim::MotionModeName(room.scene.motion.mode),
-                static_cast<unsigned long long>(room.scene.seed));
-    std::printf("%-10s %10s %7s %9s %7s %9s %8s\n", "camera", "image", "frames", "instants",
-                "beads", "coverage", "noisy");
-    std::vector<int> instants_seen(num_cameras, 0);
-    for (const sim::SimInstant& instant : scene.instants) {
-      for (int c = 0; c < num_cameras; ++c) {
-        int n = 0;
-        for (const sim::BeadProjection& b : instant.cameras[c].beads) n += b.visible();
-        if (!instant.cameras[c].dropped && n >= 2) ++instants_seen[c];
-      }
-    }
+// What a calibration would get: per camera the instants where it sees at least two beads (a
+// line), the beads, and the share of an 8x8 image grid they cover.
+void PrintSimulateSummary(const synthetic::SyntheticRoom& room, const sim::SimulatedScene& scene,
+                          const SimulatedObservationSets& obs, const std::vector<int>& written,
+                          const SimulateArgs& args) {
+  const int num_cameras = scene.NumCameras();
+  std::printf("room %s: %d cameras, %zu instants, %zu hanging(s), %s motion, seed %llu\n",
+              room.source.c_str(), num_cameras, scene.instants.size(),
+              scene.fixed_points_world.size(), sim::MotionModeName(room.scene.motion.mode),
+              static_cast<unsigned long long>(room.scene.seed));
+  std::printf("%-10s %10s %7s %9s %7s %9s %8s\n", "camera", "image", "frames", "instants", "beads",
+              "coverage", "noisy");
+  std::vector<int> instants_seen(num_cameras, 0);
+  for (const sim::SimInstant& instant : scene.instants) {
     for (int c = 0; c < num_cameras; ++c) {
-      const sim::SimCamera& cam = scene.cameras[c];
-      std::vector<bool> cells(64, false);
-      for (const BeadPoint& p : exact_obs->dataset.points) {
-        if (p.camera.value() != c) continue;
-        const int gx = std::clamp(static_cast<int>(8 * (p.uv.x() + 0.5) / cam.info.width), 0, 7);
-        const int gy = std::clamp(static_cast<int>(8 * (p.uv.y() + 0.5) / cam.info.height), 0, 7);
-        cells[gy * 8 + gx] = true;
-      }
-      const int covered = static_cast<int>(std::count(cells.begin(), cells.end(), true));
-      const std::string size =
-          std::to_string(cam.info.width) + "x" + std::to_string(cam.info.height);
-      std::printf("%-10s %10s %7d %9d %7d %8.0f%% %8d\n", cam.info.id.c_str(), size.c_str(),
-                  images ? outputs[c].frames_written : 0, instants_seen[c],
-                  exact_obs->summary.points_per_camera[c], 100.0 * covered / 64.0,
-                  noisy_obs->summary.points_per_camera[c]);
+      int n = 0;
+      for (const sim::BeadProjection& b : instant.cameras[c].beads) n += b.visible();
+      if (!instant.cameras[c].dropped && n >= 2) ++instants_seen[c];
     }
-    std::printf(
-        "would calibrate: %d cameras from %zu instants, %d bead observations (noisy: %s)\n"
-        "wrote %s/{OBS.csv, OBS_noisy.csv, RIG.yaml, ground_truth.json%s}\n",
-        num_cameras, scene.instants.size(), exact_obs->summary.num_points,
-        noisy_obs->summary.message.c_str(), out.c_str(), images ? ", <camera>/*.png" : "");
   }
+  for (int c = 0; c < num_cameras; ++c) {
+    const sim::SimCamera& cam = scene.cameras[c];
+    std::vector<bool> cells(64, false);
+    for (const BeadPoint& p : obs.exact.dataset.points) {
+      if (p.camera.value() != c) continue;
+      const int gx = std::clamp(static_cast<int>(8 * (p.uv.x() + 0.5) / cam.info.width), 0, 7);
+      const int gy = std::clamp(static_cast<int>(8 * (p.uv.y() + 0.5) / cam.info.height), 0, 7);
+      cells[gy * 8 + gx] = true;
+    }
+    const int covered = static_cast<int>(std::count(cells.begin(), cells.end(), true));
+    const std::string size = std::to_string(cam.info.width) + "x" + std::to_string(cam.info.height);
+    std::printf("%-10s %10s %7d %9d %7d %8.0f%% %8d\n", cam.info.id.c_str(), size.c_str(),
+                args.images ? written[c] : 0, instants_seen[c],
+                obs.exact.summary.points_per_camera[c], 100.0 * covered / 64.0,
+                obs.noisy.summary.points_per_camera[c]);
+  }
+  std::printf(
+      "would calibrate: %d cameras from %zu instants, %d bead observations (noisy: %s)\n"
+      "wrote %s/{OBS.csv, OBS_noisy.csv, RIG.yaml, ground_truth.json%s}\n",
+      num_cameras, scene.instants.size(), obs.exact.summary.num_points,
+      obs.noisy.summary.message.c_str(), args.out.c_str(), args.images ? ", <camera>/*.png" : "");
+}
+
+// The stages: parse, load the room, simulate the scene, write the camera folders, render, write
+// the observations and the rig, write the ground truth, print the summary.
+int RunSimulate(const std::vector<std::string>& argv) {
+  SimulateArgs args;
+  if (int code = ParseSimulateArgs(argv, &args); code >= 0) return code;
+  synthetic::SyntheticRoom room;
+  if (int code = LoadSimulatedRoom(args, &room); code >= 0) return code;
+  StatusOr<sim::SimulatedScene> simulated = sim::SimulateScene(room.scene);
+  if (!simulated.ok()) return Fail(room.source + ": " + simulated.status().ToString());
+  sim::SimulatedScene scene = std::move(simulated).value();
+  if (Status s = WriteCameraFolders(scene, args.out); !s.ok()) return Fail(s.ToString());
+  StatusOr<std::vector<int>> written = RenderCameras(room, args.images, args.out, &scene);
+  if (!written.ok()) return Fail(written.status().ToString());
+  StatusOr<SimulatedObservationSets> obs = WriteObservationsAndRig(room, scene, args.out);
+  if (!obs.ok()) return Fail(obs.status().ToString());
+  if (Status s = WriteGroundTruth(room, scene, args.out); !s.ok()) return Fail(s.ToString());
+  if (!args.quiet) PrintSimulateSummary(room, scene, *obs, *written, args);
   return 0;
 }
 
