@@ -56,7 +56,9 @@ json Matrix(const Eigen::MatrixXd& m) {
   json rows = json::array();
   for (int r = 0; r < m.rows(); ++r) {
     json row = json::array();
-    for (int c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    for (int c = 0; c < m.cols(); ++c) {
+      row.push_back(m(r, c));
+    }
     rows.push_back(row);
   }
   return rows;
@@ -64,14 +66,18 @@ json Matrix(const Eigen::MatrixXd& m) {
 
 json Vector(const Eigen::VectorXd& v) {
   json a = json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  for (int i = 0; i < v.size(); ++i) {
+    a.push_back(v[i]);
+  }
   return a;
 }
 
 // Spreads `total` instants over the hangings in proportion to their durations.
 void SetTotalInstants(int total, sim::SceneOptions* scene) {
   double duration = 0.0;
-  for (const sim::HangingOptions& h : scene->hangings) duration += h.duration_s;
+  for (const sim::HangingOptions& h : scene->hangings) {
+    duration += h.duration_s;
+  }
   int assigned = 0;
   const int n = static_cast<int>(scene->hangings.size());
   for (int h = 0; h < n; ++h) {
@@ -115,15 +121,23 @@ int ParseSimulateArgs(const std::vector<std::string>& args, SimulateArgs* parsed
     PrintHelp();
     return 0;
   }
-  if (!flags.ok()) return Fail(flags.error() + " (see --help)", 2);
-  if (!flags.Has("out")) return Fail("--out DIR is required (see --help)", 2);
+  if (!flags.ok()) {
+    return Fail(flags.error() + " (see --help)", 2);
+  }
+  if (!flags.Has("out")) {
+    return Fail("--out DIR is required (see --help)", 2);
+  }
   parsed->frames = flags.GetInt("frames", 0);
   parsed->seed = flags.GetInt("seed", -1);
-  if (!flags.ok()) return Fail(flags.error(), 2);
+  if (!flags.ok()) {
+    return Fail(flags.error(), 2);
+  }
   if (flags.Has("frames") && (parsed->frames < 1 || parsed->frames > 10000000)) {
     return Fail("--frames must be a positive number of instants", 2);
   }
-  if (flags.Has("seed") && parsed->seed < 0) return Fail("--seed must be >= 0", 2);
+  if (flags.Has("seed") && parsed->seed < 0) {
+    return Fail("--seed must be >= 0", 2);
+  }
   parsed->room = flags.Get("room", "default");
   parsed->out = flags.Get("out");
   parsed->format = flags.Get("format");
@@ -135,7 +149,9 @@ int ParseSimulateArgs(const std::vector<std::string>& args, SimulateArgs* parsed
 // Loads the room and applies the command line to it. Returns -1 to go on, else the exit status.
 int LoadSimulatedRoom(const SimulateArgs& args, synthetic::SyntheticRoom* room) {
   StatusOr<synthetic::SyntheticRoom> loaded = synthetic::LoadRoom(args.room);
-  if (!loaded.ok()) return Fail(loaded.status().ToString());
+  if (!loaded.ok()) {
+    return Fail(loaded.status().ToString());
+  }
   *room = std::move(loaded).value();
   if (args.seed >= 0) {
     room->scene.seed = static_cast<uint64_t>(args.seed);
@@ -144,7 +160,9 @@ int LoadSimulatedRoom(const SimulateArgs& args, synthetic::SyntheticRoom* room) 
   }
   if (!args.format.empty()) {
     StatusOr<PixelFormat> format = ParsePixelFormat(args.format);
-    if (!format.ok()) return Fail("--format: " + format.status().ToString(), 2);
+    if (!format.ok()) {
+      return Fail("--format: " + format.status().ToString(), 2);
+    }
     room->render.pixel_format = *format;
   }
   if (args.images && room->render.pixel_format == PixelFormat::kYuyv) {
@@ -153,7 +171,9 @@ int LoadSimulatedRoom(const SimulateArgs& args, synthetic::SyntheticRoom* room) 
         "BAYER_RGGB8",
         2);
   }
-  if (args.frames > 0) SetTotalInstants(static_cast<int>(args.frames), &room->scene);
+  if (args.frames > 0) {
+    SetTotalInstants(static_cast<int>(args.frames), &room->scene);
+  }
   return -1;
 }
 
@@ -161,15 +181,21 @@ int LoadSimulatedRoom(const SimulateArgs& args, synthetic::SyntheticRoom* room) 
 Status WriteCameraFolders(const sim::SimulatedScene& scene, const fs::path& out) {
   std::error_code ec;
   fs::create_directories(out, ec);
-  if (ec) return IoError("cannot create " + out.string() + ": " + ec.message());
+  if (ec) {
+    return IoError("cannot create " + out.string() + ": " + ec.message());
+  }
   for (int c = 0; c < scene.NumCameras(); ++c) {
     const fs::path dir = out / scene.cameras[c].info.id;
     fs::create_directories(dir, ec);
-    if (ec) return IoError("cannot create " + dir.string() + ": " + ec.message());
+    if (ec) {
+      return IoError("cannot create " + dir.string() + ": " + ec.message());
+    }
     std::vector<TimestampRow> rows;
     for (const sim::SimInstant& instant : scene.instants) {
       const sim::CameraCapture& cap = instant.cameras[c];
-      if (cap.dropped) continue;
+      if (cap.dropped) {
+        continue;
+      }
       rows.push_back({cap.timestamp_ns, instant.id.value(), FrameFileName(instant)});
     }
     PLUMB_RETURN_IF_ERROR(WriteTimestampsCsv((dir / "timestamps.csv").string(), rows));
@@ -196,20 +222,28 @@ StatusOr<std::vector<int>> RenderCameras(const synthetic::SyntheticRoom& room, b
     for (sim::SimInstant& instant : scene->instants) {
       instant.cameras[c].beads = renderer->Project(instant.cameras[c].pose);
     }
-    if (!images) return;
+    if (!images) {
+      return;
+    }
     const fs::path dir = out / scene->cameras[c].info.id;
     for (const sim::SimInstant& instant : scene->instants) {
       const sim::CameraCapture& cap = instant.cameras[c];
-      if (cap.dropped) continue;
+      if (cap.dropped) {
+        continue;
+      }
       const synthetic::RenderedFrame f =
           renderer->Render(*scene->motion, cap.capture_time_s, scene->cameras[c].exposure_us,
                            static_cast<uint64_t>(instant.id.value()));
       status[c] = WriteFramePng((dir / FrameFileName(instant)).string(), f.frame);
-      if (!status[c].ok()) break;
+      if (!status[c].ok()) {
+        break;
+      }
       ++written[c];
     }
   });
-  for (const Status& s : status) PLUMB_RETURN_IF_ERROR(s);
+  for (const Status& s : status) {
+    PLUMB_RETURN_IF_ERROR(s);
+  }
   return written;
 }
 
@@ -256,7 +290,9 @@ json CameraTruth(const sim::SimCamera& c) {
 json InstantTruth(const synthetic::SyntheticRoom& room, const sim::SimulatedScene& scene,
                   const sim::SimInstant& instant) {
   json beads = json::array();
-  for (const Eigen::Vector3d& b : instant.beads_in_world) beads.push_back(Vector(b));
+  for (const Eigen::Vector3d& b : instant.beads_in_world) {
+    beads.push_back(Vector(b));
+  }
   json per_camera = json::object();
   for (int c = 0; c < scene.NumCameras(); ++c) {
     const sim::CameraCapture& cap = instant.cameras[c];
@@ -294,10 +330,14 @@ Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::Simulat
   truth["world_from_room"] = {{"R", Matrix(scene.world_from_room.RotationMatrix())},
                               {"t", Vector(scene.world_from_room.translation)}};
   json fixed = json::array();
-  for (const Eigen::Vector3d& f : scene.fixed_points_world) fixed.push_back(Vector(f));
+  for (const Eigen::Vector3d& f : scene.fixed_points_world) {
+    fixed.push_back(Vector(f));
+  }
   truth["fixed_points_world"] = fixed;
   json cameras = json::array();
-  for (const sim::SimCamera& c : scene.cameras) cameras.push_back(CameraTruth(c));
+  for (const sim::SimCamera& c : scene.cameras) {
+    cameras.push_back(CameraTruth(c));
+  }
   truth["cameras"] = cameras;
   json instants = json::array();
   for (const sim::SimInstant& instant : scene.instants) {
@@ -307,7 +347,9 @@ Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::Simulat
   const fs::path path = out / "ground_truth.json";
   std::ofstream f(path);
   f << truth.dump(1) << "\n";
-  if (!f) return IoError("cannot write " + path.string());
+  if (!f) {
+    return IoError("cannot write " + path.string());
+  }
   return Status::Ok();
 }
 
@@ -327,15 +369,21 @@ void PrintSimulateSummary(const synthetic::SyntheticRoom& room, const sim::Simul
   for (const sim::SimInstant& instant : scene.instants) {
     for (int c = 0; c < num_cameras; ++c) {
       int n = 0;
-      for (const sim::BeadProjection& b : instant.cameras[c].beads) n += b.visible();
-      if (!instant.cameras[c].dropped && n >= 2) ++instants_seen[c];
+      for (const sim::BeadProjection& b : instant.cameras[c].beads) {
+        n += b.visible();
+      }
+      if (!instant.cameras[c].dropped && n >= 2) {
+        ++instants_seen[c];
+      }
     }
   }
   for (int c = 0; c < num_cameras; ++c) {
     const sim::SimCamera& cam = scene.cameras[c];
     std::vector<bool> cells(64, false);
     for (const BeadPoint& p : obs.exact.dataset.points) {
-      if (p.camera.value() != c) continue;
+      if (p.camera.value() != c) {
+        continue;
+      }
       const int gx = std::clamp(static_cast<int>(8 * (p.uv.x() + 0.5) / cam.info.width), 0, 7);
       const int gy = std::clamp(static_cast<int>(8 * (p.uv.y() + 0.5) / cam.info.height), 0, 7);
       cells[gy * 8 + gx] = true;
@@ -358,19 +406,35 @@ void PrintSimulateSummary(const synthetic::SyntheticRoom& room, const sim::Simul
 // the observations and the rig, write the ground truth, print the summary.
 int RunSimulate(const std::vector<std::string>& argv) {
   SimulateArgs args;
-  if (int code = ParseSimulateArgs(argv, &args); code >= 0) return code;
+  if (int code = ParseSimulateArgs(argv, &args); code >= 0) {
+    return code;
+  }
   synthetic::SyntheticRoom room;
-  if (int code = LoadSimulatedRoom(args, &room); code >= 0) return code;
+  if (int code = LoadSimulatedRoom(args, &room); code >= 0) {
+    return code;
+  }
   StatusOr<sim::SimulatedScene> simulated = sim::SimulateScene(room.scene);
-  if (!simulated.ok()) return Fail(room.source + ": " + simulated.status().ToString());
+  if (!simulated.ok()) {
+    return Fail(room.source + ": " + simulated.status().ToString());
+  }
   sim::SimulatedScene scene = std::move(simulated).value();
-  if (Status s = WriteCameraFolders(scene, args.out); !s.ok()) return Fail(s.ToString());
+  if (Status s = WriteCameraFolders(scene, args.out); !s.ok()) {
+    return Fail(s.ToString());
+  }
   StatusOr<std::vector<int>> written = RenderCameras(room, args.images, args.out, &scene);
-  if (!written.ok()) return Fail(written.status().ToString());
+  if (!written.ok()) {
+    return Fail(written.status().ToString());
+  }
   StatusOr<SimulatedObservationSets> obs = WriteObservationsAndRig(room, scene, args.out);
-  if (!obs.ok()) return Fail(obs.status().ToString());
-  if (Status s = WriteGroundTruth(room, scene, args.out); !s.ok()) return Fail(s.ToString());
-  if (!args.quiet) PrintSimulateSummary(room, scene, *obs, *written, args);
+  if (!obs.ok()) {
+    return Fail(obs.status().ToString());
+  }
+  if (Status s = WriteGroundTruth(room, scene, args.out); !s.ok()) {
+    return Fail(s.ToString());
+  }
+  if (!args.quiet) {
+    PrintSimulateSummary(room, scene, *obs, *written, args);
+  }
   return 0;
 }
 

@@ -49,7 +49,9 @@ void PrintHelp() {
       "  --threads N           cameras tracked in parallel (default: the number of cores)\n"
       "  --quiet               no per-camera summary\n\n"
       "tracker keys:\n");
-  for (const std::string& k : tracker::TrackerOptionKeys()) std::printf("  %s\n", k.c_str());
+  for (const std::string& k : tracker::TrackerOptionKeys()) {
+    std::printf("  %s\n", k.c_str());
+  }
 }
 
 int Fail(const std::string& message, int code = 1) {
@@ -93,7 +95,9 @@ StatusOr<tracker::TrackerOptions> LoadTrackerOptions(const std::string& rig_path
       PLUMB_RETURN_IF_ERROR(tracker::SetTrackerOption(key, flags.Get(flag), &options));
     }
   }
-  if (flags.Has("no-tracking")) options.enable_tracking = false;
+  if (flags.Has("no-tracking")) {
+    options.enable_tracking = false;
+  }
   PLUMB_RETURN_IF_ERROR(options.Check());
   return options;
 }
@@ -105,8 +109,12 @@ int OpenInputs(const std::vector<std::string>& inputs, const Rig& rig, const std
                std::vector<CameraJob>* jobs) {
   StatusOr<std::unique_ptr<Backend>> backend = BackendRegistry::Global().Create("file");
   Status s = backend.status();
-  if (s.ok()) s = (*backend)->Initialize({});
-  if (!s.ok()) return Fail(s.ToString());
+  if (s.ok()) {
+    s = (*backend)->Initialize({});
+  }
+  if (!s.ok()) {
+    return Fail(s.ToString());
+  }
   for (const std::string& in : inputs) {
     const size_t eq = in.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == in.size()) {
@@ -118,12 +126,16 @@ int OpenInputs(const std::vector<std::string>& inputs, const Rig& rig, const std
     job.camera_index = rig.FindCamera(job.id);
     if (job.camera_index < 0) {
       std::vector<std::string> known;
-      for (const CameraInfo& c : rig.cameras) known.push_back(c.id);
+      for (const CameraInfo& c : rig.cameras) {
+        known.push_back(c.id);
+      }
       return Fail("camera '" + job.id + "' is not in " + rig_path +
                   " (its cameras: " + io::Join(known, ", ") + ")");
     }
     for (const CameraJob& other : *jobs) {
-      if (other.id == job.id) return Fail("camera '" + job.id + "' is given twice", 2);
+      if (other.id == job.id) {
+        return Fail("camera '" + job.id + "' is given twice", 2);
+      }
     }
     StatusOr<std::unique_ptr<FrameSource>> source = (*backend)->Open(job.id + "=" + job.folder);
     s = source.status();
@@ -133,7 +145,9 @@ int OpenInputs(const std::vector<std::string>& inputs, const Rig& rig, const std
       config.options["untimed"] = "1";  // A folder without timestamps.csv: frame order only.
       s = job.source->Configure(config);
     }
-    if (!s.ok()) return Fail(s.ToString());
+    if (!s.ok()) {
+      return Fail(s.ToString());
+    }
     jobs->push_back(std::move(job));
   }
   return 0;
@@ -145,12 +159,16 @@ void TrackCamera(const BeadString& string, const tracker::TrackerOptions& option
   const auto start = std::chrono::steady_clock::now();
   auto created = tracker::BeadTracker::Create(string, options);
   job->status = created.ok() ? job->source->Start() : created.status();
-  if (!job->status.ok()) return;
+  if (!job->status.ok()) {
+    return;
+  }
   tracker::BeadTracker& t = **created;
   bool size_noted = false;
   while (true) {
     StatusOr<Frame> frame = job->source->NextFrame(std::chrono::milliseconds(0));
-    if (frame.status().code() == StatusCode::kOutOfRange) break;  // The end of the recording.
+    if (frame.status().code() == StatusCode::kOutOfRange) {
+      break;  // The end of the recording.
+    }
     if (!frame.ok()) {
       job->status = frame.status();
       return;
@@ -209,14 +227,20 @@ MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
     for (size_t k = 0; k < changes.size(); ++k) {
       from[k] = changes[k].first;
       for (uint64_t s0 : jobs[j].summary.hanging_starts) {
-        if (s0 >= changes[k].first && s0 <= changes[k].second) from[k] = s0;
+        if (s0 >= changes[k].first && s0 <= changes[k].second) {
+          from[k] = s0;
+        }
       }
     }
     for (const BeadObservation& o : jobs[j].observations) {
       int h = 0;
-      for (uint64_t f : from) h += o.frame_sequence >= f;
+      for (uint64_t f : from) {
+        h += o.frame_sequence >= f;
+      }
       hanging_of[j].push_back(h);
-      if (o.beads.empty()) continue;
+      if (o.beads.empty()) {
+        continue;
+      }
       auto [it, fresh] = instant_hangings.emplace(o.frame_sequence, std::make_pair(h, h));
       if (!fresh) {
         it->second.first = std::min(it->second.first, h);
@@ -230,7 +254,9 @@ MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
     const CameraJob& job = jobs[j];
     for (size_t i = 0; i < job.observations.size(); ++i) {
       const BeadObservation& o = job.observations[i];
-      if (o.beads.empty()) continue;
+      if (o.beads.empty()) {
+        continue;
+      }
       const auto& range = instant_hangings[o.frame_sequence];
       if (range.first != range.second) {
         merged.left_out += static_cast<int64_t>(o.beads.size());
@@ -284,7 +310,9 @@ int RunTrack(const std::vector<std::string>& args) {
     PrintHelp();
     return 0;
   }
-  if (!flags.ok()) return Fail(flags.error() + " (see plumb track --help)", 2);
+  if (!flags.ok()) {
+    return Fail(flags.error() + " (see plumb track --help)", 2);
+  }
   if (!flags.positional().empty()) {
     return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
   }
@@ -296,23 +324,33 @@ int RunTrack(const std::vector<std::string>& args) {
   }
   const std::string rig_path = flags.Get("rig");
   StatusOr<Rig> rig = ReadRigYaml(rig_path);
-  if (!rig.ok()) return Fail(rig.status().ToString());
+  if (!rig.ok()) {
+    return Fail(rig.status().ToString());
+  }
   StatusOr<tracker::TrackerOptions> options = LoadTrackerOptions(rig_path, flags);
-  if (!options.ok()) return Fail(options.status().ToString());
+  if (!options.ok()) {
+    return Fail(options.status().ToString());
+  }
   const long threads_flag = flags.GetInt("threads", 0);
   if (!flags.ok() || threads_flag < 0) {
     return Fail(flags.ok() ? "--threads must be >= 0" : flags.error(), 2);
   }
   std::vector<CameraJob> jobs;
-  if (int code = OpenInputs(flags.GetAll("input"), *rig, rig_path, &jobs); code != 0) return code;
+  if (int code = OpenInputs(flags.GetAll("input"), *rig, rig_path, &jobs); code != 0) {
+    return code;
+  }
 
   // Track, one camera per thread.
   ParallelFor(static_cast<int>(jobs.size()), ResolveNumThreads(threads_flag), [&](int j) {
     TrackCamera(rig->string, *options, rig->cameras[jobs[j].camera_index], &jobs[j]);
   });
   for (const CameraJob& job : jobs) {
-    for (const std::string& n : job.notes) std::fprintf(stderr, "plumb track: %s\n", n.c_str());
-    if (!job.status.ok()) return Fail(job.status.ToString());
+    for (const std::string& n : job.notes) {
+      std::fprintf(stderr, "plumb track: %s\n", n.c_str());
+    }
+    if (!job.status.ok()) {
+      return Fail(job.status.ToString());
+    }
   }
 
   MergedTracks merged = MergeHangings(jobs, options->relearn_after_frames);

@@ -25,20 +25,24 @@ namespace {
 namespace fs = std::filesystem;
 
 bool IsImageFile(const fs::path& p) {
-  static const char* kExtensions[] = {".png",  ".jpg", ".jpeg", ".bmp", ".tif",
-                                      ".tiff", ".pgm", ".ppm",  ".pnm", ".webp"};
+  constexpr const char* kExtensions[] = {".png",  ".jpg", ".jpeg", ".bmp", ".tif",
+                                         ".tiff", ".pgm", ".ppm",  ".pnm", ".webp"};
   const std::string ext = io::AsciiLower(p.extension().string());
   for (const char* e : kExtensions) {
-    if (ext == e) return true;
+    if (ext == e) {
+      return true;
+    }
   }
   return false;
 }
 
 bool IsVideoFile(const fs::path& p) {
-  static const char* kExtensions[] = {".avi", ".mp4", ".mkv", ".mov", ".webm", ".m4v", ".mjpeg"};
+  constexpr const char* kExtensions[] = {".avi", ".mp4", ".mkv", ".mov", ".webm", ".m4v", ".mjpeg"};
   const std::string ext = io::AsciiLower(p.extension().string());
   for (const char* e : kExtensions) {
-    if (ext == e) return true;
+    if (ext == e) {
+      return true;
+    }
   }
   return false;
 }
@@ -54,7 +58,9 @@ std::string FindSidecar(const std::string& path, bool is_video) {
   }
   for (const fs::path& p : candidates) {
     std::error_code ec;
-    if (fs::is_regular_file(p, ec)) return p.string();
+    if (fs::is_regular_file(p, ec)) {
+      return p.string();
+    }
   }
   return "";
 }
@@ -73,12 +79,16 @@ StatusOr<std::vector<std::string>> FilesInRowOrder(const std::vector<TimestampRo
     return files;
   }
   std::map<std::string, size_t> index;
-  for (size_t i = 0; i < files.size(); ++i) index[fs::path(files[i]).filename().string()] = i;
+  for (size_t i = 0; i < files.size(); ++i) {
+    index[fs::path(files[i]).filename().string()] = i;
+  }
   std::vector<std::string> ordered;
   for (const TimestampRow& row : rows) {
     auto it = index.find(fs::path(row.file).filename().string());
     if (it == index.end()) {
-      return NotFound(csv + " names " + row.file + ", which is not in " + folder);
+      std::string message = csv;
+      message.append(" names ").append(row.file).append(", which is not in ").append(folder);
+      return NotFound(message);
     }
     ordered.push_back(files[it->second]);
   }
@@ -97,7 +107,9 @@ class FileSource : public FrameSource {
   const DeviceInfo& info() const override { return info_; }
 
   Status Configure(const StreamConfig& config) override {
-    if (running_) return FailedPrecondition(Name() + ": Configure() while replaying; Stop() first");
+    if (running_) {
+      return FailedPrecondition(Name() + ": Configure() while replaying; Stop() first");
+    }
     Options o;
     for (const auto& option : config.options) {
       // Named references, not a structured binding: C++17 lambdas cannot capture those (clang).
@@ -131,7 +143,9 @@ class FileSource : public FrameSource {
                                "' (known: timestamps, fps, start_ns, pace, loop, untimed)");
       }
     }
-    if (config.frame_rate_hz > 0) o.fps = config.frame_rate_hz;
+    if (config.frame_rate_hz > 0) {
+      o.fps = config.frame_rate_hz;
+    }
     if (config.trigger == TriggerMode::kHardware) {
       return Unimplemented(Name() + ": a recording has no hardware trigger");
     }
@@ -162,7 +176,9 @@ class FileSource : public FrameSource {
       if (!video->isOpened()) {
         return InvalidArgument(Name() + ": OpenCV cannot read the video " + path_);
       }
-      if (o.fps <= 0 && stamps.empty()) o.fps = video->get(cv::CAP_PROP_FPS);
+      if (o.fps <= 0 && stamps.empty()) {
+        o.fps = video->get(cv::CAP_PROP_FPS);
+      }
       frame_count = static_cast<int>(video->get(cv::CAP_PROP_FRAME_COUNT));
     }
     if (stamps.empty() && !(o.fps > 0) && !o.untimed) {
@@ -190,11 +206,17 @@ class FileSource : public FrameSource {
   }
 
   Status Start() override {
-    if (running_) return FailedPrecondition(Name() + " is already replaying");
-    if (!configured_) PLUMB_RETURN_IF_ERROR(Configure(config_));
+    if (running_) {
+      return FailedPrecondition(Name() + " is already replaying");
+    }
+    if (!configured_) {
+      PLUMB_RETURN_IF_ERROR(Configure(config_));
+    }
     if (is_video_ && (video_ == nullptr || !video_->set(cv::CAP_PROP_POS_FRAMES, 0))) {
       video_ = std::make_unique<cv::VideoCapture>(path_);
-      if (!video_->isOpened()) return InvalidArgument(Name() + ": cannot reopen " + path_);
+      if (!video_->isOpened()) {
+        return InvalidArgument(Name() + ": cannot reopen " + path_);
+      }
     }
     next_ = 0;
     loops_ = 0;
@@ -210,7 +232,9 @@ class FileSource : public FrameSource {
   }
 
   StatusOr<Frame> NextFrame(std::chrono::milliseconds timeout) override {
-    if (!running_) return FailedPrecondition(Name() + ": NextFrame() before Start()");
+    if (!running_) {
+      return FailedPrecondition(Name() + ": NextFrame() before Start()");
+    }
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     if (config_.trigger == TriggerMode::kSoftware) {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -223,11 +247,15 @@ class FileSource : public FrameSource {
     }
     const size_t count = is_video_ ? SIZE_MAX : files_.size();
     if (next_ >= count || (is_video_ && video_done_)) {
-      if (!options_.loop || delivered_in_loop_ == 0) return EndOfRecording();
+      if (!options_.loop || delivered_in_loop_ == 0) {
+        return EndOfRecording();
+      }
       PLUMB_RETURN_IF_ERROR(Rewind());
     }
     const size_t k = next_;
-    if (!stamps_.empty() && k >= stamps_.size()) return EndOfRecording();
+    if (!stamps_.empty() && k >= stamps_.size()) {
+      return EndOfRecording();
+    }
     const auto [t, sequence] = TimeOf(k);
     // Read it.
     const std::optional<PixelFormat> format =
@@ -310,7 +338,9 @@ class FileSource : public FrameSource {
   }
 
   Status Rewind() {
-    if (loop_length_ == 0) loop_length_ = next_;
+    if (loop_length_ == 0) {
+      loop_length_ = next_;
+    }
     if (!stamps_.empty()) {
       const int64_t span = stamps_.back().timestamp_ns - stamps_.front().timestamp_ns;
       const int64_t step = stamps_.size() > 1 ? span / static_cast<int64_t>(stamps_.size() - 1) : 0;
@@ -322,7 +352,9 @@ class FileSource : public FrameSource {
     video_done_ = false;
     if (is_video_) {
       video_ = std::make_unique<cv::VideoCapture>(path_);
-      if (!video_->isOpened()) return Unavailable(Name() + ": cannot reopen " + path_);
+      if (!video_->isOpened()) {
+        return Unavailable(Name() + ": cannot reopen " + path_);
+      }
     }
     return Status::Ok();
   }
@@ -340,14 +372,18 @@ class FileSource : public FrameSource {
       return {stamps_[k].timestamp_ns + static_cast<int64_t>(loops_) * loop_duration_ns_,
               counter + loop_offset};
     }
-    if (!(options_.fps > 0)) return {-1, k + loop_offset};  // untimed=1.
+    if (!(options_.fps > 0)) {
+      return {-1, k + loop_offset};  // untimed=1.
+    }
     const int64_t period = static_cast<int64_t>(std::llround(1e9 / options_.fps));
     return {options_.start_ns + static_cast<int64_t>(k + loop_offset) * period, k + loop_offset};
   }
 
   // pace=1: waits until the frame at `t` is due.
   void Pace(int64_t t) {
-    if (!options_.pace || t < 0) return;
+    if (!options_.pace || t < 0) {
+      return;
+    }
     if (!pace_started_) {
       pace_t0_ = t;
       pace_started_ = true;
@@ -414,9 +450,13 @@ StatusOr<std::vector<std::string>> ListImageFiles(const std::string& folder) {
   std::error_code ec;
   std::vector<std::string> files;
   for (const fs::directory_entry& e : fs::directory_iterator(folder, ec)) {
-    if (e.is_regular_file(ec) && IsImageFile(e.path())) files.push_back(e.path().string());
+    if (e.is_regular_file(ec) && IsImageFile(e.path())) {
+      files.push_back(e.path().string());
+    }
   }
-  if (ec) return NotFound("cannot list the folder " + folder + ": " + ec.message());
+  if (ec) {
+    return NotFound("cannot list the folder " + folder + ": " + ec.message());
+  }
   std::sort(files.begin(), files.end(), [](const std::string& x, const std::string& y) {
     return io::NaturalLess(fs::path(x).filename().string(), fs::path(y).filename().string());
   });
@@ -425,8 +465,9 @@ StatusOr<std::vector<std::string>> ListImageFiles(const std::string& folder) {
 
 Status FileBackend::Initialize(const std::map<std::string, std::string>& options) {
   for (const auto& [key, value] : options) {
-    if (key != "root")
+    if (key != "root") {
       return InvalidArgument("unknown file backend option '" + key + "' (known: root)");
+    }
     root_ = value;
   }
   return Status::Ok();
@@ -434,12 +475,17 @@ Status FileBackend::Initialize(const std::map<std::string, std::string>& options
 
 StatusOr<std::vector<DeviceInfo>> FileBackend::Enumerate() {
   std::vector<DeviceInfo> devices;
-  if (root_.empty()) return devices;
+  if (root_.empty()) {
+    return devices;
+  }
   std::error_code ec;
   std::vector<fs::path> entries;
-  for (const fs::directory_entry& e : fs::directory_iterator(root_, ec))
+  for (const fs::directory_entry& e : fs::directory_iterator(root_, ec)) {
     entries.push_back(e.path());
-  if (ec) return NotFound("file backend root " + root_ + ": " + ec.message());
+  }
+  if (ec) {
+    return NotFound("file backend root " + root_ + ": " + ec.message());
+  }
   std::sort(entries.begin(), entries.end(), [](const fs::path& a, const fs::path& b) {
     return io::NaturalLess(a.filename().string(), b.filename().string());
   });
@@ -449,7 +495,9 @@ StatusOr<std::vector<DeviceInfo>> FileBackend::Enumerate() {
     d.id = p.string();
     if (fs::is_directory(p, ec)) {
       StatusOr<std::vector<std::string>> files = ListImageFiles(p.string());
-      if (!files.ok() || files->empty()) continue;
+      if (!files.ok() || files->empty()) {
+        continue;
+      }
       d.model = "image sequence (" + std::to_string(files->size()) + " frames)";
     } else if (IsVideoFile(p)) {
       d.model = "video";
@@ -470,7 +518,9 @@ StatusOr<std::unique_ptr<FrameSource>> FileBackend::Open(const std::string& devi
     name = device_id.substr(0, eq);
     path = device_id.substr(eq + 1);
   }
-  if (path.empty()) return InvalidArgument("file: empty recording path for camera '" + name + "'");
+  if (path.empty()) {
+    return InvalidArgument("file: empty recording path for camera '" + name + "'");
+  }
   std::error_code ec;
   if (!fs::exists(path, ec)) {
     return NotFound("camera '" + name + "': the recording " + path + " does not exist");

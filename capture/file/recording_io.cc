@@ -27,9 +27,15 @@ Status ParseTimestampHeader(const std::vector<std::string>& cells, const std::st
                             TimestampColumns* columns) {
   for (size_t i = 0; i < cells.size(); ++i) {
     const std::string name = io::AsciiLower(cells[i]);
-    if (name == "timestamp_ns" || name == "time_ns") columns->time = static_cast<int>(i);
-    if (name == "frame" || name == "sequence") columns->frame = static_cast<int>(i);
-    if (name == "file" || name == "filename") columns->file = static_cast<int>(i);
+    if (name == "timestamp_ns" || name == "time_ns") {
+      columns->time = static_cast<int>(i);
+    }
+    if (name == "frame" || name == "sequence") {
+      columns->frame = static_cast<int>(i);
+    }
+    if (name == "file" || name == "filename") {
+      columns->file = static_cast<int>(i);
+    }
   }
   if (columns->time < 0) {
     return InvalidArgument(where + ": the header has no timestamp_ns (or time_ns) column");
@@ -55,7 +61,9 @@ StatusOr<TimestampRow> ParseTimestampRow(const std::vector<std::string>& cells,
     return InvalidArgument(where + ": frame '" + cells[columns.frame] +
                            "' is not a non-negative integer");
   }
-  if (columns.file >= 0) row.file = cells[columns.file];
+  if (columns.file >= 0) {
+    row.file = cells[columns.file];
+  }
   if (previous != nullptr && row.timestamp_ns < previous->timestamp_ns) {
     return InvalidArgument(where + ": timestamp goes backwards (" +
                            std::to_string(row.timestamp_ns) + " after " +
@@ -70,8 +78,12 @@ StatusOr<TimestampRow> ParseTimestampRow(const std::vector<std::string>& cells,
 // "PNG" for frame_1.png: the image kind that error messages name.
 std::string ImageKind(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
-  if (!ext.empty()) ext = ext.substr(1);
-  for (char& c : ext) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (!ext.empty()) {
+    ext = ext.substr(1);
+  }
+  for (char& c : ext) {
+    c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  }
   return ext.empty() ? std::string("image") : ext;
 }
 
@@ -92,7 +104,9 @@ StatusOr<cv::Mat> StoredSamples(const cv::Mat& image, const std::string& what) {
   } else {
     cv::cvtColor(image, out, cv::COLOR_BGRA2BGR);
   }
-  if (depth == CV_16U && out.channels() == 3) cv::cvtColor(out, out, cv::COLOR_BGR2GRAY);
+  if (depth == CV_16U && out.channels() == 3) {
+    cv::cvtColor(out, out, cv::COLOR_BGR2GRAY);
+  }
   return out;
 }
 
@@ -100,7 +114,9 @@ StatusOr<cv::Mat> StoredSamples(const cv::Mat& image, const std::string& what) {
 cv::Mat ConvertEightBit(const cv::Mat& stored, PixelFormat format) {
   cv::Mat out;
   if (stored.channels() == 1) {
-    if (format == PixelFormat::kMono8) return stored;
+    if (format == PixelFormat::kMono8) {
+      return stored;
+    }
     cv::cvtColor(stored, out,
                  format == PixelFormat::kRgb8 ? cv::COLOR_GRAY2RGB : cv::COLOR_GRAY2BGR);
   } else if (format == PixelFormat::kMono8) {
@@ -130,24 +146,31 @@ Frame FrameSharingMat(const cv::Mat& mat, PixelFormat format) {
 
 StatusOr<std::vector<TimestampRow>> ReadTimestampsCsv(const std::string& path) {
   std::ifstream in(path);
-  if (!in) return NotFound("cannot read timestamp file " + path);
+  if (!in) {
+    return NotFound("cannot read timestamp file " + path);
+  }
   std::string line;
   int line_no = 0;
   TimestampColumns columns;
   std::vector<TimestampRow> rows;
   while (std::getline(in, line)) {
     ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (!line.empty() && line.back() == '\r') {
+      line.pop_back();
+    }
     if (line_no == 1 && line.size() >= 3 && static_cast<unsigned char>(line[0]) == 0xEF) {
       line = line.substr(3);  // UTF-8 byte order mark.
     }
     const std::string_view t = io::Trim(line);
-    if (t.empty() || t[0] == '#') continue;
+    if (t.empty() || t[0] == '#') {
+      continue;
+    }
     const std::string where = path + ":" + std::to_string(line_no);
     std::vector<std::string> cells;
     std::string split_error;
-    if (!io::SplitCsvLine(t, &cells, &split_error))
+    if (!io::SplitCsvLine(t, &cells, &split_error)) {
       return InvalidArgument(where + ": " + split_error);
+    }
     if (columns.count == 0) {
       PLUMB_RETURN_IF_ERROR(ParseTimestampHeader(cells, where, &columns));
       continue;
@@ -157,7 +180,9 @@ StatusOr<std::vector<TimestampRow>> ReadTimestampsCsv(const std::string& path) {
         ParseTimestampRow(cells, columns, where, rows.empty() ? nullptr : &rows.back()));
     rows.push_back(std::move(row));
   }
-  if (columns.count == 0) return InvalidArgument(path + ": empty timestamp file (no header)");
+  if (columns.count == 0) {
+    return InvalidArgument(path + ": empty timestamp file (no header)");
+  }
   return rows;
 }
 
@@ -168,8 +193,8 @@ Status WriteTimestampsCsv(const std::string& path, const std::vector<TimestampRo
       return InvalidArgument(path + ": a row needs a frame counter >= 0 and a plain file name ('" +
                              row.file + "', frame " + std::to_string(row.frame) + ")");
     }
-    text +=
-        std::to_string(row.frame) + "," + row.file + "," + std::to_string(row.timestamp_ns) + "\n";
+    text.append(std::to_string(row.frame)).append(",").append(row.file).append(",");
+    text.append(std::to_string(row.timestamp_ns)).append("\n");
   }
   return io::WriteTextFile(path, text);
 }
@@ -193,7 +218,9 @@ StatusOr<Frame> ImageToFrame(const cv::Mat& image, std::optional<PixelFormat> fo
       return InvalidArgument(what + " cannot be delivered as " + PixelFormatName(wanted));
     }
     cv::Mat eight_bit = stored;
-    if (native == PixelFormat::kMono16) stored.convertTo(eight_bit, CV_8U, 1.0 / 256.0);
+    if (native == PixelFormat::kMono16) {
+      stored.convertTo(eight_bit, CV_8U, 1.0 / 256.0);
+    }
     return FrameSharingMat(ConvertEightBit(eight_bit, wanted), wanted);
   } catch (const cv::Exception& e) {
     return InvalidArgument("cannot convert " + what + ": " + e.what());
