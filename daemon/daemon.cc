@@ -47,7 +47,7 @@ enum class State : int8_t {
 };
 
 // Counts repeated warnings instead of flooding the log: the first few of each kind are logged,
-// the rest only counted; status_t carries the newest distinct ones.
+// the rest only counted; the status carries the newest distinct ones.
 class Warnings {
  public:
   void Add(const std::string& kind, const std::string& text) {
@@ -160,7 +160,7 @@ class Daemon::Impl {
     int64_t drops = 0;
     int64_t incomplete = 0;
     float frame_rate_hz = 0;
-    int8_t state = status_t::CAMERA_UNKNOWN;
+    int8_t state = status_v2_t::CAMERA_UNKNOWN;
   };
   std::map<std::string, RemoteCamera> remote_cameras_;
 
@@ -335,7 +335,11 @@ Status Daemon::Impl::Setup() {
     PLUMB_RETURN_IF_ERROR(SetupSolver(cameras));
     lcm_->subscribe(config_.lcm.observations_channel, &Impl::OnObservation, this)
         ->setQueueCapacity(kQueueCapacity);
+    // Release 1's hosts publish status_t on the status channel only, current ones status_v2_t
+    // beside it.
     lcm_->subscribe(config_.lcm.status_channel, &Impl::OnStatus, this)
+        ->setQueueCapacity(kQueueCapacity);
+    lcm_->subscribe(VersionedChannel(config_.lcm.status_channel, 2), &Impl::OnStatus, this)
         ->setQueueCapacity(kQueueCapacity);
   } else {
     // A capture host follows its commands only; start_on_boot starts publishing at once.
@@ -561,27 +565,31 @@ void Daemon::Impl::OnObservation(const lcm::ReceiveBuffer* rbuf, const std::stri
 }
 
 void Daemon::Impl::OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  auto m = DecodeStatus(rbuf->data, static_cast<int>(rbuf->data_size));
-  if (!m.ok()) {
+  auto received = DecodeAnyStatus(rbuf->data, static_cast<int>(rbuf->data_size));
+  if (!received.ok()) {
     ++bad_messages_;
     warnings_.Add("bad:" + channel,
-                  "ignored a bad packet on " + channel + ": " + m.status().message());
+                  "ignored a bad packet on " + channel + ": " + received.status().message());
     return;
   }
+  const status_v2_t* m = &received->status;
   if (m->source == config_.name) return;  // Our own.
   for (int i = 0; i < m->num_cameras; ++i) {
     RemoteCamera& r = remote_cameras_[m->camera_ids[static_cast<size_t>(i)]];
     const size_t k = static_cast<size_t>(i);
     r.frames = m->frames[k];
     r.drops = m->drops[k];
+    // A release-1 host's status_t has no capture health; a current host's copy of it must not
+    // overwrite what its status_v2_t said.
+    if (!received->extended) continue;
     r.incomplete = m->incomplete[k];
     // Relayed from another host: keep only what means something.
     r.frame_rate_hz =
         std::isfinite(m->frame_rate_hz[k]) && m->frame_rate_hz[k] >= 0 ? m->frame_rate_hz[k] : 0.0f;
-    r.state = m->camera_state[k] >= status_t::CAMERA_UNKNOWN &&
-                      m->camera_state[k] <= status_t::CAMERA_ENDED
+    r.state = m->camera_state[k] >= status_v2_t::CAMERA_UNKNOWN &&
+                      m->camera_state[k] <= status_v2_t::CAMERA_ENDED
                   ? m->camera_state[k]
-                  : static_cast<int8_t>(status_t::CAMERA_UNKNOWN);
+                  : static_cast<int8_t>(status_v2_t::CAMERA_UNKNOWN);
   }
 }
 
@@ -828,7 +836,7 @@ std::string Daemon::Impl::StatusLine() const {
 
 void Daemon::Impl::PublishStatus() {
   if (!lcm_) return;
-  status_t s;
+  status_v2_t s;
   s.utime = NowMicros();
   s.source = config_.name;
   s.state = static_cast<int8_t>(state_);
@@ -865,9 +873,9 @@ void Daemon::Impl::PublishStatus() {
       camera.drops = static_cast<int64_t>(c.stats.frames_dropped);
       camera.incomplete = static_cast<int64_t>(c.stats.frames_incomplete);
       camera.frame_rate_hz = static_cast<float>(c.frame_rate_hz);
-      camera.state = !c.running ? status_t::CAMERA_FAILED
-                     : c.ended  ? status_t::CAMERA_ENDED
-                                : status_t::CAMERA_RUNNING;
+      camera.state = !c.running ? status_v2_t::CAMERA_FAILED
+                     : c.ended  ? status_v2_t::CAMERA_ENDED
+                                : status_v2_t::CAMERA_RUNNING;
     } else if (auto r = remote_cameras_.find(p.camera_id); r != remote_cameras_.end()) {
       camera = r->second;
     }
@@ -888,7 +896,9 @@ void Daemon::Impl::PublishStatus() {
     }
   }
   s.num_warnings = static_cast<int32_t>(s.warnings.size());
-  Publish(config_.lcm.status_channel, Encode(s));
+  Publish(VersionedChannel(config_.lcm.status_channel, 2), Encode(s));
+  // For the clients of release 1, during the deprecation period (proto/README.md).
+  Publish(config_.lcm.status_channel, LegacyStatusMessage(s, config_.lcm.status_channel));
 }
 
 }  // namespace plumb::plumbd

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // plumbd's core: the state machine (idle -> collecting -> solving -> publishing -> idle), the
-// LCM interfaces (commands in, observations in/out, status_t at 1 Hz, calibration_t after every
-// solve and periodically), persistence of the collection, and the systemd protocol.
+// LCM interfaces (commands in, observations in/out, status_v2_t at 1 Hz with the earlier
+// releases' status layouts, calibration_t after every solve and periodically), persistence of
+// the collection, and the systemd protocol.
 //
 // Threads: Run() is the main loop (LCM, signals, timers, watchdog) and owns all state; camera
 // threads only publish observations; one worker thread runs a solve at a time and hands the

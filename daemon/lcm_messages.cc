@@ -111,6 +111,61 @@ bool Printable(const std::string& s) {
   return true;
 }
 
+// The fields status_t and status_v2_t share (all of status_t); returns num_cameras, or -1.
+int32_t WalkStatusV1Fields(WireWalker& w, int64_t fingerprint) {
+  int32_t n = 0;
+  if (!(w.Hash(fingerprint) && w.Skip(8) && w.String(kMaxIdLength, "source") && w.Skip(1) &&
+        w.String(kMaxTextLength, "message") && w.Skip(4 + 8 + 8 + 8) &&
+        w.Count(kMaxCamerasPerMessage, &n, "num_cameras"))) {
+    return -1;
+  }
+  for (int i = 0; i < n && w.String(kMaxIdLength, "camera_ids"); ++i) {
+  }
+  // frames, drops, observations, coverage; then bad_messages.
+  w.Skip(int64_t{n} * (8 + 8 + 8 + 4)) && w.Skip(8);
+  int32_t nw = 0;
+  if (w.Count(kMaxCamerasPerMessage, &nw, "num_warnings")) {
+    for (int i = 0; i < nw && w.String(kMaxTextLength, "warnings"); ++i) {
+    }
+  }
+  return w.ok() ? n : -1;
+}
+
+// The fields status_t and status_v2_t share (all of status_t's), copied either way.
+template <typename From, typename To>
+void CopyStatusV1Fields(const From& from, To* to) {
+  to->utime = from.utime;
+  to->source = from.source;
+  to->state = from.state;
+  to->message = from.message;
+  to->progress = from.progress;
+  to->instants_collected = from.instants_collected;
+  to->instants_target = from.instants_target;
+  to->last_calibration_id = from.last_calibration_id;
+  to->num_cameras = from.num_cameras;
+  to->camera_ids = from.camera_ids;
+  to->frames = from.frames;
+  to->drops = from.drops;
+  to->observations = from.observations;
+  to->coverage = from.coverage;
+  to->bad_messages = from.bad_messages;
+  to->num_warnings = from.num_warnings;
+  to->warnings = from.warnings;
+}
+
+bool HasFingerprint(const void* data, int size, int64_t fingerprint) {
+  WireWalker w(data, size);
+  return w.Hash(fingerprint);
+}
+
+// The deprecation notice of the legacy status publication (proto/README.md).
+std::string LegacyStatusNotice(const std::string& channel) {
+  return "deprecated: " + channel +
+         " carries release 1's status_t for its clients until a coming release; read "
+         "status_v2_t on " +
+         VersionedChannel(channel, 2) + " (plumb's proto/README.md)";
+}
+
 }  // namespace
 
 StatusOr<bead_observation_t> DecodeBeadObservation(const void* data, int size) {
@@ -131,22 +186,49 @@ StatusOr<command_t> DecodeCommand(const void* data, int size) {
 
 StatusOr<status_t> DecodeStatus(const void* data, int size) {
   WireWalker w(data, size);
-  int32_t n = 0;
-  if (w.Hash(status_t::getHash()) && w.Skip(8) && w.String(kMaxIdLength, "source") && w.Skip(1) &&
-      w.String(kMaxTextLength, "message") && w.Skip(4 + 8 + 8 + 8) &&
-      w.Count(kMaxCamerasPerMessage, &n, "num_cameras")) {
-    for (int i = 0; i < n && w.String(kMaxIdLength, "camera_ids"); ++i) {
-    }
-    // frames, drops, observations, coverage; then bad_messages.
-    w.Skip(int64_t{n} * (8 + 8 + 8 + 4)) && w.Skip(8);
-    int32_t nw = 0;
-    if (w.Count(kMaxCamerasPerMessage, &nw, "num_warnings")) {
-      for (int i = 0; i < nw && w.String(kMaxTextLength, "warnings"); ++i) {
-      }
-      w.Skip(int64_t{n} * (8 + 4 + 1));  // incomplete, frame_rate_hz, camera_state.
-    }
-  }
+  WalkStatusV1Fields(w, status_t::getHash());
   return FinishDecode<status_t>(w, data, size);
+}
+
+StatusOr<status_v2_t> DecodeStatusV2(const void* data, int size) {
+  WireWalker w(data, size);
+  const int32_t n = WalkStatusV1Fields(w, status_v2_t::getHash());
+  if (n >= 0) w.Skip(int64_t{n} * (8 + 4 + 1));  // incomplete, frame_rate_hz, camera_state.
+  return FinishDecode<status_v2_t>(w, data, size);
+}
+
+StatusOr<ReceivedStatus> DecodeAnyStatus(const void* data, int size) {
+  ReceivedStatus r;
+  if (HasFingerprint(data, size, status_t::getHash())) {
+    PLUMB_ASSIGN_OR_RETURN(const status_t old, DecodeStatus(data, size));
+    CopyStatusV1Fields(old, &r.status);
+    const size_t n = static_cast<size_t>(old.num_cameras);
+    r.status.incomplete.assign(n, 0);
+    r.status.frame_rate_hz.assign(n, 0.0f);
+    r.status.camera_state.assign(n, int8_t{status_v2_t::CAMERA_UNKNOWN});
+    r.extended = false;
+    return r;
+  }
+  PLUMB_ASSIGN_OR_RETURN(r.status, DecodeStatusV2(data, size));
+  r.extended = true;
+  return r;
+}
+
+status_t ToStatusV1(const status_v2_t& s) {
+  status_t old;
+  CopyStatusV1Fields(s, &old);
+  return old;
+}
+
+std::string VersionedChannel(const std::string& channel, int version) {
+  return version <= 1 ? channel : channel + "_V" + std::to_string(version);
+}
+
+std::vector<uint8_t> LegacyStatusMessage(const status_v2_t& s, const std::string& channel) {
+  status_t legacy = ToStatusV1(s);
+  legacy.warnings.push_back(LegacyStatusNotice(channel));
+  legacy.num_warnings = static_cast<int32_t>(legacy.warnings.size());
+  return Encode(legacy);
 }
 
 StatusOr<calibration_t> DecodeCalibration(const void* data, int size) {

@@ -12,6 +12,7 @@
 #include "plumb/calibration_t.hpp"
 #include "plumb/command_t.hpp"
 #include "plumb/status_t.hpp"
+#include "plumb/status_v2_t.hpp"
 #include "solver/calibration.h"
 #include "solver/observation.h"
 #include "solver/status.h"
@@ -30,7 +31,28 @@ constexpr int kMaxTextLength = 4096;
 StatusOr<bead_observation_t> DecodeBeadObservation(const void* data, int size);
 StatusOr<command_t> DecodeCommand(const void* data, int size);
 StatusOr<status_t> DecodeStatus(const void* data, int size);
+StatusOr<status_v2_t> DecodeStatusV2(const void* data, int size);
 StatusOr<calibration_t> DecodeCalibration(const void* data, int size);
+
+// A status as another plumbd publishes it: a status_v2_t, or status_t (release 1's layout, all
+// a release-1 host sends). `extended` is false for a status_t: its incomplete, frame_rate_hz and
+// camera_state are then not known (0, 0, CAMERA_UNKNOWN), not reported as such.
+struct ReceivedStatus {
+  status_v2_t status;
+  bool extended = false;
+};
+// Decodes either by its fingerprint; errors as the decoders above.
+StatusOr<ReceivedStatus> DecodeAnyStatus(const void* data, int size);
+
+// The channel of version `version` of the messages of `channel` (proto/README.md): `channel`
+// itself for version 1, `channel`_V<version> after it (PLUMB_STATUS_V2 for status_v2_t).
+std::string VersionedChannel(const std::string& channel, int version);
+
+// The legacy publication on a status channel, for the clients of release 1: `s` in release 1's
+// layout (status_t), with a warning that says where the current type is. Encoded.
+std::vector<uint8_t> LegacyStatusMessage(const status_v2_t& s, const std::string& channel);
+// Release 1's layout of a status: the fields status_t has.
+status_t ToStatusV1(const status_v2_t& s);
 
 // Encodes any lcm-gen message into bytes (for logs and tests).
 template <typename Message>

@@ -95,7 +95,7 @@ TEST(LcmMessagesTest, RoundTripsThroughTheSafeDecoders) {
   EXPECT_EQ(m->calibration_id, 5);
   EXPECT_EQ(m->status, +calibration_t::STATUS_OK);
 
-  status_t s;
+  status_v2_t s;
   s.source = "x";
   s.message = "collecting";
   s.num_cameras = 2;
@@ -106,20 +106,113 @@ TEST(LcmMessagesTest, RoundTripsThroughTheSafeDecoders) {
   s.coverage = {0.5f, 0.25f};
   s.incomplete = {0, 7};
   s.frame_rate_hz = {60.0f, 59.5f};
-  s.camera_state = {status_t::CAMERA_RUNNING, status_t::CAMERA_FAILED};
+  s.camera_state = {status_v2_t::CAMERA_RUNNING, status_v2_t::CAMERA_FAILED};
   s.num_warnings = 1;
   s.warnings = {"w"};
   const auto st = Encode(s);
-  auto sd = DecodeStatus(st.data(), static_cast<int>(st.size()));
+  auto sd = DecodeStatusV2(st.data(), static_cast<int>(st.size()));
   ASSERT_TRUE(sd.ok()) << sd.status().ToString();
   EXPECT_EQ(sd->camera_ids[1], "b");
   EXPECT_EQ(sd->incomplete[1], 7);
   EXPECT_EQ(sd->frame_rate_hz[1], 59.5f);
-  EXPECT_EQ(sd->camera_state[1], +status_t::CAMERA_FAILED);
+  EXPECT_EQ(sd->camera_state[1], +status_v2_t::CAMERA_FAILED);
   // Cut anywhere inside the new per-camera arrays: refused, never read past the end.
   for (size_t cut = st.size() - 40; cut < st.size(); ++cut) {
-    EXPECT_FALSE(DecodeStatus(st.data(), static_cast<int>(cut)).ok()) << cut;
+    EXPECT_FALSE(DecodeStatusV2(st.data(), static_cast<int>(cut)).ok()) << cut;
   }
+}
+
+status_v2_t SampleStatus() {
+  status_v2_t s{};  // lcm-gen leaves numeric fields uninitialized.
+  s.utime = 1700000000000001;
+  s.source = "capture-b";
+  s.state = status_v2_t::STATE_COLLECTING;
+  s.message = "collecting";
+  s.progress = 0.25f;
+  s.instants_collected = 12;
+  s.instants_target = 300;
+  s.last_calibration_id = 4;
+  s.num_cameras = 2;
+  s.camera_ids = {"a", "b"};
+  s.frames = {100, 200};
+  s.drops = {1, 2};
+  s.observations = {30, 40};
+  s.coverage = {0.5f, 0.75f};
+  s.bad_messages = 3;
+  s.num_warnings = 1;
+  s.warnings = {"w"};
+  s.incomplete = {5, 6};
+  s.frame_rate_hz = {30.0f, 29.5f};
+  s.camera_state = {status_v2_t::CAMERA_RUNNING, status_v2_t::CAMERA_ENDED};
+  return s;
+}
+
+// Release 1's layout keeps every field it has; the capture health is not known in it.
+TEST(LcmMessagesTest, ReleaseOneStatusDecodesWithUnknownCaptureHealth) {
+  const status_v2_t s = SampleStatus();
+  const auto v1 = Encode(ToStatusV1(s));
+  auto old = DecodeStatus(v1.data(), static_cast<int>(v1.size()));
+  ASSERT_TRUE(old.ok()) << old.status().ToString();
+  EXPECT_FALSE(DecodeStatusV2(v1.data(), static_cast<int>(v1.size())).ok());
+  auto any = DecodeAnyStatus(v1.data(), static_cast<int>(v1.size()));
+  ASSERT_TRUE(any.ok()) << any.status().ToString();
+  EXPECT_FALSE(any->extended);
+  const status_v2_t& r = any->status;
+  EXPECT_EQ(r.utime, s.utime);
+  EXPECT_EQ(r.source, s.source);
+  EXPECT_EQ(r.state, s.state);
+  EXPECT_EQ(r.message, s.message);
+  EXPECT_EQ(r.progress, s.progress);
+  EXPECT_EQ(r.instants_collected, s.instants_collected);
+  EXPECT_EQ(r.instants_target, s.instants_target);
+  EXPECT_EQ(r.last_calibration_id, s.last_calibration_id);
+  EXPECT_EQ(r.camera_ids, s.camera_ids);
+  EXPECT_EQ(r.frames, s.frames);
+  EXPECT_EQ(r.drops, s.drops);
+  EXPECT_EQ(r.observations, s.observations);
+  EXPECT_EQ(r.coverage, s.coverage);
+  EXPECT_EQ(r.bad_messages, s.bad_messages);
+  EXPECT_EQ(r.warnings, s.warnings);
+  EXPECT_EQ(r.incomplete, (std::vector<int64_t>{0, 0}));
+  EXPECT_EQ(r.frame_rate_hz, (std::vector<float>{0.0f, 0.0f}));
+  EXPECT_EQ(r.camera_state,
+            (std::vector<int8_t>{status_v2_t::CAMERA_UNKNOWN, status_v2_t::CAMERA_UNKNOWN}));
+  for (size_t n = 0; n < v1.size(); ++n) {
+    EXPECT_FALSE(DecodeAnyStatus(v1.data(), static_cast<int>(n)).ok()) << n;
+  }
+
+  const auto v2 = Encode(s);
+  any = DecodeAnyStatus(v2.data(), static_cast<int>(v2.size()));
+  ASSERT_TRUE(any.ok()) << any.status().ToString();
+  EXPECT_TRUE(any->extended);
+  EXPECT_EQ(Encode(any->status), v2);
+  const auto command = Encode(SampleCommand());
+  EXPECT_FALSE(DecodeAnyStatus(command.data(), static_cast<int>(command.size())).ok());
+}
+
+// The legacy copy on the status channel: release 1's layout, with the deprecation notice
+// naming the new channel; status_v2_t does not decode it.
+TEST(LcmMessagesTest, LegacyStatusMessageIsReleaseOnesLayoutWithTheNotice) {
+  const status_v2_t s = SampleStatus();
+  const std::vector<uint8_t> legacy = LegacyStatusMessage(s, "ROOM_STATUS");
+  EXPECT_FALSE(DecodeStatusV2(legacy.data(), static_cast<int>(legacy.size())).ok());
+  auto v1 = DecodeStatus(legacy.data(), static_cast<int>(legacy.size()));
+  ASSERT_TRUE(v1.ok()) << v1.status().ToString();
+  ASSERT_EQ(v1->warnings.size(), 2u);
+  EXPECT_EQ(v1->num_warnings, 2);
+  EXPECT_EQ(v1->warnings.front(), "w");
+  EXPECT_EQ(v1->warnings.back().rfind("deprecated: ROOM_STATUS ", 0), 0u) << v1->warnings.back();
+  EXPECT_NE(v1->warnings.back().find("status_v2_t on ROOM_STATUS_V2"), std::string::npos);
+  EXPECT_EQ(v1->source, s.source);
+  EXPECT_EQ(v1->frames, s.frames);
+  EXPECT_EQ(v1->drops, s.drops);
+  EXPECT_EQ(v1->observations, s.observations);
+}
+
+TEST(LcmMessagesTest, VersionedChannels) {
+  EXPECT_EQ(VersionedChannel("PLUMB_STATUS", 1), "PLUMB_STATUS");
+  EXPECT_EQ(VersionedChannel("PLUMB_STATUS", 2), "PLUMB_STATUS_V2");
+  EXPECT_EQ(VersionedChannel("ROOM1_CALIBRATION", 3), "ROOM1_CALIBRATION_V3");
 }
 
 TEST(LcmMessagesTest, CalibrationConversionIsExact) {
@@ -164,6 +257,8 @@ TEST(LcmMessagesTest, EveryTruncationIsRefused) {
       EXPECT_FALSE(DecodeCommand(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeCalibration(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeStatus(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeStatusV2(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeAnyStatus(bytes.data(), static_cast<int>(n)).ok());
     }
   }
 }
@@ -194,6 +289,7 @@ TEST(LcmMessagesTest, RandomAndMutatedPacketsNeverCrash) {
     if (c.ok()) (void)CheckCommand(*c);
     (void)DecodeCalibration(b.data(), n);
     (void)DecodeStatus(b.data(), n);
+    (void)DecodeAnyStatus(b.data(), n);
   }
   EXPECT_GT(accepted, 0);  // Mutated payload bytes still decode; the validator judges them.
 }

@@ -18,6 +18,8 @@ lcm:
   channels:
     observations: PLUMB_OBSERVATIONS
     calibration: PLUMB_CALIBRATION
+    # status_t (release 1's layout) here, for its clients; status_v2_t on <status>_V2
+    # (proto/README.md).
     status: PLUMB_STATUS
     command: PLUMB_COMMAND
 

@@ -68,6 +68,25 @@ TEST(Proto, StatusRoundTrip) {
   ExpectTruncationRejected(in);
 }
 
+TEST(Proto, StatusV2RoundTrip) {
+  const status_v2_t in = s::StatusV2();
+  const status_v2_t out = RoundTrip(in);
+  EXPECT_EQ(out.state, int8_t{status_v2_t::STATE_COLLECTING});
+  EXPECT_EQ(out.camera_ids, in.camera_ids);
+  EXPECT_EQ(out.drops, in.drops);
+  EXPECT_EQ(out.incomplete, in.incomplete);
+  EXPECT_EQ(out.frame_rate_hz, in.frame_rate_hz);
+  EXPECT_EQ(out.camera_state, in.camera_state);
+  ExpectTruncationRejected(in);
+  // The two layouts have different fingerprints: neither decodes as the other.
+  const std::vector<uint8_t> v2 = s::Encode(in);
+  status_t v1;
+  EXPECT_LT(v1.decode(v2.data(), 0, static_cast<int>(v2.size())), 0);
+  const std::vector<uint8_t> v1_bytes = s::Encode(s::Status());
+  status_v2_t not_v2;
+  EXPECT_LT(not_v2.decode(v1_bytes.data(), 0, static_cast<int>(v1_bytes.size())), 0);
+}
+
 TEST(Proto, CommandRoundTrip) {
   const command_t in = s::Command();
   const command_t out = RoundTrip(in);

@@ -25,7 +25,7 @@ def main():
     sys.path.insert(0, args.types)
     import lcm  # noqa: F401  (the PyPI runtime must import)
     from plumb import (bead_observation_t, calibration_t, camera_intrinsics_t, camera_pose_t,
-                       command_t, status_t)
+                       command_t, status_t, status_v2_t)
 
     with tempfile.TemporaryDirectory(dir=args.workdir) as d:
         subprocess.run([args.writer, d], check=True)
@@ -59,6 +59,13 @@ def main():
         check(s.state == status_t.STATE_COLLECTING, "state")
         check(list(s.camera_ids) == ["cam0", "cam1"] and list(s.drops) == [0, 2], "per camera")
         check(s.bad_messages == 3, "bad_messages")
+
+        s2 = status_v2_t.decode(load("status_v2_t"))
+        check(s2.state == status_v2_t.STATE_COLLECTING, "v2 state")
+        check(list(s2.incomplete) == [0, 1] and list(s2.camera_state) == [1, 2], "v2 per camera")
+        check(math.isclose(s2.frame_rate_hz[1], 59.9, rel_tol=1e-6), "v2 frame_rate_hz")
+        check(status_v2_t._get_packed_fingerprint() != status_t._get_packed_fingerprint(),
+              "status_t and status_v2_t fingerprints differ")
 
         m = command_t.decode(load("command_t"))
         check(m.command == command_t.SOLVE and m.request_id == 77, "command")

@@ -11,6 +11,7 @@
 #include "plumb/calibration_t.hpp"
 #include "plumb/command_t.hpp"
 #include "plumb/status_t.hpp"
+#include "plumb/status_v2_t.hpp"
 
 namespace plumb::proto_samples {
 
@@ -102,11 +103,32 @@ inline status_t Status() {
   m.drops = {0, 2};
   m.observations = {740, 700};
   m.coverage = {0.75f, 0.5f};
-  m.incomplete = {0, 1};
-  m.frame_rate_hz = {60.0f, 59.9f};
-  m.camera_state = {status_t::CAMERA_RUNNING, status_t::CAMERA_RUNNING};
   m.bad_messages = 3;
   m.num_warnings = 0;
+  return m;
+}
+
+inline status_v2_t StatusV2() {
+  status_v2_t m;
+  m.utime = 1700000000000999;
+  m.source = "plumbd@room1";
+  m.state = status_v2_t::STATE_COLLECTING;
+  m.message = "collecting";
+  m.progress = 0.5f;
+  m.instants_collected = 750;
+  m.instants_target = 1500;
+  m.last_calibration_id = -1;
+  m.num_cameras = 2;
+  m.camera_ids = {"cam0", "cam1"};
+  m.frames = {1000, 998};
+  m.drops = {0, 2};
+  m.observations = {740, 700};
+  m.coverage = {0.75f, 0.5f};
+  m.bad_messages = 3;
+  m.num_warnings = 0;
+  m.incomplete = {0, 1};
+  m.frame_rate_hz = {60.0f, 59.9f};
+  m.camera_state = {status_v2_t::CAMERA_RUNNING, status_v2_t::CAMERA_FAILED};
   return m;
 }
 

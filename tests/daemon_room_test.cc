@@ -390,10 +390,10 @@ TEST_F(DaemonRoomTest, CaptureAndSolverInTwoProcesses) {
   for (int i = 0; i < 8; ++i) {
     // Per-camera statistics of the capture host, relayed by the solver.
     const size_t k = static_cast<size_t>(i);
-    EXPECT_EQ(cap->camera_state[k], +status_t::CAMERA_RUNNING) << cap->camera_ids[k];
+    EXPECT_EQ(cap->camera_state[k], +status_v2_t::CAMERA_RUNNING) << cap->camera_ids[k];
     EXPECT_GT(cap->frame_rate_hz[k], 0.0f) << cap->camera_ids[k];
     EXPECT_EQ(cap->incomplete[k], 0) << cap->camera_ids[k];
-    EXPECT_EQ(sol->camera_state[k], +status_t::CAMERA_RUNNING) << sol->camera_ids[k];
+    EXPECT_EQ(sol->camera_state[k], +status_v2_t::CAMERA_RUNNING) << sol->camera_ids[k];
     EXPECT_GT(sol->frame_rate_hz[k], 0.0f) << sol->camera_ids[k];
     EXPECT_GT(sol->frames[static_cast<size_t>(i)], 0);
     EXPECT_GE(sol->observations[static_cast<size_t>(i)], 100);

@@ -52,7 +52,7 @@ class DaemonSolverTest : public ::testing::Test {
            child->Running();
   }
   // Sum of the per-camera "frames" of the status: observations received (role solver).
-  static int64_t Received(const status_t& s) {
+  static int64_t Received(const status_v2_t& s) {
     int64_t n = 0;
     for (int64_t f : s.frames) n += f;
     return n;

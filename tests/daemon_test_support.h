@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Shared helpers of the daemon tests: a private network namespace with a multicast route on
 // loopback, plumbd as a child process, simulated observations from the geometric simulator,
-// and an LCM peer that sends commands and collects status_t / calibration_t.
+// and an LCM peer that sends commands and collects status_v2_t / calibration_t.
 #pragma once
 
 #include <fcntl.h>
@@ -118,7 +118,17 @@ inline std::string SourceDir() {
 }
 inline std::string PlumbdPath() { return BinaryDir() + "/daemon/plumbd"; }
 inline std::string PlumbPath() { return BinaryDir() + "/tools/plumb"; }
-inline std::string PythonPath() { return SourceDir() + "/.venv/bin/python"; }
+// The Python of the LCM clients: $PLUMB_PYTHON, else the build's PLUMB_PYTHON, else the .venv.
+inline std::string PythonPath() {
+  const char* p = std::getenv("PLUMB_PYTHON");
+  if (p != nullptr && *p != '\0') return p;
+  std::ifstream cache(BinaryDir() + "/CMakeCache.txt");
+  const std::string key = "PLUMB_PYTHON:FILEPATH=";
+  for (std::string line; std::getline(cache, line);) {
+    if (line.rfind(key, 0) == 0) return line.substr(key.size());
+  }
+  return SourceDir() + "/.venv/bin/python";
+}
 
 inline std::string FreshDir(const std::string& name) {
   const std::string d = ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid());
@@ -293,7 +303,7 @@ class Peer {
   explicit Peer(const std::string& url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304")
       : lcm_(url) {
     if (!lcm_.good()) return;
-    lcm_.subscribe("PLUMB_STATUS", &Peer::OnStatus, this)->setQueueCapacity(10000);
+    lcm_.subscribe("PLUMB_STATUS_V2", &Peer::OnStatus, this)->setQueueCapacity(10000);
     lcm_.subscribe("PLUMB_CALIBRATION", &Peer::OnCalibration, this)->setQueueCapacity(10000);
   }
   bool good() { return lcm_.good(); }
@@ -327,19 +337,20 @@ class Peer {
     return true;
   }
   // The newest status from `source`.
-  std::optional<status_t> LastStatus(const std::string& source) const {
+  std::optional<status_v2_t> LastStatus(const std::string& source) const {
     auto it = statuses_.find(source);
     if (it == statuses_.end()) return std::nullopt;
     return it->second;
   }
   // Waits for a status of `source` that mentions "request <id>:".
-  std::optional<status_t> WaitReply(const std::string& source, int64_t request_id,
-                                    std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
+  std::optional<status_v2_t> WaitReply(
+      const std::string& source, int64_t request_id,
+      std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
     const std::string tag = "request " + std::to_string(request_id) + ":";
-    std::optional<status_t> reply;
+    std::optional<status_v2_t> reply;
     WaitFor(
         [&] {
-          for (const status_t& s : history_) {
+          for (const status_v2_t& s : history_) {
             if (s.source == source && s.message.find(tag) != std::string::npos) {
               reply = s;
               return true;
@@ -355,7 +366,7 @@ class Peer {
 
  private:
   void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string&) {
-    auto s = plumbd::DecodeStatus(rbuf->data, static_cast<int>(rbuf->data_size));
+    auto s = plumbd::DecodeStatusV2(rbuf->data, static_cast<int>(rbuf->data_size));
     if (!s.ok()) return;
     statuses_[s->source] = *s;
     history_.push_back(*s);
@@ -366,8 +377,8 @@ class Peer {
   }
 
   lcm::LCM lcm_;
-  std::map<std::string, status_t> statuses_;
-  std::vector<status_t> history_;
+  std::map<std::string, status_v2_t> statuses_;
+  std::vector<status_v2_t> history_;
   std::vector<calibration_t> calibrations_;
 };
 

@@ -48,7 +48,7 @@ cat >"$helper" <<'EOF'
 import csv, json, os, sys, time
 sys.path.insert(0, os.environ["PLUMB_LCM_PYTHON"])
 import lcm
-from plumb import bead_observation_t, calibration_t, command_t, status_t
+from plumb import bead_observation_t, calibration_t, command_t, status_v2_t
 URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 
 def cpu_seconds(pid):
@@ -57,13 +57,13 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 def throughput(pid, warmup, window):
-    """Samples plumbd's status_t: instants, frames and drops over `window` seconds."""
+    """Samples plumbd's status_v2_t: instants, frames and drops over `window` seconds."""
     lc = lcm.LCM(URL)
     last = {}
     def on_status(ch, data):
-        s = status_t.decode(data)
+        s = status_v2_t.decode(data)
         last["s"] = s
-    lc.subscribe("PLUMB_STATUS", on_status).set_queue_capacity(1000)
+    lc.subscribe("PLUMB_STATUS_V2", on_status).set_queue_capacity(1000)
     def sample():
         # The socket buffered every status (and observation) since the last call: drain it,
         # then take a status sent from now on, and time the counts by its own utime.
@@ -117,10 +117,10 @@ def latency(obs_csv, repeats):
         got.setdefault(c.calibration_id, (time.monotonic(), c))
     states = {}
     def on_status(ch, data):
-        s = status_t.decode(data)
+        s = status_v2_t.decode(data)
         states["s"] = s
     lc.subscribe("PLUMB_CALIBRATION", on_cal).set_queue_capacity(100)
-    lc.subscribe("PLUMB_STATUS", on_status).set_queue_capacity(1000)
+    lc.subscribe("PLUMB_STATUS_V2", on_status).set_queue_capacity(1000)
     def command(c, rid):
         m = command_t(); m.utime = 0; m.request_id = rid; m.target = ""; m.command = c
         m.argument = ""

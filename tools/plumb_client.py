@@ -179,8 +179,8 @@ def main():
     ap.add_argument("--types", help="folder of the generated Python types (package plumb)")
     ap.add_argument("--quiet", action="store_true", help="do not print K and the poses")
     ap.add_argument("--progress", action="store_true",
-                    help="also print plumbd's progress from PLUMB_STATUS every few seconds")
-    ap.add_argument("--status-channel", default="PLUMB_STATUS")
+                    help="also print plumbd's progress (status_v2_t) every few seconds")
+    ap.add_argument("--status-channel", default="PLUMB_STATUS_V2")
     ap.add_argument("--json", help="also write the last calibration and its errors here")
     ap.add_argument("--max-focal-error-pct", type=float)
     ap.add_argument("--max-position-error-mm", type=float)
@@ -192,7 +192,7 @@ def main():
 
     find_types(args.types)
     import lcm  # noqa: E402  (PyPI lcm)
-    from plumb import calibration_t, status_t  # noqa: E402
+    from plumb import calibration_t, status_v2_t  # noqa: E402
 
     truth = load_truth(args.ground_truth) if args.ground_truth else None
     received = []
@@ -217,7 +217,7 @@ def main():
 
     def on_status(channel, data):
         try:
-            st = status_t.decode(data)
+            st = status_v2_t.decode(data)
         except Exception:
             return
         now = time.monotonic()

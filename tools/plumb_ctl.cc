@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // `plumb ctl start|stop|solve|reset|status`: sends a command_t to plumbd over LCM and prints the
-// status_t that answers it (and, with `solve --wait`, the calibration_t that follows).
+// status_v2_t that answers it (and, with `solve --wait`, the calibration_t that follows).
 #include <poll.h>
 
 #include <chrono>
@@ -21,7 +21,7 @@ using plumb::plumbd::CommandName;
 using plumb::plumbd::StateName;
 using Clock = std::chrono::steady_clock;
 
-void PrintStatus(const plumb::status_t& s) {
+void PrintStatus(const plumb::status_v2_t& s) {
   std::printf("%s: %s (%s)\n", s.source.c_str(), StateName(s.state), s.message.c_str());
   std::printf(
       "  instants %lld / target %lld per camera, progress %.0f%%, last calibration %lld,"
@@ -65,12 +65,12 @@ void PrintCalibration(const plumb::calibration_t& c) {
 struct Listener {
   int64_t request_id = 0;
   std::string target;
-  std::optional<plumb::status_t> reply;
+  std::optional<plumb::status_v2_t> reply;
   std::optional<plumb::calibration_t> calibration;
   int64_t min_calibration_id = -1;
 
   void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string&) {
-    auto s = plumb::plumbd::DecodeStatus(rbuf->data, static_cast<int>(rbuf->data_size));
+    auto s = plumb::plumbd::DecodeStatusV2(rbuf->data, static_cast<int>(rbuf->data_size));
     if (!s.ok()) return;
     if (!target.empty() && s->source != target) return;
     const std::string tag = "request " + std::to_string(request_id) + ":";
@@ -129,7 +129,9 @@ int RunCtl(const std::vector<std::string>& args) {
   Listener listener;
   listener.request_id = static_cast<int64_t>(std::random_device{}() & 0x7fffffff) + 1;
   listener.target = flags.Get("target");
-  lcm.subscribe(lcm_config.status_channel, &Listener::OnStatus, &listener)->setQueueCapacity(1000);
+  lcm.subscribe(plumb::plumbd::VersionedChannel(lcm_config.status_channel, 2), &Listener::OnStatus,
+                &listener)
+      ->setQueueCapacity(1000);
   lcm.subscribe(lcm_config.calibration_channel, &Listener::OnCalibration, &listener)
       ->setQueueCapacity(1000);
 

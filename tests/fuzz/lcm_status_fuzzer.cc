@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// libFuzzer target: status_t packets as plumbd receives them on PLUMB_STATUS from other
-// instances (safe decoding; every per-camera array as long as num_cameras, which the daemon
-// indexes).
+// libFuzzer target: status packets as plumbd receives them on PLUMB_STATUS and PLUMB_STATUS_V2
+// from other instances, status_t or status_v2_t (safe decoding; every per-camera array as long
+// as num_cameras, which the daemon indexes).
 #include <algorithm>
 #include <climits>
 #include <cstdint>
@@ -12,9 +12,10 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size > INT_MAX) return 0;
   using namespace plumb::plumbd;
-  auto m = DecodeStatus(data, static_cast<int>(size));
-  if (!m.ok()) return 0;
-  const std::vector<uint8_t> again = Encode(*m);
+  auto received = DecodeAnyStatus(data, static_cast<int>(size));
+  if (!received.ok()) return 0;
+  const plumb::status_v2_t* m = &received->status;
+  const std::vector<uint8_t> again = received->extended ? Encode(*m) : Encode(ToStatusV1(*m));
   PLUMB_FUZZ_CHECK(again.size() == size && std::equal(again.begin(), again.end(), data));
   const size_t n = static_cast<size_t>(m->num_cameras);
   PLUMB_FUZZ_CHECK(m->camera_ids.size() == n && m->frames.size() == n && m->drops.size() == n &&

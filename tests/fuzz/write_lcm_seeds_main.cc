@@ -17,6 +17,7 @@ using plumb::bead_observation_t;
 using plumb::calibration_t;
 using plumb::command_t;
 using plumb::status_t;
+using plumb::status_v2_t;
 
 bool Write(const std::string& dir, const std::string& name, const std::vector<uint8_t>& bytes) {
   std::filesystem::create_directories(dir);
@@ -26,16 +27,17 @@ bool Write(const std::string& dir, const std::string& name, const std::vector<ui
   return static_cast<bool>(out);
 }
 
-// The sample, the variants, and the sample without its last byte.
+// The sample, the variants, and the sample without its last byte (file names after `prefix`).
 template <typename T>
-bool WriteSet(const std::string& dir, const T& sample, const std::vector<T>& variants) {
+bool WriteSet(const std::string& dir, const T& sample, const std::vector<T>& variants,
+              const std::string& prefix = "") {
   std::vector<uint8_t> bytes = s::Encode(sample);
-  bool ok = Write(dir, "sample.bin", bytes);
+  bool ok = Write(dir, prefix + "sample.bin", bytes);
   for (size_t i = 0; i < variants.size(); ++i) {
-    ok = Write(dir, "variant" + std::to_string(i) + ".bin", s::Encode(variants[i])) && ok;
+    ok = Write(dir, prefix + "variant" + std::to_string(i) + ".bin", s::Encode(variants[i])) && ok;
   }
   bytes.pop_back();
-  return Write(dir, "truncated.bin", bytes) && ok;
+  return Write(dir, prefix + "truncated.bin", bytes) && ok;
 }
 
 }  // namespace
@@ -61,6 +63,10 @@ int main(int argc, char** argv) {
   no_cameras.num_warnings = 1;
   no_cameras.warnings = {"cam3: no frames for 5 s"};
 
+  status_v2_t no_cameras_v2{};
+  no_cameras_v2.source = "capture-a";
+  no_cameras_v2.message = "idle";
+
   command_t start = s::Command();
   start.command = command_t::START;
   start.target = "plumbd";
@@ -76,6 +82,7 @@ int main(int argc, char** argv) {
 
   const bool ok = WriteSet(root + "/lcm_bead_observation", s::BeadObservation(), {no_beads}) &&
                   WriteSet(root + "/lcm_status", s::Status(), {no_cameras}) &&
+                  WriteSet(root + "/lcm_status", s::StatusV2(), {no_cameras_v2}, "v2_") &&
                   WriteSet(root + "/lcm_command", s::Command(), {start, unknown}) &&
                   WriteSet(root + "/lcm_calibration", s::Calibration(), {failed});
   if (!ok) {
