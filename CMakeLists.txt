@@ -63,6 +63,23 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/plumbConfig.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
 install(EXPORT plumbTargets NAMESPACE plumb:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/plumb)
 
+# The installed package as a user sees it: exactly the public headers (PUBLIC_HEADERS of each
+# folder), each self-contained, and a consumer project that builds and links against them.
+if(PLUMB_BUILD_TESTS)
+  get_property(_public_headers GLOBAL PROPERTY PLUMB_PUBLIC_HEADERS)
+  list(JOIN _public_headers "\n" _lines)
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/public_headers.txt CONTENT "${_lines}\n")
+  add_test(NAME install_consumer
+           COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
+                   -DWORK=${PROJECT_BINARY_DIR}/install_consumer_test
+                   -DCONSUMER=${PROJECT_SOURCE_DIR}/tests/install/consumer
+                   -DPUBLIC_HEADERS=${CMAKE_CURRENT_BINARY_DIR}/public_headers.txt
+                   -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
+                   -DC=${CMAKE_C_COMPILER}
+                   -P ${PROJECT_SOURCE_DIR}/tests/install/install_consumer_test.cmake)
+  set_tests_properties(install_consumer PROPERTIES LABELS "integration" TIMEOUT 900)
+endif()
+
 include(PlumbPackaging)
 
 message(STATUS "plumb backends: aravis=${PLUMB_WITH_ARAVIS} libcamera=${PLUMB_WITH_LIBCAMERA} "

@@ -100,6 +100,10 @@ foreach(b ${PLUMB_CAPTURE_BACKENDS})
 endforeach()
 set_target_properties(plumb_capture_backends PROPERTIES POSITION_INDEPENDENT_CODE ON)
 install(TARGETS plumb_capture plumb_capture_backends EXPORT plumbTargets)
+# The installed API: sources, the backend registry (BackendRegistry::Global() is in
+# plumb_capture_backends), synchronization and camera groups. The backends are reached through
+# the registry; their headers are internal.
+plumb_install_public_headers(HEADERS frame_source.h synchronizer.h capture_group.h)
 
 if(PLUMB_BUILD_TESTS)
   file(GLOB _capture_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)

@@ -45,11 +45,36 @@ function(plumb_add_benchmark)
   set_property(GLOBAL APPEND PROPERTY PLUMB_BENCHMARKS ${name})
 endfunction()
 
-# plumb_add_folder_library(NAME plumb_x DIRS . sub ... LINK_PUBLIC ... LINK_PRIVATE ...)
+# plumb_install_public_headers(HEADERS a.h sub/b.h ...)
+# The public headers of the current folder (paths relative to it): installed under
+# include/plumb/<folder>/ and recorded in the global property PLUMB_PUBLIC_HEADERS for the
+# install test (tests/install/). A header not listed is internal and never installed, so a new
+# header stays internal until someone decides otherwise; a listed header may include public
+# headers and third-party ones only (the install test builds a consumer of all of them).
+function(plumb_install_public_headers)
+  cmake_parse_arguments(ARG "" "" "HEADERS" ${ARGN})
+  file(RELATIVE_PATH folder ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  foreach(h ${ARG_HEADERS})
+    if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${h})
+      message(FATAL_ERROR "${folder}/CMakeLists.txt: public header ${h} does not exist")
+    endif()
+    if(h MATCHES "_test(_util|_support)?\\.h$")
+      message(FATAL_ERROR "${folder}/CMakeLists.txt: ${h} is a test helper, never public")
+    endif()
+    get_filename_component(sub ${h} DIRECTORY)
+    install(FILES ${h} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/plumb/${folder}/${sub})
+    set_property(GLOBAL APPEND PROPERTY PLUMB_PUBLIC_HEADERS ${folder}/${h})
+  endforeach()
+endfunction()
+
+# plumb_add_folder_library(NAME plumb_x DIRS . sub ... LINK_PUBLIC ... LINK_PRIVATE ...
+#                          [PUBLIC_HEADERS a.h sub/b.h ...])
 # Globs the library sources of a folder (everything but *_test.cc / *_benchmark.cc / *_main.cc)
-# and registers one gtest per *_test.cc and one benchmark per *_benchmark.cc.
+# and registers one gtest per *_test.cc and one benchmark per *_benchmark.cc; installs the
+# library and its PUBLIC_HEADERS (plumb_install_public_headers).
 function(plumb_add_folder_library)
-  cmake_parse_arguments(ARG "" "NAME" "DIRS;LINK_PUBLIC;LINK_PRIVATE;TEST_LINK" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME" "DIRS;LINK_PUBLIC;LINK_PRIVATE;TEST_LINK;PUBLIC_HEADERS"
+                        ${ARGN})
   set(sources)
   set(tests)
   set(benchmarks)
@@ -72,6 +97,8 @@ function(plumb_add_folder_library)
   target_link_libraries(${ARG_NAME} PUBLIC ${ARG_LINK_PUBLIC} PRIVATE ${ARG_LINK_PRIVATE})
   set_target_properties(${ARG_NAME} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   plumb_target_warnings(${ARG_NAME})
+  install(TARGETS ${ARG_NAME} EXPORT plumbTargets)
+  plumb_install_public_headers(HEADERS ${ARG_PUBLIC_HEADERS})
   if(PLUMB_BUILD_TESTS)
     foreach(t ${tests})
       plumb_add_gtest(SOURCE ${t} LINK ${ARG_NAME} ${ARG_TEST_LINK})

@@ -26,13 +26,15 @@ plumb_add_folder_library(
   DIRS .
   LINK_PUBLIC plumb_solver plumb_capture_backends plumb_proto yaml-cpp nlohmann_json::nlohmann_json
               Threads::Threads
-  TEST_LINK plumb_proto)
+  TEST_LINK plumb_proto
+  # What an application embedding plumbd needs: run it, configure it, read its LCM messages and
+  # its observation logs.
+  PUBLIC_HEADERS daemon.h config.h lcm_messages.h lcmlog_dataset.h)
 target_sources(plumb_daemon PRIVATE ${_embedded})
 if(PLUMB_WITH_SYSTEMD)
   target_link_libraries(plumb_daemon PRIVATE PkgConfig::SYSTEMD)
   target_compile_definitions(plumb_daemon PRIVATE PLUMB_WITH_SYSTEMD=1)
 endif()
-install(TARGETS plumb_daemon EXPORT plumbTargets)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plumbd_main.cc)
   add_executable(plumbd plumbd_main.cc)
   target_link_libraries(plumbd PRIVATE plumb_daemon)

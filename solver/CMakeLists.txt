@@ -10,7 +10,21 @@ plumb_add_folder_library(
   LINK_PUBLIC Eigen3::Eigen Ceres::ceres opencv_core opencv_imgproc Threads::Threads
   LINK_PRIVATE opencv_calib3d opencv_imgcodecs yaml-cpp nlohmann_json::nlohmann_json fmt::fmt
   # Tests may compare with OpenCV's own implementations (projectPoints, calibrateCamera, ...).
-  TEST_LINK opencv_calib3d opencv_imgcodecs yaml-cpp nlohmann_json::nlohmann_json)
-install(TARGETS plumb_solver EXPORT plumbTargets)
-install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/plumb/solver
-        FILES_MATCHING PATTERN "*.h")
+  TEST_LINK opencv_calib3d opencv_imgcodecs yaml-cpp nlohmann_json::nlohmann_json
+  # The installed API (everything else is internal: cost functions, math helpers, the
+  # simulator, test utilities). A public header includes public ones only (tests/install/).
+  PUBLIC_HEADERS
+    calibrate.h calibration.h camera_model.h dataset.h frame.h ids.h logging.h observation.h
+    rigid3.h status.h
+    io/calibration_json.h io/export_calibration.h io/observations_csv.h io/rig_yaml.h
+    math/robust_loss.h  # RobustLoss of the stage options.
+    zhang1d/zhang1d.h zhang1d/fixed_point.h
+    # network_calibrate.h and the stages whose options and results it holds.
+    network/network_calibrate.h network/network_bundle.h network/network_covariance.h
+    network/network_init.h network/quality.h network/triangulation.h network/world_frame.h
+    plane/planar_calibration.h plane/stereo_calibration.h plane/chessboard_detector.h
+    plane/homography.h plane/target_bundle.h
+    object3d/object3d_calibration.h object3d/dlt.h object3d/points_csv.h
+    # tracker.h, its options file and the stages whose options it holds.
+    tracker/tracker.h tracker/tracker_options_io.h tracker/blob_detector.h
+    tracker/score_image.h tracker/string_identifier.h tracker/subpixel.h)
