@@ -193,7 +193,9 @@ StatusOr<status_t> DecodeStatus(const void* data, int size) {
 StatusOr<status_v2_t> DecodeStatusV2(const void* data, int size) {
   WireWalker w(data, size);
   const int32_t n = WalkStatusV1Fields(w, status_v2_t::getHash());
-  if (n >= 0) w.Skip(int64_t{n} * (8 + 4 + 1));  // incomplete, frame_rate_hz, camera_state.
+  if (n >= 0) {
+    w.Skip(int64_t{n} * (8 + 4 + 1));  // incomplete, frame_rate_hz, camera_state.
+  }
   return FinishDecode<status_v2_t>(w, data, size);
 }
 

@@ -48,7 +48,9 @@ std::vector<Row> ReadTable() {
   EXPECT_TRUE(in) << "cannot read " << lcm_registry::kFingerprintTable;
   std::string line;
   for (int n = 1; std::getline(in, line); ++n) {
-    if (line.empty() || line[0] == '#') continue;
+    if (line.empty() || line[0] == '#') {
+      continue;
+    }
     std::istringstream fields(line);
     Row r;
     r.line = n;
@@ -65,7 +67,9 @@ std::vector<Row> ReadTable() {
 
 const LcmType* FindCurrent(const std::string& name) {
   for (const LcmType& t : kCurrentTypes) {
-    if (name == t.name) return &t;
+    if (name == t.name) {
+      return &t;
+    }
   }
   return nullptr;
 }
@@ -97,7 +101,9 @@ TEST(LcmFreeze, FingerprintTableRecordsEveryReleasedFile) {
     files.insert({t.release, t.name});
     const Row* row = nullptr;
     for (const Row& r : rows) {
-      if (r.release == t.release && r.type == t.name) row = &r;
+      if (r.release == t.release && r.type == t.name) {
+        row = &r;
+      }
     }
     if (row == nullptr) {
       ADD_FAILURE() << t.lcm_file << " has no row in " << lcm_registry::kFingerprintTable
@@ -138,12 +144,18 @@ TEST(LcmFreeze, CurrentTypesKeepTheReleasedFingerprints) {
 TEST(LcmFreeze, ReleasedConstantsKeepTheirValues) {
   for (const Row& r : ReadTable()) {
     const LcmType* current = FindCurrent(r.kept_by);
-    if (current == nullptr) continue;  // Reported by CurrentTypesKeepTheReleasedFingerprints.
+    if (current == nullptr) {
+      continue;  // Reported by CurrentTypesKeepTheReleasedFingerprints.
+    }
     std::string released_file;
     for (const LcmType& t : kReleasedTypes) {
-      if (r.release == t.release && r.type == t.name) released_file = t.lcm_file;
+      if (r.release == t.release && r.type == t.name) {
+        released_file = t.lcm_file;
+      }
     }
-    if (released_file.empty()) continue;  // Reported by FingerprintTableRecordsEveryReleasedFile.
+    if (released_file.empty()) {
+      continue;  // Reported by FingerprintTableRecordsEveryReleasedFile.
+    }
     const auto now = Constants(current->lcm_file);
     for (const auto& [name, value] : Constants(released_file)) {
       auto it = now.find(name);

@@ -44,7 +44,9 @@ struct Client {
       return;
     }
     ++status_decoded;
-    if (m.source != source) return;
+    if (m.source != source) {
+      return;
+    }
     ++status_from_source;
     status = std::move(m);
   }
@@ -61,7 +63,9 @@ struct Client {
 
 void Print(const char* key, const std::vector<std::string>& values) {
   std::printf("%s", key);
-  for (const std::string& v : values) std::printf(" %s", v.c_str());
+  for (const std::string& v : values) {
+    std::printf(" %s", v.c_str());
+  }
   std::printf("\n");
 }
 template <typename T>
@@ -77,7 +81,10 @@ std::string Text(T v) {
 template <typename Container>
 std::vector<std::string> Texts(const Container& values) {
   std::vector<std::string> out;
-  for (const auto& v : values) out.push_back(Text(v));
+  out.reserve(values.size());
+  for (const auto& v : values) {
+    out.push_back(Text(v));
+  }
   return out;
 }
 
@@ -90,7 +97,9 @@ void PrintStatus(const StatusMessage& s) {
   Print("status.frames", Texts(s.frames));
   Print("status.drops", Texts(s.drops));
   bool notice = false;
-  for (const std::string& w : s.warnings) notice |= w.rfind("deprecated", 0) == 0;
+  for (const std::string& w : s.warnings) {
+    notice |= w.rfind("deprecated", 0) == 0;
+  }
   Print("status.deprecation_notice", {Text(notice ? 1 : 0)});
 #ifdef PLUMB_CLIENT_STATUS_V2  // The per-camera capture health.
   Print("status.incomplete", Texts(s.incomplete));
@@ -106,12 +115,20 @@ void PrintCalibration(const plumb::calibration_t& c) {
   std::vector<std::string> ids, k, distortion, q, t;
   for (const auto& in : c.intrinsics) {
     ids.push_back(in.camera_id);
-    for (double v : in.K) k.push_back(Text(v));
-    for (double v : in.distortion) distortion.push_back(Text(v));
+    for (double v : in.K) {
+      k.push_back(Text(v));
+    }
+    for (double v : in.distortion) {
+      distortion.push_back(Text(v));
+    }
   }
   for (const auto& pose : c.poses) {
-    for (double v : pose.q_cam_from_world) q.push_back(Text(v));
-    for (double v : pose.t_cam_from_world) t.push_back(Text(v));
+    for (double v : pose.q_cam_from_world) {
+      q.push_back(Text(v));
+    }
+    for (double v : pose.t_cam_from_world) {
+      t.push_back(Text(v));
+    }
   }
   Print("calibration.camera_ids", ids);
   Print("calibration.K", k);
@@ -122,7 +139,9 @@ void PrintCalibration(const plumb::calibration_t& c) {
 
 const char* Arg(int argc, char** argv, const std::string& name, const char* fallback) {
   for (int i = 1; i + 1 < argc; ++i) {
-    if (name == argv[i]) return argv[i + 1];
+    if (name == argv[i]) {
+      return argv[i + 1];
+    }
   }
   return fallback;
 }
@@ -154,14 +173,20 @@ int main(int argc, char** argv) {
   lcm.subscribe(calibration_channel, &Client::OnCalibration, &client)->setQueueCapacity(1000);
   const auto end = std::chrono::steady_clock::now() +
                    std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
-  while (std::chrono::steady_clock::now() < end) lcm.handleTimeout(20);
+  while (std::chrono::steady_clock::now() < end) {
+    lcm.handleTimeout(20);
+  }
 
   Print("status.decoded", {Text(client.status_decoded)});
   Print("status.undecodable", {Text(client.status_undecodable)});
   Print("status.from_source", {Text(client.status_from_source)});
   Print("calibration.decoded", {Text(client.calibration_decoded)});
   Print("calibration.undecodable", {Text(client.calibration_undecodable)});
-  if (client.status) PrintStatus(*client.status);
-  if (client.calibration) PrintCalibration(*client.calibration);
+  if (client.status) {
+    PrintStatus(*client.status);
+  }
+  if (client.calibration) {
+    PrintCalibration(*client.calibration);
+  }
   return 0;
 }
