@@ -107,8 +107,10 @@ size_t EditDistance(const std::string& a, const std::string& b) {
   return row[b.size()];
 }
 
+// "<source>:<line>: " of a key, "" for a key=value map without a source.
 std::string KeyWhere(const YamlValue& map, const YamlNode& child) {
-  return Located(map.source(), child.key_line > 0 ? child.key_line : child.line);
+  const std::string where = Located(map.source(), child.key_line > 0 ? child.key_line : child.line);
+  return where.empty() ? where : where + ": ";
 }
 
 }  // namespace
@@ -185,15 +187,20 @@ std::string NearestKey(const std::string& key, const std::vector<std::string>& k
 }
 
 std::string IntRange::Expected() const {
-  constexpr int64_t kMin = std::numeric_limits<int64_t>::min();
-  constexpr int64_t kMax = std::numeric_limits<int64_t>::max();
-  if (lo == kMin && hi == kMax) return "an integer";
-  if (hi == kMax) {
+  // The limits of the field's type (IntRange of an int field is clipped to int) are no bound to
+  // name: "an integer", not "an integer in -2147483648..2147483647".
+  const bool no_lo = lo == std::numeric_limits<int64_t>::min() ||
+                     lo == std::numeric_limits<int32_t>::min();
+  const bool no_hi = hi == std::numeric_limits<int64_t>::max() ||
+                     hi == std::numeric_limits<int32_t>::max() ||
+                     hi == std::numeric_limits<uint32_t>::max();
+  if (no_lo && no_hi) return "an integer";
+  if (no_hi) {
     if (lo == 1) return "a positive integer";
     if (lo == 0) return "a non-negative integer";
     return "an integer >= " + std::to_string(lo);
   }
-  if (lo == kMin) return "an integer <= " + std::to_string(hi);
+  if (no_lo) return "an integer <= " + std::to_string(hi);
   return "an integer in " + std::to_string(lo) + ".." + std::to_string(hi);
 }
 
@@ -358,7 +365,7 @@ Status ReadStrings(const YamlValue& map, bool allow_lists,
       return value.Error("must be a single value (string or number), got " + child.Describe());
     }
     if (!values.emplace(child.key, text).second) {
-      return InvalidArgument(KeyWhere(map, child) + ": key '" + value.path() + "' appears twice");
+      return InvalidArgument(KeyWhere(map, child) + "key '" + value.path() + "' appears twice");
     }
   }
   *out = std::move(values);
@@ -393,10 +400,10 @@ Status CheckKeys(const YamlValue& map, const std::vector<std::string>& known,
       } else {
         hint = " (expected one of: " + Join(known, ", ") + ")";
       }
-      return InvalidArgument(KeyWhere(map, child) + ": unknown " + noun + " '" + path + "'" + hint);
+      return InvalidArgument(KeyWhere(map, child) + "unknown " + noun + " '" + path + "'" + hint);
     }
     if (!seen.insert(child.key).second) {
-      return InvalidArgument(KeyWhere(map, child) + ": " + noun + " '" + path + "' appears twice");
+      return InvalidArgument(KeyWhere(map, child) + noun + " '" + path + "' appears twice");
     }
   }
   return Status::Ok();

@@ -38,6 +38,7 @@
 #include <utility>
 #include <vector>
 
+#include "solver/io/text_file.h"
 #include "solver/status.h"
 
 namespace plumb::io {
@@ -121,6 +122,12 @@ struct TextLength {
   size_t min = 0;
   size_t max = std::numeric_limits<size_t>::max();
 };
+
+// The names of a 0 | 1 switch (the capture backends' flags), for OptionTable::Enum.
+template <typename V>
+std::vector<std::pair<std::string, V>> ZeroOne() {
+  return {{"0", static_cast<V>(0)}, {"1", static_cast<V>(1)}};
+}
 
 // One value of a document with where it is: its source ("rig.yaml", "camera 'cam0'"), its line
 // and its key path ("cameras[0].image_size"). Its typed reads fail with the expected form and what
@@ -339,8 +346,8 @@ class OptionTable {
     for (const std::string& n : names) pairs.emplace_back(n, n);
     return Enum(key, field, std::move(pairs), help);
   }
-  // A field with a parser of its own: `parse(text)` gives StatusOr<V> (its message is kept),
-  // `name(value)` the text back.
+  // A field with a parser of its own: `parse(text)` (trimmed) gives StatusOr<V> (its message is
+  // kept), `name(value)` the text back.
   template <typename F, typename P, typename N>
   OptionTable& Parsed(const char* key, F field, P parse, N name, const char* help) {
     auto get = internal::BindField(field);
@@ -348,7 +355,7 @@ class OptionTable {
         key, help,
         [get, parse](const YamlValue& v, T* o) -> Status {
           PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
-          auto parsed = parse(text);
+          auto parsed = parse(std::string(Trim(text)));
           if (!parsed.ok()) return v.Context(parsed.status());
           *get(o) = *parsed;
           return Status::Ok();
