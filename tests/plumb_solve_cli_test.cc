@@ -291,15 +291,22 @@ TEST_F(PlumbSolveCli, ToleratesVariationsOfTheInputFiles) {
     text += " " + f[4] + " , " + f[3] + ",x," + f[2] + "," + f[1] + ", \"" + f[0] + "\"\r\n";
   }
   WriteFile("obs.csv", text);
-  // A numeric camera id and keys of other tools.
+  // A key RIG.yaml does not have is an error naming it (one policy for every options file,
+  // solver/io/yaml_options.h; it was a warning).
   WriteFile("rig.yaml",
             "# rig\nstring:\n  bead_distances_m: [0.0, 0.35, 0.70]\n  colour: red\n"
-            "tracker: {polarity: bright}\ncameras:\n  - id: 7\n    image_size: [640, 480]\n"
-            "    serial: ABC\n");
+            "cameras:\n  - id: 7\n    image_size: [640, 480]\n");
+  const RunResult refused = Solve();
+  EXPECT_EQ(refused.exit_code, 1) << refused.output;
+  EXPECT_NE(refused.output.find("rig.yaml:4: unknown key 'string.colour'"), std::string::npos)
+      << refused.output;
+  // A numeric camera id and the section of plumb track.
+  WriteFile("rig.yaml",
+            "# rig\nstring:\n  bead_distances_m: [0.0, 0.35, 0.70]\n"
+            "tracker: {polarity: bright}\ncameras:\n  - id: 7\n    image_size: [640, 480]\n");
   const RunResult r = Solve();
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("ignoring unknown column 'extra'"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("cameras[0].serial"), std::string::npos) << r.output;
   auto calib = ReadCalibrationJson(Path("calib.json"));
   ASSERT_TRUE(calib.ok());
   EXPECT_EQ(calib->cameras[0].camera.id, "7");

@@ -154,8 +154,7 @@ int RunSolve(const std::vector<std::string>& args) {
   // unless asked for.
   FLAGS_minloglevel = verbose ? google::GLOG_INFO : google::GLOG_FATAL;
 
-  std::vector<std::string> rig_warnings;
-  StatusOr<Rig> rig = ReadRigYaml(flags.Get("rig"), &rig_warnings);
+  StatusOr<Rig> rig = ReadRigYaml(flags.Get("rig"));
   if (!rig.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", rig.status().message().c_str());
     return 1;

@@ -2,19 +2,15 @@
 // Reader and writer of RIG.yaml (bead string + cameras).
 #include "solver/io/rig_yaml.h"
 
-#include <yaml-cpp/yaml.h>
-
-#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <sstream>
 
 #include "solver/io/text_file.h"
-#include "solver/logging.h"
+#include "solver/io/yaml_options.h"
 
 namespace plumb {
 namespace {
-
-constexpr char kLogCategory[] = "solver.io";
 
 // Well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF): YAML is
 // Unicode text, and an id that is not would be written back (RigToYaml, CALIB.json) as another
@@ -55,206 +51,154 @@ bool IsUtf8(const std::string& s) {
   return true;
 }
 
-class RigParser {
- public:
-  RigParser(std::string source, std::vector<std::string>* warnings, bool require_string = true)
-      : source_(std::move(source)), warnings_(warnings), require_string_(require_string) {}
-
-  StatusOr<Rig> Parse(const std::string& text) {
-    YAML::Node root;
-    try {
-      root = YAML::Load(text);
-    } catch (const YAML::Exception& e) {
-      return InvalidArgument(Where(e.mark) + ": not valid YAML: " + e.msg);
-    }
-    if (!root.IsMap()) {
-      return InvalidArgument(
-          source_ + ": expected a mapping with the keys 'string' and 'cameras' at the top");
-    }
-    Rig rig;
-    try {
-      PLUMB_RETURN_IF_ERROR(ParseRoot(root, &rig));
-    } catch (const YAML::Exception& e) {
-      return InvalidArgument(Where(e.mark) + ": " + e.msg);
-    }
-    // Without a string section (allowed for the target-based commands) only the cameras are
-    // checked: Rig::Check on a copy with a valid placeholder string.
-    Rig check = rig;
-    if (!require_string_ && check.string.bead_distances_m.empty()) {
-      check.string.bead_distances_m = {1.0, 2.0};
-    }
-    Status valid = check.Check();
-    if (!valid.ok()) return valid.WithContext(source_);
-    return rig;
+// [width, height] (or {width: w, height: h}), positive integers.
+Status ReadImageSize(const io::YamlValue& v, CameraInfo* c) {
+  static const auto* as_map =
+      &(*new io::OptionTable<CameraInfo>())
+           .Int("width", &CameraInfo::width, io::IntRange::AtLeast(1), "pixels")
+           .Required()
+           .Int("height", &CameraInfo::height, io::IntRange::AtLeast(1), "pixels")
+           .Required();
+  if (v.node().IsMap()) return as_map->Read(v, c);
+  if (!v.node().IsList() || v.node().children.size() != 2) {
+    const std::string got = v.node().IsList()
+                                ? "a list of " + std::to_string(v.node().children.size())
+                                : v.node().Describe();
+    return v.Error("must be [width, height] in pixels, got " + got);
   }
-
- private:
-  std::string Where(const YAML::Mark& mark) const {
-    if (mark.is_null()) return source_;
-    return source_ + ":" + std::to_string(mark.line + 1);
+  int* sides[2] = {&c->width, &c->height};
+  const char* names[2] = {" (width)", " (height)"};
+  for (size_t i = 0; i < 2; ++i) {
+    const io::YamlValue item = v.Item(i);
+    const io::YamlValue side(item.node(), item.source(), item.path() + names[i]);
+    PLUMB_ASSIGN_OR_RETURN(const int64_t n, side.Integer(io::IntRange::AtLeast(1)));
+    if (n > std::numeric_limits<int>::max()) {
+      return side.Error("must be at most " + std::to_string(std::numeric_limits<int>::max()) +
+                        ", got " + std::to_string(n));
+    }
+    *sides[i] = static_cast<int>(n);
   }
-  std::string Where(const YAML::Node& node) const { return Where(node.Mark()); }
+  return Status::Ok();
+}
 
-  void Warn(const std::string& message) {
-    PLUMB_LOG(kWarning, kLogCategory) << message;
-    if (warnings_ != nullptr) warnings_->push_back(message);
+Status ReadCameraId(const io::YamlValue& v, CameraInfo* c) {
+  if (!v.node().IsScalar() || v.node().text.empty()) {
+    return v.Error("must be a name or a number, got " + v.node().Describe());
   }
+  if (!IsUtf8(v.node().text)) return v.Error("is not valid UTF-8 text");
+  c->id = v.node().text;
+  return Status::Ok();
+}
 
-  void WarnUnknownKeys(const YAML::Node& map, const std::string& prefix,
-                       const std::vector<std::string>& known) {
-    for (const auto& kv : map) {
-      const std::string key = kv.first.Scalar();
-      bool is_known = false;
-      for (const std::string& k : known) is_known |= key == k;
-      if (!is_known) Warn(Where(kv.first) + ": ignoring unknown key '" + prefix + key + "'");
+// A key of DESIGN.md that an open issue adds (cameras[].shutter, string.motion): read so that a
+// rig asking for what plumb does not model yet is refused (Unimplemented), not calibrated as
+// something else; `supported` is what plumb calibrates today.
+template <typename T>
+typename io::OptionTable<T>::ReadFn OnlySupported(std::string supported, std::string other,
+                                                  std::string why) {
+  return [supported, other, why](const io::YamlValue& v, T*) -> Status {
+    PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
+    if (text == supported) return Status::Ok();
+    if (text == other) {
+      return v.Context(Unimplemented(text + " is not supported yet (" + why + ")"));
     }
+    return v.Error("must be " + supported + " or " + other + ", got " + v.node().Describe());
+  };
+}
+
+Status ReadLineDelay(const io::YamlValue& v, CameraInfo*) {
+  PLUMB_ASSIGN_OR_RETURN(const double delay_ns, v.Number(io::Range::AtLeast(0.0)));
+  if (delay_ns == 0.0) return Status::Ok();
+  return v.Context(Unimplemented(
+      "a rolling shutter is not supported yet (plumb calibrates global-shutter cameras only)"));
+}
+
+const io::OptionTable<CameraInfo>& CameraTable() {
+  static const auto* table =
+      &(*new io::OptionTable<CameraInfo>())
+           .Custom(
+               "id", &ReadCameraId, [](const CameraInfo& c) { return io::YamlDoubleQuoted(c.id); },
+               "the camera's name, as in OBS.csv (a number is taken as its text)")
+           .Required()
+           .Custom(
+               "image_size", &ReadImageSize,
+               [](const CameraInfo& c) {
+                 return "[" + std::to_string(c.width) + ", " + std::to_string(c.height) + "]";
+               },
+               "[width, height], pixels")
+           .Required()
+           .Custom(
+               "shutter",
+               OnlySupported<CameraInfo>("global", "rolling",
+                                         "plumb calibrates global-shutter cameras only"),
+               [](const CameraInfo&) { return std::string(); }, "global (rolling: not yet)")
+           .Custom(
+               "line_delay_ns", &ReadLineDelay, [](const CameraInfo&) { return std::string(); },
+               "row delay of a rolling shutter, ns (only 0 yet)");
+  return *table;
+}
+
+const io::OptionTable<BeadString>& StringTable() {
+  static const auto* table =
+      &(*new io::OptionTable<BeadString>())
+           .Numbers("bead_distances_m", &BeadString::bead_distances_m, io::ListSize{}, io::Range{},
+                    "metres from the fixed point, strictly increasing")
+           .Required()
+           .Custom(
+               "motion",
+               OnlySupported<BeadString>(
+                   "fixed_point", "free",
+                   "plumb calibrates with a string that swings from a fixed point"),
+               [](const BeadString&) { return std::string(); },
+               "fixed_point (free, a hand-held wand: not yet)");
+  return *table;
+}
+
+// The rig; `string` required or not (the target-based calibrations need only the cameras).
+const io::OptionTable<Rig>& RigTable(bool require_string) {
+  auto make = [](bool required) {
+    auto* table = new io::OptionTable<Rig>();
+    table->Section("string", &Rig::string, StringTable(), "the bead string");
+    if (required) table->Required();
+    table->List("cameras", &Rig::cameras, CameraTable(), io::ListSize{}, "the cameras of the rig")
+        .Required()
+        .Ignored("tracker", "the bead tracker's options (plumb track)");
+    return table;
+  };
+  static const auto* with_string = make(true);
+  static const auto* cameras_only = make(false);
+  return require_string ? *with_string : *cameras_only;
+}
+
+StatusOr<Rig> ParseRig(const std::string& text, const std::string& source, bool require_string) {
+  Rig rig;
+  PLUMB_RETURN_IF_ERROR(RigTable(require_string).ReadDocument(text, source, &rig));
+  // Without a string section (allowed for the target-based commands) only the cameras are
+  // checked: Rig::Check on a copy with a valid placeholder string.
+  Rig check = rig;
+  if (!require_string && check.string.bead_distances_m.empty()) {
+    check.string.bead_distances_m = {1.0, 2.0};
   }
-
-  static std::string Describe(const YAML::Node& node) {
-    switch (node.Type()) {
-      case YAML::NodeType::Null:
-        return "nothing (null)";
-      case YAML::NodeType::Scalar:
-        return "'" + node.Scalar() + "'";
-      case YAML::NodeType::Sequence:
-        return "a list";
-      case YAML::NodeType::Map:
-        return "a mapping";
-      default:
-        return "an undefined value";
-    }
-  }
-
-  Status ParseNumber(const YAML::Node& node, const std::string& key, double* value) {
-    if (!node.IsScalar() || !io::ParseDouble(node.Scalar(), value)) {
-      return InvalidArgument(Where(node) + ": " + key + " must be a number, got " + Describe(node));
-    }
-    if (!std::isfinite(*value)) {
-      return InvalidArgument(Where(node) + ": " + key + " must be finite, got " + Describe(node));
-    }
-    return Status::Ok();
-  }
-
-  Status ParsePositiveInt(const YAML::Node& node, const std::string& key, int* value) {
-    if (!node.IsScalar() || !io::ParseInt(node.Scalar(), value) || *value <= 0) {
-      return InvalidArgument(Where(node) + ": " + key + " must be a positive integer, got " +
-                             Describe(node));
-    }
-    return Status::Ok();
-  }
-
-  Status ParseRoot(const YAML::Node& root, Rig* rig) {
-    WarnUnknownKeys(root, "", {"string", "cameras", "tracker"});
-    const YAML::Node string = root["string"];
-    if (!string && !require_string_) return ParseCameras(root, rig);
-    if (!string) return InvalidArgument(source_ + ": missing required key 'string'");
-    if (!string.IsMap()) {
-      return InvalidArgument(Where(string) +
-                             ": 'string' must be a mapping with 'bead_distances_m', got " +
-                             Describe(string));
-    }
-    WarnUnknownKeys(string, "string.", {"bead_distances_m"});
-    const YAML::Node distances = string["bead_distances_m"];
-    if (!distances) {
-      return InvalidArgument(Where(string) + ": missing required key 'string.bead_distances_m'");
-    }
-    if (!distances.IsSequence()) {
-      return InvalidArgument(
-          Where(distances) +
-          ": 'string.bead_distances_m' must be a list of numbers (metres), got " +
-          Describe(distances));
-    }
-    for (size_t k = 0; k < distances.size(); ++k) {
-      double d = 0.0;
-      PLUMB_RETURN_IF_ERROR(
-          ParseNumber(distances[k], "string.bead_distances_m[" + std::to_string(k) + "]", &d));
-      rig->string.bead_distances_m.push_back(d);
-    }
-    return ParseCameras(root, rig);
-  }
-
-  Status ParseCameras(const YAML::Node& root, Rig* rig) {
-    const YAML::Node cameras = root["cameras"];
-    if (!cameras) return InvalidArgument(source_ + ": missing required key 'cameras'");
-    if (!cameras.IsSequence()) {
-      return InvalidArgument(Where(cameras) + ": 'cameras' must be a list, got " +
-                             Describe(cameras));
-    }
-    for (size_t i = 0; i < cameras.size(); ++i) {
-      const YAML::Node cam = cameras[i];
-      const std::string key = "cameras[" + std::to_string(i) + "]";
-      if (!cam.IsMap()) {
-        return InvalidArgument(Where(cam) + ": '" + key +
-                               "' must be a mapping with 'id' and 'image_size', got " +
-                               Describe(cam));
-      }
-      WarnUnknownKeys(cam, key + ".", {"id", "image_size"});
-      CameraInfo info;
-      const YAML::Node id = cam["id"];
-      if (!id) return InvalidArgument(Where(cam) + ": missing required key '" + key + ".id'");
-      if (!id.IsScalar() || id.Scalar().empty()) {
-        return InvalidArgument(Where(id) + ": '" + key + ".id' must be a name or a number, got " +
-                               Describe(id));
-      }
-      if (!IsUtf8(id.Scalar())) {
-        return InvalidArgument(Where(id) + ": '" + key + ".id' is not valid UTF-8 text");
-      }
-      info.id = id.Scalar();
-      const YAML::Node size = cam["image_size"];
-      if (!size) {
-        return InvalidArgument(Where(cam) + ": missing required key '" + key + ".image_size'");
-      }
-      if (size.IsSequence() && size.size() == 2) {
-        PLUMB_RETURN_IF_ERROR(
-            ParsePositiveInt(size[0], key + ".image_size[0] (width)", &info.width));
-        PLUMB_RETURN_IF_ERROR(
-            ParsePositiveInt(size[1], key + ".image_size[1] (height)", &info.height));
-      } else if (size.IsMap() && size["width"] && size["height"]) {
-        PLUMB_RETURN_IF_ERROR(
-            ParsePositiveInt(size["width"], key + ".image_size.width", &info.width));
-        PLUMB_RETURN_IF_ERROR(
-            ParsePositiveInt(size["height"], key + ".image_size.height", &info.height));
-      } else {
-        return InvalidArgument(Where(size) + ": '" + key +
-                               ".image_size' must be [width, height] in pixels, got " +
-                               Describe(size));
-      }
-      rig->cameras.push_back(info);
-    }
-    return Status::Ok();
-  }
-
-  std::string source_;
-  std::vector<std::string>* warnings_;
-  bool require_string_ = true;
-};
-
-// A YAML scalar that reads back as the same string (quoted when YAML would retype or mangle it).
-std::string YamlString(const std::string& s) {
-  YAML::Emitter out;
-  out << YAML::DoubleQuoted << s;
-  return out.c_str();
+  Status valid = check.Check();
+  if (!valid.ok()) return valid.WithContext(source);
+  return rig;
 }
 
 }  // namespace
 
-StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source,
-                           std::vector<std::string>* warnings) {
-  return RigParser(source, warnings).Parse(text);
+StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source) {
+  return ParseRig(text, source, /*require_string=*/true);
 }
 
-StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* warnings) {
+StatusOr<Rig> ReadRigYaml(const std::string& path) {
   PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
-  return ParseRigYaml(text, path, warnings);
+  return ParseRigYaml(text, path);
 }
 
-StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path,
-                                                     std::vector<std::string>* warnings) {
-  StatusOr<std::string> text = io::ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  StatusOr<Rig> rig = RigParser(path, warnings, /*require_string=*/false).Parse(*text);
-  if (!rig.ok()) return rig.status();
-  return rig->cameras;
+StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path) {
+  PLUMB_ASSIGN_OR_RETURN(std::string text, io::ReadTextFile(path));
+  PLUMB_ASSIGN_OR_RETURN(Rig rig, ParseRig(text, path, /*require_string=*/false));
+  return rig.cameras;
 }
 
 std::string RigToYaml(const Rig& rig) {
@@ -265,8 +209,8 @@ std::string RigToYaml(const Rig& rig) {
   }
   out << "]\ncameras:\n";
   for (const CameraInfo& c : rig.cameras) {
-    out << "  - id: " << YamlString(c.id) << "\n    image_size: [" << c.width << ", " << c.height
-        << "]\n";
+    out << "  - id: " << io::YamlDoubleQuoted(c.id) << "\n    image_size: [" << c.width << ", "
+        << c.height << "]\n";
   }
   return out.str();
 }

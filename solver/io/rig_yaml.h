@@ -7,8 +7,11 @@
 //     - id: cam0                            # text; a number (id: 0) is taken as its text "0"
 //       image_size: [640, 480]              # [width, height] pixels
 //
-// Unknown extra keys are warnings (other tools add their own sections, e.g. `tracker:`); a
-// missing or mistyped required key is an error naming the file, the line and the key.
+// Read with solver/io/yaml_options.h: an unknown key is an error naming the nearest valid key
+// (`tracker:` is known: plumb track's options, read by solver/tracker/tracker_options_io.h); a
+// missing or mistyped key is an error naming the file, the line and the key. The keys that
+// DESIGN.md reserves for open issues (cameras[].shutter, cameras[].line_delay_ns, string.motion)
+// accept what plumb calibrates today (global, 0, fixed_point); the rest is Unimplemented.
 #pragma once
 
 #include <string>
@@ -19,16 +22,13 @@
 
 namespace plumb {
 
-// Parses RIG.yaml text; `source` names it in messages. Warnings (unknown keys) are logged under
-// "solver.io" and appended to `warnings` when given. The returned rig passes Rig::Check().
-StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source = "RIG.yaml",
-                           std::vector<std::string>* warnings = nullptr);
-StatusOr<Rig> ReadRigYaml(const std::string& path, std::vector<std::string>* warnings = nullptr);
+// Parses RIG.yaml text; `source` names it in messages. The returned rig passes Rig::Check().
+StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source = "RIG.yaml");
+StatusOr<Rig> ReadRigYaml(const std::string& path);
 
 // The cameras of a RIG.yaml whose `string` section is optional (the target-based calibrations,
 // `plumb calibrate-3d`); a present `string` is still checked.
-StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path,
-                                                     std::vector<std::string>* warnings = nullptr);
+StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path);
 
 // The RIG.yaml text of `rig` (reads back to the same rig, distances bit-exact).
 std::string RigToYaml(const Rig& rig);

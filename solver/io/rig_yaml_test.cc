@@ -17,14 +17,12 @@ void ExpectError(const std::string& text, const std::string& fragment) {
 }
 
 TEST(RigYaml, ReadsContractExample) {
-  std::vector<std::string> warnings;
   auto r = ParseRigYaml(
       "string:\n  bead_distances_m: [0.0, 0.35, 0.7]\ncameras:\n"
       "  - id: cam0\n    image_size: [640, 480]\n"
       "  - {id: 3, image_size: [1280, 1024]}\n",
-      "rig.yaml", &warnings);
+      "rig.yaml");
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  EXPECT_TRUE(warnings.empty());
   ASSERT_EQ(r->cameras.size(), 2u);
   EXPECT_EQ(r->cameras[0].id, "cam0");
   EXPECT_EQ(r->cameras[0].width, 640);
@@ -36,19 +34,26 @@ TEST(RigYaml, ReadsContractExample) {
   EXPECT_TRUE(r->string.FixedPointVisible());
 }
 
-TEST(RigYaml, UnknownKeysAreWarnings) {
-  std::vector<std::string> warnings;
-  auto r = ParseRigYaml(
-      "version: 2\nstring:\n  bead_distances_m: [0.2, 0.4]\n  colour: red\n"
-      "tracker:\n  polarity: bright\n"
-      "cameras:\n  - id: a\n    image_size: {width: 64, height: 48}\n    serial: X1\n",
-      "rig.yaml", &warnings);
+// One policy for every options file (solver/io/yaml_options.h): a key RIG.yaml does not have is
+// an error naming the nearest valid key; `tracker` (plumb track's options) is valid.
+TEST(RigYaml, UnknownKeysAreErrorsNamingTheNearestValidKey) {
+  const std::string rig =
+      "string:\n  bead_distances_m: [0.2, 0.4]\ntracker:\n  polarity: bright\n"
+      "cameras:\n  - id: a\n    image_size: {width: 64, height: 48}\n";
+  auto r = ParseRigYaml(rig, "rig.yaml");
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  ASSERT_EQ(warnings.size(), 3u);  // `tracker` belongs to plumb track: no warning.
-  EXPECT_NE(warnings[0].find("'version'"), std::string::npos);
-  EXPECT_NE(warnings[1].find("'string.colour'"), std::string::npos);
-  EXPECT_NE(warnings[2].find("'cameras[0].serial'"), std::string::npos);
   EXPECT_EQ(r->cameras[0].height, 48);
+  ExpectError("version: 2\n" + rig,
+              "rig.yaml:1: unknown key 'version' (expected one of: string, cameras, tracker)");
+  ExpectError(
+      "string:\n  bead_distance_m: [0.2, 0.4]\ncameras: []\n",
+      "rig.yaml:2: unknown key 'string.bead_distance_m' (did you mean 'bead_distances_m'?)");
+  ExpectError(rig + "    serial: X1\n", "rig.yaml:8: unknown key 'cameras[0].serial'");
+  ExpectError(rig + "    image_sise: [1, 2]\n",
+              "unknown key 'cameras[0].image_sise' (did you mean 'image_size'?)");
+  ExpectError(rig + "  - {id: b, image_size: {w: 1, h: 2}}\n",
+              "unknown key 'cameras[1].image_size.w' (expected one of: width, height)");
+  ExpectError(rig + "cameras: []\n", "rig.yaml:8: key 'cameras' appears twice");
 }
 
 TEST(RigYaml, RejectsMissingAndMistypedKeys) {
@@ -57,8 +62,10 @@ TEST(RigYaml, RejectsMissingAndMistypedKeys) {
   ExpectError("", "expected a mapping");
   ExpectError("string: [\n", "not valid YAML");
   ExpectError(cams, "missing required key 'string'");
-  ExpectError("string: 3\n" + cams, "'string' must be a mapping");
-  ExpectError("string:\n  beads: [1]\n" + cams, "missing required key 'string.bead_distances_m'");
+  ExpectError("string: 3\n" + cams, "rig.yaml:1: string must be a mapping, got '3'");
+  ExpectError("string:\n  beads: [1]\n" + cams, "rig.yaml:2: unknown key 'string.beads'");
+  ExpectError("string:\n  bead_distances_m: ~\n" + cams,
+              "missing required key 'string.bead_distances_m'");
   ExpectError("string:\n  bead_distances_m: 0.5\n" + cams, "must be a list of numbers");
   ExpectError("string:\n  bead_distances_m: [0.1, abc]\n" + cams,
               "rig.yaml:2: string.bead_distances_m[1] must be a number, got 'abc'");
@@ -69,13 +76,14 @@ TEST(RigYaml, RejectsMissingAndMistypedKeys) {
   ExpectError("string:\n  bead_distances_m: [0.0, 0.1]\n" + cams, "at least two beads");
   ExpectError("string:\n  bead_distances_m: []\n" + cams, "empty");
   ExpectError(str, "missing required key 'cameras'");
-  ExpectError(str + "cameras: {id: c}\n", "'cameras' must be a list");
+  ExpectError(str + "cameras: {id: c}\n", "cameras must be a list, got a mapping");
   ExpectError(str + "cameras: []\n", "no camera");
   ExpectError(str + "cameras:\n  - image_size: [1, 1]\n", "missing required key 'cameras[0].id'");
-  ExpectError(str + "cameras:\n  - id: [1]\n    image_size: [1, 1]\n", "'cameras[0].id' must be");
+  ExpectError(str + "cameras:\n  - id: [1]\n    image_size: [1, 1]\n",
+              "cameras[0].id must be a name or a number, got a list");
   ExpectError(str + "cameras:\n  - id: c\n", "missing required key 'cameras[0].image_size'");
   ExpectError(str + "cameras:\n  - id: c\n    image_size: 640\n",
-              "'cameras[0].image_size' must be [width, height]");
+              "cameras[0].image_size must be [width, height]");
   ExpectError(str + "cameras:\n  - id: c\n    image_size: [640, 480, 3]\n", "[width, height]");
   ExpectError(str + "cameras:\n  - id: c\n    image_size: [640.5, 480]\n",
               "image_size[0] (width) must be a positive integer");
@@ -84,6 +92,32 @@ TEST(RigYaml, RejectsMissingAndMistypedKeys) {
                   "cameras:\n  - id: c\n    image_size: [1, 1]\n  - id: c\n    image_size: [1, "
                   "1]\n",
               "'c' appears twice");
+}
+
+// The keys DESIGN.md names for the open issues are read, not ignored: what plumb calibrates today
+// is accepted, the rest refused as not supported yet (never calibrated as something else).
+TEST(RigYaml, KeysOfTheOpenIssuesAreRefusedUntilSupported) {
+  auto rig = [](const std::string& string_extra, const std::string& camera_extra) {
+    return "string:\n  bead_distances_m: [0.2, 0.4]\n" + string_extra +
+           "cameras:\n  - id: a\n    image_size: [64, 48]\n" + camera_extra;
+  };
+  auto r = ParseRigYaml(
+      rig("  motion: fixed_point\n", "    shutter: global\n    line_delay_ns: 0\n"), "rig.yaml");
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  auto unsupported = [&](const std::string& text, const std::string& message) {
+    auto u = ParseRigYaml(text, "rig.yaml");
+    ASSERT_FALSE(u.ok()) << text;
+    EXPECT_EQ(u.status().code(), StatusCode::kUnimplemented) << u.status().ToString();
+    EXPECT_EQ(u.status().message().rfind(message, 0), 0u) << u.status().message();
+  };
+  unsupported(rig("", "    shutter: rolling\n"),
+              "rig.yaml:6: cameras[0].shutter: rolling is not supported yet");
+  unsupported(rig("", "    line_delay_ns: 29.6\n"),
+              "rig.yaml:6: cameras[0].line_delay_ns: a rolling shutter is not supported yet");
+  unsupported(rig("  motion: free\n", ""), "rig.yaml:3: string.motion: free is not supported yet");
+  ExpectError(rig("", "    shutter: fast\n"),
+              "rig.yaml:6: cameras[0].shutter must be global or rolling, got 'fast'");
+  ExpectError(rig("", "    line_delay_ns: -1\n"), "cameras[0].line_delay_ns must be >= 0, got -1");
 }
 
 TEST(RigYaml, CamerasOnlyRigHasAnOptionalString) {
@@ -111,7 +145,7 @@ TEST(RigYaml, CameraIdsMustBeUtf8) {
   for (const std::string bad : {"cam0\xbc\xbc"
                                 "1",
                                 "\xc0\xafx", "a\xed\xa0\x80", "z\xe2\x82", "\xf4\x90\x80\x80"}) {
-    ExpectError(head + bad + tail, "'cameras[0].id' is not valid UTF-8 text");
+    ExpectError(head + bad + tail, "cameras[0].id is not valid UTF-8 text");
   }
   for (const std::string good : {"cam0", "kam\xc3\xa9ra", "\xe2\x82\xac", "\xf0\x9f\x93\xb7"}) {
     auto rig = ParseRigYaml(head + good + tail, "rig.yaml");

@@ -11,10 +11,9 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   plumb::fuzz::QuietLogs();
   const std::string text(reinterpret_cast<const char*>(data), size);
-  std::vector<std::string> warnings;
-  auto rig = plumb::ParseRigYaml(text, "fuzz.yaml", &warnings);
+  auto rig = plumb::ParseRigYaml(text, "fuzz.yaml");
   if (!rig.ok()) return 0;
-  PLUMB_FUZZ_CHECK(rig->Validate().ok());
+  PLUMB_FUZZ_CHECK(rig->Check().ok());
   auto again = plumb::ParseRigYaml(plumb::RigToYaml(*rig), "written.yaml");
   PLUMB_FUZZ_CHECK(again.ok());
   PLUMB_FUZZ_CHECK(again->string.bead_distances_m == rig->string.bead_distances_m);
