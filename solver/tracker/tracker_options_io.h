@@ -19,34 +19,40 @@
 //     tracking: true
 //     fallback_direction: up      # up | down | none
 //
-// Every key of TrackerOptionKeys() may appear; an unknown key is a warning (logged under
-// "tracker" and returned), a malformed value an error naming the source, the key and the value.
+// Read through one table of keys (solver/io/yaml_options.h): an unknown key is an error naming
+// the nearest valid key, a malformed value an error naming the source, the line, the key and the
+// value ("RIG.yaml:9: tracker.min_area_px must be an integer, got 'many'").
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include "solver/io/yaml_options.h"
 #include "solver/status.h"
 #include "solver/tracker/tracker.h"
 
 namespace plumb::tracker {
 
-// The keys SetTrackerOption() accepts, with a one-line description each ("key: description").
+// The keys SetTrackerOption() accepts, with a one-line description and the default each
+// ("key: description [default: value]").
 std::vector<std::string> TrackerOptionKeys();
 
 // Sets one option from its text value ("true"/"false" for switches, "[r, g, b]" or "r,g,b" for
 // color_rgb). InvalidArgument for an unknown key or a malformed value. Does not call Check().
 Status SetTrackerOption(const std::string& key, const std::string& value, TrackerOptions* options);
 
+// Reads a mapping of tracker options (the `tracker:` section of RIG.yaml or plumbd.yaml) into
+// `options`, then Check(); on an error `options` is unchanged.
+Status ReadTrackerSection(const io::YamlValue& section, TrackerOptions* options);
+
 // Applies "key=value" to `options` (then Check()).
 Status ApplyTrackerOptionAssignment(const std::string& assignment, TrackerOptions* options);
 
-// Applies the `tracker:` section of the YAML text (absent = no change) to `options`, then
-// Check(). `source` names the text in messages; unknown keys go to `warnings` when given.
+// Applies the `tracker:` section of the YAML text (absent or null = no change) to `options`, then
+// Check(); on an error `options` is unchanged. `source` names the text in messages.
 Status ApplyTrackerYaml(const std::string& yaml_text, const std::string& source,
-                        TrackerOptions* options, std::vector<std::string>* warnings = nullptr);
+                        TrackerOptions* options);
 // The same from a file (NotFound / IoError when it cannot be read).
-Status ApplyTrackerYamlFile(const std::string& path, TrackerOptions* options,
-                            std::vector<std::string>* warnings = nullptr);
+Status ApplyTrackerYamlFile(const std::string& path, TrackerOptions* options);
 
 }  // namespace plumb::tracker

@@ -26,9 +26,8 @@ tracker:
   fallback_direction: none
 )";
   TrackerOptions o;
-  std::vector<std::string> warnings;
-  ASSERT_TRUE(ApplyTrackerYaml(yaml, "RIG.yaml", &o, &warnings).ok());
-  EXPECT_TRUE(warnings.empty());
+  const Status s = ApplyTrackerYaml(yaml, "RIG.yaml", &o);
+  ASSERT_TRUE(s.ok()) << s.ToString();
   EXPECT_EQ(o.score.polarity, Polarity::kDark);
   EXPECT_EQ(o.score.color_mode, ColorMode::kRgb);
   EXPECT_EQ(o.score.color_rgb[0], 250);
@@ -41,15 +40,19 @@ tracker:
   EXPECT_EQ(o.fallback_direction, FallbackDirection::kNone);
 }
 
-TEST(TrackerOptionsIoTest, NoSectionChangesNothingAndUnknownKeysWarn) {
+// One policy for every options file (solver/io/yaml_options.h): an unknown key is an error
+// naming the file, the line, the key and the nearest valid key.
+TEST(TrackerOptionsIoTest, NoSectionChangesNothingAndUnknownKeysAreErrors) {
   TrackerOptions o;
   ASSERT_TRUE(ApplyTrackerYaml("string: {bead_distances_m: [1, 2, 3]}\n", "R", &o).ok());
+  ASSERT_TRUE(ApplyTrackerYaml("tracker:\n", "R", &o).ok());
   EXPECT_EQ(o.detector.threshold, TrackerOptions{}.detector.threshold);
-  std::vector<std::string> warnings;
-  ASSERT_TRUE(ApplyTrackerYaml("tracker:\n  thresold: 3\n", "R.yaml", &o, &warnings).ok());
-  ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_NE(warnings[0].find("R.yaml:2"), std::string::npos) << warnings[0];
-  EXPECT_NE(warnings[0].find("tracker.thresold"), std::string::npos) << warnings[0];
+  const Status s = ApplyTrackerYaml("tracker:\n  thresold: 3\n", "R.yaml", &o);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.message(),
+            "R.yaml:2: unknown tracker option 'tracker.thresold' (did you mean 'threshold'?)");
+  EXPECT_EQ(SetTrackerOption("min_aera_px", "3", &o).message(),
+            "unknown tracker option 'tracker.min_aera_px' (did you mean 'min_area_px'?)");
 }
 
 TEST(TrackerOptionsIoTest, BadValuesNameFileLineAndKey) {
@@ -58,6 +61,7 @@ TEST(TrackerOptionsIoTest, BadValuesNameFileLineAndKey) {
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("RIG.yaml:2"), std::string::npos) << s.message();
   EXPECT_NE(s.message().find("min_area_px"), std::string::npos) << s.message();
+  EXPECT_EQ(s.message(), "RIG.yaml:2: tracker.min_area_px must be an integer, got 'many'");
   s = ApplyTrackerYaml("tracker:\n  polarity: purple\n", "RIG.yaml", &o);
   EXPECT_NE(s.message().find("purple"), std::string::npos) << s.message();
   s = ApplyTrackerYaml("tracker:\n  min_area_px: 50\n  max_area_px: 10\n", "RIG.yaml", &o);
@@ -79,6 +83,12 @@ TEST(TrackerOptionsIoTest, Assignments) {
   EXPECT_EQ(o.detector.threshold, 120);
   EXPECT_TRUE(ApplyTrackerOptionAssignment("color_rgb=10,20,30", &o).ok());
   EXPECT_EQ(o.score.color_rgb[1], 20);
+  EXPECT_TRUE(ApplyTrackerOptionAssignment("color_rgb=[1, 2, 3]", &o).ok());
+  EXPECT_EQ(o.score.color_rgb[2], 3);
+  EXPECT_FALSE(ApplyTrackerOptionAssignment("color_rgb=1,2", &o).ok());
+  EXPECT_FALSE(ApplyTrackerOptionAssignment("color_rgb=1,2,3,4", &o).ok());
+  EXPECT_TRUE(ApplyTrackerOptionAssignment("polarity= dark ", &o).ok());
+  EXPECT_EQ(o.score.polarity, Polarity::kDark);
   EXPECT_FALSE(ApplyTrackerOptionAssignment("threshold", &o).ok());
   EXPECT_FALSE(ApplyTrackerOptionAssignment("nonsense=1", &o).ok());
   EXPECT_FALSE(ApplyTrackerOptionAssignment("min_roundness=2", &o).ok());  // Check() fails.
