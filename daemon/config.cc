@@ -1,20 +1,18 @@
 // SPDX-License-Identifier: Apache-2.0
-// Parsing and validation of plumbd.yaml: strict (unknown keys are errors), every message names
-// the file and the key path.
+// Parsing and validation of plumbd.yaml through the tables of solver/io/yaml_options.h: strict
+// (an unknown key is an error naming the nearest valid one), every message names the file, the
+// line and the key path. ParseConfig is three stages: the document (with the --set overrides),
+// the tables, and the rules across keys that depend on the role.
 #include "daemon/config.h"
 
-#include <yaml-cpp/yaml.h>
-
-#include <cerrno>
-#include <cmath>
-#include <cstdlib>
+#include <algorithm>
 #include <fstream>
-#include <functional>
 #include <set>
 #include <sstream>
 
 #include "solver/camera_model.h"
 #include "solver/io/text_file.h"
+#include "solver/io/yaml_options.h"
 #include "solver/math/robust_loss.h"
 #include "solver/tracker/tracker_options_io.h"
 
@@ -41,10 +39,8 @@ const std::string& EmbeddedDefaultConfigText() {
 
 Status ApplyTrackerOptions(const std::map<std::string, std::string>& values,
                            tracker::TrackerOptions* options) {
-  for (const auto& [key, value] : values) {
-    PLUMB_RETURN_IF_ERROR(tracker::SetTrackerOption(key, value, options));
-  }
-  return options->Check();
+  const io::YamlNode map = io::YamlMapOf(values);
+  return tracker::ReadTrackerSection(io::YamlValue(map, "", "tracker"), options);
 }
 
 StatusOr<ConfigOverride> ParseConfigOverride(const std::string& text) {
@@ -57,466 +53,444 @@ StatusOr<ConfigOverride> ParseConfigOverride(const std::string& text) {
 
 namespace {
 
-// Walks one mapping node, remembering which keys were read so that the rest can be reported as
-// unknown. Every error is "<source>: <path>: <problem>".
-class Section {
- public:
-  Section(const YAML::Node& node, std::string source, std::string path, Status* error)
-      : node_(node), source_(std::move(source)), path_(std::move(path)), error_(error) {
-    if (node_ && !node_.IsNull() && !node_.IsMap()) {
-      Fail(path_.empty() ? "<top level>" : path_, "must be a mapping of keys to values");
-    }
-  }
+using io::IntRange;
+using io::OptionTable;
+using io::Range;
+using io::TextLength;
+using io::YamlNode;
+using io::YamlValue;
 
-  bool ok() const { return error_->ok(); }
-  bool Has(const std::string& key) const { return IsMap() && node_[key] && !node_[key].IsNull(); }
-  YAML::Node Raw(const std::string& key) {
-    seen_.insert(key);
-    // The const operator[]: on a mutable node yaml-cpp inserts a missing key into the map, which
-    // invalidates the iterators of a loop over that map (a use-after-free found by fuzzing).
-    const YAML::Node& node = node_;
-    return IsMap() ? node[key] : YAML::Node();
-  }
-  std::string Path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-  Section Sub(const std::string& key) { return Section(Raw(key), source_, Path(key), error_); }
+constexpr int kMaxInstants = 10000000;
 
-  void Fail(const std::string& key_path, const std::string& problem) {
-    if (error_->ok()) *error_ = InvalidArgument(source_ + ": " + key_path + ": " + problem);
-  }
-  void FailKey(const std::string& key, const std::string& problem) { Fail(Path(key), problem); }
+// ---- Stage 1: the document, with the overrides applied.
 
-  void String(const std::string& key, std::string* out, bool required = false) {
-    const YAML::Node n = Raw(key);
-    if (!n || n.IsNull()) {
-      if (required) FailKey(key, "is required");
-      return;
-    }
-    if (!n.IsScalar()) return FailKey(key, "must be a string");
-    *out = n.Scalar();
-  }
-
-  void Bool(const std::string& key, bool* out) {
-    const YAML::Node n = Raw(key);
-    if (!n || n.IsNull()) return;
-    bool v;
-    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) {
-      return FailKey(key, "must be true or false, not '" + Text(n) + "'");
-    }
-    *out = v;
-  }
-
-  void Int(const std::string& key, int* out, long lo, long hi) {
-    const YAML::Node n = Raw(key);
-    if (!n || n.IsNull()) return;
-    int64_t v = 0;
-    if (!n.IsScalar() || !io::ParseInt64(n.Scalar(), &v)) {
-      return FailKey(key, "must be an integer, not '" + Text(n) + "'");
-    }
-    if (v < lo || v > hi) {
-      return FailKey(key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                              "], not " + std::to_string(v));
-    }
-    *out = static_cast<int>(v);
-  }
-
-  void Double(const std::string& key, double* out, double lo, double hi) {
-    const YAML::Node n = Raw(key);
-    if (!n || n.IsNull()) return;
-    double v = 0;
-    if (!n.IsScalar() || !ParseFiniteDouble(n.Scalar(), &v)) {
-      return FailKey(key, "must be a number, not '" + Text(n) + "'");
-    }
-    if (!(v >= lo && v <= hi)) {
-      std::ostringstream os;
-      os << "must be in [" << lo << ", " << hi << "], not " << n.Scalar();
-      return FailKey(key, os.str());
-    }
-    *out = v;
-  }
-
-  void OneOf(const std::string& key, std::string* out, const std::vector<std::string>& allowed) {
-    std::string v = *out;
-    String(key, &v);
-    if (!ok()) return;
-    for (const auto& a : allowed) {
-      if (v == a) {
-        *out = v;
-        return;
-      }
-    }
-    FailKey(key, "must be one of " + io::Join(allowed, ", ") + ", not '" + v + "'");
-  }
-
-  // Reports the first key of the mapping that was never read.
-  void RejectUnknown() {
-    if (!ok() || !IsMap()) return;
-    for (const auto& kv : node_) {
-      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "<non-scalar key>";
-      if (!seen_.count(key)) return FailKey(key, "unknown key");
-    }
-  }
-
-  static std::string Text(const YAML::Node& n) {
-    if (n.IsScalar()) return n.Scalar();
-    if (n.IsSequence()) return "<list>";
-    if (n.IsMap()) return "<mapping>";
-    return "<null>";
-  }
-  static bool ParseFiniteDouble(const std::string& s, double* v) {
-    return io::ParseDouble(s, v) && std::isfinite(*v);
-  }
-
- private:
-  bool IsMap() const { return node_ && node_.IsMap(); }
-
-  YAML::Node node_;
-  std::string source_;
-  std::string path_;
-  Status* error_;
-  std::set<std::string> seen_;
-};
-
-// A map of scalar values as text (backend options, tracker options). With `allow_lists`, a
-// list of scalars becomes "a,b,c" (tracker colours).
-void StringMap(Section& parent, const std::string& key, std::map<std::string, std::string>* out,
-               bool allow_lists = false) {
-  const YAML::Node n = parent.Raw(key);
-  if (!n || n.IsNull()) return;
-  if (!n.IsMap()) return parent.FailKey(key, "must be a mapping of keys to values");
-  for (const auto& kv : n) {
-    const std::string k = kv.first.Scalar();
-    if (allow_lists && kv.second.IsSequence()) {
-      std::string joined;
-      for (const auto& item : kv.second) {
-        if (!item.IsScalar()) {
-          return parent.Fail(parent.Path(key) + "." + k, "must be a list of single values");
-        }
-        joined += (joined.empty() ? "" : ",") + item.Scalar();
-      }
-      (*out)[k] = joined;
-      continue;
-    }
-    if (!kv.second.IsScalar()) {
-      return parent.Fail(parent.Path(key) + "." + k, "must be a single value (string or number)");
-    }
-    (*out)[k] = kv.second.Scalar();
-  }
+// A value of an override has no line in the file: its messages name the file and the key.
+void ClearLines(YamlNode* node) {
+  node->line = 0;
+  node->key_line = 0;
+  for (YamlNode& child : node->children) ClearLines(&child);
 }
 
-void ParseCamera(Section& c, const std::string& path, CameraConfig* cam) {
-  c.String("id", &cam->id);
-  c.String("backend", &cam->backend);
-  c.String("device", &cam->device);
-  const YAML::Node size = c.Raw("image_size");
-  if (size && !size.IsNull()) {
-    int64_t w = 0, h = 0;
-    if (!size.IsSequence() || size.size() != 2 || !size[0].IsScalar() || !size[1].IsScalar() ||
-        !io::ParseInt64(size[0].Scalar(), &w) || !io::ParseInt64(size[1].Scalar(), &h)) {
-      return c.FailKey("image_size", "must be a list [width, height] of two integers");
+// Sets `value` at parts[i..] below `node` (map keys, or indices of lists), making the missing
+// mappings on the way.
+Status SetAt(YamlNode* node, const std::vector<std::string>& parts, size_t i, YamlNode value,
+             const std::string& key) {
+  const std::string& p = parts[i];
+  const bool last = i + 1 == parts.size();
+  YamlNode* child = nullptr;
+  if (node->IsList()) {
+    int64_t index = -1;
+    if (!io::ParseInt64(p, &index) || index < 0 ||
+        index >= static_cast<int64_t>(node->children.size())) {
+      return InvalidArgument("--set " + key + ": '" + p + "' is not an index of the list");
     }
-    if (w <= 0 || h <= 0 || w > 65535 || h > 65535) {
-      return c.FailKey("image_size", "width and height must be in [1, 65535]");
+    child = &node->children[static_cast<size_t>(index)];
+  } else {
+    if (!node->IsMap() && !node->IsNull()) {
+      return InvalidArgument("--set " + key + ": '" + p + "' is below a single value");
     }
-    cam->width = static_cast<int>(w);
-    cam->height = static_cast<int>(h);
-  }
-  StreamConfig& s = cam->stream;
-  c.String("pixel_format", &s.pixel_format);
-  if (c.ok() && !s.pixel_format.empty()) {
-    const auto pf = ParsePixelFormat(s.pixel_format);
-    if (!pf.ok()) c.FailKey("pixel_format", pf.status().message());
-  }
-  const YAML::Node roi = c.Raw("roi");
-  if (roi && !roi.IsNull()) {
-    int64_t v[4];
-    bool good = roi.IsSequence() && roi.size() == 4;
-    for (int i = 0; good && i < 4; ++i) {
-      good =
-          roi[i].IsScalar() && io::ParseInt64(roi[i].Scalar(), &v[i]) && v[i] >= 0 && v[i] <= 65535;
+    node->kind = YamlNode::Kind::kMap;
+    for (YamlNode& c : node->children) {
+      if (c.key == p) child = &c;
     }
-    if (!good)
-      return c.FailKey("roi", "must be [offset_x, offset_y, width, height], integers >= 0");
-    s.offset_x = static_cast<int>(v[0]);
-    s.offset_y = static_cast<int>(v[1]);
-    s.width = static_cast<int>(v[2]);
-    s.height = static_cast<int>(v[3]);
-  }
-  c.Double("frame_rate_hz", &s.frame_rate_hz, 0.0, 10000.0);
-  c.Double("exposure_us", &s.exposure_us, 0.0, 1e8);
-  c.Double("gain_db", &s.gain_db, -1.0, 100.0);
-  std::string trigger = TriggerModeName(s.trigger);
-  c.String("trigger", &trigger);
-  if (c.ok()) {
-    const auto mode = ParseTriggerMode(trigger);
-    if (!mode.ok()) {
-      c.FailKey("trigger", "must be free_run, software or hardware, not '" + trigger + "'");
-    } else {
-      s.trigger = *mode;
+    if (child == nullptr) {
+      node->children.emplace_back();
+      child = &node->children.back();
+      child->key = p;
     }
   }
-  c.String("trigger_source", &s.trigger_source);
-  c.Int("buffer_count", &s.buffer_count, 1, 1024);
-  StringMap(c, "options", &s.options);
-  c.RejectUnknown();
-  (void)path;
+  if (!last) return SetAt(child, parts, i + 1, std::move(value), key);
+  value.key = child->key;
+  *child = std::move(value);
+  return Status::Ok();
 }
 
-Status ApplyOverride(YAML::Node root, const ConfigOverride& o, const std::string& source) {
+Status ApplyOverride(const ConfigOverride& o, YamlNode* root) {
   std::vector<std::string> parts;
   std::stringstream ss(o.key);
   for (std::string p; std::getline(ss, p, '.');) {
     if (p.empty()) return InvalidArgument("--set " + o.key + ": empty key segment");
     parts.push_back(p);
   }
-  YAML::Node value;
-  try {
-    value = YAML::Load(o.value);
-  } catch (const YAML::Exception& e) {
-    return InvalidArgument("--set " + o.key + ": value '" + o.value + "' is not YAML: " + e.msg);
+  if (parts.empty()) return InvalidArgument("--set " + o.key + ": empty key");
+  StatusOr<YamlNode> value = io::ParseYaml(o.value, "--set " + o.key);
+  if (!value.ok()) {
+    return InvalidArgument("--set " + o.key + ": value '" + o.value +
+                           "' is not YAML: " + value.status().message());
   }
-  // yaml-cpp nodes are handles: walking by assignment would rebind, so recurse instead.
-  std::function<Status(YAML::Node, size_t)> set = [&](YAML::Node node, size_t i) -> Status {
-    const std::string& p = parts[i];
-    const bool last = i + 1 == parts.size();
-    if (node.IsSequence()) {
-      int64_t index = -1;
-      if (!io::ParseInt64(p, &index) || index < 0 || index >= static_cast<int64_t>(node.size())) {
-        return InvalidArgument("--set " + o.key + ": '" + p + "' is not an index of the list");
+  ClearLines(&*value);
+  return SetAt(root, parts, 0, std::move(*value), o.key);
+}
+
+StatusOr<YamlNode> ReadDocument(const std::string& yaml_text, const std::string& source,
+                                const std::vector<ConfigOverride>& overrides) {
+  PLUMB_ASSIGN_OR_RETURN(YamlNode root, io::ParseYaml(yaml_text, source));
+  if (root.IsNull()) root.kind = YamlNode::Kind::kMap;  // An empty file: every default.
+  if (!root.IsMap()) {
+    return InvalidArgument(source + ": the top level must be a mapping of keys, got " +
+                           root.Describe());
+  }
+  for (const ConfigOverride& o : overrides) PLUMB_RETURN_IF_ERROR(ApplyOverride(o, &root));
+  return root;
+}
+
+// ---- Stage 2: the tables.
+
+// Integers [a, b, ...] of the list `v`, `n` of them, each in `range`; else `problem`.
+Status ReadIntegers(const YamlValue& v, size_t n, IntRange range, const std::string& problem,
+                    std::vector<int>* out) {
+  bool good = v.node().IsList() && v.node().children.size() == n;
+  for (size_t i = 0; good && i < n; ++i) {
+    const StatusOr<int64_t> x = v.Item(i).Integer(range);
+    good = x.ok();
+    if (good) out->push_back(static_cast<int>(*x));
+  }
+  if (!good) return v.Error(problem + ", got " + v.node().Describe());
+  return Status::Ok();
+}
+
+Status ReadImageSize(const YamlValue& v, CameraConfig* cam) {
+  std::vector<int> size;
+  PLUMB_RETURN_IF_ERROR(ReadIntegers(v, 2, IntRange::Closed(1, 65535),
+                                     "must be a list [width, height] of two integers in 1..65535",
+                                     &size));
+  cam->width = size[0];
+  cam->height = size[1];
+  return Status::Ok();
+}
+
+std::string FormatImageSize(const CameraConfig& cam) {
+  if (cam.width == 0) return "";
+  return "[" + std::to_string(cam.width) + ", " + std::to_string(cam.height) + "]";
+}
+
+Status ReadRoi(const YamlValue& v, CameraConfig* cam) {
+  std::vector<int> roi;
+  PLUMB_RETURN_IF_ERROR(ReadIntegers(v, 4, IntRange::Closed(0, 65535),
+                                     "must be [offset_x, offset_y, width, height], integers in "
+                                     "0..65535",
+                                     &roi));
+  StreamConfig& s = cam->stream;
+  s.offset_x = roi[0];
+  s.offset_y = roi[1];
+  s.width = roi[2];
+  s.height = roi[3];
+  return Status::Ok();
+}
+
+std::string FormatRoi(const CameraConfig& cam) {
+  const StreamConfig& s = cam.stream;
+  if (s.width == 0 && s.height == 0 && s.offset_x == 0 && s.offset_y == 0) return "";
+  return "[" + std::to_string(s.offset_x) + ", " + std::to_string(s.offset_y) + ", " +
+         std::to_string(s.width) + ", " + std::to_string(s.height) + "]";
+}
+
+Status ReadPixelFormat(const YamlValue& v, CameraConfig* cam) {
+  PLUMB_ASSIGN_OR_RETURN(std::string name, v.Text());
+  if (!name.empty()) {
+    const StatusOr<PixelFormat> format = ParsePixelFormat(name);
+    if (!format.ok()) return v.Context(format.status());
+  }
+  cam->stream.pixel_format = std::move(name);
+  return Status::Ok();
+}
+
+const OptionTable<CameraConfig>& CameraTable() {
+  static const auto* table =
+      &(*new OptionTable<CameraConfig>())
+           .Text("id", &CameraConfig::id,
+                 "name in observations, status and calibrations (default: the device id)")
+           .Text("backend", &CameraConfig::backend,
+                 "synthetic | aravis | v4l2 | libcamera | file (role all/capture)")
+           .Text("device", &CameraConfig::device,
+                 "the backend's device id; \"*\" opens every device it finds")
+           .Custom("image_size", &ReadImageSize, &FormatImageSize,
+                   "[width, height], pixels (role solver: required; else from the device)")
+           .Custom(
+               "pixel_format", &ReadPixelFormat,
+               [](const CameraConfig& c) { return io::YamlQuote(c.stream.pixel_format); },
+               "requested pixel format (\"\" = the device's default)")
+           .Custom("roi", &ReadRoi, &FormatRoi, "[offset_x, offset_y, width, height], pixels")
+           .Number(
+               "frame_rate_hz", [](auto* c) { return &c->stream.frame_rate_hz; },
+               Range::Closed(0.0, 10000.0), "requested frame rate, Hz (0 = the device's)")
+           .Number(
+               "exposure_us", [](auto* c) { return &c->stream.exposure_us; },
+               Range::Closed(0.0, 1e8), "exposure time, microseconds (0 = auto/default)")
+           .Number(
+               "gain_db", [](auto* c) { return &c->stream.gain_db; }, Range::Closed(-1.0, 100.0),
+               "analogue gain, dB (< 0 = default)")
+           .Enum(
+               "trigger", [](auto* c) { return &c->stream.trigger; },
+               std::vector<std::pair<std::string, TriggerMode>>{
+                   {"free_run", TriggerMode::kFreeRun},
+                   {"software", TriggerMode::kSoftware},
+                   {"hardware", TriggerMode::kHardware}},
+               "free_run | software | hardware")
+           .Text(
+               "trigger_source", [](auto* c) { return &c->stream.trigger_source; },
+               "the trigger line of trigger: hardware")
+           .Int(
+               "buffer_count", [](auto* c) { return &c->stream.buffer_count; },
+               IntRange::Closed(1, 1024), "driver buffers in the pool")
+           .Strings(
+               "options", [](auto* c) { return &c->stream.options; }, /*allow_lists=*/false,
+               "backend-specific keys (documented by each backend)");
+  return *table;
+}
+
+// lcm.channels: fields of LcmConfig too.
+const OptionTable<LcmConfig>& ChannelTable() {
+  static const TextLength kChannel{1, 63};
+  static const auto* table =
+      &(*new OptionTable<LcmConfig>())
+           .Text("observations", &LcmConfig::observations_channel, kChannel,
+                 "bead_observation_t, capture -> solver")
+           .Text("calibration", &LcmConfig::calibration_channel, kChannel, "calibration_t")
+           .Text("status", &LcmConfig::status_channel, kChannel, "status_t")
+           .Text("command", &LcmConfig::command_channel, kChannel, "command_t");
+  return *table;
+}
+
+const OptionTable<LcmConfig>& LcmTable() {
+  static const auto* table =
+      &(*new OptionTable<LcmConfig>())
+           .Text("url", &LcmConfig::url, TextLength{1}, "LCM provider URL")
+           .Section(
+               "channels", [](auto* l) { return l; }, ChannelTable(), "the LCM channels");
+  return *table;
+}
+
+const OptionTable<BeadString>& StringTable() {
+  static const auto* table =
+      &(*new OptionTable<BeadString>())
+           .Numbers("bead_distances_m", &BeadString::bead_distances_m, io::ListSize{}, Range{},
+                    "metres from the fixed point, strictly increasing (role all/solver)")
+           .Check([](const YamlValue& map, BeadString* s) -> Status {
+             const YamlNode* d = map.node().Find("bead_distances_m");
+             if (d == nullptr || d->IsNull()) return Status::Ok();
+             const Status valid = s->Check();
+             return valid.ok() ? valid : map.Entry(*d).Context(valid);
+           });
+  return *table;
+}
+
+const OptionTable<CollectionConfig>& CollectionTable() {
+  using C = CollectionConfig;
+  static const auto* table =
+      &(*new OptionTable<C>())
+           .Int("instants_per_camera", &C::instants_per_camera, IntRange::Closed(1, kMaxInstants),
+                "instants in which each camera must see the string")
+           .Number("min_coverage", &C::min_coverage, Range::Closed(0.0, 1.0),
+                   "fraction of each camera's image grid hit by beads")
+           .Int("coverage_grid", &C::coverage_grid, IntRange::Closed(1, 64),
+                "the coverage grid is coverage_grid x coverage_grid cells")
+           .Int("max_instants", &C::max_instants, IntRange::Closed(1, kMaxInstants),
+                "hard stop (memory and solve time)")
+           .Int("min_beads", &C::min_beads, IntRange::Closed(1, 1000),
+                "an observation with fewer identified beads is not kept")
+           .Number("min_instant_interval_s", &C::min_instant_interval_s, Range::Closed(0.0, 3600.0),
+                   "keep at most one instant per interval, seconds (0 = every frame)")
+           .Number("sync_tolerance_s", &C::sync_tolerance_s, Range::Closed(1e-6, 1.0),
+                   "observations of different cameras within this time are one instant, s")
+           .Bool("auto_solve", &C::auto_solve, "solve as soon as the targets are reached")
+           .Bool("start_on_boot", &C::start_on_boot,
+                 "start collecting at start when no collection is to be resumed")
+           .Check([](const YamlValue& map, C* c) -> Status {
+             if (c->max_instants >= c->instants_per_camera) return Status::Ok();
+             const YamlNode* at = map.node().Find("max_instants");
+             const YamlValue v = at != nullptr ? map.Entry(*at) : map;
+             return v.Error("(" + std::to_string(c->max_instants) + ") is below " +
+                            map.PathOf("instants_per_camera") + " (" +
+                            std::to_string(c->instants_per_camera) + ")");
+           });
+  return *table;
+}
+
+const std::vector<std::string>& ExportNames() {
+  static const std::vector<std::string> names = {"opencv", "ros", "kalibr", "colmap"};
+  return names;
+}
+
+Status ReadExports(const YamlValue& v, PublishConfig* p) {
+  PLUMB_RETURN_IF_ERROR(v.ExpectList(io::ListSize{}, "export names"));
+  std::vector<std::string> exports;
+  for (const YamlValue& item : v.Items()) {
+    const std::string name = item.node().IsScalar() ? item.node().text : "";
+    if (std::find(ExportNames().begin(), ExportNames().end(), name) == ExportNames().end()) {
+      return item.Error("must be one of " + io::Join(ExportNames(), ", ") + ", got " +
+                        item.node().Describe());
+    }
+    exports.push_back(name);
+  }
+  p->exports = std::move(exports);
+  return Status::Ok();
+}
+
+std::string FormatExports(const PublishConfig& p) {
+  std::string text;
+  for (const std::string& e : p.exports) text += (text.empty() ? "" : ", ") + e;
+  return "[" + text + "]";
+}
+
+const OptionTable<PublishConfig>& PublishTable() {
+  static const auto* table =
+      &(*new OptionTable<PublishConfig>())
+           .Number("republish_period_s", &PublishConfig::republish_period_s,
+                   Range::Closed(0.0, 86400.0),
+                   "the last calibration_t again, for late subscribers, s (0 = never)")
+           .Int("history", &PublishConfig::history, IntRange::Closed(0, 100000),
+                "previous calibrations kept in <state>/history")
+           .Custom("exports", &ReadExports, &FormatExports,
+                   "files written beside calibration.json: any of opencv, ros, kalibr, colmap");
+  return *table;
+}
+
+const OptionTable<PersistenceConfig>& PersistenceTable() {
+  static const auto* table =
+      &(*new OptionTable<PersistenceConfig>())
+           .Int("fsync_every", &PersistenceConfig::fsync_every, IntRange::Closed(1, 1000000),
+                "fsync the observation log after this many events...")
+           .Number("fsync_interval_s", &PersistenceConfig::fsync_interval_s,
+                   Range::Closed(0.0, 3600.0), "...or this long after the first unsynced one, s");
+  return *table;
+}
+
+const OptionTable<SolverConfig>& SolverTable() {
+  static const auto* table =
+      &(*new OptionTable<SolverConfig>())
+           .Choice("distortion", &SolverConfig::distortion, DistortionPresetNames(),
+                   "the distortion model")
+           .Bool("fix_skew", &SolverConfig::fix_skew, "skew held at 0 (rectangular pixels)")
+           .Choice("robust_loss", &SolverConfig::robust_loss, RobustLossNames(),
+                   "the robust loss of the reprojection errors")
+           .Number("robust_loss_scale_px", &SolverConfig::robust_loss_scale_px,
+                   Range::Closed(1e-3, 1e3), "the robust loss's scale, pixels")
+           .Int("max_iterations", &SolverConfig::max_iterations, IntRange::Closed(1, 100000),
+                "iterations of each optimisation")
+           .Int("num_threads", &SolverConfig::num_threads, IntRange::Closed(1, 256),
+                "solver threads");
+  return *table;
+}
+
+// backends: {<name>: {key: value}}: each backend's options, read by the backend.
+Status ReadBackends(const YamlValue& v, DaemonConfig* config) {
+  PLUMB_RETURN_IF_ERROR(v.ExpectMap());
+  std::map<std::string, std::map<std::string, std::string>> backends;
+  for (const YamlNode& child : v.node().children) {
+    const YamlValue entry = v.Entry(child);
+    if (backends.count(child.key) != 0) return entry.Error("appears twice");
+    if (child.IsNull()) continue;
+    PLUMB_RETURN_IF_ERROR(io::ReadStrings(entry, /*allow_lists=*/false, &backends[child.key]));
+  }
+  config->backend_options = std::move(backends);
+  return Status::Ok();
+}
+
+// tracker: stored as text for the trackers of the capture hosts, checked here by the tracker's
+// own table (its keys and ranges).
+Status ReadTracker(const YamlValue& v, DaemonConfig* config) {
+  PLUMB_RETURN_IF_ERROR(io::ReadStrings(v, /*allow_lists=*/true, &config->tracker));
+  tracker::TrackerOptions options;
+  return tracker::ReadTrackerSection(v, &options);
+}
+
+const OptionTable<DaemonConfig>& ConfigTable() {
+  using D = DaemonConfig;
+  static const auto* table =
+      &(*new OptionTable<D>())
+           .Text("name", &D::name, TextLength{1, 64},
+                 "instance name: status_t.source, command_t.target")
+           .Enum("role", &D::role,
+                 std::vector<std::pair<std::string, Role>>{
+                     {"all", Role::kAll}, {"capture", Role::kCapture}, {"solver", Role::kSolver}},
+                 "all | capture | solver")
+           .Section("lcm", &D::lcm, LcmTable(), "LCM URL and channels")
+           .Text("state_directory", &D::state_directory, TextLength{1},
+                 "observation log, calibrations, history")
+           .Choice("log_level", &D::log_level, {"debug", "info", "warning", "error"},
+                   "debug | info | warning | error")
+           .Number("status_period_s", &D::status_period_s, Range::Closed(0.05, 60.0),
+                   "status_t period, seconds")
+           .Section("string", &D::string, StringTable(), "the bead string")
+           .List("cameras", &D::cameras, CameraTable(), io::ListSize{}, "the cameras")
+           .Custom(
+               "backends", &ReadBackends, [](const D&) { return std::string(); },
+               "backend-wide options, by backend name")
+           .Custom(
+               "tracker", &ReadTracker, [](const D&) { return std::string(); },
+               "the bead tracker's options (solver/tracker/tracker_options_io.h)")
+           .Section("collection", &D::collection, CollectionTable(), "when collection stops")
+           .Section("publish", &D::publish, PublishTable(), "what is published and kept")
+           .Section("persistence", &D::persistence, PersistenceTable(),
+                    "durability of the observation log")
+           .Section("solver", &D::solver, SolverTable(), "solver options");
+  return *table;
+}
+
+// ---- Stage 3: the rules across keys that depend on the role.
+
+// Each camera's id, backend and device for the role; camera ids unique.
+Status CheckCameras(const YamlValue& root, DaemonConfig* config) {
+  const YamlNode* list = root.node().Find("cameras");
+  const YamlValue cameras = list != nullptr ? root.Entry(*list) : root;
+  if (config->cameras.empty()) {
+    const std::string problem = config->RunsCapture()
+                                    ? "no camera to open: list at least one"
+                                    : "list the cameras of the rig (id, image_size)";
+    return list != nullptr ? cameras.Error(problem)
+                           : InvalidArgument(root.source() + ": cameras: " + problem);
+  }
+  std::set<std::string> ids;
+  for (size_t i = 0; i < config->cameras.size(); ++i) {
+    CameraConfig& cam = config->cameras[i];
+    const YamlValue item = cameras.Item(i);
+    auto error = [&](const std::string& key, const std::string& problem) {
+      const YamlValue at(item.node(), item.source(), item.PathOf(key));
+      return at.Error(problem);
+    };
+    if (config->RunsCapture()) {
+      if (cam.backend.empty()) return error("backend", "is required for role capture/all");
+      if (cam.device.empty()) return error("device", "is required for role capture/all");
+      if (cam.device == "*" && !cam.id.empty()) {
+        return error("id", "cannot name every device of device: \"*\"");
       }
-      if (last) {
-        node[static_cast<size_t>(index)] = value;
-        return Status::Ok();
+      if (cam.id.empty() && cam.device != "*") cam.id = cam.device;
+    } else {
+      if (cam.id.empty()) return error("id", "is required for role solver");
+      if (cam.width == 0) {
+        return error("image_size", "is required for role solver (the rig's image size)");
       }
-      return set(node[static_cast<size_t>(index)], i + 1);
     }
-    if (!node.IsMap() && !node.IsNull()) {
-      return InvalidArgument("--set " + o.key + ": '" + p + "' is below a single value");
+    if (!cam.id.empty() && !ids.insert(cam.id).second) {
+      return error("id", "names camera '" + cam.id + "', which is listed twice");
     }
-    if (last) {
-      node[p] = value;
-      return Status::Ok();
-    }
-    YAML::Node child = node[p];
-    if (!child || child.IsNull()) {
-      node[p] = YAML::Node(YAML::NodeType::Map);
-      child = node[p];
-    }
-    return set(child, i + 1);
-  };
-  (void)source;
-  return set(root, 0);
+  }
+  return Status::Ok();
+}
+
+Status CheckRole(const YamlValue& root, DaemonConfig* config) {
+  if (config->RunsSolver() && config->string.bead_distances_m.empty()) {
+    const YamlNode* s = root.node().Find("string");
+    const std::string problem = "is required for role " + std::string(RoleName(config->role));
+    if (s == nullptr)
+      return InvalidArgument(root.source() + ": string.bead_distances_m " + problem);
+    const YamlValue at(*s, root.source(), "string.bead_distances_m");
+    return at.Error(problem);
+  }
+  return CheckCameras(root, config);
 }
 
 }  // namespace
 
 StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::string& source,
                                    const std::vector<ConfigOverride>& overrides) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    return InvalidArgument(source + ": line " + std::to_string(e.mark.line + 1) +
-                           ": not valid YAML: " + e.msg);
-  }
-  if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  if (!root.IsMap()) return InvalidArgument(source + ": the top level must be a mapping of keys");
-  for (const auto& o : overrides) PLUMB_RETURN_IF_ERROR(ApplyOverride(root, o, source));
-
+  PLUMB_ASSIGN_OR_RETURN(const YamlNode root, ReadDocument(yaml_text, source, overrides));
   DaemonConfig config;
   config.source = source;
-  Status error;
-  try {
-    Section top(root, source, "", &error);
-    top.String("name", &config.name);
-    if (top.ok() && (config.name.empty() || config.name.size() > 64)) {
-      top.FailKey("name", "must be 1 to 64 characters");
-    }
-    std::string role = RoleName(config.role);
-    top.OneOf("role", &role, {"all", "capture", "solver"});
-    config.role = role == "capture"  ? Role::kCapture
-                  : role == "solver" ? Role::kSolver
-                                     : Role::kAll;
-    top.String("state_directory", &config.state_directory);
-    if (top.ok() && config.state_directory.empty()) top.FailKey("state_directory", "is empty");
-    top.OneOf("log_level", &config.log_level, {"debug", "info", "warning", "error"});
-    top.Double("status_period_s", &config.status_period_s, 0.05, 60.0);
-
-    {
-      Section lcm = top.Sub("lcm");
-      lcm.String("url", &config.lcm.url);
-      Section ch = lcm.Sub("channels");
-      ch.String("observations", &config.lcm.observations_channel);
-      ch.String("calibration", &config.lcm.calibration_channel);
-      ch.String("status", &config.lcm.status_channel);
-      ch.String("command", &config.lcm.command_channel);
-      for (const auto* c : {&config.lcm.observations_channel, &config.lcm.calibration_channel,
-                            &config.lcm.status_channel, &config.lcm.command_channel}) {
-        if (ch.ok() && (c->empty() || c->size() > 63)) {
-          ch.Fail(ch.Path("*"), "channel names must be 1 to 63 characters");
-        }
-      }
-      ch.RejectUnknown();
-      if (lcm.ok() && config.lcm.url.empty()) lcm.FailKey("url", "is empty");
-      lcm.RejectUnknown();
-    }
-
-    {
-      Section str = top.Sub("string");
-      const YAML::Node d = str.Raw("bead_distances_m");
-      if (d && !d.IsNull()) {
-        if (!d.IsSequence()) {
-          str.FailKey("bead_distances_m", "must be a list of distances in metres");
-        } else {
-          for (size_t i = 0; i < d.size() && str.ok(); ++i) {
-            double v = 0;
-            if (!d[i].IsScalar() || !Section::ParseFiniteDouble(d[i].Scalar(), &v)) {
-              str.Fail(str.Path("bead_distances_m") + "[" + std::to_string(i) + "]",
-                       "must be a number");
-            }
-            config.string.bead_distances_m.push_back(v);
-          }
-          if (str.ok()) {
-            const Status s = config.string.Check();
-            if (!s.ok()) str.FailKey("bead_distances_m", s.message());
-          }
-        }
-      }
-      str.RejectUnknown();
-    }
-
-    {
-      const YAML::Node cams = top.Raw("cameras");
-      if (cams && !cams.IsNull()) {
-        if (!cams.IsSequence()) {
-          top.FailKey("cameras", "must be a list of cameras");
-        } else {
-          for (size_t i = 0; i < cams.size() && top.ok(); ++i) {
-            const std::string path = "cameras[" + std::to_string(i) + "]";
-            Section c(cams[i], source, path, &error);
-            CameraConfig cam;
-            ParseCamera(c, path, &cam);
-            config.cameras.push_back(cam);
-          }
-        }
-      }
-    }
-
-    {
-      Section backends = top.Sub("backends");
-      const YAML::Node b = top.Raw("backends");
-      if (b && b.IsMap()) {
-        for (const auto& kv : b) {
-          const std::string name = kv.first.Scalar();
-          StringMap(backends, name, &config.backend_options[name]);
-        }
-      }
-    }
-    StringMap(top, "tracker", &config.tracker, /*allow_lists=*/true);
-    if (top.ok()) {
-      tracker::TrackerOptions options;
-      const Status t = ApplyTrackerOptions(config.tracker, &options);
-      if (!t.ok()) top.Fail("tracker", t.message());
-    }
-
-    {
-      Section c = top.Sub("collection");
-      CollectionConfig& cc = config.collection;
-      c.Int("instants_per_camera", &cc.instants_per_camera, 1, 10000000);
-      c.Double("min_coverage", &cc.min_coverage, 0.0, 1.0);
-      c.Int("coverage_grid", &cc.coverage_grid, 1, 64);
-      c.Int("max_instants", &cc.max_instants, 1, 10000000);
-      c.Int("min_beads", &cc.min_beads, 1, 1000);
-      c.Double("min_instant_interval_s", &cc.min_instant_interval_s, 0.0, 3600.0);
-      c.Double("sync_tolerance_s", &cc.sync_tolerance_s, 1e-6, 1.0);
-      c.Bool("auto_solve", &cc.auto_solve);
-      c.Bool("start_on_boot", &cc.start_on_boot);
-      c.RejectUnknown();
-    }
-
-    {
-      Section p = top.Sub("publish");
-      p.Double("republish_period_s", &config.publish.republish_period_s, 0.0, 86400.0);
-      p.Int("history", &config.publish.history, 0, 100000);
-      const YAML::Node e = p.Raw("exports");
-      if (e && !e.IsNull()) {
-        config.publish.exports.clear();
-        if (!e.IsSequence()) {
-          p.FailKey("exports", "must be a list (any of opencv, ros, kalibr, colmap)");
-        } else {
-          for (size_t i = 0; i < e.size() && p.ok(); ++i) {
-            const std::string v = e[i].IsScalar() ? e[i].Scalar() : "";
-            if (v != "opencv" && v != "ros" && v != "kalibr" && v != "colmap") {
-              p.Fail(
-                  p.Path("exports") + "[" + std::to_string(i) + "]",
-                  "must be one of opencv, ros, kalibr, colmap, not '" + Section::Text(e[i]) + "'");
-            }
-            config.publish.exports.push_back(v);
-          }
-        }
-      }
-      p.RejectUnknown();
-    }
-
-    {
-      Section p = top.Sub("persistence");
-      p.Int("fsync_every", &config.persistence.fsync_every, 1, 1000000);
-      p.Double("fsync_interval_s", &config.persistence.fsync_interval_s, 0.0, 3600.0);
-      p.RejectUnknown();
-    }
-
-    {
-      Section s = top.Sub("solver");
-      SolverConfig& sc = config.solver;
-      s.OneOf("distortion", &sc.distortion, DistortionPresetNames());
-      s.Bool("fix_skew", &sc.fix_skew);
-      s.OneOf("robust_loss", &sc.robust_loss, RobustLossNames());
-      s.Double("robust_loss_scale_px", &sc.robust_loss_scale_px, 1e-3, 1e3);
-      s.Int("max_iterations", &sc.max_iterations, 1, 100000);
-      s.Int("num_threads", &sc.num_threads, 1, 256);
-      s.RejectUnknown();
-    }
-    top.RejectUnknown();
-  } catch (const YAML::Exception& e) {
-    return InvalidArgument(source + ": " + e.msg);
-  }
-  if (!error.ok()) return error;
-
-  // Cross-field rules.
-  auto fail = [&](const std::string& key, const std::string& problem) {
-    return InvalidArgument(source + ": " + key + ": " + problem);
-  };
-  if (config.RunsSolver() && config.string.bead_distances_m.empty()) {
-    return fail("string.bead_distances_m",
-                "is required for role " + std::string(RoleName(config.role)));
-  }
-  if (config.cameras.empty()) {
-    return fail("cameras", config.RunsCapture() ? "no camera to open: list at least one"
-                                                : "list the cameras of the rig (id, image_size)");
-  }
-  std::set<std::string> ids;
-  for (size_t i = 0; i < config.cameras.size(); ++i) {
-    CameraConfig& cam = config.cameras[i];
-    const std::string path = "cameras[" + std::to_string(i) + "]";
-    if (config.RunsCapture()) {
-      if (cam.backend.empty()) return fail(path + ".backend", "is required for role capture/all");
-      if (cam.device.empty()) return fail(path + ".device", "is required for role capture/all");
-      if (cam.device == "*" && !cam.id.empty()) {
-        return fail(path + ".id", "cannot name every device of device: \"*\"");
-      }
-      if (cam.id.empty() && cam.device != "*") cam.id = cam.device;
-    } else {
-      if (cam.id.empty()) return fail(path + ".id", "is required for role solver");
-      if (cam.width == 0) {
-        return fail(path + ".image_size", "is required for role solver (the rig's image size)");
-      }
-    }
-    if (!cam.id.empty() && !ids.insert(cam.id).second) {
-      return fail(path + ".id", "camera '" + cam.id + "' is listed twice");
-    }
-  }
-  if (config.collection.max_instants < config.collection.instants_per_camera) {
-    return fail("collection.max_instants", "is below collection.instants_per_camera");
-  }
+  const YamlValue top(root, source);
+  PLUMB_RETURN_IF_ERROR(ConfigTable().Read(top, &config));
+  PLUMB_RETURN_IF_ERROR(CheckRole(top, &config));
   return config;
 }
 

@@ -126,8 +126,10 @@ struct ConfigOverride {
 // Parses "a.b.c=value"; kInvalidArgument when there is no '=' or the key is empty.
 StatusOr<ConfigOverride> ParseConfigOverride(const std::string& text);
 
-// Parses and validates a configuration. `source` names it in messages. Unknown keys, wrong types
-// and out-of-range values are errors "<source>: <key.path>: <problem>".
+// Parses and validates a configuration. `source` names it in messages. Unknown keys (with the
+// nearest valid one), wrong types and out-of-range values are errors
+// "<source>:<line>: <key.path> <problem>" (solver/io/yaml_options.h); a value set by an override
+// has no line.
 StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::string& source,
                                    const std::vector<ConfigOverride>& overrides = {});
 // Reads `path` ("" or "default" = the embedded default) and parses it.

@@ -133,7 +133,7 @@ TEST(ConfigTest, OverridesApplyBeforeValidation) {
 }
 
 TEST(ConfigTest, MalformedInputNamesTheKey) {
-  ExpectError("role: [all", "line", "not valid YAML");
+  ExpectError("role: [all", "test.yaml:1:", "not valid YAML");
   ExpectError("- just\n- a list\n", "top level", "mapping");
   ExpectError(std::string(kSolverConfig) + "colection: {}\n", "colection", "unknown key");
   ExpectError(std::string(kSolverConfig) + "collection: {instants_per_camera: many}\n",
@@ -187,6 +187,30 @@ TEST(ConfigTest, MalformedInputNamesTheKey) {
   ExpectError(
       std::string(kSolverConfig) + "collection: {instants_per_camera: 500, max_instants: 100}\n",
       "collection.max_instants", "below");
+}
+
+// One policy for every options file (solver/io/yaml_options.h): the file, the line, the key path,
+// and for an unknown key the nearest valid one; a value given by --set has no line in the file.
+TEST(ConfigTest, MessagesNameTheLineAndTheNearestKey) {
+  auto message = [](const std::string& yaml, const std::vector<ConfigOverride>& o = {}) {
+    const StatusOr<DaemonConfig> c = ParseConfig(yaml, "test.yaml", o);
+    return c.ok() ? std::string("accepted") : c.status().message();
+  };
+  EXPECT_EQ(message("rol: all\n"), "test.yaml:1: unknown key 'rol' (did you mean 'role'?)");
+  EXPECT_EQ(message(std::string(kSolverConfig) + "collection:\n  min_beads: 0\n"),
+            "test.yaml:9: collection.min_beads must be in 1..1000, got 0");
+  EXPECT_EQ(message(std::string(kSolverConfig) + "collection: {instants_per_camera: 500, "
+                                                 "max_instants: 100}\n"),
+            "test.yaml:8: collection.max_instants (100) is below "
+            "collection.instants_per_camera (500)");
+  EXPECT_EQ(message(kSolverConfig, {{"solver.num_threads", "0"}}),
+            "test.yaml: solver.num_threads must be in 1..256, got 0");
+  EXPECT_EQ(message(kSolverConfig, {{"cameras.5.id", "x"}}),
+            "--set cameras.5.id: '5' is not an index of the list");
+  EXPECT_EQ(message(std::string(kSolverConfig) + "tracker:\n  min_area: 3\n"),
+            "test.yaml:9: unknown tracker option 'tracker.min_area' (did you mean 'min_area_px'?)");
+  EXPECT_EQ(message("role: capture\ncameras:\n  - {backend: v4l2}\n"),
+            "test.yaml:3: cameras[0].device is required for role capture/all");
 }
 
 TEST(ConfigTest, TrackerOptionsAreValidatedByTheTracker) {

@@ -525,7 +525,8 @@ TEST(DaemonConfigCliTest, MalformedConfigFailsNamingTheKey) {
   std::ofstream(dir + "/typo.yaml") << "rol: all\n";
   code = daemon_test::RunCommand({daemon_test::PlumbdPath(), "--config", dir + "/typo.yaml"}, &out);
   EXPECT_EQ(code, 1);
-  EXPECT_NE(out.find("rol: unknown key"), std::string::npos) << out;
+  EXPECT_NE(out.find("typo.yaml:1: unknown key 'rol' (did you mean 'role'?)"), std::string::npos)
+      << out;
 
   code = daemon_test::RunCommand(
       {daemon_test::PlumbdPath(), "--config", "default", "--check-config"}, &out);
