@@ -14,13 +14,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <mutex>
-#include <set>
 #include <sstream>
 #include <thread>
 
 #include "capture/device_clock.h"
 #include "solver/io/text_file.h"
+#include "solver/io/yaml_options.h"
 #include "solver/logging.h"
 
 namespace plumb {
@@ -98,105 +99,64 @@ struct AravisOptions {
   int64_t probe_retries = 3;
 };
 
-StatusOr<int64_t> ParseInt(const std::string& camera, const std::string& key,
-                           const std::string& value, int64_t min_value) {
-  int64_t v = 0;
-  if (!io::ParseInt64(value, &v) || v < min_value) {
-    return InvalidArgument("camera '" + camera + "': aravis option " + key + "=" + value +
-                           " is not an integer >= " + std::to_string(min_value));
+Status ReadPacketSize(const io::YamlValue& v, AravisOptions* o) {
+  if (v.node().IsScalar() && v.node().text == "auto") {
+    o->packet_size = "auto";
+    return Status::Ok();
   }
-  return v;
+  const StatusOr<int64_t> size =
+      v.Integer(io::IntRange::Closed(64, std::numeric_limits<gint>::max()));
+  if (!size.ok()) return v.Error("must be auto or an integer >= 64, got " + v.node().Describe());
+  o->packet_size = std::to_string(*size);
+  return Status::Ok();
+}
+
+// The per-camera options (StreamConfig::options, plumbd.yaml `cameras[].options`).
+const io::OptionTable<AravisOptions>& AravisOptionTable() {
+  using O = AravisOptions;
+  using io::IntRange;
+  static const auto* table =
+      &(*new io::OptionTable<O>("aravis option"))
+           .Custom(
+               "packet_size", &ReadPacketSize, [](const O& o) { return o.packet_size; },
+               "GigE Vision packet size, bytes, or auto (negotiated)")
+           .Int("packet_delay_ns", &O::packet_delay_ns, IntRange::AtLeast(0),
+                "inter-packet delay, ns (GigE Vision)")
+           .Enum("packet_resend", &O::packet_resend, io::ZeroOne<int>(),
+                 "0 | 1: ask for lost packets")
+           .Int("packet_timeout_us", &O::packet_timeout_us, IntRange::AtLeast(0),
+                "wait for a missing packet, us")
+           .Int("initial_packet_timeout_us", &O::initial_packet_timeout_us, IntRange::AtLeast(0),
+                "wait for the first packet of a frame, us")
+           .Int("frame_retention_us", &O::frame_retention_us, IntRange::AtLeast(1000),
+                "wait for an incomplete frame, us")
+           .Int("socket_buffer_bytes", &O::socket_buffer_bytes, IntRange::AtLeast(65536),
+                "receive buffer of the stream socket, bytes")
+           .Enum("packet_socket", &O::packet_socket, io::ZeroOne<int>(),
+                 "0 | 1: the packet socket (default: off on loopback)")
+           .Enum("clock", &O::clock_host,
+                 std::vector<std::pair<std::string, bool>>{{"device", false}, {"host", true}},
+                 "device | host: the frame timestamps")
+           .Enum("ptp", &O::ptp, io::ZeroOne<bool>(), "0 | 1: enable PTP (IEEE 1588) on the camera")
+           .Number("ptp_utc_offset_s", &O::ptp_utc_offset_s, io::Range{},
+                   "TAI - UTC of PTP timestamps, seconds")
+           .Enum("copy", &O::copy, io::ZeroOne<bool>(),
+                 "0 | 1: copy frames out of the driver buffers")
+           .Text("features", &O::features,
+                 "GenICam features set after configuration (arv_device_set_features_from_string)")
+           .Int("probe_after_ms", &O::probe_after_ms, IntRange::AtLeast(10),
+                "probe the control channel after this long without a frame, ms")
+           .Int("probe_timeout_ms", &O::probe_timeout_ms, IntRange::AtLeast(1),
+                "each probe's timeout, ms")
+           .Int("probe_retries", &O::probe_retries, IntRange::AtLeast(1),
+                "probes before the camera is lost");
+  return *table;
 }
 
 StatusOr<AravisOptions> ParseOptions(const std::map<std::string, std::string>& options,
                                      const std::string& camera) {
-  static const std::set<std::string> kKeys = {"packet_size",
-                                              "packet_delay_ns",
-                                              "packet_resend",
-                                              "packet_timeout_us",
-                                              "initial_packet_timeout_us",
-                                              "frame_retention_us",
-                                              "socket_buffer_bytes",
-                                              "packet_socket",
-                                              "clock",
-                                              "ptp",
-                                              "ptp_utc_offset_s",
-                                              "copy",
-                                              "features",
-                                              "probe_after_ms",
-                                              "probe_timeout_ms",
-                                              "probe_retries"};
   AravisOptions o;
-  for (const auto& option : options) {
-    // Named references, not a structured binding: C++17 lambdas cannot capture those (clang).
-    const std::string& key = option.first;
-    const std::string& value = option.second;
-    if (kKeys.count(key) == 0) {
-      std::vector<std::string> known(kKeys.begin(), kKeys.end());
-      return InvalidArgument("camera '" + camera + "': unknown aravis option '" + key +
-                             "' (known: " + Join(known) + ")");
-    }
-    auto flag = [&](int* out) -> Status {
-      if (value != "0" && value != "1") {
-        return InvalidArgument("camera '" + camera + "': aravis option " + key + "=" + value +
-                               " must be 0 or 1");
-      }
-      *out = value == "1" ? 1 : 0;
-      return Status::Ok();
-    };
-    auto integer = [&](int64_t* out, int64_t min_value) -> Status {
-      PLUMB_ASSIGN_OR_RETURN(*out, ParseInt(camera, key, value, min_value));
-      return Status::Ok();
-    };
-    if (key == "packet_size") {
-      if (value != "auto") {
-        int64_t v = 0;
-        PLUMB_RETURN_IF_ERROR(integer(&v, 64));
-      }
-      o.packet_size = value;
-    } else if (key == "packet_delay_ns") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.packet_delay_ns, 0));
-    } else if (key == "packet_resend") {
-      PLUMB_RETURN_IF_ERROR(flag(&o.packet_resend));
-    } else if (key == "packet_timeout_us") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.packet_timeout_us, 0));
-    } else if (key == "initial_packet_timeout_us") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.initial_packet_timeout_us, 0));
-    } else if (key == "frame_retention_us") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.frame_retention_us, 1000));
-    } else if (key == "socket_buffer_bytes") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.socket_buffer_bytes, 65536));
-    } else if (key == "packet_socket") {
-      PLUMB_RETURN_IF_ERROR(flag(&o.packet_socket));
-    } else if (key == "clock") {
-      if (value != "device" && value != "host") {
-        return InvalidArgument("camera '" + camera + "': aravis option clock=" + value +
-                               " must be device or host");
-      }
-      o.clock_host = value == "host";
-    } else if (key == "ptp") {
-      int v = 0;
-      PLUMB_RETURN_IF_ERROR(flag(&v));
-      o.ptp = v == 1;
-    } else if (key == "ptp_utc_offset_s") {
-      if (!io::ParseDouble(value, &o.ptp_utc_offset_s) || !std::isfinite(o.ptp_utc_offset_s)) {
-        return InvalidArgument("camera '" + camera + "': aravis option ptp_utc_offset_s=" + value +
-                               " is not a number");
-      }
-    } else if (key == "copy") {
-      int v = 0;
-      PLUMB_RETURN_IF_ERROR(flag(&v));
-      o.copy = v == 1;
-    } else if (key == "features") {
-      o.features = value;
-    } else if (key == "probe_after_ms") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.probe_after_ms, 10));
-    } else if (key == "probe_timeout_ms") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.probe_timeout_ms, 1));
-    } else if (key == "probe_retries") {
-      PLUMB_RETURN_IF_ERROR(integer(&o.probe_retries, 1));
-    }
-  }
+  PLUMB_RETURN_IF_ERROR(AravisOptionTable().ReadMap(options, "camera '" + camera + "'", &o));
   return o;
 }
 
@@ -676,138 +636,179 @@ class AravisSourceImpl : public AravisSource {
     return frame;
   }
 
+  // Configure() as stages, each a GenICam feature group; the first failure stops it. The options
+  // are read first: a bad option changes nothing on the camera.
   Status ConfigureLocked(const StreamConfig& config) {
     PLUMB_ASSIGN_OR_RETURN(AravisOptions options, ParseOptions(config.options, info_.id));
     if (config.buffer_count < 1) {
       return InvalidArgument(Name() + ": buffer_count must be >= 1, got " +
                              std::to_string(config.buffer_count));
     }
+    PLUMB_RETURN_IF_ERROR(SetPixelFormat(config));
+    PLUMB_RETURN_IF_ERROR(SetRegion(config));
+    PLUMB_RETURN_IF_ERROR(SetFrameRate(config));
+    PLUMB_RETURN_IF_ERROR(SetExposure(config));
+    PLUMB_RETURN_IF_ERROR(SetGain(config));
+    PLUMB_RETURN_IF_ERROR(SetTrigger(config));
+    PLUMB_RETURN_IF_ERROR(SetTransport(options));
+    PLUMB_RETURN_IF_ERROR(ReadPayload());
+    options_ = options;
+    config_ = config;
+    trigger_ = config.trigger;
+    configured_ = true;
+    return Status::Ok();
+  }
+
+  // "<camera>: cannot set <what>: <the GError's message>" (and clears it).
+  Status CannotSet(const std::string& what, GError** error) const {
+    return InvalidArgument(Name() + ": cannot set " + what + ": " + TakeError(error));
+  }
+
+  // The first GenICam name of the format that the camera offers.
+  Status SetPixelFormat(const StreamConfig& config) {
     GError* error = nullptr;
-    auto fail = [&](const std::string& what) {
-      return InvalidArgument(Name() + ": cannot set " + what + ": " + TakeError(&error));
-    };
-
-    if (!config.pixel_format.empty()) {
-      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(PixelFormat format, ParsePixelFormat(config.pixel_format),
-                                          Name());
-      guint n = 0;
-      const char** names = arv_camera_dup_available_pixel_formats_as_strings(camera_, &n, &error);
-      std::vector<std::string> offered = TakeStrings(names, n);
-      g_clear_error(&error);
-      std::string chosen;
-      for (const std::string& name : GenicamPixelFormatNames(format)) {
-        for (const std::string& o : offered) {
-          if (o == name && chosen.empty()) chosen = name;
-        }
-      }
-      if (chosen.empty()) {
-        return InvalidArgument(Name() + " does not offer pixel format " + config.pixel_format +
-                               " (offers: " + Join(offered) + ")");
-      }
-      arv_camera_set_pixel_format_from_string(camera_, chosen.c_str(), &error);
-      if (error != nullptr) return fail("pixel format " + chosen);
-    }
-
-    if (config.width > 0 || config.height > 0 || config.offset_x > 0 || config.offset_y > 0) {
-      gint x0 = 0, y0 = 0, w0 = 0, h0 = 0;
-      arv_camera_get_region(camera_, &x0, &y0, &w0, &h0, &error);
-      if (error != nullptr) return fail("region (reading it)");
-      const int w = config.width > 0 ? config.width : w0;
-      const int h = config.height > 0 ? config.height : h0;
-      gint wmin = 0, wmax = 0, hmin = 0, hmax = 0;
-      arv_camera_get_width_bounds(camera_, &wmin, &wmax, &error);
-      g_clear_error(&error);
-      arv_camera_get_height_bounds(camera_, &hmin, &hmax, &error);
-      g_clear_error(&error);
-      gint sensor_w = 0, sensor_h = 0;
-      arv_camera_get_sensor_size(camera_, &sensor_w, &sensor_h, &error);
-      g_clear_error(&error);
-      if (w < wmin || (wmax > 0 && w > wmax) || h < hmin || (hmax > 0 && h > hmax) ||
-          (sensor_w > 0 && config.offset_x + w > sensor_w) ||
-          (sensor_h > 0 && config.offset_y + h > sensor_h)) {
-        return InvalidArgument(
-            Name() + ": region " + std::to_string(w) + "x" + std::to_string(h) + "+" +
-            std::to_string(config.offset_x) + "+" + std::to_string(config.offset_y) +
-            " is outside the sensor (" + std::to_string(sensor_w) + "x" + std::to_string(sensor_h) +
-            ", width " + std::to_string(wmin) + ".." + std::to_string(wmax) + ", height " +
-            std::to_string(hmin) + ".." + std::to_string(hmax) + ")");
-      }
-      arv_camera_set_region(camera_, config.offset_x, config.offset_y, w, h, &error);
-      if (error != nullptr) return fail("region");
-      gint x = 0, y = 0, rw = 0, rh = 0;
-      arv_camera_get_region(camera_, &x, &y, &rw, &rh, &error);
-      g_clear_error(&error);
-      if (x != config.offset_x || y != config.offset_y || rw != w || rh != h) {
-        return InvalidArgument(Name() + " rounded the region " + std::to_string(w) + "x" +
-                               std::to_string(h) + "+" + std::to_string(config.offset_x) + "+" +
-                               std::to_string(config.offset_y) + " to " + std::to_string(rw) + "x" +
-                               std::to_string(rh) + "+" + std::to_string(x) + "+" +
-                               std::to_string(y) + " (check its increments)");
+    if (config.pixel_format.empty()) return Status::Ok();
+    PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(PixelFormat format, ParsePixelFormat(config.pixel_format),
+                                        Name());
+    guint n = 0;
+    const char** names = arv_camera_dup_available_pixel_formats_as_strings(camera_, &n, &error);
+    std::vector<std::string> offered = TakeStrings(names, n);
+    g_clear_error(&error);
+    std::string chosen;
+    for (const std::string& name : GenicamPixelFormatNames(format)) {
+      for (const std::string& o : offered) {
+        if (o == name && chosen.empty()) chosen = name;
       }
     }
-
-    if (config.frame_rate_hz > 0) {
-      if (!arv_camera_is_frame_rate_available(camera_, &error)) {
-        g_clear_error(&error);
-        return Unimplemented(Name() + " has no frame rate control");
-      }
-      double lo = 0, hi = 0;
-      arv_camera_get_frame_rate_bounds(camera_, &lo, &hi, &error);
-      g_clear_error(&error);
-      if (hi > 0 && (config.frame_rate_hz < lo || config.frame_rate_hz > hi)) {
-        return InvalidArgument(Name() + ": frame rate " + std::to_string(config.frame_rate_hz) +
-                               " Hz is outside " + std::to_string(lo) + ".." + std::to_string(hi) +
-                               " Hz");
-      }
-      arv_camera_set_frame_rate(camera_, config.frame_rate_hz, &error);
-      if (error != nullptr) return fail("frame rate");
+    if (chosen.empty()) {
+      return InvalidArgument(Name() + " does not offer pixel format " + config.pixel_format +
+                             " (offers: " + Join(offered) + ")");
     }
+    arv_camera_set_pixel_format_from_string(camera_, chosen.c_str(), &error);
+    if (error != nullptr) return CannotSet("pixel format " + chosen, &error);
+    return Status::Ok();
+  }
 
-    if (config.exposure_us > 0) {
-      if (!arv_camera_is_exposure_time_available(camera_, &error)) {
-        g_clear_error(&error);
-        return Unimplemented(Name() + " has no exposure time control");
-      }
-      if (arv_camera_is_exposure_auto_available(camera_, nullptr)) {
-        arv_camera_set_exposure_time_auto(camera_, ARV_AUTO_OFF, &error);
-        g_clear_error(&error);
-      }
-      double lo = 0, hi = 0;
-      arv_camera_get_exposure_time_bounds(camera_, &lo, &hi, &error);
-      g_clear_error(&error);
-      if (hi > 0 && (config.exposure_us < lo || config.exposure_us > hi)) {
-        return InvalidArgument(Name() + ": exposure " + std::to_string(config.exposure_us) +
-                               " us is outside " + std::to_string(lo) + ".." + std::to_string(hi) +
-                               " us");
-      }
-      arv_camera_set_exposure_time(camera_, config.exposure_us, &error);
-      if (error != nullptr) return fail("exposure time");
+  // The ROI, checked against the sensor and read back (cameras round to their increments).
+  Status SetRegion(const StreamConfig& config) {
+    GError* error = nullptr;
+    if (!(config.width > 0 || config.height > 0 || config.offset_x > 0 || config.offset_y > 0))
+      return Status::Ok();
+    gint x0 = 0, y0 = 0, w0 = 0, h0 = 0;
+    arv_camera_get_region(camera_, &x0, &y0, &w0, &h0, &error);
+    if (error != nullptr) return CannotSet("region (reading it)", &error);
+    const int w = config.width > 0 ? config.width : w0;
+    const int h = config.height > 0 ? config.height : h0;
+    gint wmin = 0, wmax = 0, hmin = 0, hmax = 0;
+    arv_camera_get_width_bounds(camera_, &wmin, &wmax, &error);
+    g_clear_error(&error);
+    arv_camera_get_height_bounds(camera_, &hmin, &hmax, &error);
+    g_clear_error(&error);
+    gint sensor_w = 0, sensor_h = 0;
+    arv_camera_get_sensor_size(camera_, &sensor_w, &sensor_h, &error);
+    g_clear_error(&error);
+    if (w < wmin || (wmax > 0 && w > wmax) || h < hmin || (hmax > 0 && h > hmax) ||
+        (sensor_w > 0 && config.offset_x + w > sensor_w) ||
+        (sensor_h > 0 && config.offset_y + h > sensor_h)) {
+      return InvalidArgument(
+          Name() + ": region " + std::to_string(w) + "x" + std::to_string(h) + "+" +
+          std::to_string(config.offset_x) + "+" + std::to_string(config.offset_y) +
+          " is outside the sensor (" + std::to_string(sensor_w) + "x" + std::to_string(sensor_h) +
+          ", width " + std::to_string(wmin) + ".." + std::to_string(wmax) + ", height " +
+          std::to_string(hmin) + ".." + std::to_string(hmax) + ")");
     }
-
-    if (config.gain_db >= 0) {
-      if (!arv_camera_is_gain_available(camera_, &error)) {
-        g_clear_error(&error);
-        return Unimplemented(Name() + " has no gain control");
-      }
-      if (arv_camera_is_gain_auto_available(camera_, nullptr)) {
-        arv_camera_set_gain_auto(camera_, ARV_AUTO_OFF, &error);
-        g_clear_error(&error);
-      }
-      double lo = 0, hi = 0;
-      arv_camera_get_gain_bounds(camera_, &lo, &hi, &error);
-      g_clear_error(&error);
-      if (hi > lo && (config.gain_db < lo || config.gain_db > hi)) {
-        return InvalidArgument(Name() + ": gain " + std::to_string(config.gain_db) +
-                               " is outside " + std::to_string(lo) + ".." + std::to_string(hi));
-      }
-      arv_camera_set_gain(camera_, config.gain_db, &error);
-      if (error != nullptr) return fail("gain");
+    arv_camera_set_region(camera_, config.offset_x, config.offset_y, w, h, &error);
+    if (error != nullptr) return CannotSet("region", &error);
+    gint x = 0, y = 0, rw = 0, rh = 0;
+    arv_camera_get_region(camera_, &x, &y, &rw, &rh, &error);
+    g_clear_error(&error);
+    if (x != config.offset_x || y != config.offset_y || rw != w || rh != h) {
+      return InvalidArgument(Name() + " rounded the region " + std::to_string(w) + "x" +
+                             std::to_string(h) + "+" + std::to_string(config.offset_x) + "+" +
+                             std::to_string(config.offset_y) + " to " + std::to_string(rw) + "x" +
+                             std::to_string(rh) + "+" + std::to_string(x) + "+" +
+                             std::to_string(y) + " (check its increments)");
     }
+    return Status::Ok();
+  }
 
+  // The frame rate, within the camera's bounds.
+  Status SetFrameRate(const StreamConfig& config) {
+    GError* error = nullptr;
+    if (config.frame_rate_hz <= 0) return Status::Ok();
+    if (!arv_camera_is_frame_rate_available(camera_, &error)) {
+      g_clear_error(&error);
+      return Unimplemented(Name() + " has no frame rate control");
+    }
+    double lo = 0, hi = 0;
+    arv_camera_get_frame_rate_bounds(camera_, &lo, &hi, &error);
+    g_clear_error(&error);
+    if (hi > 0 && (config.frame_rate_hz < lo || config.frame_rate_hz > hi)) {
+      return InvalidArgument(Name() + ": frame rate " + std::to_string(config.frame_rate_hz) +
+                             " Hz is outside " + std::to_string(lo) + ".." + std::to_string(hi) +
+                             " Hz");
+    }
+    arv_camera_set_frame_rate(camera_, config.frame_rate_hz, &error);
+    if (error != nullptr) return CannotSet("frame rate", &error);
+    return Status::Ok();
+  }
+
+  // Manual exposure (auto exposure off).
+  Status SetExposure(const StreamConfig& config) {
+    GError* error = nullptr;
+    if (config.exposure_us <= 0) return Status::Ok();
+    if (!arv_camera_is_exposure_time_available(camera_, &error)) {
+      g_clear_error(&error);
+      return Unimplemented(Name() + " has no exposure time control");
+    }
+    if (arv_camera_is_exposure_auto_available(camera_, nullptr)) {
+      arv_camera_set_exposure_time_auto(camera_, ARV_AUTO_OFF, &error);
+      g_clear_error(&error);
+    }
+    double lo = 0, hi = 0;
+    arv_camera_get_exposure_time_bounds(camera_, &lo, &hi, &error);
+    g_clear_error(&error);
+    if (hi > 0 && (config.exposure_us < lo || config.exposure_us > hi)) {
+      return InvalidArgument(Name() + ": exposure " + std::to_string(config.exposure_us) +
+                             " us is outside " + std::to_string(lo) + ".." + std::to_string(hi) +
+                             " us");
+    }
+    arv_camera_set_exposure_time(camera_, config.exposure_us, &error);
+    if (error != nullptr) return CannotSet("exposure time", &error);
+    return Status::Ok();
+  }
+
+  // Manual gain (auto gain off).
+  Status SetGain(const StreamConfig& config) {
+    GError* error = nullptr;
+    if (config.gain_db < 0) return Status::Ok();
+    if (!arv_camera_is_gain_available(camera_, &error)) {
+      g_clear_error(&error);
+      return Unimplemented(Name() + " has no gain control");
+    }
+    if (arv_camera_is_gain_auto_available(camera_, nullptr)) {
+      arv_camera_set_gain_auto(camera_, ARV_AUTO_OFF, &error);
+      g_clear_error(&error);
+    }
+    double lo = 0, hi = 0;
+    arv_camera_get_gain_bounds(camera_, &lo, &hi, &error);
+    g_clear_error(&error);
+    if (hi > lo && (config.gain_db < lo || config.gain_db > hi)) {
+      return InvalidArgument(Name() + ": gain " + std::to_string(config.gain_db) + " is outside " +
+                             std::to_string(lo) + ".." + std::to_string(hi));
+    }
+    arv_camera_set_gain(camera_, config.gain_db, &error);
+    if (error != nullptr) return CannotSet("gain", &error);
+    return Status::Ok();
+  }
+
+  // The trigger mode, then continuous acquisition.
+  Status SetTrigger(const StreamConfig& config) {
+    GError* error = nullptr;
     switch (config.trigger) {
       case TriggerMode::kFreeRun:
         arv_camera_clear_triggers(camera_, &error);
-        if (error != nullptr) return fail("free-run (clearing triggers)");
+        if (error != nullptr) return CannotSet("free-run (clearing triggers)", &error);
         break;
       case TriggerMode::kSoftware:
         if (!arv_camera_is_software_trigger_supported(camera_, &error)) {
@@ -815,7 +816,7 @@ class AravisSourceImpl : public AravisSource {
           return Unimplemented(Name() + " has no software trigger");
         }
         arv_camera_set_trigger(camera_, "Software", &error);
-        if (error != nullptr) return fail("software trigger");
+        if (error != nullptr) return CannotSet("software trigger", &error);
         break;
       case TriggerMode::kHardware: {
         guint n = 0;
@@ -829,27 +830,33 @@ class AravisSourceImpl : public AravisSource {
                                  "' (offers: " + Join(sources) + ")");
         }
         arv_camera_set_trigger(camera_, config.trigger_source.c_str(), &error);
-        if (error != nullptr) return fail("hardware trigger on " + config.trigger_source);
+        if (error != nullptr)
+          return CannotSet("hardware trigger on " + config.trigger_source, &error);
         break;
       }
     }
     arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
-    if (error != nullptr) return fail("continuous acquisition mode");
+    if (error != nullptr) return CannotSet("continuous acquisition mode", &error);
+    return Status::Ok();
+  }
 
+  // GigE Vision packet size and delay, PTP, and the raw features of the options.
+  Status SetTransport(const AravisOptions& options) {
+    GError* error = nullptr;
     if (is_gv_ && !options.packet_size.empty()) {
       if (options.packet_size == "auto") {
         arv_camera_gv_auto_packet_size(camera_, &error);
-        if (error != nullptr) return fail("packet size (auto)");
+        if (error != nullptr) return CannotSet("packet size (auto)", &error);
       } else {
         int64_t size = 0;  // Checked by ParseOptions.
         io::ParseInt64(options.packet_size, &size);
         arv_camera_gv_set_packet_size(camera_, static_cast<gint>(size), &error);
-        if (error != nullptr) return fail("packet size " + options.packet_size);
+        if (error != nullptr) return CannotSet("packet size " + options.packet_size, &error);
       }
     }
     if (is_gv_ && options.packet_delay_ns >= 0) {
       arv_camera_gv_set_packet_delay(camera_, options.packet_delay_ns, &error);
-      if (error != nullptr) return fail("packet delay");
+      if (error != nullptr) return CannotSet("packet delay", &error);
     }
     if (options.ptp) {
       const char* feature = nullptr;
@@ -862,13 +869,19 @@ class AravisSourceImpl : public AravisSource {
         return Unimplemented(Name() + " has no PTP support (neither PtpEnable nor GevIEEE1588)");
       }
       arv_camera_set_boolean(camera_, feature, TRUE, &error);
-      if (error != nullptr) return fail(std::string(feature) + "=true");
+      if (error != nullptr) return CannotSet(std::string(feature) + "=true", &error);
     }
     if (!options.features.empty()) {
       if (!arv_device_set_features_from_string(device_, options.features.c_str(), &error)) {
-        return fail("features '" + options.features + "'");
+        return CannotSet("features '" + options.features + "'", &error);
       }
     }
+    return Status::Ok();
+  }
+
+  // What the stream needs to know: the current GenICam format and the payload size.
+  Status ReadPayload() {
+    GError* error = nullptr;
     const char* current = arv_camera_get_pixel_format_as_string(camera_, &error);
     g_clear_error(&error);
     genicam_format_ = current != nullptr ? current : "";
@@ -877,10 +890,6 @@ class AravisSourceImpl : public AravisSource {
       g_clear_error(&error);
       return Unavailable(Name() + " reports no payload size");
     }
-    options_ = options;
-    config_ = config;
-    trigger_ = config.trigger;
-    configured_ = true;
     return Status::Ok();
   }
 
@@ -935,19 +944,16 @@ AravisBackend::AravisBackend() = default;
 AravisBackend::~AravisBackend() = default;
 
 Status AravisBackend::Initialize(const std::map<std::string, std::string>& options) {
-  for (const auto& [key, value] : options) {
-    if (key == "enable_fake_interface") {
-      if (value == "1") {
-        arv_enable_interface("Fake");
-      } else if (value != "0") {
-        return InvalidArgument("aravis backend option enable_fake_interface=" + value +
-                               " must be 0 or 1");
-      }
-    } else {
-      return InvalidArgument("unknown aravis backend option '" + key +
-                             "' (known: enable_fake_interface)");
-    }
-  }
+  struct BackendOptions {
+    bool enable_fake_interface = false;
+  };
+  static const auto* table =
+      &(*new io::OptionTable<BackendOptions>("aravis backend option"))
+           .Enum("enable_fake_interface", &BackendOptions::enable_fake_interface,
+                 io::ZeroOne<bool>(), "0 | 1: Aravis' fake camera (tests)");
+  BackendOptions o;
+  PLUMB_RETURN_IF_ERROR(table->ReadMap(options, "backends.aravis", &o));
+  if (o.enable_fake_interface) arv_enable_interface("Fake");
   return Status::Ok();
 }
 

@@ -215,16 +215,19 @@ TEST_F(AravisBackendTest, RefusesWhatTheCameraDoesNotOffer) {
   expect_error(c, StatusCode::kInvalidArgument, "no trigger source 'Line1' (offers: Line0");
   c = Config();
   c.options["packet_sise"] = "1500";
-  expect_error(c, StatusCode::kInvalidArgument, "unknown aravis option 'packet_sise'");
+  expect_error(c, StatusCode::kInvalidArgument,
+               "unknown aravis option 'packet_sise' (did you mean 'packet_size'?)");
   c = Config();
   c.options["packet_size"] = "big";
-  expect_error(c, StatusCode::kInvalidArgument, "packet_size=big");
+  expect_error(c, StatusCode::kInvalidArgument,
+               "packet_size must be auto or an integer >= 64, got 'big'");
   c = Config();
   c.options["probe_retries"] = "0";
-  expect_error(c, StatusCode::kInvalidArgument, "probe_retries=0 is not an integer >= 1");
+  expect_error(c, StatusCode::kInvalidArgument, "probe_retries must be a positive integer, got 0");
   c = Config();
   c.options["probe_after_ms"] = "soon";
-  expect_error(c, StatusCode::kInvalidArgument, "probe_after_ms=soon");
+  expect_error(c, StatusCode::kInvalidArgument,
+               "probe_after_ms must be an integer >= 10, got 'soon'");
   c = Config();
   c.options["ptp"] = "1";
   expect_error(c, StatusCode::kUnimplemented, "no PTP support");

@@ -19,6 +19,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "capture/device_clock.h"
+#include "solver/io/yaml_options.h"
 #include "solver/logging.h"
 
 namespace plumb {
@@ -181,23 +182,25 @@ class LibcameraSource : public FrameSource {
       return InvalidArgument(Name() + ": buffer_count must be >= 1, got " +
                              std::to_string(config.buffer_count));
     }
-    std::string role_name;
-    bool copy = false;
-    bool boottime = false;
-    for (const auto& [key, value] : config.options) {
-      if (key == "role") {
-        role_name = value;
-      } else if (key == "copy" && (value == "0" || value == "1")) {
-        copy = value == "1";
-      } else if (key == "sensor_clock" && (value == "monotonic" || value == "boottime")) {
-        boottime = value == "boottime";
-      } else if (key == "copy" || key == "sensor_clock") {
-        return InvalidArgument(Name() + ": bad libcamera option " + key + "=" + value);
-      } else {
-        return InvalidArgument(Name() + ": unknown libcamera option '" + key +
-                               "' (known: role, copy, sensor_clock)");
-      }
-    }
+    struct Options {
+      std::string role;
+      bool copy = false;
+      bool boottime = false;
+    };
+    static const auto* table =
+        &(*new io::OptionTable<Options>("libcamera option"))
+             .Text("role", &Options::role, "the stream role (default: video)")
+             .Enum("copy", &Options::copy, io::ZeroOne<bool>(),
+                   "0 | 1: copy frames out of the driver buffers")
+             .Enum("sensor_clock", &Options::boottime,
+                   std::vector<std::pair<std::string, bool>>{{"monotonic", false},
+                                                             {"boottime", true}},
+                   "monotonic | boottime: the clock of the sensor timestamps");
+    Options options;
+    PLUMB_RETURN_IF_ERROR(table->ReadMap(config.options, Name(), &options));
+    const std::string& role_name = options.role;
+    const bool copy = options.copy;
+    const bool boottime = options.boottime;
     if (config.trigger != TriggerMode::kFreeRun) {
       return Unimplemented(Name() + ": libcamera has no " + TriggerModeName(config.trigger) +
                            " trigger; only free_run");

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "solver/io/text_file.h"
+#include "solver/io/yaml_options.h"
 #include "solver/logging.h"
 #include "solver/simulation/random.h"
 
@@ -163,10 +164,8 @@ Status SyntheticFrameSource::Configure(const StreamConfig& config) {
   if (config.buffer_count < 1) {
     return InvalidArgument(who + ": buffer_count must be at least 1");
   }
-  if (!config.options.empty()) {
-    return InvalidArgument(who + ": unknown option '" + config.options.begin()->first +
-                           "' (the synthetic backend has no per-camera options)");
-  }
+  static const auto* no_options = new io::OptionTable<StreamConfig>("synthetic option");
+  PLUMB_RETURN_IF_ERROR(no_options->ReadMap(config.options, who, nullptr));
   const uint64_t loop = world_->prerender_frames();
   if (loop > 0) {
     const double bytes = static_cast<double>(loop) * world_->scene().NumCameras() * c.info.width *
@@ -380,54 +379,45 @@ StatusOr<Frame> SyntheticFrameSource::NextFrame(std::chrono::milliseconds timeou
 // ---------------------------------------------------------------------------------------------
 // SyntheticBackend
 
-Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& options) {
-  std::string room_path = "default";
-  bool realtime = false;
-  uint64_t max_frames = 0;
+namespace {
+
+// The backend-wide options (plumbd.yaml `backends.synthetic`).
+struct SyntheticOptions {
+  std::string room = "default";
   std::optional<uint64_t> seed;
-  std::optional<PixelFormat> format;
+  bool realtime = false;
+  uint64_t frames = 0;
+  std::optional<PixelFormat> pixel_format;
   uint64_t prerender_frames = 0;
-  for (const auto& option : options) {
-    // Named references, not a structured binding: C++17 lambdas cannot capture those (clang).
-    const std::string& key = option.first;
-    const std::string& value = option.second;
-    auto integer = [&](uint64_t* out) -> Status {
-      int64_t v = 0;
-      if (!io::ParseInt64(value, &v) || v < 0) {
-        return InvalidArgument("synthetic backend: option '" + key +
-                               "' must be a non-negative integer, got '" + value + "'");
-      }
-      *out = static_cast<uint64_t>(v);
-      return Status::Ok();
-    };
-    if (key == "room") {
-      room_path = value;
-    } else if (key == "seed") {
-      uint64_t s = 0;
-      PLUMB_RETURN_IF_ERROR(integer(&s));
-      seed = s;
-    } else if (key == "realtime") {
-      if (value == "true" || value == "1" || value == "yes") {
-        realtime = true;
-      } else if (value == "false" || value == "0" || value == "no") {
-        realtime = false;
-      } else {
-        return InvalidArgument("synthetic backend: option 'realtime' must be true or false, got '" +
-                               value + "'");
-      }
-    } else if (key == "frames") {
-      PLUMB_RETURN_IF_ERROR(integer(&max_frames));
-    } else if (key == "prerender_frames") {
-      PLUMB_RETURN_IF_ERROR(integer(&prerender_frames));
-    } else if (key == "pixel_format") {
-      PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(format, ParsePixelFormat(value),
-                                          "synthetic backend: option 'pixel_format'");
-    } else {
-      return InvalidArgument(
-          "synthetic backend: unknown option '" + key +
-          "' (known: room, seed, realtime, frames, pixel_format, prerender_frames)");
-    }
-  }
+};
+
+const io::OptionTable<SyntheticOptions>& SyntheticOptionTable() {
+  using O = SyntheticOptions;
+  static const auto* table =
+      &(*new io::OptionTable<O>("synthetic backend option"))
+           .Text("room", &O::room, "the embedded room (default) or the path of a room YAML")
+           .Int("seed", &O::seed, io::IntRange::AtLeast(0),
+                "replaces the room's seeds (scene, render; observations + 1000)")
+           .Bool("realtime", &O::realtime, "pace frames at the cameras' frame rate")
+           .Int("frames", &O::frames, io::IntRange::AtLeast(0), "frames per camera (0 = endless)")
+           .Parsed("pixel_format", &O::pixel_format, &ParsePixelFormat, &PixelFormatName,
+                   "the frames' pixel format (default: the room's)")
+           .Int("prerender_frames", &O::prerender_frames, io::IntRange::AtLeast(0),
+                "render this many frames at start and loop over them (0 = render each)");
+  return *table;
+}
+
+}  // namespace
+
+Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& options) {
+  SyntheticOptions o;
+  PLUMB_RETURN_IF_ERROR(SyntheticOptionTable().ReadMap(options, "synthetic backend", &o));
+  const std::string& room_path = o.room;
+  const std::optional<uint64_t>& seed = o.seed;
+  const bool realtime = o.realtime;
+  const uint64_t max_frames = o.frames;
+  const std::optional<PixelFormat>& format = o.pixel_format;
+  const uint64_t prerender_frames = o.prerender_frames;
   PLUMB_ASSIGN_OR_RETURN(SyntheticRoom room, LoadRoom(room_path));
   if (seed) {
     room.scene.seed = *seed;

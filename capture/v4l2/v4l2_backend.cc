@@ -16,8 +16,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "capture/device_clock.h"
+#include "solver/io/yaml_options.h"
 #include "solver/logging.h"
 
 namespace plumb {
@@ -198,15 +200,11 @@ class V4l2Source : public FrameSource {
                              std::to_string(config.buffer_count));
     }
     bool copy = false;
-    for (const auto& [key, value] : config.options) {
-      if (key == "copy" && (value == "0" || value == "1")) {
-        copy = value == "1";
-      } else if (key == "copy") {
-        return InvalidArgument(Name() + ": v4l2 option copy=" + value + " must be 0 or 1");
-      } else {
-        return InvalidArgument(Name() + ": unknown v4l2 option '" + key + "' (known: copy)");
-      }
-    }
+    static const auto* table = &(*new io::OptionTable<bool>("v4l2 option"))
+                                    .Enum(
+                                        "copy", [](auto* c) { return c; }, io::ZeroOne<bool>(),
+                                        "0 | 1: copy frames out of the driver buffers");
+    PLUMB_RETURN_IF_ERROR(table->ReadMap(config.options, Name(), &copy));
     if (config.trigger != TriggerMode::kFreeRun) {
       return Unimplemented(Name() + ": V4L2 has no " + TriggerModeName(config.trigger) +
                            " trigger; only free_run");
@@ -634,15 +632,13 @@ V4l2Backend::V4l2Backend() : io_(SystemV4l2Io(true)), system_io_(true) {}
 V4l2Backend::V4l2Backend(std::shared_ptr<V4l2Io> io) : io_(std::move(io)), system_io_(false) {}
 
 Status V4l2Backend::Initialize(const std::map<std::string, std::string>& options) {
-  for (const auto& [key, value] : options) {
-    if (key != "libv4l") {
-      return InvalidArgument("unknown v4l2 backend option '" + key + "' (known: libv4l)");
-    }
-    if (value != "0" && value != "1") {
-      return InvalidArgument("v4l2 backend option libv4l=" + value + " must be 0 or 1");
-    }
-    if (system_io_) io_ = SystemV4l2Io(value == "1");
-  }
+  std::optional<bool> libv4l;
+  static const auto* table = &(*new io::OptionTable<std::optional<bool>>("v4l2 backend option"))
+                                  .Enum(
+                                      "libv4l", [](auto* o) { return o; }, io::ZeroOne<bool>(),
+                                      "0 | 1: open devices through libv4l2 (format conversions)");
+  PLUMB_RETURN_IF_ERROR(table->ReadMap(options, "backends.v4l2", &libv4l));
+  if (libv4l && system_io_) io_ = SystemV4l2Io(*libv4l);
   return Status::Ok();
 }
 
