@@ -94,8 +94,9 @@ Status ReadCameraId(const io::YamlValue& v, CameraInfo* c) {
 // rig asking for what plumb does not model yet is refused (Unimplemented), not calibrated as
 // something else; `supported` is what plumb calibrates today.
 template <typename T>
-typename io::OptionTable<T>::ReadFn OnlySupported(std::string supported, std::string other,
-                                                  std::string why) {
+typename io::OptionTable<T>::ReadFn OnlySupported(const std::string& supported,
+                                                  const std::string& other,
+                                                  const std::string& why) {
   return [supported, other, why](const io::YamlValue& v, T*) -> Status {
     PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
     if (text == supported) return Status::Ok();

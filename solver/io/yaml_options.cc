@@ -189,8 +189,8 @@ std::string NearestKey(const std::string& key, const std::vector<std::string>& k
 std::string IntRange::Expected() const {
   // The limits of the field's type (IntRange of an int field is clipped to int) are no bound to
   // name: "an integer", not "an integer in -2147483648..2147483647".
-  const bool no_lo = lo == std::numeric_limits<int64_t>::min() ||
-                     lo == std::numeric_limits<int32_t>::min();
+  const bool no_lo =
+      lo == std::numeric_limits<int64_t>::min() || lo == std::numeric_limits<int32_t>::min();
   const bool no_hi = hi == std::numeric_limits<int64_t>::max() ||
                      hi == std::numeric_limits<int32_t>::max() ||
                      hi == std::numeric_limits<uint32_t>::max();
