@@ -8,9 +8,12 @@
 
 #include "solver/io/text_file.h"
 #include "solver/io/yaml_options.h"
+#include "solver/logging.h"
 
 namespace plumb {
 namespace {
+
+constexpr char kLogCategory[] = "solver.io";
 
 // Well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF): YAML is
 // Unicode text, and an id that is not would be written back (RigToYaml, CALIB.json) as another
@@ -90,9 +93,9 @@ Status ReadCameraId(const io::YamlValue& v, CameraInfo* c) {
   return Status::Ok();
 }
 
-// A key of DESIGN.md that an open issue adds (cameras[].shutter, string.motion): read so that a
-// rig asking for what plumb does not model yet is refused (Unimplemented), not calibrated as
-// something else; `supported` is what plumb calibrates today.
+// A key of DESIGN.md that an open issue adds (string.motion): read so that a rig asking for what
+// plumb cannot model yet is refused (Unimplemented), not calibrated as something else;
+// `supported` is what plumb calibrates today.
 template <typename T>
 typename io::OptionTable<T>::ReadFn OnlySupported(const std::string& supported,
                                                   const std::string& other,
@@ -107,11 +110,32 @@ typename io::OptionTable<T>::ReadFn OnlySupported(const std::string& supported,
   };
 }
 
+// The shutter keys of DESIGN.md (cameras[].shutter, cameras[].line_delay_ns). The rolling-shutter
+// model does not exist yet: such a camera is calibrated as a global-shutter one, which is what a
+// user of a rolling-shutter webcam gets from other tools too, with a warning that says so (the
+// row delay biases the beads of a fast swing along the motion).
+constexpr char kRollingShutterWarning[] =
+    "a rolling shutter is not modelled yet: the camera is calibrated as a global-shutter one "
+    "(expect a bias along fast motion; slow swings keep it small)";
+
+Status ReadShutter(const io::YamlValue& v, CameraInfo*) {
+  PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
+  if (text == "global") return Status::Ok();
+  if (text == "rolling") {
+    PLUMB_LOG(kWarning, kLogCategory)
+        << v.Where() << ": " << v.path() << ": rolling: " << kRollingShutterWarning;
+    return Status::Ok();
+  }
+  return v.Error("must be global or rolling, got " + v.node().Describe());
+}
+
 Status ReadLineDelay(const io::YamlValue& v, CameraInfo*) {
   PLUMB_ASSIGN_OR_RETURN(const double delay_ns, v.Number(io::Range::AtLeast(0.0)));
-  if (delay_ns == 0.0) return Status::Ok();
-  return v.Context(Unimplemented(
-      "a rolling shutter is not supported yet (plumb calibrates global-shutter cameras only)"));
+  if (delay_ns > 0.0) {
+    PLUMB_LOG(kWarning, kLogCategory)
+        << v.Where() << ": " << v.path() << ": " << kRollingShutterWarning;
+  }
+  return Status::Ok();
 }
 
 const io::OptionTable<CameraInfo>& CameraTable() {
@@ -129,13 +153,11 @@ const io::OptionTable<CameraInfo>& CameraTable() {
                "[width, height], pixels")
            .Required()
            .Custom(
-               "shutter",
-               OnlySupported<CameraInfo>("global", "rolling",
-                                         "plumb calibrates global-shutter cameras only"),
-               [](const CameraInfo&) { return std::string(); }, "global (rolling: not yet)")
+               "shutter", &ReadShutter, [](const CameraInfo&) { return std::string(); },
+               "global or rolling (rolling: calibrated as global for now, with a warning)")
            .Custom(
                "line_delay_ns", &ReadLineDelay, [](const CameraInfo&) { return std::string(); },
-               "row delay of a rolling shutter, ns (only 0 yet)");
+               "row delay of a rolling shutter, ns (not modelled yet: a warning when > 0)");
   return *table;
 }
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "solver/io/text_file.h"
+#include "solver/logging.h"
 
 namespace plumb {
 namespace {
@@ -110,10 +111,24 @@ TEST(RigYaml, KeysOfTheOpenIssuesAreRefusedUntilSupported) {
     EXPECT_EQ(u.status().code(), StatusCode::kUnimplemented) << u.status().ToString();
     EXPECT_EQ(u.status().message().rfind(message, 0), 0u) << u.status().message();
   };
-  unsupported(rig("", "    shutter: rolling\n"),
-              "rig.yaml:6: cameras[0].shutter: rolling is not supported yet");
-  unsupported(rig("", "    line_delay_ns: 29.6\n"),
-              "rig.yaml:6: cameras[0].line_delay_ns: a rolling shutter is not supported yet");
+  // A rolling shutter is calibrated as a global one, with a warning naming the line and key.
+  std::vector<std::string> logged;
+  SetLogSink([&](LogLevel level, const char*, const std::string& msg) {
+    if (level == LogLevel::kWarning) logged.push_back(msg);
+  });
+  EXPECT_TRUE(ParseRigYaml(rig("", "    shutter: rolling\n"), "rig.yaml").ok());
+  EXPECT_TRUE(ParseRigYaml(rig("", "    line_delay_ns: 29.6\n"), "rig.yaml").ok());
+  EXPECT_TRUE(
+      ParseRigYaml(rig("", "    shutter: global\n    line_delay_ns: 0\n"), "rig.yaml").ok());
+  SetLogSink(nullptr);
+  ASSERT_EQ(logged.size(), 2u);
+  EXPECT_EQ(logged[0].rfind("rig.yaml:6: cameras[0].shutter: rolling: a rolling shutter is not "
+                            "modelled yet",
+                            0),
+            0u)
+      << logged[0];
+  EXPECT_EQ(logged[1].rfind("rig.yaml:6: cameras[0].line_delay_ns: a rolling shutter", 0), 0u)
+      << logged[1];
   unsupported(rig("  motion: free\n", ""), "rig.yaml:3: string.motion: free is not supported yet");
   ExpectError(rig("", "    shutter: fast\n"),
               "rig.yaml:6: cameras[0].shutter must be global or rolling, got 'fast'");
