@@ -2,9 +2,7 @@
 // The dispatcher from a Dataset to a Calibration, and the single-camera path.
 #include "solver/calibrate.h"
 
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include "solver/logging.h"
@@ -13,11 +11,6 @@ namespace plumb {
 namespace {
 
 constexpr char kLogCategory[] = "solver";
-int64_t NowUnixNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 }  // namespace
 
@@ -57,11 +50,7 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
                               "' cannot be calibrated: " + r.summary.message);
   }
 
-  Calibration calib;
-  calib.created_unix_ns = NowUnixNs();
-  char id[64];
-  std::snprintf(id, sizeof(id), "plumb-%lld", static_cast<long long>(calib.created_unix_ns));
-  calib.calibration_id = id;
+  Calibration calib = NewCalibration();
 
   CameraCalibration cam;
   cam.camera = info;

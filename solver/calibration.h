@@ -66,4 +66,7 @@ struct Calibration {
   int FindCamera(const std::string& id) const;
 };
 
+// An empty calibration stamped now: created_unix_ns and calibration_id "<id_prefix>-<ns>".
+Calibration NewCalibration(const std::string& id_prefix = "plumb");
+
 }  // namespace plumb

@@ -38,32 +38,15 @@ int Fail(const std::string& message, int code = 1) {
 }
 
 int RunCalibrate3d(const std::vector<std::string>& args) {
-  cli::Flags flags(args,
-                   {"points", "rig", "out", "distortion", "distortion-level", "max-iterations"},
-                   {"estimate-skew", "quiet", "help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
-  }
-  if (!flags.ok()) return Fail(flags.error() + " (see plumb calibrate-3d --help)", 2);
-  if (!flags.positional().empty())
-    return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
-  if (!flags.Has("points") || !flags.Has("rig") || !flags.Has("out")) {
-    return Fail("--points POINTS.csv, --rig RIG.yaml and --out CALIB.json are required", 2);
+  cli::Flags flags(args, cli::TargetValueFlags({"points", "rig"}), cli::kTargetSwitches);
+  if (int code = cli::CheckTargetUsage(
+          "calibrate-3d", flags, {"points", "rig", "out"},
+          "--points POINTS.csv, --rig RIG.yaml and --out CALIB.json are required", &PrintHelp);
+      code >= 0) {
+    return code;
   }
   Object3dOptions options;
-  bool select = false;
-  if (!cli::ParseDistortionFlag(flags, &options.estimate_distortion, &select)) {
-    return Fail(
-        "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL", 2);
-  }
-  options.select_distortion = select;
-  options.distortion_test_level =
-      flags.GetDouble("distortion-level", options.distortion_test_level);
-  options.fix_skew = !flags.Has("estimate-skew");
-  options.bundle.max_iterations =
-      static_cast<int>(flags.GetInt("max-iterations", options.bundle.max_iterations));
-  if (!flags.ok()) return Fail(flags.error(), 2);
+  if (std::string e = cli::ApplyModelFlags(flags, &options); !e.empty()) return Fail(e, 2);
   if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
   FLAGS_minloglevel = google::GLOG_FATAL;
 

@@ -43,47 +43,25 @@ int Fail(const std::string& message, int code = 1) {
 
 int RunCalibratePlane(const std::vector<std::string>& args) {
   cli::Flags flags(args,
-                   {"images", "board", "square", "out", "camera-id", "detector", "distortion",
-                    "distortion-level", "max-iterations"},
-                   {"estimate-skew", "quiet", "help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
+                   cli::TargetValueFlags({"images", "board", "square", "camera-id", "detector"}),
+                   cli::kTargetSwitches);
+  if (int code = cli::CheckTargetUsage(
+          "calibrate-plane", flags, {"images", "board", "square", "out"},
+          "--images, --board, --square and --out are required (see --help)", &PrintHelp);
+      code >= 0) {
+    return code;
   }
-  if (!flags.ok()) return Fail(flags.error() + " (see plumb calibrate-plane --help)", 2);
-  if (!flags.positional().empty())
-    return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
-  if (!flags.Has("images") || !flags.Has("board") || !flags.Has("square") || !flags.Has("out")) {
-    return Fail("--images, --board, --square and --out are required (see --help)", 2);
-  }
-  ChessboardDetectorOptions detector;
-  const double square = flags.GetDouble("square", 0.0);
   PlanarCalibrationOptions options;
-  bool select = false;
-  if (!cli::ParseDistortionFlag(flags, &options.estimate_distortion, &select)) {
-    return Fail(
-        "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL", 2);
-  }
-  options.select_distortion = select;
-  options.distortion_test_level =
-      flags.GetDouble("distortion-level", options.distortion_test_level);
-  options.fix_skew = !flags.Has("estimate-skew");
-  options.bundle.max_iterations =
-      static_cast<int>(flags.GetInt("max-iterations", options.bundle.max_iterations));
-  if (!flags.ok()) return Fail(flags.error(), 2);
-  StatusOr<ChessboardSpec> board = ParseChessboardSpec(flags.Get("board"), square);
-  if (!board.ok()) return Fail(board.status().message(), 2);
-  detector.board = *board;
-  const std::string method = flags.Get("detector", "classic");
-  if (method != "classic" && method != "sb") return Fail("--detector: expected classic or sb", 2);
-  detector.method = method == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
+  if (std::string e = cli::ApplyModelFlags(flags, &options); !e.empty()) return Fail(e, 2);
+  StatusOr<ChessboardDetectorOptions> detector = cli::ReadDetectorFlags(flags);
+  if (!detector.ok()) return Fail(detector.status().message(), 2);
   if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
   FLAGS_minloglevel = google::GLOG_FATAL;
 
   const auto t0 = std::chrono::steady_clock::now();
   StatusOr<std::vector<std::string>> files = ExpandFilePattern(flags.Get("images"));
   if (!files.ok()) return Fail("--images: " + files.status().message());
-  StatusOr<ChessboardImages> images = DetectChessboardInFiles(*files, detector);
+  StatusOr<ChessboardImages> images = DetectChessboardInFiles(*files, *detector);
   if (!images.ok()) return Fail(images.status().message());
   for (const std::string& f : images->not_found) {
     std::fprintf(stderr, "plumb calibrate-plane: board not found, skipped: %s\n", f.c_str());
@@ -97,7 +75,7 @@ int RunCalibratePlane(const std::vector<std::string>& args) {
   }
   PlanarInput input;
   input.camera = CameraInfo{flags.Get("camera-id", "cam0"), images->width, images->height};
-  input.board_points = detector.board.BoardPoints();
+  input.board_points = detector->board.BoardPoints();
   for (const PlanarView& v : images->views) {
     if (!v.uv.empty()) input.views.push_back(v);
   }

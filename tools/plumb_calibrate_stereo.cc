@@ -55,49 +55,26 @@ StatusOr<ChessboardImages> Detect(const std::string& side, const std::string& pa
 }
 
 int RunCalibrateStereo(const std::vector<std::string>& args) {
-  cli::Flags flags(args,
-                   {"left", "right", "board", "square", "out", "detector", "distortion",
-                    "distortion-level", "max-iterations"},
-                   {"estimate-skew", "quiet", "help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
-  }
-  if (!flags.ok()) return Fail(flags.error() + " (see plumb calibrate-stereo --help)", 2);
-  if (!flags.positional().empty())
-    return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
-  if (!flags.Has("left") || !flags.Has("right") || !flags.Has("board") || !flags.Has("square") ||
-      !flags.Has("out")) {
-    return Fail("--left, --right, --board, --square and --out are required (see --help)", 2);
+  cli::Flags flags(args, cli::TargetValueFlags({"left", "right", "board", "square", "detector"}),
+                   cli::kTargetSwitches);
+  if (int code = cli::CheckTargetUsage(
+          "calibrate-stereo", flags, {"left", "right", "board", "square", "out"},
+          "--left, --right, --board, --square and --out are required (see --help)", &PrintHelp);
+      code >= 0) {
+    return code;
   }
   StereoCalibrationOptions options;
-  bool select = false;
-  if (!cli::ParseDistortionFlag(flags, &options.planar.estimate_distortion, &select)) {
-    return Fail(
-        "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL", 2);
-  }
-  options.planar.select_distortion = select;
-  options.planar.distortion_test_level =
-      flags.GetDouble("distortion-level", options.planar.distortion_test_level);
-  options.planar.fix_skew = !flags.Has("estimate-skew");
-  options.planar.bundle.max_iterations = options.bundle.max_iterations =
-      static_cast<int>(flags.GetInt("max-iterations", options.bundle.max_iterations));
-  const double square = flags.GetDouble("square", 0.0);
-  if (!flags.ok()) return Fail(flags.error(), 2);
-  ChessboardDetectorOptions detector;
-  StatusOr<ChessboardSpec> board = ParseChessboardSpec(flags.Get("board"), square);
-  if (!board.ok()) return Fail(board.status().message(), 2);
-  detector.board = *board;
-  const std::string method = flags.Get("detector", "classic");
-  if (method != "classic" && method != "sb") return Fail("--detector: expected classic or sb", 2);
-  detector.method = method == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
+  if (std::string e = cli::ApplyModelFlags(flags, &options.planar); !e.empty()) return Fail(e, 2);
+  options.bundle.max_iterations = options.planar.bundle.max_iterations;
+  StatusOr<ChessboardDetectorOptions> detector = cli::ReadDetectorFlags(flags);
+  if (!detector.ok()) return Fail(detector.status().message(), 2);
   if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
   FLAGS_minloglevel = google::GLOG_FATAL;
 
   const auto t0 = std::chrono::steady_clock::now();
-  StatusOr<ChessboardImages> left = Detect("left", flags.Get("left"), detector);
+  StatusOr<ChessboardImages> left = Detect("left", flags.Get("left"), *detector);
   if (!left.ok()) return Fail(left.status().message());
-  StatusOr<ChessboardImages> right = Detect("right", flags.Get("right"), detector);
+  StatusOr<ChessboardImages> right = Detect("right", flags.Get("right"), *detector);
   if (!right.ok()) return Fail(right.status().message());
   if (left->files.size() != right->files.size()) {
     return Fail(std::to_string(left->files.size()) + " left images but " +
@@ -114,7 +91,7 @@ int RunCalibrateStereo(const std::vector<std::string>& args) {
   StereoInput input;
   input.left = CameraInfo{"left", left->width, left->height};
   input.right = CameraInfo{"right", right->width, right->height};
-  input.board_points = detector.board.BoardPoints();
+  input.board_points = detector->board.BoardPoints();
   input.left_views = left->views;
   input.right_views = right->views;
   StatusOr<StereoCalibrationResult> result = CalibrateStereo(input, options);

@@ -6,9 +6,11 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "solver/calibrate.h"
 #include "solver/calibration.h"
+#include "solver/plane/chessboard_detector.h"
 #include "solver/plane/target_bundle.h"
 #include "tools/cli.h"
 
@@ -21,6 +23,72 @@ inline bool ParseDistortionFlag(const Flags& flags, DistortionSet* largest, bool
   if (model == "auto") model = "k1k2p1p2";
   if (*select && model.rfind("auto:", 0) == 0) model = model.substr(5);
   return ParseDistortionModel(model, largest);
+}
+
+// The flags every target-based command takes besides its own `value_flags`.
+inline std::vector<std::string> TargetValueFlags(std::vector<std::string> value_flags) {
+  for (const char* f : {"out", "distortion", "distortion-level", "max-iterations"}) {
+    value_flags.push_back(f);
+  }
+  return value_flags;
+}
+inline const std::vector<std::string> kTargetSwitches = {"estimate-skew", "quiet", "help"};
+
+// The usage checks before a target-based command runs: --help (printed), unknown or malformed
+// flags, positional arguments, the `required` flags (`missing` is the message when one lacks).
+// Returns the exit status to end with, or -1 to go on.
+inline int CheckTargetUsage(const std::string& command, const Flags& flags,
+                            const std::vector<std::string>& required, const std::string& missing,
+                            void (*print_help)()) {
+  if (flags.Has("help")) {
+    print_help();
+    return 0;
+  }
+  auto fail = [&](const std::string& message) {
+    std::fprintf(stderr, "plumb %s: %s\n", command.c_str(), message.c_str());
+    return 2;
+  };
+  if (!flags.ok()) return fail(flags.error() + " (see plumb " + command + " --help)");
+  if (!flags.positional().empty()) {
+    return fail("unexpected argument '" + flags.positional()[0] + "'");
+  }
+  for (const std::string& r : required) {
+    if (!flags.Has(r)) return fail(missing);
+  }
+  return -1;
+}
+
+// Applies --distortion, --distortion-level, --estimate-skew and --max-iterations to the model
+// options of a target calibration (PlanarCalibrationOptions, Object3dOptions: the fields
+// estimate_distortion, select_distortion, distortion_test_level, fix_skew, bundle). Returns the
+// usage error, or "".
+template <typename ModelOptions>
+std::string ApplyModelFlags(Flags& flags, ModelOptions* options) {
+  bool select = false;
+  if (!ParseDistortionFlag(flags, &options->estimate_distortion, &select)) {
+    return "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL";
+  }
+  options->select_distortion = select;
+  options->distortion_test_level =
+      flags.GetDouble("distortion-level", options->distortion_test_level);
+  options->fix_skew = !flags.Has("estimate-skew");
+  options->bundle.max_iterations =
+      static_cast<int>(flags.GetInt("max-iterations", options->bundle.max_iterations));
+  return flags.ok() ? "" : flags.error();
+}
+
+// --board WxH, --square M and --detector classic|sb into the detector's options.
+inline StatusOr<ChessboardDetectorOptions> ReadDetectorFlags(Flags& flags) {
+  const double square = flags.GetDouble("square", 0.0);
+  if (!flags.ok()) return InvalidArgument(flags.error());
+  ChessboardDetectorOptions detector;
+  PLUMB_ASSIGN_OR_RETURN(detector.board, ParseChessboardSpec(flags.Get("board"), square));
+  const std::string method = flags.Get("detector", "classic");
+  if (method != "classic" && method != "sb") {
+    return InvalidArgument("--detector: expected classic or sb");
+  }
+  detector.method = method == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
+  return detector;
 }
 
 inline constexpr const char* kDistortionHelp =

@@ -5,7 +5,6 @@
 #include <fmt/format.h>
 
 #include <Eigen/LU>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -299,11 +298,7 @@ StatusOr<Object3dResult> CalibrateObject3d(const Object3dInput& input,
 }
 
 Calibration MakeObject3dCalibration(const Object3dInput& input, const Object3dResult& r) {
-  Calibration calib;
-  calib.created_unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                              std::chrono::system_clock::now().time_since_epoch())
-                              .count();
-  calib.calibration_id = "plumb-" + std::to_string(calib.created_unix_ns);
+  Calibration calib = NewCalibration();
   std::vector<std::vector<Eigen::Vector2d>> points(input.cameras.size());
   for (const Object3dObservation& o : input.observations) points[o.camera].push_back(o.uv);
   for (size_t c = 0; c < input.cameras.size(); ++c) {

@@ -6,7 +6,6 @@
 #include <fmt/format.h>
 
 #include <Eigen/LU>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -427,11 +426,7 @@ StatusOr<PlanarCalibrationResult> CalibratePlanar(const PlanarInput& input,
 }
 
 Calibration MakePlanarCalibration(const PlanarInput& input, const PlanarCalibrationResult& r) {
-  Calibration calib;
-  calib.created_unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                              std::chrono::system_clock::now().time_since_epoch())
-                              .count();
-  calib.calibration_id = "plumb-" + std::to_string(calib.created_unix_ns);
+  Calibration calib = NewCalibration();
   CameraCalibration cam;
   cam.camera = input.camera;
   cam.intrinsics = r.intrinsics;

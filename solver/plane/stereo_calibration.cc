@@ -5,7 +5,6 @@
 
 #include <fmt/format.h>
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -242,11 +241,7 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const StereoInput& input,
 }
 
 Calibration MakeStereoCalibration(const StereoInput& input, const StereoCalibrationResult& r) {
-  Calibration calib;
-  calib.created_unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                              std::chrono::system_clock::now().time_since_epoch())
-                              .count();
-  calib.calibration_id = "plumb-" + std::to_string(calib.created_unix_ns);
+  Calibration calib = NewCalibration();
   auto camera = [&](bool left) {
     CameraCalibration c;
     const PlanarCalibrationResult& alone = left ? r.left_alone : r.right_alone;
