@@ -42,6 +42,20 @@ struct CameraCalibration {
   std::string distortion_selection;
 };
 
+// Where to hang the string next (CALIB.json `suggested_hangings`) and what a swing there is
+// predicted to give (solver/network/next_hanging.h). A camera's centre standard deviation is
+// sqrt(trace) of the covariance of its centre, metres, relative to the gauge camera.
+struct SuggestedHanging {
+  Eigen::Vector3d fixed_point_world{0.0, 0.0, 0.0};  // Metres, on the plane of the fixed points.
+  // Mean and largest over the posed cameras (the gauge excepted) of the centre standard
+  // deviation after a hanging there, and now.
+  double predicted_mean_center_stddev_m = 0.0;
+  double predicted_max_center_stddev_m = 0.0;
+  double current_mean_center_stddev_m = 0.0;
+  double current_max_center_stddev_m = 0.0;
+  std::vector<std::string> cameras_gaining;  // Ids, the largest gain first.
+};
+
 struct Calibration {
   int64_t created_unix_ns = 0;
   std::string calibration_id;
@@ -59,8 +73,9 @@ struct Calibration {
   int num_observations = 0;
   int num_outliers = 0;
   bool success = false;
-  std::string message;                // Why it failed, or a one-line summary.
-  std::vector<std::string> warnings;  // Weak coverage, weakly connected cameras, ...
+  std::string message;                               // Why it failed, or a one-line summary.
+  std::vector<std::string> warnings;                 // Weak coverage, weakly connected cameras, ...
+  std::vector<SuggestedHanging> suggested_hangings;  // Best first; empty when not computed.
 
   // Index of the camera with this id, or -1.
   int FindCamera(const std::string& id) const;

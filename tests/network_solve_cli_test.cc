@@ -234,6 +234,42 @@ TEST_F(NetworkSolveCli, EightCamerasOneHangingWithDistortionWithinTheReportedUnc
   EXPECT_NE(r.output.find("camera cam7 (1280x1024): calibrated"), std::string::npos) << r.output;
 }
 
+// CALIB.json says where to hang the string next: points of the ceiling (the plane of the fixed
+// point, normal to the world's +Z), best first, each predicted to shrink the camera-centre
+// uncertainty, naming calibrated cameras that gain; the reader gives them back.
+TEST_F(NetworkSolveCli, SuggestedHangingsAreWrittenBestFirstAndReadBack) {
+  Simulate("", 300, 13);
+  const RunResult r = SolveSimulated();
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(Path("calib.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  ASSERT_TRUE(j.contains("suggested_hangings")) << j.dump(2);
+  ASSERT_TRUE(j["suggested_hangings"].is_array());
+  ASSERT_FALSE(j["suggested_hangings"].empty());
+  EXPECT_TRUE(j["suggested_hangings"][0]["fixed_point_world"].is_array());
+  StatusOr<Calibration> cal = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(cal.ok()) << cal.status().message();
+  ASSERT_EQ(cal->suggested_hangings.size(), j["suggested_hangings"].size());
+  ASSERT_FALSE(cal->fixed_points_world.empty());
+  const double ceiling_z = cal->fixed_points_world[0].z();
+  for (size_t k = 0; k < cal->suggested_hangings.size(); ++k) {
+    const SuggestedHanging& s = cal->suggested_hangings[k];
+    EXPECT_NEAR(s.fixed_point_world.z(), ceiling_z, 1e-9) << k;
+    EXPECT_GT(s.predicted_mean_center_stddev_m, 0.0) << k;
+    EXPECT_LT(s.predicted_mean_center_stddev_m, s.current_mean_center_stddev_m) << k;
+    if (k > 0) {
+      EXPECT_GE(s.predicted_mean_center_stddev_m,
+                cal->suggested_hangings[k - 1].predicted_mean_center_stddev_m);
+    }
+    ASSERT_FALSE(s.cameras_gaining.empty()) << k;
+    for (const std::string& id : s.cameras_gaining) {
+      const int c = cal->FindCamera(id);
+      ASSERT_GE(c, 0) << id;
+      EXPECT_TRUE(cal->cameras[c].calibrated) << id;
+    }
+  }
+}
+
 // --distortion, --max-iterations and --threads reach the joint bundle of several cameras.
 TEST_F(NetworkSolveCli, SolverFlagsReachTheNetworkPath) {
   Simulate("", 300, 12);

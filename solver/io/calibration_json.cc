@@ -35,6 +35,17 @@ ordered_json VectorJson(const Eigen::Vector3d& v) {
   return ordered_json::array({Number(v.x()), Number(v.y()), Number(v.z())});
 }
 
+ordered_json SuggestedHangingJson(const SuggestedHanging& s) {
+  ordered_json j;
+  j["fixed_point_world"] = VectorJson(s.fixed_point_world);
+  j["predicted_mean_center_stddev_m"] = Number(s.predicted_mean_center_stddev_m);
+  j["predicted_max_center_stddev_m"] = Number(s.predicted_max_center_stddev_m);
+  j["current_mean_center_stddev_m"] = Number(s.current_mean_center_stddev_m);
+  j["current_max_center_stddev_m"] = Number(s.current_max_center_stddev_m);
+  j["cameras_gaining"] = s.cameras_gaining;
+  return j;
+}
+
 bool IsFlatArray(const ordered_json& j) {
   if (!j.is_array()) return false;
   for (const auto& e : j) {
@@ -382,7 +393,38 @@ class Reader {
     }
     if (root.contains("warnings"))
       PLUMB_RETURN_IF_ERROR(Strings(root["warnings"], "warnings", &calib.warnings));
+    if (root.contains("suggested_hangings")) {
+      PLUMB_RETURN_IF_ERROR(SuggestedHangings(root["suggested_hangings"], &calib));
+    }
     return calib;
+  }
+
+  Status SuggestedHangings(const json& list, Calibration* calib) const {
+    if (!list.is_array()) return Error("suggested_hangings", "expected an array");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string key = "suggested_hangings[" + std::to_string(i) + "]";
+      const json& j = list[i];
+      if (!j.is_object()) return Error(key, "expected an object");
+      if (!j.contains("fixed_point_world")) return Error(key + ".fixed_point_world", "missing");
+      SuggestedHanging s;
+      std::vector<double> p;
+      PLUMB_RETURN_IF_ERROR(VectorOf(j["fixed_point_world"], key + ".fixed_point_world", 3, &p));
+      s.fixed_point_world = Eigen::Vector3d(p[0], p[1], p[2]);
+      const std::pair<const char*, double*> numbers[] = {
+          {"predicted_mean_center_stddev_m", &s.predicted_mean_center_stddev_m},
+          {"predicted_max_center_stddev_m", &s.predicted_max_center_stddev_m},
+          {"current_mean_center_stddev_m", &s.current_mean_center_stddev_m},
+          {"current_max_center_stddev_m", &s.current_max_center_stddev_m}};
+      for (const auto& [name, target] : numbers) {
+        if (j.contains(name)) PLUMB_RETURN_IF_ERROR(Number(j[name], key + "." + name, target));
+      }
+      if (j.contains("cameras_gaining")) {
+        PLUMB_RETURN_IF_ERROR(
+            Strings(j["cameras_gaining"], key + ".cameras_gaining", &s.cameras_gaining));
+      }
+      calib->suggested_hangings.push_back(std::move(s));
+    }
+    return Status::Ok();
   }
 
  private:
@@ -420,6 +462,10 @@ std::string CalibrationToJson(const Calibration& c) {
   j["num_observations"] = c.num_observations;
   j["num_outliers"] = c.num_outliers;
   j["warnings"] = c.warnings;
+  ordered_json hangings = ordered_json::array();
+  for (const SuggestedHanging& s : c.suggested_hangings)
+    hangings.push_back(SuggestedHangingJson(s));
+  j["suggested_hangings"] = hangings;
   std::string text;
   Pretty(j, 0, &text);
   return text + "\n";

@@ -12,7 +12,13 @@
 // {fx, fy, cx, cy, skew} and "dist_stddev" {k1, k2, p1, p2, k3} (1-sigma, pixels and unitless;
 // 0 for a parameter held fixed), "pose_covariance" (6x6: small rotation on the left of R in
 // rad, then t in m), "calibrated", "num_observations", "num_outliers", "num_instants",
-// "coverage", "warnings". Non-finite numbers are written as null (JSON has no NaN) and read
+// "coverage", "warnings". At the top level too, "suggested_hangings": where to hang the string
+// next, best first,
+// each with "fixed_point_world" [x, y, z] (metres, world frame, on the plane of the fixed
+// points), "predicted_mean_center_stddev_m" and "predicted_max_center_stddev_m" (the mean and
+// largest camera-centre standard deviation predicted after a hanging there),
+// "current_mean_center_stddev_m", "current_max_center_stddev_m" (now) and "cameras_gaining"
+// (ids, the largest gain first). Non-finite numbers are written as null (JSON has no NaN) and read
 // back as NaN.
 #pragma once
 

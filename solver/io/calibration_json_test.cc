@@ -166,5 +166,53 @@ TEST(CalibrationJson, ReaderNamesTheBadKey) {
   EXPECT_TRUE(ok.ok()) << ok.status().ToString();
 }
 
+TEST(CalibrationJson, SuggestedHangingsRoundTripBestFirst) {
+  Calibration a = Sample();
+  SuggestedHanging best;
+  best.fixed_point_world = {0.4, -0.25, 0.0};
+  best.predicted_mean_center_stddev_m = 0.0012;
+  best.predicted_max_center_stddev_m = 0.0021;
+  best.current_mean_center_stddev_m = 0.0019;
+  best.current_max_center_stddev_m = 0.0035;
+  best.cameras_gaining = {"7", "cam0"};
+  SuggestedHanging next = best;
+  next.fixed_point_world = {-0.6, 0.1, 0.0};
+  next.predicted_mean_center_stddev_m = 0.0014;
+  next.cameras_gaining = {};
+  a.suggested_hangings = {best, next};
+  const std::string text = CalibrationToJson(a);
+  const nlohmann::json j = nlohmann::json::parse(text);
+  ASSERT_EQ(j["suggested_hangings"].size(), 2u);
+  EXPECT_EQ(j["suggested_hangings"][0]["fixed_point_world"],
+            nlohmann::json::array({0.4, -0.25, 0.0}));
+  EXPECT_DOUBLE_EQ(j["suggested_hangings"][1]["predicted_mean_center_stddev_m"].get<double>(),
+                   0.0014);
+  auto b = ParseCalibrationJson(text);
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  ASSERT_EQ(b->suggested_hangings.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    const SuggestedHanging& x = a.suggested_hangings[k];
+    const SuggestedHanging& y = b->suggested_hangings[k];
+    EXPECT_EQ(x.fixed_point_world, y.fixed_point_world);
+    EXPECT_EQ(x.predicted_mean_center_stddev_m, y.predicted_mean_center_stddev_m);
+    EXPECT_EQ(x.predicted_max_center_stddev_m, y.predicted_max_center_stddev_m);
+    EXPECT_EQ(x.current_mean_center_stddev_m, y.current_mean_center_stddev_m);
+    EXPECT_EQ(x.current_max_center_stddev_m, y.current_max_center_stddev_m);
+    EXPECT_EQ(x.cameras_gaining, y.cameras_gaining);
+  }
+  // A calibration without suggestions writes an empty list; bad entries are named.
+  EXPECT_EQ(nlohmann::json::parse(CalibrationToJson(Sample()))["suggested_hangings"],
+            nlohmann::json::array());
+  nlohmann::json bad = j;
+  bad["suggested_hangings"][1]["fixed_point_world"] = {1, 2};
+  auto r = ParseCalibrationJson(bad.dump(), "c.json");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("suggested_hangings[1].fixed_point_world"), std::string::npos)
+      << r.status().message();
+  bad = j;
+  bad["suggested_hangings"][0].erase("fixed_point_world");
+  EXPECT_FALSE(ParseCalibrationJson(bad.dump()).ok());
+}
+
 }  // namespace
 }  // namespace plumb

@@ -363,7 +363,9 @@ void RunConfig(const Args& args, int hangings, double outliers, ConfigResult* ou
         out->weak_example += " " + room->observations.dataset.rig.cameras[c].id + ":";
         for (const std::string& w : q.weak_parameters) out->weak_example += " " + w;
       }
-      if (r->quality.has_suggestion) out->weak_example += " | " + r->quality.suggestion;
+      if (!r->next_hangings.suggestions.empty()) {
+        out->weak_example += " | next hanging: " + r->next_hangings.summary.message;
+      }
     }
   }
 }
@@ -447,8 +449,9 @@ void PrintAccuracy(const Args& args) {
 
 void PrintSpeed(const Args& args) {
   std::printf("\n== Speed: 16 cameras, 5 beads, sigma 0.3 px, whole CalibrateNetwork ==\n");
-  std::printf("%8s %10s %9s %9s %9s %9s %9s %9s %9s %8s\n", "instants", "beads", "init s",
-              "bundle s", "cov s", "quality s", "total s", "cpu s", "cpu/1000i", "peakMB");
+  std::printf("%8s %10s %9s %9s %9s %9s %9s %9s %9s %9s %8s\n", "instants", "beads", "init s",
+              "bundle s", "cov s", "quality s", "next s", "total s", "cpu s", "cpu/1000i",
+              "peakMB");
   for (int factor : {1, 2, 4}) {
     if (args.speed_single && factor > 1) break;
     RoomSpec spec;
@@ -486,14 +489,17 @@ void PrintSpeed(const Args& args) {
       std::printf("%8d failed: %s\n", spec.num_instants, r.status().ToString().c_str());
       continue;
     }
-    std::printf("%8d %10zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.0f\n", spec.num_instants,
-                room->observations.dataset.points.size(), r->init_seconds, r->bundle_seconds,
-                r->covariance_seconds, r->quality_seconds, total, cpu,
-                1000.0 * cpu / spec.num_instants, PeakRssMb());
+    std::printf("%8d %10zu %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %9.3f %8.0f\n",
+                spec.num_instants, room->observations.dataset.points.size(), r->init_seconds,
+                r->bundle_seconds, r->covariance_seconds, r->quality_seconds,
+                r->next_hanging_seconds, total, cpu, 1000.0 * cpu / spec.num_instants, PeakRssMb());
     if (args.verbose) std::printf("         %s\n", r->bundle.message.c_str());
+    if (args.verbose)
+      std::printf("         next hanging: %s\n", r->next_hangings.summary.message.c_str());
   }
   std::printf(
-      "(stage columns: wall seconds; cpu s: process CPU time of the whole solve, all threads; "
+      "(stage columns: wall seconds; next s: where to hang the string next, all candidates; cpu s: "
+      "process CPU time of the whole solve, all threads; "
       "peakMB: the process' peak resident set so far, simulation included)\n");
 }
 

@@ -313,23 +313,54 @@ NetworkFailure AssessNetworkQuality(const NetworkCalibrationOptions& options,
           "back and forth along one line")};
 }
 
-// --- Stage 5: world frame. Returns every camera's cam_from_bundle (for the pose covariances).
+// --- Stage 5: world frame.
 
-StatusOr<std::vector<Rigid3d>> MoveToWorldFrame(PipelineState* state) {
-  BundleProblem& problem = state->problem;
+Status FindWorldFrame(PipelineState* state) {
   int first_camera = -1;
   for (int c = 0; c < state->NumCameras() && first_camera < 0; ++c) {
-    if (problem.cameras[c].active) first_camera = c;
+    if (state->problem.cameras[c].active) first_camera = c;
   }
   PLUMB_ASSIGN_OR_RETURN(state->out.world_frame,
-                         ComputeWorldFrame(problem, first_camera, state->names));
+                         ComputeWorldFrame(state->problem, first_camera, state->names));
+  return Status::Ok();
+}
+
+// --- Stage 6: where to hang the string next, from the covariance (bundle frame) and the world
+// frame (the ceiling plane is horizontal in it). Not being able to predict is no failure of the
+// calibration: it is logged and the suggestions stay empty.
+
+void SuggestHangings(const NetworkCalibrationOptions& options, PipelineState* state) {
+  if (!state->out.has_covariance) return;
+  NextHangingInput input;
+  input.problem = &state->problem;
+  input.covariance = &state->out.covariance;
+  input.world_from_bundle = state->out.world_frame.world_from_bundle;
+  input.image_sizes = state->sizes;
+  input.camera_names = state->names;
+  NextHangingOptions next = options.next_hanging;
+  if (next.num_threads == 0) next.num_threads = state->bundle_options.num_threads;
+  StatusOr<NextHangingResult> result = SuggestNextHangings(input, next);
+  if (!result.ok()) {
+    PLUMB_LOG(kInfo, kLogCategory)
+        << "no suggestion where to hang the string next: " << result.status().message();
+    return;
+  }
+  PLUMB_LOG(kDebug, kLogCategory) << "next hanging: " << result->summary.message;
+  state->out.next_hangings = std::move(*result);
+}
+
+// --- Stage 7: the problem into the world frame. Returns every camera's cam_from_bundle (for
+// the pose covariances).
+
+std::vector<Rigid3d> MoveToWorldFrame(PipelineState* state) {
+  BundleProblem& problem = state->problem;
   std::vector<Rigid3d> cam_from_bundle;
   for (const BundleCamera& cam : problem.cameras) cam_from_bundle.push_back(cam.cam_from_world);
   TransformBundleProblem(state->out.world_frame.world_from_bundle, &problem);
   return cam_from_bundle;
 }
 
-// --- Stage 6: the Calibration.
+// --- Stage 8: the Calibration.
 
 // A camera left out of the bundle, with the reason.
 CameraCalibration UncalibratedCamera(int c, PipelineState* state) {
@@ -391,6 +422,37 @@ CameraCalibration CalibratedCamera(int c, const PipelineState& state,
   return cc;
 }
 
+// "camera 'c' is the weakest (fx, k1 weak, coverage 30 %): hang the string next from (x, y, z)
+// m (world frame, on the ceiling): predicted mean camera-centre sd ... mm (now ... mm), worst
+// ... mm (now ... mm), gaining most: 'a', 'b'; next best (...), (...)".
+std::string NextHangingSentence(const std::string& weakest, const CameraQuality& q,
+                                const std::vector<SuggestedHanging>& next) {
+  auto point = [](const Eigen::Vector3d& p) {
+    return fmt::format("({:.2f}, {:.2f}, {:.2f})", p.x(), p.y(), p.z());
+  };
+  const SuggestedHanging& best = next.front();
+  std::ostringstream os;
+  os << "camera '" << weakest << "' is the weakest (";
+  for (size_t k = 0; k < q.weak_parameters.size(); ++k) {
+    os << (k ? ", " : "") << q.weak_parameters[k];
+  }
+  os << " weak, coverage " << fmt::format("{:.0f}", 100.0 * q.coverage)
+     << " %): hang the string next from " << point(best.fixed_point_world)
+     << " m (world frame, on the ceiling): predicted mean camera-centre sd "
+     << fmt::format(
+            "{:.2f} mm (now {:.2f} mm), worst {:.2f} mm (now {:.2f} mm)",
+            1e3 * best.predicted_mean_center_stddev_m, 1e3 * best.current_mean_center_stddev_m,
+            1e3 * best.predicted_max_center_stddev_m, 1e3 * best.current_max_center_stddev_m);
+  for (size_t k = 0; k < best.cameras_gaining.size(); ++k) {
+    os << (k ? ", '" : "; gaining most: '") << best.cameras_gaining[k] << "'";
+  }
+  for (size_t k = 1; k < next.size(); ++k) {
+    os << (k > 1 ? ", " : "; next best ") << point(next[k].fixed_point_world) << " ("
+       << fmt::format("{:.2f}", 1e3 * next[k].predicted_mean_center_stddev_m) << " mm)";
+  }
+  return os.str();
+}
+
 // The warnings after the cameras': quality, bead spacing, the suggestion, and first of all the
 // disconnected cameras.
 void AddNetworkWarnings(PipelineState* state) {
@@ -400,12 +462,13 @@ void AddNetworkWarnings(PipelineState* state) {
   if (out.quality.spacing.num_pairs == 0) {
     warnings.push_back("bead spacing not measured: no bead was seen by two calibrated cameras");
   }
-  if (out.quality.has_suggestion) {
-    const Eigen::Vector3d p = out.world_frame.world_from_bundle * out.quality.suggested_fixed_point;
-    warnings.push_back("suggestion: " + out.quality.suggestion +
-                       ", e.g. with the fixed point near (" + fmt::format("{:.2f}", p.x()) + ", " +
-                       fmt::format("{:.2f}", p.y()) + ", " + fmt::format("{:.2f}", p.z()) +
-                       ") m in the world frame");
+  // Where to hang the string next is a warning when a camera has weakly determined parameters
+  // (it is in CALIB.json's suggested_hangings in any case).
+  const std::vector<SuggestedHanging>& next = out.next_hangings.suggestions;
+  if (out.quality.weakest_camera >= 0 && !next.empty()) {
+    warnings.push_back("suggestion: " +
+                       NextHangingSentence(state->names[out.quality.weakest_camera],
+                                           out.quality.cameras[out.quality.weakest_camera], next));
   }
   if (!out.disconnected_cameras.empty()) {
     std::ostringstream os;
@@ -459,6 +522,7 @@ void AssembleCalibration(const std::vector<Rigid3d>& cam_from_bundle, PipelineSt
   const bool spacing = out.quality.spacing.num_pairs > 0;
   cal.bead_spacing_error_pct = spacing ? out.quality.spacing.std_over_mean_pct : std::nan("");
   cal.bead_spacing_error_mm = spacing ? out.quality.spacing.rms_error_mm : std::nan("");
+  cal.suggested_hangings = out.next_hangings.suggestions;
   AddNetworkWarnings(state);
   cal.warnings = state->warnings;
   cal.success = calibrated > 0;
@@ -470,6 +534,7 @@ void AssembleCalibration(const std::vector<Rigid3d>& cam_from_bundle, PipelineSt
 Status NetworkCalibrationOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(init.Check());
   PLUMB_RETURN_IF_ERROR(quality.Check());
+  PLUMB_RETURN_IF_ERROR(next_hanging.Check());
   if (min_resection_instants < 0) {
     return InvalidArgument("NetworkCalibrationOptions.min_resection_instants must be >= 0");
   }
@@ -505,7 +570,10 @@ NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
   if (!failure.ok()) return failure;
   out.quality_seconds = clock.Lap();
 
-  PLUMB_ASSIGN_OR_RETURN(const std::vector<Rigid3d> cam_from_bundle, MoveToWorldFrame(&state));
+  PLUMB_RETURN_IF_ERROR(FindWorldFrame(&state));
+  SuggestHangings(options, &state);
+  out.next_hanging_seconds = clock.Lap();
+  const std::vector<Rigid3d> cam_from_bundle = MoveToWorldFrame(&state);
   AssembleCalibration(cam_from_bundle, &state);
 
   out.problem = std::move(state.problem);

@@ -20,6 +20,7 @@
 #include "solver/network/network_covariance.h"
 #include "solver/network/network_failure.h"
 #include "solver/network/network_init.h"
+#include "solver/network/next_hanging.h"
 #include "solver/network/quality.h"
 #include "solver/network/world_frame.h"
 #include "solver/status.h"
@@ -33,6 +34,7 @@ struct NetworkCalibrationOptions {
   NetworkInitOptions init;      // Its zhang.estimate_distortion / fix_skew are derived (below).
   NetworkBundleOptions bundle;  // Its parameterization is replaced by the one above.
   QualityOptions quality;
+  NextHangingOptions next_hanging;  // Its num_threads 0 = the bundle's.
   // Distortion coefficients estimated in the single-camera starts: at most those of
   // `parameterization`, and by default only the radial ones (1D data constrain tangential
   // distortion weakly; the joint bundle estimates it).
@@ -59,12 +61,15 @@ struct NetworkCalibrationResult {
   bool has_covariance = false;
   NetworkBundleSummary bundle;
   QualityReport quality;
+  // Where to hang the string next (world frame); empty when it could not be predicted.
+  NextHangingResult next_hangings;
   std::vector<int> disconnected_cameras;  // Not calibrated: no usable overlap with the rest.
   // Wall time of the stages and of the whole, seconds.
   double init_seconds = 0.0;
   double bundle_seconds = 0.0;
   double covariance_seconds = 0.0;
   double quality_seconds = 0.0;
+  double next_hanging_seconds = 0.0;
   double seconds = 0.0;
 };
 

@@ -389,6 +389,10 @@ Eigen::Matrix3d NetworkCovariance::FixedPointCovariance(int hanging) const {
   return c;
 }
 
+Eigen::MatrixXd FullLayoutInformation(const BundleProblem& problem, int num_threads) {
+  return AccumulateInformation(problem, InlierViews(problem), num_threads).matrix;
+}
+
 NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
     const BundleProblem& problem, const NetworkCovarianceOptions& options) {
   PLUMB_RETURN_IF_ERROR(problem.Check());

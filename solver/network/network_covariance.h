@@ -86,4 +86,12 @@ struct NetworkCovariance {
 NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
     const BundleProblem& problem, const NetworkCovarianceOptions& options);
 
+// J^T J of the inlier observations of the active cameras (1 / (px^2 unit^2), no 1 / sigma^2),
+// the directions eliminated, evaluated at the problem's parameter values whatever its residuals,
+// in the full layout: the kNumCameraParams of camera c from kNumCameraParams * c, then the 3
+// coordinates of hanging h from kNumCameraParams * cameras + 3 * h. For adding the information
+// of data not yet taken (solver/network/next_hanging.h) to a NetworkCovariance's. Expects a
+// problem that passed Check().
+Eigen::MatrixXd FullLayoutInformation(const BundleProblem& problem, int num_threads);
+
 }  // namespace plumb

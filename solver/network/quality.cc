@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// Quality figures, warnings and the next-hanging suggestion of a network calibration.
+// Quality figures and warnings of a network calibration.
 #include "solver/network/quality.h"
 
 #include <fmt/format.h>
@@ -8,12 +8,10 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <map>
 #include <sstream>
 
 #include "solver/math/parallel.h"
-#include "solver/math/statistics.h"
 #include "solver/network/network_failure.h"
 
 namespace plumb {
@@ -175,7 +173,6 @@ std::vector<Eigen::Vector3d> SpreadsOf(const BundleProblem& problem, const std::
 struct ObservationTally {
   std::vector<double> sum_sq;                        // Per camera, px^2.
   std::vector<std::vector<Eigen::Vector2d>> pixels;  // Per camera.
-  std::vector<std::vector<double>> depths;           // Per camera: the beads' depths, metres.
   std::vector<std::vector<int>> cameras_of_instant;
   std::vector<char> instant_seen;  // cameras_of_instant non-empty.
 };
@@ -186,7 +183,6 @@ ObservationTally TallyObservations(const BundleProblem& problem, QualityReport* 
   ObservationTally t;
   t.sum_sq.assign(nc, 0.0);
   t.pixels.resize(nc);
-  t.depths.resize(nc);
   t.cameras_of_instant.resize(problem.instants.size());
   double total_sq = 0.0;
   int total = 0;
@@ -206,10 +202,6 @@ ObservationTally TallyObservations(const BundleProblem& problem, QualityReport* 
     t.pixels[o.camera].push_back(o.uv);
     auto& list = t.cameras_of_instant[o.instant];
     if (std::find(list.begin(), list.end(), o.camera) == list.end()) list.push_back(o.camera);
-    const BundleInstant& in = problem.instants[o.instant];
-    const Eigen::Vector3d bead =
-        problem.fixed_points[in.hanging] + problem.bead_distances_m[o.bead] * in.direction;
-    t.depths[o.camera].push_back((problem.cameras[o.camera].cam_from_world * bead).z());
   }
   report->rms_px = total > 0 ? std::sqrt(total_sq / total) : 0.0;
   t.instant_seen.assign(problem.instants.size(), 0);
@@ -222,28 +214,6 @@ ObservationTally TallyObservations(const BundleProblem& problem, QualityReport* 
     }
   }
   return t;
-}
-
-// The centre of the grid cell farthest from every pixel (a subsample of at most ~2000 of them).
-Eigen::Vector2d EmptiestCell(const std::vector<Eigen::Vector2d>& pixels,
-                             const Eigen::Vector2i& size, const QualityOptions& options) {
-  Eigen::Vector2d emptiest(0, 0);
-  double best = -1.0;
-  for (int gy = 0; gy < options.coverage_rows; ++gy) {
-    for (int gx = 0; gx < options.coverage_cols; ++gx) {
-      const Eigen::Vector2d centre((gx + 0.5) * size.x() / options.coverage_cols - 0.5,
-                                   (gy + 0.5) * size.y() / options.coverage_rows - 0.5);
-      double nearest = std::numeric_limits<double>::infinity();
-      for (size_t k = 0; k < pixels.size(); k += std::max<size_t>(1, pixels.size() / 2000)) {
-        nearest = std::min(nearest, (pixels[k] - centre).squaredNorm());
-      }
-      if (nearest > best) {
-        best = nearest;
-        emptiest = centre;
-      }
-    }
-  }
-  return emptiest;
 }
 
 // The coverage and connection warnings of camera `name`.
@@ -319,8 +289,6 @@ int AssessCameras(const BundleProblem& problem, const NetworkCovariance* covaria
         c < static_cast<int>(image_sizes.size()) ? image_sizes[c] : Eigen::Vector2i(0, 0);
     q.coverage = GridCoverage(tally.pixels[c], size.x(), size.y(), options.coverage_cols,
                               options.coverage_rows);
-    if (size.x() > 0 && size.y() > 0)
-      q.emptiest_cell_px = EmptiestCell(tally.pixels[c], size, options);
     CoverageWarnings(name, options, &q);
     if (covariance != nullptr && c < static_cast<int>(covariance->camera_index.size())) {
       const double score = WeakParameters(c, problem, *covariance, name, options, &q);
@@ -365,43 +333,6 @@ void AssessMotion(const BundleProblem& problem, const std::vector<char>& instant
   report->degenerate = used_hangings > 0 && planar == used_hangings;
 }
 
-// Where to hang the string next: so that its beads pass through the weakest camera's emptiest
-// image region, at the median depth of that camera's beads.
-void SuggestNextHanging(const BundleProblem& problem, int weakest,
-                        const std::vector<std::string>& camera_names, const ObservationTally& tally,
-                        QualityReport* report) {
-  Eigen::Vector3d mean_direction = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < problem.instants.size(); ++i) {
-    if (tally.instant_seen[i]) mean_direction += problem.instants[i].direction;
-  }
-  if (weakest < 0 || !(mean_direction.norm() > 0.0)) return;
-  const BundleCamera& cam = problem.cameras[weakest];
-  const CameraQuality& q = report->cameras[weakest];
-  const std::vector<double>& d = tally.depths[weakest];
-  Eigen::Vector2d n;
-  if (d.empty() || !cam.intrinsics.Unproject(q.emptiest_cell_px, &n)) return;
-  const double depth = UpperMedian(d);
-  const Rigid3d world_from_cam = cam.cam_from_world.Inverse();
-  const Eigen::Vector3d target = world_from_cam * (depth * Eigen::Vector3d(n.x(), n.y(), 1.0));
-  double mean_distance = 0.0;
-  for (double x : problem.bead_distances_m) mean_distance += x;
-  mean_distance /= problem.bead_distances_m.size();
-  const Eigen::Vector3d up = -mean_direction.normalized();
-  report->suggested_fixed_point = target + mean_distance * up;
-  report->has_suggestion = true;
-  std::ostringstream os;
-  os << "camera " << QuotedCameraName(camera_names, weakest) << " is the weakest (";
-  for (size_t k = 0; k < q.weak_parameters.size(); ++k) {
-    os << (k ? ", " : "") << q.weak_parameters[k];
-  }
-  os << " weak, coverage " << fmt::format("{:.0f}", 100.0 * q.coverage)
-     << " %): hang the string so that it swings through the region that this camera sees at "
-        "pixel ("
-     << fmt::format("{:.0f}", q.emptiest_cell_px.x()) << ", "
-     << fmt::format("{:.0f}", q.emptiest_cell_px.y()) << ")";
-  report->suggestion = os.str();
-}
-
 }  // namespace
 
 std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem) {
@@ -415,11 +346,10 @@ QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovarianc
   QualityReport report;
   report.cameras.resize(problem.cameras.size());
   const ObservationTally tally = TallyObservations(problem, &report);
-  const int weakest =
+  report.weakest_camera =
       AssessCameras(problem, covariance, camera_names, image_sizes, options, tally, &report);
   AssessMotion(problem, tally.instant_seen, options, &report);
   report.spacing = MeasureBeadSpacing(problem, options.triangulation, options.num_threads);
-  SuggestNextHanging(problem, weakest, camera_names, tally, &report);
   return report;
 }
 

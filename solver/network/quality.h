@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Quality of a network calibration: reprojection RMS per camera, bead spacing measured without
 // the string model (free triangulation of every bead from all cameras that saw it), image
-// coverage, degenerate-motion and weak-link checks, weakly determined parameters per camera and
-// a suggestion where to hang the string next.
+// coverage, degenerate-motion and weak-link checks, and weakly determined parameters per camera
+// (where to hang the string next is solver/network/next_hanging.h).
 #pragma once
 
 #include <Eigen/Core>
@@ -73,8 +73,6 @@ struct CameraQuality {
   double coverage = 0.0;
   std::vector<std::string> weak_parameters;  // Names (fx, cx, k1, rx, ...).
   std::vector<std::string> warnings;
-  // The emptiest image cell, pixels (its centre), for the suggestion.
-  Eigen::Vector2d emptiest_cell_px{0, 0};
 };
 
 struct QualityReport {
@@ -85,10 +83,9 @@ struct QualityReport {
   std::vector<Eigen::Vector3d> direction_spread;
   bool degenerate = false;  // Every hanging swung in one plane (or not at all).
   std::vector<std::string> warnings;
-  // Where to hang the string next (bundle frame, metres) and why; empty when nothing is weak.
-  std::string suggestion;
-  Eigen::Vector3d suggested_fixed_point{0, 0, 0};
-  bool has_suggestion = false;
+  // The camera whose weakly determined parameters weigh most (sum of sd / limit, plus the empty
+  // fraction of its image); -1 when no camera has a weak parameter.
+  int weakest_camera = -1;
 };
 
 // Per hanging: the singular values of the 3xN matrix of the string directions of the instants

@@ -132,7 +132,7 @@ TEST(Quality, ReportsRmsWeakParametersAndASuggestion) {
   auto cov = ComputeNetworkCovariance(truth, co);
   ASSERT_TRUE(cov.ok()) << cov.status().ToString();
   QualityOptions qo;
-  qo.weak_rotation_rad = 1e-6;  // Everything is weak at this threshold: a suggestion follows.
+  qo.weak_rotation_rad = 1e-6;  // Everything is weak at this threshold: a weakest camera.
   const std::vector<Eigen::Vector2i> sizes(4, Eigen::Vector2i(1280, 1024));
   const QualityReport q = AssessQuality(truth, &*cov, {"a", "b", "c", "d"}, sizes, qo);
   ASSERT_EQ(q.cameras.size(), 4u);
@@ -142,8 +142,7 @@ TEST(Quality, ReportsRmsWeakParametersAndASuggestion) {
     EXPECT_GT(q.cameras[c].coverage, 0.0);
     EXPECT_FALSE(q.cameras[c].weak_parameters.empty()) << c;
   }
-  EXPECT_TRUE(q.has_suggestion);
-  EXPECT_FALSE(q.suggestion.empty());
+  EXPECT_GE(q.weakest_camera, 0);
   EXPECT_FALSE(q.degenerate);
 }
 
