@@ -62,6 +62,8 @@ struct Context {
   std::vector<double> fold_radius;             // Per camera.
   std::vector<std::pair<int, int>> free_full;  // (free index, full-layout index), camera params.
   std::vector<int> pose_cameras;               // Non-gauge posed cameras (their centres vary).
+  // The free indices with the poses of pose_cameras last (6 each, in their order).
+  std::vector<int> order;
 };
 
 // The pixel of a bundle-frame point in camera c when it lies inside the image (in front, within
@@ -203,6 +205,20 @@ StatusOr<Context> MakeContext(const NextHangingInput& input, const NextHangingOp
   if (ctx.pose_cameras.empty()) {
     return FailedPrecondition("next hanging: no posed camera besides the gauge");
   }
+  std::vector<char> is_pose(cov.information.rows(), 0);
+  std::vector<int> poses;
+  for (int c : ctx.pose_cameras) {
+    for (int k = kParamRx; k <= kParamTz; ++k) {
+      is_pose[cov.camera_index[c][k]] = 1;
+      poses.push_back(cov.camera_index[c][k]);
+    }
+  }
+  for (int a = 0; a < static_cast<int>(is_pose.size()); ++a) {
+    if (!is_pose[a]) {
+      ctx.order.push_back(a);
+    }
+  }
+  ctx.order.insert(ctx.order.end(), poses.begin(), poses.end());
   return ctx;
 }
 
@@ -275,29 +291,25 @@ void AddSwingInformation(const Context& ctx, const Eigen::Vector3d& fixed_point,
 // The centre standard deviations (per camera) under the information `total`; false when it is
 // not positive definite.
 bool CenterStdDevsOf(const Context& ctx, const Eigen::MatrixXd& total, std::vector<double>* sd) {
-  const int n = static_cast<int>(total.rows());
-  const Eigen::VectorXd scale = total.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd scaled = scale.asDiagonal() * total * scale.asDiagonal();
-  const Eigen::LLT<Eigen::MatrixXd> llt(scaled);
+  // The poses of the non-gauge cameras are ordered last (ctx.order): the trailing block L_pp of
+  // the Cholesky factor of the Jacobi-scaled information is then the factor of their Schur
+  // complement, so their covariance is D_p L_pp^-T L_pp^-1 D_p without inverting the rest.
+  const Eigen::MatrixXd permuted = total(ctx.order, ctx.order);
+  const Eigen::VectorXd scale = permuted.diagonal().cwiseMax(1e-300).cwiseSqrt().cwiseInverse();
+  const Eigen::LLT<Eigen::MatrixXd> llt(scale.asDiagonal() * permuted * scale.asDiagonal());
   if (llt.info() != Eigen::Success) {
     return false;
   }
-  const Eigen::Index m = static_cast<Eigen::Index>(ctx.pose_cameras.size());
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 6 * m);
-  for (Eigen::Index q = 0; q < m; ++q) {
-    const int first = ctx.covariance->camera_index[ctx.pose_cameras[q]][kParamRx];
-    for (int k = 0; k < 6; ++k) {
-      rhs(first + k, 6 * q + k) = scale[first + k];
-    }
-  }
-  const Eigen::MatrixXd cols = scale.asDiagonal() * llt.solve(rhs);
+  const Eigen::Index np = 6 * static_cast<Eigen::Index>(ctx.pose_cameras.size());
+  const Eigen::MatrixXd l_pp = llt.matrixL().toDenseMatrix().bottomRightCorner(np, np);
+  const Eigen::MatrixXd y =
+      l_pp.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd(scale.tail(np).asDiagonal()));
   sd->assign(ctx.posed.size(), 0.0);
-  for (Eigen::Index q = 0; q < m; ++q) {
+  for (size_t q = 0; q < ctx.pose_cameras.size(); ++q) {
     const int c = ctx.pose_cameras[q];
-    const int first = ctx.covariance->camera_index[c][kParamRx];
-    const Eigen::Matrix<double, 6, 6> pose = cols.block<6, 6>(first, 6 * q);
-    (*sd)[c] =
-        CenterStdDev(ctx.problem->cameras[c].cam_from_world, 0.5 * (pose + pose.transpose()));
+    const auto block = y.middleCols(6 * static_cast<Eigen::Index>(q), 6);
+    const Eigen::Matrix<double, 6, 6> pose = block.transpose() * block;
+    (*sd)[c] = CenterStdDev(ctx.problem->cameras[c].cam_from_world, pose);
   }
   return true;
 }
@@ -326,8 +338,10 @@ bool Evaluate(const Context& ctx, const Eigen::Vector3d& fixed_point_world, Cand
 }
 
 // The grid over the horizontal bounding box of the posed camera centres and the fixed points,
-// then the fixed points themselves, all on the ceiling plane (world frame).
-std::vector<Eigen::Vector3d> CandidatePoints(const Context& ctx, int grid_size) {
+// then the fixed points themselves, all on the ceiling plane (world frame); `step` receives the
+// grid's spacing along x and y.
+std::vector<Eigen::Vector3d> CandidatePoints(const Context& ctx, int grid_size,
+                                             Eigen::Vector2d* step) {
   const BundleProblem& p = *ctx.problem;
   std::vector<Eigen::Vector3d> fixed;
   for (const Eigen::Vector3d& fp : p.fixed_points) {
@@ -349,6 +363,7 @@ std::vector<Eigen::Vector3d> CandidatePoints(const Context& ctx, int grid_size) 
     lo = lo.cwiseMin(f.head<2>());
     hi = hi.cwiseMax(f.head<2>());
   }
+  *step = (hi - lo) / (grid_size - 1.0);
   std::vector<Eigen::Vector3d> points;
   for (int iy = 0; iy < grid_size; ++iy) {
     for (int ix = 0; ix < grid_size; ++ix) {
@@ -389,20 +404,28 @@ std::vector<std::string> CamerasGaining(const NextHangingResult& result,
   return gaining;
 }
 
+// The indices of the best (first) `count` candidates at least `separation` apart.
+std::vector<size_t> SpacedBest(const std::vector<CandidateHanging>& candidates, int count,
+                               double separation) {
+  std::vector<size_t> best;
+  for (size_t i = 0; i < candidates.size() && static_cast<int>(best.size()) < count; ++i) {
+    bool far = true;
+    for (size_t b : best) {
+      far = far && (candidates[b].fixed_point_world - candidates[i].fixed_point_world).norm() >=
+                       separation;
+    }
+    if (far) {
+      best.push_back(i);
+    }
+  }
+  return best;
+}
+
 // The best candidates at least `separation` apart, best first.
 void SelectSuggestions(const NextHangingInput& input, const NextHangingOptions& options,
                        double separation, NextHangingResult* result) {
-  for (const CandidateHanging& c : result->candidates) {
-    if (static_cast<int>(result->suggestions.size()) >= options.max_suggestions) {
-      break;
-    }
-    bool far = true;
-    for (const SuggestedHanging& s : result->suggestions) {
-      far = far && (s.fixed_point_world - c.fixed_point_world).norm() >= separation;
-    }
-    if (!far) {
-      continue;
-    }
+  for (size_t i : SpacedBest(result->candidates, options.max_suggestions, separation)) {
+    const CandidateHanging& c = result->candidates[i];
     SuggestedHanging s;
     s.fixed_point_world = c.fixed_point_world;
     s.predicted_mean_center_stddev_m = c.mean_center_stddev_m;
@@ -414,11 +437,40 @@ void SelectSuggestions(const NextHangingInput& input, const NextHangingOptions& 
   }
 }
 
+// Evaluates the points from which the string at rest is seen by enough cameras (in parallel),
+// adds them to the result's candidates and keeps those ranked, best first.
+void EvaluatePoints(const Context& ctx, const NextHangingOptions& options,
+                    std::vector<Eigen::Vector3d> points, NextHangingResult* result) {
+  points.erase(std::remove_if(points.begin(), points.end(),
+                              [&](const Eigen::Vector3d& w) {
+                                return CamerasSeeingAtRest(ctx, ctx.bundle_from_world * w) <
+                                       options.min_cameras;
+                              }),
+               points.end());
+  std::vector<CandidateHanging> evaluated(points.size());
+  std::vector<char> ok(points.size(), 0);
+  ParallelFor(static_cast<int>(points.size()), ResolveNumThreads(options.num_threads),
+              [&](int i) { ok[i] = Evaluate(ctx, points[i], &evaluated[i]) ? 1 : 0; });
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (ok[i]) {
+      result->candidates.push_back(std::move(evaluated[i]));
+    }
+  }
+  result->summary.iterations += static_cast<int64_t>(points.size());
+  std::stable_sort(result->candidates.begin(), result->candidates.end(),
+                   [&](const CandidateHanging& a, const CandidateHanging& b) {
+                     return Ranked(a, options.rank_by) < Ranked(b, options.rank_by);
+                   });
+}
+
 }  // namespace
 
 Status NextHangingOptions::Check() const {
   if (grid_size < 2) {
     return InvalidArgument("NextHangingOptions.grid_size must be >= 2");
+  }
+  if (refinements < 0) {
+    return InvalidArgument("NextHangingOptions.refinements must be >= 0");
   }
   if (min_cameras < 1) {
     return InvalidArgument("NextHangingOptions.min_cameras must be >= 1");
@@ -476,38 +528,37 @@ StatusOr<NextHangingResult> SuggestNextHangings(const NextHangingInput& input,
   MeanAndMax(ctx, result.current_center_stddev_m, &result.current_mean_center_stddev_m,
              &result.current_max_center_stddev_m);
 
-  std::vector<Eigen::Vector3d> points = CandidatePoints(ctx, options.grid_size);
+  Eigen::Vector2d step;
+  std::vector<Eigen::Vector3d> points = CandidatePoints(ctx, options.grid_size, &step);
   result.summary.num_grid_points = static_cast<int>(points.size());
-  points.erase(std::remove_if(points.begin(), points.end(),
-                              [&](const Eigen::Vector3d& w) {
-                                return CamerasSeeingAtRest(ctx, ctx.bundle_from_world * w) <
-                                       options.min_cameras;
-                              }),
-               points.end());
-  std::vector<CandidateHanging> evaluated(points.size());
-  std::vector<char> ok(points.size(), 0);
-  ParallelFor(static_cast<int>(points.size()), ResolveNumThreads(options.num_threads),
-              [&](int i) { ok[i] = Evaluate(ctx, points[i], &evaluated[i]) ? 1 : 0; });
-  for (size_t i = 0; i < points.size(); ++i) {
-    if (ok[i]) {
-      result.candidates.push_back(std::move(evaluated[i]));
-    }
-  }
-  result.summary.iterations = static_cast<int64_t>(points.size());
+  EvaluatePoints(ctx, options, points, &result);
   if (result.candidates.empty()) {
     return FailedPrecondition(
         "next hanging: no candidate point on the ceiling from which the string would be seen "
         "whole by " +
         std::to_string(options.min_cameras) + " cameras");
   }
-  std::stable_sort(result.candidates.begin(), result.candidates.end(),
-                   [&](const CandidateHanging& a, const CandidateHanging& b) {
-                     return Ranked(a, options.rank_by) < Ranked(b, options.rank_by);
-                   });
   const double separation = options.min_separation_m > 0.0
                                 ? options.min_separation_m
                                 : *std::max_element(input.problem->bead_distances_m.begin(),
                                                     input.problem->bead_distances_m.end());
+  // Refinement: around each of the best few, the 8 neighbours at half the previous spacing.
+  for (int round = 0; round < options.refinements; ++round) {
+    step /= 2.0;
+    std::vector<Eigen::Vector3d> finer;
+    for (size_t i : SpacedBest(result.candidates, options.max_suggestions, separation)) {
+      const Eigen::Vector3d centre = result.candidates[i].fixed_point_world;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (dx != 0 || dy != 0) {
+            finer.push_back(centre + Eigen::Vector3d(dx * step.x(), dy * step.y(), 0.0));
+          }
+        }
+      }
+    }
+    result.summary.num_grid_points += static_cast<int>(finer.size());
+    EvaluatePoints(ctx, options, finer, &result);
+  }
   SelectSuggestions(input, options, separation, &result);
 
   NextHangingSummary& summary = result.summary;

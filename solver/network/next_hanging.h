@@ -34,8 +34,13 @@ enum class NextHangingMeasure { kMeanCenterStdDev, kMaxCenterStdDev };
 struct NextHangingOptions {
   // Candidates on a grid_size x grid_size grid over the horizontal bounding box of the posed
   // camera centres and the fixed points, on the plane of the fixed points; the existing fixed
-  // points are candidates too.
-  int grid_size = 13;
+  // points are candidates too. Then `refinements` rounds of the 8 neighbours of each of the
+  // best max_suggestions (spaced) at half the previous spacing. With the defaults 16 cameras
+  // cost 74 candidates, 0.40-0.51 s of a whole CalibrateNetwork of 2.7-4.5 s for 750-3000
+  // instants (network_bundle_benchmark --section speed, column "next s"; 2 loaded cores); the
+  // cost grows with grid_size^2 and max_swing_instants, not with the data.
+  int grid_size = 7;
+  int refinements = 1;
   // A candidate is eligible when the string hanging at rest from it has every bead (the fixed
   // point excepted) inside the image of at least this many posed cameras (the cameras'
   // footprint on the ceiling).
@@ -46,7 +51,7 @@ struct NextHangingOptions {
   double min_separation_m = 0.0;
   // The predicted swing uses at most this many of the typical hanging's instants (a regular
   // subsample whose information is scaled to the full count); 0 = all.
-  int max_swing_instants = 120;
+  int max_swing_instants = 60;
   NextHangingMeasure rank_by = NextHangingMeasure::kMeanCenterStdDev;
   // A camera gains from a suggestion when its centre standard deviation drops by at least this
   // fraction of the largest drop among the cameras.
@@ -82,7 +87,7 @@ struct NextHangingSummary {
   int64_t iterations = 0;   // Candidates evaluated.
   double final_cost = 0.0;  // The best candidate's ranked measure, metres.
   std::string message;
-  int num_grid_points = 0;     // Candidates on the grid and at the existing fixed points.
+  int num_grid_points = 0;     // Candidates: grid, existing fixed points and refinements.
   int num_swing_instants = 0;  // Instants of the predicted swing (before subsampling).
   double seconds = 0.0;
 };
