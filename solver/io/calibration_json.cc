@@ -400,12 +400,18 @@ class Reader {
   }
 
   Status SuggestedHangings(const json& list, Calibration* calib) const {
-    if (!list.is_array()) return Error("suggested_hangings", "expected an array");
+    if (!list.is_array()) {
+      return Error("suggested_hangings", "expected an array");
+    }
     for (size_t i = 0; i < list.size(); ++i) {
       const std::string key = "suggested_hangings[" + std::to_string(i) + "]";
       const json& j = list[i];
-      if (!j.is_object()) return Error(key, "expected an object");
-      if (!j.contains("fixed_point_world")) return Error(key + ".fixed_point_world", "missing");
+      if (!j.is_object()) {
+        return Error(key, "expected an object");
+      }
+      if (!j.contains("fixed_point_world")) {
+        return Error(key + ".fixed_point_world", "missing");
+      }
       SuggestedHanging s;
       std::vector<double> p;
       PLUMB_RETURN_IF_ERROR(VectorOf(j["fixed_point_world"], key + ".fixed_point_world", 3, &p));
@@ -416,7 +422,9 @@ class Reader {
           {"current_mean_center_stddev_m", &s.current_mean_center_stddev_m},
           {"current_max_center_stddev_m", &s.current_max_center_stddev_m}};
       for (const auto& [name, target] : numbers) {
-        if (j.contains(name)) PLUMB_RETURN_IF_ERROR(Number(j[name], key + "." + name, target));
+        if (j.contains(name)) {
+          PLUMB_RETURN_IF_ERROR(Number(j[name], key + "." + name, target));
+        }
       }
       if (j.contains("cameras_gaining")) {
         PLUMB_RETURN_IF_ERROR(
@@ -463,8 +471,9 @@ std::string CalibrationToJson(const Calibration& c) {
   j["num_outliers"] = c.num_outliers;
   j["warnings"] = c.warnings;
   ordered_json hangings = ordered_json::array();
-  for (const SuggestedHanging& s : c.suggested_hangings)
+  for (const SuggestedHanging& s : c.suggested_hangings) {
     hangings.push_back(SuggestedHangingJson(s));
+  }
   j["suggested_hangings"] = hangings;
   std::string text;
   Pretty(j, 0, &text);

@@ -318,7 +318,9 @@ NetworkFailure AssessNetworkQuality(const NetworkCalibrationOptions& options,
 Status FindWorldFrame(PipelineState* state) {
   int first_camera = -1;
   for (int c = 0; c < state->NumCameras() && first_camera < 0; ++c) {
-    if (state->problem.cameras[c].active) first_camera = c;
+    if (state->problem.cameras[c].active) {
+      first_camera = c;
+    }
   }
   PLUMB_ASSIGN_OR_RETURN(state->out.world_frame,
                          ComputeWorldFrame(state->problem, first_camera, state->names));
@@ -330,7 +332,9 @@ Status FindWorldFrame(PipelineState* state) {
 // calibration: it is logged and the suggestions stay empty.
 
 void SuggestHangings(const NetworkCalibrationOptions& options, PipelineState* state) {
-  if (!state->out.has_covariance) return;
+  if (!state->out.has_covariance) {
+    return;
+  }
   NextHangingInput input;
   input.problem = &state->problem;
   input.covariance = &state->out.covariance;
@@ -338,7 +342,9 @@ void SuggestHangings(const NetworkCalibrationOptions& options, PipelineState* st
   input.image_sizes = state->sizes;
   input.camera_names = state->names;
   NextHangingOptions next = options.next_hanging;
-  if (next.num_threads == 0) next.num_threads = state->bundle_options.num_threads;
+  if (next.num_threads == 0) {
+    next.num_threads = state->bundle_options.num_threads;
+  }
   StatusOr<NextHangingResult> result = SuggestNextHangings(input, next);
   if (!result.ok()) {
     PLUMB_LOG(kInfo, kLogCategory)

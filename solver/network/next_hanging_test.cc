@@ -50,7 +50,9 @@ Solved SolveFromTruth(const SimulatedRoom& room) {
   co.num_threads = 2;
   auto cov = ComputeNetworkCovariance(s.problem, co);
   EXPECT_TRUE(cov.ok()) << cov.status().ToString();
-  if (cov.ok()) s.covariance = std::move(*cov);
+  if (cov.ok()) {
+    s.covariance = std::move(*cov);
+  }
   return s;
 }
 
@@ -58,7 +60,9 @@ double MeanCenterStdDev(const Solved& s) {
   double sum = 0.0;
   int n = 0;
   for (double sd : CameraCenterStdDevs(s.problem, s.covariance)) {
-    if (sd <= 0.0) continue;
+    if (sd <= 0.0) {
+      continue;
+    }
     sum += sd;
     ++n;
   }
@@ -101,7 +105,9 @@ int TrueCamerasSeeingAtRest(const sim::SimulatedScene& scene,
   for (const sim::SimCamera& cam : scene.cameras) {
     bool all = true;
     for (double d : scene.options.string.bead_distances_m) {
-      if (d <= 0.0) continue;
+      if (d <= 0.0) {
+        continue;
+      }
       all = all &&
             sim::ProjectToCamera(cam, fixed_point_world - d * Eigen::Vector3d::UnitZ()).in_image;
     }
@@ -162,7 +168,9 @@ TEST(NextHanging, SuggestsPointsOnTheCeilingInsideTheFootprintBestFirst) {
   auto twice = PredictHanging(InputFor(*room, solved), first_fixed_point, whole);
   ASSERT_TRUE(twice.ok()) << twice.status().ToString();
   int num_real = 0;
-  for (const BundleObservation& o : solved.problem.observations) num_real += o.inlier ? 1 : 0;
+  for (const BundleObservation& o : solved.problem.observations) {
+    num_real += o.inlier ? 1 : 0;
+  }
   const double delta = twice->num_observations / num_real - 1.0;
   const double ratio =
       twice->mean_center_stddev_m / (r->current_mean_center_stddev_m / std::sqrt(2.0));
@@ -220,7 +228,9 @@ TEST(NextHanging, PredictionMatchesTheSolvedSecondHanging) {
     return p.realized[k] / p.predicted[k] - 1.0;
   };
   double sum_sq = 0.0;
-  for (size_t k = 0; k < num_rooms; ++k) sum_sq += std::pow(relative_error(placements[2], k), 2);
+  for (size_t k = 0; k < num_rooms; ++k) {
+    sum_sq += std::pow(relative_error(placements[2], k), 2);
+  }
   const double s = std::sqrt(sum_sq / num_rooms);
   double mean_error = 0.0;
   for (size_t k = 0; k < num_rooms; ++k) {
