@@ -19,6 +19,7 @@ plumb_add_folder_library(
     calibrate.h calibration.h camera_model.h dataset.h frame.h ids.h logging.h observation.h
     rigid3.h status.h distortion_selection.h intrinsics_covariance.h
     io/calibration_json.h io/export_calibration.h io/observations_csv.h io/rig_yaml.h
+    io/text_file.h io/yaml_options.h  # The options readers tracker_options_io.h declares.
     math/robust_loss.h  # RobustLoss of the stage options.
     zhang1d/zhang1d.h zhang1d/fixed_point.h
     # The stage headers zhang1d.h includes (their options are members of Zhang1dOptions).
@@ -26,7 +27,8 @@ plumb_add_folder_library(
     zhang1d/zhang1d_problem.h zhang1d/zhang1d_refinement.h zhang1d/zhang1d_starts.h
     # network_calibrate.h and the stages whose options and results it holds.
     network/network_calibrate.h network/network_bundle.h network/network_covariance.h
-    network/network_failure.h network/network_init.h network/quality.h network/triangulation.h network/world_frame.h
+    network/network_failure.h network/network_init.h network/next_hanging.h network/quality.h
+    network/triangulation.h network/world_frame.h
     plane/planar_calibration.h plane/stereo_calibration.h plane/chessboard_detector.h
     plane/homography.h plane/target_bundle.h
     object3d/object3d_calibration.h object3d/dlt.h object3d/points_csv.h
