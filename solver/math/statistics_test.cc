@@ -9,6 +9,8 @@
 #include <limits>
 #include <random>
 
+#include "solver/math/constants.h"
+
 namespace plumb {
 namespace {
 
@@ -98,8 +100,12 @@ TEST(Statistics, ChiSquareQuantileMatchesTheTables) {
 TEST(Statistics, ChiSquareQuantileMatchesTheClosedFormsOfOneAndTwoDegrees) {
   // chi^2_1 is the square of a standard normal; chi^2_2 is exponential with mean 2.
   for (double p : {1e-9, 1e-4, 0.01, 0.2, 0.5, 0.8, 0.99, 0.9999, 1.0 - 1e-9}) {
+    // The reference rounds 0.5 (1 + p) to a double (an error up to eps); near p = 1 that moves
+    // z^2 by |d(z^2)/dP| eps = 2 |z| / phi(z) eps, far more than the quantile's own error.
     const double z = NormalQuantile(0.5 * (1.0 + p));
-    EXPECT_NEAR(ChiSquareQuantile(1.0, p), z * z, 1e-12 * (1.0 + z * z)) << p;
+    const double phi = std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi);
+    const double rounding = 2.0 * std::abs(z) / phi * std::numeric_limits<double>::epsilon();
+    EXPECT_NEAR(ChiSquareQuantile(1.0, p), z * z, 1e-12 * (1.0 + z * z) + rounding) << p;
     const double e = -2.0 * std::log1p(-p);
     EXPECT_NEAR(ChiSquareQuantile(2.0, p), e, 1e-12 * (1.0 + e)) << p;
   }
