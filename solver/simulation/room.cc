@@ -73,6 +73,12 @@ Status RoomOptions::Check() const {
       !FiniteNonNegative(timestamp_jitter_ns)) {
     return InvalidArgument("room: time_offset_spread_ns and the jitters must be >= 0");
   }
+  if (!FiniteNonNegative(line_delay_ns) || line_delay_ns * image_height > 1e9 / frame_rate_hz) {
+    return InvalidArgument(
+        "room: line_delay_ns must be >= 0 and its readout (line delay x image height) at most "
+        "one frame period, got " +
+        std::to_string(line_delay_ns));
+  }
   if (!(drop_probability >= 0.0 && drop_probability < 1.0)) {
     return InvalidArgument("room: drop_probability must be in [0, 1), got " +
                            std::to_string(drop_probability));
@@ -100,6 +106,9 @@ Status RoomOptions::Check() const {
     if ((o.frame_rate_hz && !(*o.frame_rate_hz > 0.0)) ||
         (o.exposure_us && !(*o.exposure_us > 0.0))) {
       return InvalidArgument(where + ": frame_rate_hz and exposure_us must be positive");
+    }
+    if (o.line_delay_ns && !FiniteNonNegative(*o.line_delay_ns)) {
+      return InvalidArgument(where + ": line_delay_ns must be >= 0");
     }
     if (o.drop_probability && !(*o.drop_probability >= 0.0 && *o.drop_probability < 1.0)) {
       return InvalidArgument(where + ": drop_probability must be in [0, 1)");
@@ -196,6 +205,7 @@ StatusOr<std::vector<SimCamera>> MakeRoomCameras(const RoomOptions& options,
     c.capture_jitter_ns = options.capture_jitter_ns;
     c.timestamp_bias_ns = options.timestamp_bias_ns;
     c.timestamp_jitter_ns = options.timestamp_jitter_ns;
+    c.line_delay_ns = options.line_delay_ns;
     c.drop_probability = options.drop_probability;
 
     for (const CameraOverride& o : options.overrides) {
@@ -213,6 +223,7 @@ StatusOr<std::vector<SimCamera>> MakeRoomCameras(const RoomOptions& options,
       if (o.frame_rate_hz) c.frame_rate_hz = *o.frame_rate_hz;
       if (o.exposure_us) c.exposure_us = *o.exposure_us;
       if (o.time_offset_ns) c.time_offset_ns = *o.time_offset_ns;
+      if (o.line_delay_ns) c.line_delay_ns = *o.line_delay_ns;
       if (o.drop_probability) c.drop_probability = *o.drop_probability;
     }
     // The principal point follows the (possibly overridden) image size unless given.

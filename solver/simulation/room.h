@@ -37,6 +37,9 @@ struct SimCamera {
   double capture_jitter_ns = 0.0;
   int64_t timestamp_bias_ns = 0;
   double timestamp_jitter_ns = 0.0;
+  // Rolling shutter: row r is exposed line_delay_ns * r after row 0 (whose exposure centre is the
+  // capture time above); 0 = a global shutter.
+  double line_delay_ns = 0.0;
   double drop_probability = 0.0;  // Probability that a frame is lost.
   // Largest undistorted normalized radius sqrt(x^2 + y^2) where the radial distortion is still
   // monotonic; farther points are treated as outside the image (the polynomial folds back).
@@ -62,6 +65,7 @@ struct CameraOverride {
   std::optional<double> frame_rate_hz;
   std::optional<double> exposure_us;
   std::optional<int64_t> time_offset_ns;
+  std::optional<double> line_delay_ns;
   std::optional<double> drop_probability;
 };
 
@@ -106,6 +110,7 @@ struct RoomOptions {
   double capture_jitter_ns = 0.0;
   int64_t timestamp_bias_ns = 0;
   double timestamp_jitter_ns = 0.0;
+  double line_delay_ns = 0.0;  // Rolling-shutter row delay of every camera (see SimCamera).
   double drop_probability = 0.0;
   // Camera ids are "<id_prefix><index>".
   std::string id_prefix = "cam";
