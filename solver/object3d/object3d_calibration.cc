@@ -19,6 +19,8 @@
 namespace plumb {
 namespace {
 
+constexpr char kNoRefineMessage[] = "DLT and linear distortion (no refinement)";
+
 constexpr const char* kLogCategory = "object3d";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -134,41 +136,6 @@ StatusOr<TargetBundleProblem> BuildProblem(const Object3dInput& in, const Linear
   return p;
 }
 
-// A pinhole refinement (2.14 in A, R, t), the linear distortion, then (2.17).
-TargetModelFit FitModel(TargetBundleProblem problem, const DistortionSet& set,
-                        const Object3dOptions& options) {
-  TargetModelFit fit;
-  fit.problem = std::move(problem);
-  for (TargetCamera& c : fit.problem.cameras) {
-    c.estimate = DistortionSet{};
-    c.intrinsics.dist = {};
-  }
-  if (options.refine) {
-    StatusOr<TargetBundleSummary> s = RefineTargetBundle(&fit.problem, options.bundle);
-    if (!s.ok()) {
-      fit.status = s.status();
-      return fit;
-    }
-  }
-  for (size_t c = 0; c < fit.problem.cameras.size(); ++c) {
-    fit.problem.cameras[c].estimate = set;
-    fit.status = EstimateDistortionLinear(&fit.problem, static_cast<int>(c));
-    if (!fit.status.ok()) return fit;
-  }
-  if (!options.refine) {
-    fit.summary.success = true;
-    fit.summary.message = "DLT and linear distortion (no refinement)";
-    return fit;
-  }
-  StatusOr<TargetBundleSummary> s = RefineTargetBundle(&fit.problem, options.bundle);
-  if (!s.ok()) {
-    fit.status = s.status();
-  } else {
-    fit.summary = *s;
-  }
-  return fit;
-}
-
 void FillCovariance(const Object3dInput& in, const TargetBundleProblem& p,
                     const Object3dOptions& options, Object3dResult* r) {
   StatusOr<TargetCovariance> cov = ComputeTargetCovariance(p);
@@ -273,14 +240,16 @@ StatusOr<Object3dResult> CalibrateObject3d(const Object3dInput& input,
     const DistortionSelection sel = SelectDistortion(
         options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
         [&](const DistortionSet& s) {
-          fits.push_back(FitModel(*problem, s, options));
+          fits.push_back(
+              FitTargetModel(*problem, s, options.refine, options.bundle, kNoRefineMessage));
           return fits.back().ForSelection();
         });
     if (sel.chosen < 0) return FailedPrecondition(sel.verdict);
     accepted = std::move(fits[sel.chosen]);
     r.distortion_selection = sel.verdict;
   } else {
-    accepted = FitModel(*problem, options.estimate_distortion, options);
+    accepted = FitTargetModel(*problem, options.estimate_distortion, options.refine, options.bundle,
+                              kNoRefineMessage);
     if (!accepted.status.ok()) return accepted.status;
     r.distortion_selection = "fixed by the options";
   }

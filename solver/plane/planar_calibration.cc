@@ -20,6 +20,8 @@
 namespace plumb {
 namespace {
 
+constexpr char kNoRefineMessage[] = "closed form and linear distortion (no refinement)";
+
 constexpr const char* kLogCategory = "plane";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kRadToDeg = 57.29577951308232;
@@ -103,40 +105,6 @@ TargetBundleProblem BuildProblem(const PlanarInput& input, const std::vector<int
     }
   }
   return p;
-}
-
-// Steps 5-6 of 2.4.7 for one distortion model: a pinhole refinement (the closed form ignores
-// the distortion), the linear distortion (2.28) at that estimate, the full refinement (2.29).
-TargetModelFit FitModel(TargetBundleProblem start, const DistortionSet& estimate,
-                        const PlanarCalibrationOptions& options) {
-  TargetModelFit fit;
-  fit.problem = std::move(start);
-  TargetCamera& cam = fit.problem.cameras[0];
-  cam.estimate = DistortionSet{};
-  cam.intrinsics.dist = {};
-  if (options.refine) {
-    StatusOr<TargetBundleSummary> s = RefineTargetBundle(&fit.problem, options.bundle);
-    if (!s.ok()) {
-      fit.status = s.status();
-      return fit;
-    }
-    fit.summary = *s;
-  }
-  fit.problem.cameras[0].estimate = estimate;
-  fit.status = EstimateDistortionLinear(&fit.problem, 0);
-  if (!fit.status.ok()) return fit;
-  if (options.refine) {
-    StatusOr<TargetBundleSummary> s = RefineTargetBundle(&fit.problem, options.bundle);
-    if (!s.ok()) {
-      fit.status = s.status();
-      return fit;
-    }
-    fit.summary = *s;
-  } else {
-    fit.summary.success = true;
-    fit.summary.message = "closed form and linear distortion (no refinement)";
-  }
-  return fit;
 }
 
 void FillCovariance(const TargetBundleProblem& problem, const PlanarCalibrationOptions& options,
@@ -396,7 +364,8 @@ StatusOr<PlanarCalibrationResult> CalibratePlanar(const PlanarInput& input,
     const DistortionSelection sel = SelectDistortion(
         options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
         [&](const DistortionSet& s) {
-          fits.push_back(FitModel(start, s, options));
+          fits.push_back(
+              FitTargetModel(start, s, options.refine, options.bundle, kNoRefineMessage));
           return fits.back().ForSelection();
         });
     if (sel.chosen < 0) {
@@ -406,7 +375,8 @@ StatusOr<PlanarCalibrationResult> CalibratePlanar(const PlanarInput& input,
     r.distortion_selection = sel.verdict;
     r.distortion_candidates = sel.candidates;
   } else {
-    accepted = FitModel(start, options.estimate_distortion, options);
+    accepted = FitTargetModel(start, options.estimate_distortion, options.refine, options.bundle,
+                              kNoRefineMessage);
     if (!accepted.status.ok()) {
       return accepted.status.WithContext("camera '" + input.camera.id + "'");
     }

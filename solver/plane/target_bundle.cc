@@ -459,4 +459,39 @@ DistortionFit TargetModelFit::ForSelection() const {
   return out;
 }
 
+TargetModelFit FitTargetModel(TargetBundleProblem start, const DistortionSet& estimate, bool refine,
+                              const TargetBundleOptions& options,
+                              const std::string& no_refine_message) {
+  TargetModelFit fit;
+  fit.problem = std::move(start);
+  // Refines and records the summary; false (with fit.status set) when the solve failed.
+  auto refine_all = [&]() {
+    StatusOr<TargetBundleSummary> s = RefineTargetBundle(&fit.problem, options);
+    if (!s.ok()) {
+      fit.status = s.status();
+      return false;
+    }
+    fit.summary = *s;
+    return true;
+  };
+  for (TargetCamera& c : fit.problem.cameras) {
+    c.estimate = DistortionSet{};
+    c.intrinsics.dist = {};
+  }
+  if (refine && !refine_all()) return fit;
+  for (size_t c = 0; c < fit.problem.cameras.size(); ++c) {
+    fit.problem.cameras[c].estimate = estimate;
+    fit.status = EstimateDistortionLinear(&fit.problem, static_cast<int>(c));
+    if (!fit.status.ok()) return fit;
+  }
+  if (!refine) {
+    fit.summary = TargetBundleSummary{};
+    fit.summary.success = true;
+    fit.summary.message = no_refine_message;
+    return fit;
+  }
+  refine_all();
+  return fit;
+}
+
 }  // namespace plumb

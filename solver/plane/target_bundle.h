@@ -137,4 +137,12 @@ struct TargetModelFit {
   DistortionFit ForSelection() const;
 };
 
+// One distortion model fitted from a linear start, every camera (2.4.7 steps 5-6; 2.3.4
+// likewise): a pinhole refinement (the linear start ignores the distortion), the linear
+// distortion (2.28) at that estimate, the full refinement (2.29, 2.17). With `refine` false only
+// the linear distortion, and `summary.message` = `no_refine_message`.
+TargetModelFit FitTargetModel(TargetBundleProblem start, const DistortionSet& estimate, bool refine,
+                              const TargetBundleOptions& options,
+                              const std::string& no_refine_message);
+
 }  // namespace plumb
