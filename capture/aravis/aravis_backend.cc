@@ -395,10 +395,23 @@ class AravisSourceImpl : public AravisSource {
                                 " ms");
       }
       last_alive_ns_ = MonotonicNowNs();
+      const ArvBufferStatus status = arv_buffer_get_status(buffer);
+      const guint64 frame_id = arv_buffer_get_frame_id(buffer);
+      if (frame_id == 0 && status != ARV_BUFFER_STATUS_SUCCESS) {
+        // A buffer that failed before any packet told its block id (0 is reserved in GigE
+        // Vision) is counted as incomplete, but must not move the counter: unwrapped, 0 reads as
+        // a jump to the wrap point that counts the ids up to it as dropped and makes every later
+        // frame "late" (seen under load: 135 frames accounted for a span of 42).
+        {
+          std::lock_guard<std::mutex> lock(stats_mutex_);
+          ++stats_.frames_incomplete;
+        }
+        arv_stream_push_buffer(stream_, buffer);
+        continue;
+      }
       uint64_t gap = 0;
       bool late = false;
-      const uint64_t sequence = unwrapper_.Unwrap(arv_buffer_get_frame_id(buffer), &gap, &late);
-      const ArvBufferStatus status = arv_buffer_get_status(buffer);
+      const uint64_t sequence = unwrapper_.Unwrap(frame_id, &gap, &late);
       {
         std::lock_guard<std::mutex> lock(stats_mutex_);
         stats_.frames_dropped += gap;
