@@ -56,8 +56,9 @@ int RunCalibrate3d(const std::vector<std::string>& args) {
   std::vector<std::string> warnings;
   StatusOr<Object3dInput> input = ReadPointsCsv(flags.Get("points"), *cameras, &warnings);
   if (!input.ok()) return Fail(input.status().message());
-  for (const std::string& w : warnings)
+  for (const std::string& w : warnings) {
     std::fprintf(stderr, "plumb calibrate-3d: warning: %s\n", w.c_str());
+  }
   StatusOr<Object3dResult> result = CalibrateObject3d(*input, options);
   if (!result.ok()) return Fail(result.status().message());
   const Calibration calib = MakeObject3dCalibration(*input, *result);
