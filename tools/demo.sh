@@ -10,6 +10,8 @@
 #   PLUMB_BUILD_DIR      build folder (default: build/)
 #   PLUMB_DEMO_DIR       output folder (default: out/demo)
 #   PLUMB_DEMO_INSTANTS  instants each camera must see before the solve (default: 300)
+#   PLUMB_DEMO_HOST=1    run on the host's network instead, so that your own LCM tools
+#                        (lcm-spy, a Python subscriber on the default LCM URL) see the bus
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/tools/setup.sh"
@@ -54,9 +56,16 @@ EOS
 echo "demo: plumbd (8 synthetic cameras, 1280x1024) and the Python client over LCM multicast"
 start=$(date +%s)
 status=0
-if [[ $(id -u) -eq 0 ]] && unshare -n true 2>/dev/null; then
+hint="to watch the bus with lcm-spy or a Python subscriber, run PLUMB_DEMO_HOST=1 tools/demo.sh"
+if [[ "${PLUMB_DEMO_HOST:-0}" == 1 ]]; then
+  echo "demo: on the host's network: watch PLUMB_CALIBRATION and PLUMB_STATUS with lcm-spy or" \
+       "any subscriber on the default LCM URL"
+  bash "$work/run.sh" || status=$?
+elif [[ $(id -u) -eq 0 ]] && unshare -n true 2>/dev/null; then
+  echo "demo: in a private network namespace, out of reach of your own LCM tools; $hint"
   PLUMB_DEMO_NETNS=1 unshare -n bash "$work/run.sh" || status=$?
 elif unshare -rn true 2>/dev/null; then
+  echo "demo: in a private network namespace, out of reach of your own LCM tools; $hint"
   PLUMB_DEMO_NETNS=1 unshare -rn bash "$work/run.sh" || status=$?
 else
   echo "demo: no private network namespace here; using the host's multicast route"
