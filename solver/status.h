@@ -140,7 +140,9 @@ class [[nodiscard]] StatusOr {
   PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT_IMPL_(PLUMB_STATUS_CONCAT_(plumb_statusor_, __LINE__), lhs, \
                                             expr, context)
 
-// Implementation details of the macros above.
+// Implementation details of the macros above. `statusor` names a variable and `lhs` is a
+// declaration: neither can be parenthesized.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define PLUMB_STATUS_CONCAT_INNER_(a, b) a##b
 #define PLUMB_STATUS_CONCAT_(a, b) PLUMB_STATUS_CONCAT_INNER_(a, b)
 #define PLUMB_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr) \
@@ -151,3 +153,4 @@ class [[nodiscard]] StatusOr {
   auto statusor = (expr);                                                       \
   if (!statusor.ok()) return statusor.status().WithContext(context);            \
   lhs = std::move(statusor).value()
+// NOLINTEND(bugprone-macro-parentheses)
