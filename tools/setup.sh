@@ -15,6 +15,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy
   opencv-doc  # OpenCV's sample chessboards: the plane/stereo tests compare with OpenCV on them
+  chromium  # headless: tests/report_test.py opens `plumb report`'s page and takes a screenshot
   clang-14 libclang-rt-14-dev llvm-14
   dpkg-dev file init-system-helpers passwd
 )
@@ -38,12 +39,12 @@ if ((${#missing[@]})); then
 fi
 
 venv="$root/.venv"
-python_packages=(lcm numpy pyyaml)
+python_packages=(lcm numpy pyyaml matplotlib)  # matplotlib: `plumb report`
 if [[ ! -x "$venv/bin/python" ]]; then
   echo "setup: creating the Python venv $venv"
   /usr/bin/python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c "import lcm, numpy, yaml" 2>/dev/null; then
+if ! "$venv/bin/python" -c "import lcm, numpy, yaml, matplotlib" 2>/dev/null; then
   echo "setup: installing Python packages into .venv: ${python_packages[*]}"
   "$venv/bin/pip" install -q --disable-pip-version-check "${python_packages[@]}"
 fi

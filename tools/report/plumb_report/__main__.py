@@ -18,6 +18,7 @@ def Main(argv):
     try:
         import matplotlib  # noqa: F401
         import numpy  # noqa: F401
+        import yaml  # noqa: F401
     except ImportError as e:
         print("plumb report: %s is missing for %s: run tools/setup.sh (or pip install "
               "matplotlib numpy pyyaml into that Python)" % (e.name, sys.executable),
