@@ -156,7 +156,7 @@ def _Frustum(cam, depth):
     return cam.center_world, (pc - cam.t) @ cam.R
 
 
-def Rig3d(calib, points, suggested):
+def Rig3d(calib, points, suggested, gravity_label="gravity"):
     """Top (x-y) and side (x-z) views of the rig: frusta, fixed points, the beads, world axes."""
     cams = [c for c in calib.cameras if c.calibrated]
     centres = np.array([c.center_world for c in cams]).reshape(-1, 3)
@@ -190,10 +190,11 @@ def Rig3d(calib, points, suggested):
                 ax.annotate("", xy=(d[i], d[j]), xytext=(0, 0),
                             arrowprops=dict(arrowstyle="->", color=colour, lw=1.5))
                 ax.text(d[i] * 1.1, d[j] * 1.1, name, color=colour, fontsize=8)
-        if j == 2:
-            ax.annotate("", xy=(0.6 * size, -0.2 * size), xytext=(0.6 * size, 0.0),
+        if j == 2:  # Gravity along -Z, beside the Z axis.
+            ax.annotate("", xy=(-0.1 * size, -a), xytext=(-0.1 * size, 0.0),
                         arrowprops=dict(arrowstyle="-|>", color="purple", lw=1.5))
-            ax.text(0.62 * size, -0.12 * size, "gravity", color="purple", fontsize=8)
+            ax.text(-0.1 * size, -1.1 * a, gravity_label, color="purple", fontsize=8,
+                    ha="center", va="top")
         if i == 0 and j == 1:
             for rank, s in enumerate(suggested, start=1):
                 p = s.get("fixed_point_world")

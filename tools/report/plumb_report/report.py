@@ -143,7 +143,7 @@ def RigSection(calib, tri):
             "as the world_frame of CALIB.json says)." if gravity else
             "World axes X red, Y green, Z blue at the origin; CALIB.json's world_frame does not "
             "say where gravity points, the purple arrow is -Z.")
-    uri = figures.Rig3d(calib, tri.points, calib.suggested)
+    uri = figures.Rig3d(calib, tri.points, calib.suggested, "gravity" if gravity else "-Z")
     return ('<h2>The rig</h2><img class="rig" id="rig-3d" alt="rig, top and side views" src="%s">'
             '<p class="note">Camera frusta (blue), fixed points (black triangles), the beads the '
             "report triangulated (grey: the swept cap of the string), suggested hangings "
