@@ -41,7 +41,15 @@ def Main(argv):
         return 1
     used = "%s, %s%s" % (os.path.basename(args.calib), os.path.basename(args.observations),
                          ", " + os.path.basename(args.rig) if args.rig else " (no RIG.yaml)")
-    text = report.Build(calib, obs, rig, used)
+    try:
+        text = report.Build(calib, obs, rig, used)
+    except Exception as e:  # A bug of the generator: say so instead of a bare traceback.
+        import traceback
+
+        traceback.print_exc()
+        print("plumb report: internal error of the report generator (%s: %s) on %s; please "
+              "report it with these files" % (type(e).__name__, e, args.calib), file=sys.stderr)
+        return 1
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=".report-", suffix=".html", dir=out_dir)

@@ -17,6 +17,18 @@ COVERAGE_ROWS = 6
 DPI = 80
 
 
+# At most this many beads are drawn one by one (residual vectors, the bead cap); the statistics
+# and histograms use all of them.
+MAX_DRAWN = 20000
+
+
+def _Subset(n, limit=MAX_DRAWN):
+    """Indices of at most `limit` of n items, the same on every run."""
+    if n <= limit:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(0).choice(n, size=limit, replace=False))
+
+
 def _Uri(fig):
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
@@ -95,8 +107,10 @@ def Residuals(cam, uv, residual, flagged):
     typical = float(np.sqrt(np.mean(norm[good] ** 2))) if np.any(good) else 1.0
     scale = 0.04 * max(cam.width, cam.height) / max(typical, 1e-9)
     if np.any(good):
-        ax.quiver(uv[good, 0], uv[good, 1], residual[good, 0] * scale, residual[good, 1] * scale,
-                  angles="xy", scale_units="xy", scale=1.0, width=0.0015, color="#bbbbbb")
+        drawn = np.nonzero(good)[0][_Subset(int(good.sum()))]
+        ax.quiver(uv[drawn, 0], uv[drawn, 1], residual[drawn, 0] * scale,
+                  residual[drawn, 1] * scale, angles="xy", scale_units="xy", scale=1.0,
+                  width=0.0015, color="#bbbbbb")
         centres, means = _CellMeans(uv[good], residual[good], cam.width, cam.height,
                                     2 * COVERAGE_COLS, 2 * COVERAGE_ROWS)
         cell_scale = 5.0 * scale
@@ -170,7 +184,8 @@ def Rig3d(calib, points, suggested, gravity_label="gravity"):
                              gridspec_kw=dict(_Margins(0.05, 0.99, 0.07, 0.95), wspace=0.15))
     for ax, (i, j), title in zip(axes, [(0, 1), (0, 2)], ["top view (x, y)", "side view (x, z)"]):
         if len(points):
-            ax.scatter(points[:, i], points[:, j], s=1, c="#bbbbbb", label="beads (triangulated)")
+            drawn = points[_Subset(len(points))]
+            ax.scatter(drawn[:, i], drawn[:, j], s=1, c="#bbbbbb", label="beads (triangulated)")
         for c in cams:
             centre, far = _Frustum(c, depth)
             for k in range(4):

@@ -111,6 +111,12 @@ def _Solve(cams, cam_index, norm, uv, group, num_groups, use):
 
 
 def Triangulate(calib, obs, flag_sigmas=5.0, max_rounds=3):
+    """See _Triangulate (points of a single view are NaN on the way: no warnings for them)."""
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return _Triangulate(calib, obs, flag_sigmas, max_rounds)
+
+
+def _Triangulate(calib, obs, flag_sigmas, max_rounds):
     """Triangulates every (instant, bead) seen by >= 2 calibrated cameras; see the module doc.
 
     Observations whose residual exceeds `flag_sigmas` robust standard deviations (median

@@ -36,8 +36,9 @@ def Derived(value, name, fmt="%.4g"):
     """A number the report computed (not in CALIB.json)."""
     if value is None or not math.isfinite(value):
         return '<span class="derived" data-name="%s">n/a</span>' % Esc(name)
-    return '<span class="derived" data-name="%s" data-value="%r">%s</span>' % (
-        Esc(name), value, Esc(fmt % value))
+    exact = repr(int(value)) if float(value).is_integer() and "d" in fmt else repr(float(value))
+    return '<span class="derived" data-name="%s" data-value="%s">%s</span>' % (
+        Esc(name), exact, Esc(fmt % value))
 
 
 def Img(uri, alt, cls, element_id):

@@ -118,9 +118,12 @@ def CameraSection(cam, index, obs, tri):
                                                        Esc(cam.id), 1))
     else:
         imgs.append('<p class="note coverage-map-missing">no beads of this camera in OBS.csv</p>')
-    if cam.calibrated and len(uv):
+    if cam.calibrated and np.any(tri.obs_point[sel] >= 0):
         imgs.append(Img(figures.Residuals(cam, uv, tri.residual[sel], tri.flagged[sel]),
                         "residuals of " + cam.id, "residuals", "residuals-%d" % index))
+    elif cam.calibrated:
+        imgs.append('<p class="note">No residuals: none of its beads was seen by another '
+                    "calibrated camera at the same instant (triangulation needs two).</p>")
     if cam.calibrated:
         imgs.append(Img(figures.DistortionCurve(cam), "distortion of " + cam.id, "distortion",
                         "distortion-%d" % index))
