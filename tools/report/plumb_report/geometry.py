@@ -51,10 +51,18 @@ def Project(cam, X):
     return Distort(cam.K, cam.dist, x), depth
 
 
+# How an observation got its residual (Triangulation.method).
+NO_RESIDUAL = 0
+TRIANGULATED = 1
+STRING_FIT = 2
+
+
 class Triangulation:
     """The beads triangulated from the calibrated cameras and each observation's residual."""
 
     def __init__(self):
+        self.method = np.zeros(0, dtype=np.int8)  # NO_RESIDUAL, TRIANGULATED or STRING_FIT
+        self.dof_share = np.zeros(0)  # expected r^2 / sigma^2 per coordinate pair, 1 - dof/2m
         self.point_key = np.zeros((0, 2), dtype=np.int64)  # (instant, bead) per point
         self.points = np.zeros((0, 3))  # world, metres
         self.obs_point = np.zeros(0, dtype=np.int64)  # point index per observation, -1: none
@@ -132,6 +140,8 @@ def _Triangulate(calib, obs, flag_sigmas, max_rounds):
     result.residual = np.full((n, 2), np.nan)
     result.views = np.zeros(n, dtype=np.int64)
     result.flagged = np.zeros(n, dtype=bool)
+    result.method = np.zeros(n, dtype=np.int8)
+    result.dof_share = np.zeros(n)
     cam_index_all = np.array([ids.get(c, -1) for c in obs.camera], dtype=np.int64)
     rows = np.nonzero(cam_index_all >= 0)[0]
     if rows.size == 0:
@@ -181,21 +191,23 @@ def _Triangulate(calib, obs, flag_sigmas, max_rounds):
     result.residual[rows[ok]] = r[ok]
     result.views[rows[ok]] = count[group[ok]].astype(np.int64)
     result.flagged[rows[ok]] = ~use[ok]
+    result.method[rows[ok]] = TRIANGULATED
+    # A point of n views fits 3 dof to 2n residuals: each keeps (2n - 3) / 2n of its share.
+    result.dof_share[rows[ok]] = 1.0 - 1.5 / np.maximum(result.views[rows[ok]], 2)
     return result
 
 
 def ResidualStats(tri, sel):
-    """RMS of |r| over the observations `sel` (not flagged), raw and corrected for the 3 dof."""
-    s = sel & (tri.obs_point >= 0) & ~tri.flagged
+    """RMS of |r| over the observations `sel` with a residual (not flagged), raw and corrected
+    for the degrees of freedom that the points (or string directions) took from them."""
+    s = sel & (tri.method != NO_RESIDUAL) & ~tri.flagged
     if not np.any(s):
         return {"count": 0, "rms": float("nan"), "rms_dof": float("nan")}
     r2 = np.sum(tri.residual[s] ** 2, axis=1)
-    # Each observation carries a share (2n - 3) / (2n) of the point's degrees of freedom.
-    dof_share = 1.0 - 1.5 / tri.views[s]
     return {
         "count": int(s.sum()),
         "rms": float(np.sqrt(np.mean(r2))),
-        "rms_dof": float(np.sqrt(np.sum(r2) / np.sum(dof_share))),
+        "rms_dof": float(np.sqrt(np.sum(r2) / np.sum(tri.dof_share[s]))),
     }
 
 
@@ -211,3 +223,119 @@ def BeadSpacingErrors(tri, bead_distances):
     b = keys[:-1, 1][same]
     nominal = bead_distances[b + 1] - bead_distances[b]
     return measured - np.abs(nominal)
+
+
+def _FibonacciSphere(n):
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    r = np.sqrt(1.0 - z * z)
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions):
+    """Residuals of beads at fixed[i] + dist[i] * directions[group[i]]."""
+    X = fixed + dist[:, None] * directions[group]
+    proj, depth = _ProjectAll(cams, cam_index, X)
+    r = uv - proj
+    r[~(depth > 0)] = 1e6  # Behind a camera: never the best direction.
+    return r
+
+
+def FitStrings(calib, obs, rig, tri, iterations=10):
+    """Residuals of the observations `tri` could not triangulate, from the string model.
+
+    The beads of an instant lie on a line from the fixed point of its hanging, at RIG.yaml's
+    distances; its direction (2 dof) is fitted per instant (the best of 400 directions, then
+    Gauss-Newton on the pixel error) to those observations. This is how a single camera's beads
+    get residuals; fills tri.residual, tri.views (1 + the 2 dof share, see ResidualStats) and
+    returns the number of observations it fitted. Needs the fixed points of CALIB.json in
+    hanging order (the solver's) and a string hung from a fixed point. Residuals over 5 robust sd
+    are flagged as outliers (left out of the statistics, not of the fit).
+    """
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return _FitStrings(calib, obs, rig, tri, iterations)
+
+
+def _RefineStrings(cams, cam_index, uv, fixed, dist, group, directions, iterations):
+    """Gauss-Newton on the string directions (2 tangent parameters each); and their costs."""
+    num = len(directions)
+    for _ in range(iterations):
+        t1 = np.cross(directions, np.where(np.abs(directions[:, :1]) < 0.9, [[1.0, 0, 0]],
+                                           [[0, 1.0, 0]]))
+        t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+        t2 = np.cross(directions, t1)
+        r = _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions)
+        J = np.zeros((len(uv), 2, 2))
+        step = 1e-6
+        for k, t in enumerate((t1, t2)):
+            d = directions + step * t
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            J[:, :, k] = (r - _StringResiduals(cams, cam_index, uv, fixed, dist, group, d)) / step
+        JtJ = np.zeros((num, 2, 2))
+        Jtr = np.zeros((num, 2))
+        np.add.at(JtJ, group, np.einsum("nki,nkj->nij", J, J))
+        np.add.at(Jtr, group, np.einsum("nki,nk->ni", J, r))
+        JtJ += 1e-12 * np.eye(2)
+        delta = np.linalg.solve(JtJ, Jtr[:, :, None])[:, :, 0]
+        directions = directions + delta[:, :1] * t1 + delta[:, 1:] * t2
+        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    r = _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions)
+    return directions, np.bincount(group, weights=np.sum(r * r, axis=1), minlength=num)
+
+
+def _FitStrings(calib, obs, rig, tri, iterations, flag_sigmas=5.0):
+    cams = [c for c in calib.cameras if c.calibrated]
+    ids = {c.id: i for i, c in enumerate(cams)}
+    hangings = np.unique(obs.hanging)
+    if (rig is None or rig.motion != "fixed_point" or len(hangings) != len(calib.fixed_points)
+            or not cams):
+        return 0
+    cam_index_all = np.array([ids.get(c, -1) for c in obs.camera], dtype=np.int64)
+    # Only cameras none of whose beads were triangulated (a single camera, one that shares no
+    # instant): the leftovers of triangulated cameras are mostly outliers' points.
+    shared = np.zeros(len(cams), dtype=bool)
+    shared[np.unique(cam_index_all[(tri.method == TRIANGULATED) & (cam_index_all >= 0)])] = True
+    rows = np.nonzero((cam_index_all >= 0) & (tri.method == NO_RESIDUAL))[0]
+    rows = rows[~shared[cam_index_all[rows]]]
+    rows = rows[obs.bead[rows] < len(rig.bead_distances)]
+    if rows.size == 0:
+        return 0
+    instants, group = np.unique(obs.instant[rows], return_inverse=True)
+    group = group.reshape(-1)
+    cam_index = cam_index_all[rows]
+    uv = obs.uv[rows]
+    fixed = calib.fixed_points[np.searchsorted(hangings, obs.hanging[rows])]
+    dist = rig.bead_distances[obs.bead[rows]]
+    m = np.bincount(group, minlength=len(instants))
+    candidates = _FibonacciSphere(400)
+    costs = np.zeros((len(candidates), len(instants)))
+    for k, n in enumerate(candidates):
+        r = _StringResiduals(cams, cam_index, uv, fixed, dist, group,
+                             np.tile(n, (len(instants), 1)))
+        costs[k] = np.bincount(group, weights=np.sum(r * r, axis=1), minlength=len(instants))
+    # A bead string seen by one camera has two minima (the far end towards or away from the
+    # camera): refine from the best direction and from the best one over 20 degrees away from
+    # it, and keep the better result.
+    first = np.argmin(costs, axis=0)
+    far = candidates @ candidates[first].T < np.cos(np.radians(20.0))
+    second = np.argmin(np.where(far, costs, np.inf), axis=0)
+    best_cost = np.full(len(instants), np.inf)
+    directions = np.zeros((len(instants), 3))
+    for start in (first, second):
+        d, cost = _RefineStrings(cams, cam_index, uv, fixed, dist, group, candidates[start],
+                                 iterations)
+        better = cost < best_cost
+        best_cost[better] = cost[better]
+        directions[better] = d[better]
+    r = _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions)
+    ok = (m[group] >= 2) & np.all(np.abs(r) < 1e5, axis=1)
+    norm = np.hypot(r[:, 0], r[:, 1])
+    if np.any(ok):  # The outliers as in Triangulate (flagged; the fit keeps them).
+        comps = r[ok].reshape(-1)
+        sigma = 1.4826 * np.median(np.abs(comps - np.median(comps)))
+        tri.flagged[rows[ok]] = norm[ok] > flag_sigmas * max(sigma, 1e-6) * np.sqrt(2.0)
+    tri.residual[rows[ok]] = r[ok]
+    tri.method[rows[ok]] = STRING_FIT
+    tri.dof_share[rows[ok]] = 1.0 - 1.0 / m[group[ok]]  # 2 dof per instant of m beads.
+    return int(ok.sum())

@@ -182,8 +182,9 @@ def ReadObservations(path):
 class Rig:
     """RIG.yaml: bead distances (metres from the fixed point) and camera ids with image sizes."""
 
-    def __init__(self, bead_distances, cameras, source):
+    def __init__(self, bead_distances, cameras, motion, source):
         self.bead_distances = np.array(bead_distances, dtype=float)
+        self.motion = motion  # fixed_point | free (a wand: distances from bead 0)
         self.cameras = cameras  # [(id, (w, h))]
         self.source = source
 
@@ -201,11 +202,12 @@ def ReadRig(path):
     try:
         distances = [float(d) for d in raw["string"]["bead_distances_m"]]
         cameras = [(str(c["id"]), tuple(int(v) for v in c["image_size"])) for c in raw["cameras"]]
+        motion = str(raw["string"].get("motion", "fixed_point"))
     except (KeyError, TypeError, ValueError) as e:
         raise InputError(
             "%s: expected string.bead_distances_m and cameras[].id/image_size (%s)" % (path, e)
         ) from None
-    return Rig(distances, cameras, path)
+    return Rig(distances, cameras, motion, path)
 
 
 def CheckConsistent(calib, obs, rig=None):

@@ -48,6 +48,9 @@ def Summary(calib, obs, tri, inputs_used):
          Num(raw.get("bead_spacing_error_pct"), "bead_spacing_error_pct", "%.4f") + " %"),
         ("rows of OBS.csv", "%d" % len(obs)),
         ("beads triangulated by the report", "%d" % len(tri.points)),
+        ("observations with a residual", "%d triangulated, %d from the string model, %d none" % (
+            np.sum(tri.method == geometry.TRIANGULATED), np.sum(tri.method == geometry.STRING_FIT),
+            np.sum(tri.method == geometry.NO_RESIDUAL))),
         ("rms of the triangulated residuals", Derived(overall["rms"], "rms_triangulated") +
          " px, corrected for the 3 dof of each point " +
          Derived(overall["rms_dof"], "rms_triangulated_dof") + " px"),
@@ -64,7 +67,14 @@ def Summary(calib, obs, tri, inputs_used):
         "observations farther than %s px (5 robust sd) are flagged as outliers and left out of "
         "their point. Each point is fitted to the beads it is compared with, so the raw rms is "
         "smaller than the bundle's by about sqrt((2n - 3) / 2n) for n cameras; the corrected "
-        "value is the one to compare with rms_px.</p>" % _Fmt(tri.flag_threshold_px, "%.2f")
+        "value is the one to compare with rms_px. Beads that no two calibrated cameras saw "
+        "at one instant (a single camera) get their residuals from the string model instead, "
+        "with --rig: the beads of an instant on a line from the fixed point of its hanging at "
+        "RIG.yaml's distances, its direction fitted (2 dof per instant). The report's rms "
+        "is per bead, sqrt(mean |r|^2), as the multi-camera solver's rms_px; the single-camera "
+        "solver (solver/zhang1d) writes rms_px per coordinate, sqrt(sum |r|^2 / 2N), a factor "
+        "sqrt(2) smaller.</p>"
+        % _Fmt(tri.flag_threshold_px, "%.2f")
     )
 
 
@@ -118,12 +128,13 @@ def CameraSection(cam, index, obs, tri):
                                                        Esc(cam.id), 1))
     else:
         imgs.append('<p class="note coverage-map-missing">no beads of this camera in OBS.csv</p>')
-    if cam.calibrated and np.any(tri.obs_point[sel] >= 0):
+    if cam.calibrated and np.any(tri.method[sel] != geometry.NO_RESIDUAL):
         imgs.append(Img(figures.Residuals(cam, uv, tri.residual[sel], tri.flagged[sel]),
                         "residuals of " + cam.id, "residuals", "residuals-%d" % index))
     elif cam.calibrated:
         imgs.append('<p class="note">No residuals: none of its beads was seen by another '
-                    "calibrated camera at the same instant (triangulation needs two).</p>")
+                    "calibrated camera at the same instant (triangulation needs two), and the "
+                    "string model needs --rig and the fixed points.</p>")
     if cam.calibrated:
         imgs.append(Img(figures.DistortionCurve(cam), "distortion of " + cam.id, "distortion",
                         "distortion-%d" % index))
@@ -235,6 +246,7 @@ def SuggestedSection(calib):
 
 def Build(calib, obs, rig, inputs_used):
     tri = geometry.Triangulate(calib, obs)
+    geometry.FitStrings(calib, obs, rig, tri)
     warns = calib.raw.get("warnings", []) or []
     body = [
         "<h1>plumb calibration report</h1>",
