@@ -63,14 +63,19 @@ class Calibration:
         return None
 
 
-def ReadCalibration(path):
+def _ReadText(path):
+    """The file's text (UTF-8, a byte-order mark dropped); InputError naming it otherwise."""
     try:
         with open(path, "rb") as f:
-            text = f.read().decode("utf-8-sig")
+            return f.read().decode("utf-8-sig")
     except OSError as e:
         raise InputError("%s: cannot read (%s)" % (path, e.strerror)) from None
     except UnicodeDecodeError:
         raise InputError("%s: not UTF-8 text" % path) from None
+
+
+def ReadCalibration(path):
+    text = _ReadText(path)
     try:
         raw = json.loads(text)
     except json.JSONDecodeError as e:
@@ -115,13 +120,7 @@ def _Float(text, what, where):
 
 def ReadObservations(path):
     """OBS.csv of the offline contract (the rules of solver/io/observations_csv.h)."""
-    try:
-        with open(path, "rb") as f:
-            text = f.read().decode("utf-8-sig")
-    except OSError as e:
-        raise InputError("%s: cannot read (%s)" % (path, e.strerror)) from None
-    except UnicodeDecodeError:
-        raise InputError("%s: not UTF-8 text" % path) from None
+    text = _ReadText(path)
     lines = [
         (n, line)
         for n, line in enumerate(io.StringIO(text, newline=None).read().split("\n"), start=1)
@@ -192,12 +191,10 @@ class Rig:
 def ReadRig(path):
     import yaml  # PyYAML is in the project venv (tools/setup.sh).
 
+    text = _ReadText(path)
     try:
-        with open(path, "rb") as f:
-            raw = yaml.safe_load(f.read().decode("utf-8-sig"))
-    except OSError as e:
-        raise InputError("%s: cannot read (%s)" % (path, e.strerror)) from None
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as e:
         raise InputError("%s: not valid YAML: %s" % (path, e)) from None
     try:
         distances = [float(d) for d in raw["string"]["bead_distances_m"]]
