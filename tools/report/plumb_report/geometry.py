@@ -250,16 +250,18 @@ def FitStrings(calib, obs, rig, tri, iterations=10):
     Gauss-Newton on the pixel error) to those observations. This is how a single camera's beads
     get residuals; fills tri.residual, tri.views (1 + the 2 dof share, see ResidualStats) and
     returns the number of observations it fitted. Needs the fixed points of CALIB.json in
-    hanging order (the solver's) and a string hung from a fixed point. Residuals over 5 robust sd
-    are flagged as outliers (left out of the statistics, not of the fit).
+    hanging order (the solver's) and a string hung from a fixed point. Outliers are flagged and
+    left out of the fit as in Triangulate.
     """
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         return _FitStrings(calib, obs, rig, tri, iterations)
 
 
-def _RefineStrings(cams, cam_index, uv, fixed, dist, group, directions, iterations):
-    """Gauss-Newton on the string directions (2 tangent parameters each); and their costs."""
+def _RefineStrings(cams, cam_index, uv, fixed, dist, group, directions, iterations, use=None):
+    """Gauss-Newton on the string directions (2 tangent parameters each) over the observations
+    with use=True (all by default); the directions and their costs."""
     num = len(directions)
+    w = np.ones(len(uv)) if use is None else use.astype(float)
     for _ in range(iterations):
         t1 = np.cross(directions, np.where(np.abs(directions[:, :1]) < 0.9, [[1.0, 0, 0]],
                                            [[0, 1.0, 0]]))
@@ -272,6 +274,8 @@ def _RefineStrings(cams, cam_index, uv, fixed, dist, group, directions, iteratio
             d = directions + step * t
             d /= np.linalg.norm(d, axis=1, keepdims=True)
             J[:, :, k] = (r - _StringResiduals(cams, cam_index, uv, fixed, dist, group, d)) / step
+        r = r * w[:, None]
+        J = J * w[:, None, None]
         JtJ = np.zeros((num, 2, 2))
         Jtr = np.zeros((num, 2))
         np.add.at(JtJ, group, np.einsum("nki,nkj->nij", J, J))
@@ -281,10 +285,10 @@ def _RefineStrings(cams, cam_index, uv, fixed, dist, group, directions, iteratio
         directions = directions + delta[:, :1] * t1 + delta[:, 1:] * t2
         directions /= np.linalg.norm(directions, axis=1, keepdims=True)
     r = _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions)
-    return directions, np.bincount(group, weights=np.sum(r * r, axis=1), minlength=num)
+    return directions, np.bincount(group, weights=w * np.sum(r * r, axis=1), minlength=num)
 
 
-def _FitStrings(calib, obs, rig, tri, iterations, flag_sigmas=5.0):
+def _FitStrings(calib, obs, rig, tri, iterations, flag_sigmas=5.0, max_rounds=3):
     cams = [c for c in calib.cameras if c.calibrated]
     ids = {c.id: i for i, c in enumerate(cams)}
     hangings = np.unique(obs.hanging)
@@ -307,7 +311,6 @@ def _FitStrings(calib, obs, rig, tri, iterations, flag_sigmas=5.0):
     uv = obs.uv[rows]
     fixed = calib.fixed_points[np.searchsorted(hangings, obs.hanging[rows])]
     dist = rig.bead_distances[obs.bead[rows]]
-    m = np.bincount(group, minlength=len(instants))
     candidates = _FibonacciSphere(400)
     costs = np.zeros((len(candidates), len(instants)))
     for k, n in enumerate(candidates):
@@ -328,14 +331,30 @@ def _FitStrings(calib, obs, rig, tri, iterations, flag_sigmas=5.0):
         better = cost < best_cost
         best_cost[better] = cost[better]
         directions[better] = d[better]
-    r = _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions)
-    ok = (m[group] >= 2) & np.all(np.abs(r) < 1e5, axis=1)
-    norm = np.hypot(r[:, 0], r[:, 1])
-    if np.any(ok):  # The outliers as in Triangulate (flagged; the fit keeps them).
-        comps = r[ok].reshape(-1)
-        sigma = 1.4826 * np.median(np.abs(comps - np.median(comps)))
-        tri.flagged[rows[ok]] = norm[ok] > flag_sigmas * max(sigma, 1e-6) * np.sqrt(2.0)
+    # The outliers as in Triangulate: the worst of an instant per round, if over 5 robust sd
+    # (from the first fit), left out of the next fit.
+    use = np.ones(len(rows), dtype=bool)
+    threshold = None
+    for _ in range(max_rounds + 1):
+        r = _StringResiduals(cams, cam_index, uv, fixed, dist, group, directions)
+        ok = np.all(np.abs(r) < 1e5, axis=1)
+        norm = np.where(ok & use, np.hypot(r[:, 0], r[:, 1]), -1.0)
+        if threshold is None and np.any(ok):
+            comps = r[ok].reshape(-1)
+            sigma = 1.4826 * np.median(np.abs(comps - np.median(comps)))
+            threshold = flag_sigmas * max(sigma, 1e-6) * np.sqrt(2.0)
+        worst = np.full(len(instants), -1.0)
+        np.maximum.at(worst, group, norm)
+        bad = (norm > threshold) & (norm == worst[group]) if threshold is not None else ~ok
+        if not np.any(bad):
+            break
+        use &= ~bad
+        directions, _ = _RefineStrings(cams, cam_index, uv, fixed, dist, group, directions,
+                                       iterations, use)
+    m_used = np.bincount(group, weights=use.astype(float), minlength=len(instants))
+    ok &= m_used[group] >= 2
     tri.residual[rows[ok]] = r[ok]
+    tri.flagged[rows[ok]] = ~use[ok]
     tri.method[rows[ok]] = STRING_FIT
-    tri.dof_share[rows[ok]] = 1.0 - 1.0 / m[group[ok]]  # 2 dof per instant of m beads.
+    tri.dof_share[rows[ok]] = 1.0 - 1.0 / m_used[group[ok]]  # 2 dof per instant of m beads.
     return int(ok.sum())

@@ -46,7 +46,9 @@ def Img(uri, alt, cls, element_id):
 
 
 def Table(header, rows):
-    out = ["<table><tr>"] + ["<th>%s</th>" % Esc(h) for h in header] + ["</tr>"]
+    out = ["<table>"]
+    if header:
+        out += ["<tr>"] + ["<th>%s</th>" % Esc(h) for h in header] + ["</tr>"]
     for row in rows:
         out.append("<tr>")
         for cell in row:

@@ -51,15 +51,15 @@ def Summary(calib, obs, tri, inputs_used):
         ("observations with a residual", "%d triangulated, %d from the string model, %d none" % (
             np.sum(tri.method == geometry.TRIANGULATED), np.sum(tri.method == geometry.STRING_FIT),
             np.sum(tri.method == geometry.NO_RESIDUAL))),
-        ("rms of the triangulated residuals", Derived(overall["rms"], "rms_triangulated") +
-         " px, corrected for the 3 dof of each point " +
+        ("rms of the report's residuals", Derived(overall["rms"], "rms_triangulated") +
+         " px, corrected for the degrees of freedom fitted " +
          Derived(overall["rms_dof"], "rms_triangulated_dof") + " px"),
         ("inputs", Esc(inputs_used)),
     ]
     note = raw.get("bead_spacing_error_note")
     if note:
         rows.append(("bead-spacing note", Esc(note)))
-    body = Table(["", ""], [((k, "text"), (v, "text")) for k, v in rows])
+    body = Table(None, [((k, "text"), (v, "text")) for k, v in rows])
     return "<h2>Summary</h2>" + body + (
         '<p class="note">Residuals of this report: each (instant, bead) seen by two or more '
         "calibrated cameras is triangulated with CALIB.json's K, dist and poses (linear "
@@ -104,7 +104,7 @@ def CameraSection(cam, index, obs, tri):
     stats = geometry.ResidualStats(tri, sel)
     c = cam.center_world
     facts = Table(
-        ["calibrated", "rms (bundle)", "rms (triangulated, dof-corrected)", "beads in OBS.csv",
+        ["calibrated", "rms (bundle)", "rms (report, dof-corrected)", "beads in OBS.csv",
          "observations used", "outliers removed", "flagged by the report", "instants",
          "coverage (8x6 grid)", "centre in the world [m]", "distortion model"],
         [(
