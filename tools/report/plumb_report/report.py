@@ -177,8 +177,8 @@ def BundleSection(calib):
         conv = Table(["key", "value"], rows)
     else:
         conv = ('<p id="convergence-not-recorded">Bundle convergence (iterations, cost per '
-                "iteration) is not recorded in CALIB.json; `plumb --log-level info solve` "
-                "prints the solver's log.</p>")
+                "iteration) is not recorded in CALIB.json; `plumb --log-level debug solve` "
+                "prints Ceres' summaries of the solves.</p>")
     per_camera = ", ".join("%s %s" % (Esc(c.id), Num(c.raw.get("num_outliers"),
                                                      "cameras[%d].num_outliers" % i, "%d"))
                            for i, c in enumerate(calib.cameras))
