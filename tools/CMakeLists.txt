@@ -13,3 +13,11 @@ if(TARGET plumb_daemon)
 endif()
 plumb_target_warnings(plumb)
 install(TARGETS plumb RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# `plumb report` runs the Python report generator tools/report/plumb_report (matplotlib): from
+# the source tree in a build, from share/plumb/python when installed.
+target_compile_definitions(
+  plumb PRIVATE PLUMB_REPORT_PYTHON="${PLUMB_PYTHON}"
+                PLUMB_REPORT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/report")
+install(DIRECTORY report/plumb_report DESTINATION ${CMAKE_INSTALL_DATADIR}/plumb/python
+        FILES_MATCHING PATTERN "*.py")

@@ -1,0 +1,185 @@
+// SPDX-License-Identifier: Apache-2.0
+// `plumb report`: CALIB.json + OBS.csv (+ RIG.yaml) -> one self-contained HTML file. Checks the
+// inputs with the project's readers, then runs the Python report generator (tools/report/).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "solver/io/calibration_json.h"
+#include "solver/io/rig_yaml.h"
+#include "tools/cli.h"
+
+#ifndef PLUMB_REPORT_PYTHON
+#define PLUMB_REPORT_PYTHON ""
+#endif
+#ifndef PLUMB_REPORT_SOURCE_DIR
+#define PLUMB_REPORT_SOURCE_DIR ""
+#endif
+
+namespace plumb {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kPackage = "plumb_report";
+
+void PrintHelp() {
+  std::printf(
+      "usage: plumb report CALIB.json --observations OBS.csv [--rig RIG.yaml] --out report.html\n"
+      "\n"
+      "Writes one self-contained HTML file (plots embedded, no external assets; it opens\n"
+      "offline): the verdict, per camera the coverage heat map, residual vectors and histogram,\n"
+      "rms, intrinsics with standard deviations and the distortion curve; the rig from the top\n"
+      "and the side; outliers; warnings; the bead-spacing error histogram (needs --rig); the\n"
+      "suggested hangings. Residuals are those of the beads triangulated from the calibrated\n"
+      "cameras. A CALIB.json whose cameras or image sizes do not match OBS.csv (or RIG.yaml) is\n"
+      "refused.\n\n"
+      "The generator is Python with matplotlib: $PLUMB_PYTHON, else the configured %s, else\n"
+      "python3; its package from $PLUMB_REPORT_DIR, the installed share/plumb/python or the\n"
+      "source tree.\n\n"
+      "exit status: 0 written, 1 bad or mismatched input, missing Python or write failure,\n"
+      "2 usage\n",
+      PLUMB_REPORT_PYTHON[0] != '\0' ? PLUMB_REPORT_PYTHON : "(none)");
+}
+
+bool IsExecutable(const std::string& path) {
+  return !path.empty() && ::access(path.c_str(), X_OK) == 0;
+}
+
+bool HasPackage(const fs::path& dir) {
+  std::error_code ec;
+  return !dir.empty() && fs::exists(dir / kPackage / "__main__.py", ec);
+}
+
+// The folder that holds the plumb_report package, or empty.
+std::string FindPackageDir() {
+  if (const char* env = std::getenv("PLUMB_REPORT_DIR")) {
+    return env;
+  }
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = self.parent_path().parent_path() / "share" / "plumb" / "python";
+    if (HasPackage(installed)) {
+      return installed.string();
+    }
+  }
+  if (HasPackage(PLUMB_REPORT_SOURCE_DIR)) {
+    return PLUMB_REPORT_SOURCE_DIR;
+  }
+  return "";
+}
+
+// The Python to run: $PLUMB_PYTHON, the configured venv's, or python3 (searched in PATH).
+std::string FindPython() {
+  if (const char* env = std::getenv("PLUMB_PYTHON")) {
+    return env;
+  }
+  if (IsExecutable(PLUMB_REPORT_PYTHON)) {
+    return PLUMB_REPORT_PYTHON;
+  }
+  return "python3";
+}
+
+// Runs `python -m plumb_report args...` with `package_dir` first on PYTHONPATH; its exit code.
+int RunGenerator(const std::string& python, const std::string& package_dir,
+                 const std::vector<std::string>& args) {
+  std::vector<std::string> argv_text = {python, "-m", kPackage};
+  argv_text.insert(argv_text.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  argv.reserve(argv_text.size() + 1);
+  for (std::string& a : argv_text) {
+    argv.push_back(a.data());
+  }
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    std::fprintf(stderr, "plumb report: cannot start %s: %s\n", python.c_str(),
+                 std::strerror(errno));
+    return 1;
+  }
+  if (pid == 0) {
+    const char* old = std::getenv("PYTHONPATH");
+    const std::string path = package_dir + (old != nullptr && *old ? ":" + std::string(old) : "");
+    ::setenv("PYTHONPATH", path.c_str(), 1);
+    ::execvp(argv[0], argv.data());
+    std::fprintf(stderr,
+                 "plumb report: cannot run the Python '%s' (%s): run tools/setup.sh, or set "
+                 "PLUMB_PYTHON to a Python with matplotlib, numpy and PyYAML\n",
+                 python.c_str(), std::strerror(errno));
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) {
+      std::fprintf(stderr, "plumb report: waitpid: %s\n", std::strerror(errno));
+      return 1;
+    }
+  }
+  if (WIFEXITED(status)) {
+    const int code = WEXITSTATUS(status);
+    return code == 0 ? 0 : (code == 2 ? 2 : 1);
+  }
+  std::fprintf(stderr, "plumb report: the generator (%s) was killed by signal %d\n", python.c_str(),
+               WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  return 1;
+}
+
+int RunReport(const std::vector<std::string>& args) {
+  cli::Flags flags(args, {"observations", "rig", "out"}, {"help"});
+  if (flags.Has("help")) {
+    PrintHelp();
+    return 0;
+  }
+  if (!flags.ok()) {
+    std::fprintf(stderr, "plumb report: %s (see plumb report --help)\n", flags.error().c_str());
+    return 2;
+  }
+  if (flags.positional().size() != 1 || !flags.Has("observations") || !flags.Has("out")) {
+    std::fprintf(stderr,
+                 "plumb report: expected CALIB.json --observations OBS.csv [--rig RIG.yaml] "
+                 "--out report.html (see plumb report --help)\n");
+    return 2;
+  }
+  const std::string calib_path = flags.positional()[0];
+  // The project's readers give the key path of a malformed CALIB.json or RIG.yaml.
+  StatusOr<Calibration> calibration = ReadCalibrationJson(calib_path);
+  if (!calibration.ok()) {
+    std::fprintf(stderr, "plumb report: %s\n", calibration.status().message().c_str());
+    return 1;
+  }
+  std::vector<std::string> generator_args = {calib_path, "--observations",
+                                             flags.Get("observations"), "--out", flags.Get("out")};
+  if (flags.Has("rig")) {
+    StatusOr<Rig> rig = ReadRigYaml(flags.Get("rig"));
+    if (!rig.ok()) {
+      std::fprintf(stderr, "plumb report: %s\n", rig.status().message().c_str());
+      return 1;
+    }
+    generator_args.insert(generator_args.end(), {"--rig", flags.Get("rig")});
+  }
+  const std::string package_dir = FindPackageDir();
+  if (package_dir.empty()) {
+    std::fprintf(stderr,
+                 "plumb report: the report generator (Python package %s) is neither installed "
+                 "next to this binary (../share/plumb/python) nor in the source tree %s; set "
+                 "PLUMB_REPORT_DIR\n",
+                 kPackage, PLUMB_REPORT_SOURCE_DIR);
+    return 1;
+  }
+  return RunGenerator(FindPython(), package_dir, generator_args);
+}
+
+}  // namespace
+}  // namespace plumb
+
+PLUMB_CLI_COMMAND("report", "CALIB.json + OBS.csv -> a self-contained HTML report",
+                  plumb::RunReport);
