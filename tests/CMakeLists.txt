@@ -22,3 +22,12 @@ file(GLOB _benchmarks CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*
 foreach(b ${_benchmarks})
   plumb_add_benchmark(SOURCE ${b} LINK ${_all_libs})
 endforeach()
+
+# `plumb report` end to end (simulate -> solve -> report, the page checked and opened in headless
+# Chromium); skipped (77) only when chromium is absent.
+if(PLUMB_HAVE_PYTHON)
+  add_test(NAME report_test
+           COMMAND ${PLUMB_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py --plumb
+                   $<TARGET_FILE:plumb> --workdir ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(report_test PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
