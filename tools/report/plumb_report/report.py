@@ -141,6 +141,17 @@ def CameraSection(cam, index, obs, tri):
     warns = raw.get("warnings", []) or []
     warn_html = ("<ul>" + "".join('<li class="warning">%s</li>' % Esc(w) for w in warns) + "</ul>"
                  if warns else "<p>no warnings</p>")
+    timing = []  # The keys DESIGN.md reserves for the timing issues, when CALIB.json has them.
+    if "time_offset_ns" in raw:
+        timing.append("time offset %s ns (sd %s ns)" % (
+            Num(raw.get("time_offset_ns"), key + ".time_offset_ns", "%.0f"),
+            Num(raw.get("time_offset_stddev_ns"), key + ".time_offset_stddev_ns", "%.0f")
+            if "time_offset_stddev_ns" in raw else "not recorded"))
+    if "line_delay_ns" in raw:
+        timing.append("line delay %s ns" % Num(raw.get("line_delay_ns"), key + ".line_delay_ns",
+                                               "%.1f"))
+    if timing:
+        facts += '<p class="timing">%s</p>' % "; ".join(timing)
     selection = raw.get("distortion_selection")
     return (
         '<div class="camera" id="camera-%d" data-camera="%s"><h3>camera %s</h3>%s%s'
