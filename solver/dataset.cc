@@ -2,6 +2,8 @@
 // Validation of rigs, bead strings and datasets.
 #include "solver/dataset.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <set>
@@ -11,6 +13,10 @@
 #include <unordered_set>
 
 namespace plumb {
+
+const char* ShutterName(Shutter shutter) {
+  return shutter == Shutter::kRolling ? "rolling" : "global";
+}
 
 Status BeadString::Check() const {
   if (bead_distances_m.empty()) return InvalidArgument("bead_distances_m is empty");
@@ -60,6 +66,16 @@ Status Rig::Check() const {
     if (c.width <= 0 || c.height <= 0) {
       return InvalidArgument(where + ".image_size must be two positive integers, got [" +
                              std::to_string(c.width) + ", " + std::to_string(c.height) + "]");
+    }
+    if (c.LineDelayGiven() && !(c.line_delay_ns >= 0.0 && std::isfinite(c.line_delay_ns))) {
+      return InvalidArgument(where + ".line_delay_ns (camera '" + c.id +
+                             "') must be a finite delay >= 0 ns, got " +
+                             fmt::format("{}", c.line_delay_ns));
+    }
+    if (c.shutter == Shutter::kGlobal && c.LineDelayGiven() && c.line_delay_ns > 0.0) {
+      return InvalidArgument(where + ".line_delay_ns (camera '" + c.id + "') is " +
+                             fmt::format("{}", c.line_delay_ns) +
+                             " ns but the camera has a global shutter: set shutter: rolling");
     }
   }
   return Status::Ok();

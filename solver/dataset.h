@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -14,10 +15,23 @@
 
 namespace plumb {
 
+// How a camera exposes its rows (RIG.yaml `cameras[].shutter`).
+enum class Shutter {
+  kGlobal,   // Every row at once.
+  kRolling,  // Row r is exposed r * line_delay_ns after row 0.
+};
+const char* ShutterName(Shutter shutter);  // "global", "rolling"
+
 struct CameraInfo {
   std::string id;  // User-facing name, as in RIG.yaml `cameras[].id` and OBS.csv `camera`.
   int width = 0;   // Image size, pixels.
   int height = 0;
+  Shutter shutter = Shutter::kGlobal;
+  // Row delay of a rolling shutter, ns (RIG.yaml `cameras[].line_delay_ns`); NaN = not given:
+  // the network bundle estimates it. A given delay is held fixed.
+  double line_delay_ns = std::nan("");
+
+  bool LineDelayGiven() const { return !std::isnan(line_delay_ns); }
 };
 
 // The 1D object. Bead k lies at bead_distances_m[k] metres from the fixed point along the

@@ -8,12 +8,9 @@
 
 #include "solver/io/text_file.h"
 #include "solver/io/yaml_options.h"
-#include "solver/logging.h"
 
 namespace plumb {
 namespace {
-
-constexpr char kLogCategory[] = "solver.io";
 
 // Well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF): YAML is
 // Unicode text, and an id that is not would be written back (RigToYaml, CALIB.json) as another
@@ -110,31 +107,20 @@ typename io::OptionTable<T>::ReadFn OnlySupported(const std::string& supported,
   };
 }
 
-// The shutter keys of DESIGN.md (cameras[].shutter, cameras[].line_delay_ns). The rolling-shutter
-// model does not exist yet: such a camera is calibrated as a global-shutter one, which is what a
-// user of a rolling-shutter webcam gets from other tools too, with a warning that says so (the
-// row delay biases the beads of a fast swing along the motion).
-constexpr char kRollingShutterWarning[] =
-    "a rolling shutter is not modelled yet: the camera is calibrated as a global-shutter one "
-    "(expect a bias along fast motion; slow swings keep it small)";
-
-Status ReadShutter(const io::YamlValue& v, CameraInfo*) {
+// The shutter keys of DESIGN.md (cameras[].shutter, cameras[].line_delay_ns). A rolling camera
+// with a line delay has it held fixed by the network bundle, without one it is estimated; a
+// global shutter with a positive delay is refused by Rig::Check().
+Status ReadShutter(const io::YamlValue& v, CameraInfo* c) {
   PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
-  if (text == "global") return Status::Ok();
-  if (text == "rolling") {
-    PLUMB_LOG(kWarning, kLogCategory)
-        << v.Where() << ": " << v.path() << ": rolling: " << kRollingShutterWarning;
+  if (text == "global" || text == "rolling") {
+    c->shutter = text == "rolling" ? Shutter::kRolling : Shutter::kGlobal;
     return Status::Ok();
   }
   return v.Error("must be global or rolling, got " + v.node().Describe());
 }
 
-Status ReadLineDelay(const io::YamlValue& v, CameraInfo*) {
-  PLUMB_ASSIGN_OR_RETURN(const double delay_ns, v.Number(io::Range::AtLeast(0.0)));
-  if (delay_ns > 0.0) {
-    PLUMB_LOG(kWarning, kLogCategory)
-        << v.Where() << ": " << v.path() << ": " << kRollingShutterWarning;
-  }
+Status ReadLineDelay(const io::YamlValue& v, CameraInfo* c) {
+  PLUMB_ASSIGN_OR_RETURN(c->line_delay_ns, v.Number(io::Range::AtLeast(0.0)));
   return Status::Ok();
 }
 
@@ -153,11 +139,17 @@ const io::OptionTable<CameraInfo>& CameraTable() {
                "[width, height], pixels")
            .Required()
            .Custom(
-               "shutter", &ReadShutter, [](const CameraInfo&) { return std::string(); },
-               "global or rolling (rolling: calibrated as global for now, with a warning)")
+               "shutter", &ReadShutter,
+               [](const CameraInfo& c) {
+                 return c.shutter == Shutter::kRolling ? std::string("rolling") : std::string();
+               },
+               "global (default) or rolling (row r exposed r x line_delay_ns after row 0)")
            .Custom(
-               "line_delay_ns", &ReadLineDelay, [](const CameraInfo&) { return std::string(); },
-               "row delay of a rolling shutter, ns (not modelled yet: a warning when > 0)");
+               "line_delay_ns", &ReadLineDelay,
+               [](const CameraInfo& c) {
+                 return c.LineDelayGiven() ? io::FormatDouble(c.line_delay_ns) : std::string();
+               },
+               "row delay of a rolling shutter, ns: held fixed when given, else estimated");
   return *table;
 }
 
@@ -234,6 +226,9 @@ std::string RigToYaml(const Rig& rig) {
   for (const CameraInfo& c : rig.cameras) {
     out << "  - id: " << io::YamlDoubleQuoted(c.id) << "\n    image_size: [" << c.width << ", "
         << c.height << "]\n";
+    if (c.shutter == Shutter::kRolling) out << "    shutter: rolling\n";
+    if (c.LineDelayGiven())
+      out << "    line_delay_ns: " << io::FormatDouble(c.line_delay_ns) << "\n";
   }
   return out.str();
 }

@@ -9,9 +9,10 @@
 //
 // Read with solver/io/yaml_options.h: an unknown key is an error naming the nearest valid key
 // (`tracker:` is known: plumb track's options, read by solver/tracker/tracker_options_io.h); a
-// missing or mistyped key is an error naming the file, the line and the key. The keys that
-// DESIGN.md reserves for open issues (cameras[].shutter, cameras[].line_delay_ns, string.motion)
-// accept what plumb calibrates today (global, 0, fixed_point); the rest is Unimplemented.
+// missing or mistyped key is an error naming the file, the line and the key. Per camera
+// `shutter: global | rolling` (default global) and `line_delay_ns` (a rolling shutter's row
+// delay: held fixed when given, estimated by the network bundle when not; a positive delay on a
+// global shutter is refused). `string.motion` accepts fixed_point; free is Unimplemented.
 #pragma once
 
 #include <string>

@@ -111,28 +111,54 @@ TEST(RigYaml, KeysOfTheOpenIssuesAreRefusedUntilSupported) {
     EXPECT_EQ(u.status().code(), StatusCode::kUnimplemented) << u.status().ToString();
     EXPECT_EQ(u.status().message().rfind(message, 0), 0u) << u.status().message();
   };
-  // A rolling shutter is calibrated as a global one, with a warning naming the line and key.
-  std::vector<std::string> logged;
-  SetLogSink([&](LogLevel level, const char*, const std::string& msg) {
-    if (level == LogLevel::kWarning) logged.push_back(msg);
-  });
-  EXPECT_TRUE(ParseRigYaml(rig("", "    shutter: rolling\n"), "rig.yaml").ok());
-  EXPECT_TRUE(ParseRigYaml(rig("", "    line_delay_ns: 29.6\n"), "rig.yaml").ok());
-  EXPECT_TRUE(
-      ParseRigYaml(rig("", "    shutter: global\n    line_delay_ns: 0\n"), "rig.yaml").ok());
-  SetLogSink(nullptr);
-  ASSERT_EQ(logged.size(), 2u);
-  EXPECT_EQ(logged[0].rfind("rig.yaml:6: cameras[0].shutter: rolling: a rolling shutter is not "
-                            "modelled yet",
-                            0),
-            0u)
-      << logged[0];
-  EXPECT_EQ(logged[1].rfind("rig.yaml:6: cameras[0].line_delay_ns: a rolling shutter", 0), 0u)
-      << logged[1];
   unsupported(rig("  motion: free\n", ""), "rig.yaml:3: string.motion: free is not supported yet");
   ExpectError(rig("", "    shutter: fast\n"),
               "rig.yaml:6: cameras[0].shutter must be global or rolling, got 'fast'");
   ExpectError(rig("", "    line_delay_ns: -1\n"), "cameras[0].line_delay_ns must be >= 0, got -1");
+}
+
+// The shutter keys are read for real: global by default with no delay, rolling with a given
+// delay (held fixed by the bundle) or without one (estimated); a delay on a global shutter, a
+// negative or non-finite one, is refused naming the camera.
+TEST(RigYaml, ShutterKeys) {
+  auto rig = [](const std::string& camera_extra) {
+    return "string:\n  bead_distances_m: [0.2, 0.4]\ncameras:\n  - id: a\n    image_size: [64, "
+           "48]\n" +
+           camera_extra;
+  };
+  auto parse = [&](const std::string& extra) {
+    auto r = ParseRigYaml(rig(extra), "rig.yaml");
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return r.ok() ? r->cameras.at(0) : CameraInfo{};
+  };
+  const CameraInfo plain = parse("");
+  EXPECT_EQ(plain.shutter, Shutter::kGlobal);
+  EXPECT_FALSE(plain.LineDelayGiven());
+  const CameraInfo given = parse("    shutter: rolling\n    line_delay_ns: 29.6\n");
+  EXPECT_EQ(given.shutter, Shutter::kRolling);
+  EXPECT_DOUBLE_EQ(given.line_delay_ns, 29.6);
+  const CameraInfo estimated = parse("    shutter: rolling\n");
+  EXPECT_EQ(estimated.shutter, Shutter::kRolling);
+  EXPECT_FALSE(estimated.LineDelayGiven());
+  const CameraInfo zero = parse("    shutter: global\n    line_delay_ns: 0\n");
+  EXPECT_EQ(zero.shutter, Shutter::kGlobal);
+  EXPECT_EQ(zero.line_delay_ns, 0.0);
+  // Written back and read again: the same keys.
+  Rig written;
+  written.string.bead_distances_m = {0.2, 0.4};
+  written.cameras = {given, estimated, plain};
+  written.cameras[1].id = "b";
+  written.cameras[2].id = "c";
+  auto back = ParseRigYaml(RigToYaml(written), "back.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->cameras[0].shutter, Shutter::kRolling);
+  EXPECT_DOUBLE_EQ(back->cameras[0].line_delay_ns, 29.6);
+  EXPECT_EQ(back->cameras[1].shutter, Shutter::kRolling);
+  EXPECT_FALSE(back->cameras[1].LineDelayGiven());
+  EXPECT_EQ(back->cameras[2].shutter, Shutter::kGlobal);
+  ExpectError(rig("    line_delay_ns: 29.6\n"),
+              "rig.yaml: cameras[0].line_delay_ns (camera 'a') is 29.6");
+  ExpectError(rig("    shutter: rolling\n    line_delay_ns: .nan\n"), "line_delay_ns");
 }
 
 TEST(RigYaml, CamerasOnlyRigHasAnOptionalString) {
