@@ -69,9 +69,10 @@ Status RoomOptions::Check() const {
     return InvalidArgument("room: exposure_us must be positive and at most one frame period, got " +
                            std::to_string(exposure_us));
   }
-  if (time_offset_spread_ns < 0 || !FiniteNonNegative(capture_jitter_ns) ||
-      !FiniteNonNegative(timestamp_jitter_ns)) {
-    return InvalidArgument("room: time_offset_spread_ns and the jitters must be >= 0");
+  if (time_offset_spread_ns < 0 || timestamp_bias_spread_ns < 0 ||
+      !FiniteNonNegative(capture_jitter_ns) || !FiniteNonNegative(timestamp_jitter_ns)) {
+    return InvalidArgument(
+        "room: time_offset_spread_ns, timestamp_bias_spread_ns and the jitters must be >= 0");
   }
   if (!FiniteNonNegative(line_delay_ns) || line_delay_ns * image_height > 1e9 / frame_rate_hz) {
     return InvalidArgument(
@@ -204,6 +205,10 @@ StatusOr<std::vector<SimCamera>> MakeRoomCameras(const RoomOptions& options,
     }
     c.capture_jitter_ns = options.capture_jitter_ns;
     c.timestamp_bias_ns = options.timestamp_bias_ns;
+    if (options.timestamp_bias_spread_ns > 0) {
+      c.timestamp_bias_ns += static_cast<int64_t>(
+          std::llround(jitter(static_cast<double>(options.timestamp_bias_spread_ns))));
+    }
     c.timestamp_jitter_ns = options.timestamp_jitter_ns;
     c.line_delay_ns = options.line_delay_ns;
     c.drop_probability = options.drop_probability;
@@ -226,6 +231,7 @@ StatusOr<std::vector<SimCamera>> MakeRoomCameras(const RoomOptions& options,
       if (o.line_delay_ns) c.line_delay_ns = *o.line_delay_ns;
       if (o.drop_probability) c.drop_probability = *o.drop_probability;
     }
+    if (c.line_delay_ns > 0.0) c.info.shutter = Shutter::kRolling;
     // The principal point follows the (possibly overridden) image size unless given.
     k.cx = 0.5 * (c.info.width - 1) + pp_u;
     k.cy = 0.5 * (c.info.height - 1) + pp_v;

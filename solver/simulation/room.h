@@ -38,7 +38,8 @@ struct SimCamera {
   int64_t timestamp_bias_ns = 0;
   double timestamp_jitter_ns = 0.0;
   // Rolling shutter: row r is exposed line_delay_ns * r after row 0 (whose exposure centre is the
-  // capture time above); 0 = a global shutter.
+  // capture time above); 0 = a global shutter. MakeRoomCameras marks a camera with a positive
+  // delay rolling in `info` (its delay not given: the calibration estimates it).
   double line_delay_ns = 0.0;
   double drop_probability = 0.0;  // Probability that a frame is lost.
   // Largest undistorted normalized radius sqrt(x^2 + y^2) where the radial distortion is still
@@ -104,11 +105,14 @@ struct RoomOptions {
   double frame_rate_hz = 30.0;
   double exposure_us = 3000.0;
   // Clock behaviour shared by all cameras (see SimCamera), plus a per-camera exposure offset
-  // drawn uniformly in [-time_offset_spread_ns, +time_offset_spread_ns].
+  // drawn uniformly in [-time_offset_spread_ns, +time_offset_spread_ns] and a per-camera stamp
+  // latency drawn uniformly in [-timestamp_bias_spread_ns, +timestamp_bias_spread_ns]: a
+  // free-running room has both (its cameras' phases and latencies differ).
   int64_t time_offset_ns = 0;
   int64_t time_offset_spread_ns = 0;
   double capture_jitter_ns = 0.0;
   int64_t timestamp_bias_ns = 0;
+  int64_t timestamp_bias_spread_ns = 0;
   double timestamp_jitter_ns = 0.0;
   double line_delay_ns = 0.0;  // Rolling-shutter row delay of every camera (see SimCamera).
   double drop_probability = 0.0;

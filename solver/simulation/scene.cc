@@ -246,16 +246,24 @@ Rig SimulatedScene::MakeRig() const {
   return rig;
 }
 
-std::vector<BeadProjection> ProjectString(const SimCamera& camera, const StringPose& pose,
-                                          const BeadString& string, double bead_radius_m) {
-  const int n = string.NumBeads();
-  std::vector<BeadProjection> beads(n);
-  const double focal = 0.5 * (camera.intrinsics.fx + camera.intrinsics.fy);
-  for (int k = 0; k < n; ++k) {
-    PointProjection p = ProjectToCamera(camera, BeadInWorld(pose, string, k));
-    static_cast<PointProjection&>(beads[k]) = p;
-    if (p.in_front) beads[k].radius_px = focal * bead_radius_m / p.depth_m;
+namespace {
+
+// Bead k seen by `camera` at `pose`, with its disk radius.
+BeadProjection ProjectBead(const SimCamera& camera, const StringPose& pose,
+                           const BeadString& string, double bead_radius_m, int k) {
+  BeadProjection b;
+  const PointProjection p = ProjectToCamera(camera, BeadInWorld(pose, string, k));
+  static_cast<PointProjection&>(b) = p;
+  if (p.in_front) {
+    b.radius_px = 0.5 * (camera.intrinsics.fx + camera.intrinsics.fy) * bead_radius_m / p.depth_m;
   }
+  return b;
+}
+
+// Marks each bead whose centre lies inside a nearer bead's disk occluded.
+void MarkOccluded(std::vector<BeadProjection>* beads_ptr) {
+  std::vector<BeadProjection>& beads = *beads_ptr;
+  const int n = static_cast<int>(beads.size());
   for (int j = 0; j < n; ++j) {
     if (!beads[j].projectable) continue;
     for (int i = 0; i < n; ++i) {
@@ -263,6 +271,41 @@ std::vector<BeadProjection> ProjectString(const SimCamera& camera, const StringP
       if ((beads[i].uv - beads[j].uv).norm() < beads[i].radius_px) beads[j].occluded = true;
     }
   }
+}
+
+}  // namespace
+
+std::vector<BeadProjection> ProjectString(const SimCamera& camera, const StringPose& pose,
+                                          const BeadString& string, double bead_radius_m) {
+  std::vector<BeadProjection> beads;
+  for (int k = 0; k < string.NumBeads(); ++k) {
+    beads.push_back(ProjectBead(camera, pose, string, bead_radius_m, k));
+  }
+  MarkOccluded(&beads);
+  return beads;
+}
+
+std::vector<BeadProjection> ProjectStringInFrame(const SimCamera& camera,
+                                                 const std::function<StringPose(double)>& pose_at,
+                                                 double capture_time_s, const BeadString& string,
+                                                 double bead_radius_m) {
+  const StringPose first = pose_at(capture_time_s);
+  if (!(camera.line_delay_ns > 0.0)) {
+    return ProjectString(camera, first, string, bead_radius_m);
+  }
+  // Each fixed-point step shrinks the error by line delay x image row speed (25 us x 500 px/s =
+  // 0.0125 for a fast swing): four steps leave far below a micro-pixel.
+  constexpr int kIterations = 4;
+  std::vector<BeadProjection> beads;
+  for (int k = 0; k < string.NumBeads(); ++k) {
+    BeadProjection b = ProjectBead(camera, first, string, bead_radius_m, k);
+    for (int it = 0; it < kIterations && b.projectable; ++it) {
+      const double t = capture_time_s + camera.line_delay_ns * 1e-9 * b.uv.y();
+      b = ProjectBead(camera, pose_at(t), string, bead_radius_m, k);
+    }
+    beads.push_back(b);
+  }
+  MarkOccluded(&beads);
   return beads;
 }
 
@@ -339,7 +382,17 @@ StatusOr<SimulatedScene> SimulateScene(const SceneOptions& options) {
             capture.pose = instant.pose;
           }
         }
-        capture.beads = ProjectString(cam, capture.pose, options.string, options.bead_radius_m);
+        // Rows of a rolling shutter: the string when each bead's row was exposed, within the
+        // instant's hanging.
+        auto pose_at = [&](double t) {
+          const StringPose p = scene.motion->PoseAt(t);
+          return p.hanging == instant.hanging ? p : capture.pose;
+        };
+        capture.beads =
+            cam.line_delay_ns > 0.0
+                ? ProjectStringInFrame(cam, pose_at, capture.capture_time_s, options.string,
+                                       options.bead_radius_m)
+                : ProjectString(cam, capture.pose, options.string, options.bead_radius_m);
         if (!capture.dropped) {
           for (const BeadProjection& b : capture.beads) {
             if (b.visible()) ++scene.summary.visible_beads_per_camera[c];

@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -223,5 +224,16 @@ StatusOr<SimulatedScene> SimulateScene(const SceneOptions& options);
 // The beads of the string at `pose` as seen by `camera`, with bead-on-bead occlusion.
 std::vector<BeadProjection> ProjectString(const SimCamera& camera, const StringPose& pose,
                                           const BeadString& string, double bead_radius_m);
+
+// The beads as `camera` sees them in the frame whose row 0 is exposed at capture_time_s: with a
+// rolling shutter (SimCamera::line_delay_ns > 0) each bead is where the string is when its own
+// row is exposed (t = capture_time_s + line_delay * row(t), solved by fixed-point iteration);
+// with a global shutter, ProjectString at capture_time_s. `pose_at` gives the string at a time
+// (the scene's motion, kept within the instant's hanging). Bead-on-bead occlusion is judged on
+// the projections so found.
+std::vector<BeadProjection> ProjectStringInFrame(const SimCamera& camera,
+                                                 const std::function<StringPose(double)>& pose_at,
+                                                 double capture_time_s, const BeadString& string,
+                                                 double bead_radius_m);
 
 }  // namespace plumb::sim

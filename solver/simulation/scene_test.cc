@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -186,6 +187,46 @@ TEST(SceneTest, NearerBeadHidesTheBeadBehindIt) {
   pose.direction_world = Eigen::Vector3d(0.0, 0.0, -1.0);  // Hanging: all apart.
   beads = ProjectString(c, pose, string, 0.01);
   for (const BeadProjection& b : beads) EXPECT_TRUE(b.visible());
+}
+
+// A rolling shutter: each bead is where the string was when its own row was exposed, that is
+// at capture time + line delay x its row (checked against the motion at that time), and the
+// camera is marked rolling in the rig; free-running latencies differ per camera.
+TEST(SceneTest, RollingShutterBeadsAreAtTheTimeOfTheirRow) {
+  SceneOptions o = SmallScene(60);
+  o.instant_rate_hz = 30.0;
+  o.room.frame_rate_hz = 30.0;  // The readout of 1024 rows (25.6 ms) fits in a frame.
+  o.room.line_delay_ns = 25'000.0;
+  o.room.timestamp_bias_spread_ns = 8'000'000;
+  StatusOr<SimulatedScene> scene = SimulateScene(o);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  const Rig rig = scene->MakeRig();
+  double largest_shift_px = 0.0;
+  std::vector<int64_t> biases;
+  for (int c = 0; c < scene->NumCameras(); ++c) {
+    const SimCamera& cam = scene->cameras[c];
+    EXPECT_EQ(rig.cameras[c].shutter, Shutter::kRolling);
+    EXPECT_FALSE(rig.cameras[c].LineDelayGiven());
+    EXPECT_LE(std::abs(cam.timestamp_bias_ns), 8'000'000);
+    biases.push_back(cam.timestamp_bias_ns);
+    for (const SimInstant& instant : scene->instants) {
+      const CameraCapture& cap = instant.cameras[c];
+      for (int k = 0; k < o.string.NumBeads(); ++k) {
+        const BeadProjection& b = cap.beads[k];
+        if (!b.projectable) continue;
+        const double t = cap.capture_time_s + 25e-6 * b.uv.y();
+        const PointProjection at_row =
+            ProjectToCamera(cam, BeadInWorld(scene->motion->PoseAt(t), o.string, k));
+        EXPECT_LT((at_row.uv - b.uv).norm(), 1e-6) << "camera " << c << " bead " << k;
+        const PointProjection at_capture = ProjectToCamera(cam, BeadInWorld(cap.pose, o.string, k));
+        largest_shift_px = std::max(largest_shift_px, (at_capture.uv - b.uv).norm());
+      }
+    }
+  }
+  // The readout matters (the test would pass with a global shutter otherwise).
+  EXPECT_GT(largest_shift_px, 1.0);
+  std::sort(biases.begin(), biases.end());
+  EXPECT_NE(biases.front(), biases.back());
 }
 
 TEST(SceneTest, CaptureTimingOffsetsJitterAndDrops) {
