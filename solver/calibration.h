@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -28,6 +29,14 @@ struct CameraCalibration {
   // Covariance of the pose: [rotation as a small rotation vector applied on the left of
   // R_cam_from_world (rad), translation of t_cam_from_world (m)], 6x6.
   Eigen::Matrix<double, 6, 6> pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  // Timing (the network bundle's continuous-time model): an observation of this camera happened
+  // at its frame's time_ns + time_offset_ns + line_delay_ns * row, on the clock of the reference
+  // camera (whose offset is 0; see Calibration::world_frame). NaN when not estimated (no
+  // timestamps); the standard deviations are 0 for a value held fixed, NaN when unknown.
+  double time_offset_ns = std::nan("");
+  double time_offset_stddev_ns = std::nan("");
+  double line_delay_ns = std::nan("");  // 0 for a global shutter.
+  double line_delay_stddev_ns = std::nan("");
 
   bool calibrated = false;   // False for a camera that could not be calibrated (see warnings).
   double rms_px = 0.0;       // RMS reprojection error of this camera's inlier beads.

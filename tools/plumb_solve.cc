@@ -62,6 +62,15 @@ void PrintSummary(const Calibration& c) {
     if (!cam.distortion_model.empty()) {
       std::printf("  distortion model %s\n", cam.distortion_model.c_str());
     }
+    if (!std::isnan(cam.time_offset_ns)) {
+      std::printf("  time offset %.1f +- %.1f us", 1e-3 * cam.time_offset_ns,
+                  1e-3 * cam.time_offset_stddev_ns);
+      if (cam.camera.shutter == Shutter::kRolling && !std::isnan(cam.line_delay_ns)) {
+        std::printf(", line delay %.3f +- %.3f us/row", 1e-3 * cam.line_delay_ns,
+                    1e-3 * cam.line_delay_stddev_ns);
+      }
+      std::printf("\n");
+    }
     std::printf("  rms %.3f px, %d beads (%d outliers), %d instants, coverage %.0f %%\n",
                 cam.rms_px, cam.num_observations, cam.num_outliers, cam.num_instants,
                 100.0 * cam.coverage);

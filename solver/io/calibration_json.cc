@@ -113,6 +113,15 @@ ordered_json CameraJson(const CameraCalibration& c) {
   if (!c.distortion_model.empty()) j["distortion_model"] = c.distortion_model;
   if (!c.distortion_selection.empty()) j["distortion_selection"] = c.distortion_selection;
   j["pose_covariance"] = MatrixJson(c.pose_covariance);
+  // Timing (continuous-time network bundle): written when known.
+  if (!std::isnan(c.time_offset_ns)) {
+    j["time_offset_ns"] = Number(c.time_offset_ns);
+    j["time_offset_stddev_ns"] = Number(c.time_offset_stddev_ns);
+  }
+  if (!std::isnan(c.line_delay_ns)) {
+    j["line_delay_ns"] = Number(c.line_delay_ns);
+    j["line_delay_stddev_ns"] = Number(c.line_delay_stddev_ns);
+  }
   j["num_observations"] = c.num_observations;
   j["num_outliers"] = c.num_outliers;
   j["num_instants"] = c.num_instants;
@@ -286,6 +295,12 @@ class Reader {
     if (j.contains("pose_covariance")) {
       PLUMB_RETURN_IF_ERROR(
           MatrixOf(j["pose_covariance"], key + ".pose_covariance", &c->pose_covariance));
+    }
+    for (auto [name, out] : {std::pair<const char*, double*>{"time_offset_ns", &c->time_offset_ns},
+                             {"time_offset_stddev_ns", &c->time_offset_stddev_ns},
+                             {"line_delay_ns", &c->line_delay_ns},
+                             {"line_delay_stddev_ns", &c->line_delay_stddev_ns}}) {
+      if (j.contains(name)) PLUMB_RETURN_IF_ERROR(Number(j[name], key + "." + name, out));
     }
     int64_t v = 0;
     if (j.contains("num_observations")) {

@@ -214,5 +214,42 @@ TEST(CalibrationJson, SuggestedHangingsRoundTripBestFirst) {
   EXPECT_FALSE(ParseCalibrationJson(bad.dump()).ok());
 }
 
+// The timing keys of DESIGN.md per camera: written when known (absent when not estimated), read
+// back exactly; a non-number is refused naming the key.
+TEST(CalibrationJson, TimingKeysRoundTrip) {
+  Calibration a = Sample();
+  a.cameras[0].time_offset_ns = 0.0;
+  a.cameras[0].time_offset_stddev_ns = 0.0;
+  a.cameras[0].line_delay_ns = 0.0;
+  a.cameras[0].line_delay_stddev_ns = 0.0;
+  a.cameras[1].time_offset_ns = -7'345'123.25;
+  a.cameras[1].time_offset_stddev_ns = 41.5;
+  a.cameras[1].line_delay_ns = 24'987.5;
+  a.cameras[1].line_delay_stddev_ns = 12.25;
+  const std::string text = CalibrationToJson(a);
+  const nlohmann::json j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["cameras"][1]["time_offset_ns"].get<double>(), -7'345'123.25);
+  EXPECT_EQ(j["cameras"][1]["time_offset_stddev_ns"].get<double>(), 41.5);
+  EXPECT_EQ(j["cameras"][1]["line_delay_ns"].get<double>(), 24'987.5);
+  EXPECT_FALSE(
+      nlohmann::json::parse(CalibrationToJson(Sample()))["cameras"][0].contains("time_offset_ns"));
+  auto b = ParseCalibrationJson(text);
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(b->cameras[i].time_offset_ns, a.cameras[i].time_offset_ns);
+    EXPECT_EQ(b->cameras[i].time_offset_stddev_ns, a.cameras[i].time_offset_stddev_ns);
+    EXPECT_EQ(b->cameras[i].line_delay_ns, a.cameras[i].line_delay_ns);
+    EXPECT_EQ(b->cameras[i].line_delay_stddev_ns, a.cameras[i].line_delay_stddev_ns);
+  }
+  auto none = ParseCalibrationJson(CalibrationToJson(Sample()));
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(std::isnan(none->cameras[0].time_offset_ns));
+  nlohmann::json bad = j;
+  bad["cameras"][1]["time_offset_ns"] = "soon";
+  auto r = ParseCalibrationJson(bad.dump(), "c.json");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("time_offset_ns"), std::string::npos) << r.status().message();
+}
+
 }  // namespace
 }  // namespace plumb
