@@ -85,6 +85,28 @@ constexpr int kCameraBlockDistortion = 5;    // k1 k2 p1 p2 k3
 constexpr int kCameraBlockRotation = 10;     // qx qy qz qw
 constexpr int kCameraBlockTranslation = 14;  // tx ty tz
 
+// The 2 x kCameraBlockSize (row-major, at `out`) Jacobian of a bead's pixel with respect to the
+// camera block, from the projection's derivatives, the bead in the world and the quaternion
+// q = (v, w) of cam_from_world.
+inline void CameraBlockJacobian(const Eigen::Matrix<double, 2, 5, Eigen::RowMajor>& d_intr,
+                                const Eigen::Matrix<double, 2, 5, Eigen::RowMajor>& d_dist,
+                                const Eigen::Matrix<double, 2, 3, Eigen::RowMajor>& d_point,
+                                const Eigen::Vector3d& bead, const Eigen::Vector3d& v, double w,
+                                double* out) {
+  Eigen::Map<Eigen::Matrix<double, 2, kCameraBlockSize, Eigen::RowMajor>> j(out);
+  j.block<2, 5>(0, kCameraBlockIntrinsics) = d_intr;
+  j.block<2, 5>(0, kCameraBlockDistortion) = d_dist;
+  // R(q) X = X + 2 w (v x X) + 2 v x (v x X) for q = (v, w):
+  //   d/dv = -2 w [X]x + 2 ((v.X) I + v X^T - 2 X v^T),   d/dw = 2 v x X.
+  Eigen::Matrix<double, 3, 4> d_rot;
+  d_rot.leftCols<3>() = -2.0 * w * CrossProductMatrix(bead) +
+                        2.0 * (v.dot(bead) * Eigen::Matrix3d::Identity() + v * bead.transpose() -
+                               2.0 * bead * v.transpose());
+  d_rot.col(3) = 2.0 * v.cross(bead);
+  j.block<2, 4>(0, kCameraBlockRotation) = d_point * d_rot;
+  j.block<2, 3>(0, kCameraBlockTranslation) = d_point;
+}
+
 // All beads of one camera at one instant: 2 residuals per bead, three parameter blocks
 // (camera[17] as above, fixed_point_in_world[3], direction[3]). Grouping the beads of a view
 // shares the rotation and keeps the problem at one residual block per view; a bead can be
@@ -149,19 +171,8 @@ class NetworkViewCost final : public ceres::CostFunction {
       res[1] = pixel[1] - b.observed_px[1];
       if (!need) continue;
       if (jacobians[0] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 2, kCameraBlockSize, Eigen::RowMajor>> j(
-            jacobians[0] + 2 * k * kCameraBlockSize);
-        j.block<2, 5>(0, kCameraBlockIntrinsics) = d_intr;
-        j.block<2, 5>(0, kCameraBlockDistortion) = d_dist;
-        // R(q) X = X + 2 w (v x X) + 2 v x (v x X) for q = (v, w):
-        //   d/dv = -2 w [X]x + 2 ((v.X) I + v X^T - 2 X v^T),   d/dw = 2 v x X.
-        Eigen::Matrix<double, 3, 4> d_rot;
-        d_rot.leftCols<3>() = -2.0 * w * CrossProductMatrix(bead) +
-                              2.0 * (v.dot(bead) * Eigen::Matrix3d::Identity() +
-                                     v * bead.transpose() - 2.0 * bead * v.transpose());
-        d_rot.col(3) = 2.0 * v.cross(bead);
-        j.block<2, 4>(0, kCameraBlockRotation) = d_point * d_rot;
-        j.block<2, 3>(0, kCameraBlockTranslation) = d_point;
+        CameraBlockJacobian(d_intr, d_dist, d_point, bead, v, w,
+                            jacobians[0] + 2 * k * kCameraBlockSize);
       }
       if (jacobians[1] != nullptr || jacobians[2] != nullptr) {
         const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_bead = d_point * r;
@@ -180,6 +191,126 @@ class NetworkViewCost final : public ceres::CostFunction {
 
  private:
   std::vector<Bead> beads_;
+};
+
+// Layout of a camera's time block in the continuous-time bundle: the clock offset in
+// milliseconds and the line delay in microseconds per row (units that keep both near 1).
+constexpr int kTimeBlockSize = 2;
+constexpr double kTimeOffsetUnitS = 1e-3;
+constexpr double kLineDelayUnitS = 1e-6;
+
+// The string direction at tau seconds from the instant's reference time under the
+// continuous-time model: normalize(d + w tau + alpha tau^2 / 2). `motion` holds w then alpha.
+// Optionally d direction / d d (3x3) and d direction / d tau.
+inline Eigen::Vector3d MovedDirection(const Eigen::Vector3d& d, const double* motion, double tau,
+                                      Eigen::Matrix3d* d_direction, Eigen::Vector3d* d_tau) {
+  const Eigen::Map<const Eigen::Vector3d> w(motion), alpha(motion + 3);
+  const Eigen::Vector3d u = d + tau * w + (0.5 * tau * tau) * alpha;
+  const double inv_norm = 1.0 / u.norm();
+  const Eigen::Vector3d n = u * inv_norm;
+  if (d_direction != nullptr) {
+    *d_direction = (Eigen::Matrix3d::Identity() - n * n.transpose()) * inv_norm;
+    if (d_tau != nullptr) *d_tau = *d_direction * (w + tau * alpha);
+  }
+  return n;
+}
+
+// The beads of one camera at one instant under the continuous-time model: four parameter blocks
+// (camera[17], fixed_point_in_world[3], direction[3] at the instant's reference time, and the
+// camera's time block [kTimeBlockSize]). The instant's motion (6 numbers: velocity, acceleration)
+// is read from `motion` at every evaluation and held constant by the solve (the bundle refits it
+// between solves). Each bead carries its stamp's delay from the reference time, seconds, and its
+// observed image row.
+class NetworkTimedViewCost final : public ceres::CostFunction {
+ public:
+  struct Bead {
+    double distance_m = 0.0;
+    Eigen::Vector2d observed_px{0, 0};
+    double stamp_delay_s = 0.0;  // Stamp minus the instant's reference time.
+    bool timed = true;           // False: the camera has no stamp; the bead is at tau = 0.
+    bool enabled = true;
+  };
+
+  NetworkTimedViewCost(std::vector<Bead> beads, const double* motion)
+      : beads_(std::move(beads)), motion_(motion) {
+    set_num_residuals(2 * static_cast<int>(beads_.size()));
+    mutable_parameter_block_sizes()->assign({kCameraBlockSize, 3, 3, kTimeBlockSize});
+  }
+
+  int NumBeads() const { return static_cast<int>(beads_.size()); }
+  void SetEnabled(int k, bool enabled) { beads_[k].enabled = enabled; }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* camera = parameters[0];
+    const double* q = camera + kCameraBlockRotation;  // x y z w
+    const double* t = camera + kCameraBlockTranslation;
+    const Eigen::Map<const Eigen::Vector3d> fixed_point(parameters[1]);
+    const Eigen::Map<const Eigen::Vector3d> direction(parameters[2]);
+    const double* time = parameters[3];
+    const Eigen::Matrix3d r = Eigen::Map<const Eigen::Quaterniond>(q).toRotationMatrix();
+    const Eigen::Vector3d translation(t[0], t[1], t[2]), v(q[0], q[1], q[2]);
+    const bool need = jacobians != nullptr;
+    static constexpr int kSizes[4] = {kCameraBlockSize, 3, 3, kTimeBlockSize};
+    for (int k = 0; k < NumBeads(); ++k) {
+      const Bead& b = beads_[k];
+      double* res = residuals + 2 * k;
+      if (!b.enabled) {
+        res[0] = res[1] = 0.0;
+        for (int blk = 0; need && blk < 4; ++blk) {
+          if (jacobians[blk] == nullptr) continue;
+          std::fill(jacobians[blk] + 2 * k * kSizes[blk],
+                    jacobians[blk] + 2 * (k + 1) * kSizes[blk], 0.0);
+        }
+        continue;
+      }
+      const double row = b.observed_px.y();
+      const double tau =
+          b.timed ? b.stamp_delay_s + kTimeOffsetUnitS * time[0] + kLineDelayUnitS * time[1] * row
+                  : 0.0;
+      Eigen::Matrix3d d_dir;
+      Eigen::Vector3d d_tau;
+      const Eigen::Vector3d n =
+          MovedDirection(direction, motion_, tau, need ? &d_dir : nullptr, need ? &d_tau : nullptr);
+      const Eigen::Vector3d bead = fixed_point + b.distance_m * n;
+      const Eigen::Vector3d point_in_cam = r * bead + translation;
+      Eigen::Matrix<double, 2, 5, Eigen::RowMajor> d_intr, d_dist;
+      Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
+      double pixel[2];
+      if (!ProjectWithJacobians(camera + kCameraBlockIntrinsics, camera + kCameraBlockDistortion,
+                                point_in_cam.data(), pixel, need ? &d_intr : nullptr,
+                                need ? &d_dist : nullptr, need ? &d_point : nullptr)) {
+        return false;  // Behind the camera: Ceres rejects the step.
+      }
+      res[0] = pixel[0] - b.observed_px[0];
+      res[1] = pixel[1] - b.observed_px[1];
+      if (!need) continue;
+      if (jacobians[0] != nullptr) {
+        CameraBlockJacobian(d_intr, d_dist, d_point, bead, v, q[3],
+                            jacobians[0] + 2 * k * kCameraBlockSize);
+      }
+      const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_bead = d_point * r;
+      if (jacobians[1] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians[1] + 6 * k) = d_bead;
+      }
+      if (jacobians[2] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians[2] + 6 * k) =
+            b.distance_m * d_bead * d_dir;
+      }
+      if (jacobians[3] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 2, 2, Eigen::RowMajor>> j(jacobians[3] + 4 * k);
+        const Eigen::Vector2d per_s =
+            b.timed ? Eigen::Vector2d(b.distance_m * d_bead * d_tau) : Eigen::Vector2d::Zero();
+        j.col(0) = kTimeOffsetUnitS * per_s;
+        j.col(1) = (kLineDelayUnitS * row) * per_s;
+      }
+    }
+    return true;
+  }
+
+ private:
+  std::vector<Bead> beads_;
+  const double* motion_;  // Not owned: the instant's velocity and acceleration.
 };
 
 }  // namespace plumb

@@ -34,6 +34,10 @@ constexpr double kRayleighMedian = 1.1774100225154747;
 struct ParameterBlocks {
   std::vector<std::array<double, kCameraBlockSize>> camera;
   std::vector<std::array<double, 3>> fixed_point, direction;
+  // Continuous-time model: per camera [offset ms, line delay us/row]; per instant its motion
+  // (velocity, acceleration: data the costs read, not parameters).
+  std::vector<std::array<double, kTimeBlockSize>> time;
+  std::vector<std::array<double, 6>> motion;
 
   explicit ParameterBlocks(const BundleProblem& p) {
     const size_t nc = p.cameras.size();
@@ -60,6 +64,22 @@ struct ParameterBlocks {
       const Eigen::Vector3d n = p.instants[i].direction.normalized();
       for (int k = 0; k < 3; ++k) direction[i][k] = n[k];
     }
+    time.resize(nc);
+    for (size_t c = 0; c < nc; ++c) {
+      time[c] = {p.cameras[c].time_offset_ns * 1e-9 / kTimeOffsetUnitS,
+                 p.cameras[c].line_delay_ns * 1e-9 / kLineDelayUnitS};
+    }
+    motion.resize(p.instants.size());
+    LoadMotion(p);
+  }
+
+  void LoadMotion(const BundleProblem& p) {
+    for (size_t i = 0; i < p.instants.size(); ++i) {
+      for (int k = 0; k < 3; ++k) {
+        motion[i][k] = p.instants[i].velocity[k];
+        motion[i][3 + k] = p.instants[i].acceleration[k];
+      }
+    }
   }
 
   void LoadDirections(const BundleProblem& p) {
@@ -79,6 +99,8 @@ struct ParameterBlocks {
       cam.cam_from_world.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized();
       const double* t = b + kCameraBlockTranslation;
       cam.cam_from_world.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+      cam.time_offset_ns = time[c][0] * kTimeOffsetUnitS * 1e9;
+      cam.line_delay_ns = time[c][1] * kLineDelayUnitS * 1e9;
     }
     for (size_t h = 0; h < p->fixed_points.size(); ++h) {
       p->fixed_points[h] = Eigen::Vector3d(fixed_point[h][0], fixed_point[h][1], fixed_point[h][2]);
@@ -122,11 +144,19 @@ struct PassResult {
 // Which parameter blocks a set of observations touches.
 struct BlockUsage {
   std::vector<char> camera, hanging, instant;
+  std::vector<int> time_free;  // Estimated time parameters per camera (continuous time).
 
   explicit BlockUsage(const BundleProblem& p)
       : camera(p.cameras.size(), 0),
         hanging(p.fixed_points.size(), 0),
-        instant(p.instants.size(), 0) {}
+        instant(p.instants.size(), 0),
+        time_free(p.cameras.size(), 0) {
+    if (!p.continuous_time) return;
+    for (size_t c = 0; c < p.cameras.size(); ++c) {
+      time_free[c] =
+          (p.cameras[c].estimate_time_offset ? 1 : 0) + (p.cameras[c].estimate_line_delay ? 1 : 0);
+    }
+  }
   void Add(const BundleProblem& p, const BundleObservation& o) {
     camera[o.camera] = instant[o.instant] = 1;
     hanging[p.instants[o.instant].hanging] = 1;
@@ -137,7 +167,8 @@ struct BlockUsage {
     int n = 0;
     for (size_t c = 0; c < camera.size(); ++c) {
       if (camera[c]) {
-        n += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6);
+        n += par.NumFreeCameraParams() + (static_cast<int>(c) == par.gauge_camera ? 0 : 6) +
+             time_free[c];
       }
     }
     for (char h : hanging) n += h ? 3 : 0;
@@ -167,6 +198,7 @@ class CeresBundle {
     loss_ = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::TAKE_OWNERSHIP);
     const BlockUsage usage = AddViews(problem, used, blocks);
     SetManifolds(options.parameterization, usage, blocks);
+    if (problem.continuous_time) SetTimeManifolds(problem, usage, blocks);
     ConfigureSolver(options, usage.ReducedSize(options.parameterization));
   }
 
@@ -176,7 +208,8 @@ class CeresBundle {
     for (View& v : views_) {
       for (size_t k = 0; k < v.members.size(); ++k) {
         const bool in = problem.observations[v.members[k]].inlier;
-        v.cost->SetEnabled(static_cast<int>(k), in);
+        if (v.cost != nullptr) v.cost->SetEnabled(static_cast<int>(k), in);
+        if (v.timed != nullptr) v.timed->SetEnabled(static_cast<int>(k), in);
         num_enabled_ += in ? 1 : 0;
       }
     }
@@ -211,7 +244,8 @@ class CeresBundle {
   using GaugeManifold =
       ceres::ProductManifold<ceres::SubsetManifold, ceres::SubsetManifold, ceres::SubsetManifold>;
   struct View {
-    NetworkViewCost* cost;  // Owned by ceres_.
+    NetworkViewCost* cost;        // Owned by ceres_; nullptr under the continuous-time model.
+    NetworkTimedViewCost* timed;  // Owned by ceres_; the continuous-time model's cost.
     std::vector<int> members;
   };
 
@@ -229,20 +263,39 @@ class CeresBundle {
     for (size_t s = 0; s < order.size();) {
       const BundleObservation& first = problem.observations[order[s]];
       size_t e = s;
-      std::vector<NetworkViewCost::Bead> beads;
       std::vector<int> members;
       while (e < order.size() && problem.observations[order[e]].instant == first.instant &&
              problem.observations[order[e]].camera == first.camera) {
-        const BundleObservation& o = problem.observations[order[e]];
-        beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
         members.push_back(order[e]);
         ++e;
       }
-      auto* cost = new NetworkViewCost(std::move(beads));
       const int c = first.camera, i = first.instant, h = problem.instants[i].hanging;
-      ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
-                               blocks->fixed_point[h].data(), blocks->direction[i].data());
-      views_.push_back({cost, std::move(members)});
+      if (problem.continuous_time) {
+        std::vector<NetworkTimedViewCost::Bead> beads;
+        const int64_t reference = problem.instants[i].reference_time_ns;
+        for (int j : members) {
+          const BundleObservation& o = problem.observations[j];
+          const bool timed = o.time_ns >= 0 && reference >= 0;
+          beads.push_back({problem.bead_distances_m[o.bead], o.uv,
+                           timed ? static_cast<double>(o.time_ns - reference) * 1e-9 : 0.0, timed,
+                           o.inlier});
+        }
+        auto* cost = new NetworkTimedViewCost(std::move(beads), blocks->motion[i].data());
+        ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                                 blocks->fixed_point[h].data(), blocks->direction[i].data(),
+                                 blocks->time[c].data());
+        views_.push_back({nullptr, cost, std::move(members)});
+      } else {
+        std::vector<NetworkViewCost::Bead> beads;
+        for (int j : members) {
+          const BundleObservation& o = problem.observations[j];
+          beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
+        }
+        auto* cost = new NetworkViewCost(std::move(beads));
+        ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                                 blocks->fixed_point[h].data(), blocks->direction[i].data());
+        views_.push_back({cost, nullptr, std::move(members)});
+      }
       usage.Add(problem, first);
       s = e;
     }
@@ -293,6 +346,26 @@ class CeresBundle {
     }
   }
 
+  // The time blocks of the used cameras: a subset manifold holding what is not estimated (the
+  // whole block constant when nothing is), in the cameras' elimination group.
+  void SetTimeManifolds(const BundleProblem& problem, const BlockUsage& usage,
+                        ParameterBlocks* blocks) {
+    for (size_t c = 0; c < usage.camera.size(); ++c) {
+      if (!usage.camera[c]) continue;
+      double* block = blocks->time[c].data();
+      std::vector<int> held;
+      if (!problem.cameras[c].estimate_time_offset) held.push_back(0);
+      if (!problem.cameras[c].estimate_line_delay) held.push_back(1);
+      if (held.size() == kTimeBlockSize) {
+        ceres_->SetParameterBlockConstant(block);
+      } else if (!held.empty()) {
+        time_manifolds_.push_back(std::make_unique<ceres::SubsetManifold>(kTimeBlockSize, held));
+        ceres_->SetManifold(block, time_manifolds_.back().get());
+      }
+      ordering_->AddElementToGroup(block, 1);
+    }
+  }
+
   // Levenberg-Marquardt with the linear solver of the options (kAuto: dense Schur up to
   // kMaxDenseSchurSize parameters of the reduced camera system, sparse beyond).
   void ConfigureSolver(const NetworkBundleOptions& options, int reduced_size) {
@@ -337,6 +410,7 @@ class CeresBundle {
   std::unique_ptr<CameraManifold> camera_manifold_;
   std::unique_ptr<GaugeManifold> gauge_manifold_;
   ceres::SphereManifold<3> sphere_manifold_;
+  std::vector<std::unique_ptr<ceres::SubsetManifold>> time_manifolds_;
   std::unique_ptr<ceres::LossFunctionWrapper> loss_;
   std::unique_ptr<ceres::Problem> ceres_;  // Destroyed before the manifolds and the loss.
   std::vector<View> views_;
@@ -452,6 +526,82 @@ InstantSubsample SubsampleInstants(const BundleProblem& problem, const std::vect
     }
   }
   return sub;
+}
+
+// Continuous-time model: each camera's stamp per instant, checked to increase with the instant
+// id (a stamp that repeats or goes backwards is an error naming the camera and the instants).
+Status CheckStampOrder(const Rig& rig, const BundleProblem& problem) {
+  const int nc = static_cast<int>(problem.cameras.size());
+  std::vector<std::map<int64_t, int64_t>> stamps(nc);  // Per camera: instant id -> stamp.
+  for (const BundleObservation& o : problem.observations) {
+    if (o.time_ns < 0) continue;
+    const int64_t id = problem.instants[o.instant].id.value();
+    auto [it, inserted] = stamps[o.camera].emplace(id, o.time_ns);
+    if (!inserted && it->second != o.time_ns) {
+      return InvalidArgument("camera '" + rig.cameras[o.camera].id + "': instant " +
+                             std::to_string(id) + " has two timestamps (" +
+                             std::to_string(it->second) + " and " + std::to_string(o.time_ns) +
+                             " ns)");
+    }
+  }
+  for (int c = 0; c < nc; ++c) {
+    const std::pair<const int64_t, int64_t>* previous = nullptr;
+    for (const auto& entry : stamps[c]) {
+      if (previous != nullptr && entry.second <= previous->second) {
+        return InvalidArgument(
+            "camera '" + rig.cameras[c].id + "': the timestamp of instant " +
+            std::to_string(entry.first) + " (" + std::to_string(entry.second) + " ns) " +
+            (entry.second == previous->second ? "repeats" : "is before") + " that of instant " +
+            std::to_string(previous->first) + " (" + std::to_string(previous->second) +
+            " ns): a camera's timestamps must increase with its frames");
+      }
+      previous = &entry;
+    }
+  }
+  return Status::Ok();
+}
+
+// Per instant, the median of its cameras' stamps (-1 when none has one).
+void SetReferenceTimes(BundleProblem* problem) {
+  std::vector<std::vector<int64_t>> stamps(problem->instants.size());
+  for (const BundleObservation& o : problem->observations) {
+    if (o.time_ns < 0) continue;
+    std::vector<int64_t>& list = stamps[o.instant];
+    if (std::find(list.begin(), list.end(), o.time_ns) == list.end()) list.push_back(o.time_ns);
+  }
+  for (size_t i = 0; i < stamps.size(); ++i) {
+    std::vector<int64_t>& list = stamps[i];
+    if (list.empty()) {
+      problem->instants[i].reference_time_ns = -1;
+      continue;
+    }
+    std::nth_element(list.begin(), list.begin() + list.size() / 2, list.end());
+    problem->instants[i].reference_time_ns = list[list.size() / 2];
+  }
+}
+
+// Holds the time parameters of cameras with too few beads at moving instants (nothing else
+// constrains them); returns how many parameters remain free.
+int HoldUnconstrainedTimes(int min_timed_beads, BundleProblem* problem) {
+  std::vector<int> timed(problem->cameras.size(), 0);
+  for (const BundleObservation& o : problem->observations) {
+    const BundleInstant& in = problem->instants[o.instant];
+    if (!o.inlier || o.time_ns < 0 || in.reference_time_ns < 0) continue;
+    if (in.velocity.squaredNorm() > 0.0) ++timed[o.camera];
+  }
+  int free = 0;
+  for (size_t c = 0; c < problem->cameras.size(); ++c) {
+    BundleCamera& cam = problem->cameras[c];
+    if (!cam.active) continue;
+    if (timed[c] < min_timed_beads && (cam.estimate_time_offset || cam.estimate_line_delay)) {
+      PLUMB_LOG(kInfo, kLogCategory)
+          << "bundle: camera " << c << " has " << timed[c]
+          << " beads at moving instants: its time offset and line delay are held";
+      cam.estimate_time_offset = cam.estimate_line_delay = false;
+    }
+    free += (cam.estimate_time_offset ? 1 : 0) + (cam.estimate_line_delay ? 1 : 0);
+  }
+  return free;
 }
 
 // The passes of SolveNetworkBundle over one problem, and the state they share: the residual
@@ -578,6 +728,15 @@ class BundlePasses {
 
   bool Converged() const { return last_.converged; }
 
+  // Continuous-time model: the instants' motion from the current directions, into the costs.
+  int RefitMotion() {
+    const int moving =
+        FitInstantMotion(options_.motion_window, options_.motion_max_gap_s, problem_);
+    blocks_.LoadMotion(*problem_);
+    ComputeErrors();
+    return moving;
+  }
+
  private:
   // Residual lengths at the current state (infinite when the bead is behind the camera).
   void ComputeErrors() {
@@ -669,6 +828,20 @@ Status BundleProblem::Check() const {
                              " has no unit direction");
     }
   }
+  if (continuous_time) {
+    for (int c = 0; c < nc; ++c) {
+      if (!std::isfinite(cameras[c].time_offset_ns) || !std::isfinite(cameras[c].line_delay_ns)) {
+        return InvalidArgument("bundle: camera " + std::to_string(c) +
+                               " has a non-finite time offset or line delay");
+      }
+    }
+    for (const BundleInstant& in : instants) {
+      if (!in.velocity.allFinite() || !in.acceleration.allFinite()) {
+        return InvalidArgument("bundle: instant " + std::to_string(in.id.value()) +
+                               " has a non-finite motion");
+      }
+    }
+  }
   for (size_t j = 0; j < observations.size(); ++j) {
     const BundleObservation& o = observations[j];
     if (o.camera < 0 || o.camera >= nc || o.instant < 0 || o.instant >= ni || o.bead < 0 ||
@@ -684,7 +857,8 @@ bool BundleProblem::Residual(const BundleObservation& obs, Eigen::Vector2d* resi
   const BundleCamera& cam = cameras[obs.camera];
   if (!cam.active) return false;
   const BundleInstant& in = instants[obs.instant];
-  const Eigen::Vector3d bead = fixed_points[in.hanging] + bead_distances_m[obs.bead] * in.direction;
+  const Eigen::Vector3d bead =
+      fixed_points[in.hanging] + bead_distances_m[obs.bead] * DirectionAt(obs);
   Eigen::Vector2d pixel;
   if (!cam.intrinsics.Project(cam.cam_from_world * bead, &pixel)) return false;
   *residual = pixel - obs.uv;
@@ -697,6 +871,22 @@ std::vector<char> BundleProblem::ObservedInstants() const {
     if (o.inlier && cameras[o.camera].active) seen[o.instant] = 1;
   }
   return seen;
+}
+
+double BundleProblem::ObservationDelay(const BundleObservation& obs) const {
+  const BundleInstant& in = instants[obs.instant];
+  if (!continuous_time || obs.time_ns < 0 || in.reference_time_ns < 0) return 0.0;
+  const BundleCamera& cam = cameras[obs.camera];
+  return static_cast<double>(obs.time_ns - in.reference_time_ns) * 1e-9 +
+         (cam.time_offset_ns + cam.line_delay_ns * obs.uv.y()) * 1e-9;
+}
+
+Eigen::Vector3d BundleProblem::DirectionAt(const BundleObservation& obs) const {
+  const BundleInstant& in = instants[obs.instant];
+  if (!continuous_time) return in.direction;
+  const double motion[6] = {in.velocity.x(),     in.velocity.y(),     in.velocity.z(),
+                            in.acceleration.x(), in.acceleration.y(), in.acceleration.z()};
+  return MovedDirection(in.direction, motion, ObservationDelay(obs), nullptr, nullptr);
 }
 
 BundleProblem BundleProblemFromDataset(const Dataset& dataset) {
@@ -732,6 +922,7 @@ BundleProblem BundleProblemFromDataset(const Dataset& dataset) {
     o.bead = pt.bead;
     o.uv = pt.uv;
     o.point = static_cast<int>(j);
+    o.time_ns = pt.time_ns;
     p.observations.push_back(o);
     if (pt.time_ns >= 0) {
       int64_t& t = p.instants[o.instant].time_ns;
@@ -765,7 +956,120 @@ Status NetworkBundleOptions::Check(int num_cameras) const {
   if (robust_max_instants < 0) {
     return InvalidArgument("NetworkBundleOptions.robust_max_instants must be >= 0");
   }
+  if (max_time_rounds < 1 || !(time_tolerance_ns > 0.0) || motion_window < 3 ||
+      !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
+    return InvalidArgument(
+        "NetworkBundleOptions: max_time_rounds >= 1, time_tolerance_ns > 0, motion_window >= 3, "
+        "motion_max_gap_s > 0 and min_timed_beads >= 0 are needed");
+  }
   return Status::Ok();
+}
+
+StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProblem* problem) {
+  const int nc = static_cast<int>(problem->cameras.size());
+  if (rig.NumCameras() != nc) {
+    return InvalidArgument("continuous time: the rig has " + std::to_string(rig.NumCameras()) +
+                           " cameras, the bundle " + std::to_string(nc));
+  }
+  std::vector<char> stamped(nc, 0), unstamped(nc, 0);
+  for (const BundleObservation& o : problem->observations) {
+    (o.time_ns >= 0 ? stamped : unstamped)[o.camera] = 1;
+  }
+  int num_stamped = 0;
+  for (int c = 0; c < nc; ++c) {
+    if (unstamped[c] && rig.cameras[c].shutter == Shutter::kRolling) {
+      return InvalidArgument(
+          "camera '" + rig.cameras[c].id +
+          "' has a rolling shutter but observations without a timestamp (time_ns): its rows "
+          "are exposed at different times, which only timestamps let plumb model");
+    }
+    if (stamped[c] && unstamped[c]) {
+      return InvalidArgument("camera '" + rig.cameras[c].id +
+                             "' has observations with and without timestamps (time_ns)");
+    }
+    num_stamped += stamped[c];
+  }
+  problem->continuous_time = false;
+  problem->time_reference_camera = -1;
+  if (num_stamped < 2) return false;
+  PLUMB_RETURN_IF_ERROR(CheckStampOrder(rig, *problem));
+  problem->continuous_time = true;
+  SetReferenceTimes(problem);
+  int reference =
+      gauge_camera >= 0 && gauge_camera < nc && stamped[gauge_camera] ? gauge_camera : -1;
+  for (int c = 0; c < nc && reference < 0; ++c) {
+    if (stamped[c]) reference = c;
+  }
+  problem->time_reference_camera = reference;
+  for (int c = 0; c < nc; ++c) {
+    BundleCamera& cam = problem->cameras[c];
+    const CameraInfo& info = rig.cameras[c];
+    cam.estimate_time_offset = stamped[c] && c != reference;
+    if (!cam.estimate_time_offset) cam.time_offset_ns = 0.0;
+    const bool rolling = info.shutter == Shutter::kRolling;
+    cam.estimate_line_delay = rolling && !info.LineDelayGiven();
+    cam.line_delay_ns = rolling && info.LineDelayGiven() ? info.line_delay_ns : 0.0;
+  }
+  return true;
+}
+
+int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
+  const std::vector<char> observed = problem->ObservedInstants();
+  std::map<int, std::vector<int>> by_hanging;
+  for (size_t i = 0; i < problem->instants.size(); ++i) {
+    BundleInstant& in = problem->instants[i];
+    in.velocity.setZero();
+    in.acceleration.setZero();
+    if (observed[i] && in.reference_time_ns >= 0)
+      by_hanging[in.hanging].push_back(static_cast<int>(i));
+  }
+  const int half = std::max(1, window / 2);
+  const int64_t max_gap_ns = static_cast<int64_t>(max_gap_s * 1e9);
+  int moving = 0;
+  for (auto& [hanging, list] : by_hanging) {
+    std::sort(list.begin(), list.end(), [&](int a, int b) {
+      return problem->instants[a].reference_time_ns < problem->instants[b].reference_time_ns;
+    });
+    const int n = static_cast<int>(list.size());
+    // [run_begin[k], run_end[k]): the run of instants without a gap that holds k.
+    std::vector<int> run_begin(n, 0), run_end(n, n);
+    for (int k = 1; k < n; ++k) {
+      const int64_t gap = problem->instants[list[k]].reference_time_ns -
+                          problem->instants[list[k - 1]].reference_time_ns;
+      run_begin[k] = gap > max_gap_ns ? k : run_begin[k - 1];
+    }
+    for (int k = n - 2; k >= 0; --k) {
+      const int64_t gap = problem->instants[list[k + 1]].reference_time_ns -
+                          problem->instants[list[k]].reference_time_ns;
+      run_end[k] = gap > max_gap_ns ? k + 1 : run_end[k + 1];
+    }
+    for (int k = 0; k < n; ++k) {
+      const int lo_run = run_begin[k], hi_run = run_end[k];
+      if (hi_run - lo_run < 3) continue;
+      // A window of up to 2 half + 1 instants around k, shifted to stay inside the run.
+      int lo = std::max(lo_run, k - half), hi = std::min(hi_run, k + half + 1);
+      const int size = std::min(hi_run - lo_run, 2 * half + 1);
+      if (hi - lo < size) {
+        if (lo == lo_run) hi = lo + size;
+        if (hi == hi_run) lo = hi - size;
+      }
+      BundleInstant& in = problem->instants[list[k]];
+      Eigen::MatrixXd a(hi - lo, 3), b(hi - lo, 3);
+      for (int m = lo; m < hi; ++m) {
+        const BundleInstant& other = problem->instants[list[m]];
+        const double tau =
+            static_cast<double>(other.reference_time_ns - in.reference_time_ns) * 1e-9;
+        a.row(m - lo) << 1.0, tau, 0.5 * tau * tau;
+        b.row(m - lo) = other.direction.transpose();
+      }
+      const Eigen::MatrixXd coef = a.colPivHouseholderQr().solve(b);
+      if (!coef.allFinite()) continue;
+      in.velocity = coef.row(1).transpose();
+      in.acceleration = coef.row(2).transpose();
+      ++moving;
+    }
+  }
+  return moving;
 }
 
 StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& options,
@@ -781,10 +1085,39 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
   std::vector<int> used = UsedObservations(problem);
   if (used.empty()) return FailedPrecondition("bundle: no observation of an active camera");
 
+  int moving = 0;
+  if (problem->continuous_time) {
+    moving = FitInstantMotion(options.motion_window, options.motion_max_gap_s, problem);
+    if (HoldUnconstrainedTimes(options.min_timed_beads, problem) == 0) {
+      // Nothing to estimate (no instant has close neighbours in time, or no offset is free):
+      // every observation is taken at its instant's direction, as in the synchronized model.
+      PLUMB_LOG(kInfo, kLogCategory) << "bundle: no time parameter to estimate (" << moving
+                                     << " moving instants): continuous time is off";
+      problem->continuous_time = false;
+    }
+  }
   BundlePasses passes(options, std::move(used), problem);
   PLUMB_RETURN_IF_ERROR(passes.RobustPass());
-  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
+  int rounds = 0;
+  if (problem->continuous_time) moving = passes.RefitMotion();
+  for (;;) {
+    std::vector<double> before;
+    for (const BundleCamera& cam : problem->cameras) before.push_back(cam.time_offset_ns);
+    PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
+    if (!problem->continuous_time) break;
+    ++rounds;
+    double change = 0.0;
+    for (size_t c = 0; c < problem->cameras.size(); ++c) {
+      change = std::max(change, std::abs(problem->cameras[c].time_offset_ns - before[c]));
+    }
+    PLUMB_LOG(kDebug, kLogCategory) << "bundle: time round " << rounds << ", largest offset change "
+                                    << change << " ns, " << moving << " moving instants";
+    if (change < options.time_tolerance_ns || rounds >= options.max_time_rounds) break;
+    moving = passes.RefitMotion();
+  }
   NetworkBundleSummary summary = passes.Summarize();
+  summary.time_rounds = rounds;
+  summary.num_moving_instants = problem->continuous_time ? moving : 0;
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!passes.Converged()) {
     PLUMB_LOG(kWarning, kLogCategory) << summary.message;

@@ -4,6 +4,17 @@
 // detected bead, with a robust first pass and iterative outlier rejection (Ceres, Schur
 // elimination of the per-instant direction blocks).
 //
+// Time (the continuous-time model, BundleProblem::continuous_time). Free-running cameras see the
+// swinging string at their own times: an observation of camera c in a frame stamped time_ns with
+// the bead on image row v happened at t = time_ns + delta_c + l_c v (delta_c the camera's clock
+// offset, l_c its rolling shutter's line delay) on the clock of the gauge camera (delta = 0).
+// Instant i keeps its direction d_i at a fixed reference time T_i, and the direction at t is
+// normalize(d_i + w_i tau + alpha_i tau^2 / 2), tau = t - T_i, where w_i and alpha_i (the
+// direction's velocity and acceleration) are held constant during one Ceres solve and refitted
+// between solves from the neighbouring instants of the same hanging (FitInstantMotion): with a
+// free velocity per instant the offsets would be unobservable. Each residual still touches one
+// direction block (the Schur structure stays); each camera gains one [delta, l] block.
+//
 // Frames. The bundle works in a "bundle frame" of the caller's choice (usually the gauge
 // camera's frame: its pose is the identity); `cam_from_world` below means cam_from_bundle. The
 // gauge camera's pose is held fixed (it removes the 6 degrees of freedom of a rigid motion; the
@@ -46,12 +57,19 @@ struct BundleObservation {
   Eigen::Vector2d uv{0, 0};  // Pixels, OpenCV convention.
   bool inlier = true;        // Set by SolveNetworkBundle's outlier rejection.
   int point = -1;            // Index of the BeadPoint in the Dataset it came from, -1 if none.
+  int64_t time_ns = -1;      // The camera's stamp of its frame, -1 when unknown.
 };
 
 struct BundleCamera {
   CameraIntrinsics intrinsics;
   Rigid3d cam_from_world;  // cam_from_bundle (see the file comment).
   bool active = true;      // False: not part of the bundle (its observations are ignored).
+  // Continuous-time model (see the file comment): clock offset delta and line delay l, ns and
+  // ns per row, and whether the bundle estimates them (else they are held).
+  double time_offset_ns = 0.0;
+  double line_delay_ns = 0.0;
+  bool estimate_time_offset = false;
+  bool estimate_line_delay = false;
 };
 
 struct BundleInstant {
@@ -59,6 +77,12 @@ struct BundleInstant {
   int hanging = 0;                            // Index into BundleProblem::fixed_points.
   Eigen::Vector3d direction{0.0, 0.0, -1.0};  // Unit, along the string, bundle frame.
   int64_t time_ns = -1;  // When the instant was seen (earliest camera stamp), -1 if unknown.
+  // Continuous-time model: `direction` is the direction at reference_time_ns (-1: the instant has
+  // no time; its observations are taken at that direction), velocity and acceleration its
+  // derivatives, 1/s and 1/s^2 (zero: the instant is treated as static).
+  int64_t reference_time_ns = -1;
+  Eigen::Vector3d velocity{0.0, 0.0, 0.0};
+  Eigen::Vector3d acceleration{0.0, 0.0, 0.0};
 };
 
 // The state of the bundle: parameters (updated in place by SolveNetworkBundle) and data.
@@ -69,6 +93,11 @@ struct BundleProblem {
   std::vector<HangingId> hanging_ids;         // The dataset's id of each hanging (optional).
   std::vector<BundleInstant> instants;
   std::vector<BundleObservation> observations;
+  // The continuous-time model is on (see the file comment); off, every observation of an instant
+  // is taken at its `direction`.
+  bool continuous_time = false;
+  // The camera whose clock is the time reference (its offset held at 0), -1 when none.
+  int time_reference_camera = -1;
 
   // Validates indices, finiteness and unit directions.
   Status Check() const;
@@ -77,7 +106,28 @@ struct BundleProblem {
   bool Residual(const BundleObservation& obs, Eigen::Vector2d* residual) const;
   // Per instant: 1 when an active camera has an inlier observation of it (it is reconstructed).
   std::vector<char> ObservedInstants() const;
+  // Seconds from the instant's reference time to the observation (0 when the model is off or a
+  // time is unknown).
+  double ObservationDelay(const BundleObservation& obs) const;
+  // The string direction at the observation's time (unit; the instant's direction when the
+  // model is off).
+  Eigen::Vector3d DirectionAt(const BundleObservation& obs) const;
 };
+
+// Sets up the continuous-time model on a problem from the dataset's rig: on when at least two
+// cameras have timestamps; every instant's reference time is the median of its cameras' stamps;
+// the time reference is the gauge camera (the first stamped camera when the gauge has no
+// stamps); the offset of every other stamped camera is estimated, the line delay of a rolling
+// camera is held at its given value or estimated. Returns whether the model is on.
+// InvalidArgument naming the camera for a rolling-shutter camera without timestamps, and for
+// stamps that repeat or go backwards within a camera (naming the instants).
+StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProblem* problem);
+
+// Fits every instant's velocity and acceleration from the directions of its neighbours in time
+// in the same hanging (a least-squares quadratic over `window` instants centred on it, the
+// observed ones, none farther than max_gap_s from the next); an instant without such neighbours
+// gets zeros (static). Returns how many instants got a motion.
+int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem);
 
 // The data of a dataset laid out for the bundle: one BundleCamera per rig camera (identity pose,
 // default intrinsics: the caller initialises them), hangings and instants in the order of their
@@ -133,6 +183,16 @@ struct NetworkBundleOptions {
   // linear solves per least-squares pass (network_bundle_benchmark --linear-solver).
   BundleLinearSolver linear_solver = BundleLinearSolver::kAuto;
   int num_threads = 0;  // 0 = the machine's hardware threads.
+  // Continuous-time model (BundleProblem::continuous_time): solves are repeated, the instants'
+  // motion refitted in between (FitInstantMotion), until no time offset changes by more than
+  // time_tolerance_ns, at most max_time_rounds solves.
+  int max_time_rounds = 5;
+  double time_tolerance_ns = 1000.0;
+  int motion_window = 5;           // Instants per motion fit (odd, >= 3).
+  double motion_max_gap_s = 0.05;  // Larger gaps between instants: no motion across them.
+  // A camera's offset (line delay) is held when fewer than this many of its beads are at
+  // instants with a motion (they alone constrain it).
+  int min_timed_beads = 20;
   // Called after every iteration with a one-line progress message (nullptr: silent).
   std::function<void(const std::string&)> progress;
 
@@ -152,6 +212,8 @@ struct NetworkBundleSummary {
   int num_outliers = 0;
   double outlier_threshold_px = 0.0;  // Final rejection threshold on |r|.
   int num_parameters = 0;             // Free parameters (tangent dimension), directions included.
+  int time_rounds = 0;                // Continuous-time rounds (0: the model was off).
+  int num_moving_instants = 0;        // Instants with a fitted motion in the last round.
   double seconds = 0.0;
   std::string message;
 };

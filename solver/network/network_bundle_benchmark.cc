@@ -9,6 +9,8 @@
 //                                 [--speed-instants N] [--section accuracy|speed|all]
 //                                 [--threads T] [--config 0-3] [--verbose] [--speed-single]
 //                                 [--linear-solver sparse|dense|iterative]
+//                                 [--section time|time-speed] [--time-seeds S]
+//                                 [--time-instants N] [--time-speed-instants N]
 #include <sys/resource.h>
 
 #include <Eigen/Geometry>
@@ -22,9 +24,11 @@
 #include <map>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "solver/logging.h"
+#include "solver/math/geometry.h"
 #include "solver/network/network_calibrate.h"
 #include "solver/network/network_covariance.h"
 #include "solver/network/network_test_util.h"
@@ -48,6 +52,9 @@ struct Args {
   int only_config = -1;          // Index into the accuracy configs, -1 = all.
   bool verbose = false;  // One diagnostic line per seed (cost at the estimate vs. at the truth).
   std::string section = "all";
+  int time_seeds = 3;              // --time-seeds: seeds per case of the time section.
+  int time_instants = 300;         // --time-instants.
+  int time_speed_instants = 3000;  // --time-speed-instants.
 };
 
 double PeakRssMb() {
@@ -503,6 +510,176 @@ void PrintSpeed(const Args& args) {
       "peakMB: the process' peak resident set so far, simulation included)\n");
 }
 
+// --- The continuous-time model (issue 11).
+
+struct TimeCase {
+  const char* name;
+  bool free_running;
+  double line_delay_ns;
+  double rate_hz;
+  bool model;
+};
+
+// Per case, over the seeds: mean (error / CRLB sd)^2 (the bound: the synchronized room's
+// Cramer-Rao bound at the truth, sigma known) and mean (error / reported sd)^2 over the 16
+// camera parameters, the RMS focal (% of f), rotation (deg) and centre (mm) errors next to the
+// bound's RMS sd, the largest offset error (us, and in reported sd), the largest line-delay
+// error (%), and the wall time of the bundle stage.
+void PrintTime(const Args& args) {
+  std::printf(
+      "\n== Continuous time: 5 cameras, %d instants, 4 beads, sigma 0.3 px, %d seeds ==\n"
+      "(free running: phases uniform over a frame period, +-8 ms stamp latencies; bound: the "
+      "synchronized CRLB of the same room)\n",
+      args.time_instants, args.time_seeds);
+  std::printf("%-34s %6s %6s %8s %8s %8s %8s %8s %8s %8s %8s %7s %8s\n", "case", "z2crlb", "z2rep",
+              "f err%", "f bnd%", "rot deg", "rot bnd", "pos mm", "pos bnd", "dt us", "dt/sd",
+              "l err%", "bundle s");
+  const TimeCase cases[] = {
+      {"synchronized 60 fps, sync model", false, 0.0, 60.0, false},
+      {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
+      {"free running 60 fps, sync model", true, 0.0, 60.0, false},
+      {"free running 60 fps, time model", true, 0.0, 60.0, true},
+      {"rolling 25 us/row 30 fps, sync", true, 25000.0, 30.0, false},
+      {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
+  };
+  for (const TimeCase& tc : cases) {
+    ZStats crlb, reported;
+    double f_sq = 0, fb_sq = 0, rot_sq = 0, rotb_sq = 0, pos_sq = 0, posb_sq = 0, bundle_s = 0;
+    int nf = 0, nr = 0, runs = 0;
+    double dt_max = 0, dt_z_max = 0, l_max = 0;
+    for (int s = 0; s < args.time_seeds; ++s) {
+      RoomSpec spec;
+      spec.num_cameras = 5;
+      spec.num_instants = args.time_instants;
+      spec.noise_px = 0.3;
+      spec.instant_rate_hz = tc.rate_hz;
+      spec.free_running = tc.free_running;
+      spec.line_delay_ns = tc.line_delay_ns;
+      spec.seed = args.first_seed + s;
+      StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
+      if (!room.ok()) continue;
+      NetworkCalibrationOptions options;
+      options.bundle.num_threads = args.threads;
+      options.init.num_threads = args.threads;
+      options.continuous_time = tc.model;
+      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+      if (!r.ok() || !r->has_covariance) continue;
+      ++runs;
+      bundle_s += r->bundle_seconds;
+      const int gauge = r->gauge_camera;
+      const BundleProblem truth_g = testing::InGaugeFrame(testing::TruthProblem(*room), gauge);
+      const BundleProblem est_g = testing::InGaugeFrame(r->problem, gauge);
+      NetworkCovarianceOptions bound_options;
+      bound_options.parameterization = options.parameterization;
+      bound_options.parameterization.gauge_camera = gauge;
+      bound_options.sigma_px = spec.noise_px;
+      bound_options.num_threads = args.threads;
+      StatusOr<NetworkCovariance> bound = ComputeNetworkCovariance(truth_g, bound_options);
+      if (!bound.ok()) continue;
+      for (size_t c = 0; c < est_g.cameras.size(); ++c) {
+        if (!est_g.cameras[c].active) continue;
+        const auto e = testing::CameraErrors(est_g.cameras[c], truth_g.cameras[c]);
+        const int ci = static_cast<int>(c);
+        for (int k = 0; k < kNumCameraParams; ++k) {
+          const double sd = bound->StdDev(ci, k), rep = r->covariance.StdDev(ci, k);
+          if (sd > 0.0) crlb.Add(GroupOf(k), e[k] / sd);
+          if (rep > 0.0) reported.Add(GroupOf(k), e[k] / rep);
+        }
+        const double f = truth_g.cameras[c].intrinsics.fx;
+        for (int k : {kParamFx, kParamFy}) {
+          f_sq += std::pow(100.0 * e[k] / f, 2);
+          fb_sq += std::pow(100.0 * bound->StdDev(ci, k) / f, 2);
+          ++nf;
+        }
+        if (ci == gauge) continue;
+        // Rotation angle and centre error; the bound's RMS sd of the three components, summed.
+        const Rigid3d& te = est_g.cameras[c].cam_from_world;
+        const Rigid3d& tt = truth_g.cameras[c].cam_from_world;
+        rot_sq +=
+            std::pow(Eigen::Vector3d(e[kParamRx], e[kParamRy], e[kParamRz]).norm() / kDegToRad, 2);
+        pos_sq += std::pow(1e3 * (te.Inverse().translation - tt.Inverse().translation).norm(), 2);
+        double rb = 0, pb = 0;
+        const Eigen::Matrix<double, 6, 6> pc = bound->PoseCovariance(ci);
+        const Eigen::Matrix3d rt = tt.RotationMatrix().transpose();
+        // Centre c = -R^T t: its covariance from the pose covariance (left rotation vector w,
+        // translation t): dc = -R^T [t]x dw - R^T dt.
+        Eigen::Matrix<double, 3, 6> jc;
+        jc << -rt * CrossProductMatrix(tt.translation), -rt;
+        for (int k = 0; k < 3; ++k) rb += pc(k, k);
+        pb = (jc * pc * jc.transpose()).trace();
+        rotb_sq += rb / (kDegToRad * kDegToRad);
+        posb_sq += 1e6 * pb;
+        ++nr;
+      }
+      if (r->problem.continuous_time) {
+        const std::vector<double> truth_dt =
+            testing::TrueTimeOffsetsNs(*room, r->problem.time_reference_camera);
+        for (size_t c = 0; c < truth_dt.size(); ++c) {
+          const CameraCalibration& cc = r->calibration.cameras[c];
+          if (std::isnan(cc.time_offset_ns)) continue;
+          const double err = cc.time_offset_ns - truth_dt[c];
+          dt_max = std::max(dt_max, std::abs(err) * 1e-3);
+          if (cc.time_offset_stddev_ns > 0) {
+            dt_z_max = std::max(dt_z_max, std::abs(err) / cc.time_offset_stddev_ns);
+          }
+          if (tc.line_delay_ns > 0 && !std::isnan(cc.line_delay_ns)) {
+            l_max = std::max(l_max, 100.0 * std::abs(cc.line_delay_ns / tc.line_delay_ns - 1.0));
+          }
+        }
+      }
+    }
+    if (runs == 0) {
+      std::printf("%-34s failed\n", tc.name);
+      continue;
+    }
+    auto rms = [](double sq, int n) { return n ? std::sqrt(sq / n) : std::nan(""); };
+    std::printf("%-34s %6.2f %6.2f %8.4f %8.4f %8.4f %8.4f %8.2f %8.2f %8.1f %8.2f %7.2f %8.2f\n",
+                tc.name, crlb.MeanAll(), reported.MeanAll(), rms(f_sq, nf), rms(fb_sq, nf),
+                rms(rot_sq, nr), rms(rotb_sq, nr), rms(pos_sq, nr), rms(posb_sq, nr),
+                tc.model ? dt_max : std::nan(""), tc.model ? dt_z_max : std::nan(""),
+                tc.model && tc.line_delay_ns > 0 ? l_max : std::nan(""), bundle_s / runs);
+  }
+}
+
+// Solve time of 16 cameras x N instants at 60 fps with and without the continuous-time model.
+void PrintTimeSpeed(const Args& args) {
+  std::printf("\n== Continuous time, speed: 16 cameras, %d instants at 60 fps, 5 beads ==\n",
+              args.time_speed_instants);
+  std::printf("%-30s %9s %9s %9s %7s %6s\n", "case", "bundle s", "total s", "cov s", "rounds",
+              "ratio");
+  double reference_s = 0.0;
+  for (const auto& [name, free_running, model] :
+       {std::tuple<const char*, bool, bool>{"synchronized, sync model", false, false},
+        {"synchronized, time model", false, true},
+        {"free running, time model", true, true}}) {
+    RoomSpec spec;
+    spec.num_cameras = 16;
+    spec.num_instants = args.time_speed_instants;
+    spec.bead_distances_m = {0.2, 0.4, 0.6, 0.8, 1.0};
+    spec.instant_rate_hz = 60.0;
+    spec.free_running = free_running;
+    spec.seed = 3;
+    StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
+    if (!room.ok()) continue;
+    NetworkCalibrationOptions options;
+    options.bundle.num_threads = args.threads;
+    options.init.num_threads = args.threads;
+    options.continuous_time = model;
+    const auto t0 = std::chrono::steady_clock::now();
+    StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    const double total =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!r.ok()) {
+      std::printf("%-30s failed: %s\n", name, r.status().ToString().c_str());
+      continue;
+    }
+    if (reference_s == 0.0) reference_s = r->bundle_seconds;
+    std::printf("%-30s %9.2f %9.2f %9.2f %7d %6.2f\n", name, r->bundle_seconds, total,
+                r->covariance_seconds, r->bundle.time_rounds, r->bundle_seconds / reference_s);
+  }
+  std::printf("(ratio: bundle seconds over the synchronized model's on synchronized data)\n");
+}
+
 }  // namespace
 }  // namespace plumb
 
@@ -535,12 +712,20 @@ int main(int argc, char** argv) {
       args.verbose = true;
     } else if (a == "--section") {
       args.section = next();
+    } else if (a == "--time-seeds") {
+      args.time_seeds = std::atoi(next());
+    } else if (a == "--time-instants") {
+      args.time_instants = std::atoi(next());
+    } else if (a == "--time-speed-instants") {
+      args.time_speed_instants = std::atoi(next());
     } else {
-      std::fprintf(stderr,
-                   "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
-                   "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
-                   "[--speed-single] [--linear-solver sparse|dense|iterative]\n",
-                   argv[0]);
+      std::fprintf(
+          stderr,
+          "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
+          "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
+          "[--speed-single] [--linear-solver sparse|dense|iterative] [--section time|time-speed] "
+          "[--time-seeds S] [--time-instants N] [--time-speed-instants N]\n",
+          argv[0]);
       return 2;
     }
   }
@@ -551,5 +736,7 @@ int main(int argc, char** argv) {
   plumb::SetLogLevel(plumb::LogLevel::kError);
   if (args.section == "speed" || args.section == "all") plumb::PrintSpeed(args);
   if (args.section == "accuracy" || args.section == "all") plumb::PrintAccuracy(args);
+  if (args.section == "time" || args.section == "all") plumb::PrintTime(args);
+  if (args.section == "time-speed" || args.section == "all") plumb::PrintTimeSpeed(args);
   return 0;
 }

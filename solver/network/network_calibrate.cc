@@ -104,6 +104,10 @@ NetworkFailure Initialize(const NetworkCalibrationOptions& options, PipelineStat
     for (BundleCamera& cam : state->problem.cameras) cam.intrinsics.skew = 0.0;
   }
   state->out.gauge_camera = init->root;
+  if (options.continuous_time) {
+    StatusOr<bool> timed = SetUpContinuousTime(state->dataset.rig, init->root, &state->problem);
+    if (!timed.ok()) return NetworkFailure::FromStatus(timed.status());
+  }
   state->bundle_options = options.bundle;
   state->bundle_options.parameterization = options.parameterization;
   state->bundle_options.parameterization.gauge_camera = init->root;
@@ -397,6 +401,32 @@ CameraCalibration UncalibratedCamera(int c, PipelineState* state) {
   return cc;
 }
 
+// The timing of camera c: its clock offset (0 for the time reference) and line delay (0 for a
+// global shutter, the given delay of a rolling one, or the estimate), with standard deviations;
+// NaN where the continuous-time model did not estimate it.
+void SetCameraTiming(int c, const PipelineState& state, CameraCalibration* cc) {
+  const BundleProblem& p = state.problem;
+  const BundleCamera& cam = p.cameras[c];
+  const NetworkCovariance& cov = state.out.covariance;
+  const bool rolling = cc->camera.shutter == Shutter::kRolling;
+  if (!rolling) {
+    cc->line_delay_ns = 0.0;
+    cc->line_delay_stddev_ns = 0.0;
+  } else if (cc->camera.LineDelayGiven()) {
+    cc->line_delay_ns = cc->camera.line_delay_ns;
+    cc->line_delay_stddev_ns = 0.0;
+  }
+  if (!p.continuous_time) return;
+  if (c == p.time_reference_camera || cam.estimate_time_offset) {
+    cc->time_offset_ns = cam.time_offset_ns;
+    cc->time_offset_stddev_ns = cov.TimeStdDev(c, kParamTimeOffset);
+  }
+  if (cam.estimate_line_delay) {
+    cc->line_delay_ns = cam.line_delay_ns;
+    cc->line_delay_stddev_ns = cov.TimeStdDev(c, kParamLineDelay);
+  }
+}
+
 // A camera of the bundle, in the world frame; `cam_from_bundle` is its pose before the move.
 CameraCalibration CalibratedCamera(int c, const PipelineState& state,
                                    const Rigid3d& cam_from_bundle) {
@@ -419,6 +449,7 @@ CameraCalibration CalibratedCamera(int c, const PipelineState& state,
   Eigen::Matrix<double, 6, 6> j = Eigen::Matrix<double, 6, 6>::Identity();
   j.block<3, 3>(3, 0) = -CrossProductMatrix(a);
   cc.pose_covariance = j * out.covariance.PoseCovariance(c) * j.transpose();
+  SetCameraTiming(c, state, &cc);
   cc.rms_px = q.rms_px;
   cc.num_observations = q.num_observations;
   cc.num_outliers = q.num_outliers;
@@ -525,6 +556,12 @@ void AssembleCalibration(const std::vector<Rigid3d>& cam_from_bundle, PipelineSt
     cal.fixed_points_world.push_back(fp);
   cal.world_frame = out.world_frame.description + "; pose uncertainties are relative to camera '" +
                     state->names[out.gauge_camera] + "' (the gauge of the bundle adjustment)";
+  if (state->problem.continuous_time && state->problem.time_reference_camera >= 0) {
+    cal.world_frame += "; times are on the clock of camera '" +
+                       state->names[state->problem.time_reference_camera] +
+                       "' (time_offset_ns 0): an observation happened at its frame's time_ns + "
+                       "time_offset_ns + line_delay_ns x image row";
+  }
   const bool spacing = out.quality.spacing.num_pairs > 0;
   cal.bead_spacing_error_pct = spacing ? out.quality.spacing.std_over_mean_pct : std::nan("");
   cal.bead_spacing_error_mm = spacing ? out.quality.spacing.rms_error_mm : std::nan("");

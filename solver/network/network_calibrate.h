@@ -45,6 +45,10 @@ struct NetworkCalibrationOptions {
   // A camera whose focal length is this uncertain (sd / f) after the bundle is left
   // uncalibrated: the data do not determine it.
   double max_relative_focal_stddev = 0.05;
+  // The continuous-time model of the bundle (free-running and rolling-shutter cameras, see
+  // solver/network/network_bundle.h): on when at least two cameras carry timestamps; false: every
+  // camera is taken as triggered at the instant (the synchronized model).
+  bool continuous_time = true;
   std::function<void(const std::string&)> progress;
 
   Status Check() const;

@@ -6,6 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <optional>
+
 #include "solver/network/network_test_util.h"
 
 namespace plumb {
@@ -77,6 +81,166 @@ TEST(NetworkCalibrate, PlanarSwingIsRefusedAsAPlanarSwing) {
   EXPECT_EQ(r.failure().kind, NetworkFailureKind::kPlanarSwing)
       << NetworkFailureKindName(r.failure().kind) << ": " << r.status().message();
   EXPECT_NE(r.status().message().find("one plane"), std::string::npos) << r.status().message();
+}
+
+// --- The continuous-time model (free-running and rolling-shutter cameras, issue 11).
+
+struct TimedSolve {
+  testing::SimulatedRoom room;
+  NetworkCalibrationResult result;
+};
+
+// Simulates `spec` and calibrates it (the continuous-time model on or off).
+std::optional<TimedSolve> SolveRoom(const RoomSpec& spec, bool continuous_time) {
+  auto room = testing::SimulateRoom(spec);
+  EXPECT_TRUE(room.ok()) << room.status().ToString();
+  if (!room.ok()) return std::nullopt;
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  options.continuous_time = continuous_time;
+  auto r = CalibrateNetwork(room->observations.dataset, options);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  if (!r.ok()) return std::nullopt;
+  return TimedSolve{std::move(*room), std::move(*r)};
+}
+
+// Mean (error / reported sd)^2 over the intrinsics and poses of every calibrated camera.
+double MeanZ2(const TimedSolve& s) {
+  const int gauge = s.result.gauge_camera;
+  const BundleProblem truth_g = testing::InGaugeFrame(testing::TruthProblem(s.room), gauge);
+  const BundleProblem est_g = testing::InGaugeFrame(s.result.problem, gauge);
+  const std::vector<double> z = testing::NormalizedErrors(est_g, truth_g, s.result.covariance);
+  double sum = 0.0;
+  for (double v : z) sum += v * v;
+  return z.empty() ? std::numeric_limits<double>::infinity() : sum / z.size();
+}
+
+RoomSpec FreeRunningRoom() {
+  RoomSpec spec;
+  spec.num_cameras = 5;
+  spec.num_instants = 300;
+  spec.instant_rate_hz = 60.0;
+  spec.noise_px = 0.3;
+  spec.free_running = true;
+  spec.latency_spread_ns = 8'000'000;
+  spec.seed = 11;
+  return spec;
+}
+
+// Five free-running cameras at 60 fps, random phases over a frame period and +-8 ms latencies:
+// the offsets are recovered within 0.2 ms and within 3 reported standard deviations, and the
+// intrinsics and poses meet their reported uncertainty as a synchronized room does (mean z^2 of
+// about 1 for an efficient estimate; 2 leaves room for the sampling of 5 x 16 parameters).
+TEST(NetworkCalibrateTime, FreeRunningOffsetsAreRecovered) {
+  const std::optional<TimedSolve> s = SolveRoom(FreeRunningRoom(), true);
+  ASSERT_TRUE(s.has_value());
+  const BundleProblem& p = s->result.problem;
+  ASSERT_TRUE(p.continuous_time) << s->result.calibration.message;
+  const int reference = p.time_reference_camera;
+  ASSERT_GE(reference, 0);
+  const std::vector<double> truth = testing::TrueTimeOffsetsNs(s->room, reference);
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibration& cc = s->result.calibration.cameras[c];
+    ASSERT_TRUE(cc.calibrated) << c;
+    const double error = cc.time_offset_ns - truth[c];
+    EXPECT_LT(std::abs(error), 0.2e6) << "camera " << c << " offset " << cc.time_offset_ns;
+    if (static_cast<int>(c) == reference) {
+      EXPECT_EQ(cc.time_offset_ns, 0.0);
+      EXPECT_EQ(cc.time_offset_stddev_ns, 0.0);
+      continue;
+    }
+    ASSERT_GT(cc.time_offset_stddev_ns, 0.0) << c;
+    EXPECT_LT(std::abs(error), 3.0 * cc.time_offset_stddev_ns)
+        << "camera " << c << " error " << error << " ns, sd " << cc.time_offset_stddev_ns;
+    EXPECT_EQ(cc.line_delay_ns, 0.0);  // Global shutters.
+  }
+  EXPECT_LE(MeanZ2(*s), 2.0) << s->result.calibration.message;
+  EXPECT_NE(s->result.calibration.world_frame.find("clock of camera"), std::string::npos);
+}
+
+// The same data solved as if the cameras were synchronized is far off its reported uncertainty:
+// the test above can fail.
+TEST(NetworkCalibrateTime, SynchronizedModelFailsOnFreeRunningCameras) {
+  const std::optional<TimedSolve> s = SolveRoom(FreeRunningRoom(), false);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_FALSE(s->result.problem.continuous_time);
+  EXPECT_GT(MeanZ2(*s), 20.0);
+  EXPECT_TRUE(std::isnan(s->result.calibration.cameras[0].time_offset_ns));
+}
+
+// A synchronized room at 60 fps: the continuous-time model finds offsets consistent with 0 and
+// the same accuracy as the synchronized model.
+TEST(NetworkCalibrateTime, SynchronizedRoomIsUnchanged) {
+  RoomSpec spec = FreeRunningRoom();
+  spec.free_running = false;
+  const std::optional<TimedSolve> timed = SolveRoom(spec, true);
+  const std::optional<TimedSolve> sync = SolveRoom(spec, false);
+  ASSERT_TRUE(timed.has_value() && sync.has_value());
+  ASSERT_TRUE(timed->result.problem.continuous_time);
+  for (const CameraCalibration& cc : timed->result.calibration.cameras) {
+    EXPECT_LT(std::abs(cc.time_offset_ns), 3.0 * std::max(cc.time_offset_stddev_ns, 1.0))
+        << cc.camera.id << " offset " << cc.time_offset_ns << " sd " << cc.time_offset_stddev_ns;
+  }
+  const double z_timed = MeanZ2(*timed), z_sync = MeanZ2(*sync);
+  EXPECT_LE(z_timed, 2.0);
+  EXPECT_LE(z_sync, 2.0);
+}
+
+// Rolling shutters of 25 us per row (30 fps: the readout of 1024 rows fits in a frame), free
+// running: the line delays are estimated within 3 %.
+TEST(NetworkCalibrateTime, RollingShutterLineDelayIsEstimated) {
+  RoomSpec spec = FreeRunningRoom();
+  spec.instant_rate_hz = 30.0;
+  spec.line_delay_ns = 25'000.0;
+  const std::optional<TimedSolve> s = SolveRoom(spec, true);
+  ASSERT_TRUE(s.has_value());
+  ASSERT_TRUE(s->result.problem.continuous_time);
+  for (const CameraCalibration& cc : s->result.calibration.cameras) {
+    ASSERT_EQ(cc.camera.shutter, Shutter::kRolling);
+    EXPECT_NEAR(cc.line_delay_ns, 25'000.0, 0.03 * 25'000.0)
+        << cc.camera.id << " sd " << cc.line_delay_stddev_ns;
+    EXPECT_GT(cc.line_delay_stddev_ns, 0.0);
+  }
+  EXPECT_LE(MeanZ2(*s), 2.0) << s->result.calibration.message;
+}
+
+// Bad input: a rolling-shutter camera without timestamps, stamps that go backwards.
+TEST(NetworkCalibrateTime, BadTimestampsAreRefusedNamingTheCamera) {
+  RoomSpec spec = FreeRunningRoom();
+  spec.num_instants = 120;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  {
+    Dataset d = room->observations.dataset;
+    d.rig.cameras[1].shutter = Shutter::kRolling;
+    for (BeadPoint& p : d.points) {
+      if (p.camera.value() == 1) p.time_ns = -1;
+    }
+    auto r = CalibrateNetwork(d, options);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.status().message().find("camera '" + d.rig.cameras[1].id +
+                                        "' has a rolling shutter but observations without a "
+                                        "timestamp"),
+              std::string::npos)
+        << r.status().message();
+  }
+  {
+    Dataset d = room->observations.dataset;
+    const int64_t late = d.points.back().time_ns;
+    for (BeadPoint& p : d.points) {
+      if (p.camera.value() == 2 && p.instant.value() == 10) p.time_ns = late;
+    }
+    auto r = CalibrateNetwork(d, options);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.status().message().find("camera '" + d.rig.cameras[2].id +
+                                        "': the timestamp of instant 11"),
+              std::string::npos)
+        << r.status().message();
+  }
 }
 
 }  // namespace

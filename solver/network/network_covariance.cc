@@ -18,9 +18,50 @@ namespace {
 using Mat16 = Eigen::Matrix<double, kNumCameraParams, kNumCameraParams>;
 using Mat16x2 = Eigen::Matrix<double, kNumCameraParams, 2>;
 
+// Number of entries of the full layout: 16 per camera, 3 per fixed point, and under the
+// continuous-time model 2 per camera (time offset, line delay) after them.
+int FullLayoutSize(const BundleProblem& p) {
+  const int nc = static_cast<int>(p.cameras.size());
+  return kNumCameraParams * nc + 3 * static_cast<int>(p.fixed_points.size()) +
+         (p.continuous_time ? kNumTimeParams * nc : 0);
+}
+
+int TimeOffset(const BundleProblem& p, int camera) {
+  return kNumCameraParams * static_cast<int>(p.cameras.size()) +
+         3 * static_cast<int>(p.fixed_points.size()) + kNumTimeParams * camera;
+}
+
+// The Jacobians of one bead's pixel with respect to the direction's tangent (2x2) and, under the
+// continuous-time model, the camera's time parameters (2x2, per ns and per ns/row), from
+// d pixel / d bead; `tangent` spans the tangent plane at the instant's direction.
+void DirectionAndTimeJacobians(const BundleProblem& p, const BundleObservation& o,
+                               const Eigen::Matrix<double, 2, 3>& j_bead,
+                               const Eigen::Matrix<double, 3, 2>& tangent, Eigen::Matrix2d* j_e,
+                               Eigen::Matrix2d* j_time) {
+  const double d = p.bead_distances_m[o.bead];
+  if (!p.continuous_time) {
+    *j_e = d * j_bead * tangent;
+    j_time->setZero();
+    return;
+  }
+  const BundleInstant& in = p.instants[o.instant];
+  const double motion[6] = {in.velocity.x(),     in.velocity.y(),     in.velocity.z(),
+                            in.acceleration.x(), in.acceleration.y(), in.acceleration.z()};
+  Eigen::Matrix3d d_dir;
+  Eigen::Vector3d d_tau;
+  MovedDirection(in.direction, motion, p.ObservationDelay(o), &d_dir, &d_tau);
+  *j_e = d * j_bead * d_dir * tangent;
+  const bool timed = o.time_ns >= 0 && in.reference_time_ns >= 0;
+  const Eigen::Vector2d per_ns =
+      timed ? Eigen::Vector2d(1e-9 * d * j_bead * d_tau) : Eigen::Vector2d::Zero();
+  j_time->col(0) = per_ns;
+  j_time->col(1) = o.uv.y() * per_ns;
+}
+
 // Accumulates, for the instants [begin, end), the information of all 16 parameters of every
 // camera and the 3 of every fixed point (the "full" layout: camera c at 16 c, hanging h at
-// 16 nc + 3 h) with the directions eliminated, into the lower triangle of `s`.
+// 16 nc + 3 h, then the time parameters, see FullLayoutSize) with the directions eliminated,
+// into the lower triangle of `s`.
 void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<int>>& by_instant,
                         int begin, int end, Eigen::MatrixXd* s, double* sum_sq) {
   const int nc = static_cast<int>(p.cameras.size());
@@ -29,6 +70,10 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
     Mat16x2 w;                                     // J_cam^T J_e
     Mat16 u;                                       // J_cam^T J_cam
     Eigen::Matrix<double, 3, kNumCameraParams> c;  // J_fp^T J_cam
+    // Continuous time: J_time^T J_e, J_time^T J_time, J_time^T J_cam, J_time^T J_fp.
+    Eigen::Matrix2d wt, ut;
+    Eigen::Matrix<double, 2, kNumCameraParams> tc;
+    Eigen::Matrix<double, 2, 3> tf;
   };
   std::vector<View> views;
   std::vector<int> view_of_camera(nc, -1);
@@ -59,7 +104,7 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       const BundleObservation& o = p.observations[j];
       const BundleCamera& cam = p.cameras[o.camera];
       const double d = p.bead_distances_m[o.bead];
-      const Eigen::Vector3d bead = fp + d * in.direction;
+      const Eigen::Vector3d bead = fp + d * p.DirectionAt(o);
       const Eigen::Matrix3d r = cam.cam_from_world.RotationMatrix();
       const Eigen::Vector3d rotated = r * bead;
       const Eigen::Vector3d x_cam = rotated + cam.cam_from_world.translation;
@@ -78,7 +123,8 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       j_cam.block<2, 3>(0, kParamRx) = -d_point * CrossProductMatrix(rotated);
       j_cam.block<2, 3>(0, kParamTx) = d_point;
       const Eigen::Matrix<double, 2, 3> j_fp = d_point * r;
-      const Eigen::Matrix2d j_e = d * j_fp * tangent;
+      Eigen::Matrix2d j_e, j_time;
+      DirectionAndTimeJacobians(p, o, j_fp, tangent, &j_e, &j_time);
       v += j_e.transpose() * j_e;
       w_fp += j_fp.transpose() * j_e;
       u_fp += j_fp.transpose() * j_fp;
@@ -86,18 +132,34 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       if (vi < 0) {
         vi = static_cast<int>(views.size());
         views.push_back({o.camera, Mat16x2::Zero(), Mat16::Zero(),
-                         Eigen::Matrix<double, 3, kNumCameraParams>::Zero()});
+                         Eigen::Matrix<double, 3, kNumCameraParams>::Zero(),
+                         Eigen::Matrix2d::Zero(), Eigen::Matrix2d::Zero(),
+                         Eigen::Matrix<double, 2, kNumCameraParams>::Zero(),
+                         Eigen::Matrix<double, 2, 3>::Zero()});
       }
       View& view = views[vi];
       view.w.noalias() += j_cam.transpose() * j_e;
       view.u.noalias() += j_cam.transpose() * j_cam;
       view.c.noalias() += j_fp.transpose() * j_cam;
+      if (p.continuous_time) {
+        view.wt.noalias() += j_time.transpose() * j_e;
+        view.ut.noalias() += j_time.transpose() * j_time;
+        view.tc.noalias() += j_time.transpose() * j_cam;
+        view.tf.noalias() += j_time.transpose() * j_fp;
+      }
     }
     for (const View& view : views) {
       const int co = kNumCameraParams * view.camera;
       s->block<kNumCameraParams, kNumCameraParams>(co, co) += view.u;
       // Fixed point rows come after every camera: the lower triangle holds (fp, camera).
       s->block<3, kNumCameraParams>(fp_offset, co) += view.c;
+      if (p.continuous_time) {
+        // Time rows come after the fixed points.
+        const int to = TimeOffset(p, view.camera);
+        s->block<2, 2>(to, to) += view.ut;
+        s->block<2, kNumCameraParams>(to, co) += view.tc;
+        s->block<2, 3>(to, fp_offset) += view.tf;
+      }
     }
     s->block<3, 3>(fp_offset, fp_offset) += u_fp;
     // Eliminate the direction: S -= W V^-1 W^T = Z Z^T with Z = W L, V^-1 = L L^T (a
@@ -116,6 +178,7 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
     z.block<3, 2>(fp_offset, col) = w_fp * l;
     for (const View& view : views) {
       z.block<kNumCameraParams, 2>(kNumCameraParams * view.camera, col) = view.w * l;
+      if (p.continuous_time) z.block<2, 2>(TimeOffset(p, view.camera), col) = view.wt * l;
     }
     if (++batch_used == kBatch) flush();
     for (const View& view : views) view_of_camera[view.camera] = -1;
@@ -149,8 +212,8 @@ struct InlierViews {
 
 // Numbers the free parameters (camera_index, fixed_point_index of `out`) of the cameras and
 // hangings with inliers; returns how many there are.
-int NumberFreeParameters(const BundleParameterization& par, const InlierViews& views,
-                         NetworkCovariance* out) {
+int NumberFreeParameters(const BundleParameterization& par, const BundleProblem& problem,
+                         const InlierViews& views, NetworkCovariance* out) {
   const int nc = static_cast<int>(views.camera_used.size());
   out->camera_index.assign(nc, {});
   int n = 0;
@@ -174,6 +237,13 @@ int NumberFreeParameters(const BundleParameterization& par, const InlierViews& v
     if (!views.hanging_used[h]) continue;
     for (int k = 0; k < 3; ++k) out->fixed_point_index[h][k] = n++;
   }
+  out->time_index.assign(nc, {-1, -1});
+  for (int c = 0; c < nc && problem.continuous_time; ++c) {
+    if (!views.camera_used[c]) continue;
+    const BundleCamera& cam = problem.cameras[c];
+    if (cam.estimate_time_offset) out->time_index[c][kParamTimeOffset] = n++;
+    if (cam.estimate_line_delay) out->time_index[c][kParamLineDelay] = n++;
+  }
   return n;
 }
 
@@ -187,8 +257,7 @@ struct FullInformation {
 FullInformation AccumulateInformation(const BundleProblem& problem, const InlierViews& views,
                                       int num_threads) {
   const int ni = static_cast<int>(problem.instants.size());
-  const int nc = static_cast<int>(problem.cameras.size());
-  const int n_full = kNumCameraParams * nc + 3 * static_cast<int>(problem.fixed_points.size());
+  const int n_full = FullLayoutSize(problem);
   // One chunk of instants per thread, summed per chunk: the sum depends on the thread count
   // (as any parallel sum does), never on the schedule.
   const int threads = NumChunks(ni, num_threads, 64);
@@ -213,7 +282,8 @@ struct ParameterOwner {
   int full_index = 0;  // In the full layout.
 };
 
-std::vector<ParameterOwner> ParameterOwners(const NetworkCovariance& out, int n) {
+std::vector<ParameterOwner> ParameterOwners(const BundleProblem& problem,
+                                            const NetworkCovariance& out, int n) {
   const int nc = static_cast<int>(out.camera_index.size());
   std::vector<ParameterOwner> owners(n);
   for (int c = 0; c < nc; ++c) {
@@ -229,6 +299,12 @@ std::vector<ParameterOwner> ParameterOwners(const NetworkCovariance& out, int n)
         owners[a] = {-1, static_cast<int>(h), k,
                      kNumCameraParams * nc + 3 * static_cast<int>(h) + k};
       }
+    }
+  }
+  for (int c = 0; c < static_cast<int>(out.time_index.size()); ++c) {
+    for (int k = 0; k < kNumTimeParams; ++k) {
+      const int a = out.time_index[c][k];
+      if (a >= 0) owners[a] = {c, -1, kNumCameraParams + k, TimeOffset(problem, c) + k};
     }
   }
   return owners;
@@ -337,6 +413,8 @@ NetworkFailure InvertInformation(const Eigen::MatrixXd& s, double sigma_px,
 
 const char* CameraParamName(int param) {
   static const char* const kPoseNames[6] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+  if (param == kNumCameraParams + kParamTimeOffset) return "time_offset";
+  if (param == kNumCameraParams + kParamLineDelay) return "line_delay";
   if (param < 0 || param >= kNumCameraParams) return "?";
   if (param < kNumIntrinsicParams) return kIntrinsicParamNames[param];
   param -= kNumIntrinsicParams;
@@ -358,6 +436,12 @@ Status NetworkCovarianceOptions::Check(int num_cameras) const {
 
 double NetworkCovariance::StdDev(int camera, int param) const {
   const int g = camera_index[camera][param];
+  return g < 0 ? 0.0 : std::sqrt(std::max(0.0, covariance(g, g)));
+}
+
+double NetworkCovariance::TimeStdDev(int camera, int param) const {
+  if (camera < 0 || camera >= static_cast<int>(time_index.size())) return 0.0;
+  const int g = time_index[camera][param];
   return g < 0 ? 0.0 : std::sqrt(std::max(0.0, covariance(g, g)));
 }
 
@@ -403,7 +487,7 @@ NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
                           FailedPrecondition("covariance: no inlier observation")};
   }
   NetworkCovariance out;
-  const int n = NumberFreeParameters(options.parameterization, views, &out);
+  const int n = NumberFreeParameters(options.parameterization, problem, views, &out);
   out.num_residuals = 2 * views.num_beads;
   out.num_parameters = n + 2 * views.num_instants;
   if (n == 0) {
@@ -413,7 +497,7 @@ NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
 
   // Accumulate in parallel over instants in the full layout, then keep the free parameters.
   const FullInformation full = AccumulateInformation(problem, views, options.num_threads);
-  const std::vector<ParameterOwner> owners = ParameterOwners(out, n);
+  const std::vector<ParameterOwner> owners = ParameterOwners(problem, out, n);
   Eigen::MatrixXd s(n, n);
   for (int a = 0; a < n; ++a) {
     for (int b = 0; b < n; ++b) s(a, b) = full.matrix(owners[a].full_index, owners[b].full_index);

@@ -41,7 +41,12 @@ enum CameraParam {
   kParamTz,
   kNumCameraParams
 };
-const char* CameraParamName(int param);  // "fx", ..., "k3", "rx", ..., "tz"
+// "fx", ..., "k3", "rx", ..., "tz"; kNumCameraParams + TimeParam: "time_offset", "line_delay".
+const char* CameraParamName(int param);
+
+// The continuous-time parameters of a camera (BundleProblem::continuous_time): its clock offset,
+// ns, and its line delay, ns per row.
+enum TimeParam { kParamTimeOffset = 0, kParamLineDelay, kNumTimeParams };
 
 struct NetworkCovarianceOptions {
   BundleParameterization parameterization;  // Must be the one the bundle used.
@@ -63,15 +68,20 @@ struct NetworkCovariance {
   // has no inlier observation).
   std::vector<std::array<int, kNumCameraParams>> camera_index;
   std::vector<std::array<int, 3>> fixed_point_index;  // Per hanging.
-  Eigen::MatrixXd information;                        // Reduced Fisher information, 1 / unit^2.
-  Eigen::MatrixXd covariance;                         // Its inverse.
-  double sigma_px = 0.0;                              // Noise level used (given or estimated).
-  int num_residuals = 0;                              // 2 per inlier bead.
-  int num_parameters = 0;                             // Free parameters, directions included.
-  double condition_number = 0.0;                      // Of the Jacobi-scaled information.
+  // Per camera, the position of its time parameters (TimeParam order), -1 when held fixed or
+  // the model is off.
+  std::vector<std::array<int, kNumTimeParams>> time_index;
+  Eigen::MatrixXd information;    // Reduced Fisher information, 1 / unit^2.
+  Eigen::MatrixXd covariance;     // Its inverse.
+  double sigma_px = 0.0;          // Noise level used (given or estimated).
+  int num_residuals = 0;          // 2 per inlier bead.
+  int num_parameters = 0;         // Free parameters, directions included.
+  double condition_number = 0.0;  // Of the Jacobi-scaled information.
 
   // Standard deviation of one camera parameter; 0 when it is held fixed.
   double StdDev(int camera, int param) const;
+  // Standard deviation of a camera's time parameter (TimeParam), ns or ns per row; 0 when held.
+  double TimeStdDev(int camera, int param) const;
   // 6x6 covariance of [rotation vector, translation] of a camera's pose (zero for the gauge).
   Eigen::Matrix<double, 6, 6> PoseCovariance(int camera) const;
   // 16x16 covariance of all of a camera's parameters, in CameraParam order (zero where fixed).
@@ -89,7 +99,8 @@ NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
 // J^T J of the inlier observations of the active cameras (1 / (px^2 unit^2), no 1 / sigma^2),
 // the directions eliminated, evaluated at the problem's parameter values whatever its residuals,
 // in the full layout: the kNumCameraParams of camera c from kNumCameraParams * c, then the 3
-// coordinates of hanging h from kNumCameraParams * cameras + 3 * h. For adding the information
+// coordinates of hanging h from kNumCameraParams * cameras + 3 * h, then (continuous-time model
+// only) the kNumTimeParams of camera c. For adding the information
 // of data not yet taken (solver/network/next_hanging.h) to a NetworkCovariance's. Expects a
 // problem that passed Check().
 Eigen::MatrixXd FullLayoutInformation(const BundleProblem& problem, int num_threads);

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <unordered_map>
 #include <vector>
@@ -29,6 +30,13 @@ struct RoomSpec {
   double outlier_fraction = 0.0;
   bool planar = false;
   uint64_t seed = 1;
+  // Timing: the rate of the instants (every camera's frame rate); free-running cameras get a
+  // random exposure phase over one frame period and a random stamp latency within
+  // +-latency_spread_ns; a positive line delay makes every camera a rolling shutter.
+  double instant_rate_hz = 10.0;
+  bool free_running = false;
+  int64_t latency_spread_ns = 8'000'000;
+  double line_delay_ns = 0.0;
 };
 
 struct SimulatedRoom {
@@ -51,6 +59,16 @@ inline sim::SceneOptions SceneOptionsFor(const RoomSpec& spec) {
       so.hangings.push_back(ho);
     }
   }
+  so.instant_rate_hz = spec.instant_rate_hz;
+  so.room.frame_rate_hz = spec.instant_rate_hz;
+  so.room.exposure_us = std::min(so.room.exposure_us, 0.5e6 / spec.instant_rate_hz);
+  if (spec.free_running) {
+    const auto half_period_ns = static_cast<int64_t>(0.5e9 / spec.instant_rate_hz);
+    so.room.time_offset_ns = half_period_ns;
+    so.room.time_offset_spread_ns = half_period_ns;
+    so.room.timestamp_bias_spread_ns = spec.latency_spread_ns;
+  }
+  so.room.line_delay_ns = spec.line_delay_ns;
   so.SetNumInstantsPerHanging(spec.num_instants / spec.num_hangings);
   if (spec.planar) so.motion.mode = sim::MotionMode::kPlanar;
   return so;
@@ -86,6 +104,17 @@ inline BundleProblem TruthProblem(const SimulatedRoom& room) {
     o.inlier = !room.observations.truth[o.point].outlier;
   }
   return truth;
+}
+
+// The true clock offset of every camera relative to camera `reference` in the bundle's
+// convention (time_ns + offset is on the reference's clock): the difference of stamp latencies.
+inline std::vector<double> TrueTimeOffsetsNs(const SimulatedRoom& room, int reference) {
+  std::vector<double> offsets;
+  for (const sim::SimCamera& cam : room.scene.cameras) {
+    offsets.push_back(static_cast<double>(room.scene.cameras[reference].timestamp_bias_ns -
+                                          cam.timestamp_bias_ns));
+  }
+  return offsets;
 }
 
 // A copy of `problem` in the frame of camera `gauge` (its pose becomes the identity).

@@ -224,6 +224,8 @@ void TransformBundleProblem(Rigid3d to_from_bundle, BundleProblem* problem) {
   for (Eigen::Vector3d& fp : problem->fixed_points) fp = to_from_bundle * fp;
   for (BundleInstant& in : problem->instants) {
     in.direction = (to_from_bundle.rotation * in.direction).normalized();
+    in.velocity = to_from_bundle.rotation * in.velocity;
+    in.acceleration = to_from_bundle.rotation * in.acceleration;
   }
 }
 
