@@ -165,5 +165,41 @@ TEST(NetworkViewCost, RefusesPointsBehindTheCamera) {
   EXPECT_FALSE(cost.Evaluate(blocks.data(), r, nullptr));
 }
 
+// The continuous-time cost: its Jacobians (camera, fixed point, direction, time block) against
+// numeric differentiation on the manifolds, for a moving instant with beads at their own stamps,
+// one without a stamp; with zero motion it equals the synchronized cost.
+TEST(NetworkTimedViewCost, GradientCheckerAcceptsTheJacobianAndZeroMotionIsStatic) {
+  std::mt19937 rng(7);
+  Params p = RandomParams(&rng, true, true);
+  const std::vector<NetworkViewCost::Bead> plain = Beads(2);
+  std::vector<NetworkTimedViewCost::Bead> beads;
+  for (size_t k = 0; k < plain.size(); ++k) {
+    beads.push_back(
+        {plain[k].distance_m, plain[k].observed_px, 0.004 * (k + 1.0) - 0.01, k != 2, true});
+  }
+  const double motion[6] = {0.9, -0.4, 0.3, -3.0, 1.5, 0.7};
+  double time[kTimeBlockSize] = {4.5, 21.0};  // 4.5 ms, 21 us per row.
+  NetworkTimedViewCost cost(beads, motion);
+  ceres::ProductManifold<ceres::EuclideanManifold<10>, ceres::EigenQuaternionManifold,
+                         ceres::EuclideanManifold<3>>
+      camera_manifold;
+  ceres::SphereManifold<3> sphere;
+  std::vector<const ceres::Manifold*> manifolds = {&camera_manifold, nullptr, &sphere, nullptr};
+  ceres::NumericDiffOptions numeric;
+  ceres::GradientChecker checker(&cost, &manifolds, numeric);
+  ceres::GradientChecker::ProbeResults results;
+  std::vector<double*> blocks = p.Blocks();
+  blocks.push_back(time);
+  EXPECT_TRUE(checker.Probe(blocks.data(), 1e-5, &results)) << results.error_log;
+
+  const double still[6] = {0, 0, 0, 0, 0, 0};
+  NetworkTimedViewCost timed(beads, still);
+  NetworkViewCost synchronized(plain);
+  std::vector<double> r_timed(2 * beads.size()), r_sync(2 * beads.size());
+  ASSERT_TRUE(timed.Evaluate(blocks.data(), r_timed.data(), nullptr));
+  ASSERT_TRUE(synchronized.Evaluate(blocks.data(), r_sync.data(), nullptr));
+  for (size_t k = 0; k < r_sync.size(); ++k) EXPECT_NEAR(r_timed[k], r_sync[k], 1e-9);
+}
+
 }  // namespace
 }  // namespace plumb

@@ -62,19 +62,35 @@ void DirectionAndTimeJacobians(const BundleProblem& p, const BundleObservation& 
 // camera and the 3 of every fixed point (the "full" layout: camera c at 16 c, hanging h at
 // 16 nc + 3 h, then the time parameters, see FullLayoutSize) with the directions eliminated,
 // into the lower triangle of `s`.
+// The sums of one camera's beads at one instant.
+struct View {
+  int camera;
+  Mat16x2 w;                                     // J_cam^T J_e
+  Mat16 u;                                       // J_cam^T J_cam
+  Eigen::Matrix<double, 3, kNumCameraParams> c;  // J_fp^T J_cam
+  // Continuous time: J_time^T J_e, J_time^T J_time, J_time^T J_cam, J_time^T J_fp.
+  Eigen::Matrix2d wt, ut;
+  Eigen::Matrix<double, 2, kNumCameraParams> tc;
+  Eigen::Matrix<double, 2, 3> tf;
+
+  // Adds the blocks that do not involve the direction to the lower triangle of `s`.
+  void AddTo(const BundleProblem& p, int fp_offset, Eigen::MatrixXd* s) const {
+    const int co = kNumCameraParams * camera;
+    s->block<kNumCameraParams, kNumCameraParams>(co, co) += u;
+    // Fixed point rows come after every camera: the lower triangle holds (fp, camera).
+    s->block<3, kNumCameraParams>(fp_offset, co) += c;
+    if (!p.continuous_time) return;
+    // Time rows come after the fixed points.
+    const int to = TimeOffset(p, camera);
+    s->block<2, 2>(to, to) += ut;
+    s->block<2, kNumCameraParams>(to, co) += tc;
+    s->block<2, 3>(to, fp_offset) += tf;
+  }
+};
+
 void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<int>>& by_instant,
                         int begin, int end, Eigen::MatrixXd* s, double* sum_sq) {
   const int nc = static_cast<int>(p.cameras.size());
-  struct View {
-    int camera;
-    Mat16x2 w;                                     // J_cam^T J_e
-    Mat16 u;                                       // J_cam^T J_cam
-    Eigen::Matrix<double, 3, kNumCameraParams> c;  // J_fp^T J_cam
-    // Continuous time: J_time^T J_e, J_time^T J_time, J_time^T J_cam, J_time^T J_fp.
-    Eigen::Matrix2d wt, ut;
-    Eigen::Matrix<double, 2, kNumCameraParams> tc;
-    Eigen::Matrix<double, 2, 3> tf;
-  };
   std::vector<View> views;
   std::vector<int> view_of_camera(nc, -1);
   constexpr int kBatch = 64;
@@ -148,19 +164,7 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
         view.tf.noalias() += j_time.transpose() * j_fp;
       }
     }
-    for (const View& view : views) {
-      const int co = kNumCameraParams * view.camera;
-      s->block<kNumCameraParams, kNumCameraParams>(co, co) += view.u;
-      // Fixed point rows come after every camera: the lower triangle holds (fp, camera).
-      s->block<3, kNumCameraParams>(fp_offset, co) += view.c;
-      if (p.continuous_time) {
-        // Time rows come after the fixed points.
-        const int to = TimeOffset(p, view.camera);
-        s->block<2, 2>(to, to) += view.ut;
-        s->block<2, kNumCameraParams>(to, co) += view.tc;
-        s->block<2, 3>(to, fp_offset) += view.tf;
-      }
-    }
+    for (const View& view : views) view.AddTo(p, fp_offset, s);
     s->block<3, 3>(fp_offset, fp_offset) += u_fp;
     // Eliminate the direction: S -= W V^-1 W^T = Z Z^T with Z = W L, V^-1 = L L^T (a
     // pseudo-inverse when V is singular). The Z of many instants are stacked and applied in one
