@@ -5,7 +5,8 @@
 // standard deviations it reports, and the inputs that must not give a confident wrong answer:
 // a disconnected camera, a planar swing, malformed files, plus the valid variations a user's
 // data have (arbitrary instant numbers, partial visibility, a camera that never saw the string,
-// a camera that saw few instants, three beads with a visible fixed point).
+// a camera that saw few instants, three beads with a visible fixed point), and free-running
+// cameras whose clock offsets it estimates.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -28,6 +29,7 @@
 #include "solver/io/rig_yaml.h"
 #include "solver/math/constants.h"
 #include "solver/math/geometry.h"
+#include "solver/network/network_test_util.h"
 #include "tests/cli_test_support.h"
 
 namespace plumb {
@@ -289,6 +291,52 @@ TEST_F(NetworkSolveCli, SolverFlagsReachTheNetworkPath) {
   // One iteration cannot reach the optimum of the bundle: the limit is reported, not ignored.
   r = Solve(Path("sim/OBS_noisy.csv"), Path("sim/RIG.yaml"), "--distortion k1 --max-iterations 1");
   EXPECT_NE(r.output.find("iteration limit"), std::string::npos) << r.output;
+}
+
+// Free-running cameras (own phases and stamp latencies, 60 fps) through OBS.csv with time_ns:
+// plumb solve estimates the clock offsets within their reported uncertainty, prints them and
+// writes them to CALIB.json (the reference camera at 0); --synchronized solves the same data as
+// triggered (no offsets).
+TEST_F(NetworkSolveCli, FreeRunningCamerasGetTheirClockOffsets) {
+  testing::RoomSpec spec;
+  spec.num_cameras = 4;
+  spec.num_instants = 240;
+  spec.instant_rate_hz = 60.0;
+  spec.free_running = true;
+  spec.seed = 21;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  WriteDataset("obs.csv", "rig.yaml", room->observations.dataset);
+  RunResult r = Solve(Path("obs.csv"), Path("rig.yaml"), "--threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("time offset"), std::string::npos) << r.output;
+  StatusOr<Calibration> cal = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(cal.ok()) << cal.status().message();
+  int reference = -1;
+  for (size_t c = 0; c < cal->cameras.size(); ++c) {
+    const CameraCalibration& cam = cal->cameras[c];
+    ASSERT_TRUE(cam.calibrated) << cam.camera.id;
+    ASSERT_FALSE(std::isnan(cam.time_offset_ns)) << cam.camera.id;
+    if (cam.time_offset_stddev_ns == 0.0) reference = static_cast<int>(c);
+  }
+  ASSERT_GE(reference, 0);
+  const std::vector<double> truth = testing::TrueTimeOffsetsNs(*room, reference);
+  // Within 3 reported sd (this small room of weak coverage gives sds of ~100 us; the 0.2 ms of
+  // the 5-camera room is checked by network_calibrate_test).
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibration& cam = cal->cameras[c];
+    if (static_cast<int>(c) == reference) {
+      EXPECT_EQ(cam.time_offset_ns, 0.0);
+      continue;
+    }
+    EXPECT_LT(std::abs(cam.time_offset_ns - truth[c]), 3.0 * cam.time_offset_stddev_ns)
+        << cam.camera.id << " sd " << cam.time_offset_stddev_ns;
+  }
+  r = Solve(Path("obs.csv"), Path("rig.yaml"), "--threads 2 --synchronized");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  cal = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(cal.ok()) << cal.status().message();
+  EXPECT_TRUE(std::isnan(cal->cameras[0].time_offset_ns));
 }
 
 TEST_F(NetworkSolveCli, FourHangingsEachGetTheirFixedPoint) {

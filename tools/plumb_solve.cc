@@ -41,6 +41,10 @@ void PrintHelp() {
       "  --aspect-ratio R       the ratio for --fix-aspect-ratio\n"
       "  --max-iterations N     Levenberg-Marquardt iterations per solve (default 100)\n"
       "  --threads N            Ceres threads (default 1 for one camera, all cores for several)\n"
+      "  --synchronized         take every camera as triggered at the instant (by default, with\n"
+      "                         time_ns from two or more cameras, each observation is modelled\n"
+      "                         at its own time: clock offsets and rolling-shutter line delays\n"
+      "                         are estimated)\n"
       "  --verbose              solver progress and Ceres' own messages on stderr\n"
       "  --quiet                no summary on stdout\n\n"
       "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage\n");
@@ -91,7 +95,7 @@ int RunSolve(const std::vector<std::string>& args) {
   cli::Flags flags(args,
                    {"observations", "rig", "out", "distortion", "distortion-level", "robust-loss",
                     "robust-scale", "outlier-sigmas", "aspect-ratio", "max-iterations", "threads"},
-                   {"fix-skew", "fix-aspect-ratio", "verbose", "quiet", "help"});
+                   {"fix-skew", "fix-aspect-ratio", "synchronized", "verbose", "quiet", "help"});
   if (flags.Has("help")) {
     PrintHelp();
     return 0;
@@ -149,6 +153,7 @@ int RunSolve(const std::vector<std::string>& args) {
   if (flags.Has("distortion")) net.parameterization.estimate_distortion = z.estimate_distortion;
   if (flags.Has("max-iterations")) net.bundle.max_iterations = z.max_iterations;
   if (flags.Has("threads")) net.bundle.num_threads = net.init.num_threads = z.num_threads;
+  net.continuous_time = !flags.Has("synchronized");
   if (!flags.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", flags.error().c_str());
     return 2;

@@ -676,6 +676,7 @@ void PrintTimeSpeed(const Args& args) {
     if (reference_s == 0.0) reference_s = r->bundle_seconds;
     std::printf("%-30s %9.2f %9.2f %9.2f %7d %6.2f\n", name, r->bundle_seconds, total,
                 r->covariance_seconds, r->bundle.time_rounds, r->bundle_seconds / reference_s);
+    if (args.verbose) std::printf("    %s\n", r->calibration.message.c_str());
   }
   std::printf("(ratio: bundle seconds over the synchronized model's on synchronized data)\n");
 }
