@@ -205,6 +205,34 @@ TEST(NetworkCalibrateTime, RollingShutterLineDelayIsEstimated) {
   EXPECT_LE(MeanZ2(*s), 2.0) << s->result.calibration.message;
 }
 
+// A rolling shutter whose line delay RIG.yaml gives: the delay is held (sd 0), the offsets are
+// still estimated within 3 sd.
+TEST(NetworkCalibrateTime, GivenLineDelayIsHeld) {
+  RoomSpec spec = FreeRunningRoom();
+  spec.instant_rate_hz = 30.0;
+  spec.line_delay_ns = 25'000.0;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  Dataset d = room->observations.dataset;
+  for (CameraInfo& c : d.rig.cameras) c.line_delay_ns = 25'000.0;
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  auto r = CalibrateNetwork(d, options);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r->problem.continuous_time);
+  const std::vector<double> truth =
+      testing::TrueTimeOffsetsNs(*room, r->problem.time_reference_camera);
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibration& cc = r->calibration.cameras[c];
+    EXPECT_EQ(cc.line_delay_ns, 25'000.0) << cc.camera.id;
+    EXPECT_EQ(cc.line_delay_stddev_ns, 0.0) << cc.camera.id;
+    EXPECT_FALSE(r->problem.cameras[c].estimate_line_delay);
+    EXPECT_LE(std::abs(cc.time_offset_ns - truth[c]), 3.0 * cc.time_offset_stddev_ns)
+        << cc.camera.id << " sd " << cc.time_offset_stddev_ns;
+  }
+}
+
 // Bad input: a rolling-shutter camera without timestamps, stamps that go backwards.
 TEST(NetworkCalibrateTime, BadTimestampsAreRefusedNamingTheCamera) {
   RoomSpec spec = FreeRunningRoom();
