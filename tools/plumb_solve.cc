@@ -41,6 +41,10 @@ void PrintHelp() {
       "  --aspect-ratio R       the ratio for --fix-aspect-ratio\n"
       "  --max-iterations N     Levenberg-Marquardt iterations per solve (default 100)\n"
       "  --threads N            Ceres threads (default 1 for one camera, all cores for several)\n"
+      "  --synchronized         take every camera as triggered at the instant (by default, with\n"
+      "                         time_ns from two or more cameras, each observation is modelled\n"
+      "                         at its own time: clock offsets and rolling-shutter line delays\n"
+      "                         are estimated)\n"
       "  --verbose              solver progress and Ceres' own messages on stderr\n"
       "  --quiet                no summary on stdout\n\n"
       "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage\n");
@@ -62,6 +66,15 @@ void PrintSummary(const Calibration& c) {
     if (!cam.distortion_model.empty()) {
       std::printf("  distortion model %s\n", cam.distortion_model.c_str());
     }
+    if (!std::isnan(cam.time_offset_ns)) {
+      std::printf("  time offset %.1f +- %.1f us", 1e-3 * cam.time_offset_ns,
+                  1e-3 * cam.time_offset_stddev_ns);
+      if (cam.camera.shutter == Shutter::kRolling && !std::isnan(cam.line_delay_ns)) {
+        std::printf(", line delay %.3f +- %.3f us/row", 1e-3 * cam.line_delay_ns,
+                    1e-3 * cam.line_delay_stddev_ns);
+      }
+      std::printf("\n");
+    }
     std::printf("  rms %.3f px, %d beads (%d outliers), %d instants, coverage %.0f %%\n",
                 cam.rms_px, cam.num_observations, cam.num_outliers, cam.num_instants,
                 100.0 * cam.coverage);
@@ -82,7 +95,7 @@ int RunSolve(const std::vector<std::string>& args) {
   cli::Flags flags(args,
                    {"observations", "rig", "out", "distortion", "distortion-level", "robust-loss",
                     "robust-scale", "outlier-sigmas", "aspect-ratio", "max-iterations", "threads"},
-                   {"fix-skew", "fix-aspect-ratio", "verbose", "quiet", "help"});
+                   {"fix-skew", "fix-aspect-ratio", "synchronized", "verbose", "quiet", "help"});
   if (flags.Has("help")) {
     PrintHelp();
     return 0;
@@ -140,6 +153,7 @@ int RunSolve(const std::vector<std::string>& args) {
   if (flags.Has("distortion")) net.parameterization.estimate_distortion = z.estimate_distortion;
   if (flags.Has("max-iterations")) net.bundle.max_iterations = z.max_iterations;
   if (flags.Has("threads")) net.bundle.num_threads = net.init.num_threads = z.num_threads;
+  net.continuous_time = !flags.Has("synchronized");
   if (!flags.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", flags.error().c_str());
     return 2;
