@@ -15,6 +15,7 @@
 #include <string>
 #include <tuple>
 
+#include "capture/file/recording_io.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
 #include "solver/tracker/tracker_test_util.h"
@@ -283,6 +284,136 @@ TEST_F(TrackerCliSimulateTest, ReHungStringGetsTheHangingColumn) {
   EXPECT_LT(c.Rms(), 0.05);
   EXPECT_LT(c.MissRate(), 0.05);  // The change of fixed point costs (almost) no frame.
   EXPECT_EQ(c.hanging_wrong, 0);
+}
+
+// Free-running cameras: each counts its frames from anywhere (1000 and 7) and stamps them with
+// its own phase (5 ms) and latency (+6 ms on the second camera's clock), with dropped frames.
+// Instants come from the times: every instant's rows are within a frame period of each other,
+// each instant is one instant of the simulation, and both cameras share most instants (with the
+// frame counters as instants they would share none).
+TEST_F(TrackerCliTest, FreeRunningCamerasAreGroupedByTime) {
+  const fs::path room = dir_ / "room.yaml";
+  std::ofstream(room) << "cameras:\n"
+                         "  count: 2\n"
+                         "  image_size: [640, 480]\n"
+                         "  focal_length_px: 650\n"
+                         "  timing: {drop_probability: 0.05}\n"
+                         "  overrides: [{index: 1, offset_ms: 5}]\n"
+                         "string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0]}\n"
+                         "hangings: [{fixed_point_m: [0, 0, 2.5], duration_s: 30}]\n"
+                         "sampling: {instant_rate_hz: 30}\n";
+  const fs::path sim = dir_ / "sim";
+  RunResult r = RunPlumb("simulate --room " + room.string() + " --out " + sim.string() +
+                         " --frames 40 --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  StatusOr<Rig> rig = ReadRigYaml((sim / "RIG.yaml").string());
+  ASSERT_TRUE(rig.ok()) << rig.status().ToString();
+  ASSERT_EQ(rig->cameras.size(), 2u);
+  const int64_t counter_start[2] = {1000, 7};
+  const int64_t latency_ns[2] = {0, 6000000};
+  for (int c = 0; c < 2; ++c) {
+    const std::string csv = (sim / rig->cameras[c].id / "timestamps.csv").string();
+    StatusOr<std::vector<TimestampRow>> rows = ReadTimestampsCsv(csv);
+    ASSERT_TRUE(rows.ok()) << rows.status().ToString();
+    for (TimestampRow& row : *rows) {
+      row.frame += counter_start[c];
+      row.timestamp_ns += latency_ns[c];
+    }
+    ASSERT_TRUE(WriteTimestampsCsv(csv, *rows).ok());
+  }
+  const std::string out = (dir_ / "tracked.csv").string();
+  r = RunPlumb("track --input " + rig->cameras[0].id + "=" + (sim / rig->cameras[0].id).string() +
+               " --input " + rig->cameras[1].id + "=" + (sim / rig->cameras[1].id).string() +
+               " --rig " + (sim / "RIG.yaml").string() + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::printf("%s", r.output.c_str());
+  StatusOr<ObservationsCsvReadResult> truth = ReadObservationsCsv((sim / "OBS.csv").string(), *rig);
+  StatusOr<ObservationsCsvReadResult> got = ReadObservationsCsv(out, *rig);
+  ASSERT_TRUE(truth.ok() && got.ok());
+  // The simulation's instant of each camera's frame, by the frame's (restamped) time.
+  std::map<std::pair<int, int64_t>, int64_t> truth_instant;
+  std::map<std::tuple<int, int64_t, int>, Eigen::Vector2d> truth_uv;
+  for (const BeadPoint& p : truth->points) {
+    const int c = p.camera.value();
+    truth_instant[{c, p.time_ns + latency_ns[c]}] = p.instant.value();
+    truth_uv[{c, p.instant.value(), p.bead}] = p.uv;
+  }
+  const double period_ns = 1e9 / 30;
+  std::map<int64_t, std::set<int64_t>> sim_instants_of;  // Tracked instant -> simulation's.
+  std::map<int64_t, std::pair<int64_t, int64_t>> time_range;
+  std::map<int64_t, std::set<int>> cameras_of;
+  int wrong = 0;
+  for (const BeadPoint& p : got->points) {
+    const int c = p.camera.value();
+    const auto it = truth_instant.find({c, p.time_ns});
+    ASSERT_NE(it, truth_instant.end()) << "camera " << c << " time " << p.time_ns;
+    sim_instants_of[p.instant.value()].insert(it->second);
+    wrong += (p.uv - truth_uv.at({c, it->second, p.bead})).norm() > 1.0;
+    auto [range, fresh] =
+        time_range.emplace(p.instant.value(), std::make_pair(p.time_ns, p.time_ns));
+    range->second.first = std::min(range->second.first, p.time_ns);
+    range->second.second = std::max(range->second.second, p.time_ns);
+    cameras_of[p.instant.value()].insert(c);
+  }
+  EXPECT_EQ(wrong, 0);
+  int shared = 0;
+  for (const auto& [instant, sims] : sim_instants_of) {
+    EXPECT_EQ(sims.size(), 1u) << "instant " << instant << " mixes frames of different instants";
+    const auto& [lo, hi] = time_range.at(instant);
+    EXPECT_LT(hi - lo, period_ns) << "instant " << instant;
+    shared += cameras_of.at(instant).size() == 2;
+  }
+  // Both cameras see the string at every instant; 5 % of frames are dropped per camera.
+  EXPECT_GE(shared, 0.8 * 40) << r.output;
+}
+
+// Times that cannot relate the cameras' frames are refused, naming the camera and the frame.
+TEST_F(TrackerCliTest, FrameTimesThatCannotBeRelatedFailClearly) {
+  SwingScene a;
+  const int frames = 6;
+  WriteFolder("cam0", a, frames, "grey");
+  WriteFolder("cam1", a, frames, "grey");
+  const std::string rig = WriteRig({{"cam0", a}, {"cam1", a}});
+  const std::string out = (dir_ / "OBS.csv").string();
+  const std::string base = "track --input cam0=" + (dir_ / "cam0").string() +
+                           " --input cam1=" + (dir_ / "cam1").string() + " --rig " + rig +
+                           " --out " + out;
+  auto write_times = [&](const std::string& camera, const std::vector<int64_t>& ms) {
+    std::ofstream csv(dir_ / camera / "timestamps.csv");
+    csv << "timestamp_ns\n";
+    for (int64_t t : ms) csv << t * 1000000 << "\n";
+  };
+  // Without timestamps anywhere: the synchronized assumption (frame index = instant).
+  RunResult r = RunPlumb(base);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("by frame index"), std::string::npos) << r.output;
+  // One folder timed, the other not.
+  write_times("cam1", {0, 100, 200, 300, 400, 500});
+  r = RunPlumb(base);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("camera 'cam0'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("no timestamps.csv"), std::string::npos) << r.output;
+  // A repeated time.
+  write_times("cam0", {10, 110, 210, 210, 410, 510});
+  r = RunPlumb(base);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("camera 'cam0'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("frame 3 at 210000000 ns repeats the time of frame 2"), std::string::npos)
+      << r.output;
+  // A clock that jumps 5 s forward between two consecutive frames.
+  write_times("cam0", {10, 110, 210, 310, 5410, 5510});
+  r = RunPlumb(base);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("camera 'cam0'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("clock jumps by 5.000 s at frame 4"), std::string::npos) << r.output;
+  // Good times: both cameras on every instant.
+  write_times("cam0", {10, 110, 210, 310, 410, 510});
+  r = RunPlumb(base);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("frame period 100.000 ms); 6 frames of the other cameras on its "
+                          "instants, 0 on instants of their own"),
+            std::string::npos)
+      << r.output;
 }
 
 TEST_F(TrackerCliTest, TrackerSectionAndFlagsApply) {

@@ -2,12 +2,16 @@
 // `plumb track`: tracks the beads in each camera's recording (a folder of frames, opened as a
 // `file` source through the backend registry) and writes the OBS.csv of the offline contract.
 // Thin wiring over capture/file, solver/tracker and solver/io.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <string>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -17,6 +21,7 @@
 #include "solver/io/rig_yaml.h"
 #include "solver/io/text_file.h"
 #include "solver/math/parallel.h"
+#include "solver/math/statistics.h"
 #include "solver/tracker/tracker.h"
 #include "solver/tracker/tracker_options_io.h"
 #include "tools/cli.h"
@@ -31,10 +36,20 @@ void PrintHelp() {
       "Tracks the bead string in each camera's frames and writes OBS.csv (camera,instant,bead,\n"
       "u,v; OpenCV pixel centres). A folder is read by the file backend\n"
       "(capture/file/file_backend.h): its images (PNG and the other formats OpenCV reads; 8- or\n"
-      "16-bit, grey or colour) in natural file-name order, frame index = instant. A folder's\n"
-      "timestamps.csv (as written by plumb simulate: timestamp_ns, optional frame and file\n"
-      "columns; rules in capture/file/recording_io.h) gives each frame its instant (frame\n"
-      "column) and time (time_ns column). When the string is re-hung during the recording, each\n"
+      "16-bit, grey or colour) in natural file-name order. A folder's timestamps.csv (as written\n"
+      "by plumb simulate: timestamp_ns, optional frame and file columns; rules in\n"
+      "capture/file/recording_io.h) gives each frame its time (time_ns column).\n"
+      "Instants: with timestamps.csv in every folder, frames of different cameras are related\n"
+      "through their times, never through their counters (free-running cameras count from\n"
+      "anywhere): the camera with the most frames is the reference; its frames, one frame period\n"
+      "apart, are the instants (a dropped frame's time keeps its instant), and each other\n"
+      "camera's frame goes to the nearest instant (within half a period; one frame per camera\n"
+      "and instant, a second one gets an instant of its own). Each row keeps its own frame's\n"
+      "time. With no timestamps.csv in any folder the cameras are taken as synchronized: frame\n"
+      "index = instant. Some folders with and some without timestamps.csv, a time that repeats\n"
+      "within a camera, or a clock that jumps (the time between two frames more than 10 frame\n"
+      "periods longer than their counters say) are refused, naming the camera and the frame.\n"
+      "When the string is re-hung during the recording, each\n"
       "camera's tracker learns the new fixed point; the cameras' changes are merged into one\n"
       "hanging index per instant (hanging column; instants between the cameras' changes are\n"
       "left out). Tracker options come from RIG.yaml's `tracker:` section, then from these\n"
@@ -59,6 +74,14 @@ int Fail(const std::string& message, int code = 1) {
   return code;
 }
 
+// One frame of a camera's recording: its counter and time, then the instant it belongs to.
+struct FrameTime {
+  uint64_t sequence = 0;
+  int64_t time_ns = -1;  // -1: the folder has no timestamps.csv.
+  int64_t slot = 0;      // Position on the common time grid (instants; monotone per camera).
+  int64_t instant = 0;   // The OBS.csv instant (the slot, or one of its own).
+};
+
 // One camera: its recording, then what its tracker made of it.
 struct CameraJob {
   std::string id;
@@ -67,6 +90,7 @@ struct CameraJob {
   std::unique_ptr<FrameSource> source;
   // Results.
   Status status;
+  std::vector<FrameTime> frames;              // Every frame read, in order.
   std::vector<BeadObservation> observations;  // In frame order.
   tracker::TrackerSummary summary;
   double seconds = 0;
@@ -181,6 +205,7 @@ void TrackCamera(const BeadString& string, const tracker::TrackerOptions& option
                            std::to_string(info.width) + "x" + std::to_string(info.height));
       size_noted = true;
     }
+    job->frames.push_back({frame->sequence, frame->timestamp_ns});
     Status s = t.Process(*frame, &job->observations);
     if (!s.ok()) {
       job->status = s.WithContext(job->folder + " frame " + std::to_string(frame->sequence));
@@ -193,6 +218,167 @@ void TrackCamera(const BeadString& string, const tracker::TrackerOptions& option
   job->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// How the frames of the cameras were related to instants.
+struct InstantGrouping {
+  bool by_time = false;       // False: frame index = instant (no timestamps anywhere).
+  std::string reference;      // The camera whose frames are the instants.
+  int64_t period_ns = 0;      // Its frame period.
+  int64_t own_instants = 0;   // Frames that got an instant of their own.
+  int64_t shared_frames = 0;  // Frames of the other cameras placed on a reference instant.
+};
+
+// A camera's frames run more than this many frame periods later than their counters say: the
+// clock jumped.
+constexpr double kClockJumpPeriods = 10.0;
+
+// The frame period of a camera: the median time per counter step (drops are counter gaps).
+// 0 with fewer than two frames.
+double FramePeriodNs(const std::vector<FrameTime>& frames) {
+  std::vector<double> steps;
+  for (size_t i = 1; i < frames.size(); ++i) {
+    const double counts = static_cast<double>(frames[i].sequence - frames[i - 1].sequence);
+    steps.push_back(static_cast<double>(frames[i].time_ns - frames[i - 1].time_ns) / counts);
+  }
+  return steps.empty() ? 0.0 : Median(steps);
+}
+
+// Refuses a camera whose times repeat, go backwards or jump (names the camera and the frame).
+Status CheckFrameTimes(const CameraJob& job, double period_ns) {
+  const std::string where = "camera '" + job.id + "' (" + job.folder + ")";
+  for (size_t i = 1; i < job.frames.size(); ++i) {
+    const FrameTime& a = job.frames[i - 1];
+    const FrameTime& b = job.frames[i];
+    const std::string frame = "frame " + std::to_string(b.sequence);
+    if (b.time_ns <= a.time_ns) {
+      return InvalidArgument(where + ": " + frame + " at " + std::to_string(b.time_ns) + " ns " +
+                             (b.time_ns == a.time_ns ? "repeats the time of" : "is before") +
+                             " frame " + std::to_string(a.sequence) +
+                             ": a camera's frame times must increase");
+    }
+    const double late = static_cast<double>(b.time_ns - a.time_ns) -
+                        static_cast<double>(b.sequence - a.sequence) * period_ns;
+    if (period_ns > 0 && late > kClockJumpPeriods * period_ns) {
+      return InvalidArgument(
+          where + ": the clock jumps by " + fmt::format("{:.3f}", late * 1e-9) + " s at " + frame +
+          " (after frame " + std::to_string(a.sequence) + ", frame period " +
+          fmt::format("{:.3f}", period_ns * 1e-6) +
+          " ms; a gap this long without missing frame counters cannot be related to the other "
+          "cameras' times: split the recording there, or give timestamps.csv a frame column "
+          "when frames were lost)");
+    }
+  }
+  return Status::Ok();
+}
+
+// Gives every frame of every camera its slot and instant (see PrintHelp()).
+StatusOr<InstantGrouping> AssignInstants(std::vector<CameraJob>* jobs) {
+  InstantGrouping g;
+  const CameraJob* timed = nullptr;
+  const CameraJob* untimed = nullptr;
+  for (const CameraJob& job : *jobs) {
+    for (const FrameTime& f : job.frames) {
+      (f.time_ns >= 0 ? timed : untimed) = &job;
+    }
+  }
+  if (timed == nullptr) {  // Synchronized by assumption: frame index = instant.
+    for (CameraJob& job : *jobs) {
+      for (FrameTime& f : job.frames) {
+        f.slot = f.instant = static_cast<int64_t>(f.sequence);
+      }
+    }
+    return g;
+  }
+  if (untimed != nullptr) {
+    return InvalidArgument("camera '" + untimed->id + "' (" + untimed->folder +
+                           ") has no timestamps.csv but camera '" + timed->id +
+                           "' has: frames of different cameras are related through their times; "
+                           "give every folder its timestamps.csv (or none, when the cameras are "
+                           "synchronized and frame index = instant)");
+  }
+  g.by_time = true;
+  std::vector<double> periods;
+  size_t reference = 0;
+  for (size_t j = 0; j < jobs->size(); ++j) {
+    periods.push_back(FramePeriodNs((*jobs)[j].frames));
+    PLUMB_RETURN_IF_ERROR(CheckFrameTimes((*jobs)[j], periods.back()));
+    if ((*jobs)[j].frames.size() > (*jobs)[reference].frames.size()) {
+      reference = j;
+    }
+  }
+  CameraJob& ref = (*jobs)[reference];
+  g.reference = ref.id;
+  const double period = periods[reference] > 0 ? periods[reference] : 1e9;
+  g.period_ns = std::llround(period);
+  // The reference's frames on the grid: one slot per period (a dropped frame keeps its slot).
+  std::vector<int64_t> ref_times;
+  for (size_t i = 0; i < ref.frames.size(); ++i) {
+    FrameTime& f = ref.frames[i];
+    f.slot = i == 0
+                 ? static_cast<int64_t>(f.sequence)
+                 : ref.frames[i - 1].slot +
+                       std::max<int64_t>(1, std::llround((f.time_ns - ref_times.back()) / period));
+    f.instant = f.slot;
+    ref_times.push_back(f.time_ns);
+  }
+  // Every other frame: the slot nearest its time, counted from the nearest reference frame.
+  auto nearest_reference = [&](int64_t t) {
+    const auto it = std::lower_bound(ref_times.begin(), ref_times.end(), t);
+    size_t k = static_cast<size_t>(it - ref_times.begin());
+    if (k == ref_times.size() || (k > 0 && t - ref_times[k - 1] < ref_times[k] - t)) {
+      --k;
+    }
+    return k;
+  };
+  std::vector<FrameTime*> own;  // Frames that lost their slot to a nearer frame of their camera.
+  int64_t last_slot = ref.frames.empty() ? 0 : ref.frames.back().slot;
+  for (size_t j = 0; j < jobs->size(); ++j) {
+    if (j == reference) {
+      continue;
+    }
+    std::unordered_map<int64_t, std::pair<FrameTime*, double>> holder;  // Slot -> frame, |dt|.
+    for (FrameTime& f : (*jobs)[j].frames) {
+      const size_t k = nearest_reference(f.time_ns);
+      const double from_ref = static_cast<double>(f.time_ns - ref_times[k]);
+      const int64_t steps = std::llround(from_ref / period);
+      f.slot = ref.frames[k].slot + steps;
+      f.instant = f.slot;
+      last_slot = std::max(last_slot, f.slot);
+      const double distance = std::abs(from_ref - static_cast<double>(steps) * period);
+      auto [it, fresh] = holder.emplace(f.slot, std::make_pair(&f, distance));
+      if (!fresh) {
+        if (distance < it->second.second) {
+          own.push_back(it->second.first);
+          it->second = {&f, distance};
+        } else {
+          own.push_back(&f);
+        }
+      }
+    }
+    g.shared_frames += static_cast<int64_t>(holder.size());
+  }
+  // Instants of their own after every slot, in time order.
+  std::sort(own.begin(), own.end(),
+            [](const FrameTime* a, const FrameTime* b) { return a->time_ns < b->time_ns; });
+  for (FrameTime* f : own) {
+    f->instant = ++last_slot;
+  }
+  g.own_instants = static_cast<int64_t>(own.size());
+  // Instants are non-negative: shift them when another camera started before the reference.
+  int64_t first = 0;
+  for (const CameraJob& job : *jobs) {
+    for (const FrameTime& f : job.frames) {
+      first = std::min(first, f.instant);
+    }
+  }
+  for (CameraJob& job : *jobs) {
+    for (FrameTime& f : job.frames) {
+      f.instant -= first;
+      f.slot -= first;
+    }
+  }
+  return g;
+}
+
 // The bead observations of all cameras with one hanging index per instant.
 struct MergedTracks {
   std::vector<BeadPoint> points;  // Unsorted.
@@ -200,20 +386,31 @@ struct MergedTracks {
   int64_t left_out = 0;           // Bead observations at instants whose cameras disagree.
 };
 
-// Every camera's hanging starts are clustered (starts within `window` instants of a cluster's
-// first are one change); a camera's frame is after a change from its own start in that cluster,
-// or from the cluster's first start when it has none there. An instant whose cameras disagree
-// (between their starts of one change) is left out: OBS.csv holds one hanging per instant.
+// Every camera's hanging starts are clustered on the common time grid (starts within `window`
+// slots of a cluster's first are one change); a camera's frame is after a change from its own
+// start in that cluster, or from the cluster's first start when it has none there. An instant
+// whose cameras disagree (between their starts of one change) is left out: OBS.csv holds one
+// hanging per instant.
 MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
-  std::vector<uint64_t> starts;
-  for (const CameraJob& job : jobs) {
-    starts.insert(starts.end(), job.summary.hanging_starts.begin(),
-                  job.summary.hanging_starts.end());
+  // Each camera's frames by counter: the observations name their frame by its counter.
+  std::vector<std::unordered_map<uint64_t, const FrameTime*>> frame_of(jobs.size());
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    for (const FrameTime& f : jobs[j].frames) {
+      frame_of[j][f.sequence] = &f;
+    }
+  }
+  std::vector<std::vector<int64_t>> own_starts(jobs.size());  // Slots.
+  std::vector<int64_t> starts;
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    for (uint64_t s0 : jobs[j].summary.hanging_starts) {
+      own_starts[j].push_back(frame_of[j].at(s0)->slot);
+      starts.push_back(own_starts[j].back());
+    }
   }
   std::sort(starts.begin(), starts.end());
-  std::vector<std::pair<uint64_t, uint64_t>> changes;  // [first, last] start of each change.
-  for (uint64_t s0 : starts) {
-    if (!changes.empty() && s0 <= changes.back().first + static_cast<uint64_t>(window)) {
+  std::vector<std::pair<int64_t, int64_t>> changes;  // [first, last] start of each change.
+  for (int64_t s0 : starts) {
+    if (!changes.empty() && s0 <= changes.back().first + window) {
       changes.back().second = s0;
     } else {
       changes.emplace_back(s0, s0);
@@ -221,27 +418,28 @@ MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
   }
   // The hanging of each camera's observation, and the hangings seen at each instant.
   std::vector<std::vector<int>> hanging_of(jobs.size());
-  std::map<uint64_t, std::pair<int, int>> instant_hangings;  // Lowest and highest.
+  std::map<int64_t, std::pair<int, int>> instant_hangings;  // Lowest and highest.
   for (size_t j = 0; j < jobs.size(); ++j) {
-    std::vector<uint64_t> from(changes.size());
+    std::vector<int64_t> from(changes.size());
     for (size_t k = 0; k < changes.size(); ++k) {
       from[k] = changes[k].first;
-      for (uint64_t s0 : jobs[j].summary.hanging_starts) {
+      for (int64_t s0 : own_starts[j]) {
         if (s0 >= changes[k].first && s0 <= changes[k].second) {
           from[k] = s0;
         }
       }
     }
     for (const BeadObservation& o : jobs[j].observations) {
+      const FrameTime& frame = *frame_of[j].at(o.frame_sequence);
       int h = 0;
-      for (uint64_t f : from) {
-        h += o.frame_sequence >= f;
+      for (int64_t f : from) {
+        h += frame.slot >= f;
       }
       hanging_of[j].push_back(h);
       if (o.beads.empty()) {
         continue;
       }
-      auto [it, fresh] = instant_hangings.emplace(o.frame_sequence, std::make_pair(h, h));
+      auto [it, fresh] = instant_hangings.emplace(frame.instant, std::make_pair(h, h));
       if (!fresh) {
         it->second.first = std::min(it->second.first, h);
         it->second.second = std::max(it->second.second, h);
@@ -257,7 +455,8 @@ MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
       if (o.beads.empty()) {
         continue;
       }
-      const auto& range = instant_hangings[o.frame_sequence];
+      const int64_t instant = frame_of[j].at(o.frame_sequence)->instant;
+      const auto& range = instant_hangings[instant];
       if (range.first != range.second) {
         merged.left_out += static_cast<int64_t>(o.beads.size());
         continue;
@@ -265,11 +464,11 @@ MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
       for (const DetectedBead& b : o.beads) {
         BeadPoint p;
         p.camera = CameraIndex(job.camera_index);
-        p.instant = InstantId(static_cast<int64_t>(o.frame_sequence));
+        p.instant = InstantId(instant);
         p.hanging = HangingId(hanging_of[j][i]);
         p.bead = b.bead;
         p.uv = b.uv;
-        p.time_ns = o.timestamp_ns;
+        p.time_ns = o.timestamp_ns;  // The camera's own frame time, not the instant's.
         merged.points.push_back(p);
       }
     }
@@ -277,8 +476,8 @@ MergedTracks MergeHangings(const std::vector<CameraJob>& jobs, int64_t window) {
   return merged;
 }
 
-void PrintTrackSummary(const std::vector<CameraJob>& jobs, const MergedTracks& merged,
-                       size_t points, const std::string& out) {
+void PrintTrackSummary(const std::vector<CameraJob>& jobs, const InstantGrouping& grouping,
+                       const MergedTracks& merged, size_t points, const std::string& out) {
   std::printf("%-12s %7s %10s %8s %9s %9s %8s  %s\n", "camera", "frames", "identified", "beads",
               "frames/s", "tracked", "hangings", "fixed point image (last)");
   for (const CameraJob& job : jobs) {
@@ -293,6 +492,16 @@ void PrintTrackSummary(const std::vector<CameraJob>& jobs, const MergedTracks& m
                 static_cast<long long>(sm.beads_reported),
                 job.seconds > 0 ? sm.frames / job.seconds : 0.0,
                 static_cast<long long>(sm.frames_tracked), sm.hanging_starts.size() + 1, fp);
+  }
+  if (grouping.by_time) {
+    std::printf(
+        "instants by time: reference camera %s (frame period %.3f ms); %lld frames of the other "
+        "cameras on its instants, %lld on instants of their own\n",
+        grouping.reference.c_str(), grouping.period_ns * 1e-6,
+        static_cast<long long>(grouping.shared_frames),
+        static_cast<long long>(grouping.own_instants));
+  } else if (jobs.size() > 1) {
+    std::printf("instants by frame index (no timestamps.csv: the cameras taken as synchronized)\n");
   }
   if (merged.num_changes > 0) {
     std::printf("%zu hangings; %lld bead observations left out (cameras disagree there)\n",
@@ -353,6 +562,10 @@ int RunTrack(const std::vector<std::string>& args) {
     }
   }
 
+  StatusOr<InstantGrouping> grouping = AssignInstants(&jobs);
+  if (!grouping.ok()) {
+    return Fail(grouping.status().ToString());
+  }
   MergedTracks merged = MergeHangings(jobs, options->relearn_after_frames);
   Dataset dataset;
   dataset.rig = *rig;
@@ -362,7 +575,7 @@ int RunTrack(const std::vector<std::string>& args) {
     return Fail(s.ToString());
   }
   if (!flags.Has("quiet")) {
-    PrintTrackSummary(jobs, merged, dataset.points.size(), flags.Get("out"));
+    PrintTrackSummary(jobs, *grouping, merged, dataset.points.size(), flags.Get("out"));
   }
   return 0;
 }
