@@ -5,15 +5,19 @@
 // truth says, and bad input is refused with the file and key named.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 
+#include "capture/file/recording_io.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
 #include "tests/cli_test_support.h"
@@ -170,6 +174,92 @@ TEST_F(SyntheticSimulateTest, TrackerFindsTheBeadsWhereTheTruthSays) {
   ASSERT_FALSE(errors.empty());
   std::sort(errors.begin(), errors.end());
   EXPECT_LT(errors[errors.size() / 2], 0.2);
+}
+
+// A free-running room: each camera exposes at its own phase (anywhere in the 100 ms period),
+// stamps with its own latency (within +-8 ms), counts from its own start, reads its rows 25 us
+// apart (rolling shutter) and exposes 2 ms. The truth names all of it; the stamps are the
+// mid-exposure times of row 0 plus the latency; `plumb track` relates the frames through their
+// times and finds every bead where the rolling-shutter truth says.
+TEST_F(SyntheticSimulateTest, FreeRunningRollingShutterRoom) {
+  const std::string room = (dir_ / "free.yaml").string();
+  std::ofstream(room) << R"(
+seed: 5
+cameras:
+  count: 3
+  image_size: [640, 480]
+  focal_length_px: 650
+  exposure_us: 2000
+  line_delay_us: 25
+  timing: {phase: random, latency_spread_ms: 8, own_counters: true}
+string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0], bead_radius_m: 0.015}
+hangings:
+  - {fixed_point_m: [0, 0, 2.5], duration_s: 2}
+render: {distractors: {count: 0}}
+)";
+  const fs::path out = dir_ / "out";
+  RunResult r =
+      RunPlumb("simulate --room " + room + " --out " + out.string() + " --frames 20 --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream truth_file(out / "ground_truth.json");
+  const nlohmann::json truth = nlohmann::json::parse(truth_file);
+  std::set<int64_t> starts, phases;
+  for (const nlohmann::json& cam : truth["cameras"]) {
+    EXPECT_EQ(cam["shutter"], "rolling");
+    EXPECT_EQ(cam["line_delay_ns"].get<double>(), 25000.0);
+    const int64_t bias = cam["timestamp_bias_ns"].get<int64_t>();
+    EXPECT_LE(std::abs(bias), 8000000);
+    EXPECT_EQ(cam["clock_offset_ns"].get<int64_t>(), -bias);
+    EXPECT_LE(std::abs(cam["time_offset_ns"].get<int64_t>()), 50000000);
+    phases.insert(cam["time_offset_ns"].get<int64_t>());
+    starts.insert(cam["frame_counter_start"].get<int64_t>());
+    // Each camera's timestamps.csv counts from its own start.
+    const std::string id = cam["id"];
+    StatusOr<std::vector<TimestampRow>> rows =
+        ReadTimestampsCsv((out / id / "timestamps.csv").string());
+    ASSERT_TRUE(rows.ok()) << rows.status().ToString();
+    ASSERT_EQ(rows->size(), 20u);
+    EXPECT_EQ(rows->front().frame, cam["frame_counter_start"].get<int64_t>());
+    // The stamp is the mid-exposure time plus the latency.
+    for (const nlohmann::json& instant : truth["instants"]) {
+      const nlohmann::json& c = instant["cameras"][id];
+      EXPECT_EQ(c["timestamp_ns"].get<int64_t>() - c["capture_time_ns"].get<int64_t>(), bias);
+    }
+  }
+  EXPECT_EQ(starts.size(), 3u);
+  EXPECT_EQ(phases.size(), 3u);
+
+  r = RunPlumb("track --input cam0=" + (out / "cam0").string() + " --input cam1=" +
+               (out / "cam1").string() + " --input cam2=" + (out / "cam2").string() + " --rig " +
+               (out / "RIG.yaml").string() + " --out " + (dir_ / "tracked.csv").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::printf("%s", r.output.c_str());
+  StatusOr<Rig> rig = ReadRigYaml((out / "RIG.yaml").string());
+  ASSERT_TRUE(rig.ok());
+  StatusOr<Dataset> exact = ReadDataset((out / "OBS.csv").string(), *rig);
+  StatusOr<Dataset> tracked = ReadDataset((dir_ / "tracked.csv").string(), *rig);
+  ASSERT_TRUE(exact.ok() && tracked.ok()) << tracked.status().ToString();
+  // The truth by (camera, frame time, bead): the tracked instants are not the simulation's.
+  std::map<std::tuple<int, int64_t, int>, Eigen::Vector2d> by_time;
+  for (const BeadPoint& p : exact->points) by_time[{p.camera.value(), p.time_ns, p.bead}] = p.uv;
+  std::map<int64_t, std::pair<int64_t, int64_t>> span;  // Tracked instant -> time range.
+  std::vector<double> errors;
+  for (const BeadPoint& p : tracked->points) {
+    const auto it = by_time.find({p.camera.value(), p.time_ns, p.bead});
+    ASSERT_NE(it, by_time.end());
+    errors.push_back((p.uv - it->second).norm());
+    auto [s, fresh] = span.emplace(p.instant.value(), std::make_pair(p.time_ns, p.time_ns));
+    s->second.first = std::min(s->second.first, p.time_ns);
+    s->second.second = std::max(s->second.second, p.time_ns);
+  }
+  EXPECT_GE(errors.size(), static_cast<size_t>(0.95 * exact->points.size()));
+  ASSERT_FALSE(errors.empty());
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.2);
+  EXPECT_LT(errors.back(), 1.0);
+  for (const auto& [instant, range] : span) {
+    EXPECT_LT(range.second - range.first, 100000000) << "instant " << instant;
+  }
 }
 
 TEST_F(SyntheticSimulateTest, BadInputIsRefused) {

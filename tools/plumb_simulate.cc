@@ -34,13 +34,20 @@ void PrintHelp() {
       "Simulates a capture room (the embedded default room when --room is not given: 8 cameras\n"
       "of 1280x1024 around a swinging string of 4 beads) and writes to DIR:\n"
       "  <camera>/NNNNNN.png      the rendered frame of instant NNNNNN (dropped frames missing)\n"
-      "  <camera>/timestamps.csv  frame,file,timestamp_ns (for the file backend / plumb track)\n"
+      "  <camera>/timestamps.csv  frame,file,timestamp_ns (for the file backend / plumb track;\n"
+      "                           frame: the camera's own counter, from its counter start)\n"
       "  OBS.csv                  the exact bead positions "
       "(camera,instant,bead,u,v,time_ns,hanging)\n"
       "  OBS_noisy.csv            the same with the room's observation noise/outliers/misses\n"
       "  RIG.yaml                 bead distances, camera ids and image sizes\n"
-      "  ground_truth.json        K, dist, R/t cam_from_world, fixed points, per instant string\n"
+      "  ground_truth.json        K, dist, R/t cam_from_world, clocks (time_offset_ns: exposure\n"
+      "                           phase; timestamp_bias_ns: stamp latency; clock_offset_ns =\n"
+      "                           -bias: add to a stamp for the exposure centre; line_delay_ns,\n"
+      "                           shutter, frame_counter_start), fixed points, per instant string\n"
       "                           direction, bead positions, per camera pixels and visibility\n"
+      "  (rolling shutter: a bead's pixels and OBS.csv position are those at the time of the\n"
+      "  rows it covers, row r exposed r x line_delay_ns after row 0, whose exposure centre the\n"
+      "  timestamp stamps)\n"
       "flags:\n"
       "  --room ROOM.yaml  room description (see capture/synthetic/rooms/default.yaml)\n"
       "  --out DIR         output folder (created; existing files are replaced)\n"
@@ -177,8 +184,10 @@ int LoadSimulatedRoom(const SimulateArgs& args, synthetic::SyntheticRoom* room) 
   return -1;
 }
 
-// Creates DIR/<camera>/ and writes its timestamps.csv (the frames that are not dropped).
-Status WriteCameraFolders(const sim::SimulatedScene& scene, const fs::path& out) {
+// Creates DIR/<camera>/ and writes its timestamps.csv (the frames that are not dropped; the
+// frame column is the camera's own counter).
+Status WriteCameraFolders(const sim::SimulatedScene& scene,
+                          const std::vector<synthetic::CameraClock>& clocks, const fs::path& out) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) {
@@ -196,7 +205,9 @@ Status WriteCameraFolders(const sim::SimulatedScene& scene, const fs::path& out)
       if (cap.dropped) {
         continue;
       }
-      rows.push_back({cap.timestamp_ns, instant.id.value(), FrameFileName(instant)});
+      rows.push_back({cap.timestamp_ns,
+                      instant.id.value() + static_cast<int64_t>(clocks[c].counter_start),
+                      FrameFileName(instant)});
     }
     PLUMB_RETURN_IF_ERROR(WriteTimestampsCsv((dir / "timestamps.csv").string(), rows));
   }
@@ -220,7 +231,10 @@ StatusOr<std::vector<int>> RenderCameras(const synthetic::SyntheticRoom& room, b
     }
     const std::unique_ptr<synthetic::CameraRenderer> renderer = std::move(created).value();
     for (sim::SimInstant& instant : scene->instants) {
-      instant.cameras[c].beads = renderer->Project(instant.cameras[c].pose);
+      sim::CameraCapture& cap = instant.cameras[c];
+      cap.beads = scene->cameras[c].line_delay_ns > 0
+                      ? renderer->ProjectRolling(*scene->motion, cap.capture_time_s, cap.pose)
+                      : renderer->Project(cap.pose);
     }
     if (!images) {
       return;
@@ -272,7 +286,7 @@ StatusOr<SimulatedObservationSets> WriteObservationsAndRig(const synthetic::Synt
   return sets;
 }
 
-json CameraTruth(const sim::SimCamera& c) {
+json CameraTruth(const sim::SimCamera& c, const synthetic::CameraClock& clock) {
   const CameraIntrinsics& k = c.intrinsics;
   return {{"id", c.info.id},
           {"image_size", {c.info.width, c.info.height}},
@@ -284,7 +298,11 @@ json CameraTruth(const sim::SimCamera& c) {
           {"frame_rate_hz", c.frame_rate_hz},
           {"exposure_us", c.exposure_us},
           {"time_offset_ns", c.time_offset_ns},
-          {"timestamp_bias_ns", c.timestamp_bias_ns}};
+          {"timestamp_bias_ns", c.timestamp_bias_ns},
+          {"clock_offset_ns", -c.timestamp_bias_ns},
+          {"line_delay_ns", c.line_delay_ns},
+          {"shutter", c.line_delay_ns > 0 ? "rolling" : "global"},
+          {"frame_counter_start", clock.counter_start}};
 }
 
 json InstantTruth(const synthetic::SyntheticRoom& room, const sim::SimulatedScene& scene,
@@ -318,7 +336,7 @@ json InstantTruth(const synthetic::SyntheticRoom& room, const sim::SimulatedScen
 
 // Writes DIR/ground_truth.json.
 Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::SimulatedScene& scene,
-                        const fs::path& out) {
+                        const std::vector<synthetic::CameraClock>& clocks, const fs::path& out) {
   json truth;
   truth["room"] = room.source;
   truth["seed"] = room.scene.seed;
@@ -335,8 +353,8 @@ Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::Simulat
   }
   truth["fixed_points_world"] = fixed;
   json cameras = json::array();
-  for (const sim::SimCamera& c : scene.cameras) {
-    cameras.push_back(CameraTruth(c));
+  for (int c = 0; c < scene.NumCameras(); ++c) {
+    cameras.push_back(CameraTruth(scene.cameras[c], clocks[c]));
   }
   truth["cameras"] = cameras;
   json instants = json::array();
@@ -418,7 +436,9 @@ int RunSimulate(const std::vector<std::string>& argv) {
     return Fail(room.source + ": " + simulated.status().ToString());
   }
   sim::SimulatedScene scene = std::move(simulated).value();
-  if (Status s = WriteCameraFolders(scene, args.out); !s.ok()) {
+  const std::vector<synthetic::CameraClock> clocks = synthetic::DrawCameraClocks(room);
+  synthetic::ApplyCameraClocks(clocks, &scene);
+  if (Status s = WriteCameraFolders(scene, clocks, args.out); !s.ok()) {
     return Fail(s.ToString());
   }
   StatusOr<std::vector<int>> written = RenderCameras(room, args.images, args.out, &scene);
@@ -429,7 +449,7 @@ int RunSimulate(const std::vector<std::string>& argv) {
   if (!obs.ok()) {
     return Fail(obs.status().ToString());
   }
-  if (Status s = WriteGroundTruth(room, scene, args.out); !s.ok()) {
+  if (Status s = WriteGroundTruth(room, scene, clocks, args.out); !s.ok()) {
     return Fail(s.ToString());
   }
   if (!args.quiet) {

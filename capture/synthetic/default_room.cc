@@ -39,10 +39,16 @@ cameras:
     timestamp_bias_ms: 0         # Error of the reported timestamps.
     timestamp_jitter_ms: 0       # Standard deviation of the reported timestamps.
     drop_probability: 0          # Probability that a frame is lost.
+    phase: fixed                 # fixed: the offsets above; random: free-running cameras, each
+                                 # exposing at its own phase over a whole instant period.
+    latency_spread_ms: 0         # Per-camera timestamp latency in [-spread, +spread] (+ the bias).
+    own_counters: false          # true: each camera counts its frames from its own random start.
+  line_delay_us: 0               # Rolling shutter: row r is exposed r x line delay after row 0.
   overrides: []                  # Per-camera replacements, e.g.
   # - {index: 3, id: side, image_size: [640, 480], fx: 700, fy: 700, cx: 319.5, cy: 239.5,
   #    distortion: [0, 0, 0, 0, 0], position_m: [2, 0, 1.5], look_at_m: [0, 0, 2], roll_deg: 0,
-  #    frame_rate_hz: 60, exposure_us: 1000, offset_ms: 2, drop_probability: 0.01}
+  #    frame_rate_hz: 60, exposure_us: 1000, offset_ms: 2, drop_probability: 0.01,
+  #    latency_ms: 3, counter_start: 1000, line_delay_us: 25}
 
 string:
   bead_distances_m: [0.25, 0.5, 0.75, 1.0]   # Required. Metres from the fixed point (0 = a

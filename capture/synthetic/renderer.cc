@@ -255,44 +255,52 @@ std::vector<sim::BeadProjection> CameraRenderer::Project(const sim::StringPose& 
   return beads;
 }
 
-void CameraRenderer::DrawBead(const sim::StringMotion& motion, const std::vector<double>& times,
-                              int bead, uint8_t* pixels) const {
-  if (!(bead_radius_m_ > 0.0)) return;
-  const CameraIntrinsics& k = camera_.intrinsics;
-  const double focal = 0.5 * (k.fx + k.fy);
-  const int w = camera_.info.width, h = camera_.info.height;
-  struct Sample {
-    Eigen::Vector3d center;  // Sphere centre, camera frame.
-    Eigen::Vector2d uv;
-    double reach_px;  // Half size of the box that holds its image.
-  };
-  std::vector<Sample> samples;
-  double u_min = 1e300, u_max = -1e300, v_min = 1e300, v_max = -1e300;
-  for (double t : times) {
-    const sim::StringPose pose = motion.PoseAt(t);
-    Sample s;
-    s.center = camera_.cam_from_world * sim::BeadInWorld(pose, string_, bead);
-    if (!(s.center.z() > bead_radius_m_)) continue;  // Behind or around the camera.
-    const double r = std::hypot(s.center.x(), s.center.y()) / s.center.z();
-    if (!(r <= camera_.max_valid_radius)) continue;
-    if (!k.Project(s.center, &s.uv)) continue;
-    s.reach_px = 1.5 * focal * bead_radius_m_ / s.center.z() + options_.edge_width_px + 2.0;
-    u_min = std::min(u_min, s.uv.x() - s.reach_px);
-    u_max = std::max(u_max, s.uv.x() + s.reach_px);
-    v_min = std::min(v_min, s.uv.y() - s.reach_px);
-    v_max = std::max(v_max, s.uv.y() + s.reach_px);
-    samples.push_back(s);
+std::vector<sim::BeadProjection> CameraRenderer::ProjectRolling(const sim::StringMotion& motion,
+                                                                double t_s,
+                                                                const sim::StringPose& pose) const {
+  std::vector<sim::BeadProjection> beads = Project(pose);
+  const double line_delay_s = camera_.line_delay_ns * 1e-9;
+  if (!(line_delay_s > 0.0)) return beads;
+  for (size_t b = 0; b < beads.size(); ++b) {
+    // The row a bead falls on depends on the row's time: a fixed point, found in a few steps
+    // (a bead moves far less than a row in a row's delay).
+    double row = beads[b].uv.y();
+    for (int it = 0; it < 4 && beads[b].projectable; ++it) {
+      const sim::StringPose at = motion.PoseAt(t_s + line_delay_s * row);
+      if (at.hanging != pose.hanging) break;
+      beads[b] = Project(at)[b];
+      row = beads[b].uv.y();
+    }
   }
-  if (samples.empty()) return;
-  const int x0 = std::max(0, static_cast<int>(std::floor(u_min)));
-  const int x1 = std::min(w - 1, static_cast<int>(std::ceil(u_max)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(v_min)));
-  const int y1 = std::min(h - 1, static_cast<int>(std::ceil(v_max)));
-  if (x0 > x1 || y0 > y1) return;
-  const int bw = x1 - x0 + 1, bh = y1 - y0 + 1;
+  return beads;
+}
+
+struct CameraRenderer::BeadSample {
+  Eigen::Vector3d center;  // Sphere centre, camera frame.
+  Eigen::Vector2d uv;
+  double reach_px = 0.0;  // Half size of the box that holds its image.
+};
+
+bool CameraRenderer::SampleBead(const sim::StringMotion& motion, double t_s, int bead,
+                                BeadSample* s) const {
+  const CameraIntrinsics& k = camera_.intrinsics;
+  const sim::StringPose pose = motion.PoseAt(t_s);
+  s->center = camera_.cam_from_world * sim::BeadInWorld(pose, string_, bead);
+  if (!(s->center.z() > bead_radius_m_)) return false;  // Behind or around the camera.
+  const double r = std::hypot(s->center.x(), s->center.y()) / s->center.z();
+  if (!(r <= camera_.max_valid_radius)) return false;
+  if (!k.Project(s->center, &s->uv)) return false;
+  const double focal = 0.5 * (k.fx + k.fy);
+  s->reach_px = 1.5 * focal * bead_radius_m_ / s->center.z() + options_.edge_width_px + 2.0;
+  return true;
+}
+
+std::vector<Eigen::Vector3d> CameraRenderer::PixelRays(const BeadSample& ref, int x0, int y0,
+                                                       int bw, int bh) const {
+  const CameraIntrinsics& k = camera_.intrinsics;
+  const int x1 = x0 + bw - 1, y1 = y0 + bh - 1;
   // The unit ray of every pixel of the box: invert K, then the distortion by Newton, started
   // from the linearisation at the first sample's centre.
-  const Sample& ref = samples[samples.size() / 2];
   const Eigen::Vector2d ref_xy(ref.center.x() / ref.center.z(), ref.center.y() / ref.center.z());
   double ref_xd, ref_yd;
   Eigen::Matrix2d ref_j;
@@ -314,16 +322,67 @@ void CameraRenderer::DrawBead(const sim::StringMotion& motion, const std::vector
           Eigen::Vector3d(xy.x(), xy.y(), 1.0).normalized();
     }
   }
+  return rays;
+}
+
+void CameraRenderer::DrawBead(const sim::StringMotion& motion, const std::vector<double>& times,
+                              int bead, uint8_t* pixels) const {
+  if (!(bead_radius_m_ > 0.0)) return;
+  const CameraIntrinsics& k = camera_.intrinsics;
+  const double focal = 0.5 * (k.fx + k.fy);
+  const int w = camera_.info.width, h = camera_.info.height;
+  const double line_delay_s = camera_.line_delay_ns * 1e-9;
+  using Sample = BeadSample;
+  std::vector<Sample> samples;
+  double u_min = 1e300, u_max = -1e300, v_min = 1e300, v_max = -1e300;
+  auto add_samples = [&](double shift_s) {
+    for (double t : times) {
+      Sample s;
+      if (!SampleBead(motion, t + shift_s, bead, &s)) continue;
+      u_min = std::min(u_min, s.uv.x() - s.reach_px);
+      u_max = std::max(u_max, s.uv.x() + s.reach_px);
+      v_min = std::min(v_min, s.uv.y() - s.reach_px);
+      v_max = std::max(v_max, s.uv.y() + s.reach_px);
+      samples.push_back(s);
+    }
+  };
+  add_samples(0.0);
+  if (line_delay_s > 0.0 && !samples.empty()) {
+    // Rolling: the box of the bead at the times of its rows (the first and the last row of the
+    // row-0 box, then of that box), plus a margin.
+    for (int pass = 0; pass < 2; ++pass) {
+      const double first = std::max(0.0, v_min), last = std::min(h - 1.0, v_max);
+      samples.clear();
+      u_min = v_min = 1e300;
+      u_max = v_max = -1e300;
+      add_samples(line_delay_s * first);
+      add_samples(line_delay_s * last);
+      if (samples.empty()) return;
+    }
+    u_min -= 2.0;
+    v_min -= 2.0;
+    u_max += 2.0;
+    v_max += 2.0;
+  }
+  if (samples.empty()) return;
+  const int x0 = std::max(0, static_cast<int>(std::floor(u_min)));
+  const int x1 = std::min(w - 1, static_cast<int>(std::ceil(u_max)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(v_min)));
+  const int y1 = std::min(h - 1, static_cast<int>(std::ceil(v_max)));
+  if (x0 > x1 || y0 > y1) return;
+  const int bw = x1 - x0 + 1, bh = y1 - y0 + 1;
+  const std::vector<Eigen::Vector3d> rays = PixelRays(samples[samples.size() / 2], x0, y0, bw, bh);
   // Coverage and shaded coverage averaged over the exposure samples.
   std::vector<float> alpha(rays.size(), 0.0f), shaded(rays.size(), 0.0f);
   const double inv_n = 1.0 / static_cast<double>(times.size());
   const double r = bead_radius_m_;
-  for (const Sample& s : samples) {
+  // Adds sample `s` to the rows [row_min, row_max] of the box.
+  auto accumulate = [&](const Sample& s, int row_min, int row_max) {
     const double c2 = s.center.squaredNorm();
     const int sx0 = std::max(x0, static_cast<int>(std::floor(s.uv.x() - s.reach_px)));
     const int sx1 = std::min(x1, static_cast<int>(std::ceil(s.uv.x() + s.reach_px)));
-    const int sy0 = std::max(y0, static_cast<int>(std::floor(s.uv.y() - s.reach_px)));
-    const int sy1 = std::min(y1, static_cast<int>(std::ceil(s.uv.y() + s.reach_px)));
+    const int sy0 = std::max({y0, row_min, static_cast<int>(std::floor(s.uv.y() - s.reach_px))});
+    const int sy1 = std::min({y1, row_max, static_cast<int>(std::ceil(s.uv.y() + s.reach_px))});
     for (int y = sy0; y <= sy1; ++y) {
       for (int x = sx0; x <= sx1; ++x) {
         const size_t i = static_cast<size_t>(y - y0) * bw + (x - x0);
@@ -340,6 +399,17 @@ void CameraRenderer::DrawBead(const sim::StringMotion& motion, const std::vector
         shaded[i] += static_cast<float>(coverage * shade * inv_n);
       }
     }
+  };
+  if (line_delay_s > 0.0) {
+    // Each row at its own time: the blur samples of row y are shifted by y line delays.
+    for (int y = y0; y <= y1; ++y) {
+      for (double t : times) {
+        Sample s;
+        if (SampleBead(motion, t + line_delay_s * y, bead, &s)) accumulate(s, y, y);
+      }
+    }
+  } else {
+    for (const Sample& s : samples) accumulate(s, y0, y1);
   }
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {
@@ -446,7 +516,7 @@ RenderedFrame CameraRenderer::Render(const sim::StringMotion& motion, double t_s
   }
   RenderedFrame out;
   out.pose = motion.PoseAt(t_s);
-  out.beads = Project(out.pose);
+  out.beads = ProjectRolling(motion, t_s, out.pose);
   std::vector<uint8_t> working = background_;
   // Far beads first, so that nearer ones paint over them.
   std::vector<int> order(string_.NumBeads());

@@ -11,6 +11,11 @@
 // top-left pixel is (0, 0)); the image disk's intensity-weighted centroid agrees with it to a few
 // hundredths of a pixel (perspective and distortion make the disk slightly asymmetric).
 //
+// Rolling shutter (SimCamera::line_delay_ns > 0): row r is exposed line_delay_ns * r after row
+// 0, whose exposure is centred at the frame's time; each row of a bead's disk shows the bead at
+// that row's time (exact per-row rendering, blur samples shifted with the row). The ground-truth
+// centre (ProjectRolling) is the projection at the time of the row it falls on.
+//
 // Speed: the background (texture, vignetting, distractors, occluders) is precomputed once per
 // camera; a frame is a copy of it, the neighbourhood of each bead, and one pass of table-driven
 // noise. See renderer_benchmark.cc.
@@ -108,6 +113,11 @@ class CameraRenderer {
 
   // The visibility of beads at one pose, occluders included (no pixels).
   std::vector<sim::BeadProjection> Project(const sim::StringPose& pose) const;
+  // A rolling shutter's truth: each bead projected at the time of the row it falls on (row 0's
+  // exposure centred at t_s; `pose` is the string at t_s). A row time in another hanging keeps
+  // the bead at `pose`. Equal to Project(pose) for a global shutter.
+  std::vector<sim::BeadProjection> ProjectRolling(const sim::StringMotion& motion, double t_s,
+                                                  const sim::StringPose& pose) const;
 
   const sim::SimCamera& camera() const { return camera_; }
   const RenderOptions& options() const { return options_; }
@@ -122,6 +132,13 @@ class CameraRenderer {
   enum class Layout { kGrey, kRgb, kBgr, kBayerRggb };
   CameraRenderer() = default;
   void BuildBackground();
+  struct BeadSample;
+  // The image of bead `bead`'s sphere at time t_s; false when it cannot be projected.
+  bool SampleBead(const sim::StringMotion& motion, double t_s, int bead, BeadSample* s) const;
+  // The unit ray (camera frame) of every pixel of the box [x0, x0 + bw) x [y0, y0 + bh), row by
+  // row: K inverted, then the distortion by Newton from the linearisation at `ref`.
+  std::vector<Eigen::Vector3d> PixelRays(const BeadSample& ref, int x0, int y0, int bw,
+                                         int bh) const;
   void DrawBead(const sim::StringMotion& motion, const std::vector<double>& times, int bead,
                 uint8_t* pixels) const;
   void AddNoise(uint8_t* pixels, uint64_t noise_index) const;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "capture/synthetic/room_config.h"
 
@@ -259,6 +260,108 @@ TEST(RendererTest, MotionBlurSpreadsTheBeadAlongItsPath) {
   const Centroid cm = MeasureCentroid(m.frame, b->background(), p.uv, p.radius_px + 12, 0);
   EXPECT_NEAR(cm.signal, cs.signal, 0.05 * cs.signal);
   EXPECT_LT((cm.uv - p.uv).norm(), 0.1 * best_speed * 10.0 + 0.05);
+}
+
+// Rolling shutter, 25 us per row (25.6 ms over 1024 rows): each row shows the bead at its own
+// time. The truth (ProjectRolling) is the bead at the time of the row it falls on, far (> 5 px)
+// from where a global shutter would see it, and the rendered disk's centroid is on it as exactly
+// as a global shutter's centroid is on its truth at that same time (the disk is sheared by the
+// motion during its own rows, which moves its centroid by far less than 0.01 px).
+TEST(RendererTest, RollingShutterDrawsEachRowAtItsTime) {
+  Fixture f = MakeFixture(1);
+  RenderOptions flat = Quiet(f.room.render);
+  flat.texture_amplitude = 0.0;
+  flat.vignetting = 0.0;
+  auto global = MakeRenderer(f, 0, flat);
+  sim::SimCamera rolling_camera = f.scene.cameras[0];
+  rolling_camera.line_delay_ns = 25000.0;
+  StatusOr<std::unique_ptr<CameraRenderer>> created = CameraRenderer::Create(
+      rolling_camera, f.room.scene.string, f.room.scene.bead_radius_m, flat, 0);
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  const CameraRenderer& rolling = **created;
+  const sim::StringMotion& motion = *f.scene.motion;
+  int measured = 0;
+  double worst_shift = 0.0, worst_excess = 0.0;
+  for (double t = 0.3; t < 2.0; t += 0.1) {
+    const std::vector<sim::BeadProjection> at_t = global->Project(motion.PoseAt(t));
+    const RenderedFrame r = rolling.Render(motion, t, 0.0, 0);
+    for (size_t b = 0; b < r.beads.size(); ++b) {
+      const sim::BeadProjection& p = r.beads[b];
+      if (!p.visible() || p.uv.x() < 20 || p.uv.y() < 20 || p.uv.x() > 1260 || p.uv.y() > 1004) {
+        continue;
+      }
+      bool crowded = false;
+      for (size_t o = 0; o < r.beads.size(); ++o) {
+        crowded |= o != b && (r.beads[o].uv - p.uv).norm() < 3.0 * p.radius_px + 6.0;
+      }
+      if (crowded) continue;
+      // The truth is the bead at its row's time.
+      const double row_time = t + 25e-6 * p.uv.y();
+      const RenderedFrame g = global->Render(motion, row_time, 0.0, 0);
+      ASSERT_NEAR((g.beads[b].uv - p.uv).norm(), 0.0, 1e-3);
+      worst_shift = std::max(worst_shift, (p.uv - at_t[b].uv).norm());
+      const Centroid cr =
+          MeasureCentroid(r.frame, rolling.background(), p.uv, p.radius_px + 4.0, 0.0);
+      const Centroid cg =
+          MeasureCentroid(g.frame, global->background(), p.uv, p.radius_px + 4.0, 0.0);
+      worst_excess = std::max(worst_excess, (cr.uv - p.uv).norm() - (cg.uv - g.beads[b].uv).norm());
+      ++measured;
+    }
+  }
+  EXPECT_GT(measured, 20);
+  EXPECT_GT(worst_shift, 5.0);    // The rolling shutter matters here.
+  EXPECT_LT(worst_excess, 0.01);  // And is drawn as exactly as a global shutter.
+  RecordProperty("rolling_shift_px", std::to_string(worst_shift));
+  RecordProperty("rolling_excess_px", std::to_string(worst_excess));
+  std::printf(
+      "rolling shutter: %d beads, largest shift %.2f px, centroid error beyond the global "
+      "shutter's %.5f px\n",
+      measured, worst_shift, worst_excess);
+}
+
+// Motion blur is centred on the frame's time (mid-exposure): a 10 ms exposure's centroid stays
+// where the sharp frame's is, to the curvature of the path over 5 ms.
+TEST(RendererTest, MotionBlurIsCentredOnMidExposure) {
+  Fixture f = MakeFixture(1);
+  RenderOptions sharp = Quiet(f.room.render);
+  sharp.texture_amplitude = 0.0;
+  sharp.vignetting = 0.0;
+  RenderOptions blurred = sharp;
+  blurred.motion_blur = true;
+  blurred.blur_samples = 64;
+  auto a = MakeRenderer(f, 0, sharp);
+  auto b = MakeRenderer(f, 0, blurred);
+  const sim::StringMotion& motion = *f.scene.motion;
+  const double exposure_s = 0.01;
+  int measured = 0;
+  double worst = 0.0, worst_bound = 0.0;
+  for (double t = 0.3; t < 2.0; t += 0.1) {
+    const RenderedFrame s = a->Render(motion, t, 0.0, 0);
+    const RenderedFrame m = b->Render(motion, t, exposure_s * 1e6, 0);
+    const sim::BeadProjection& p = m.beads[3];
+    if (!p.visible() || p.uv.x() < 40 || p.uv.y() < 40 || p.uv.x() > 1240 || p.uv.y() > 984) {
+      continue;
+    }
+    // The path's mean over the exposure is off its middle by its curvature: |a| T^2 / 24.
+    const Eigen::Vector2d before = a->Project(motion.PoseAt(t - 0.5 * exposure_s))[3].uv;
+    const Eigen::Vector2d after = a->Project(motion.PoseAt(t + 0.5 * exposure_s))[3].uv;
+    const double streak = (after - before).norm();
+    const double curvature = (before + after - 2.0 * p.uv).norm() / 0.25;  // |a| (T/2)^2 * 4.
+    const double bound = curvature / 24.0 * 4.0 + 0.01;
+    const Centroid cs = MeasureCentroid(s.frame, a->background(), p.uv, p.radius_px + 4, 0);
+    const Centroid cm =
+        MeasureCentroid(m.frame, b->background(), p.uv, p.radius_px + 4 + streak, 0);
+    const double off = (cm.uv - cs.uv).norm();
+    EXPECT_LT(off, bound) << "t " << t << " streak " << streak << " px";
+    worst = std::max(worst, off);
+    worst_bound = std::max(worst_bound, bound);
+    ++measured;
+  }
+  EXPECT_GT(measured, 5);
+  std::printf(
+      "blur 10 ms: %d frames, blurred centroid - sharp centroid at most %.4f px "
+      "(bound %.4f)\n",
+      measured, worst, worst_bound);
 }
 
 TEST(RendererTest, PixelFormatsCarryTheSameScene) {

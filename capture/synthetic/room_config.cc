@@ -13,6 +13,7 @@
 
 #include "solver/io/text_file.h"
 #include "solver/math/constants.h"
+#include "solver/simulation/random.h"
 
 namespace plumb::synthetic {
 namespace {
@@ -285,7 +286,7 @@ class RoomParser {
     room->scene.seed = static_cast<uint64_t>(seed);
     room->observations.seed = static_cast<uint64_t>(seed) + 1000;
     room->render.seed = static_cast<uint64_t>(seed);
-    PLUMB_RETURN_IF_ERROR(ParseCameras(root["cameras"], &room->scene.room));
+    PLUMB_RETURN_IF_ERROR(ParseCameras(root["cameras"], room));
     PLUMB_RETURN_IF_ERROR(ParseString(root["string"], &room->scene));
     if (root["hangings"]) PLUMB_RETURN_IF_ERROR(ParseHangings(root["hangings"], &room->scene));
     if (root["motion"]) PLUMB_RETURN_IF_ERROR(ParseMotion(root["motion"], &room->scene.motion));
@@ -294,10 +295,15 @@ class RoomParser {
       PLUMB_RETURN_IF_ERROR(ParseObservations(root["observations"], &room->observations));
     }
     if (root["render"]) PLUMB_RETURN_IF_ERROR(ParseRender(root["render"], &room->render));
+    if (room->clocks.random_phase) {
+      // Free-running: a phase anywhere in the instant period.
+      room->scene.room.time_offset_spread_ns = std::llround(0.5e9 / room->scene.instant_rate_hz);
+    }
     return Status::Ok();
   }
 
-  Status ParseCameras(const YAML::Node& n, sim::RoomOptions* r) {
+  Status ParseCameras(const YAML::Node& n, SyntheticRoom* room) {
+    sim::RoomOptions* r = &room->scene.room;
     const std::string p = "cameras";
     PLUMB_RETURN_IF_ERROR(CheckMap(n, p,
                                    {"count",
@@ -321,6 +327,7 @@ class RoomParser {
                                     "exposure_us",
                                     "id_prefix",
                                     "timing",
+                                    "line_delay_us",
                                     "overrides"}));
     for (const char* key : {"count", "image_size", "focal_length_px"}) {
       PLUMB_RETURN_IF_ERROR(Require(n, p, key));
@@ -363,16 +370,36 @@ class RoomParser {
     PLUMB_RETURN_IF_ERROR(Bounded(n, p, "frame_rate_hz", &r->frame_rate_hz, 0.0, true, 10000.0));
     PLUMB_RETURN_IF_ERROR(Bounded(n, p, "exposure_us", &r->exposure_us, 0.0, true));
     PLUMB_RETURN_IF_ERROR(String(n, p, "id_prefix", &r->id_prefix));
-    if (n["timing"]) PLUMB_RETURN_IF_ERROR(ParseTiming(n["timing"], p + ".timing", r));
-    if (n["overrides"]) PLUMB_RETURN_IF_ERROR(ParseOverrides(n["overrides"], p + ".overrides", r));
+    double line_delay_us = r->line_delay_ns * 1e-3;
+    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "line_delay_us", &line_delay_us, 0.0, false));
+    r->line_delay_ns = line_delay_us * 1e3;
+    if (n["timing"]) PLUMB_RETURN_IF_ERROR(ParseTiming(n["timing"], p + ".timing", room));
+    if (n["overrides"]) {
+      PLUMB_RETURN_IF_ERROR(ParseOverrides(n["overrides"], p + ".overrides", room));
+    }
     return Status::Ok();
   }
 
-  Status ParseTiming(const YAML::Node& n, const std::string& p, sim::RoomOptions* r) {
-    PLUMB_RETURN_IF_ERROR(
-        CheckMap(n, p,
-                 {"offset_ms", "offset_spread_ms", "capture_jitter_ms", "timestamp_bias_ms",
-                  "timestamp_jitter_ms", "drop_probability"}));
+  Status ParseTiming(const YAML::Node& n, const std::string& p, SyntheticRoom* room) {
+    sim::RoomOptions* r = &room->scene.room;
+    PLUMB_RETURN_IF_ERROR(CheckMap(
+        n, p,
+        {"offset_ms", "offset_spread_ms", "capture_jitter_ms", "timestamp_bias_ms",
+         "timestamp_jitter_ms", "drop_probability", "phase", "latency_spread_ms", "own_counters"}));
+    std::string phase = "fixed";
+    PLUMB_RETURN_IF_ERROR(String(n, p, "phase", &phase));
+    if (phase != "fixed" && phase != "random") {
+      return Error(n["phase"], p + ".phase", "must be fixed or random, got '" + phase + "'");
+    }
+    if (phase == "random" && n["offset_spread_ms"]) {
+      return Error(n["offset_spread_ms"], p + ".offset_spread_ms",
+                   "phase: random draws the offsets over a whole period; give one of the two");
+    }
+    room->clocks.random_phase = phase == "random";
+    double latency_spread = 0.0;
+    PLUMB_RETURN_IF_ERROR(Milliseconds(n, p, "latency_spread_ms", false, &latency_spread));
+    room->clocks.latency_spread_ns = std::llround(latency_spread);
+    PLUMB_RETURN_IF_ERROR(Bool(n, p, "own_counters", &room->clocks.own_counters));
     double offset = static_cast<double>(r->time_offset_ns);
     double spread = static_cast<double>(r->time_offset_spread_ns);
     double bias = static_cast<double>(r->timestamp_bias_ns);
@@ -390,16 +417,17 @@ class RoomParser {
     return Status::Ok();
   }
 
-  Status ParseOverrides(const YAML::Node& n, const std::string& p, sim::RoomOptions* r) {
+  Status ParseOverrides(const YAML::Node& n, const std::string& p, SyntheticRoom* room) {
+    sim::RoomOptions* r = &room->scene.room;
     if (!n.IsSequence()) return Error(n, p, "expected a list, got " + Describe(n));
     for (size_t i = 0; i < n.size(); ++i) {
       const YAML::Node o = n[i];
       const std::string q = p + "[" + std::to_string(i) + "]";
-      PLUMB_RETURN_IF_ERROR(
-          CheckMap(o, q,
-                   {"index", "id", "image_size", "fx", "fy", "cx", "cy", "skew", "distortion",
-                    "position_m", "look_at_m", "roll_deg", "frame_rate_hz", "exposure_us",
-                    "offset_ms", "drop_probability"}));
+      PLUMB_RETURN_IF_ERROR(CheckMap(
+          o, q,
+          {"index", "id", "image_size", "fx", "fy", "cx", "cy", "skew", "distortion", "position_m",
+           "look_at_m", "roll_deg", "frame_rate_hz", "exposure_us", "offset_ms", "drop_probability",
+           "latency_ms", "counter_start", "line_delay_us"}));
       PLUMB_RETURN_IF_ERROR(Require(o, q, "index"));
       sim::CameraOverride c;
       PLUMB_RETURN_IF_ERROR(Int(o, q, "index", &c.index, 0, r->num_cameras - 1));
@@ -435,6 +463,20 @@ class RoomParser {
       std::optional<double> offset_ms;
       PLUMB_RETURN_IF_ERROR(optional("offset_ms", &offset_ms, 0.0, false, false));
       if (offset_ms) c.time_offset_ns = std::llround(*offset_ms * 1e6);
+      std::optional<double> latency_ms, line_delay_us;
+      PLUMB_RETURN_IF_ERROR(optional("latency_ms", &latency_ms, 0.0, false, false));
+      if (latency_ms) room->clocks.latency_ns[c.index] = std::llround(*latency_ms * 1e6);
+      PLUMB_RETURN_IF_ERROR(optional("line_delay_us", &line_delay_us, 0.0, false, true));
+      if (line_delay_us) c.line_delay_ns = *line_delay_us * 1e3;
+      if (o["counter_start"]) {
+        int64_t start = 0;
+        PLUMB_RETURN_IF_ERROR(Int64(o, q, "counter_start", &start));
+        if (start < 0 || static_cast<uint64_t>(start) >= kMaxCounterStart) {
+          return Error(o["counter_start"], q + ".counter_start",
+                       "must be in [0, " + std::to_string(kMaxCounterStart) + ")");
+        }
+        room->clocks.counter_start[c.index] = static_cast<uint64_t>(start);
+      }
       std::vector<double> d;
       PLUMB_RETURN_IF_ERROR(Numbers(o, q, "distortion", kNumDistortionParams, &d));
       if (!d.empty()) {
@@ -651,6 +693,38 @@ StatusOr<SyntheticRoom> LoadRoom(const std::string& path) {
   text << in.rdbuf();
   if (in.bad()) return IoError(path + ": cannot read the room file");
   return ParseRoomYaml(text.str(), path);
+}
+
+std::vector<CameraClock> DrawCameraClocks(const SyntheticRoom& room) {
+  std::vector<CameraClock> clocks(static_cast<size_t>(room.scene.room.num_cameras));
+  for (size_t c = 0; c < clocks.size(); ++c) {
+    // A stream of its own per camera (index above the scene's timing streams, 0..255).
+    std::mt19937_64 rng =
+        sim::MakeRng(room.scene.seed, sim::RandomStream::kTiming, (uint64_t{1} << 32) + c);
+    const double spread = static_cast<double>(room.clocks.latency_spread_ns);
+    const double latency = sim::Uniform(rng, -spread, spread);
+    const double start = sim::Uniform(rng, 0.0, static_cast<double>(kMaxCounterStart));
+    const int index = static_cast<int>(c);
+    const auto latency_override = room.clocks.latency_ns.find(index);
+    clocks[c].latency_ns = latency_override != room.clocks.latency_ns.end()
+                               ? latency_override->second
+                               : std::llround(latency);
+    const auto start_override = room.clocks.counter_start.find(index);
+    clocks[c].counter_start =
+        start_override != room.clocks.counter_start.end() ? start_override->second
+        : room.clocks.own_counters ? static_cast<uint64_t>(start) % kMaxCounterStart
+                                   : 0;
+  }
+  return clocks;
+}
+
+void ApplyCameraClocks(const std::vector<CameraClock>& clocks, sim::SimulatedScene* scene) {
+  for (int c = 0; c < scene->NumCameras() && c < static_cast<int>(clocks.size()); ++c) {
+    scene->cameras[c].timestamp_bias_ns += clocks[c].latency_ns;
+    for (sim::SimInstant& instant : scene->instants) {
+      instant.cameras[c].timestamp_ns += clocks[c].latency_ns;
+    }
+  }
 }
 
 }  // namespace plumb::synthetic

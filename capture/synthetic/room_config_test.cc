@@ -8,6 +8,9 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "solver/math/constants.h"
 
@@ -260,6 +263,50 @@ TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
       EXPECT_NE(room.status().message().find(e), std::string::npos)
           << c.name << ": '" << e << "' not in: " << room.status().message();
     }
+  }
+}
+
+// Free-running clocks: a random phase over the instant period, per-camera latency and counter
+// start (drawn from the seed, replaced by overrides), a rolling shutter's line delay.
+TEST(RoomConfigTest, FreeRunningClocksAndRollingShutter) {
+  const std::string text = std::string(kMinimal) + R"(sampling: {instant_rate_hz: 20}
+)";
+  std::string free = text;
+  free.replace(free.find("  focal_length_px: 600\n"), 22,
+               "  focal_length_px: 600\n  line_delay_us: 30\n"
+               "  timing: {phase: random, latency_spread_ms: 8, own_counters: true}\n"
+               "  overrides: [{index: 1, latency_ms: -3, counter_start: 42, line_delay_us: 0}]\n");
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(free, "free.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  EXPECT_EQ(room->scene.room.time_offset_spread_ns, 25'000'000);  // Half of the 50 ms period.
+  EXPECT_DOUBLE_EQ(room->scene.room.line_delay_ns, 30000.0);
+  const std::vector<CameraClock> clocks = DrawCameraClocks(*room);
+  ASSERT_EQ(clocks.size(), 2u);
+  EXPECT_LE(std::abs(clocks[0].latency_ns), 8'000'000);
+  EXPECT_LT(clocks[0].counter_start, kMaxCounterStart);
+  EXPECT_EQ(clocks[1].latency_ns, -3'000'000);
+  EXPECT_EQ(clocks[1].counter_start, 42u);
+  StatusOr<sim::SimulatedScene> scene = sim::BuildScene(room->scene);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  EXPECT_DOUBLE_EQ(scene->cameras[0].line_delay_ns, 30000.0);
+  EXPECT_DOUBLE_EQ(scene->cameras[1].line_delay_ns, 0.0);
+  // The default room stays synchronized: no latency, shared counters.
+  StatusOr<SyntheticRoom> plain = ParseRoomYaml(text, "plain.yaml");
+  ASSERT_TRUE(plain.ok());
+  for (const CameraClock& c : DrawCameraClocks(*plain)) {
+    EXPECT_EQ(c.latency_ns, 0);
+    EXPECT_EQ(c.counter_start, 0u);
+  }
+  for (const auto& [snippet, message] : std::vector<std::pair<std::string, std::string>>{
+           {"  timing: {phase: sometimes}\n", "cameras.timing.phase: must be fixed or random"},
+           {"  timing: {phase: random, offset_spread_ms: 2}\n", "give one of the two"},
+           {"  overrides: [{index: 0, counter_start: -1}]\n", "counter_start: must be in"},
+           {"  line_delay_us: -1\n", "line_delay_us"}}) {
+    std::string bad = text;
+    bad.insert(bad.find("string:"), snippet);
+    StatusOr<SyntheticRoom> r = ParseRoomYaml(bad, "bad.yaml");
+    ASSERT_FALSE(r.ok()) << snippet;
+    EXPECT_NE(r.status().message().find(message), std::string::npos) << r.status().message();
   }
 }
 

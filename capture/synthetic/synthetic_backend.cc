@@ -36,6 +36,10 @@ StatusOr<std::shared_ptr<SyntheticWorld>> SyntheticWorld::Create(SyntheticRoom r
   std::shared_ptr<SyntheticWorld> world(new SyntheticWorld());
   PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(world->scene_, sim::BuildScene(room.scene), room.source);
   world->room_ = std::move(room);
+  world->clocks_ = DrawCameraClocks(world->room_);
+  for (int c = 0; c < world->scene_.NumCameras(); ++c) {
+    world->scene_.cameras[c].timestamp_bias_ns += world->clocks_[c].latency_ns;
+  }
   world->realtime_ = realtime;
   world->max_frames_ = max_frames;
   world->default_format_ = format.value_or(world->room_.render.pixel_format);
@@ -368,6 +372,8 @@ StatusOr<Frame> SyntheticFrameSource::NextFrame(std::chrono::milliseconds timeou
     }
     Frame frame = world_->prerender_frames() > 0 ? LoopFrame(index, capture_ns, stamp_ns)
                                                  : RenderFrame(index, capture_ns, stamp_ns);
+    frame.sequence += world_->clocks()[camera_].counter_start;  // The camera's own counter.
+    last_truth_.sequence = frame.sequence;
     std::lock_guard<std::mutex> lock(mutex_);
     ++stats_.frames_delivered;
     stats_.last_sequence = frame.sequence;

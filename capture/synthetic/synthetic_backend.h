@@ -25,7 +25,10 @@
 //
 // Frame k of a free-running camera is exposed at k / frame_rate_hz + offset (+ jitter) on the
 // shared clock and carries sequence k, so all cameras give the same sequence number to the same
-// instant; dropped frames leave gaps. In realtime mode a consumer slower than the camera loses
+// instant; dropped frames leave gaps. A room with free-running clocks (cameras.timing: phase
+// random, latency_spread_ms, own_counters; room_config.h) gives each camera its own phase, stamp
+// latency and counter start (sequence = counter start + k): then only the timestamps relate the
+// cameras' frames. In realtime mode a consumer slower than the camera loses
 // the frames that no longer fit in `buffer_count` buffers (counted as drops). In software-trigger
 // mode each SoftwareTrigger() exposes one frame at the trigger time (realtime) or at
 // n / frame_rate_hz for the n-th trigger (simulated clock): trigger every camera once per instant.
@@ -64,6 +67,8 @@ class SyntheticWorld {
 
   const SyntheticRoom& room() const { return room_; }
   const sim::SimulatedScene& scene() const { return scene_; }
+  // Each camera's latency (already in the scene's timestamp_bias_ns) and counter start.
+  const std::vector<CameraClock>& clocks() const { return clocks_; }
   bool realtime() const { return realtime_; }
   uint64_t max_frames() const { return max_frames_; }
   PixelFormat default_format() const { return default_format_; }
@@ -81,6 +86,7 @@ class SyntheticWorld {
  private:
   SyntheticRoom room_;
   sim::SimulatedScene scene_;
+  std::vector<CameraClock> clocks_;
   bool realtime_ = false;
   uint64_t max_frames_ = 0;
   PixelFormat default_format_ = PixelFormat::kMono8;

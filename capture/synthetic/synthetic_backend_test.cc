@@ -67,6 +67,39 @@ TEST(SyntheticBackendTest, RegisteredAndEnumeratesTheDefaultRoom) {
   EXPECT_NE((*devices)[3].model.find("1280x1024"), std::string::npos);
 }
 
+// Free-running clocks: each camera counts from its own start, exposes at its own phase and
+// stamps the exposure centre late by its own latency (the room's draw, in the world's clocks).
+TEST(SyntheticBackendTest, FreeRunningCamerasCountFromTheirOwnStartAndStampLate) {
+  std::string text = kSmallRoom;
+  text.replace(text.find("timing: {offset_spread_ms: 3, drop_probability: DROP}"), 53,
+               "timing: {phase: random, latency_spread_ms: 8, own_counters: true}");
+  auto backend = MakeBackend({{"room", WriteRoom("free_running.yaml", text)}});
+  auto* synthetic = dynamic_cast<SyntheticBackend*>(backend.get());
+  ASSERT_NE(synthetic, nullptr);
+  const std::vector<CameraClock>& clocks = synthetic->world()->clocks();
+  ASSERT_EQ(clocks.size(), 3u);
+  EXPECT_NE(clocks[0].counter_start, clocks[1].counter_start);
+  const int64_t epoch = synthetic->world()->epoch_ns();
+  for (int c = 0; c < 3; ++c) {
+    StatusOr<std::unique_ptr<FrameSource>> s = backend->Open("cam" + std::to_string(c));
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    ASSERT_TRUE((*s)->Start().ok());
+    const auto* src = static_cast<SyntheticFrameSource*>(s->get());
+    EXPECT_LE(std::abs(clocks[c].latency_ns), 8'000'000);
+    EXPECT_EQ(src->camera().timestamp_bias_ns, clocks[c].latency_ns);
+    for (uint64_t k = 0; k < 3; ++k) {
+      StatusOr<Frame> f = (*s)->NextFrame(milliseconds(1000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      EXPECT_EQ(f->sequence, clocks[c].counter_start + k);
+      EXPECT_EQ(src->last_truth().sequence, f->sequence);
+      // The stamp: the exposure centre (the device clock) plus the latency.
+      EXPECT_EQ(f->device_timestamp_ns,
+                static_cast<int64_t>(k) * 20'000'000 + src->camera().time_offset_ns);
+      EXPECT_EQ(f->timestamp_ns - epoch - f->device_timestamp_ns, clocks[c].latency_ns);
+    }
+  }
+}
+
 TEST(SyntheticBackendTest, FramesOfOneInstantShareItAcrossCameras) {
   auto backend = MakeBackend({{"room", SmallRoom(0.0)}});
   auto* synthetic = dynamic_cast<SyntheticBackend*>(backend.get());
