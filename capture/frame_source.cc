@@ -29,6 +29,29 @@ StatusOr<TriggerMode> ParseTriggerMode(const std::string& name) {
                          "' (expected free_run, software or hardware)");
 }
 
+const char* ShutterKindName(ShutterKind kind) {
+  switch (kind) {
+    case ShutterKind::kUnknown:
+      return "unknown";
+    case ShutterKind::kGlobal:
+      return "global";
+    case ShutterKind::kRolling:
+      return "rolling";
+  }
+  return "?";
+}
+
+StatusOr<ShutterKind> ParseShutterKind(const std::string& name) {
+  if (name == "global") return ShutterKind::kGlobal;
+  if (name == "rolling") return ShutterKind::kRolling;
+  return InvalidArgument("unknown shutter '" + name + "' (expected global or rolling)");
+}
+
+int64_t MidExposureNs(int64_t stamp_ns, bool stamp_at_start, int64_t exposure_ns) {
+  if (exposure_ns <= 0) return stamp_ns;
+  return stamp_at_start ? stamp_ns + exposure_ns / 2 : stamp_ns - exposure_ns / 2;
+}
+
 struct BackendRegistry::Impl {
   mutable std::mutex mutex;
   std::map<std::string, Factory> factories;

@@ -25,6 +25,20 @@ enum class TriggerMode {
 const char* TriggerModeName(TriggerMode mode);
 StatusOr<TriggerMode> ParseTriggerMode(const std::string& name);  // free_run|software|hardware
 
+// How the sensor exposes its rows: all at once, or one after another (each row's exposure later
+// than the previous one's by the line delay).
+enum class ShutterKind {
+  kUnknown,
+  kGlobal,
+  kRolling,
+};
+const char* ShutterKindName(ShutterKind kind);                    // unknown | global | rolling
+StatusOr<ShutterKind> ParseShutterKind(const std::string& name);  // global | rolling
+
+// The mid-exposure time of a frame whose stamp marks the start (`stamp_at_start`) or the end of
+// its exposure, with the exposure time (<= 0: unknown, the stamp is returned as it is).
+int64_t MidExposureNs(int64_t stamp_ns, bool stamp_at_start, int64_t exposure_ns);
+
 // What to ask of a camera. Zero / empty fields keep the device's default.
 struct StreamConfig {
   std::string pixel_format;  // A name ParsePixelFormat() accepts, or "" for the default.
@@ -47,6 +61,10 @@ struct DeviceInfo {
   std::string model;
   std::string serial;
   std::string address;  // Bus / IP address / device node, when meaningful.
+  // The sensor's shutter as far as the backend knows it: Aravis reads GenICam SensorShutterMode
+  // where the camera has it; V4L2 and libcamera report rolling (what their sensors nearly all
+  // are) unless StreamConfig::options["shutter"] says global or rolling (the user's setting wins).
+  ShutterKind shutter = ShutterKind::kUnknown;
 };
 
 // Counters of one source since Start(). Drops are frames the camera produced but plumb never

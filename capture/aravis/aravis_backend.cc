@@ -90,6 +90,10 @@ struct AravisOptions {
   bool ptp = false;
   double ptp_utc_offset_s = 37.0;
   bool copy = false;
+  // Where the camera's timestamp falls in the exposure (the frame's time is the mid-exposure):
+  // start (GigE Vision cameras latch their timestamp at the exposure / frame start), end, or
+  // as_is (no correction).
+  enum class Latch { kStart, kEnd, kAsIs } timestamp_latch = Latch::kStart;
   std::string features;
   // Lost-camera detection: after probe_after_ms without a frame the control channel is probed
   // (GVCP READREG from a socket of our own, so that Aravis' 5 x 500 ms retries do not apply),
@@ -142,6 +146,11 @@ const io::OptionTable<AravisOptions>& AravisOptionTable() {
                    "TAI - UTC of PTP timestamps, seconds")
            .Enum("copy", &O::copy, io::ZeroOne<bool>(),
                  "0 | 1: copy frames out of the driver buffers")
+           .Enum("timestamp_latch", &O::timestamp_latch,
+                 std::vector<std::pair<std::string, O::Latch>>{{"exposure_start", O::Latch::kStart},
+                                                               {"exposure_end", O::Latch::kEnd},
+                                                               {"as_is", O::Latch::kAsIs}},
+                 "exposure_start | exposure_end | as_is: where the camera stamps the exposure")
            .Text("features", &O::features,
                  "GenICam features set after configuration (arv_device_set_features_from_string)")
            .Int("probe_after_ms", &O::probe_after_ms, IntRange::AtLeast(10),
@@ -607,11 +616,21 @@ class AravisSourceImpl : public AravisSource {
     frame.device_timestamp_ns = device_ns > 0 ? device_ns : -1;
     if (options_.clock_host || device_ns <= 0) {
       frame.timestamp_ns = arrival_ns;
-    } else if (options_.ptp) {
-      frame.timestamp_ns =
-          device_ns - static_cast<int64_t>(std::llround(options_.ptp_utc_offset_s * 1e9));
     } else {
-      frame.timestamp_ns = clock_.Map(device_ns, arrival_ns);
+      if (options_.ptp) {
+        frame.timestamp_ns =
+            device_ns - static_cast<int64_t>(std::llround(options_.ptp_utc_offset_s * 1e9));
+      } else {
+        frame.timestamp_ns = clock_.Map(device_ns, arrival_ns);
+      }
+      // The device's stamp moved to mid-exposure (the clock mapping stays on the raw stamps).
+      const int64_t shift =
+          options_.timestamp_latch == AravisOptions::Latch::kAsIs
+              ? 0
+              : MidExposureNs(0, options_.timestamp_latch == AravisOptions::Latch::kStart,
+                              exposure_ns_);
+      frame.timestamp_ns += shift;
+      frame.device_timestamp_ns += shift;
     }
     if (options_.copy) {
       Frame copy = Frame::FromPixels(std::vector<uint8_t>(data, data + needed), width, height,
@@ -652,6 +671,7 @@ class AravisSourceImpl : public AravisSource {
     PLUMB_RETURN_IF_ERROR(SetTrigger(config));
     PLUMB_RETURN_IF_ERROR(SetTransport(options));
     PLUMB_RETURN_IF_ERROR(ReadPayload());
+    ReadExposureAndShutter();
     options_ = options;
     config_ = config;
     trigger_ = config.trigger;
@@ -751,6 +771,28 @@ class AravisSourceImpl : public AravisSource {
     arv_camera_set_frame_rate(camera_, config.frame_rate_hz, &error);
     if (error != nullptr) return CannotSet("frame rate", &error);
     return Status::Ok();
+  }
+
+  // The exposure time (for mid-exposure timestamps; 0 when the camera has no ExposureTime) and
+  // the shutter (GenICam SensorShutterMode: Global / GlobalReset / Rolling), as configured.
+  void ReadExposureAndShutter() {
+    GError* error = nullptr;
+    exposure_ns_ = 0;
+    if (arv_camera_is_exposure_time_available(camera_, nullptr)) {
+      const double us = arv_camera_get_exposure_time(camera_, &error);
+      if (error == nullptr && us > 0) exposure_ns_ = std::llround(us * 1000.0);
+      g_clear_error(&error);
+    }
+    info_.shutter = ShutterKind::kUnknown;
+    if (arv_camera_is_feature_available(camera_, "SensorShutterMode", nullptr)) {
+      const char* mode = arv_device_get_string_feature_value(device_, "SensorShutterMode", &error);
+      if (error == nullptr && mode != nullptr) {
+        const std::string m = mode;
+        if (m == "Global" || m == "GlobalReset") info_.shutter = ShutterKind::kGlobal;
+        if (m == "Rolling") info_.shutter = ShutterKind::kRolling;
+      }
+      g_clear_error(&error);
+    }
   }
 
   // Manual exposure (auto exposure off).
@@ -905,6 +947,7 @@ class AravisSourceImpl : public AravisSource {
   bool extended_ids_ = false;
   StreamConfig config_;
   AravisOptions options_;
+  int64_t exposure_ns_ = 0;  // At Configure(); 0 = unknown.
   TriggerMode trigger_ = TriggerMode::kFreeRun;
   std::atomic<bool> control_lost_{false};
   std::atomic<bool> running_{false};

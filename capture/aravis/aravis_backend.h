@@ -11,6 +11,11 @@
 // (DeviceClockMapper), so it carries the camera's own exposure timing, not the network jitter.
 // With PTP (option ptp=1) the camera clock is already the network's PTP time (TAI): it is only
 // shifted by the TAI-UTC offset. With clock=host it is the host arrival time of the frame.
+// Mid-exposure: the time of a frame (both fields, device clock) is its mid-exposure: the device
+// stamp plus half the exposure time (ExposureTime / ExposureTimeAbs, read at Configure()) for
+// cameras that latch it at the exposure start (option timestamp_latch=exposure_start, the
+// default), minus half for exposure_end, unchanged for as_is or without an exposure feature.
+// DeviceInfo::shutter comes from GenICam SensorShutterMode where the camera has it.
 //
 // Drops: a gap in the GVSP block id (16-bit, unwrapped) counts as dropped frames (lost on the
 // wire, or the stream had no free buffer); a frame Aravis received damaged (missing packets,
@@ -30,6 +35,8 @@
 //   ptp_utc_offset_s=S         TAI-UTC offset subtracted from PTP time (default 37).
 //   copy=0|1                   copy each frame and hand the buffer back at once (default 0:
 //                              the frame holds the Aravis buffer until its last copy is gone).
+//   timestamp_latch=exposure_start|exposure_end|as_is   where the camera's timestamp falls in
+//                              the exposure (default exposure_start; see Mid-exposure above).
 //   features=STRING            GenICam features set last, "Name=Value Name2=Value2".
 //   probe_after_ms=MS          lost-camera detection: after this long without a frame (default
 //                              500) the control channel is probed; a GigE camera gets a GVCP

@@ -7,6 +7,10 @@
 
 #include <cstdio>
 #include <cstring>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
 #include <thread>
 
 #include "capture/aravis/fake_gige_camera.h"
@@ -83,6 +87,8 @@ class AravisBackendTest : public ::testing::Test {
     c.height = height;
     c.frame_rate_hz = rate;
     c.buffer_count = 8;
+    // Aravis' emulator stamps a frame when it has "exposed" it (it fills and sends it then).
+    c.options["timestamp_latch"] = "exposure_end";
     return c;
   }
 
@@ -453,6 +459,54 @@ TEST_F(AravisBackendTest, CopyModeHoldsAnyNumberOfFramesAndRestarts) {
         EXPECT_LE(held[i].sequence - held[i - 1].sequence, 2u);
       }
     }
+    ASSERT_TRUE(source->Stop().ok());
+  }
+}
+
+// The time of a frame is its mid-exposure: the emulator's own stamp of each frame id (what its
+// painter receives) moved by half the 4 ms exposure, earlier for a camera that stamps the end of
+// the exposure, later for one that stamps its start. The emulator has no SensorShutterMode.
+TEST_F(AravisBackendTest, TimestampsAreMidExposureOfTheLatchedStamp) {
+  auto fake = MakeCamera(2, "MID2");
+  ASSERT_TRUE(fake);
+  struct Stamps {
+    std::mutex mutex;
+    std::map<uint64_t, int64_t> by_id;  // The emulator's stamp of each frame id.
+  };
+  auto stamps = std::make_shared<Stamps>();  // Shared with the emulator's thread.
+  fake->SetPainter([stamps](uint64_t frame_id, int64_t timestamp_ns, uint8_t* data, int width,
+                            int height, int stride, PixelFormat format) {
+    PaintPattern(frame_id, timestamp_ns, data, width, height, stride, format);
+    std::lock_guard<std::mutex> lock(stamps->mutex);
+    stamps->by_id[frame_id] = timestamp_ns;
+  });
+  for (const char* latch : {"exposure_end", "exposure_start", "as_is"}) {
+    SCOPED_TRACE(latch);
+    auto source = OpenCamera("127.0.0.2");
+    ASSERT_TRUE(source);
+    StreamConfig c = Config();
+    c.exposure_us = 4000;
+    c.options["timestamp_latch"] = latch;
+    ASSERT_TRUE(source->Configure(c).ok());
+    EXPECT_EQ(source->info().shutter, ShutterKind::kUnknown);
+    ASSERT_TRUE(source->Start().ok());
+    const int64_t shift = std::string(latch) == "exposure_end"     ? -2'000'000
+                          : std::string(latch) == "exposure_start" ? 2'000'000
+                                                                   : 0;
+    int checked = 0;
+    for (int i = 0; i < 10; ++i) {
+      auto f = source->NextFrame(milliseconds(2000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      uint32_t id = 0;
+      std::memcpy(&id, f->image.data, sizeof(id));
+      std::lock_guard<std::mutex> lock(stamps->mutex);
+      const auto it = stamps->by_id.find(id);
+      if (it == stamps->by_id.end()) continue;
+      EXPECT_NEAR(static_cast<double>(f->device_timestamp_ns - (it->second + shift)), 0.0, 1000.0)
+          << "frame " << id;  // Aravis carries the stamp in microseconds.
+      ++checked;
+    }
+    EXPECT_GE(checked, 8);
     ASSERT_TRUE(source->Stop().ok());
   }
 }

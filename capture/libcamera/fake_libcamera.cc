@@ -212,6 +212,12 @@ int FakeLcCamera::QueueRequest(unsigned int index, const LcControls& controls) {
   return 0;
 }
 
+int64_t FakeLcCamera::SensorTimestampOf(unsigned int sequence) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sensor_timestamps_.find(sequence);
+  return it == sensor_timestamps_.end() ? 0 : it->second;
+}
+
 void FakeLcCamera::Complete(const LcCompletedRequest& done) {
   std::function<void(const LcCompletedRequest&)> handler;
   {
@@ -259,6 +265,10 @@ void FakeLcCamera::Run() {
     const int64_t now = MonotonicNowNs();
     done.buffer_timestamp_ns = static_cast<uint64_t>(now);
     if (spec_.sensor_timestamp) done.sensor_timestamp_ns = spec_.paced ? due_ns : now - 1'000'000;
+    if (spec_.has_exposure) {
+      done.exposure_us = last_controls_.exposure_us.value_or(spec_.auto_exposure_us);
+    }
+    sensor_timestamps_[done.sequence] = done.sensor_timestamp_ns.value_or(0);
     done.bytesused = {static_cast<unsigned int>(b.length)};
     if (short_next_ >= 0) {
       done.bytesused[0] = static_cast<unsigned int>(short_next_);

@@ -13,6 +13,7 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -39,6 +40,8 @@ struct FakeLcCameraSpec {
   int64_t max_frame_duration_us = 1000000;
   int64_t default_frame_duration_us = 33333;
   bool has_exposure = true;  // ExposureTime 100..100000 us, AnalogueGain 1..16.
+  // The exposure the metadata reports (ExposureTime) while no request sets one (auto exposure).
+  int32_t auto_exposure_us = 10000;
   bool sensor_timestamp = true;
   // Requests complete at the frame duration of the wall clock; otherwise as soon as queued.
   bool paced = true;
@@ -78,6 +81,8 @@ class FakeLcCamera : public LcCamera {
   void Disconnect();                        // Unplugged: pending requests cancelled, -ENODEV after.
   int64_t frame_duration_us() const { return frame_duration_us_; }
   const LcControls& last_request_controls() const { return last_controls_; }
+  // The SensorTimestamp the fake reported for frame `sequence` (0: none yet).
+  int64_t SensorTimestampOf(unsigned int sequence) const;
 
  private:
   struct Buffer {
@@ -103,6 +108,7 @@ class FakeLcCamera : public LcCamera {
   std::deque<unsigned int> queue_;
   std::atomic<int64_t> frame_duration_us_{0};
   LcControls last_controls_;
+  std::map<unsigned int, int64_t> sensor_timestamps_;  // By sequence (guarded by mutex_).
   unsigned int next_sequence_ = 0;
   int drop_next_ = 0;
   bool fail_next_ = false;

@@ -186,6 +186,7 @@ class LibcameraSource : public FrameSource {
       std::string role;
       bool copy = false;
       bool boottime = false;
+      ShutterKind shutter = ShutterKind::kRolling;  // What camera-module sensors nearly all are.
     };
     static const auto* table =
         &(*new io::OptionTable<Options>("libcamera option"))
@@ -195,12 +196,18 @@ class LibcameraSource : public FrameSource {
              .Enum("sensor_clock", &Options::boottime,
                    std::vector<std::pair<std::string, bool>>{{"monotonic", false},
                                                              {"boottime", true}},
-                   "monotonic | boottime: the clock of the sensor timestamps");
+                   "monotonic | boottime: the clock of the sensor timestamps")
+             .Enum("shutter", &Options::shutter,
+                   std::vector<std::pair<std::string, ShutterKind>>{
+                       {"global", ShutterKind::kGlobal}, {"rolling", ShutterKind::kRolling}},
+                   "global | rolling: the sensor's shutter (libcamera does not say; default "
+                   "rolling)");
     Options options;
     PLUMB_RETURN_IF_ERROR(table->ReadMap(config.options, Name(), &options));
     const std::string& role_name = options.role;
     const bool copy = options.copy;
     const bool boottime = options.boottime;
+    const ShutterKind shutter = options.shutter;
     if (config.trigger != TriggerMode::kFreeRun) {
       return Unimplemented(Name() + ": libcamera has no " + TriggerModeName(config.trigger) +
                            " trigger; only free_run");
@@ -281,6 +288,7 @@ class LibcameraSource : public FrameSource {
     controls_ = controls;
     copy_ = copy;
     boottime_ = boottime;
+    info_.shutter = shutter;
     config_ = config;
     configured_ = true;
     return Status::Ok();
@@ -492,9 +500,14 @@ class LibcameraSource : public FrameSource {
     }
     frame.camera_id = info_.id;
     frame.sequence = sequence;
-    const int64_t device_ns = done.sensor_timestamp_ns
-                                  ? *done.sensor_timestamp_ns
-                                  : static_cast<int64_t>(done.buffer_timestamp_ns);
+    // SensorTimestamp is the start of the exposure of the first row: the frame's time is its
+    // mid-exposure, half the metadata's ExposureTime later. Without it, the buffer's completion
+    // stamp is kept as it is.
+    const int64_t device_ns =
+        done.sensor_timestamp_ns
+            ? MidExposureNs(*done.sensor_timestamp_ns, /*stamp_at_start=*/true,
+                            done.exposure_us ? int64_t{*done.exposure_us} * 1000 : 0)
+            : static_cast<int64_t>(done.buffer_timestamp_ns);
     if (device_ns > 0) {
       frame.device_timestamp_ns = device_ns;
       frame.timestamp_ns =

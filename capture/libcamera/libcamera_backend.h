@@ -14,14 +14,18 @@
 // AeEnable off), AnalogueGain (linear, from StreamConfig::gain_db), checked against the camera's
 // ControlInfoMap, sent with start() and every request.
 //
-// Timestamps: controls::SensorTimestamp (start of exposure of the first line) in
-// Frame::device_timestamp_ns, mapped to CLOCK_REALTIME; libcamera's pipeline handlers stamp with
-// CLOCK_MONOTONIC (the V4L2 buffer clock), option sensor_clock=boottime for CLOCK_BOOTTIME.
+// Timestamps: the time of a frame is its mid-exposure (of the first row, for a rolling shutter):
+// controls::SensorTimestamp (start of exposure of the first line) plus half the metadata's
+// controls::ExposureTime, in Frame::device_timestamp_ns, mapped to CLOCK_REALTIME; libcamera's
+// pipeline handlers stamp with CLOCK_MONOTONIC (the V4L2 buffer clock), option
+// sensor_clock=boottime for CLOCK_BOOTTIME. Without SensorTimestamp the buffer's completion stamp
+// (FrameMetadata::timestamp) is kept as it is.
 // Drops are sequence gaps; FrameError buffers and short buffers are counted incomplete; a
 // disconnected camera makes NextFrame() return kUnavailable.
 //
 // StreamConfig::options: role=video|viewfinder|still|raw (default video), copy=0|1,
-// sensor_clock=monotonic|boottime.
+// sensor_clock=monotonic|boottime, shutter=global|rolling (libcamera does not tell:
+// DeviceInfo::shutter is rolling unless set).
 #pragma once
 
 #include <map>

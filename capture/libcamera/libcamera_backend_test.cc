@@ -262,5 +262,33 @@ TEST(LibcameraBackendTest, HeldFramesStarveTheCameraUntilReleased) {
   ASSERT_TRUE(s->NextFrame(milliseconds(1000)).ok());
 }
 
+// SensorTimestamp marks the start of the exposure of the first row: the frame's time is half
+// the metadata's ExposureTime later (the requested 8 ms, or the auto exposure's 10 ms).
+TEST(LibcameraBackendTest, TimestampsAreMidExposureAndTheShutterIsRollingUnlessSet) {
+  for (const double exposure_us : {8000.0, 0.0}) {
+    Rig rig({Spec("cam-a", {lf::R8})});
+    auto s = rig.Open("cam-a");
+    StreamConfig c = Config("MONO8");
+    c.exposure_us = exposure_us;
+    ASSERT_TRUE(s->Configure(c).ok());
+    EXPECT_EQ(s->info().shutter, ShutterKind::kRolling);
+    ASSERT_TRUE(s->Start().ok());
+    const int64_t half_ns = exposure_us > 0 ? 4'000'000 : 5'000'000;
+    for (int i = 0; i < 5; ++i) {
+      auto f = s->NextFrame(milliseconds(1000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      const int64_t sensor = rig.cameras[0]->SensorTimestampOf(static_cast<unsigned>(f->sequence));
+      ASSERT_GT(sensor, 0);
+      EXPECT_EQ(f->device_timestamp_ns, sensor + half_ns) << "frame " << i;
+    }
+    ASSERT_TRUE(s->Stop().ok());
+    c.options["shutter"] = "global";
+    ASSERT_TRUE(s->Configure(c).ok());
+    EXPECT_EQ(s->info().shutter, ShutterKind::kGlobal);
+    c.options["shutter"] = "maybe";
+    EXPECT_FALSE(s->Configure(c).ok());
+  }
+}
+
 }  // namespace
 }  // namespace plumb

@@ -60,6 +60,7 @@ struct LcCompletedRequest {
   unsigned int sequence = 0;
   uint64_t buffer_timestamp_ns = 0;            // FrameMetadata::timestamp.
   std::optional<int64_t> sensor_timestamp_ns;  // controls::SensorTimestamp in the metadata.
+  std::optional<int32_t> exposure_us;          // controls::ExposureTime in the metadata.
   std::vector<unsigned int> bytesused;         // Per plane.
 };
 

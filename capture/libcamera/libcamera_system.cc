@@ -186,6 +186,8 @@ class SystemCamera : public LcCamera {
     }
     const auto ts = request->metadata().get(libcamera::controls::SensorTimestamp);
     if (ts) done.sensor_timestamp_ns = *ts;
+    const auto exposure = request->metadata().get(libcamera::controls::ExposureTime);
+    if (exposure) done.exposure_us = *exposure;
     std::function<void(const LcCompletedRequest&)> handler;
     {
       std::lock_guard<std::mutex> lock(mutex_);

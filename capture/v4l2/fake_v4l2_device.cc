@@ -85,6 +85,7 @@ struct FakeV4l2::Device {
   int64_t short_next = -1;
   int exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY;
   int exposure = 100;
+  int64_t last_exposure_end_ns = 0;
   int gain = 0;
   v4l2_rect crop{};
   std::condition_variable cv;
@@ -236,7 +237,8 @@ bool FakeV4l2::ProduceLocked(Device* d, bool wait, int timeout_ms,
       b.bytesused = static_cast<uint32_t>(d->short_next);
       d->short_next = -1;
     }
-    b.flags = V4L2_BUF_FLAG_TSTAMP_SRC_EOF |
+    b.flags = (d->spec.start_of_exposure_timestamps ? V4L2_BUF_FLAG_TSTAMP_SRC_SOE
+                                                    : V4L2_BUF_FLAG_TSTAMP_SRC_EOF) |
               (d->spec.monotonic_timestamps ? V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
                                             : V4L2_BUF_FLAG_TIMESTAMP_UNKNOWN);
     if (d->corrupt_next) {
@@ -244,7 +246,11 @@ bool FakeV4l2::ProduceLocked(Device* d, bool wait, int timeout_ms,
       d->corrupt_next = false;
     }
     b.sequence = seq;
-    const int64_t t = d->spec.monotonic_timestamps ? MonotonicNowNs() : 0;
+    d->last_exposure_end_ns = MonotonicNowNs();
+    const int64_t exposure_ns = d->spec.has_exposure ? int64_t{d->exposure} * 100'000 : 0;
+    const int64_t t = !d->spec.monotonic_timestamps          ? 0
+                      : d->spec.start_of_exposure_timestamps ? d->last_exposure_end_ns - exposure_ns
+                                                             : d->last_exposure_end_ns;
     b.timestamp.tv_sec = static_cast<time_t>(t / 1'000'000'000);
     b.timestamp.tv_usec = static_cast<suseconds_t>((t % 1'000'000'000) / 1000);
     b.state = Device::Buffer::State::kDone;
@@ -668,6 +674,18 @@ int FakeV4l2::QueuedBufferCount(const std::string& path) const {
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = devices_.find(path);
   return it == devices_.end() ? 0 : static_cast<int>(it->second->queued.size());
+}
+
+int64_t FakeV4l2::LastExposureEndNs(const std::string& path) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = devices_.find(path);
+  return it == devices_.end() ? 0 : it->second->last_exposure_end_ns;
+}
+
+int FakeV4l2::ExposureUnits(const std::string& path) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = devices_.find(path);
+  return it == devices_.end() ? 0 : it->second->exposure;
 }
 
 }  // namespace plumb

@@ -36,6 +36,9 @@ struct FakeV4l2DeviceSpec {
   bool has_gain = true;                            // GAIN, 0..100.
   bool capture = true;                             // V4L2_CAP_VIDEO_CAPTURE (false: a meta node).
   bool monotonic_timestamps = true;                // Else V4L2_BUF_FLAG_TIMESTAMP_UNKNOWN.
+  // Stamps at the start of the exposure (V4L2_BUF_FLAG_TSTAMP_SRC_SOE: the frame's end minus the
+  // exposure time) instead of the end of the frame (TSTAMP_SRC_EOF).
+  bool start_of_exposure_timestamps = false;
   // Frames come at the frame rate of the wall clock (poll() waits for them, frames due while no
   // buffer is queued are lost); otherwise a frame is ready whenever a buffer is queued.
   bool paced = false;
@@ -72,7 +75,10 @@ class FakeV4l2 : public V4l2Io {
   // The device goes away: every call on its open files fails with ENODEV, opening gives ENOENT.
   void Unplug(const std::string& path);
 
-  // Introspection for tests.
+  // Introspection for tests. The end of the exposure of the last frame produced (CLOCK_MONOTONIC
+  // ns; what an EOF stamp says), and the exposure control's value (100 us units).
+  int64_t LastExposureEndNs(const std::string& path) const;
+  int ExposureUnits(const std::string& path) const;
   int OpenFileCount() const;
   int MappedBufferCount() const;
   int QueuedBufferCount(const std::string& path) const;

@@ -179,6 +179,26 @@ class BufferPool {
   std::vector<int> returned_;
 };
 
+// The StreamConfig::options of a V4L2 camera.
+struct V4l2StreamOptions {
+  bool copy = false;
+  ShutterKind shutter = ShutterKind::kRolling;  // What webcam sensors nearly all are.
+};
+
+Status ReadStreamOptions(const StreamConfig& config, const std::string& name,
+                         V4l2StreamOptions* out) {
+  using O = V4l2StreamOptions;
+  static const auto* table =
+      &(*new io::OptionTable<O>("v4l2 option"))
+           .Enum("copy", &O::copy, io::ZeroOne<bool>(),
+                 "0 | 1: copy frames out of the driver buffers")
+           .Enum("shutter", &O::shutter,
+                 std::vector<std::pair<std::string, ShutterKind>>{
+                     {"global", ShutterKind::kGlobal}, {"rolling", ShutterKind::kRolling}},
+                 "global | rolling: the sensor's shutter (V4L2 does not say; default rolling)");
+  return table->ReadMap(config.options, name, out);
+}
+
 class V4l2Source : public FrameSource {
  public:
   V4l2Source(std::shared_ptr<V4l2Io> io, std::string path, int fd, DeviceInfo info)
@@ -199,12 +219,9 @@ class V4l2Source : public FrameSource {
       return InvalidArgument(Name() + ": buffer_count must be >= 1, got " +
                              std::to_string(config.buffer_count));
     }
-    bool copy = false;
-    static const auto* table = &(*new io::OptionTable<bool>("v4l2 option"))
-                                    .Enum(
-                                        "copy", [](auto* c) { return c; }, io::ZeroOne<bool>(),
-                                        "0 | 1: copy frames out of the driver buffers");
-    PLUMB_RETURN_IF_ERROR(table->ReadMap(config.options, Name(), &copy));
+    V4l2StreamOptions stream;
+    PLUMB_RETURN_IF_ERROR(ReadStreamOptions(config, Name(), &stream));
+    const bool copy = stream.copy;
     if (config.trigger != TriggerMode::kFreeRun) {
       return Unimplemented(Name() + ": V4L2 has no " + TriggerModeName(config.trigger) +
                            " trigger; only free_run");
@@ -300,6 +317,7 @@ class V4l2Source : public FrameSource {
     format_ = f.fmt.pix;
     choice_ = choice;
     copy_ = copy;
+    info_.shutter = stream.shutter;
     config_ = config;
     configured_ = true;
     return Status::Ok();
@@ -343,6 +361,11 @@ class V4l2Source : public FrameSource {
     }
     pool_ = std::move(pool);
     unwrapper_ = CounterUnwrapper(32, false);
+    // The exposure time (100 us units), for mid-exposure timestamps; unknown without the control.
+    v4l2_control exposure{V4L2_CID_EXPOSURE_ABSOLUTE, 0};
+    exposure_ns_ = io_->Ioctl(fd_, VIDIOC_G_CTRL, &exposure) == 0 && exposure.value > 0
+                       ? static_cast<int64_t>(exposure.value) * 100'000
+                       : 0;
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);
       stats_ = CaptureStats();
@@ -525,8 +548,13 @@ class V4l2Source : public FrameSource {
         static_cast<int64_t>(b.timestamp.tv_sec) * 1'000'000'000 + b.timestamp.tv_usec * 1000;
     if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC &&
         device_ns > 0) {
-      frame.device_timestamp_ns = device_ns;
-      frame.timestamp_ns = device_ns + RealtimeMinusMonotonicNs();
+      // The driver stamps the start of the exposure (SOE) or the end of the frame (EOF, also
+      // what older drivers without the flag mean): the frame's time is its mid-exposure.
+      const bool at_start =
+          (b.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_SOE;
+      const int64_t mid_ns = MidExposureNs(device_ns, at_start, exposure_ns_);
+      frame.device_timestamp_ns = mid_ns;
+      frame.timestamp_ns = mid_ns + RealtimeMinusMonotonicNs();
     } else {
       frame.timestamp_ns = RealtimeNowNs();
     }
@@ -609,6 +637,7 @@ class V4l2Source : public FrameSource {
   StreamConfig config_;
   bool configured_ = false;
   bool copy_ = false;
+  int64_t exposure_ns_ = 0;  // At Start(); 0 = unknown (stamps as the driver gives them).
   v4l2_pix_format format_{};
   FormatChoice choice_;
   std::atomic<bool> streaming_{false};

@@ -11,9 +11,14 @@
 // BGR8), RGB3, BGR3 the device offers. A size the device does not offer is an error (not
 // silently rounded), as is a frame rate it cannot run at (S_PARM reads back another interval).
 //
-// Timestamps: V4L2 stamps buffers with CLOCK_MONOTONIC (V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC; the
-// end or start of the frame per V4L2_BUF_FLAG_TSTAMP_SRC_*); Frame::device_timestamp_ns keeps it
-// and Frame::timestamp_ns maps it to CLOCK_REALTIME with the offset read at dequeue time. Buffers
+// Timestamps: the time of a frame is its mid-exposure. V4L2 stamps buffers with CLOCK_MONOTONIC
+// (V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) at the start of the exposure (V4L2_BUF_FLAG_TSTAMP_SRC_SOE)
+// or at the end of the frame (TSTAMP_SRC_EOF, also what drivers without the flag mean); half the
+// exposure time (V4L2_CID_EXPOSURE_ABSOLUTE, 100 us units, read at Start(); under auto exposure
+// the value of that moment) is added or taken off. Without the exposure control the stamp is
+// kept as it is (a constant error per camera, which a calibration's clock offset absorbs).
+// Frame::device_timestamp_ns is that mid-exposure time on the monotonic clock and
+// Frame::timestamp_ns maps it to CLOCK_REALTIME with the offset read at dequeue time. Buffers
 // without a monotonic stamp get the host realtime of the dequeue.
 //
 // Drops: gaps in the buffer sequence numbers (the driver had no free buffer, or lost the frame);
@@ -21,7 +26,8 @@
 // incomplete. A device that is unplugged (ENODEV) makes NextFrame() return kUnavailable.
 //
 // StreamConfig::options keys: copy=0|1 (default 0: a native-format frame holds its driver buffer
-// until its last copy is gone; 1: frames are copied and buffers requeued at once).
+// until its last copy is gone; 1: frames are copied and buffers requeued at once);
+// shutter=global|rolling (V4L2 does not tell: DeviceInfo::shutter is rolling unless set).
 // Exposure is set in microseconds (V4L2_CID_EXPOSURE_ABSOLUTE, 100 us units, auto exposure off);
 // gain_db is written to V4L2_CID_GAIN in the device's units. V4L2 has no trigger control: only
 // TriggerMode::kFreeRun is accepted.

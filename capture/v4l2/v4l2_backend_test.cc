@@ -402,5 +402,60 @@ TEST(V4l2BackendTest, CopyModeHoldsAnyNumberOfFrames) {
   EXPECT_EQ(s->stats().frames_dropped, 0u);
 }
 
+// The time of a frame is its mid-exposure, whether the driver stamps the end of the frame (EOF)
+// or the start of the exposure (SOE): 20 ms exposure, so 10 ms before the end of the exposure.
+TEST(V4l2BackendTest, TimestampsAreMidExposureForEofAndSoeStamps) {
+  for (const bool soe : {false, true}) {
+    auto spec = Spec("/dev/video0", {V4L2_PIX_FMT_GREY});
+    spec.start_of_exposure_timestamps = soe;
+    Rig rig({spec});
+    auto source = rig.Open("0");
+    ASSERT_TRUE(source);
+    StreamConfig c = Config("MONO8");
+    c.exposure_us = 20000;
+    ASSERT_TRUE(source->Configure(c).ok());
+    ASSERT_TRUE(source->Start().ok());
+    EXPECT_EQ(rig.fake->ExposureUnits("/dev/video0"), 200);
+    for (int i = 0; i < 5; ++i) {
+      auto f = source->NextFrame(milliseconds(1000));
+      ASSERT_TRUE(f.ok()) << f.status().ToString();
+      // V4L2 carries stamps in microseconds (struct timeval).
+      const int64_t end_us = rig.fake->LastExposureEndNs("/dev/video0") / 1000;
+      const int64_t stamp_ns = (soe ? end_us - 20'000 : end_us) * 1000;  // What the driver gave.
+      EXPECT_EQ(f->device_timestamp_ns, stamp_ns + (soe ? 10'000'000 : -10'000'000))
+          << (soe ? "SOE" : "EOF") << " frame " << i;
+    }
+    ASSERT_TRUE(source->Stop().ok());
+  }
+  // Without the exposure control the stamp is kept as the driver gives it (EOF here).
+  auto spec = Spec("/dev/video0", {V4L2_PIX_FMT_GREY});
+  spec.has_exposure = false;
+  Rig rig({spec});
+  auto source = rig.Open("0");
+  ASSERT_TRUE(source);
+  ASSERT_TRUE(source->Configure(Config("MONO8")).ok());
+  ASSERT_TRUE(source->Start().ok());
+  auto f = source->NextFrame(milliseconds(1000));
+  ASSERT_TRUE(f.ok()) << f.status().ToString();
+  EXPECT_EQ(f->device_timestamp_ns, rig.fake->LastExposureEndNs("/dev/video0") / 1000 * 1000);
+}
+
+// V4L2 does not tell the shutter: rolling unless the user's option says otherwise.
+TEST(V4l2BackendTest, ShutterIsRollingUnlessTheOptionSaysGlobal) {
+  Rig rig({Spec("/dev/video0", {V4L2_PIX_FMT_GREY})});
+  auto source = rig.Open("0");
+  ASSERT_TRUE(source);
+  StreamConfig c = Config("MONO8");
+  ASSERT_TRUE(source->Configure(c).ok());
+  EXPECT_EQ(source->info().shutter, ShutterKind::kRolling);
+  c.options["shutter"] = "global";
+  ASSERT_TRUE(source->Configure(c).ok());
+  EXPECT_EQ(source->info().shutter, ShutterKind::kGlobal);
+  c.options["shutter"] = "sideways";
+  const Status bad = source->Configure(c);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find("shutter"), std::string::npos) << bad.message();
+}
+
 }  // namespace
 }  // namespace plumb
