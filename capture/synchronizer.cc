@@ -3,6 +3,7 @@
 // instant is final.
 #include "capture/synchronizer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <set>
@@ -17,6 +18,8 @@ const char* SyncModeName(SyncMode mode) {
       return "timestamp";
     case SyncMode::kFrameCounter:
       return "frame_counter";
+    case SyncMode::kNearest:
+      return "nearest";
   }
   return "?";
 }
@@ -26,8 +29,9 @@ StatusOr<SyncMode> ParseSyncMode(const std::string& name) {
   if (name == "frame_counter" || name == "counter" || name == "hardware") {
     return SyncMode::kFrameCounter;
   }
+  if (name == "nearest") return SyncMode::kNearest;
   return InvalidArgument("unknown synchronizer mode '" + name +
-                         "' (expected timestamp or frame_counter)");
+                         "' (expected timestamp, frame_counter or nearest)");
 }
 
 Status SynchronizerOptions::Check() const {
@@ -44,6 +48,15 @@ Status SynchronizerOptions::Check() const {
                            " ns is not below half the frame period " +
                            std::to_string(frame_period_ns) +
                            " ns: consecutive frames of one camera could share an instant");
+  }
+  if (mode == SyncMode::kNearest && frame_period_ns <= 0) {
+    return InvalidArgument(
+        "synchronizer mode nearest needs frame_period_ns (the reference camera's frame period)");
+  }
+  if (!reference_camera.empty() && !camera_ids.empty() &&
+      std::find(camera_ids.begin(), camera_ids.end(), reference_camera) == camera_ids.end()) {
+    return InvalidArgument("synchronizer reference_camera '" + reference_camera +
+                           "' is not in camera_ids");
   }
   if (max_latency_ns < tolerance_ns) {
     return InvalidArgument("synchronizer max_latency_ns (" + std::to_string(max_latency_ns) +
@@ -105,6 +118,72 @@ void InstantGrouper::SetCameraActive(int camera, bool active) {
   if (camera >= 0 && camera < static_cast<int>(cameras_.size())) cameras_[camera].active = active;
 }
 
+void InstantGrouper::SetTimeOffset(int camera, int64_t offset_ns) {
+  if (camera >= 0 && camera < static_cast<int>(cameras_.size())) {
+    cameras_[camera].time_offset_ns = offset_ns;
+  }
+}
+
+void InstantGrouper::PlaceNearest(int camera, int64_t time_ns, int64_t handle,
+                                  std::vector<int64_t>* released) {
+  const std::string& reference =
+      options_.reference_camera.empty() ? camera_ids_.front() : options_.reference_camera;
+  if (!anchored_ && camera_ids_[camera] != reference) {
+    deferred_.push_back({camera, time_ns, handle});
+    int64_t earliest = time_ns;
+    for (const Deferred& d : deferred_) earliest = std::min(earliest, d.time_ns);
+    if (newest_time_ - earliest > options_.max_latency_ns) PlaceDeferred(released);
+    return;
+  }
+  CameraState& cs = cameras_[camera];
+  cs.aligned = true;
+  const int64_t key = NearestSlot(camera, time_ns);
+  cs.max_key = std::max(cs.max_key, key);
+  PlaceByKey(camera, key, time_ns, handle, released);
+  if (!deferred_.empty()) PlaceDeferred(released);
+}
+
+void InstantGrouper::PlaceDeferred(std::vector<int64_t>* released) {
+  std::vector<Deferred> deferred = std::move(deferred_);
+  deferred_.clear();
+  std::stable_sort(deferred.begin(), deferred.end(),
+                   [](const Deferred& a, const Deferred& b) { return a.time_ns < b.time_ns; });
+  for (const Deferred& d : deferred) {
+    CameraState& cs = cameras_[d.camera];
+    cs.aligned = true;
+    const int64_t key = NearestSlot(d.camera, d.time_ns);
+    cs.max_key = std::max(cs.max_key, key);
+    PlaceByKey(d.camera, key, d.time_ns, d.handle, released);
+  }
+}
+
+int64_t InstantGrouper::NearestSlot(int camera, int64_t time_ns) {
+  const std::string& reference =
+      options_.reference_camera.empty() ? camera_ids_.front() : options_.reference_camera;
+  const bool is_reference = camera_ids_[camera] == reference;
+  if (!anchored_) {
+    anchored_ = true;
+    anchored_on_reference_ = is_reference;
+    anchor_slot_ = 0;
+    anchor_time_ = time_ns;
+    return 0;
+  }
+  const double periods =
+      static_cast<double>(time_ns - anchor_time_) / static_cast<double>(options_.frame_period_ns);
+  int64_t slot = anchor_slot_ + std::llround(periods);
+  if (is_reference) {
+    // The reference's frames are the slots: never two in one (a frame late by more than half a
+    // period still gets the next slot), a dropped frame keeps its slot empty.
+    if (anchored_on_reference_ && slot <= anchor_slot_ && time_ns > anchor_time_) {
+      slot = anchor_slot_ + 1;
+    }
+    anchored_on_reference_ = true;
+    anchor_slot_ = slot;
+    anchor_time_ = time_ns;
+  }
+  return slot;
+}
+
 InstantGrouper::Group InstantGrouper::NewGroup(int camera, int64_t key, int64_t time_ns,
                                                int64_t handle) const {
   Group g;
@@ -129,7 +208,7 @@ void InstantGrouper::Attach(Group* g, int camera, int64_t time_ns, int64_t handl
     // A second item of one camera for one instant: keep the one nearer the instant's time.
     const int64_t mean = g->MeanTime();
     const bool new_is_nearer = std::llabs(time_ns - mean) < std::llabs(g->times[camera] - mean) &&
-                               options_.mode == SyncMode::kTimestamp;
+                               options_.mode != SyncMode::kFrameCounter;
     ++st.skipped;
     if (!new_is_nearer) {
       released->push_back(handle);
@@ -197,6 +276,7 @@ void InstantGrouper::Add(int camera, int64_t time_ns, uint64_t counter, int64_t 
                          std::vector<int64_t>* released) {
   CameraState& cs = cameras_[camera];
   CameraSyncStats& st = stats_.cameras[camera];
+  time_ns += cs.time_offset_ns;
   ++st.items;
   if (cs.has_counter && counter > cs.last_counter + 1) {
     st.sequence_gaps += counter - cs.last_counter - 1;
@@ -215,6 +295,10 @@ void InstantGrouper::Add(int camera, int64_t time_ns, uint64_t counter, int64_t 
 
   if (options_.mode == SyncMode::kTimestamp) {
     PlaceByTime(camera, time_ns, handle, released);
+    return;
+  }
+  if (options_.mode == SyncMode::kNearest) {
+    PlaceNearest(camera, time_ns, handle, released);
     return;
   }
 
@@ -295,6 +379,7 @@ bool InstantGrouper::Ready(const Group& g) const {
 
 std::vector<InstantGrouper::Emitted> InstantGrouper::PopReady(bool flush,
                                                               std::vector<int64_t>* released) {
+  if (flush && !deferred_.empty()) PlaceDeferred(released);
   std::vector<Emitted> out;
   while (!open_.empty() && (flush || Ready(open_.front()))) {
     Group g = std::move(open_.front());

@@ -17,6 +17,19 @@
 // nearest in time (within the tolerance) or, with a known frame period, the count of periods from
 // the newest instant.
 //
+// Nearest mode (free-running cameras: own phases, own counters): the frames of a reference
+// camera are the instants, one frame period apart (a dropped frame keeps its slot); every other
+// camera's item goes to the slot nearest its time, whatever its phase (within half a period of
+// it by construction), counted in periods from the reference's newest item. Items that come
+// before the reference's first one wait for it (for at most max_latency_ns; then, or at Flush(),
+// the earliest of them anchors the grid). Counters play no part. A second item of
+// one camera for one slot keeps the nearer one (the other is skipped). The instant key is the
+// slot.
+//
+// Time offsets: SetTimeOffset(camera, ns) adds ns to every later item's timestamp of that camera
+// before it is placed (every mode): a calibration's per-camera clock offsets (stamp latency)
+// make the grouping exact where the latencies differ by more than half a period.
+//
 // Streaming emission: an instant is emitted once every active camera has it, or once the stream has
 // moved past it (a newer item beyond the tolerance) and every active camera that misses it has
 // already delivered a later item (per-camera order is assumed), or once the newest item seen is
@@ -47,15 +60,21 @@ namespace plumb {
 enum class SyncMode {
   kTimestamp,     // Group by host timestamp within a tolerance.
   kFrameCounter,  // Group by a hardware frame counter shared by the cameras (hardware trigger).
+  kNearest,       // Each item to the nearest frame time of a reference camera (free-running).
 };
 const char* SyncModeName(SyncMode mode);
-StatusOr<SyncMode> ParseSyncMode(const std::string& name);  // "timestamp" | "frame_counter"
+// "timestamp" | "frame_counter" | "nearest"
+StatusOr<SyncMode> ParseSyncMode(const std::string& name);
 
 struct SynchronizerOptions {
   SyncMode mode = SyncMode::kTimestamp;
   // Nominal frame period of the cameras, ns; 0 = unknown. When given, `tolerance_ns` must be below
   // half of it, and in frame-counter mode it aligns the counter of a camera that joins late.
+  // Required (> 0) in nearest mode: the spacing of the reference's slots.
   int64_t frame_period_ns = 0;
+  // Nearest mode: the camera whose frames are the instants; "" = the first of camera_ids, else
+  // the first camera seen.
+  std::string reference_camera;
   // Largest difference between an item's timestamp and its instant's mean time, ns (timestamp
   // mode); in frame-counter mode, how close a camera's first item must be to an instant to align
   // its counter. The default suits rates up to 100 Hz.
@@ -173,6 +192,8 @@ class InstantGrouper {
   std::vector<Emitted> PopReady(bool flush, std::vector<int64_t>* released);
   // An inactive camera (failed, finished) is no longer waited for.
   void SetCameraActive(int camera, bool active);
+  // Added to the camera's later timestamps before they are placed.
+  void SetTimeOffset(int camera, int64_t offset_ns);
 
   const std::vector<std::string>& camera_ids() const { return camera_ids_; }
   const SyncStats& stats() const { return stats_; }
@@ -190,6 +211,7 @@ class InstantGrouper {
     bool aligned = false;
     int64_t offset = 0;  // Counter-mode key offset.
     int64_t max_key = INT64_MIN;
+    int64_t time_offset_ns = 0;  // SetTimeOffset().
   };
   int AddCamera(const std::string& camera_id);
   bool Ready(const Group& g) const;
@@ -199,6 +221,12 @@ class InstantGrouper {
   void Attach(Group* g, int camera, int64_t time_ns, int64_t handle,
               std::vector<int64_t>* released);
   Group NewGroup(int camera, int64_t key, int64_t time_ns, int64_t handle) const;
+  // Nearest mode: the slot of an item at time_ns of `camera` (re-anchors on the reference).
+  int64_t NearestSlot(int camera, int64_t time_ns);
+  // Nearest mode: places the item, or defers it until the reference has anchored the grid.
+  void PlaceNearest(int camera, int64_t time_ns, int64_t handle, std::vector<int64_t>* released);
+  // Places the deferred items (earliest first; the first anchors the grid if nothing has).
+  void PlaceDeferred(std::vector<int64_t>* released);
 
   SynchronizerOptions options_;
   std::vector<std::string> camera_ids_;
@@ -209,6 +237,17 @@ class InstantGrouper {
   int64_t last_emitted_time_ = 0;
   int64_t last_emitted_key_ = 0;
   int64_t newest_time_ = INT64_MIN;
+  // Nearest mode: the slot grid, anchored at the reference's newest item (or a deferred one).
+  bool anchored_ = false;
+  bool anchored_on_reference_ = false;
+  int64_t anchor_slot_ = 0;
+  int64_t anchor_time_ = 0;
+  struct Deferred {
+    int camera = 0;
+    int64_t time_ns = 0;
+    int64_t handle = 0;
+  };
+  std::vector<Deferred> deferred_;  // Before the reference's first item.
   SyncStats stats_;
 };
 
@@ -253,6 +292,14 @@ class Synchronizer {
   void SetCameraActive(const std::string& camera_id, bool active) {
     StatusOr<int> camera = grouper_.CameraIndex(camera_id);
     if (camera.ok()) grouper_.SetCameraActive(*camera, active);
+  }
+
+  // Adds `offset_ns` to every later timestamp of the camera (e.g. minus its stamp latency from a
+  // calibration) before it is placed. kNotFound for a camera outside camera_ids.
+  Status SetTimeOffset(const std::string& camera_id, int64_t offset_ns) {
+    PLUMB_ASSIGN_OR_RETURN(int camera, grouper_.CameraIndex(camera_id));
+    grouper_.SetTimeOffset(camera, offset_ns);
+    return Status::Ok();
   }
 
   const std::vector<std::string>& camera_ids() const { return grouper_.camera_ids(); }

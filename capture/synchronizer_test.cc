@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <random>
+#include <set>
 
 namespace plumb {
 namespace {
@@ -322,6 +324,147 @@ TEST(SynchronizerTest, WorksOnFrames) {
   EXPECT_EQ(out[2].items[1]->camera_id, "right");
 }
 
+// Free-running cameras: each exposes at its own phase (relative to the reference, anywhere in
+// the period but for a margin of the jitter), stamps with +-0.2 ms jitter and counts from its
+// own random start. Frame f of every camera is nearest to the reference's frame f.
+struct FreeRunning {
+  std::vector<BeadObservation> items;  // In time order.
+  std::vector<uint64_t> counter_start;
+};
+FreeRunning SimulateFreeRunning(const std::vector<std::string>& cameras, int frames,
+                                const std::vector<int64_t>& stamp_offset_ns, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int64_t> phase(-kPeriod / 2 + 1'000'000, kPeriod / 2 - 1'000'000);
+  std::uniform_int_distribution<int64_t> jitter(-200'000, 200'000);
+  std::uniform_int_distribution<uint64_t> start(0, 1'000'000);
+  FreeRunning run;
+  std::vector<int64_t> phases;
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    phases.push_back(c == 0 ? 0 : phase(rng));
+    run.counter_start.push_back(start(rng));
+  }
+  for (int f = 0; f < frames; ++f) {
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      const int64_t t = kStart + f * kPeriod + phases[c] + jitter(rng) + stamp_offset_ns[c];
+      run.items.push_back(Obs(cameras[c], run.counter_start[c] + f, t));
+    }
+  }
+  std::stable_sort(run.items.begin(), run.items.end(),
+                   [](const BeadObservation& a, const BeadObservation& b) {
+                     return a.timestamp_ns < b.timestamp_ns;
+                   });
+  return run;
+}
+
+// Streams `run` through a synchronizer; per instant, the frame indices (counter - start) of its
+// items. Fails the test on an instant with one camera twice (impossible by construction).
+std::vector<std::set<int64_t>> StreamFrames(Synchronizer<BeadObservation>* sync,
+                                            const FreeRunning& run,
+                                            const std::vector<std::string>& cameras) {
+  std::vector<std::set<int64_t>> frames_of_instant;
+  auto collect = [&](std::vector<SyncedInstant<BeadObservation>> instants) {
+    for (const auto& instant : instants) {
+      std::set<int64_t> frames;
+      for (const auto& item : instant.items) {
+        if (!item) continue;
+        const size_t c =
+            std::find(cameras.begin(), cameras.end(), item->camera_id) - cameras.begin();
+        frames.insert(static_cast<int64_t>(item->frame_sequence - run.counter_start[c]));
+      }
+      frames_of_instant.push_back(frames);
+    }
+  };
+  for (const BeadObservation& o : run.items) {
+    EXPECT_TRUE(sync->Add(o).ok());
+    collect(sync->Pop());
+  }
+  collect(sync->Flush());
+  return frames_of_instant;
+}
+
+TEST(SynchronizerTest, NearestModeGroupsFreeRunningCamerasWithRandomPhases) {
+  const std::vector<std::string> cameras = {"ref", "b", "c", "d", "e"};
+  const int frames = 300;
+  const FreeRunning run = SimulateFreeRunning(cameras, frames, {0, 0, 0, 0, 0}, 3);
+  SynchronizerOptions options = Options(cameras);
+  options.mode = SyncMode::kNearest;
+  ASSERT_TRUE(options.Check().ok());
+  Synchronizer<BeadObservation> sync(options);
+  const std::vector<std::set<int64_t>> instants = StreamFrames(&sync, run, cameras);
+  // No drop, no skip, no mis-grouping: every instant holds frame f of every camera.
+  EXPECT_EQ(instants.size(), static_cast<size_t>(frames));
+  for (const std::set<int64_t>& f : instants) EXPECT_EQ(f.size(), 1u);
+  EXPECT_EQ(sync.stats().complete_instants, static_cast<uint64_t>(frames));
+  for (const CameraSyncStats& c : sync.stats().cameras) {
+    EXPECT_EQ(c.grouped, static_cast<uint64_t>(frames)) << c.camera_id;
+    EXPECT_EQ(c.skipped, 0u) << c.camera_id;
+    EXPECT_EQ(c.missed, 0u) << c.camera_id;
+  }
+  // The timestamp mode (a tolerance below half a period) splits these instants.
+  Synchronizer<BeadObservation> by_time(Options(cameras));
+  StreamFrames(&by_time, run, cameras);
+  EXPECT_LT(by_time.stats().complete_instants, static_cast<uint64_t>(frames) / 10);
+  std::printf(
+      "5 free-running cameras, %d frames: nearest mode %llu complete instants, timestamp "
+      "mode (4 ms tolerance) %llu\n",
+      frames, static_cast<unsigned long long>(sync.stats().complete_instants),
+      static_cast<unsigned long long>(by_time.stats().complete_instants));
+}
+
+TEST(SynchronizerTest, NearestModeWithDroppedReferenceFramesAndALateCamera) {
+  const std::vector<std::string> cameras = {"ref", "b", "c"};
+  const FreeRunning run = SimulateFreeRunning(cameras, 60, {0, 0, 0}, 5);
+  std::vector<BeadObservation> items;
+  for (const BeadObservation& o : run.items) {
+    const int64_t f = static_cast<int64_t>(o.frame_sequence - run.counter_start[0]);
+    if (o.camera_id == "ref" && (f == 10 || f == 11 || f == 30)) continue;             // Dropped.
+    if (o.camera_id == "c" && o.frame_sequence - run.counter_start[2] < 20) continue;  // Late.
+    items.push_back(o);
+  }
+  SynchronizerOptions options = Options();  // No camera list: "ref" is the first one seen...
+  options.mode = SyncMode::kNearest;
+  options.reference_camera = "ref";  // ...and named.
+  FreeRunning dropped = run;
+  dropped.items = items;
+  Synchronizer<BeadObservation> sync(options);
+  const std::vector<std::set<int64_t>> instants = StreamFrames(&sync, dropped, cameras);
+  EXPECT_EQ(instants.size(), 60u);  // The slots of the dropped reference frames are kept.
+  for (const std::set<int64_t>& f : instants) EXPECT_EQ(f.size(), 1u);
+  for (const CameraSyncStats& c : sync.stats().cameras) EXPECT_EQ(c.skipped, 0u) << c.camera_id;
+}
+
+TEST(SynchronizerTest, TimeOffsetsCorrectLatenciesBeyondHalfAPeriod) {
+  // Exposures in step, stamps late by 0.6 periods (opposite signs): the stamps of frame f of "b"
+  // and "c" are nearer other frames of the reference until the latencies are corrected.
+  const std::vector<std::string> cameras = {"ref", "b", "c"};
+  const std::vector<int64_t> latency = {0, 20'000'000, -20'000'000};
+  FreeRunning run = SimulateFreeRunning(cameras, 100, latency, 7);
+  SynchronizerOptions options = Options(cameras);
+  options.mode = SyncMode::kNearest;
+  options.tolerance_ns = 1'000'000;
+  auto mixed = [](const std::vector<std::set<int64_t>>& instants) {
+    int n = 0;
+    for (const std::set<int64_t>& f : instants) n += f.size() > 1;
+    return n;
+  };
+  // Exposures in step: no phase, no jitter, only the latencies.
+  for (BeadObservation& o : run.items) {
+    const size_t c = std::find(cameras.begin(), cameras.end(), o.camera_id) - cameras.begin();
+    o.timestamp_ns = kStart +
+                     static_cast<int64_t>(o.frame_sequence - run.counter_start[c]) * kPeriod +
+                     latency[c];
+  }
+  Synchronizer<BeadObservation> plain(options);
+  EXPECT_GT(mixed(StreamFrames(&plain, run, cameras)), 90);
+  Synchronizer<BeadObservation> corrected(options);
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    ASSERT_TRUE(corrected.SetTimeOffset(cameras[c], -latency[c]).ok());
+  }
+  EXPECT_EQ(mixed(StreamFrames(&corrected, run, cameras)), 0);
+  EXPECT_EQ(corrected.stats().complete_instants, 100u);
+  EXPECT_EQ(corrected.SetTimeOffset("zz", 0).code(), StatusCode::kNotFound);
+}
+
 TEST(SynchronizerTest, RefusesBadOptionsAndItems) {
   SynchronizerOptions options = Options();
   options.tolerance_ns = kPeriod / 2 + 1;
@@ -339,6 +482,16 @@ TEST(SynchronizerTest, RefusesBadOptionsAndItems) {
   EXPECT_TRUE(Options().Check().ok());
   EXPECT_FALSE(ParseSyncMode("sometimes").ok());
   EXPECT_EQ(*ParseSyncMode("frame_counter"), SyncMode::kFrameCounter);
+  EXPECT_EQ(*ParseSyncMode("nearest"), SyncMode::kNearest);
+  options = Options({"a", "b"});
+  options.mode = SyncMode::kNearest;
+  options.frame_period_ns = 0;
+  s = options.Check();
+  EXPECT_NE(s.message().find("frame_period_ns"), std::string::npos) << s.message();
+  options.frame_period_ns = kPeriod;
+  options.reference_camera = "q";
+  s = options.Check();
+  EXPECT_NE(s.message().find("'q' is not in camera_ids"), std::string::npos) << s.message();
 
   Synchronizer<BeadObservation> sync(Options({"a"}));
   Status unknown = sync.Add(Obs("zz", 0, kStart));
