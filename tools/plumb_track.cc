@@ -248,23 +248,21 @@ Status CheckFrameTimes(const CameraJob& job, double period_ns) {
   for (size_t i = 1; i < job.frames.size(); ++i) {
     const FrameTime& a = job.frames[i - 1];
     const FrameTime& b = job.frames[i];
-    const std::string frame = "frame " + std::to_string(b.sequence);
     if (b.time_ns <= a.time_ns) {
-      return InvalidArgument(where + ": " + frame + " at " + std::to_string(b.time_ns) + " ns " +
-                             (b.time_ns == a.time_ns ? "repeats the time of" : "is before") +
-                             " frame " + std::to_string(a.sequence) +
-                             ": a camera's frame times must increase");
+      return InvalidArgument(
+          fmt::format("{}: frame {} at {} ns {} frame {}: a camera's frame times must increase",
+                      where, b.sequence, b.time_ns,
+                      b.time_ns == a.time_ns ? "repeats the time of" : "is before", a.sequence));
     }
     const double late = static_cast<double>(b.time_ns - a.time_ns) -
                         static_cast<double>(b.sequence - a.sequence) * period_ns;
     if (period_ns > 0 && late > kClockJumpPeriods * period_ns) {
-      return InvalidArgument(
-          where + ": the clock jumps by " + fmt::format("{:.3f}", late * 1e-9) + " s at " + frame +
-          " (after frame " + std::to_string(a.sequence) + ", frame period " +
-          fmt::format("{:.3f}", period_ns * 1e-6) +
-          " ms; a gap this long without missing frame counters cannot be related to the other "
-          "cameras' times: split the recording there, or give timestamps.csv a frame column "
-          "when frames were lost)");
+      return InvalidArgument(fmt::format(
+          "{}: the clock jumps by {:.3f} s at frame {} (after frame {}, frame period {:.3f} ms; a "
+          "gap this long without missing frame counters cannot be related to the other cameras' "
+          "times: split the recording there, or give timestamps.csv a frame column when frames "
+          "were lost)",
+          where, late * 1e-9, b.sequence, a.sequence, period_ns * 1e-6));
     }
   }
   return Status::Ok();
