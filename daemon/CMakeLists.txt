@@ -21,11 +21,14 @@ const char kEmbeddedDefaultConfig[] = R\"plumbd_yaml(@_plumbd_yaml@)plumbd_yaml\
 }  // namespace plumb::plumbd
 " @ONLY)
 
+# HMAC-SHA256 of the signed LCM messages (daemon/signed_message.h): OpenSSL's libcrypto.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+
 plumb_add_folder_library(
   NAME plumb_daemon
   DIRS .
   LINK_PUBLIC plumb_solver plumb_capture_backends plumb_proto yaml-cpp nlohmann_json::nlohmann_json
-              Threads::Threads
+              Threads::Threads OpenSSL::Crypto
   TEST_LINK plumb_proto
   # What an application embedding plumbd needs: run it, configure it, read its LCM messages and
   # its observation logs.

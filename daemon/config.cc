@@ -6,6 +6,7 @@
 #include "daemon/config.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -42,6 +43,20 @@ Status ApplyTrackerOptions(const std::map<std::string, std::string>& values,
   const io::YamlNode map = io::YamlMapOf(values);
   return tracker::ReadTrackerSection(io::YamlValue(map, "", "tracker"), options);
 }
+
+std::string ControlSocketPath(const SecurityConfig& security) {
+  if (security.control_socket == "none") return "";
+  if (!security.control_socket.empty()) return security.control_socket;
+  // systemd's RuntimeDirectory= (a colon-separated list when there are several: the first).
+  const char* runtime = std::getenv("RUNTIME_DIRECTORY");
+  if (runtime != nullptr && *runtime != '\0') {
+    const std::string dir(runtime);
+    return dir.substr(0, dir.find(':')) + "/plumbd.sock";
+  }
+  return "/run/plumb/plumbd.sock";
+}
+
+std::string SignedChannel(const std::string& channel) { return channel + "_SIGNED"; }
 
 StatusOr<ConfigOverride> ParseConfigOverride(const std::string& text) {
   const size_t eq = text.find('=');
@@ -373,6 +388,26 @@ const OptionTable<SolverConfig>& SolverTable() {
   return *table;
 }
 
+const OptionTable<SecurityConfig>& SecurityTable() {
+  using S = SecurityConfig;
+  static const auto* table =
+      &(*new OptionTable<S>())
+           .Text("control_socket", &S::control_socket,
+                 "the Unix socket of plumb ctl (\"\" = $RUNTIME_DIRECTORY/plumbd.sock or "
+                 "/run/plumb/plumbd.sock, none = no socket)")
+           .Text("key_file", &S::key_file,
+                 "HMAC-SHA256 key of signed LCM commands and observations (mode 0600)")
+           .Bool("allow_unsigned_commands", &S::allow_unsigned_commands,
+                 "obey unsigned command_t over LCM (closed networks only)")
+           .Bool("allow_unsigned_observations", &S::allow_unsigned_observations,
+                 "accept unsigned bead_observation_t over LCM (closed networks only)")
+           .Number("replay_window_s", &S::replay_window_s, Range::Closed(0.1, 3600.0),
+                   "signed messages older or newer than this are refused, s")
+           .Int("nonce_cache_size", &S::nonce_cache_size, IntRange::Closed(16, 10000000),
+                "nonces remembered against replay");
+  return *table;
+}
+
 // backends: {<name>: {key: value}}: each backend's options, read by the backend.
 Status ReadBackends(const YamlValue& v, DaemonConfig* config) {
   PLUMB_RETURN_IF_ERROR(v.ExpectMap());
@@ -424,7 +459,9 @@ const OptionTable<DaemonConfig>& ConfigTable() {
            .Section("publish", &D::publish, PublishTable(), "what is published and kept")
            .Section("persistence", &D::persistence, PersistenceTable(),
                     "durability of the observation log")
-           .Section("solver", &D::solver, SolverTable(), "solver options");
+           .Section("solver", &D::solver, SolverTable(), "solver options")
+           .Section("security", &D::security, SecurityTable(),
+                    "the control socket, signed LCM messages");
   return *table;
 }
 

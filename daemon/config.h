@@ -76,6 +76,27 @@ struct PersistenceConfig {
   double fsync_interval_s = 0.5;  // ...or this long after the first unsynced one.
 };
 
+// Who may command plumbd and publish observations to it (proto/README.md, "Signed messages").
+struct SecurityConfig {
+  // The Unix socket of `plumb ctl` (mode 0660: the file permissions are the access control).
+  // "" = $RUNTIME_DIRECTORY/plumbd.sock under systemd, else /run/plumb/plumbd.sock; "none" = no
+  // socket.
+  std::string control_socket;
+  // The HMAC-SHA256 key shared by the room's hosts and clients ("" = none); refused when group
+  // or others may read it. "$CREDENTIALS_DIRECTORY/<name>" takes systemd's LoadCredential=.
+  std::string key_file;
+  // Closed networks only: obey command_t on the command channel / accept bead_observation_t on
+  // the observations channel without a signature (a warning at start says so).
+  bool allow_unsigned_commands = false;
+  bool allow_unsigned_observations = false;
+  double replay_window_s = 30.0;  // Signed messages older or newer than this are refused.
+  int nonce_cache_size = 100000;  // Nonces remembered against replay.
+};
+// The control socket's path: `control_socket` resolved as described there ("" for "none").
+std::string ControlSocketPath(const SecurityConfig& security);
+// The channel of the signed envelopes of `channel`'s messages: `channel`_SIGNED.
+std::string SignedChannel(const std::string& channel);
+
 // Solver options that make sense to set from the daemon's config.
 struct SolverConfig {
   std::string distortion = "k1k2";    // none | k1 | k1k2 | k1k2p1p2 | full (k1 k2 p1 p2 k3).
@@ -104,6 +125,7 @@ struct DaemonConfig {
   PublishConfig publish;
   PersistenceConfig persistence;
   SolverConfig solver;
+  SecurityConfig security;
 
   bool RunsCapture() const { return role != Role::kSolver; }
   bool RunsSolver() const { return role != Role::kCapture; }

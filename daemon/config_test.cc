@@ -60,6 +60,28 @@ TEST(ConfigTest, EmbeddedDefaultIsASyntheticRoomInRoleAll) {
   EXPECT_TRUE(c->collection.auto_solve);
 }
 
+TEST(ConfigTest, TheDefaultObeysNoUnsignedLcmCommandAndListensOnTheRuntimeDirectory) {
+  const StatusOr<DaemonConfig> c = LoadConfig("default");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_FALSE(c->security.allow_unsigned_commands);
+  EXPECT_FALSE(c->security.allow_unsigned_observations);
+  EXPECT_EQ(c->security.key_file, "");
+  EXPECT_EQ(c->security.replay_window_s, 30.0);
+  EXPECT_EQ(SignedChannel(c->lcm.command_channel), "PLUMB_COMMAND_SIGNED");
+  ::unsetenv("RUNTIME_DIRECTORY");
+  EXPECT_EQ(ControlSocketPath(c->security), "/run/plumb/plumbd.sock");
+  ::setenv("RUNTIME_DIRECTORY", "/run/plumb-a:/run/plumb-b", 1);
+  EXPECT_EQ(ControlSocketPath(c->security), "/run/plumb-a/plumbd.sock");
+  ::unsetenv("RUNTIME_DIRECTORY");
+  SecurityConfig s;
+  s.control_socket = "none";
+  EXPECT_EQ(ControlSocketPath(s), "");
+  s.control_socket = "/tmp/x.sock";
+  EXPECT_EQ(ControlSocketPath(s), "/tmp/x.sock");
+  ExpectError("security: {replay_window_s: 0}\n", "security.replay_window_s", "");
+  ExpectError("security: {allow_unsigned_command: true}\n", "allow_unsigned_commands", "");
+}
+
 TEST(ConfigTest, InstalledFileEqualsTheEmbeddedDefault) {
   const char* src = std::getenv("PLUMB_SOURCE_DIR");
   if (src == nullptr) GTEST_SKIP() << "PLUMB_SOURCE_DIR not set (run through ctest)";

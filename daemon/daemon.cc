@@ -24,9 +24,11 @@
 
 #include "daemon/capture_runner.h"
 #include "daemon/collector.h"
+#include "daemon/control_socket.h"
 #include "daemon/event_log.h"
 #include "daemon/lcm_messages.h"
 #include "daemon/sd_notify.h"
+#include "daemon/signed_message.h"
 #include "daemon/state_directory.h"
 #include "solver/io/text_file.h"
 #include "solver/logging.h"
@@ -109,10 +111,21 @@ class Daemon::Impl {
   Status Setup();
   void Teardown();
   Status SetupSolver(const std::vector<CameraInfo>& cameras);
+  Status SetupSecurity();
 
   // LCM handlers (main thread).
   void OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void OnSignedCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void OnObservation(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void OnSignedObservation(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  // Verifies a signed envelope of `fingerprint`'s type; counts and warns when refused.
+  std::optional<std::vector<uint8_t>> Verify(const lcm::ReceiveBuffer* rbuf,
+                                             const std::string& channel, int64_t fingerprint);
+  void CountRefusal(Refusal why, const std::string& channel, const std::string& text);
+  // The command's effect, after its authentication; returns the reply text.
+  std::string HandleCommand(const command_t& m, const std::string& via);
+  void HandleObservation(const uint8_t* data, uint32_t size);
+  ControlReply OnControlRequest(const std::vector<uint8_t>& request, const ControlPeer& peer);
   void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
 
   // State machine.
@@ -127,6 +140,8 @@ class Daemon::Impl {
 
   void Tick();
   void PublishStatus();
+  status_v2_t CurrentStatusV2() const;
+  status_v3_t CurrentStatus() const;  // status_v2_t's fields and the refusal counters.
   void PublishCalibrationMessage(const std::vector<uint8_t>& bytes);
   void Publish(const std::string& channel, const std::vector<uint8_t>& bytes);
   std::string StatusLine() const;
@@ -153,6 +168,17 @@ class Daemon::Impl {
   Warnings warnings_;
   int64_t bad_messages_ = 0;
   int64_t ignored_observations_ = 0;
+  std::string last_reply_;  // The text of the last Reply(), for the control socket.
+
+  // Authentication (kept across reloads: the counters are since the start of the process).
+  std::optional<Verifier> verifier_;  // With the key file's key, or role all's local key.
+  bool key_from_file_ = false;        // Else nobody else can sign: no signed command channel.
+  std::unique_ptr<ControlSocket> control_;
+  struct Refused {
+    int64_t unsigned_messages = 0, bad_signature = 0, wrong_key = 0, replayed = 0, stale = 0,
+            malformed = 0;
+  } refused_;
+  int64_t control_commands_ = 0;
 
   // Frames and drops reported by capture hosts (role solver), by camera id.
   struct RemoteCamera {
@@ -228,8 +254,10 @@ Status Daemon::Impl::Run() {
     int timeout_ms =
         static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count());
     timeout_ms = std::clamp(timeout_ms, 0, 50);  // The collector is drained at >= 20 Hz.
-    pollfd fds[3] = {{lcm_->getFileno(), POLLIN, 0}, {sig_fd, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
-    const int n = ::poll(fds, 3, timeout_ms);
+    std::vector<pollfd> fds = {
+        {lcm_->getFileno(), POLLIN, 0}, {sig_fd, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
+    if (control_) control_->AppendPollFds(&fds);
+    const int n = ::poll(fds.data(), static_cast<nfds_t>(fds.size()), timeout_ms);
     if (n < 0 && errno != EINTR) {
       status = Internal(std::string("poll: ") + std::strerror(errno));
       break;
@@ -253,6 +281,12 @@ Status Daemon::Impl::Run() {
     if (n > 0 && (fds[2].revents & POLLIN)) {
       uint64_t v;
       (void)::read(wake_fd_, &v, sizeof(v));
+    }
+    if (control_) {
+      // Also when nothing is ready: a silent client's timeout runs out.
+      control_->Service(fds, [this](const std::vector<uint8_t>& request, const ControlPeer& peer) {
+        return OnControlRequest(request, peer);
+      });
     }
     if (job_) {
       bool done;
@@ -310,17 +344,30 @@ Status Daemon::Impl::Setup() {
                        "' (for udpm:// the host needs a multicast route, e.g. `ip route add "
                        "224.0.0.0/4 dev lo` for a single host)");
   }
+  PLUMB_RETURN_IF_ERROR(SetupSecurity());
   // LCM queues at most 30 messages per subscription by default and silently drops the rest
   // when the handler falls behind a burst; 16 cameras at 60 fps need far more.
   lcm_->subscribe(config_.lcm.command_channel, &Impl::OnCommand, this)
       ->setQueueCapacity(kQueueCapacity);
+  if (verifier_ && key_from_file_) {
+    lcm_->subscribe(SignedChannel(config_.lcm.command_channel), &Impl::OnSignedCommand, this)
+        ->setQueueCapacity(kQueueCapacity);
+  }
 
   std::vector<CameraInfo> cameras;
   if (config_.RunsCapture()) {
     PLUMB_ASSIGN_OR_RETURN(capture_,
                            CaptureRunner::Start(config_, [this](const bead_observation_t& m) {
                              const std::vector<uint8_t> bytes = Encode(m);
-                             Publish(config_.lcm.observations_channel, bytes);
+                             if (!verifier_) {
+                               Publish(config_.lcm.observations_channel, bytes);
+                               return;
+                             }
+                             // The key is only read: camera threads may sign concurrently.
+                             auto envelope = SignMessage(verifier_->key(), bytes, NowNanos());
+                             if (envelope.ok()) {
+                               Publish(SignedChannel(config_.lcm.observations_channel), *envelope);
+                             }
                            }));
     for (const std::string& w : capture_->warnings()) warnings_.Add("camera:" + w, w);
     for (const CameraCaptureInfo& c : capture_->Cameras()) {
@@ -335,6 +382,11 @@ Status Daemon::Impl::Setup() {
     PLUMB_RETURN_IF_ERROR(SetupSolver(cameras));
     lcm_->subscribe(config_.lcm.observations_channel, &Impl::OnObservation, this)
         ->setQueueCapacity(kQueueCapacity);
+    if (verifier_) {
+      lcm_->subscribe(SignedChannel(config_.lcm.observations_channel), &Impl::OnSignedObservation,
+                      this)
+          ->setQueueCapacity(kQueueCapacity);
+    }
     // Release 1's hosts publish status_t on the status channel only, current ones status_v2_t
     // beside it.
     lcm_->subscribe(config_.lcm.status_channel, &Impl::OnStatus, this)
@@ -349,6 +401,66 @@ Status Daemon::Impl::Setup() {
   next_status_ = now;
   next_republish_ = now;
   next_watchdog_ = now;
+  return Status::Ok();
+}
+
+Status Daemon::Impl::SetupSecurity() {
+  const SecurityConfig& security = config_.security;
+  VerifierOptions options;
+  options.replay_window_s = security.replay_window_s;
+  options.nonce_cache_size = security.nonce_cache_size;
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  std::optional<HmacKey> key;
+  if (!security.key_file.empty()) {
+    PLUMB_ASSIGN_OR_RETURN(key, LoadKeyFile(security.key_file));
+  } else if (config_.role == Role::kAll) {
+    // The capture threads sign what this process's solver reads; nobody else has the key.
+    PLUMB_ASSIGN_OR_RETURN(key, RandomKey());
+  }
+  // A reload with the same key keeps the nonces seen: a message cannot be replayed after one.
+  const bool same = key && verifier_ && verifier_->key().bytes == key->bytes &&
+                    key_from_file_ == !security.key_file.empty();
+  if (!key) {
+    verifier_.reset();
+  } else if (!same) {
+    verifier_.emplace(std::move(*key), options);
+  }
+  key_from_file_ = !security.key_file.empty();
+  if (key_from_file_) {
+    PLUMB_LOG(kInfo, kLogCategory)
+        << "signed LCM messages: key " << verifier_->key().id << " from " << security.key_file;
+  }
+  if (security.allow_unsigned_commands) {
+    warnings_.Add("security:commands",
+                  "security.allow_unsigned_commands is on: anyone on the LCM network can "
+                  "command this daemon (closed networks only)");
+  }
+  if (security.allow_unsigned_observations && config_.RunsSolver()) {
+    warnings_.Add("security:observations",
+                  "security.allow_unsigned_observations is on: anyone on the LCM network can "
+                  "add observations (closed networks only)");
+  }
+  if (config_.role == Role::kCapture && !verifier_) {
+    warnings_.Add("security:capture",
+                  "no security.key_file: observations are published unsigned, and a solver "
+                  "accepts them only with security.allow_unsigned_observations");
+  }
+  const std::string path = ControlSocketPath(security);
+  if (!path.empty()) {
+    ControlSocketOptions socket_options;
+    socket_options.path = path;
+    auto opened = ControlSocket::Open(socket_options);
+    if (opened.ok()) {
+      control_ = std::move(*opened);
+      PLUMB_LOG(kInfo, kLogCategory) << "control socket " << path << " (mode 0660)";
+    } else if (!security.control_socket.empty()) {
+      return opened.status();  // Asked for by the config: a start without it is wrong.
+    } else {
+      warnings_.Add("control-socket", opened.status().message() +
+                                          "; plumb ctl cannot reach this daemon (set "
+                                          "security.control_socket)");
+    }
+  }
   return Status::Ok();
 }
 
@@ -435,6 +547,7 @@ void Daemon::Impl::Teardown() {
   log_.reset();
   collector_.reset();
   state_dir_.reset();
+  control_.reset();
   lcm_.reset();
 }
 
@@ -444,9 +557,49 @@ void Daemon::Impl::Publish(const std::string& channel, const std::vector<uint8_t
 }
 
 void Daemon::Impl::Reply(int64_t request_id, const std::string& text) {
+  last_reply_ = text;
   reply_ = "request " + std::to_string(request_id) + ": " + text;
   reply_until_ = Clock::now() + std::chrono::seconds(5);
   PLUMB_LOG(kInfo, kLogCategory) << reply_;
+}
+
+void Daemon::Impl::CountRefusal(Refusal why, const std::string& channel, const std::string& text) {
+  switch (why) {
+    case Refusal::kUnsigned:
+      ++refused_.unsigned_messages;
+      break;
+    case Refusal::kBadSignature:
+      ++refused_.bad_signature;
+      break;
+    case Refusal::kWrongKey:
+      ++refused_.wrong_key;
+      break;
+    case Refusal::kReplayed:
+      ++refused_.replayed;
+      break;
+    case Refusal::kStale:
+      ++refused_.stale;
+      break;
+    case Refusal::kMalformed:
+      ++refused_.malformed;
+      break;
+    case Refusal::kNone:
+      return;
+  }
+  warnings_.Add(std::string("refused:") + RefusalName(why) + ":" + channel,
+                "refused a message on " + channel + " (" + RefusalName(why) + "): " + text);
+}
+
+std::optional<std::vector<uint8_t>> Daemon::Impl::Verify(const lcm::ReceiveBuffer* rbuf,
+                                                         const std::string& channel,
+                                                         int64_t fingerprint) {
+  VerifyResult r =
+      verifier_->Verify(rbuf->data, static_cast<int>(rbuf->data_size), fingerprint, NowNanos());
+  if (r.refusal != Refusal::kNone) {
+    CountRefusal(r.refusal, channel, r.why);
+    return std::nullopt;
+  }
+  return std::move(r.payload);
 }
 
 void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
@@ -458,78 +611,142 @@ void Daemon::Impl::OnCommand(const lcm::ReceiveBuffer* rbuf, const std::string& 
     return;
   }
   if (!m->target.empty() && m->target != config_.name) return;  // For another instance.
-  const Status valid = CheckCommand(*m);
+  if (!config_.security.allow_unsigned_commands) {
+    CountRefusal(Refusal::kUnsigned, channel,
+                 "unsigned commands over LCM are not obeyed (use plumb ctl on this host, or "
+                 "sign with --key; security.allow_unsigned_commands re-enables them)");
+    Reply(m->request_id, "refused: unsigned command over LCM (sign it: plumb ctl --key)");
+    PublishStatus();
+    return;
+  }
+  (void)HandleCommand(*m, channel);
+}
+
+void Daemon::Impl::OnSignedCommand(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  const auto payload = Verify(rbuf, channel, command_t::getHash());
+  if (!payload) return;
+  auto m = DecodeCommand(payload->data(), static_cast<int>(payload->size()));
+  if (!m.ok()) {
+    CountRefusal(Refusal::kMalformed, channel, m.status().message());
+    return;
+  }
+  if (!m->target.empty() && m->target != config_.name) return;
+  (void)HandleCommand(*m, channel);
+}
+
+ControlReply Daemon::Impl::OnControlRequest(const std::vector<uint8_t>& request,
+                                            const ControlPeer& peer) {
+  const std::string who =
+      "uid " + std::to_string(peer.uid) + " (pid " + std::to_string(peer.pid) + ")";
+  auto m = DecodeCommand(request.data(), static_cast<int>(request.size()));
+  if (!m.ok()) {
+    ++bad_messages_;
+    warnings_.Add("bad:control", "ignored a bad request on the control socket from " + who + ": " +
+                                     m.status().message());
+    return ControlReply{"refused: " + m.status().message(), {}};
+  }
+  if (!m->target.empty() && m->target != config_.name) {
+    return ControlReply{"refused: this is plumbd '" + config_.name + "', not '" + m->target + "'",
+                        Encode(CurrentStatus())};
+  }
+  ++control_commands_;
+  PLUMB_LOG(kInfo, kLogCategory) << "control socket: " << CommandName(m->command) << " from "
+                                 << who;
+  const std::string text = HandleCommand(*m, "the control socket");
+  const bool refused = text.find("refused") != std::string::npos;
+  return ControlReply{(refused ? "refused: " : "ok: ") + text, Encode(CurrentStatus())};
+}
+
+std::string Daemon::Impl::HandleCommand(const command_t& m, const std::string& via) {
+  last_reply_.clear();
+  const Status valid = CheckCommand(m);
   if (!valid.ok()) {
     ++bad_messages_;
     // One warning kind per problem ("unknown command 42", "unprintable target", ...).
     warnings_.Add("command:" + valid.message().substr(0, valid.message().find(" (")),
-                  "ignored a command on " + channel + ": " + valid.message());
-    Reply(m->request_id, "refused: " + valid.message());
+                  "ignored a command on " + via + ": " + valid.message());
+    Reply(m.request_id, "refused: " + valid.message());
     PublishStatus();
-    return;
+    return last_reply_;
   }
-  const std::string name = CommandName(m->command);
-  switch (m->command) {
+  switch (m.command) {
     case command_t::START: {
       int hanging = session_.hanging;
-      if (!m->argument.empty()) {
+      if (!m.argument.empty()) {
         int h = 0;
-        if (!io::ParseInt(m->argument, &h) || h < 0 || h > 1000) {
+        if (!io::ParseInt(m.argument, &h) || h < 0 || h > 1000) {
           ++bad_messages_;
-          Reply(m->request_id, "start refused: argument '" + m->argument +
-                                   "' is not a hanging number in [0, 1000]");
+          Reply(m.request_id, "start refused: argument '" + m.argument +
+                                  "' is not a hanging number in [0, 1000]");
           break;
         }
         hanging = h;
       }
       if (state_ == State::kSolving || state_ == State::kPublishing) {
-        Reply(m->request_id, "start refused: a solve is running");
+        Reply(m.request_id, "start refused: a solve is running");
         break;
       }
       Start(hanging, "command");
-      Reply(m->request_id, "start: collecting, hanging " + std::to_string(hanging));
+      Reply(m.request_id, "start: collecting, hanging " + std::to_string(hanging));
       break;
     }
     case command_t::STOP:
       if (state_ == State::kCollecting || state_ == State::kError) {
         StopCollecting("stopped by command");
-        Reply(m->request_id, "stop: idle");
+        Reply(m.request_id, "stop: idle");
       } else {
-        Reply(m->request_id, std::string("stop: nothing to stop (") +
-                                 StateName(static_cast<int8_t>(state_)) + ")");
+        Reply(m.request_id, std::string("stop: nothing to stop (") +
+                                StateName(static_cast<int8_t>(state_)) + ")");
       }
       break;
     case command_t::SOLVE:
       if (!config_.RunsSolver()) {
         if (capture_) capture_->SetCollecting(false, session_.hanging);
         SetState(State::kIdle, "capture stopped (the solver instance solves)");
-        Reply(m->request_id, "solve: capture stopped; the solver instance solves");
+        Reply(m.request_id, "solve: capture stopped; the solver instance solves");
       } else if (job_) {
-        Reply(m->request_id, "solve refused: a solve is already running");
+        Reply(m.request_id, "solve refused: a solve is already running");
       } else {
         BeginSolve("command");
-        Reply(m->request_id, job_ ? "solve: solving" : "solve refused: " + state_message_);
+        Reply(m.request_id, job_ ? "solve: solving" : "solve refused: " + state_message_);
       }
       break;
     case command_t::RESET:
       if (job_) {
-        Reply(m->request_id, "reset refused: a solve is running");
+        Reply(m.request_id, "reset refused: a solve is running");
       } else {
         Reset();
-        Reply(m->request_id, "reset: collection discarded");
+        Reply(m.request_id, "reset: collection discarded");
       }
       break;
     case command_t::STATUS:
-      Reply(m->request_id, "status");
+      Reply(m.request_id, "status");
       break;
     default:
       break;
   }
   PublishStatus();
+  return last_reply_;
 }
 
 void Daemon::Impl::OnObservation(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-  auto m = DecodeBeadObservation(rbuf->data, static_cast<int>(rbuf->data_size));
+  if (!config_.security.allow_unsigned_observations) {
+    CountRefusal(Refusal::kUnsigned, channel,
+                 "unsigned observations are not accepted (capture hosts sign them with "
+                 "security.key_file; security.allow_unsigned_observations re-enables them)");
+    return;
+  }
+  HandleObservation(static_cast<const uint8_t*>(rbuf->data), rbuf->data_size);
+}
+
+void Daemon::Impl::OnSignedObservation(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  const auto payload = Verify(rbuf, channel, bead_observation_t::getHash());
+  if (payload) HandleObservation(payload->data(), static_cast<uint32_t>(payload->size()));
+}
+
+void Daemon::Impl::HandleObservation(const uint8_t* data, uint32_t size) {
+  const std::string& channel = config_.lcm.observations_channel;
+  auto m = DecodeBeadObservation(data, static_cast<int>(size));
   if (!m.ok()) {
     ++bad_messages_;
     warnings_.Add("bad:" + channel,
@@ -555,7 +772,7 @@ void Daemon::Impl::OnObservation(const lcm::ReceiveBuffer* rbuf, const std::stri
     return;
   }
   // Persist first: what is in the dataset is on disk.
-  const Status written = log_->Append(channel, NowMicros(), rbuf->data, rbuf->data_size);
+  const Status written = log_->Append(channel, NowMicros(), data, size);
   if (!written.ok()) {
     EnterError(written.message() + "; collection paused (free space, then `plumb ctl start`)");
     return;
@@ -836,6 +1053,27 @@ std::string Daemon::Impl::StatusLine() const {
 
 void Daemon::Impl::PublishStatus() {
   if (!lcm_) return;
+  const status_v2_t s = CurrentStatusV2();
+  status_v3_t v3 = CurrentStatus();
+  Publish(VersionedChannel(config_.lcm.status_channel, 3), Encode(v3));
+  // The earlier layouts, for the clients of releases 1 and 2 (proto/README.md).
+  Publish(VersionedChannel(config_.lcm.status_channel, 2), Encode(s));
+  Publish(config_.lcm.status_channel, LegacyStatusMessage(s, config_.lcm.status_channel));
+}
+
+status_v3_t Daemon::Impl::CurrentStatus() const {
+  status_v3_t s = ToStatusV3(CurrentStatusV2());
+  s.refused_unsigned = refused_.unsigned_messages;
+  s.refused_bad_signature = refused_.bad_signature;
+  s.refused_wrong_key = refused_.wrong_key;
+  s.refused_replayed = refused_.replayed;
+  s.refused_stale = refused_.stale;
+  s.refused_malformed = refused_.malformed;
+  s.control_commands = control_commands_;
+  return s;
+}
+
+status_v2_t Daemon::Impl::CurrentStatusV2() const {
   status_v2_t s;
   s.utime = NowMicros();
   s.source = config_.name;
@@ -896,9 +1134,7 @@ void Daemon::Impl::PublishStatus() {
     }
   }
   s.num_warnings = static_cast<int32_t>(s.warnings.size());
-  Publish(VersionedChannel(config_.lcm.status_channel, 2), Encode(s));
-  // For the clients of release 1, during the deprecation period (proto/README.md).
-  Publish(config_.lcm.status_channel, LegacyStatusMessage(s, config_.lcm.status_channel));
+  return s;
 }
 
 }  // namespace plumb::plumbd

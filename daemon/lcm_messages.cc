@@ -216,6 +216,32 @@ StatusOr<ReceivedStatus> DecodeAnyStatus(const void* data, int size) {
   return r;
 }
 
+StatusOr<status_v3_t> DecodeStatusV3(const void* data, int size) {
+  WireWalker w(data, size);
+  const int32_t n = WalkStatusV1Fields(w, status_v3_t::getHash());
+  if (n >= 0) {
+    w.Skip(int64_t{n} * (8 + 4 + 1)) && w.Skip(7 * 8);  // status_v2_t's, then the counters.
+  }
+  return FinishDecode<status_v3_t>(w, data, size);
+}
+
+StatusOr<signed_message_t> DecodeSignedMessage(const void* data, int size) {
+  WireWalker w(data, size);
+  int32_t n = 0;
+  w.Hash(signed_message_t::getHash()) && w.Skip(8) && w.String(kMaxKeyIdLength, "key_id") &&
+      w.Skip(8 + 16) && w.Count(kMaxSignedPayload, &n, "payload_size") && w.Skip(n) && w.Skip(32);
+  return FinishDecode<signed_message_t>(w, data, size);
+}
+
+status_v3_t ToStatusV3(const status_v2_t& s) {
+  status_v3_t v3{};
+  CopyStatusV1Fields(s, &v3);
+  v3.incomplete = s.incomplete;
+  v3.frame_rate_hz = s.frame_rate_hz;
+  v3.camera_state = s.camera_state;
+  return v3;
+}
+
 status_t ToStatusV1(const status_v2_t& s) {
   status_t old;
   CopyStatusV1Fields(s, &old);

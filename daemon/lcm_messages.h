@@ -11,8 +11,10 @@
 #include "plumb/bead_observation_t.hpp"
 #include "plumb/calibration_t.hpp"
 #include "plumb/command_t.hpp"
+#include "plumb/signed_message_t.hpp"
 #include "plumb/status_t.hpp"
 #include "plumb/status_v2_t.hpp"
+#include "plumb/status_v3_t.hpp"
 #include "solver/calibration.h"
 #include "solver/observation.h"
 #include "solver/status.h"
@@ -24,6 +26,8 @@ constexpr int kMaxBeadsPerObservation = 1024;
 constexpr int kMaxIdLength = 128;
 constexpr int kMaxCamerasPerMessage = 4096;
 constexpr int kMaxTextLength = 4096;
+constexpr int kMaxSignedPayload = 65536;  // A bead_observation_t of 1024 beads is ~27 KB.
+constexpr int kMaxKeyIdLength = 64;
 
 // Decodes bytes received on an LCM channel. kInvalidArgument (saying what is wrong: size,
 // fingerprint, a length field) for truncated, random or foreign packets; never throws, never
@@ -32,7 +36,10 @@ StatusOr<bead_observation_t> DecodeBeadObservation(const void* data, int size);
 StatusOr<command_t> DecodeCommand(const void* data, int size);
 StatusOr<status_t> DecodeStatus(const void* data, int size);
 StatusOr<status_v2_t> DecodeStatusV2(const void* data, int size);
+StatusOr<status_v3_t> DecodeStatusV3(const void* data, int size);
 StatusOr<calibration_t> DecodeCalibration(const void* data, int size);
+// The envelope only; daemon/signed_message.h verifies it.
+StatusOr<signed_message_t> DecodeSignedMessage(const void* data, int size);
 
 // A status as another plumbd publishes it: a status_v2_t, or status_t (release 1's layout, all
 // a release-1 host sends). `extended` is false for a status_t: its incomplete, frame_rate_hz and
@@ -53,6 +60,8 @@ std::string VersionedChannel(const std::string& channel, int version);
 std::vector<uint8_t> LegacyStatusMessage(const status_v2_t& s, const std::string& channel);
 // Release 1's layout of a status: the fields status_t has.
 status_t ToStatusV1(const status_v2_t& s);
+// The current layout: `s` with the refused-message counters at 0 (the daemon fills them).
+status_v3_t ToStatusV3(const status_v2_t& s);
 
 // Encodes any lcm-gen message into bytes (for logs and tests).
 template <typename Message>

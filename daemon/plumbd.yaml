@@ -75,3 +75,20 @@ publish:
 persistence:
   fsync_every: 256
   fsync_interval_s: 0.5
+
+# Who may command this daemon and feed it observations (proto/README.md, "Signed messages").
+security:
+  # `plumb ctl` talks to plumbd over this Unix socket (mode 0660: its owner and group may use
+  # it). "" = $RUNTIME_DIRECTORY/plumbd.sock under systemd (/run/plumb/plumbd.sock), none = off.
+  control_socket: ""
+  # HMAC-SHA256 key shared by the room's capture hosts, solver and clients that command over
+  # LCM: `openssl rand -hex 32 > /etc/plumb/plumbd.key; chmod 600 /etc/plumb/plumbd.key`,
+  # owned by plumb (refused when group or others may read it). "" = no key: LCM commands are
+  # not obeyed, and only this process's own cameras' observations are accepted (role all).
+  key_file: ""
+  # Closed networks only: obey unsigned command_t / accept unsigned bead_observation_t over LCM
+  # (a warning at every start says so).
+  allow_unsigned_commands: false
+  allow_unsigned_observations: false
+  replay_window_s: 30        # Signed messages older or newer than this are refused.
+  nonce_cache_size: 100000   # Nonces remembered against replay.

@@ -10,6 +10,7 @@
 
 #include "daemon/config.h"
 #include "daemon/daemon.h"
+#include "daemon/signed_message.h"
 #include "solver/logging.h"
 
 namespace {
@@ -100,10 +101,26 @@ int main(int argc, char** argv) {
   }
   if (!state_dir.empty()) config->state_directory = state_dir;
   if (check_only) {
-    std::printf("%s: ok\n  name %s, role %s, %zu camera entries, %d beads, state %s\n  lcm %s\n",
-                config->source.c_str(), config->name.c_str(), RoleName(config->role),
-                config->cameras.size(), config->string.NumBeads(), config->state_directory.c_str(),
-                config->lcm.url.c_str());
+    // The key file as the start would read it (a key readable by others refuses the start).
+    std::string key = "none";
+    if (!config->security.key_file.empty()) {
+      auto loaded = LoadKeyFile(config->security.key_file);
+      if (!loaded.ok()) {
+        std::fprintf(stderr, "plumbd: %s: security.key_file: %s\n", config->source.c_str(),
+                     loaded.status().message().c_str());
+        return 1;
+      }
+      key = loaded->id;
+    }
+    const std::string socket = ControlSocketPath(config->security);
+    std::printf(
+        "%s: ok\n  name %s, role %s, %zu camera entries, %d beads, state %s\n  lcm %s\n"
+        "  control socket %s, key %s, unsigned LCM commands %s, unsigned observations %s\n",
+        config->source.c_str(), config->name.c_str(), RoleName(config->role),
+        config->cameras.size(), config->string.NumBeads(), config->state_directory.c_str(),
+        config->lcm.url.c_str(), socket.empty() ? "none" : socket.c_str(), key.c_str(),
+        config->security.allow_unsigned_commands ? "obeyed" : "refused",
+        config->security.allow_unsigned_observations ? "accepted" : "refused");
     return 0;
   }
   DaemonOptions options;

@@ -262,10 +262,11 @@ TEST_F(DaemonRoomTest, RoleAllCollectsSolvesPublishesAndRepublishes) {
   Child client;
   ASSERT_TRUE(StartPython(&client));
   Child plumbd;
-  ASSERT_TRUE(plumbd.Start(
-      {daemon_test::PlumbdPath(), "--config", "default", "--state-dir", dir_ + "/state", "--set",
-       "collection.instants_per_camera=100", "--set", "publish.republish_period_s=0.5"},
-      dir_ + "/plumbd.log"));
+  ASSERT_TRUE(
+      plumbd.Start({daemon_test::PlumbdPath(), "--config", "default", "--state-dir",
+                    dir_ + "/state", "--set", "collection.instants_per_camera=100", "--set",
+                    "publish.republish_period_s=0.5", "--set", "security.control_socket=none"},
+                   dir_ + "/plumbd.log"));
   ASSERT_TRUE(
       peer.WaitFor([&] { return !peer.calibrations().empty() || !plumbd.Running(); }, seconds(240)))
       << plumbd.Log();
@@ -313,9 +314,11 @@ TEST_F(DaemonRoomTest, RoleAllCollectsSolvesPublishesAndRepublishes) {
   // Restarted, it republishes the last calibration to subscribers that came late.
   Peer late;
   Child again;
-  ASSERT_TRUE(again.Start({daemon_test::PlumbdPath(), "--config", "default", "--state-dir", state,
-                           "--set", "publish.republish_period_s=0.5"},
-                          dir_ + "/plumbd2.log"));
+  const std::string control = dir_ + "/plumbd.sock";
+  ASSERT_TRUE(
+      again.Start({daemon_test::PlumbdPath(), "--config", "default", "--state-dir", state, "--set",
+                   "publish.republish_period_s=0.5", "--set", "security.control_socket=" + control},
+                  dir_ + "/plumbd2.log"));
   ASSERT_TRUE(late.WaitFor([&] { return !late.calibrations().empty(); }, seconds(20)))
       << again.Log();
   EXPECT_EQ(late.calibrations().front().calibration_id, 0);
@@ -326,7 +329,13 @@ TEST_F(DaemonRoomTest, RoleAllCollectsSolvesPublishesAndRepublishes) {
   // (Replayed at once, the log may give an instant or two more than the live collection, whose
   // synchronizer had to close instants before a late observation came.)
   EXPECT_GE(late.LastStatus("plumbd")->instants_collected, c.num_instants);
-  late.Command(command_t::SOLVE, 7);
+  // The embedded default config obeys plumb ctl on the control socket, not LCM.
+  std::string ctl;
+  EXPECT_EQ(daemon_test::RunCommand({daemon_test::PlumbPath(), "ctl", "solve", "--socket", control},
+                                    &ctl),
+            0)
+      << ctl;
+  EXPECT_NE(ctl.find("ok: solve: solving"), std::string::npos) << ctl;
   ASSERT_TRUE(late.WaitFor(
       [&] { return late.calibrations().back().calibration_id == 1 || !again.Running(); },
       seconds(120)))
@@ -362,7 +371,14 @@ TEST_F(DaemonRoomTest, CaptureAndSolverInTwoProcesses) {
         for (int i = 0; i < 8; ++i) rig.cameras.push_back({"cam" + std::to_string(i), 1280, 1024});
         return rig;
       }(),
-      "solver-z", "collection: {instants_per_camera: 100, start_on_boot: true}\n");
+      "solver-z",
+      "collection: {instants_per_camera: 100, start_on_boot: true}\n"
+      "security: {control_socket: none, key_file: " +
+          dir_ + "/room.key}\n");
+  // The capture host signs its observations with the room's key; the solver accepts only
+  // those (proto/README.md, "Signed messages").
+  std::ofstream(dir_ + "/room.key") << "a room key of more than sixteen bytes\n";
+  ASSERT_EQ(::chmod((dir_ + "/room.key").c_str(), 0600), 0);
   std::ofstream(dir_ + "/solver.yaml") << solver_yaml;
   Child solver, capture;
   ASSERT_TRUE(solver.Start({daemon_test::PlumbdPath(), "--config", dir_ + "/solver.yaml",
@@ -370,10 +386,11 @@ TEST_F(DaemonRoomTest, CaptureAndSolverInTwoProcesses) {
                            dir_ + "/solver.log"));
   ASSERT_TRUE(peer.WaitFor([&] { return peer.LastStatus("solver-z").has_value(); }, seconds(20)))
       << solver.Log();
-  ASSERT_TRUE(
-      capture.Start({daemon_test::PlumbdPath(), "--config", "default", "--set", "role=capture",
-                     "--set", "name=capture-a", "--state-dir", dir_ + "/capture_state"},
-                    dir_ + "/capture.log"));
+  ASSERT_TRUE(capture.Start(
+      {daemon_test::PlumbdPath(), "--config", "default", "--set", "role=capture", "--set",
+       "name=capture-a", "--state-dir", dir_ + "/capture_state", "--set",
+       "security.key_file=" + dir_ + "/room.key", "--set", "security.control_socket=none"},
+      dir_ + "/capture.log"));
   ASSERT_TRUE(
       peer.WaitFor([&] { return !peer.calibrations().empty() || !solver.Running(); }, seconds(240)))
       << solver.Log() << capture.Log();
@@ -399,6 +416,11 @@ TEST_F(DaemonRoomTest, CaptureAndSolverInTwoProcesses) {
     EXPECT_GE(sol->observations[static_cast<size_t>(i)], 100);
   }
   EXPECT_EQ(sol->bad_messages, 0);
+  auto sol3 = peer.LastStatusV3("solver-z");
+  ASSERT_TRUE(sol3);
+  EXPECT_EQ(sol3->refused_bad_signature + sol3->refused_wrong_key + sol3->refused_unsigned +
+                sol3->refused_replayed + sol3->refused_stale + sol3->refused_malformed,
+            0);
 }
 
 }  // namespace

@@ -280,7 +280,15 @@ inline SimulatedRoom MakeSimulatedRoom(int num_instants, uint64_t seed, double n
   return r;
 }
 
-// Writes a solver-role config for the simulated room's rig.
+// The security section of the tests' configs unless they give their own: no control socket (the
+// default path is shared by every daemon of the host) and, as on a closed network, unsigned LCM
+// commands and observations accepted (the tests that exercise the authentication give theirs).
+constexpr char kClosedNetworkSecurity[] =
+    "security:\n  control_socket: none\n  allow_unsigned_commands: true\n"
+    "  allow_unsigned_observations: true\n";
+
+// Writes a solver-role config for the simulated room's rig (`extra` appended; with
+// kClosedNetworkSecurity unless `extra` has a security section).
 inline std::string SolverConfigYaml(const Rig& rig, const std::string& name,
                                     const std::string& extra = "") {
   std::string y =
@@ -293,7 +301,9 @@ inline std::string SolverConfigYaml(const Rig& rig, const std::string& name,
     y += "  - {id: " + c.id + ", image_size: [" + std::to_string(c.width) + ", " +
          std::to_string(c.height) + "]}\n";
   }
-  return y + extra;
+  const bool own_security =
+      extra.rfind("security:", 0) == 0 || extra.find("\nsecurity:") != std::string::npos;
+  return y + extra + (own_security ? "" : kClosedNetworkSecurity);
 }
 
 // --- An LCM peer -------------------------------------------------------------------------------
@@ -305,6 +315,7 @@ class Peer {
     if (!lcm_.good()) return;
     lcm_.subscribe("PLUMB_STATUS_V2", &Peer::OnStatus, this)->setQueueCapacity(10000);
     lcm_.subscribe("PLUMB_CALIBRATION", &Peer::OnCalibration, this)->setQueueCapacity(10000);
+    lcm_.subscribe("PLUMB_STATUS_V3", &Peer::OnStatusV3, this)->setQueueCapacity(10000);
   }
   bool good() { return lcm_.good(); }
   lcm::LCM& lcm() { return lcm_; }
@@ -361,6 +372,12 @@ class Peer {
         timeout);
     return reply;
   }
+  // The newest status_v3_t from `source` (with the counts of refused messages).
+  std::optional<status_v3_t> LastStatusV3(const std::string& source) const {
+    auto it = statuses_v3_.find(source);
+    if (it == statuses_v3_.end()) return std::nullopt;
+    return it->second;
+  }
   const std::vector<calibration_t>& calibrations() const { return calibrations_; }
   int64_t status_count() const { return static_cast<int64_t>(history_.size()); }
 
@@ -371,6 +388,10 @@ class Peer {
     statuses_[s->source] = *s;
     history_.push_back(*s);
   }
+  void OnStatusV3(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    auto s = plumbd::DecodeStatusV3(rbuf->data, static_cast<int>(rbuf->data_size));
+    if (s.ok()) statuses_v3_[s->source] = *s;
+  }
   void OnCalibration(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     auto c = plumbd::DecodeCalibration(rbuf->data, static_cast<int>(rbuf->data_size));
     if (c.ok()) calibrations_.push_back(*c);
@@ -378,6 +399,7 @@ class Peer {
 
   lcm::LCM lcm_;
   std::map<std::string, status_v2_t> statuses_;
+  std::map<std::string, status_v3_t> statuses_v3_;
   std::vector<status_v2_t> history_;
   std::vector<calibration_t> calibrations_;
 };

@@ -226,6 +226,8 @@ rig="$work/solver.yaml"
   echo "log_level: warning"
   echo "string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0]}"
   echo "collection: {auto_solve: false, instants_per_camera: 100000, max_instants: 100000}"
+  # The helper publishes unsigned observations and commands, as a closed network may.
+  echo "security: {control_socket: none, allow_unsigned_commands: true, allow_unsigned_observations: true}"
   echo "cameras:"
   for i in 0 1 2 3 4 5 6 7; do echo "  - {id: cam$i, image_size: [1280, 1024]}"; done
 } >"$rig"

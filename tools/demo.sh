@@ -36,7 +36,8 @@ fi
 # plumbd with the embedded default config: role all, the synthetic room of 8 cameras, collecting
 # from the start, solving and publishing as soon as every camera has seen the string often enough.
 "$build/daemon/plumbd" --config default --state-dir "$work/state" \\
-    --set collection.instants_per_camera=\${PLUMB_DEMO_INSTANTS:-300} >"$work/plumbd.log" 2>&1 &
+    --set collection.instants_per_camera=\${PLUMB_DEMO_INSTANTS:-300} \\
+    --set security.control_socket="$work/plumbd.sock" >"$work/plumbd.log" 2>&1 &
 plumbd=\$!
 trap 'kill -TERM \$plumbd 2>/dev/null || true' EXIT
 status=0
@@ -44,7 +45,7 @@ status=0
     --ground-truth "$work/truth/ground_truth.json" --timeout 120 --json "$work/result.json" \\
     --max-focal-error-pct 1 --max-relative-position-error-mm 10 \\
     --max-relative-rotation-error-deg 0.5 || status=\$?
-"$build/tools/plumb" ctl status --timeout 3 || true
+"$build/tools/plumb" ctl status --socket "$work/plumbd.sock" --timeout 3 || true
 kill -TERM \$plumbd
 wait \$plumbd || status=\$?
 trap - EXIT

@@ -1,11 +1,18 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: Apache-2.0
 # Example LCM client of plumbd: subscribes to PLUMB_CALIBRATION, prints each camera's K and pose,
-# and optionally the error of each camera against a ground-truth JSON (e.g. the simulator's).
-"""Receive plumb calibrations over LCM.
+# and optionally the error of each camera against a ground-truth JSON (e.g. the simulator's); or
+# sends plumbd one command signed with the room's key (--command, --key).
+"""Receive plumb calibrations over LCM, or send plumbd a signed command.
 
   plumb_client.py [--url URL] [--channel PLUMB_CALIBRATION] [--count N] [--timeout S]
                   [--ground-truth truth.json] [--types build/proto/python] [--json]
+  plumb_client.py --command start|stop|solve|reset|status --key FILE [--argument A]
+                  [--target NAME] [--url URL] [--timeout S]
+
+--command signs a command_t with HMAC-SHA256 (the key file of plumbd's security.key_file, which
+must not be readable by group or others) in a signed_message_t on PLUMB_COMMAND_SIGNED, and
+prints the status_v3_t that answers it (exit 1 when refused or unanswered).
 
 The ground truth is a JSON file with a list `cameras` of {id, K (3x3), dist (k1 k2 p1 p2 k3),
 R_cam_from_world (3x3), t_cam_from_world (3)}: plumb's CALIB.json, or the ground truth that
@@ -17,9 +24,13 @@ Exit status: 0 when N calibrations arrived (and, with --max-*-error, every error
 bounds), 1 otherwise.
 """
 import argparse
+import hashlib
+import hmac
 import json
 import math
 import os
+import stat
+import struct
 import sys
 import time
 
@@ -167,6 +178,85 @@ def describe(msg, truth, show):
     return worst
 
 
+COMMANDS = {"start": 1, "stop": 2, "solve": 3, "reset": 4, "status": 5}
+
+
+def load_key(path):
+    """The key of a key file as plumbd reads it: (key id, key bytes); exits when unsafe."""
+    st = os.stat(path)
+    if st.st_mode & 0o077:
+        sys.exit("plumb_client: key file %s has mode %04o: group or others may read or write it; "
+                 "refused (chmod 600 %s)" % (path, stat.S_IMODE(st.st_mode), path))
+    with open(path, "rb") as f:
+        key = f.read().rstrip()
+    if len(key) < 16:
+        sys.exit("plumb_client: key file %s: %d bytes of key, at least 16 needed" % (path, len(key)))
+    return hashlib.sha256(key).hexdigest()[:16], key
+
+
+def sign(key_id, key, payload):
+    """A signed_message_t around the encoded message `payload` (daemon/signed_message.h)."""
+    from plumb import signed_message_t  # noqa: E402
+    m = signed_message_t()
+    m.type_fingerprint = struct.unpack(">q", payload[:8])[0]
+    m.key_id = key_id
+    m.timestamp_ns = time.time_ns()
+    m.nonce = os.urandom(16)
+    m.payload_size = len(payload)
+    m.payload = payload
+    kid = key_id.encode()
+    mac_input = (b"plumb-signed-message-v1\0" + struct.pack(">q", m.type_fingerprint) +
+                 struct.pack(">I", len(kid)) + kid + struct.pack(">q", m.timestamp_ns) + m.nonce +
+                 struct.pack(">I", len(payload)) + payload)
+    m.mac = hmac.new(key, mac_input, hashlib.sha256).digest()
+    return m.encode()
+
+
+def send_command(args):
+    """Sends one signed command and prints the status that answers it."""
+    import lcm  # noqa: E402  (PyPI lcm)
+    from plumb import command_t, status_v3_t  # noqa: E402
+    key_id, key = load_key(args.key)
+    c = command_t()
+    c.utime = time.time_ns() // 1000
+    c.request_id = int.from_bytes(os.urandom(4), "big") & 0x7fffffff
+    c.target = args.target
+    c.command = COMMANDS[args.command]
+    c.argument = args.argument
+    payload = c.encode()
+    tag = "request %d:" % c.request_id
+    reply = []
+
+    def on_status(channel, data):
+        try:
+            st = status_v3_t.decode(data)
+        except Exception:
+            return
+        if tag in st.message and (not args.target or st.source == args.target) and not reply:
+            reply.append(st)
+
+    lc = lcm.LCM(args.url)
+    lc.subscribe("PLUMB_STATUS_V3", on_status).set_queue_capacity(1000)
+    deadline = time.monotonic() + min(args.timeout, 30.0)
+    next_send = 0.0
+    while not reply and time.monotonic() < deadline:
+        if time.monotonic() >= next_send:  # UDP may drop a datagram: again, with a new nonce.
+            lc.publish("PLUMB_COMMAND_SIGNED", sign(key_id, key, payload))
+            next_send = time.monotonic() + 0.5
+        lc.handle_timeout(50)
+    if not reply:
+        print("plumb_client: no answer to '%s' (is plumbd running, with key %s?)" % (
+            args.command, key_id), file=sys.stderr)
+        return 1
+    st = reply[0]
+    states = {0: "idle", 1: "collecting", 2: "solving", 3: "publishing", 4: "error"}
+    print("%s: %s (%s)" % (st.source, states.get(st.state, "?"), st.message))
+    print("  refused: unsigned %d, bad signature %d, wrong key %d, replayed %d, stale %d, "
+          "malformed %d" % (st.refused_unsigned, st.refused_bad_signature, st.refused_wrong_key,
+                            st.refused_replayed, st.refused_stale, st.refused_malformed))
+    return 1 if "refused" in st.message.split(tag, 1)[1] else 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -188,9 +278,17 @@ def main():
     ap.add_argument("--max-relative-position-error-mm", type=float,
                     help="bound on the baselines from the first camera (gauge-free)")
     ap.add_argument("--max-relative-rotation-error-deg", type=float)
+    ap.add_argument("--command", choices=sorted(COMMANDS), help="send this command, signed")
+    ap.add_argument("--key", help="the key file to sign --command with")
+    ap.add_argument("--argument", default="", help="the command's argument (start: hanging)")
+    ap.add_argument("--target", default="", help="the daemon instance (default: every one)")
     args = ap.parse_args()
 
     find_types(args.types)
+    if args.command:
+        if not args.key:
+            ap.error("--command needs --key (unsigned LCM commands are not obeyed)")
+        return send_command(args)
     import lcm  # noqa: E402  (PyPI lcm)
     from plumb import calibration_t, status_v2_t  # noqa: E402
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// `plumb ctl start|stop|solve|reset|status`: sends a command_t to plumbd over LCM and prints the
-// status_v2_t that answers it (and, with `solve --wait`, the calibration_t that follows).
+// `plumb ctl start|stop|solve|reset|status`: sends a command_t to plumbd over its control socket
+// (or, with --key, signed over LCM) and prints the status_v3_t that answers it (and, with
+// `solve --wait`, the calibration_t that follows).
 #include <poll.h>
 
 #include <chrono>
@@ -12,7 +13,9 @@
 #include <vector>
 
 #include "daemon/config.h"
+#include "daemon/control_socket.h"
 #include "daemon/lcm_messages.h"
+#include "daemon/signed_message.h"
 #include "tools/cli.h"
 
 namespace {
@@ -21,7 +24,7 @@ using plumb::plumbd::CommandName;
 using plumb::plumbd::StateName;
 using Clock = std::chrono::steady_clock;
 
-void PrintStatus(const plumb::status_v2_t& s) {
+void PrintStatus(const plumb::status_v3_t& s) {
   std::printf("%s: %s (%s)\n", s.source.c_str(), StateName(s.state), s.message.c_str());
   std::printf(
       "  instants %lld / target %lld per camera, progress %.0f%%, last calibration %lld,"
@@ -43,6 +46,13 @@ void PrintStatus(const plumb::status_v2_t& s) {
                   static_cast<long long>(s.observations[k]), 100.0 * s.coverage[k]);
     }
   }
+  std::printf(
+      "  refused over LCM: unsigned %lld, bad signature %lld, wrong key %lld, replayed %lld, "
+      "stale %lld, malformed %lld; control socket commands %lld\n",
+      static_cast<long long>(s.refused_unsigned), static_cast<long long>(s.refused_bad_signature),
+      static_cast<long long>(s.refused_wrong_key), static_cast<long long>(s.refused_replayed),
+      static_cast<long long>(s.refused_stale), static_cast<long long>(s.refused_malformed),
+      static_cast<long long>(s.control_commands));
   for (const std::string& w : s.warnings) std::printf("  warning: %s\n", w.c_str());
 }
 
@@ -65,12 +75,12 @@ void PrintCalibration(const plumb::calibration_t& c) {
 struct Listener {
   int64_t request_id = 0;
   std::string target;
-  std::optional<plumb::status_v2_t> reply;
+  std::optional<plumb::status_v3_t> reply;
   std::optional<plumb::calibration_t> calibration;
   int64_t min_calibration_id = -1;
 
   void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string&) {
-    auto s = plumb::plumbd::DecodeStatusV2(rbuf->data, static_cast<int>(rbuf->data_size));
+    auto s = plumb::plumbd::DecodeStatusV3(rbuf->data, static_cast<int>(rbuf->data_size));
     if (!s.ok()) return;
     if (!target.empty() && s->source != target) return;
     const std::string tag = "request " + std::to_string(request_id) + ":";
@@ -83,17 +93,82 @@ struct Listener {
   }
 };
 
+// Sends `m` signed with `key_file`'s key on the signed command channel, resending (with a fresh
+// nonce) every 0.5 s until a status answers it or `timeout_s` passes.
+int SendSignedOverLcm(lcm::LCM* lcm, const plumb::plumbd::LcmConfig& lcm_config,
+                      const std::string& key_file, const plumb::command_t& m, double timeout_s,
+                      Listener* listener) {
+  auto key = plumb::plumbd::LoadKeyFile(key_file);
+  if (!key.ok()) {
+    std::fprintf(stderr, "plumb ctl: %s\n", key.status().message().c_str());
+    return 1;
+  }
+  const auto bytes = plumb::plumbd::Encode(m);
+  const std::string channel = plumb::plumbd::SignedChannel(lcm_config.command_channel);
+  const auto deadline =
+      Clock::now() + std::chrono::milliseconds(static_cast<int>(timeout_s * 1000));
+  auto next_send = Clock::now();
+  while (!listener->reply && Clock::now() < deadline) {
+    if (Clock::now() >= next_send) {
+      auto envelope = plumb::plumbd::SignMessage(*key, bytes, plumb::plumbd::NowNanos());
+      if (!envelope.ok()) {
+        std::fprintf(stderr, "plumb ctl: %s\n", envelope.status().message().c_str());
+        return 1;
+      }
+      lcm->publish(channel, envelope->data(), static_cast<unsigned>(envelope->size()));
+      next_send = Clock::now() + std::chrono::milliseconds(500);
+    }
+    lcm->handleTimeout(50);
+  }
+  if (!listener->reply) {
+    std::fprintf(stderr,
+                 "plumb ctl: no answer within %.1f s on %s (is plumbd running there, "
+                 "with the same key?)\n",
+                 timeout_s, lcm_config.url.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+// Sends `m` over the control socket; the reply's status goes to `listener->reply`.
+int SendOverSocket(const std::string& path, const plumb::command_t& m, double timeout_s,
+                   Listener* listener, bool* refused) {
+  auto reply = plumb::plumbd::SendControlRequest(
+      path, plumb::plumbd::Encode(m),
+      std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+  if (!reply.ok()) {
+    std::fprintf(stderr,
+                 "plumb ctl: %s (is plumbd running? as a member of its group? "
+                 "--socket PATH, or --key FILE to command over LCM)\n",
+                 reply.status().message().c_str());
+    return 1;
+  }
+  *refused = reply->line.rfind("ok:", 0) != 0;
+  std::printf("%s\n", reply->line.c_str());
+  if (!reply->payload.empty()) {
+    auto s = plumb::plumbd::DecodeStatusV3(reply->payload.data(),
+                                           static_cast<int>(reply->payload.size()));
+    if (s.ok()) listener->reply = *s;
+  }
+  return 0;
+}
+
 int RunCtl(const std::vector<std::string>& args) {
-  plumb::cli::Flags flags(args, {"config", "lcm-url", "target", "hanging", "timeout"},
+  plumb::cli::Flags flags(args,
+                          {"config", "lcm-url", "target", "hanging", "timeout", "socket", "key"},
                           {"wait", "help"});
   if (flags.Has("help") || !flags.ok() || flags.positional().size() != 1) {
     if (!flags.ok()) std::fprintf(stderr, "plumb ctl: %s\n", flags.error().c_str());
     std::fprintf(flags.Has("help") ? stdout : stderr,
                  "usage: plumb ctl start|stop|solve|reset|status [--target NAME] [--hanging N]\n"
-                 "                 [--wait] [--timeout S] [--config plumbd.yaml | --lcm-url URL]\n"
-                 "  Sends the command to plumbd over LCM and prints the status that answers it.\n"
-                 "  --wait (solve): also wait for the calibration and print it.\n"
-                 "  --config: take the LCM URL and channel names from a plumbd config.\n");
+                 "                 [--wait] [--timeout S] [--config plumbd.yaml]\n"
+                 "                 [--socket PATH | --key FILE [--lcm-url URL]]\n"
+                 "  Sends the command to plumbd over its control socket (default: the config's\n"
+                 "  security.control_socket, else $RUNTIME_DIRECTORY/plumbd.sock or\n"
+                 "  /run/plumb/plumbd.sock) and prints the status that answers it.\n"
+                 "  --key: sign the command with this key file and send it over LCM instead.\n"
+                 "  --wait (solve): also wait for the calibration (over LCM) and print it.\n"
+                 "  --config: take the socket, LCM URL and channel names from a plumbd config.\n");
     return flags.Has("help") ? 0 : 2;
   }
   const std::string name = flags.positional()[0];
@@ -104,6 +179,7 @@ int RunCtl(const std::vector<std::string>& args) {
     return 2;
   }
   plumb::plumbd::LcmConfig lcm_config;
+  plumb::plumbd::SecurityConfig security;
   if (flags.Has("config")) {
     auto config = plumb::plumbd::LoadConfig(flags.Get("config"));
     if (!config.ok()) {
@@ -111,6 +187,7 @@ int RunCtl(const std::vector<std::string>& args) {
       return 1;
     }
     lcm_config = config->lcm;
+    security = config->security;
   }
   if (flags.Has("lcm-url")) lcm_config.url = flags.Get("lcm-url");
   const double timeout_s = flags.GetDouble("timeout", 5.0);
@@ -119,21 +196,32 @@ int RunCtl(const std::vector<std::string>& args) {
     std::fprintf(stderr, "plumb ctl: %s\n", flags.error().c_str());
     return 2;
   }
-
-  lcm::LCM lcm(lcm_config.url);
-  if (!lcm.good()) {
-    std::fprintf(stderr, "plumb ctl: cannot start LCM with '%s' (is there a multicast route?)\n",
-                 lcm_config.url.c_str());
-    return 1;
+  const bool over_lcm = flags.Has("key");
+  const bool wait = command == plumb::command_t::SOLVE && flags.Has("wait");
+  if (over_lcm && flags.Has("socket")) {
+    std::fprintf(stderr, "plumb ctl: --socket and --key exclude each other\n");
+    return 2;
   }
+
+  // LCM: the channel of a signed command and its answer, and the calibration of --wait
+  // (subscribed before the command goes out, so that it cannot be missed).
+  std::optional<lcm::LCM> lcm;
   Listener listener;
   listener.request_id = static_cast<int64_t>(std::random_device{}() & 0x7fffffff) + 1;
   listener.target = flags.Get("target");
-  lcm.subscribe(plumb::plumbd::VersionedChannel(lcm_config.status_channel, 2), &Listener::OnStatus,
-                &listener)
-      ->setQueueCapacity(1000);
-  lcm.subscribe(lcm_config.calibration_channel, &Listener::OnCalibration, &listener)
-      ->setQueueCapacity(1000);
+  if (over_lcm || wait) {
+    lcm.emplace(lcm_config.url);
+    if (!lcm->good()) {
+      std::fprintf(stderr, "plumb ctl: cannot start LCM with '%s' (is there a multicast route?)\n",
+                   lcm_config.url.c_str());
+      return 1;
+    }
+    lcm->subscribe(plumb::plumbd::VersionedChannel(lcm_config.status_channel, 3),
+                   &Listener::OnStatus, &listener)
+        ->setQueueCapacity(1000);
+    lcm->subscribe(lcm_config.calibration_channel, &Listener::OnCalibration, &listener)
+        ->setQueueCapacity(1000);
+  }
 
   plumb::command_t m;
   m.utime = plumb::plumbd::NowMicros();
@@ -141,32 +229,30 @@ int RunCtl(const std::vector<std::string>& args) {
   m.target = listener.target;
   m.command = command;
   m.argument = (command == plumb::command_t::START && hanging >= 0) ? std::to_string(hanging) : "";
-  const auto bytes = plumb::plumbd::Encode(m);
 
-  // Resend every 0.5 s until answered: UDP may drop a datagram.
-  const auto deadline =
-      Clock::now() + std::chrono::milliseconds(static_cast<int>(timeout_s * 1000));
-  auto next_send = Clock::now();
-  while (!listener.reply && Clock::now() < deadline) {
-    if (Clock::now() >= next_send) {
-      lcm.publish(lcm_config.command_channel, bytes.data(), static_cast<unsigned>(bytes.size()));
-      next_send = Clock::now() + std::chrono::milliseconds(500);
+  bool refused = false;
+  if (over_lcm) {
+    const int code =
+        SendSignedOverLcm(&*lcm, lcm_config, flags.Get("key"), m, timeout_s, &listener);
+    if (code != 0) return code;
+    refused = listener.reply->message.find("refused") != std::string::npos;
+  } else {
+    const std::string path =
+        flags.Has("socket") ? flags.Get("socket") : plumb::plumbd::ControlSocketPath(security);
+    if (path.empty()) {
+      std::fprintf(stderr, "plumb ctl: the config has no control socket (none): use --key\n");
+      return 2;
     }
-    lcm.handleTimeout(50);
+    const int code = SendOverSocket(path, m, timeout_s, &listener, &refused);
+    if (code != 0) return code;
   }
-  if (!listener.reply) {
-    std::fprintf(stderr, "plumb ctl: no answer to '%s' within %.1f s (is plumbd running on %s?)\n",
-                 name.c_str(), timeout_s, lcm_config.url.c_str());
-    return 1;
-  }
-  PrintStatus(*listener.reply);
-  const bool refused = listener.reply->message.find("refused") != std::string::npos;
-  if (command == plumb::command_t::SOLVE && flags.Has("wait") && !refused) {
+  if (listener.reply) PrintStatus(*listener.reply);
+  if (wait && !refused && listener.reply) {
     listener.min_calibration_id = listener.reply->last_calibration_id;
     const auto wait_deadline =
         Clock::now() +
         std::chrono::milliseconds(static_cast<int>(std::max(timeout_s, 600.0) * 1000));
-    while (!listener.calibration && Clock::now() < wait_deadline) lcm.handleTimeout(100);
+    while (!listener.calibration && Clock::now() < wait_deadline) lcm->handleTimeout(100);
     if (!listener.calibration) {
       std::fprintf(stderr, "plumb ctl: no calibration arrived\n");
       return 1;

@@ -19,12 +19,12 @@ cmake --build "$build" -j "$jobs"
 # whole tree and runs every unit test under the sanitizers (about 25 minutes more).
 asan="${PLUMB_ASAN_BUILD_DIR:-$root/build-asan}"
 parser_tests=(observations_csv_test rig_yaml_test calibration_json_test config_test
-              lcm_messages_test event_log_test lcmlog_dataset_test state_directory_test
-              file_backend_test)
+              lcm_messages_test signed_message_test event_log_test lcmlog_dataset_test
+              state_directory_test file_backend_test)
 if [[ "${PLUMB_ASAN_SCOPE:-parsers}" == parsers ]]; then
   PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --no-run
   cmake --build "$asan" -j "$jobs" --target "${parser_tests[@]}"
-  selection=(-L unit -R 'ObservationsCsv|RigYaml|CalibrationJson|Config|LcmMessages|EventLog|Lcmlog|StateDirectory|FileBackend|fuzz_lcm_seeds')
+  selection=(-L unit -R 'ObservationsCsv|RigYaml|CalibrationJson|Config|LcmMessages|SignedMessage|EventLog|Lcmlog|StateDirectory|FileBackend|fuzz_lcm_seeds')
 else
   PLUMB_FUZZ_BUILD_DIR="$asan" "$root/tools/fuzz.sh" --build-all --no-run
   selection=(-L unit)
