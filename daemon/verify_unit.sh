@@ -18,7 +18,8 @@ if [[ -n "$out" ]]; then
   exit 1
 fi
 for line in Type=notify NotifyAccess=main WatchdogSec= 'ExecReload=/bin/kill -HUP $MAINPID' \
-            User=plumb SupplementaryGroups=video StateDirectory=plumb \
+            User=plumb SupplementaryGroups=video StateDirectory=plumb RuntimeDirectory=plumb \
+            RuntimeDirectoryMode=0750 \
             ConfigurationDirectory=plumb ProtectSystem=strict DevicePolicy=closed \
             'DeviceAllow=char-video4linux rw' NoNewPrivileges=yes \
             CapabilityBoundingSet=CAP_NET_RAW SystemCallFilter=@system-service \
