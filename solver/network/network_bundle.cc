@@ -7,10 +7,12 @@
 #include <ceres/manifold.h>
 #include <ceres/product_manifold.h>
 #include <ceres/sphere_manifold.h>
+#include <fmt/format.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -528,11 +530,19 @@ InstantSubsample SubsampleInstants(const BundleProblem& problem, const std::vect
   return sub;
 }
 
-// Continuous-time model: each camera's stamp per instant, checked to increase with the instant
-// id (a stamp that repeats or goes backwards is an error naming the camera and the instants).
-Status CheckStampOrder(const Rig& rig, const BundleProblem& problem) {
+// The largest spread of one instant's stamps around their median that the continuous-time model
+// takes (clock offsets, phases and rolling readouts are milliseconds to tens of milliseconds; a
+// stamp seconds away is a clock that was never synchronized, or a frame grouped into the wrong
+// instant).
+constexpr int64_t kMaxStampSpreadNs = 500'000'000;
+
+// Continuous-time model: each camera's stamp per instant. Refused, naming the camera and the
+// instants: two stamps for one instant, one stamp for two instants (a frame counted twice), and a
+// stamp too far from its instant's others. The instant ids need not follow the time order.
+Status CheckStamps(const Rig& rig, const BundleProblem& problem) {
   const int nc = static_cast<int>(problem.cameras.size());
   std::vector<std::map<int64_t, int64_t>> stamps(nc);  // Per camera: instant id -> stamp.
+  std::map<int64_t, std::vector<int64_t>> of_instant;  // Instant id -> its cameras' stamps.
   for (const BundleObservation& o : problem.observations) {
     if (o.time_ns < 0) continue;
     const int64_t id = problem.instants[o.instant].id.value();
@@ -543,19 +553,36 @@ Status CheckStampOrder(const Rig& rig, const BundleProblem& problem) {
                              std::to_string(it->second) + " and " + std::to_string(o.time_ns) +
                              " ns)");
     }
+    if (inserted) of_instant[id].push_back(o.time_ns);
   }
   for (int c = 0; c < nc; ++c) {
-    const std::pair<const int64_t, int64_t>* previous = nullptr;
-    for (const auto& entry : stamps[c]) {
-      if (previous != nullptr && entry.second <= previous->second) {
-        return InvalidArgument(
-            "camera '" + rig.cameras[c].id + "': the timestamp of instant " +
-            std::to_string(entry.first) + " (" + std::to_string(entry.second) + " ns) " +
-            (entry.second == previous->second ? "repeats" : "is before") + " that of instant " +
-            std::to_string(previous->first) + " (" + std::to_string(previous->second) +
-            " ns): a camera's timestamps must increase with its frames");
+    std::map<int64_t, int64_t> instant_of_stamp;
+    for (const auto& [id, stamp] : stamps[c]) {
+      auto [it, fresh] = instant_of_stamp.emplace(stamp, id);
+      if (!fresh) {
+        return InvalidArgument("camera '" + rig.cameras[c].id + "': instants " +
+                               std::to_string(it->second) + " and " + std::to_string(id) +
+                               " have the same timestamp (" + std::to_string(stamp) +
+                               " ns): one frame cannot be two instants");
       }
-      previous = &entry;
+    }
+  }
+  for (auto& [id, list] : of_instant) {
+    std::sort(list.begin(), list.end());
+  }
+  for (int c = 0; c < nc; ++c) {
+    for (const auto& [id, stamp] : stamps[c]) {
+      const std::vector<int64_t>& list = of_instant[id];
+      const int64_t median = list[list.size() / 2];
+      if (std::abs(stamp - median) > kMaxStampSpreadNs) {
+        return InvalidArgument(fmt::format(
+            "camera '{}': its timestamp at instant {} is {:.3f} s from the other cameras' at that "
+            "instant; plumb models clock offsets of up to {:.1f} s: the cameras need a common "
+            "clock "
+            "or a trigger (or the instant groups frames that are not simultaneous)",
+            rig.cameras[c].id, id, 1e-9 * static_cast<double>(stamp - median),
+            1e-9 * static_cast<double>(kMaxStampSpreadNs)));
+      }
     }
   }
   return Status::Ok();
@@ -992,7 +1019,7 @@ StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProbl
   problem->continuous_time = false;
   problem->time_reference_camera = -1;
   if (num_stamped < 2) return false;
-  PLUMB_RETURN_IF_ERROR(CheckStampOrder(rig, *problem));
+  PLUMB_RETURN_IF_ERROR(CheckStamps(rig, *problem));
   problem->continuous_time = true;
   SetReferenceTimes(problem);
   int reference =

@@ -265,9 +265,57 @@ TEST(NetworkCalibrateTime, BadTimestampsAreRefusedNamingTheCamera) {
     auto r = CalibrateNetwork(d, options);
     ASSERT_FALSE(r.ok());
     EXPECT_NE(r.status().message().find("camera '" + d.rig.cameras[2].id +
-                                        "': the timestamp of instant 11"),
+                                        "': its timestamp at instant 10 is"),
               std::string::npos)
         << r.status().message();
+    EXPECT_NE(r.status().message().find("need a common clock"), std::string::npos);
+  }
+  {
+    // One frame in two instants.
+    Dataset d = room->observations.dataset;
+    int64_t stamp_of_11 = -1;
+    for (const BeadPoint& p : d.points) {
+      if (p.camera.value() == 2 && p.instant.value() == 11) stamp_of_11 = p.time_ns;
+    }
+    for (BeadPoint& p : d.points) {
+      if (p.camera.value() == 2 && p.instant.value() == 10) p.time_ns = stamp_of_11;
+    }
+    auto r = CalibrateNetwork(d, options);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.status().message().find("instants 10 and 11 have the same timestamp"),
+              std::string::npos)
+        << r.status().message();
+  }
+}
+
+// The instant ids of OBS.csv need not follow the time order (the contract says nothing of it;
+// plumb track numbers a camera's extra frames after all others): instants numbered backwards
+// calibrate as well, with the same clock offsets.
+TEST(NetworkCalibrateTime, InstantIdsOutOfTimeOrderAreAccepted) {
+  RoomSpec spec = FreeRunningRoom();
+  spec.num_instants = 120;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  auto forward = CalibrateNetwork(room->observations.dataset, options);
+  ASSERT_TRUE(forward.ok()) << forward.status().ToString();
+  Dataset d = room->observations.dataset;
+  for (BeadPoint& p : d.points) p.instant = InstantId(1000 - p.instant.value());
+  auto backward = CalibrateNetwork(d, options);
+  ASSERT_TRUE(backward.ok()) << backward.status().ToString();
+  ASSERT_EQ(forward->calibration.cameras.size(), backward->calibration.cameras.size());
+  for (size_t c = 0; c < forward->calibration.cameras.size(); ++c) {
+    const CameraCalibration& f = forward->calibration.cameras[c];
+    const CameraCalibration& b = backward->calibration.cameras[c];
+    ASSERT_EQ(std::isnan(f.time_offset_ns), std::isnan(b.time_offset_ns)) << "camera " << c;
+    if (!std::isnan(f.time_offset_ns)) {
+      EXPECT_NEAR(f.time_offset_ns, b.time_offset_ns, 0.1 * f.time_offset_stddev_ns + 1.0)
+          << "camera " << c;
+    }
+    EXPECT_NEAR(f.intrinsics.fx, b.intrinsics.fx, 0.01 * f.intrinsics_stddev[0] + 1e-9)
+        << "camera " << c;
   }
 }
 
