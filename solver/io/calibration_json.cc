@@ -197,6 +197,12 @@ class Reader {
 
   Status Camera(const json& j, const std::string& key, CameraCalibration* c) const {
     if (!j.is_object()) return Error(key, "expected an object");
+    PLUMB_RETURN_IF_ERROR(CameraModel(j, key, c));
+    return CameraFigures(j, key, c);
+  }
+
+  // The required keys: id, image size, K, dist and the pose.
+  Status CameraModel(const json& j, const std::string& key, CameraCalibration* c) const {
     auto need = [&](const char* name) -> StatusOr<const json*> {
       if (!j.contains(name)) return Error(key, "missing required key '" + std::string(name) + "'");
       return &j.at(name);
@@ -252,15 +258,20 @@ class Reader {
     }
     c->cam_from_world =
         Rigid3d(Eigen::Quaterniond(r).normalized(), Eigen::Vector3d(t[0], t[1], t[2]));
+    return Status::Ok();
+  }
 
+  // The optional keys: verdict, uncertainties, quality figures, clock, warnings.
+  Status CameraFigures(const json& j, const std::string& key, CameraCalibration* c) const {
     if (j.contains("calibrated")) {
       if (!j["calibrated"].is_boolean()) return Error(key + ".calibrated", "expected true/false");
       c->calibrated = j["calibrated"].get<bool>();
     } else {
       c->calibrated = true;
     }
-    if (j.contains("rms_px"))
+    if (j.contains("rms_px")) {
       PLUMB_RETURN_IF_ERROR(Number(j["rms_px"], key + ".rms_px", &c->rms_px));
+    }
     if (j.contains("K_stddev")) {
       const json& s = j["K_stddev"];
       if (!s.is_object()) return Error(key + ".K_stddev", "expected an object");
@@ -318,8 +329,9 @@ class Reader {
     if (j.contains("coverage")) {
       PLUMB_RETURN_IF_ERROR(Number(j["coverage"], key + ".coverage", &c->coverage));
     }
-    if (j.contains("warnings"))
+    if (j.contains("warnings")) {
       PLUMB_RETURN_IF_ERROR(Strings(j["warnings"], key + ".warnings", &c->warnings));
+    }
     return Status::Ok();
   }
 
