@@ -181,8 +181,9 @@ class SystemCamera : public LcCamera {
                                      : LcCompletedRequest::FrameStatus::kError);
       done.sequence = m.sequence;
       done.buffer_timestamp_ns = m.timestamp;
-      for (const libcamera::FrameMetadata::Plane& p : m.planes())
+      for (const libcamera::FrameMetadata::Plane& p : m.planes()) {
         done.bytesused.push_back(p.bytesused);
+      }
     }
     const auto ts = request->metadata().get(libcamera::controls::SensorTimestamp);
     if (ts) done.sensor_timestamp_ns = *ts;

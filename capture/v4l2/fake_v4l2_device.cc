@@ -39,6 +39,12 @@ int BytesPerPixelOf(uint32_t fourcc) {
   }
 }
 
+// An ioctl's failure: errno = e, -1.
+int Fail(int e) {
+  errno = e;
+  return -1;
+}
+
 void DefaultPattern(uint32_t sequence, uint8_t* data, int width, int height, int stride, uint32_t) {
   for (int y = 0; y < height; ++y) {
     uint8_t* row = data + static_cast<size_t>(y) * stride;
@@ -319,244 +325,280 @@ int FakeV4l2::IoctlLocked(File* file, Device* d, unsigned long request, void* ar
     }
     return -1;
   }();
-  auto fail = [](int e) {
-    errno = e;
-    return -1;
-  };
-  const FakeV4l2DeviceSpec& spec = d->spec;
   switch (request) {
-    case VIDIOC_QUERYCAP: {
-      auto* cap = static_cast<v4l2_capability*>(arg);
-      std::memset(cap, 0, sizeof(*cap));
-      std::strncpy(reinterpret_cast<char*>(cap->driver), "plumb-fake", sizeof(cap->driver) - 1);
-      std::strncpy(reinterpret_cast<char*>(cap->card), spec.card.c_str(), sizeof(cap->card) - 1);
-      std::strncpy(reinterpret_cast<char*>(cap->bus_info), spec.bus_info.c_str(),
-                   sizeof(cap->bus_info) - 1);
-      cap->version = (6u << 16) | (1u << 8);  // KERNEL_VERSION(6, 1, 0).
-      cap->device_caps =
-          (spec.capture ? V4L2_CAP_VIDEO_CAPTURE : V4L2_CAP_META_CAPTURE) | V4L2_CAP_STREAMING;
-      cap->capabilities = cap->device_caps | V4L2_CAP_DEVICE_CAPS;
-      return 0;
-    }
-    case VIDIOC_ENUM_FMT: {
-      auto* f = static_cast<v4l2_fmtdesc*>(arg);
-      if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !spec.capture) return fail(EINVAL);
-      if (f->index >= spec.fourccs.size()) return fail(EINVAL);  // The end of the list.
-      const uint32_t index = f->index;
-      std::memset(f, 0, sizeof(*f));
-      f->index = index;
-      f->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-      f->pixelformat = spec.fourccs[index];
-      f->flags = spec.fourccs[index] == V4L2_PIX_FMT_MJPEG ? V4L2_FMT_FLAG_COMPRESSED : 0;
-      const std::string name = FourccName(spec.fourccs[index]);
-      std::strncpy(reinterpret_cast<char*>(f->description), name.c_str(),
-                   sizeof(f->description) - 1);
-      return 0;
-    }
-    case VIDIOC_G_FMT: {
-      auto* f = static_cast<v4l2_format*>(arg);
-      if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !spec.capture) return fail(EINVAL);
-      f->fmt.pix = d->format;
-      return 0;
-    }
+    case VIDIOC_QUERYCAP:
+      return QueryCapability(d, arg);
+    case VIDIOC_ENUM_FMT:
+      return EnumerateFormat(d, arg);
+    case VIDIOC_G_FMT:
+      return GetFormat(d, arg);
     case VIDIOC_S_FMT:
-    case VIDIOC_TRY_FMT: {
-      auto* f = static_cast<v4l2_format*>(arg);
-      if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !spec.capture) return fail(EINVAL);
-      if (request == VIDIOC_S_FMT && (d->streaming || d->set != nullptr)) return fail(EBUSY);
-      // Like a driver: an unsupported format is replaced, a size rounded to the nearest offered.
-      uint32_t fourcc = f->fmt.pix.pixelformat;
-      if (std::find(spec.fourccs.begin(), spec.fourccs.end(), fourcc) == spec.fourccs.end()) {
-        fourcc = spec.fourccs.front();
-      }
-      const int64_t want_w = f->fmt.pix.width;
-      const int64_t want_h = f->fmt.pix.height;
-      std::pair<int, int> best = spec.sizes.front();
-      int64_t best_d = INT64_MAX;
-      for (const auto& s : spec.sizes) {
-        const int64_t dist = std::llabs(s.first - want_w) + std::llabs(s.second - want_h);
-        if (dist < best_d) {
-          best_d = dist;
-          best = s;
-        }
-      }
-      Device probe;
-      probe.SetFormat(fourcc, best.first, best.second);
-      f->fmt.pix = probe.format;
-      if (request == VIDIOC_S_FMT) d->format = probe.format;
-      return 0;
-    }
-    case VIDIOC_REQBUFS: {
-      auto* r = static_cast<v4l2_requestbuffers*>(arg);
-      if (r->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r->memory != V4L2_MEMORY_MMAP) {
-        return fail(EINVAL);
-      }
-      if (d->owner_fd >= 0 && d->owner_fd != fd) return fail(EBUSY);
-      if (d->streaming) return fail(EBUSY);
-      if (d->set != nullptr && d->set->Mapped() > 0) return fail(EBUSY);
-      d->queued.clear();
-      d->done.clear();
-      d->set.reset();
-      if (r->count == 0) {
-        d->owner_fd = -1;
-        return 0;
-      }
-      const uint32_t n = std::min<uint32_t>(r->count, static_cast<uint32_t>(spec.max_buffers));
-      d->set = std::make_shared<Device::BufferSet>();
-      d->set->buffers.resize(n);
-      for (auto& b : d->set->buffers) b.memory.assign(d->format.sizeimage, 0);
-      d->owner_fd = fd;
-      r->count = n;
-      r->capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
-      return 0;
-    }
+    case VIDIOC_TRY_FMT:
+      return SetFormat(d, request, arg);
+    case VIDIOC_REQBUFS:
+      return RequestBuffers(d, fd, arg);
     case VIDIOC_QUERYBUF:
-    case VIDIOC_QBUF: {
-      auto* buf = static_cast<v4l2_buffer*>(arg);
-      if (buf->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || buf->memory != V4L2_MEMORY_MMAP) {
-        return fail(EINVAL);
-      }
-      if (d->set == nullptr || buf->index >= d->set->buffers.size()) return fail(EINVAL);
-      if (d->owner_fd != fd) return fail(EBUSY);
-      Device::Buffer& b = d->set->buffers[buf->index];
-      if (request == VIDIOC_QBUF) {
-        if (b.state != Device::Buffer::State::kDequeued) return fail(EINVAL);
-        b.state = Device::Buffer::State::kQueued;
-        d->queued.push_back(static_cast<int>(buf->index));
-        d->cv.notify_all();
-      }
-      buf->length = static_cast<uint32_t>(b.memory.size());
-      buf->m.offset = buf->index * kOffsetStride;
-      buf->flags = (b.mapped > 0 ? V4L2_BUF_FLAG_MAPPED : 0) |
-                   (b.state == Device::Buffer::State::kQueued ? V4L2_BUF_FLAG_QUEUED : 0) |
-                   (b.state == Device::Buffer::State::kDone ? V4L2_BUF_FLAG_DONE : 0);
-      return 0;
-    }
+    case VIDIOC_QBUF:
+      return QueueOrQueryBuffer(d, fd, request, arg);
     case VIDIOC_STREAMON:
-    case VIDIOC_STREAMOFF: {
-      const int type = *static_cast<int*>(arg);
-      if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return fail(EINVAL);
-      if (d->owner_fd != fd) return fail(EBUSY);
-      if (request == VIDIOC_STREAMON) {
-        if (d->set == nullptr || d->set->buffers.empty()) return fail(EINVAL);
-        if (!d->streaming) {
-          d->streaming = true;
-          d->next_sequence = 0;
-          d->stream_start_ns = MonotonicNowNs();
-        }
-        return 0;
-      }
-      // STREAMOFF: every buffer goes back to the dequeued state, queued frames are discarded.
-      d->streaming = false;
-      d->queued.clear();
-      d->done.clear();
-      if (d->set != nullptr) {
-        for (auto& b : d->set->buffers) b.state = Device::Buffer::State::kDequeued;
-      }
-      d->cv.notify_all();
-      return 0;
-    }
+    case VIDIOC_STREAMOFF:
+      return StreamOnOff(d, fd, request, arg);
     case VIDIOC_G_PARM:
-    case VIDIOC_S_PARM: {
-      auto* p = static_cast<v4l2_streamparm*>(arg);
-      if (p->type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return fail(EINVAL);
-      if (!spec.has_timeperframe) {
-        if (request == VIDIOC_S_PARM) return fail(ENOTTY);
-        std::memset(&p->parm, 0, sizeof(p->parm));
-        return 0;
-      }
-      if (request == VIDIOC_S_PARM) {
-        if (d->streaming) return fail(EBUSY);
-        const v4l2_fract t = p->parm.capture.timeperframe;
-        if (t.numerator > 0 && t.denominator > 0) {
-          const double want = static_cast<double>(t.denominator) / t.numerator;
-          double best = spec.frame_rates.front();
-          for (double r : spec.frame_rates) {
-            if (std::abs(r - want) < std::abs(best - want)) best = r;
-          }
-          d->rate = best;
-        }
-      }
-      std::memset(&p->parm, 0, sizeof(p->parm));
-      p->parm.capture.capability = V4L2_CAP_TIMEPERFRAME;
-      p->parm.capture.timeperframe.numerator = 1000;
-      p->parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(d->rate * 1000));
-      return 0;
-    }
-    case VIDIOC_QUERYCTRL: {
-      auto* q = static_cast<v4l2_queryctrl*>(arg);
-      const uint32_t id = q->id;
-      std::memset(q, 0, sizeof(*q));
-      q->id = id;
-      if (id == V4L2_CID_EXPOSURE_AUTO && spec.has_exposure) {
-        q->type = V4L2_CTRL_TYPE_MENU;
-        q->minimum = 0;
-        q->maximum = 3;
-        q->default_value = V4L2_EXPOSURE_APERTURE_PRIORITY;
-      } else if (id == V4L2_CID_EXPOSURE_ABSOLUTE && spec.has_exposure) {
-        q->type = V4L2_CTRL_TYPE_INTEGER;
-        q->minimum = 1;
-        q->maximum = kExposureMax;
-        q->step = 1;
-        q->default_value = 100;
-      } else if (id == V4L2_CID_GAIN && spec.has_gain) {
-        q->type = V4L2_CTRL_TYPE_INTEGER;
-        q->minimum = 0;
-        q->maximum = 100;
-        q->step = 1;
-      } else {
-        return fail(EINVAL);
-      }
-      return 0;
-    }
+    case VIDIOC_S_PARM:
+      return StreamParameters(d, request, arg);
+    case VIDIOC_QUERYCTRL:
+      return QueryControl(d, arg);
     case VIDIOC_G_CTRL:
-    case VIDIOC_S_CTRL: {
-      auto* c = static_cast<v4l2_control*>(arg);
-      int* target = nullptr;
-      int lo = 0, hi = 0;
-      if (c->id == V4L2_CID_EXPOSURE_AUTO && spec.has_exposure) {
-        target = &d->exposure_auto;
-        hi = 3;
-      } else if (c->id == V4L2_CID_EXPOSURE_ABSOLUTE && spec.has_exposure) {
-        target = &d->exposure;
-        lo = 1;
-        hi = kExposureMax;
-      } else if (c->id == V4L2_CID_GAIN && spec.has_gain) {
-        target = &d->gain;
-        hi = 100;
-      }
-      if (target == nullptr) return fail(EINVAL);
-      if (request == VIDIOC_G_CTRL) {
-        c->value = *target;
-        return 0;
-      }
-      if (c->value < lo || c->value > hi) return fail(ERANGE);
-      *target = c->value;
-      return 0;
-    }
+    case VIDIOC_S_CTRL:
+      return Control(d, request, arg);
     case VIDIOC_G_SELECTION:
-    case VIDIOC_S_SELECTION: {
-      if (!spec.has_crop) return fail(ENOTTY);
-      auto* s = static_cast<v4l2_selection*>(arg);
-      if (s->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || s->target != V4L2_SEL_TGT_CROP) {
-        return fail(EINVAL);
-      }
-      if (request == VIDIOC_S_SELECTION) {
-        if (d->streaming) return fail(EBUSY);
-        const auto& sensor = spec.sizes.front();
-        v4l2_rect r = s->r;
-        r.left = std::clamp<int32_t>(r.left, 0, sensor.first - 1);
-        r.top = std::clamp<int32_t>(r.top, 0, sensor.second - 1);
-        r.width = std::min<uint32_t>(r.width, sensor.first - r.left);
-        r.height = std::min<uint32_t>(r.height, sensor.second - r.top);
-        d->crop = r;
-      }
-      s->r = d->crop;
-      return 0;
-    }
+    case VIDIOC_S_SELECTION:
+      return Selection(d, request, arg);
     default:
-      return fail(ENOTTY);
+      return Fail(ENOTTY);
   }
+}
+
+int FakeV4l2::QueryCapability(Device* d, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* cap = static_cast<v4l2_capability*>(arg);
+  std::memset(cap, 0, sizeof(*cap));
+  std::strncpy(reinterpret_cast<char*>(cap->driver), "plumb-fake", sizeof(cap->driver) - 1);
+  std::strncpy(reinterpret_cast<char*>(cap->card), spec.card.c_str(), sizeof(cap->card) - 1);
+  std::strncpy(reinterpret_cast<char*>(cap->bus_info), spec.bus_info.c_str(),
+               sizeof(cap->bus_info) - 1);
+  cap->version = (6u << 16) | (1u << 8);  // KERNEL_VERSION(6, 1, 0).
+  cap->device_caps =
+      (spec.capture ? V4L2_CAP_VIDEO_CAPTURE : V4L2_CAP_META_CAPTURE) | V4L2_CAP_STREAMING;
+  cap->capabilities = cap->device_caps | V4L2_CAP_DEVICE_CAPS;
+  return 0;
+}
+
+int FakeV4l2::EnumerateFormat(Device* d, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* f = static_cast<v4l2_fmtdesc*>(arg);
+  if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !spec.capture) return Fail(EINVAL);
+  if (f->index >= spec.fourccs.size()) return Fail(EINVAL);  // The end of the list.
+  const uint32_t index = f->index;
+  std::memset(f, 0, sizeof(*f));
+  f->index = index;
+  f->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  f->pixelformat = spec.fourccs[index];
+  f->flags = spec.fourccs[index] == V4L2_PIX_FMT_MJPEG ? V4L2_FMT_FLAG_COMPRESSED : 0;
+  const std::string name = FourccName(spec.fourccs[index]);
+  std::strncpy(reinterpret_cast<char*>(f->description), name.c_str(), sizeof(f->description) - 1);
+  return 0;
+}
+
+int FakeV4l2::GetFormat(Device* d, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* f = static_cast<v4l2_format*>(arg);
+  if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !spec.capture) return Fail(EINVAL);
+  f->fmt.pix = d->format;
+  return 0;
+}
+
+int FakeV4l2::SetFormat(Device* d, unsigned long request, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* f = static_cast<v4l2_format*>(arg);
+  if (f->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || !spec.capture) return Fail(EINVAL);
+  if (request == VIDIOC_S_FMT && (d->streaming || d->set != nullptr)) return Fail(EBUSY);
+  // Like a driver: an unsupported format is replaced, a size rounded to the nearest offered.
+  uint32_t fourcc = f->fmt.pix.pixelformat;
+  if (std::find(spec.fourccs.begin(), spec.fourccs.end(), fourcc) == spec.fourccs.end()) {
+    fourcc = spec.fourccs.front();
+  }
+  const int64_t want_w = f->fmt.pix.width;
+  const int64_t want_h = f->fmt.pix.height;
+  std::pair<int, int> best = spec.sizes.front();
+  int64_t best_d = INT64_MAX;
+  for (const auto& s : spec.sizes) {
+    const int64_t dist = std::llabs(s.first - want_w) + std::llabs(s.second - want_h);
+    if (dist < best_d) {
+      best_d = dist;
+      best = s;
+    }
+  }
+  Device probe;
+  probe.SetFormat(fourcc, best.first, best.second);
+  f->fmt.pix = probe.format;
+  if (request == VIDIOC_S_FMT) d->format = probe.format;
+  return 0;
+}
+
+int FakeV4l2::RequestBuffers(Device* d, int fd, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* r = static_cast<v4l2_requestbuffers*>(arg);
+  if (r->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || r->memory != V4L2_MEMORY_MMAP) {
+    return Fail(EINVAL);
+  }
+  if (d->owner_fd >= 0 && d->owner_fd != fd) return Fail(EBUSY);
+  if (d->streaming) return Fail(EBUSY);
+  if (d->set != nullptr && d->set->Mapped() > 0) return Fail(EBUSY);
+  d->queued.clear();
+  d->done.clear();
+  d->set.reset();
+  if (r->count == 0) {
+    d->owner_fd = -1;
+    return 0;
+  }
+  const uint32_t n = std::min<uint32_t>(r->count, static_cast<uint32_t>(spec.max_buffers));
+  d->set = std::make_shared<Device::BufferSet>();
+  d->set->buffers.resize(n);
+  for (auto& b : d->set->buffers) b.memory.assign(d->format.sizeimage, 0);
+  d->owner_fd = fd;
+  r->count = n;
+  r->capabilities = V4L2_BUF_CAP_SUPPORTS_MMAP;
+  return 0;
+}
+
+int FakeV4l2::QueueOrQueryBuffer(Device* d, int fd, unsigned long request, void* arg) {
+  auto* buf = static_cast<v4l2_buffer*>(arg);
+  if (buf->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || buf->memory != V4L2_MEMORY_MMAP) {
+    return Fail(EINVAL);
+  }
+  if (d->set == nullptr || buf->index >= d->set->buffers.size()) return Fail(EINVAL);
+  if (d->owner_fd != fd) return Fail(EBUSY);
+  Device::Buffer& b = d->set->buffers[buf->index];
+  if (request == VIDIOC_QBUF) {
+    if (b.state != Device::Buffer::State::kDequeued) return Fail(EINVAL);
+    b.state = Device::Buffer::State::kQueued;
+    d->queued.push_back(static_cast<int>(buf->index));
+    d->cv.notify_all();
+  }
+  buf->length = static_cast<uint32_t>(b.memory.size());
+  buf->m.offset = buf->index * kOffsetStride;
+  buf->flags = (b.mapped > 0 ? V4L2_BUF_FLAG_MAPPED : 0) |
+               (b.state == Device::Buffer::State::kQueued ? V4L2_BUF_FLAG_QUEUED : 0) |
+               (b.state == Device::Buffer::State::kDone ? V4L2_BUF_FLAG_DONE : 0);
+  return 0;
+}
+
+int FakeV4l2::StreamOnOff(Device* d, int fd, unsigned long request, void* arg) {
+  const int type = *static_cast<int*>(arg);
+  if (type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return Fail(EINVAL);
+  if (d->owner_fd != fd) return Fail(EBUSY);
+  if (request == VIDIOC_STREAMON) {
+    if (d->set == nullptr || d->set->buffers.empty()) return Fail(EINVAL);
+    if (!d->streaming) {
+      d->streaming = true;
+      d->next_sequence = 0;
+      d->stream_start_ns = MonotonicNowNs();
+    }
+    return 0;
+  }
+  // STREAMOFF: every buffer goes back to the dequeued state, queued frames are discarded.
+  d->streaming = false;
+  d->queued.clear();
+  d->done.clear();
+  if (d->set != nullptr) {
+    for (auto& b : d->set->buffers) b.state = Device::Buffer::State::kDequeued;
+  }
+  d->cv.notify_all();
+  return 0;
+}
+
+int FakeV4l2::StreamParameters(Device* d, unsigned long request, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* p = static_cast<v4l2_streamparm*>(arg);
+  if (p->type != V4L2_BUF_TYPE_VIDEO_CAPTURE) return Fail(EINVAL);
+  if (!spec.has_timeperframe) {
+    if (request == VIDIOC_S_PARM) return Fail(ENOTTY);
+    std::memset(&p->parm, 0, sizeof(p->parm));
+    return 0;
+  }
+  if (request == VIDIOC_S_PARM) {
+    if (d->streaming) return Fail(EBUSY);
+    const v4l2_fract t = p->parm.capture.timeperframe;
+    if (t.numerator > 0 && t.denominator > 0) {
+      const double want = static_cast<double>(t.denominator) / t.numerator;
+      double best = spec.frame_rates.front();
+      for (double r : spec.frame_rates) {
+        if (std::abs(r - want) < std::abs(best - want)) best = r;
+      }
+      d->rate = best;
+    }
+  }
+  std::memset(&p->parm, 0, sizeof(p->parm));
+  p->parm.capture.capability = V4L2_CAP_TIMEPERFRAME;
+  p->parm.capture.timeperframe.numerator = 1000;
+  p->parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(d->rate * 1000));
+  return 0;
+}
+
+int FakeV4l2::QueryControl(Device* d, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* q = static_cast<v4l2_queryctrl*>(arg);
+  const uint32_t id = q->id;
+  std::memset(q, 0, sizeof(*q));
+  q->id = id;
+  if (id == V4L2_CID_EXPOSURE_AUTO && spec.has_exposure) {
+    q->type = V4L2_CTRL_TYPE_MENU;
+    q->minimum = 0;
+    q->maximum = 3;
+    q->default_value = V4L2_EXPOSURE_APERTURE_PRIORITY;
+  } else if (id == V4L2_CID_EXPOSURE_ABSOLUTE && spec.has_exposure) {
+    q->type = V4L2_CTRL_TYPE_INTEGER;
+    q->minimum = 1;
+    q->maximum = kExposureMax;
+    q->step = 1;
+    q->default_value = 100;
+  } else if (id == V4L2_CID_GAIN && spec.has_gain) {
+    q->type = V4L2_CTRL_TYPE_INTEGER;
+    q->minimum = 0;
+    q->maximum = 100;
+    q->step = 1;
+  } else {
+    return Fail(EINVAL);
+  }
+  return 0;
+}
+
+int FakeV4l2::Control(Device* d, unsigned long request, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  auto* c = static_cast<v4l2_control*>(arg);
+  int* target = nullptr;
+  int lo = 0, hi = 0;
+  if (c->id == V4L2_CID_EXPOSURE_AUTO && spec.has_exposure) {
+    target = &d->exposure_auto;
+    hi = 3;
+  } else if (c->id == V4L2_CID_EXPOSURE_ABSOLUTE && spec.has_exposure) {
+    target = &d->exposure;
+    lo = 1;
+    hi = kExposureMax;
+  } else if (c->id == V4L2_CID_GAIN && spec.has_gain) {
+    target = &d->gain;
+    hi = 100;
+  }
+  if (target == nullptr) return Fail(EINVAL);
+  if (request == VIDIOC_G_CTRL) {
+    c->value = *target;
+    return 0;
+  }
+  if (c->value < lo || c->value > hi) return Fail(ERANGE);
+  *target = c->value;
+  return 0;
+}
+
+int FakeV4l2::Selection(Device* d, unsigned long request, void* arg) {
+  const FakeV4l2DeviceSpec& spec = d->spec;
+  if (!spec.has_crop) return Fail(ENOTTY);
+  auto* s = static_cast<v4l2_selection*>(arg);
+  if (s->type != V4L2_BUF_TYPE_VIDEO_CAPTURE || s->target != V4L2_SEL_TGT_CROP) {
+    return Fail(EINVAL);
+  }
+  if (request == VIDIOC_S_SELECTION) {
+    if (d->streaming) return Fail(EBUSY);
+    const auto& sensor = spec.sizes.front();
+    v4l2_rect r = s->r;
+    r.left = std::clamp<int32_t>(r.left, 0, sensor.first - 1);
+    r.top = std::clamp<int32_t>(r.top, 0, sensor.second - 1);
+    r.width = std::min<uint32_t>(r.width, sensor.first - r.left);
+    r.height = std::min<uint32_t>(r.height, sensor.second - r.top);
+    d->crop = r;
+  }
+  s->r = d->crop;
+  return 0;
 }
 
 void* FakeV4l2::Mmap(size_t length, int prot, int flags, int fd, off_t offset) {

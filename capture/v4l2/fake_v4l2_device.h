@@ -87,6 +87,18 @@ class FakeV4l2 : public V4l2Io {
   struct Device;
   struct File;
   int IoctlLocked(File* file, Device* d, unsigned long request, void* arg);
+  // One per request kind (IoctlLocked dispatches); each returns 0 or -1 with errno set.
+  static int QueryCapability(Device* d, void* arg);
+  static int EnumerateFormat(Device* d, void* arg);
+  static int GetFormat(Device* d, void* arg);
+  static int SetFormat(Device* d, unsigned long request, void* arg);
+  static int RequestBuffers(Device* d, int fd, void* arg);
+  static int QueueOrQueryBuffer(Device* d, int fd, unsigned long request, void* arg);
+  static int StreamOnOff(Device* d, int fd, unsigned long request, void* arg);
+  static int StreamParameters(Device* d, unsigned long request, void* arg);
+  static int QueryControl(Device* d, void* arg);
+  static int Control(Device* d, unsigned long request, void* arg);
+  static int Selection(Device* d, unsigned long request, void* arg);
   bool ProduceLocked(Device* d, bool wait, int timeout_ms, std::unique_lock<std::mutex>* lock);
   Device* FindDevice(const std::string& path);
 
