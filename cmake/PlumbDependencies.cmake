@@ -7,6 +7,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt 9 REQUIRED)
+find_package(CLI11 2 REQUIRED)  # Header-only: the command lines of plumb and plumbd.
 # Boost.Math (header-only): the normal and chi-square quantiles of solver/math/statistics.cc.
 find_package(Boost 1.74 REQUIRED)
 find_package(Threads REQUIRED)

@@ -3,8 +3,9 @@
 // state machine of daemon/daemon.h until SIGTERM.
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
-#include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -19,21 +20,20 @@ constexpr char kLogCategory[] = "daemon";
 
 constexpr const char* kDefaultConfigPath = "/etc/plumb/plumbd.yaml";
 
-void Usage(FILE* out) {
-  std::fprintf(out,
-               "usage: plumbd [--config FILE|default] [--set key.path=value ...]\n"
-               "              [--state-dir DIR] [--log-level debug|info|warning|error]\n"
-               "              [--check-config] [--print-default-config]\n\n"
-               "  --config FILE           configuration (default %s; when that file does not\n"
-               "                          exist, or with 'default': the embedded default, a\n"
-               "                          simulated room of 8 cameras)\n"
-               "  --set key.path=value    override one key (YAML value), e.g.\n"
-               "                          --set collection.instants_per_camera=500\n"
-               "  --state-dir DIR         state directory (observations, calibrations)\n"
-               "  --check-config          validate the configuration, print it, exit\n"
-               "  --print-default-config  print the embedded default configuration\n\n"
-               "Signals: SIGTERM/SIGINT stop cleanly, SIGHUP reloads the configuration.\n",
-               kDefaultConfigPath);
+// plumbd's own help layout: CLI11's, with the synopsis of the description instead of the generic
+// "Usage:" line (as `plumb`'s commands, tools/cli.cc).
+class HelpFormatter : public CLI::Formatter {
+ public:
+  std::string make_usage(const CLI::App*, std::string) const override { return ""; }
+};
+
+std::string Description() {
+  return std::string(
+             "plumbd [--config FILE|default] [--set key.path=value ...] [options]\n\n"
+             "The plumb calibration daemon. Its configuration: --config FILE, default\n") +
+         kDefaultConfigPath +
+         "; when that file does not exist, or with 'default', the embedded\n"
+         "default (a simulated room of 8 cameras).";
 }
 
 }  // namespace
@@ -41,48 +41,48 @@ void Usage(FILE* out) {
 int main(int argc, char** argv) {
   using namespace plumb::plumbd;
   std::string config_path;
-  bool config_given = false;
-  std::vector<ConfigOverride> overrides;
+  std::vector<std::string> sets;
   std::string state_dir;
   std::string log_level;
   bool check_only = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](const char* name) -> const char* {
-      const std::string prefix = std::string(name) + "=";
-      if (a.rfind(prefix, 0) == 0) return argv[i] + prefix.size();
-      if (a == name && i + 1 < argc) return argv[++i];
-      std::fprintf(stderr, "plumbd: %s needs a value\n", name);
-      std::exit(2);
-    };
-    if (a == "--help" || a == "-h") {
-      Usage(stdout);
-      return 0;
-    } else if (a == "--print-default-config") {
-      std::fputs(EmbeddedDefaultConfigText().c_str(), stdout);
-      return 0;
-    } else if (a == "--check-config") {
-      check_only = true;
-    } else if (a.rfind("--config", 0) == 0) {
-      config_path = value("--config");
-      config_given = true;
-    } else if (a.rfind("--set", 0) == 0) {
-      auto o = ParseConfigOverride(value("--set"));
-      if (!o.ok()) {
-        std::fprintf(stderr, "plumbd: %s\n", o.status().message().c_str());
-        return 2;
-      }
-      overrides.push_back(*o);
-    } else if (a.rfind("--state-dir", 0) == 0) {
-      state_dir = value("--state-dir");
-    } else if (a.rfind("--log-level", 0) == 0) {
-      log_level = value("--log-level");
-    } else {
-      std::fprintf(stderr, "plumbd: unknown argument '%s'\n\n", a.c_str());
-      Usage(stderr);
+  bool print_default = false;
+  CLI::App app(Description(), "plumbd");
+  app.formatter(std::make_shared<HelpFormatter>());
+  app.get_formatter()->column_width(30);
+  app.footer("Signals: SIGTERM/SIGINT stop cleanly, SIGHUP reloads the configuration.");
+  CLI::Option* config_flag =
+      app.add_option("--config", config_path, "configuration file, or 'default'");
+  app.add_option("--set", sets,
+                 "override one key (YAML value), e.g. --set collection.instants_per_camera=500")
+      ->allow_extra_args(false);
+  app.add_option("--state-dir", state_dir, "state directory (observations, calibrations)");
+  app.add_option("--log-level", log_level, "debug, info, warning or error")
+      ->check(CLI::IsMember({"debug", "info", "warning", "error"}));
+  app.add_flag("--check-config", check_only, "validate the configuration, print it, exit");
+  app.add_flag("--print-default-config", print_default, "print the embedded default configuration");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(app.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "plumbd: %s (see plumbd --help)\n", e.what());
+    return 2;
+  }
+  if (print_default) {
+    std::fputs(EmbeddedDefaultConfigText().c_str(), stdout);
+    return 0;
+  }
+  std::vector<ConfigOverride> overrides;
+  for (const std::string& set : sets) {
+    auto o = ParseConfigOverride(set);
+    if (!o.ok()) {
+      std::fprintf(stderr, "plumbd: %s\n", o.status().message().c_str());
       return 2;
     }
+    overrides.push_back(*o);
   }
+  const bool config_given = config_flag->count() > 0;
   plumb::SetLogLevel(plumb::LogLevel::kInfo);
   if (!config_given) {
     if (::access(kDefaultConfigPath, F_OK) == 0) {

@@ -403,11 +403,19 @@ TEST_F(PlumbSolveCli, UsageErrorsExitWith2) {
   ExpectFailure("unknown flag --bogus", 2, "--bogus");
   ExpectFailure("--distortion 'fisheye'", 2, "--distortion fisheye");
   ExpectFailure("--robust-loss 'l1'", 2, "--robust-loss l1");
-  ExpectFailure("not a number", 2, "--robust-scale wide");
+  ExpectFailure("Could not convert: --robust-scale = wide", 2, "--robust-scale wide");
   ExpectFailure("loss_scale_px must be > 0", 2, "--robust-scale 0");
   const RunResult help = RunCommand(PlumbBinary() + " solve --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.output.find("--observations OBS.csv"), std::string::npos);
+  // The help shows each flag's real default, the value the options hold.
+  EXPECT_NE(help.output.find("--robust-scale FLOAT=" +
+                             std::to_string(static_cast<int>(Zhang1dOptions{}.loss_scale_px))),
+            std::string::npos)
+      << help.output;
+  EXPECT_NE(
+      help.output.find("--max-iterations INT=" + std::to_string(Zhang1dOptions{}.max_iterations)),
+      std::string::npos);
 }
 
 }  // namespace

@@ -7,7 +7,7 @@ list(FILTER _plumb_cli EXCLUDE REGEX "_(test|benchmark)\\.cc$")
 add_executable(plumb ${_plumb_cli})
 target_include_directories(plumb PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(plumb PRIVATE plumb_solver plumb_capture_backends opencv_imgcodecs
-                      yaml-cpp nlohmann_json::nlohmann_json)
+                      yaml-cpp nlohmann_json::nlohmann_json CLI11::CLI11)
 if(TARGET plumb_daemon)
   target_link_libraries(plumb PRIVATE plumb_daemon)
 endif()

@@ -1,92 +1,98 @@
 // SPDX-License-Identifier: Apache-2.0
-// The subcommand table and the flag parser of `plumb`.
+// The subcommand table and the CLI11 flag parser of `plumb`.
 #include "tools/cli.h"
 
 #include <algorithm>
-#include <cerrno>
-#include <cstdlib>
-
-#include "solver/io/text_file.h"
+#include <cstdio>
+#include <memory>
 
 namespace plumb::cli {
+
+namespace {
+
+constexpr size_t kHelpWidth = 100;  // Columns of --help.
+constexpr size_t kFlagColumn = 34;  // Where flag descriptions start.
+
+// Word-wraps `text` to lines of at most `width` characters (a longer word stays whole).
+std::string Wrap(const std::string& text, size_t width) {
+  std::string out;
+  size_t line = 0;
+  size_t start = 0;
+  while (start < text.size()) {
+    size_t end = text.find(' ', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(start, end - start);
+    if (line > 0 && line + 1 + word.size() > width) {
+      out += '\n';
+      line = 0;
+    } else if (line > 0) {
+      out += ' ';
+      ++line;
+    }
+    out += word;
+    line += word.size();
+    start = end + 1;
+  }
+  return out;
+}
+
+// CLI11's help layout with the house's changes: the command's own synopsis (first line of its
+// description) instead of the generic "Usage:" line, and flag descriptions wrapped.
+class HelpFormatter : public CLI::Formatter {
+ public:
+  std::string make_usage(const CLI::App*, std::string) const override { return ""; }
+  std::string make_option_desc(const CLI::Option* option) const override {
+    return Wrap(CLI::Formatter::make_option_desc(option), kHelpWidth - kFlagColumn);
+  }
+};
+
+}  // namespace
 
 std::map<std::string, Command>& Commands() {
   static std::map<std::string, Command> commands;
   return commands;
 }
 
-Flags::Flags(const std::vector<std::string>& args, const std::vector<std::string>& known_with_value,
-             const std::vector<std::string>& known_switches) {
-  auto contains = [](const std::vector<std::string>& v, const std::string& s) {
-    return std::find(v.begin(), v.end(), s) != v.end();
-  };
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a.size() < 3 || a.compare(0, 2, "--") != 0) {
-      positional_.push_back(a);
-      continue;
-    }
-    std::string name = a.substr(2);
-    std::string value;
-    bool has_value = false;
-    const size_t eq = name.find('=');
-    if (eq != std::string::npos) {
-      value = name.substr(eq + 1);
-      name = name.substr(0, eq);
-      has_value = true;
-    }
-    if (contains(known_switches, name)) {
-      if (has_value) {
-        error_ = "--" + name + " takes no value";
-        return;
-      }
-      values_[name].push_back("1");
-    } else if (contains(known_with_value, name)) {
-      if (!has_value) {
-        if (i + 1 >= args.size()) {
-          error_ = "--" + name + " needs a value";
-          return;
-        }
-        value = args[++i];
-      }
-      values_[name].push_back(value);
-    } else {
-      error_ = "unknown flag --" + name;
-      return;
-    }
+Parser::Parser(const std::string& command, const std::string& description,
+               const std::string& footer)
+    : command_(command), app_(description, "plumb " + command) {
+  app_.option_defaults()->always_capture_default();
+  app_.allow_extras();  // Reported by Parse() in the house's words, flags apart from arguments.
+  if (!footer.empty()) app_.footer(footer);
+  auto formatter = std::make_shared<HelpFormatter>();
+  formatter->column_width(kFlagColumn);
+  app_.formatter(formatter);
+}
+
+std::optional<int> Parser::Parse(const std::vector<std::string>& args) {
+  std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them reversed.
+  try {
+    app_.parse(reversed);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(app_.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    // An unknown flag explains a missing required one ("--obsevations x" lacks --observations).
+    if (std::optional<int> code = RefuseExtras()) return code;
+    return UsageError(e.what());
   }
+  return RefuseExtras();
 }
 
-std::string Flags::Get(const std::string& name, const std::string& fallback) const {
-  auto it = values_.find(name);
-  return it == values_.end() ? fallback : it->second.back();
-}
-
-std::vector<std::string> Flags::GetAll(const std::string& name) const {
-  auto it = values_.find(name);
-  return it == values_.end() ? std::vector<std::string>{} : it->second;
-}
-
-double Flags::GetDouble(const std::string& name, double fallback) {
-  if (!Has(name)) return fallback;
-  const std::string v = Get(name);
-  double d = 0.0;
-  if (!io::ParseDouble(v, &d)) {
-    if (error_.empty()) error_ = "--" + name + ": '" + v + "' is not a number";
-    return fallback;
+std::optional<int> Parser::RefuseExtras() const {
+  for (const std::string& extra : app_.remaining()) {
+    if (extra.size() > 2 && extra.compare(0, 2, "--") == 0) {
+      return UsageError("unknown flag " + extra.substr(0, extra.find('=')));
+    }
+    return UsageError("unexpected argument '" + extra + "'");
   }
-  return d;
+  return std::nullopt;
 }
 
-long Flags::GetInt(const std::string& name, long fallback) {
-  if (!Has(name)) return fallback;
-  const std::string v = Get(name);
-  int64_t n = 0;
-  if (!io::ParseInt64(v, &n)) {
-    if (error_.empty()) error_ = "--" + name + ": '" + v + "' is not an integer";
-    return fallback;
-  }
-  return n;
+int Parser::UsageError(const std::string& message) const {
+  std::fprintf(stderr, "plumb %s: %s (see plumb %s --help)\n", command_.c_str(), message.c_str(),
+               command_.c_str());
+  return 2;
 }
 
 }  // namespace plumb::cli

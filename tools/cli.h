@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: Apache-2.0
-// The `plumb` command line: subcommands register themselves here, and share one flag parser.
+// The `plumb` command line: subcommands register themselves here, and parse their flags with
+// CLI11 through one Parser (the same library and conventions as plumbd's command line).
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,28 +29,38 @@ struct Registrar {
   }
 };
 
-// Flags of the form --name value, --name=value and bare --switch; repeated flags accumulate.
-class Flags {
+// The flags of one subcommand. Options are added to app() bound to variables; the value a
+// variable holds when its option is added is the default `--help` shows. Flags take the forms
+// --name value and --name=value; a repeated flag bound to a vector accumulates.
+//
+//   cli::Parser parser("export", "Writes the calibration of CALIB.json ...");
+//   std::string out;
+//   parser.app().add_option("--out", out, "output folder")->required();
+//   if (std::optional<int> code = parser.Parse(args)) return *code;
+class Parser {
  public:
-  // `switches` are flags that take no value. Unknown flags are errors (see error()).
-  Flags(const std::vector<std::string>& args, const std::vector<std::string>& known_with_value,
-        const std::vector<std::string>& known_switches = {});
-  bool ok() const { return error_.empty(); }
-  const std::string& error() const { return error_; }
+  // `description` is the prose above the flags in --help; `footer` (optional) the text below.
+  Parser(const std::string& command, const std::string& description,
+         const std::string& footer = "");
 
-  bool Has(const std::string& name) const { return values_.count(name) > 0; }
-  // The last value of a flag, or `fallback`.
-  std::string Get(const std::string& name, const std::string& fallback = "") const;
-  std::vector<std::string> GetAll(const std::string& name) const;
-  // Parses a number; sets error() and returns fallback on a malformed value.
-  double GetDouble(const std::string& name, double fallback);
-  long GetInt(const std::string& name, long fallback);
-  const std::vector<std::string>& positional() const { return positional_; }
+  CLI::App& app() { return app_; }
+  const std::string& command() const { return command_; }
+
+  // Parses `args`. std::nullopt: the command goes on. Otherwise the exit status to return
+  // with: 0 after --help (printed on stdout), 2 after a usage error (printed on stderr as
+  // "plumb <command>: <what> (see plumb <command> --help)"): an unknown flag, a missing
+  // required one, a value that does not convert, an unexpected argument.
+  std::optional<int> Parse(const std::vector<std::string>& args);
+
+  // A usage error the command finds itself after Parse(): printed as above; returns 2.
+  int UsageError(const std::string& message) const;
 
  private:
-  std::map<std::string, std::vector<std::string>> values_;
-  std::vector<std::string> positional_;
-  std::string error_;
+  // The usage error for the first argument nobody took (an unknown flag, an extra argument).
+  std::optional<int> RefuseExtras() const;
+
+  std::string command_;
+  CLI::App app_;
 };
 
 }  // namespace plumb::cli

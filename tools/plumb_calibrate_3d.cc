@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,19 +19,14 @@
 namespace plumb {
 namespace {
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb calibrate-3d --points POINTS.csv --rig RIG.yaml --out CALIB.json [options]\n\n"
-      "Calibrates the cameras of RIG.yaml from images of a surveyed 3D target: the DLT of P per\n"
-      "camera and view, its decomposition into A, R, t, then the maximum-likelihood refinement\n"
-      "with distortion of every camera and target placement together.\n"
-      "POINTS.csv: header camera,view,point,x,y,z,u,v (x y z metres in the target frame, u v\n"
-      "pixels). A view is one placement of the target; the world frame is the target frame of\n"
-      "the smallest view id. RIG.yaml needs `cameras` (id, image_size); `string` is optional.\n\n"
-      "%s\n"
-      "exit status: 0 calibrated, 1 bad input or cameras that cannot be calibrated, 2 usage\n",
-      cli::kDistortionHelp);
-}
+constexpr char kDescription[] =
+    "plumb calibrate-3d --points POINTS.csv --rig RIG.yaml --out CALIB.json [options]\n\n"
+    "Calibrates the cameras of RIG.yaml from images of a surveyed 3D target: the DLT of P per\n"
+    "camera and view, its decomposition into A, R, t, then the maximum-likelihood refinement\n"
+    "with distortion of every camera and target placement together.\n"
+    "POINTS.csv: header camera,view,point,x,y,z,u,v (x y z metres in the target frame, u v\n"
+    "pixels). A view is one placement of the target; the world frame is the target frame of\n"
+    "the smallest view id. RIG.yaml needs `cameras` (id, image_size); `string` is optional.";
 
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "plumb calibrate-3d: %s\n", message.c_str());
@@ -38,23 +34,26 @@ int Fail(const std::string& message, int code = 1) {
 }
 
 int RunCalibrate3d(const std::vector<std::string>& args) {
-  cli::Flags flags(args, cli::TargetValueFlags({"points", "rig"}), cli::kTargetSwitches);
-  if (int code = cli::CheckTargetUsage(
-          "calibrate-3d", flags, {"points", "rig", "out"},
-          "--points POINTS.csv, --rig RIG.yaml and --out CALIB.json are required", &PrintHelp);
-      code >= 0) {
-    return code;
-  }
+  cli::Parser parser(
+      "calibrate-3d", kDescription,
+      "exit status: 0 calibrated, 1 bad input or cameras that cannot be calibrated, 2 usage");
   Object3dOptions options;
-  if (std::string e = cli::ApplyModelFlags(flags, &options); !e.empty()) return Fail(e, 2);
+  std::string points_path;
+  std::string rig_path;
+  cli::TargetFlags target;
+  parser.app().add_option("--points", points_path, "POINTS.csv")->required();
+  parser.app().add_option("--rig", rig_path, "RIG.yaml")->required();
+  target.Add(parser.app(), options);
+  if (std::optional<int> code = parser.Parse(args)) return *code;
+  if (std::string e = target.Apply(&options); !e.empty()) return parser.UsageError(e);
   if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
   FLAGS_minloglevel = google::GLOG_FATAL;
 
   const auto t0 = std::chrono::steady_clock::now();
-  StatusOr<std::vector<CameraInfo>> cameras = ReadRigCamerasYaml(flags.Get("rig"));
+  StatusOr<std::vector<CameraInfo>> cameras = ReadRigCamerasYaml(rig_path);
   if (!cameras.ok()) return Fail(cameras.status().message());
   std::vector<std::string> warnings;
-  StatusOr<Object3dInput> input = ReadPointsCsv(flags.Get("points"), *cameras, &warnings);
+  StatusOr<Object3dInput> input = ReadPointsCsv(points_path, *cameras, &warnings);
   if (!input.ok()) return Fail(input.status().message());
   for (const std::string& w : warnings) {
     std::fprintf(stderr, "plumb calibrate-3d: warning: %s\n", w.c_str());
@@ -62,10 +61,10 @@ int RunCalibrate3d(const std::vector<std::string>& args) {
   StatusOr<Object3dResult> result = CalibrateObject3d(*input, options);
   if (!result.ok()) return Fail(result.status().message());
   const Calibration calib = MakeObject3dCalibration(*input, *result);
-  if (Status s = WriteCalibrationJson(flags.Get("out"), calib); !s.ok()) return Fail(s.message());
+  if (Status s = WriteCalibrationJson(target.out, calib); !s.ok()) return Fail(s.message());
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!flags.Has("quiet")) {
+  if (!target.quiet) {
     for (const CameraCalibration& c : calib.cameras) cli::PrintCameraSummary(c);
     std::printf("%zu view(s), rms %.3f px per coordinate; %.2f s\n", input->views.size(),
                 result->rms_px, seconds);

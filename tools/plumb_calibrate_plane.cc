@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,24 +18,12 @@
 namespace plumb {
 namespace {
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb calibrate-plane --images 'DIR/*.jpg' --board 9x6 --square 0.025\n"
-      "                             --out CALIB.json [options]\n\n"
-      "Calibrates one camera from images of a chessboard (Zhang's plane-based method): corners\n"
-      "by OpenCV, a homography per image, the closed form, the maximum-likelihood refinement\n"
-      "with distortion, the covariance. Images where the board is not found are listed and\n"
-      "skipped. CALIB.json has one camera; the world frame is that camera's frame.\n\n"
-      "  --images GLOB          the images (quote the pattern); all of one size\n"
-      "  --board WxH            inner corners per row x per column (OpenCV's pattern size)\n"
-      "  --square M             side of a square, metres\n"
-      "  --camera-id ID         the camera's id in CALIB.json (default cam0)\n"
-      "  --detector D           classic (findChessboardCorners + cornerSubPix, default) or sb\n"
-      "                         (findChessboardCornersSB)\n"
-      "%s\n"
-      "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage\n",
-      cli::kDistortionHelp);
-}
+constexpr char kDescription[] =
+    "plumb calibrate-plane --images 'DIR/*.jpg' --board 9x6 --square 0.025 --out CALIB.json\n\n"
+    "Calibrates one camera from images of a chessboard (Zhang's plane-based method): corners\n"
+    "by OpenCV, a homography per image, the closed form, the maximum-likelihood refinement\n"
+    "with distortion, the covariance. Images where the board is not found are listed and\n"
+    "skipped. CALIB.json has one camera; the world frame is that camera's frame.";
 
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "plumb calibrate-plane: %s\n", message.c_str());
@@ -42,24 +31,29 @@ int Fail(const std::string& message, int code = 1) {
 }
 
 int RunCalibratePlane(const std::vector<std::string>& args) {
-  cli::Flags flags(args,
-                   cli::TargetValueFlags({"images", "board", "square", "camera-id", "detector"}),
-                   cli::kTargetSwitches);
-  if (int code = cli::CheckTargetUsage(
-          "calibrate-plane", flags, {"images", "board", "square", "out"},
-          "--images, --board, --square and --out are required (see --help)", &PrintHelp);
-      code >= 0) {
-    return code;
-  }
+  cli::Parser parser(
+      "calibrate-plane", kDescription,
+      "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage");
   PlanarCalibrationOptions options;
-  if (std::string e = cli::ApplyModelFlags(flags, &options); !e.empty()) return Fail(e, 2);
-  StatusOr<ChessboardDetectorOptions> detector = cli::ReadDetectorFlags(flags);
-  if (!detector.ok()) return Fail(detector.status().message(), 2);
+  std::string images_pattern;
+  std::string camera_id = "cam0";
+  cli::DetectorFlags board;
+  cli::TargetFlags target;
+  parser.app()
+      .add_option("--images", images_pattern, "the images (quote the pattern); all of one size")
+      ->required();
+  board.Add(parser.app());
+  parser.app().add_option("--camera-id", camera_id, "the camera's id in CALIB.json");
+  target.Add(parser.app(), options);
+  if (std::optional<int> code = parser.Parse(args)) return *code;
+  if (std::string e = target.Apply(&options); !e.empty()) return parser.UsageError(e);
+  StatusOr<ChessboardDetectorOptions> detector = board.Read();
+  if (!detector.ok()) return parser.UsageError(detector.status().message());
   if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
   FLAGS_minloglevel = google::GLOG_FATAL;
 
   const auto t0 = std::chrono::steady_clock::now();
-  StatusOr<std::vector<std::string>> files = ExpandFilePattern(flags.Get("images"));
+  StatusOr<std::vector<std::string>> files = ExpandFilePattern(images_pattern);
   if (!files.ok()) return Fail("--images: " + files.status().message());
   StatusOr<ChessboardImages> images = DetectChessboardInFiles(*files, *detector);
   if (!images.ok()) return Fail(images.status().message());
@@ -69,12 +63,12 @@ int RunCalibratePlane(const std::vector<std::string>& args) {
   std::fprintf(stderr, "plumb calibrate-plane: %s (%zu skipped)\n", images->summary.message.c_str(),
                images->not_found.size());
   if (images->not_found.size() == images->files.size()) {
-    return Fail("the " + flags.Get("board") + " board was not found in any of the " +
+    return Fail("the " + board.board + " board was not found in any of the " +
                 std::to_string(images->files.size()) +
                 " images: check --board (inner corners, columns x rows, e.g. 9x6)");
   }
   PlanarInput input;
-  input.camera = CameraInfo{flags.Get("camera-id", "cam0"), images->width, images->height};
+  input.camera = CameraInfo{camera_id, images->width, images->height};
   input.board_points = detector->board.BoardPoints();
   for (const PlanarView& v : images->views) {
     if (!v.uv.empty()) input.views.push_back(v);
@@ -85,10 +79,10 @@ int RunCalibratePlane(const std::vector<std::string>& args) {
   for (const std::string& f : images->not_found) {
     calib.warnings.push_back("board not found, image skipped: " + f);
   }
-  if (Status s = WriteCalibrationJson(flags.Get("out"), calib); !s.ok()) return Fail(s.message());
+  if (Status s = WriteCalibrationJson(target.out, calib); !s.ok()) return Fail(s.message());
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!flags.Has("quiet")) {
+  if (!target.quiet) {
     cli::PrintCameraSummary(calib.cameras[0]);
     std::printf("%zu images, %zu used, %zu skipped; %.2f s\n", images->files.size(),
                 input.views.size(), images->not_found.size(), seconds);

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,22 +18,13 @@
 namespace plumb {
 namespace {
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb calibrate-stereo --left 'L/*.jpg' --right 'R/*.jpg' --board 9x6\n"
-      "                              --square 0.025 --out CALIB.json [options]\n\n"
-      "Calibrates a stereo pair from chessboard images: each camera alone, then both cameras,\n"
-      "the shared board poses and the relative pose together. Left and right images are\n"
-      "paired by file order (both patterns must match as many files). CALIB.json has cameras\n"
-      "left and right; the world frame is the left camera's frame.\n\n"
-      "  --left GLOB, --right GLOB   the images of each camera (quote the patterns)\n"
-      "  --board WxH            inner corners per row x per column\n"
-      "  --square M             side of a square, metres\n"
-      "  --detector D           classic (default) or sb\n"
-      "%s\n"
-      "exit status: 0 calibrated, 1 bad input or a pair that cannot be calibrated, 2 usage\n",
-      cli::kDistortionHelp);
-}
+constexpr char kDescription[] =
+    "plumb calibrate-stereo --left 'L/*.jpg' --right 'R/*.jpg' --board 9x6 --square 0.025\n"
+    "                       --out CALIB.json [options]\n\n"
+    "Calibrates a stereo pair from chessboard images: each camera alone, then both cameras,\n"
+    "the shared board poses and the relative pose together. Left and right images are\n"
+    "paired by file order (both patterns must match as many files). CALIB.json has cameras\n"
+    "left and right; the world frame is the left camera's frame.";
 
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "plumb calibrate-stereo: %s\n", message.c_str());
@@ -55,26 +47,34 @@ StatusOr<ChessboardImages> Detect(const std::string& side, const std::string& pa
 }
 
 int RunCalibrateStereo(const std::vector<std::string>& args) {
-  cli::Flags flags(args, cli::TargetValueFlags({"left", "right", "board", "square", "detector"}),
-                   cli::kTargetSwitches);
-  if (int code = cli::CheckTargetUsage(
-          "calibrate-stereo", flags, {"left", "right", "board", "square", "out"},
-          "--left, --right, --board, --square and --out are required (see --help)", &PrintHelp);
-      code >= 0) {
-    return code;
-  }
+  cli::Parser parser(
+      "calibrate-stereo", kDescription,
+      "exit status: 0 calibrated, 1 bad input or a pair that cannot be calibrated, 2 usage");
   StereoCalibrationOptions options;
-  if (std::string e = cli::ApplyModelFlags(flags, &options.planar); !e.empty()) return Fail(e, 2);
+  std::string left_pattern;
+  std::string right_pattern;
+  cli::DetectorFlags board;
+  cli::TargetFlags target;
+  parser.app()
+      .add_option("--left", left_pattern, "the left camera's images (quote the pattern)")
+      ->required();
+  parser.app()
+      .add_option("--right", right_pattern, "the right camera's images (quote the pattern)")
+      ->required();
+  board.Add(parser.app());
+  target.Add(parser.app(), options.planar);
+  if (std::optional<int> code = parser.Parse(args)) return *code;
+  if (std::string e = target.Apply(&options.planar); !e.empty()) return parser.UsageError(e);
   options.bundle.max_iterations = options.planar.bundle.max_iterations;
-  StatusOr<ChessboardDetectorOptions> detector = cli::ReadDetectorFlags(flags);
-  if (!detector.ok()) return Fail(detector.status().message(), 2);
+  StatusOr<ChessboardDetectorOptions> detector = board.Read();
+  if (!detector.ok()) return parser.UsageError(detector.status().message());
   if (Status s = options.Check(); !s.ok()) return Fail(s.message(), 2);
   FLAGS_minloglevel = google::GLOG_FATAL;
 
   const auto t0 = std::chrono::steady_clock::now();
-  StatusOr<ChessboardImages> left = Detect("left", flags.Get("left"), *detector);
+  StatusOr<ChessboardImages> left = Detect("left", left_pattern, *detector);
   if (!left.ok()) return Fail(left.status().message());
-  StatusOr<ChessboardImages> right = Detect("right", flags.Get("right"), *detector);
+  StatusOr<ChessboardImages> right = Detect("right", right_pattern, *detector);
   if (!right.ok()) return Fail(right.status().message());
   if (left->files.size() != right->files.size()) {
     return Fail(std::to_string(left->files.size()) + " left images but " +
@@ -83,7 +83,7 @@ int RunCalibrateStereo(const std::vector<std::string>& args) {
   }
   for (const auto* side : {&*left, &*right}) {
     if (side->not_found.size() == side->files.size()) {
-      return Fail("the " + flags.Get("board") + " board was not found in any " +
+      return Fail("the " + board.board + " board was not found in any " +
                   (side == &*left ? std::string("left") : std::string("right")) +
                   " image: check --board (inner corners, columns x rows, e.g. 9x6)");
     }
@@ -97,13 +97,13 @@ int RunCalibrateStereo(const std::vector<std::string>& args) {
   StatusOr<StereoCalibrationResult> result = CalibrateStereo(input, options);
   if (!result.ok()) return Fail(result.status().message());
   Calibration calib = MakeStereoCalibration(input, *result);
-  if (Status s = WriteCalibrationJson(flags.Get("out"), calib); !s.ok()) return Fail(s.message());
+  if (Status s = WriteCalibrationJson(target.out, calib); !s.ok()) return Fail(s.message());
   for (const std::string& w : result->warnings) {
     std::fprintf(stderr, "plumb calibrate-stereo: warning: %s\n", w.c_str());
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!flags.Has("quiet")) {
+  if (!target.quiet) {
     for (const CameraCalibration& c : calib.cameras) cli::PrintCameraSummary(c);
     const Eigen::Vector3d t = result->right_from_left.translation;
     std::printf("right_from_left t [%.6f, %.6f, %.6f] m, baseline %.6f +- %.6f m\n", t.x(), t.y(),

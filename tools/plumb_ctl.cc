@@ -154,24 +154,34 @@ int SendOverSocket(const std::string& path, const plumb::command_t& m, double ti
 }
 
 int RunCtl(const std::vector<std::string>& args) {
-  plumb::cli::Flags flags(args,
-                          {"config", "lcm-url", "target", "hanging", "timeout", "socket", "key"},
-                          {"wait", "help"});
-  if (flags.Has("help") || !flags.ok() || flags.positional().size() != 1) {
-    if (!flags.ok()) std::fprintf(stderr, "plumb ctl: %s\n", flags.error().c_str());
-    std::fprintf(flags.Has("help") ? stdout : stderr,
-                 "usage: plumb ctl start|stop|solve|reset|status [--target NAME] [--hanging N]\n"
-                 "                 [--wait] [--timeout S] [--config plumbd.yaml]\n"
-                 "                 [--socket PATH | --key FILE [--lcm-url URL]]\n"
-                 "  Sends the command to plumbd over its control socket (default: the config's\n"
-                 "  security.control_socket, else $RUNTIME_DIRECTORY/plumbd.sock or\n"
-                 "  /run/plumb/plumbd.sock) and prints the status that answers it.\n"
-                 "  --key: sign the command with this key file and send it over LCM instead.\n"
-                 "  --wait (solve): also wait for the calibration (over LCM) and print it.\n"
-                 "  --config: take the socket, LCM URL and channel names from a plumbd config.\n");
-    return flags.Has("help") ? 0 : 2;
-  }
-  const std::string name = flags.positional()[0];
+  plumb::cli::Parser parser(
+      "ctl",
+      "plumb ctl start|stop|solve|reset|status [flags]\n\n"
+      "Sends the command to plumbd over its control socket (default: the config's\n"
+      "security.control_socket, else $RUNTIME_DIRECTORY/plumbd.sock or /run/plumb/plumbd.sock)\n"
+      "and prints the status that answers it; with --key, signed over LCM instead.");
+  std::string name;
+  std::string config_path;
+  std::string lcm_url;
+  std::string target;
+  long hanging = -1;
+  double timeout_s = 5.0;
+  std::string socket;
+  std::string key;
+  bool wait_flag = false;
+  CLI::App& app = parser.app();
+  app.add_option("command", name, "start, stop, solve, reset or status")->required();
+  app.add_option("--target", target, "the plumbd (its config's name) that obeys; all when empty");
+  app.add_option("--hanging", hanging, "start: the hanging index (-1: the daemon's next)");
+  app.add_flag("--wait", wait_flag, "solve: also wait for the calibration (over LCM), print it");
+  app.add_option("--timeout", timeout_s, "seconds to wait for the answer");
+  app.add_option("--config", config_path,
+                 "take the socket, LCM URL and channel names from this plumbd config");
+  CLI::Option* socket_flag = app.add_option("--socket", socket, "the control socket's path");
+  app.add_option("--key", key, "sign the command with this key file and send it over LCM")
+      ->excludes(socket_flag);
+  app.add_option("--lcm-url", lcm_url, "LCM URL (default: the config's, else LCM's default)");
+  if (std::optional<int> code = parser.Parse(args)) return *code;
   const int8_t command = plumb::plumbd::ParseCommandName(name);
   if (command < 0) {
     std::fprintf(stderr, "plumb ctl: unknown command '%s' (start, stop, solve, reset, status)\n",
@@ -180,8 +190,8 @@ int RunCtl(const std::vector<std::string>& args) {
   }
   plumb::plumbd::LcmConfig lcm_config;
   plumb::plumbd::SecurityConfig security;
-  if (flags.Has("config")) {
-    auto config = plumb::plumbd::LoadConfig(flags.Get("config"));
+  if (!config_path.empty()) {
+    auto config = plumb::plumbd::LoadConfig(config_path);
     if (!config.ok()) {
       std::fprintf(stderr, "plumb ctl: %s\n", config.status().message().c_str());
       return 1;
@@ -189,26 +199,16 @@ int RunCtl(const std::vector<std::string>& args) {
     lcm_config = config->lcm;
     security = config->security;
   }
-  if (flags.Has("lcm-url")) lcm_config.url = flags.Get("lcm-url");
-  const double timeout_s = flags.GetDouble("timeout", 5.0);
-  const long hanging = flags.GetInt("hanging", -1);
-  if (!flags.ok()) {
-    std::fprintf(stderr, "plumb ctl: %s\n", flags.error().c_str());
-    return 2;
-  }
-  const bool over_lcm = flags.Has("key");
-  const bool wait = command == plumb::command_t::SOLVE && flags.Has("wait");
-  if (over_lcm && flags.Has("socket")) {
-    std::fprintf(stderr, "plumb ctl: --socket and --key exclude each other\n");
-    return 2;
-  }
+  if (!lcm_url.empty()) lcm_config.url = lcm_url;
+  const bool over_lcm = !key.empty();
+  const bool wait = command == plumb::command_t::SOLVE && wait_flag;
 
   // LCM: the channel of a signed command and its answer, and the calibration of --wait
   // (subscribed before the command goes out, so that it cannot be missed).
   std::optional<lcm::LCM> lcm;
   Listener listener;
   listener.request_id = static_cast<int64_t>(std::random_device{}() & 0x7fffffff) + 1;
-  listener.target = flags.Get("target");
+  listener.target = target;
   if (over_lcm || wait) {
     lcm.emplace(lcm_config.url);
     if (!lcm->good()) {
@@ -232,13 +232,11 @@ int RunCtl(const std::vector<std::string>& args) {
 
   bool refused = false;
   if (over_lcm) {
-    const int code =
-        SendSignedOverLcm(&*lcm, lcm_config, flags.Get("key"), m, timeout_s, &listener);
+    const int code = SendSignedOverLcm(&*lcm, lcm_config, key, m, timeout_s, &listener);
     if (code != 0) return code;
     refused = listener.reply->message.find("refused") != std::string::npos;
   } else {
-    const std::string path =
-        flags.Has("socket") ? flags.Get("socket") : plumb::plumbd::ControlSocketPath(security);
+    const std::string path = !socket.empty() ? socket : plumb::plumbd::ControlSocketPath(security);
     if (path.empty()) {
       std::fprintf(stderr, "plumb ctl: the config has no control socket (none): use --key\n");
       return 2;

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,23 +31,22 @@ namespace fs = std::filesystem;
 
 constexpr const char* kPackage = "plumb_report";
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb report CALIB.json --observations OBS.csv [--rig RIG.yaml] --out report.html\n"
-      "\n"
-      "Writes one self-contained HTML file (plots embedded, no external assets; it opens\n"
-      "offline): the verdict, per camera the coverage heat map, residual vectors and histogram,\n"
-      "rms, intrinsics with standard deviations and the distortion curve; the rig from the top\n"
-      "and the side; outliers; warnings; the bead-spacing error histogram (needs --rig); the\n"
-      "suggested hangings. Residuals are those of the beads triangulated from the calibrated\n"
-      "cameras. A CALIB.json whose cameras or image sizes do not match OBS.csv (or RIG.yaml) is\n"
-      "refused.\n\n"
-      "The generator is Python with matplotlib: $PLUMB_PYTHON, else the configured %s, else\n"
-      "python3; its package from $PLUMB_REPORT_DIR, the installed share/plumb/python or the\n"
-      "source tree.\n\n"
-      "exit status: 0 written, 1 bad or mismatched input, missing Python or write failure,\n"
-      "2 usage\n",
-      PLUMB_REPORT_PYTHON[0] != '\0' ? PLUMB_REPORT_PYTHON : "(none)");
+std::string Description() {
+  return std::string(
+             "plumb report CALIB.json --observations OBS.csv [--rig RIG.yaml] --out report.html\n"
+             "\n"
+             "Writes one self-contained HTML file (plots embedded, no external assets; it opens\n"
+             "offline): the verdict, per camera the coverage heat map, residual vectors and\n"
+             "histogram, rms, intrinsics with standard deviations and the distortion curve; the\n"
+             "rig from the top and the side; outliers; warnings; the bead-spacing error histogram\n"
+             "(needs --rig); the suggested hangings. Residuals are those of the beads "
+             "triangulated\n"
+             "from the calibrated cameras. A CALIB.json whose cameras or image sizes do not match\n"
+             "OBS.csv (or RIG.yaml) is refused.\n\n"
+             "The generator is Python with matplotlib: $PLUMB_PYTHON, else the configured ") +
+         (PLUMB_REPORT_PYTHON[0] != '\0' ? PLUMB_REPORT_PYTHON : "(none)") +
+         ", else\npython3; its package from $PLUMB_REPORT_DIR, the installed share/plumb/python "
+         "or the\nsource tree.";
 }
 
 bool IsExecutable(const std::string& path) {
@@ -134,37 +134,34 @@ int RunGenerator(const std::string& python, const std::string& package_dir,
 }
 
 int RunReport(const std::vector<std::string>& args) {
-  cli::Flags flags(args, {"observations", "rig", "out"}, {"help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
-  }
-  if (!flags.ok()) {
-    std::fprintf(stderr, "plumb report: %s (see plumb report --help)\n", flags.error().c_str());
-    return 2;
-  }
-  if (flags.positional().size() != 1 || !flags.Has("observations") || !flags.Has("out")) {
-    std::fprintf(stderr,
-                 "plumb report: expected CALIB.json --observations OBS.csv [--rig RIG.yaml] "
-                 "--out report.html (see plumb report --help)\n");
-    return 2;
-  }
-  const std::string calib_path = flags.positional()[0];
+  cli::Parser parser("report", Description(),
+                     "exit status: 0 written, 1 bad or mismatched input, missing Python or write "
+                     "failure, 2 usage");
+  std::string calib_path;
+  std::string observations_path;
+  std::string rig_path;
+  std::string out;
+  CLI::App& app = parser.app();
+  app.add_option("calib", calib_path, "CALIB.json (plumb solve, plumbd)")->required();
+  app.add_option("--observations", observations_path, "OBS.csv or an observation log")->required();
+  app.add_option("--rig", rig_path, "RIG.yaml (for the bead-spacing errors)");
+  app.add_option("--out", out, "the HTML file to write")->required();
+  if (std::optional<int> code = parser.Parse(args)) return *code;
   // The project's readers give the key path of a malformed CALIB.json or RIG.yaml.
   StatusOr<Calibration> calibration = ReadCalibrationJson(calib_path);
   if (!calibration.ok()) {
     std::fprintf(stderr, "plumb report: %s\n", calibration.status().message().c_str());
     return 1;
   }
-  std::vector<std::string> generator_args = {calib_path, "--observations",
-                                             flags.Get("observations"), "--out", flags.Get("out")};
-  if (flags.Has("rig")) {
-    StatusOr<Rig> rig = ReadRigYaml(flags.Get("rig"));
+  std::vector<std::string> generator_args = {calib_path, "--observations", observations_path,
+                                             "--out", out};
+  if (!rig_path.empty()) {
+    StatusOr<Rig> rig = ReadRigYaml(rig_path);
     if (!rig.ok()) {
       std::fprintf(stderr, "plumb report: %s\n", rig.status().message().c_str());
       return 1;
     }
-    generator_args.insert(generator_args.end(), {"--rig", flags.Get("rig")});
+    generator_args.insert(generator_args.end(), {"--rig", rig_path});
   }
   const std::string package_dir = FindPackageDir();
   if (package_dir.empty()) {

@@ -7,7 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,37 +29,25 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb simulate [--room ROOM.yaml] --out DIR [--frames N] [--seed S]\n"
-      "                      [--format F] [--no-images] [--quiet]\n\n"
-      "Simulates a capture room (the embedded default room when --room is not given: 8 cameras\n"
-      "of 1280x1024 around a swinging string of 4 beads) and writes to DIR:\n"
-      "  <camera>/NNNNNN.png      the rendered frame of instant NNNNNN (dropped frames missing)\n"
-      "  <camera>/timestamps.csv  frame,file,timestamp_ns (for the file backend / plumb track;\n"
-      "                           frame: the camera's own counter, from its counter start)\n"
-      "  OBS.csv                  the exact bead positions "
-      "(camera,instant,bead,u,v,time_ns,hanging)\n"
-      "  OBS_noisy.csv            the same with the room's observation noise/outliers/misses\n"
-      "  RIG.yaml                 bead distances, camera ids and image sizes\n"
-      "  ground_truth.json        K, dist, R/t cam_from_world, clocks (time_offset_ns: exposure\n"
-      "                           phase; timestamp_bias_ns: stamp latency; clock_offset_ns =\n"
-      "                           -bias: add to a stamp for the exposure centre; line_delay_ns,\n"
-      "                           shutter, frame_counter_start), fixed points, per instant string\n"
-      "                           direction, bead positions, per camera pixels and visibility\n"
-      "  (rolling shutter: a bead's pixels and OBS.csv position are those at the time of the\n"
-      "  rows it covers, row r exposed r x line_delay_ns after row 0, whose exposure centre the\n"
-      "  timestamp stamps)\n"
-      "flags:\n"
-      "  --room ROOM.yaml  room description (see capture/synthetic/rooms/default.yaml)\n"
-      "  --out DIR         output folder (created; existing files are replaced)\n"
-      "  --frames N        number of instants (spread over the hangings by their durations)\n"
-      "  --seed S          replaces the room's seed\n"
-      "  --format F        pixel format of the PNGs: MONO8, MONO16, BGR8, RGB8 (stored as\n"
-      "                    colour PNG), BAYER_RGGB8 (raw mosaic); default: the room's\n"
-      "  --no-images       only the geometry (OBS, RIG, ground truth)\n"
-      "  --quiet           no summary table\n");
-}
+constexpr char kDescription[] =
+    "plumb simulate [--room ROOM.yaml] --out DIR [options]\n\n"
+    "Simulates a capture room (the embedded default room when --room is not given: 8 cameras\n"
+    "of 1280x1024 around a swinging string of 4 beads) and writes to DIR:\n"
+    "  <camera>/NNNNNN.png      the rendered frame of instant NNNNNN (dropped frames missing)\n"
+    "  <camera>/timestamps.csv  frame,file,timestamp_ns (for the file backend / plumb track;\n"
+    "                           frame: the camera's own counter, from its counter start)\n"
+    "  OBS.csv                  the exact bead positions "
+    "(camera,instant,bead,u,v,time_ns,hanging)\n"
+    "  OBS_noisy.csv            the same with the room's observation noise/outliers/misses\n"
+    "  RIG.yaml                 bead distances, camera ids and image sizes\n"
+    "  ground_truth.json        K, dist, R/t cam_from_world, clocks (time_offset_ns: exposure\n"
+    "                           phase; timestamp_bias_ns: stamp latency; clock_offset_ns =\n"
+    "                           -bias: add to a stamp for the exposure centre; line_delay_ns,\n"
+    "                           shutter, frame_counter_start), fixed points, per instant string\n"
+    "                           direction, bead positions, per camera pixels and visibility\n"
+    "  (rolling shutter: a bead's pixels and OBS.csv position are those at the time of the\n"
+    "  rows it covers, row r exposed r x line_delay_ns after row 0, whose exposure centre the\n"
+    "  timestamp stamps)";
 
 json Matrix(const Eigen::MatrixXd& m) {
   json rows = json::array();
@@ -122,34 +112,27 @@ struct SimulateArgs {
 
 // Parses the flags. Returns -1 to go on, else the exit status (0 for --help, 2 for a usage error).
 int ParseSimulateArgs(const std::vector<std::string>& args, SimulateArgs* parsed) {
-  cli::Flags flags(args, {"room", "out", "frames", "seed", "format"},
-                   {"no-images", "quiet", "help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
-  }
-  if (!flags.ok()) {
-    return Fail(flags.error() + " (see --help)", 2);
-  }
-  if (!flags.Has("out")) {
-    return Fail("--out DIR is required (see --help)", 2);
-  }
-  parsed->frames = flags.GetInt("frames", 0);
-  parsed->seed = flags.GetInt("seed", -1);
-  if (!flags.ok()) {
-    return Fail(flags.error(), 2);
-  }
-  if (flags.Has("frames") && (parsed->frames < 1 || parsed->frames > 10000000)) {
-    return Fail("--frames must be a positive number of instants", 2);
-  }
-  if (flags.Has("seed") && parsed->seed < 0) {
-    return Fail("--seed must be >= 0", 2);
-  }
-  parsed->room = flags.Get("room", "default");
-  parsed->out = flags.Get("out");
-  parsed->format = flags.Get("format");
-  parsed->images = !flags.Has("no-images");
-  parsed->quiet = flags.Has("quiet");
+  cli::Parser parser("simulate", kDescription);
+  std::string out;
+  bool no_images = false;
+  CLI::App& app = parser.app();
+  app.add_option("--room", parsed->room,
+                 "room description (see capture/synthetic/rooms/default.yaml), or default");
+  app.add_option("--out", out, "output folder (created; existing files are replaced)")->required();
+  app.add_option("--frames", parsed->frames,
+                 "number of instants, spread over the hangings by their durations (0: the "
+                 "room's own)")
+      ->check(CLI::Range(0L, 10000000L));
+  app.add_option("--seed", parsed->seed, "replaces the room's seed (-1: the room's own)")
+      ->check(CLI::Range(-1L, std::numeric_limits<long>::max()));
+  app.add_option("--format", parsed->format,
+                 "pixel format of the PNGs: MONO8, MONO16, BGR8, RGB8 (stored as colour PNG), "
+                 "BAYER_RGGB8 (raw mosaic); empty: the room's");
+  app.add_flag("--no-images", no_images, "only the geometry (OBS, RIG, ground truth)");
+  app.add_flag("--quiet", parsed->quiet, "no summary table");
+  if (std::optional<int> code = parser.Parse(args)) return *code;
+  parsed->out = out;
+  parsed->images = !no_images;
   return -1;
 }
 

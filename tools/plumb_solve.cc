@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,34 +22,81 @@
 namespace plumb {
 namespace {
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb solve --observations OBS.csv --rig RIG.yaml --out CALIB.json [options]\n\n"
-      "Calibrates the cameras of RIG.yaml from the bead observations of OBS.csv and writes\n"
-      "CALIB.json. With one camera in the rig the world frame is that camera's frame.\n\n"
-      "options:\n"
-      "  --distortion MODEL     coefficients to estimate: auto (default), none, k1, k1k2,\n"
-      "                         k1k2k3, k1k2p1p2, full, or a list such as k1,p1,p2. auto\n"
-      "                         estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that\n"
-      "                         no larger one beats by a likelihood-ratio test; auto:MODEL\n"
-      "                         selects within MODEL (auto = auto:k1k2p1p2)\n"
-      "  --distortion-level A   false-selection probability of that test (default 0.001)\n"
-      "  --robust-loss L        none (default), huber or cauchy\n"
-      "  --robust-scale PX      threshold of the robust loss, pixels (default 2)\n"
-      "  --outlier-sigmas S     remove beads beyond S estimated sigmas (default 5; 0 = keep all)\n"
-      "  --fix-skew             hold the skew at 0\n"
-      "  --fix-aspect-ratio     hold fy = R fx (R from --aspect-ratio, default 1)\n"
-      "  --aspect-ratio R       the ratio for --fix-aspect-ratio\n"
-      "  --max-iterations N     Levenberg-Marquardt iterations per solve (default 100)\n"
-      "  --threads N            Ceres threads (default 1 for one camera, all cores for several)\n"
-      "  --synchronized         take every camera as triggered at the instant (by default, with\n"
-      "                         time_ns from two or more cameras, each observation is modelled\n"
-      "                         at its own time: clock offsets and rolling-shutter line delays\n"
-      "                         are estimated)\n"
-      "  --verbose              solver progress and Ceres' own messages on stderr\n"
-      "  --quiet                no summary on stdout\n\n"
-      "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage\n");
-}
+constexpr char kDescription[] =
+    "plumb solve --observations OBS.csv --rig RIG.yaml --out CALIB.json [options]\n\n"
+    "Calibrates the cameras of RIG.yaml from the bead observations of OBS.csv (or an LCM log\n"
+    "of bead_observation_t: plumbd's observations.lcmlog) and writes CALIB.json. With one\n"
+    "camera in the rig the world frame is that camera's frame.";
+
+// The model and solver flags of `plumb solve`, bound to the options they set.
+struct SolveFlags {
+  std::string distortion = "auto";
+  std::string robust_loss = "none";
+  bool synchronized = false;
+  int threads = 0;
+  CLI::Option* distortion_flag = nullptr;
+  CLI::Option* max_iterations_flag = nullptr;
+
+  void Add(CLI::App& app, Zhang1dOptions& z) {
+    distortion_flag = app.add_option(
+        "--distortion", distortion,
+        "coefficients to estimate: auto, none, k1, k1k2, k1k2k3, k1k2p1p2, full, or a list such "
+        "as k1,p1,p2. auto estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that no larger "
+        "one beats by a likelihood-ratio test; auto:MODEL selects within MODEL (auto = "
+        "auto:k1k2p1p2)");
+    app.add_option("--distortion-level", z.distortion_test_level,
+                   "false-selection probability of that test");
+    app.add_option("--robust-loss", robust_loss, "none, huber or cauchy");
+    app.add_option("--robust-scale", z.loss_scale_px, "threshold of the robust loss, pixels");
+    app.add_option("--outlier-sigmas", z.outlier_threshold_sigmas,
+                   "remove beads beyond this many estimated sigmas (0 = keep all)");
+    app.add_flag("--fix-skew", z.fix_skew, "hold the skew at 0");
+    app.add_flag("--fix-aspect-ratio", z.fix_aspect_ratio, "hold fy = R fx (R: --aspect-ratio)");
+    app.add_option("--aspect-ratio", z.aspect_ratio, "the ratio R of --fix-aspect-ratio");
+    max_iterations_flag = app.add_option("--max-iterations", z.max_iterations,
+                                         "Levenberg-Marquardt iterations per solve");
+    app.add_option("--threads", threads,
+                   "Ceres threads (0: 1 for one camera, all cores for several)")
+        ->check(CLI::NonNegativeNumber);
+    app.add_flag("--synchronized", synchronized,
+                 "take every camera as triggered at the instant (by default, with time_ns from "
+                 "two or more cameras, each observation is modelled at its own time: clock "
+                 "offsets and rolling-shutter line delays are estimated)");
+  }
+
+  // The parsed flags into `options` (the network path gets the same model, iteration limit and
+  // threads; auto there = k1 k2 p1 p2, estimated jointly without a selection test). Returns the
+  // usage error, or "".
+  std::string Apply(CalibrateOptions* options) const {
+    Zhang1dOptions& z = options->zhang1d;
+    // The default estimates what the data supports: no distortion on a pinhole camera, k1 k2
+    // p1 p2 on a real lens (a fixed model could leave a lens' distortion in the principal point).
+    std::string model = distortion;
+    z.select_distortion = model == "auto" || model.rfind("auto:", 0) == 0;
+    if (model == "auto") model = "k1k2p1p2";
+    if (z.select_distortion && model.rfind("auto:", 0) == 0) model = model.substr(5);
+    if (!ParseDistortionModel(model, &z.estimate_distortion)) {
+      return "--distortion '" + distortion +
+             "': expected auto, auto:MODEL or a MODEL: " + io::Join(DistortionPresetNames(), ", ") +
+             " or a list of " +
+             io::Join(std::vector<std::string>(std::begin(kDistortionParamNames),
+                                               std::end(kDistortionParamNames)),
+                      ",");
+    }
+    if (!ParseRobustLoss(robust_loss, &z.loss)) {
+      return "--robust-loss '" + robust_loss + "': expected one of " +
+             io::Join(RobustLossNames(), ", ");
+    }
+    NetworkCalibrationOptions& net = options->network;
+    if (distortion_flag->count() > 0) {
+      net.parameterization.estimate_distortion = z.estimate_distortion;
+    }
+    if (max_iterations_flag->count() > 0) net.bundle.max_iterations = z.max_iterations;
+    if (threads > 0) net.bundle.num_threads = net.init.num_threads = z.num_threads = threads;
+    net.continuous_time = !synchronized;
+    return "";
+  }
+};
 
 void PrintSummary(const Calibration& c) {
   for (const CameraCalibration& cam : c.cameras) {
@@ -92,98 +140,51 @@ void PrintSummary(const Calibration& c) {
 }
 
 int RunSolve(const std::vector<std::string>& args) {
-  cli::Flags flags(args,
-                   {"observations", "rig", "out", "distortion", "distortion-level", "robust-loss",
-                    "robust-scale", "outlier-sigmas", "aspect-ratio", "max-iterations", "threads"},
-                   {"fix-skew", "fix-aspect-ratio", "synchronized", "verbose", "quiet", "help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
-  }
-  if (!flags.ok()) {
-    std::fprintf(stderr, "plumb solve: %s (see plumb solve --help)\n", flags.error().c_str());
-    return 2;
-  }
-  if (!flags.positional().empty()) {
-    std::fprintf(stderr, "plumb solve: unexpected argument '%s'\n", flags.positional()[0].c_str());
-    return 2;
-  }
-  if (!flags.Has("observations") || !flags.Has("rig") || !flags.Has("out")) {
-    std::fprintf(stderr,
-                 "plumb solve: --observations OBS.csv, --rig RIG.yaml and --out CALIB.json are "
-                 "required (see plumb solve --help)\n");
-    return 2;
-  }
-
+  cli::Parser parser(
+      "solve", kDescription,
+      "exit status: 0 calibrated, 1 bad input or a camera that cannot be calibrated, 2 usage");
   CalibrateOptions options;
-  Zhang1dOptions& z = options.zhang1d;
-  // The default estimates what the data supports: no distortion on a pinhole camera, k1 k2 p1
-  // p2 on a real lens (a fixed model could leave a lens' distortion in the principal point).
-  std::string model = flags.Has("distortion") ? flags.Get("distortion") : "auto";
-  z.select_distortion = model == "auto" || model.rfind("auto:", 0) == 0;
-  if (model == "auto") model = "k1k2p1p2";
-  if (z.select_distortion && model.rfind("auto:", 0) == 0) model = model.substr(5);
-  if (!ParseDistortionModel(model, &z.estimate_distortion)) {
-    std::fprintf(stderr,
-                 "plumb solve: --distortion '%s': expected auto, auto:MODEL or a MODEL: %s or a "
-                 "list of %s\n",
-                 flags.Get("distortion").c_str(), io::Join(DistortionPresetNames(), ", ").c_str(),
-                 io::Join(std::vector<std::string>(std::begin(kDistortionParamNames),
-                                                   std::end(kDistortionParamNames)),
-                          ",")
-                     .c_str());
-    return 2;
-  }
-  z.distortion_test_level = flags.GetDouble("distortion-level", z.distortion_test_level);
-  if (flags.Has("robust-loss") && !ParseRobustLoss(flags.Get("robust-loss"), &z.loss)) {
-    std::fprintf(stderr, "plumb solve: --robust-loss '%s': expected one of %s\n",
-                 flags.Get("robust-loss").c_str(), io::Join(RobustLossNames(), ", ").c_str());
-    return 2;
-  }
-  z.loss_scale_px = flags.GetDouble("robust-scale", z.loss_scale_px);
-  z.outlier_threshold_sigmas = flags.GetDouble("outlier-sigmas", z.outlier_threshold_sigmas);
-  z.fix_skew = flags.Has("fix-skew");
-  z.fix_aspect_ratio = flags.Has("fix-aspect-ratio");
-  z.aspect_ratio = flags.GetDouble("aspect-ratio", z.aspect_ratio);
-  z.max_iterations = static_cast<int>(flags.GetInt("max-iterations", z.max_iterations));
-  z.num_threads = static_cast<int>(flags.GetInt("threads", z.num_threads));
-  // The network path (several cameras): the same model, iteration limit and threads reach the
-  // joint bundle (auto there = k1 k2 p1 p2, estimated jointly without a selection test).
-  NetworkCalibrationOptions& net = options.network;
-  if (flags.Has("distortion")) net.parameterization.estimate_distortion = z.estimate_distortion;
-  if (flags.Has("max-iterations")) net.bundle.max_iterations = z.max_iterations;
-  if (flags.Has("threads")) net.bundle.num_threads = net.init.num_threads = z.num_threads;
-  net.continuous_time = !flags.Has("synchronized");
-  if (!flags.ok()) {
-    std::fprintf(stderr, "plumb solve: %s\n", flags.error().c_str());
-    return 2;
-  }
+  std::string observations_path;
+  std::string rig_path;
+  std::string out;
+  bool verbose = false;
+  bool quiet = false;
+  SolveFlags solve_flags;
+  CLI::App& app = parser.app();
+  app.add_option("--observations", observations_path, "OBS.csv or an LCM log of observations")
+      ->required();
+  app.add_option("--rig", rig_path, "RIG.yaml")->required();
+  app.add_option("--out", out, "CALIB.json to write")->required();
+  solve_flags.Add(app, options.zhang1d);
+  app.add_flag("--verbose", verbose, "solver progress and Ceres' own messages on stderr");
+  app.add_flag("--quiet", quiet, "no summary on stdout");
+  if (std::optional<int> code = parser.Parse(args)) return *code;
+  if (std::string e = solve_flags.Apply(&options); !e.empty()) return parser.UsageError(e);
   if (Status s = options.Check(); !s.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", s.message().c_str());
     return 2;
   }
-  const bool verbose = flags.Has("verbose");
   if (verbose && GetLogLevel() > LogLevel::kInfo) SetLogLevel(LogLevel::kInfo);
   // Ceres reports through glog; its messages about rejected steps of a fallback start are noise
   // unless asked for.
   FLAGS_minloglevel = verbose ? google::GLOG_INFO : google::GLOG_FATAL;
 
-  StatusOr<Rig> rig = ReadRigYaml(flags.Get("rig"));
+  StatusOr<Rig> rig = ReadRigYaml(rig_path);
   if (!rig.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", rig.status().message().c_str());
     return 1;
   }
   // An LCM log of bead_observation_t (plumbd's observations.lcmlog, lcm-logger) or OBS.csv.
-  StatusOr<Dataset> dataset = plumbd::LooksLikeLcmLog(flags.Get("observations"))
-                                  ? plumbd::ReadObservationLog(flags.Get("observations"), *rig)
-                                  : ReadDataset(flags.Get("observations"), *rig);
+  StatusOr<Dataset> dataset = plumbd::LooksLikeLcmLog(observations_path)
+                                  ? plumbd::ReadObservationLog(observations_path, *rig)
+                                  : ReadDataset(observations_path, *rig);
   if (!dataset.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", dataset.status().message().c_str());
     return 1;
   }
   // Progress of long (network) solves on a terminal: one line, rewritten in place.
   bool progress_shown = false;
-  if (isatty(fileno(stderr)) && !flags.Has("quiet")) {
+  if (isatty(fileno(stderr)) && !quiet) {
     options.network.progress = [&progress_shown](const std::string& line) {
       std::fprintf(stderr, "\r\033[K%s", line.substr(0, 150).c_str());
       std::fflush(stderr);
@@ -196,14 +197,14 @@ int RunSolve(const std::vector<std::string>& args) {
     std::fprintf(stderr, "plumb solve: %s\n", calibration.status().message().c_str());
     return 1;
   }
-  if (Status s = WriteCalibrationJson(flags.Get("out"), *calibration); !s.ok()) {
+  if (Status s = WriteCalibrationJson(out, *calibration); !s.ok()) {
     std::fprintf(stderr, "plumb solve: %s\n", s.message().c_str());
     return 1;
   }
   for (const std::string& w : calibration->warnings) {
     std::fprintf(stderr, "plumb solve: warning: %s\n", w.c_str());
   }
-  if (!flags.Has("quiet")) PrintSummary(*calibration);
+  if (!quiet) PrintSummary(*calibration);
   return calibration->success ? 0 : 1;
 }
 

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <utility>
@@ -29,10 +30,10 @@
 namespace plumb {
 namespace {
 
-void PrintHelp() {
-  std::printf(
-      "usage: plumb track --input CAMID=FOLDER [--input CAMID=FOLDER ...] --rig RIG.yaml\n"
-      "                   --out OBS.csv [options]\n\n"
+std::string Description() {
+  std::string text =
+      "plumb track --input CAMID=FOLDER [--input CAMID=FOLDER ...] --rig RIG.yaml\n"
+      "            --out OBS.csv [options]\n\n"
       "Tracks the bead string in each camera's frames and writes OBS.csv (camera,instant,bead,\n"
       "u,v; OpenCV pixel centres). A folder is read by the file backend\n"
       "(capture/file/file_backend.h): its images (PNG and the other formats OpenCV reads; 8- or\n"
@@ -52,22 +53,32 @@ void PrintHelp() {
       "When the string is re-hung during the recording, each\n"
       "camera's tracker learns the new fixed point; the cameras' changes are merged into one\n"
       "hanging index per instant (hanging column; instants between the cameras' changes are\n"
-      "left out). Tracker options come from RIG.yaml's `tracker:` section, then from these\n"
-      "flags:\n"
-      "  --tracker KEY=VALUE   any tracker option (repeatable; see the keys below)\n"
-      "  --threshold N         detection threshold, 8-bit grey level (0 = automatic)\n"
-      "  --polarity P          bright | dark\n"
-      "  --localization M      gaussian | centroid\n"
-      "  --min-area N          smallest bead blob, pixels\n"
-      "  --max-area N          largest bead blob, pixels\n"
-      "  --no-tracking         detect on every whole frame (no region-of-interest tracking)\n"
-      "  --threads N           cameras tracked in parallel (default: the number of cores)\n"
-      "  --quiet               no per-camera summary\n\n"
-      "tracker keys:\n");
-  for (const std::string& k : tracker::TrackerOptionKeys()) {
-    std::printf("  %s\n", k.c_str());
-  }
+      "left out). Tracker options come from RIG.yaml's `tracker:` section, then from the\n"
+      "flags below (--tracker first, then the direct ones).";
+  text += "\n\ntracker keys (--tracker KEY=VALUE):";
+  for (const std::string& k : tracker::TrackerOptionKeys()) text += "\n  " + k;
+  return text;
 }
+
+// The tracker flags of `plumb track`: applied after RIG.yaml's `tracker:` section, --tracker
+// KEY=VALUE first, then the direct ones.
+struct TrackerFlags {
+  std::vector<std::string> assignments;                               // --tracker KEY=VALUE.
+  std::string threshold, polarity, localization, min_area, max_area;  // Empty: not given.
+  bool no_tracking = false;
+
+  void Add(CLI::App& app) {
+    app.add_option("--tracker", assignments, "any tracker option KEY=VALUE (repeatable)")
+        ->allow_extra_args(false);
+    app.add_option("--threshold", threshold, "detection threshold, 8-bit grey level (0 = auto)");
+    app.add_option("--polarity", polarity, "bright | dark");
+    app.add_option("--localization", localization, "gaussian | centroid");
+    app.add_option("--min-area", min_area, "smallest bead blob, pixels");
+    app.add_option("--max-area", max_area, "largest bead blob, pixels");
+    app.add_flag("--no-tracking", no_tracking,
+                 "detect on every whole frame (no region-of-interest tracking)");
+  }
+};
 
 int Fail(const std::string& message, int code = 1) {
   std::fprintf(stderr, "plumb track: %s\n", message.c_str());
@@ -99,27 +110,28 @@ struct CameraJob {
 
 // The tracker options: RIG.yaml's `tracker:` section, then the flags.
 StatusOr<tracker::TrackerOptions> LoadTrackerOptions(const std::string& rig_path,
-                                                     const cli::Flags& flags) {
+                                                     const TrackerFlags& flags) {
   tracker::TrackerOptions options;
   PLUMB_RETURN_IF_ERROR(tracker::ApplyTrackerYamlFile(rig_path, &options));
-  for (const std::string& a : flags.GetAll("tracker")) {
+  for (const std::string& a : flags.assignments) {
     const size_t eq = a.find('=');
     if (eq == std::string::npos || eq == 0) {
       return InvalidArgument("--tracker '" + a + "' is not of the form KEY=VALUE");
     }
     PLUMB_RETURN_IF_ERROR(tracker::SetTrackerOption(a.substr(0, eq), a.substr(eq + 1), &options));
   }
-  const std::pair<const char*, const char*> direct[] = {{"threshold", "threshold"},
-                                                        {"polarity", "polarity"},
-                                                        {"localization", "localization"},
-                                                        {"min-area", "min_area_px"},
-                                                        {"max-area", "max_area_px"}};
-  for (const auto& [flag, key] : direct) {
-    if (flags.Has(flag)) {
-      PLUMB_RETURN_IF_ERROR(tracker::SetTrackerOption(key, flags.Get(flag), &options));
+  const std::pair<const char*, const std::string*> direct[] = {
+      {"threshold", &flags.threshold},
+      {"polarity", &flags.polarity},
+      {"localization", &flags.localization},
+      {"min_area_px", &flags.min_area},
+      {"max_area_px", &flags.max_area}};
+  for (const auto& [key, value] : direct) {
+    if (!value->empty()) {
+      PLUMB_RETURN_IF_ERROR(tracker::SetTrackerOption(key, *value, &options));
     }
   }
-  if (flags.Has("no-tracking")) {
+  if (flags.no_tracking) {
     options.enable_tracking = false;
   }
   PLUMB_RETURN_IF_ERROR(options.Check());
@@ -268,7 +280,7 @@ Status CheckFrameTimes(const CameraJob& job, double period_ns) {
   return Status::Ok();
 }
 
-// Gives every frame of every camera its slot and instant (see PrintHelp()).
+// Gives every frame of every camera its slot and instant (see Description()).
 StatusOr<InstantGrouping> AssignInstants(std::vector<CameraJob>* jobs) {
   InstantGrouping g;
   const CameraJob* timed = nullptr;
@@ -509,41 +521,34 @@ void PrintTrackSummary(const std::vector<CameraJob>& jobs, const InstantGrouping
 }
 
 int RunTrack(const std::vector<std::string>& args) {
-  cli::Flags flags(args,
-                   {"input", "rig", "out", "tracker", "threshold", "polarity", "localization",
-                    "min-area", "max-area", "threads"},
-                   {"no-tracking", "quiet", "help"});
-  if (flags.Has("help")) {
-    PrintHelp();
-    return 0;
-  }
-  if (!flags.ok()) {
-    return Fail(flags.error() + " (see plumb track --help)", 2);
-  }
-  if (!flags.positional().empty()) {
-    return Fail("unexpected argument '" + flags.positional()[0] + "'", 2);
-  }
-  if (!flags.Has("input") || !flags.Has("rig") || !flags.Has("out")) {
-    return Fail(
-        "--input CAMID=FOLDER, --rig RIG.yaml and --out OBS.csv are required (see plumb track "
-        "--help)",
-        2);
-  }
-  const std::string rig_path = flags.Get("rig");
+  cli::Parser parser("track", Description());
+  std::vector<std::string> inputs;
+  std::string rig_path;
+  std::string out;
+  long threads_flag = 0;
+  bool quiet = false;
+  TrackerFlags tracker_flags;
+  CLI::App& app = parser.app();
+  app.add_option("--input", inputs, "CAMID=FOLDER, one per camera (repeatable)")
+      ->required()
+      ->allow_extra_args(false);
+  app.add_option("--rig", rig_path, "RIG.yaml")->required();
+  app.add_option("--out", out, "OBS.csv to write")->required();
+  tracker_flags.Add(app);
+  app.add_option("--threads", threads_flag, "cameras tracked in parallel (0: the number of cores)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--quiet", quiet, "no per-camera summary");
+  if (std::optional<int> code = parser.Parse(args)) return *code;
   StatusOr<Rig> rig = ReadRigYaml(rig_path);
   if (!rig.ok()) {
     return Fail(rig.status().ToString());
   }
-  StatusOr<tracker::TrackerOptions> options = LoadTrackerOptions(rig_path, flags);
+  StatusOr<tracker::TrackerOptions> options = LoadTrackerOptions(rig_path, tracker_flags);
   if (!options.ok()) {
     return Fail(options.status().ToString());
   }
-  const long threads_flag = flags.GetInt("threads", 0);
-  if (!flags.ok() || threads_flag < 0) {
-    return Fail(flags.ok() ? "--threads must be >= 0" : flags.error(), 2);
-  }
   std::vector<CameraJob> jobs;
-  if (int code = OpenInputs(flags.GetAll("input"), *rig, rig_path, &jobs); code != 0) {
+  if (int code = OpenInputs(inputs, *rig, rig_path, &jobs); code != 0) {
     return code;
   }
 
@@ -569,11 +574,11 @@ int RunTrack(const std::vector<std::string>& args) {
   dataset.rig = *rig;
   dataset.points = std::move(merged.points);
   dataset.Sort();
-  if (Status s = WriteObservationsCsv(flags.Get("out"), dataset); !s.ok()) {
+  if (Status s = WriteObservationsCsv(out, dataset); !s.ok()) {
     return Fail(s.ToString());
   }
-  if (!flags.Has("quiet")) {
-    PrintTrackSummary(jobs, *grouping, merged, dataset.points.size(), flags.Get("out"));
+  if (!quiet) {
+    PrintTrackSummary(jobs, *grouping, merged, dataset.points.size(), out);
   }
   return 0;
 }

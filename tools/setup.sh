@@ -12,6 +12,7 @@ packages=(
   libboost-math-dev  # Boost.Math (header-only): the exact normal and chi-square quantiles
   liblcm-dev liblcm-bin
   libaravis-dev libusb-1.0-0-dev libcamera-dev libv4l-dev libsystemd-dev
+  libcli11-dev  # CLI11 (header-only): the command-line parser of plumb and plumbd
   libssl-dev  # OpenSSL libcrypto: HMAC-SHA256 of the signed LCM commands and observations
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy

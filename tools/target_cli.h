@@ -16,91 +16,80 @@
 
 namespace plumb::cli {
 
-// --distortion auto (default: select within k1k2p1p2, as `plumb solve`), auto:MODEL, or MODEL.
-inline bool ParseDistortionFlag(const Flags& flags, DistortionSet* largest, bool* select) {
-  std::string model = flags.Has("distortion") ? flags.Get("distortion") : "auto";
-  *select = model == "auto" || model.rfind("auto:", 0) == 0;
-  if (model == "auto") model = "k1k2p1p2";
-  if (*select && model.rfind("auto:", 0) == 0) model = model.substr(5);
-  return ParseDistortionModel(model, largest);
-}
+// The flags every target-based command takes: --out, the model (--distortion auto (default:
+// select within k1k2p1p2, as `plumb solve`), auto:MODEL or MODEL; --distortion-level,
+// --estimate-skew, --max-iterations) and --quiet.
+struct TargetFlags {
+  std::string out;
+  std::string distortion = "auto";
+  double distortion_level = 0.0;
+  bool estimate_skew = false;
+  int max_iterations = 0;
+  bool quiet = false;
 
-// The flags every target-based command takes besides its own `value_flags`.
-inline std::vector<std::string> TargetValueFlags(std::vector<std::string> value_flags) {
-  for (const char* f : {"out", "distortion", "distortion-level", "max-iterations"}) {
-    value_flags.push_back(f);
+  // Adds the flags to `app`, their defaults those of `defaults` (PlanarCalibrationOptions,
+  // Object3dOptions: the fields distortion_test_level, bundle.max_iterations).
+  template <typename ModelOptions>
+  void Add(CLI::App& app, const ModelOptions& defaults) {
+    distortion_level = defaults.distortion_test_level;
+    max_iterations = defaults.bundle.max_iterations;
+    app.add_option("--out", out, "CALIB.json to write")->required();
+    app.add_option("--distortion", distortion,
+                   "coefficients to estimate: auto, none, k1, k1k2, k1k2k3, k1k2p1p2, full, or a "
+                   "list such as k1,p1,p2. auto estimates the smallest of none < k1 < k1k2 < "
+                   "k1k2p1p2 that no larger one beats by a likelihood-ratio test (as plumb "
+                   "solve); auto:MODEL selects within MODEL");
+    app.add_option("--distortion-level", distortion_level,
+                   "false-selection probability of that test");
+    app.add_flag("--estimate-skew", estimate_skew,
+                 "estimate the skew (otherwise held at 0: rectangular pixels)");
+    app.add_option("--max-iterations", max_iterations, "Levenberg-Marquardt iterations per solve");
+    app.add_flag("--quiet", quiet, "no summary on stdout");
   }
-  return value_flags;
-}
-inline const std::vector<std::string> kTargetSwitches = {"estimate-skew", "quiet", "help"};
 
-// The usage checks before a target-based command runs: --help (printed), unknown or malformed
-// flags, positional arguments, the `required` flags (`missing` is the message when one lacks).
-// Returns the exit status to end with, or -1 to go on.
-inline int CheckTargetUsage(const std::string& command, const Flags& flags,
-                            const std::vector<std::string>& required, const std::string& missing,
-                            void (*print_help)()) {
-  if (flags.Has("help")) {
-    print_help();
-    return 0;
+  // Applies the model flags to `options` (the fields estimate_distortion, select_distortion,
+  // distortion_test_level, fix_skew, bundle.max_iterations). Returns the usage error, or "".
+  template <typename ModelOptions>
+  std::string Apply(ModelOptions* options) const {
+    std::string model = distortion;
+    const bool select = model == "auto" || model.rfind("auto:", 0) == 0;
+    if (model == "auto") model = "k1k2p1p2";
+    if (select && model.rfind("auto:", 0) == 0) model = model.substr(5);
+    if (!ParseDistortionModel(model, &options->estimate_distortion)) {
+      return "--distortion '" + distortion + "': expected auto, auto:MODEL or a MODEL";
+    }
+    options->select_distortion = select;
+    options->distortion_test_level = distortion_level;
+    options->fix_skew = !estimate_skew;
+    options->bundle.max_iterations = max_iterations;
+    return "";
   }
-  auto fail = [&](const std::string& message) {
-    std::fprintf(stderr, "plumb %s: %s\n", command.c_str(), message.c_str());
-    return 2;
-  };
-  if (!flags.ok()) return fail(flags.error() + " (see plumb " + command + " --help)");
-  if (!flags.positional().empty()) {
-    return fail("unexpected argument '" + flags.positional()[0] + "'");
-  }
-  for (const std::string& r : required) {
-    if (!flags.Has(r)) return fail(missing);
-  }
-  return -1;
-}
+};
 
-// Applies --distortion, --distortion-level, --estimate-skew and --max-iterations to the model
-// options of a target calibration (PlanarCalibrationOptions, Object3dOptions: the fields
-// estimate_distortion, select_distortion, distortion_test_level, fix_skew, bundle). Returns the
-// usage error, or "".
-template <typename ModelOptions>
-std::string ApplyModelFlags(Flags& flags, ModelOptions* options) {
-  bool select = false;
-  if (!ParseDistortionFlag(flags, &options->estimate_distortion, &select)) {
-    return "--distortion '" + flags.Get("distortion") + "': expected auto, auto:MODEL or a MODEL";
-  }
-  options->select_distortion = select;
-  options->distortion_test_level =
-      flags.GetDouble("distortion-level", options->distortion_test_level);
-  options->fix_skew = !flags.Has("estimate-skew");
-  options->bundle.max_iterations =
-      static_cast<int>(flags.GetInt("max-iterations", options->bundle.max_iterations));
-  return flags.ok() ? "" : flags.error();
-}
+// --board WxH, --square M and --detector classic|sb.
+struct DetectorFlags {
+  std::string board;
+  double square = 0.0;
+  std::string detector = "classic";
 
-// --board WxH, --square M and --detector classic|sb into the detector's options.
-inline StatusOr<ChessboardDetectorOptions> ReadDetectorFlags(Flags& flags) {
-  const double square = flags.GetDouble("square", 0.0);
-  if (!flags.ok()) return InvalidArgument(flags.error());
-  ChessboardDetectorOptions detector;
-  PLUMB_ASSIGN_OR_RETURN(detector.board, ParseChessboardSpec(flags.Get("board"), square));
-  const std::string method = flags.Get("detector", "classic");
-  if (method != "classic" && method != "sb") {
-    return InvalidArgument("--detector: expected classic or sb");
+  void Add(CLI::App& app) {
+    app.add_option("--board", board,
+                   "inner corners per row x per column (OpenCV's pattern size), e.g. 9x6")
+        ->required();
+    app.add_option("--square", square, "side of a square, metres")->required();
+    app.add_option("--detector", detector,
+                   "classic (findChessboardCorners + cornerSubPix) or sb "
+                   "(findChessboardCornersSB)")
+        ->check(CLI::IsMember({"classic", "sb"}));
   }
-  detector.method = method == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
-  return detector;
-}
 
-inline constexpr const char* kDistortionHelp =
-    "  --distortion MODEL     coefficients to estimate: auto (default), none, k1, k1k2,\n"
-    "                         k1k2k3, k1k2p1p2, full, or a list such as k1,p1,p2. auto\n"
-    "                         estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that no\n"
-    "                         larger one beats by a likelihood-ratio test (as plumb solve);\n"
-    "                         auto:MODEL selects within MODEL\n"
-    "  --distortion-level A   false-selection probability of that test (default 0.001)\n"
-    "  --estimate-skew        estimate the skew (default: held at 0, rectangular pixels)\n"
-    "  --max-iterations N     Levenberg-Marquardt iterations per solve (default 100)\n"
-    "  --quiet                no summary on stdout\n";
+  StatusOr<ChessboardDetectorOptions> Read() const {
+    ChessboardDetectorOptions options;
+    PLUMB_ASSIGN_OR_RETURN(options.board, ParseChessboardSpec(board, square));
+    options.method = detector == "sb" ? ChessboardMethod::kSectorBased : ChessboardMethod::kClassic;
+    return options;
+  }
+};
 
 inline void PrintCameraSummary(const CameraCalibration& cam) {
   const CameraIntrinsics& k = cam.intrinsics;
