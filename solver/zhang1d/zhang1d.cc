@@ -325,17 +325,8 @@ ClosedFormOptions Zhang1dOptions::ClosedForm() const {
 
 RefinementOptions Zhang1dOptions::Refinement() const {
   RefinementOptions o;
+  static_cast<RefinementSolverOptions&>(o) = *this;
   o.parameterization = Parameterization();
-  o.loss = loss;
-  o.loss_scale_px = loss_scale_px;
-  o.outlier_threshold_sigmas = outlier_threshold_sigmas;
-  o.max_outlier_rounds = max_outlier_rounds;
-  o.max_outlier_fraction = max_outlier_fraction;
-  o.max_iterations = max_iterations;
-  o.function_tolerance = function_tolerance;
-  o.gradient_tolerance = gradient_tolerance;
-  o.parameter_tolerance = parameter_tolerance;
-  o.num_threads = num_threads;
   o.search_directions = search_directions;
   o.direction_search.samples = direction_search_samples;
   return o;

@@ -54,7 +54,7 @@
 
 namespace plumb {
 
-struct Zhang1dOptions {
+struct Zhang1dOptions : RefinementSolverOptions {
   FixedPointOptions fixed_point;
 
   // --- Closed form.
@@ -80,20 +80,10 @@ struct Zhang1dOptions {
   // the test are in the result.
   bool select_distortion = false;
   double distortion_test_level = 1e-3;  // In (0, 1): false-selection probability per test.
-  RobustLoss loss = RobustLoss::kNone;
-  double loss_scale_px = 2.0;  // Threshold of the robust loss, pixels (> 0).
-  // Beads whose residual exceeds this many estimated noise sigmas are removed and the problem
-  // solved again (<= 0 keeps every bead).
-  double outlier_threshold_sigmas = 5.0;
-  int max_outlier_rounds = 3;
-  // More beads beyond the threshold than this fraction means the model does not fit (e.g. an
-  // unmodelled lens distortion): then no bead is removed and the result carries a warning.
-  double max_outlier_fraction = 0.1;
-  int max_iterations = 100;
-  double function_tolerance = 1e-12;
-  double gradient_tolerance = 1e-14;
-  double parameter_tolerance = 1e-12;
-  int num_threads = 1;
+  // The robust loss, outlier removal (more beads beyond the threshold than
+  // max_outlier_fraction means the model does not fit, e.g. an unmodelled lens distortion: then
+  // no bead is removed and the result carries a warning) and Ceres' limits: the fields of
+  // RefinementSolverOptions (zhang1d_refinement.h), which this struct derives from.
 
   // --- Initialization.
   // Further starts from focal lengths spread over [0.3, 5] x the image diagonal (principal

@@ -398,8 +398,7 @@ bool ScreenStage(const RefinementContext& ctx, RefinementLoop* loop, RefinementR
 
 }  // namespace
 
-Status RefinementOptions::Check() const {
-  PLUMB_RETURN_IF_ERROR(parameterization.Check());
+Status RefinementSolverOptions::Check() const {
   if (!(loss_scale_px > 0.0)) return InvalidArgument("loss_scale_px must be > 0");
   if (max_outlier_rounds < 0) return InvalidArgument("max_outlier_rounds must be >= 0");
   if (!(max_outlier_fraction >= 0.0 && max_outlier_fraction <= 1.0)) {
@@ -410,6 +409,12 @@ Status RefinementOptions::Check() const {
     return InvalidArgument("tolerances must be >= 0");
   }
   if (num_threads < 1) return InvalidArgument("num_threads must be >= 1");
+  return Status::Ok();
+}
+
+Status RefinementOptions::Check() const {
+  PLUMB_RETURN_IF_ERROR(parameterization.Check());
+  PLUMB_RETURN_IF_ERROR(RefinementSolverOptions::Check());
   return direction_search.Check();
 }
 

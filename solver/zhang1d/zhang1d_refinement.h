@@ -42,8 +42,10 @@ namespace plumb {
 // bead.
 constexpr double kZhang1dMinOutlierThresholdPx = 1e-2;
 
-struct RefinementOptions {
-  Zhang1dParameterization parameterization;
+// How the refinement solves and screens: the robust loss, outlier removal and Ceres' limits.
+// Zhang1dOptions (the calibration's options, zhang1d.h) carries the same settings by deriving
+// from this struct, and hands them on unchanged.
+struct RefinementSolverOptions {
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale_px = 2.0;  // Threshold of the robust loss, pixels (> 0).
   // Beads whose residual exceeds this many estimated noise sigmas are removed
@@ -58,6 +60,12 @@ struct RefinementOptions {
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-12;
   int num_threads = 1;
+
+  Status Check() const;
+};
+
+struct RefinementOptions : RefinementSolverOptions {
+  Zhang1dParameterization parameterization;
   // Stage 2 (off: the directions of the solve are kept).
   bool search_directions = true;
   DirectionSearchOptions direction_search;  // Its min_relative_improvement is not used.
