@@ -259,29 +259,67 @@ std::vector<uint8_t> LegacyStatusMessage(const status_v2_t& s, const std::string
   return Encode(legacy);
 }
 
+namespace {
+
+// The camera_intrinsics_t and camera_pose_t arrays of a calibration, `nc` of each.
+bool WalkCameras(WireWalker& w, int32_t nc) {
+  for (int i = 0; i < nc && w.ok(); ++i) {  // camera_intrinsics_t
+    int32_t nd = 0;
+    w.Skip(8) && w.String(kMaxIdLength, "camera_id") && w.Skip(4 + 4 + 9 * 8 + 5 * 8) &&
+        w.String(kMaxIdLength, "distortion_model") && w.Count(64, &nd, "num_distortion") &&
+        w.Skip(int64_t{nd} * 16);
+  }
+  for (int i = 0; i < nc && w.ok(); ++i) {  // camera_pose_t
+    w.Skip(8) && w.String(kMaxIdLength, "camera_id") && w.Skip((4 + 3 + 36) * 8);
+  }
+  return w.ok();
+}
+
+// From rms_px to the end of the warnings (the same in both versions of the calibration).
+bool WalkFigures(WireWalker& w, int32_t nc) {
+  int32_t nw = 0;
+  if (w.Skip(int64_t{nc} * 8 + 3 * 8 + 4 + 4 + 1) &&
+      w.Count(kMaxCamerasPerMessage, &nw, "num_warnings")) {
+    for (int i = 0; i < nw && w.String(kMaxTextLength, "warnings"); ++i) {
+    }
+  }
+  return w.ok();
+}
+
+}  // namespace
+
 StatusOr<calibration_t> DecodeCalibration(const void* data, int size) {
   WireWalker w(data, size);
   int32_t nf = 0, nc = 0;
   if (w.Hash(calibration_t::getHash()) && w.Skip(16) && w.String(kMaxTextLength, "world_frame") &&
       w.Count(kMaxCamerasPerMessage, &nf, "num_fixed_points") && w.Skip(int64_t{nf} * 24) &&
-      w.Count(kMaxCamerasPerMessage, &nc, "num_cameras")) {
-    for (int i = 0; i < nc && w.ok(); ++i) {  // camera_intrinsics_t
-      int32_t nd = 0;
-      w.Skip(8) && w.String(kMaxIdLength, "camera_id") && w.Skip(4 + 4 + 9 * 8 + 5 * 8) &&
-          w.String(kMaxIdLength, "distortion_model") && w.Count(64, &nd, "num_distortion") &&
-          w.Skip(int64_t{nd} * 16);
+      w.Count(kMaxCamerasPerMessage, &nc, "num_cameras") && WalkCameras(w, nc)) {
+    WalkFigures(w, nc);
+  }
+  return FinishDecode<calibration_t>(w, data, size);
+}
+
+StatusOr<calibration_v2_t> DecodeCalibrationV2(const void* data, int size) {
+  WireWalker w(data, size);
+  int32_t nf = 0, nc = 0, ns = 0;
+  if (w.Hash(calibration_v2_t::getHash()) && w.Skip(16) && w.String(kMaxTextLength, "reason") &&
+      w.String(kMaxTextLength, "world_frame") &&
+      w.Count(kMaxCamerasPerMessage, &nf, "num_fixed_points") && w.Skip(int64_t{nf} * 24) &&
+      w.Count(kMaxCamerasPerMessage, &nc, "num_cameras") && WalkCameras(w, nc)) {
+    for (int i = 0; i < nc && w.ok(); ++i) {  // camera_timing_t
+      w.String(kMaxIdLength, "camera_id") && w.Skip(1 + 1 + 4 * 8);
     }
-    for (int i = 0; i < nc && w.ok(); ++i) {  // camera_pose_t
-      w.Skip(8) && w.String(kMaxIdLength, "camera_id") && w.Skip((4 + 3 + 36) * 8);
-    }
-    int32_t nw = 0;
-    if (w.Skip(int64_t{nc} * 8 + 3 * 8 + 4 + 4 + 1) &&
-        w.Count(kMaxCamerasPerMessage, &nw, "num_warnings")) {
-      for (int i = 0; i < nw && w.String(kMaxTextLength, "warnings"); ++i) {
+    if (WalkFigures(w, nc) && w.Count(kMaxCamerasPerMessage, &ns, "num_suggested_hangings")) {
+      for (int i = 0; i < ns && w.ok(); ++i) {  // suggested_hanging_t
+        int32_t ng = 0;
+        if (w.Skip((3 + 4) * 8) && w.Count(kMaxCamerasPerMessage, &ng, "num_cameras_gaining")) {
+          for (int k = 0; k < ng && w.String(kMaxIdLength, "cameras_gaining"); ++k) {
+          }
+        }
       }
     }
   }
-  return FinishDecode<calibration_t>(w, data, size);
+  return FinishDecode<calibration_v2_t>(w, data, size);
 }
 
 Status CheckObservation(const bead_observation_t& m, int num_string_beads) {
@@ -410,8 +448,12 @@ bead_observation_t ToLcm(const BeadObservation& o, const std::string& source, in
   return m;
 }
 
-calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime) {
-  calibration_t m;
+namespace {
+
+// The fields calibration_t and calibration_v2_t share, from `c`.
+template <typename Message>
+void FillCalibration(const Calibration& c, int64_t calibration_id, int64_t utime, Message* out) {
+  Message& m = *out;
   m.utime = utime;
   m.calibration_id = calibration_id;
   m.world_frame = c.world_frame;
@@ -462,15 +504,16 @@ calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime)
   for (const CameraCalibration& cc : c.cameras) {
     for (const std::string& w : cc.warnings) warnings.push_back(cc.camera.id + ": " + w);
   }
-  m.status = !c.success         ? calibration_t::STATUS_FAILED
-             : warnings.empty() ? calibration_t::STATUS_OK
-                                : calibration_t::STATUS_WARNINGS;
+  m.status = !c.success         ? Message::STATUS_FAILED
+             : warnings.empty() ? Message::STATUS_OK
+                                : Message::STATUS_WARNINGS;
   m.num_warnings = static_cast<int32_t>(warnings.size());
   m.warnings = warnings;
-  return m;
 }
 
-Calibration FromLcm(const calibration_t& m) {
+// The fields calibration_t and calibration_v2_t share, into a Calibration.
+template <typename Message>
+Calibration ReadCalibration(const Message& m) {
   Calibration c;
   // A utime beyond int64 nanoseconds (a corrupt or hostile packet) is no time: 0, unknown.
   constexpr int64_t kMaxMicros = std::numeric_limits<int64_t>::max() / 1000;
@@ -505,7 +548,7 @@ Calibration FromLcm(const calibration_t& m) {
       for (int k = 0; k < 6; ++k) cc.pose_covariance(r, k) = pose.covariance[6 * r + k];
     }
     cc.rms_px = m.rms_px[static_cast<size_t>(i)];
-    cc.calibrated = m.status != calibration_t::STATUS_FAILED;
+    cc.calibrated = m.status != Message::STATUS_FAILED;
     c.cameras.push_back(cc);
   }
   c.rms_px = m.rms_px_overall;
@@ -513,9 +556,79 @@ Calibration FromLcm(const calibration_t& m) {
   c.bead_spacing_error_mm = m.bead_spacing_error_mm;
   c.num_instants = m.num_instants;
   c.num_observations = m.num_observations;
-  c.success = m.status != calibration_t::STATUS_FAILED;
+  c.success = m.status != Message::STATUS_FAILED;
   c.warnings = m.warnings;
   if (!c.success && !c.warnings.empty()) c.message = c.warnings.front();
+  return c;
+}
+
+}  // namespace
+
+calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime) {
+  calibration_t m;
+  FillCalibration(c, calibration_id, utime, &m);
+  return m;
+}
+
+Calibration FromLcm(const calibration_t& m) { return ReadCalibration(m); }
+
+calibration_v2_t ToLcmV2(const Calibration& c, int64_t calibration_id, int64_t utime,
+                         const std::string& reason) {
+  calibration_v2_t m;
+  FillCalibration(c, calibration_id, utime, &m);
+  m.reason = reason;
+  for (const CameraCalibration& cc : c.cameras) {
+    camera_timing_t t;
+    t.camera_id = cc.camera.id;
+    t.shutter = cc.camera.shutter == Shutter::kRolling ? camera_timing_t::SHUTTER_ROLLING
+                                                       : camera_timing_t::SHUTTER_GLOBAL;
+    t.estimated = std::isnan(cc.time_offset_ns) ? 0 : 1;
+    t.time_offset_ns = cc.time_offset_ns;
+    t.time_offset_stddev_ns = cc.time_offset_stddev_ns;
+    t.line_delay_ns = cc.line_delay_ns;
+    t.line_delay_stddev_ns = cc.line_delay_stddev_ns;
+    m.timing.push_back(t);
+  }
+  for (const SuggestedHanging& h : c.suggested_hangings) {
+    suggested_hanging_t s;
+    for (int k = 0; k < 3; ++k) s.fixed_point_world[k] = h.fixed_point_world[k];
+    s.predicted_mean_center_stddev_m = h.predicted_mean_center_stddev_m;
+    s.predicted_max_center_stddev_m = h.predicted_max_center_stddev_m;
+    s.current_mean_center_stddev_m = h.current_mean_center_stddev_m;
+    s.current_max_center_stddev_m = h.current_max_center_stddev_m;
+    s.num_cameras_gaining = static_cast<int32_t>(h.cameras_gaining.size());
+    s.cameras_gaining = h.cameras_gaining;
+    m.suggested_hangings.push_back(s);
+  }
+  m.num_suggested_hangings = static_cast<int32_t>(m.suggested_hangings.size());
+  return m;
+}
+
+Calibration FromLcmV2(const calibration_v2_t& m) {
+  Calibration c = ReadCalibration(m);
+  for (size_t i = 0; i < c.cameras.size(); ++i) {
+    const camera_timing_t& t = m.timing[i];
+    CameraCalibration& cc = c.cameras[i];
+    cc.camera.shutter =
+        t.shutter == camera_timing_t::SHUTTER_ROLLING ? Shutter::kRolling : Shutter::kGlobal;
+    if (t.estimated != 0) {
+      cc.time_offset_ns = t.time_offset_ns;
+      cc.time_offset_stddev_ns = t.time_offset_stddev_ns;
+      cc.line_delay_ns = t.line_delay_ns;
+      cc.line_delay_stddev_ns = t.line_delay_stddev_ns;
+    }
+  }
+  for (const suggested_hanging_t& s : m.suggested_hangings) {
+    SuggestedHanging h;
+    h.fixed_point_world =
+        Eigen::Vector3d(s.fixed_point_world[0], s.fixed_point_world[1], s.fixed_point_world[2]);
+    h.predicted_mean_center_stddev_m = s.predicted_mean_center_stddev_m;
+    h.predicted_max_center_stddev_m = s.predicted_max_center_stddev_m;
+    h.current_mean_center_stddev_m = s.current_mean_center_stddev_m;
+    h.current_max_center_stddev_m = s.current_max_center_stddev_m;
+    h.cameras_gaining = s.cameras_gaining;
+    c.suggested_hangings.push_back(h);
+  }
   return c;
 }
 

@@ -10,6 +10,7 @@
 
 #include "plumb/bead_observation_t.hpp"
 #include "plumb/calibration_t.hpp"
+#include "plumb/calibration_v2_t.hpp"
 #include "plumb/command_t.hpp"
 #include "plumb/signed_message_t.hpp"
 #include "plumb/status_t.hpp"
@@ -38,6 +39,7 @@ StatusOr<status_t> DecodeStatus(const void* data, int size);
 StatusOr<status_v2_t> DecodeStatusV2(const void* data, int size);
 StatusOr<status_v3_t> DecodeStatusV3(const void* data, int size);
 StatusOr<calibration_t> DecodeCalibration(const void* data, int size);
+StatusOr<calibration_v2_t> DecodeCalibrationV2(const void* data, int size);
 // The envelope only; daemon/signed_message.h verifies it.
 StatusOr<signed_message_t> DecodeSignedMessage(const void* data, int size);
 
@@ -91,6 +93,12 @@ bead_observation_t ToLcm(const BeadObservation& o, const std::string& source, in
 calibration_t ToLcm(const Calibration& c, int64_t calibration_id, int64_t utime);
 // The inverse (for subscribers written in C++ and for tests); standard deviations included.
 Calibration FromLcm(const calibration_t& m);
+// Release 2 (PLUMB_CALIBRATION_V2): the same, plus each camera's time offset and line delay
+// (NaN and `estimated` 0 when the solve did not estimate them), the suggested hangings and
+// `reason`, why this calibration was made ("solve", a camera re-solved after a bump, ...).
+calibration_v2_t ToLcmV2(const Calibration& c, int64_t calibration_id, int64_t utime,
+                         const std::string& reason);
+Calibration FromLcmV2(const calibration_v2_t& m);
 
 int64_t NowMicros();  // CLOCK_REALTIME, microseconds since the epoch.
 

@@ -249,10 +249,73 @@ TEST(LcmMessagesTest, CalibrationConversionIsExact) {
   EXPECT_EQ(w.warnings.at(0), "cam1: weak coverage");
 }
 
+// SampleCalibration() with what release 2 adds: clocks (cam1 with a rolling shutter, cam2 not
+// estimated) and one suggested hanging.
+Calibration SampleCalibrationV2() {
+  Calibration c = SampleCalibration();
+  c.cameras[0].time_offset_ns = 0.0;
+  c.cameras[0].time_offset_stddev_ns = 0.0;
+  c.cameras[0].line_delay_ns = 0.0;
+  c.cameras[0].line_delay_stddev_ns = 0.0;
+  c.cameras[1].camera.shutter = Shutter::kRolling;
+  c.cameras[1].time_offset_ns = -4125.5;
+  c.cameras[1].time_offset_stddev_ns = 38.25;
+  c.cameras[1].line_delay_ns = 14812.0;
+  c.cameras[1].line_delay_stddev_ns = 9.5;
+  SuggestedHanging h;
+  h.fixed_point_world = Eigen::Vector3d(0.75, -0.5, 2.5);
+  h.predicted_mean_center_stddev_m = 0.0011;
+  h.predicted_max_center_stddev_m = 0.0023;
+  h.current_mean_center_stddev_m = 0.0019;
+  h.current_max_center_stddev_m = 0.0041;
+  h.cameras_gaining = {"cam2", "cam0"};
+  c.suggested_hangings.push_back(h);
+  return c;
+}
+
+TEST(LcmMessagesTest, CalibrationV2CarriesClocksSuggestionsAndReason) {
+  const Calibration c = SampleCalibrationV2();
+  const std::vector<uint8_t> bytes = Encode(ToLcmV2(c, 11, 99, "camera cam1 re-solved"));
+  StatusOr<calibration_v2_t> m = DecodeCalibrationV2(bytes.data(), static_cast<int>(bytes.size()));
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->reason, "camera cam1 re-solved");
+  EXPECT_EQ(m->calibration_id, 11);
+  ASSERT_EQ(m->num_cameras, 3);
+  EXPECT_EQ(m->timing[1].shutter, +camera_timing_t::SHUTTER_ROLLING);
+  EXPECT_EQ(m->timing[2].estimated, 0);  // NaN in the Calibration: not estimated.
+  const Calibration back = FromLcmV2(*m);
+  // What calibration_t carries is carried the same.
+  const Calibration v1 = FromLcm(ToLcm(c, 11, 99));
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_NEAR((back.cameras[i].intrinsics.K() - v1.cameras[i].intrinsics.K()).norm(), 0, 0);
+    EXPECT_EQ(back.cameras[i].rms_px, v1.cameras[i].rms_px);
+  }
+  EXPECT_EQ(back.warnings, v1.warnings);
+  EXPECT_EQ(back.cameras[1].camera.shutter, Shutter::kRolling);
+  EXPECT_DOUBLE_EQ(back.cameras[1].time_offset_ns, -4125.5);
+  EXPECT_DOUBLE_EQ(back.cameras[1].time_offset_stddev_ns, 38.25);
+  EXPECT_DOUBLE_EQ(back.cameras[1].line_delay_ns, 14812.0);
+  EXPECT_DOUBLE_EQ(back.cameras[1].line_delay_stddev_ns, 9.5);
+  EXPECT_DOUBLE_EQ(back.cameras[0].time_offset_ns, 0.0);
+  EXPECT_TRUE(std::isnan(back.cameras[2].time_offset_ns));
+  ASSERT_EQ(back.suggested_hangings.size(), 1u);
+  const SuggestedHanging& h = back.suggested_hangings[0];
+  EXPECT_EQ(h.fixed_point_world, Eigen::Vector3d(0.75, -0.5, 2.5));
+  EXPECT_DOUBLE_EQ(h.predicted_mean_center_stddev_m, 0.0011);
+  EXPECT_DOUBLE_EQ(h.current_max_center_stddev_m, 0.0041);
+  EXPECT_EQ(h.cameras_gaining, (std::vector<std::string>{"cam2", "cam0"}));
+  // The types stay apart: a calibration_v2_t is no calibration_t and back.
+  EXPECT_FALSE(DecodeCalibration(bytes.data(), static_cast<int>(bytes.size())).ok());
+  const std::vector<uint8_t> v1_bytes = Encode(ToLcm(c, 11, 99));
+  EXPECT_FALSE(DecodeCalibrationV2(v1_bytes.data(), static_cast<int>(v1_bytes.size())).ok());
+}
+
 TEST(LcmMessagesTest, EveryTruncationIsRefused) {
   for (const auto& bytes : {Encode(SampleObservation()), Encode(SampleCommand()),
-                            Encode(ToLcm(SampleCalibration(), 1, 1))}) {
+                            Encode(ToLcm(SampleCalibration(), 1, 1)),
+                            Encode(ToLcmV2(SampleCalibrationV2(), 1, 1, "solve"))}) {
     for (size_t n = 0; n < bytes.size(); ++n) {
+      EXPECT_FALSE(DecodeCalibrationV2(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeBeadObservation(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeCommand(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeCalibration(bytes.data(), static_cast<int>(n)).ok());
@@ -265,9 +328,10 @@ TEST(LcmMessagesTest, EveryTruncationIsRefused) {
 
 TEST(LcmMessagesTest, RandomAndMutatedPacketsNeverCrash) {
   std::mt19937 rng(12345);
-  const std::vector<std::vector<uint8_t>> seeds = {Encode(SampleObservation()),
-                                                   Encode(SampleCommand()),
-                                                   Encode(ToLcm(SampleCalibration(), 1, 1))};
+  const std::vector<std::vector<uint8_t>> seeds = {
+      Encode(SampleObservation()), Encode(SampleCommand()),
+      Encode(ToLcm(SampleCalibration(), 1, 1)),
+      Encode(ToLcmV2(SampleCalibrationV2(), 1, 1, "solve"))};
   int accepted = 0;
   for (int trial = 0; trial < 20000; ++trial) {
     std::vector<uint8_t> b;
@@ -275,7 +339,7 @@ TEST(LcmMessagesTest, RandomAndMutatedPacketsNeverCrash) {
       b.resize(rng() % 400);
       for (auto& x : b) x = static_cast<uint8_t>(rng());
     } else {
-      b = seeds[static_cast<size_t>(trial) % seeds.size()];  // Valid fingerprint, then mutated.
+      b = seeds[static_cast<size_t>(trial / 2) % seeds.size()];  // Valid fingerprint, mutated.
       const int flips = 1 + static_cast<int>(rng() % 4);
       for (int f = 0; f < flips; ++f) b[8 + rng() % (b.size() - 8)] = static_cast<uint8_t>(rng());
     }
@@ -288,6 +352,7 @@ TEST(LcmMessagesTest, RandomAndMutatedPacketsNeverCrash) {
     auto c = DecodeCommand(b.data(), n);
     if (c.ok()) (void)CheckCommand(*c);
     (void)DecodeCalibration(b.data(), n);
+    if (auto v2 = DecodeCalibrationV2(b.data(), n); v2.ok()) (void)FromLcmV2(*v2);
     (void)DecodeStatus(b.data(), n);
     (void)DecodeAnyStatus(b.data(), n);
   }
