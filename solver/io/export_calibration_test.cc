@@ -44,6 +44,13 @@ Calibration Sample() {
                                  Eigen::Vector3d(0.3 * k, -1.2, 3.5 - k));
     cam.calibrated = true;
     cam.rms_px = 0.3 + 0.01 * k;
+    if (k != 1) {  // Free-running cameras' clocks (cam1's not estimated).
+      cam.time_offset_ns = k == 0 ? 0.0 : -1234.5;
+      cam.time_offset_stddev_ns = k == 0 ? 0.0 : 12.25;
+      cam.line_delay_ns = k == 0 ? 0.0 : 15000.5;
+      cam.line_delay_stddev_ns = k == 0 ? 0.0 : 3.5;
+      if (k == 2) cam.camera.shutter = Shutter::kRolling;
+    }
     c.cameras.push_back(cam);
   }
   CameraCalibration lost;
@@ -147,6 +154,16 @@ TEST(ExportCalibration, OpenCvFilesReadBackWithFileStorage) {
     EXPECT_LT((CvToEigen3(r) - cam.cam_from_world.RotationMatrix()).norm(), 1e-12);
     for (int j = 0; j < 3; ++j) {
       EXPECT_NEAR(t.at<double>(j), cam.cam_from_world.translation[j], 1e-12);
+    }
+    EXPECT_EQ(static_cast<std::string>(in["shutter"]), ShutterName(cam.camera.shutter));
+    if (std::isfinite(cam.time_offset_ns)) {
+      EXPECT_DOUBLE_EQ(static_cast<double>(in["time_offset_ns"]), cam.time_offset_ns);
+      EXPECT_DOUBLE_EQ(static_cast<double>(in["time_offset_stddev_ns"]), cam.time_offset_stddev_ns);
+    } else {
+      EXPECT_TRUE(in["time_offset_ns"].empty());
+    }
+    if (std::isfinite(cam.line_delay_ns)) {
+      EXPECT_DOUBLE_EQ(static_cast<double>(in["line_delay_ns"]), cam.line_delay_ns);
     }
   }
   EXPECT_TRUE(fs::exists(dir / "cam_2.yml"));  // The '/' of "cam/2" is made file-safe.

@@ -2,6 +2,7 @@
 // OpenCV FileStorage YAML export: one file per calibrated camera, written by cv::FileStorage.
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/core.hpp>
@@ -45,6 +46,17 @@ StatusOr<ExportReport> ExportOpenCv(const Calibration& calibration, const std::s
       fs << "T" << t;
       fs << "rms_px" << cam.rms_px;
       fs << "world_frame" << calibration.world_frame;
+      // The clock of a free-running camera, when the solve estimated it (CALIB.json's keys):
+      // time_ns + time_offset_ns + line_delay_ns x row is the time of a pixel's exposure.
+      fs << "shutter" << ShutterName(cam.camera.shutter);
+      if (std::isfinite(cam.time_offset_ns)) {
+        fs << "time_offset_ns" << cam.time_offset_ns;
+        fs << "time_offset_stddev_ns" << cam.time_offset_stddev_ns;
+      }
+      if (std::isfinite(cam.line_delay_ns)) {
+        fs << "line_delay_ns" << cam.line_delay_ns;
+        fs << "line_delay_stddev_ns" << cam.line_delay_stddev_ns;
+      }
       fs.release();
     } catch (const cv::Exception& e) {
       std::remove(tmp.c_str());
