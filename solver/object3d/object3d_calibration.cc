@@ -234,25 +234,12 @@ StatusOr<Object3dResult> CalibrateObject3d(const Object3dInput& input,
   Object3dResult r;
   r.cameras = start->cameras;
   for (const auto& [key, cv] : groups) ++r.cameras[key.first].num_views;
-  TargetModelFit accepted;
-  if (options.select_distortion && options.refine) {
-    std::vector<TargetModelFit> fits;
-    const DistortionSelection sel = SelectDistortion(
-        options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
-        [&](const DistortionSet& s) {
-          fits.push_back(
-              FitTargetModel(*problem, s, options.refine, options.bundle, kNoRefineMessage));
-          return fits.back().ForSelection();
-        });
-    if (sel.chosen < 0) return FailedPrecondition(sel.verdict);
-    accepted = std::move(fits[sel.chosen]);
-    r.distortion_selection = sel.verdict;
-  } else {
-    accepted = FitTargetModel(*problem, options.estimate_distortion, options.refine, options.bundle,
-                              kNoRefineMessage);
-    if (!accepted.status.ok()) return accepted.status;
-    r.distortion_selection = "fixed by the options";
-  }
+  StatusOr<TargetModelChoice> model = ChooseTargetModel(
+      *problem, options.estimate_distortion, options.select_distortion,
+      options.distortion_test_level, options.refine, options.bundle, kNoRefineMessage);
+  if (!model.ok()) return model.status();
+  const TargetModelFit& accepted = model->fit;
+  r.distortion_selection = model->selection;
   FillResult(input, accepted, &r);
   if (r.summary.success && options.compute_covariance)
     FillCovariance(input, accepted.problem, options, &r);

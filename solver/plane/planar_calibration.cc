@@ -358,30 +358,13 @@ StatusOr<PlanarCalibrationResult> CalibratePlanar(const PlanarInput& input,
   const TargetBundleProblem start =
       BuildProblem(input, vh.views, r.closed_form, poses, fix_skew, DistortionSet{});
 
-  TargetModelFit accepted;
-  if (options.select_distortion && options.refine) {
-    std::vector<TargetModelFit> fits;
-    const DistortionSelection sel = SelectDistortion(
-        options.estimate_distortion, DistortionSelectionOptions{options.distortion_test_level},
-        [&](const DistortionSet& s) {
-          fits.push_back(
-              FitTargetModel(start, s, options.refine, options.bundle, kNoRefineMessage));
-          return fits.back().ForSelection();
-        });
-    if (sel.chosen < 0) {
-      return FailedPrecondition("camera '" + input.camera.id + "': " + sel.verdict);
-    }
-    accepted = std::move(fits[sel.chosen]);
-    r.distortion_selection = sel.verdict;
-    r.distortion_candidates = sel.candidates;
-  } else {
-    accepted = FitTargetModel(start, options.estimate_distortion, options.refine, options.bundle,
-                              kNoRefineMessage);
-    if (!accepted.status.ok()) {
-      return accepted.status.WithContext("camera '" + input.camera.id + "'");
-    }
-    r.distortion_selection = "fixed by the options";
-  }
+  StatusOr<TargetModelChoice> model = ChooseTargetModel(
+      start, options.estimate_distortion, options.select_distortion, options.distortion_test_level,
+      options.refine, options.bundle, kNoRefineMessage);
+  if (!model.ok()) return model.status().WithContext("camera '" + input.camera.id + "'");
+  const TargetModelFit& accepted = model->fit;
+  r.distortion_selection = model->selection;
+  r.distortion_candidates = model->candidates;
   FillFromFit(input, vh.views, accepted, &r);
   if (r.summary.success) FillCovariance(accepted.problem, options, &r);
   if (r.summary.success) {

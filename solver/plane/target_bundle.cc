@@ -494,4 +494,29 @@ TargetModelFit FitTargetModel(TargetBundleProblem start, const DistortionSet& es
   return fit;
 }
 
+StatusOr<TargetModelChoice> ChooseTargetModel(const TargetBundleProblem& start,
+                                              const DistortionSet& largest, bool select,
+                                              double test_level, bool refine,
+                                              const TargetBundleOptions& options,
+                                              const std::string& no_refine_message) {
+  TargetModelChoice choice;
+  if (select && refine) {
+    std::vector<TargetModelFit> fits;
+    DistortionSelection sel = SelectDistortion(
+        largest, DistortionSelectionOptions{test_level}, [&](const DistortionSet& s) {
+          fits.push_back(FitTargetModel(start, s, refine, options, no_refine_message));
+          return fits.back().ForSelection();
+        });
+    if (sel.chosen < 0) return FailedPrecondition(sel.verdict);
+    choice.fit = std::move(fits[static_cast<size_t>(sel.chosen)]);
+    choice.selection = std::move(sel.verdict);
+    choice.candidates = std::move(sel.candidates);
+    return choice;
+  }
+  choice.fit = FitTargetModel(start, largest, refine, options, no_refine_message);
+  if (!choice.fit.status.ok()) return choice.fit.status;
+  choice.selection = "fixed by the options";
+  return choice;
+}
+
 }  // namespace plumb

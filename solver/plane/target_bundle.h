@@ -145,4 +145,21 @@ TargetModelFit FitTargetModel(TargetBundleProblem start, const DistortionSet& es
                               const TargetBundleOptions& options,
                               const std::string& no_refine_message);
 
+// The distortion model of a target calibration, fitted. With `select` (and `refine`): every
+// model of DistortionLadder(largest) fitted, the smallest that no larger one beats by the
+// likelihood-ratio test at `test_level` kept (solver/distortion_selection.h); otherwise
+// `largest` itself.
+struct TargetModelChoice {
+  TargetModelFit fit;
+  std::string selection;  // The selection's verdict, or "fixed by the options".
+  std::vector<DistortionCandidate> candidates;  // Of the selection; empty without one.
+};
+// FailedPrecondition (the verdict) when no model of the selection calibrated; the fit's error
+// when the fixed model's fit failed.
+StatusOr<TargetModelChoice> ChooseTargetModel(const TargetBundleProblem& start,
+                                              const DistortionSet& largest, bool select,
+                                              double test_level, bool refine,
+                                              const TargetBundleOptions& options,
+                                              const std::string& no_refine_message);
+
 }  // namespace plumb
