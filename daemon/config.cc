@@ -408,6 +408,54 @@ const OptionTable<SecurityConfig>& SecurityTable() {
   return *table;
 }
 
+const OptionTable<HttpConfig>& HttpTable() {
+  using H = HttpConfig;
+  static const auto* table =
+      &(*new OptionTable<H>())
+           .Bool("enabled", &H::enabled, "serve the live page and /api/status")
+           .Text("address", &H::address, TextLength{1, 255},
+                 "listen address (127.0.0.1 = this host only)")
+           .Int("port", &H::port, IntRange::Closed(0, 65535), "TCP port (0 = ephemeral)")
+           .Int("threads", &H::threads, IntRange::Closed(1, 64), "request threads")
+           .Int("max_request_bytes", &H::max_request_bytes, IntRange::Closed(1024, 1 << 20),
+                "request line + headers + body, bytes (larger is refused)")
+           .Number("timeout_s", &H::timeout_s, Range::Closed(0.1, 600.0),
+                   "read/write timeout of a connection, s");
+  return *table;
+}
+
+const OptionTable<ReportConfig>& ReportTable() {
+  using R = ReportConfig;
+  static const auto* table =
+      &(*new OptionTable<R>())
+           .Bool("enabled", &R::enabled, "write report.html after every solve")
+           .Text("python", &R::python, "the Python of the generator (\"\" = found)")
+           .Text("package_dir", &R::package_dir,
+                 "the folder of the plumb_report package (\"\" = found)")
+           .Number("timeout_s", &R::timeout_s, Range::Closed(1.0, 3600.0),
+                   "the generator is stopped after this long, s");
+  return *table;
+}
+
+const OptionTable<WatchConfig>& WatchTable() {
+  using W = WatchConfig;
+  static const auto* table =
+      &(*new OptionTable<W>())
+           .Bool("enabled", &W::enabled, "watch the published calibration for bumped cameras")
+           .Bool("repair", &W::repair, "re-solve and publish a flagged camera's pose")
+           .Int("window_instants", &W::window_instants, IntRange::Closed(5, 100000),
+                "instants of a camera's test")
+           .Int("confirm_instants", &W::confirm_instants, IntRange::Closed(1, 100000),
+                "failed tests in a row that flag a camera")
+           .Number("false_alarm_probability", &W::false_alarm_probability,
+                   Range::AboveUpTo(0.0, 0.5), "probability of one test failing by chance")
+           .Number("systematic_px", &W::systematic_px, Range::Closed(0.0, 100.0),
+                   "median residual a correct calibration still shows, pixels")
+           .Int("repair_instants", &W::repair_instants, IntRange::Closed(5, 100000),
+                "instants the repaired pose is fitted to");
+  return *table;
+}
+
 // backends: {<name>: {key: value}}: each backend's options, read by the backend.
 Status ReadBackends(const YamlValue& v, DaemonConfig* config) {
   PLUMB_RETURN_IF_ERROR(v.ExpectMap());
@@ -461,7 +509,10 @@ const OptionTable<DaemonConfig>& ConfigTable() {
                     "durability of the observation log")
            .Section("solver", &D::solver, SolverTable(), "solver options")
            .Section("security", &D::security, SecurityTable(),
-                    "the control socket, signed LCM messages");
+                    "the control socket, signed LCM messages")
+           .Section("http", &D::http, HttpTable(), "the live page (read-only)")
+           .Section("report", &D::report, ReportTable(), "the HTML report of every solve")
+           .Section("watch", &D::watch, WatchTable(), "bumped-camera detection and repair");
   return *table;
 }
 

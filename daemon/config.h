@@ -97,6 +97,40 @@ std::string ControlSocketPath(const SecurityConfig& security);
 // The channel of the signed envelopes of `channel`'s messages: `channel`_SIGNED.
 std::string SignedChannel(const std::string& channel);
 
+// The live page and its JSON (daemon/http_server.h): read-only, on the solver's host.
+struct HttpConfig {
+  bool enabled = true;
+  std::string address = "127.0.0.1";  // Listen address (0.0.0.0 = every interface).
+  int port = 8470;                    // 0 = an ephemeral port (logged at start).
+  int threads = 2;                    // Request threads.
+  int max_request_bytes = 8192;       // Request line + headers + body; larger is refused.
+  double timeout_s = 5.0;             // Read/write timeout of a connection.
+};
+
+// The HTML report written after every solve (the `plumb report` generator, tools/report/).
+struct ReportConfig {
+  bool enabled = true;
+  // The Python with matplotlib that runs the generator ("" = $PLUMB_PYTHON, else the one plumb
+  // was configured with, else python3).
+  std::string python;
+  // The folder of the plumb_report package ("" = $PLUMB_REPORT_DIR, else the installed
+  // share/plumb/python, else the source tree).
+  std::string package_dir;
+  double timeout_s = 120.0;  // The generator is killed after this long (a warning).
+};
+
+// Continuous verification of the published calibration (solver/network/pose_watch.h): bumped
+// cameras are flagged and their pose re-solved against the others.
+struct WatchConfig {
+  bool enabled = true;
+  bool repair = true;  // Publish a calibration with the flagged camera's pose re-solved.
+  int window_instants = 60;
+  int confirm_instants = 5;
+  double false_alarm_probability = 1e-9;
+  double systematic_px = 0.1;
+  int repair_instants = 150;
+};
+
 // Solver options that make sense to set from the daemon's config.
 struct SolverConfig {
   std::string distortion = "k1k2";    // none | k1 | k1k2 | k1k2p1p2 | full (k1 k2 p1 p2 k3).
@@ -126,6 +160,9 @@ struct DaemonConfig {
   PersistenceConfig persistence;
   SolverConfig solver;
   SecurityConfig security;
+  HttpConfig http;
+  ReportConfig report;
+  WatchConfig watch;
 
   bool RunsCapture() const { return role != Role::kSolver; }
   bool RunsSolver() const { return role != Role::kCapture; }

@@ -82,6 +82,38 @@ TEST(ConfigTest, TheDefaultObeysNoUnsignedLcmCommandAndListensOnTheRuntimeDirect
   ExpectError("security: {allow_unsigned_command: true}\n", "allow_unsigned_commands", "");
 }
 
+TEST(ConfigTest, LivePageReportAndWatchSections) {
+  const StatusOr<DaemonConfig> d = LoadConfig("default");
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_TRUE(d->http.enabled);
+  EXPECT_EQ(d->http.address, "127.0.0.1");
+  EXPECT_EQ(d->http.port, 8470);
+  EXPECT_TRUE(d->report.enabled);
+  EXPECT_TRUE(d->watch.enabled);
+  const StatusOr<DaemonConfig> c =
+      ParseConfig(std::string(kSolverConfig) +
+                      "http: {enabled: false, address: 0.0.0.0, port: 0, max_request_bytes: 4096}\n"
+                      "report: {enabled: false, python: /usr/bin/python3, timeout_s: 30}\n"
+                      "watch: {repair: false, window_instants: 40, confirm_instants: 3}\n",
+                  "test.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_FALSE(c->http.enabled);
+  EXPECT_EQ(c->http.address, "0.0.0.0");
+  EXPECT_EQ(c->http.port, 0);
+  EXPECT_EQ(c->http.max_request_bytes, 4096);
+  EXPECT_FALSE(c->report.enabled);
+  EXPECT_EQ(c->report.python, "/usr/bin/python3");
+  EXPECT_EQ(c->report.timeout_s, 30.0);
+  EXPECT_FALSE(c->watch.repair);
+  EXPECT_EQ(c->watch.window_instants, 40);
+  EXPECT_EQ(c->watch.confirm_instants, 3);
+  ExpectError("http: {port: 70000}\n", "http.port", "");
+  ExpectError("http: {prot: 80}\n", "port", "");
+  ExpectError("http: {enabled: maybe}\n", "http.enabled", "");
+  ExpectError("report: {timeout_s: 0}\n", "report.timeout_s", "");
+  ExpectError("watch: {false_alarm_probability: 0}\n", "watch.false_alarm_probability", "");
+}
+
 TEST(ConfigTest, InstalledFileEqualsTheEmbeddedDefault) {
   const char* src = std::getenv("PLUMB_SOURCE_DIR");
   if (src == nullptr) GTEST_SKIP() << "PLUMB_SOURCE_DIR not set (run through ctest)";

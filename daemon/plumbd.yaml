@@ -92,3 +92,37 @@ security:
   allow_unsigned_observations: false
   replay_window_s: 30        # Signed messages older or newer than this are refused.
   nonce_cache_size: 100000   # Nonces remembered against replay.
+
+
+# The live page (http://127.0.0.1:8470/): per camera its coverage map, counts, frame rate, drops
+# and state; the cameras' co-visibility; the progress; after a solve the verdict and the report
+# (/report). JSON of the same at /api/status. Read-only: GET only (no start/stop buttons; use
+# `plumb ctl`). Served by the solver (role all/solver).
+http:
+  enabled: true
+  address: 127.0.0.1         # This host only; 0.0.0.0 serves every interface (no password!).
+  port: 8470                 # 0 = an ephemeral port (the log names the one bound).
+  threads: 2
+  max_request_bytes: 8192    # Request line + headers + body; a larger request is refused.
+  timeout_s: 5
+
+# After every solve: calibration.json + observations.csv of the solve and report.html (the
+# `plumb report` generator, Python with matplotlib) in the calibration's folder of the state
+# directory, served at /report. A report that cannot be made is a warning, never a failed solve.
+report:
+  enabled: true
+  python: ""                 # "" = $PLUMB_PYTHON, else the one plumb was built with, else python3.
+  package_dir: ""            # "" = $PLUMB_REPORT_DIR, else share/plumb/python, else the source tree.
+  timeout_s: 120
+
+# After a calibration, whatever the cameras keep tracking is checked against it: a camera whose
+# residuals are systematically off (bumped) is flagged (status warning, event, page) and, with
+# repair, its pose is re-solved against the others and published as a new calibration.
+watch:
+  enabled: true
+  repair: true
+  window_instants: 60        # Instants of a camera's test.
+  confirm_instants: 5        # Failed tests in a row that flag it.
+  false_alarm_probability: 1.0e-9
+  systematic_px: 0.1         # Median residual a correct calibration still shows, pixels.
+  repair_instants: 150       # Instants the repaired pose is fitted to.
