@@ -2,6 +2,7 @@
 // The main loop of plumbd: state machine, LCM in/out, persistence, publication, systemd.
 #include "daemon/daemon.h"
 
+#include <fmt/format.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/eventfd.h>
@@ -15,7 +16,9 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <filesystem>
 #include <lcm/lcm-cpp.hpp>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -26,19 +29,27 @@
 #include "daemon/collector.h"
 #include "daemon/control_socket.h"
 #include "daemon/event_log.h"
+#include "daemon/http_server.h"
 #include "daemon/lcm_messages.h"
+#include "daemon/live_page.h"
+#include "daemon/live_page_report.h"
 #include "daemon/sd_notify.h"
 #include "daemon/signed_message.h"
 #include "daemon/state_directory.h"
+#include "solver/io/calibration_json.h"
+#include "solver/io/observations_csv.h"
 #include "solver/io/text_file.h"
 #include "solver/logging.h"
+#include "solver/math/constants.h"
+#include "solver/network/pose_watch.h"
 
 namespace plumb::plumbd {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr char kLogCategory[] = "daemon";
-constexpr int kQueueCapacity = 100000;  // Messages waiting per subscription (~30 MB at most).
+constexpr int kQueueCapacity = 100000;      // Messages waiting per subscription (~30 MB at most).
+constexpr size_t kMaxWatchPoints = 200000;  // The watch's collection is emptied beyond this.
 
 enum class State : int8_t {
   kIdle = status_t::STATE_IDLE,
@@ -137,6 +148,23 @@ class Daemon::Impl {
   void EnterError(const std::string& message);
   void SetState(State s, const std::string& message);
   void SaveSession();
+  // Publication of a calibration (a solve's or a pose repair's): LCM, the state directory
+  // (with `solved`'s observations.csv when given), the live page; starts the report of a solve
+  // and the watch of a success.
+  void PublishCalibration(Calibration calibration, const Dataset* solved, double seconds,
+                          const std::string& reason);
+  void StartReport(const std::string& folder);
+  void PollReport();
+
+  // The bumped-camera watch of the last published calibration.
+  void StartWatch(const Calibration& calibration);
+  void WatchObservation(const BeadObservation& observation, int hanging);
+  void UpdateWatch();
+  void RepairCamera(int camera);
+
+  // The live page.
+  void SetupHttp();
+  void PublishLive(const status_v2_t& status);
 
   void Tick();
   void PublishStatus();
@@ -198,11 +226,35 @@ class Daemon::Impl {
     std::optional<StatusOr<Calibration>> result;
     Clock::time_point started;
     int64_t num_instants = 0;
+    Dataset dataset;  // What is solved (read by the solve thread until it is joined).
   };
   std::unique_ptr<SolveJob> job_;
   int wake_fd_ = -1;  // eventfd: the solve finished.
 
   std::vector<uint8_t> last_calibration_;  // The last good calibration_t, republished.
+
+  // What the live page shows of the last calibration.
+  std::optional<Calibration> last_result_;     // The last published, good or failed.
+  std::optional<Calibration> last_published_;  // The last good one (the watched).
+  double last_solve_seconds_ = 0.0;
+  std::string last_reason_;  // A repair's reason, "" for a solve.
+  std::string report_path_;  // The last solve's report.html, once written.
+  std::string report_error_;
+  std::unique_ptr<ReportJob> report_job_;
+  std::unique_ptr<HttpServer> http_;
+  LiveView live_view_;
+
+  // The watch: observations arriving after the calibration (not collecting), grouped into
+  // instants by their own collector, fed to the PoseWatch of the published calibration.
+  struct Watch {
+    std::optional<PoseWatch> watch;
+    std::unique_ptr<Collector> collector;
+    std::vector<int> calibration_index;  // Rig camera index -> calibration camera, or -1.
+    size_t consumed = 0;                 // Points of the collector's dataset already fed.
+    int64_t instants = 0;                // Instants fed.
+    std::map<int, int64_t> flagged_at;   // Flagged camera -> `instants` when flagged.
+  } watch_;
+  std::map<std::string, std::string> moved_;  // Camera id -> what the watch found, for the page.
   Clock::time_point next_status_, next_watchdog_, next_republish_;
   bool stop_ = false;
   bool reload_ = false;
@@ -397,6 +449,7 @@ Status Daemon::Impl::Setup() {
     // A capture host follows its commands only; start_on_boot starts publishing at once.
     if (config_.collection.start_on_boot) Start(0, "start_on_boot");
   }
+  SetupHttp();
   const auto now = Clock::now();
   next_status_ = now;
   next_republish_ = now;
@@ -518,10 +571,22 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
         << " instants) from " << state_dir_->ObservationLogPath();
   }
 
-  // The last calibration, republished for late subscribers.
+  // The last calibration, republished for late subscribers, shown and watched.
   {
     auto last = ReadEventLog(state_dir_->path() + "/calibration.lcm");
     if (last.ok() && !last->events.empty()) last_calibration_ = last->events.back().data;
+    if (!last_published_ && ::access(state_dir_->CalibrationJsonPath().c_str(), R_OK) == 0) {
+      auto published = ReadCalibrationJson(state_dir_->CalibrationJsonPath());
+      if (published.ok() && published->success) {
+        last_published_ = *published;
+        last_result_ = std::move(*published);
+      }
+    }
+    if (last_published_) StartWatch(*last_published_);
+    const std::string report = state_dir_->path() + "/current/report.html";
+    std::error_code ec;
+    const std::string resolved = std::filesystem::canonical(report, ec).string();
+    if (report_path_.empty() && !ec) report_path_ = resolved;
   }
 
   if (session_.collecting) {
@@ -545,7 +610,11 @@ void Daemon::Impl::Teardown() {
     }
   }
   log_.reset();
+  watch_ = Watch{};
   collector_.reset();
+  live_view_ = LiveView{};
+  http_.reset();
+  report_job_.reset();
   state_dir_.reset();
   control_.reset();
   lcm_.reset();
@@ -760,7 +829,12 @@ void Daemon::Impl::HandleObservation(const uint8_t* data, uint32_t size) {
     return;
   }
   if (state_ != State::kCollecting) {
-    ++ignored_observations_;
+    // After a calibration: checked against it (bumped cameras), not collected.
+    if (state_ == State::kIdle && collector_->dataset().rig.FindCamera(m->camera_id) >= 0) {
+      WatchObservation(ToBeadObservation(*m), m->hanging);
+    } else {
+      ++ignored_observations_;
+    }
     return;
   }
   if (collector_->dataset().rig.FindCamera(m->camera_id) < 0) {
@@ -903,15 +977,16 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
   PLUMB_LOG(kInfo, kLogCategory) << state_message_;
   SolveJob* job = job_.get();
   std::vector<std::string> left_out;
-  Dataset dataset = collector_->SolveDataset(&left_out);
+  job->dataset = collector_->SolveDataset(&left_out);
   for (const std::string& w : left_out) warnings_.Add("left-out:" + w, w);
   const SolverConfig solver = config_.solver;
   auto solve = hooks_.solve;
   const int wake = wake_fd_;
-  job->thread = std::thread([job, dataset = std::move(dataset), solver, solve, wake]() mutable {
+  job->thread = std::thread([job, solver, solve, wake]() {
     std::optional<StatusOr<Calibration>> result;
     try {
-      result = solve ? solve(dataset, solver) : StatusOr<Calibration>(Unimplemented("no solver"));
+      result =
+          solve ? solve(job->dataset, solver) : StatusOr<Calibration>(Unimplemented("no solver"));
     } catch (const std::exception& e) {
       result = StatusOr<Calibration>(Internal(std::string("solver threw: ") + e.what()));
     }
@@ -927,10 +1002,10 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
 }
 
 void Daemon::Impl::FinishSolve() {
-  job_->thread.join();
+  if (job_->thread.joinable()) job_->thread.join();
   StatusOr<Calibration> result = std::move(*job_->result);
   const double seconds = std::chrono::duration<double>(Clock::now() - job_->started).count();
-  job_.reset();
+  const std::unique_ptr<SolveJob> job = std::move(job_);
   SetState(State::kPublishing, "publishing");
   PublishStatus();
 
@@ -942,6 +1017,11 @@ void Daemon::Impl::FinishSolve() {
     calibration.message = result.status().message();
     calibration.num_instants = static_cast<int>(collector_->NumInstants());
   }
+  PublishCalibration(std::move(calibration), &job->dataset, seconds, "");
+}
+
+void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* solved,
+                                      double seconds, const std::string& reason) {
   const int64_t id = ++session_.last_calibration_id;
   calibration.calibration_id = std::to_string(id);
   if (calibration.created_unix_ns == 0) calibration.created_unix_ns = NowMicros() * 1000;
@@ -951,18 +1031,28 @@ void Daemon::Impl::FinishSolve() {
   std::ostringstream summary;
   if (calibration.success) {
     summary << "calibration " << id << " published: " << calibration.cameras.size()
-            << " cameras, rms " << calibration.rms_px << " px, solve " << seconds << " s";
+            << " cameras, rms " << calibration.rms_px << " px";
+    if (reason.empty()) {
+      summary << ", solve " << seconds << " s";
+    } else {
+      summary << " (" << reason << ")";
+    }
     last_calibration_ = bytes;
     next_republish_ =
         Clock::now() +
         std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));
     if (state_dir_) {
+      const bool with_observations = solved != nullptr && config_.report.enabled;
       auto folder = state_dir_->PublishCalibration(
           id,
           [&](const std::string& dir) {
             PLUMB_RETURN_IF_ERROR(hooks_.write_files
                                       ? hooks_.write_files(calibration, config_.publish, dir)
                                       : Status::Ok());
+            // The solve's input beside it: `plumb report` and `plumb solve` can redo it.
+            if (with_observations) {
+              PLUMB_RETURN_IF_ERROR(WriteObservationsCsv(dir + "/observations.csv", *solved));
+            }
             return Status::Ok();
           },
           std::max(1, config_.publish.history));
@@ -970,6 +1060,8 @@ void Daemon::Impl::FinishSolve() {
         warnings_.Add("publish-files",
                       "calibration " + std::to_string(id) +
                           " published on LCM but not written: " + folder.status().message());
+      } else if (with_observations) {
+        StartReport(*folder);
       }
       // The message itself, to republish after a restart.
       const Status saved = SaveCalibrationMessage(state_dir_->path() + "/calibration.lcm",
@@ -981,13 +1073,216 @@ void Daemon::Impl::FinishSolve() {
     warnings_.Add("solve", summary.str());
   }
   PLUMB_LOG(kInfo, kLogCategory) << summary.str();
+  if (reason.empty()) {
+    last_solve_seconds_ = seconds;
+    if (calibration.success) moved_.clear();  // A new solve: every camera as it is now.
+  }
+  last_reason_ = reason;
+  if (calibration.success) {
+    last_published_ = calibration;
+    StartWatch(calibration);
+  }
+  last_result_ = std::move(calibration);
   SaveSession();
   SetState(State::kIdle, summary.str());
   PublishStatus();
 }
 
+void Daemon::Impl::StartReport(const std::string& folder) {
+  report_job_.reset();  // A report still being made for an older calibration is abandoned.
+  report_error_.clear();
+  report_path_.clear();
+  const std::string calibration_json = folder + "/calibration.json";
+  if (::access(calibration_json.c_str(), R_OK) != 0) {
+    report_error_ = "no calibration.json in " + folder;
+    warnings_.Add("report", "no report: " + report_error_);
+    return;
+  }
+  auto job = ReportJob::Start(config_.report, calibration_json, folder + "/observations.csv",
+                              folder + "/report.html");
+  if (!job.ok()) {
+    report_error_ = job.status().message();
+    warnings_.Add("report", "no report: " + report_error_);
+    return;
+  }
+  report_job_ = std::move(*job);
+}
+
+void Daemon::Impl::PollReport() {
+  if (!report_job_) return;
+  const std::optional<Status> done = report_job_->Poll();
+  if (!done) return;
+  if (done->ok()) {
+    report_path_ = report_job_->out_html();
+    report_error_.clear();
+    PLUMB_LOG(kInfo, kLogCategory) << "report written: " << report_path_;
+  } else {
+    report_error_ = done->message();
+    warnings_.Add("report", "no report: " + report_error_);
+  }
+  report_job_.reset();
+  PublishStatus();
+}
+
+void Daemon::Impl::StartWatch(const Calibration& calibration) {
+  watch_ = Watch{};
+  if (!config_.watch.enabled || !collector_) return;
+  PoseWatchOptions options;
+  options.window_instants = config_.watch.window_instants;
+  options.confirm_instants = config_.watch.confirm_instants;
+  options.false_alarm_probability = config_.watch.false_alarm_probability;
+  options.systematic_px = config_.watch.systematic_px;
+  options.repair_instants = config_.watch.repair_instants;
+  auto watch = PoseWatch::Create(calibration, options);
+  if (!watch.ok()) {
+    PLUMB_LOG(kInfo, kLogCategory) << "no bumped-camera watch: " << watch.status().message();
+    return;
+  }
+  watch_.watch = std::move(*watch);
+  const Rig& rig = collector_->dataset().rig;
+  for (const CameraInfo& c : rig.cameras) {
+    watch_.calibration_index.push_back(calibration.FindCamera(c.id));
+  }
+  CollectionConfig collection = config_.collection;
+  collection.max_instants = std::numeric_limits<int>::max();
+  collection.min_instant_interval_s = 0.0;
+  watch_.collector = std::make_unique<Collector>(rig, collection);
+}
+
+void Daemon::Impl::WatchObservation(const BeadObservation& observation, int hanging) {
+  if (!watch_.collector) {
+    ++ignored_observations_;
+    return;
+  }
+  if (!watch_.collector->Add(observation, hanging).ok()) ++ignored_observations_;
+}
+
+void Daemon::Impl::UpdateWatch() {
+  if (!watch_.collector || !watch_.watch) return;
+  Collector& collector = *watch_.collector;
+  collector.Update(/*flush=*/false);
+  const std::vector<BeadPoint>& points = collector.dataset().points;
+  // The collector adds whole instants: group the new points by instant, in their order.
+  std::vector<BeadPoint> instant;
+  auto feed = [&] {
+    if (instant.empty()) return;
+    const Status s = watch_.watch->AddInstant(instant);
+    if (!s.ok()) warnings_.Add("watch", "bumped-camera watch: " + s.message());
+    ++watch_.instants;
+    instant.clear();
+  };
+  for (size_t i = watch_.consumed; i < points.size(); ++i) {
+    BeadPoint p = points[i];
+    const size_t c = static_cast<size_t>(p.camera.value());
+    const int index = c < watch_.calibration_index.size() ? watch_.calibration_index[c] : -1;
+    if (index < 0) continue;  // A camera the calibration does not hold.
+    if (!instant.empty() && instant.front().instant != p.instant) feed();
+    p.camera = CameraIndex(index);
+    instant.push_back(p);
+  }
+  feed();
+  watch_.consumed = points.size();
+  if (watch_.consumed > kMaxWatchPoints) {
+    collector.Clear();
+    watch_.consumed = 0;
+  }
+  const Calibration& calibration = *last_published_;
+  for (int c : watch_.watch->FlaggedCameras()) {
+    if (watch_.flagged_at.count(c) == 0) {
+      watch_.flagged_at[c] = watch_.instants;
+      const std::string& id = calibration.cameras[static_cast<size_t>(c)].camera.id;
+      const std::string text = "camera " + id + " moved since calibration " +
+                               calibration.calibration_id + ": " +
+                               watch_.watch->cameras()[static_cast<size_t>(c)].reason;
+      moved_[id] = text;
+      warnings_.Add("moved:" + id, text);
+      PublishStatus();
+    }
+    // The repair is fitted to instants after the flag only (earlier ones may predate the bump).
+    if (config_.watch.repair &&
+        watch_.instants - watch_.flagged_at[c] >= config_.watch.repair_instants) {
+      RepairCamera(c);
+      return;  // A new calibration, a new watch.
+    }
+  }
+}
+
+void Daemon::Impl::RepairCamera(int camera) {
+  auto repair = watch_.watch->RepairPose(camera);
+  Calibration repaired = *last_published_;
+  CameraCalibration& cam = repaired.cameras[static_cast<size_t>(camera)];
+  if (!repair.ok()) {
+    warnings_.Add("repair:" + cam.camera.id,
+                  "camera " + cam.camera.id +
+                      " moved but its pose could not be re-solved: " + repair.status().message());
+    watch_.flagged_at.erase(camera);  // Tried again after as many instants.
+    watch_.flagged_at[camera] = watch_.instants;
+    return;
+  }
+  const std::string reason =
+      fmt::format("camera {} moved by {:.2f} deg ({:.1f} mm): re-solved against the others",
+                  cam.camera.id, repair->rotation_change_deg, 1000 * repair->center_change_m);
+  cam.cam_from_world = repair->cam_from_world;
+  cam.pose_covariance = repair->pose_covariance;
+  repaired.warnings.push_back(reason);
+  repaired.message = reason + " (from calibration " + repaired.calibration_id + ")";
+  repaired.created_unix_ns = 0;
+  moved_[cam.camera.id] = reason;
+  warnings_.Add("moved:" + cam.camera.id, reason);
+  PublishCalibration(std::move(repaired), nullptr, 0.0, reason);
+}
+
+void Daemon::Impl::SetupHttp() {
+  if (!config_.http.enabled || !config_.RunsSolver()) return;
+  HttpServerOptions options;
+  options.address = config_.http.address;
+  options.port = config_.http.port;
+  options.threads = config_.http.threads;
+  options.max_request_bytes = config_.http.max_request_bytes;
+  options.timeout_s = config_.http.timeout_s;
+  auto server = HttpServer::Start(options);
+  if (!server.ok()) {
+    warnings_.Add("http", "no live page: " + server.status().message());
+    return;
+  }
+  http_ = std::move(*server);
+  PLUMB_LOG(kInfo, kLogCategory) << "live page at " << http_->Url();
+}
+
+void Daemon::Impl::PublishLive(const status_v2_t& status) {
+  if (!http_) return;
+  Rig rig;
+  if (collector_) {
+    live_view_.Update(collector_->dataset());
+    rig = collector_->dataset().rig;
+  }
+  LiveVerdict verdict;
+  if (last_result_) verdict.calibration = &*last_result_;
+  verdict.solve_seconds = last_solve_seconds_;
+  verdict.report_available = !report_path_.empty();
+  verdict.report_error = report_job_ ? "being written" : report_error_;
+  verdict.reason = last_reason_;
+  LiveWatch watch;
+  watch.active = watch_.watch.has_value();
+  watch.instants = watch_.instants;
+  watch.flagged = moved_;
+  if (watch_.watch && last_published_) {
+    for (size_t c = 0; c < watch_.watch->cameras().size(); ++c) {
+      watch.beads_checked[last_published_->cameras[c].camera.id] =
+          watch_.watch->cameras()[c].num_beads;
+    }
+  }
+  HttpContent content;
+  content.page_html = LivePageHtml();
+  content.status_json = LiveStatusJson(status, config_.collection, live_view_, rig, verdict, watch);
+  content.report_path = report_path_;
+  http_->Publish(std::move(content));
+}
+
 void Daemon::Impl::Tick() {
   const auto now = Clock::now();
+  UpdateWatch();
+  PollReport();
   if (collector_ && state_ == State::kCollecting) {
     collector_->Update(/*flush=*/false);
     if (collector_->TargetsReached()) {
@@ -1059,6 +1354,7 @@ void Daemon::Impl::PublishStatus() {
   // The earlier layouts, for the clients of releases 1 and 2 (proto/README.md).
   Publish(VersionedChannel(config_.lcm.status_channel, 2), Encode(s));
   Publish(config_.lcm.status_channel, LegacyStatusMessage(s, config_.lcm.status_channel));
+  PublishLive(s);
 }
 
 status_v3_t Daemon::Impl::CurrentStatus() const {

@@ -13,10 +13,11 @@ packages=(
   liblcm-dev liblcm-bin
   libaravis-dev libusb-1.0-0-dev libcamera-dev libv4l-dev libsystemd-dev
   libssl-dev  # OpenSSL libcrypto: HMAC-SHA256 of the signed LCM commands and observations
+  libcpp-httplib-dev zlib1g-dev libbrotli-dev  # plumbd's live page (its header needs both)
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-format clang-tidy
   opencv-doc  # OpenCV's sample chessboards: the plane/stereo tests compare with OpenCV on them
-  chromium  # headless: tests/report_test.py opens `plumb report`'s page and takes a screenshot
+  chromium  # headless: tests/report_test.py and daemon_live_test open the pages, screenshot them
   clang-14 libclang-rt-14-dev llvm-14
   dpkg-dev file init-system-helpers passwd
 )
