@@ -12,6 +12,7 @@
 #   PLUMB_DEMO_INSTANTS  instants each camera must see before the solve (default: 300)
 #   PLUMB_DEMO_HOST=1    run on the host's network instead, so that your own LCM tools
 #                        (lcm-spy, a Python subscriber on the default LCM URL) see the bus
+#                        and your browser the live page, http://127.0.0.1:8470/
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/tools/setup.sh"
@@ -57,10 +58,10 @@ EOS
 echo "demo: plumbd (8 synthetic cameras, 1280x1024) and the Python client over LCM multicast"
 start=$(date +%s)
 status=0
-hint="to watch the bus with lcm-spy or a Python subscriber, run PLUMB_DEMO_HOST=1 tools/demo.sh"
+hint="to watch the bus (lcm-spy, a Python subscriber) and the live page, run PLUMB_DEMO_HOST=1 tools/demo.sh"
 if [[ "${PLUMB_DEMO_HOST:-0}" == 1 ]]; then
   echo "demo: on the host's network: watch PLUMB_CALIBRATION and PLUMB_STATUS with lcm-spy or" \
-       "any subscriber on the default LCM URL"
+       "any subscriber on the default LCM URL, and the live page at http://127.0.0.1:8470/"
   bash "$work/run.sh" || status=$?
 elif [[ $(id -u) -eq 0 ]] && unshare -n true 2>/dev/null; then
   echo "demo: in a private network namespace, out of reach of your own LCM tools; $hint"
