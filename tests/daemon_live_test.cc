@@ -29,10 +29,9 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 
 // Sends `request` to 127.0.0.1:`port` as raw bytes; the whole response (until the server
-// closes or 5 s pass), "" when the connection failed. `half_close`: the sending side is shut
-// after the request (the server ends the connection without waiting for more; it then sends no
-// body, only the status and headers).
-std::string RawHttp(int port, const std::string& request, bool half_close) {
+// closes or 5 s pass), "" when the connection failed. (The sending side is not shut after the
+// request: the server would take that for a dead peer and might answer nothing.)
+std::string RawHttp(int port, const std::string& request) {
   const int s = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (s < 0) return "";
   sockaddr_in addr{};
@@ -55,7 +54,6 @@ std::string RawHttp(int port, const std::string& request, bool half_close) {
     pollfd p{s, POLLIN, 0};
     answered = ::poll(&p, 1, 1) > 0;
   }
-  if (half_close) ::shutdown(s, SHUT_WR);
   std::string response;
   char buf[65536];
   const auto end = std::chrono::steady_clock::now() + seconds(5);
@@ -65,6 +63,16 @@ std::string RawHttp(int port, const std::string& request, bool half_close) {
     const ssize_t n = ::recv(s, buf, sizeof(buf), 0);
     if (n <= 0) break;
     response.append(buf, static_cast<size_t>(n));
+    // A complete answer (headers and Content-Length bytes of body): done, whether or not the
+    // server keeps the connection open.
+    const size_t head = response.find("\r\n\r\n");
+    std::smatch m;
+    const std::string headers = response.substr(0, head);
+    if (head != std::string::npos &&
+        std::regex_search(headers, m, std::regex("Content-Length: (\\d+)", std::regex::icase)) &&
+        response.size() >= head + 4 + std::stoul(m[1])) {
+      break;
+    }
   }
   ::close(s);
   return response;
@@ -85,8 +93,7 @@ std::string Body(const std::string& response) {
 }
 
 std::string Get(int port, const std::string& path) {
-  return RawHttp(port, "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n",
-                 /*half_close=*/false);
+  return RawHttp(port, "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
 }
 
 class DaemonLiveTest : public ::testing::Test {
@@ -293,20 +300,28 @@ TEST_F(DaemonLiveTest, BadHttpRequestsAreRefusedAndTheDaemonLivesOn) {
       {"malformed request line", "GARBAGE\r\n\r\n", 400, 400},
       {"binary junk", std::string("\x16\x03\x01\x00\xa5\x01\x00\x00\xa1\x03\x03", 11) + "\r\n\r\n",
        400, 400},
-      {"unknown path", "GET /nope HTTP/1.1\r\nHost: x\r\n\r\n", 404, 404},
-      {"path traversal", "GET /../../etc/passwd HTTP/1.1\r\nHost: x\r\n\r\n", 400, 404},
-      {"POST", "POST /api/status HTTP/1.1\r\nHost: x\r\nContent-Length: 2\r\n\r\n{}", 405, 405},
-      {"DELETE", "DELETE / HTTP/1.1\r\nHost: x\r\n\r\n", 405, 405},
-      {"huge header line", "GET / HTTP/1.1\r\nHost: x\r\nX-Big: " + huge_line + "\r\n\r\n", 400,
+      {"unknown path", "GET /nope HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", 404, 404},
+      {"path traversal", "GET /../../etc/passwd HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+       400, 404},
+      {"POST",
+       "POST /api/status HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 2\r\n\r\n{}",
+       405, 405},
+      {"DELETE", "DELETE / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", 405, 405},
+      {"huge header line",
+       "GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\nX-Big: " + huge_line + "\r\n\r\n", 400,
        431},
-      {"many headers", "GET / HTTP/1.1\r\nHost: x\r\n" + many_headers + "\r\n", 431, 431},
+      {"many headers", "GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n" + many_headers + "\r\n",
+       431, 431},
       {"huge body",
-       "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 1000000\r\n\r\n" + std::string(1000000, 'c'),
+       "POST / HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 1000000\r\n\r\n" +
+           std::string(1000000, 'c'),
        413, 413},
-      {"huge URI", "GET /" + std::string(100000, 'd') + " HTTP/1.1\r\nHost: x\r\n\r\n", 400, 431},
+      {"huge URI",
+       "GET /" + std::string(100000, 'd') + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+       400, 431},
   };
   for (const Case& c : cases) {
-    const std::string r = RawHttp(port, c.request, /*half_close=*/true);
+    const std::string r = RawHttp(port, c.request);
     const int code = StatusCode(r);
     // A refused request may also be cut off without an answer (the connection is closed).
     if (code == 0) {
@@ -475,13 +490,24 @@ TEST_F(DaemonLiveTest, BumpedCameraIsFlaggedAndItsPoseRepublished) {
   for (const auto& c : s["cameras"]) {
     EXPECT_EQ(c["phase"] == "moved", c["id"] == bumped_id) << c["id"] << " " << c["moved"];
   }
-  auto status = peer.LastStatus("live");
-  ASSERT_TRUE(status);
-  bool warned = false;
-  for (const std::string& w : status->warnings)
-    warned |= w.find(bumped_id + " moved") != std::string::npos;
-  EXPECT_TRUE(warned) << ::testing::PrintToString(status->warnings);
-  // Saved like a solve's calibration.
+  // The status warns (the status after the publication may come a moment later).
+  auto warned = [&] {
+    auto status = peer.LastStatus("live");
+    if (!status) return false;
+    for (const std::string& w : status->warnings) {
+      if (w.find(bumped_id + " moved") != std::string::npos) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(peer.WaitFor(warned, seconds(5)))
+      << ::testing::PrintToString(peer.LastStatus("live")->warnings);
+  // Saved like a solve's calibration (written just after the LCM message is sent).
+  const auto end = std::chrono::steady_clock::now() + seconds(5);
+  while (daemon_test::ReadFile(dir_ + "/state/calibration.json").find("moved by") ==
+             std::string::npos &&
+         std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(milliseconds(50));
+  }
   EXPECT_NE(daemon_test::ReadFile(dir_ + "/state/calibration.json").find("moved by"),
             std::string::npos);
   EXPECT_TRUE(plumbd.Running());
