@@ -294,8 +294,9 @@ TEST_F(DaemonLiveTest, BadHttpRequestsAreRefusedAndTheDaemonLivesOn) {
   };
   const std::string huge_line(20000, 'a');
   std::string many_headers;
-  for (int i = 0; i < 40; ++i)
+  for (int i = 0; i < 40; ++i) {
     many_headers += "X-Filler-" + std::to_string(i) + ": " + std::string(400, 'b') + "\r\n";
+  }
   const std::vector<Case> cases = {
       {"malformed request line", "GARBAGE\r\n\r\n", 400, 400},
       {"binary junk", std::string("\x16\x03\x01\x00\xa5\x01\x00\x00\xa1\x03\x03", 11) + "\r\n\r\n",
