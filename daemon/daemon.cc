@@ -231,7 +231,8 @@ class Daemon::Impl {
   std::unique_ptr<SolveJob> job_;
   int wake_fd_ = -1;  // eventfd: the solve finished.
 
-  std::vector<uint8_t> last_calibration_;  // The last good calibration_t, republished.
+  std::vector<uint8_t> last_calibration_;     // The last good calibration_t, republished.
+  std::vector<uint8_t> last_calibration_v2_;  // Its calibration_v2_t, republished beside it.
 
   // What the live page shows of the last calibration.
   std::optional<Calibration> last_result_;     // The last published, good or failed.
@@ -583,6 +584,15 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
       }
     }
     if (last_published_) StartWatch(*last_published_);
+    // Release 2's message of it: rebuilt from CALIB.json, which carries what calibration_v2_t
+    // adds (the reason of a repair is in its message).
+    if (last_published_ && !last_calibration_.empty()) {
+      int64_t id = 0;
+      if (io::ParseInt64(last_published_->calibration_id, &id)) {
+        last_calibration_v2_ =
+            Encode(ToLcmV2(*last_published_, id, NowMicros(), last_published_->message));
+      }
+    }
     const std::string report = state_dir_->path() + "/current/report.html";
     std::error_code ec;
     const std::string resolved = std::filesystem::canonical(report, ec).string();
@@ -1025,9 +1035,14 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
   const int64_t id = ++session_.last_calibration_id;
   calibration.calibration_id = std::to_string(id);
   if (calibration.created_unix_ns == 0) calibration.created_unix_ns = NowMicros() * 1000;
-  const calibration_t message = ToLcm(calibration, id, NowMicros());
-  const std::vector<uint8_t> bytes = Encode(message);
+  const int64_t utime = NowMicros();
+  const std::vector<uint8_t> bytes = Encode(ToLcm(calibration, id, utime));
   Publish(config_.lcm.calibration_channel, bytes);
+  // Release 2's type on <channel>_V2: the same calibration with the cameras' clocks, the
+  // suggested hangings and the reason.
+  const std::vector<uint8_t> bytes_v2 =
+      Encode(ToLcmV2(calibration, id, utime, reason.empty() ? "solve" : reason));
+  Publish(VersionedChannel(config_.lcm.calibration_channel, 2), bytes_v2);
   std::ostringstream summary;
   if (calibration.success) {
     summary << "calibration " << id << " published: " << calibration.cameras.size()
@@ -1038,6 +1053,7 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
       summary << " (" << reason << ")";
     }
     last_calibration_ = bytes;
+    last_calibration_v2_ = bytes_v2;
     next_republish_ =
         Clock::now() +
         std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));
@@ -1327,6 +1343,9 @@ void Daemon::Impl::Tick() {
   if (config_.publish.republish_period_s > 0 && !last_calibration_.empty() &&
       now >= next_republish_) {
     Publish(config_.lcm.calibration_channel, last_calibration_);
+    if (!last_calibration_v2_.empty()) {
+      Publish(VersionedChannel(config_.lcm.calibration_channel, 2), last_calibration_v2_);
+    }
     next_republish_ = now + std::chrono::milliseconds(
                                 static_cast<int64_t>(config_.publish.republish_period_s * 1000));
   }

@@ -291,6 +291,18 @@ TEST_F(DaemonRoomTest, RoleAllCollectsSolvesPublishesAndRepublishes) {
   ASSERT_GE(peer.calibrations().size(), n + 2);
   EXPECT_EQ(peer.calibrations().back().calibration_id, 0);
   EXPECT_EQ(plumbd::Encode(peer.calibrations().back()), plumbd::Encode(c));
+  // Release 2's message beside it (and republished too): the same calibration, with the reason
+  // and a clock entry per camera (this simulated room is triggered: none estimated).
+  ASSERT_GE(peer.calibrations_v2().size(), 2u);
+  const calibration_v2_t& v2 = peer.calibrations_v2().back();
+  EXPECT_EQ(v2.calibration_id, 0);
+  EXPECT_EQ(v2.reason, "solve");
+  ASSERT_EQ(v2.num_cameras, c.num_cameras);
+  for (int i = 0; i < c.num_cameras; ++i) {
+    EXPECT_EQ(plumbd::Encode(v2.intrinsics[i]), plumbd::Encode(c.intrinsics[i]));
+    EXPECT_EQ(v2.timing[i].camera_id, c.intrinsics[i].camera_id);
+  }
+  EXPECT_EQ(v2.rms_px_overall, c.rms_px_overall);
   auto s = peer.LastStatus("plumbd");
   ASSERT_TRUE(s);
   EXPECT_EQ(s->state, +status_t::STATE_IDLE);

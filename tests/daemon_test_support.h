@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Shared helpers of the daemon tests: a private network namespace with a multicast route on
 // loopback, plumbd as a child process, simulated observations from the geometric simulator,
-// and an LCM peer that sends commands and collects status_v2_t / calibration_t.
+// and an LCM peer that sends commands and collects status_v2_t / calibration_t /
+// calibration_v2_t.
 #pragma once
 
 #include <fcntl.h>
@@ -315,6 +316,7 @@ class Peer {
     if (!lcm_.good()) return;
     lcm_.subscribe("PLUMB_STATUS_V2", &Peer::OnStatus, this)->setQueueCapacity(10000);
     lcm_.subscribe("PLUMB_CALIBRATION", &Peer::OnCalibration, this)->setQueueCapacity(10000);
+    lcm_.subscribe("PLUMB_CALIBRATION_V2", &Peer::OnCalibrationV2, this)->setQueueCapacity(10000);
     lcm_.subscribe("PLUMB_STATUS_V3", &Peer::OnStatusV3, this)->setQueueCapacity(10000);
   }
   bool good() { return lcm_.good(); }
@@ -379,6 +381,7 @@ class Peer {
     return it->second;
   }
   const std::vector<calibration_t>& calibrations() const { return calibrations_; }
+  const std::vector<calibration_v2_t>& calibrations_v2() const { return calibrations_v2_; }
   int64_t status_count() const { return static_cast<int64_t>(history_.size()); }
 
  private:
@@ -396,12 +399,17 @@ class Peer {
     auto c = plumbd::DecodeCalibration(rbuf->data, static_cast<int>(rbuf->data_size));
     if (c.ok()) calibrations_.push_back(*c);
   }
+  void OnCalibrationV2(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    auto c = plumbd::DecodeCalibrationV2(rbuf->data, static_cast<int>(rbuf->data_size));
+    if (c.ok()) calibrations_v2_.push_back(*c);
+  }
 
   lcm::LCM lcm_;
   std::map<std::string, status_v2_t> statuses_;
   std::map<std::string, status_v3_t> statuses_v3_;
   std::vector<status_v2_t> history_;
   std::vector<calibration_t> calibrations_;
+  std::vector<calibration_v2_t> calibrations_v2_;
 };
 
 }  // namespace plumb::daemon_test
