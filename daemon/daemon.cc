@@ -504,6 +504,7 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
                                     std::to_string(contents->file_bytes - contents->valid_bytes) +
                                     " bytes from " + state_dir_->ObservationLogPath());
     }
+    for (const std::string& w : contents->warnings) warnings_.Add("log-checksum", w);
   } else if (contents.status().code() != StatusCode::kNotFound) {
     return contents.status();
   }

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
-// The LCM log file format: reading (with resynchronization) and crash-safe appending.
+// The LCM log file format: reading (with resynchronization and checksum verification) and
+// crash-safe appending.
 #include "daemon/event_log.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -27,6 +30,28 @@ void WriteBe(uint64_t v, int n, std::vector<uint8_t>* out) {
   for (int i = n - 1; i >= 0; --i) out->push_back(static_cast<uint8_t>(v >> (8 * i)));
 }
 std::string Errno(const std::string& what) { return what + ": " + std::strerror(errno); }
+
+// The CRC-32C table (reflected polynomial 0x82F63B78), built once.
+const std::array<uint32_t, 256>& CrcTable() {
+  static const std::array<uint32_t, 256> table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ 0x82F63B78u : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  return table;
+}
+
+// An event as found in the file, with its byte range.
+struct RawEvent {
+  LogEvent event;
+  size_t begin = 0;
+  size_t end = 0;
+  bool IsChecksum() const { return event.channel == kChecksumChannel; }
+};
 
 // Parses one event at `pos`; false when the bytes there are not a whole event.
 bool ParseEvent(const std::vector<uint8_t>& b, size_t pos, LogEvent* e, size_t* end) {
@@ -50,7 +75,54 @@ bool ParseEvent(const std::vector<uint8_t>& b, size_t pos, LogEvent* e, size_t* 
   return true;
 }
 
+// Every whole event of `bytes`, resynchronizing over regions that do not parse (counted in
+// out->skipped_bytes).
+std::vector<RawEvent> ParseAll(const std::vector<uint8_t>& bytes, EventLogContents* out) {
+  std::vector<RawEvent> raw;
+  size_t pos = 0;
+  while (pos < bytes.size()) {
+    RawEvent r;
+    size_t end = 0;
+    if (ParseEvent(bytes, pos, &r.event, &end)) {
+      r.begin = pos;
+      r.end = end;
+      raw.push_back(std::move(r));
+      pos = end;
+      continue;
+    }
+    // Resynchronize: the next sync word that starts a whole event.
+    size_t next = pos + 1;
+    bool found = false;
+    for (; next + kHeaderBytes <= bytes.size(); ++next) {
+      if (ReadBe(bytes.data() + next, 4) == kSyncWord && ParseEvent(bytes, next, &r.event, &end)) {
+        found = true;
+        break;
+      }
+    }
+    if (!found) break;  // A torn tail: everything from the last whole event on.
+    out->skipped_bytes += static_cast<int64_t>(next - pos);
+    pos = next;
+  }
+  return raw;
+}
+
+// Whether `sum` (a checksum event right after `event`) matches the event's bytes.
+bool ChecksumMatches(const std::vector<uint8_t>& bytes, const RawEvent& event,
+                     const RawEvent& sum) {
+  if (sum.event.data.size() != 4) return false;
+  const uint32_t stored = static_cast<uint32_t>(ReadBe(sum.event.data.data(), 4));
+  return stored == Crc32c(bytes.data() + event.begin, event.end - event.begin);
+}
+
 }  // namespace
+
+uint32_t Crc32c(const void* data, size_t size, uint32_t crc) {
+  const auto& table = CrcTable();
+  const auto* p = static_cast<const uint8_t*>(data);
+  crc = ~crc;
+  for (size_t i = 0; i < size; ++i) crc = table[(crc ^ p[i]) & 0xffu] ^ (crc >> 8);
+  return ~crc;
+}
 
 StatusOr<EventLogContents> ReadEventLog(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -63,28 +135,44 @@ StatusOr<EventLogContents> ReadEventLog(const std::string& path) {
   if (in.bad()) return IoError(path + ": read failed");
   EventLogContents out;
   out.file_bytes = static_cast<int64_t>(bytes.size());
-  size_t pos = 0;
-  while (pos < bytes.size()) {
-    LogEvent e;
-    size_t end = 0;
-    if (ParseEvent(bytes, pos, &e, &end)) {
-      out.events.push_back(std::move(e));
-      out.valid_bytes = static_cast<int64_t>(end);
-      pos = end;
+  std::vector<RawEvent> raw = ParseAll(bytes, &out);
+  const bool checksummed =
+      std::any_of(raw.begin(), raw.end(), [](const RawEvent& r) { return r.IsChecksum(); });
+  auto drop = [&](const RawEvent& r, const std::string& why) {
+    out.dropped_events.push_back(r.event.event_number);
+    out.warnings.push_back(path + ": event " + std::to_string(r.event.event_number) + " (" +
+                           r.event.channel + ", byte " + std::to_string(r.begin) + ") " + why +
+                           ": dropped");
+  };
+  for (size_t i = 0; i < raw.size(); ++i) {
+    RawEvent& r = raw[i];
+    if (r.IsChecksum()) {  // A checksum whose event did not parse.
+      out.warnings.push_back(path + ": checksum event " + std::to_string(r.event.event_number) +
+                             " at byte " + std::to_string(r.begin) + " follows no whole event");
       continue;
     }
-    // Resynchronize: the next sync word that starts a whole event.
-    size_t next = pos + 1;
-    bool found = false;
-    for (; next + kHeaderBytes <= bytes.size(); ++next) {
-      if (ReadBe(bytes.data() + next, 4) == kSyncWord && ParseEvent(bytes, next, &e, &end)) {
-        found = true;
-        break;
+    const bool has_sum = i + 1 < raw.size() && raw[i + 1].IsChecksum() && raw[i + 1].begin == r.end;
+    if (has_sum) {
+      const bool match = ChecksumMatches(bytes, r, raw[i + 1]);
+      ++i;
+      if (!match) {
+        drop(r, "fails its checksum");
+        continue;
       }
+      ++out.verified_events;
+      out.valid_bytes = static_cast<int64_t>(raw[i].end);
+    } else if (checksummed && i + 1 == raw.size()) {
+      drop(r, "is the final event and has no checksum (a torn record)");
+      continue;
+    } else if (checksummed && raw[i + 1].begin != r.end) {
+      // Not followed by a whole event: its lengths are likely corrupted, so is its content.
+      drop(r, "has no checksum and bytes after it do not parse");
+      continue;
+    } else {
+      ++out.unverified_events;
+      out.valid_bytes = static_cast<int64_t>(r.end);
     }
-    if (!found) break;  // A torn tail: everything from valid_bytes on.
-    out.skipped_bytes += static_cast<int64_t>(next - pos);
-    pos = next;
+    out.events.push_back(std::move(r.event));
   }
   return out;
 }
@@ -143,15 +231,24 @@ Status EventLogWriter::Append(const std::string& channel, int64_t timestamp_us, 
     return InvalidArgument(path_ + ": event channel or size out of range");
   }
   std::vector<uint8_t> event;
-  event.reserve(kHeaderBytes + channel.size() + size);
-  WriteBe(kSyncWord, 4, &event);
-  WriteBe(static_cast<uint64_t>(next_event_number_), 8, &event);
-  WriteBe(static_cast<uint64_t>(timestamp_us), 8, &event);
-  WriteBe(channel.size(), 4, &event);
-  WriteBe(size, 4, &event);
+  event.reserve(2 * kHeaderBytes + channel.size() + sizeof(kChecksumChannel) + size + 4);
+  auto header = [&](size_t channel_size, size_t data_size) {
+    WriteBe(kSyncWord, 4, &event);
+    WriteBe(static_cast<uint64_t>(next_event_number_), 8, &event);
+    WriteBe(static_cast<uint64_t>(timestamp_us), 8, &event);
+    WriteBe(channel_size, 4, &event);
+    WriteBe(data_size, 4, &event);
+  };
+  header(channel.size(), size);
   event.insert(event.end(), channel.begin(), channel.end());
   const auto* d = static_cast<const uint8_t*>(data);
   event.insert(event.end(), d, d + size);
+  // The checksum event, in the same write(): a crash leaves both or neither in the page cache.
+  const uint32_t crc = Crc32c(event.data(), event.size());
+  const std::string sum_channel = kChecksumChannel;
+  header(sum_channel.size(), 4);
+  event.insert(event.end(), sum_channel.begin(), sum_channel.end());
+  WriteBe(crc, 4, &event);
 
   size_t done = 0;
   while (done < event.size()) {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Tests of the observation log: round trip, interoperability with LCM's own log reader, torn
-// tails cut on reopen, resynchronization over garbage, and a write that fails on a full file
-// system leaving the log intact.
+// tails cut on reopen, corrupted records caught by their checksum, resynchronization over
+// garbage, and a write that fails on a full file system leaving the log intact.
 #include "daemon/event_log.h"
 
 #include <gtest/gtest.h>
@@ -54,18 +54,119 @@ TEST(EventLogTest, RoundTripAndLcmReadsIt) {
   EXPECT_EQ(log->events[7].timestamp_us, 1007);
   EXPECT_EQ(log->events[7].data, Payload(7));
 
-  // LCM's own reader (what lcm-logplayer uses) sees the same events.
+  EXPECT_EQ(log->verified_events, 100);
+  EXPECT_EQ(log->unverified_events, 0);
+  EXPECT_TRUE(log->dropped_events.empty());
+
+  // LCM's own reader (what lcm-logplayer uses) sees the same events, each followed by its
+  // checksum event (same number and timestamp, on a channel of its own).
   lcm::LogFile lf(path, "r");
   ASSERT_TRUE(lf.good());
   int n = 0;
   for (const lcm::LogEvent* e = lf.readNextEvent(); e != nullptr; e = lf.readNextEvent(), ++n) {
-    ASSERT_LT(n, 100);
-    EXPECT_EQ(e->eventnum, n);
-    EXPECT_EQ(e->timestamp, 1000 + n);
-    ASSERT_EQ(e->datalen, static_cast<int32_t>(Payload(n).size()));
-    EXPECT_EQ(0, std::memcmp(e->data, Payload(n).data(), Payload(n).size()));
+    ASSERT_LT(n, 200);
+    const int i = n / 2;
+    EXPECT_EQ(e->eventnum, i);
+    EXPECT_EQ(e->timestamp, 1000 + i);
+    if (n % 2 == 1) {
+      EXPECT_EQ(e->channel, kChecksumChannel);
+      EXPECT_EQ(e->datalen, 4);
+      continue;
+    }
+    ASSERT_EQ(e->datalen, static_cast<int32_t>(Payload(i).size()));
+    EXPECT_EQ(0, std::memcmp(e->data, Payload(i).data(), Payload(i).size()));
   }
-  EXPECT_EQ(n, 100);
+  EXPECT_EQ(n, 200);
+}
+
+TEST(EventLogTest, Crc32cMatchesTheStandardCheckValue) {
+  // The check value of CRC-32C (RFC 3720, appendix B.4): "123456789" -> 0xE3069283.
+  EXPECT_EQ(Crc32c("123456789", 9), 0xE3069283u);
+  EXPECT_EQ(Crc32c("6789", 4, Crc32c("12345", 5)), 0xE3069283u);  // Continued.
+}
+
+// Every flipped byte of a record's data or header (not its sync word, whose loss makes the
+// reader resynchronize) is detected: the event is dropped with a warning naming its number, and
+// the events around it survive.
+TEST(EventLogTest, CorruptedRecordFailsItsChecksumAndIsDropped) {
+  const std::string path = TempPath("crc.lcmlog");
+  std::vector<size_t> offsets;  // Start of each record.
+  {
+    auto w = EventLogWriter::Open(path);
+    ASSERT_TRUE(w.ok());
+    for (int i = 0; i < 5; ++i) {
+      offsets.push_back(static_cast<size_t>((*w)->bytes()));
+      const auto p = Payload(i);
+      ASSERT_TRUE((*w)->Append("PLUMB_OBSERVATIONS", 100 + i, p.data(), p.size()).ok());
+    }
+    offsets.push_back(static_cast<size_t>((*w)->bytes()));
+  }
+  std::ifstream in(path, std::ios::binary);
+  const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t event_bytes = 28 + std::strlen("PLUMB_OBSERVATIONS") + Payload(2).size();
+  for (size_t k = 4; k < event_bytes; ++k) {
+    std::string bad = good;
+    bad[offsets[2] + k] = static_cast<char>(bad[offsets[2] + k] ^ 0x10);
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << bad;
+    auto log = ReadEventLog(path);
+    ASSERT_TRUE(log.ok());
+    SCOPED_TRACE("byte " + std::to_string(k));
+    // A flipped length makes the event unparsable (resynchronized over) instead of failing the
+    // checksum; either way event 2 is gone and the others are intact.
+    ASSERT_EQ(log->events.size(), 4u);
+    for (const LogEvent& e : log->events) {
+      EXPECT_NE(e.event_number, 2);
+      EXPECT_EQ(e.data, Payload(static_cast<int>(e.event_number)));
+    }
+    if (log->skipped_bytes == 0) {
+      ASSERT_EQ(log->dropped_events.size(), 1u);
+      ASSERT_FALSE(log->warnings.empty());
+      EXPECT_NE(log->warnings[0].find("checksum"), std::string::npos) << log->warnings[0];
+      if (k >= 12) {  // Bytes 4..11 are the event number itself.
+        EXPECT_EQ(log->dropped_events[0], 2);
+        EXPECT_NE(log->warnings[0].find("event 2 "), std::string::npos) << log->warnings[0];
+      }
+    }
+    EXPECT_EQ(log->valid_bytes, log->file_bytes);  // The last record is whole and good.
+  }
+}
+
+// A bit flipped in the final record: the checksum catches it, the record is dropped and reopening
+// cuts it, so appending continues after the last good event.
+TEST(EventLogTest, CorruptedFinalRecordIsCutOnReopen) {
+  const std::string path = TempPath("crc_final.lcmlog");
+  {
+    auto w = EventLogWriter::Open(path);
+    ASSERT_TRUE(w.ok());
+    for (int i = 0; i < 3; ++i) {
+      const auto p = Payload(i);
+      ASSERT_TRUE((*w)->Append("C", i, p.data(), p.size()).ok());
+    }
+  }
+  {
+    std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+    // Inside the last event's data, just before its checksum event (28 + 16 + 4 bytes).
+    f.seekp(-(28 + 16 + 4 + 5), std::ios::end);
+    f.put('\x7f');
+  }
+  auto log = ReadEventLog(path);
+  ASSERT_TRUE(log.ok());
+  EXPECT_EQ(log->events.size(), 2u);
+  ASSERT_EQ(log->dropped_events, std::vector<int64_t>{2});
+  EXPECT_LT(log->valid_bytes, log->file_bytes);
+  {
+    auto w = EventLogWriter::Open(path);
+    ASSERT_TRUE(w.ok());
+    EXPECT_EQ((*w)->events_written(), 2);
+    const auto p = Payload(9);
+    ASSERT_TRUE((*w)->Append("C", 9, p.data(), p.size()).ok());
+  }
+  log = ReadEventLog(path);
+  ASSERT_TRUE(log.ok());
+  ASSERT_EQ(log->events.size(), 3u);
+  EXPECT_EQ(log->events[2].data, Payload(9));
+  EXPECT_TRUE(log->dropped_events.empty());
+  EXPECT_EQ(log->valid_bytes, log->file_bytes);
 }
 
 TEST(EventLogTest, ReadsALogThatLcmWrote) {
@@ -87,6 +188,8 @@ TEST(EventLogTest, ReadsALogThatLcmWrote) {
   const auto log = ReadEventLog(path);
   ASSERT_TRUE(log.ok());
   ASSERT_EQ(log->events.size(), 10u);
+  EXPECT_EQ(log->unverified_events, 10);  // No checksums in it: accepted as they are.
+  EXPECT_TRUE(log->dropped_events.empty());
   EXPECT_EQ(log->events[9].channel, "CH9");
   EXPECT_EQ(log->events[9].data, Payload(9));
 }

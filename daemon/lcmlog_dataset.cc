@@ -7,6 +7,7 @@
 #include "daemon/collector.h"
 #include "daemon/event_log.h"
 #include "daemon/lcm_messages.h"
+#include "solver/logging.h"
 
 namespace plumb::plumbd {
 
@@ -23,6 +24,8 @@ StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
   LcmlogReadSummary& s = summary ? *summary : local;
   s = LcmlogReadSummary{};
   PLUMB_ASSIGN_OR_RETURN(auto log, ReadEventLog(path));
+  for (const std::string& w : log.warnings) PLUMB_LOG(kWarning, "lcmlog") << w;
+  s.dropped_events = static_cast<int64_t>(log.dropped_events.size());
   CollectionConfig collection = options.collection;
   collection.max_instants = 100000000;
   collection.instants_per_camera = 1;

@@ -23,10 +23,11 @@ struct LcmlogReadOptions {
 };
 
 struct LcmlogReadSummary {
-  int64_t events = 0;        // Events in the log.
-  int64_t observations = 0;  // bead_observation_t accepted.
-  int64_t other_events = 0;  // Events of other channels or types.
-  int64_t invalid = 0;       // bead_observation_t refused by the validation (named in warnings).
+  int64_t events = 0;          // Events in the log (checksum events and dropped ones aside).
+  int64_t dropped_events = 0;  // Events that failed their checksum (a warning names each).
+  int64_t observations = 0;    // bead_observation_t accepted.
+  int64_t other_events = 0;    // Events of other channels or types.
+  int64_t invalid = 0;         // bead_observation_t refused by the validation (named in warnings).
   int64_t unknown_camera = 0;
   int64_t instants = 0;
   std::string first_problem;  // The first refused observation or unknown camera, for messages.

@@ -35,8 +35,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   PLUMB_FUZZ_CHECK(contents.ok());
   PLUMB_FUZZ_CHECK(contents->file_bytes == static_cast<int64_t>(size));
   PLUMB_FUZZ_CHECK(contents->valid_bytes >= 0 && contents->valid_bytes <= contents->file_bytes);
-  PLUMB_FUZZ_CHECK(contents->skipped_bytes >= 0 &&
-                   contents->skipped_bytes <= contents->valid_bytes);
+  PLUMB_FUZZ_CHECK(contents->skipped_bytes >= 0 && contents->skipped_bytes <= contents->file_bytes);
+  PLUMB_FUZZ_CHECK(contents->verified_events + contents->unverified_events ==
+                   static_cast<int64_t>(contents->events.size()));
+  PLUMB_FUZZ_CHECK(contents->warnings.size() >= contents->dropped_events.size());
 
   // Every event tried as bead_observation_t (channel ""), as for a log lcm-logger recorded.
   LcmlogReadSummary summary;
