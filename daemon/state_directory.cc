@@ -43,6 +43,25 @@ std::string Parent(const std::string& path) {
   return p.empty() ? "." : p.string();
 }
 
+// What a crash can leave behind: temporaries of atomic replaces (`*.tmp-<pid>`, `*.tmp`,
+// `.current-<pid>`),
+// a calibration folder being staged (`history/.staging-*`) or removed (`history/.removing-*`).
+// None of them is ever read; they are removed at the next Open().
+void RemoveLeftovers(const std::string& path) {
+  std::error_code ec;
+  for (const std::string& dir : {path, path + "/history"}) {
+    for (const auto& entry : fs::directory_iterator(dir, ec)) {
+      const std::string n = entry.path().filename().string();
+      const bool leftover = n == ".space-probe" || n.rfind(".staging-", 0) == 0 ||
+                            n.rfind(".removing-", 0) == 0 || n.rfind(".current-", 0) == 0 ||
+                            n.find(".tmp-") != std::string::npos ||
+                            (n.size() > 4 && n.compare(n.size() - 4, 4, ".tmp") == 0);
+      std::error_code remove_ec;
+      if (leftover) fs::remove_all(entry.path(), remove_ec);
+    }
+  }
+}
+
 std::string UtcStamp() {
   const auto now = std::chrono::system_clock::now();
   const std::time_t t = std::chrono::system_clock::to_time_t(now);
@@ -100,6 +119,7 @@ StatusOr<StateDirectory> StateDirectory::Open(const std::string& path) {
   if (fd < 0) return IoError(Errno("state directory " + path + " is not writable"));
   ::close(fd);
   ::unlink(probe.c_str());
+  RemoveLeftovers(path);
   return StateDirectory(path);
 }
 
@@ -141,10 +161,40 @@ Status StateDirectory::SaveSession(const Session& s) const {
   return WriteFileAtomically(path_ + "/session.json", j.dump(2) + "\n");
 }
 
+Status StateDirectory::ProbeSpace(int64_t bytes) const {
+  const std::string probe = path_ + "/.space-probe";
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+  if (fd < 0) return IoError(Errno("probing " + path_));
+  const std::vector<char> zeros(static_cast<size_t>(std::max<int64_t>(bytes, 0)), 0);
+  size_t done = 0;
+  int err = 0;
+  while (done < zeros.size()) {
+    const ssize_t n = ::write(fd, zeros.data() + done, zeros.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      err = n < 0 ? errno : ENOSPC;
+      break;
+    }
+    done += static_cast<size_t>(n);
+  }
+  ::close(fd);
+  ::unlink(probe.c_str());
+  if (err != 0) {
+    errno = err;
+    return IoError(Errno("writing " + std::to_string(bytes) + " bytes in " + path_));
+  }
+  return Status::Ok();
+}
+
 Status StateDirectory::ArchiveObservationLog() const {
   const std::string log = ObservationLogPath();
   if (::access(log.c_str(), F_OK) != 0) return Status::Ok();
-  const std::string dest = HistoryPath() + "/observations-" + UtcStamp() + ".lcmlog";
+  // Never over an older archive (two resets within a millisecond, or a clock stepped back).
+  const std::string stem = HistoryPath() + "/observations-" + UtcStamp();
+  std::string dest = stem + ".lcmlog";
+  for (int n = 1; ::access(dest.c_str(), F_OK) == 0; ++n) {
+    dest = stem + "-" + std::to_string(n) + ".lcmlog";
+  }
   if (::rename(log.c_str(), dest.c_str()) != 0) {
     return IoError(Errno("archiving " + log + " to " + dest));
   }
@@ -216,7 +266,14 @@ StatusOr<std::string> StateDirectory::PublishCalibration(
   }
   std::sort(folders.begin(), folders.end());
   const int excess = static_cast<int>(folders.size()) - std::max(keep, 1);
-  for (int i = 0; i < excess; ++i) fs::remove_all(folders[static_cast<size_t>(i)].second, ec);
+  for (int i = 0; i < excess; ++i) {
+    // Renamed out of the history first, so that a crash in the middle of removing its files
+    // never leaves a half calibration folder behind (Open() removes what is left).
+    const fs::path& folder = folders[static_cast<size_t>(i)].second;
+    const fs::path doomed = folder.parent_path() / (".removing-" + folder.filename().string());
+    fs::rename(folder, doomed, ec);
+    fs::remove_all(ec ? folder : doomed, ec);
+  }
   return final_dir;
 }
 

@@ -40,7 +40,8 @@ struct Session {
 class StateDirectory {
  public:
   // Creates the folder (and history/) when missing; kIoError naming the path when it cannot be
-  // created or written.
+  // created or written. Removes what a crash may have left: temporaries of atomic replaces and
+  // calibration folders half staged or half removed (none of them is ever read).
   static StatusOr<StateDirectory> Open(const std::string& path);
 
   const std::string& path() const { return path_; }
@@ -52,7 +53,12 @@ class StateDirectory {
   StatusOr<Session> LoadSession() const;
   Status SaveSession(const Session& session) const;
 
-  // Moves the observation log (when it exists) to history/observations-<utc>.lcmlog.
+  // Whether `bytes` can be written in the folder now (a file written, then removed): kIoError
+  // naming the reason (no space, file size limit) when not.
+  Status ProbeSpace(int64_t bytes) const;
+
+  // Moves the observation log (when it exists) to history/observations-<utc>.lcmlog (with a
+  // -<n> suffix when that name is taken: an archive is never replaced).
   Status ArchiveObservationLog() const;
 
   // Publishes calibration `id`: `write_files(folder)` fills a staging folder (calibration.json and

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
-// Tests of the state directory: atomic files, the session, archiving, and calibration history.
+// Tests of the state directory: atomic files, the session, archiving, calibration history, and
+// the leftovers of a crash removed at the next start.
 #include "daemon/state_directory.h"
 
 #include <gtest/gtest.h>
@@ -7,6 +8,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <string>
+#include <vector>
 
 namespace plumb::plumbd {
 namespace {
@@ -119,6 +123,45 @@ TEST(StateDirectoryTest, ArchiveAndHistory) {
       9, [](const std::string&) { return IoError("disk full"); }, 3);
   EXPECT_FALSE(failed.ok());
   EXPECT_EQ(Read(d + "/current/calibration.json"), "{\"id\": 4}");
+}
+
+// Archives made within one clock tick (or after the clock stepped back) never replace each other.
+TEST(StateDirectoryTest, ArchivesNeverReplaceEachOther) {
+  const std::string d = Fresh("archives");
+  auto sd = StateDirectory::Open(d);
+  ASSERT_TRUE(sd.ok());
+  for (int i = 0; i < 20; ++i) {
+    std::ofstream(sd->ObservationLogPath()) << "events " << i;
+    ASSERT_TRUE(sd->ArchiveObservationLog().ok());
+  }
+  std::set<std::string> contents;
+  for (const auto& e : fs::directory_iterator(sd->HistoryPath())) contents.insert(Read(e.path()));
+  EXPECT_EQ(contents.size(), 20u);
+}
+
+// What a SIGKILL can leave in the middle of publishing (a staged folder, a folder half removed,
+// temporaries of atomic replaces) is removed at the next Open(); what is complete stays.
+TEST(StateDirectoryTest, OpenRemovesTheLeftoversOfACrash) {
+  const std::string d = Fresh("leftovers");
+  ASSERT_TRUE(StateDirectory::Open(d).ok());
+  const std::vector<std::string> leftovers = {d + "/history/.staging-7-20260101T000000Z000",
+                                              d + "/history/.removing-1-20250101T000000Z000",
+                                              d + "/.current-123"};
+  for (const std::string& f : leftovers) {
+    fs::create_directories(f);
+    std::ofstream(f + "/calibration.json") << "{";
+  }
+  std::ofstream(d + "/session.json.tmp-99") << "{\"coll";
+  std::ofstream(d + "/calibration.lcm.tmp") << "x";
+  std::ofstream(d + "/session.json") << "{}";
+  fs::create_directories(d + "/history/3-20260101T000000Z000");
+  auto sd = StateDirectory::Open(d);
+  ASSERT_TRUE(sd.ok());
+  for (const std::string& f : leftovers) EXPECT_FALSE(fs::exists(f)) << f;
+  EXPECT_FALSE(fs::exists(d + "/session.json.tmp-99"));
+  EXPECT_FALSE(fs::exists(d + "/calibration.lcm.tmp"));
+  EXPECT_TRUE(fs::exists(d + "/session.json"));
+  EXPECT_TRUE(fs::exists(d + "/history/3-20260101T000000Z000"));
 }
 
 }  // namespace
