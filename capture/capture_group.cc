@@ -4,7 +4,9 @@
 
 #include <pthread.h>
 
+#include <algorithm>
 #include <set>
+#include <thread>
 
 #include "solver/logging.h"
 
@@ -49,10 +51,21 @@ struct CaptureGroup::Camera {
   std::thread thread;
   std::thread trigger_worker;
   uint64_t trigger_seen = 0;  // Under pulse_mutex_.
+  // Held to trigger `source` (trigger worker) and to replace it (grab thread, on reopen).
+  std::mutex source_mutex;
   // Under CaptureGroup::mutex_:
   CameraStatus status;
+  CaptureStats previous_sources;  // Counters of the sources replaced by reopening.
   std::deque<int64_t> recent_timestamps;
 };
+
+namespace {
+int64_t WallNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
 
 CaptureGroup::CaptureGroup(CaptureGroupOptions options) : options_(std::move(options)) {}
 
@@ -197,6 +210,7 @@ void CaptureGroup::GrabLoop(Camera* camera) {
       case StatusCode::kNotFound:
         PLUMB_LOG(kWarning, kLogCategory)
             << "camera '" << camera->id << "' failed: " << s.message();
+        if (options_.reopen && Reopen(camera, s.message())) continue;
         FinishCamera(camera, CameraStatus::State::kFailed, s.message());
         return;
       default: {
@@ -207,6 +221,71 @@ void CaptureGroup::GrabLoop(Camera* camera) {
       }
     }
   }
+}
+
+bool CaptureGroup::Reopen(Camera* camera, const std::string& error) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    camera->status.state = CameraStatus::State::kFailed;
+    camera->status.last_error = error;
+    camera->status.lost_since_unix_ns = WallNowNs();
+    camera->status.reopen_attempts = 0;
+    camera->recent_timestamps.clear();
+    if (sync_ != nullptr) {
+      sync_->SetCameraActive(camera->id, false);  // The others' instants need not wait for it.
+      PublishReadyLocked(sync_->Pop());
+      ready_cv_.notify_all();
+    }
+  }
+  auto backoff = options_.reopen_backoff;
+  while (!stopping_) {
+    // Sleep in short steps so that Stop() is not held up by a long backoff.
+    const auto until = std::chrono::steady_clock::now() + backoff;
+    while (!stopping_ && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+          std::chrono::milliseconds(50), until - std::chrono::steady_clock::now()));
+    }
+    if (stopping_) break;
+    const Status s = OpenAgain(camera);
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (s.ok()) {
+      PLUMB_LOG(kInfo, kLogCategory) << "camera '" << camera->id << "' is back (after "
+                                     << camera->status.reopen_attempts + 1 << " attempts)";
+      camera->status.state = CameraStatus::State::kRunning;
+      camera->status.lost_since_unix_ns = 0;
+      camera->status.last_error.clear();
+      ++camera->status.reopens;
+      if (sync_ != nullptr) sync_->SetCameraActive(camera->id, true);
+      return true;
+    }
+    ++camera->status.reopen_attempts;
+    camera->status.last_error = error + "; reopening failed: " + s.message();
+    backoff = std::min(backoff * 2, options_.reopen_max_backoff);
+  }
+  return false;
+}
+
+Status CaptureGroup::OpenAgain(Camera* camera) {
+  std::lock_guard<std::mutex> source_lock(camera->source_mutex);
+  if (camera->source != nullptr) {
+    (void)camera->source->Stop();
+    const CaptureStats old = camera->source->stats();
+    std::lock_guard<std::mutex> lock(mutex_);
+    CaptureStats& p = camera->previous_sources;
+    p.frames_delivered += old.frames_delivered;
+    p.frames_dropped += old.frames_dropped;
+    p.frames_incomplete += old.frames_incomplete;
+    p.timeouts += old.timeouts;
+    // Released before reopening: a device opens once at a time.
+    camera->source.reset();
+  }
+  PLUMB_ASSIGN_OR_RETURN(std::unique_ptr<FrameSource> source, options_.reopen(camera->id));
+  if (source == nullptr) return Internal("reopen gave no source");
+  PLUMB_RETURN_IF_ERROR(source->Configure(camera->config));
+  PLUMB_RETURN_IF_ERROR(source->Start());
+  std::lock_guard<std::mutex> lock(mutex_);
+  camera->source = std::move(source);
+  return Status::Ok();
 }
 
 void CaptureGroup::TriggerLoop() {
@@ -236,7 +315,11 @@ void CaptureGroup::TriggerWorker(Camera* camera) {
       std::lock_guard<std::mutex> lock(mutex_);
       running = camera->status.state == CameraStatus::State::kRunning;
     }
-    Status s = running ? camera->source->SoftwareTrigger() : Status::Ok();
+    Status s = Status::Ok();
+    if (running) {
+      std::lock_guard<std::mutex> source_lock(camera->source_mutex);
+      if (camera->source != nullptr) s = camera->source->SoftwareTrigger();
+    }
     if (running) {
       std::lock_guard<std::mutex> lock(mutex_);
       if (s.ok()) {
@@ -308,6 +391,7 @@ Status CaptureGroup::Stop() {
   }
   Status first = Status::Ok();
   for (auto& c : cameras_) {
+    if (c->source == nullptr) continue;  // Lost, and not reopened.
     Status s = c->source->Stop();
     if (!s.ok() && first.ok()) first = s;
   }
@@ -327,7 +411,12 @@ std::vector<CameraStatus> CaptureGroup::CameraStatuses() const {
   std::lock_guard<std::mutex> lock(mutex_);
   for (size_t i = 0; i < cameras_.size(); ++i) {
     CameraStatus s = cameras_[i]->status;
-    s.source = cameras_[i]->source->stats();
+    const CaptureStats& p = cameras_[i]->previous_sources;
+    if (cameras_[i]->source != nullptr) s.source = cameras_[i]->source->stats();
+    s.source.frames_delivered += p.frames_delivered;
+    s.source.frames_dropped += p.frames_dropped;
+    s.source.frames_incomplete += p.frames_incomplete;
+    s.source.timeouts += p.timeouts;
     if (sync_ != nullptr) {
       for (const CameraSyncStats& cs : sync_->stats().cameras) {
         if (cs.camera_id == s.camera_id) s.sync = cs;

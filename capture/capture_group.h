@@ -5,7 +5,10 @@
 //
 // A camera that fails (its source returns kUnavailable: unplugged, stopped answering) is reported
 // in its CameraStatus and dropped from the group: the synchronizer stops waiting for it and the
-// other cameras keep running. A camera whose source ends (kOutOfRange: end of a recording) is
+// other cameras keep running. With `reopen`, its grab thread then closes the source and reopens
+// the camera with exponential backoff (reopen_backoff doubling up to reopen_max_backoff); the
+// status says since when it is lost and how often it was retried, and once reopened it rejoins
+// the synchronizer. A camera whose source ends (kOutOfRange: end of a recording) is
 // marked ended. A bad frame (any other error from NextFrame) is counted and grabbing goes on.
 #pragma once
 
@@ -43,6 +46,12 @@ struct CaptureGroupOptions {
   std::function<void(const Frame&)> on_frame;
   // When false, frames only go to on_frame and NextInstant() yields nothing.
   bool synchronize = true;
+  // Reopens a failed camera (called on its grab thread with the camera id, after the old source
+  // was stopped and destroyed); the group configures and starts the new source. Empty: a failed
+  // camera stays failed.
+  std::function<StatusOr<std::unique_ptr<FrameSource>>(const std::string& camera_id)> reopen;
+  std::chrono::milliseconds reopen_backoff{500};
+  std::chrono::milliseconds reopen_max_backoff{10000};
 
   Status Check() const;
 };
@@ -58,6 +67,11 @@ struct CameraStatus {
   uint64_t trigger_failures = 0;
   double frame_rate_hz = 0;  // Measured from the timestamps of the last frames.
   std::string last_error;    // The latest error message, "" if none.
+  // Camera loss (with CaptureGroupOptions::reopen): CLOCK_REALTIME ns since when it is lost
+  // (0 while running), failed reopen attempts since then, and successful reopens in all.
+  int64_t lost_since_unix_ns = 0;
+  uint64_t reopen_attempts = 0;
+  uint64_t reopens = 0;
 };
 const char* CameraStateName(CameraStatus::State state);
 
@@ -102,6 +116,10 @@ class CaptureGroup {
   void TriggerLoop();
   void PublishReadyLocked(std::vector<Instant> instants);
   void FinishCamera(Camera* camera, CameraStatus::State state, const std::string& error);
+  // After a failure with `reopen`: retries with backoff until the camera is back (true) or the
+  // group stops (false).
+  bool Reopen(Camera* camera, const std::string& error);
+  Status OpenAgain(Camera* camera);
 
   CaptureGroupOptions options_;
   std::vector<std::unique_ptr<Camera>> cameras_;

@@ -4,6 +4,7 @@
 #include "daemon/capture_runner.h"
 
 #include <atomic>
+#include <ctime>
 #include <map>
 #include <mutex>
 
@@ -16,6 +17,16 @@ namespace plumb::plumbd {
 
 namespace {
 constexpr char kLogCategory[] = "daemon";
+
+// 2026-01-31T12:00:00Z
+std::string UtcTime(int64_t unix_ns) {
+  const std::time_t t = static_cast<std::time_t>(unix_ns / 1'000'000'000);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
 }  // namespace
 
 class CaptureRunner::Impl {
@@ -32,6 +43,8 @@ class CaptureRunner::Impl {
   // By the id its frames carry (the source's); fixed after Start.
   std::map<std::string, std::unique_ptr<Camera>> cameras;
   std::map<std::string, std::string> ids;  // Source id -> configured id.
+  // Source id -> how to open it again (the backend outlives the group).
+  std::map<std::string, std::pair<Backend*, std::string>> devices;
   std::vector<std::string> order;
   std::unique_ptr<CaptureGroup> group;
   std::vector<std::string> warnings;
@@ -109,6 +122,12 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
   group_options.synchronize = false;  // Instants are formed by the solver, across hosts.
   Impl* raw = impl.get();
   group_options.on_frame = [raw](const Frame& frame) { raw->OnFrame(frame); };
+  group_options.reopen =
+      [raw](const std::string& frame_id) -> StatusOr<std::unique_ptr<FrameSource>> {
+    const auto it = raw->devices.find(frame_id);
+    if (it == raw->devices.end()) return NotFound("camera '" + frame_id + "' was never opened");
+    return it->second.first->Open(it->second.second);
+  };
   auto group = std::make_unique<CaptureGroup>(group_options);
 
   std::map<std::string, std::unique_ptr<Backend>> backends;
@@ -175,6 +194,7 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
       c->tracker = std::move(tracker);
       impl->order.push_back(frame_id);
       impl->ids[frame_id] = id;
+      impl->devices[frame_id] = {*backend, device};
       impl->cameras[frame_id] = std::move(c);
     }
   }
@@ -214,6 +234,12 @@ std::vector<CameraCaptureInfo> CaptureRunner::Cameras() const {
       info.ended = s.state == CameraStatus::State::kEnded;
       info.frame_rate_hz = s.frame_rate_hz;
       info.error = s.last_error;
+      info.lost_since_unix_ns = s.lost_since_unix_ns;
+      info.reopens = s.reopens;
+      if (s.lost_since_unix_ns > 0) {
+        info.error = "lost since " + UtcTime(s.lost_since_unix_ns) + " (" + s.last_error +
+                     "); reopening, " + std::to_string(s.reopen_attempts) + " attempts so far";
+      }
     }
     out.push_back(info);
   }

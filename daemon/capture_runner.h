@@ -2,7 +2,9 @@
 // The capture half of plumbd: opens the configured cameras, runs one grab thread and one bead
 // tracker per camera, and hands every identified observation to a publisher (LCM
 // bead_observation_t on the observations channel). Frames keep being grabbed while not
-// collecting (so that drops are counted honestly) but are only tracked while collecting.
+// collecting (so that drops are counted honestly) but are only tracked while collecting. A camera
+// that vanishes (unplugged, its fake camera process stopped) is reopened with backoff, 0.5 s
+// doubling to 10 s, while the others go on; its status says since when it is lost.
 #pragma once
 
 #include <functional>
@@ -23,14 +25,16 @@ struct CameraCaptureInfo {
   std::string backend;
   int width = 0;  // Known after the first frame (or from the config).
   int height = 0;
-  CaptureStats stats;          // Of the source.
-  int64_t frames_tracked = 0;  // Frames given to the tracker.
-  int64_t observations = 0;    // Observations published (string identified).
-  int64_t tracker_errors = 0;  // Frames the tracker refused.
-  bool running = true;         // False once the camera failed.
-  bool ended = false;          // Its source ended (a recording).
-  double frame_rate_hz = 0;    // Measured by the grab thread.
-  std::string error;           // Why it failed.
+  CaptureStats stats;              // Of the source.
+  int64_t frames_tracked = 0;      // Frames given to the tracker.
+  int64_t observations = 0;        // Observations published (string identified).
+  int64_t tracker_errors = 0;      // Frames the tracker refused.
+  bool running = true;             // False once the camera failed (or while it is lost).
+  bool ended = false;              // Its source ended (a recording).
+  double frame_rate_hz = 0;        // Measured by the grab thread.
+  std::string error;               // Why it failed; for a lost camera, since when and the retries.
+  int64_t lost_since_unix_ns = 0;  // Lost (being reopened) since then; 0 while running.
+  uint64_t reopens = 0;            // Times it came back.
 };
 
 class CaptureRunner {

@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -14,6 +16,7 @@
 #include <thread>
 
 #include "capture/aravis/fake_gige_camera.h"
+#include "capture/capture_group.h"
 #include "capture/device_clock.h"
 
 namespace plumb {
@@ -405,6 +408,53 @@ TEST_F(AravisBackendTest, CameraThatStopsAnsweringIsReportedWhileTheOtherContinu
   EXPECT_GE(b_frames, 140);
   EXPECT_TRUE(a->Stop().ok());
   EXPECT_TRUE(b->Stop().ok());
+}
+
+// The fake camera process goes away (Disconnect) and a new one comes up at the same address with
+// the same serial: a CaptureGroup with `reopen` reports the camera lost, with since when, keeps the
+// other camera running, and reopens the camera once it answers again, whose frames then flow.
+TEST_F(AravisBackendTest, LostCameraIsReopenedWhenItComesBack) {
+  auto fake_a = MakeCamera(4, "BACK4");
+  auto fake_b = MakeCamera(5, "STAY5");
+  ASSERT_TRUE(fake_a && fake_b);
+  std::atomic<int> frames_a{0}, frames_b{0};
+  CaptureGroupOptions options;
+  options.synchronize = false;
+  options.on_frame = [&](const Frame& f) { ++(f.camera_id == "BACK4" ? frames_a : frames_b); };
+  options.reopen = [&](const std::string&) { return backend_.Open("BACK4"); };
+  options.reopen_backoff = milliseconds(200);
+  options.reopen_max_backoff = milliseconds(800);
+  CaptureGroup group(options);
+  for (const char* id : {"BACK4", "STAY5"}) {
+    auto source = OpenCamera(id);
+    ASSERT_TRUE(source);
+    ASSERT_TRUE(group.AddCamera(std::move(source), Config()).ok());
+  }
+  ASSERT_TRUE(group.Start().ok());
+  auto wait_for = [](double seconds, const std::function<bool()>& done) {
+    const int64_t until = MonotonicNowNs() + static_cast<int64_t>(seconds * 1e9);
+    while (MonotonicNowNs() < until && !done()) std::this_thread::sleep_for(milliseconds(20));
+    return done();
+  };
+  auto status_a = [&] { return group.CameraStatuses()[0]; };
+  ASSERT_TRUE(wait_for(10, [&] { return frames_a > 10 && frames_b > 10; }));
+
+  fake_a->Disconnect();
+  ASSERT_TRUE(wait_for(20, [&] { return status_a().state == CameraStatus::State::kFailed; }));
+  EXPECT_GT(status_a().lost_since_unix_ns, 0);
+  const int b_before = frames_b;
+  ASSERT_TRUE(wait_for(10, [&] { return frames_b > b_before + 25; }));  // b goes on.
+
+  fake_a.reset();
+  fake_a = MakeCamera(4, "BACK4");  // The camera is back.
+  ASSERT_TRUE(fake_a);
+  const int a_before = frames_a;
+  ASSERT_TRUE(wait_for(20, [&] { return status_a().state == CameraStatus::State::kRunning; }))
+      << status_a().last_error;
+  EXPECT_EQ(status_a().reopens, 1u);
+  EXPECT_EQ(status_a().lost_since_unix_ns, 0);
+  EXPECT_TRUE(wait_for(10, [&] { return frames_a > a_before + 10; }));
+  EXPECT_TRUE(group.Stop().ok());
 }
 
 TEST_F(AravisBackendTest, HeldFramesKeepTheirBuffersAndStarveThePool) {

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <thread>
 
 #include "solver/io/text_file.h"
@@ -70,6 +71,19 @@ double SyntheticWorld::SceneTimeNow() const { return (WallNowNs() - epoch_ns_) *
 bool SyntheticWorld::Claim(int camera) {
   std::lock_guard<std::mutex> lock(mutex_);
   return open_.insert(camera).second;
+}
+
+bool SyntheticWorld::Unplugged(const std::string& camera_id) {
+  if (fault_file_.empty()) return false;
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto now = std::chrono::steady_clock::now();
+  if (now - fault_read_ >= std::chrono::milliseconds(100)) {
+    fault_read_ = now;
+    unplugged_.clear();
+    std::ifstream in(fault_file_);
+    for (std::string id; in >> id;) unplugged_.insert(id);
+  }
+  return unplugged_.count(camera_id) > 0;
 }
 
 void SyntheticWorld::Release(int camera) {
@@ -303,6 +317,9 @@ StatusOr<Frame> SyntheticFrameSource::NextFrame(std::chrono::milliseconds timeou
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   const uint64_t max_frames = world_->max_frames();
   while (true) {
+    if (world_->Unplugged(info_.id)) {
+      return Unavailable(who + " is unplugged (listed in " + world_->fault_file() + ")");
+    }
     uint64_t index = 0;
     int64_t nominal_ns = 0;
     {
@@ -395,6 +412,7 @@ struct SyntheticOptions {
   uint64_t frames = 0;
   std::optional<PixelFormat> pixel_format;
   uint64_t prerender_frames = 0;
+  std::string fault_file;
 };
 
 const io::OptionTable<SyntheticOptions>& SyntheticOptionTable() {
@@ -409,7 +427,9 @@ const io::OptionTable<SyntheticOptions>& SyntheticOptionTable() {
            .Parsed("pixel_format", &O::pixel_format, &ParsePixelFormat, &PixelFormatName,
                    "the frames' pixel format (default: the room's)")
            .Int("prerender_frames", &O::prerender_frames, io::IntRange::AtLeast(0),
-                "render this many frames at start and loop over them (0 = render each)");
+                "render this many frames at start and loop over them (0 = render each)")
+           .Text("fault_file", &O::fault_file,
+                 "a file listing the ids of the cameras unplugged now (tests)");
   return *table;
 }
 
@@ -432,6 +452,7 @@ Status SyntheticBackend::Initialize(const std::map<std::string, std::string>& op
   }
   PLUMB_ASSIGN_OR_RETURN(world_, SyntheticWorld::Create(std::move(room), realtime, max_frames,
                                                         format, prerender_frames));
+  world_->SetFaultFile(o.fault_file);
   PLUMB_LOG(kInfo, kLogCategory) << "room " << world_->room().source << ": "
                                  << world_->scene().NumCameras() << " cameras, "
                                  << (realtime ? "realtime" : "simulated clock")
@@ -476,6 +497,10 @@ StatusOr<std::unique_ptr<FrameSource>> SyntheticBackend::Open(const std::string&
     for (const sim::SimCamera& c : cameras) ids += (ids.empty() ? "" : ", ") + c.info.id;
     return NotFound("synthetic backend: no camera '" + device_id + "' in room " +
                     world_->room().source + " (cameras: " + ids + ")");
+  }
+  if (world_->Unplugged(device_id)) {
+    return Unavailable("synthetic camera '" + device_id + "' is unplugged (listed in " +
+                       world_->fault_file() + ")");
   }
   if (!world_->Claim(camera)) {
     return FailedPrecondition("synthetic camera '" + device_id + "' is already open");

@@ -22,6 +22,10 @@
 //                cache is bounded: N x cameras x image bytes must stay within 2 GiB
 //                (kMaxPrerenderBytes), checked at Initialize() for the default format and at
 //                Configure() for a camera's format.
+//   fault_file   path of a file listing camera ids (whitespace-separated) that are unplugged
+//                now: a listed camera's NextFrame() answers kUnavailable and Open() refuses it,
+//                until its id leaves the file (read at most every 100 ms; no file = none). Tests,
+//                tools/kill_test.sh and the flapping benchmark pull cameras out this way.
 //
 // Frame k of a free-running camera is exposed at k / frame_rate_hz + offset (+ jitter) on the
 // shared clock and carries sequence k, so all cameras give the same sequence number to the same
@@ -82,6 +86,10 @@ class SyntheticWorld {
   // Opened-camera bookkeeping (a camera opens once at a time).
   bool Claim(int camera);
   void Release(int camera);
+  // The fault file (option fault_file; "" = none) and whether it lists `camera_id` now.
+  void SetFaultFile(std::string path) { fault_file_ = std::move(path); }
+  const std::string& fault_file() const { return fault_file_; }
+  bool Unplugged(const std::string& camera_id);
 
  private:
   SyntheticRoom room_;
@@ -94,6 +102,9 @@ class SyntheticWorld {
   int64_t epoch_ns_ = 0;
   std::mutex mutex_;
   std::set<int> open_;
+  std::string fault_file_;
+  std::set<std::string> unplugged_;  // Under mutex_: the fault file's ids at the last read.
+  std::chrono::steady_clock::time_point fault_read_;
 };
 
 // The ground truth of the last frame a source delivered. With prerender_frames = N, sequence is

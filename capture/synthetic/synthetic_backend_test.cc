@@ -1,16 +1,20 @@
 // SPDX-License-Identifier: Apache-2.0
 // Tests of the synthetic backend through the registry: enumerate, open, configure, start,
 // NextFrame, stop; synchronized instants across cameras, drops as sequence gaps, software
-// trigger, timeouts, the recording length, the prerendered image loop and bad options.
+// trigger, timeouts, the recording length, the prerendered image loop, bad options, and a camera
+// unplugged through the fault file that a CaptureGroup reopens when it comes back.
 #include "capture/synthetic/synthetic_backend.h"
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstring>
 #include <fstream>
 #include <set>
+#include <thread>
 
+#include "capture/capture_group.h"
 #include "capture/frame_source.h"
 
 namespace plumb::synthetic {
@@ -399,6 +403,72 @@ TEST(SyntheticBackendTest, BadBackendOptions) {
   s = (*backend)->Initialize({{"room", bad}});
   EXPECT_NE(s.message().find("bad.yaml"), std::string::npos) << s.ToString();
   EXPECT_NE(s.message().find("cameras.image_size"), std::string::npos) << s.ToString();
+}
+
+// Waits up to `seconds` for `done`.
+template <typename F>
+bool WaitFor(double seconds, F done) {
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
+  while (std::chrono::steady_clock::now() < until) {
+    if (done()) return true;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  return done();
+}
+
+// A camera pulled out mid-stream (listed in the fault file): its grab thread reports it lost,
+// with since when, the other cameras keep delivering, reopening is retried with backoff while it
+// is away, and once it is back (removed from the file) it delivers frames again.
+TEST(SyntheticBackendTest, UnpluggedCameraIsReopenedWhenItComesBack) {
+  const std::string faults = ::testing::TempDir() + "/synthetic_faults.txt";
+  std::remove(faults.c_str());
+  auto backend =
+      MakeBackend({{"room", SmallRoom(0.0)}, {"realtime", "true"}, {"fault_file", faults}});
+  std::atomic<int> frames[3] = {0, 0, 0};
+  CaptureGroupOptions options;
+  options.synchronize = false;
+  options.on_frame = [&](const Frame& f) { ++frames[f.camera_id.back() - '0']; };
+  options.reopen = [&](const std::string& id) { return backend->Open(id); };
+  options.reopen_backoff = milliseconds(100);
+  options.reopen_max_backoff = milliseconds(400);
+  CaptureGroup group(options);
+  for (const char* id : {"cam0", "cam1", "cam2"}) {
+    auto source = backend->Open(id);
+    ASSERT_TRUE(source.ok()) << source.status().ToString();
+    ASSERT_TRUE(group.AddCamera(std::move(*source), StreamConfig{}).ok());
+  }
+  ASSERT_TRUE(group.Start().ok());
+  auto status_of = [&](int c) { return group.CameraStatuses()[static_cast<size_t>(c)]; };
+  ASSERT_TRUE(WaitFor(5, [&] { return frames[1] > 5; }));
+
+  const int64_t pulled = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  std::ofstream(faults) << "cam1\n";
+  ASSERT_TRUE(WaitFor(5, [&] { return status_of(1).state == CameraStatus::State::kFailed; }));
+  CameraStatus lost = status_of(1);
+  EXPECT_GE(lost.lost_since_unix_ns, pulled);
+  EXPECT_LT(lost.lost_since_unix_ns, pulled + 5'000'000'000);
+  EXPECT_NE(lost.last_error.find("unplugged"), std::string::npos) << lost.last_error;
+  // Away: retried (100, 200, 400, 400 ms...) and refused; the others go on.
+  ASSERT_TRUE(WaitFor(5, [&] { return status_of(1).reopen_attempts >= 2; }));
+  const int others = frames[0] + frames[2];
+  const int lost_frames = frames[1];
+  ASSERT_TRUE(WaitFor(5, [&] { return frames[0] + frames[2] > others + 10; }));
+  EXPECT_EQ(frames[1], lost_frames);
+  EXPECT_EQ(status_of(0).state, CameraStatus::State::kRunning);
+  EXPECT_NE(status_of(1).last_error.find("reopening failed"), std::string::npos);
+
+  std::ofstream(faults, std::ios::trunc).flush();  // Plugged in again.
+  ASSERT_TRUE(WaitFor(5, [&] { return status_of(1).state == CameraStatus::State::kRunning; }));
+  EXPECT_EQ(status_of(1).reopens, 1u);
+  EXPECT_EQ(status_of(1).lost_since_unix_ns, 0);
+  EXPECT_TRUE(WaitFor(5, [&] { return frames[1] > lost_frames + 5; }));
+  // The counters of the replaced source are kept.
+  EXPECT_GE(status_of(1).source.frames_delivered, static_cast<uint64_t>(lost_frames));
+  ASSERT_TRUE(group.Stop().ok());
+  std::remove(faults.c_str());
 }
 
 }  // namespace
