@@ -308,6 +308,10 @@ const OptionTable<CollectionConfig>& CollectionTable() {
                    "keep at most one instant per interval, seconds (0 = every frame)")
            .Number("sync_tolerance_s", &C::sync_tolerance_s, Range::Closed(1e-6, 1.0),
                    "observations of different cameras within this time are one instant, s")
+           .Choice("grouping", &C::grouping, {"timestamp", "nearest"},
+                   "timestamp (synchronized cameras) or nearest (free-running cameras)")
+           .Number("frame_period_s", &C::frame_period_s, Range::Closed(0.0, 10.0),
+                   "nearest grouping: the cameras' frame period, s (0 = measured)")
            .Bool("auto_solve", &C::auto_solve, "solve as soon as the targets are reached")
            .Bool("start_on_boot", &C::start_on_boot,
                  "start collecting at start when no collection is to be resumed")

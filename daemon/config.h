@@ -59,6 +59,12 @@ struct CollectionConfig {
   // Observations of different cameras within this time are one instant, seconds (below half a
   // frame period of the fastest camera).
   double sync_tolerance_s = 0.004;
+  // How observations of different cameras become instants: "timestamp" (within sync_tolerance_s;
+  // triggered or synchronized cameras) or "nearest" (free-running cameras, each on its own phase:
+  // every observation joins the nearest frame of a reference camera).
+  std::string grouping = "timestamp";
+  // nearest: the frame period of the cameras, seconds; 0 = measured from the first observations.
+  double frame_period_s = 0.0;
   bool auto_solve = true;      // Solve (and publish) as soon as the targets are reached.
   bool start_on_boot = false;  // Start collecting at start when no collection is to be resumed.
 };

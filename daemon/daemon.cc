@@ -30,6 +30,7 @@
 #include "daemon/sd_notify.h"
 #include "daemon/signed_message.h"
 #include "daemon/state_directory.h"
+#include "solver/io/calibration_json.h"
 #include "solver/io/text_file.h"
 #include "solver/logging.h"
 
@@ -488,6 +489,9 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
     }
   }
   collector_ = std::make_unique<Collector>(rig, config_.collection);
+  if (auto last = ReadCalibrationJson(state_dir_->CalibrationJsonPath()); last.ok()) {
+    collector_->SetTimeOffsets(TimeOffsets(*last));  // The grouping of free-running cameras.
+  }
 
   // Resume: replay the observation log of the current collection.
   auto contents = ReadEventLog(state_dir_->ObservationLogPath());
@@ -496,7 +500,7 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
     for (const LogEvent& e : contents->events) {
       auto m = DecodeBeadObservation(e.data.data(), static_cast<int>(e.data.size()));
       if (!m.ok() || !CheckObservation(*m, config_.string.NumBeads()).ok()) continue;
-      if (collector_->Add(ToBeadObservation(*m), m->hanging).ok()) ++replayed;
+      if (collector_->Add(ToBeadObservation(*m), m->hanging, e.timestamp_us).ok()) ++replayed;
     }
     collector_->Update(/*flush=*/true);
     if (contents->valid_bytes != contents->file_bytes) {
@@ -954,6 +958,7 @@ void Daemon::Impl::FinishSolve() {
     summary << "calibration " << id << " published: " << calibration.cameras.size()
             << " cameras, rms " << calibration.rms_px << " px, solve " << seconds << " s";
     last_calibration_ = bytes;
+    collector_->SetTimeOffsets(TimeOffsets(calibration));
     next_republish_ =
         Clock::now() +
         std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));

@@ -2,6 +2,8 @@
 // LCM log of bead_observation_t -> Dataset, through the daemon's own collector.
 #include "daemon/lcmlog_dataset.h"
 
+#include <algorithm>
+#include <climits>
 #include <fstream>
 
 #include "daemon/collector.h"
@@ -18,6 +20,28 @@ bool LooksLikeLcmLog(const std::string& path) {
   return b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
 }
 
+namespace {
+
+// Whether the log's event times are receive times (they advance with the observations' stamps, as
+// in plumbd's own log or lcm-logger's), so that the collector can check the cameras' clocks
+// against them; a log written by a tool with made-up event times is read without that check.
+bool ReceiveTimesAdvance(const EventLogContents& log, const std::string& channel) {
+  int64_t t0 = INT64_MAX, t1 = INT64_MIN, s0 = INT64_MAX, s1 = INT64_MIN;
+  for (const LogEvent& e : log.events) {
+    if (!channel.empty() && e.channel != channel) continue;
+    auto m = DecodeBeadObservation(e.data.data(), static_cast<int>(e.data.size()));
+    if (!m.ok()) continue;
+    t0 = std::min(t0, e.timestamp_us * 1000);
+    t1 = std::max(t1, e.timestamp_us * 1000);
+    s0 = std::min(s0, m->timestamp_ns);
+    s1 = std::max(s1, m->timestamp_ns);
+  }
+  if (t1 < t0 || s1 <= s0) return false;
+  return static_cast<double>(t1 - t0) >= 0.5 * static_cast<double>(s1 - s0);
+}
+
+}  // namespace
+
 StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
                                      const LcmlogReadOptions& options, LcmlogReadSummary* summary) {
   LcmlogReadSummary local;
@@ -31,6 +55,7 @@ StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
   collection.instants_per_camera = 1;
   Collector collector(rig, collection);
   s.events = static_cast<int64_t>(log.events.size());
+  const bool use_arrival = ReceiveTimesAdvance(log, options.channel);
   for (const LogEvent& e : log.events) {
     if (!options.channel.empty() && e.channel != options.channel) {
       ++s.other_events;
@@ -49,7 +74,8 @@ StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
       }
       continue;
     }
-    const Status added = collector.Add(ToBeadObservation(*m), m->hanging);
+    const Status added =
+        collector.Add(ToBeadObservation(*m), m->hanging, use_arrival ? e.timestamp_us : -1);
     if (!added.ok()) {
       ++s.unknown_camera;
       if (s.first_problem.empty()) {
@@ -61,6 +87,7 @@ StatusOr<Dataset> ReadObservationLog(const std::string& path, const Rig& rig,
     collector.Update(/*flush=*/false);
   }
   collector.Update(/*flush=*/true);
+  for (const std::string& w : collector.TakeWarnings()) PLUMB_LOG(kWarning, "lcmlog") << w;
   s.instants = collector.NumInstants();
   if (s.instants == 0) {
     std::string what = path + ": no usable bead observation of the rig's cameras (" +

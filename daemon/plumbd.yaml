@@ -56,6 +56,8 @@ collection:
   min_beads: 3
   min_instant_interval_s: 0.0
   sync_tolerance_s: 0.004
+  grouping: timestamp        # timestamp (triggered/synchronized) | nearest (free-running cameras)
+  frame_period_s: 0          # nearest: the cameras' frame period (0 = measured)
   auto_solve: true           # Solve and publish as soon as the targets are reached.
   start_on_boot: true        # Start collecting when plumbd starts (else wait for `plumb ctl start`).
 
