@@ -40,6 +40,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr char kLogCategory[] = "daemon";
 constexpr int kQueueCapacity = 100000;  // Messages waiting per subscription (~30 MB at most).
+constexpr int64_t kDiskProbeBytes = 64 << 10;  // Room a paused collection needs to resume.
 
 enum class State : int8_t {
   kIdle = status_t::STATE_IDLE,
@@ -159,6 +160,9 @@ class Daemon::Impl {
   std::optional<StateDirectory> state_dir_;
   std::unique_ptr<Collector> collector_;
   std::unique_ptr<EventLogWriter> log_;
+  // Collection paused by a failed log write (disk full): resumed once a probe write succeeds.
+  bool disk_paused_ = false;
+  Clock::time_point disk_retry_;
   Session session_;
   bool fresh_state_ = false;
 
@@ -777,12 +781,16 @@ void Daemon::Impl::HandleObservation(const uint8_t* data, uint32_t size) {
     return;
   }
   // Persist first: what is in the dataset is on disk.
-  const Status written = log_->Append(channel, NowMicros(), data, size);
+  const int64_t received_us = NowMicros();
+  const Status written = log_->Append(channel, received_us, data, size);
   if (!written.ok()) {
-    EnterError(written.message() + "; collection paused (free space, then `plumb ctl start`)");
+    EnterError(written.message() +
+               "; collection paused until the state directory has room again (checked every 2 s)");
+    disk_paused_ = true;
+    disk_retry_ = Clock::now() + std::chrono::seconds(2);
     return;
   }
-  const Status added = collector_->Add(ToBeadObservation(*m), m->hanging);
+  const Status added = collector_->Add(ToBeadObservation(*m), m->hanging, received_us);
   if (!added.ok()) warnings_.Add("collector", added.message());
 }
 
@@ -994,6 +1002,16 @@ void Daemon::Impl::FinishSolve() {
 
 void Daemon::Impl::Tick() {
   const auto now = Clock::now();
+  if (collector_) {
+    for (const std::string& w : collector_->TakeWarnings()) warnings_.Add("collector:" + w, w);
+  }
+  if (disk_paused_ && state_ == State::kError && session_.collecting && now >= disk_retry_) {
+    disk_retry_ = now + std::chrono::seconds(2);
+    if (state_dir_->ProbeSpace(kDiskProbeBytes).ok()) {
+      disk_paused_ = false;
+      Start(session_.hanging, "the state directory having room again");
+    }
+  }
   if (collector_ && state_ == State::kCollecting) {
     collector_->Update(/*flush=*/false);
     if (collector_->TargetsReached()) {

@@ -406,6 +406,7 @@ TEST_F(DaemonSolverTest, SystemdNotifyReadyStatusWatchdogStopping) {
 }
 
 TEST_F(DaemonSolverTest, FullDiskPausesCollectionWithAClearErrorAndCorruptsNothing) {
+  // Paused with a clear error when the disk fills, resumed by itself once there is room.
   // A private mount namespace with a 48 KiB tmpfs as the state directory.
   if (::unshare(CLONE_NEWNS) != 0) GTEST_SKIP() << "no mount namespace: " << std::strerror(errno);
   if (::mount("none", "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0) {
@@ -456,8 +457,17 @@ TEST_F(DaemonSolverTest, FullDiskPausesCollectionWithAClearErrorAndCorruptsNothi
   EXPECT_EQ(Received(*peer.LastStatus("solver-d")), received);
   EXPECT_TRUE(plumbd.Running());
 
-  // Room again (the tmpfs grows), `start`: collection goes on.
+  // Room again (the tmpfs grows): collection resumes by itself (probed every 2 s), saying why.
   ASSERT_EQ(::mount("tmpfs", state_.c_str(), "tmpfs", MS_REMOUNT, "size=4m"), 0);
+  ASSERT_TRUE(peer.WaitFor(
+      [&] {
+        auto now = peer.LastStatus("solver-d");
+        return now && now->state == status_t::STATE_COLLECTING;
+      },
+      seconds(10)))
+      << plumbd.Log();
+  EXPECT_NE(peer.LastStatus("solver-d")->message.find("room again"), std::string::npos)
+      << peer.LastStatus("solver-d")->message;
   peer.Command(command_t::START, 2);
   auto reply = peer.WaitReply("solver-d", 2);
   ASSERT_TRUE(reply);
