@@ -155,7 +155,9 @@ bool Collector::CheckClock(int camera, int64_t arrival_us, BeadObservation* o) {
     max_arrival_ns_ = arrival;
   }
   max_arrival_ns_ = std::max(max_arrival_ns_, arrival);
-  c.skew_ns = o->timestamp_ns - (arrival + arrival_shift_ns_);
+  c.recent_skews.push_back(o->timestamp_ns - (arrival + arrival_shift_ns_));
+  if (c.recent_skews.size() > 16) c.recent_skews.pop_front();
+  c.skew_ns = *std::max_element(c.recent_skews.begin(), c.recent_skews.end());
   c.has_skew = true;
   return true;
 }

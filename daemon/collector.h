@@ -16,14 +16,15 @@
 //  - a stalled clock: a timestamp that repeats the camera's previous one. Such observations are
 //    kept out (a repeated stamp cannot be a new frame's time).
 //  - a camera whose clock is seconds off the others' (a forward step of its own clock, a capture
-//    host without time sync): from the arrival times, its timestamp minus arrival differs from the
-//    median of the cameras by more than kClockOffsetNs (once three cameras have been seen; the
-//    first observations wait for them, so that no camera seconds ahead reaches the synchronizer).
-//    Its observations are kept out of instants until it agrees again.
+//    host without time sync): from the arrival times, its timestamp minus arrival (the largest of
+//    its last 16) differs from the median of the cameras by more than kClockOffsetNs (once three
+//    cameras have been seen; the first observations wait for them, so that no camera seconds ahead
+//    reaches the synchronizer). Its observations are kept out of instants until it agrees again.
 #pragma once
 
 #include <climits>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <optional>
 #include <string>
@@ -88,9 +89,10 @@ struct CollectorCounters {
 
 // A backwards jump of a camera's timestamps beyond this is a clock step (smaller ones are items
 // out of order); a camera whose timestamp minus arrival time is this far from the cameras' median
-// has a clock offset by seconds.
+// has a clock offset by seconds. The latter is well above the latency of a loaded capture host's
+// tracking (up to ~1 s seen on a 2-core machine running 16 cameras), which also delays arrival.
 inline constexpr int64_t kClockStepNs = 500'000'000;
-inline constexpr int64_t kClockOffsetNs = 500'000'000;
+inline constexpr int64_t kClockOffsetNs = 2'000'000'000;
 
 // The per-camera clock offsets of a calibration (time_offset_ns; NaN where not estimated), for
 // Collector::SetTimeOffsets.
@@ -150,8 +152,11 @@ class Collector {
     int step = -1;           // Index of the last step it took part in.
     bool stalled = false;
     bool has_skew = false;
-    int64_t skew_ns = 0;  // Latest (shifted timestamp - shifted arrival).
-    bool off = false;     // Seconds off the others: kept out.
+    // Largest (shifted timestamp - shifted arrival) of the last observations: the least delayed
+    // arrival, so that queueing and tracking latency do not count.
+    int64_t skew_ns = 0;
+    std::deque<int64_t> recent_skews;
+    bool off = false;  // Seconds off the others: kept out.
   };
   struct ClockStep {
     int64_t delta_ns = 0;  // How far back the clock went, as the first camera saw it.
