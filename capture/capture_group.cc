@@ -39,8 +39,9 @@ Status CaptureGroupOptions::Check() const {
     return InvalidArgument("capture group trigger_rate_hz must be within 0..10000, got " +
                            std::to_string(trigger_rate_hz));
   }
-  if (max_ready_instants < 1)
+  if (max_ready_instants < 1) {
     return InvalidArgument("capture group max_ready_instants must be >= 1");
+  }
   return Status::Ok();
 }
 
@@ -397,8 +398,9 @@ Status CaptureGroup::Stop() {
   }
   std::lock_guard<std::mutex> lock(mutex_);
   for (auto& c : cameras_) {
-    if (c->status.state == CameraStatus::State::kRunning)
+    if (c->status.state == CameraStatus::State::kRunning) {
       c->status.state = CameraStatus::State::kIdle;
+    }
   }
   if (sync_ != nullptr) PublishReadyLocked(sync_->Flush());
   running_ = false;

@@ -50,7 +50,8 @@ int64_t EstimatePeriod(std::vector<int64_t> stamps) {
 
 }  // namespace
 
-Collector::Collector(Rig rig, CollectionConfig config) : rig_(std::move(rig)), config_(config) {
+Collector::Collector(Rig rig, CollectionConfig config)
+    : rig_(std::move(rig)), config_(std::move(config)) {
   dataset_.rig = rig_;
   cameras_.resize(rig_.cameras.size());
   clocks_.resize(rig_.cameras.size());
@@ -406,7 +407,9 @@ double Collector::Coverage(int camera) const {
     const double v = ((key >> 16) + 0.5) * 8;
     const int gx = static_cast<int>(u * g / info.width);
     const int gy = static_cast<int>(v * g / info.height);
-    if (gx >= 0 && gx < g && gy >= 0 && gy < g) hit[static_cast<size_t>(gy * g + gx)] = 1;
+    if (gx >= 0 && gx < g && gy >= 0 && gy < g) {
+      hit[static_cast<size_t>(gy) * static_cast<size_t>(g) + static_cast<size_t>(gx)] = 1;
+    }
   }
   int n = 0;
   for (char h : hit) n += h;

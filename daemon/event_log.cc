@@ -231,7 +231,7 @@ Status EventLogWriter::Append(const std::string& channel, int64_t timestamp_us, 
     return InvalidArgument(path_ + ": event channel or size out of range");
   }
   std::vector<uint8_t> event;
-  event.reserve(2 * kHeaderBytes + channel.size() + sizeof(kChecksumChannel) + size + 4);
+  event.reserve(size_t{2} * kHeaderBytes + channel.size() + sizeof(kChecksumChannel) + size + 4);
   auto header = [&](size_t channel_size, size_t data_size) {
     WriteBe(kSyncWord, 4, &event);
     WriteBe(static_cast<uint64_t>(next_event_number_), 8, &event);
