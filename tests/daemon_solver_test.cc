@@ -354,15 +354,24 @@ class NotifyListener {
   }
   bool ok() const { return ok_; }
   // Collects datagrams for `duration`.
-  std::vector<std::string> Collect(milliseconds duration) {
+  // The messages of `duration`; with `from`, the window opens at the first message containing it
+  // (waited for at most 20 s: a loaded machine may take seconds to start plumbd).
+  std::vector<std::string> Collect(milliseconds duration, const std::string& from = "") {
     std::vector<std::string> out;
-    const auto end = std::chrono::steady_clock::now() + duration;
+    auto end = std::chrono::steady_clock::now() + (from.empty() ? duration : seconds(20));
+    bool open = from.empty();
     while (std::chrono::steady_clock::now() < end) {
       pollfd p{fd_, POLLIN, 0};
       if (::poll(&p, 1, 20) > 0) {
         char buf[4096];
         const ssize_t n = ::recv(fd_, buf, sizeof(buf), 0);
-        if (n > 0) out.emplace_back(buf, static_cast<size_t>(n));
+        if (n <= 0) continue;
+        std::string m(buf, static_cast<size_t>(n));
+        if (!open && m.find(from) != std::string::npos) {
+          open = true;
+          end = std::chrono::steady_clock::now() + duration;
+        }
+        if (open) out.push_back(std::move(m));
       }
     }
     return out;
@@ -382,7 +391,7 @@ TEST_F(DaemonSolverTest, SystemdNotifyReadyStatusWatchdogStopping) {
   // WATCHDOG_PID is not set: the watchdog is for the service's main process, as systemd does.
   StartDaemon(&plumbd, daemon_test::SolverConfigYaml(room.dataset.rig, "solver-n"),
               {{"NOTIFY_SOCKET", dir_ + "/notify.sock"}, {"WATCHDOG_USEC", "400000"}});
-  const auto messages = notify.Collect(milliseconds(2500));
+  const auto messages = notify.Collect(milliseconds(2500), "READY=1");
   int ready = 0, watchdog = 0, status = 0;
   for (const std::string& m : messages) {
     ready += m.find("READY=1") != std::string::npos;
