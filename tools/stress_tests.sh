@@ -52,7 +52,7 @@ for ((r = 1; r <= runs; ++r)); do
   while read -r name; do
     failures["$name"]=$((${failures["$name"]:-0} + 1))
   done < <(sed -En 's/^[[:space:]]*[0-9]+ - (.*) \((Failed|Timeout|SEGFAULT|Subprocess aborted|Exception|Not Run)\)$/\1/p' "$log")
-  grep -q 'tests failed out of' "$log" || rm -f "$log"
+  grep -qE '[1-9][0-9]* tests failed out of' "$log" || rm -f "$log"  # Keep failed runs only.
   printf '\rrun %d/%d  failed runs so far: %d' "$r" "$runs" "$(ls "$out" | wc -l)"
 done
 echo
