@@ -50,6 +50,7 @@ using Clock = std::chrono::steady_clock;
 constexpr char kLogCategory[] = "daemon";
 constexpr int kQueueCapacity = 100000;      // Messages waiting per subscription (~30 MB at most).
 constexpr size_t kMaxWatchPoints = 200000;  // The watch's collection is emptied beyond this.
+constexpr int64_t kDiskProbeBytes = 64 << 10;  // Room a paused collection needs to resume.
 
 enum class State : int8_t {
   kIdle = status_t::STATE_IDLE,
@@ -186,6 +187,9 @@ class Daemon::Impl {
   std::optional<StateDirectory> state_dir_;
   std::unique_ptr<Collector> collector_;
   std::unique_ptr<EventLogWriter> log_;
+  // Collection paused by a failed log write (disk full): resumed once a probe write succeeds.
+  bool disk_paused_ = false;
+  Clock::time_point disk_retry_;
   Session session_;
   bool fresh_state_ = false;
 
@@ -542,6 +546,9 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
     }
   }
   collector_ = std::make_unique<Collector>(rig, config_.collection);
+  if (auto last = ReadCalibrationJson(state_dir_->CalibrationJsonPath()); last.ok()) {
+    collector_->SetTimeOffsets(TimeOffsets(*last));  // The grouping of free-running cameras.
+  }
 
   // Resume: replay the observation log of the current collection.
   auto contents = ReadEventLog(state_dir_->ObservationLogPath());
@@ -550,7 +557,7 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
     for (const LogEvent& e : contents->events) {
       auto m = DecodeBeadObservation(e.data.data(), static_cast<int>(e.data.size()));
       if (!m.ok() || !CheckObservation(*m, config_.string.NumBeads()).ok()) continue;
-      if (collector_->Add(ToBeadObservation(*m), m->hanging).ok()) ++replayed;
+      if (collector_->Add(ToBeadObservation(*m), m->hanging, e.timestamp_us).ok()) ++replayed;
     }
     collector_->Update(/*flush=*/true);
     if (contents->valid_bytes != contents->file_bytes) {
@@ -558,6 +565,7 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
                                     std::to_string(contents->file_bytes - contents->valid_bytes) +
                                     " bytes from " + state_dir_->ObservationLogPath());
     }
+    for (const std::string& w : contents->warnings) warnings_.Add("log-checksum", w);
   } else if (contents.status().code() != StatusCode::kNotFound) {
     return contents.status();
   }
@@ -856,12 +864,16 @@ void Daemon::Impl::HandleObservation(const uint8_t* data, uint32_t size) {
     return;
   }
   // Persist first: what is in the dataset is on disk.
-  const Status written = log_->Append(channel, NowMicros(), data, size);
+  const int64_t received_us = NowMicros();
+  const Status written = log_->Append(channel, received_us, data, size);
   if (!written.ok()) {
-    EnterError(written.message() + "; collection paused (free space, then `plumb ctl start`)");
+    EnterError(written.message() +
+               "; collection paused until the state directory has room again (checked every 2 s)");
+    disk_paused_ = true;
+    disk_retry_ = Clock::now() + std::chrono::seconds(2);
     return;
   }
-  const Status added = collector_->Add(ToBeadObservation(*m), m->hanging);
+  const Status added = collector_->Add(ToBeadObservation(*m), m->hanging, received_us);
   if (!added.ok()) warnings_.Add("collector", added.message());
 }
 
@@ -1054,6 +1066,7 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
     }
     last_calibration_ = bytes;
     last_calibration_v2_ = bytes_v2;
+    if (collector_) collector_->SetTimeOffsets(TimeOffsets(calibration));
     next_republish_ =
         Clock::now() +
         std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));
@@ -1299,6 +1312,16 @@ void Daemon::Impl::Tick() {
   const auto now = Clock::now();
   UpdateWatch();
   PollReport();
+  if (collector_) {
+    for (const std::string& w : collector_->TakeWarnings()) warnings_.Add("collector:" + w, w);
+  }
+  if (disk_paused_ && state_ == State::kError && session_.collecting && now >= disk_retry_) {
+    disk_retry_ = now + std::chrono::seconds(2);
+    if (state_dir_->ProbeSpace(kDiskProbeBytes).ok()) {
+      disk_paused_ = false;
+      Start(session_.hanging, "the state directory having room again");
+    }
+  }
   if (collector_ && state_ == State::kCollecting) {
     collector_->Update(/*flush=*/false);
     if (collector_->TargetsReached()) {
