@@ -26,6 +26,8 @@ deb="$(find "$tmp/out" -maxdepth 2 -name 'plumb_*.deb' | head -1)"
 echo "package: $(basename "$deb") ($(du -k "$deb" | cut -f1) KiB)"
 dpkg-deb --field "$deb" Package Version Architecture Depends
 dpkg-deb --field "$deb" Depends | grep -q 'libc6' || fail "Depends not computed (no libc6)"
+dpkg-deb --field "$deb" Recommends | grep -q 'python3-matplotlib' ||
+  fail "Recommends lacks python3-matplotlib (plumb report's generator)"
 dpkg-deb --ctrl-tarfile "$deb" | tar -xO ./conffiles | grep -qx /etc/plumb/plumbd.yaml ||
   fail "/etc/plumb/plumbd.yaml is not a conffile"
 echo "contents:"
