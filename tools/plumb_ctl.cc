@@ -33,12 +33,12 @@ void PrintStatus(const plumb::status_v3_t& s) {
       100.0 * s.progress, static_cast<long long>(s.last_calibration_id),
       static_cast<long long>(s.bad_messages));
   if (s.num_cameras > 0) {
-    static const char* kCameraState[] = {"?", "running", "FAILED", "ended"};
+    static constexpr const char* kCameraState[] = {"?", "running", "FAILED", "ended"};
     std::printf("  %-16s %10s %8s %10s %7s %8s %10s %9s\n", "camera", "frames", "drops",
                 "incomplete", "fps", "state", "instants", "coverage");
     for (int i = 0; i < s.num_cameras; ++i) {
       const size_t k = static_cast<size_t>(i);
-      const int state = s.camera_state[k];
+      const int state = static_cast<unsigned char>(s.camera_state[k]);
       std::printf("  %-16s %10lld %8lld %10lld %7.1f %8s %10lld %8.0f%%\n", s.camera_ids[k].c_str(),
                   static_cast<long long>(s.frames[k]), static_cast<long long>(s.drops[k]),
                   static_cast<long long>(s.incomplete[k]), s.frame_rate_hz[k],
@@ -57,7 +57,7 @@ void PrintStatus(const plumb::status_v3_t& s) {
 }
 
 void PrintCalibration(const plumb::calibration_t& c) {
-  static const char* kStatus[] = {"ok", "warnings", "FAILED"};
+  static constexpr const char* kStatus[] = {"ok", "warnings", "FAILED"};
   std::printf("calibration %lld: %s, %d cameras, %d instants, rms %.3f px, bead spacing %.3f%%\n",
               static_cast<long long>(c.calibration_id),
               c.status >= 0 && c.status <= 2 ? kStatus[c.status] : "?", c.num_cameras,
