@@ -103,6 +103,12 @@ StatusOr<Calibration> Calibrate(const Dataset& dataset, const CalibrateOptions& 
   PLUMB_RETURN_IF_ERROR(options.Check());
   PLUMB_RETURN_IF_ERROR(dataset.Check());
   if (dataset.points.empty()) return InvalidArgument("the dataset holds no bead observation");
+  if (dataset.rig.NumCameras() == 1 && dataset.rig.string.AnyFree()) {
+    return FailedPrecondition(
+        "camera '" + dataset.rig.cameras[0].id +
+        "': one camera cannot be calibrated from a free-moving wand (string.motion: free; "
+        "chapter 2.5.1): the wand needs two or more cameras, or a string with a fixed point");
+  }
   if (dataset.rig.NumCameras() == 1) return CalibrateSingleCamera(dataset, CameraIndex(0), options);
   NetworkCalibrationOptions network = options.network;
   network.init.zhang = options.zhang1d;

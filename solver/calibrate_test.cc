@@ -111,6 +111,14 @@ TEST(Calibrate, ErrorsNameTheCameraAndTheProblem) {
   d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
   d.rig.string.bead_distances_m = {0.0, 0.7, 0.35};
   EXPECT_FALSE(Calibrate(d).ok());
+  // A free wand cannot calibrate one camera (chapter 2.5.1): refused, not solved as a swing.
+  d = Zhang2004Dataset(Zhang2004SceneOptions{}, 9);
+  d.rig.string.motion = StringMotion::kFree;
+  auto wand = Calibrate(d);
+  ASSERT_FALSE(wand.ok());
+  EXPECT_NE(wand.status().message().find("one camera cannot be calibrated from a free-moving wand"),
+            std::string::npos)
+      << wand.status().message();
 }
 
 TEST(Calibrate, CoverageCountsGridCells) {

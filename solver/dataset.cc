@@ -18,6 +18,28 @@ const char* ShutterName(Shutter shutter) {
   return shutter == Shutter::kRolling ? "rolling" : "global";
 }
 
+const char* StringMotionName(StringMotion motion) {
+  return motion == StringMotion::kFree ? "free" : "fixed_point";
+}
+
+StringMotion BeadString::MotionOf(int64_t hanging) const {
+  if (hanging_motions.empty()) return motion;
+  if (hanging < 0 || hanging >= static_cast<int64_t>(hanging_motions.size())) return motion;
+  return hanging_motions[static_cast<size_t>(hanging)];
+}
+
+bool BeadString::AnyFree() const {
+  if (hanging_motions.empty()) return motion == StringMotion::kFree;
+  return std::find(hanging_motions.begin(), hanging_motions.end(), StringMotion::kFree) !=
+         hanging_motions.end();
+}
+
+bool BeadString::AnyFixed() const {
+  if (hanging_motions.empty()) return motion == StringMotion::kFixedPoint;
+  return std::find(hanging_motions.begin(), hanging_motions.end(), StringMotion::kFixedPoint) !=
+         hanging_motions.end();
+}
+
 Status BeadString::Check() const {
   if (bead_distances_m.empty()) return InvalidArgument("bead_distances_m is empty");
   for (size_t k = 0; k < bead_distances_m.size(); ++k) {
@@ -36,8 +58,13 @@ Status BeadString::Check() const {
                              "] = " + std::to_string(bead_distances_m[k - 1]));
     }
   }
+  if (AnyFree() && NumBeads() < 2) {
+    return InvalidArgument("a free wand needs at least two beads (has " +
+                           std::to_string(NumBeads()) +
+                           "): their known distance gives the scale of the room");
+  }
   const int moving = NumBeads() - (FixedPointVisible() ? 1 : 0);
-  if (moving < 2) {
+  if (AnyFixed() && moving < 2) {
     return InvalidArgument("the string needs at least two beads away from the fixed point (has " +
                            std::to_string(moving) +
                            "): one bead and the fixed point do not determine a camera");
@@ -103,6 +130,14 @@ Status Dataset::Check() const {
       return InvalidArgument(where + ": duplicate observation of bead " + std::to_string(p.bead) +
                              " by camera '" + rig.cameras[p.camera.value()].id + "' at instant " +
                              std::to_string(p.instant.value()));
+    }
+    const std::vector<StringMotion>& motions = rig.string.hanging_motions;
+    if (!motions.empty() &&
+        (p.hanging.value() < 0 || p.hanging.value() >= static_cast<int64_t>(motions.size()))) {
+      return InvalidArgument(where + ": hanging " + std::to_string(p.hanging.value()) +
+                             " has no entry in the rig's string.hangings (it lists " +
+                             std::to_string(motions.size()) + ": hangings 0.." +
+                             std::to_string(motions.size() - 1) + ")");
     }
     auto [it, inserted] = hanging_of_instant.emplace(p.instant.value(), p.hanging.value());
     if (!inserted && it->second != p.hanging.value()) {

@@ -34,16 +34,32 @@ struct CameraInfo {
   bool LineDelayGiven() const { return !std::isnan(line_delay_ns); }
 };
 
+// How the 1D object moves during one hanging (RIG.yaml `string.motion`, `string.hangings`).
+enum class StringMotion {
+  kFixedPoint,  // A string swinging about a fixed point (distances from the fixed point).
+  kFree,        // A hand-held wand (distances from bead 0's point along the wand; no fixed point).
+};
+const char* StringMotionName(StringMotion motion);  // "fixed_point", "free"
+
 // The 1D object. Bead k lies at bead_distances_m[k] metres from the fixed point along the
-// string; a bead at distance 0 *is* the fixed point (then the fixed point is visible).
+// string; a bead at distance 0 *is* the fixed point (then the fixed point is visible). For a free
+// wand the distances are measured from the wand's point at distance 0 (normally bead 0).
 struct BeadString {
   std::vector<double> bead_distances_m;
+  // The motion of every hanging (RIG.yaml `string.motion`), unless `hanging_motions` is given:
+  // the motion of hanging h (OBS.csv `hanging` h) is hanging_motions[h] (`string.hangings`).
+  StringMotion motion = StringMotion::kFixedPoint;
+  std::vector<StringMotion> hanging_motions;
 
   int NumBeads() const { return static_cast<int>(bead_distances_m.size()); }
   bool FixedPointVisible() const {
     return !bead_distances_m.empty() && bead_distances_m.front() == 0.0;
   }
-  // Non-empty, finite, >= 0, strictly increasing, at least two beads away from the fixed point.
+  StringMotion MotionOf(int64_t hanging) const;
+  bool AnyFree() const;   // Some hanging is a free wand.
+  bool AnyFixed() const;  // Some hanging swings from a fixed point.
+  // Non-empty, finite, >= 0, strictly increasing; at least two beads away from the fixed point
+  // when a hanging has one, at least two beads for a free wand.
   Status Check() const;
 };
 

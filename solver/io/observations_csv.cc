@@ -166,6 +166,12 @@ class ObservationsCsvParser {
       }
       p.hanging = HangingId(hanging);
     }
+    const std::vector<StringMotion>& motions = rig_.string.hanging_motions;
+    if (!motions.empty() && p.hanging.value() >= static_cast<int>(motions.size())) {
+      return InvalidArgument(where + ": hanging " + std::to_string(p.hanging.value()) +
+                             " has no entry in the rig's string.hangings (it lists " +
+                             std::to_string(motions.size()) + ")");
+    }
     return p;
   }
 

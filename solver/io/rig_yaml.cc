@@ -90,21 +90,47 @@ Status ReadCameraId(const io::YamlValue& v, CameraInfo* c) {
   return Status::Ok();
 }
 
-// A key of DESIGN.md that an open issue adds (string.motion): read so that a rig asking for what
-// plumb cannot model yet is refused (Unimplemented), not calibrated as something else;
-// `supported` is what plumb calibrates today.
-template <typename T>
-typename io::OptionTable<T>::ReadFn OnlySupported(const std::string& supported,
-                                                  const std::string& other,
-                                                  const std::string& why) {
-  return [supported, other, why](const io::YamlValue& v, T*) -> Status {
-    PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
-    if (text == supported) return Status::Ok();
-    if (text == other) {
-      return v.Context(Unimplemented(text + " is not supported yet (" + why + ")"));
-    }
-    return v.Error("must be " + supported + " or " + other + ", got " + v.node().Describe());
-  };
+// string.motion (and string.hangings[].motion): fixed_point or free.
+StatusOr<StringMotion> ReadMotion(const io::YamlValue& v) {
+  PLUMB_ASSIGN_OR_RETURN(const std::string text, v.Text());
+  if (text == "fixed_point") return StringMotion::kFixedPoint;
+  if (text == "free") return StringMotion::kFree;
+  return v.Error(
+      "must be fixed_point (a string swinging from a fixed point) or free (a hand-held "
+      "wand), got " +
+      v.node().Describe());
+}
+
+// One entry of string.hangings.
+struct HangingSpec {
+  StringMotion motion = StringMotion::kFixedPoint;
+};
+
+const io::OptionTable<HangingSpec>& HangingTable() {
+  static const auto* table =
+      &(*new io::OptionTable<HangingSpec>())
+           .Custom(
+               "motion",
+               [](const io::YamlValue& v, HangingSpec* h) -> Status {
+                 PLUMB_ASSIGN_OR_RETURN(h->motion, ReadMotion(v));
+                 return Status::Ok();
+               },
+               [](const HangingSpec& h) { return std::string(StringMotionName(h.motion)); },
+               "fixed_point or free")
+           .Required();
+  return *table;
+}
+
+// string.hangings: [{motion: free}, {motion: fixed_point}, ...], entry h for OBS.csv hanging h.
+Status ReadHangings(const io::YamlValue& v, BeadString* s) {
+  PLUMB_RETURN_IF_ERROR(v.ExpectList(io::ListSize::AtLeast(1), "hangings"));
+  s->hanging_motions.clear();
+  for (const io::YamlValue& item : v.Items()) {
+    HangingSpec spec;
+    PLUMB_RETURN_IF_ERROR(HangingTable().Read(item, &spec));
+    s->hanging_motions.push_back(spec.motion);
+  }
+  return Status::Ok();
 }
 
 // The shutter keys of DESIGN.md (cameras[].shutter, cameras[].line_delay_ns). A rolling camera
@@ -161,11 +187,19 @@ const io::OptionTable<BeadString>& StringTable() {
            .Required()
            .Custom(
                "motion",
-               OnlySupported<BeadString>(
-                   "fixed_point", "free",
-                   "plumb calibrates with a string that swings from a fixed point"),
-               [](const BeadString&) { return std::string(); },
-               "fixed_point (free, a hand-held wand: not yet)");
+               [](const io::YamlValue& v, BeadString* s) -> Status {
+                 PLUMB_ASSIGN_OR_RETURN(s->motion, ReadMotion(v));
+                 return Status::Ok();
+               },
+               [](const BeadString& s) {
+                 return s.motion == StringMotion::kFree ? std::string("free") : std::string();
+               },
+               "fixed_point (default: a string swinging from a fixed point) or free (a "
+               "hand-held wand: distances from bead 0)")
+           .Custom(
+               "hangings", &ReadHangings, [](const BeadString&) { return std::string(); },
+               "per hanging (OBS.csv hanging h = entry h): [{motion: free}, {motion: "
+               "fixed_point}, ...]; overrides motion");
   return *table;
 }
 
@@ -222,7 +256,15 @@ std::string RigToYaml(const Rig& rig) {
   for (size_t k = 0; k < rig.string.bead_distances_m.size(); ++k) {
     out << (k ? ", " : "") << io::FormatDouble(rig.string.bead_distances_m[k]);
   }
-  out << "]\ncameras:\n";
+  out << "]\n";
+  if (rig.string.motion == StringMotion::kFree) out << "  motion: free\n";
+  if (!rig.string.hanging_motions.empty()) {
+    out << "  hangings:\n";
+    for (StringMotion m : rig.string.hanging_motions) {
+      out << "    - motion: " << StringMotionName(m) << "\n";
+    }
+  }
+  out << "cameras:\n";
   for (const CameraInfo& c : rig.cameras) {
     out << "  - id: " << io::YamlDoubleQuoted(c.id) << "\n    image_size: [" << c.width << ", "
         << c.height << "]\n";

@@ -12,7 +12,9 @@
 // missing or mistyped key is an error naming the file, the line and the key. Per camera
 // `shutter: global | rolling` (default global) and `line_delay_ns` (a rolling shutter's row
 // delay: held fixed when given, estimated by the network bundle when not; a positive delay on a
-// global shutter is refused). `string.motion` accepts fixed_point; free is Unimplemented.
+// global shutter is refused). `string.motion: fixed_point | free` (default fixed_point; free: a
+// hand-held wand, distances from bead 0) or per hanging `string.hangings: [{motion: free}, ...]`
+// (entry h is OBS.csv's hanging h; a dataset using a hanging the list lacks is refused).
 #pragma once
 
 #include <string>

@@ -95,26 +95,75 @@ TEST(RigYaml, RejectsMissingAndMistypedKeys) {
               "'c' appears twice");
 }
 
-// The keys DESIGN.md names for the open issues are read, not ignored: what plumb calibrates today
-// is accepted, the rest refused as not supported yet (never calibrated as something else).
-TEST(RigYaml, KeysOfTheOpenIssuesAreRefusedUntilSupported) {
-  auto rig = [](const std::string& string_extra, const std::string& camera_extra) {
-    return "string:\n  bead_distances_m: [0.2, 0.4]\n" + string_extra +
-           "cameras:\n  - id: a\n    image_size: [64, 48]\n" + camera_extra;
+// string.motion and string.hangings (a hand-held wand, issue 12): fixed_point by default, free
+// for every hanging or per hanging; a wrong motion, a wrong entry, a wand of one bead are refused
+// naming the key; the rig reads back from its YAML.
+TEST(RigYaml, StringMotionKeys) {
+  auto rig = [](const std::string& distances, const std::string& string_extra) {
+    return "string:\n  bead_distances_m: " + distances + "\n" + string_extra +
+           "cameras:\n  - id: a\n    image_size: [64, 48]\n";
   };
-  auto r = ParseRigYaml(
-      rig("  motion: fixed_point\n", "    shutter: global\n    line_delay_ns: 0\n"), "rig.yaml");
+  auto parse = [&](const std::string& text) {
+    auto r = ParseRigYaml(text, "rig.yaml");
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return r.ok() ? r->string : BeadString{};
+  };
+  const BeadString plain = parse(rig("[0.2, 0.4]", ""));
+  EXPECT_EQ(plain.motion, StringMotion::kFixedPoint);
+  EXPECT_FALSE(plain.AnyFree());
+  EXPECT_EQ(parse(rig("[0.2, 0.4]", "  motion: fixed_point\n")).motion, StringMotion::kFixedPoint);
+  const BeadString wand = parse(rig("[0, 0.5]", "  motion: free\n"));
+  EXPECT_EQ(wand.motion, StringMotion::kFree);
+  EXPECT_TRUE(wand.AnyFree());
+  EXPECT_FALSE(wand.AnyFixed());
+  const BeadString mixed =
+      parse(rig("[0, 0.2, 0.5]", "  hangings:\n    - motion: free\n    - {motion: fixed_point}\n"));
+  ASSERT_EQ(mixed.hanging_motions.size(), 2u);
+  EXPECT_EQ(mixed.MotionOf(0), StringMotion::kFree);
+  EXPECT_EQ(mixed.MotionOf(1), StringMotion::kFixedPoint);
+  EXPECT_TRUE(mixed.AnyFree() && mixed.AnyFixed());
+  // Round trip.
+  Rig back_rig;
+  back_rig.string = mixed;
+  CameraInfo camera;
+  camera.id = "a";
+  camera.width = 64;
+  camera.height = 48;
+  back_rig.cameras = {camera};
+  auto back = ParseRigYaml(RigToYaml(back_rig), "back.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->string.hanging_motions, mixed.hanging_motions);
+  back_rig.string = wand;
+  back = ParseRigYaml(RigToYaml(back_rig), "back.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->string.motion, StringMotion::kFree);
+
+  ExpectError(rig("[0.2, 0.4]", "  motion: swinging\n"),
+              "rig.yaml:3: string.motion must be fixed_point (a string swinging from a fixed "
+              "point) or free (a hand-held wand), got 'swinging'");
+  ExpectError(rig("[0.2, 0.4]", "  hangings:\n    - motion: flying\n"),
+              "string.hangings[0].motion must be fixed_point");
+  ExpectError(rig("[0.2, 0.4]", "  hangings:\n    - speed: 1\n"), "string.hangings[0]");
+  ExpectError(rig("[0.2, 0.4]", "  hangings: []\n"), "string.hangings");
+  // One bead: no scale for a wand.
+  ExpectError(rig("[0.0]", "  motion: free\n"), "a free wand needs at least two beads (has 1)");
+  // Two beads are enough for a wand (its bead 0 is no fixed point), not for a fixed point.
+  EXPECT_EQ(parse(rig("[0, 0.5]", "  motion: free\n")).NumBeads(), 2);
+  ExpectError(rig("[0, 0.5]", ""), "at least two beads away from the fixed point");
+}
+
+// The camera keys of the open issues: a wrong shutter or a negative delay is refused naming it.
+TEST(RigYaml, ShutterKeysAreChecked) {
+  auto rig = [](const std::string& camera_extra) {
+    return "string:\n  bead_distances_m: [0.2, 0.4]\n"
+           "cameras:\n  - id: a\n    image_size: [64, 48]\n" +
+           camera_extra;
+  };
+  auto r = ParseRigYaml(rig("    shutter: global\n    line_delay_ns: 0\n"), "rig.yaml");
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  auto unsupported = [&](const std::string& text, const std::string& message) {
-    auto u = ParseRigYaml(text, "rig.yaml");
-    ASSERT_FALSE(u.ok()) << text;
-    EXPECT_EQ(u.status().code(), StatusCode::kUnimplemented) << u.status().ToString();
-    EXPECT_EQ(u.status().message().rfind(message, 0), 0u) << u.status().message();
-  };
-  unsupported(rig("  motion: free\n", ""), "rig.yaml:3: string.motion: free is not supported yet");
-  ExpectError(rig("", "    shutter: fast\n"),
+  ExpectError(rig("    shutter: fast\n"),
               "rig.yaml:6: cameras[0].shutter must be global or rolling, got 'fast'");
-  ExpectError(rig("", "    line_delay_ns: -1\n"), "cameras[0].line_delay_ns must be >= 0, got -1");
+  ExpectError(rig("    line_delay_ns: -1\n"), "cameras[0].line_delay_ns must be >= 0, got -1");
 }
 
 // The shutter keys are read for real: global by default with no delay, rolling with a given

@@ -94,7 +94,7 @@ struct HangingOptions {
 struct SceneOptions {
   RoomOptions room;
   // Bead distances from the fixed point, metres (a 0 makes the fixed point a visible bead).
-  BeadString string{{0.25, 0.5, 0.75, 1.0}};
+  BeadString string{{0.25, 0.5, 0.75, 1.0}, StringMotion::kFixedPoint, {}};
   // Radius of every bead, metres (its image disk; beads hide beads behind them).
   double bead_radius_m = 0.012;
   // The hangings, in recording order; the first fixed point is the world origin.
