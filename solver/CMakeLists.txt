@@ -28,7 +28,7 @@ plumb_add_folder_library(
     # network_calibrate.h and the stages whose options and results it holds.
     network/network_calibrate.h network/network_bundle.h network/network_covariance.h
     network/network_failure.h network/network_init.h network/next_hanging.h network/quality.h
-    network/pose_watch.h network/triangulation.h network/world_frame.h
+    network/pose_watch.h network/triangulation.h network/wand_init.h network/world_frame.h
     plane/planar_calibration.h plane/stereo_calibration.h plane/chessboard_detector.h
     plane/homography.h plane/target_bundle.h
     object3d/object3d_calibration.h object3d/dlt.h object3d/points_csv.h

@@ -108,7 +108,8 @@ inline void CameraBlockJacobian(const Eigen::Matrix<double, 2, 5, Eigen::RowMajo
 }
 
 // All beads of one camera at one instant: 2 residuals per bead, three parameter blocks
-// (camera[17] as above, fixed_point_in_world[3], direction[3]). Grouping the beads of a view
+// (camera[17] as above, fixed_point_in_world[3], direction[3]), or for a free wand two
+// (camera[17], instant[6] = the wand's origin then its direction). Grouping the beads of a view
 // shares the rotation and keeps the problem at one residual block per view; a bead can be
 // switched off (outlier) without rebuilding the problem: its residuals and Jacobian rows are 0.
 class NetworkViewCost final : public ceres::CostFunction {
@@ -119,9 +120,14 @@ class NetworkViewCost final : public ceres::CostFunction {
     bool enabled = true;
   };
 
-  explicit NetworkViewCost(std::vector<Bead> beads) : beads_(std::move(beads)) {
+  explicit NetworkViewCost(std::vector<Bead> beads, bool free_wand = false)
+      : beads_(std::move(beads)), free_wand_(free_wand) {
     set_num_residuals(2 * static_cast<int>(beads_.size()));
-    mutable_parameter_block_sizes()->assign({kCameraBlockSize, 3, 3});
+    if (free_wand_) {
+      mutable_parameter_block_sizes()->assign({kCameraBlockSize, 6});
+    } else {
+      mutable_parameter_block_sizes()->assign({kCameraBlockSize, 3, 3});
+    }
   }
 
   int NumBeads() const { return static_cast<int>(beads_.size()); }
@@ -135,7 +141,8 @@ class NetworkViewCost final : public ceres::CostFunction {
     const double* q = camera + kCameraBlockRotation;  // x y z w
     const double* t = camera + kCameraBlockTranslation;
     const Eigen::Map<const Eigen::Vector3d> fixed_point(parameters[1]);
-    const Eigen::Map<const Eigen::Vector3d> direction(parameters[2]);
+    const Eigen::Map<const Eigen::Vector3d> direction(free_wand_ ? parameters[1] + 3
+                                                                 : parameters[2]);
     const Eigen::Map<const Eigen::Quaterniond> rotation(q);
     const Eigen::Matrix3d r = rotation.toRotationMatrix();
     const Eigen::Vector3d translation(t[0], t[1], t[2]);
@@ -149,9 +156,10 @@ class NetworkViewCost final : public ceres::CostFunction {
       if (!b.enabled) {
         res[0] = res[1] = 0.0;
         if (need) {
-          for (int blk = 0; blk < 3; ++blk) {
+          const std::vector<int32_t>& sizes = parameter_block_sizes();
+          for (size_t blk = 0; blk < sizes.size(); ++blk) {
             if (jacobians[blk] == nullptr) continue;
-            const int size = blk == 0 ? kCameraBlockSize : 3;
+            const int size = sizes[blk];
             std::fill(jacobians[blk] + 2 * k * size, jacobians[blk] + 2 * (k + 1) * size, 0.0);
           }
         }
@@ -174,7 +182,14 @@ class NetworkViewCost final : public ceres::CostFunction {
         CameraBlockJacobian(d_intr, d_dist, d_point, bead, v, w,
                             jacobians[0] + 2 * k * kCameraBlockSize);
       }
-      if (jacobians[1] != nullptr || jacobians[2] != nullptr) {
+      if (free_wand_) {
+        if (jacobians[1] != nullptr) {
+          const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_bead = d_point * r;
+          Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> j(jacobians[1] + 12 * k);
+          j.leftCols<3>() = d_bead;
+          j.rightCols<3>() = b.distance_m * d_bead;
+        }
+      } else if (jacobians[1] != nullptr || jacobians[2] != nullptr) {
         const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_bead = d_point * r;
         if (jacobians[1] != nullptr) {
           Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> j(jacobians[1] + 6 * k);
@@ -191,6 +206,7 @@ class NetworkViewCost final : public ceres::CostFunction {
 
  private:
   std::vector<Bead> beads_;
+  bool free_wand_;
 };
 
 // Layout of a camera's time block in the continuous-time bundle: the clock offset in

@@ -36,6 +36,8 @@ constexpr double kRayleighMedian = 1.1774100225154747;
 struct ParameterBlocks {
   std::vector<std::array<double, kCameraBlockSize>> camera;
   std::vector<std::array<double, 3>> fixed_point, direction;
+  // Free wand instants: the origin then the direction (their `direction` entry is unused).
+  std::vector<std::array<double, 6>> wand;
   // Continuous-time model: per camera [offset ms, line delay us/row]; per instant its motion
   // (velocity, acceleration: data the costs read, not parameters).
   std::vector<std::array<double, kTimeBlockSize>> time;
@@ -62,10 +64,8 @@ struct ParameterBlocks {
       for (int k = 0; k < 3; ++k) fixed_point[h][k] = p.fixed_points[h][k];
     }
     direction.resize(p.instants.size());
-    for (size_t i = 0; i < p.instants.size(); ++i) {
-      const Eigen::Vector3d n = p.instants[i].direction.normalized();
-      for (int k = 0; k < 3; ++k) direction[i][k] = n[k];
-    }
+    wand.resize(p.AnyFree() ? p.instants.size() : 0);
+    LoadDirections(p);
     time.resize(nc);
     for (size_t c = 0; c < nc; ++c) {
       time[c] = {p.cameras[c].time_offset_ns * 1e-9 / kTimeOffsetUnitS,
@@ -84,9 +84,16 @@ struct ParameterBlocks {
     }
   }
 
+  // The directions (and the wand instants' origins) of `p`.
   void LoadDirections(const BundleProblem& p) {
     for (size_t i = 0; i < p.instants.size(); ++i) {
-      for (int k = 0; k < 3; ++k) direction[i][k] = p.instants[i].direction[k];
+      const Eigen::Vector3d n = p.instants[i].direction.normalized();
+      for (int k = 0; k < 3; ++k) direction[i][k] = n[k];
+      if (!p.InstantIsFree(static_cast<int>(i))) continue;
+      for (int k = 0; k < 3; ++k) {
+        wand[i][k] = p.instants[i].origin[k];
+        wand[i][3 + k] = n[k];
+      }
     }
   }
 
@@ -108,8 +115,14 @@ struct ParameterBlocks {
       p->fixed_points[h] = Eigen::Vector3d(fixed_point[h][0], fixed_point[h][1], fixed_point[h][2]);
     }
     for (size_t i = 0; i < p->instants.size(); ++i) {
-      p->instants[i].direction =
-          Eigen::Vector3d(direction[i][0], direction[i][1], direction[i][2]).normalized();
+      BundleInstant& in = p->instants[i];
+      if (p->InstantIsFree(static_cast<int>(i))) {
+        in.origin = Eigen::Vector3d(wand[i][0], wand[i][1], wand[i][2]);
+        in.direction = Eigen::Vector3d(wand[i][3], wand[i][4], wand[i][5]).normalized();
+      } else {
+        in.direction =
+            Eigen::Vector3d(direction[i][0], direction[i][1], direction[i][2]).normalized();
+      }
     }
   }
 };
@@ -145,7 +158,7 @@ struct PassResult {
 
 // Which parameter blocks a set of observations touches.
 struct BlockUsage {
-  std::vector<char> camera, hanging, instant;
+  std::vector<char> camera, hanging, instant;  // instant: 1 = used, 2 = used, a free wand.
   std::vector<int> time_free;  // Estimated time parameters per camera (continuous time).
 
   explicit BlockUsage(const BundleProblem& p)
@@ -160,8 +173,13 @@ struct BlockUsage {
     }
   }
   void Add(const BundleProblem& p, const BundleObservation& o) {
-    camera[o.camera] = instant[o.instant] = 1;
-    hanging[p.instants[o.instant].hanging] = 1;
+    camera[o.camera] = 1;
+    if (p.InstantIsFree(o.instant)) {
+      instant[o.instant] = 2;
+    } else {
+      instant[o.instant] = 1;
+      hanging[p.instants[o.instant].hanging] = 1;
+    }
   }
   // Free parameters of the reduced camera system: the cameras' (the gauge's pose held fixed) and
   // the fixed points'.
@@ -176,10 +194,10 @@ struct BlockUsage {
     for (char h : hanging) n += h ? 3 : 0;
     return n;
   }
-  // Every free parameter: those of the reduced system and 2 per direction.
+  // Every free parameter: those of the reduced system, 2 per direction and 5 per wand instant.
   int NumParameters(const BundleParameterization& par) const {
     int n = ReducedSize(par);
-    for (char i : instant) n += i ? 2 : 0;
+    for (char i : instant) n += i == 2 ? 5 : i ? 2 : 0;
     return n;
   }
 };
@@ -283,6 +301,7 @@ class CeresBundle {
                            o.inlier});
         }
         auto* cost = new NetworkTimedViewCost(std::move(beads), blocks->motion[i].data());
+        // SetUpContinuousTime refuses wand instants with stamps; unstamped ones would be here.
         ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
                                  blocks->fixed_point[h].data(), blocks->direction[i].data(),
                                  blocks->time[c].data());
@@ -293,9 +312,15 @@ class CeresBundle {
           const BundleObservation& o = problem.observations[j];
           beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
         }
-        auto* cost = new NetworkViewCost(std::move(beads));
-        ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
-                                 blocks->fixed_point[h].data(), blocks->direction[i].data());
+        const bool free_wand = problem.InstantIsFree(i);
+        auto* cost = new NetworkViewCost(std::move(beads), free_wand);
+        if (free_wand) {
+          ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                                   blocks->wand[i].data());
+        } else {
+          ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                                   blocks->fixed_point[h].data(), blocks->direction[i].data());
+        }
         views_.push_back({cost, nullptr, std::move(members)});
       }
       usage.Add(problem, first);
@@ -342,9 +367,13 @@ class CeresBundle {
       if (usage.hanging[h]) ordering_->AddElementToGroup(blocks->fixed_point[h].data(), 1);
     }
     for (size_t i = 0; i < usage.instant.size(); ++i) {
-      if (!usage.instant[i]) continue;
-      ceres_->SetManifold(blocks->direction[i].data(), &sphere_manifold_);
-      ordering_->AddElementToGroup(blocks->direction[i].data(), 0);
+      if (usage.instant[i] == 2) {
+        ceres_->SetManifold(blocks->wand[i].data(), &wand_manifold_);
+        ordering_->AddElementToGroup(blocks->wand[i].data(), 0);
+      } else if (usage.instant[i]) {
+        ceres_->SetManifold(blocks->direction[i].data(), &sphere_manifold_);
+        ordering_->AddElementToGroup(blocks->direction[i].data(), 0);
+      }
     }
   }
 
@@ -412,6 +441,7 @@ class CeresBundle {
   std::unique_ptr<CameraManifold> camera_manifold_;
   std::unique_ptr<GaugeManifold> gauge_manifold_;
   ceres::SphereManifold<3> sphere_manifold_;
+  ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>> wand_manifold_;
   std::vector<std::unique_ptr<ceres::SubsetManifold>> time_manifolds_;
   std::unique_ptr<ceres::LossFunctionWrapper> loss_;
   std::unique_ptr<ceres::Problem> ceres_;  // Destroyed before the manifolds and the loss.
@@ -424,9 +454,9 @@ class CeresBundle {
   int num_enabled_ = 0;
 };
 
-// Gauss-Newton (Huber-weighted, `huber_px`) on the direction of every instant marked in `which`,
-// the cameras and fixed points held fixed: the directions of the instants the robust pass left
-// out, given the cameras it found. Runs on `threads` threads.
+// Gauss-Newton (Huber-weighted, `huber_px`) on the direction of every instant marked in `which`
+// (and a free wand instant's origin), the cameras and fixed points held fixed: the instants the
+// robust pass left out, given the cameras it found. Runs on `threads` threads.
 void RefineDirections(const std::vector<char>& which, double huber_px, int iterations, int threads,
                       BundleProblem* problem) {
   const int ni = static_cast<int>(problem->instants.size());
@@ -445,15 +475,18 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
     for (int i = begin; i < end; ++i) {
       if (by_instant[i].empty()) continue;
       BundleInstant& in = problem->instants[i];
-      const Eigen::Vector3d& fp = problem->fixed_points[in.hanging];
+      const bool free_wand = problem->IsFree(in.hanging);
+      // Unknowns: the direction's tangent (2), then for a wand the origin (3).
+      const int nu = free_wand ? 5 : 2;
       for (int it = 0; it < iterations; ++it) {
         const Eigen::Vector3d n = in.direction;
+        const Eigen::Vector3d fp = problem->OriginOf(i);
         Eigen::Vector3d b1, b2;
         TangentBasis(n, &b1, &b2);
         Eigen::Matrix<double, 3, 2> tangent;
         tangent << b1, b2;
-        Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
-        Eigen::Vector2d g = Eigen::Vector2d::Zero();
+        Eigen::Matrix<double, 5, 5> h = Eigen::Matrix<double, 5, 5>::Zero();
+        Eigen::Matrix<double, 5, 1> g = Eigen::Matrix<double, 5, 1>::Zero();
         for (int j : by_instant[i]) {
           const BundleObservation& o = problem->observations[j];
           const BundleCamera& cam = problem->cameras[o.camera];
@@ -468,15 +501,19 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
             continue;
           }
           const Eigen::Vector2d r(pixel[0] - o.uv.x(), pixel[1] - o.uv.y());
-          const Eigen::Matrix2d jac = d * d_point * rotations[o.camera] * tangent;
+          const Eigen::Matrix<double, 2, 3> d_bead = d_point * rotations[o.camera];
+          Eigen::Matrix<double, 2, 5> jac = Eigen::Matrix<double, 2, 5>::Zero();
+          jac.leftCols<2>() = d * d_bead * tangent;
+          if (free_wand) jac.rightCols<3>() = d_bead;
           const double e = r.norm();
           const double w = e <= huber_px ? 1.0 : huber_px / e;
           h += w * jac.transpose() * jac;
           g += w * jac.transpose() * r;
         }
-        const Eigen::Vector2d step = -h.ldlt().solve(g);
+        const Eigen::VectorXd step = -h.topLeftCorner(nu, nu).ldlt().solve(g.head(nu));
         if (!step.allFinite()) break;
-        in.direction = (n + tangent * step).normalized();
+        in.direction = (n + tangent * step.head<2>()).normalized();
+        if (free_wand) in.origin += step.tail<3>();
         if (step.norm() < 1e-10) break;
       }
     }
@@ -854,6 +891,10 @@ Status BundleProblem::Check() const {
       return InvalidArgument("bundle: instant " + std::to_string(in.id.value()) +
                              " has no unit direction");
     }
+    if (IsFree(in.hanging) && !in.origin.allFinite()) {
+      return InvalidArgument("bundle: wand instant " + std::to_string(in.id.value()) +
+                             " has a non-finite origin");
+    }
   }
   if (continuous_time) {
     for (int c = 0; c < nc; ++c) {
@@ -880,12 +921,22 @@ Status BundleProblem::Check() const {
   return Status::Ok();
 }
 
+bool BundleProblem::AnyFree() const {
+  return std::find(free_hangings.begin(), free_hangings.end(), 1) != free_hangings.end();
+}
+
+bool BundleProblem::AnyFixed() const {
+  for (size_t h = 0; h < fixed_points.size(); ++h) {
+    if (!IsFree(static_cast<int>(h))) return true;
+  }
+  return false;
+}
+
 bool BundleProblem::Residual(const BundleObservation& obs, Eigen::Vector2d* residual) const {
   const BundleCamera& cam = cameras[obs.camera];
   if (!cam.active) return false;
-  const BundleInstant& in = instants[obs.instant];
   const Eigen::Vector3d bead =
-      fixed_points[in.hanging] + bead_distances_m[obs.bead] * DirectionAt(obs);
+      OriginOf(obs.instant) + bead_distances_m[obs.bead] * DirectionAt(obs);
   Eigen::Vector2d pixel;
   if (!cam.intrinsics.Project(cam.cam_from_world * bead, &pixel)) return false;
   *residual = pixel - obs.uv;
@@ -931,6 +982,13 @@ BundleProblem BundleProblemFromDataset(const Dataset& dataset) {
     p.hanging_ids.push_back(HangingId(id));
   }
   p.fixed_points.assign(p.hanging_ids.size(), Eigen::Vector3d::Zero());
+  if (dataset.rig.string.AnyFree()) {
+    p.free_hangings.assign(p.hanging_ids.size(), 0);
+    for (size_t h = 0; h < p.hanging_ids.size(); ++h) {
+      p.free_hangings[h] =
+          dataset.rig.string.MotionOf(p.hanging_ids[h].value()) == StringMotion::kFree ? 1 : 0;
+    }
+  }
   std::unordered_map<int64_t, int> instant_index;
   instant_index.reserve(instant_hanging.size());
   for (const auto& [id, hanging] : instant_hanging) {
@@ -1019,6 +1077,14 @@ StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProbl
   problem->continuous_time = false;
   problem->time_reference_camera = -1;
   if (num_stamped < 2) return false;
+  if (problem->AnyFree()) {
+    return Unimplemented(
+        "motion: free with free-running cameras is not supported yet (the observations carry "
+        "timestamps from " +
+        std::to_string(num_stamped) +
+        " cameras, which plumb models only for a string with a fixed point); if the cameras are "
+        "triggered (synchronized), solve with --synchronized, or drop the time_ns column");
+  }
   PLUMB_RETURN_IF_ERROR(CheckStamps(rig, *problem));
   problem->continuous_time = true;
   SetReferenceTimes(problem);

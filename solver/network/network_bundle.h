@@ -15,6 +15,12 @@
 // free velocity per instant the offsets would be unobservable. Each residual still touches one
 // direction block (the Schur structure stays); each camera gains one [delta, l] block.
 //
+// Free wand (BundleProblem::free_hangings): in a hanging whose string is a hand-held wand, not a
+// string swinging from a fixed point, each instant has its own origin (the wand's point at
+// distance 0) and direction; the bead positions are origin + d_k direction. The instant's origin
+// and direction are one parameter block (3 + 2 degrees of freedom), eliminated by the Schur
+// complement like a direction. The continuous-time model does not cover wand instants.
+//
 // Frames. The bundle works in a "bundle frame" of the caller's choice (usually the gauge
 // camera's frame: its pose is the identity); `cam_from_world` below means cam_from_bundle. The
 // gauge camera's pose is held fixed (it removes the 6 degrees of freedom of a rigid motion; the
@@ -76,6 +82,8 @@ struct BundleInstant {
   InstantId id{0};
   int hanging = 0;                            // Index into BundleProblem::fixed_points.
   Eigen::Vector3d direction{0.0, 0.0, -1.0};  // Unit, along the string, bundle frame.
+  // Free wand only: the wand's point at distance 0 (bundle frame, metres); unused otherwise.
+  Eigen::Vector3d origin{0.0, 0.0, 0.0};
   int64_t time_ns = -1;  // When the instant was seen (earliest camera stamp), -1 if unknown.
   // Continuous-time model: `direction` is the direction at reference_time_ns (-1: the instant has
   // no time; its observations are taken at that direction), velocity and acceleration its
@@ -91,6 +99,8 @@ struct BundleProblem {
   std::vector<BundleCamera> cameras;
   std::vector<Eigen::Vector3d> fixed_points;  // One per hanging, bundle frame, metres.
   std::vector<HangingId> hanging_ids;         // The dataset's id of each hanging (optional).
+  // Per hanging, 1 when it is a free wand (its fixed_points entry is unused); empty = none is.
+  std::vector<char> free_hangings;
   std::vector<BundleInstant> instants;
   std::vector<BundleObservation> observations;
   // The continuous-time model is on (see the file comment); off, every observation of an instant
@@ -101,6 +111,19 @@ struct BundleProblem {
 
   // Validates indices, finiteness and unit directions.
   Status Check() const;
+  bool IsFree(int hanging) const {
+    return hanging >= 0 && hanging < static_cast<int>(free_hangings.size()) &&
+           free_hangings[hanging] != 0;
+  }
+  bool InstantIsFree(int instant) const { return IsFree(instants[instant].hanging); }
+  bool AnyFree() const;   // Some hanging is a free wand.
+  bool AnyFixed() const;  // Some hanging has a fixed point.
+  // Where distance 0 of the string is at an instant: its hanging's fixed point, or for a free
+  // wand the instant's origin.
+  const Eigen::Vector3d& OriginOf(int instant) const {
+    const BundleInstant& in = instants[instant];
+    return IsFree(in.hanging) ? in.origin : fixed_points[in.hanging];
+  }
   // Pixel residual (projection - observed) of one observation; false when the bead is behind
   // the camera or the camera is inactive.
   bool Residual(const BundleObservation& obs, Eigen::Vector2d* residual) const;
@@ -131,7 +154,8 @@ int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem);
 
 // The data of a dataset laid out for the bundle: one BundleCamera per rig camera (identity pose,
 // default intrinsics: the caller initialises them), hangings and instants in the order of their
-// ids, directions straight down (-Z), fixed points at the origin, one observation per point.
+// ids, directions straight down (-Z), fixed points at the origin, one observation per point,
+// free_hangings from the rig's string motion.
 // Expects a dataset that passed Dataset::Check().
 BundleProblem BundleProblemFromDataset(const Dataset& dataset);
 

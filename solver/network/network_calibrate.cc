@@ -86,9 +86,16 @@ NetworkInitOptions InitOptionsFor(const NetworkCalibrationOptions& options) {
   return init;
 }
 
+NetworkStatusOr<NetworkInitResult> InitializeAny(const NetworkCalibrationOptions& options,
+                                                 const Dataset& dataset) {
+  if (!dataset.rig.string.AnyFree()) return InitializeNetwork(dataset, InitOptionsFor(options));
+  WandInitOptions wand = options.wand_init;
+  if (!wand.progress) wand.progress = options.progress;
+  return InitializeWandNetwork(dataset, wand);
+}
+
 NetworkFailure Initialize(const NetworkCalibrationOptions& options, PipelineState* state) {
-  NetworkStatusOr<NetworkInitResult> init =
-      InitializeNetwork(state->dataset, InitOptionsFor(options));
+  NetworkStatusOr<NetworkInitResult> init = InitializeAny(options, state->dataset);
   if (!init.ok()) {
     if (init.failure().kind != NetworkFailureKind::kPlanarSwing) return init.failure();
     return NetworkFailure{NetworkFailureKind::kPlanarSwing, -1,
@@ -157,7 +164,7 @@ ResectionData ReconstructedBeadsSeenBy(const BundleProblem& problem, int c,
   for (const BundleObservation& o : problem.observations) {
     if (o.camera != c || !reconstructed[o.instant]) continue;
     const BundleInstant& in = problem.instants[o.instant];
-    data.points.push_back(problem.fixed_points[in.hanging] +
+    data.points.push_back(problem.OriginOf(o.instant) +
                           problem.bead_distances_m[o.bead] * in.direction);
     data.pixels.push_back(o.uv);
     if (!instant_used[o.instant]) {
@@ -328,6 +335,9 @@ Status FindWorldFrame(PipelineState* state) {
   }
   PLUMB_ASSIGN_OR_RETURN(state->out.world_frame,
                          ComputeWorldFrame(state->problem, first_camera, state->names));
+  if (state->out.world_frame.camera_frame) {
+    state->warnings.push_back("world frame: " + state->out.world_frame.description);
+  }
   return Status::Ok();
 }
 
@@ -336,7 +346,8 @@ Status FindWorldFrame(PipelineState* state) {
 // calibration: it is logged and the suggestions stay empty.
 
 void SuggestHangings(const NetworkCalibrationOptions& options, PipelineState* state) {
-  if (!state->out.has_covariance) {
+  // A free wand alone has no string to hang.
+  if (!state->out.has_covariance || !state->problem.AnyFixed()) {
     return;
   }
   NextHangingInput input;
@@ -383,6 +394,10 @@ CameraCalibration UncalibratedCamera(int c, PipelineState* state) {
   std::string why;
   if (start.num_instants_seen == 0) {
     why = "it saw no bead";
+  } else if (state->problem.AnyFree()) {
+    why =
+        start.calibrated ? "it shares too few instants with the calibrated cameras" : start.message;
+    state->out.disconnected_cameras.push_back(c);
   } else if (start.calibrated) {
     why =
         "it shares too few instants with the calibrated cameras to be posed "
@@ -576,6 +591,7 @@ void AssembleCalibration(const std::vector<Rigid3d>& cam_from_bundle, PipelineSt
 
 Status NetworkCalibrationOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(init.Check());
+  PLUMB_RETURN_IF_ERROR(wand_init.Check());
   PLUMB_RETURN_IF_ERROR(quality.Check());
   PLUMB_RETURN_IF_ERROR(next_hanging.Check());
   if (min_resection_instants < 0) {

@@ -22,6 +22,7 @@
 #include "solver/network/network_init.h"
 #include "solver/network/next_hanging.h"
 #include "solver/network/quality.h"
+#include "solver/network/wand_init.h"
 #include "solver/network/world_frame.h"
 #include "solver/status.h"
 
@@ -31,7 +32,10 @@ struct NetworkCalibrationOptions {
   // Which parameters are estimated (distortion model, skew). The gauge camera is chosen by the
   // initialization (the root of the overlap tree); `parameterization.gauge_camera` is ignored.
   BundleParameterization parameterization;
-  NetworkInitOptions init;      // Its zhang.estimate_distortion / fix_skew are derived (below).
+  NetworkInitOptions init;  // Its zhang.estimate_distortion / fix_skew are derived (below).
+  // The initialization of a dataset with a free wand (RIG.yaml string.motion: free), which no
+  // single-camera method can start: pairwise essential matrices (solver/network/wand_init.h).
+  WandInitOptions wand_init;
   NetworkBundleOptions bundle;  // Its parameterization is replaced by the one above.
   QualityOptions quality;
   NextHangingOptions next_hanging;  // Its num_threads 0 = the bundle's.

@@ -9,8 +9,10 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <set>
 
 #include "solver/network/network_test_util.h"
+#include "solver/simulation/wand.h"
 
 namespace plumb {
 namespace {
@@ -317,6 +319,145 @@ TEST(NetworkCalibrateTime, InstantIdsOutOfTimeOrderAreAccepted) {
     EXPECT_NEAR(f.intrinsics.fx, b.intrinsics.fx, 0.01 * f.intrinsics_stddev[0] + 1e-9)
         << "camera " << c;
   }
+}
+
+// --- A free-moving wand (RIG.yaml string.motion: free, issue 12).
+
+NetworkCalibrationOptions WandOptions() {
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  return options;
+}
+
+// 4 cameras, 300 wand instants, 3 beads over 0.5 m, 0.3 px: every camera calibrated in the frame
+// of camera 0, its intrinsics and pose (relative to camera 0) within the reported uncertainty:
+// mean squared normalized error <= 2 over the pose parameters and over all parameters (its
+// expectation is 1 when the covariance is right), no error beyond 4.5 sd.
+TEST(NetworkCalibrateWand, FreeWandMeetsItsReportedUncertainty) {
+  auto wand = sim::SimulateWand(testing::WandRoom(4, 300, 0.3, 7));
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  auto r = CalibrateNetwork(wand->dataset, WandOptions());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r->has_covariance);
+  EXPECT_EQ(r->gauge_camera, 0);
+  EXPECT_NE(r->calibration.world_frame.find("the frame of camera 'cam0'"), std::string::npos)
+      << r->calibration.world_frame;
+  EXPECT_TRUE(r->calibration.suggested_hangings.empty());
+  const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0);
+  const BundleProblem est = testing::InGaugeFrame(r->problem, 0);
+  double pose_z2 = 0.0, all_z2 = 0.0;
+  int pose_n = 0, all_n = 0;
+  for (int c = 0; c < 4; ++c) {
+    ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
+    const auto e = testing::CameraErrors(est.cameras[c], truth.cameras[c]);
+    for (int k = 0; k < kNumCameraParams; ++k) {
+      const double sd = r->covariance.StdDev(c, k);
+      if (!(sd > 0.0)) continue;
+      const double z = e[k] / sd;
+      EXPECT_LT(std::abs(z), 4.5) << "camera " << c << " " << CameraParamName(k) << " error "
+                                  << e[k] << " sd " << sd;
+      all_z2 += z * z;
+      ++all_n;
+      if (k >= kParamRx) {
+        pose_z2 += z * z;
+        ++pose_n;
+      }
+    }
+  }
+  ASSERT_EQ(pose_n, 18);  // Camera 0 is the gauge.
+  EXPECT_LE(pose_z2 / pose_n, 2.0);
+  EXPECT_LE(all_z2 / all_n, 2.0);
+  // The metric scale from the bead distances: the rms px is the noise.
+  EXPECT_NEAR(r->calibration.rms_px, 0.3 * std::sqrt(2.0), 0.1);
+}
+
+// Beads that are not on a line in one camera's images (a wrong bead identity in every view) are
+// refused naming the camera; a few such views are left out with a count.
+TEST(NetworkCalibrateWand, NonCollinearBeadsAreRefusedOrCounted) {
+  auto wand = sim::SimulateWand(testing::WandRoom(4, 200, 0.3, 8));
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  Dataset bent = wand->dataset;
+  int moved = 0;
+  for (BeadPoint& p : bent.points) {
+    if (p.camera.value() == 2 && p.bead == 1) {
+      p.uv += Eigen::Vector2d(25.0, -25.0);
+      ++moved;
+    }
+  }
+  ASSERT_GT(moved, 50);
+  auto r = CalibrateNetwork(bent, WandOptions());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("camera 'cam2': the beads are not on an image line"),
+            std::string::npos)
+      << r.status().message();
+  // Five views bent: left out, counted, the rest calibrated.
+  Dataset few = wand->dataset;
+  std::set<int64_t> bent_instants;
+  for (BeadPoint& p : few.points) {
+    if (p.camera.value() == 2 && p.bead == 1 &&
+        (bent_instants.size() < 5 || bent_instants.count(p.instant.value()))) {
+      p.uv += Eigen::Vector2d(25.0, -25.0);
+      bent_instants.insert(p.instant.value());
+    }
+  }
+  auto ok = CalibrateNetwork(few, WandOptions());
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  bool counted = false;
+  for (const std::string& w : ok->calibration.warnings) {
+    counted |= w.find("camera 'cam2': the beads are not on an image line") != std::string::npos &&
+               w.find("those views are left out") != std::string::npos;
+  }
+  EXPECT_TRUE(counted);
+  for (int c = 0; c < 4; ++c) EXPECT_TRUE(ok->calibration.cameras[c].calibrated) << c;
+}
+
+// A camera that shares no wand instant with the others is named and left uncalibrated; with no
+// linked pair at all the calibration is refused naming the reason.
+TEST(NetworkCalibrateWand, UnlinkedCamerasAreNamed) {
+  auto wand = sim::SimulateWand(testing::WandRoom(4, 200, 0.3, 9));
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  Dataset apart = wand->dataset;
+  for (BeadPoint& p : apart.points) {
+    if (p.camera.value() == 3) p.instant = InstantId(p.instant.value() + 100000);
+  }
+  auto r = CalibrateNetwork(apart, WandOptions());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_FALSE(r->calibration.cameras[3].calibrated);
+  EXPECT_TRUE(r->calibration.cameras[0].calibrated && r->calibration.cameras[2].calibrated);
+  bool named = false;
+  for (const std::string& w : r->calibration.warnings) {
+    named |= w.find("cameras 'cam3' are not linked") != std::string::npos;
+  }
+  EXPECT_TRUE(named);
+  // Every camera on its own instants: nothing links them.
+  Dataset alone = wand->dataset;
+  for (BeadPoint& p : alone.points) {
+    p.instant = InstantId(p.instant.value() * 10 + p.camera.value());
+  }
+  auto none = CalibrateNetwork(alone, WandOptions());
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.status().message().find("no camera pair shares"), std::string::npos)
+      << none.status().message();
+}
+
+// Timestamps from free-running cameras are not modelled for a wand: refused with the way out.
+TEST(NetworkCalibrateWand, TimestampsAreRefusedUnlessSynchronized) {
+  auto wand = sim::SimulateWand(testing::WandRoom(3, 150, 0.3, 10));
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  Dataset timed = wand->dataset;
+  for (BeadPoint& p : timed.points) p.time_ns = 1'000'000'000 + 33'000'000 * p.instant.value();
+  auto r = CalibrateNetwork(timed, WandOptions());
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kUnimplemented);
+  EXPECT_NE(r.status().message().find("motion: free with free-running cameras is not supported "
+                                      "yet"),
+            std::string::npos)
+      << r.status().message();
+  NetworkCalibrationOptions synchronized = WandOptions();
+  synchronized.continuous_time = false;
+  auto s = CalibrateNetwork(timed, synchronized);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
 }
 
 }  // namespace

@@ -16,7 +16,11 @@ namespace plumb {
 namespace {
 
 using Mat16 = Eigen::Matrix<double, kNumCameraParams, kNumCameraParams>;
-using Mat16x2 = Eigen::Matrix<double, kNumCameraParams, 2>;
+// The eliminated parameters of one instant: its direction's tangent (2), then for a free wand its
+// origin (3); the first 2 or 5 columns are used.
+constexpr int kMaxInstantParams = 5;
+using Mat16xE = Eigen::Matrix<double, kNumCameraParams, kMaxInstantParams>;
+using Mat2xE = Eigen::Matrix<double, 2, kMaxInstantParams>;
 
 // Number of entries of the full layout: 16 per camera, 3 per fixed point, and under the
 // continuous-time model 2 per camera (time offset, line delay) after them.
@@ -31,16 +35,19 @@ int TimeOffset(const BundleProblem& p, int camera) {
          3 * static_cast<int>(p.fixed_points.size()) + kNumTimeParams * camera;
 }
 
-// The Jacobians of one bead's pixel with respect to the direction's tangent (2x2) and, under the
-// continuous-time model, the camera's time parameters (2x2, per ns and per ns/row), from
-// d pixel / d bead; `tangent` spans the tangent plane at the instant's direction.
+// The Jacobians of one bead's pixel with respect to the direction's tangent (2x2; for a free
+// wand followed by its origin, 2x3) and, under the continuous-time model, the camera's time
+// parameters (2x2, per ns and per ns/row), from d pixel / d bead; `tangent` spans the tangent
+// plane at the instant's direction.
 void DirectionAndTimeJacobians(const BundleProblem& p, const BundleObservation& o,
                                const Eigen::Matrix<double, 2, 3>& j_bead,
-                               const Eigen::Matrix<double, 3, 2>& tangent, Eigen::Matrix2d* j_e,
+                               const Eigen::Matrix<double, 3, 2>& tangent, Mat2xE* j_e,
                                Eigen::Matrix2d* j_time) {
   const double d = p.bead_distances_m[o.bead];
+  j_e->setZero();
+  if (p.InstantIsFree(o.instant)) j_e->rightCols<3>() = j_bead;
   if (!p.continuous_time) {
-    *j_e = d * j_bead * tangent;
+    j_e->leftCols<2>() = d * j_bead * tangent;
     j_time->setZero();
     return;
   }
@@ -50,7 +57,7 @@ void DirectionAndTimeJacobians(const BundleProblem& p, const BundleObservation& 
   Eigen::Matrix3d d_dir;
   Eigen::Vector3d d_tau;
   MovedDirection(in.direction, motion, p.ObservationDelay(o), &d_dir, &d_tau);
-  *j_e = d * j_bead * d_dir * tangent;
+  j_e->leftCols<2>() = d * j_bead * d_dir * tangent;
   const bool timed = o.time_ns >= 0 && in.reference_time_ns >= 0;
   const Eigen::Vector2d per_ns =
       timed ? Eigen::Vector2d(1e-9 * d * j_bead * d_tau) : Eigen::Vector2d::Zero();
@@ -65,28 +72,45 @@ void DirectionAndTimeJacobians(const BundleProblem& p, const BundleObservation& 
 // The sums of one camera's beads at one instant.
 struct View {
   int camera;
-  Mat16x2 w;                                     // J_cam^T J_e
+  Mat16xE w;                                     // J_cam^T J_e
   Mat16 u;                                       // J_cam^T J_cam
   Eigen::Matrix<double, 3, kNumCameraParams> c;  // J_fp^T J_cam
   // Continuous time: J_time^T J_e, J_time^T J_time, J_time^T J_cam, J_time^T J_fp.
-  Eigen::Matrix2d wt, ut;
+  Mat2xE wt;
+  Eigen::Matrix2d ut;
   Eigen::Matrix<double, 2, kNumCameraParams> tc;
   Eigen::Matrix<double, 2, 3> tf;
 
-  // Adds the blocks that do not involve the direction to the lower triangle of `s`.
+  // Adds the blocks that do not involve the direction to the lower triangle of `s`;
+  // fp_offset -1: a free wand's instant (no fixed point).
   void AddTo(const BundleProblem& p, int fp_offset, Eigen::MatrixXd* s) const {
     const int co = kNumCameraParams * camera;
     s->block<kNumCameraParams, kNumCameraParams>(co, co) += u;
     // Fixed point rows come after every camera: the lower triangle holds (fp, camera).
-    s->block<3, kNumCameraParams>(fp_offset, co) += c;
+    if (fp_offset >= 0) s->block<3, kNumCameraParams>(fp_offset, co) += c;
     if (!p.continuous_time) return;
     // Time rows come after the fixed points.
     const int to = TimeOffset(p, camera);
     s->block<2, 2>(to, to) += ut;
     s->block<2, kNumCameraParams>(to, co) += tc;
-    s->block<2, 3>(to, fp_offset) += tf;
+    if (fp_offset >= 0) s->block<2, 3>(to, fp_offset) += tf;
   }
 };
+
+// L with L L^T = V^-1 (a pseudo-inverse: eigenvalues below 1e-12 of the largest are dropped).
+template <int N>
+Eigen::Matrix<double, N, N> InverseSqrt(const Eigen::Matrix<double, N, N>& v) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> eig(v);
+  Eigen::Matrix<double, N, N> l = Eigen::Matrix<double, N, N>::Zero();
+  const double vmax = eig.eigenvalues().maxCoeff();
+  for (int k = 0; k < N; ++k) {
+    const double lambda = eig.eigenvalues()[k];
+    if (lambda > 1e-12 * vmax && lambda > 0.0) {
+      l.col(k) = eig.eigenvectors().col(k) / std::sqrt(lambda);
+    }
+  }
+  return l;
+}
 
 void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<int>>& by_instant,
                         int begin, int end, Eigen::MatrixXd* s, double* sum_sq) {
@@ -94,26 +118,31 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
   std::vector<View> views;
   std::vector<int> view_of_camera(nc, -1);
   constexpr int kBatch = 64;
-  Eigen::MatrixXd z = Eigen::MatrixXd::Zero(s->rows(), 2 * kBatch);
-  int batch_used = 0;
+  Eigen::MatrixXd z =
+      Eigen::MatrixXd::Zero(s->rows(), (p.AnyFree() ? kMaxInstantParams : 2) * kBatch);
+  int used_cols = 0;
   auto flush = [&]() {
-    if (batch_used == 0) return;
-    s->selfadjointView<Eigen::Lower>().rankUpdate(z.leftCols(2 * batch_used), -1.0);
-    z.leftCols(2 * batch_used).setZero();
-    batch_used = 0;
+    if (used_cols == 0) return;
+    s->selfadjointView<Eigen::Lower>().rankUpdate(z.leftCols(used_cols), -1.0);
+    z.leftCols(used_cols).setZero();
+    used_cols = 0;
   };
   for (int i = begin; i < end; ++i) {
     const std::vector<int>& obs_list = by_instant[i];
     if (obs_list.empty()) continue;
     const BundleInstant& in = p.instants[i];
-    const int fp_offset = kNumCameraParams * nc + 3 * in.hanging;
-    const Eigen::Vector3d& fp = p.fixed_points[in.hanging];
+    const bool free_wand = p.IsFree(in.hanging);
+    const int ne = free_wand ? kMaxInstantParams : 2;  // Eliminated parameters.
+    const int fp_offset = free_wand ? -1 : kNumCameraParams * nc + 3 * in.hanging;
+    const Eigen::Vector3d& fp = p.OriginOf(i);
     Eigen::Vector3d b1, b2;
     TangentBasis(in.direction, &b1, &b2);
     Eigen::Matrix<double, 3, 2> tangent;
     tangent << b1, b2;
-    Eigen::Matrix2d v = Eigen::Matrix2d::Zero();
-    Eigen::Matrix<double, 3, 2> w_fp = Eigen::Matrix<double, 3, 2>::Zero();
+    Eigen::Matrix<double, kMaxInstantParams, kMaxInstantParams> v;
+    v.setZero();
+    Eigen::Matrix<double, 3, kMaxInstantParams> w_fp;
+    w_fp.setZero();
     Eigen::Matrix3d u_fp = Eigen::Matrix3d::Zero();
     views.clear();
     for (int j : obs_list) {
@@ -139,7 +168,8 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       j_cam.block<2, 3>(0, kParamRx) = -d_point * CrossProductMatrix(rotated);
       j_cam.block<2, 3>(0, kParamTx) = d_point;
       const Eigen::Matrix<double, 2, 3> j_fp = d_point * r;
-      Eigen::Matrix2d j_e, j_time;
+      Mat2xE j_e;
+      Eigen::Matrix2d j_time;
       DirectionAndTimeJacobians(p, o, j_fp, tangent, &j_e, &j_time);
       v += j_e.transpose() * j_e;
       w_fp += j_fp.transpose() * j_e;
@@ -147,9 +177,9 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       int& vi = view_of_camera[o.camera];
       if (vi < 0) {
         vi = static_cast<int>(views.size());
-        views.push_back({o.camera, Mat16x2::Zero(), Mat16::Zero(),
-                         Eigen::Matrix<double, 3, kNumCameraParams>::Zero(),
-                         Eigen::Matrix2d::Zero(), Eigen::Matrix2d::Zero(),
+        views.push_back({o.camera, Mat16xE::Zero(), Mat16::Zero(),
+                         Eigen::Matrix<double, 3, kNumCameraParams>::Zero(), Mat2xE::Zero(),
+                         Eigen::Matrix2d::Zero(),
                          Eigen::Matrix<double, 2, kNumCameraParams>::Zero(),
                          Eigen::Matrix<double, 2, 3>::Zero()});
       }
@@ -165,26 +195,31 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       }
     }
     for (const View& view : views) view.AddTo(p, fp_offset, s);
-    s->block<3, 3>(fp_offset, fp_offset) += u_fp;
-    // Eliminate the direction: S -= W V^-1 W^T = Z Z^T with Z = W L, V^-1 = L L^T (a
-    // pseudo-inverse when V is singular). The Z of many instants are stacked and applied in one
-    // symmetric rank-k update, which runs at matrix-multiply speed.
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(v);
-    Eigen::Matrix2d l = Eigen::Matrix2d::Zero();
-    const double vmax = eig.eigenvalues().maxCoeff();
-    for (int k = 0; k < 2; ++k) {
-      const double lambda = eig.eigenvalues()[k];
-      if (lambda > 1e-12 * vmax && lambda > 0.0) {
-        l.col(k) = eig.eigenvectors().col(k) / std::sqrt(lambda);
+    if (fp_offset >= 0) s->block<3, 3>(fp_offset, fp_offset) += u_fp;
+    // Eliminate the direction (and a wand's origin): S -= W V^-1 W^T = Z Z^T with Z = W L,
+    // V^-1 = L L^T (a pseudo-inverse when V is singular). The Z of many instants are stacked and
+    // applied in one symmetric rank-k update, which runs at matrix-multiply speed.
+    if (used_cols + ne > z.cols()) flush();
+    const int col = used_cols;
+    if (free_wand) {
+      const Eigen::Matrix<double, kMaxInstantParams, kMaxInstantParams> l = InverseSqrt(v);
+      for (const View& view : views) {
+        z.block<kNumCameraParams, kMaxInstantParams>(kNumCameraParams * view.camera, col) =
+            view.w * l;
+      }
+    } else {
+      const Eigen::Matrix2d l = InverseSqrt(Eigen::Matrix2d(v.topLeftCorner<2, 2>()));
+      z.block<3, 2>(fp_offset, col) = w_fp.leftCols<2>() * l;
+      for (const View& view : views) {
+        z.block<kNumCameraParams, 2>(kNumCameraParams * view.camera, col) =
+            view.w.leftCols<2>() * l;
+        if (p.continuous_time) {
+          z.block<2, 2>(TimeOffset(p, view.camera), col) = view.wt.leftCols<2>() * l;
+        }
       }
     }
-    const int col = 2 * batch_used;
-    z.block<3, 2>(fp_offset, col) = w_fp * l;
-    for (const View& view : views) {
-      z.block<kNumCameraParams, 2>(kNumCameraParams * view.camera, col) = view.w * l;
-      if (p.continuous_time) z.block<2, 2>(TimeOffset(p, view.camera), col) = view.wt * l;
-    }
-    if (++batch_used == kBatch) flush();
+    used_cols += ne;
+    if (used_cols == z.cols()) flush();
     for (const View& view : views) view_of_camera[view.camera] = -1;
   }
   flush();
@@ -197,6 +232,7 @@ struct InlierViews {
   std::vector<char> camera_used, hanging_used;
   int num_beads = 0;
   int num_instants = 0;
+  int num_wand_instants = 0;  // Of a free wand (5 eliminated parameters, not 2).
 
   explicit InlierViews(const BundleProblem& problem)
       : by_instant(problem.instants.size()),
@@ -207,10 +243,14 @@ struct InlierViews {
       if (!o.inlier || !problem.cameras[o.camera].active) continue;
       by_instant[o.instant].push_back(static_cast<int>(j));
       camera_used[o.camera] = 1;
-      hanging_used[problem.instants[o.instant].hanging] = 1;
+      if (!problem.InstantIsFree(o.instant)) hanging_used[problem.instants[o.instant].hanging] = 1;
       ++num_beads;
     }
-    for (const auto& list : by_instant) num_instants += list.empty() ? 0 : 1;
+    for (size_t i = 0; i < by_instant.size(); ++i) {
+      if (by_instant[i].empty()) continue;
+      ++num_instants;
+      if (problem.InstantIsFree(static_cast<int>(i))) ++num_wand_instants;
+    }
   }
 };
 
@@ -493,7 +533,7 @@ NetworkStatusOr<NetworkCovariance> ComputeNetworkCovariance(
   NetworkCovariance out;
   const int n = NumberFreeParameters(options.parameterization, problem, views, &out);
   out.num_residuals = 2 * views.num_beads;
-  out.num_parameters = n + 2 * views.num_instants;
+  out.num_parameters = n + 2 * views.num_instants + 3 * views.num_wand_instants;
   if (n == 0) {
     return NetworkFailure{NetworkFailureKind::kUndetermined, -1,
                           FailedPrecondition("covariance: no free parameter")};

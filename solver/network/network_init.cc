@@ -151,7 +151,7 @@ void EstimateDirectionsFromRays(BundleProblem* problem) {
   }
   for (const BundleObservation& o : problem->observations) {
     const BundleCamera& cam = problem->cameras[o.camera];
-    if (!cam.active) continue;
+    if (!cam.active || problem->InstantIsFree(o.instant)) continue;
     const double d = problem->bead_distances_m[o.bead];
     if (d == 0.0) continue;
     Eigen::Vector2d normalized;

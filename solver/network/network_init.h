@@ -109,7 +109,7 @@ NetworkStatusOr<NetworkInitResult> InitializeNetwork(const Dataset& dataset,
 // Directions of the given instants (indices into problem->instants) re-estimated from the
 // posed active cameras and the current fixed points: for each bead the ray from the camera
 // centre, and the unit direction whose bead positions lie closest to the rays (linear least
-// squares). Instants no active camera sees are left unchanged.
+// squares). Instants no active camera sees, and free wand instants, are left unchanged.
 void EstimateDirectionsFromRays(BundleProblem* problem);
 
 // Pose and intrinsics of a camera from 2D-3D correspondences (DLT on >= 6 non-coplanar

@@ -17,6 +17,7 @@
 #include "solver/network/world_frame.h"
 #include "solver/simulation/observation_generator.h"
 #include "solver/simulation/scene.h"
+#include "solver/simulation/wand.h"
 
 namespace plumb::testing {
 
@@ -156,6 +157,31 @@ inline std::vector<double> NormalizedErrors(const BundleProblem& est_gauge,
     }
   }
   return z;
+}
+
+// The cameras of a wand simulation as a BundleProblem in the room frame (no instants), for
+// CameraErrors after InGaugeFrame.
+inline BundleProblem WandTruthCameras(const sim::WandSimulation& wand) {
+  BundleProblem truth;
+  for (const sim::SimCamera& cam : wand.cameras) {
+    BundleCamera bc;
+    bc.intrinsics = cam.intrinsics;
+    bc.cam_from_world = cam.cam_from_world;
+    truth.cameras.push_back(bc);
+  }
+  return truth;
+}
+
+// The wand room of the tests and of network_bundle_benchmark --section wand: `num_cameras` on
+// the ring looking at the centre of the volume, 3 beads over 0.5 m.
+inline sim::WandSimOptions WandRoom(int num_cameras, int num_instants, double noise_px,
+                                    uint64_t seed) {
+  sim::WandSimOptions o;
+  o.room.num_cameras = num_cameras;
+  o.num_instants = num_instants;
+  o.noise_px = noise_px;
+  o.seed = seed;
+  return o;
 }
 
 }  // namespace plumb::testing

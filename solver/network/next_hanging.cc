@@ -109,7 +109,7 @@ void TypicalSwing(const BundleProblem& problem, int max_instants, Context* ctx, 
   const std::vector<char> observed = problem.ObservedInstants();
   std::vector<std::vector<int>> by_hanging(problem.fixed_points.size());
   for (size_t i = 0; i < problem.instants.size(); ++i) {
-    if (observed[i]) {
+    if (observed[i] && !problem.InstantIsFree(static_cast<int>(i))) {  // A wand does not swing.
       by_hanging[problem.instants[i].hanging].push_back(static_cast<int>(i));
     }
   }
@@ -172,7 +172,7 @@ StatusOr<Context> MakeContext(const NextHangingInput& input, const NextHangingOp
   const std::vector<char> observed = p.ObservedInstants();
   std::vector<char> hanging_seen(p.fixed_points.size(), 0);
   for (size_t i = 0; i < p.instants.size(); ++i) {
-    if (observed[i]) {
+    if (observed[i] && !p.InstantIsFree(static_cast<int>(i))) {  // A wand has no fixed point.
       hanging_seen[p.instants[i].hanging] = 1;
     }
   }

@@ -129,6 +129,28 @@ StatusOr<SwingGravity> EstimateGravityFromSwing(const BundleProblem& problem,
   return out;
 }
 
+namespace {
+
+// A free wand alone: the world frame is the first camera's.
+WorldFrame CameraWorldFrame(const BundleProblem& problem, int first_camera,
+                            const std::vector<std::string>& camera_names) {
+  WorldFrame frame;
+  const Rigid3d& cam = problem.cameras[first_camera].cam_from_world;
+  frame.world_from_bundle = cam;
+  frame.up_in_bundle = cam.rotation.conjugate() * Eigen::Vector3d(0.0, -1.0, 0.0);
+  frame.origin_hanging = -1;
+  frame.x_camera = first_camera;
+  frame.camera_frame = true;
+  frame.description = "right-handed, metres; the frame of camera " +
+                      QuotedCameraName(camera_names, first_camera) +
+                      " (origin at its centre, +X right, +Y down, +Z along its optical axis): a "
+                      "free wand shows neither gravity nor a fixed point; add a hanging with a "
+                      "fixed point to the dataset for a floor-aligned frame";
+  return frame;
+}
+
+}  // namespace
+
 StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_camera,
                                        const std::vector<std::string>& camera_names) {
   const int nc = static_cast<int>(problem.cameras.size());
@@ -136,11 +158,19 @@ StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_c
     return InvalidArgument("world frame: camera " + std::to_string(first_camera) +
                            " is not an active camera");
   }
-  // Observed instants and hangings.
-  const std::vector<char> instant_seen = problem.ObservedInstants();
+  // Observed instants and hangings (those with a fixed point: a free wand's instants show
+  // neither gravity nor a fixed point).
+  std::vector<char> instant_seen = problem.ObservedInstants();
+  const bool any_wand = problem.AnyFree();
+  for (size_t i = 0; i < problem.instants.size(); ++i) {
+    if (problem.InstantIsFree(static_cast<int>(i))) instant_seen[i] = 0;
+  }
   std::vector<char> hanging_seen(problem.fixed_points.size(), 0);
   for (size_t i = 0; i < problem.instants.size(); ++i) {
     if (instant_seen[i]) hanging_seen[problem.instants[i].hanging] = 1;
+  }
+  if (any_wand && std::find(hanging_seen.begin(), hanging_seen.end(), 1) == hanging_seen.end()) {
+    return CameraWorldFrame(problem, first_camera, camera_names);
   }
   WorldFrame frame;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -223,6 +253,7 @@ void TransformBundleProblem(Rigid3d to_from_bundle, BundleProblem* problem) {
   }
   for (Eigen::Vector3d& fp : problem->fixed_points) fp = to_from_bundle * fp;
   for (BundleInstant& in : problem->instants) {
+    in.origin = to_from_bundle * in.origin;
     in.direction = (to_from_bundle.rotation * in.direction).normalized();
     in.velocity = to_from_bundle.rotation * in.velocity;
     in.acceleration = to_from_bundle.rotation * in.acceleration;

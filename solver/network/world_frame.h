@@ -35,10 +35,15 @@ struct WorldFrame {
   double dynamics_tilt_stddev_rad = 0.0;  // Standard deviation of its vertical's tilt.
   bool x_fallback = false;  // The camera is straight above/below the origin: +X follows its
                             // optical axis instead of its centre.
+  // A free wand without any fixed hanging: the world frame is camera x_camera's own frame
+  // (origin_hanging -1, up_in_bundle that camera's -Y, a guess).
+  bool camera_frame = false;
   std::string description;  // For Calibration::world_frame.
 };
 
-// `first_camera` is the camera +X points to (normally rig camera 0; it must be active).
+// `first_camera` is the camera +X points to (normally rig camera 0; it must be active). Only the
+// hangings with a fixed point define the frame; a dataset of a free wand alone gets the frame of
+// `first_camera` (WorldFrame::camera_frame).
 // `camera_names` (optional) name cameras in the description. FailedPrecondition when no
 // instant or fixed point is observed.
 StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_camera,
