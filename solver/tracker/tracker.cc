@@ -4,6 +4,7 @@
 #include "solver/tracker/tracker.h"
 
 #include <algorithm>
+#include <cmath>
 #include <deque>
 
 #include "solver/io/text_file.h"
@@ -152,6 +153,8 @@ class BeadTracker::Impl {
                    std::vector<BeadObservation>* ready);
   void Bootstrap(const std::string& camera_id, const Status& detected, Pending* p,
                  std::vector<BeadObservation>* ready);
+  // Stage 4 for a free wand (no fixed point): identities from the spacing alone.
+  void IdentifyWand(const Status& detected, Pending* p, std::vector<BeadObservation>* ready);
   void Accept(const StringHypothesis& h, Pending* p);
   bool LearnFixedPoint(bool final_attempt);
   // Identifies the held frames (with the fixed point, or with the direction prior when
@@ -172,6 +175,8 @@ class BeadTracker::Impl {
   std::deque<Pending> pending_;
   int frames_since_learn_attempt_ = 0;
   int misses_fixed_point_ = 0;  // Consecutive held frames that miss the known fixed point.
+  // A free wand (RIG.yaml string.motion: free): no fixed point to learn, every frame on its own.
+  bool wand_ = false;
 };
 
 namespace {
@@ -209,6 +214,41 @@ bool PickByDirection(const Identification& id, const std::vector<double>& distan
   return false;
 }
 
+// log of a hypothesis' perspective foreshortening along the string: the ratio of the image gap
+// per metre at its first and at its last bead (0 for an affine map).
+double LogForeshortening(const StringHypothesis& h, const std::vector<double>& distances_m) {
+  const double c = h.map.c;
+  return 2.0 * std::abs(std::log(
+                   std::abs((c * distances_m.front() + 1.0) / (c * distances_m.back() + 1.0))));
+}
+
+// A wand's tied assignments (three beads fit any assignment with a 1D projective map; the two
+// directions of an asymmetric pattern) decided by the perspective they need: a wand of length
+// L at depth Z is foreshortened by about ((Z + L/2) / (Z - L/2))^2, a few tens of percent in a
+// room, while the wrong direction of unequal gaps needs the square of their ratio. The least
+// foreshortened one is taken when it needs at most kWandMaxLogForeshortening and every other
+// needs kWandMinLogMargin more.
+constexpr double kWandMaxLogForeshortening = 0.5;
+constexpr double kWandMinLogMargin = 0.3;
+
+bool PickWand(const Identification& id, const std::vector<double>& distances_m,
+              StringHypothesis* pick) {
+  if (id.success && id.ties.size() <= 1) {
+    *pick = id.best;
+    return true;
+  }
+  if (id.ties.empty()) return false;
+  std::vector<std::pair<double, int>> order;
+  for (size_t k = 0; k < id.ties.size(); ++k) {
+    order.push_back({LogForeshortening(id.ties[k], distances_m), static_cast<int>(k)});
+  }
+  std::sort(order.begin(), order.end());
+  if (order[0].first > kWandMaxLogForeshortening) return false;
+  if (order.size() > 1 && order[1].first < order[0].first + kWandMinLogMargin) return false;
+  *pick = id.ties[order[0].second];
+  return true;
+}
+
 }  // namespace
 
 BeadTracker::Impl::Impl(const BeadString& string, const TrackerOptions& options)
@@ -216,7 +256,8 @@ BeadTracker::Impl::Impl(const BeadString& string, const TrackerOptions& options)
       options_(options),
       detector_(options.score, options.detector, options.localizer),
       roi_(string.bead_distances_m, options),
-      learner_(string.bead_distances_m, options) {}
+      learner_(string.bead_distances_m, options),
+      wand_(string.AnyFree() && !string.AnyFixed()) {}
 
 void BeadTracker::Impl::Reset() {
   learner_.Reset();
@@ -243,7 +284,9 @@ Status BeadTracker::Impl::Process(const Frame& frame, std::vector<BeadObservatio
     return Status::Ok();
   }
   const Status detected = DetectFullFrame(plane, &p);
-  if (learner_.fixed_point().has_value()) {
+  if (wand_) {
+    IdentifyWand(detected, &p, ready);
+  } else if (learner_.fixed_point().has_value()) {
     IdentifyWithFixedPoint(frame.camera_id, detected, &p, ready);
   } else {
     Bootstrap(frame.camera_id, detected, &p, ready);
@@ -395,6 +438,24 @@ void BeadTracker::Impl::Bootstrap(const std::string& camera_id, const Status& de
         << " direction prior";
     ResolvePending(true, ready);
   }
+}
+
+void BeadTracker::Impl::IdentifyWand(const Status& detected, Pending* p,
+                                     std::vector<BeadObservation>* ready) {
+  const Identification id = Identify(p->candidates, std::nullopt);
+  StringHypothesis pick;
+  if (PickWand(id, string_.bead_distances_m, &pick)) {
+    Accept(pick, p);
+  } else {
+    p->report.success = false;
+    if (detected.ok()) p->report.message = id.message;
+    if (detected.ok() && !id.ties.empty()) {
+      p->report.message = "ambiguous: the wand's direction is not decided by its spacing";
+    }
+    roi_.Miss();
+  }
+  last_report_ = p->report;
+  Emit(p, ready);
 }
 
 // Stage 5.

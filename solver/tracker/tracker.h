@@ -22,6 +22,12 @@
 // new point is learned from them and they are identified with it: the change costs no frame.
 // Each fixed point away from the previous one starts a new hanging (TrackerSummary).
 //
+// A free wand (BeadString motion free, no hanging with a fixed point) has no fixed point to
+// learn: every frame is identified on its own on the whole frame from the spacing of its beads
+// (the cross ratio for four or more; for three, whose any assignment fits a 1D projective map,
+// the direction that needs the least perspective foreshortening, when it is clearly the least),
+// and an undecided frame is reported ambiguous.
+//
 // One BeadTracker per camera; not thread-safe (call it from the camera's thread).
 #pragma once
 

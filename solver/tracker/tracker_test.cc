@@ -102,6 +102,51 @@ TEST(BeadTrackerTest, SwingingStringLearnsTheFixedPointAndTracks) {
   EXPECT_EQ(tracker->summary().fixed_point_learned, 1);
 }
 
+// A free wand (string.motion: free) of three beads with unequal gaps waved through the image in
+// every direction, upside down included: no fixed point to learn, every frame identified on its
+// own, never with a wrong index; frames where a bead is out of the image are skipped.
+TEST(BeadTrackerTest, FreeWandIsIdentifiedFromItsSpacingAlone) {
+  SwingScene base;
+  base.distances_m = {0.0, 0.2, 0.5};
+  base.pixels_per_m = 360.0;
+  BeadString wand;
+  wand.bead_distances_m = base.distances_m;
+  wand.motion = StringMotion::kFree;
+  auto tracker = BeadTracker::Create(wand, TrackerOptions{});
+  ASSERT_TRUE(tracker.ok()) << tracker.status().ToString();
+  std::vector<BeadObservation> obs;
+  std::vector<SwingScene> scenes;
+  constexpr int kFrames = 120;
+  for (int f = 0; f < kFrames; ++f) {
+    SwingScene sc = base;
+    sc.fixed_point = {320.0 + 140.0 * std::sin(0.21 * f), 240.0 + 90.0 * std::cos(0.17 * f)};
+    sc.amplitude_rad = 3.0;  // The angle sweeps more than a half turn.
+    scenes.push_back(sc);
+    Frame frame = scenes.back().Draw(f).Mono8(2.0, 500 + f);
+    frame.sequence = f;
+    frame.camera_id = "cam";
+    ASSERT_TRUE((*tracker)->Process(frame, &obs).ok());
+  }
+  (*tracker)->Flush(&obs);
+  ASSERT_EQ(static_cast<int>(obs.size()), kFrames);
+  int complete = 0, identified = 0, wrong = 0;
+  for (const BeadObservation& o : obs) {
+    const int f = static_cast<int>(o.frame_sequence);
+    const auto truth = scenes[f].Truth(f);
+    bool all = true;
+    for (const auto& t : truth) all &= t.second;
+    complete += all;
+    if (!o.beads.empty() && all) ++identified;
+    for (const DetectedBead& b : o.beads) {
+      if ((b.uv - truth[b.bead].first).norm() > 1.0) ++wrong;
+    }
+  }
+  EXPECT_EQ(wrong, 0);
+  ASSERT_GT(complete, 60);
+  EXPECT_GE(identified, 0.9 * complete) << identified << " of " << complete;
+  EXPECT_FALSE((*tracker)->fixed_point_image().has_value());
+}
+
 TEST(BeadTrackerTest, OccludedBeadKeepsTheOthersIndices) {
   SwingScene scene;
   scene.occluded_bead = 2;
