@@ -511,7 +511,8 @@ class RoomParser {
     PLUMB_RETURN_IF_ERROR(Require(n, p, "bead_distances_m"));
     std::vector<double> d;
     PLUMB_RETURN_IF_ERROR(Numbers(n, p, "bead_distances_m", -1, &d));
-    BeadString string{d};
+    BeadString string;
+    string.bead_distances_m = d;
     Status valid = string.Check();
     if (!valid.ok()) return Error(n["bead_distances_m"], p + ".bead_distances_m", valid.message());
     s->string = string;
