@@ -53,6 +53,7 @@ struct WandState {
 // Largest distance of a view's beads from the total-least-squares line through all of them.
 double LineDistance(const BundleProblem& p, const std::vector<int>& members) {
   std::vector<Eigen::Vector2d> uv;
+  uv.reserve(members.size());
   for (int j : members) uv.push_back(p.observations[j].uv);
   ImageLine line;
   if (!FitImageLine(uv, &line)) return std::numeric_limits<double>::infinity();
@@ -170,7 +171,7 @@ bool TriangulatePoint(const std::vector<Rigid3d>& cam_from_world,
   const int n = static_cast<int>(x.size());
   if (n < 2) return false;
   Eigen::MatrixXd a(2 * n, 4);
-  for (int k = 0; k < n; ++k) {
+  for (Eigen::Index k = 0; k < n; ++k) {
     const Eigen::Matrix<double, 3, 4> m = cam_from_world[k].Matrix();
     a.row(2 * k) = x[k].x() * m.row(2) - m.row(0);
     a.row(2 * k + 1) = x[k].y() * m.row(2) - m.row(1);
@@ -234,6 +235,7 @@ PairPose EstimatePairPose(const PairData& data, const std::vector<double>& dista
   if (pose.instants < 5) return pose;
   const double scale = Median(ratio);
   std::vector<double> dev;
+  dev.reserve(ratio.size());
   for (double q : ratio) dev.push_back(std::abs(q / scale - 1.0));
   pose.spread = Median(dev);
   pose.b_from_a = Rigid3d(Eigen::Quaterniond(rot).normalized(), scale * tr);
