@@ -5,8 +5,8 @@
 // standard deviations it reports, and the inputs that must not give a confident wrong answer:
 // a disconnected camera, a planar swing, malformed files, plus the valid variations a user's
 // data have (arbitrary instant numbers, partial visibility, a camera that never saw the string,
-// a camera that saw few instants, three beads with a visible fixed point), and free-running
-// cameras whose clock offsets it estimates.
+// a camera that saw few instants, three beads with a visible fixed point), free-running
+// cameras whose clock offsets it estimates, and a free-moving wand (string.motion: free).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -30,6 +30,7 @@
 #include "solver/math/constants.h"
 #include "solver/math/geometry.h"
 #include "solver/network/network_test_util.h"
+#include "solver/simulation/wand.h"
 #include "tests/cli_test_support.h"
 
 namespace plumb {
@@ -516,6 +517,63 @@ TEST_F(NetworkSolveCli, MalformedInputIsRefusedNamingTheProblem) {
   const RunResult r = Solve(Path("sim/OBS_noisy.csv"), Path("bad_rig.yaml"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("string"), std::string::npos) << r.output;
+}
+
+// A free wand end to end: OBS.csv + RIG.yaml (motion: free) of a simulated 4-camera room through
+// `plumb solve`; CALIB.json in the frame of camera 0, every relative pose within a chi-square(6)
+// bound of its reported covariance; a hanging the rig's string.hangings lacks is refused naming
+// the row.
+TEST_F(NetworkSolveCli, FreeWandIsCalibratedInTheFrameOfTheFirstCamera) {
+  auto wand = sim::SimulateWand(testing::WandRoom(4, 250, 0.3, 21));
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  ASSERT_TRUE(WriteObservationsCsv(Path("obs.csv"), wand->dataset).ok());
+  ASSERT_TRUE(WriteRigYaml(Path("rig.yaml"), wand->dataset.rig).ok());
+  const RunResult r = Solve(Path("obs.csv"), Path("rig.yaml"), "--threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("world frame: right-handed, metres; the frame of camera 'cam0'"),
+            std::string::npos)
+      << r.output;
+  StatusOr<Calibration> cal = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(cal.ok()) << cal.status().message();
+  ASSERT_EQ(cal->cameras.size(), 4u);
+  EXPECT_TRUE(cal->fixed_points_world.empty());
+  const Rigid3d room_from_cam0 = wand->cameras[0].cam_from_world.Inverse();
+  for (size_t c = 0; c < 4; ++c) {
+    const CameraCalibration& cam = cal->cameras[c];
+    ASSERT_TRUE(cam.calibrated) << c;
+    const Rigid3d truth = wand->cameras[c].cam_from_world * room_from_cam0;
+    const Eigen::AngleAxisd aa(cam.cam_from_world.rotation * truth.rotation.conjugate());
+    Eigen::Matrix<double, 6, 1> e;
+    e << aa.angle() * aa.axis(), cam.cam_from_world.translation - truth.translation;
+    if (c == 0) {
+      EXPECT_LT(e.norm(), 1e-9);
+      continue;
+    }
+    const double chi2 = e.dot(cam.pose_covariance.ldlt().solve(e));
+    EXPECT_LT(chi2, 40.0) << cam.camera.id << " pose error " << e.transpose();
+    const double sd_fx = cam.intrinsics_stddev[0];
+    EXPECT_LT(std::abs(cam.intrinsics.fx - wand->cameras[c].intrinsics.fx), 5.0 * sd_fx)
+        << cam.camera.id;
+  }
+  // string.hangings lists one hanging; OBS.csv uses hanging 1: refused naming the line.
+  Dataset two = wand->dataset;
+  two.rig.string.hanging_motions = {StringMotion::kFree};
+  two.points.back().hanging = HangingId(1);
+  WriteDataset("obs2.csv", "rig2.yaml", two);
+  const RunResult bad = Solve(Path("obs2.csv"), Path("rig2.yaml"));
+  EXPECT_EQ(bad.exit_code, 1) << bad.output;
+  EXPECT_NE(bad.output.find("hanging 1 has no entry in the rig's string.hangings"),
+            std::string::npos)
+      << bad.output;
+  EXPECT_NE(bad.output.find("obs2.csv:"), std::string::npos) << bad.output;
+  // An unknown motion names the key.
+  WriteFile("rig3.yaml",
+            "string:\n  bead_distances_m: [0, 0.2, 0.5]\n  motion: flying\ncameras:\n  - id: "
+            "cam0\n    image_size: [1280, 1024]\n");
+  const RunResult motion = Solve(Path("obs.csv"), Path("rig3.yaml"));
+  EXPECT_EQ(motion.exit_code, 1) << motion.output;
+  EXPECT_NE(motion.output.find("string.motion must be fixed_point"), std::string::npos)
+      << motion.output;
 }
 
 }  // namespace

@@ -566,9 +566,13 @@ void AssembleCalibration(const std::vector<Rigid3d>& cam_from_bundle, PipelineSt
       cal.cameras.push_back(UncalibratedCamera(c, state));
     }
   }
-  // Fixed points in the order of the hanging ids (the bundle's order).
-  for (const Eigen::Vector3d& fp : state->problem.fixed_points)
-    cal.fixed_points_world.push_back(fp);
+  // Fixed points in the order of the hanging ids (the bundle's order); a free wand's hanging has
+  // none (it is left out).
+  for (size_t h = 0; h < state->problem.fixed_points.size(); ++h) {
+    if (!state->problem.IsFree(static_cast<int>(h))) {
+      cal.fixed_points_world.push_back(state->problem.fixed_points[h]);
+    }
+  }
   cal.world_frame = out.world_frame.description + "; pose uncertainties are relative to camera '" +
                     state->names[out.gauge_camera] + "' (the gauge of the bundle adjustment)";
   if (state->problem.continuous_time && state->problem.time_reference_camera >= 0) {
