@@ -3,7 +3,8 @@
 // printing tables: accuracy against the Cramér-Rao bound on simulated 8-camera rooms (one and
 // four hangings, with and without 2 % outliers), reported standard deviations against the
 // empirical spread over seeds, bead spacing from free triangulation, and speed and memory of
-// 16 cameras x N instants x 5 beads for N, 2N, 4N.
+// 16 cameras x N instants x 5 beads for N, 2N, 4N; a free-moving wand (string.motion: free) in
+// an 8-camera room (--section wand).
 //
 // usage: network_bundle_benchmark [--seeds S] [--first-seed S0] [--instants N]
 //                                 [--speed-instants N] [--section accuracy|speed|all]
@@ -11,6 +12,8 @@
 //                                 [--linear-solver sparse|dense|iterative]
 //                                 [--section time|time-speed] [--time-seeds S]
 //                                 [--time-instants N] [--time-speed-instants N]
+//                                 [--section wand] [--wand-seeds S] [--wand-instants N]
+//                                 [--wand-cameras C]
 #include <sys/resource.h>
 
 #include <Eigen/Geometry>
@@ -55,6 +58,9 @@ struct Args {
   int time_seeds = 3;              // --time-seeds: seeds per case of the time section.
   int time_instants = 300;         // --time-instants.
   int time_speed_instants = 3000;  // --time-speed-instants.
+  int wand_seeds = 5;              // --wand-seeds.
+  int wand_instants = 1500;        // --wand-instants.
+  int wand_cameras = 8;            // --wand-cameras.
 };
 
 double PeakRssMb() {
@@ -681,6 +687,78 @@ void PrintTimeSpeed(const Args& args) {
   std::printf("(ratio: bundle seconds over the synchronized model's on synchronized data)\n");
 }
 
+// A free wand (3 beads over 0.5 m, 0.3 px) in a room of cameras: errors of every camera's
+// intrinsics and pose relative to camera 0 against the reported covariance (mean z^2; 1 when
+// the covariance is right), the largest rotation and centre errors, and the time.
+void PrintWand(const Args& args) {
+  std::printf("\n== Free wand: %d cameras, %d instants, 3 beads over 0.5 m, 0.3 px ==\n",
+              args.wand_cameras, args.wand_instants);
+  std::printf("%5s %8s %8s %9s %9s %9s %9s %8s %8s %8s %8s\n", "seed", "instants", "z2 pose",
+              "z2 all", "rot deg", "rot sd", "ctr mm", "ctr sd", "df/f %", "init s", "total s");
+  for (int seed = args.first_seed; seed < args.first_seed + args.wand_seeds; ++seed) {
+    StatusOr<sim::WandSimulation> wand = sim::SimulateWand(
+        testing::WandRoom(args.wand_cameras, args.wand_instants, 0.3, static_cast<uint64_t>(seed)));
+    if (!wand.ok()) {
+      std::printf("%5d simulation failed: %s\n", seed, wand.status().ToString().c_str());
+      continue;
+    }
+    NetworkCalibrationOptions options;
+    options.bundle.num_threads = args.threads;
+    options.init.num_threads = args.threads;
+    const auto t0 = std::chrono::steady_clock::now();
+    StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(wand->dataset, options);
+    const double total =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!r.ok()) {
+      std::printf("%5d failed: %s\n", seed, r.status().ToString().c_str());
+      continue;
+    }
+    const int gauge = r->gauge_camera;
+    const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), gauge);
+    const BundleProblem est = testing::InGaugeFrame(r->problem, gauge);
+    double z2_pose = 0, z2_all = 0, rot_max = 0, rot_sd = 0, ctr_max = 0, ctr_sd = 0, df = 0;
+    int n_pose = 0, n_all = 0;
+    for (size_t c = 0; c < est.cameras.size(); ++c) {
+      if (!est.cameras[c].active) continue;
+      const auto e = testing::CameraErrors(est.cameras[c], truth.cameras[c]);
+      for (int k = 0; k < kNumCameraParams; ++k) {
+        const double sd = r->covariance.StdDev(static_cast<int>(c), k);
+        if (!(sd > 0.0)) continue;
+        z2_all += e[k] * e[k] / (sd * sd);
+        ++n_all;
+        if (k >= kParamRx) {
+          z2_pose += e[k] * e[k] / (sd * sd);
+          ++n_pose;
+        }
+      }
+      df = std::max(df, 100.0 * std::abs(e[kParamFx]) / truth.cameras[c].intrinsics.fx);
+      if (static_cast<int>(c) == gauge) continue;
+      const Rigid3d& te = est.cameras[c].cam_from_world;
+      const Rigid3d& tt = truth.cameras[c].cam_from_world;
+      rot_max = std::max(
+          rot_max, Eigen::AngleAxisd(te.rotation * tt.rotation.conjugate()).angle() / kDegToRad);
+      ctr_max =
+          std::max(ctr_max, 1e3 * (te.Inverse().translation - tt.Inverse().translation).norm());
+      const Eigen::Matrix<double, 6, 6> pc = r->covariance.PoseCovariance(static_cast<int>(c));
+      const Eigen::Matrix3d rt = tt.RotationMatrix().transpose();
+      Eigen::Matrix<double, 3, 6> jc;
+      jc << -rt * CrossProductMatrix(tt.translation), -rt;
+      rot_sd = std::max(rot_sd, std::sqrt(pc.topLeftCorner<3, 3>().trace()) / kDegToRad);
+      ctr_sd = std::max(ctr_sd, 1e3 * std::sqrt((jc * pc * jc.transpose()).trace()));
+    }
+    int instants = 0;
+    for (char o : r->problem.ObservedInstants()) instants += o;
+    std::printf("%5d %8d %8.2f %9.2f %9.4f %9.4f %9.2f %8.2f %8.3f %8.2f %8.2f\n", seed, instants,
+                n_pose ? z2_pose / n_pose : std::nan(""), n_all ? z2_all / n_all : std::nan(""),
+                rot_max, rot_sd, ctr_max, ctr_sd, df, r->init_seconds, total);
+    if (args.verbose) std::printf("    %s\n", r->calibration.message.c_str());
+  }
+  std::printf(
+      "(z2: mean squared error / reported sd over the pose parameters, and over all estimated "
+      "parameters; rot, ctr: largest rotation and centre error relative to the gauge camera, "
+      "and the largest reported sd (rms over the 3 axes); df/f: largest focal length error)\n");
+}
+
 }  // namespace
 }  // namespace plumb
 
@@ -719,13 +797,20 @@ int main(int argc, char** argv) {
       args.time_instants = std::atoi(next());
     } else if (a == "--time-speed-instants") {
       args.time_speed_instants = std::atoi(next());
+    } else if (a == "--wand-seeds") {
+      args.wand_seeds = std::atoi(next());
+    } else if (a == "--wand-instants") {
+      args.wand_instants = std::atoi(next());
+    } else if (a == "--wand-cameras") {
+      args.wand_cameras = std::atoi(next());
     } else {
       std::fprintf(
           stderr,
           "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
           "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
           "[--speed-single] [--linear-solver sparse|dense|iterative] [--section time|time-speed] "
-          "[--time-seeds S] [--time-instants N] [--time-speed-instants N]\n",
+          "[--time-seeds S] [--time-instants N] [--time-speed-instants N] [--section wand] "
+          "[--wand-seeds S] [--wand-instants N] [--wand-cameras C]\n",
           argv[0]);
       return 2;
     }
@@ -739,5 +824,6 @@ int main(int argc, char** argv) {
   if (args.section == "accuracy" || args.section == "all") plumb::PrintAccuracy(args);
   if (args.section == "time" || args.section == "all") plumb::PrintTime(args);
   if (args.section == "time-speed" || args.section == "all") plumb::PrintTimeSpeed(args);
+  if (args.section == "wand" || args.section == "all") plumb::PrintWand(args);
   return 0;
 }
