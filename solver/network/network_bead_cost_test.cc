@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // The hand-written Jacobian of NetworkViewCost against autodiff of the shared bead functor
 // (BeadReprojectionError) and against numeric differentiation (ceres::GradientChecker), with
-// and without distortion and skew, and with beads switched off.
+// and without distortion and skew, with beads switched off, and in the free wand's form.
 #include "solver/network/network_bead_cost.h"
 
 #include <ceres/gradient_checker.h>
@@ -163,6 +163,44 @@ TEST(NetworkViewCost, RefusesPointsBehindTheCamera) {
   const std::vector<double*> blocks = p.Blocks();
   double r[8];
   EXPECT_FALSE(cost.Evaluate(blocks.data(), r, nullptr));
+}
+
+// The free-wand form (one instant block: origin then direction): the same residuals as the
+// three-block form at the same numbers, its Jacobian accepted by numeric differentiation on
+// Euclidean x sphere, a disabled bead contributing nothing.
+TEST(NetworkViewCost, WandFormMatchesTheThreeBlockFormAndItsJacobianChecks) {
+  std::mt19937 rng(8);
+  Params p = RandomParams(&rng, true, true);
+  NetworkViewCost three(Beads(3));
+  NetworkViewCost wand(Beads(3), /*free_wand=*/true);
+  double instant[6] = {p.fp[0], p.fp[1], p.fp[2], p.dir[0], p.dir[1], p.dir[2]};
+  const std::vector<double*> blocks3 = p.Blocks();
+  const std::vector<double*> blocks2 = {p.camera, instant};
+  double r3[8], r2[8];
+  ASSERT_TRUE(three.Evaluate(blocks3.data(), r3, nullptr));
+  ASSERT_TRUE(wand.Evaluate(blocks2.data(), r2, nullptr));
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(r2[k], r3[k]) << k;
+
+  ceres::ProductManifold<ceres::EuclideanManifold<10>, ceres::EigenQuaternionManifold,
+                         ceres::EuclideanManifold<3>>
+      camera_manifold;
+  ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>> instant_manifold;
+  std::vector<const ceres::Manifold*> manifolds = {&camera_manifold, &instant_manifold};
+  ceres::NumericDiffOptions numeric;
+  ceres::GradientChecker checker(&wand, &manifolds, numeric);
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(blocks2.data(), 1e-5, &results)) << results.error_log;
+
+  wand.SetEnabled(2, false);
+  std::vector<double> j_cam(8 * kCameraBlockSize, 1.0), j_instant(8 * 6, 1.0);
+  double* jacobians[2] = {j_cam.data(), j_instant.data()};
+  ASSERT_TRUE(wand.Evaluate(blocks2.data(), r2, jacobians));
+  EXPECT_EQ(r2[4], 0.0);
+  EXPECT_EQ(r2[5], 0.0);
+  for (int row = 4; row < 6; ++row) {
+    for (int col = 0; col < 6; ++col) EXPECT_EQ(j_instant[row * 6 + col], 0.0);
+  }
+  EXPECT_NE(j_instant[0], 0.0);
 }
 
 // The continuous-time cost: its Jacobians (camera, fixed point, direction, time block) against
