@@ -764,45 +764,36 @@ void PrintWand(const Args& args) {
 
 int main(int argc, char** argv) {
   plumb::Args args;
+  // The integer flags, each with its value.
+  const std::map<std::string, int*> int_flags = {
+      {"--seeds", &args.seeds},
+      {"--instants", &args.instants},
+      {"--speed-instants", &args.speed_instants},
+      {"--threads", &args.threads},
+      {"--init-instants", &args.init_instants},
+      {"--first-seed", &args.first_seed},
+      {"--config", &args.only_config},
+      {"--time-seeds", &args.time_seeds},
+      {"--time-instants", &args.time_instants},
+      {"--time-speed-instants", &args.time_speed_instants},
+      {"--wand-seeds", &args.wand_seeds},
+      {"--wand-instants", &args.wand_instants},
+      {"--wand-cameras", &args.wand_cameras}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--seeds") {
-      args.seeds = std::atoi(next());
-    } else if (a == "--instants") {
-      args.instants = std::atoi(next());
-    } else if (a == "--speed-instants") {
-      args.speed_instants = std::atoi(next());
-    } else if (a == "--threads") {
-      args.threads = std::atoi(next());
-    } else if (a == "--init-instants") {
-      args.init_instants = std::atoi(next());
+    if (auto flag = int_flags.find(a); flag != int_flags.end()) {
+      *flag->second = std::atoi(next());
     } else if (a == "--init-tolerance") {
       args.init_tolerance = std::atof(next());
     } else if (a == "--linear-solver") {
       args.linear_solver = next();
     } else if (a == "--speed-single") {
       args.speed_single = true;
-    } else if (a == "--first-seed") {
-      args.first_seed = std::atoi(next());
-    } else if (a == "--config") {
-      args.only_config = std::atoi(next());
     } else if (a == "--verbose") {
       args.verbose = true;
     } else if (a == "--section") {
       args.section = next();
-    } else if (a == "--time-seeds") {
-      args.time_seeds = std::atoi(next());
-    } else if (a == "--time-instants") {
-      args.time_instants = std::atoi(next());
-    } else if (a == "--time-speed-instants") {
-      args.time_speed_instants = std::atoi(next());
-    } else if (a == "--wand-seeds") {
-      args.wand_seeds = std::atoi(next());
-    } else if (a == "--wand-instants") {
-      args.wand_instants = std::atoi(next());
-    } else if (a == "--wand-cameras") {
-      args.wand_cameras = std::atoi(next());
     } else {
       std::fprintf(
           stderr,
@@ -815,7 +806,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (args.seeds < 1 || args.instants < 10 || args.speed_instants < 10) {
+  if (args.seeds < 1 || args.instants < 10 || args.speed_instants < 10 || args.wand_seeds < 1 ||
+      args.wand_instants < 10 || args.wand_cameras < 2) {
     std::fprintf(stderr, "bad arguments\n");
     return 2;
   }
