@@ -175,7 +175,7 @@ TEST(SceneTest, PointsBeyondTheLensModelAreNotProjected) {
 
 TEST(SceneTest, NearerBeadHidesTheBeadBehindIt) {
   const SimCamera c = TestCamera();
-  BeadString string{{0.25, 0.5, 0.75}, StringMotion::kFixedPoint, {}};
+  BeadString string{{0.25, 0.5, 0.75}, plumb::StringMotion::kFixedPoint, {}};
   StringPose pose;
   pose.fixed_point_world = Eigen::Vector3d(3.0, 0.0, 0.0);
   pose.direction_world = Eigen::Vector3d(-1.0, 0.0, 0.0);  // Pointing straight at the camera.
