@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "solver/camera_model.h"
+#include "solver/io/rig_yaml.h"
 #include "solver/io/text_file.h"
 #include "solver/io/yaml_options.h"
 #include "solver/math/robust_loss.h"
@@ -277,16 +278,21 @@ const OptionTable<LcmConfig>& LcmTable() {
 }
 
 const OptionTable<BeadString>& StringTable() {
-  static const auto* table =
-      &(*new OptionTable<BeadString>())
-           .Numbers("bead_distances_m", &BeadString::bead_distances_m, io::ListSize{}, Range{},
-                    "metres from the fixed point, strictly increasing (role all/solver)")
-           .Check([](const YamlValue& map, BeadString* s) -> Status {
-             const YamlNode* d = map.node().Find("bead_distances_m");
-             if (d == nullptr || d->IsNull()) return Status::Ok();
-             const Status valid = s->Check();
-             return valid.ok() ? valid : map.Entry(*d).Context(valid);
-           });
+  static const auto* table = [] {
+    auto* t =
+        &(*new OptionTable<BeadString>())
+             .Numbers("bead_distances_m", &BeadString::bead_distances_m, io::ListSize{}, Range{},
+                      "metres from the fixed point (of a wand: from bead 0), strictly "
+                      "increasing (role all/solver)");
+    AddStringMotionKeys(t);  // motion: fixed_point | free, hangings: [...], as in RIG.yaml.
+    t->Check([](const YamlValue& map, BeadString* s) -> Status {
+      const YamlNode* d = map.node().Find("bead_distances_m");
+      if (d == nullptr || d->IsNull()) return Status::Ok();
+      const Status valid = s->Check();
+      return valid.ok() ? valid : map.Entry(*d).Context(valid);
+    });
+    return t;
+  }();
   return *table;
 }
 

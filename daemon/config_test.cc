@@ -135,6 +135,23 @@ TEST(ConfigTest, SolverRoleNeedsTheRigButNoBackend) {
   EXPECT_EQ(c->cameras[1].height, 480);
 }
 
+// A room calibrated with a hand-held wand (or mixed hangings): the string keys of RIG.yaml.
+TEST(ConfigTest, StringMotionAsInRigYaml) {
+  std::string wand = kSolverConfig;
+  wand.replace(wand.find("[0.2, 0.4, 0.6]}"), 16, "[0, 0.25, 0.5], motion: free}");
+  const StatusOr<DaemonConfig> c = ParseConfig(wand, "test.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->string.motion, StringMotion::kFree);
+  std::string mixed = kSolverConfig;
+  mixed.replace(mixed.find("]}"), 2, "], hangings: [{motion: fixed_point}, {motion: free}]}");
+  const StatusOr<DaemonConfig> m = ParseConfig(mixed, "test.yaml");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->string.MotionOf(0), StringMotion::kFixedPoint);
+  EXPECT_EQ(m->string.MotionOf(1), StringMotion::kFree);
+  ExpectError("string: {bead_distances_m: [0.2, 0.4], motion: wobbly}\n", "string.motion",
+              "fixed_point");
+}
+
 TEST(ConfigTest, CameraStreamFields) {
   const StatusOr<DaemonConfig> c = ParseConfig(R"(
 string: {bead_distances_m: [0, 0.5, 1.0]}

@@ -180,26 +180,14 @@ const io::OptionTable<CameraInfo>& CameraTable() {
 }
 
 const io::OptionTable<BeadString>& StringTable() {
-  static const auto* table =
-      &(*new io::OptionTable<BeadString>())
-           .Numbers("bead_distances_m", &BeadString::bead_distances_m, io::ListSize{}, io::Range{},
-                    "metres from the fixed point, strictly increasing")
-           .Required()
-           .Custom(
-               "motion",
-               [](const io::YamlValue& v, BeadString* s) -> Status {
-                 PLUMB_ASSIGN_OR_RETURN(s->motion, ReadMotion(v));
-                 return Status::Ok();
-               },
-               [](const BeadString& s) {
-                 return s.motion == StringMotion::kFree ? std::string("free") : std::string();
-               },
-               "fixed_point (default: a string swinging from a fixed point) or free (a "
-               "hand-held wand: distances from bead 0)")
-           .Custom(
-               "hangings", &ReadHangings, [](const BeadString&) { return std::string(); },
-               "per hanging (OBS.csv hanging h = entry h): [{motion: free}, {motion: "
-               "fixed_point}, ...]; overrides motion");
+  static const auto* table = [] {
+    auto* t = &(*new io::OptionTable<BeadString>())
+                   .Numbers("bead_distances_m", &BeadString::bead_distances_m, io::ListSize{},
+                            io::Range{}, "metres from the fixed point, strictly increasing")
+                   .Required();
+    AddStringMotionKeys(t);
+    return t;
+  }();
   return *table;
 }
 
@@ -234,6 +222,25 @@ StatusOr<Rig> ParseRig(const std::string& text, const std::string& source, bool 
 }
 
 }  // namespace
+
+void AddStringMotionKeys(io::OptionTable<BeadString>* table) {
+  table
+      ->Custom(
+          "motion",
+          [](const io::YamlValue& v, BeadString* s) -> Status {
+            PLUMB_ASSIGN_OR_RETURN(s->motion, ReadMotion(v));
+            return Status::Ok();
+          },
+          [](const BeadString& s) {
+            return s.motion == StringMotion::kFree ? std::string("free") : std::string();
+          },
+          "fixed_point (default: a string swinging from a fixed point) or free (a hand-held "
+          "wand: distances from bead 0)")
+      .Custom(
+          "hangings", &ReadHangings, [](const BeadString&) { return std::string(); },
+          "per hanging (OBS.csv hanging h = entry h): [{motion: free}, {motion: fixed_point}, "
+          "...]; overrides motion");
+}
 
 StatusOr<Rig> ParseRigYaml(const std::string& text, const std::string& source) {
   return ParseRig(text, source, /*require_string=*/true);

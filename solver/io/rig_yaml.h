@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "solver/dataset.h"
+#include "solver/io/yaml_options.h"
 #include "solver/status.h"
 
 namespace plumb {
@@ -35,6 +36,10 @@ StatusOr<std::vector<CameraInfo>> ReadRigCamerasYaml(const std::string& path);
 
 // The RIG.yaml text of `rig` (reads back to the same rig, distances bit-exact).
 std::string RigToYaml(const Rig& rig);
+
+// Adds RIG.yaml's `string.motion` and `string.hangings` keys to a table of the string (plumbd's
+// config reads its `string` section with the same keys and rules).
+void AddStringMotionKeys(io::OptionTable<BeadString>* table);
 Status WriteRigYaml(const std::string& path, const Rig& rig);
 
 }  // namespace plumb
