@@ -299,7 +299,10 @@ TEST_F(AravisRoomTest, FourCamerasOverGigEVisionAreSynchronizedTrackedAndCalibra
         p.instant = InstantId(synced_of_frame.at(o.frame_sequence));
         p.bead = b.bead;
         p.uv = b.uv;
-        p.time_ns = o.timestamp_ns;
+        // No time_ns: the cameras are triggered, and the fake cameras' stamps are the host's
+        // arrival times, whose jitter on a loaded machine (milliseconds) the continuous-time
+        // model would take for real exposure times of a moving string (a mirrored camera in 3
+        // of 4 loaded runs). The instants of the trigger are the synchronization.
         dataset.points.push_back(p);
       }
     }
