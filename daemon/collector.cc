@@ -17,6 +17,9 @@ namespace {
 // A stepped-back clock's later timestamps land this much after its earlier ones (the backwards
 // jump seen undercounts the step by the time between the two frames).
 constexpr int64_t kStepGapNs = 100'000'000;
+// Stamps, shifts and arrival times beyond 2^61 ns (2043) are corrupt: refused before any sum
+// of them could overflow int64.
+constexpr int64_t kMaxPlausibleNs = int64_t{1} << 61;
 // Nearest grouping: observations of one camera that measure its frame period, and the most that
 // wait meanwhile.
 constexpr size_t kPeriodSamples = 16;
@@ -109,6 +112,12 @@ bool Collector::CheckClock(int camera, int64_t arrival_us, BeadObservation* o) {
   ClockState& c = clocks_[static_cast<size_t>(camera)];
   const int64_t stamp = o->timestamp_ns;
   const std::string& id = o->camera_id;
+  if (stamp >
+      kMaxPlausibleNs) {  // Past the year 2043: a corrupt stamp (its shifts would overflow).
+    warnings_.push_back("camera '" + id + "': timestamp " + std::to_string(stamp) +
+                        " ns is implausible: the observation is kept out");
+    return false;
+  }
   if (c.seen && stamp < c.max_stamp - kClockStepNs) {
     // Stepped back. A step of the same size seen by another camera is the same step (the host
     // clock): the same shift keeps the cameras aligned.
@@ -120,6 +129,11 @@ bool Collector::CheckClock(int camera, int64_t arrival_us, BeadObservation* o) {
       }
     }
     if (step < 0) {
+      if (c.shift_ns + delta + kStepGapNs > kMaxPlausibleNs) {
+        warnings_.push_back("camera '" + id + "': clock stepped back beyond any plausible time: " +
+                            "the observation is kept out");
+        return false;
+      }
       steps_.push_back({delta, c.shift_ns + delta + kStepGapNs});
       step = static_cast<int>(steps_.size()) - 1;
       ++counters_.clock_steps;
@@ -149,7 +163,7 @@ bool Collector::CheckClock(int camera, int64_t arrival_us, BeadObservation* o) {
   c.last_stamp = stamp;
   c.max_stamp = std::max(c.max_stamp, stamp);
   o->timestamp_ns = stamp + c.shift_ns;
-  if (arrival_us < 0) return true;
+  if (arrival_us < 0 || arrival_us > kMaxPlausibleNs / 1000) return true;  // Unknown arrival.
   int64_t arrival = arrival_us * 1000;
   if (max_arrival_ns_ != INT64_MIN && arrival < max_arrival_ns_ - kClockStepNs) {
     arrival_shift_ns_ += max_arrival_ns_ - arrival + kStepGapNs;  // The host clock stepped back.

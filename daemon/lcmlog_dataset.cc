@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <climits>
+#include <cmath>
 #include <fstream>
 
 #include "daemon/collector.h"
@@ -26,18 +27,22 @@ namespace {
 // in plumbd's own log or lcm-logger's), so that the collector can check the cameras' clocks
 // against them; a log written by a tool with made-up event times is read without that check.
 bool ReceiveTimesAdvance(const EventLogContents& log, const std::string& channel) {
-  int64_t t0 = INT64_MAX, t1 = INT64_MIN, s0 = INT64_MAX, s1 = INT64_MIN;
+  // In double: a log's times are any int64 (a corrupt or hostile file), whose ns or differences
+  // overflow int64.
+  double t0 = HUGE_VAL, t1 = -HUGE_VAL, s0 = HUGE_VAL, s1 = -HUGE_VAL;
   for (const LogEvent& e : log.events) {
     if (!channel.empty() && e.channel != channel) continue;
     auto m = DecodeBeadObservation(e.data.data(), static_cast<int>(e.data.size()));
     if (!m.ok()) continue;
-    t0 = std::min(t0, e.timestamp_us * 1000);
-    t1 = std::max(t1, e.timestamp_us * 1000);
-    s0 = std::min(s0, m->timestamp_ns);
-    s1 = std::max(s1, m->timestamp_ns);
+    const double t = 1000.0 * static_cast<double>(e.timestamp_us);
+    const double stamp = static_cast<double>(m->timestamp_ns);
+    t0 = std::min(t0, t);
+    t1 = std::max(t1, t);
+    s0 = std::min(s0, stamp);
+    s1 = std::max(s1, stamp);
   }
   if (t1 < t0 || s1 <= s0) return false;
-  return static_cast<double>(t1 - t0) >= 0.5 * static_cast<double>(s1 - s0);
+  return t1 - t0 >= 0.5 * (s1 - s0);
 }
 
 }  // namespace
