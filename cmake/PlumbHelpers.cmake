@@ -67,14 +67,11 @@ function(plumb_install_public_headers)
   endforeach()
 endfunction()
 
-# plumb_add_folder_library(NAME plumb_x DIRS . sub ... LINK_PUBLIC ... LINK_PRIVATE ...
-#                          [PUBLIC_HEADERS a.h sub/b.h ...])
-# Globs the library sources of a folder (everything but *_test.cc / *_benchmark.cc / *_main.cc)
-# and registers one gtest per *_test.cc and one benchmark per *_benchmark.cc; installs the
-# library and its PUBLIC_HEADERS (plumb_install_public_headers).
-function(plumb_add_folder_library)
-  cmake_parse_arguments(ARG "" "NAME" "DIRS;LINK_PUBLIC;LINK_PRIVATE;TEST_LINK;PUBLIC_HEADERS"
-                        ${ARGN})
+# plumb_glob_folder(DIRS . sub ... SOURCES var TESTS var BENCHMARKS var)
+# Sorts the *.cc of folders (relative to the current one) into library sources, tests
+# (*_test.cc) and benchmarks (*_benchmark.cc); *_main.cc files belong to no library.
+function(plumb_glob_folder)
+  cmake_parse_arguments(ARG "" "SOURCES;TESTS;BENCHMARKS" "DIRS" ${ARGN})
   set(sources)
   set(tests)
   set(benchmarks)
@@ -90,6 +87,34 @@ function(plumb_add_folder_library)
       endif()
     endforeach()
   endforeach()
+  set(${ARG_SOURCES} ${sources} PARENT_SCOPE)
+  set(${ARG_TESTS} ${tests} PARENT_SCOPE)
+  set(${ARG_BENCHMARKS} ${benchmarks} PARENT_SCOPE)
+endfunction()
+
+# plumb_add_tests_and_benchmarks(TESTS a_test.cc ... BENCHMARKS b_benchmark.cc ... LINK libs...)
+# One gtest per test file (when PLUMB_BUILD_TESTS) and one benchmark per benchmark file.
+function(plumb_add_tests_and_benchmarks)
+  cmake_parse_arguments(ARG "" "" "TESTS;BENCHMARKS;LINK" ${ARGN})
+  if(PLUMB_BUILD_TESTS)
+    foreach(t ${ARG_TESTS})
+      plumb_add_gtest(SOURCE ${t} LINK ${ARG_LINK})
+    endforeach()
+  endif()
+  foreach(b ${ARG_BENCHMARKS})
+    plumb_add_benchmark(SOURCE ${b} LINK ${ARG_LINK})
+  endforeach()
+endfunction()
+
+# plumb_add_folder_library(NAME plumb_x DIRS . sub ... LINK_PUBLIC ... LINK_PRIVATE ...
+#                          [PUBLIC_HEADERS a.h sub/b.h ...])
+# Globs the library sources of a folder (plumb_glob_folder) and registers one gtest per
+# *_test.cc and one benchmark per *_benchmark.cc; installs the library and its PUBLIC_HEADERS
+# (plumb_install_public_headers).
+function(plumb_add_folder_library)
+  cmake_parse_arguments(ARG "" "NAME" "DIRS;LINK_PUBLIC;LINK_PRIVATE;TEST_LINK;PUBLIC_HEADERS"
+                        ${ARGN})
+  plumb_glob_folder(DIRS ${ARG_DIRS} SOURCES sources TESTS tests BENCHMARKS benchmarks)
   add_library(${ARG_NAME} ${sources})
   add_library(plumb::${ARG_NAME} ALIAS ${ARG_NAME})
   target_include_directories(${ARG_NAME} PUBLIC
@@ -99,12 +124,6 @@ function(plumb_add_folder_library)
   plumb_target_warnings(${ARG_NAME})
   install(TARGETS ${ARG_NAME} EXPORT plumbTargets)
   plumb_install_public_headers(HEADERS ${ARG_PUBLIC_HEADERS})
-  if(PLUMB_BUILD_TESTS)
-    foreach(t ${tests})
-      plumb_add_gtest(SOURCE ${t} LINK ${ARG_NAME} ${ARG_TEST_LINK})
-    endforeach()
-  endif()
-  foreach(b ${benchmarks})
-    plumb_add_benchmark(SOURCE ${b} LINK ${ARG_NAME} ${ARG_TEST_LINK})
-  endforeach()
+  plumb_add_tests_and_benchmarks(TESTS ${tests} BENCHMARKS ${benchmarks}
+                                 LINK ${ARG_NAME} ${ARG_TEST_LINK})
 endfunction()
