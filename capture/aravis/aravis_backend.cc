@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "capture/device_clock.h"
+#include "capture/frame_accounting.h"
 #include "solver/io/text_file.h"
 #include "solver/io/yaml_options.h"
 #include "solver/logging.h"
@@ -358,10 +359,9 @@ class AravisSourceImpl : public AravisSource {
     }
     {
       std::lock_guard<std::mutex> stats_lock(stats_mutex_);
-      stats_ = CaptureStats();
       stream_ = stream;
     }
-    unwrapper_ = CounterUnwrapper(extended_ids_ ? 64 : 16, !extended_ids_);
+    accounting_.Restart(extended_ids_ ? 64 : 16, !extended_ids_);
     clock_.Reset();
     arv_camera_start_acquisition(camera_, &error);
     if (error != nullptr) {
@@ -396,10 +396,7 @@ class AravisSourceImpl : public AravisSource {
         }
         if (control_lost_) return Unavailable(Name() + " stopped answering (control channel lost)");
         if (MonotonicNowNs() < deadline) continue;
-        {
-          std::lock_guard<std::mutex> lock(stats_mutex_);
-          ++stats_.timeouts;
-        }
+        accounting_.CountTimeout();
         return DeadlineExceeded(Name() + ": no frame within " + std::to_string(timeout.count()) +
                                 " ms");
       }
@@ -411,25 +408,13 @@ class AravisSourceImpl : public AravisSource {
         // Vision) is counted as incomplete, but must not move the counter: unwrapped, 0 reads as
         // a jump to the wrap point that counts the ids up to it as dropped and makes every later
         // frame "late" (seen under load: 135 frames accounted for a span of 42).
-        {
-          std::lock_guard<std::mutex> lock(stats_mutex_);
-          ++stats_.frames_incomplete;
-        }
+        accounting_.CountIncomplete();
         arv_stream_push_buffer(stream_, buffer);
         continue;
       }
-      uint64_t gap = 0;
-      bool late = false;
-      const uint64_t sequence = unwrapper_.Unwrap(frame_id, &gap, &late);
-      {
-        std::lock_guard<std::mutex> lock(stats_mutex_);
-        stats_.frames_dropped += gap;
-        // A late frame (emitted after newer ones, typically once its packets timed out) was
-        // counted as dropped by the gap its absence left: it is accounted for here instead.
-        if (late && stats_.frames_dropped > 0) --stats_.frames_dropped;
-        if (status != ARV_BUFFER_STATUS_SUCCESS) ++stats_.frames_incomplete;
-      }
+      const uint64_t sequence = accounting_.Sequence(frame_id);
       if (status != ARV_BUFFER_STATUS_SUCCESS) {
+        accounting_.CountIncomplete();
         PLUMB_LOG(kDebug, kLogCategory)
             << Name() << ": frame " << sequence << " incomplete (status "
             << static_cast<int>(status) << ")";
@@ -438,17 +423,11 @@ class AravisSourceImpl : public AravisSource {
       }
       StatusOr<Frame> frame = MakeFrame(buffer, sequence);
       if (!frame.ok()) {
-        {
-          std::lock_guard<std::mutex> lock(stats_mutex_);
-          ++stats_.frames_incomplete;
-        }
+        accounting_.CountIncomplete();
         arv_stream_push_buffer(stream_, buffer);
         return frame.status();
       }
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      ++stats_.frames_delivered;
-      stats_.last_sequence = frame->sequence;
-      stats_.last_timestamp_ns = frame->timestamp_ns;
+      accounting_.CountDelivered(*frame);
       return frame;
     }
   }
@@ -494,10 +473,7 @@ class AravisSourceImpl : public AravisSource {
     return Status::Ok();
   }
 
-  CaptureStats stats() const override {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    return stats_;
-  }
+  CaptureStats stats() const override { return accounting_.stats(); }
 
   AravisStreamStatistics stream_statistics() const override {
     std::lock_guard<std::mutex> lock(stats_mutex_);
@@ -968,11 +944,10 @@ class AravisSourceImpl : public AravisSource {
   size_t payload_ = 0;
   std::string genicam_format_;
   std::atomic<int64_t> last_alive_ns_{0};
-  CounterUnwrapper unwrapper_{16, true};
+  FrameAccounting accounting_;
   DeviceClockMapper clock_;
   mutable std::mutex control_mutex_;  // GenICam / GVCP access.
-  mutable std::mutex stats_mutex_;    // stats_, stream_ pointer, last statistics.
-  CaptureStats stats_;
+  mutable std::mutex stats_mutex_;    // stream_ pointer, last statistics.
   AravisStreamStatistics last_stream_statistics_;
 };
 

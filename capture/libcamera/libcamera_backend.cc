@@ -19,6 +19,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "capture/device_clock.h"
+#include "capture/frame_accounting.h"
 #include "solver/io/yaml_options.h"
 #include "solver/logging.h"
 
@@ -325,8 +326,8 @@ class LibcameraSource : public FrameSource {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       completed_.clear();
-      stats_ = CaptureStats();
     }
+    accounting_.Restart(32, false);
     int r = camera_->Start(controls_);
     if (r < 0) {
       camera_->FreeBuffers();
@@ -341,7 +342,6 @@ class LibcameraSource : public FrameSource {
       }
     }
     buffers_ = std::move(buffers);
-    unwrapper_ = CounterUnwrapper(32, false);
     running_ = true;
     return Status::Ok();
   }
@@ -366,7 +366,7 @@ class LibcameraSource : public FrameSource {
         if (completed_.empty()) {
           if (disconnected_) return Unavailable(Name() + " was disconnected");
           if (std::chrono::steady_clock::now() < deadline) continue;
-          ++stats_.timeouts;
+          accounting_.CountTimeout();
           return DeadlineExceeded(Name() + ": no frame within " + std::to_string(timeout.count()) +
                                   " ms");
         }
@@ -376,16 +376,11 @@ class LibcameraSource : public FrameSource {
       if (done.cancelled || done.frame_status == LcCompletedRequest::FrameStatus::kCancelled) {
         continue;
       }
-      uint64_t gap = 0;
-      const uint64_t sequence = unwrapper_.Unwrap(done.sequence, &gap);
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        stats_.frames_dropped += gap;
-      }
+      const uint64_t sequence = accounting_.Sequence(done.sequence);
       const auto index = static_cast<unsigned int>(done.cookie);
       if (done.frame_status == LcCompletedRequest::FrameStatus::kError ||
           index >= buffers_->maps.size()) {
-        CountIncomplete();
+        accounting_.CountIncomplete();
         PLUMB_RETURN_IF_ERROR(Requeue(index));
         continue;
       }
@@ -397,7 +392,7 @@ class LibcameraSource : public FrameSource {
                                 : static_cast<size_t>(stream_.stride) * (h - 1) +
                                       static_cast<size_t>(w) * BytesPerPixelOf(choice_.format);
       if (used < needed || used > buffers_->maps[index].size) {
-        CountIncomplete();
+        accounting_.CountIncomplete();
         PLUMB_RETURN_IF_ERROR(Requeue(index));
         return InvalidArgument(Name() + ": frame " + std::to_string(sequence) + " holds " +
                                std::to_string(used) + " bytes, but a " + stream_.size.toString() +
@@ -406,13 +401,10 @@ class LibcameraSource : public FrameSource {
       }
       StatusOr<Frame> frame = MakeFrame(index, used, sequence, done);
       if (!frame.ok()) {
-        CountIncomplete();
+        accounting_.CountIncomplete();
         return frame.status();
       }
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_.frames_delivered;
-      stats_.last_sequence = frame->sequence;
-      stats_.last_timestamp_ns = frame->timestamp_ns;
+      accounting_.CountDelivered(*frame);
       return frame;
     }
   }
@@ -431,10 +423,7 @@ class LibcameraSource : public FrameSource {
     return Status::Ok();
   }
 
-  CaptureStats stats() const override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return stats_;
-  }
+  CaptureStats stats() const override { return accounting_.stats(); }
 
  private:
   std::string Name() const { return "camera '" + info_.id + "'"; }
@@ -450,11 +439,6 @@ class LibcameraSource : public FrameSource {
   Status Requeue(unsigned int index) {
     const int r = camera_->QueueRequest(index, controls_);
     return r < 0 ? CameraError("queueRequest()", r) : Status::Ok();
-  }
-
-  void CountIncomplete() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++stats_.frames_incomplete;
   }
 
   StatusOr<Frame> MakeFrame(unsigned int index, size_t used, uint64_t sequence,
@@ -530,11 +514,10 @@ class LibcameraSource : public FrameSource {
   std::atomic<bool> running_{false};
   std::atomic<bool> disconnected_{false};
   std::shared_ptr<MappedBuffers> buffers_;
-  CounterUnwrapper unwrapper_{32, false};
-  mutable std::mutex mutex_;  // completed_, stats_.
+  FrameAccounting accounting_;
+  mutable std::mutex mutex_;  // completed_.
   std::condition_variable cv_;
   std::deque<LcCompletedRequest> completed_;
-  CaptureStats stats_;
 };
 
 }  // namespace

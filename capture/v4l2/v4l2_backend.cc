@@ -19,6 +19,7 @@
 #include <optional>
 
 #include "capture/device_clock.h"
+#include "capture/frame_accounting.h"
 #include "solver/io/yaml_options.h"
 #include "solver/logging.h"
 
@@ -360,16 +361,12 @@ class V4l2Source : public FrameSource {
       return ReleaseAfter(DeviceError("VIDIOC_STREAMON", errno), &pool);
     }
     pool_ = std::move(pool);
-    unwrapper_ = CounterUnwrapper(32, false);
+    accounting_.Restart(32, false);
     // The exposure time (100 us units), for mid-exposure timestamps; unknown without the control.
     v4l2_control exposure{V4L2_CID_EXPOSURE_ABSOLUTE, 0};
     exposure_ns_ = io_->Ioctl(fd_, VIDIOC_G_CTRL, &exposure) == 0 && exposure.value > 0
                        ? static_cast<int64_t>(exposure.value) * 100'000
                        : 0;
-    {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      stats_ = CaptureStats();
-    }
     streaming_ = true;
     return Status::Ok();
   }
@@ -391,10 +388,7 @@ class V4l2Source : public FrameSource {
       }
       if (r == 0) {
         if (MonotonicNowNs() < deadline) continue;
-        {
-          std::lock_guard<std::mutex> lock(stats_mutex_);
-          ++stats_.timeouts;
-        }
+        accounting_.CountTimeout();
         const int held = pool_->held.load();
         return DeadlineExceeded(Name() + ": no frame within " + std::to_string(timeout.count()) +
                                 " ms" +
@@ -415,15 +409,10 @@ class V4l2Source : public FrameSource {
         }
         return DeviceError("VIDIOC_DQBUF", e);
       }
-      uint64_t gap = 0;
-      const uint64_t sequence = unwrapper_.Unwrap(b.sequence, &gap);
-      {
-        std::lock_guard<std::mutex> lock(stats_mutex_);
-        stats_.frames_dropped += gap;
-      }
+      const uint64_t sequence = accounting_.Sequence(b.sequence);
       if ((b.flags & V4L2_BUF_FLAG_ERROR) != 0 ||
           (choice_.fourcc == V4L2_PIX_FMT_MJPEG && b.bytesused == 0)) {
-        CountIncomplete();
+        accounting_.CountIncomplete();
         PLUMB_RETURN_IF_ERROR(Queue(static_cast<int>(b.index)));
         continue;
       }
@@ -433,7 +422,7 @@ class V4l2Source : public FrameSource {
                                         format_.width * BytesPerFourcc(choice_.fourcc);
       if (b.bytesused < needed || b.index >= pool_->mappings.size() ||
           b.bytesused > pool_->mappings[b.index].length) {
-        CountIncomplete();
+        accounting_.CountIncomplete();
         PLUMB_RETURN_IF_ERROR(Queue(static_cast<int>(b.index)));
         return InvalidArgument(Name() + ": frame " + std::to_string(sequence) + " holds " +
                                std::to_string(b.bytesused) + " bytes, but a " +
@@ -443,14 +432,11 @@ class V4l2Source : public FrameSource {
       }
       StatusOr<Frame> frame = MakeFrame(b, sequence);
       if (!frame.ok()) {
-        CountIncomplete();
+        accounting_.CountIncomplete();
         PLUMB_RETURN_IF_ERROR(Queue(static_cast<int>(b.index)));
         return frame.status();
       }
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      ++stats_.frames_delivered;
-      stats_.last_sequence = frame->sequence;
-      stats_.last_timestamp_ns = frame->timestamp_ns;
+      accounting_.CountDelivered(*frame);
       return frame;
     }
   }
@@ -475,10 +461,7 @@ class V4l2Source : public FrameSource {
     return status;
   }
 
-  CaptureStats stats() const override {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    return stats_;
-  }
+  CaptureStats stats() const override { return accounting_.stats(); }
 
  private:
   std::string Name() const { return "camera '" + info_.id + "' (" + path_ + ")"; }
@@ -511,11 +494,6 @@ class V4l2Source : public FrameSource {
     b.index = static_cast<uint32_t>(index);
     if (io_->Ioctl(fd_, VIDIOC_QBUF, &b) != 0) return DeviceError("VIDIOC_QBUF", errno);
     return Status::Ok();
-  }
-
-  void CountIncomplete() {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.frames_incomplete;
   }
 
   StatusOr<Frame> MakeFrame(const v4l2_buffer& b, uint64_t sequence) {
@@ -643,9 +621,7 @@ class V4l2Source : public FrameSource {
   std::atomic<bool> streaming_{false};
   std::shared_ptr<BufferPool> pool_;
   std::weak_ptr<BufferPool> previous_pool_;  // Alive while frames of a stopped stream exist.
-  CounterUnwrapper unwrapper_{32, false};
-  mutable std::mutex stats_mutex_;
-  CaptureStats stats_;
+  FrameAccounting accounting_;
 };
 
 // Capture devices have VIDEO_CAPTURE and STREAMING in their device capabilities.
