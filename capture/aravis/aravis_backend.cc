@@ -198,7 +198,7 @@ std::string GvcpProbe(const std::string& ip, int64_t timeout_ms, int64_t attempt
   peer.sin_addr = address;
   // Connected, so that an ICMP port unreachable comes back as ECONNREFUSED.
   if (::connect(fd, reinterpret_cast<const sockaddr*>(&peer), sizeof(peer)) != 0) {
-    const std::string why = std::string("cannot reach the control port: ") + std::strerror(errno);
+    std::string why = std::string("cannot reach the control port: ") + std::strerror(errno);
     ::close(fd);
     return why;
   }
@@ -266,7 +266,7 @@ bool HasProperty(gpointer object, const char* name) {
   return g_object_class_find_property(G_OBJECT_GET_CLASS(object), name) != nullptr;
 }
 
-class AravisSourceImpl : public AravisSource {
+class AravisSourceImpl final : public AravisSource {
  public:
   AravisSourceImpl(ArvCamera* camera, DeviceInfo info)
       : camera_(camera), device_(arv_camera_get_device(camera)), info_(std::move(info)) {
@@ -701,8 +701,9 @@ class AravisSourceImpl : public AravisSource {
   // The ROI, checked against the sensor and read back (cameras round to their increments).
   Status SetRegion(const StreamConfig& config) {
     GError* error = nullptr;
-    if (!(config.width > 0 || config.height > 0 || config.offset_x > 0 || config.offset_y > 0))
+    if (!(config.width > 0 || config.height > 0 || config.offset_x > 0 || config.offset_y > 0)) {
       return Status::Ok();
+    }
     gint x0 = 0, y0 = 0, w0 = 0, h0 = 0;
     arv_camera_get_region(camera_, &x0, &y0, &w0, &h0, &error);
     if (error != nullptr) return CannotSet("region (reading it)", &error);
@@ -861,8 +862,9 @@ class AravisSourceImpl : public AravisSource {
                                  "' (offers: " + Join(sources) + ")");
         }
         arv_camera_set_trigger(camera_, config.trigger_source.c_str(), &error);
-        if (error != nullptr)
+        if (error != nullptr) {
           return CannotSet("hardware trigger on " + config.trigger_source, &error);
+        }
         break;
       }
     }

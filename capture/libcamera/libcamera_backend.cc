@@ -152,7 +152,7 @@ class MappedBuffers {
   std::vector<unsigned int> returned_;
 };
 
-class LibcameraSource : public FrameSource {
+class LibcameraSource final : public FrameSource {
  public:
   LibcameraSource(std::shared_ptr<LcCamera> camera, DeviceInfo info)
       : camera_(std::move(camera)), info_(std::move(info)) {
@@ -464,7 +464,8 @@ class LibcameraSource : public FrameSource {
         pixels.resize(static_cast<size_t>(w) * h);
         for (int y = 0; y < h; ++y) {
           const uint8_t* row = m.data + static_cast<size_t>(y) * stride;
-          for (int x = 0; x < w; ++x) pixels[static_cast<size_t>(y) * w + x] = row[2 * x];
+          uint8_t* out = pixels.data() + static_cast<size_t>(y) * w;
+          for (size_t x = 0; x < static_cast<size_t>(w); ++x) out[x] = row[2 * x];
         }
       } else {
         const cv::Mat encoded(1, static_cast<int>(used), CV_8UC1, const_cast<uint8_t*>(m.data));

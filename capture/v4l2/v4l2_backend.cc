@@ -200,7 +200,7 @@ Status ReadStreamOptions(const StreamConfig& config, const std::string& name,
   return table->ReadMap(config.options, name, out);
 }
 
-class V4l2Source : public FrameSource {
+class V4l2Source final : public FrameSource {
  public:
   V4l2Source(std::shared_ptr<V4l2Io> io, std::string path, int fd, DeviceInfo info)
       : io_(std::move(io)), path_(std::move(path)), fd_(fd), info_(std::move(info)) {}
@@ -214,8 +214,9 @@ class V4l2Source : public FrameSource {
   const DeviceInfo& info() const override { return info_; }
 
   Status Configure(const StreamConfig& config) override {
-    if (streaming_)
+    if (streaming_) {
       return FailedPrecondition(Name() + ": Configure() while streaming; Stop() first");
+    }
     if (config.buffer_count < 1) {
       return InvalidArgument(Name() + ": buffer_count must be >= 1, got " +
                              std::to_string(config.buffer_count));
@@ -346,8 +347,9 @@ class V4l2Source : public FrameSource {
       b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       b.memory = V4L2_MEMORY_MMAP;
       b.index = i;
-      if (io_->Ioctl(fd_, VIDIOC_QUERYBUF, &b) != 0)
+      if (io_->Ioctl(fd_, VIDIOC_QUERYBUF, &b) != 0) {
         return ReleaseAfter(DeviceError("VIDIOC_QUERYBUF", errno), &pool);
+      }
       void* address = io_->Mmap(b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
       if (address == MAP_FAILED) return ReleaseAfter(DeviceError("mmap", errno), &pool);
       pool->mappings.push_back({address, b.length});
@@ -550,7 +552,7 @@ class V4l2Source : public FrameSource {
         for (int y = 0; y < h; ++y) {
           const uint8_t* row = data + static_cast<size_t>(y) * stride;
           uint8_t* out = grey.data() + static_cast<size_t>(y) * w;
-          for (int x = 0; x < w; ++x) out[x] = row[2 * x];
+          for (size_t x = 0; x < static_cast<size_t>(w); ++x) out[x] = row[2 * x];
         }
         return Frame::FromPixels(std::move(grey), w, h, PixelFormat::kMono8);
       }
@@ -559,7 +561,7 @@ class V4l2Source : public FrameSource {
         for (int y = 0; y < h; ++y) {
           const uint8_t* row = data + static_cast<size_t>(y) * stride;
           uint8_t* o = out.data() + static_cast<size_t>(y) * w * 3;
-          for (int x = 0; x < w; ++x) {
+          for (size_t x = 0; x < static_cast<size_t>(w); ++x) {
             o[3 * x] = row[3 * x + 2];
             o[3 * x + 1] = row[3 * x + 1];
             o[3 * x + 2] = row[3 * x];

@@ -343,6 +343,7 @@ class OptionTable {
   OptionTable& Choice(const char* key, F field, const std::vector<std::string>& names,
                       const char* help) {
     std::vector<std::pair<std::string, std::string>> pairs;
+    pairs.reserve(names.size());
     for (const std::string& n : names) pairs.emplace_back(n, n);
     return Enum(key, field, std::move(pairs), help);
   }
