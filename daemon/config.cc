@@ -394,7 +394,11 @@ const OptionTable<SolverConfig>& SolverTable() {
            .Int("max_iterations", &SolverConfig::max_iterations, IntRange::Closed(1, 100000),
                 "iterations of each optimisation")
            .Int("num_threads", &SolverConfig::num_threads, IntRange::Closed(1, 256),
-                "solver threads");
+                "solver threads")
+           .Choice("timing", &SolverConfig::timing, {"auto", "synchronized", "continuous"},
+                   "the bundle's time model: synchronized (triggered cameras), continuous "
+                   "(free-running: clock offsets and line delays estimated), auto (synchronized "
+                   "when every camera is triggered)");
   return *table;
 }
 
@@ -590,6 +594,26 @@ StatusOr<DaemonConfig> ParseConfig(const std::string& yaml_text, const std::stri
   PLUMB_RETURN_IF_ERROR(ConfigTable().Read(top, &config));
   PLUMB_RETURN_IF_ERROR(CheckRole(top, &config));
   return config;
+}
+
+std::string ResolveSolverTiming(const DaemonConfig& config, std::string* why) {
+  auto answer = [why](const char* timing, std::string reason) {
+    if (why != nullptr) *why = std::move(reason);
+    return std::string(timing);
+  };
+  const std::string& timing = config.solver.timing;
+  if (timing != "auto") return answer(timing.c_str(), "solver.timing: " + timing);
+  if (config.collection.grouping == "nearest") {
+    return answer("continuous", "auto: collection.grouping is nearest (free-running cameras)");
+  }
+  for (const CameraConfig& camera : config.cameras) {
+    if (camera.stream.trigger == TriggerMode::kFreeRun) {
+      const std::string name = camera.id.empty() ? camera.backend + ":" + camera.device : camera.id;
+      return answer("continuous", "auto: camera " + name + " runs free");
+    }
+  }
+  if (config.cameras.empty()) return answer("continuous", "auto: no camera configured");
+  return answer("synchronized", "auto: every camera is triggered");
 }
 
 StatusOr<DaemonConfig> LoadConfig(const std::string& path,

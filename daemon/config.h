@@ -145,6 +145,12 @@ struct SolverConfig {
   double robust_loss_scale_px = 1.0;
   int max_iterations = 100;
   int num_threads = 2;
+  // The time model of the network bundle: "synchronized" (every camera exposes at the instant:
+  // triggered cameras, whose stamps may be host arrival times with milliseconds of jitter),
+  // "continuous" (free-running or rolling-shutter cameras: each camera's clock offset and line
+  // delay are estimated from the frames' stamps, solver/network/network_bundle.h) or "auto"
+  // (ResolveSolverTiming below).
+  std::string timing = "auto";
 };
 
 struct DaemonConfig {
@@ -173,6 +179,14 @@ struct DaemonConfig {
   bool RunsCapture() const { return role != Role::kSolver; }
   bool RunsSolver() const { return role != Role::kCapture; }
 };
+
+// The time model the solve uses, "synchronized" or "continuous", with the reason in `why`.
+// `solver.timing: auto` is synchronized when every camera is triggered (trigger software or
+// hardware: they share the trigger's instants) and the collection groups by timestamp;
+// continuous when a camera runs free or collection.grouping is nearest (free-running cameras).
+// In role solver the rule reads the `trigger` of the rig's cameras in this config (free_run by
+// default): give it, or set solver.timing, for triggered capture hosts.
+std::string ResolveSolverTiming(const DaemonConfig& config, std::string* why = nullptr);
 
 // The tracker options of `tracker:` (key -> value text, see solver/tracker/tracker_options_io.h)
 // applied to `options`, then checked.

@@ -182,6 +182,39 @@ cameras:
   EXPECT_EQ(cam.stream.options.at("packet_size"), "1500");
 }
 
+TEST(ConfigTest, SolverTimingAutoFollowsTheCamerasTrigger) {
+  const std::string rig = "string: {bead_distances_m: [0, 0.5, 1.0]}\n";
+  const std::string two_triggered =
+      "cameras:\n  - {id: a, backend: aravis, device: 127.0.0.2, trigger: hardware}\n"
+      "  - {id: b, backend: aravis, device: 127.0.0.3, trigger: software}\n";
+  auto timing = [&](const std::string& yaml, std::string* why) {
+    const StatusOr<DaemonConfig> c = ParseConfig(rig + yaml, "test.yaml");
+    EXPECT_TRUE(c.ok()) << c.status().ToString();
+    return c.ok() ? ResolveSolverTiming(*c, why) : std::string();
+  };
+  std::string why;
+  EXPECT_EQ(timing(two_triggered, &why), "synchronized");
+  EXPECT_NE(why.find("every camera is triggered"), std::string::npos) << why;
+  // One free-running camera (the default trigger) makes the room free-running, named.
+  EXPECT_EQ(timing(two_triggered + "  - {id: c, backend: aravis, device: 127.0.0.4}\n", &why),
+            "continuous");
+  EXPECT_NE(why.find("camera c runs free"), std::string::npos) << why;
+  // Grouping by the nearest frame is for free-running cameras.
+  EXPECT_EQ(timing(two_triggered + "collection: {grouping: nearest}\n", &why), "continuous");
+  // An explicit choice wins over the rule.
+  EXPECT_EQ(timing(two_triggered + "solver: {timing: continuous}\n", &why), "continuous");
+  EXPECT_EQ(timing("cameras:\n  - {backend: synthetic, device: \"*\"}\n"
+                   "solver: {timing: synchronized}\n",
+                   &why),
+            "synchronized");
+  // The embedded default (free-running synthetic cameras) solves with the continuous model.
+  const StatusOr<DaemonConfig> d = LoadConfig("");
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_EQ(d->solver.timing, "auto");
+  EXPECT_EQ(ResolveSolverTiming(*d), "continuous");
+  ExpectError(rig + "solver: {timing: triggered}\n", "solver.timing", "synchronized");
+}
+
 TEST(ConfigTest, OverridesApplyBeforeValidation) {
   std::vector<ConfigOverride> o;
   for (const char* s : {"collection.instants_per_camera=42", "role=solver", "name=x",

@@ -1001,7 +1001,10 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
   std::vector<std::string> left_out;
   job->dataset = collector_->SolveDataset(&left_out);
   for (const std::string& w : left_out) warnings_.Add("left-out:" + w, w);
-  const SolverConfig solver = config_.solver;
+  SolverConfig solver = config_.solver;
+  std::string timing_why;
+  solver.timing = ResolveSolverTiming(config_, &timing_why);
+  PLUMB_LOG(kInfo, kLogCategory) << "time model " << solver.timing << " (" << timing_why << ")";
   auto solve = hooks_.solve;
   const int wake = wake_fd_;
   job->thread = std::thread([job, solver, solve, wake]() {

@@ -31,6 +31,9 @@ StatusOr<CalibrateOptions> ToCalibrateOptions(const SolverConfig& config) {
   n.bundle.loss_scale_px = config.robust_loss_scale_px;
   n.bundle.max_iterations = config.max_iterations;
   n.bundle.num_threads = config.num_threads;
+  // "auto" reaches here only when the daemon did not resolve it (ResolveSolverTiming): the
+  // solver's own rule (on when two cameras carry stamps).
+  n.continuous_time = config.timing != "synchronized";
   PLUMB_RETURN_IF_ERROR(o.Check());
   return o;
 }

@@ -68,6 +68,13 @@ solver:
   robust_loss_scale_px: 1.0
   max_iterations: 100
   num_threads: 2
+  # The bundle's time model. synchronized: every camera exposes at the instant (triggered
+  # cameras; their stamps may be host arrival times, whose jitter must not be taken for
+  # exposure times). continuous: free-running cameras, each camera's clock offset and line delay
+  # estimated from its frames' stamps. auto: synchronized when every camera has trigger
+  # software|hardware and grouping is timestamp, else continuous (role solver: set the cameras'
+  # trigger here or this key for triggered capture hosts).
+  timing: auto
 
 publish:
   republish_period_s: 5.0
