@@ -159,10 +159,12 @@ bool Collector::CheckClock(int camera, int64_t arrival_us, BeadObservation* o) {
   }
   if (c.stalled) warnings_.push_back("camera '" + id + "': clock runs again");
   c.stalled = false;
+  o->timestamp_ns = stamp + c.shift_ns;
+  CheckForwardStep(camera, o->timestamp_ns, o->frame_sequence);
   c.seen = true;
   c.last_stamp = stamp;
+  c.last_shifted = o->timestamp_ns;
   c.max_stamp = std::max(c.max_stamp, stamp);
-  o->timestamp_ns = stamp + c.shift_ns;
   if (arrival_us < 0 || arrival_us > kMaxPlausibleNs / 1000) return true;  // Unknown arrival.
   int64_t arrival = arrival_us * 1000;
   if (max_arrival_ns_ != INT64_MIN && arrival < max_arrival_ns_ - kClockStepNs) {
@@ -175,6 +177,25 @@ bool Collector::CheckClock(int camera, int64_t arrival_us, BeadObservation* o) {
   c.skew_ns = *std::max_element(c.recent_skews.begin(), c.recent_skews.end());
   c.has_skew = true;
   return true;
+}
+
+void Collector::CheckForwardStep(int camera, int64_t stamp, uint64_t frame_sequence) {
+  const ClockState& c = clocks_[static_cast<size_t>(camera)];
+  if (!c.seen || stamp - c.last_shifted <= kClockStepNs) return;
+  int64_t others_newest = INT64_MIN;
+  for (size_t k = 0; k < clocks_.size(); ++k) {
+    if (static_cast<int>(k) != camera && clocks_[k].seen) {
+      others_newest = std::max(others_newest, clocks_[k].max_stamp + clocks_[k].shift_ns);
+    }
+  }
+  // Alone, a camera's jump is a gap in its frames as likely as a step of its clock.
+  if (others_newest == INT64_MIN || stamp - others_newest <= kClockStepNs) return;
+  ++counters_.clock_forward_steps;
+  warnings_.push_back("camera '" + rig_.cameras[static_cast<size_t>(camera)].id +
+                      "': clock stepped forward (frame " + std::to_string(frame_sequence) +
+                      " is " + Seconds(stamp - c.last_shifted) + " s after its previous one, " +
+                      Seconds(stamp - others_newest) +
+                      " s ahead of the other cameras): its frames cannot match theirs");
 }
 
 bool Collector::ClockOffsetOk(int camera) {

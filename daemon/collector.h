@@ -20,6 +20,10 @@
 //    its last 16) differs from the median of the cameras by more than kClockOffsetNs (once three
 //    cameras have been seen; the first observations wait for them, so that no camera seconds ahead
 //    reaches the synchronizer). Its observations are kept out of instants until it agrees again.
+//  - a clock stepped forward: a camera's timestamp jumps by more than kClockStepNs past its
+//    previous one and lands more than kClockStepNs ahead of the newest timestamp of every other
+//    camera (they keep time; a camera back after a loss lands among them). Counted and reported
+//    with the step; a step beyond kClockOffsetNs is then kept out by the offset check above.
 #pragma once
 
 #include <climits>
@@ -85,6 +89,7 @@ struct CollectorCounters {
   int64_t clock_stalled = 0;       // Kept out: the camera's timestamp repeated (stalled clock).
   int64_t clock_offset = 0;        // Kept out: the camera's clock is seconds off the others'.
   int64_t waiting_dropped = 0;     // Dropped (oldest first) while the frame period was measured.
+  int64_t clock_forward_steps = 0;  // A camera's stamps jumped ahead of the others' (reported).
 };
 
 // A backwards jump of a camera's timestamps beyond this is a clock step (smaller ones are items
@@ -148,6 +153,7 @@ class Collector {
     bool seen = false;
     int64_t last_stamp = 0;  // Previous timestamp.
     int64_t max_stamp = 0;   // Newest timestamp since the last step.
+    int64_t last_shifted = 0;  // Previous timestamp with shift_ns added.
     int64_t shift_ns = 0;    // Added to its timestamps: the steps bridged so far.
     int step = -1;           // Index of the last step it took part in.
     bool stalled = false;
@@ -170,6 +176,9 @@ class Collector {
   bool CheckClock(int camera, int64_t arrival_us, BeadObservation* observation);
   // False (counted, reported) while the camera's skew is seconds off the median of 3+ cameras.
   bool ClockOffsetOk(int camera);
+  // Reports (and counts) a forward step of the camera's (shifted) timestamp `stamp`, before its
+  // clock state takes it.
+  void CheckForwardStep(int camera, int64_t stamp, uint64_t frame_sequence);
   // The observations held until three cameras had skews, through ClockOffsetOk().
   void ReleaseHeld();
   // To the synchronizer, or to the frame-period measurement before it can start.

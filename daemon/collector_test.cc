@@ -351,6 +351,7 @@ TEST(CollectorTest, ClockStepBackIsBridged) {
   EXPECT_TRUE(g.times_increase);
   EXPECT_EQ(collector.counters().clock_steps, 1);
   EXPECT_EQ(collector.counters().clock_offset, 0);  // The arrival clock stepped with them.
+  EXPECT_EQ(collector.counters().clock_forward_steps, 0);
   const auto warnings = collector.TakeWarnings();
   EXPECT_TRUE(AnyWarning(warnings, "stepped back by 9.", "s")) << warnings.size();
 }
@@ -395,6 +396,38 @@ TEST(CollectorTest, StalledAndOffsetClocksAreKeptOut) {
   const auto warnings = collector.TakeWarnings();
   EXPECT_TRUE(AnyWarning(warnings, "'" + stalled + "'", "stalled"));
   EXPECT_TRUE(AnyWarning(warnings, "'" + ahead + "'", "5.0"));
+}
+
+// One camera's clock jumps 1.2 s forward (below the seconds of the offset check), another one
+// delivers nothing for 1.5 s and comes back: the first is a forward step, counted and reported
+// by name; the gap of the second is not.
+TEST(CollectorTest, ForwardClockStepIsDetectedAndAGapIsNot) {
+  const auto room = MakeSimulatedRoom(200, 12, 0.2);
+  const std::string jumper = room.dataset.rig.cameras[2].id;
+  const std::string gapped = room.dataset.rig.cameras[5].id;
+  const int64_t t0 = room.messages.front().timestamp_ns;
+  const int64_t t1 = room.messages.back().timestamp_ns;
+  ASSERT_GT(t1 - t0, 4'000'000'000) << "the simulated run is too short for the gap";
+  const int64_t step_at = t0 + (t1 - t0) / 3;
+  const int64_t gap_from = t0 + (t1 - t0) / 2;
+  Collector collector(room.dataset.rig, Targets(100000));
+  for (const bead_observation_t& m : room.messages) {
+    BeadObservation o = ToBeadObservation(m);
+    const int64_t arrival_us = (o.timestamp_ns + 2'000'000) / 1000;
+    if (o.camera_id == gapped && o.timestamp_ns >= gap_from &&
+        o.timestamp_ns < gap_from + 1'500'000'000) {
+      continue;
+    }
+    if (o.camera_id == jumper && o.timestamp_ns >= step_at) o.timestamp_ns += 1'200'000'000;
+    ASSERT_TRUE(collector.Add(o, 0, arrival_us).ok());
+    collector.Update(false);
+  }
+  collector.Update(true);
+  EXPECT_EQ(collector.counters().clock_forward_steps, 1);
+  EXPECT_EQ(collector.counters().clock_steps, 0);
+  const auto warnings = collector.TakeWarnings();
+  EXPECT_TRUE(AnyWarning(warnings, "'" + jumper + "'", "clock stepped forward"));
+  EXPECT_FALSE(AnyWarning(warnings, "'" + gapped + "'", "forward"));
 }
 
 }  // namespace

@@ -36,6 +36,7 @@
 #include "daemon/sd_notify.h"
 #include "daemon/signed_message.h"
 #include "daemon/state_directory.h"
+#include "daemon/udp_drops.h"
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/text_file.h"
@@ -171,6 +172,8 @@ class Daemon::Impl {
   void PublishStatus();
   status_v2_t CurrentStatusV2() const;
   status_v3_t CurrentStatus() const;  // status_v2_t's fields and the refusal counters.
+  // `v3` and the fault counters (collector, LCM receive drops, lost and reopened cameras).
+  status_v4_t CurrentStatusV4(const status_v3_t& v3) const;
   void PublishCalibrationMessage(const std::vector<uint8_t>& bytes);
   void Publish(const std::string& channel, const std::vector<uint8_t>& bytes);
   std::string StatusLine() const;
@@ -1394,7 +1397,8 @@ std::string Daemon::Impl::StatusLine() const {
 void Daemon::Impl::PublishStatus() {
   if (!lcm_) return;
   const status_v2_t s = CurrentStatusV2();
-  status_v3_t v3 = CurrentStatus();
+  const status_v3_t v3 = CurrentStatus();
+  Publish(VersionedChannel(config_.lcm.status_channel, 4), Encode(CurrentStatusV4(v3)));
   Publish(VersionedChannel(config_.lcm.status_channel, 3), Encode(v3));
   // The earlier layouts, for the clients of releases 1 and 2 (proto/README.md).
   Publish(VersionedChannel(config_.lcm.status_channel, 2), Encode(s));
@@ -1411,6 +1415,30 @@ status_v3_t Daemon::Impl::CurrentStatus() const {
   s.refused_stale = refused_.stale;
   s.refused_malformed = refused_.malformed;
   s.control_commands = control_commands_;
+  return s;
+}
+
+status_v4_t Daemon::Impl::CurrentStatusV4(const status_v3_t& v3) const {
+  status_v4_t s = ToStatusV4(v3);
+  if (collector_) {
+    const CollectorCounters& c = collector_->counters();
+    s.clock_steps_back = c.clock_steps;
+    s.clock_steps_forward = c.clock_forward_steps;
+    s.clock_stalled = c.clock_stalled;
+    s.clock_offset = c.clock_offset;
+    s.waiting_dropped = c.waiting_dropped;
+  }
+  s.lcm_receive_drops = std::max<int64_t>(0, OwnUdpReceiveDrops());
+  if (capture_) {
+    std::map<std::string, size_t> index;
+    for (size_t i = 0; i < s.camera_ids.size(); ++i) index[s.camera_ids[i]] = i;
+    for (const CameraCaptureInfo& c : capture_->Cameras()) {
+      const auto it = index.find(c.id);
+      if (it == index.end()) continue;
+      s.reopens[it->second] = static_cast<int64_t>(c.reopens);
+      s.lost_since_utime[it->second] = c.lost_since_unix_ns / 1000;
+    }
+  }
   return s;
 }
 

@@ -5,8 +5,10 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 #include <thread>
 
@@ -36,6 +38,47 @@ void SetText(httplib::Response& res, int status, const std::string& text) {
   res.set_content(text + "\n", "text/plain; charset=utf-8");
 }
 
+// The library's server with its per-connection request handling (parsing, pre-routing, routes,
+// error handler, response writing) callable on any Stream: ServeRawRequests feeds it bytes.
+class RawServer : public httplib::Server {
+ public:
+  using httplib::Server::process_request;
+};
+
+// One connection's bytes in, the server's bytes out.
+class MemoryStream : public httplib::Stream {
+ public:
+  explicit MemoryStream(const std::string& in) : in_(in) {}
+  bool is_readable() const override { return true; }
+  bool is_writable() const override { return true; }
+  ssize_t read(char* ptr, size_t size) override {
+    const size_t n = std::min(size, in_.size() - pos_);
+    std::memcpy(ptr, in_.data() + pos_, n);
+    pos_ += n;
+    return static_cast<ssize_t>(n);
+  }
+  ssize_t write(const char* ptr, size_t size) override {
+    out_.append(ptr, size);
+    return static_cast<ssize_t>(size);
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    ip = "127.0.0.1";
+    port = 40000;
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override {
+    ip = "127.0.0.1";
+    port = 8470;
+  }
+  socket_t socket() const override { return INVALID_SOCKET; }
+  bool AtEnd() const { return pos_ >= in_.size(); }
+  const std::string& out() const { return out_; }
+
+ private:
+  const std::string& in_;
+  size_t pos_ = 0;
+  std::string out_;
+};
+
 }  // namespace
 
 Status HttpServerOptions::Check() const {
@@ -62,7 +105,7 @@ class HttpServer::Impl {
     thread_ = std::thread([this] { server_.listen_after_bind(); });
   }
 
-  httplib::Server server_;
+  RawServer server_;
   HttpServerOptions options_;
   std::thread thread_;
   mutable std::mutex mutex_;
@@ -203,6 +246,20 @@ void HttpServer::Publish(HttpContent content) {
   auto shared = std::make_shared<const HttpContent>(std::move(content));
   std::lock_guard<std::mutex> lock(impl_->mutex_);
   impl_->content_ = std::move(shared);
+}
+
+std::string ServeRawRequests(const HttpServerOptions& options, const HttpContent& content,
+                             const std::string& request_bytes, int max_requests) {
+  HttpServer::Impl impl(options);
+  impl.Configure();
+  impl.content_ = std::make_shared<const HttpContent>(content);
+  MemoryStream stream(request_bytes);
+  bool closed = false;
+  for (int i = 0; i < max_requests && !closed && !stream.AtEnd(); ++i) {
+    const bool last = i + 1 == max_requests;
+    if (!impl.server_.process_request(stream, last, closed, [](httplib::Request&) {})) break;
+  }
+  return stream.out();
 }
 
 HttpCounters HttpServer::counters() const {

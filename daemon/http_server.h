@@ -33,6 +33,14 @@ struct HttpCounters {
   int64_t refused = 0;   // Answered with 4xx (bad method, path, size, malformed).
 };
 
+// Serves one connection's raw bytes (up to `max_requests` keep-alive requests) through the
+// same cpp-httplib request parsing, limits, routes and error handling as a listening
+// HttpServer with these options and this content, without a socket; returns the bytes the
+// server wrote. The HTTP fuzz target's entry point (tests/fuzz/http_request_fuzzer.cc). Any
+// thread.
+std::string ServeRawRequests(const HttpServerOptions& options, const HttpContent& content,
+                             const std::string& request_bytes, int max_requests = 8);
+
 class HttpServer {
  public:
   // Binds and starts the request threads. Unavailable (naming the address) when the address
@@ -52,6 +60,8 @@ class HttpServer {
 
  private:
   class Impl;
+  friend std::string ServeRawRequests(const HttpServerOptions&, const HttpContent&,
+                                      const std::string&, int);
   explicit HttpServer(std::unique_ptr<Impl> impl, int port, std::string address);
   std::unique_ptr<Impl> impl_;
   int port_ = 0;

@@ -225,6 +225,16 @@ StatusOr<status_v3_t> DecodeStatusV3(const void* data, int size) {
   return FinishDecode<status_v3_t>(w, data, size);
 }
 
+StatusOr<status_v4_t> DecodeStatusV4(const void* data, int size) {
+  WireWalker w(data, size);
+  const int32_t n = WalkStatusV1Fields(w, status_v4_t::getHash());
+  if (n >= 0) {
+    // status_v2_t's arrays, status_v3_t's counters, the fault counters, reopens and lost_since.
+    w.Skip(int64_t{n} * (8 + 4 + 1)) && w.Skip(7 * 8) && w.Skip(6 * 8) && w.Skip(int64_t{n} * 16);
+  }
+  return FinishDecode<status_v4_t>(w, data, size);
+}
+
 StatusOr<signed_message_t> DecodeSignedMessage(const void* data, int size) {
   WireWalker w(data, size);
   int32_t n = 0;
@@ -240,6 +250,25 @@ status_v3_t ToStatusV3(const status_v2_t& s) {
   v3.frame_rate_hz = s.frame_rate_hz;
   v3.camera_state = s.camera_state;
   return v3;
+}
+
+status_v4_t ToStatusV4(const status_v3_t& s) {
+  status_v4_t v4{};
+  CopyStatusV1Fields(s, &v4);
+  v4.incomplete = s.incomplete;
+  v4.frame_rate_hz = s.frame_rate_hz;
+  v4.camera_state = s.camera_state;
+  v4.refused_unsigned = s.refused_unsigned;
+  v4.refused_bad_signature = s.refused_bad_signature;
+  v4.refused_wrong_key = s.refused_wrong_key;
+  v4.refused_replayed = s.refused_replayed;
+  v4.refused_stale = s.refused_stale;
+  v4.refused_malformed = s.refused_malformed;
+  v4.control_commands = s.control_commands;
+  const size_t n = static_cast<size_t>(s.num_cameras);
+  v4.reopens.assign(n, 0);
+  v4.lost_since_utime.assign(n, 0);
+  return v4;
 }
 
 status_t ToStatusV1(const status_v2_t& s) {

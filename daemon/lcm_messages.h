@@ -16,6 +16,7 @@
 #include "plumb/status_t.hpp"
 #include "plumb/status_v2_t.hpp"
 #include "plumb/status_v3_t.hpp"
+#include "plumb/status_v4_t.hpp"
 #include "solver/calibration.h"
 #include "solver/observation.h"
 #include "solver/status.h"
@@ -38,6 +39,7 @@ StatusOr<command_t> DecodeCommand(const void* data, int size);
 StatusOr<status_t> DecodeStatus(const void* data, int size);
 StatusOr<status_v2_t> DecodeStatusV2(const void* data, int size);
 StatusOr<status_v3_t> DecodeStatusV3(const void* data, int size);
+StatusOr<status_v4_t> DecodeStatusV4(const void* data, int size);
 StatusOr<calibration_t> DecodeCalibration(const void* data, int size);
 StatusOr<calibration_v2_t> DecodeCalibrationV2(const void* data, int size);
 // The envelope only; daemon/signed_message.h verifies it.
@@ -62,8 +64,11 @@ std::string VersionedChannel(const std::string& channel, int version);
 std::vector<uint8_t> LegacyStatusMessage(const status_v2_t& s, const std::string& channel);
 // Release 1's layout of a status: the fields status_t has.
 status_t ToStatusV1(const status_v2_t& s);
-// The current layout: `s` with the refused-message counters at 0 (the daemon fills them).
+// Release 3's layout: `s` with the refused-message counters at 0 (the daemon fills them).
 status_v3_t ToStatusV3(const status_v2_t& s);
+// The current layout: `s` with the fault counters at 0 and every camera running (the daemon
+// fills them).
+status_v4_t ToStatusV4(const status_v3_t& s);
 
 // Encodes any lcm-gen message into bytes (for logs and tests).
 template <typename Message>

@@ -310,6 +310,56 @@ TEST(LcmMessagesTest, CalibrationV2CarriesClocksSuggestionsAndReason) {
   EXPECT_FALSE(DecodeCalibrationV2(v1_bytes.data(), static_cast<int>(v1_bytes.size())).ok());
 }
 
+TEST(LcmMessagesTest, StatusV4CarriesTheFaultCountersAndOnlyItsOwnFingerprint) {
+  status_v3_t v3 = ToStatusV3(SampleStatus());
+  v3.refused_replayed = 11;
+  v3.control_commands = 2;
+  status_v4_t v4 = ToStatusV4(v3);
+  EXPECT_EQ(v4.refused_replayed, 11);
+  ASSERT_EQ(v4.reopens.size(), 2u);
+  v4.clock_steps_back = 1;
+  v4.clock_steps_forward = 2;
+  v4.clock_stalled = 3;
+  v4.clock_offset = 4;
+  v4.waiting_dropped = 5;
+  v4.lcm_receive_drops = 6;
+  v4.reopens = {0, 3};
+  v4.lost_since_utime = {0, 1700000000000042};
+  const std::vector<uint8_t> bytes = Encode(v4);
+  auto d = DecodeStatusV4(bytes.data(), static_cast<int>(bytes.size()));
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_EQ(d->camera_ids[1], "b");
+  EXPECT_EQ(d->camera_state[1], +status_v4_t::CAMERA_ENDED);
+  EXPECT_EQ(d->refused_replayed, 11);
+  EXPECT_EQ(d->control_commands, 2);
+  EXPECT_EQ(d->clock_steps_back, 1);
+  EXPECT_EQ(d->clock_steps_forward, 2);
+  EXPECT_EQ(d->clock_stalled, 3);
+  EXPECT_EQ(d->clock_offset, 4);
+  EXPECT_EQ(d->waiting_dropped, 5);
+  EXPECT_EQ(d->lcm_receive_drops, 6);
+  EXPECT_EQ(d->reopens[1], 3);
+  EXPECT_EQ(d->lost_since_utime[1], 1700000000000042);
+  EXPECT_EQ(Encode(*d), bytes);
+  // Every truncation is refused; so is the message by every other decoder, and the others'
+  // messages by this one.
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    EXPECT_FALSE(DecodeStatusV4(bytes.data(), static_cast<int>(n)).ok()) << n;
+  }
+  const int size = static_cast<int>(bytes.size());
+  EXPECT_FALSE(DecodeStatus(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeStatusV2(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeStatusV3(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeAnyStatus(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeCalibration(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeBeadObservation(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeCommand(bytes.data(), size).ok());
+  for (const auto& other : {Encode(v3), Encode(SampleStatus()), Encode(ToStatusV1(SampleStatus())),
+                            Encode(SampleObservation()), Encode(SampleCommand())}) {
+    EXPECT_FALSE(DecodeStatusV4(other.data(), static_cast<int>(other.size())).ok());
+  }
+}
+
 TEST(LcmMessagesTest, EveryTruncationIsRefused) {
   for (const auto& bytes : {Encode(SampleObservation()), Encode(SampleCommand()),
                             Encode(ToLcm(SampleCalibration(), 1, 1)),
@@ -322,6 +372,7 @@ TEST(LcmMessagesTest, EveryTruncationIsRefused) {
       EXPECT_FALSE(DecodeStatus(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeStatusV2(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeAnyStatus(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeStatusV4(bytes.data(), static_cast<int>(n)).ok());
     }
   }
 }

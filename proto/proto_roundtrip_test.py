@@ -25,7 +25,7 @@ def main():
     sys.path.insert(0, args.types)
     import lcm  # noqa: F401  (the PyPI runtime must import)
     from plumb import (bead_observation_t, calibration_t, camera_intrinsics_t, camera_pose_t,
-                       command_t, status_t, status_v2_t)
+                       command_t, status_t, status_v2_t, status_v4_t)
 
     with tempfile.TemporaryDirectory(dir=args.workdir) as d:
         subprocess.run([args.writer, d], check=True)
@@ -66,6 +66,13 @@ def main():
         check(math.isclose(s2.frame_rate_hz[1], 59.9, rel_tol=1e-6), "v2 frame_rate_hz")
         check(status_v2_t._get_packed_fingerprint() != status_t._get_packed_fingerprint(),
               "status_t and status_v2_t fingerprints differ")
+
+        s4 = status_v4_t.decode(load("status_v4_t"))
+        check(list(s4.camera_state) == [1, 2] and s4.refused_replayed == 2, "v4 v3's fields")
+        check(s4.clock_steps_back == 1 and s4.clock_stalled == 12 and s4.lcm_receive_drops == 17,
+              "v4 fault counters")
+        check(list(s4.reopens) == [0, 2] and list(s4.lost_since_utime) == [0, 1700000000000000],
+              "v4 per camera")
 
         m = command_t.decode(load("command_t"))
         check(m.command == command_t.SOLVE and m.request_id == 77, "command")

@@ -12,6 +12,7 @@
 #include "plumb/command_t.hpp"
 #include "plumb/status_t.hpp"
 #include "plumb/status_v2_t.hpp"
+#include "plumb/status_v4_t.hpp"
 
 namespace plumb::proto_samples {
 
@@ -129,6 +130,48 @@ inline status_v2_t StatusV2() {
   m.incomplete = {0, 1};
   m.frame_rate_hz = {60.0f, 59.9f};
   m.camera_state = {status_v2_t::CAMERA_RUNNING, status_v2_t::CAMERA_FAILED};
+  return m;
+}
+
+// status_v4_t: StatusV2()'s fields, refusal and fault counters, the second camera lost.
+inline status_v4_t StatusV4() {
+  const status_v2_t v2 = StatusV2();
+  status_v4_t m;
+  m.utime = v2.utime;
+  m.source = v2.source;
+  m.state = v2.state;
+  m.message = v2.message;
+  m.progress = v2.progress;
+  m.instants_collected = v2.instants_collected;
+  m.instants_target = v2.instants_target;
+  m.last_calibration_id = v2.last_calibration_id;
+  m.num_cameras = v2.num_cameras;
+  m.camera_ids = v2.camera_ids;
+  m.frames = v2.frames;
+  m.drops = v2.drops;
+  m.observations = v2.observations;
+  m.coverage = v2.coverage;
+  m.bad_messages = v2.bad_messages;
+  m.num_warnings = 1;
+  m.warnings = {"camera 'cam1' lost since 2023-11-14T22:13:20Z"};
+  m.incomplete = v2.incomplete;
+  m.frame_rate_hz = v2.frame_rate_hz;
+  m.camera_state = v2.camera_state;
+  m.refused_unsigned = 4;
+  m.refused_bad_signature = 1;
+  m.refused_wrong_key = 0;
+  m.refused_replayed = 2;
+  m.refused_stale = 0;
+  m.refused_malformed = 1;
+  m.control_commands = 3;
+  m.clock_steps_back = 1;
+  m.clock_steps_forward = 0;
+  m.clock_stalled = 12;
+  m.clock_offset = 0;
+  m.waiting_dropped = 0;
+  m.lcm_receive_drops = 17;
+  m.reopens = {0, 2};
+  m.lost_since_utime = {0, 1700000000000000};
   return m;
 }
 

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   const bool ok = Write(dir, "calibration_t", s::Calibration()) &&
                   Write(dir, "bead_observation_t", s::BeadObservation()) &&
                   Write(dir, "status_t", s::Status()) && Write(dir, "status_v2_t", s::StatusV2()) &&
+                  Write(dir, "status_v4_t", s::StatusV4()) &&
                   Write(dir, "command_t", s::Command()) &&
                   Write(dir, "camera_intrinsics_t", s::Intrinsics(5)) &&
                   Write(dir, "camera_pose_t", s::Pose(5));

@@ -269,8 +269,9 @@ def main():
     ap.add_argument("--types", help="folder of the generated Python types (package plumb)")
     ap.add_argument("--quiet", action="store_true", help="do not print K and the poses")
     ap.add_argument("--progress", action="store_true",
-                    help="also print plumbd's progress (status_v2_t) every few seconds")
-    ap.add_argument("--status-channel", default="PLUMB_STATUS_V2")
+                    help="also print plumbd's progress and fault counters (status_v4_t, or "
+                    "status_v2_t on an older plumbd's channel) every few seconds")
+    ap.add_argument("--status-channel", default="PLUMB_STATUS_V4")
     ap.add_argument("--json", help="also write the last calibration and its errors here")
     ap.add_argument("--max-focal-error-pct", type=float)
     ap.add_argument("--max-position-error-mm", type=float)
@@ -290,7 +291,7 @@ def main():
             ap.error("--command needs --key (unsigned LCM commands are not obeyed)")
         return send_command(args)
     import lcm  # noqa: E402  (PyPI lcm)
-    from plumb import calibration_t, status_v2_t  # noqa: E402
+    from plumb import calibration_t, status_v2_t, status_v4_t  # noqa: E402
 
     truth = load_truth(args.ground_truth) if args.ground_truth else None
     received = []
@@ -314,9 +315,14 @@ def main():
     last_progress = {"t": 0.0, "state": None}
 
     def on_status(channel, data):
-        try:
-            st = status_v2_t.decode(data)
-        except Exception:
+        st = None
+        for status_type in (status_v4_t, status_v2_t):
+            try:
+                st = status_type.decode(data)
+                break
+            except Exception:  # Another layout's fingerprint: try the next one.
+                continue
+        if st is None:
             return
         now = time.monotonic()
         if st.state == last_progress["state"] and now - last_progress["t"] < 3.0:
@@ -326,6 +332,13 @@ def main():
         print("  [%s] %s: %d instants, fewest per camera %d of %d, drops %d, %s" % (
             st.source, states.get(st.state, "?"), st.instants_collected, least,
             st.instants_target, sum(st.drops), st.message))
+        if hasattr(st, "lcm_receive_drops"):
+            lost = [st.camera_ids[i] for i in range(st.num_cameras) if st.lost_since_utime[i]]
+            print("    faults: clock steps back %d / forward %d, stalled %d, offset %d, "
+                  "waiting dropped %d, LCM receive drops %d, reopens %d, lost now: %s" % (
+                      st.clock_steps_back, st.clock_steps_forward, st.clock_stalled,
+                      st.clock_offset, st.waiting_dropped, st.lcm_receive_drops,
+                      sum(st.reopens), ", ".join(lost) or "none"))
         sys.stdout.flush()
 
     lc = lcm.LCM(args.url)

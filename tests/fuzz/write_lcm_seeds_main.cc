@@ -18,6 +18,7 @@ using plumb::calibration_t;
 using plumb::command_t;
 using plumb::status_t;
 using plumb::status_v2_t;
+using plumb::status_v4_t;
 
 bool Write(const std::string& dir, const std::string& name, const std::vector<uint8_t>& bytes) {
   std::filesystem::create_directories(dir);
@@ -67,6 +68,17 @@ int main(int argc, char** argv) {
   no_cameras_v2.source = "capture-a";
   no_cameras_v2.message = "idle";
 
+  status_v4_t no_cameras_v4 = s::StatusV4();  // The counters without cameras.
+  no_cameras_v4.num_cameras = 0;
+  for (auto* v : {&no_cameras_v4.frames, &no_cameras_v4.drops, &no_cameras_v4.observations,
+                  &no_cameras_v4.incomplete, &no_cameras_v4.reopens, &no_cameras_v4.lost_since_utime}) {
+    v->clear();
+  }
+  no_cameras_v4.camera_ids.clear();
+  no_cameras_v4.coverage.clear();
+  no_cameras_v4.frame_rate_hz.clear();
+  no_cameras_v4.camera_state.clear();
+
   command_t start = s::Command();
   start.command = command_t::START;
   start.target = "plumbd";
@@ -83,6 +95,7 @@ int main(int argc, char** argv) {
   const bool ok = WriteSet(root + "/lcm_bead_observation", s::BeadObservation(), {no_beads}) &&
                   WriteSet(root + "/lcm_status", s::Status(), {no_cameras}) &&
                   WriteSet(root + "/lcm_status", s::StatusV2(), {no_cameras_v2}, "v2_") &&
+                  WriteSet(root + "/lcm_status", s::StatusV4(), {no_cameras_v4}, "v4_") &&
                   WriteSet(root + "/lcm_command", s::Command(), {start, unknown}) &&
                   WriteSet(root + "/lcm_calibration", s::Calibration(), {failed});
   if (!ok) {

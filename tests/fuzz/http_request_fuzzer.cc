@@ -1,0 +1,48 @@
+// SPDX-License-Identifier: Apache-2.0
+// libFuzzer target: the bytes of one connection to plumbd's live page (daemon/http_server.h),
+// parsed by cpp-httplib and answered by plumbd's limits, routes and error handler exactly as
+// the listening server does (ServeRawRequests). Every request gets an answer with a status line;
+// the read-only server never answers a non-GET/HEAD method with 2xx.
+#include <cstdint>
+#include <string>
+
+#include "daemon/http_server.h"
+#include "tests/fuzz/fuzz_support.h"
+
+namespace {
+
+const plumb::plumbd::HttpContent& Content() {
+  static const plumb::plumbd::HttpContent content = [] {
+    plumb::plumbd::HttpContent c;
+    c.page_html = "<!doctype html><script>const s = /*PLUMB_INITIAL_STATUS*/null;</script>";
+    c.status_json = R"({"state":"collecting","cameras":[{"id":"cam0</script>"}]})";
+    c.report_path = plumb::fuzz::ScratchDir() + "/report.html";
+    const std::string report = "<!doctype html><title>report</title>";
+    plumb::fuzz::WriteFile(c.report_path, reinterpret_cast<const uint8_t*>(report.data()),
+                           report.size());
+    return c;
+  }();
+  return content;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  plumb::fuzz::QuietLogs();
+  plumb::plumbd::HttpServerOptions options;
+  options.max_request_bytes = 1024;  // The smallest allowed: the limits are reached often.
+  const std::string in(reinterpret_cast<const char*>(data), size);
+  const std::string out = plumb::plumbd::ServeRawRequests(options, Content(), in, 4);
+  if (out.empty()) return 0;  // Nothing parsable arrived before the end (the client hung up).
+  PLUMB_FUZZ_CHECK(out.size() >= 12 && out.rfind("HTTP/1.1 ", 0) == 0);
+  int status = 0;
+  for (size_t i = 9; i < 12; ++i) {
+    PLUMB_FUZZ_CHECK(out[i] >= '0' && out[i] <= '9');
+    status = status * 10 + (out[i] - '0');
+  }
+  PLUMB_FUZZ_CHECK(status >= 200 && status < 600);
+  // Only GET (and HEAD) are served; a request line that starts otherwise is refused.
+  const bool read_method = in.rfind("GET ", 0) == 0 || in.rfind("HEAD ", 0) == 0;
+  if (!read_method) PLUMB_FUZZ_CHECK(status >= 400);
+  return 0;
+}
