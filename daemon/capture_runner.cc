@@ -4,6 +4,7 @@
 #include "daemon/capture_runner.h"
 
 #include <atomic>
+#include <cmath>
 #include <ctime>
 #include <map>
 #include <mutex>
@@ -36,6 +37,7 @@ class CaptureRunner::Impl {
     std::unique_ptr<tracker::BeadTracker> tracker;  // Used on the camera's grab thread only.
     std::vector<BeadObservation> ready;             // Grab thread only.
     bool was_collecting = false;                    // Grab thread only.
+    int64_t watch_slot = -1;                        // Grab thread only: last watched interval.
   };
 
   PublishFn publish;
@@ -51,6 +53,17 @@ class CaptureRunner::Impl {
   mutable std::mutex mutex;
   std::atomic<bool> collecting{false};
   std::atomic<int> hanging{0};
+  std::atomic<int64_t> watch_interval_ns{0};
+
+  // Not collecting: whether this frame is the first of a new watch interval.
+  bool Watched(Camera& cam, const Frame& frame) {
+    const int64_t interval = watch_interval_ns.load();
+    if (interval <= 0 || frame.timestamp_ns < 0) return false;
+    const int64_t slot = frame.timestamp_ns / interval;
+    if (slot == cam.watch_slot) return false;
+    cam.watch_slot = slot;
+    return true;
+  }
 
   void OnFrame(const Frame& frame) {
     auto it = cameras.find(frame.camera_id);
@@ -69,9 +82,10 @@ class CaptureRunner::Impl {
         PublishReady(cam);
       }
       cam.was_collecting = false;
-      return;
+      if (!Watched(cam, frame)) return;
+    } else {
+      cam.was_collecting = true;
     }
-    cam.was_collecting = true;
     const Status s = cam.tracker->Process(frame, &cam.ready);
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -218,6 +232,11 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
 void CaptureRunner::SetCollecting(bool collecting, int hanging) {
   impl_->hanging = hanging;
   impl_->collecting = collecting;
+}
+
+void CaptureRunner::SetWatching(double interval_s) {
+  impl_->watch_interval_ns =
+      interval_s > 0 ? static_cast<int64_t>(std::llround(interval_s * 1e9)) : int64_t{0};
 }
 
 std::vector<CameraCaptureInfo> CaptureRunner::Cameras() const {

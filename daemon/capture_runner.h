@@ -2,7 +2,8 @@
 // The capture half of plumbd: opens the configured cameras, runs one grab thread and one bead
 // tracker per camera, and hands every identified observation to a publisher (LCM
 // bead_observation_t on the observations channel). Frames keep being grabbed while not
-// collecting (so that drops are counted honestly) but are only tracked while collecting. A camera
+// collecting (so that drops are counted honestly) but are only tracked while collecting, or, for
+// the bumped-camera watch after a calibration, one frame per watch interval (SetWatching). A camera
 // that vanishes (unplugged, its fake camera process stopped) is reopened with backoff, 0.5 s
 // doubling to 10 s, while the others go on; its status says since when it is lost.
 #pragma once
@@ -51,6 +52,11 @@ class CaptureRunner {
 
   // Thread-safe. While collecting, frames are tracked and observations published with `hanging`.
   void SetCollecting(bool collecting, int hanging);
+  // Thread-safe. While not collecting, track one frame per `interval_s` of frame time per
+  // camera (the first frame of each interval of timestamp_ns: cameras on one clock pick the
+  // same instants) and publish its observation, for the bumped-camera watch; 0 = track nothing
+  // while not collecting.
+  void SetWatching(double interval_s);
   // Thread-safe snapshot, in camera order.
   std::vector<CameraCaptureInfo> Cameras() const;
   // Warnings from opening (cameras left out).

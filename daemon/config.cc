@@ -466,7 +466,10 @@ const OptionTable<WatchConfig>& WatchTable() {
            .Number("systematic_px", &W::systematic_px, Range::Closed(0.0, 100.0),
                    "median residual a correct calibration still shows, pixels")
            .Int("repair_instants", &W::repair_instants, IntRange::Closed(5, 100000),
-                "instants the repaired pose is fitted to");
+                "instants the repaired pose is fitted to")
+           .Number("track_interval_s", &W::track_interval_s, Range::Closed(0.0, 60.0),
+                   "role all, not collecting: one frame per camera tracked per interval for "
+                   "the watch, s (0 = none)");
   return *table;
 }
 

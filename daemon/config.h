@@ -135,6 +135,9 @@ struct WatchConfig {
   double false_alarm_probability = 1e-9;
   double systematic_px = 0.1;
   int repair_instants = 150;
+  // Role all: while not collecting, the trackers keep tracking one frame per camera per this
+  // interval, seconds, for the watch (0 = they stop and the watch sees nothing).
+  double track_interval_s = 0.1;
 };
 
 // Solver options that make sense to set from the daemon's config.

@@ -249,6 +249,9 @@ class Daemon::Impl {
   std::string report_path_;  // The last solve's report.html, once written.
   std::string report_error_;
   std::unique_ptr<ReportJob> report_job_;
+  // The observations.csv of the last calibration with one (its history folder), for the report
+  // of a repair; "" = none.
+  std::string last_observations_csv_;
   std::unique_ptr<HttpServer> http_;
   LiveView live_view_;
 
@@ -608,6 +611,9 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
     std::error_code ec;
     const std::string resolved = std::filesystem::canonical(report, ec).string();
     if (report_path_.empty() && !ec) report_path_ = resolved;
+    const std::string observations =
+        std::filesystem::canonical(state_dir_->path() + "/current/observations.csv", ec).string();
+    if (!ec) last_observations_csv_ = observations;
   }
 
   if (session_.collecting) {
@@ -1077,7 +1083,11 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
         Clock::now() +
         std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));
     if (state_dir_) {
-      const bool with_observations = solved != nullptr && config_.report.enabled;
+      // A repair (no dataset of its own) reports on the observations of the calibration it
+      // repairs, copied beside it.
+      const std::string reused = solved == nullptr ? last_observations_csv_ : std::string();
+      const bool with_observations =
+          config_.report.enabled && (solved != nullptr || !reused.empty());
       auto folder = state_dir_->PublishCalibration(
           id,
           [&](const std::string& dir) {
@@ -1085,8 +1095,12 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
                                       ? hooks_.write_files(calibration, config_.publish, dir)
                                       : Status::Ok());
             // The solve's input beside it: `plumb report` and `plumb solve` can redo it.
-            if (with_observations) {
+            if (with_observations && solved != nullptr) {
               PLUMB_RETURN_IF_ERROR(WriteObservationsCsv(dir + "/observations.csv", *solved));
+            } else if (with_observations) {
+              std::error_code ec;
+              std::filesystem::copy_file(reused, dir + "/observations.csv", ec);
+              if (ec) return IoError("copy " + reused + ": " + ec.message());
             }
             return Status::Ok();
           },
@@ -1096,6 +1110,7 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
                       "calibration " + std::to_string(id) +
                           " published on LCM but not written: " + folder.status().message());
       } else if (with_observations) {
+        last_observations_csv_ = *folder + "/observations.csv";
         StartReport(*folder);
       }
       // The message itself, to republish after a restart.
@@ -1161,6 +1176,7 @@ void Daemon::Impl::PollReport() {
 
 void Daemon::Impl::StartWatch(const Calibration& calibration) {
   watch_ = Watch{};
+  if (capture_) capture_->SetWatching(0.0);
   if (!config_.watch.enabled || !collector_) return;
   PoseWatchOptions options;
   options.window_instants = config_.watch.window_instants;
@@ -1182,6 +1198,8 @@ void Daemon::Impl::StartWatch(const Calibration& calibration) {
   collection.max_instants = std::numeric_limits<int>::max();
   collection.min_instant_interval_s = 0.0;
   watch_.collector = std::make_unique<Collector>(rig, collection);
+  // Role all: its own trackers keep feeding the watch while it is not collecting.
+  if (capture_) capture_->SetWatching(config_.watch.track_interval_s);
 }
 
 void Daemon::Impl::WatchObservation(const BeadObservation& observation, int hanging) {

@@ -18,8 +18,8 @@ lcm:
   channels:
     observations: PLUMB_OBSERVATIONS
     calibration: PLUMB_CALIBRATION
-    # status_t (release 1's layout) here, for its clients; status_v2_t on <status>_V2
-    # (proto/README.md).
+    # status_t (release 1's layout) here, for its clients; status_v2_t, status_v3_t and
+    # status_v4_t (the current one) on <status>_V2, _V3 and _V4 (proto/README.md).
     status: PLUMB_STATUS
     command: PLUMB_COMMAND
 
@@ -135,3 +135,4 @@ watch:
   false_alarm_probability: 1.0e-9
   systematic_px: 0.1         # Median residual a correct calibration still shows, pixels.
   repair_instants: 150       # Instants the repaired pose is fitted to.
+  track_interval_s: 0.1      # Role all, idle: one frame per camera tracked per interval, s.
