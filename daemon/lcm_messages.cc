@@ -153,6 +153,15 @@ void CopyStatusV1Fields(const From& from, To* to) {
   to->warnings = from.warnings;
 }
 
+// status_v2_t's fields (status_t's and the capture health), from any later layout or to it.
+template <typename From, typename To>
+void CopyStatusV2Fields(const From& from, To* to) {
+  CopyStatusV1Fields(from, to);
+  to->incomplete = from.incomplete;
+  to->frame_rate_hz = from.frame_rate_hz;
+  to->camera_state = from.camera_state;
+}
+
 bool HasFingerprint(const void* data, int size, int64_t fingerprint) {
   WireWalker w(data, size);
   return w.Hash(fingerprint);
@@ -245,19 +254,13 @@ StatusOr<signed_message_t> DecodeSignedMessage(const void* data, int size) {
 
 status_v3_t ToStatusV3(const status_v2_t& s) {
   status_v3_t v3{};
-  CopyStatusV1Fields(s, &v3);
-  v3.incomplete = s.incomplete;
-  v3.frame_rate_hz = s.frame_rate_hz;
-  v3.camera_state = s.camera_state;
+  CopyStatusV2Fields(s, &v3);
   return v3;
 }
 
 status_v4_t ToStatusV4(const status_v3_t& s) {
   status_v4_t v4{};
-  CopyStatusV1Fields(s, &v4);
-  v4.incomplete = s.incomplete;
-  v4.frame_rate_hz = s.frame_rate_hz;
-  v4.camera_state = s.camera_state;
+  CopyStatusV2Fields(s, &v4);
   v4.refused_unsigned = s.refused_unsigned;
   v4.refused_bad_signature = s.refused_bad_signature;
   v4.refused_wrong_key = s.refused_wrong_key;

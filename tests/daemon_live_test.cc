@@ -96,26 +96,13 @@ std::string Get(int port, const std::string& path) {
   return RawHttp(port, "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
 }
 
-class DaemonLiveTest : public ::testing::Test {
+class DaemonLiveTest : public daemon_test::DaemonTest {
  protected:
-  void SetUp() override {
-    const std::string why = daemon_test::EnterPrivateNetworkNamespace();
-    if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
-    if (::access(daemon_test::PlumbdPath().c_str(), X_OK) != 0) {
-      GTEST_SKIP() << daemon_test::PlumbdPath() << " is not built";
-    }
-    dir_ = FreshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
-  }
-
   // Starts a solver-role plumbd for `rig` with the live page on an ephemeral port; returns the
   // port it logged (0 when it did not come up).
   int StartDaemon(Child* child, const Rig& rig, const std::string& extra) {
-    const std::string config = dir_ + "/plumbd.yaml";
-    std::ofstream(config) << daemon_test::SolverConfigYaml(rig, "live",
-                                                           "http: {port: 0}\n" + extra);
-    if (!child->Start(
-            {daemon_test::PlumbdPath(), "--config", config, "--state-dir", dir_ + "/state"},
-            dir_ + "/plumbd.log")) {
+    if (!StartPlumbd(child,
+                     daemon_test::SolverConfigYaml(rig, "live", "http: {port: 0}\n" + extra))) {
       return 0;
     }
     const std::regex bound("live page at http://127\\.0\\.0\\.1:(\\d+)/");
@@ -165,8 +152,6 @@ class DaemonLiveTest : public ::testing::Test {
     EXPECT_EQ(rc, 0) << out.substr(out.size() > 2000 ? out.size() - 2000 : 0);
     return rc == 0 ? out : "";
   }
-
-  std::string dir_;
 };
 
 // The rendered DOM's value of `class_name` inside the element of camera `id`.

@@ -210,15 +210,12 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
   return worst;
 }
 
-class DaemonRoomTest : public ::testing::Test {
+class DaemonRoomTest : public daemon_test::DaemonTest {
  protected:
+  DaemonRoomTest() : DaemonTest(/*needs_plumb=*/true) {}
   void SetUp() override {
-    const std::string why = daemon_test::EnterPrivateNetworkNamespace();
-    if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
-    for (const std::string& p : {daemon_test::PlumbdPath(), daemon_test::PlumbPath()}) {
-      if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
-    }
-    dir_ = FreshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    DaemonTest::SetUp();
+    if (IsSkipped()) return;
     std::string out;
     ASSERT_EQ(daemon_test::RunCommand({daemon_test::PlumbPath(), "simulate", "--out",
                                        dir_ + "/truth", "--frames", "1", "--no-images", "--quiet"},
@@ -251,7 +248,6 @@ class DaemonRoomTest : public ::testing::Test {
     RecordProperty("relative_position_error_mm", std::to_string(e.rel_pos_mm));
   }
 
-  std::string dir_;
   std::map<std::string, TrueCamera> truth_;
 };
 

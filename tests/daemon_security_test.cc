@@ -51,15 +51,12 @@ std::string ReadAll(int fd, milliseconds timeout) {
 
 std::string FirstLine(const std::string& s) { return s.substr(0, s.find('\n')); }
 
-class DaemonSecurityTest : public ::testing::Test {
+class DaemonSecurityTest : public daemon_test::DaemonTest {
  protected:
+  DaemonSecurityTest() : DaemonTest(/*needs_plumb=*/true) {}
   void SetUp() override {
-    const std::string why = daemon_test::EnterPrivateNetworkNamespace();
-    if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
-    for (const std::string& p : {daemon_test::PlumbdPath(), daemon_test::PlumbPath()}) {
-      if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
-    }
-    dir_ = FreshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    DaemonTest::SetUp();
+    if (IsSkipped()) return;
     socket_ = dir_ + "/plumbd.sock";
     key_ = dir_ + "/plumbd.key";
     std::ofstream(key_) << "6f2b1c0e9d8a7b6c5d4e3f2a1b0c9d8e7f6a5b4c3d2e1f0a9b8c7d6e5f4a3b2c\n";
@@ -68,10 +65,7 @@ class DaemonSecurityTest : public ::testing::Test {
 
   void StartDaemon(Child* child, const std::string& yaml,
                    const std::map<std::string, std::string>& env = {}) {
-    std::ofstream(dir_ + "/plumbd.yaml") << yaml;
-    ASSERT_TRUE(child->Start({daemon_test::PlumbdPath(), "--config", dir_ + "/plumbd.yaml",
-                              "--state-dir", dir_ + "/state"},
-                             dir_ + "/plumbd.log", env));
+    ASSERT_TRUE(StartPlumbd(child, yaml, env));
   }
   bool WaitReady(Peer* peer, const std::string& name, Child* child) {
     return peer->WaitFor([&] { return peer->LastStatusV3(name).has_value() || !child->Running(); },
@@ -85,7 +79,7 @@ class DaemonSecurityTest : public ::testing::Test {
     return daemon_test::RunCommand(argv, out, seconds(30));
   }
 
-  std::string dir_, socket_, key_;
+  std::string socket_, key_;
 };
 
 TEST_F(DaemonSecurityTest, ControlSocketObeysPlumbCtlAndSurvivesBadClients) {

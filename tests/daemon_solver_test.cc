@@ -24,26 +24,13 @@ using daemon_test::Peer;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-class DaemonSolverTest : public ::testing::Test {
+class DaemonSolverTest : public daemon_test::DaemonTest {
  protected:
-  void SetUp() override {
-    const std::string why = daemon_test::EnterPrivateNetworkNamespace();
-    if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
-    if (::access(daemon_test::PlumbdPath().c_str(), X_OK) != 0) {
-      GTEST_SKIP() << daemon_test::PlumbdPath() << " is not built";
-    }
-    dir_ = FreshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
-    state_ = dir_ + "/state";
-  }
-
   // Starts plumbd with `yaml` as its config file.
   void StartDaemon(Child* child, const std::string& yaml,
                    const std::map<std::string, std::string>& env = {},
                    const std::string& log_name = "plumbd.log") {
-    const std::string config = dir_ + "/plumbd.yaml";
-    std::ofstream(config) << yaml;
-    ASSERT_TRUE(child->Start({daemon_test::PlumbdPath(), "--config", config, "--state-dir", state_},
-                             dir_ + "/" + log_name, env));
+    ASSERT_TRUE(StartPlumbd(child, yaml, env, log_name));
   }
   // Waits until the daemon publishes status (it is ready).
   bool WaitReady(Peer* peer, const std::string& name, Child* child) {
@@ -57,8 +44,6 @@ class DaemonSolverTest : public ::testing::Test {
     for (int64_t f : s.frames) n += f;
     return n;
   }
-
-  std::string dir_, state_;
 };
 
 TEST_F(DaemonSolverTest, CommandsStateMachineAndStatus) {

@@ -412,4 +412,44 @@ class Peer {
   std::vector<calibration_v2_t> calibrations_v2_;
 };
 
+// --- The fixture -------------------------------------------------------------------------------
+
+// The base of the daemon integration tests: SetUp() enters a private network namespace, checks
+// that plumbd (and plumb, when the test needs it) is built, skipping with the reason otherwise,
+// and makes a fresh folder for the test (dir_); StartPlumbd() runs plumbd on a config written
+// there, its state in state_. A derived SetUp() calls this one first and returns when
+// IsSkipped().
+class DaemonTest : public ::testing::Test {
+ protected:
+  explicit DaemonTest(bool needs_plumb = false) : needs_plumb_(needs_plumb) {}
+
+  void SetUp() override {
+    const std::string why = EnterPrivateNetworkNamespace();
+    if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
+    std::vector<std::string> binaries = {PlumbdPath()};
+    if (needs_plumb_) binaries.push_back(PlumbPath());
+    for (const std::string& p : binaries) {
+      if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
+    }
+    dir_ = FreshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    state_ = dir_ + "/state";
+  }
+
+  // Writes `yaml` to dir_/plumbd.yaml and starts plumbd on it (--state-dir state_), its output
+  // in dir_/`log_name`. False when it could not be started.
+  bool StartPlumbd(Child* child, const std::string& yaml,
+                   const std::map<std::string, std::string>& env = {},
+                   const std::string& log_name = "plumbd.log") {
+    const std::string config = dir_ + "/plumbd.yaml";
+    std::ofstream(config) << yaml;
+    return child->Start({PlumbdPath(), "--config", config, "--state-dir", state_},
+                        dir_ + "/" + log_name, env);
+  }
+
+  std::string dir_, state_;
+
+ private:
+  bool needs_plumb_ = false;
+};
+
 }  // namespace plumb::daemon_test

@@ -8,11 +8,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "daemon/live_page_report.h"
 #include "solver/io/calibration_json.h"
 #include "solver/io/rig_yaml.h"
 #include "tools/cli.h"
@@ -26,8 +26,6 @@
 
 namespace plumb {
 namespace {
-
-namespace fs = std::filesystem;
 
 constexpr const char* kPackage = "plumb_report";
 
@@ -47,45 +45,6 @@ std::string Description() {
          (PLUMB_REPORT_PYTHON[0] != '\0' ? PLUMB_REPORT_PYTHON : "(none)") +
          ", else\npython3; its package from $PLUMB_REPORT_DIR, the installed share/plumb/python "
          "or the\nsource tree.";
-}
-
-bool IsExecutable(const std::string& path) {
-  return !path.empty() && ::access(path.c_str(), X_OK) == 0;
-}
-
-bool HasPackage(const fs::path& dir) {
-  std::error_code ec;
-  return !dir.empty() && fs::exists(dir / kPackage / "__main__.py", ec);
-}
-
-// The folder that holds the plumb_report package, or empty.
-std::string FindPackageDir() {
-  if (const char* env = std::getenv("PLUMB_REPORT_DIR")) {
-    return env;
-  }
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    const fs::path installed = self.parent_path().parent_path() / "share" / "plumb" / "python";
-    if (HasPackage(installed)) {
-      return installed.string();
-    }
-  }
-  if (HasPackage(PLUMB_REPORT_SOURCE_DIR)) {
-    return PLUMB_REPORT_SOURCE_DIR;
-  }
-  return "";
-}
-
-// The Python to run: $PLUMB_PYTHON, the configured venv's, or python3 (searched in PATH).
-std::string FindPython() {
-  if (const char* env = std::getenv("PLUMB_PYTHON")) {
-    return env;
-  }
-  if (IsExecutable(PLUMB_REPORT_PYTHON)) {
-    return PLUMB_REPORT_PYTHON;
-  }
-  return "python3";
 }
 
 // Runs `python -m plumb_report args...` with `package_dir` first on PYTHONPATH; its exit code.
@@ -163,8 +122,10 @@ int RunReport(const std::vector<std::string>& args) {
     }
     generator_args.insert(generator_args.end(), {"--rig", rig_path});
   }
-  const std::string package_dir = FindPackageDir();
-  if (package_dir.empty()) {
+  // The generator plumbd runs after a solve, found the same way (no config: the environment,
+  // the installed package, the source tree).
+  const plumbd::ReportGenerator generator = plumbd::FindReportGenerator(plumbd::ReportConfig{});
+  if (generator.package_dir.empty()) {
     std::fprintf(stderr,
                  "plumb report: the report generator (Python package %s) is neither installed "
                  "next to this binary (../share/plumb/python) nor in the source tree %s; set "
@@ -172,7 +133,7 @@ int RunReport(const std::vector<std::string>& args) {
                  kPackage, PLUMB_REPORT_SOURCE_DIR);
     return 1;
   }
-  return RunGenerator(FindPython(), package_dir, generator_args);
+  return RunGenerator(generator.python, generator.package_dir, generator_args);
 }
 
 }  // namespace
