@@ -19,20 +19,21 @@ namespace {
 // frames each: 3 s of frame time.
 DaemonConfig TwoSyntheticCameras() {
   StatusOr<DaemonConfig> c = LoadConfig(
-      "", {{"backends.synthetic.realtime", "false"},
-           {"backends.synthetic.frames", "90"},
-           {"cameras", "[{backend: synthetic, device: cam0}, {backend: synthetic, device: cam1}]"}});
+      "",
+      {{"backends.synthetic.realtime", "false"},
+       {"backends.synthetic.frames", "90"},
+       {"cameras", "[{backend: synthetic, device: cam0}, {backend: synthetic, device: cam1}]"}});
   EXPECT_TRUE(c.ok()) << c.status().ToString();
   return c.ok() ? *c : DaemonConfig{};
 }
 
-struct Run {
+struct IdleRun {
   std::vector<CameraCaptureInfo> cameras;
   std::map<std::string, std::vector<int64_t>> stamps;  // Published observations, per camera.
 };
 
-Run RunIdle(double watch_interval_s) {
-  Run run;
+IdleRun RunIdle(double watch_interval_s) {
+  IdleRun run;
   std::mutex mutex;
   auto runner = CaptureRunner::Start(TwoSyntheticCameras(), [&](const bead_observation_t& m) {
     std::lock_guard<std::mutex> lock(mutex);
@@ -54,7 +55,7 @@ Run RunIdle(double watch_interval_s) {
 }
 
 TEST(CaptureRunnerTest, IdleTrackingForTheWatchIsOneFramePerInterval) {
-  const Run off = RunIdle(0.0);
+  const IdleRun off = RunIdle(0.0);
   ASSERT_EQ(off.cameras.size(), 2u);
   for (const CameraCaptureInfo& c : off.cameras) {
     EXPECT_TRUE(c.ended) << c.id;
@@ -62,7 +63,7 @@ TEST(CaptureRunnerTest, IdleTrackingForTheWatchIsOneFramePerInterval) {
   }
   EXPECT_TRUE(off.stamps.empty());
 
-  const Run on = RunIdle(1.0);
+  const IdleRun on = RunIdle(1.0);
   ASSERT_EQ(on.cameras.size(), 2u);
   for (const CameraCaptureInfo& c : on.cameras) {
     EXPECT_EQ(c.stats.frames_delivered, 90u) << c.id;

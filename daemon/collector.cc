@@ -192,8 +192,8 @@ void Collector::CheckForwardStep(int camera, int64_t stamp, uint64_t frame_seque
   if (others_newest == INT64_MIN || stamp - others_newest <= kClockStepNs) return;
   ++counters_.clock_forward_steps;
   warnings_.push_back("camera '" + rig_.cameras[static_cast<size_t>(camera)].id +
-                      "': clock stepped forward (frame " + std::to_string(frame_sequence) +
-                      " is " + Seconds(stamp - c.last_shifted) + " s after its previous one, " +
+                      "': clock stepped forward (frame " + std::to_string(frame_sequence) + " is " +
+                      Seconds(stamp - c.last_shifted) + " s after its previous one, " +
                       Seconds(stamp - others_newest) +
                       " s ahead of the other cameras): its frames cannot match theirs");
 }

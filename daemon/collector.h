@@ -79,16 +79,16 @@ struct CameraProgress {
 };
 
 struct CollectorCounters {
-  int64_t accepted = 0;            // Observations added.
-  int64_t unknown_camera = 0;      // Refused: camera not in the rig.
-  int64_t too_few_beads = 0;       // Kept out of the dataset: fewer than min_beads beads.
-  int64_t thinned_instants = 0;    // Instants dropped by min_instant_interval_s.
-  int64_t mixed_hanging = 0;       // Items dropped from an instant whose cameras disagreed.
-  int64_t synchronizer_skips = 0;  // Items the synchronizer could not place.
-  int64_t clock_steps = 0;         // Clock steps bridged (one per step, whatever the cameras).
-  int64_t clock_stalled = 0;       // Kept out: the camera's timestamp repeated (stalled clock).
-  int64_t clock_offset = 0;        // Kept out: the camera's clock is seconds off the others'.
-  int64_t waiting_dropped = 0;     // Dropped (oldest first) while the frame period was measured.
+  int64_t accepted = 0;             // Observations added.
+  int64_t unknown_camera = 0;       // Refused: camera not in the rig.
+  int64_t too_few_beads = 0;        // Kept out of the dataset: fewer than min_beads beads.
+  int64_t thinned_instants = 0;     // Instants dropped by min_instant_interval_s.
+  int64_t mixed_hanging = 0;        // Items dropped from an instant whose cameras disagreed.
+  int64_t synchronizer_skips = 0;   // Items the synchronizer could not place.
+  int64_t clock_steps = 0;          // Clock steps bridged (one per step, whatever the cameras).
+  int64_t clock_stalled = 0;        // Kept out: the camera's timestamp repeated (stalled clock).
+  int64_t clock_offset = 0;         // Kept out: the camera's clock is seconds off the others'.
+  int64_t waiting_dropped = 0;      // Dropped (oldest first) while the frame period was measured.
   int64_t clock_forward_steps = 0;  // A camera's stamps jumped ahead of the others' (reported).
 };
 
@@ -151,11 +151,11 @@ class Collector {
   // The clock checks' memory of one camera (raw timestamps, as the camera gave them).
   struct ClockState {
     bool seen = false;
-    int64_t last_stamp = 0;  // Previous timestamp.
-    int64_t max_stamp = 0;   // Newest timestamp since the last step.
+    int64_t last_stamp = 0;    // Previous timestamp.
+    int64_t max_stamp = 0;     // Newest timestamp since the last step.
     int64_t last_shifted = 0;  // Previous timestamp with shift_ns added.
-    int64_t shift_ns = 0;    // Added to its timestamps: the steps bridged so far.
-    int step = -1;           // Index of the last step it took part in.
+    int64_t shift_ns = 0;      // Added to its timestamps: the steps bridged so far.
+    int step = -1;             // Index of the last step it took part in.
     bool stalled = false;
     bool has_skew = false;
     // Largest (shifted timestamp - shifted arrival) of the last observations: the least delayed

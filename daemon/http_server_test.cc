@@ -33,8 +33,8 @@ TEST(HttpServerTest, RawRequestsGetTheRoutesAnswers) {
   EXPECT_EQ(Serve("GET /report HTTP/1.1\r\n\r\n").rfind("HTTP/1.1 404", 0), 0u);
   EXPECT_NE(Serve("GET /x HTTP/1.1\r\n\r\n").find("404 not found: /x"), std::string::npos);
   // Two keep-alive requests on one connection: two answers.
-  const std::string two = Serve(
-      "GET /api/status HTTP/1.1\r\n\r\nGET / HTTP/1.1\r\nConnection: close\r\n\r\n");
+  const std::string two =
+      Serve("GET /api/status HTTP/1.1\r\n\r\nGET / HTTP/1.1\r\nConnection: close\r\n\r\n");
   EXPECT_EQ(two.find("HTTP/1.1 200"), 0u);
   EXPECT_NE(two.find("HTTP/1.1 200", 1), std::string::npos) << two;
 }
@@ -43,11 +43,17 @@ TEST(HttpServerTest, RawRequestsOutsideTheContractAreRefused) {
   const std::string post = Serve("POST /api/status HTTP/1.1\r\nContent-Length: 5\r\n\r\nstart");
   EXPECT_EQ(post.rfind("HTTP/1.1 405", 0), 0u) << post;
   EXPECT_NE(post.find("read-only"), std::string::npos);
-  const std::string big =
-      Serve("GET / HTTP/1.1\r\nX-Big: " + std::string(9000, 'a') + "\r\n\r\n");
+  // Headers within the library's line limit but over max_request_bytes together: 431; one line
+  // over the library's limit: 400 (its own refusal).
+  const std::string headers = "X-A: " + std::string(3000, 'a') +
+                              "\r\nX-B: " + std::string(3000, 'b') +
+                              "\r\nX-C: " + std::string(3000, 'c');
+  const std::string big = Serve("GET / HTTP/1.1\r\n" + headers + "\r\n\r\n");
   EXPECT_EQ(big.rfind("HTTP/1.1 431", 0), 0u) << big.substr(0, 200);
-  const std::string body = Serve("GET / HTTP/1.1\r\nContent-Length: 20000\r\n\r\n" +
-                                 std::string(20000, 'b'));
+  const std::string line = Serve("GET / HTTP/1.1\r\nX: " + std::string(9000, 'a') + "\r\n\r\n");
+  EXPECT_EQ(line.rfind("HTTP/1.1 400", 0), 0u) << line.substr(0, 200);
+  const std::string body =
+      Serve("POST / HTTP/1.1\r\nContent-Length: 20000\r\n\r\n" + std::string(20000, 'b'));
   EXPECT_EQ(body.rfind("HTTP/1.1 413", 0), 0u) << body.substr(0, 200);
   EXPECT_EQ(Serve("GARBAGE\r\n\r\n").rfind("HTTP/1.1 400", 0), 0u);
   EXPECT_EQ(Serve(""), "");  // A client that hangs up at once gets nothing.

@@ -29,8 +29,7 @@ std::unordered_set<uint64_t> SocketInodes(const std::string& fd_dir) {
 
 // Adds the drops of the rows of one table whose inode is in `inodes`; false if unreadable.
 // Columns: sl local rem st tx:rx tr:when retrnsmt uid timeout inode ref pointer drops.
-bool AddDrops(const std::string& path, const std::unordered_set<uint64_t>& inodes,
-              int64_t* drops) {
+bool AddDrops(const std::string& path, const std::unordered_set<uint64_t>& inodes, int64_t* drops) {
   std::ifstream in(path);
   if (!in) return false;
   std::string line;

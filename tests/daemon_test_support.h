@@ -233,13 +233,15 @@ struct SimulatedRoom {
 };
 
 // An 8-camera room (the simulator's default ring) with `num_instants` instants of a swinging
-// string, observed with `noise_px` pixel noise, as the messages a capture host would publish.
+// string (`instant_rate_hz` of them per second), observed with `noise_px` pixel noise, as the
+// messages a capture host would publish.
 inline SimulatedRoom MakeSimulatedRoom(int num_instants, uint64_t seed, double noise_px,
-                                       int num_cameras = 8) {
+                                       int num_cameras = 8, double instant_rate_hz = 10.0) {
   SimulatedRoom r;
   sim::SceneOptions options;
   options.seed = seed;
   options.room.num_cameras = num_cameras;
+  options.instant_rate_hz = instant_rate_hz;
   options.SetNumInstantsPerHanging(num_instants);
   auto scene = sim::SimulateScene(options);
   if (!scene.ok()) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <random>
 
@@ -18,9 +19,10 @@ namespace {
 // A triggered room: every camera exposes at the instant, but each frame is stamped on arrival at
 // the host, `jitter_ms` (uniform) after the earliest camera's stamp of that instant.
 Dataset TriggeredRoomWithArrivalStamps(double jitter_ms) {
+  // 30 instants/s: close enough in time for the continuous-time model's motion fits.
   daemon_test::SimulatedRoom room =
       daemon_test::MakeSimulatedRoom(/*num_instants=*/150, /*seed=*/31, /*noise_px=*/0.3,
-                                     /*num_cameras=*/3);
+                                     /*num_cameras=*/3, /*instant_rate_hz=*/30.0);
   Dataset dataset = room.dataset;
   std::map<int64_t, int64_t> earliest;  // instant -> earliest stamp
   for (const BeadPoint& p : dataset.points) {
@@ -69,7 +71,9 @@ TEST(DaemonTimingTest, TriggeredCamerasWithArrivalStampsSolveSynchronized) {
   for (const CameraCalibration& cam : cont->cameras) {
     estimated = estimated || std::isfinite(cam.time_offset_ns);
   }
-  EXPECT_TRUE(estimated);
+  EXPECT_TRUE(estimated) << cont->world_frame;
+  std::printf("4 ms arrival jitter: mean camera rms %.3f px synchronized, %.3f px continuous\n",
+              MeanCameraRms(*sync), MeanCameraRms(*cont));
   EXPECT_GT(MeanCameraRms(*cont), MeanCameraRms(*sync))
       << "synchronized " << MeanCameraRms(*sync) << " px, continuous " << MeanCameraRms(*cont);
 }

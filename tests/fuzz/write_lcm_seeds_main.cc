@@ -70,8 +70,9 @@ int main(int argc, char** argv) {
 
   status_v4_t no_cameras_v4 = s::StatusV4();  // The counters without cameras.
   no_cameras_v4.num_cameras = 0;
-  for (auto* v : {&no_cameras_v4.frames, &no_cameras_v4.drops, &no_cameras_v4.observations,
-                  &no_cameras_v4.incomplete, &no_cameras_v4.reopens, &no_cameras_v4.lost_since_utime}) {
+  for (auto* v :
+       {&no_cameras_v4.frames, &no_cameras_v4.drops, &no_cameras_v4.observations,
+        &no_cameras_v4.incomplete, &no_cameras_v4.reopens, &no_cameras_v4.lost_since_utime}) {
     v->clear();
   }
   no_cameras_v4.camera_ids.clear();
