@@ -15,13 +15,14 @@
 namespace plumb::plumbd {
 namespace {
 
-// Two cameras of the synthetic room on its simulated clock (30 fps from a whole second), 90
-// frames each: 3 s of frame time.
+// Two cameras of the synthetic room on its simulated clock (30 fps from a whole second), 45
+// frames each: 1.5 s of frame time (images rendered once and repeated: the test is the pacing).
 DaemonConfig TwoSyntheticCameras() {
   StatusOr<DaemonConfig> c = LoadConfig(
       "",
       {{"backends.synthetic.realtime", "false"},
-       {"backends.synthetic.frames", "90"},
+       {"backends.synthetic.frames", "45"},
+       {"backends.synthetic.prerender_frames", "8"},
        {"cameras", "[{backend: synthetic, device: cam0}, {backend: synthetic, device: cam1}]"}});
   EXPECT_TRUE(c.ok()) << c.status().ToString();
   return c.ok() ? *c : DaemonConfig{};
@@ -63,21 +64,21 @@ TEST(CaptureRunnerTest, IdleTrackingForTheWatchIsOneFramePerInterval) {
   }
   EXPECT_TRUE(off.stamps.empty());
 
-  const IdleRun on = RunIdle(1.0);
+  const IdleRun on = RunIdle(0.5);
   ASSERT_EQ(on.cameras.size(), 2u);
   for (const CameraCaptureInfo& c : on.cameras) {
-    EXPECT_EQ(c.stats.frames_delivered, 90u) << c.id;
-    // One frame of each of the 3 seconds (the first may have passed before SetWatching).
+    EXPECT_EQ(c.stats.frames_delivered, 45u) << c.id;
+    // One frame of each of the 3 half seconds (the first may have passed before SetWatching).
     EXPECT_GE(c.frames_tracked, 2) << c.id;
     EXPECT_LE(c.frames_tracked, 3) << c.id;
   }
-  // What was published while idle: at most one observation per camera and second of frame
-  // time, the first frame of it (cameras on one clock watch the same instants).
+  // What was published while idle: at most one observation per camera and half second of
+  // frame time, the first frame of it (cameras on one clock watch the same instants).
   for (const auto& [id, stamps] : on.stamps) {
-    std::set<int64_t> seconds;
+    std::set<int64_t> slots;
     for (int64_t t : stamps) {
-      EXPECT_TRUE(seconds.insert(t / 1'000'000'000).second) << id << " twice in one second";
-      EXPECT_LT(t % 1'000'000'000, 100'000'000) << id << ": not the first frame of its second";
+      EXPECT_TRUE(slots.insert(t / 500'000'000).second) << id << " twice in one interval";
+      EXPECT_LT(t % 500'000'000, 100'000'000) << id << ": not the first frame of its interval";
     }
   }
 }
