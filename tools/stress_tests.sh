@@ -17,10 +17,10 @@ build="$root/build"
 runs=50
 load="$(nproc)"
 jobs=2
-regex='^(Aravis|Synchronizer|CaptureGroup|SyntheticBackend|V4l2|Libcamera|SdNotify|EventLog|Daemon|Lcm)'
+regex='^(Aravis|Synchronizer|CaptureGroup|CaptureRunner|SyntheticBackend|V4l2|Libcamera|SdNotify|EventLog|Daemon|Lcm|UdpDrops)'
 while (($#)); do
   case "$1" in
-    --build) build="$2"; shift 2 ;;
+    --build) build="$(cd "$2" && pwd)"; shift 2 ;;  # Absolute: ctest runs in it.
     --runs) runs="$2"; shift 2 ;;
     --load) load="$2"; shift 2 ;;
     --jobs) jobs="$2"; shift 2 ;;
