@@ -267,6 +267,33 @@ TEST_F(DaemonLiveTest, PageInHeadlessChromiumUpdatesAndTheReportIsServed) {
   EXPECT_TRUE(plumbd.Running()) << plumbd.Log();
 }
 
+// What the page's poll (/api/status every second, "reconnecting" while it fails) sees across a
+// restart of the daemon on its configured port: answers, refused connections while it is away,
+// then the restarted daemon's status.
+TEST_F(DaemonLiveTest, APollerGetsTheStatusAgainAfterTheDaemonRestarts) {
+  const auto room = MakeSimulatedRoom(10, 3, 0.3);
+  constexpr int kPort = 18471;  // Any port: the test has a network namespace of its own.
+  const std::string yaml = daemon_test::SolverConfigYaml(
+      room.dataset.rig, "live", "http: {port: " + std::to_string(kPort) + "}\n");
+  auto has_state = [](const nlohmann::json& s) { return s.contains("state"); };
+  int64_t first_utime = 0;
+  {
+    Child a;
+    ASSERT_TRUE(StartPlumbd(&a, yaml));
+    ASSERT_TRUE(WaitStatus(kPort, has_state, seconds(20))) << a.Log();
+    first_utime = ApiStatus(kPort)["utime"].get<int64_t>();
+    a.Signal(SIGTERM);
+    ASSERT_GE(a.Wait(seconds(10)), 0) << a.Log();
+  }
+  EXPECT_EQ(RawHttp(kPort, "GET /api/status HTTP/1.1\r\nHost: x\r\n\r\n"), "");
+  Child b;
+  ASSERT_TRUE(StartPlumbd(&b, yaml, {}, "plumbd2.log"));
+  ASSERT_TRUE(WaitStatus(
+      kPort, [&](const nlohmann::json& s) { return s["utime"].get<int64_t>() > first_utime; },
+      seconds(20)))
+      << b.Log();
+}
+
 TEST_F(DaemonLiveTest, BadHttpRequestsAreRefusedAndTheDaemonLivesOn) {
   const auto room = MakeSimulatedRoom(20, 4, 0.3);
   Child plumbd;
