@@ -10,6 +10,8 @@
 #include <limits>
 #include <random>
 
+#include "proto/proto_samples.h"
+
 namespace plumb::plumbd {
 namespace {
 
@@ -311,35 +313,28 @@ TEST(LcmMessagesTest, CalibrationV2CarriesClocksSuggestionsAndReason) {
 }
 
 TEST(LcmMessagesTest, StatusV4CarriesTheFaultCountersAndOnlyItsOwnFingerprint) {
+  // The daemon's conversion keeps status_v3_t's fields and starts the fault counters at 0.
   status_v3_t v3 = ToStatusV3(SampleStatus());
   v3.refused_replayed = 11;
   v3.control_commands = 2;
-  status_v4_t v4 = ToStatusV4(v3);
-  EXPECT_EQ(v4.refused_replayed, 11);
-  ASSERT_EQ(v4.reopens.size(), 2u);
-  v4.clock_steps_back = 1;
-  v4.clock_steps_forward = 2;
-  v4.clock_stalled = 3;
-  v4.clock_offset = 4;
-  v4.waiting_dropped = 5;
-  v4.lcm_receive_drops = 6;
-  v4.reopens = {0, 3};
-  v4.lost_since_utime = {0, 1700000000000042};
+  const status_v4_t converted = ToStatusV4(v3);
+  EXPECT_EQ(converted.refused_replayed, 11);
+  EXPECT_EQ(converted.control_commands, 2);
+  EXPECT_EQ(converted.camera_state[1], +status_v4_t::CAMERA_ENDED);
+  EXPECT_EQ(converted.reopens, (std::vector<int64_t>{0, 0}));
+  EXPECT_EQ(converted.lost_since_utime, (std::vector<int64_t>{0, 0}));
+  // A status with every counter set (proto/proto_samples.h) round-trips through the decoder.
+  const status_v4_t v4 = proto_samples::StatusV4();
   const std::vector<uint8_t> bytes = Encode(v4);
   auto d = DecodeStatusV4(bytes.data(), static_cast<int>(bytes.size()));
   ASSERT_TRUE(d.ok()) << d.status().ToString();
-  EXPECT_EQ(d->camera_ids[1], "b");
-  EXPECT_EQ(d->camera_state[1], +status_v4_t::CAMERA_ENDED);
-  EXPECT_EQ(d->refused_replayed, 11);
-  EXPECT_EQ(d->control_commands, 2);
+  EXPECT_EQ(d->camera_ids[1], "cam1");
+  EXPECT_EQ(d->refused_replayed, 2);
   EXPECT_EQ(d->clock_steps_back, 1);
-  EXPECT_EQ(d->clock_steps_forward, 2);
-  EXPECT_EQ(d->clock_stalled, 3);
-  EXPECT_EQ(d->clock_offset, 4);
-  EXPECT_EQ(d->waiting_dropped, 5);
-  EXPECT_EQ(d->lcm_receive_drops, 6);
-  EXPECT_EQ(d->reopens[1], 3);
-  EXPECT_EQ(d->lost_since_utime[1], 1700000000000042);
+  EXPECT_EQ(d->clock_stalled, 12);
+  EXPECT_EQ(d->lcm_receive_drops, 17);
+  EXPECT_EQ(d->reopens[1], 2);
+  EXPECT_EQ(d->lost_since_utime[1], 1700000000000000);
   EXPECT_EQ(Encode(*d), bytes);
   // Every truncation is refused; so is the message by every other decoder, and the others'
   // messages by this one.
