@@ -3,6 +3,7 @@
 // parsed by cpp-httplib and answered by plumbd's limits, routes and error handler exactly as
 // the listening server does (ServeRawRequests). Every request gets an answer with a status line;
 // the read-only server never answers a non-GET/HEAD method with 2xx.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 
@@ -41,8 +42,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     status = status * 10 + (out[i] - '0');
   }
   PLUMB_FUZZ_CHECK(status >= 200 && status < 600);
-  // Only GET (and HEAD) are served; a request line that starts otherwise is refused.
-  const bool read_method = in.rfind("GET ", 0) == 0 || in.rfind("HEAD ", 0) == 0;
+  // Only GET (and HEAD) are served; a request line whose method (its first word: the library
+  // skips blanks before it) is another one is refused.
+  const size_t start = std::min(in.find_first_not_of(" \t"), in.size());
+  const bool read_method = in.compare(start, 4, "GET ") == 0 || in.compare(start, 5, "HEAD ") == 0;
   if (!read_method) PLUMB_FUZZ_CHECK(status >= 400);
   return 0;
 }
