@@ -37,7 +37,12 @@ class CaptureRunner::Impl {
     std::unique_ptr<tracker::BeadTracker> tracker;  // Used on the camera's grab thread only.
     std::vector<BeadObservation> ready;             // Grab thread only.
     bool was_collecting = false;                    // Grab thread only.
-    int64_t watch_slot = -1;                        // Grab thread only: last watched interval.
+    // Grab thread only, for the watch: the last watched interval, the previous frame's stamp
+    // and counter, the frame period measured from them (ns, 0 = not yet).
+    int64_t watch_slot = -1;
+    int64_t last_stamp = -1;
+    uint64_t last_sequence = 0;
+    double period_ns = 0.0;
   };
 
   PublishFn publish;
@@ -55,11 +60,24 @@ class CaptureRunner::Impl {
   std::atomic<int> hanging{0};
   std::atomic<int64_t> watch_interval_ns{0};
 
-  // Not collecting: whether this frame is the first of a new watch interval.
+  // Not collecting: whether this frame is the first of a new watch interval, counted in frames
+  // of the camera's counter (the interval over its frame period, measured from its frames'
+  // stamps): cameras that count the same trigger pulses or frames pick the same instants
+  // however their stamps jitter.
   bool Watched(Camera& cam, const Frame& frame) {
     const int64_t interval = watch_interval_ns.load();
-    if (interval <= 0 || frame.timestamp_ns < 0) return false;
-    const int64_t slot = frame.timestamp_ns / interval;
+    const bool advanced = cam.last_stamp >= 0 && frame.sequence > cam.last_sequence &&
+                          frame.timestamp_ns > cam.last_stamp;
+    if (advanced) {
+      const double d = static_cast<double>(frame.timestamp_ns - cam.last_stamp) /
+                       static_cast<double>(frame.sequence - cam.last_sequence);
+      cam.period_ns = cam.period_ns > 0 ? 0.9 * cam.period_ns + 0.1 * d : d;
+    }
+    cam.last_stamp = frame.timestamp_ns;
+    cam.last_sequence = frame.sequence;
+    if (interval <= 0 || !(cam.period_ns > 0)) return false;
+    const double frames = std::max(1.0, std::round(static_cast<double>(interval) / cam.period_ns));
+    const auto slot = static_cast<int64_t>(frame.sequence / static_cast<uint64_t>(frames));
     if (slot == cam.watch_slot) return false;
     cam.watch_slot = slot;
     return true;

@@ -52,10 +52,10 @@ class CaptureRunner {
 
   // Thread-safe. While collecting, frames are tracked and observations published with `hanging`.
   void SetCollecting(bool collecting, int hanging);
-  // Thread-safe. While not collecting, track one frame per `interval_s` of frame time per
-  // camera (the first frame of each interval of timestamp_ns: cameras on one clock pick the
-  // same instants) and publish its observation, for the bumped-camera watch; 0 = track nothing
-  // while not collecting.
+  // Thread-safe. While not collecting, track one frame per `interval_s` per camera (counted in
+  // frames of its counter: cameras that count the same frames pick the same instants) and
+  // publish its observation, for the bumped-camera watch; 0 = track nothing while not
+  // collecting.
   void SetWatching(double interval_s);
   // Thread-safe snapshot, in camera order.
   std::vector<CameraCaptureInfo> Cameras() const;

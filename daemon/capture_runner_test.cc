@@ -73,7 +73,7 @@ TEST(CaptureRunnerTest, IdleTrackingForTheWatchIsOneFramePerInterval) {
     EXPECT_LE(c.frames_tracked, 3) << c.id;
   }
   // What was published while idle: at most one observation per camera and half second of
-  // frame time, the first frame of it (cameras on one clock watch the same instants).
+  // frame time (15 frames of its counter), near the start of it.
   for (const auto& [id, stamps] : on.stamps) {
     std::set<int64_t> slots;
     for (int64_t t : stamps) {
