@@ -42,10 +42,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     status = status * 10 + (out[i] - '0');
   }
   PLUMB_FUZZ_CHECK(status >= 200 && status < 600);
-  // Only GET (and HEAD) are served; a request line whose method (its first word: the library
-  // skips blanks before it) is another one is refused.
+  // Only GET (and HEAD) are served; a request whose method (the request line's first word, as
+  // the library splits it: blanks and tabs around it) is another one is refused.
   const size_t start = std::min(in.find_first_not_of(" \t"), in.size());
-  const bool read_method = in.compare(start, 4, "GET ") == 0 || in.compare(start, 5, "HEAD ") == 0;
+  const size_t end = std::min(in.find_first_of(" \t\r\n", start), in.size());
+  const std::string method = in.substr(start, end - start);
+  const bool read_method = method == "GET" || method == "HEAD";
   if (!read_method) PLUMB_FUZZ_CHECK(status >= 400);
   return 0;
 }
