@@ -4,6 +4,7 @@
 #include "daemon/capture_runner.h"
 
 #include <atomic>
+#include <cmath>
 #include <ctime>
 #include <map>
 #include <mutex>
@@ -36,6 +37,12 @@ class CaptureRunner::Impl {
     std::unique_ptr<tracker::BeadTracker> tracker;  // Used on the camera's grab thread only.
     std::vector<BeadObservation> ready;             // Grab thread only.
     bool was_collecting = false;                    // Grab thread only.
+    // Grab thread only, for the watch: the last watched interval, the previous frame's stamp
+    // and counter, the frame period measured from them (ns, 0 = not yet).
+    int64_t watch_slot = -1;
+    int64_t last_stamp = -1;
+    uint64_t last_sequence = 0;
+    double period_ns = 0.0;
   };
 
   PublishFn publish;
@@ -51,6 +58,30 @@ class CaptureRunner::Impl {
   mutable std::mutex mutex;
   std::atomic<bool> collecting{false};
   std::atomic<int> hanging{0};
+  std::atomic<int64_t> watch_interval_ns{0};
+
+  // Not collecting: whether this frame is the first of a new watch interval, counted in frames
+  // of the camera's counter (the interval over its frame period, measured from its frames'
+  // stamps): cameras that count the same trigger pulses or frames pick the same instants
+  // however their stamps jitter.
+  bool Watched(Camera& cam, const Frame& frame) {
+    const int64_t interval = watch_interval_ns.load();
+    const bool advanced = cam.last_stamp >= 0 && frame.sequence > cam.last_sequence &&
+                          frame.timestamp_ns > cam.last_stamp;
+    if (advanced) {
+      const double d = static_cast<double>(frame.timestamp_ns - cam.last_stamp) /
+                       static_cast<double>(frame.sequence - cam.last_sequence);
+      cam.period_ns = cam.period_ns > 0 ? 0.9 * cam.period_ns + 0.1 * d : d;
+    }
+    cam.last_stamp = frame.timestamp_ns;
+    cam.last_sequence = frame.sequence;
+    if (interval <= 0 || !(cam.period_ns > 0)) return false;
+    const double frames = std::max(1.0, std::round(static_cast<double>(interval) / cam.period_ns));
+    const auto slot = static_cast<int64_t>(frame.sequence / static_cast<uint64_t>(frames));
+    if (slot == cam.watch_slot) return false;
+    cam.watch_slot = slot;
+    return true;
+  }
 
   void OnFrame(const Frame& frame) {
     auto it = cameras.find(frame.camera_id);
@@ -69,9 +100,10 @@ class CaptureRunner::Impl {
         PublishReady(cam);
       }
       cam.was_collecting = false;
-      return;
+      if (!Watched(cam, frame)) return;
+    } else {
+      cam.was_collecting = true;
     }
-    cam.was_collecting = true;
     const Status s = cam.tracker->Process(frame, &cam.ready);
     {
       std::lock_guard<std::mutex> lock(mutex);
@@ -218,6 +250,11 @@ StatusOr<std::unique_ptr<CaptureRunner>> CaptureRunner::Start(const DaemonConfig
 void CaptureRunner::SetCollecting(bool collecting, int hanging) {
   impl_->hanging = hanging;
   impl_->collecting = collecting;
+}
+
+void CaptureRunner::SetWatching(double interval_s) {
+  impl_->watch_interval_ns =
+      interval_s > 0 ? static_cast<int64_t>(std::llround(interval_s * 1e9)) : int64_t{0};
 }
 
 std::vector<CameraCaptureInfo> CaptureRunner::Cameras() const {

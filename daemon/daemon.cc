@@ -36,6 +36,7 @@
 #include "daemon/sd_notify.h"
 #include "daemon/signed_message.h"
 #include "daemon/state_directory.h"
+#include "daemon/udp_drops.h"
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/text_file.h"
@@ -171,6 +172,8 @@ class Daemon::Impl {
   void PublishStatus();
   status_v2_t CurrentStatusV2() const;
   status_v3_t CurrentStatus() const;  // status_v2_t's fields and the refusal counters.
+  // `v3` and the fault counters (collector, LCM receive drops, lost and reopened cameras).
+  status_v4_t CurrentStatusV4(const status_v3_t& v3) const;
   void PublishCalibrationMessage(const std::vector<uint8_t>& bytes);
   void Publish(const std::string& channel, const std::vector<uint8_t>& bytes);
   std::string StatusLine() const;
@@ -246,6 +249,9 @@ class Daemon::Impl {
   std::string report_path_;  // The last solve's report.html, once written.
   std::string report_error_;
   std::unique_ptr<ReportJob> report_job_;
+  // The observations.csv of the last calibration with one (its history folder), for the report
+  // of a repair; "" = none.
+  std::string last_observations_csv_;
   std::unique_ptr<HttpServer> http_;
   LiveView live_view_;
 
@@ -605,6 +611,9 @@ Status Daemon::Impl::SetupSolver(const std::vector<CameraInfo>& cameras) {
     std::error_code ec;
     const std::string resolved = std::filesystem::canonical(report, ec).string();
     if (report_path_.empty() && !ec) report_path_ = resolved;
+    const std::string observations =
+        std::filesystem::canonical(state_dir_->path() + "/current/observations.csv", ec).string();
+    if (!ec) last_observations_csv_ = observations;
   }
 
   if (session_.collecting) {
@@ -1001,7 +1010,10 @@ void Daemon::Impl::BeginSolve(const std::string& why) {
   std::vector<std::string> left_out;
   job->dataset = collector_->SolveDataset(&left_out);
   for (const std::string& w : left_out) warnings_.Add("left-out:" + w, w);
-  const SolverConfig solver = config_.solver;
+  SolverConfig solver = config_.solver;
+  std::string timing_why;
+  solver.timing = ResolveSolverTiming(config_, &timing_why);
+  PLUMB_LOG(kInfo, kLogCategory) << "time model " << solver.timing << " (" << timing_why << ")";
   auto solve = hooks_.solve;
   const int wake = wake_fd_;
   job->thread = std::thread([job, solver, solve, wake]() {
@@ -1071,7 +1083,11 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
         Clock::now() +
         std::chrono::milliseconds(static_cast<int64_t>(config_.publish.republish_period_s * 1000));
     if (state_dir_) {
-      const bool with_observations = solved != nullptr && config_.report.enabled;
+      // A repair (no dataset of its own) reports on the observations of the calibration it
+      // repairs, copied beside it.
+      const std::string reused = solved == nullptr ? last_observations_csv_ : std::string();
+      const bool with_observations =
+          config_.report.enabled && (solved != nullptr || !reused.empty());
       auto folder = state_dir_->PublishCalibration(
           id,
           [&](const std::string& dir) {
@@ -1079,8 +1095,12 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
                                       ? hooks_.write_files(calibration, config_.publish, dir)
                                       : Status::Ok());
             // The solve's input beside it: `plumb report` and `plumb solve` can redo it.
-            if (with_observations) {
+            if (with_observations && solved != nullptr) {
               PLUMB_RETURN_IF_ERROR(WriteObservationsCsv(dir + "/observations.csv", *solved));
+            } else if (with_observations) {
+              std::error_code ec;
+              std::filesystem::copy_file(reused, dir + "/observations.csv", ec);
+              if (ec) return IoError("copy " + reused + ": " + ec.message());
             }
             return Status::Ok();
           },
@@ -1090,6 +1110,7 @@ void Daemon::Impl::PublishCalibration(Calibration calibration, const Dataset* so
                       "calibration " + std::to_string(id) +
                           " published on LCM but not written: " + folder.status().message());
       } else if (with_observations) {
+        last_observations_csv_ = *folder + "/observations.csv";
         StartReport(*folder);
       }
       // The message itself, to republish after a restart.
@@ -1155,6 +1176,7 @@ void Daemon::Impl::PollReport() {
 
 void Daemon::Impl::StartWatch(const Calibration& calibration) {
   watch_ = Watch{};
+  if (capture_) capture_->SetWatching(0.0);
   if (!config_.watch.enabled || !collector_) return;
   PoseWatchOptions options;
   options.window_instants = config_.watch.window_instants;
@@ -1176,6 +1198,8 @@ void Daemon::Impl::StartWatch(const Calibration& calibration) {
   collection.max_instants = std::numeric_limits<int>::max();
   collection.min_instant_interval_s = 0.0;
   watch_.collector = std::make_unique<Collector>(rig, collection);
+  // Role all: its own trackers keep feeding the watch while it is not collecting.
+  if (capture_) capture_->SetWatching(config_.watch.track_interval_s);
 }
 
 void Daemon::Impl::WatchObservation(const BeadObservation& observation, int hanging) {
@@ -1391,7 +1415,8 @@ std::string Daemon::Impl::StatusLine() const {
 void Daemon::Impl::PublishStatus() {
   if (!lcm_) return;
   const status_v2_t s = CurrentStatusV2();
-  status_v3_t v3 = CurrentStatus();
+  const status_v3_t v3 = CurrentStatus();
+  Publish(VersionedChannel(config_.lcm.status_channel, 4), Encode(CurrentStatusV4(v3)));
   Publish(VersionedChannel(config_.lcm.status_channel, 3), Encode(v3));
   // The earlier layouts, for the clients of releases 1 and 2 (proto/README.md).
   Publish(VersionedChannel(config_.lcm.status_channel, 2), Encode(s));
@@ -1408,6 +1433,30 @@ status_v3_t Daemon::Impl::CurrentStatus() const {
   s.refused_stale = refused_.stale;
   s.refused_malformed = refused_.malformed;
   s.control_commands = control_commands_;
+  return s;
+}
+
+status_v4_t Daemon::Impl::CurrentStatusV4(const status_v3_t& v3) const {
+  status_v4_t s = ToStatusV4(v3);
+  if (collector_) {
+    const CollectorCounters& c = collector_->counters();
+    s.clock_steps_back = c.clock_steps;
+    s.clock_steps_forward = c.clock_forward_steps;
+    s.clock_stalled = c.clock_stalled;
+    s.clock_offset = c.clock_offset;
+    s.waiting_dropped = c.waiting_dropped;
+  }
+  s.lcm_receive_drops = std::max<int64_t>(0, OwnUdpReceiveDrops());
+  if (capture_) {
+    std::map<std::string, size_t> index;
+    for (size_t i = 0; i < s.camera_ids.size(); ++i) index[s.camera_ids[i]] = i;
+    for (const CameraCaptureInfo& c : capture_->Cameras()) {
+      const auto it = index.find(c.id);
+      if (it == index.end()) continue;
+      s.reopens[it->second] = static_cast<int64_t>(c.reopens);
+      s.lost_since_utime[it->second] = c.lost_since_unix_ns / 1000;
+    }
+  }
   return s;
 }
 

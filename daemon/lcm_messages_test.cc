@@ -10,6 +10,8 @@
 #include <limits>
 #include <random>
 
+#include "proto/proto_samples.h"
+
 namespace plumb::plumbd {
 namespace {
 
@@ -310,6 +312,49 @@ TEST(LcmMessagesTest, CalibrationV2CarriesClocksSuggestionsAndReason) {
   EXPECT_FALSE(DecodeCalibrationV2(v1_bytes.data(), static_cast<int>(v1_bytes.size())).ok());
 }
 
+TEST(LcmMessagesTest, StatusV4CarriesTheFaultCountersAndOnlyItsOwnFingerprint) {
+  // The daemon's conversion keeps status_v3_t's fields and starts the fault counters at 0.
+  status_v3_t v3 = ToStatusV3(SampleStatus());
+  v3.refused_replayed = 11;
+  v3.control_commands = 2;
+  const status_v4_t converted = ToStatusV4(v3);
+  EXPECT_EQ(converted.refused_replayed, 11);
+  EXPECT_EQ(converted.control_commands, 2);
+  EXPECT_EQ(converted.camera_state[1], +status_v4_t::CAMERA_ENDED);
+  EXPECT_EQ(converted.reopens, (std::vector<int64_t>{0, 0}));
+  EXPECT_EQ(converted.lost_since_utime, (std::vector<int64_t>{0, 0}));
+  // A status with every counter set (proto/proto_samples.h) round-trips through the decoder.
+  const status_v4_t v4 = proto_samples::StatusV4();
+  const std::vector<uint8_t> bytes = Encode(v4);
+  auto d = DecodeStatusV4(bytes.data(), static_cast<int>(bytes.size()));
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_EQ(d->camera_ids[1], "cam1");
+  EXPECT_EQ(d->refused_replayed, 2);
+  EXPECT_EQ(d->clock_steps_back, 1);
+  EXPECT_EQ(d->clock_stalled, 12);
+  EXPECT_EQ(d->lcm_receive_drops, 17);
+  EXPECT_EQ(d->reopens[1], 2);
+  EXPECT_EQ(d->lost_since_utime[1], 1700000000000000);
+  EXPECT_EQ(Encode(*d), bytes);
+  // Every truncation is refused; so is the message by every other decoder, and the others'
+  // messages by this one.
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    EXPECT_FALSE(DecodeStatusV4(bytes.data(), static_cast<int>(n)).ok()) << n;
+  }
+  const int size = static_cast<int>(bytes.size());
+  EXPECT_FALSE(DecodeStatus(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeStatusV2(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeStatusV3(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeAnyStatus(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeCalibration(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeBeadObservation(bytes.data(), size).ok());
+  EXPECT_FALSE(DecodeCommand(bytes.data(), size).ok());
+  for (const auto& other : {Encode(v3), Encode(SampleStatus()), Encode(ToStatusV1(SampleStatus())),
+                            Encode(SampleObservation()), Encode(SampleCommand())}) {
+    EXPECT_FALSE(DecodeStatusV4(other.data(), static_cast<int>(other.size())).ok());
+  }
+}
+
 TEST(LcmMessagesTest, EveryTruncationIsRefused) {
   for (const auto& bytes : {Encode(SampleObservation()), Encode(SampleCommand()),
                             Encode(ToLcm(SampleCalibration(), 1, 1)),
@@ -322,6 +367,7 @@ TEST(LcmMessagesTest, EveryTruncationIsRefused) {
       EXPECT_FALSE(DecodeStatus(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeStatusV2(bytes.data(), static_cast<int>(n)).ok());
       EXPECT_FALSE(DecodeAnyStatus(bytes.data(), static_cast<int>(n)).ok());
+      EXPECT_FALSE(DecodeStatusV4(bytes.data(), static_cast<int>(n)).ok());
     }
   }
 }

@@ -18,8 +18,8 @@ lcm:
   channels:
     observations: PLUMB_OBSERVATIONS
     calibration: PLUMB_CALIBRATION
-    # status_t (release 1's layout) here, for its clients; status_v2_t on <status>_V2
-    # (proto/README.md).
+    # status_t (release 1's layout) here, for its clients; status_v2_t, status_v3_t and
+    # status_v4_t (the current one) on <status>_V2, _V3 and _V4 (proto/README.md).
     status: PLUMB_STATUS
     command: PLUMB_COMMAND
 
@@ -68,6 +68,13 @@ solver:
   robust_loss_scale_px: 1.0
   max_iterations: 100
   num_threads: 2
+  # The bundle's time model. synchronized: every camera exposes at the instant (triggered
+  # cameras; their stamps may be host arrival times, whose jitter must not be taken for
+  # exposure times). continuous: free-running cameras, each camera's clock offset and line delay
+  # estimated from its frames' stamps. auto: synchronized when every camera has trigger
+  # software|hardware and grouping is timestamp, else continuous (role solver: set the cameras'
+  # trigger here or this key for triggered capture hosts).
+  timing: auto
 
 publish:
   republish_period_s: 5.0
@@ -128,3 +135,4 @@ watch:
   false_alarm_probability: 1.0e-9
   systematic_px: 0.1         # Median residual a correct calibration still shows, pixels.
   repair_instants: 150       # Instants the repaired pose is fitted to.
+  track_interval_s: 0.1      # Role all, idle: one frame per camera tracked per interval, s.

@@ -233,13 +233,15 @@ struct SimulatedRoom {
 };
 
 // An 8-camera room (the simulator's default ring) with `num_instants` instants of a swinging
-// string, observed with `noise_px` pixel noise, as the messages a capture host would publish.
+// string (`instant_rate_hz` of them per second), observed with `noise_px` pixel noise, as the
+// messages a capture host would publish.
 inline SimulatedRoom MakeSimulatedRoom(int num_instants, uint64_t seed, double noise_px,
-                                       int num_cameras = 8) {
+                                       int num_cameras = 8, double instant_rate_hz = 10.0) {
   SimulatedRoom r;
   sim::SceneOptions options;
   options.seed = seed;
   options.room.num_cameras = num_cameras;
+  options.instant_rate_hz = instant_rate_hz;
   options.SetNumInstantsPerHanging(num_instants);
   auto scene = sim::SimulateScene(options);
   if (!scene.ok()) {
@@ -410,6 +412,46 @@ class Peer {
   std::vector<status_v2_t> history_;
   std::vector<calibration_t> calibrations_;
   std::vector<calibration_v2_t> calibrations_v2_;
+};
+
+// --- The fixture -------------------------------------------------------------------------------
+
+// The base of the daemon integration tests: SetUp() enters a private network namespace, checks
+// that plumbd (and plumb, when the test needs it) is built, skipping with the reason otherwise,
+// and makes a fresh folder for the test (dir_); StartPlumbd() runs plumbd on a config written
+// there, its state in state_. A derived SetUp() calls this one first and returns when
+// IsSkipped().
+class DaemonTest : public ::testing::Test {
+ protected:
+  explicit DaemonTest(bool needs_plumb = false) : needs_plumb_(needs_plumb) {}
+
+  void SetUp() override {
+    const std::string why = EnterPrivateNetworkNamespace();
+    if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
+    std::vector<std::string> binaries = {PlumbdPath()};
+    if (needs_plumb_) binaries.push_back(PlumbPath());
+    for (const std::string& p : binaries) {
+      if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
+    }
+    dir_ = FreshDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    state_ = dir_ + "/state";
+  }
+
+  // Writes `yaml` to dir_/plumbd.yaml and starts plumbd on it (--state-dir state_), its output
+  // in dir_/`log_name`. False when it could not be started.
+  bool StartPlumbd(Child* child, const std::string& yaml,
+                   const std::map<std::string, std::string>& env = {},
+                   const std::string& log_name = "plumbd.log") {
+    const std::string config = dir_ + "/plumbd.yaml";
+    std::ofstream(config) << yaml;
+    return child->Start({PlumbdPath(), "--config", config, "--state-dir", state_},
+                        dir_ + "/" + log_name, env);
+  }
+
+  std::string dir_, state_;
+
+ private:
+  bool needs_plumb_ = false;
 };
 
 }  // namespace plumb::daemon_test
