@@ -456,7 +456,9 @@ class CeresBundle {
 
 // Gauss-Newton (Huber-weighted, `huber_px`) on the direction of every instant marked in `which`
 // (and a free wand instant's origin), the cameras and fixed points held fixed: the instants the
-// robust pass left out, given the cameras it found. Runs on `threads` threads.
+// robust pass left out, given the cameras it found; under the continuous-time model each bead is
+// taken at its observation's time (the motion and the time parameters held). Runs on `threads`
+// threads.
 void RefineDirections(const std::vector<char>& which, double huber_px, int iterations, int threads,
                       BundleProblem* problem) {
   const int ni = static_cast<int>(problem->instants.size());
@@ -470,6 +472,12 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
   std::vector<Eigen::Matrix3d> rotations(problem->cameras.size());
   for (size_t c = 0; c < problem->cameras.size(); ++c) {
     rotations[c] = problem->cameras[c].cam_from_world.RotationMatrix();
+  }
+  std::vector<std::array<double, 6>> motion(ni);
+  for (int i = 0; i < ni && problem->continuous_time; ++i) {
+    const BundleInstant& in = problem->instants[i];
+    motion[i] = {in.velocity.x(),     in.velocity.y(),     in.velocity.z(),
+                 in.acceleration.x(), in.acceleration.y(), in.acceleration.z()};
   }
   auto work = [&](int begin, int end) {
     for (int i = begin; i < end; ++i) {
@@ -491,8 +499,16 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
           const BundleObservation& o = problem->observations[j];
           const BundleCamera& cam = problem->cameras[o.camera];
           const double d = problem->bead_distances_m[o.bead];
+          // Continuous time: the direction at the observation's time (the instant's motion and
+          // the camera's offset held), else the instant's.
+          Eigen::Matrix3d d_dir = Eigen::Matrix3d::Identity();
+          const Eigen::Vector3d seen =
+              problem->continuous_time
+                  ? MovedDirection(n, motion[i].data(), problem->ObservationDelay(o), &d_dir,
+                                   nullptr)
+                  : n;
           const Eigen::Vector3d x =
-              rotations[o.camera] * (fp + d * n) + cam.cam_from_world.translation;
+              rotations[o.camera] * (fp + d * seen) + cam.cam_from_world.translation;
           const auto intr = cam.intrinsics.IntrinsicParams();
           double pixel[2];
           Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
@@ -503,7 +519,7 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
           const Eigen::Vector2d r(pixel[0] - o.uv.x(), pixel[1] - o.uv.y());
           const Eigen::Matrix<double, 2, 3> d_bead = d_point * rotations[o.camera];
           Eigen::Matrix<double, 2, 5> jac = Eigen::Matrix<double, 2, 5>::Zero();
-          jac.leftCols<2>() = d * d_bead * tangent;
+          jac.leftCols<2>() = d * d_bead * d_dir * tangent;
           if (free_wand) jac.rightCols<3>() = d_bead;
           const double e = r.norm();
           const double w = e <= huber_px ? 1.0 : huber_px / e;
@@ -734,9 +750,7 @@ class BundlePasses {
     bool final_pass_ok = false;
     for (int round = 0;; ++round) {
       if (reject) {
-        const double sigma = InlierMedian() / kRayleighMedian;
-        outlier_threshold_px_ = std::max(options_.min_outlier_threshold_px, k_sigma_ * sigma);
-        const int changed = FlagOutliers(outlier_threshold_px_);
+        const int changed = RejectOutliers();
         if (final_pass_ok && changed == 0) break;
       } else if (final_pass_ok) {
         break;
@@ -753,6 +767,27 @@ class BundlePasses {
       if (round >= options_.max_outlier_rounds) break;  // This solve stands.
     }
     return Status::Ok();
+  }
+
+  // Continuous-time model, a round before the final passes: the outliers flagged at the current
+  // residuals (when rejection is on), then one least-squares solve at `function_tolerance`.
+  // Returns the solve's cost decrease, px^2.
+  StatusOr<double> MotionRound(double function_tolerance) {
+    if (options_.max_outlier_rounds > 0) RejectOutliers();
+    bundle_.SyncEnabled(*problem_);
+    last_ = bundle_.Solve(nullptr, function_tolerance, ++pass_, "least squares, motion round");
+    iterations_ += last_.iterations;
+    if (!last_.usable) return NotConverged("bundle: a least-squares pass failed: " + last_.report);
+    blocks_.CopyTo(problem_);
+    ComputeErrors();
+    return last_.initial_cost - last_.final_cost;
+  }
+
+  // Noise variance per coordinate at the current estimate, px^2: 2 cost / (2 inliers - free
+  // parameters), the summary's sigma_px squared.
+  double NoiseVariance() const {
+    const NetworkBundleSummary s = Summarize();
+    return s.sigma_px * s.sigma_px;
   }
 
   // The statistics over the final inliers.
@@ -812,6 +847,14 @@ class BundlePasses {
     }
   }
 
+  // Flags the outliers at the threshold of the current robust noise estimate; returns how many
+  // observations changed.
+  int RejectOutliers() {
+    const double sigma = InlierMedian() / kRayleighMedian;
+    outlier_threshold_px_ = std::max(options_.min_outlier_threshold_px, k_sigma_ * sigma);
+    return FlagOutliers(outlier_threshold_px_);
+  }
+
   double InlierMedian() const {
     std::vector<double> e;
     e.reserve(used_.size());
@@ -846,6 +889,40 @@ class BundlePasses {
   int iterations_ = 0;
   PassResult last_;
 };
+
+// Continuous-time model: the rounds before the final least-squares passes, each one solve at
+// motion_function_tolerance and the motion refitted from its directions, until the next round
+// would change no offset by more than time_tolerance_ns (the changes shrink geometrically: the
+// next is predicted as change^2 / the previous change); at most max_time_rounds - 1 (the final
+// passes are the last round). Returns the number of rounds; `moving` gets the refit's count.
+StatusOr<int> MotionRounds(const NetworkBundleOptions& options, BundlePasses* passes,
+                           BundleProblem* problem, int* moving) {
+  int rounds = 0;
+  double previous_change = std::numeric_limits<double>::infinity();
+  while (rounds + 1 < options.max_time_rounds) {
+    std::vector<double> before;
+    for (const BundleCamera& cam : problem->cameras) before.push_back(cam.time_offset_ns);
+    PLUMB_ASSIGN_OR_RETURN(const double decrease,
+                           passes->MotionRound(options.motion_function_tolerance));
+    const double variance = passes->NoiseVariance();
+    ++rounds;
+    double change = 0.0;
+    for (size_t c = 0; c < problem->cameras.size(); ++c) {
+      change = std::max(change, std::abs(problem->cameras[c].time_offset_ns - before[c]));
+    }
+    *moving = passes->RefitMotion();
+    PLUMB_LOG(kDebug, kLogCategory)
+        << "bundle: time round " << rounds << ", largest offset change " << change
+        << " ns, cost decrease " << decrease / std::max(variance, 1e-300) << " noise variances, "
+        << *moving << " moving instants";
+    // The rounds converge geometrically: the next change is about change^2 / previous_change.
+    const double predicted =
+        std::isfinite(previous_change) ? change * std::min(1.0, change / previous_change) : change;
+    if (predicted < options.time_tolerance_ns) break;
+    previous_change = change;
+  }
+  return rounds;
+}
 
 }  // namespace
 
@@ -1041,10 +1118,11 @@ Status NetworkBundleOptions::Check(int num_cameras) const {
   if (robust_max_instants < 0) {
     return InvalidArgument("NetworkBundleOptions.robust_max_instants must be >= 0");
   }
-  if (max_time_rounds < 1 || !(time_tolerance_ns > 0.0) || motion_window < 3 ||
-      !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
+  if (max_time_rounds < 1 || !(time_tolerance_ns > 0.0) || !(motion_function_tolerance > 0.0) ||
+      motion_window < 3 || !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
     return InvalidArgument(
-        "NetworkBundleOptions: max_time_rounds >= 1, time_tolerance_ns > 0, motion_window >= 3, "
+        "NetworkBundleOptions: max_time_rounds >= 1, time_tolerance_ns > 0, "
+        "motion_function_tolerance > 0, motion_window >= 3, "
         "motion_max_gap_s > 0 and min_timed_beads >= 0 are needed");
   }
   return Status::Ok();
@@ -1192,22 +1270,12 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
   BundlePasses passes(options, std::move(used), problem);
   PLUMB_RETURN_IF_ERROR(passes.RobustPass());
   int rounds = 0;
-  if (problem->continuous_time) moving = passes.RefitMotion();
-  for (;;) {
-    std::vector<double> before;
-    for (const BundleCamera& cam : problem->cameras) before.push_back(cam.time_offset_ns);
-    PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
-    if (!problem->continuous_time) break;
-    ++rounds;
-    double change = 0.0;
-    for (size_t c = 0; c < problem->cameras.size(); ++c) {
-      change = std::max(change, std::abs(problem->cameras[c].time_offset_ns - before[c]));
-    }
-    PLUMB_LOG(kDebug, kLogCategory) << "bundle: time round " << rounds << ", largest offset change "
-                                    << change << " ns, " << moving << " moving instants";
-    if (change < options.time_tolerance_ns || rounds >= options.max_time_rounds) break;
+  if (problem->continuous_time) {
     moving = passes.RefitMotion();
+    PLUMB_ASSIGN_OR_RETURN(rounds, MotionRounds(options, &passes, problem, &moving));
   }
+  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
+  if (problem->continuous_time) ++rounds;
   NetworkBundleSummary summary = passes.Summarize();
   summary.time_rounds = rounds;
   summary.num_moving_instants = problem->continuous_time ? moving : 0;

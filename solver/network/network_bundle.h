@@ -207,11 +207,15 @@ struct NetworkBundleOptions {
   // linear solves per least-squares pass (network_bundle_benchmark --linear-solver).
   BundleLinearSolver linear_solver = BundleLinearSolver::kAuto;
   int num_threads = 0;  // 0 = the machine's hardware threads.
-  // Continuous-time model (BundleProblem::continuous_time): solves are repeated, the instants'
-  // motion refitted in between (FitInstantMotion), until no time offset changes by more than
-  // time_tolerance_ns, at most max_time_rounds solves.
+  // Continuous-time model (BundleProblem::continuous_time): rounds of one least-squares solve
+  // (at motion_function_tolerance, outliers flagged before it) and a refit of the instants'
+  // motion (FitInstantMotion) are repeated until the next round would change no time offset by
+  // more than time_tolerance_ns (predicted from the last two changes, which shrink
+  // geometrically); then the least-squares passes with outlier rejection; at most
+  // max_time_rounds rounds in all.
   int max_time_rounds = 5;
   double time_tolerance_ns = 1000.0;
+  double motion_function_tolerance = 1e-6;
   int motion_window = 5;           // Instants per motion fit (odd, >= 3).
   double motion_max_gap_s = 0.05;  // Larger gaps between instants: no motion across them.
   // A camera's offset (line delay) is held when fewer than this many of its beads are at

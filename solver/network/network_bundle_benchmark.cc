@@ -529,17 +529,18 @@ struct TimeCase {
 // Per case, over the seeds: mean (error / CRLB sd)^2 (the bound: the synchronized room's
 // Cramer-Rao bound at the truth, sigma known) and mean (error / reported sd)^2 over the 16
 // camera parameters, the RMS focal (% of f), rotation (deg) and centre (mm) errors next to the
-// bound's RMS sd, the largest offset error (us, and in reported sd), the largest line-delay
-// error (%), and the wall time of the bundle stage.
+// bound's RMS sd, the largest offset error (us, and in reported sd), the mean (offset error /
+// reported sd)^2 over the estimated offsets (dt z2), the largest line-delay error (%), and the
+// wall time of the bundle stage.
 void PrintTime(const Args& args) {
   std::printf(
       "\n== Continuous time: 5 cameras, %d instants, 4 beads, sigma 0.3 px, %d seeds ==\n"
       "(free running: phases uniform over a frame period, +-8 ms stamp latencies; bound: the "
       "synchronized CRLB of the same room)\n",
       args.time_instants, args.time_seeds);
-  std::printf("%-34s %6s %6s %8s %8s %8s %8s %8s %8s %8s %8s %7s %8s\n", "case", "z2crlb", "z2rep",
-              "f err%", "f bnd%", "rot deg", "rot bnd", "pos mm", "pos bnd", "dt us", "dt/sd",
-              "l err%", "bundle s");
+  std::printf("%-34s %6s %6s %8s %8s %8s %8s %8s %8s %8s %8s %7s %7s %8s\n", "case", "z2crlb",
+              "z2rep", "f err%", "f bnd%", "rot deg", "rot bnd", "pos mm", "pos bnd", "dt us",
+              "dt/sd", "dt z2", "l err%", "bundle s");
   const TimeCase cases[] = {
       {"synchronized 60 fps, sync model", false, 0.0, 60.0, false},
       {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
@@ -552,7 +553,8 @@ void PrintTime(const Args& args) {
     ZStats crlb, reported;
     double f_sq = 0, fb_sq = 0, rot_sq = 0, rotb_sq = 0, pos_sq = 0, posb_sq = 0, bundle_s = 0;
     int nf = 0, nr = 0, runs = 0;
-    double dt_max = 0, dt_z_max = 0, l_max = 0;
+    double dt_max = 0, dt_z_max = 0, l_max = 0, dt_z2 = 0;
+    int dt_n = 0;
     for (int s = 0; s < args.time_seeds; ++s) {
       RoomSpec spec;
       spec.num_cameras = 5;
@@ -627,6 +629,8 @@ void PrintTime(const Args& args) {
           dt_max = std::max(dt_max, std::abs(err) * 1e-3);
           if (cc.time_offset_stddev_ns > 0) {
             dt_z_max = std::max(dt_z_max, std::abs(err) / cc.time_offset_stddev_ns);
+            dt_z2 += std::pow(err / cc.time_offset_stddev_ns, 2);
+            ++dt_n;
           }
           if (tc.line_delay_ns > 0 && !std::isnan(cc.line_delay_ns)) {
             l_max = std::max(l_max, 100.0 * std::abs(cc.line_delay_ns / tc.line_delay_ns - 1.0));
@@ -639,11 +643,12 @@ void PrintTime(const Args& args) {
       continue;
     }
     auto rms = [](double sq, int n) { return n ? std::sqrt(sq / n) : std::nan(""); };
-    std::printf("%-34s %6.2f %6.2f %8.4f %8.4f %8.4f %8.4f %8.2f %8.2f %8.1f %8.2f %7.2f %8.2f\n",
-                tc.name, crlb.MeanAll(), reported.MeanAll(), rms(f_sq, nf), rms(fb_sq, nf),
-                rms(rot_sq, nr), rms(rotb_sq, nr), rms(pos_sq, nr), rms(posb_sq, nr),
-                tc.model ? dt_max : std::nan(""), tc.model ? dt_z_max : std::nan(""),
-                tc.model && tc.line_delay_ns > 0 ? l_max : std::nan(""), bundle_s / runs);
+    std::printf(
+        "%-34s %6.2f %6.2f %8.4f %8.4f %8.4f %8.4f %8.2f %8.2f %8.1f %8.2f %7.2f %7.2f %8.2f\n",
+        tc.name, crlb.MeanAll(), reported.MeanAll(), rms(f_sq, nf), rms(fb_sq, nf), rms(rot_sq, nr),
+        rms(rotb_sq, nr), rms(pos_sq, nr), rms(posb_sq, nr), tc.model ? dt_max : std::nan(""),
+        tc.model ? dt_z_max : std::nan(""), dt_n ? dt_z2 / dt_n : std::nan(""),
+        tc.model && tc.line_delay_ns > 0 ? l_max : std::nan(""), bundle_s / runs);
   }
 }
 
@@ -671,8 +676,10 @@ void PrintTimeSpeed(const Args& args) {
     options.bundle.num_threads = args.threads;
     options.init.num_threads = args.threads;
     options.continuous_time = model;
+    if (std::getenv("PLUMB_BENCH_DEBUG_SOLVE")) SetLogLevel(LogLevel::kDebug);
     const auto t0 = std::chrono::steady_clock::now();
     StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+    SetLogLevel(LogLevel::kError);
     const double total =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!r.ok()) {
