@@ -93,8 +93,9 @@ StatusOr<Calibration> CalibrateSingleCamera(const Dataset& dataset, CameraIndex 
   calib.num_outliers = r.num_outliers;
   calib.success = true;
   calib.message = "camera '" + info.id + "': " + r.summary.message;
-  for (const std::string& w : cam.warnings)
+  for (const std::string& w : cam.warnings) {
     calib.warnings.push_back("camera '" + info.id + "': " + w);
+  }
   PLUMB_LOG(kInfo, kLogCategory) << calib.message;
   return calib;
 }

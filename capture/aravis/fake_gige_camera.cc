@@ -111,8 +111,9 @@ void FakeGigeCamera::SetPainter(FakeFramePainter painter) {
 void FakeGigeCamera::SetTriggerFrequency(double hz) {
   if (camera_ == nullptr) return;
   line_period_ns_ = hz > 0 ? static_cast<int64_t>(1e9 / hz) : 0;
-  if (hz > 0)
+  if (hz > 0) {
     arv_fake_camera_set_trigger_frequency(arv_gv_fake_camera_get_fake_camera(camera_), hz);
+  }
   if (line_thread_.joinable() || hz <= 0) return;
   ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(camera_);
   line_thread_ = std::thread([this, fake] {
@@ -168,8 +169,9 @@ namespace {
 
 Status WriteFile(const char* path, const std::string& text) {
   const int fd = open(path, O_WRONLY | O_CLOEXEC);
-  if (fd < 0)
+  if (fd < 0) {
     return FailedPrecondition(std::string("cannot open ") + path + ": " + strerror(errno));
+  }
   const ssize_t n = write(fd, text.data(), text.size());
   const int err = errno;
   close(fd);

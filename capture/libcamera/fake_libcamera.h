@@ -51,7 +51,7 @@ struct FakeLcCameraSpec {
 using FakeLcPainter = std::function<void(unsigned int sequence, uint8_t* data, int width,
                                          int height, int stride, libcamera::PixelFormat format)>;
 
-class FakeLcCamera : public LcCamera {
+class FakeLcCamera final : public LcCamera {
  public:
   explicit FakeLcCamera(FakeLcCameraSpec spec);
   ~FakeLcCamera() override;

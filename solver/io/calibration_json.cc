@@ -102,8 +102,9 @@ ordered_json CameraJson(const CameraCalibration& c) {
   j["t_cam_from_world"] = VectorJson(c.cam_from_world.translation);
   j["rms_px"] = Number(c.rms_px);
   ordered_json ks;
-  for (int p = 0; p < kNumIntrinsicParams; ++p)
+  for (int p = 0; p < kNumIntrinsicParams; ++p) {
     ks[kIntrinsicParamNames[p]] = Number(c.intrinsics_stddev[p]);
+  }
   j["K_stddev"] = ks;
   ordered_json ds;
   for (int p = 0; p < kNumDistortionParams; ++p) {
@@ -398,8 +399,9 @@ class Reader {
     } else {
       calib.success = true;
     }
-    if (root.contains("rms_px"))
+    if (root.contains("rms_px")) {
       PLUMB_RETURN_IF_ERROR(Number(root["rms_px"], "rms_px", &calib.rms_px));
+    }
     calib.bead_spacing_error_pct = kNaN;
     calib.bead_spacing_error_mm = kNaN;
     if (root.contains("bead_spacing_error_pct")) {
@@ -418,8 +420,9 @@ class Reader {
                                                               : &calib.num_outliers;
       *target = static_cast<int>(v);
     }
-    if (root.contains("warnings"))
+    if (root.contains("warnings")) {
       PLUMB_RETURN_IF_ERROR(Strings(root["warnings"], "warnings", &calib.warnings));
+    }
     if (root.contains("suggested_hangings")) {
       PLUMB_RETURN_IF_ERROR(SuggestedHangings(root["suggested_hangings"], &calib));
     }

@@ -276,8 +276,9 @@ std::string RigToYaml(const Rig& rig) {
     out << "  - id: " << io::YamlDoubleQuoted(c.id) << "\n    image_size: [" << c.width << ", "
         << c.height << "]\n";
     if (c.shutter == Shutter::kRolling) out << "    shutter: rolling\n";
-    if (c.LineDelayGiven())
+    if (c.LineDelayGiven()) {
       out << "    line_delay_ns: " << io::FormatDouble(c.line_delay_ns) << "\n";
+    }
   }
   return out.str();
 }

@@ -224,11 +224,13 @@ std::string Range::Describe() const {
 
 std::string ListSize::Describe(const std::string& items) const {
   const std::string of = items.empty() ? "" : " of " + items;
-  if (min == max)
+  if (min == max) {
     return "a list of " + std::to_string(min) + (items.empty() ? " items" : " " + items);
+  }
   if (min == 1) return "a non-empty list" + of;
-  if (min > 1)
+  if (min > 1) {
     return "a list of at least " + std::to_string(min) + (items.empty() ? " items" : " " + items);
+  }
   return "a list" + of;
 }
 

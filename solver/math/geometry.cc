@@ -54,7 +54,7 @@ NullVector SmallestRightSingularVector(const Eigen::MatrixXd& m) {
   }
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(padded, Eigen::ComputeFullV);
   out.x = svd.matrixV().col(padded.cols() - 1);
-  const Eigen::VectorXd s = svd.singularValues();
+  const Eigen::VectorXd& s = svd.singularValues();
   out.relative_singular_values = s(0) > 0.0 ? Eigen::VectorXd(s / s(0)) : s;
   return out;
 }

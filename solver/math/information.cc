@@ -25,7 +25,7 @@ InformationInverse InvertInformation(const Eigen::MatrixXd& information, double 
   const Eigen::VectorXd scale = diag.cwiseSqrt().cwiseInverse();
   const Eigen::MatrixXd scaled = scale.asDiagonal() * information * scale.asDiagonal();
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(scaled);
-  const Eigen::VectorXd ev = eig.eigenvalues();
+  const Eigen::VectorXd& ev = eig.eigenvalues();
   const Eigen::Index last = ev.size() - 1;
   out.reciprocal_condition = ev(last) > 0.0 ? std::max(0.0, ev(0)) / ev(last) : 0.0;
   out.weakest_direction = eig.eigenvectors().col(0);

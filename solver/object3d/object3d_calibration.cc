@@ -191,8 +191,9 @@ Status Object3dInput::Check() const {
   }
   if (views.empty()) return InvalidArgument("no view");
   for (size_t i = 0; i < points.size(); ++i) {
-    if (!points[i].allFinite())
+    if (!points[i].allFinite()) {
       return InvalidArgument("point '" + point_names[i] + "' is not finite");
+    }
   }
   std::set<std::tuple<int, int, int>> seen;
   for (const Object3dObservation& o : observations) {
@@ -241,8 +242,9 @@ StatusOr<Object3dResult> CalibrateObject3d(const Object3dInput& input,
   const TargetModelFit& accepted = model->fit;
   r.distortion_selection = model->selection;
   FillResult(input, accepted, &r);
-  if (r.summary.success && options.compute_covariance)
+  if (r.summary.success && options.compute_covariance) {
     FillCovariance(input, accepted.problem, options, &r);
+  }
   if (r.summary.success) {
     r.summary.message = std::to_string(input.cameras.size()) + " camera(s), " +
                         std::to_string(input.views.size()) + " view(s), " +

@@ -84,8 +84,9 @@ TargetBundleProblem BuildProblem(const PlanarInput& input, const std::vector<int
                                  const std::vector<Rigid3d>& cam_from_board, bool fix_skew,
                                  const DistortionSet& estimate) {
   TargetBundleProblem p;
-  for (const Eigen::Vector2d& b : input.board_points)
+  for (const Eigen::Vector2d& b : input.board_points) {
     p.target_points.emplace_back(b.x(), b.y(), 0.0);
+  }
   TargetCamera cam;
   cam.intrinsics = camera;
   cam.pose_fixed = true;
@@ -315,6 +316,7 @@ double ViewAngleSpreadDeg(const std::vector<Eigen::Matrix3d>& homographies,
                           const Eigen::Matrix3d& intrinsics_matrix) {
   // The board normal r3 = r1 x r2 is parallel to A^T (h1 x h2).
   std::vector<Eigen::Vector3d> normals;
+  normals.reserve(homographies.size());
   for (const Eigen::Matrix3d& h : homographies) {
     normals.push_back((intrinsics_matrix.transpose() * h.col(0).cross(h.col(1))).normalized());
   }
@@ -416,8 +418,9 @@ Calibration MakePlanarCalibration(const PlanarInput& input, const PlanarCalibrat
   calib.num_observations = r.num_observations;
   calib.success = r.summary.success;
   calib.message = "camera '" + input.camera.id + "': " + r.summary.message;
-  for (const std::string& w : cam.warnings)
+  for (const std::string& w : cam.warnings) {
     calib.warnings.push_back("camera '" + input.camera.id + "': " + w);
+  }
   return calib;
 }
 

@@ -148,8 +148,9 @@ Status StereoInput::Check() const {
                            std::to_string(right_views.size()) +
                            " right views: the views are paired by order");
   }
-  if (left.id == right.id)
+  if (left.id == right.id) {
     return InvalidArgument("stereo: both cameras are named '" + left.id + "'");
+  }
   PLUMB_RETURN_IF_ERROR(SingleInput(*this, true).Check().WithContext("camera '" + left.id + "'"));
   return SingleInput(*this, false).Check().WithContext("camera '" + right.id + "'");
 }
@@ -218,8 +219,9 @@ StatusOr<StereoCalibrationResult> CalibrateStereo(const StereoInput& input,
   r.baseline_m = r.right_from_left.translation.norm();
   r.left_from_board.assign(input.left_views.size(), Rigid3d());
   for (size_t i = 0; i < placement_of_pair.size(); ++i) {
-    if (placement_of_pair[i] >= 0)
+    if (placement_of_pair[i] >= 0) {
       r.left_from_board[i] = problem.ref_from_target[placement_of_pair[i]];
+    }
   }
   const TargetResiduals res = ComputeTargetResiduals(problem);
   r.rms_px = res.rms_px;
@@ -280,8 +282,9 @@ Calibration MakeStereoCalibration(const StereoInput& input, const StereoCalibrat
   calib.message = r.summary.message;
   calib.warnings = r.warnings;
   for (const CameraCalibration& c : calib.cameras) {
-    for (const std::string& w : c.warnings)
+    for (const std::string& w : c.warnings) {
       calib.warnings.push_back("camera '" + c.camera.id + "': " + w);
+    }
   }
   return calib;
 }

@@ -228,8 +228,9 @@ TargetResiduals ComputeTargetResiduals(const TargetBundleProblem& p) {
   }
   auto rms = [](double sum, int n) { return n > 0 ? std::sqrt(sum / (2.0 * n)) : kNaN; };
   r.rms_px = rms(r.sum_squared, r.num_observations);
-  for (size_t c = 0; c < p.cameras.size(); ++c)
+  for (size_t c = 0; c < p.cameras.size(); ++c) {
     r.camera_rms_px.push_back(rms(cam_sum[c], cam_n[c]));
+  }
   for (size_t i = 0; i < p.ref_from_target.size(); ++i) {
     r.placement_rms_px.push_back(rms(place_sum[i], place_n[i]));
   }
@@ -389,8 +390,9 @@ StatusOr<TargetCovariance> ComputeTargetCovariance(const TargetBundleProblem& p,
     }
     out.cameras.push_back(IntrinsicsCovariance::FromMatrix(cc));
     Eigen::Matrix<double, 6, 6> pc = Eigen::Matrix<double, 6, 6>::Zero();
-    if (layout.camera_pose[c] >= 0)
+    if (layout.camera_pose[c] >= 0) {
       pc = cov.block<6, 6>(layout.camera_pose[c], layout.camera_pose[c]);
+    }
     out.pose_covariance.push_back(pc);
   }
   return out;

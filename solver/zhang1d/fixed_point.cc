@@ -54,7 +54,7 @@ class NormalEquations {
   bool Solve(double min_ratio, Eigen::Vector2d* a, Eigen::Matrix2d* inverse,
              double* conditioning) const {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(m_);
-    const Eigen::Vector2d ev = eig.eigenvalues();
+    const Eigen::Vector2d& ev = eig.eigenvalues();
     *conditioning = ev[1] > 0.0 ? ev[0] / ev[1] : 0.0;
     if (!(ev[0] > 0.0) || *conditioning < min_ratio) return false;
     *inverse = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();

@@ -52,7 +52,7 @@ class InstantInformation {
   void AddBead(const JacobianIntrinsics& j_intr, const JacobianIntrinsics* j_dist,
                const Jacobian3& j_fp, const Jacobian3& j_dir) {
     jl_.leftCols(ni_) = j_intr * bi_;
-    if (nd_ > 0) jl_.middleCols(ni_, nd_) = *j_dist * bd_;
+    if (nd_ > 0 && j_dist != nullptr) jl_.middleCols(ni_, nd_) = *j_dist * bd_;
     jl_.rightCols(3) = j_fp;
     const Eigen::Matrix2d jd = j_dir * pj_;
     u_.noalias() += jl_.transpose() * jl_;
