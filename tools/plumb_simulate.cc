@@ -39,11 +39,13 @@ constexpr char kDescription[] =
     "  OBS.csv                  the exact bead positions "
     "(camera,instant,bead,u,v,time_ns,hanging)\n"
     "  OBS_noisy.csv            the same with the room's observation noise/outliers/misses\n"
-    "  RIG.yaml                 bead distances, camera ids and image sizes\n"
+    "  RIG.yaml                 bead distances, string motion (free: a wand), camera ids and\n"
+    "                           image sizes\n"
     "  ground_truth.json        K, dist, R/t cam_from_world, clocks (time_offset_ns: exposure\n"
     "                           phase; timestamp_bias_ns: stamp latency; clock_offset_ns =\n"
     "                           -bias: add to a stamp for the exposure centre; line_delay_ns,\n"
-    "                           shutter, frame_counter_start), fixed points, per instant string\n"
+    "                           shutter, frame_counter_start), fixed points (a wand's: its\n"
+    "                           volume's centre), hanging motions, per instant string\n"
     "                           direction, bead positions, per camera pixels and visibility\n"
     "  (rolling shutter: a bead's pixels and OBS.csv position are those at the time of the\n"
     "  rows it covers, row r exposed r x line_delay_ns after row 0, whose exposure centre the\n"
@@ -323,8 +325,17 @@ Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::Simulat
   json truth;
   truth["room"] = room.source;
   truth["seed"] = room.scene.seed;
-  truth["world_frame"] = "origin at the first fixed point; +Z against gravity; +X towards camera " +
-                         scene.cameras[0].info.id + "'s centre projected on the horizontal plane";
+  const bool wand_first = room.scene.string.MotionOf(0) == StringMotion::kFree;
+  truth["world_frame"] =
+      std::string(wand_first ? "origin at the centre of the first wand's volume"
+                             : "origin at the first fixed point") +
+      "; +Z against gravity; +X towards camera " + scene.cameras[0].info.id +
+      "'s centre projected on the horizontal plane";
+  json motions = json::array();
+  for (size_t h = 0; h < room.scene.hangings.size(); ++h) {
+    motions.push_back(StringMotionName(room.scene.string.MotionOf(static_cast<int64_t>(h))));
+  }
+  truth["hanging_motions"] = motions;
   truth["motion"] = sim::MotionModeName(room.scene.motion.mode);
   truth["string"] = {{"bead_distances_m", room.scene.string.bead_distances_m},
                      {"bead_radius_m", room.scene.bead_radius_m}};
@@ -334,7 +345,7 @@ Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::Simulat
   for (const Eigen::Vector3d& f : scene.fixed_points_world) {
     fixed.push_back(Vector(f));
   }
-  truth["fixed_points_world"] = fixed;
+  truth["fixed_points_world"] = fixed;  // A wand's: its volume's centre.
   json cameras = json::array();
   for (int c = 0; c < scene.NumCameras(); ++c) {
     cameras.push_back(CameraTruth(scene.cameras[c], clocks[c]));
@@ -360,9 +371,14 @@ void PrintSimulateSummary(const synthetic::SyntheticRoom& room, const sim::Simul
                           const SimulatedObservationSets& obs, const std::vector<int>& written,
                           const SimulateArgs& args) {
   const int num_cameras = scene.NumCameras();
+  const BeadString& string = room.scene.string;
+  const std::string motion = !string.AnyFree() ? sim::MotionModeName(room.scene.motion.mode)
+                             : string.AnyFixed()
+                                 ? std::string(sim::MotionModeName(room.scene.motion.mode)) + " + wand"
+                                 : std::string("wand (free)");
   std::printf("room %s: %d cameras, %zu instants, %zu hanging(s), %s motion, seed %llu\n",
               room.source.c_str(), num_cameras, scene.instants.size(),
-              scene.fixed_points_world.size(), sim::MotionModeName(room.scene.motion.mode),
+              scene.fixed_points_world.size(), motion.c_str(),
               static_cast<unsigned long long>(room.scene.seed));
   std::printf("%-10s %10s %7s %9s %7s %9s %8s\n", "camera", "image", "frames", "instants", "beads",
               "coverage", "noisy");

@@ -288,7 +288,17 @@ class RoomParser {
     room->render.seed = static_cast<uint64_t>(seed);
     PLUMB_RETURN_IF_ERROR(ParseCameras(root["cameras"], room));
     PLUMB_RETURN_IF_ERROR(ParseString(root["string"], &room->scene));
-    if (root["hangings"]) PLUMB_RETURN_IF_ERROR(ParseHangings(root["hangings"], &room->scene));
+    if (root["hangings"]) {
+      PLUMB_RETURN_IF_ERROR(ParseHangings(root["hangings"], &room->scene));
+    } else if (room->scene.string.motion == StringMotion::kFree) {
+      // The default hanging, as a wand waved through the default volume.
+      sim::HangingOptions& h = room->scene.hangings.front();
+      h.fixed_point_in_room = h.wand.volume_center_in_room;
+    }
+    const YAML::Node string = root["string"];
+    if (Status valid = room->scene.string.Check(); !valid.ok()) {
+      return Error(string["bead_distances_m"], "string.bead_distances_m", valid.message());
+    }
     if (root["motion"]) PLUMB_RETURN_IF_ERROR(ParseMotion(root["motion"], &room->scene.motion));
     if (root["sampling"]) PLUMB_RETURN_IF_ERROR(ParseSampling(root["sampling"], &room->scene));
     if (root["observations"]) {
@@ -507,34 +517,80 @@ class RoomParser {
 
   Status ParseString(const YAML::Node& n, sim::SceneOptions* s) {
     const std::string p = "string";
-    PLUMB_RETURN_IF_ERROR(CheckMap(n, p, {"bead_distances_m", "bead_radius_m"}));
+    PLUMB_RETURN_IF_ERROR(CheckMap(n, p, {"bead_distances_m", "bead_radius_m", "motion"}));
     PLUMB_RETURN_IF_ERROR(Require(n, p, "bead_distances_m"));
     std::vector<double> d;
     PLUMB_RETURN_IF_ERROR(Numbers(n, p, "bead_distances_m", -1, &d));
     BeadString string;
     string.bead_distances_m = d;
-    Status valid = string.Check();
-    if (!valid.ok()) return Error(n["bead_distances_m"], p + ".bead_distances_m", valid.message());
-    s->string = string;
+    PLUMB_RETURN_IF_ERROR(Motion(n, p, &string.motion));
+    s->string = string;  // Checked once the hangings' motions are known (CheckString).
     PLUMB_RETURN_IF_ERROR(Bounded(n, p, "bead_radius_m", &s->bead_radius_m, 0.0, false, 1.0));
     return Status::Ok();
   }
 
+  // string.motion or hangings[i].motion: fixed_point | free.
+  Status Motion(const YAML::Node& map, const std::string& path, StringMotion* out) const {
+    if (!map["motion"]) return Status::Ok();
+    std::string text;
+    PLUMB_RETURN_IF_ERROR(String(map, path, "motion", &text));
+    if (text != "fixed_point" && text != "free") {
+      return Error(map["motion"], Join(path, "motion"),
+                   "must be fixed_point or free, got '" + text + "'");
+    }
+    *out = text == "free" ? StringMotion::kFree : StringMotion::kFixedPoint;
+    return Status::Ok();
+  }
+
+  // A free hanging's wand: the volume it is waved through and its sweep period.
+  Status Wand(const YAML::Node& n, const std::string& q, sim::WandMotionOptions* w) const {
+    PLUMB_RETURN_IF_ERROR(Vector3(n, q, "volume_center_m", &w->volume_center_in_room));
+    PLUMB_RETURN_IF_ERROR(Vector3(n, q, "volume_half_size_m", &w->volume_half_size_m));
+    if (n["volume_half_size_m"] && !(w->volume_half_size_m.minCoeff() >= 0.0)) {
+      return Error(n["volume_half_size_m"], q + ".volume_half_size_m", "entries must be >= 0");
+    }
+    return Bounded(n, q, "wave_period_s", &w->wave_period_s, 0.0, true);
+  }
+
+  // Each hanging swings from its fixed point, or (motion: free) is a wand waved by hand.
   Status ParseHangings(const YAML::Node& n, sim::SceneOptions* s) {
     const std::string p = "hangings";
     if (!n.IsSequence() || n.size() == 0) {
       return Error(n, p, "expected a non-empty list of hangings, got " + Describe(n));
     }
     s->hangings.clear();
+    std::vector<StringMotion> motions;
+    bool per_hanging = false;
     for (size_t i = 0; i < n.size(); ++i) {
       const std::string q = p + "[" + std::to_string(i) + "]";
-      PLUMB_RETURN_IF_ERROR(CheckMap(n[i], q, {"fixed_point_m", "duration_s"}));
-      PLUMB_RETURN_IF_ERROR(Require(n[i], q, "fixed_point_m"));
+      PLUMB_RETURN_IF_ERROR(CheckMap(n[i], q,
+                                     {"motion", "fixed_point_m", "duration_s", "volume_center_m",
+                                      "volume_half_size_m", "wave_period_s"}));
+      StringMotion motion = s->string.motion;
+      PLUMB_RETURN_IF_ERROR(Motion(n[i], q, &motion));
+      per_hanging |= static_cast<bool>(n[i]["motion"]);
+      motions.push_back(motion);
       sim::HangingOptions h;
-      PLUMB_RETURN_IF_ERROR(Vector3(n[i], q, "fixed_point_m", &h.fixed_point_in_room));
+      if (motion == StringMotion::kFree) {
+        if (n[i]["fixed_point_m"]) {
+          return Error(n[i]["fixed_point_m"], q + ".fixed_point_m",
+                       "a free hanging (a wand) has no fixed point; give volume_center_m");
+        }
+        PLUMB_RETURN_IF_ERROR(Wand(n[i], q, &h.wand));
+        h.fixed_point_in_room = h.wand.volume_center_in_room;
+      } else {
+        for (const char* key : {"volume_center_m", "volume_half_size_m", "wave_period_s"}) {
+          if (n[i][key]) {
+            return Error(n[i][key], q + "." + key, "only for a free hanging (motion: free)");
+          }
+        }
+        PLUMB_RETURN_IF_ERROR(Require(n[i], q, "fixed_point_m"));
+        PLUMB_RETURN_IF_ERROR(Vector3(n[i], q, "fixed_point_m", &h.fixed_point_in_room));
+      }
       PLUMB_RETURN_IF_ERROR(Bounded(n[i], q, "duration_s", &h.duration_s, 0.0, true));
       s->hangings.push_back(h);
     }
+    if (per_hanging) s->string.hanging_motions = motions;
     return Status::Ok();
   }
 

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -60,7 +62,7 @@ TEST(RoomConfigTest, DefaultRoomIsTheShippedFile) {
 
 TEST(RoomConfigTest, ExampleRoomsLoad) {
   for (const char* name :
-       {"default", "planar", "two_hangings", "zhang2004_experiment", "lab_rgb"}) {
+       {"default", "planar", "two_hangings", "zhang2004_experiment", "lab_rgb", "wand"}) {
     const std::string path = SourceDir() + "/capture/synthetic/rooms/" + name + ".yaml";
     StatusOr<SyntheticRoom> room = LoadRoom(path);
     EXPECT_TRUE(room.ok()) << path << ": " << room.status().ToString();
@@ -264,6 +266,119 @@ TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
           << c.name << ": '" << e << "' not in: " << room.status().message();
     }
   }
+}
+
+constexpr const char* kWandRoom = R"(
+cameras: {count: 4, image_size: [640, 480], focal_length_px: 500}
+string: {bead_distances_m: [0, 0.2, 0.5], motion: free}
+hangings:
+  - {duration_s: 20, volume_center_m: [0.1, 0, 1.3], volume_half_size_m: [0.5, 0.4, 0.3]}
+)";
+
+// A wand room: every instant's beads keep the wand's distances along a line, the wand's centre
+// stays in its box (world origin at the box centre), and it moves smoothly (a hand, not a
+// teleport) while turning through many directions.
+TEST(RoomConfigTest, WandRoomWavesAWandThroughItsVolume) {
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(kWandRoom, "wand.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  EXPECT_EQ(room->scene.string.motion, StringMotion::kFree);
+  EXPECT_TRUE(room->scene.string.hanging_motions.empty());
+  room->scene.SetNumInstantsPerHanging(400);
+  StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(room->scene);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  EXPECT_EQ(scene->MakeRig().string.motion, StringMotion::kFree);
+  const Eigen::Vector3d half(0.5, 0.4, 0.3);
+  double max_step_m = 0, min_z = 1, max_z = -1, min_x = 1, max_x = -1;
+  for (size_t i = 0; i < scene->instants.size(); ++i) {
+    const sim::SimInstant& at = scene->instants[i];
+    ASSERT_EQ(at.beads_in_world.size(), 3u);
+    EXPECT_NEAR((at.beads_in_world[1] - at.beads_in_world[0]).norm(), 0.2, 1e-12);
+    EXPECT_NEAR((at.beads_in_world[2] - at.beads_in_world[0]).norm(), 0.5, 1e-12);
+    // The centre in the room frame: within the box around [0.1, 0, 1.3].
+    const Eigen::Vector3d centre =
+        scene->world_from_room.Inverse() * (0.5 * (at.beads_in_world[0] + at.beads_in_world[2]));
+    const Eigen::Vector3d offset = centre - Eigen::Vector3d(0.1, 0, 1.3);
+    for (int k = 0; k < 3; ++k) EXPECT_LE(std::abs(offset[k]), half[k] + 1e-9) << i;
+    const Eigen::Vector3d d = at.pose.direction_world;
+    min_z = std::min(min_z, d.z());
+    max_z = std::max(max_z, d.z());
+    min_x = std::min(min_x, d.x());
+    max_x = std::max(max_x, d.x());
+    if (i > 0) {
+      max_step_m = std::max(
+          max_step_m, (at.beads_in_world[2] - scene->instants[i - 1].beads_in_world[2]).norm());
+    }
+  }
+  // At 10 Hz a 4 s sweep moves the far bead by some centimetres, never by the whole volume.
+  EXPECT_LT(max_step_m, 0.35);
+  EXPECT_GT(max_step_m, 0.01);
+  EXPECT_LT(min_z, -0.5);
+  EXPECT_GT(max_z, 0.5);
+  EXPECT_LT(min_x, -0.7);
+  EXPECT_GT(max_x, 0.7);
+  // The world origin is the volume's centre: the room frame's [0.1, 0, 1.3].
+  EXPECT_NEAR((scene->world_from_room * Eigen::Vector3d(0.1, 0, 1.3)).norm(), 0.0, 1e-9);
+}
+
+// One fixed hanging then a wand: RIG.yaml gets each hanging's motion.
+TEST(RoomConfigTest, MixedHangingsListTheirMotions) {
+  const std::string text = std::string(kMinimal) + R"(hangings:
+  - {fixed_point_m: [0, 0, 2.5], duration_s: 5}
+  - {motion: free, duration_s: 5, wave_period_s: 3}
+)";
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(text, "mixed.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  const std::vector<StringMotion> expected = {StringMotion::kFixedPoint, StringMotion::kFree};
+  EXPECT_EQ(room->scene.string.hanging_motions, expected);
+  EXPECT_EQ(room->scene.hangings[1].wand.wave_period_s, 3.0);
+  StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(room->scene);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  EXPECT_EQ(scene->MakeRig().string.hanging_motions, expected);
+  // The fixed hanging's string hangs from the origin; the wand moves.
+  EXPECT_EQ(scene->instants.front().pose.fixed_point_world, Eigen::Vector3d::Zero());
+  EXPECT_NE(scene->instants.back().pose.fixed_point_world,
+            scene->instants[scene->instants.size() - 2].pose.fixed_point_world);
+}
+
+TEST(RoomConfigTest, BadWandKeysAreRefused) {
+  // The string section comes first: the lines count from it.
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {"string: {bead_distances_m: [0, 0.5], motion: wobbly}",
+       {"room.yaml:1", "string.motion", "fixed_point or free", "wobbly"}},
+      {"string: {bead_distances_m: [0, 0.5], motion: free}\n"
+       "hangings: [{fixed_point_m: [0, 0, 2]}]",
+       {"room.yaml:2", "hangings[0].fixed_point_m", "no fixed point", "volume_center_m"}},
+      {"string: {bead_distances_m: [0.2, 0.5]}\n"
+       "hangings: [{fixed_point_m: [0, 0, 2], wave_period_s: 2}]",
+       {"room.yaml:2", "hangings[0].wave_period_s", "only for a free hanging"}},
+      {"string: {bead_distances_m: [0, 0.5]}\nhangings: [{motion: free, wave_period_s: 0}]",
+       {"room.yaml:2", "hangings[0].wave_period_s", "must be > 0"}},
+      {"string: {bead_distances_m: [0, 0.5]}\n"
+       "hangings: [{motion: free, volume_half_size_m: [1, -1, 1]}]",
+       {"room.yaml:2", "hangings[0].volume_half_size_m", ">= 0"}},
+      {"string: {bead_distances_m: [0, 0.5]}\n"
+       "hangings: [{motion: free}, {fixed_point_m: [0, 0, 2]}]",
+       {"room.yaml:1", "string.bead_distances_m", "two beads away from the fixed point"}},
+      {"string: {bead_distances_m: [0.5], motion: free}",
+       {"room.yaml:1", "string.bead_distances_m", "two beads"}},
+  };
+  for (const auto& [text, expected] : cases) {
+    const std::string room_text =
+        text + "\ncameras: {count: 2, image_size: [640, 480], focal_length_px: 600}\n";
+    StatusOr<SyntheticRoom> room = ParseRoomYaml(room_text, "room.yaml");
+    ASSERT_FALSE(room.ok()) << room_text;
+    EXPECT_EQ(room.status().code(), StatusCode::kInvalidArgument) << text;
+    for (const std::string& e : expected) {
+      EXPECT_NE(room.status().message().find(e), std::string::npos)
+          << "'" << e << "' not in: " << room.status().message();
+    }
+  }
+  // A 2-bead wand alone is fine (bead 0 at the end).
+  EXPECT_TRUE(ParseRoomYaml("string: {bead_distances_m: [0, 0.5]}\n"
+                            "hangings: [{motion: free}]\n"
+                            "cameras: {count: 2, image_size: [640, 480], focal_length_px: 600}\n",
+                            "room.yaml")
+                  .ok());
 }
 
 // Free-running clocks: a random phase over the instant period, per-camera latency and counter

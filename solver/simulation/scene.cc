@@ -99,6 +99,15 @@ Status SceneOptions::Check() const {
       return InvalidArgument("hangings[" + std::to_string(h) + "].duration_s must be positive");
     }
   }
+  if (!string.hanging_motions.empty() && string.hanging_motions.size() != hangings.size()) {
+    return InvalidArgument("string: one motion per hanging is needed (" +
+                           std::to_string(string.hanging_motions.size()) + " motions, " +
+                           std::to_string(hangings.size()) + " hangings)");
+  }
+  for (size_t h = 0; h < hangings.size(); ++h) {
+    if (string.MotionOf(static_cast<int64_t>(h)) != ::plumb::StringMotion::kFree) continue;
+    PLUMB_RETURN_IF_ERROR(hangings[h].wand.Check().WithContext("hangings[" + std::to_string(h) + "]"));
+  }
   if (!(instant_rate_hz > 0.0) || !std::isfinite(instant_rate_hz)) {
     return InvalidArgument("instant_rate_hz must be positive");
   }
@@ -156,7 +165,7 @@ SceneOptions Zhang2004ExperimentOptions(int num_instants, uint64_t seed) {
 
 StatusOr<std::shared_ptr<const StringMotion>> StringMotion::Create(
     const SceneOptions& options, const std::vector<Eigen::Vector3d>& fixed_points_world,
-    const Rigid3d& first_camera_from_world) {
+    const Rigid3d& first_camera_from_world, const Rigid3d& world_from_room) {
   PLUMB_RETURN_IF_ERROR(options.Check());
   if (fixed_points_world.size() != options.hangings.size()) {
     return InvalidArgument("StringMotion: one fixed point per hanging is needed");
@@ -166,6 +175,7 @@ StatusOr<std::shared_ptr<const StringMotion>> StringMotion::Create(
   m->instant_rate_hz_ = options.instant_rate_hz;
   m->seed_ = options.seed;
   m->world_from_first_camera_ = first_camera_from_world.RotationMatrix().transpose();
+  m->world_from_room_ = world_from_room;
   const double length = options.motion.equivalent_length_m > 0.0
                             ? options.motion.equivalent_length_m
                             : EquivalentPendulumLength(options.string.bead_distances_m);
@@ -175,7 +185,10 @@ StatusOr<std::shared_ptr<const StringMotion>> StringMotion::Create(
     hanging.start_s = start;
     hanging.fixed_point_world = fixed_points_world[h];
     start += options.NumInstantsInHanging(static_cast<int>(h)) / options.instant_rate_hz;
-    if (options.motion.mode != MotionMode::kRandomDirections) {
+    if (options.string.MotionOf(static_cast<int64_t>(h)) == ::plumb::StringMotion::kFree) {
+      hanging.wand = std::make_unique<WandTrajectory>(
+          options.hangings[h].wand, options.string.bead_distances_m.back(), options.seed, 2000 + h);
+    } else if (options.motion.mode != MotionMode::kRandomDirections) {
       const MotionOptions& mo = options.motion;
       std::mt19937_64 rng = MakeRng(options.seed, RandomStream::kMotion, 1000 + h);
       PendulumOptions po;
@@ -228,7 +241,11 @@ StringPose StringMotion::PoseAt(double t_s) const {
   pose.hanging = HangingId(h);
   pose.fixed_point_world = hangings_[h].fixed_point_world;
   const double local = t_s - hangings_[h].start_s;
-  if (hangings_[h].pendulum) {
+  if (hangings_[h].wand) {
+    const WandPose wand = hangings_[h].wand->PoseAt(local);
+    pose.fixed_point_world = world_from_room_ * wand.origin_in_room;
+    pose.direction_world = world_from_room_.rotation * wand.direction_in_room;
+  } else if (hangings_[h].pendulum) {
     pose.direction_world = hangings_[h].pendulum->StateAt(local).direction;
   } else {
     // One direction per instant slot; the small epsilon keeps t = k / rate in slot k.
@@ -315,7 +332,11 @@ StatusOr<SimulatedScene> BuildScene(const SceneOptions& options) {
   scene.options = options;
   const Eigen::Vector3d first_fixed = options.hangings.front().fixed_point_in_room;
   const double max_distance = options.string.bead_distances_m.back();
-  const Eigen::Vector3d default_look_at = first_fixed - Eigen::Vector3d(0, 0, 0.55 * max_distance);
+  // The swing volume's centre, or the first wand's.
+  const Eigen::Vector3d default_look_at =
+      options.string.MotionOf(0) == ::plumb::StringMotion::kFree
+          ? first_fixed
+          : Eigen::Vector3d(first_fixed - Eigen::Vector3d(0, 0, 0.55 * max_distance));
   PLUMB_ASSIGN_OR_RETURN(std::vector<SimCamera> cameras,
                          MakeRoomCameras(options.room, default_look_at, options.seed));
   scene.cameras = std::move(cameras);
@@ -328,8 +349,10 @@ StatusOr<SimulatedScene> BuildScene(const SceneOptions& options) {
     scene.fixed_points_world.push_back(scene.world_from_room * h.fixed_point_in_room);
   }
   scene.fixed_points_world.front() = Eigen::Vector3d::Zero();  // Exactly, not to rounding.
-  PLUMB_ASSIGN_OR_RETURN(scene.motion, StringMotion::Create(options, scene.fixed_points_world,
-                                                            scene.cameras.front().cam_from_world));
+  PLUMB_ASSIGN_OR_RETURN(scene.motion,
+                         StringMotion::Create(options, scene.fixed_points_world,
+                                              scene.cameras.front().cam_from_world,
+                                              scene.world_from_room));
   scene.summary.success = true;
   scene.summary.message = "built a room of " + std::to_string(scene.cameras.size()) +
                           " cameras and " + std::to_string(options.hangings.size()) + " hanging(s)";

@@ -32,6 +32,7 @@
 #include "solver/rigid3.h"
 #include "solver/simulation/pendulum.h"
 #include "solver/simulation/room.h"
+#include "solver/simulation/wand.h"
 #include "solver/status.h"
 
 namespace plumb::sim {
@@ -85,10 +86,13 @@ struct MotionOptions {
 };
 
 struct HangingOptions {
-  // The fixed point of this hanging in the room frame, metres.
+  // The fixed point of this hanging in the room frame, metres. A free hanging (string.MotionOf(h)
+  // == free: a hand-held wand) has none: its wand.volume_center_in_room stands for it (the world
+  // origin when it is the first hanging).
   Eigen::Vector3d fixed_point_in_room{0.0, 0.0, 2.5};
-  // How long the string swings from this fixed point, seconds.
+  // How long the string swings from this fixed point (or the wand is waved), seconds.
   double duration_s = 30.0;
+  WandMotionOptions wand;  // A free hanging's waving.
 };
 
 struct SceneOptions {
@@ -123,6 +127,7 @@ SceneOptions Zhang2004ExperimentOptions(int num_instants = 100, uint64_t seed = 
 // Where the string is at one time.
 struct StringPose {
   HangingId hanging{0};
+  // A free hanging (wand): bead 0's point (distance 0), moving with the wand.
   Eigen::Vector3d fixed_point_world{0.0, 0.0, 0.0};
   Eigen::Vector3d direction_world{0.0, 0.0, -1.0};  // Unit, from the fixed point along the string.
 };
@@ -133,15 +138,15 @@ struct StringPose {
 class StringMotion {
  public:
   // Built by BuildScene(); `first_camera_from_world` is used by kRandomDirections in the first
-  // camera's frame.
+  // camera's frame, `world_from_room` by the free hangings (wands, waved in the room frame).
   static StatusOr<std::shared_ptr<const StringMotion>> Create(
       const SceneOptions& options, const std::vector<Eigen::Vector3d>& fixed_points_world,
-      const Rigid3d& first_camera_from_world);
+      const Rigid3d& first_camera_from_world, const Rigid3d& world_from_room = Rigid3d());
 
   StringPose PoseAt(double t_s) const;
   int NumHangings() const { return static_cast<int>(hangings_.size()); }
   double HangingStart(int h) const;
-  // The pendulum of hanging h (nullptr in kRandomDirections).
+  // The pendulum of hanging h (nullptr in kRandomDirections and for a free hanging).
   const PendulumTrajectory* Pendulum(int h) const;
 
  private:
@@ -149,6 +154,7 @@ class StringMotion {
     double start_s = 0.0;
     Eigen::Vector3d fixed_point_world;
     std::unique_ptr<PendulumTrajectory> pendulum;
+    std::unique_ptr<WandTrajectory> wand;  // A free hanging.
   };
   StringMotion() = default;
   Eigen::Vector3d RandomDirection(int h, int64_t slot) const;
@@ -157,6 +163,7 @@ class StringMotion {
   double instant_rate_hz_ = 10.0;
   uint64_t seed_ = 1;
   Eigen::Matrix3d world_from_first_camera_ = Eigen::Matrix3d::Identity();
+  Rigid3d world_from_room_;
   std::vector<Hanging> hangings_;
 };
 

@@ -2,6 +2,9 @@
 // Simulation of a free-moving wand in a room of cameras.
 #include "solver/simulation/wand.h"
 
+#include <cmath>
+
+#include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
 namespace plumb::sim {
@@ -72,6 +75,52 @@ StatusOr<WandSimulation> SimulateWand(const WandSimOptions& options) {
     }
   }
   return sim;
+}
+
+Status WandMotionOptions::Check() const {
+  if (!volume_center_in_room.allFinite() || !volume_half_size_m.allFinite() ||
+      !(volume_half_size_m.minCoeff() >= 0.0)) {
+    return InvalidArgument("wand: the volume centre must be finite and its half size >= 0");
+  }
+  if (!(wave_period_s > 0.0) || !std::isfinite(wave_period_s)) {
+    return InvalidArgument("wand: wave_period_s must be positive");
+  }
+  return Status::Ok();
+}
+
+WandTrajectory::WandTrajectory(const WandMotionOptions& options, double length_m, uint64_t seed,
+                               uint64_t index)
+    : options_(options), half_length_m_(0.5 * length_m) {
+  std::mt19937_64 rng = MakeRng(seed, RandomStream::kMotion, index);
+  const double w = 2.0 * kPi / options.wave_period_s;
+  for (int k = 0; k < 3; ++k) {
+    w_[k][0] = w * Uniform(rng, 0.7, 1.3);
+    w_[k][1] = w * Uniform(rng, 1.7, 2.9);
+    p_[k][0] = Uniform(rng, 0.0, 2.0 * kPi);
+    p_[k][1] = Uniform(rng, 0.0, 2.0 * kPi);
+  }
+  elevation_w_ = w * Uniform(rng, 0.5, 0.9);
+  elevation_p_ = Uniform(rng, 0.0, 2.0 * kPi);
+  azimuth0_ = Uniform(rng, 0.0, 2.0 * kPi);
+  azimuth_rate_ = w * Uniform(rng, 0.4, 0.7);
+  wobble_w_ = w * Uniform(rng, 1.1, 1.5);
+  wobble_p_ = Uniform(rng, 0.0, 2.0 * kPi);
+}
+
+WandPose WandTrajectory::PoseAt(double t_s) const {
+  Eigen::Vector3d centre = options_.volume_center_in_room;
+  for (int k = 0; k < 3; ++k) {
+    const double s = 0.5 * (std::sin(w_[k][0] * t_s + p_[k][0]) + std::sin(w_[k][1] * t_s + p_[k][1]));
+    centre[k] += options_.volume_half_size_m[k] * s;
+  }
+  const double elevation = 0.375 * kPi * std::sin(elevation_w_ * t_s + elevation_p_);
+  const double azimuth = azimuth0_ + azimuth_rate_ * t_s + 0.6 * std::sin(wobble_w_ * t_s + wobble_p_);
+  WandPose pose;
+  pose.direction_in_room = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                           std::cos(elevation) * std::sin(azimuth),
+                                           std::sin(elevation));
+  pose.origin_in_room = centre - half_length_m_ * pose.direction_in_room;
+  return pose;
 }
 
 }  // namespace plumb::sim

@@ -44,4 +44,34 @@ struct WandSimulation {
 
 StatusOr<WandSimulation> SimulateWand(const WandSimOptions& options);
 
+// A wand waved by hand in continuous time (the scene's free hangings, scene.h, hence `plumb
+// simulate` and the synthetic capture backend): its centre sweeps the box centre +- half size
+// (two sines per axis), its direction turns smoothly (azimuth all around, elevation within
+// +-67.5 degrees of the horizontal).
+struct WandMotionOptions {
+  Eigen::Vector3d volume_center_in_room{0.0, 0.0, 1.2};
+  Eigen::Vector3d volume_half_size_m{0.6, 0.6, 0.4};
+  double wave_period_s = 4.0;  // The typical period of a sweep, seconds.
+
+  Status Check() const;
+};
+
+class WandTrajectory {
+ public:
+  // `length_m`: bead 0 to the last bead. The frequencies and phases are drawn from `seed` and
+  // `index` (one per hanging).
+  WandTrajectory(const WandMotionOptions& options, double length_m, uint64_t seed,
+                 uint64_t index);
+  // The pose at `t_s` seconds in the room frame.
+  WandPose PoseAt(double t_s) const;
+
+ private:
+  WandMotionOptions options_;
+  double half_length_m_ = 0.0;
+  // Per axis two sines (angular frequency, phase); then elevation, azimuth drift and wobble.
+  double w_[3][2] = {}, p_[3][2] = {};
+  double elevation_w_ = 0.0, elevation_p_ = 0.0;
+  double azimuth0_ = 0.0, azimuth_rate_ = 0.0, wobble_w_ = 0.0, wobble_p_ = 0.0;
+};
+
 }  // namespace plumb::sim

@@ -44,12 +44,22 @@ cameras:
 
 string:
   bead_distances_m: [0.25, 0.5, 0.75, 1.0]   # Required. Metres from the fixed point (0 = a
-                                             # visible bead at the fixed point).
+                                             # visible bead at the fixed point); for a wand,
+                                             # from bead 0 at one end, e.g. [0, 0.2, 0.5].
   bead_radius_m: 0.012
+  motion: fixed_point            # fixed_point: swings from a fixed point; free: a hand-held wand
+                                 # waved through a volume (RIG.yaml string.motion: free).
 
 hangings:                        # One after another; the first fixed point is the world origin.
-  - fixed_point_m: [0, 0, 2.5]   # Required. Room frame.
+  - fixed_point_m: [0, 0, 2.5]   # Required for a fixed hanging. Room frame.
     duration_s: 30
+  # A wand (motion: free here or in `string`; RIG.yaml then lists each hanging's motion). The
+  # world origin is its volume's centre when it comes first. `motion:` pendulum keys ignore it.
+  # - motion: free
+  #   duration_s: 60
+  #   volume_center_m: [0, 0, 1.2]     # Centre of the box the wand's centre sweeps (room frame).
+  #   volume_half_size_m: [0.6, 0.6, 0.4]
+  #   wave_period_s: 4                 # Typical period of a sweep; the direction turns all round.
 
 motion:
   mode: spherical                # spherical | planar (degenerate) | random_directions
