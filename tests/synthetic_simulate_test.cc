@@ -5,7 +5,6 @@
 // truth says, and bad input is refused with the file and key named.
 #include <gtest/gtest.h>
 
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -23,8 +22,8 @@
 #include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
-#include "solver/math/constants.h"
 #include "tests/cli_test_support.h"
+#include "tests/truth_check.h"
 
 namespace plumb {
 namespace {
@@ -329,20 +328,11 @@ hangings:
 observations: {noise_sigma_px: 0.3}
 )";
 
-Eigen::Matrix3d Matrix3(const nlohmann::json& rows) {
-  Eigen::Matrix3d m;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) m(r, c) = rows.at(r).at(c).get<double>();
-  }
-  return m;
-}
-
 // A hand-held wand: `plumb simulate` writes a RIG.yaml with string.motion: free, and `plumb
-// solve` recovers the room from its noisy OBS.csv. Against ground_truth.json: focal lengths and
-// principal points within 6 reported sigmas (+ 0.1 % / 0.5 px), the poses relative to camera 0
-// (the wand gives no floor: the world is camera 0's frame) within 6 sigmas + 0.05 deg and
-// 6 sigmas + 3 mm; the metric scale comes from the wand's bead distances. A mirrored, swapped or
-// mis-scaled camera misses these by far.
+// solve` recovers the room from its noisy OBS.csv (exact geometry + 0.3 px noise): against
+// ground_truth.json, intrinsics and poses relative to camera 0 within 6 reported sigmas plus
+// small floors (0.1 % focal, 0.5 px, 0.05 deg, 3 mm; tests/truth_check.h). The metric scale comes
+// from the wand's bead distances. A mirrored, swapped or mis-scaled camera misses by far.
 TEST_F(SyntheticSimulateTest, WandRoomIsSolvedFromItsRecording) {
   std::ofstream(room_) << kWandRoom;
   const fs::path out = dir_ / "wand";
@@ -360,53 +350,9 @@ TEST_F(SyntheticSimulateTest, WandRoomIsSolvedFromItsRecording) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   StatusOr<Calibration> c = ReadCalibrationJson(calib);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
-  std::ifstream truth_file(out / "ground_truth.json");
-  const nlohmann::json truth = nlohmann::json::parse(truth_file);
-  const nlohmann::json& cams = truth.at("cameras");
-  ASSERT_EQ(c->cameras.size(), cams.size());
-  auto true_pose = [&](size_t i) {
-    const Eigen::Matrix3d R = Matrix3(cams[i].at("R_cam_from_world"));
-    const auto& t = cams[i].at("t_cam_from_world");
-    return Rigid3d(Eigen::Quaterniond(R),
-                   Eigen::Vector3d(t[0].get<double>(), t[1].get<double>(), t[2].get<double>()));
-  };
-  const Rigid3d ref = c->cameras[0].cam_from_world, true_ref = true_pose(0);
-  double worst_rot_deg = 0, worst_pos_mm = 0, worst_focal_pct = 0;
-  for (size_t i = 0; i < cams.size(); ++i) {
-    const CameraCalibration& cam = c->cameras[i];
-    ASSERT_EQ(cam.camera.id, cams[i].at("id").get<std::string>());
-    const Eigen::Matrix3d K = Matrix3(cams[i].at("K"));
-    const double truth_k[4] = {K(0, 0), K(1, 1), K(0, 2), K(1, 2)};
-    const auto value = cam.intrinsics.IntrinsicParams();
-    for (int k = 0; k < 4; ++k) {
-      const double sd = cam.intrinsics_stddev[k];
-      ASSERT_TRUE(std::isfinite(sd) && sd > 0) << cam.camera.id << " parameter " << k;
-      const double floor = k < 2 ? 1e-3 * truth_k[k] : 0.5;
-      EXPECT_LE(std::abs(value[k] - truth_k[k]), 6 * sd + floor)
-          << cam.camera.id << " parameter " << k << ": " << value[k] << " vs " << truth_k[k]
-          << ", sd " << sd;
-    }
-    worst_focal_pct = std::max(worst_focal_pct, 100 * std::abs(value[0] / truth_k[0] - 1));
-    if (i == 0) continue;
-    const Rigid3d rel = cam.cam_from_world * ref.Inverse();
-    const Rigid3d true_rel = true_pose(i) * true_ref.Inverse();
-    const double rot_deg =
-        Eigen::AngleAxisd(rel.rotation * true_rel.rotation.inverse()).angle() * 180 / kPi;
-    const double pos_mm =
-        1000 * (rel.Inverse().translation - true_rel.Inverse().translation).norm();
-    const double sd_rot_deg = std::sqrt(cam.pose_covariance.topLeftCorner<3, 3>().trace() +
-                                        c->cameras[0].pose_covariance.topLeftCorner<3, 3>().trace()) *
-                              180 / kPi;
-    const double sd_pos_mm =
-        1000 * std::sqrt(cam.pose_covariance.bottomRightCorner<3, 3>().trace() +
-                         c->cameras[0].pose_covariance.bottomRightCorner<3, 3>().trace());
-    EXPECT_LE(rot_deg, 6 * sd_rot_deg + 0.05) << cam.camera.id << ", sd " << sd_rot_deg;
-    EXPECT_LE(pos_mm, 6 * sd_pos_mm + 3.0) << cam.camera.id << ", sd " << sd_pos_mm << " mm";
-    worst_rot_deg = std::max(worst_rot_deg, rot_deg);
-    worst_pos_mm = std::max(worst_pos_mm, pos_mm);
-  }
-  std::printf("wand room: rms %.3f px, worst focal %.3f %%, rotation %.4f deg, position %.2f mm\n",
-              c->rms_px, worst_focal_pct, worst_rot_deg, worst_pos_mm);
+  std::ifstream truth(out / "ground_truth.json");
+  truth_check::ExpectMatchesTruth(*c, nlohmann::json::parse(truth), truth_check::Floors{},
+                                  "wand room");
 }
 
 }  // namespace

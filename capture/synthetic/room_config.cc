@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "solver/io/text_file.h"
+#include "solver/io/yaml_options.h"
 #include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
@@ -86,8 +87,10 @@ class RoomParser {
       bool is_known = false;
       for (const std::string& k : known) is_known |= key == k;
       if (!is_known) {
+        const std::string nearest = io::NearestKey(key, known);
         return Error(kv.first, Join(path, key),
-                     "unknown key (expected one of: " + io::Join(known, ", ") + ")");
+                     nearest.empty() ? "unknown key (expected one of: " + io::Join(known, ", ") + ")"
+                                     : "unknown key (did you mean '" + nearest + "'?)");
       }
       if (!seen.insert(key).second) return Error(kv.first, Join(path, key), "appears twice");
     }

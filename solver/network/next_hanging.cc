@@ -344,8 +344,11 @@ std::vector<Eigen::Vector3d> CandidatePoints(const Context& ctx, int grid_size,
                                              Eigen::Vector2d* step) {
   const BundleProblem& p = *ctx.problem;
   std::vector<Eigen::Vector3d> fixed;
-  for (const Eigen::Vector3d& fp : p.fixed_points) {
-    Eigen::Vector3d w = ctx.world_from_bundle * fp;
+  for (size_t h = 0; h < p.fixed_points.size(); ++h) {
+    if (p.IsFree(static_cast<int>(h))) {
+      continue;  // A wand's hanging: its fixed_points entry is unused (no point on the ceiling).
+    }
+    Eigen::Vector3d w = ctx.world_from_bundle * p.fixed_points[h];
     w.z() = ctx.ceiling_z;
     fixed.push_back(w);
   }

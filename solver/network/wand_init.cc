@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <opencv2/calib3d.hpp>
@@ -243,17 +244,26 @@ PairPose EstimatePairPose(const PairData& data, const std::vector<double>& dista
   return pose;
 }
 
-// Pinhole guesses: principal point at the image centre, fx = fy = factor x the larger side.
+// Pinhole guess of camera c: principal point at the image centre, fx = fy = factor x the larger
+// side.
+void SetCameraFocalGuess(int c, double factor, WandState* state) {
+  const CameraInfo& info = state->dataset.rig.cameras[c];
+  CameraIntrinsics& k = state->guess[c];
+  k = CameraIntrinsics();
+  k.fx = k.fy = factor * std::max(info.width, info.height);
+  k.cx = 0.5 * (info.width - 1);
+  k.cy = 0.5 * (info.height - 1);
+  k.skew = 0.0;
+}
+
 void SetFocalGuess(double factor, WandState* state) {
   state->guess.assign(state->NumCameras(), CameraIntrinsics());
-  for (int c = 0; c < state->NumCameras(); ++c) {
-    const CameraInfo& info = state->dataset.rig.cameras[c];
-    CameraIntrinsics& k = state->guess[c];
-    k.fx = k.fy = factor * std::max(info.width, info.height);
-    k.cx = 0.5 * (info.width - 1);
-    k.cy = 0.5 * (info.height - 1);
-    k.skew = 0.0;
-  }
+  for (int c = 0; c < state->NumCameras(); ++c) SetCameraFocalGuess(c, factor, state);
+}
+
+double FocalFactor(int c, const WandState& state) {
+  const CameraInfo& info = state.dataset.rig.cameras[c];
+  return state.guess[c].fx / std::max(info.width, info.height);
 }
 
 // The linked pairs: shared instants per pair.
@@ -275,30 +285,32 @@ std::vector<std::pair<int, std::pair<int, int>>> CandidatePairs(const WandState&
   return pairs;
 }
 
-// Stage 2: the focal length factor whose reconstruction of the strongest pair keeps the wand's
-// length most constant (a geometric grid, then golden-section search between its neighbours).
-double GuessFocalLength(const WandInitOptions& options, int a, int b, WandState* state) {
-  const ViewIndex views = IndexViews(state->problem);
-  auto cost = [&](double factor) {
-    SetFocalGuess(factor, state);
-    const PairData data = SharedBeads(*state, views, a, b, 150);
-    const PairPose pose = EstimatePairPose(data, state->problem.bead_distances_m,
-                                           options.ransac_threshold_px / state->guess[a].fx);
-    return pose.ok ? pose.spread : 1e9;
-  };
-  const double step = std::pow(options.max_focal_factor / options.min_focal_factor,
-                               1.0 / (options.focal_steps - 1));
+// How constant the pair (a, b) reconstructs the wand's length at the current guesses (the median
+// relative deviation of the per-instant scales; 1e9 when it cannot be posed).
+double PairSpread(const WandInitOptions& options, const ViewIndex& views, int a, int b,
+                  const WandState& state) {
+  const PairData data = SharedBeads(state, views, a, b, 150);
+  const double focal = std::sqrt(state.guess[a].fx * state.guess[b].fx);
+  const PairPose pose =
+      EstimatePairPose(data, state.problem.bead_distances_m, options.ransac_threshold_px / focal);
+  return pose.ok ? pose.spread : 1e9;
+}
+
+// The minimum of cost(factor) over a geometric grid of `steps` values in [lo, hi], refined by a
+// golden-section search on log(factor) between the best value's neighbours.
+double SearchFactor(const std::function<double(double)>& cost, double lo_factor,
+                    double hi_factor, int steps) {
+  const double step = std::pow(hi_factor / lo_factor, 1.0 / (steps - 1));
   int best = 0;
   double best_cost = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < options.focal_steps; ++k) {
-    const double c = cost(options.min_focal_factor * std::pow(step, k));
+  for (int k = 0; k < steps; ++k) {
+    const double c = cost(lo_factor * std::pow(step, k));
     if (c < best_cost) {
       best_cost = c;
       best = k;
     }
   }
-  // Golden-section search on log(factor) over [best - 1, best + 1] grid steps.
-  double lo = std::log(options.min_focal_factor) + (best - 1) * std::log(step);
+  double lo = std::log(lo_factor) + (best - 1) * std::log(step);
   double hi = lo + 2.0 * std::log(step);
   constexpr double kGolden = 0.6180339887498949;
   double x1 = hi - kGolden * (hi - lo), x2 = lo + kGolden * (hi - lo);
@@ -318,9 +330,60 @@ double GuessFocalLength(const WandInitOptions& options, int a, int b, WandState*
       c2 = cost(std::exp(x2));
     }
   }
-  const double factor = std::exp(0.5 * (lo + hi));
+  return std::exp(0.5 * (lo + hi));
+}
+
+// Stage 2: the focal length factor, shared by every camera, whose reconstruction of the strongest
+// pair keeps the wand's length most constant.
+double GuessFocalLength(const WandInitOptions& options, int a, int b, WandState* state) {
+  const ViewIndex views = IndexViews(state->problem);
+  const double factor = SearchFactor(
+      [&](double f) {
+        SetFocalGuess(f, state);
+        return PairSpread(options, views, a, b, *state);
+      },
+      options.min_focal_factor, options.max_focal_factor, options.focal_steps);
   SetFocalGuess(factor, state);
   return factor;
+}
+
+// Stage 2b: each camera's own focal length (a room may mix wide and narrow lenses): in turn, the
+// factor of camera c within [1/r, r] x its current one (r = per_camera_focal_range) that keeps
+// the wand's length most constant in c's strongest pair, the partner's guess held; kept when it
+// does better than the current guess. `rounds` passes over the cameras. Returns the cameras whose
+// guess changed by more than 5 %.
+int RefineFocalPerCamera(const WandInitOptions& options,
+                         const std::vector<std::pair<int, std::pair<int, int>>>& pairs,
+                         WandState* state) {
+  const ViewIndex views = IndexViews(state->problem);
+  const int nc = state->NumCameras();
+  std::vector<int> partner(nc, -1);
+  for (const auto& [shared, ab] : pairs) {  // Best first: the first pair of a camera is its best.
+    if (partner[ab.first] < 0) partner[ab.first] = ab.second;
+    if (partner[ab.second] < 0) partner[ab.second] = ab.first;
+  }
+  const std::vector<CameraIntrinsics> start = state->guess;
+  for (int round = 0; round < options.per_camera_focal_rounds; ++round) {
+    for (int c = 0; c < nc; ++c) {
+      if (partner[c] < 0) continue;
+      const double current = FocalFactor(c, *state);
+      const double current_cost = PairSpread(options, views, c, partner[c], *state);
+      const double r = options.per_camera_focal_range;
+      const double factor = SearchFactor(
+          [&](double f) {
+            SetCameraFocalGuess(c, f, state);
+            return PairSpread(options, views, c, partner[c], *state);
+          },
+          current / r, current * r, options.per_camera_focal_steps);
+      SetCameraFocalGuess(c, factor, state);
+      if (!(PairSpread(options, views, c, partner[c], *state) < current_cost)) {
+        SetCameraFocalGuess(c, current, state);
+      }
+    }
+  }
+  int changed = 0;
+  for (int c = 0; c < nc; ++c) changed += std::abs(state->guess[c].fx / start[c].fx - 1.0) > 0.05;
+  return changed;
 }
 
 // Stage 4: a maximum spanning tree (Prim) of the usable edges from the lowest-index camera of
@@ -445,8 +508,9 @@ std::vector<OverlapEdge> PairEdges(const WandInitOptions& options, const WandSta
   for (const auto& [shared, ab] : pairs) {
     const auto [a, b] = ab;
     const PairData data = SharedBeads(state, views, a, b, options.max_pair_instants);
+    const double focal = std::sqrt(state.guess[a].fx * state.guess[b].fx);
     const PairPose pose = EstimatePairPose(data, state.problem.bead_distances_m,
-                                           options.ransac_threshold_px / state.guess[a].fx);
+                                           options.ransac_threshold_px / focal);
     OverlapEdge e;
     e.camera_a = a;
     e.camera_b = b;
@@ -486,6 +550,12 @@ Status WandInitOptions::Check() const {
         "WandInitOptions: 0 < min_focal_factor < max_focal_factor and focal_steps >= 3 are "
         "needed");
   }
+  if (per_camera_focal_rounds < 0 || !(per_camera_focal_range > 1.0) ||
+      per_camera_focal_steps < 3) {
+    return InvalidArgument(
+        "WandInitOptions: per_camera_focal_rounds >= 0, per_camera_focal_range > 1 and "
+        "per_camera_focal_steps >= 3 are needed");
+  }
   if (!(collinearity_min_px > 0.0) || !(collinearity_ratio > 1.0) ||
       !(collinearity_max_median_px > 0.0) ||
       !(max_noncollinear_fraction > 0.0 && max_noncollinear_fraction <= 1.0)) {
@@ -518,9 +588,12 @@ NetworkStatusOr<NetworkInitResult> InitializeWandNetwork(const Dataset& dataset,
                         "' and '" + state.names[pairs[0].second.second] + "'");
   const double factor =
       GuessFocalLength(options, pairs[0].second.first, pairs[0].second.second, &state);
-  Progress(options, fmt::format("wand: focal length guess {:.2f} x the image size; relative "
-                                "poses of {} camera pairs",
-                                factor, pairs.size()));
+  const int refined = options.per_camera_focal_rounds > 0
+                          ? RefineFocalPerCamera(options, pairs, &state)
+                          : 0;
+  Progress(options, fmt::format("wand: focal length guess {:.2f} x the image size ({} cameras "
+                                "their own); relative poses of {} camera pairs",
+                                factor, refined, pairs.size()));
   result.edges = PairEdges(options, state, pairs);
   const Tree tree = SpanningTree(nc, result.edges);
   const int num_posed = static_cast<int>(std::count(tree.posed.begin(), tree.posed.end(), true));
@@ -570,8 +643,8 @@ NetworkStatusOr<NetworkInitResult> InitializeWandNetwork(const Dataset& dataset,
   result.summary.success = true;
   result.summary.message = fmt::format(
       "free wand: {} of {} cameras posed from {} camera pairs, focal length guess {:.2f} x the "
-      "image size",
-      num_posed, nc, pairs.size(), factor);
+      "image size ({} cameras their own)",
+      num_posed, nc, pairs.size(), factor, refined);
   return result;
 }
 

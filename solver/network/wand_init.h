@@ -5,7 +5,9 @@
 //   1. CheckWandCollinearity: views (camera, instant) whose beads are not on an image line are
 //      left out (counted; refused when systematic).
 //   2. GuessFocalLength: one focal length for every camera, the one whose two-view
-//      reconstruction of the strongest camera pair gives the wand the most constant length.
+//      reconstruction of the strongest camera pair gives the wand the most constant length;
+//      then each camera's own (RefineFocalPerCamera: a room may mix wide and narrow lenses), the
+//      same criterion on its strongest pair with the partner's guess held, in two passes.
 //   3. RelativePoses: per camera pair with enough shared instants, the essential matrix of the
 //      normalized beads (OpenCV's 5-point solver in RANSAC), its pose, and the metric scale from
 //      the bead distances.
@@ -38,6 +40,12 @@ struct WandInitOptions {
   double min_focal_factor = 0.3;
   double max_focal_factor = 4.0;
   int focal_steps = 24;
+  // Stage 2b, each camera's own focal length: `per_camera_focal_rounds` passes (0 = one shared
+  // focal length), each camera searched within [1/range, range] x its guess over
+  // `per_camera_focal_steps` values, then refined.
+  int per_camera_focal_rounds = 2;
+  double per_camera_focal_range = 3.0;
+  int per_camera_focal_steps = 9;
   // Stage 1: a bead farther than max(min_px, ratio x min(the camera's median such distance,
   // max_median_px)) from its view's line marks the view as not collinear (the cap: beads off
   // the line in every view must not raise their own limit); a camera with more than

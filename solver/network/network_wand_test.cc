@@ -1,0 +1,212 @@
+// SPDX-License-Identifier: Apache-2.0
+// A free-moving wand mixed with a fixed hanging in one dataset (issue 12): the world frame comes
+// from the fixed hanging, the wand's instants add to the bundle, and the suggestions where to hang
+// the string next come from the fixed hanging's plane only (a wand's hanging has no point on the
+// ceiling: its fixed_points entry is unused and must not move them).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "solver/network/network_calibrate.h"
+#include "solver/network/network_test_util.h"
+#include "solver/network/next_hanging.h"
+#include "solver/network/wand_init.h"
+#include "solver/network/world_frame.h"
+#include "solver/simulation/observation_generator.h"
+#include "solver/simulation/scene.h"
+#include "solver/simulation/wand.h"
+
+namespace plumb {
+namespace {
+
+// 6 cameras of the ring; hanging 0 swings from [0, 0, 2.5] (room frame) for 150 instants, then
+// the same 4-bead string (1 m) is waved as a wand through the volume below for 250 instants.
+struct MixedRoom {
+  sim::SimulatedScene scene;
+  sim::SimulatedObservations observations;
+};
+
+StatusOr<MixedRoom> SimulateMixedRoom(uint64_t seed) {
+  sim::SceneOptions so;
+  so.seed = seed;
+  so.room.num_cameras = 6;
+  so.hangings.resize(2);
+  so.hangings[0].fixed_point_in_room = Eigen::Vector3d(0.0, 0.0, 2.5);
+  so.hangings[0].duration_s = 15.0;
+  so.hangings[1].wand.volume_center_in_room = Eigen::Vector3d(0.0, 0.0, 1.8);
+  so.hangings[1].wand.volume_half_size_m = Eigen::Vector3d(0.35, 0.35, 0.25);
+  so.hangings[1].fixed_point_in_room = so.hangings[1].wand.volume_center_in_room;
+  so.hangings[1].duration_s = 25.0;
+  so.string.hanging_motions = {StringMotion::kFixedPoint, StringMotion::kFree};
+  MixedRoom room;
+  PLUMB_ASSIGN_OR_RETURN(room.scene, sim::SimulateScene(so));
+  sim::ObservationOptions oo;
+  oo.noise_sigma_px = 0.3;
+  oo.seed = seed + 1000;
+  PLUMB_ASSIGN_OR_RETURN(room.observations, sim::MakeObservations(room.scene, oo));
+  return room;
+}
+
+NetworkCalibrationOptions Options() {
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  return options;
+}
+
+TEST(NetworkWand, MixedDatasetTakesItsWorldFrameFromTheFixedHanging) {
+  auto room = SimulateMixedRoom(21);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  const Dataset& dataset = room->observations.dataset;
+  ASSERT_TRUE(dataset.rig.string.AnyFree() && dataset.rig.string.AnyFixed());
+  auto r = CalibrateNetwork(dataset, Options());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r->has_covariance);
+  const Calibration& c = r->calibration;
+  EXPECT_NE(c.world_frame.find("origin at the fixed point of hanging 0"), std::string::npos)
+      << c.world_frame;
+  // The poses relative to the gauge camera within their reported uncertainty (mean z^2 <= 2, no
+  // error beyond 4.5 sd), the metric scale from the bead distances of both kinds of hanging.
+  BundleProblem truth;
+  for (const sim::SimCamera& cam : room->scene.cameras) {
+    BundleCamera bc;
+    bc.intrinsics = cam.intrinsics;
+    bc.cam_from_world = cam.cam_from_world;
+    truth.cameras.push_back(bc);
+  }
+  const int gauge = r->gauge_camera;
+  const BundleProblem est = testing::InGaugeFrame(r->problem, gauge);
+  const BundleProblem true_gauge = testing::InGaugeFrame(truth, gauge);
+  double z2 = 0.0;
+  int n = 0;
+  for (int cam = 0; cam < 6; ++cam) {
+    ASSERT_TRUE(c.cameras[cam].calibrated) << cam;
+    const auto e = testing::CameraErrors(est.cameras[cam], true_gauge.cameras[cam]);
+    for (int k = 0; k < kNumCameraParams; ++k) {
+      const double sd = r->covariance.StdDev(cam, k);
+      if (!(sd > 0.0)) continue;
+      EXPECT_LT(std::abs(e[k] / sd), 4.5)
+          << "camera " << cam << " " << CameraParamName(k) << " error " << e[k] << " sd " << sd;
+      z2 += (e[k] / sd) * (e[k] / sd);
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 50);
+  EXPECT_LE(z2 / n, 2.0);
+  // The world frame itself: origin at the true fixed point, +Z up. Its vertical comes from the
+  // mean direction of a 15 s swing (tenths of a degree), so the camera centres, 2-3 m away, are
+  // within 1 degree's arc (5 cm) of the truth and their axes within 1 degree.
+  ASSERT_FALSE(c.fixed_points_world.empty());
+  EXPECT_LT(c.fixed_points_world[0].norm(), 1e-6);
+  for (int cam = 0; cam < 6; ++cam) {
+    const Rigid3d& pose = c.cameras[cam].cam_from_world;
+    const Rigid3d& true_pose = room->scene.cameras[cam].cam_from_world;
+    EXPECT_LT((pose.Inverse().translation - true_pose.Inverse().translation).norm(), 0.05) << cam;
+    EXPECT_LT(Eigen::AngleAxisd(pose.rotation * true_pose.rotation.inverse()).angle(),
+              kPi / 180.0)
+        << cam;
+  }
+  // Suggestions on the fixed hanging's plane (z of its fixed point), none at the wand.
+  ASSERT_FALSE(c.suggested_hangings.empty());
+  for (const SuggestedHanging& s : c.suggested_hangings) {
+    EXPECT_NEAR(s.fixed_point_world.z(), c.fixed_points_world[0].z(), 1e-9);
+  }
+}
+
+// SuggestNextHangings does not read a wand hanging's fixed_points entry: moving it far away (where
+// it would widen the candidate grid and be a candidate itself) changes no suggestion.
+TEST(NetworkWand, NextHangingIgnoresTheWandsUnusedFixedPoint) {
+  auto room = SimulateMixedRoom(22);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  auto r = CalibrateNetwork(room->observations.dataset, Options());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r->has_covariance);
+  BundleProblem bundle = r->problem;  // World frame: back to the covariance's bundle frame.
+  TransformBundleProblem(r->world_frame.world_from_bundle.Inverse(), &bundle);
+  ASSERT_EQ(bundle.fixed_points.size(), 2u);
+  ASSERT_TRUE(bundle.IsFree(1));
+  ASSERT_FALSE(bundle.IsFree(0));
+  std::vector<Eigen::Vector2i> sizes;
+  std::vector<std::string> names;
+  for (const CameraInfo& info : room->observations.dataset.rig.cameras) {
+    sizes.emplace_back(info.width, info.height);
+    names.push_back(info.id);
+  }
+  auto suggest = [&](const Eigen::Vector3d& wand_entry_world) {
+    BundleProblem p = bundle;
+    p.fixed_points[1] = r->world_frame.world_from_bundle.Inverse() * wand_entry_world;
+    NextHangingInput input;
+    input.problem = &p;
+    input.covariance = &r->covariance;
+    input.world_from_bundle = r->world_frame.world_from_bundle;
+    input.image_sizes = sizes;
+    input.camera_names = names;
+    NextHangingOptions options;
+    options.num_threads = 2;
+    return SuggestNextHangings(input, options);
+  };
+  auto near = suggest(Eigen::Vector3d(0.2, 0.1, -0.7));
+  auto far = suggest(Eigen::Vector3d(40.0, -30.0, 5.0));
+  ASSERT_TRUE(near.ok()) << near.status().ToString();
+  ASSERT_TRUE(far.ok()) << far.status().ToString();
+  EXPECT_EQ(near->summary.num_grid_points, far->summary.num_grid_points);
+  ASSERT_EQ(near->suggestions.size(), far->suggestions.size());
+  ASSERT_FALSE(near->suggestions.empty());
+  for (size_t i = 0; i < near->suggestions.size(); ++i) {
+    EXPECT_LT((near->suggestions[i].fixed_point_world - far->suggestions[i].fixed_point_world).norm(),
+              1e-9);
+    EXPECT_NEAR(near->suggestions[i].fixed_point_world.z(), 0.0, 1e-9);  // The fixed point's plane.
+  }
+  for (const CandidateHanging& cand : far->candidates) {
+    EXPECT_LT(cand.fixed_point_world.head<2>().norm(), 10.0);  // Not at the far wand entry.
+  }
+}
+
+// A room mixing wide (600 px) and narrow (1800 px) lenses on 1280x1024 sensors: one shared
+// focal length guess fits neither (its essential matrices are a factor 1.7 off in the
+// normalized coordinates); each camera's own guess starts the bundle, which then meets the
+// reported uncertainty as in a room of one lens.
+TEST(NetworkWand, WideAndNarrowLensesInitializeWithTheirOwnFocalLengths) {
+  sim::WandSimOptions o = testing::WandRoom(4, 300, 0.3, 31);
+  for (int c = 0; c < 4; ++c) {
+    sim::CameraOverride lens;
+    lens.index = c;
+    lens.fx = lens.fy = c % 2 == 0 ? 600.0 : 1800.0;
+    o.room.overrides.push_back(lens);
+  }
+  o.volume_half_size_m = Eigen::Vector3d(0.4, 0.4, 0.3);  // Inside the narrow lenses' view.
+  auto wand = sim::SimulateWand(o);
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  const NetworkCalibrationOptions options = Options();
+  auto init = InitializeWandNetwork(wand->dataset, options.wand_init);
+  ASSERT_TRUE(init.ok()) << init.status().ToString();
+  for (int c = 0; c < 4; ++c) {
+    const double truth = wand->cameras[c].intrinsics.fx;
+    EXPECT_NEAR(init->cameras[c].intrinsics.fx / truth, 1.0, 0.15)
+        << "camera " << c << ": guess " << init->cameras[c].intrinsics.fx << " px, true " << truth;
+  }
+  auto r = CalibrateNetwork(wand->dataset, options);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r->has_covariance);
+  const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0);
+  const BundleProblem est = testing::InGaugeFrame(r->problem, 0);
+  double z2 = 0.0;
+  int n = 0;
+  for (int c = 0; c < 4; ++c) {
+    ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
+    const auto e = testing::CameraErrors(est.cameras[c], truth.cameras[c]);
+    for (int k = 0; k < kNumCameraParams; ++k) {
+      const double sd = r->covariance.StdDev(c, k);
+      if (!(sd > 0.0)) continue;
+      EXPECT_LT(std::abs(e[k] / sd), 4.5)
+          << "camera " << c << " " << CameraParamName(k) << " error " << e[k] << " sd " << sd;
+      z2 += (e[k] / sd) * (e[k] / sd);
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 30);
+  EXPECT_LE(z2 / n, 2.0);
+}
+
+}  // namespace
+}  // namespace plumb

@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: Apache-2.0
+// plumbd end to end with a hand-held wand (issue 12), in a private network namespace: the
+// synthetic capture backend renders a small wand room (capture/synthetic/rooms: `string.motion:
+// free`), the tracker identifies the wand's beads from their spacing, the collector gathers the
+// instants, the solver calibrates the room from the wand alone (world frame: camera 0's), and
+// the calibration is checked against the ground truth of `plumb simulate` for the same room.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "solver/io/calibration_json.h"
+#include "tests/daemon_test_support.h"
+#include "tests/truth_check.h"
+
+namespace plumb {
+namespace {
+
+using daemon_test::Child;
+using std::chrono::seconds;
+
+// 4 cameras of 640x480 on a 2.2 m ring, a 3-bead wand of 0.5 m (unequal gaps: the tracker tells
+// its ends apart) waved for 60 s at 30 frames per second.
+constexpr const char* kRoom = R"(
+seed: 5
+cameras:
+  count: 4
+  image_size: [640, 480]
+  focal_length_px: 520
+  ring_radius_m: 2.2
+  ring_height_m: 1.8
+  frame_rate_hz: 30
+  exposure_us: 1000
+string: {bead_distances_m: [0, 0.2, 0.5], bead_radius_m: 0.015, motion: free}
+hangings:
+  - {duration_s: 60, volume_center_m: [0, 0, 1.2], volume_half_size_m: [0.5, 0.5, 0.35]}
+render: {distractors: {count: 0}}
+)";
+
+// Role all, the synthetic backend on the room above at its simulated clock (as fast as it
+// renders), 120 instants per camera, then solve.
+std::string Config(const std::string& room) {
+  return "name: plumbd-wand\nrole: all\nlog_level: info\n"
+         "string: {bead_distances_m: [0, 0.2, 0.5], motion: free}\n"
+         "backends:\n  synthetic: {room: " +
+         room +
+         ", realtime: false}\n"
+         "cameras:\n  - {backend: synthetic, device: \"*\"}\n"
+         "collection: {instants_per_camera: 120, min_beads: 3, start_on_boot: true}\n"
+         "http: {enabled: false}\nreport: {enabled: false}\nwatch: {enabled: false}\n" +
+         daemon_test::kClosedNetworkSecurity;
+}
+
+// The bounds of tests/truth_check.h with the floors of tests/daemon_room_test.cc for the
+// tracker's systematic error on rendered beads (which no covariance sees): 0.1 % of the focal
+// length, 3 px of principal point, 0.15 deg and 5 mm of relative pose.
+TEST(DaemonWandTest, CollectsAWandAndCalibratesTheRoom) {
+  const std::string why = daemon_test::EnterPrivateNetworkNamespace();
+  if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
+  for (const std::string& p : {daemon_test::PlumbdPath(), daemon_test::PlumbPath()}) {
+    if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
+  }
+  const std::string dir = daemon_test::FreshDir("daemon_wand");
+  std::ofstream(dir + "/room.yaml") << kRoom;
+  std::ofstream(dir + "/plumbd.yaml") << Config(dir + "/room.yaml");
+  std::string out;
+  ASSERT_EQ(daemon_test::RunCommand({daemon_test::PlumbPath(), "simulate", "--room",
+                                     dir + "/room.yaml", "--out", dir + "/truth", "--frames", "1",
+                                     "--no-images", "--quiet"},
+                                    &out),
+            0)
+      << out;
+  daemon_test::Peer peer;
+  ASSERT_TRUE(peer.good());
+  Child plumbd;
+  ASSERT_TRUE(plumbd.Start({daemon_test::PlumbdPath(), "--config", dir + "/plumbd.yaml",
+                            "--state-dir", dir + "/state"},
+                           dir + "/plumbd.log"));
+  ASSERT_TRUE(
+      peer.WaitFor([&] { return !peer.calibrations().empty() || !plumbd.Running(); }, seconds(60)))
+      << plumbd.Log();
+  ASSERT_FALSE(peer.calibrations().empty()) << plumbd.Log();
+  const calibration_t& message = peer.calibrations().front();
+  ASSERT_NE(message.status, +calibration_t::STATUS_FAILED) << plumbd.Log();
+  EXPECT_EQ(message.num_cameras, 4);
+  EXPECT_GE(message.num_instants, 120);
+  // The calibration file is written after the message is sent.
+  const std::string file = dir + "/state/calibration.json";
+  ASSERT_TRUE(peer.WaitFor([&] { return std::filesystem::exists(file); }, seconds(10)))
+      << plumbd.Log();
+  StatusOr<Calibration> c = ReadCalibrationJson(file);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_NE(c->world_frame.find("the frame of camera"), std::string::npos) << c->world_frame;
+  truth_check::Floors floors;
+  floors.focal_fraction = 1e-3;
+  floors.principal_point_px = 3.0;
+  floors.rotation_deg = 0.15;
+  floors.position_mm = 5.0;
+  const truth_check::Worst worst = truth_check::ExpectMatchesTruth(
+      *c, nlohmann::json::parse(daemon_test::ReadFile(dir + "/truth/ground_truth.json")), floors,
+      "plumbd on a wand room");
+  RecordProperty("relative_position_error_mm", std::to_string(worst.position_mm));
+  plumbd.Signal(SIGTERM);
+  EXPECT_NE(plumbd.Wait(seconds(20)), -1);
+}
+
+}  // namespace
+}  // namespace plumb
