@@ -4,6 +4,7 @@
 #include "solver/tracker/tracker.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 
@@ -155,6 +156,8 @@ class BeadTracker::Impl {
                  std::vector<BeadObservation>* ready);
   // Stage 4 for a free wand (no fixed point): identities from the spacing alone.
   void IdentifyWand(const Status& detected, Pending* p, std::vector<BeadObservation>* ready);
+  // A 2-bead wand: its ends told apart by continuity (PickTwoBeadWand); fills p->report.
+  void IdentifyTwoBeadWand(const Status& detected, Pending* p);
   void Accept(const StringHypothesis& h, Pending* p);
   bool LearnFixedPoint(bool final_attempt);
   // Identifies the held frames (with the fixed point, or with the direction prior when
@@ -177,6 +180,9 @@ class BeadTracker::Impl {
   int misses_fixed_point_ = 0;  // Consecutive held frames that miss the known fixed point.
   // A free wand (RIG.yaml string.motion: free): no fixed point to learn, every frame on its own.
   bool wand_ = false;
+  // A 2-bead wand: its ends (bead 0, bead 1) in the last frame identified, and that frame.
+  std::optional<std::array<Eigen::Vector2d, 2>> wand_ends_;
+  uint64_t wand_ends_sequence_ = 0;
 };
 
 namespace {
@@ -246,6 +252,70 @@ bool PickWand(const Identification& id, const std::vector<double>& distances_m,
   if (order[0].first > kWandMaxLogForeshortening) return false;
   if (order.size() > 1 && order[1].first < order[0].first + kWandMinLogMargin) return false;
   *pick = id.ties[order[0].second];
+  return true;
+}
+
+// A 2-bead wand: any spacing fits both orders of two beads, so its ends are told apart by
+// continuity: bead 0 is the end nearer the previous frame's bead 0 (identified at most
+// kTwoBeadMaxGapFrames frames before) when the other order moves the ends by at least
+// kTwoBeadMinMargin x the wand's image length more. With no recent frame, the direction prior
+// (tracker.fallback_direction: bead 0 the upper or the lower end) decides when the wand is
+// tilted by at least kTwoBeadMinTilt (|dv| / length) from the image rows. Every camera so
+// starts with the same end as bead 0 (upright cameras), then follows it as the wand turns over.
+constexpr uint64_t kTwoBeadMaxGapFrames = 3;
+constexpr double kTwoBeadMinMargin = 0.5;
+constexpr double kTwoBeadMinTilt = 0.3;
+
+bool PickTwoBeadWand(const std::vector<BeadCandidate>& candidates,
+                     const std::optional<std::array<Eigen::Vector2d, 2>>& previous,
+                     FallbackDirection direction, const std::vector<double>& distances_m,
+                     StringHypothesis* pick, std::string* why) {
+  if (candidates.size() != 2) {
+    *why = "a 2-bead wand needs its two beads and nothing else in the frame (" +
+           std::to_string(candidates.size()) + " candidates)";
+    return false;
+  }
+  const Eigen::Vector2d a = candidates[0].uv, b = candidates[1].uv;
+  const double length = (b - a).norm();
+  if (!(length > 0.0)) {
+    *why = "the 2-bead wand's beads coincide";
+    return false;
+  }
+  bool a_first = true;
+  if (previous) {
+    const double keep = ((*previous)[0] - a).norm() + ((*previous)[1] - b).norm();
+    const double swap = ((*previous)[0] - b).norm() + ((*previous)[1] - a).norm();
+    if (std::abs(keep - swap) < kTwoBeadMinMargin * length) {
+      *why = "ambiguous: the 2-bead wand moved too far since the last frame to tell its ends";
+      return false;
+    }
+    a_first = keep < swap;
+  } else {
+    if (direction == FallbackDirection::kNone) {
+      *why =
+          "a 2-bead wand's ends look alike: tracker.fallback_direction up or down names bead 0 "
+          "in the first frame";
+      return false;
+    }
+    if (std::abs(b.y() - a.y()) < kTwoBeadMinTilt * length) {
+      *why = "ambiguous: a 2-bead wand's first frame needs it tilted (bead 0 is its " +
+             std::string(direction == FallbackDirection::kIndexZeroUp ? "upper" : "lower") +
+             " end)";
+      return false;
+    }
+    a_first = (a.y() < b.y()) == (direction == FallbackDirection::kIndexZeroUp);
+  }
+  const Eigen::Vector2d p0 = a_first ? a : b, p1 = a_first ? b : a;
+  *pick = StringHypothesis();
+  pick->candidate_of_bead = a_first ? std::vector<int>{0, 1} : std::vector<int>{1, 0};
+  pick->num_matched = 2;
+  pick->line_point = p0;
+  pick->line_dir = (p1 - p0) / length;
+  // Image position along the line from bead 0: a (d - d0).
+  pick->map.a = length / (distances_m[1] - distances_m[0]);
+  pick->map.b = -pick->map.a * distances_m[0];
+  pick->fixed_point_image = pick->Predict(0.0);
+  pick->length_px = length;
   return true;
 }
 
@@ -442,6 +512,12 @@ void BeadTracker::Impl::Bootstrap(const std::string& camera_id, const Status& de
 
 void BeadTracker::Impl::IdentifyWand(const Status& detected, Pending* p,
                                      std::vector<BeadObservation>* ready) {
+  if (string_.NumBeads() == 2) {
+    IdentifyTwoBeadWand(detected, p);
+    last_report_ = p->report;
+    Emit(p, ready);
+    return;
+  }
   const Identification id = Identify(p->candidates, std::nullopt);
   StringHypothesis pick;
   if (PickWand(id, string_.bead_distances_m, &pick)) {
@@ -456,6 +532,27 @@ void BeadTracker::Impl::IdentifyWand(const Status& detected, Pending* p,
   }
   last_report_ = p->report;
   Emit(p, ready);
+}
+
+void BeadTracker::Impl::IdentifyTwoBeadWand(const Status& detected, Pending* p) {
+  const uint64_t sequence = p->observation.frame_sequence;
+  if (wand_ends_ && (sequence < wand_ends_sequence_ ||
+                     sequence - wand_ends_sequence_ > kTwoBeadMaxGapFrames)) {
+    wand_ends_.reset();  // Lost: the prior starts it again.
+  }
+  StringHypothesis pick;
+  std::string why;
+  if (detected.ok() && PickTwoBeadWand(p->candidates, wand_ends_, options_.fallback_direction,
+                                       string_.bead_distances_m, &pick, &why)) {
+    Accept(pick, p);
+    wand_ends_ = std::array<Eigen::Vector2d, 2>{p->candidates[pick.candidate_of_bead[0]].uv,
+                                                p->candidates[pick.candidate_of_bead[1]].uv};
+    wand_ends_sequence_ = sequence;
+    return;
+  }
+  p->report.success = false;
+  if (detected.ok()) p->report.message = why;
+  roi_.Miss();
 }
 
 // Stage 5.
@@ -549,10 +646,12 @@ void BeadTracker::Impl::Flush(std::vector<BeadObservation>* ready) {
 StatusOr<std::unique_ptr<BeadTracker>> BeadTracker::Create(const BeadString& string,
                                                            const TrackerOptions& options) {
   PLUMB_RETURN_IF_ERROR(string.Check());
-  if (string.NumBeads() < 3) {
-    return InvalidArgument("the tracker needs a string of at least 3 beads, got " +
+  const bool wand = string.AnyFree() && !string.AnyFixed();
+  if (string.NumBeads() < (wand ? 2 : 3)) {
+    return InvalidArgument("the tracker needs a string of at least 3 beads (a free wand 2), got " +
                            std::to_string(string.NumBeads()));
   }
+
   PLUMB_RETURN_IF_ERROR(options.Check());
   return std::unique_ptr<BeadTracker>(new BeadTracker(std::make_unique<Impl>(string, options)));
 }

@@ -26,7 +26,12 @@
 // learn: every frame is identified on its own on the whole frame from the spacing of its beads
 // (the cross ratio for four or more; for three, whose any assignment fits a 1D projective map,
 // the direction that needs the least perspective foreshortening, when it is clearly the least),
-// and an undecided frame is reported ambiguous.
+// and an undecided frame is reported ambiguous. A 2-bead wand (both orders fit any spacing) is
+// followed instead: bead 0 is the end nearer the previous frame's bead 0, and a wand not seen
+// for a few frames starts again from the direction prior (`fallback_direction`: bead 0 the upper
+// or lower end, when the wand is tilted; `none` refuses it). Cameras agree on bead 0 as long as
+// each starts upright and follows the wand; one that loses it while it is upside down restarts
+// with the other end.
 //
 // One BeadTracker per camera; not thread-safe (call it from the camera's thread).
 #pragma once

@@ -147,6 +147,88 @@ TEST(BeadTrackerTest, FreeWandIsIdentifiedFromItsSpacingAlone) {
   EXPECT_FALSE((*tracker)->fixed_point_image().has_value());
 }
 
+// A 2-bead wand: both orders fit any spacing. It starts with bead 0 as the upper end (the
+// default direction prior), then each frame keeps the end nearer the previous frame's bead 0,
+// through more than a half turn (bead 0 below bead 1 for a while): never a wrong index.
+TEST(BeadTrackerTest, TwoBeadWandIsFollowedFromFrameToFrame) {
+  SwingScene base;
+  base.distances_m = {0.0, 0.5};
+  base.pixels_per_m = 300.0;
+  base.amplitude_rad = 2.6;  // From hanging down to above the horizontal and back.
+  base.period_frames = 90.0;
+  BeadString wand;
+  wand.bead_distances_m = base.distances_m;
+  wand.motion = StringMotion::kFree;
+  auto tracker = BeadTracker::Create(wand, TrackerOptions{});
+  ASSERT_TRUE(tracker.ok()) << tracker.status().ToString();
+  std::vector<BeadObservation> obs;
+  std::vector<SwingScene> scenes;
+  constexpr int kFrames = 150;
+  int upside_down = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    SwingScene sc = base;
+    sc.fixed_point = {320.0 + 60.0 * std::sin(0.05 * f), 240.0 + 40.0 * std::cos(0.04 * f)};
+    scenes.push_back(sc);
+    const auto truth = sc.Truth(f);
+    upside_down += truth[0].first.y() > truth[1].first.y();
+    Frame frame = scenes.back().Draw(f).Mono8(2.0, 700 + f);
+    frame.sequence = f;
+    frame.camera_id = "cam";
+    ASSERT_TRUE((*tracker)->Process(frame, &obs).ok());
+  }
+  (*tracker)->Flush(&obs);
+  ASSERT_EQ(static_cast<int>(obs.size()), kFrames);
+  EXPECT_GT(upside_down, 20);  // The test means something: bead 0 is the lower end at times.
+  int complete = 0, identified = 0, wrong = 0;
+  for (const BeadObservation& o : obs) {
+    const int f = static_cast<int>(o.frame_sequence);
+    const auto truth = scenes[f].Truth(f);
+    const bool all = truth[0].second && truth[1].second;
+    complete += all;
+    if (o.beads.size() == 2 && all) ++identified;
+    for (const DetectedBead& b : o.beads) {
+      if ((b.uv - truth[b.bead].first).norm() > 1.0) ++wrong;
+    }
+  }
+  EXPECT_EQ(wrong, 0);
+  ASSERT_GT(complete, 100);
+  EXPECT_GE(identified, 0.95 * complete) << identified << " of " << complete;
+}
+
+// Without a direction prior a 2-bead wand cannot be started: every frame is refused saying why;
+// a fixed string still needs 3 beads.
+TEST(BeadTrackerTest, TwoBeadWandWithoutAPriorIsRefusedWithAReason) {
+  SwingScene sc;
+  sc.distances_m = {0.0, 0.5};
+  sc.pixels_per_m = 300.0;
+  BeadString wand;
+  wand.bead_distances_m = sc.distances_m;
+  wand.motion = StringMotion::kFree;
+  TrackerOptions options;
+  options.fallback_direction = FallbackDirection::kNone;
+  auto tracker = BeadTracker::Create(wand, options);
+  ASSERT_TRUE(tracker.ok()) << tracker.status().ToString();
+  std::vector<BeadObservation> obs;
+  for (int f = 0; f < 5; ++f) {
+    Frame frame = sc.Draw(f).Mono8(2.0, 900 + f);
+    frame.sequence = f;
+    frame.camera_id = "cam";
+    ASSERT_TRUE((*tracker)->Process(frame, &obs).ok());
+    EXPECT_FALSE((*tracker)->last_report().success);
+    EXPECT_NE((*tracker)->last_report().message.find("tracker.fallback_direction"),
+              std::string::npos)
+        << (*tracker)->last_report().message;
+  }
+  (*tracker)->Flush(&obs);
+  for (const BeadObservation& o : obs) EXPECT_TRUE(o.beads.empty());
+  BeadString fixed = wand;
+  fixed.motion = StringMotion::kFixedPoint;
+  fixed.bead_distances_m = {0.25, 0.5};
+  auto refused = BeadTracker::Create(fixed, TrackerOptions{});
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("at least 3 beads"), std::string::npos);
+}
+
 TEST(BeadTrackerTest, OccludedBeadKeepsTheOthersIndices) {
   SwingScene scene;
   scene.occluded_bead = 2;
