@@ -338,9 +338,13 @@ TEST(RoomConfigTest, MixedHangingsListTheirMotions) {
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
   EXPECT_EQ(scene->MakeRig().string.hanging_motions, expected);
   // The fixed hanging's string hangs from the origin; the wand moves.
-  EXPECT_EQ(scene->instants.front().pose.fixed_point_world, Eigen::Vector3d::Zero());
-  EXPECT_NE(scene->instants.back().pose.fixed_point_world,
-            scene->instants[scene->instants.size() - 2].pose.fixed_point_world);
+  EXPECT_LT(scene->instants.front().pose.fixed_point_world.norm(), 1e-12);
+  const size_t last = scene->instants.size() - 1;
+  EXPECT_EQ(scene->instants[last].hanging, HangingId(1));
+  EXPECT_GT((scene->instants[last].pose.fixed_point_world -
+             scene->instants[last - 1].pose.fixed_point_world)
+                .norm(),
+            1e-4);
 }
 
 TEST(RoomConfigTest, BadWandKeysAreRefused) {

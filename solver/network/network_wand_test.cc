@@ -10,7 +10,6 @@
 #include "solver/network/network_calibrate.h"
 #include "solver/network/network_test_util.h"
 #include "solver/network/next_hanging.h"
-#include "solver/network/wand_init.h"
 #include "solver/network/world_frame.h"
 #include "solver/simulation/observation_generator.h"
 #include "solver/simulation/scene.h"
@@ -47,10 +46,13 @@ StatusOr<MixedRoom> SimulateMixedRoom(uint64_t seed) {
   return room;
 }
 
+// Triggered cameras: the scene's observations carry the trigger times, and the continuous-time
+// model does not take a wand.
 NetworkCalibrationOptions Options() {
   NetworkCalibrationOptions options;
   options.bundle.num_threads = 2;
   options.init.num_threads = 2;
+  options.continuous_time = false;
   return options;
 }
 
@@ -162,32 +164,28 @@ TEST(NetworkWand, NextHangingIgnoresTheWandsUnusedFixedPoint) {
   }
 }
 
-// A room mixing wide (600 px) and narrow (1800 px) lenses on 1280x1024 sensors: one shared
-// focal length guess fits neither (its essential matrices are a factor 1.7 off in the
-// normalized coordinates); each camera's own guess starts the bundle, which then meets the
-// reported uncertainty as in a room of one lens.
+// A room mixing wide (350 px) and narrow (2800 px) lenses on 1280x1024 sensors. The shared
+// focal length guess lands on the wide lenses (the strongest pair's), 8x off for the narrow ones;
+// each camera's own guess (RefineFocalPerCamera) starts the bundle so that no instant is lost
+// and no bead flagged (with the shared guess alone: 59 instants and 21 beads lost,
+// seed 31), and the calibration meets its reported uncertainty as in a room of one lens.
 TEST(NetworkWand, WideAndNarrowLensesInitializeWithTheirOwnFocalLengths) {
   sim::WandSimOptions o = testing::WandRoom(4, 300, 0.3, 31);
   for (int c = 0; c < 4; ++c) {
     sim::CameraOverride lens;
     lens.index = c;
-    lens.fx = lens.fy = c % 2 == 0 ? 600.0 : 1800.0;
+    lens.fx = lens.fy = c % 2 == 0 ? 350.0 : 2800.0;
     o.room.overrides.push_back(lens);
   }
   o.volume_half_size_m = Eigen::Vector3d(0.4, 0.4, 0.3);  // Inside the narrow lenses' view.
   auto wand = sim::SimulateWand(o);
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
   const NetworkCalibrationOptions options = Options();
-  auto init = InitializeWandNetwork(wand->dataset, options.wand_init);
-  ASSERT_TRUE(init.ok()) << init.status().ToString();
-  for (int c = 0; c < 4; ++c) {
-    const double truth = wand->cameras[c].intrinsics.fx;
-    EXPECT_NEAR(init->cameras[c].intrinsics.fx / truth, 1.0, 0.15)
-        << "camera " << c << ": guess " << init->cameras[c].intrinsics.fx << " px, true " << truth;
-  }
   auto r = CalibrateNetwork(wand->dataset, options);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_TRUE(r->has_covariance);
+  EXPECT_EQ(r->calibration.num_instants, 300);
+  EXPECT_EQ(r->calibration.num_outliers, 0);
   const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0);
   const BundleProblem est = testing::InGaugeFrame(r->problem, 0);
   double z2 = 0.0;

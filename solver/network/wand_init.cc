@@ -288,8 +288,8 @@ std::vector<std::pair<int, std::pair<int, int>>> CandidatePairs(const WandState&
 // How constant the pair (a, b) reconstructs the wand's length at the current guesses (the median
 // relative deviation of the per-instant scales; 1e9 when it cannot be posed).
 double PairSpread(const WandInitOptions& options, const ViewIndex& views, int a, int b,
-                  const WandState& state) {
-  const PairData data = SharedBeads(state, views, a, b, 150);
+                  const WandState& state, int max_instants = 150) {
+  const PairData data = SharedBeads(state, views, a, b, max_instants);
   const double focal = std::sqrt(state.guess[a].fx * state.guess[b].fx);
   const PairPose pose =
       EstimatePairPose(data, state.problem.bead_distances_m, options.ransac_threshold_px / focal);
@@ -347,36 +347,45 @@ double GuessFocalLength(const WandInitOptions& options, int a, int b, WandState*
   return factor;
 }
 
-// Stage 2b: each camera's own focal length (a room may mix wide and narrow lenses): in turn, the
-// factor of camera c within [1/r, r] x its current one (r = per_camera_focal_range) that keeps
-// the wand's length most constant in c's strongest pair, the partner's guess held; kept when it
-// does better than the current guess. `rounds` passes over the cameras. Returns the cameras whose
-// guess changed by more than 5 %.
+// Stage 2b, each camera's own focal length (a room may mix wide and narrow lenses): a camera
+// whose strongest pair, at the shared guess, reconstructs the wand's length less constantly than
+// kOwnFocalSpreadRatio x the strongest pair of all (+ kOwnFocalSpreadFloor) gets its own factor,
+// within [1/r, r] x the shared one (r = per_camera_focal_range), the one that keeps the wand's
+// length most constant in that pair, the partner's guess held (kept only when better). The search
+// uses `per_camera_focal_instants` instants of the pair. `rounds` passes. Returns the cameras
+// whose guess changed by more than 5 %.
+constexpr double kOwnFocalSpreadRatio = 2.0;
+constexpr double kOwnFocalSpreadFloor = 0.002;
+
 int RefineFocalPerCamera(const WandInitOptions& options,
                          const std::vector<std::pair<int, std::pair<int, int>>>& pairs,
                          WandState* state) {
   const ViewIndex views = IndexViews(state->problem);
   const int nc = state->NumCameras();
+  const int n = options.per_camera_focal_instants;
   std::vector<int> partner(nc, -1);
   for (const auto& [shared, ab] : pairs) {  // Best first: the first pair of a camera is its best.
     if (partner[ab.first] < 0) partner[ab.first] = ab.second;
     if (partner[ab.second] < 0) partner[ab.second] = ab.first;
   }
+  const double reference =
+      PairSpread(options, views, pairs[0].second.first, pairs[0].second.second, *state, n);
   const std::vector<CameraIntrinsics> start = state->guess;
   for (int round = 0; round < options.per_camera_focal_rounds; ++round) {
     for (int c = 0; c < nc; ++c) {
       if (partner[c] < 0) continue;
       const double current = FocalFactor(c, *state);
-      const double current_cost = PairSpread(options, views, c, partner[c], *state);
+      const double current_cost = PairSpread(options, views, c, partner[c], *state, n);
+      if (current_cost <= kOwnFocalSpreadRatio * reference + kOwnFocalSpreadFloor) continue;
       const double r = options.per_camera_focal_range;
       const double factor = SearchFactor(
           [&](double f) {
             SetCameraFocalGuess(c, f, state);
-            return PairSpread(options, views, c, partner[c], *state);
+            return PairSpread(options, views, c, partner[c], *state, n);
           },
           current / r, current * r, options.per_camera_focal_steps);
       SetCameraFocalGuess(c, factor, state);
-      if (!(PairSpread(options, views, c, partner[c], *state) < current_cost)) {
+      if (!(PairSpread(options, views, c, partner[c], *state, n) < current_cost)) {
         SetCameraFocalGuess(c, current, state);
       }
     }
@@ -551,10 +560,10 @@ Status WandInitOptions::Check() const {
         "needed");
   }
   if (per_camera_focal_rounds < 0 || !(per_camera_focal_range > 1.0) ||
-      per_camera_focal_steps < 3) {
+      per_camera_focal_steps < 3 || per_camera_focal_instants < 10) {
     return InvalidArgument(
-        "WandInitOptions: per_camera_focal_rounds >= 0, per_camera_focal_range > 1 and "
-        "per_camera_focal_steps >= 3 are needed");
+        "WandInitOptions: per_camera_focal_rounds >= 0, per_camera_focal_range > 1, "
+        "per_camera_focal_steps >= 3 and per_camera_focal_instants >= 10 are needed");
   }
   if (!(collinearity_min_px > 0.0) || !(collinearity_ratio > 1.0) ||
       !(collinearity_max_median_px > 0.0) ||

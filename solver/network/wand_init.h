@@ -6,8 +6,9 @@
 //      left out (counted; refused when systematic).
 //   2. GuessFocalLength: one focal length for every camera, the one whose two-view
 //      reconstruction of the strongest camera pair gives the wand the most constant length;
-//      then each camera's own (RefineFocalPerCamera: a room may mix wide and narrow lenses), the
-//      same criterion on its strongest pair with the partner's guess held, in two passes.
+//      then each camera's own when its strongest pair fits the wand's length clearly worse
+//      (RefineFocalPerCamera: a room may mix wide and narrow lenses), the same criterion on that
+//      pair with the partner's guess held.
 //   3. RelativePoses: per camera pair with enough shared instants, the essential matrix of the
 //      normalized beads (OpenCV's 5-point solver in RANSAC), its pose, and the metric scale from
 //      the bead distances.
@@ -41,11 +42,13 @@ struct WandInitOptions {
   double max_focal_factor = 4.0;
   int focal_steps = 24;
   // Stage 2b, each camera's own focal length: `per_camera_focal_rounds` passes (0 = one shared
-  // focal length), each camera searched within [1/range, range] x its guess over
-  // `per_camera_focal_steps` values, then refined.
-  int per_camera_focal_rounds = 2;
-  double per_camera_focal_range = 3.0;
-  int per_camera_focal_steps = 9;
+  // focal length) over the cameras whose strongest pair fits the wand's length clearly worse
+  // than the strongest pair of all; each searched within [1/range, range] x its guess over
+  // `per_camera_focal_steps` values, then refined, on `per_camera_focal_instants` instants.
+  int per_camera_focal_rounds = 1;
+  double per_camera_focal_range = 4.0;
+  int per_camera_focal_steps = 7;
+  int per_camera_focal_instants = 50;
   // Stage 1: a bead farther than max(min_px, ratio x min(the camera's median such distance,
   // max_median_px)) from its view's line marks the view as not collinear (the cap: beads off
   // the line in every view must not raise their own limit); a camera with more than

@@ -86,6 +86,10 @@ struct MotionOptions {
 };
 
 struct HangingOptions {
+  HangingOptions() = default;
+  HangingOptions(const Eigen::Vector3d& fixed_point, double duration)
+      : fixed_point_in_room(fixed_point), duration_s(duration) {}
+
   // The fixed point of this hanging in the room frame, metres. A free hanging (string.MotionOf(h)
   // == free: a hand-held wand) has none: its wand.volume_center_in_room stands for it (the world
   // origin when it is the first hanging).
