@@ -21,7 +21,7 @@ using daemon_test::Child;
 using std::chrono::seconds;
 
 // 4 cameras of 640x480 on a 2.2 m ring, a 3-bead wand of 0.5 m (unequal gaps: the tracker tells
-// its ends apart) waved for 60 s at 30 frames per second.
+// its ends apart) waved for 60 s, 60 frames per second.
 constexpr const char* kRoom = R"(
 seed: 5
 cameras:
@@ -30,7 +30,7 @@ cameras:
   focal_length_px: 520
   ring_radius_m: 2.2
   ring_height_m: 1.8
-  frame_rate_hz: 30
+  frame_rate_hz: 60
   exposure_us: 1000
 string: {bead_distances_m: [0, 0.2, 0.5], bead_radius_m: 0.015, motion: free}
 hangings:
@@ -38,16 +38,17 @@ hangings:
 render: {distractors: {count: 0}}
 )";
 
-// Role all, the synthetic backend on the room above at its simulated clock (as fast as it
-// renders), 120 instants per camera, then solve.
+// Role all, the synthetic backend on the room above in real time (its simulated clock runs each
+// camera as fast as it renders: their times drift apart by seconds), 90 instants per camera,
+// then solve.
 std::string Config(const std::string& room) {
   return "name: plumbd-wand\nrole: all\nlog_level: info\n"
          "string: {bead_distances_m: [0, 0.2, 0.5], motion: free}\n"
          "backends:\n  synthetic: {room: " +
          room +
-         ", realtime: false}\n"
+         ", realtime: true}\n"
          "cameras:\n  - {backend: synthetic, device: \"*\"}\n"
-         "collection: {instants_per_camera: 120, min_beads: 3, start_on_boot: true}\n"
+         "collection: {instants_per_camera: 90, min_beads: 3, start_on_boot: true}\n"
          "http: {enabled: false}\nreport: {enabled: false}\nwatch: {enabled: false}\n" +
          daemon_test::kClosedNetworkSecurity;
 }
@@ -84,7 +85,7 @@ TEST(DaemonWandTest, CollectsAWandAndCalibratesTheRoom) {
   const calibration_t& message = peer.calibrations().front();
   ASSERT_NE(message.status, +calibration_t::STATUS_FAILED) << plumbd.Log();
   EXPECT_EQ(message.num_cameras, 4);
-  EXPECT_GE(message.num_instants, 120);
+  EXPECT_GE(message.num_instants, 90);
   // The calibration file is written after the message is sent.
   const std::string file = dir + "/state/calibration.json";
   ASSERT_TRUE(peer.WaitFor([&] { return std::filesystem::exists(file); }, seconds(10)))

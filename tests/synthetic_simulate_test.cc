@@ -346,7 +346,7 @@ TEST_F(SyntheticSimulateTest, WandRoomIsSolvedFromItsRecording) {
 
   const std::string calib = (out / "CALIB.json").string();
   r = RunPlumb("solve --observations " + (out / "OBS_noisy.csv").string() + " --rig " +
-               (out / "RIG.yaml").string() + " --out " + calib);
+               (out / "RIG.yaml").string() + " --out " + calib + " --synchronized");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   StatusOr<Calibration> c = ReadCalibrationJson(calib);
   ASSERT_TRUE(c.ok()) << c.status().ToString();

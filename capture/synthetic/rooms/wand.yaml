@@ -1,7 +1,8 @@
 # A capture room calibrated with a hand-held wand (Vicon / OptiTrack style): 8 cameras on a ring
 # looking at the volume, a 3-bead wand of 0.5 m (unequal gaps: the tracker tells its ends) waved
 # for 60 s. `plumb simulate --room capture/synthetic/rooms/wand.yaml --out DIR` then
-# `plumb solve --obs DIR/OBS_noisy.csv --rig DIR/RIG.yaml --out CALIB.json`.
+# `plumb solve --observations DIR/OBS_noisy.csv --rig DIR/RIG.yaml --out CALIB.json --synchronized`
+# (the cameras are triggered; a wand is not modelled with free-running cameras).
 seed: 1
 cameras:
   count: 8
