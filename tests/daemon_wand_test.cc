@@ -66,18 +66,18 @@ TEST(DaemonWandTest, CollectsAWandAndCalibratesTheRoom) {
   std::ofstream(dir + "/room.yaml") << kRoom;
   std::ofstream(dir + "/plumbd.yaml") << Config(dir + "/room.yaml");
   std::string out;
-  ASSERT_EQ(daemon_test::RunCommand({daemon_test::PlumbPath(), "simulate", "--room",
-                                     dir + "/room.yaml", "--out", dir + "/truth", "--frames", "1",
-                                     "--no-images", "--quiet"},
-                                    &out),
-            0)
+  ASSERT_EQ(
+      daemon_test::RunCommand({daemon_test::PlumbPath(), "simulate", "--room", dir + "/room.yaml",
+                               "--out", dir + "/truth", "--frames", "1", "--no-images", "--quiet"},
+                              &out),
+      0)
       << out;
   daemon_test::Peer peer;
   ASSERT_TRUE(peer.good());
   Child plumbd;
-  ASSERT_TRUE(plumbd.Start({daemon_test::PlumbdPath(), "--config", dir + "/plumbd.yaml",
-                            "--state-dir", dir + "/state"},
-                           dir + "/plumbd.log"));
+  ASSERT_TRUE(plumbd.Start(
+      {daemon_test::PlumbdPath(), "--config", dir + "/plumbd.yaml", "--state-dir", dir + "/state"},
+      dir + "/plumbd.log"));
   ASSERT_TRUE(
       peer.WaitFor([&] { return !peer.calibrations().empty() || !plumbd.Running(); }, seconds(60)))
       << plumbd.Log();

@@ -336,8 +336,8 @@ observations: {noise_sigma_px: 0.3}
 TEST_F(SyntheticSimulateTest, WandRoomIsSolvedFromItsRecording) {
   std::ofstream(room_) << kWandRoom;
   const fs::path out = dir_ / "wand";
-  RunResult r = RunPlumb("simulate --room " + room_ + " --out " + out.string() +
-                         " --frames 300 --no-images");
+  RunResult r =
+      RunPlumb("simulate --room " + room_ + " --out " + out.string() + " --frames 300 --no-images");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("wand (free) motion"), std::string::npos) << r.output;
   StatusOr<Rig> rig = ReadRigYaml((out / "RIG.yaml").string());

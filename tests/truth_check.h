@@ -86,8 +86,8 @@ inline Worst ExpectMatchesTruth(const Calibration& c, const nlohmann::json& trut
     }
     worst.focal_pct = std::max({worst.focal_pct, 100 * std::abs(value[0] / true_k[0] - 1),
                                 100 * std::abs(value[1] / true_k[1] - 1)});
-    worst.principal_point_px = std::max({worst.principal_point_px, std::abs(value[2] - true_k[2]),
-                                         std::abs(value[3] - true_k[3])});
+    worst.principal_point_px = std::max(
+        {worst.principal_point_px, std::abs(value[2] - true_k[2]), std::abs(value[3] - true_k[3])});
     if (&cam == &ref) continue;
     // cam_from_ref, estimated and true; the camera's centre in the reference camera's frame.
     const Rigid3d rel = cam.cam_from_world * ref.cam_from_world.Inverse();
@@ -103,9 +103,8 @@ inline Worst ExpectMatchesTruth(const Calibration& c, const nlohmann::json& trut
     const double sd_pos_mm =
         1000 * std::sqrt(cam.pose_covariance.bottomRightCorner<3, 3>().trace() +
                          ref.pose_covariance.bottomRightCorner<3, 3>().trace());
-    worst.bound_used =
-        std::max({worst.bound_used, rot_deg / (6 * sd_rot_deg + floors.rotation_deg),
-                  pos_mm / (6 * sd_pos_mm + floors.position_mm)});
+    worst.bound_used = std::max({worst.bound_used, rot_deg / (6 * sd_rot_deg + floors.rotation_deg),
+                                 pos_mm / (6 * sd_pos_mm + floors.position_mm)});
     EXPECT_LE(rot_deg, 6 * sd_rot_deg + floors.rotation_deg)
         << cam.camera.id << ", sd " << sd_rot_deg << " deg";
     EXPECT_LE(pos_mm, 6 * sd_pos_mm + floors.position_mm)

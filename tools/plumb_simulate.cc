@@ -326,11 +326,10 @@ Status WriteGroundTruth(const synthetic::SyntheticRoom& room, const sim::Simulat
   truth["room"] = room.source;
   truth["seed"] = room.scene.seed;
   const bool wand_first = room.scene.string.MotionOf(0) == StringMotion::kFree;
-  truth["world_frame"] =
-      std::string(wand_first ? "origin at the centre of the first wand's volume"
-                             : "origin at the first fixed point") +
-      "; +Z against gravity; +X towards camera " + scene.cameras[0].info.id +
-      "'s centre projected on the horizontal plane";
+  truth["world_frame"] = std::string(wand_first ? "origin at the centre of the first wand's volume"
+                                                : "origin at the first fixed point") +
+                         "; +Z against gravity; +X towards camera " + scene.cameras[0].info.id +
+                         "'s centre projected on the horizontal plane";
   json motions = json::array();
   for (size_t h = 0; h < room.scene.hangings.size(); ++h) {
     motions.push_back(StringMotionName(room.scene.string.MotionOf(static_cast<int64_t>(h))));
@@ -372,10 +371,10 @@ void PrintSimulateSummary(const synthetic::SyntheticRoom& room, const sim::Simul
                           const SimulateArgs& args) {
   const int num_cameras = scene.NumCameras();
   const BeadString& string = room.scene.string;
-  const std::string motion = !string.AnyFree() ? sim::MotionModeName(room.scene.motion.mode)
-                             : string.AnyFixed()
-                                 ? std::string(sim::MotionModeName(room.scene.motion.mode)) + " + wand"
-                                 : std::string("wand (free)");
+  const std::string motion =
+      !string.AnyFree()   ? sim::MotionModeName(room.scene.motion.mode)
+      : string.AnyFixed() ? std::string(sim::MotionModeName(room.scene.motion.mode)) + " + wand"
+                          : std::string("wand (free)");
   std::printf("room %s: %d cameras, %zu instants, %zu hanging(s), %s motion, seed %llu\n",
               room.source.c_str(), num_cameras, scene.instants.size(),
               scene.fixed_points_world.size(), motion.c_str(),

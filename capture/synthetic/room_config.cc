@@ -89,8 +89,9 @@ class RoomParser {
       if (!is_known) {
         const std::string nearest = io::NearestKey(key, known);
         return Error(kv.first, Join(path, key),
-                     nearest.empty() ? "unknown key (expected one of: " + io::Join(known, ", ") + ")"
-                                     : "unknown key (did you mean '" + nearest + "'?)");
+                     nearest.empty()
+                         ? "unknown key (expected one of: " + io::Join(known, ", ") + ")"
+                         : "unknown key (did you mean '" + nearest + "'?)");
       }
       if (!seen.insert(key).second) return Error(kv.first, Join(path, key), "appears twice");
     }

@@ -104,8 +104,7 @@ TEST(NetworkWand, MixedDatasetTakesItsWorldFrameFromTheFixedHanging) {
     const Rigid3d& pose = c.cameras[cam].cam_from_world;
     const Rigid3d& true_pose = room->scene.cameras[cam].cam_from_world;
     EXPECT_LT((pose.Inverse().translation - true_pose.Inverse().translation).norm(), 0.05) << cam;
-    EXPECT_LT(Eigen::AngleAxisd(pose.rotation * true_pose.rotation.inverse()).angle(),
-              kPi / 180.0)
+    EXPECT_LT(Eigen::AngleAxisd(pose.rotation * true_pose.rotation.inverse()).angle(), kPi / 180.0)
         << cam;
   }
   // Suggestions on the fixed hanging's plane (z of its fixed point), none at the wand.
@@ -155,8 +154,9 @@ TEST(NetworkWand, NextHangingIgnoresTheWandsUnusedFixedPoint) {
   ASSERT_EQ(near->suggestions.size(), far->suggestions.size());
   ASSERT_FALSE(near->suggestions.empty());
   for (size_t i = 0; i < near->suggestions.size(); ++i) {
-    EXPECT_LT((near->suggestions[i].fixed_point_world - far->suggestions[i].fixed_point_world).norm(),
-              1e-9);
+    EXPECT_LT(
+        (near->suggestions[i].fixed_point_world - far->suggestions[i].fixed_point_world).norm(),
+        1e-9);
     EXPECT_NEAR(near->suggestions[i].fixed_point_world.z(), 0.0, 1e-9);  // The fixed point's plane.
   }
   for (const CandidateHanging& cand : far->candidates) {

@@ -298,8 +298,8 @@ double PairSpread(const WandInitOptions& options, const ViewIndex& views, int a,
 
 // The minimum of cost(factor) over a geometric grid of `steps` values in [lo, hi], refined by a
 // golden-section search on log(factor) between the best value's neighbours.
-double SearchFactor(const std::function<double(double)>& cost, double lo_factor,
-                    double hi_factor, int steps) {
+double SearchFactor(const std::function<double(double)>& cost, double lo_factor, double hi_factor,
+                    int steps) {
   const double step = std::pow(hi_factor / lo_factor, 1.0 / (steps - 1));
   int best = 0;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -518,8 +518,8 @@ std::vector<OverlapEdge> PairEdges(const WandInitOptions& options, const WandSta
     const auto [a, b] = ab;
     const PairData data = SharedBeads(state, views, a, b, options.max_pair_instants);
     const double focal = std::sqrt(state.guess[a].fx * state.guess[b].fx);
-    const PairPose pose = EstimatePairPose(data, state.problem.bead_distances_m,
-                                           options.ransac_threshold_px / focal);
+    const PairPose pose =
+        EstimatePairPose(data, state.problem.bead_distances_m, options.ransac_threshold_px / focal);
     OverlapEdge e;
     e.camera_a = a;
     e.camera_b = b;
@@ -597,9 +597,8 @@ NetworkStatusOr<NetworkInitResult> InitializeWandNetwork(const Dataset& dataset,
                         "' and '" + state.names[pairs[0].second.second] + "'");
   const double factor =
       GuessFocalLength(options, pairs[0].second.first, pairs[0].second.second, &state);
-  const int refined = options.per_camera_focal_rounds > 0
-                          ? RefineFocalPerCamera(options, pairs, &state)
-                          : 0;
+  const int refined =
+      options.per_camera_focal_rounds > 0 ? RefineFocalPerCamera(options, pairs, &state) : 0;
   Progress(options, fmt::format("wand: focal length guess {:.2f} x the image size ({} cameras "
                                 "their own); relative poses of {} camera pairs",
                                 factor, refined, pairs.size()));

@@ -106,7 +106,8 @@ Status SceneOptions::Check() const {
   }
   for (size_t h = 0; h < hangings.size(); ++h) {
     if (string.MotionOf(static_cast<int64_t>(h)) != ::plumb::StringMotion::kFree) continue;
-    PLUMB_RETURN_IF_ERROR(hangings[h].wand.Check().WithContext("hangings[" + std::to_string(h) + "]"));
+    PLUMB_RETURN_IF_ERROR(
+        hangings[h].wand.Check().WithContext("hangings[" + std::to_string(h) + "]"));
   }
   if (!(instant_rate_hz > 0.0) || !std::isfinite(instant_rate_hz)) {
     return InvalidArgument("instant_rate_hz must be positive");
@@ -349,10 +350,9 @@ StatusOr<SimulatedScene> BuildScene(const SceneOptions& options) {
     scene.fixed_points_world.push_back(scene.world_from_room * h.fixed_point_in_room);
   }
   scene.fixed_points_world.front() = Eigen::Vector3d::Zero();  // Exactly, not to rounding.
-  PLUMB_ASSIGN_OR_RETURN(scene.motion,
-                         StringMotion::Create(options, scene.fixed_points_world,
-                                              scene.cameras.front().cam_from_world,
-                                              scene.world_from_room));
+  PLUMB_ASSIGN_OR_RETURN(scene.motion, StringMotion::Create(options, scene.fixed_points_world,
+                                                            scene.cameras.front().cam_from_world,
+                                                            scene.world_from_room));
   scene.summary.success = true;
   scene.summary.message = "built a room of " + std::to_string(scene.cameras.size()) +
                           " cameras and " + std::to_string(options.hangings.size()) + " hanging(s)";

@@ -110,15 +110,17 @@ WandTrajectory::WandTrajectory(const WandMotionOptions& options, double length_m
 WandPose WandTrajectory::PoseAt(double t_s) const {
   Eigen::Vector3d centre = options_.volume_center_in_room;
   for (int k = 0; k < 3; ++k) {
-    const double s = 0.5 * (std::sin(w_[k][0] * t_s + p_[k][0]) + std::sin(w_[k][1] * t_s + p_[k][1]));
+    const double s =
+        0.5 * (std::sin(w_[k][0] * t_s + p_[k][0]) + std::sin(w_[k][1] * t_s + p_[k][1]));
     centre[k] += options_.volume_half_size_m[k] * s;
   }
   const double elevation = 0.375 * kPi * std::sin(elevation_w_ * t_s + elevation_p_);
-  const double azimuth = azimuth0_ + azimuth_rate_ * t_s + 0.6 * std::sin(wobble_w_ * t_s + wobble_p_);
+  const double azimuth =
+      azimuth0_ + azimuth_rate_ * t_s + 0.6 * std::sin(wobble_w_ * t_s + wobble_p_);
   WandPose pose;
-  pose.direction_in_room = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
-                                           std::cos(elevation) * std::sin(azimuth),
-                                           std::sin(elevation));
+  pose.direction_in_room =
+      Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                      std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
   pose.origin_in_room = centre - half_length_m_ * pose.direction_in_room;
   return pose;
 }

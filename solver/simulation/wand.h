@@ -60,8 +60,7 @@ class WandTrajectory {
  public:
   // `length_m`: bead 0 to the last bead. The frequencies and phases are drawn from `seed` and
   // `index` (one per hanging).
-  WandTrajectory(const WandMotionOptions& options, double length_m, uint64_t seed,
-                 uint64_t index);
+  WandTrajectory(const WandMotionOptions& options, double length_m, uint64_t seed, uint64_t index);
   // The pose at `t_s` seconds in the room frame.
   WandPose PoseAt(double t_s) const;
 

@@ -536,8 +536,8 @@ void BeadTracker::Impl::IdentifyWand(const Status& detected, Pending* p,
 
 void BeadTracker::Impl::IdentifyTwoBeadWand(const Status& detected, Pending* p) {
   const uint64_t sequence = p->observation.frame_sequence;
-  if (wand_ends_ && (sequence < wand_ends_sequence_ ||
-                     sequence - wand_ends_sequence_ > kTwoBeadMaxGapFrames)) {
+  if (wand_ends_ &&
+      (sequence < wand_ends_sequence_ || sequence - wand_ends_sequence_ > kTwoBeadMaxGapFrames)) {
     wand_ends_.reset();  // Lost: the prior starts it again.
   }
   StringHypothesis pick;
