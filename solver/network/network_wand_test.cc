@@ -180,7 +180,9 @@ TEST(NetworkWand, WideAndNarrowLensesInitializeWithTheirOwnFocalLengths) {
   o.volume_half_size_m = Eigen::Vector3d(0.4, 0.4, 0.3);  // Inside the narrow lenses' view.
   auto wand = sim::SimulateWand(o);
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
-  const NetworkCalibrationOptions options = Options();
+  NetworkCalibrationOptions options = Options();
+  options.wand_init.focal_steps = 12;  // A coarser shared search (test time).
+  options.wand_init.max_pair_instants = 150;
   auto r = CalibrateNetwork(wand->dataset, options);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_TRUE(r->has_covariance);
