@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -18,9 +19,11 @@
 #include <string>
 
 #include "capture/file/recording_io.h"
+#include "solver/io/calibration_json.h"
 #include "solver/io/observations_csv.h"
 #include "solver/io/rig_yaml.h"
 #include "tests/cli_test_support.h"
+#include "tests/truth_check.h"
 
 namespace plumb {
 namespace {
@@ -308,6 +311,48 @@ TEST_F(SyntheticSimulateTest, GeometryOnlyAndDeterministic) {
                 .exit_code,
             0);
   EXPECT_NE(read(fs::path(a) / "OBS.csv"), read(fs::path(c) / "OBS.csv"));
+}
+
+constexpr const char* kWandRoom = R"(
+seed: 3
+cameras:
+  count: 5
+  image_size: [800, 600]
+  focal_length_px: 650
+  ring_radius_m: 2.5
+  ring_height_m: 2.0
+  distortion: [-0.08, 0.02, 0, 0, 0]
+string: {bead_distances_m: [0, 0.2, 0.5], motion: free}
+hangings:
+  - {duration_s: 30, volume_center_m: [0, 0, 1.1], volume_half_size_m: [0.6, 0.6, 0.4]}
+observations: {noise_sigma_px: 0.3}
+)";
+
+// A hand-held wand: `plumb simulate` writes a RIG.yaml with string.motion: free, and `plumb
+// solve` recovers the room from its noisy OBS.csv (exact geometry + 0.3 px noise): against
+// ground_truth.json, intrinsics and poses relative to camera 0 within 6 reported sigmas plus
+// small floors (0.1 % focal, 0.5 px, 0.05 deg, 3 mm; tests/truth_check.h). The metric scale comes
+// from the wand's bead distances. A mirrored, swapped or mis-scaled camera misses by far.
+TEST_F(SyntheticSimulateTest, WandRoomIsSolvedFromItsRecording) {
+  std::ofstream(room_) << kWandRoom;
+  const fs::path out = dir_ / "wand";
+  RunResult r =
+      RunPlumb("simulate --room " + room_ + " --out " + out.string() + " --frames 300 --no-images");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("wand (free) motion"), std::string::npos) << r.output;
+  StatusOr<Rig> rig = ReadRigYaml((out / "RIG.yaml").string());
+  ASSERT_TRUE(rig.ok()) << rig.status().ToString();
+  EXPECT_EQ(rig->string.motion, StringMotion::kFree);
+
+  const std::string calib = (out / "CALIB.json").string();
+  r = RunPlumb("solve --observations " + (out / "OBS_noisy.csv").string() + " --rig " +
+               (out / "RIG.yaml").string() + " --out " + calib + " --synchronized");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  StatusOr<Calibration> c = ReadCalibrationJson(calib);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  std::ifstream truth(out / "ground_truth.json");
+  truth_check::ExpectMatchesTruth(*c, nlohmann::json::parse(truth), truth_check::Floors{},
+                                  "wand room");
 }
 
 }  // namespace
