@@ -152,7 +152,8 @@ struct SolverConfig {
   // triggered cameras, whose stamps may be host arrival times with milliseconds of jitter),
   // "continuous" (free-running or rolling-shutter cameras: each camera's clock offset and line
   // delay are estimated from the frames' stamps, solver/network/network_bundle.h) or "auto"
-  // (ResolveSolverTiming below).
+  // (ResolveSolverTiming below; a free wand is solved synchronized, having no continuous-time
+  // model yet).
   std::string timing = "auto";
 };
 

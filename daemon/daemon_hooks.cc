@@ -44,8 +44,6 @@ DaemonHooks DefaultHooks() {
   DaemonHooks hooks;
   hooks.solve = [](const Dataset& dataset, const SolverConfig& config) -> StatusOr<Calibration> {
     PLUMB_ASSIGN_OR_RETURN(auto options, ToCalibrateOptions(config));
-    // A free wand has no continuous-time model yet: its instants as synchronized (issue 12).
-    if (dataset.rig.string.AnyFree()) options.network.continuous_time = false;
     return Calibrate(dataset, options);
   };
   hooks.write_files = [](const Calibration& calibration, const PublishConfig& config,
