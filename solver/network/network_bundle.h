@@ -210,8 +210,9 @@ struct NetworkBundleOptions {
   // Continuous-time model (BundleProblem::continuous_time): rounds of one least-squares solve
   // (at motion_function_tolerance, outliers flagged before it) and a refit of the instants'
   // motion (FitInstantMotion) are repeated until the next round would change no time offset by
-  // more than time_tolerance_ns (predicted from the last two changes, which shrink
-  // geometrically); then the least-squares passes with outlier rejection; at most
+  // more than time_tolerance_ns (predicted as each offset's Gauss-Newton step with the other
+  // parameters held, at the refitted motion); then the least-squares passes with outlier
+  // rejection; at most
   // max_time_rounds rounds in all.
   int max_time_rounds = 5;
   double time_tolerance_ns = 1000.0;
