@@ -212,8 +212,7 @@ struct NetworkBundleOptions {
   // motion (FitInstantMotion) are repeated until the next round would change no time offset by
   // more than time_tolerance_ns (predicted as each offset's Gauss-Newton step with the other
   // parameters held, at the refitted motion); then the least-squares passes with outlier
-  // rejection; at most
-  // max_time_rounds rounds in all.
+  // rejection; at most max_time_rounds rounds in all.
   int max_time_rounds = 5;
   double time_tolerance_ns = 1000.0;
   double motion_function_tolerance = 1e-6;
