@@ -206,7 +206,7 @@ TEST(ConfigTest, SolverTimingAutoFollowsTheCamerasTrigger) {
   // A free wand has no continuous-time model: its room solves synchronized, saying why.
   const StatusOr<DaemonConfig> wand = ParseConfig(
       "string: {bead_distances_m: [0, 0.25, 0.5], motion: free}\n"
-      "cameras:\n  - {id: a, backend: synthetic, device: \"*\"}\n",
+      "cameras:\n  - {backend: synthetic, device: \"*\"}\n",
       "test.yaml");
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
   EXPECT_EQ(ResolveSolverTiming(*wand, &why), "synchronized");
