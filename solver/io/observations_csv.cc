@@ -157,6 +157,13 @@ class ObservationsCsvParser {
       if (!io::ParseInt64(field(kTimeNs), &p.time_ns)) {
         return InvalidArgument(where + ": time_ns '" + field(kTimeNs) + "' is not an integer");
       }
+      // Inside plumb a negative time means "no time": a negative stamp would be dropped silently
+      // (and written back without it).
+      if (p.time_ns < 0) {
+        return InvalidArgument(where + ": time_ns '" + field(kTimeNs) +
+                               "' is negative (frame times are >= 0 ns; leave it empty when the "
+                               "frame has no time)");
+      }
     }
     if (column_of_[kHanging] >= 0 && !field(kHanging).empty()) {
       int hanging = 0;

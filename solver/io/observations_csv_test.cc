@@ -102,6 +102,9 @@ TEST(ObservationsCsv, RejectsBadInputNamingLine) {
   ExpectError(h + "\"cam0,1,0,1,2\n", "unterminated quoted field");
   ExpectError("camera,instant,bead,u,v,time_ns\ncam0,1,0,1,2,later\n",
               "time_ns 'later' is not an integer");
+  // A negative time would be taken for "no time" and lost on writing (found by the obs_csv fuzzer).
+  ExpectError("camera,instant,bead,u,v,time_ns\ncam0,1,0,1,2,-7000\n",
+              "time_ns '-7000' is negative");
   ExpectError("camera,instant,bead,u,v,hanging\ncam0,1,0,1,2,0\ncam0,1,1,1,2,1\n",
               "instant 1 has hanging 1 but hanging 0 at line 2");
   ExpectError("camera,instant,bead,u,v,hanging\ncam0,1,0,1,2,-1\n", "hanging '-1'");
