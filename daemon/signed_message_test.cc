@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -144,7 +145,8 @@ TEST(SignedMessageTest, GarbageAndOtherTypesAreMalformed) {
 }
 
 TEST(SignedMessageTest, KeyFilesReadableByOthersAreRefused) {
-  const std::string dir = ::testing::TempDir() + "/signed_message_keys";
+  const std::string dir =
+      ::testing::TempDir() + "/signed_message_keys_" + std::to_string(::getpid());
   std::filesystem::create_directories(dir);
   const std::string path = dir + "/plumbd.key";
   std::ofstream(path) << "0123456789abcdef0123456789abcdef\n";

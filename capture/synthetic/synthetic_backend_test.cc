@@ -6,6 +6,7 @@
 #include "capture/synthetic/synthetic_backend.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -31,7 +32,8 @@ std::unique_ptr<Backend> MakeBackend(const std::map<std::string, std::string>& o
 }
 
 std::string WriteRoom(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "/" + name;
+  // The process id keeps parallel ctest processes, which share TempDir, off each other's files.
+  const std::string path = ::testing::TempDir() + "/" + std::to_string(::getpid()) + "_" + name;
   std::ofstream(path) << text;
   return path;
 }
@@ -421,7 +423,8 @@ bool WaitFor(double seconds, F done) {
 // with since when, the other cameras keep delivering, reopening is retried with backoff while it
 // is away, and once it is back (removed from the file) it delivers frames again.
 TEST(SyntheticBackendTest, UnpluggedCameraIsReopenedWhenItComesBack) {
-  const std::string faults = ::testing::TempDir() + "/synthetic_faults.txt";
+  const std::string faults =
+      ::testing::TempDir() + "/synthetic_faults_" + std::to_string(::getpid()) + ".txt";
   std::remove(faults.c_str());
   auto backend =
       MakeBackend({{"room", SmallRoom(0.0)}, {"realtime", "true"}, {"fault_file", faults}});

@@ -4,6 +4,7 @@
 #include "solver/io/calibration_json.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -85,7 +86,8 @@ TEST(CalibrationJson, WritesTheContractKeys) {
 
 TEST(CalibrationJson, RoundTripIsExact) {
   const Calibration a = Sample();
-  const std::string path = ::testing::TempDir() + "/calibration_json_roundtrip.json";
+  const std::string path =
+      ::testing::TempDir() + "/calibration_json_roundtrip_" + std::to_string(::getpid()) + ".json";
   ASSERT_TRUE(WriteCalibrationJson(path, a).ok());
   auto b = ReadCalibrationJson(path);
   ASSERT_TRUE(b.ok()) << b.status().ToString();

@@ -3,6 +3,7 @@
 #include "solver/io/observations_csv.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <random>
@@ -143,7 +144,8 @@ TEST(ObservationsCsv, RoundTripIsExact) {
       }
     }
   }
-  const std::string path = ::testing::TempDir() + "/observations_csv_roundtrip.csv";
+  const std::string path =
+      ::testing::TempDir() + "/observations_csv_roundtrip_" + std::to_string(::getpid()) + ".csv";
   ASSERT_TRUE(WriteObservationsCsv(path, dataset).ok());
   auto back = ReadDataset(path, dataset.rig);
   ASSERT_TRUE(back.ok()) << back.status().ToString();

@@ -3,6 +3,7 @@
 #include "solver/io/rig_yaml.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include "solver/io/text_file.h"
 #include "solver/logging.h"
@@ -211,7 +212,8 @@ TEST(RigYaml, ShutterKeys) {
 }
 
 TEST(RigYaml, CamerasOnlyRigHasAnOptionalString) {
-  const std::string path = ::testing::TempDir() + "/plumb_cameras_only_rig.yaml";
+  const std::string path =
+      ::testing::TempDir() + "/plumb_cameras_only_rig_" + std::to_string(::getpid()) + ".yaml";
   auto write = [&](const std::string& text) { ASSERT_TRUE(io::WriteTextFile(path, text).ok()); };
   write("cameras:\n  - id: cam0\n    image_size: [640, 480]\n");
   auto cams = ReadRigCamerasYaml(path);
@@ -256,7 +258,8 @@ TEST(RigYaml, RoundTrip) {
   Rig rig;
   rig.string.bead_distances_m = {0.0, 0.1 + 0.2, 1.0 / 3.0};
   rig.cameras = {{"0", 640, 480}, {"cam: \"x\"", 1, 2}, {"yes", 3, 4}};
-  const std::string path = ::testing::TempDir() + "/rig_yaml_roundtrip.yaml";
+  const std::string path =
+      ::testing::TempDir() + "/rig_yaml_roundtrip_" + std::to_string(::getpid()) + ".yaml";
   ASSERT_TRUE(WriteRigYaml(path, rig).ok());
   auto back = ReadRigYaml(path);
   ASSERT_TRUE(back.ok()) << back.status().ToString() << "\n" << RigToYaml(rig);
