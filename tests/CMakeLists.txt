@@ -31,3 +31,13 @@ if(PLUMB_HAVE_PYTHON)
                    $<TARGET_FILE:plumb> --workdir ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(report_test PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
+
+# Crash safety (issue 13), short: plumbd SIGKILLed 5 times at random points of collection,
+# solving and publishing; fails when an observation persisted before a kill is missing after it
+# or a state file does not parse. `tools/kill_test.sh --kills 50` is the full series.
+if(PLUMB_HAVE_PYTHON)
+  add_test(NAME kill_test
+           COMMAND ${PROJECT_SOURCE_DIR}/tools/kill_test.sh --build ${PROJECT_BINARY_DIR} --kills 5
+                   --seed 3 --work ${CMAKE_CURRENT_BINARY_DIR}/kill-test)
+  set_tests_properties(kill_test PROPERTIES LABELS integration TIMEOUT 300)
+endif()

@@ -8,7 +8,8 @@
 #   - every record of every log passes its CRC-32C (a torn final record may be cut, nothing else),
 #   - session.json, calibration.json, current/ and every history/<id>/ folder parse (JSON, YAML,
 #     the one-record calibration.lcm), i.e. no half-written calibration or export file,
-# and prints kills (by the phase plumbd was in), observations lost and corrupt files.
+# and prints kills (by the phase plumbd was in), observations lost and corrupt files (each
+# counted once, at the kill that made it; a diagnostics .log may be empty).
 #
 # Usage: tools/kill_test.sh [--build DIR] [--kills N] [--seed S] [--work DIR]
 #   --build DIR  the built build folder with plumbd and plumb (default: build)
@@ -16,7 +17,7 @@
 #   --seed S     seed of the kill times (default 1)
 #   --work DIR   scratch folder (default: DIR/kill-test)
 # Runs in a private network namespace (LCM over loopback multicast, no cross-talk with other
-# daemons). Exit status 1 when an observation was lost or a file was corrupt.
+# daemons). Exit status 1 when an observation was lost, a file was corrupt or nothing persisted.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build"
@@ -29,7 +30,7 @@ while (($#)); do
     --kills) kills="$2"; shift 2 ;;
     --seed) seed="$2"; shift 2 ;;
     --work) work="$2"; shift 2 ;;
-    -h|--help) sed -n '2,18p' "${BASH_SOURCE[0]}"; exit 0 ;;
+    -h|--help) sed -n '2,20p' "${BASH_SOURCE[0]}"; exit 0 ;;
     *) echo "kill_test.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -39,7 +40,7 @@ for exe in daemon/plumbd tools/plumb; do
   [[ -x "$build/$exe" ]] || { echo "kill_test.sh: $build/$exe is not built" >&2; exit 2; }
 done
 python=""
-for p in "$root/.venv/bin/python" /work/main/.venv/bin/python "$(command -v python3)"; do
+for p in "$root/.venv/bin/python" "$(command -v python3)"; do
   if [[ -x "$p" ]] && "$p" -c 'import yaml' 2>/dev/null; then python="$p"; break; fi
 done
 [[ -n "$python" ]] || { echo "kill_test.sh: needs python3 with PyYAML" >&2; exit 2; }
@@ -161,6 +162,11 @@ def persisted():
 def check_file(path):
     """None when `path` parses as what its name says, else the problem."""
     try:
+        if path.endswith(".log"):
+            # A diagnostics log (the report generator's report.html.log): text, and empty when
+            # the generator had nothing to say.
+            open(path, "rb").read().decode("utf-8", "replace")
+            return None
         if os.path.getsize(path) == 0:
             return "empty"
         if path.endswith(".json"):
@@ -229,6 +235,7 @@ def start():
 
 rows = {}
 lost_total, corrupt_total, torn_total, temps_max = 0, 0, 0, 0
+reported = set()
 before, _, _ = persisted()
 solve_s = 1.0
 proc = start()
@@ -264,7 +271,9 @@ for k in range(kills):
     after, log_problems, torn = persisted()
     lost = len(before - after)
     files, temps = state_problems()
-    problems = log_problems + files
+    # A corrupt file stays corrupt: count it at the kill that made it, not at every later one.
+    problems = [p for p in log_problems + files if p not in reported]
+    reported.update(problems)
     row = rows.setdefault(key, [0, 0, 0])
     row[0] += 1
     row[1] += lost
@@ -304,5 +313,9 @@ print("%-22s %6d %18d %14d" % ("total", kills, lost_total, corrupt_total))
 print("observations persisted at the end: %d; calibrations published: %d; torn final records "
       "cut: %d; temporaries left at most: %d; %.0f s" % (len(before), published, torn_total,
                                                         temps_max, elapsed))
+if not before:
+    # Nothing persisted means nothing was tested: plumbd did not collect (see plumbd.log).
+    print("kill_test: no observation was ever persisted; see %s/plumbd.log" % work)
+    sys.exit(1)
 sys.exit(1 if lost_total or corrupt_total else 0)
 EOF
