@@ -16,6 +16,7 @@
 #include "solver/logging.h"
 #include "solver/math/geometry.h"
 #include "solver/math/statistics.h"
+#include "solver/network/coarse_offsets.h"
 
 namespace plumb {
 namespace {
@@ -34,6 +35,7 @@ struct PipelineState {
   BundleProblem problem;
   std::vector<std::string> warnings;
   NetworkCalibrationResult out;
+  CoarseOffsets coarse;  // The clocks' coarse offsets, when the instants were regrouped by time.
 
   explicit PipelineState(const Dataset& d) : dataset(d) {
     for (const CameraInfo& c : d.rig.cameras) {
@@ -94,6 +96,41 @@ NetworkStatusOr<NetworkInitResult> InitializeAny(const NetworkCalibrationOptions
   return InitializeWandNetwork(dataset, wand);
 }
 
+// --- Stage 0: instants by time.
+
+// The instants regrouped by time into `regrouped` when they do not follow the cameras' times
+// (applied), else the dataset is used as it is.
+StatusOr<CoarseOffsets> GroupByTime(const NetworkCalibrationOptions& options,
+                                    const Dataset& dataset, Dataset* regrouped) {
+  if (!options.group_by_time) return CoarseOffsets();
+  CoarseOffsetOptions co;
+  co.zhang = InitOptionsFor(options).zhang;
+  co.max_start_instants = options.init.max_instants_per_camera;
+  *regrouped = dataset;
+  StatusOr<CoarseOffsets> result = AlignCameraClocks(co, regrouped);
+  if (result.ok()) {
+    PLUMB_LOG(kInfo, kLogCategory) << "instants: " << result->reason;
+  }
+  return result;
+}
+
+// "the frame numbers of the cameras do not follow their times: ..." (the coarse offsets).
+std::string RegroupedMessage(const PipelineState& state) {
+  std::string offsets;
+  for (int c = 0; c < state.NumCameras(); ++c) {
+    if (std::isnan(state.coarse.offset_ns[c]) || c == state.coarse.reference) continue;
+    offsets += fmt::format("{}'{}' {:+.1f} ms (correlation {:.2f})", offsets.empty() ? "" : ", ",
+                           state.names[c], 1e-6 * state.coarse.offset_ns[c], state.coarse.peak[c]);
+  }
+  return fmt::format(
+      "the cameras' instant numbers do not follow their timestamps (free-running cameras, or "
+      "clock offsets beyond a frame period): the frames were regrouped by time into {} instants "
+      "({} frames without a partner), with coarse clock offsets from the swing against camera "
+      "'{}': {}",
+      state.coarse.num_instants, state.coarse.num_own_instants, state.names[state.coarse.reference],
+      offsets);
+}
+
 NetworkFailure Initialize(const NetworkCalibrationOptions& options, PipelineState* state) {
   NetworkStatusOr<NetworkInitResult> init = InitializeAny(options, state->dataset);
   if (!init.ok()) {
@@ -114,6 +151,7 @@ NetworkFailure Initialize(const NetworkCalibrationOptions& options, PipelineStat
   if (options.continuous_time) {
     StatusOr<bool> timed = SetUpContinuousTime(state->dataset.rig, init->root, &state->problem);
     if (!timed.ok()) return NetworkFailure::FromStatus(timed.status());
+    if (*timed && state->coarse.applied) StartTimeOffsets(state->coarse, &state->problem);
   }
   state->bundle_options = options.bundle;
   state->bundle_options.parameterization = options.parameterization;
@@ -612,9 +650,14 @@ NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
   const auto start = std::chrono::steady_clock::now();
   PLUMB_RETURN_IF_ERROR(options.Check());
   PLUMB_RETURN_IF_ERROR(dataset.Check());
-  PipelineState state(dataset);
+  Dataset regrouped;
+  StatusOr<CoarseOffsets> offsets = GroupByTime(options, dataset, &regrouped);
+  if (!offsets.ok()) return NetworkFailure::FromStatus(offsets.status());
+  PipelineState state(offsets->applied ? regrouped : dataset);
   NetworkCalibrationResult& out = state.out;
   StageClock clock;
+  state.coarse = std::move(*offsets);
+  if (state.coarse.applied) state.warnings.push_back(RegroupedMessage(state));
 
   NetworkFailure failure = Initialize(options, &state);
   if (!failure.ok()) return failure;

@@ -53,6 +53,12 @@ struct NetworkCalibrationOptions {
   // solver/network/network_bundle.h): on when at least two cameras carry timestamps; false: every
   // camera is taken as triggered at the instant (the synchronized model).
   bool continuous_time = true;
+  // Frames are related through their timestamps, not their instant numbers: when at least two
+  // cameras carry time_ns and their instants do not follow the times (free-running cameras with
+  // their own counters, or offsets beyond a frame period), the cameras' coarse clock offsets are
+  // estimated from the swing and the instants regrouped by time (solver/network/
+  // coarse_offsets.h), with either time model; the offsets start the continuous-time model.
+  bool group_by_time = true;
   std::function<void(const std::string&)> progress;
 
   Status Check() const;

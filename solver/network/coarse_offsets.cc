@@ -1,0 +1,390 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "solver/network/coarse_offsets.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <unordered_map>
+
+#include "solver/math/statistics.h"
+#include "solver/network/network_bundle.h"
+#include "solver/network/network_init.h"
+#include "solver/zhang1d/zhang1d_problem.h"
+
+namespace plumb {
+namespace {
+
+// One camera's frames (one per instant), in time order.
+struct CameraFrames {
+  std::vector<int64_t> instants;
+  std::vector<int64_t> times_ns;
+  std::vector<int> hangings;
+  bool timed = true;  // Every row of the camera has a time_ns.
+  double period_ns = 0.0;
+  int Size() const { return static_cast<int>(instants.size()); }
+};
+
+std::vector<CameraFrames> FramesOf(const Dataset& dataset) {
+  const int nc = dataset.rig.NumCameras();
+  std::vector<std::map<int64_t, std::pair<int64_t, int>>> by_instant(nc);
+  std::vector<CameraFrames> frames(nc);
+  for (const BeadPoint& p : dataset.points) {
+    const int c = p.camera.value();
+    if (p.time_ns < 0) frames[c].timed = false;
+    by_instant[c].emplace(p.instant.value(), std::make_pair(p.time_ns, p.hanging.value()));
+  }
+  for (int c = 0; c < nc; ++c) {
+    std::vector<std::pair<int64_t, int64_t>> order;  // (time, instant)
+    for (const auto& [instant, th] : by_instant[c]) order.emplace_back(th.first, instant);
+    std::sort(order.begin(), order.end());
+    CameraFrames& f = frames[c];
+    std::vector<double> steps;
+    for (const auto& [time, instant] : order) {
+      if (!f.times_ns.empty()) steps.push_back(static_cast<double>(time - f.times_ns.back()));
+      f.instants.push_back(instant);
+      f.times_ns.push_back(time);
+      f.hangings.push_back(by_instant[c].at(instant).second);
+    }
+    if (f.Size() < 2) f.timed = false;
+    f.period_ns = steps.empty() ? 0.0 : Median(steps);
+    if (!(f.period_ns > 0.0)) f.timed = false;
+  }
+  return frames;
+}
+
+// True when camera c's instants follow the reference's times: most of its frames share the
+// reference's instant numbers, at times within `periods` frame periods of the reference's.
+bool CountersFollowTimes(const CameraFrames& ref, const CameraFrames& cam, double periods) {
+  std::unordered_map<int64_t, int64_t> ref_time;
+  for (int i = 0; i < ref.Size(); ++i) ref_time[ref.instants[i]] = ref.times_ns[i];
+  std::vector<double> diffs;
+  for (int i = 0; i < cam.Size(); ++i) {
+    auto it = ref_time.find(cam.instants[i]);
+    if (it != ref_time.end()) diffs.push_back(static_cast<double>(cam.times_ns[i] - it->second));
+  }
+  if (diffs.size() < 0.5 * cam.Size()) return false;
+  const double median = Median(diffs);
+  if (std::abs(median) > periods * ref.period_ns) return false;
+  int close = 0;
+  for (double d : diffs) close += std::abs(d - median) < 0.5 * ref.period_ns ? 1 : 0;
+  return close >= 0.9 * static_cast<double>(diffs.size());
+}
+
+// The string's angular speed seen by camera c alone (rad/s, at the midpoints of consecutive
+// frames, seconds from `origin_ns`).
+struct SpeedSignal {
+  std::vector<double> t_s;
+  std::vector<double> speed;
+};
+
+StatusOr<SpeedSignal> AngularSpeed(const CoarseOffsetOptions& options, const Dataset& dataset,
+                                   int c, const CameraFrames& frames, int64_t origin_ns) {
+  const std::string& id = dataset.rig.cameras[c].id;
+  Dataset one;
+  one.rig.cameras = {dataset.rig.cameras[c]};
+  one.rig.string = dataset.rig.string;
+  for (const BeadPoint& p : dataset.points) {
+    if (p.camera.value() != c) continue;
+    one.points.push_back(p);
+    one.points.back().camera = CameraIndex(0);
+  }
+  PLUMB_ASSIGN_OR_RETURN(Zhang1dInput input, Zhang1dInput::FromDataset(one, CameraIndex(0)));
+  const int n = static_cast<int>(input.observations.size());
+  if (options.max_start_instants > 0 && n > options.max_start_instants) {
+    std::vector<StringObservation> kept;
+    for (int k = 0; k < options.max_start_instants; ++k) {
+      kept.push_back(input.observations[static_cast<size_t>(k) * n / options.max_start_instants]);
+    }
+    input.observations = std::move(kept);
+  }
+  Zhang1dOptions zo = options.zhang;
+  zo.select_distortion = false;
+  zo.compute_covariance = false;
+  zo.num_threads = 1;
+  StatusOr<Zhang1dResult> start = CalibrateZhang1d(input, zo);
+  if (!start.ok() || !start->summary.success) {
+    return FailedPrecondition(
+        "camera '" + id + "': its clock offset cannot be estimated: the 1D method could not " +
+        "calibrate it alone (" + (start.ok() ? start->summary.message : start.status().message()) +
+        ")");
+  }
+  // Directions at every frame, in the camera's frame, by rays from the single-camera start.
+  BundleProblem p = BundleProblemFromDataset(one);
+  p.cameras[0].intrinsics = start->state.intrinsics;
+  std::vector<char> known(p.hanging_ids.size(), 0);
+  for (size_t h = 0; h < p.hanging_ids.size(); ++h) {
+    for (size_t k = 0; k < start->hangings.size(); ++k) {
+      if (start->hangings[k] != p.hanging_ids[h]) continue;
+      p.fixed_points[h] = start->state.fixed_points_in_cam[k];
+      known[h] = 1;
+    }
+  }
+  for (BundleInstant& in : p.instants) in.direction.setZero();
+  EstimateDirectionsFromRays(&p);
+  std::unordered_map<int64_t, int> index;
+  for (size_t i = 0; i < p.instants.size(); ++i)
+    index[p.instants[i].id.value()] = static_cast<int>(i);
+  // Over a baseline of about speed_baseline_s (2m frame periods): a single camera's directions
+  // are noisy along its line of sight, and the swing's speed changes over a second.
+  const int m = std::max(
+      1, static_cast<int>(std::lround(0.5e9 * options.speed_baseline_s / frames.period_ns)));
+  SpeedSignal s;
+  for (int k = m; k + m < frames.Size(); ++k) {
+    const BundleInstant& a = p.instants[index.at(frames.instants[k - m])];
+    const BundleInstant& b = p.instants[index.at(frames.instants[k + m])];
+    const double dt = 1e-9 * static_cast<double>(frames.times_ns[k + m] - frames.times_ns[k - m]);
+    if (a.hanging != b.hanging || !known[a.hanging] || a.direction.norm() < 0.5 ||
+        b.direction.norm() < 0.5 || dt > (2 * m + 0.5) * 1e-9 * frames.period_ns) {
+      continue;
+    }
+    const double angle =
+        std::atan2(a.direction.cross(b.direction).norm(), a.direction.dot(b.direction));
+    s.t_s.push_back(1e-9 * (0.5 * static_cast<double>(frames.times_ns[k - m] - origin_ns) +
+                            0.5 * static_cast<double>(frames.times_ns[k + m] - origin_ns)));
+    s.speed.push_back(angle / dt);
+  }
+  return s;
+}
+
+// The offset of `cam` against `ref` (seconds) from the peak of their correlation, or the reason
+// it is not distinct.
+StatusOr<std::pair<double, double>> CorrelationPeak(const CoarseOffsetOptions& options,
+                                                    const SpeedSignal& ref, const SpeedSignal& cam,
+                                                    double max_gap_s, const std::string& id) {
+  std::vector<double> lags;
+  const int half = static_cast<int>(std::ceil(options.max_offset_s / options.lag_step_s));
+  for (int k = -half; k <= half; ++k) lags.push_back(k * options.lag_step_s);
+  const std::vector<double> rho =
+      LaggedCorrelation(cam.t_s, cam.speed, ref.t_s, ref.speed, lags, max_gap_s, 20);
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(rho.size()); ++k) {
+    if (std::isfinite(rho[k]) && (best < 0 || rho[k] > rho[best])) best = k;
+  }
+  double second = -1.0;
+  for (int k = 1; k + 1 < static_cast<int>(rho.size()); ++k) {
+    if (!std::isfinite(rho[k]) ||
+        std::abs(lags[k] - lags[std::max(best, 0)]) <= options.distinct_lag_s)
+      continue;
+    if (rho[k] >= rho[k - 1] && rho[k] >= rho[k + 1]) second = std::max(second, rho[k]);
+  }
+  const bool edge = best <= 0 || best + 1 >= static_cast<int>(rho.size()) ||
+                    !std::isfinite(rho[best - 1]) || !std::isfinite(rho[best + 1]);
+  if (best < 0 || edge || rho[best] < options.min_peak_correlation ||
+      second > rho[best] - options.min_peak_margin) {
+    return FailedPrecondition(fmt::format(
+        "camera '{}': its clock offset cannot be resolved from the motion (the correlation of "
+        "the string's angular speed with the reference camera's over offsets up to +-{:.2f} s "
+        "peaks at {:.3f}{}, the next peak at {:.3f}; a distinct peak needs >= {:.2f} and a "
+        "margin of {:.2f}): the cameras need a common clock or trigger",
+        id, options.max_offset_s, best < 0 ? 0.0 : rho[best],
+        edge && best >= 0 ? " at the edge of the range" : "", second, options.min_peak_correlation,
+        options.min_peak_margin));
+  }
+  const double ym = rho[best - 1], y0 = rho[best], yp = rho[best + 1];
+  const double den = ym - 2.0 * y0 + yp;
+  const double frac = den < 0.0 ? std::clamp(0.5 * (ym - yp) / den, -0.5, 0.5) : 0.0;
+  return std::make_pair(lags[best] + frac * options.lag_step_s, y0);
+}
+
+// Renumbers every frame's instant by its slot on the reference's frame grid (see the file
+// comment); returns the number of frames that got an instant of their own.
+int RegroupByTime(const std::vector<CameraFrames>& frames, const CoarseOffsets& offsets,
+                  Dataset* dataset) {
+  const CameraFrames& ref = frames[offsets.reference];
+  const double period = ref.period_ns;
+  std::vector<int64_t> ref_slot(ref.Size(), 0);
+  for (int i = 1; i < ref.Size(); ++i) {
+    const double steps = static_cast<double>(ref.times_ns[i] - ref.times_ns[i - 1]) / period;
+    ref_slot[i] = ref_slot[i - 1] + std::max<int64_t>(1, std::llround(steps));
+  }
+  const int nc = static_cast<int>(frames.size());
+  std::vector<std::unordered_map<int64_t, int64_t>> renumber(nc);  // Old instant -> slot.
+  std::map<int64_t, int> slot_hanging;
+  std::map<std::pair<int, int64_t>, char> taken;  // (camera, slot)
+  std::vector<std::pair<int, int64_t>> own;       // (camera, old instant) without a slot.
+  for (int i = 0; i < ref.Size(); ++i) slot_hanging[ref_slot[i]] = ref.hangings[i];
+  for (int c = 0; c < nc; ++c) {
+    const CameraFrames& f = frames[c];
+    for (int i = 0; i < f.Size() && f.timed; ++i) {
+      int64_t slot = 0;
+      if (c == offsets.reference) {
+        slot = ref_slot[i];
+      } else {
+        const double t = static_cast<double>(f.times_ns[i]) + offsets.offset_ns[c];
+        auto it = std::lower_bound(ref.times_ns.begin(), ref.times_ns.end(), t,
+                                   [](int64_t a, double b) { return static_cast<double>(a) < b; });
+        int k = static_cast<int>(it - ref.times_ns.begin());
+        if (k == ref.Size() || (k > 0 && t - static_cast<double>(ref.times_ns[k - 1]) <
+                                             static_cast<double>(ref.times_ns[k]) - t)) {
+          --k;
+        }
+        slot = ref_slot[k] + std::llround((t - static_cast<double>(ref.times_ns[k])) / period);
+      }
+      auto [hit, fresh_slot] = slot_hanging.emplace(slot, f.hangings[i]);
+      if (hit->second != f.hangings[i] || !taken.emplace(std::make_pair(c, slot), 1).second) {
+        own.emplace_back(c, f.instants[i]);
+        continue;
+      }
+      renumber[c][f.instants[i]] = slot;
+    }
+  }
+  const int64_t first = slot_hanging.empty() ? 0 : slot_hanging.begin()->first;
+  int64_t next = slot_hanging.empty() ? 0 : slot_hanging.rbegin()->first + 1;
+  for (auto& map : renumber) {
+    for (auto& [old, slot] : map) slot -= first;
+  }
+  for (const auto& [c, old] : own) renumber[c][old] = next++ - first;
+  // Cameras without (enough) times keep their frames apart: each gets an instant of its own.
+  for (BeadPoint& p : dataset->points) {
+    auto [it, fresh] = renumber[p.camera.value()].emplace(p.instant.value(), next - first);
+    if (fresh) {
+      ++next;
+      own.emplace_back(p.camera.value(), p.instant.value());
+    }
+    p.instant = InstantId(it->second);
+  }
+  return static_cast<int>(own.size());
+}
+
+}  // namespace
+
+Status CoarseOffsetOptions::Check() const {
+  PLUMB_RETURN_IF_ERROR(zhang.Check());
+  if (!(max_offset_s > 0.0) || !(lag_step_s > 0.0) || lag_step_s > max_offset_s ||
+      !(speed_baseline_s > 0.0)) {
+    return InvalidArgument(
+        "CoarseOffsetOptions: need 0 < lag_step_s <= max_offset_s and speed_baseline_s > 0");
+  }
+  if (!(min_peak_correlation > 0.0 && min_peak_correlation < 1.0) || !(min_peak_margin >= 0.0) ||
+      !(distinct_lag_s >= 0.0) || !(keep_counter_periods >= 0.0) || max_start_instants < 0) {
+    return InvalidArgument(
+        "CoarseOffsetOptions: min_peak_correlation in (0, 1), min_peak_margin, distinct_lag_s, "
+        "keep_counter_periods and max_start_instants >= 0");
+  }
+  return Status::Ok();
+}
+
+void StartTimeOffsets(const CoarseOffsets& offsets, BundleProblem* problem) {
+  const int ref = problem->time_reference_camera;
+  if (!offsets.applied || ref < 0 || std::isnan(offsets.offset_ns[ref])) return;
+  std::vector<double> shift(problem->cameras.size(), 0.0);
+  for (size_t c = 0; c < problem->cameras.size(); ++c) {
+    if (std::isnan(offsets.offset_ns[c])) continue;
+    shift[c] = offsets.offset_ns[c] - offsets.offset_ns[ref];
+    if (problem->cameras[c].estimate_time_offset) problem->cameras[c].time_offset_ns = shift[c];
+  }
+  std::vector<std::vector<double>> stamps(problem->instants.size());
+  for (const BundleObservation& o : problem->observations) {
+    if (o.time_ns < 0) continue;
+    const double t = static_cast<double>(o.time_ns) + shift[o.camera];
+    std::vector<double>& list = stamps[o.instant];
+    if (std::find(list.begin(), list.end(), t) == list.end()) list.push_back(t);
+  }
+  for (size_t i = 0; i < stamps.size(); ++i) {
+    if (stamps[i].empty()) continue;
+    std::vector<double>& list = stamps[i];
+    std::nth_element(list.begin(), list.begin() + list.size() / 2, list.end());
+    problem->instants[i].reference_time_ns = std::llround(list[list.size() / 2]);
+  }
+}
+
+std::vector<double> LaggedCorrelation(const std::vector<double>& ta, const std::vector<double>& a,
+                                      const std::vector<double>& tb, const std::vector<double>& b,
+                                      const std::vector<double>& lags_s, double max_gap_s,
+                                      int min_samples) {
+  std::vector<double> out(lags_s.size(), std::nan(""));
+  if (tb.size() < 2) return out;
+  for (size_t l = 0; l < lags_s.size(); ++l) {
+    double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    size_t j = 0;
+    for (size_t i = 0; i < ta.size(); ++i) {
+      const double t = ta[i] + lags_s[l];
+      if (t < tb.front() || t > tb.back()) continue;
+      while (j + 2 < tb.size() && tb[j + 1] < t) ++j;
+      const double gap = tb[j + 1] - tb[j];
+      if (gap > max_gap_s || gap <= 0.0) continue;
+      const double w = std::clamp((t - tb[j]) / gap, 0.0, 1.0);
+      const double y = (1.0 - w) * b[j] + w * b[j + 1];
+      const double x = a[i];
+      n += 1;
+      sx += x;
+      sy += y;
+      sxx += x * x;
+      syy += y * y;
+      sxy += x * y;
+    }
+    if (n < min_samples) continue;
+    const double vx = sxx - sx * sx / n, vy = syy - sy * sy / n;
+    if (vx > 0.0 && vy > 0.0) out[l] = (sxy - sx * sy / n) / std::sqrt(vx * vy);
+  }
+  return out;
+}
+
+StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Dataset* dataset) {
+  PLUMB_RETURN_IF_ERROR(options.Check());
+  CoarseOffsets out;
+  const int nc = dataset->rig.NumCameras();
+  out.offset_ns.assign(nc, std::nan(""));
+  out.peak.assign(nc, std::nan(""));
+  if (dataset->rig.string.AnyFree()) {
+    out.reason = "a free wand (its motion is not a swing)";
+    return out;
+  }
+  const std::vector<CameraFrames> frames = FramesOf(*dataset);
+  int timed = 0;
+  for (int c = 0; c < nc; ++c) {
+    if (!frames[c].timed) continue;
+    ++timed;
+    if (out.reference < 0 || frames[c].Size() > frames[out.reference].Size()) out.reference = c;
+  }
+  if (timed < 2) {
+    out.reason = "fewer than two cameras with timestamps";
+    return out;
+  }
+  const CameraFrames& ref = frames[out.reference];
+  out.period_ns = ref.period_ns;
+  bool follow = true;
+  for (int c = 0; c < nc && follow; ++c) {
+    if (frames[c].timed && c != out.reference) {
+      follow = CountersFollowTimes(ref, frames[c], options.keep_counter_periods);
+    }
+  }
+  if (follow) {
+    out.reason = "the instants follow the cameras' times";
+    return out;
+  }
+  int64_t origin = ref.times_ns.front();
+  for (const CameraFrames& f : frames) {
+    if (f.timed) origin = std::min(origin, f.times_ns.front());
+  }
+  std::vector<SpeedSignal> speeds(nc);
+  for (int c = 0; c < nc; ++c) {
+    if (!frames[c].timed) continue;
+    PLUMB_ASSIGN_OR_RETURN(speeds[c], AngularSpeed(options, *dataset, c, frames[c], origin));
+  }
+  const double max_gap_s = 2.5e-9 * ref.period_ns;
+  for (int c = 0; c < nc; ++c) {
+    if (!frames[c].timed) continue;
+    if (c == out.reference) {
+      out.offset_ns[c] = 0.0;
+      out.peak[c] = 1.0;
+      continue;
+    }
+    PLUMB_ASSIGN_OR_RETURN(const auto peak,
+                           CorrelationPeak(options, speeds[out.reference], speeds[c], max_gap_s,
+                                           dataset->rig.cameras[c].id));
+    out.offset_ns[c] = 1e9 * peak.first;
+    out.peak[c] = peak.second;
+  }
+  out.num_own_instants = RegroupByTime(frames, out, dataset);
+  std::map<int64_t, char> instants;
+  for (const BeadPoint& p : dataset->points) instants[p.instant.value()] = 1;
+  out.num_instants = static_cast<int>(instants.size());
+  out.applied = true;
+  out.reason = "the instants did not follow the cameras' times: regrouped by time_ns";
+  return out;
+}
+
+}  // namespace plumb
