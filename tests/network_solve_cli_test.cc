@@ -32,6 +32,7 @@
 #include "solver/network/network_test_util.h"
 #include "solver/simulation/wand.h"
 #include "tests/cli_test_support.h"
+#include "tests/truth_check.h"
 
 namespace plumb {
 namespace {
@@ -338,6 +339,65 @@ TEST_F(NetworkSolveCli, FreeRunningCamerasGetTheirClockOffsets) {
   cal = ReadCalibrationJson(Path("calib.json"));
   ASSERT_TRUE(cal.ok()) << cal.status().message();
   EXPECT_TRUE(std::isnan(cal->cameras[0].time_offset_ns));
+}
+
+// The offline contract relates frames through time_ns, not through the instant column: four
+// free-running cameras (random phases, +-8 ms stamp latencies, 60 fps) written by plumb simulate,
+// once with the simulator's common instants and once with every camera's instants renumbered
+// from its own start (as free-running cameras count). Both solve to the truth (6 reported sd, no
+// floor: exact geometry plus 0.3 px noise) and to the same calibration within a reported sd;
+// the renumbered one says that it regrouped the frames by time.
+TEST_F(NetworkSolveCli, OwnFrameCountersAreRegroupedByTime) {
+  Simulate(
+      "seed: 5\n"
+      "cameras:\n"
+      "  count: 4\n"
+      "  image_size: [1024, 768]\n"
+      "  focal_length_px: 1000\n"
+      "  frame_rate_hz: 60\n"
+      "  exposure_us: 2000\n"
+      "  timing: {phase: random, latency_spread_ms: 8, own_counters: true}\n"
+      "string:\n"
+      "  bead_distances_m: [0.25, 0.5, 0.75, 1.0]\n"
+      "hangings:\n"
+      "  - fixed_point_m: [0, 0, 2.5]\n"
+      "    duration_s: 4\n"
+      "sampling: {instant_rate_hz: 60}\n"
+      "observations: {noise_sigma_px: 0.3}\n",
+      240, 5);
+  Rig rig;
+  StatusOr<Dataset> d = ReadSimulated("OBS_noisy.csv", &rig);
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  std::mt19937_64 rng(3);
+  std::vector<int64_t> start(d->rig.cameras.size());
+  for (int64_t& s : start) s = static_cast<int64_t>(rng() % 100000);
+  for (BeadPoint& p : d->points) p.instant = InstantId(p.instant.value() + start[p.camera.value()]);
+  WriteDataset("own.csv", "rig.yaml", *d);
+  std::ifstream truth_file(Path("sim/ground_truth.json"));
+  const nlohmann::json truth = nlohmann::json::parse(truth_file);
+  const truth_check::Floors exact{0.0, 0.0, 0.0, 0.0};
+
+  RunResult r = Solve(Path("sim/OBS_noisy.csv"), Path("sim/RIG.yaml"), "--threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  StatusOr<Calibration> common = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(common.ok()) << common.status().message();
+  truth_check::ExpectMatchesTruth(*common, truth, exact, "common instants");
+
+  r = Solve(Path("own.csv"), Path("rig.yaml"), "--threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("regrouped by time"), std::string::npos) << r.output;
+  StatusOr<Calibration> own = ReadCalibrationJson(Path("calib.json"));
+  ASSERT_TRUE(own.ok()) << own.status().message();
+  truth_check::ExpectMatchesTruth(*own, truth, exact, "own counters");
+  ASSERT_EQ(own->cameras.size(), common->cameras.size());
+  for (size_t c = 0; c < own->cameras.size(); ++c) {
+    const auto a = own->cameras[c].intrinsics.IntrinsicParams();
+    const auto b = common->cameras[c].intrinsics.IntrinsicParams();
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_LT(std::abs(a[k] - b[k]), own->cameras[c].intrinsics_stddev[k])
+          << own->cameras[c].camera.id << " parameter " << k;
+    }
+  }
 }
 
 TEST_F(NetworkSolveCli, FourHangingsEachGetTheirFixedPoint) {
