@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -77,6 +78,10 @@ bool CountersFollowTimes(const CameraFrames& ref, const CameraFrames& cam, doubl
 struct SpeedSignal {
   std::vector<double> t_s;
   std::vector<double> speed;
+  // The directions (camera frame) at the frames, seconds from `origin_ns`, with their hanging.
+  std::vector<double> frame_t_s;
+  std::vector<Eigen::Vector3d> frame_direction;
+  std::vector<int> frame_hanging;
 };
 
 StatusOr<SpeedSignal> AngularSpeed(const CoarseOffsetOptions& options, const Dataset& dataset,
@@ -131,6 +136,13 @@ StatusOr<SpeedSignal> AngularSpeed(const CoarseOffsetOptions& options, const Dat
   const int m = std::max(
       1, static_cast<int>(std::lround(0.5e9 * options.speed_baseline_s / frames.period_ns)));
   SpeedSignal s;
+  for (int k = 0; k < frames.Size(); ++k) {
+    const BundleInstant& in = p.instants[index.at(frames.instants[k])];
+    if (!known[in.hanging] || in.direction.norm() < 0.5) continue;
+    s.frame_t_s.push_back(1e-9 * static_cast<double>(frames.times_ns[k] - origin_ns));
+    s.frame_direction.push_back(in.direction.normalized());
+    s.frame_hanging.push_back(in.hanging);
+  }
   for (int k = m; k + m < frames.Size(); ++k) {
     const BundleInstant& a = p.instants[index.at(frames.instants[k - m])];
     const BundleInstant& b = p.instants[index.at(frames.instants[k + m])];
@@ -186,6 +198,57 @@ StatusOr<std::pair<double, double>> CorrelationPeak(const CoarseOffsetOptions& o
   const double den = ym - 2.0 * y0 + yp;
   const double frac = den < 0.0 ? std::clamp(0.5 * (ym - yp) / den, -0.5, 0.5) : 0.0;
   return std::make_pair(lags[best] + frac * options.lag_step_s, y0);
+}
+
+// The coarse lag refined by the directions themselves: for lags within refine_window_s of it,
+// the reference's directions interpolated at the camera's frame times + lag and the rotation
+// that best maps the camera's onto them (Kabsch); the lag of the least misfit (a parabola).
+double RefineByAlignment(const CoarseOffsetOptions& options, const SpeedSignal& ref,
+                         const SpeedSignal& cam, double lag_s, double max_gap_s) {
+  const int half = static_cast<int>(std::ceil(options.refine_window_s / options.refine_step_s));
+  std::vector<double> misfit(2 * half + 1, std::nan(""));
+  for (int l = -half; l <= half; ++l) {
+    const double lag = lag_s + l * options.refine_step_s;
+    Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
+    size_t j = 0;
+    for (size_t i = 0; i < cam.frame_t_s.size(); ++i) {
+      const double t = cam.frame_t_s[i] + lag;
+      if (ref.frame_t_s.size() < 2 || t < ref.frame_t_s.front() || t > ref.frame_t_s.back()) {
+        continue;
+      }
+      while (j + 2 < ref.frame_t_s.size() && ref.frame_t_s[j + 1] < t) ++j;
+      const double gap = ref.frame_t_s[j + 1] - ref.frame_t_s[j];
+      if (gap > max_gap_s || gap <= 0.0 || ref.frame_hanging[j] != ref.frame_hanging[j + 1]) {
+        continue;
+      }
+      const double w = std::clamp((t - ref.frame_t_s[j]) / gap, 0.0, 1.0);
+      const Eigen::Vector3d d =
+          ((1.0 - w) * ref.frame_direction[j] + w * ref.frame_direction[j + 1]).normalized();
+      h += cam.frame_direction[i] * d.transpose();
+      pairs.emplace_back(cam.frame_direction[i], d);
+    }
+    if (pairs.size() < 20) continue;
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d fix = Eigen::Matrix3d::Identity();
+    fix(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+    const Eigen::Matrix3d r = svd.matrixV() * fix * svd.matrixU().transpose();
+    double sum = 0.0;
+    for (const auto& [a, b] : pairs) sum += (r * a - b).squaredNorm();
+    misfit[l + half] = sum / static_cast<double>(pairs.size());
+  }
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(misfit.size()); ++k) {
+    if (std::isfinite(misfit[k]) && (best < 0 || misfit[k] < misfit[best])) best = k;
+  }
+  if (best <= 0 || best + 1 >= static_cast<int>(misfit.size()) ||
+      !std::isfinite(misfit[best - 1]) || !std::isfinite(misfit[best + 1])) {
+    return lag_s;  // No interior minimum: keep the correlation's lag.
+  }
+  const double ym = misfit[best - 1], y0 = misfit[best], yp = misfit[best + 1];
+  const double den = ym - 2.0 * y0 + yp;
+  const double frac = den > 0.0 ? std::clamp(0.5 * (ym - yp) / den, -0.5, 0.5) : 0.0;
+  return lag_s + (best - half + frac) * options.refine_step_s;
 }
 
 // Renumbers every frame's instant by its slot on the reference's frame grid (see the file
@@ -253,7 +316,7 @@ int RegroupByTime(const std::vector<CameraFrames>& frames, const CoarseOffsets& 
 Status CoarseOffsetOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(zhang.Check());
   if (!(max_offset_s > 0.0) || !(lag_step_s > 0.0) || lag_step_s > max_offset_s ||
-      !(speed_baseline_s > 0.0)) {
+      !(speed_baseline_s > 0.0) || !(refine_step_s > 0.0) || !(refine_window_s >= 0.0)) {
     return InvalidArgument(
         "CoarseOffsetOptions: need 0 < lag_step_s <= max_offset_s and speed_baseline_s > 0");
   }
@@ -375,7 +438,8 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
     PLUMB_ASSIGN_OR_RETURN(const auto peak,
                            CorrelationPeak(options, speeds[out.reference], speeds[c], max_gap_s,
                                            dataset->rig.cameras[c].id));
-    out.offset_ns[c] = 1e9 * peak.first;
+    out.offset_ns[c] =
+        1e9 * RefineByAlignment(options, speeds[out.reference], speeds[c], peak.first, max_gap_s);
     out.peak[c] = peak.second;
   }
   out.num_own_instants = RegroupByTime(frames, out, dataset);

@@ -9,7 +9,8 @@
 // time for every camera (a rotation does not change it), whatever the camera's pose or its
 // counters. The offset of camera c is the lag that maximises the normalised cross-correlation of
 // its angular speed with the reference camera's, over lags up to max_offset_s, on a grid of
-// lag_step_s refined by a parabola through the peak. A camera whose peak is low or not distinct
+// lag_step_s refined by a parabola through the peak, then refined by aligning the directions
+// themselves (RefineByAlignment). A camera whose peak is low or not distinct
 // (another local maximum nearly as high) is refused: its times cannot be related to the others'.
 //
 // Then every frame of every camera is placed on the reference camera's frame grid by its shifted
@@ -42,6 +43,11 @@ struct CoarseOffsetOptions {
   double min_peak_correlation = 0.6;
   double min_peak_margin = 0.1;
   double distinct_lag_s = 0.05;
+  // The correlation's lag is then refined by aligning the directions themselves (the rotation
+  // between the cameras' frames fitted at each lag) over lags within refine_window_s of it, on a
+  // grid of refine_step_s (and a parabola).
+  double refine_window_s = 0.02;
+  double refine_step_s = 0.0005;
   // The instants given by the counters are kept when, for every camera, its frames share the
   // reference's instant numbers and their times differ from the reference's by less than this
   // many frame periods (the bundle refines offsets that small).

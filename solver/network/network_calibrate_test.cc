@@ -92,8 +92,10 @@ struct TimedSolve {
   NetworkCalibrationResult result;
 };
 
-// Simulates `spec` and calibrates it (the continuous-time model on or off).
-std::optional<TimedSolve> SolveRoom(const RoomSpec& spec, bool continuous_time) {
+// Simulates `spec` and calibrates it (the continuous-time model on or off); with `own_counters`
+// every camera's instants are renumbered from its own start, as free-running cameras count.
+std::optional<TimedSolve> SolveRoom(const RoomSpec& spec, bool continuous_time,
+                                    bool own_counters = false) {
   auto room = testing::SimulateRoom(spec);
   EXPECT_TRUE(room.ok()) << room.status().ToString();
   if (!room.ok()) return std::nullopt;
@@ -101,7 +103,11 @@ std::optional<TimedSolve> SolveRoom(const RoomSpec& spec, bool continuous_time) 
   options.bundle.num_threads = 2;
   options.init.num_threads = 2;
   options.continuous_time = continuous_time;
-  auto r = CalibrateNetwork(room->observations.dataset, options);
+  Dataset d = room->observations.dataset;
+  for (BeadPoint& p : d.points) {
+    if (own_counters) p.instant = InstantId(p.instant.value() + 100'003 * (p.camera.value() + 1));
+  }
+  auto r = CalibrateNetwork(d, options);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   if (!r.ok()) return std::nullopt;
   return TimedSolve{std::move(*room), std::move(*r)};
@@ -134,8 +140,7 @@ RoomSpec FreeRunningRoom() {
 // the offsets are recovered within 0.2 ms and within 3 reported standard deviations, and the
 // intrinsics and poses meet their reported uncertainty as a synchronized room does (mean z^2 of
 // about 1 for an efficient estimate; 2 leaves room for the sampling of 5 x 16 parameters).
-TEST(NetworkCalibrateTime, FreeRunningOffsetsAreRecovered) {
-  const std::optional<TimedSolve> s = SolveRoom(FreeRunningRoom(), true);
+void ExpectOffsetsRecovered(const std::optional<TimedSolve>& s) {
   ASSERT_TRUE(s.has_value());
   const BundleProblem& p = s->result.problem;
   ASSERT_TRUE(p.continuous_time) << s->result.calibration.message;
@@ -159,6 +164,27 @@ TEST(NetworkCalibrateTime, FreeRunningOffsetsAreRecovered) {
   }
   EXPECT_LE(MeanZ2(*s), 2.0) << s->result.calibration.message;
   EXPECT_NE(s->result.calibration.world_frame.find("clock of camera"), std::string::npos);
+}
+
+TEST(NetworkCalibrateTime, FreeRunningOffsetsAreRecovered) {
+  ExpectOffsetsRecovered(SolveRoom(FreeRunningRoom(), true));
+}
+
+// The same room with stamp latencies of +-150 ms (offsets of up to 300 ms, beyond what the
+// bundle's time model refines from zero) and every camera counting its frames from its own
+// start: the instants are regrouped by time, the coarse offsets from the swing start the bundle,
+// and the result meets the same bounds (offsets within 0.2 ms and 3 sd, mean z^2 <= 2).
+TEST(NetworkCalibrateTime, LargeOffsetsAndOwnCountersAreRecovered) {
+  RoomSpec spec = FreeRunningRoom();
+  spec.latency_spread_ns = 150'000'000;
+  const std::optional<TimedSolve> s = SolveRoom(spec, true, true);
+  ExpectOffsetsRecovered(s);
+  ASSERT_TRUE(s.has_value());
+  bool said = false;
+  for (const std::string& w : s->result.calibration.warnings) {
+    said = said || w.find("regrouped by time") != std::string::npos;
+  }
+  EXPECT_TRUE(said);
 }
 
 // The same data solved as if the cameras were synchronized is far off its reported uncertainty:
