@@ -466,11 +466,14 @@ TEST_F(NetworkSolveCli, DisconnectedCameraIsNamedAndTheRestIsCalibrated) {
   Rig rig;
   StatusOr<Dataset> d = ReadSimulated("OBS_noisy.csv", &rig);
   ASSERT_TRUE(d.ok());
-  // cam5's frames carry instant numbers no other camera has: it shares nothing with them.
+  // cam5's frames carry instant numbers no other camera has, and no times (with times they
+  // would be related to the others' frames through them): it shares nothing with them.
   const int cam5 = rig.FindCamera("cam5");
   ASSERT_GE(cam5, 0);
   for (BeadPoint& p : d->points) {
-    if (p.camera.value() == cam5) p.instant = InstantId(p.instant.value() + 1000000);
+    if (p.camera.value() != cam5) continue;
+    p.instant = InstantId(p.instant.value() + 1000000);
+    p.time_ns = -1;
   }
   WriteDataset("obs.csv", "rig.yaml", *d);
   const RunResult r = Solve(Path("obs.csv"), Path("rig.yaml"));
