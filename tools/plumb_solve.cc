@@ -26,7 +26,12 @@ constexpr char kDescription[] =
     "plumb solve --observations OBS.csv --rig RIG.yaml --out CALIB.json [options]\n\n"
     "Calibrates the cameras of RIG.yaml from the bead observations of OBS.csv (or an LCM log\n"
     "of bead_observation_t: plumbd's observations.lcmlog) and writes CALIB.json. With one\n"
-    "camera in the rig the world frame is that camera's frame.";
+    "camera in the rig the world frame is that camera's frame.\n\n"
+    "Frames of different cameras are related through time_ns, not through the instant column:\n"
+    "when the instants of a camera with times do not follow them (free-running cameras counting\n"
+    "from their own start, or clock offsets beyond a frame period), each camera's offset is\n"
+    "estimated from the swing (up to +-0.5 s) and the frames are regrouped by time (said in a\n"
+    "warning); a camera whose offset the motion cannot resolve is refused by name.";
 
 // The model and solver flags of `plumb solve`, bound to the options they set.
 struct SolveFlags {

@@ -524,6 +524,8 @@ struct TimeCase {
   double line_delay_ns;
   double rate_hz;
   bool model;
+  int64_t latency_spread_ns = 8'000'000;  // Free running: stamp latencies within +-this.
+  bool own_counters = false;              // Every camera numbers its instants from its own start.
 };
 
 // Per case, over the seeds: mean (error / CRLB sd)^2 (the bound: the synchronized room's
@@ -548,6 +550,7 @@ void PrintTime(const Args& args) {
       {"free running 60 fps, time model", true, 0.0, 60.0, true},
       {"rolling 25 us/row 30 fps, sync", true, 25000.0, 30.0, false},
       {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
+      {"free +-150 ms, own counters, time", true, 0.0, 60.0, true, 150'000'000, true},
   };
   for (const TimeCase& tc : cases) {
     ZStats crlb, reported;
@@ -564,13 +567,18 @@ void PrintTime(const Args& args) {
       spec.free_running = tc.free_running;
       spec.line_delay_ns = tc.line_delay_ns;
       spec.seed = args.first_seed + s;
+      spec.latency_spread_ns = tc.latency_spread_ns;
       StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
       if (!room.ok()) continue;
       NetworkCalibrationOptions options;
       options.bundle.num_threads = args.threads;
       options.init.num_threads = args.threads;
       options.continuous_time = tc.model;
-      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+      Dataset data = room->observations.dataset;
+      for (BeadPoint& p : data.points) {
+        if (tc.own_counters) p.instant = InstantId(p.instant.value() + 7919 * p.camera.value());
+      }
+      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(data, options);
       if (!r.ok() || !r->has_covariance) continue;
       ++runs;
       bundle_s += r->bundle_seconds;
