@@ -10,7 +10,7 @@
 //                                 [--speed-instants N] [--section accuracy|speed|all]
 //                                 [--threads T] [--config 0-3] [--verbose] [--speed-single]
 //                                 [--linear-solver sparse|dense|iterative]
-//                                 [--section time|time-speed] [--time-seeds S]
+//                                 [--section time|time-speed|time-z2] [--time-seeds S]
 //                                 [--time-instants N] [--time-speed-instants N]
 //                                 [--section wand] [--wand-seeds S] [--wand-instants N]
 //                                 [--wand-cameras C]
@@ -660,6 +660,95 @@ void PrintTime(const Args& args) {
   }
 }
 
+// The offsets' error split into the estimator's bias and its scatter (issue 11: the reported sd
+// is too small). Per scene (seed) and camera: the error with noise-free observations (the bias of
+// the estimator, model and motion fit included: no noise), then `draws` noise draws of the same
+// scene: the mean error over the draws, their scatter (sd over the draws) and the mean reported
+// sd. Printed: mean z^2 (error / reported sd)^2 over all, the noise-free bias^2 / sd^2, the
+// scatter^2 / reported sd^2 (1 when the covariance describes the noise), the squared mean error
+// over the draws / sd^2 (the part that does not average out).
+void PrintTimeZ2(const Args& args) {
+  const int draws = 5;
+  std::printf(
+      "\n== Offset z^2 split: 5 cameras, %d instants, 0.3 px, %d scenes x (noise-free + %d noise "
+      "draws) ==\n",
+      args.time_instants, args.time_seeds, draws);
+  std::printf("%-32s %7s %9s %9s %9s %9s %8s\n", "case", "z2", "bias0 us", "bias0^2/v", "scat^2/v",
+              "mean^2/v", "sd us");
+  const TimeCase cases[] = {
+      {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
+      {"free running 60 fps, time model", true, 0.0, 60.0, true},
+  };
+  for (const TimeCase& tc : cases) {
+    double z2 = 0, bias0_sq = 0, bias0_v = 0, scatter_v = 0, mean_v = 0, sd_sum = 0;
+    int n = 0, nb = 0;
+    for (int s = 0; s < args.time_seeds; ++s) {
+      RoomSpec spec;
+      spec.num_cameras = 5;
+      spec.num_instants = args.time_instants;
+      spec.instant_rate_hz = tc.rate_hz;
+      spec.free_running = tc.free_running;
+      spec.seed = args.first_seed + s;
+      StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(testing::SceneOptionsFor(spec));
+      if (!scene.ok()) continue;
+      NetworkCalibrationOptions options;
+      options.bundle.num_threads = args.threads;
+      options.init.num_threads = args.threads;
+      // Per camera: the error of its offset against camera 0's in each run (run 0 noise-free),
+      // and its reported variance (from the full covariance: runs may pick another reference).
+      std::vector<std::vector<double>> err(spec.num_cameras), var(spec.num_cameras);
+      for (int k = 0; k <= draws; ++k) {
+        sim::ObservationOptions oo;
+        oo.noise_sigma_px = k == 0 ? 0.0 : 0.3;
+        oo.seed = spec.seed + 1000 + 7 * k;
+        StatusOr<sim::SimulatedObservations> obs = sim::MakeObservations(*scene, oo);
+        if (!obs.ok()) break;
+        StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(obs->dataset, options);
+        if (!r.ok() || !r->problem.continuous_time || !r->has_covariance) break;
+        testing::SimulatedRoom room{*scene, std::move(*obs)};
+        const std::vector<double> truth = testing::TrueTimeOffsetsNs(room, 0);
+        const NetworkCovariance& cov = r->covariance;
+        auto index = [&](int c) { return cov.time_index[c][kParamTimeOffset]; };
+        for (int c = 1; c < spec.num_cameras; ++c) {
+          const double est =
+              r->problem.cameras[c].time_offset_ns - r->problem.cameras[0].time_offset_ns;
+          const int a = index(c), b = index(0);
+          double v = 0.0;
+          if (a >= 0) v += cov.covariance(a, a);
+          if (b >= 0) v += cov.covariance(b, b);
+          if (a >= 0 && b >= 0) v -= 2.0 * cov.covariance(a, b);
+          err[c].push_back(est - truth[c]);
+          var[c].push_back(v);
+        }
+      }
+      for (int c = 0; c < spec.num_cameras; ++c) {
+        if (c == 0 || static_cast<int>(err[c].size()) != draws + 1) continue;
+        double mean = 0, rep = 0, scatter = 0;
+        for (int k = 1; k <= draws; ++k) {
+          mean += err[c][k] / draws;
+          rep += var[c][k] / draws;
+          z2 += err[c][k] * err[c][k] / var[c][k];
+          ++n;
+        }
+        for (int k = 1; k <= draws; ++k) scatter += std::pow(err[c][k] - mean, 2) / (draws - 1);
+        bias0_sq += err[c][0] * err[c][0];
+        bias0_v += err[c][0] * err[c][0] / rep;
+        scatter_v += scatter / rep;
+        mean_v += mean * mean / rep;
+        sd_sum += std::sqrt(rep);
+        ++nb;
+      }
+    }
+    if (nb == 0) {
+      std::printf("%-32s failed\n", tc.name);
+      continue;
+    }
+    std::printf("%-32s %7.2f %9.1f %9.2f %9.2f %9.2f %8.1f\n", tc.name, z2 / n,
+                1e-3 * std::sqrt(bias0_sq / nb), bias0_v / nb, scatter_v / nb, mean_v / nb,
+                1e-3 * sd_sum / nb);
+  }
+}
+
 // Solve time of 16 cameras x N instants at 60 fps with and without the continuous-time model.
 void PrintTimeSpeed(const Args& args) {
   std::printf("\n== Continuous time, speed: 16 cameras, %d instants at 60 fps, 5 beads ==\n",
@@ -814,7 +903,8 @@ int main(int argc, char** argv) {
           stderr,
           "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
           "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
-          "[--speed-single] [--linear-solver sparse|dense|iterative] [--section time|time-speed] "
+          "[--speed-single] [--linear-solver sparse|dense|iterative] "
+          "[--section time|time-speed|time-z2] "
           "[--time-seeds S] [--time-instants N] [--time-speed-instants N] [--section wand] "
           "[--wand-seeds S] [--wand-instants N] [--wand-cameras C]\n",
           argv[0]);
@@ -831,6 +921,7 @@ int main(int argc, char** argv) {
   if (args.section == "accuracy" || args.section == "all") plumb::PrintAccuracy(args);
   if (args.section == "time" || args.section == "all") plumb::PrintTime(args);
   if (args.section == "time-speed" || args.section == "all") plumb::PrintTimeSpeed(args);
+  if (args.section == "time-z2") plumb::PrintTimeZ2(args);
   if (args.section == "wand" || args.section == "all") plumb::PrintWand(args);
   return 0;
 }
