@@ -528,6 +528,27 @@ struct TimeCase {
   bool own_counters = false;              // Every camera numbers its instants from its own start.
 };
 
+// The cases of the time section.
+const TimeCase kTimeCases[] = {
+    {"synchronized 60 fps, sync model", false, 0.0, 60.0, false},
+    {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
+    {"free running 60 fps, sync model", true, 0.0, 60.0, false},
+    {"free running 60 fps, time model", true, 0.0, 60.0, true},
+    {"rolling 25 us/row 30 fps, sync", true, 25000.0, 30.0, false},
+    {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
+    {"free +-150 ms, own counters, time", true, 0.0, 60.0, true, 150'000'000, true},
+};
+
+// The room's observations as the case gives them: with own counters, every camera's instants
+// numbered from its own start.
+Dataset CaseData(const TimeCase& tc, const testing::SimulatedRoom& room) {
+  Dataset data = room.observations.dataset;
+  for (BeadPoint& p : data.points) {
+    if (tc.own_counters) p.instant = InstantId(p.instant.value() + 7919 * p.camera.value());
+  }
+  return data;
+}
+
 // Per case, over the seeds: mean (error / CRLB sd)^2 (the bound: the synchronized room's
 // Cramer-Rao bound at the truth, sigma known) and mean (error / reported sd)^2 over the 16
 // camera parameters, the RMS focal (% of f), rotation (deg) and centre (mm) errors next to the
@@ -543,16 +564,7 @@ void PrintTime(const Args& args) {
   std::printf("%-34s %6s %6s %8s %8s %8s %8s %8s %8s %8s %8s %7s %7s %8s\n", "case", "z2crlb",
               "z2rep", "f err%", "f bnd%", "rot deg", "rot bnd", "pos mm", "pos bnd", "dt us",
               "dt/sd", "dt z2", "l err%", "bundle s");
-  const TimeCase cases[] = {
-      {"synchronized 60 fps, sync model", false, 0.0, 60.0, false},
-      {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
-      {"free running 60 fps, sync model", true, 0.0, 60.0, false},
-      {"free running 60 fps, time model", true, 0.0, 60.0, true},
-      {"rolling 25 us/row 30 fps, sync", true, 25000.0, 30.0, false},
-      {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
-      {"free +-150 ms, own counters, time", true, 0.0, 60.0, true, 150'000'000, true},
-  };
-  for (const TimeCase& tc : cases) {
+  for (const TimeCase& tc : kTimeCases) {
     ZStats crlb, reported;
     double f_sq = 0, fb_sq = 0, rot_sq = 0, rotb_sq = 0, pos_sq = 0, posb_sq = 0, bundle_s = 0;
     int nf = 0, nr = 0, runs = 0;
@@ -574,11 +586,7 @@ void PrintTime(const Args& args) {
       options.bundle.num_threads = args.threads;
       options.init.num_threads = args.threads;
       options.continuous_time = tc.model;
-      Dataset data = room->observations.dataset;
-      for (BeadPoint& p : data.points) {
-        if (tc.own_counters) p.instant = InstantId(p.instant.value() + 7919 * p.camera.value());
-      }
-      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(data, options);
+      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(CaseData(tc, *room), options);
       if (!r.ok() || !r->has_covariance) continue;
       ++runs;
       bundle_s += r->bundle_seconds;
