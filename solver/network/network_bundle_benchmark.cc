@@ -672,7 +672,8 @@ void PrintTime(const Args& args) {
 // is too small). Per scene (seed) and camera: the error with noise-free observations (the bias of
 // the estimator, model and motion fit included: no noise), then `draws` noise draws of the same
 // scene: the mean error over the draws, their scatter (sd over the draws) and the mean reported
-// sd. Printed: mean z^2 (error / reported sd)^2 over all, the noise-free bias^2 / sd^2, the
+// sd. Printed: mean z^2 (error / reported sd)^2 over all and the largest |z|, the noise-free
+// bias^2 / sd^2, the
 // scatter^2 / reported sd^2 (1 when the covariance describes the noise), the squared mean error
 // over the draws / sd^2 (the part that does not average out).
 void PrintTimeZ2(const Args& args) {
@@ -681,14 +682,15 @@ void PrintTimeZ2(const Args& args) {
       "\n== Offset z^2 split: 5 cameras, %d instants, 0.3 px, %d scenes x (noise-free + %d noise "
       "draws) ==\n",
       args.time_instants, args.time_seeds, draws);
-  std::printf("%-32s %7s %9s %9s %9s %9s %8s\n", "case", "z2", "bias0 us", "bias0^2/v", "scat^2/v",
-              "mean^2/v", "sd us");
+  std::printf("%-32s %7s %7s %9s %9s %9s %9s %8s\n", "case", "z2", "max|z|", "bias0 us",
+              "bias0^2/v", "scat^2/v", "mean^2/v", "sd us");
   const TimeCase cases[] = {
       {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
       {"free running 60 fps, time model", true, 0.0, 60.0, true},
+      {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
   };
   for (const TimeCase& tc : cases) {
-    double z2 = 0, bias0_sq = 0, bias0_v = 0, scatter_v = 0, mean_v = 0, sd_sum = 0;
+    double z_max = 0, z2 = 0, bias0_sq = 0, bias0_v = 0, scatter_v = 0, mean_v = 0, sd_sum = 0;
     int n = 0, nb = 0;
     for (int s = 0; s < args.time_seeds; ++s) {
       RoomSpec spec;
@@ -696,6 +698,7 @@ void PrintTimeZ2(const Args& args) {
       spec.num_instants = args.time_instants;
       spec.instant_rate_hz = tc.rate_hz;
       spec.free_running = tc.free_running;
+      spec.line_delay_ns = tc.line_delay_ns;
       spec.seed = args.first_seed + s;
       StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(testing::SceneOptionsFor(spec));
       if (!scene.ok()) continue;
@@ -736,6 +739,7 @@ void PrintTimeZ2(const Args& args) {
           mean += err[c][k] / draws;
           rep += var[c][k] / draws;
           z2 += err[c][k] * err[c][k] / var[c][k];
+          z_max = std::max(z_max, std::abs(err[c][k]) / std::sqrt(var[c][k]));
           ++n;
         }
         for (int k = 1; k <= draws; ++k) scatter += std::pow(err[c][k] - mean, 2) / (draws - 1);
@@ -751,7 +755,7 @@ void PrintTimeZ2(const Args& args) {
       std::printf("%-32s failed\n", tc.name);
       continue;
     }
-    std::printf("%-32s %7.2f %9.1f %9.2f %9.2f %9.2f %8.1f\n", tc.name, z2 / n,
+    std::printf("%-32s %7.2f %7.2f %9.1f %9.2f %9.2f %9.2f %8.1f\n", tc.name, z2 / n, z_max,
                 1e-3 * std::sqrt(bias0_sq / nb), bias0_v / nb, scatter_v / nb, mean_v / nb,
                 1e-3 * sd_sum / nb);
   }
