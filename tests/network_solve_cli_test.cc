@@ -480,6 +480,7 @@ TEST_F(NetworkSolveCli, DisconnectedCameraIsNamedAndTheRestIsCalibrated) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("disconnected cameras (not calibrated): 'cam5'"), std::string::npos)
       << r.output;
+  EXPECT_NE(r.output.find("need the time_ns column"), std::string::npos) << r.output;
   StatusOr<Calibration> cal = ReadCalibrationJson(Path("calib.json"));
   ASSERT_TRUE(cal.ok()) << cal.status().message();
   EXPECT_FALSE(cal->cameras[cam5].calibrated);

@@ -566,6 +566,17 @@ void AddNetworkWarnings(PipelineState* state) {
     for (size_t k = 0; k < out.disconnected_cameras.size(); ++k) {
       os << (k ? ", '" : " '") << state->names[out.disconnected_cameras[k]] << "'";
     }
+    std::vector<char> timed(state->NumCameras(), 0);
+    for (const BeadPoint& p : state->dataset.points) {
+      if (p.time_ns >= 0) timed[p.camera.value()] = 1;
+    }
+    for (int c : out.disconnected_cameras) {
+      if (timed[c]) continue;
+      os << "; without time_ns a camera's frames are related to the others' only by equal "
+            "instant numbers (free-running cameras that count their own frames need the time_ns "
+            "column)";
+      break;
+    }
     warnings.insert(warnings.begin(), os.str());
   }
 }
