@@ -10,7 +10,7 @@
 //                                 [--speed-instants N] [--section accuracy|speed|all]
 //                                 [--threads T] [--config 0-3] [--verbose] [--speed-single]
 //                                 [--linear-solver sparse|dense|iterative]
-//                                 [--section time|time-speed] [--time-seeds S]
+//                                 [--section time|time-speed|time-z2] [--time-seeds S]
 //                                 [--time-instants N] [--time-speed-instants N]
 //                                 [--section wand] [--wand-seeds S] [--wand-instants N]
 //                                 [--wand-cameras C]
@@ -524,7 +524,30 @@ struct TimeCase {
   double line_delay_ns;
   double rate_hz;
   bool model;
+  int64_t latency_spread_ns = 8'000'000;  // Free running: stamp latencies within +-this.
+  bool own_counters = false;              // Every camera numbers its instants from its own start.
 };
+
+// The cases of the time section.
+const TimeCase kTimeCases[] = {
+    {"synchronized 60 fps, sync model", false, 0.0, 60.0, false},
+    {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
+    {"free running 60 fps, sync model", true, 0.0, 60.0, false},
+    {"free running 60 fps, time model", true, 0.0, 60.0, true},
+    {"rolling 25 us/row 30 fps, sync", true, 25000.0, 30.0, false},
+    {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
+    {"free +-150 ms, own counters, time", true, 0.0, 60.0, true, 150'000'000, true},
+};
+
+// The room's observations as the case gives them: with own counters, every camera's instants
+// numbered from its own start.
+Dataset CaseData(const TimeCase& tc, const testing::SimulatedRoom& room) {
+  Dataset data = room.observations.dataset;
+  for (BeadPoint& p : data.points) {
+    if (tc.own_counters) p.instant = InstantId(p.instant.value() + 7919 * p.camera.value());
+  }
+  return data;
+}
 
 // Per case, over the seeds: mean (error / CRLB sd)^2 (the bound: the synchronized room's
 // Cramer-Rao bound at the truth, sigma known) and mean (error / reported sd)^2 over the 16
@@ -541,15 +564,7 @@ void PrintTime(const Args& args) {
   std::printf("%-34s %6s %6s %8s %8s %8s %8s %8s %8s %8s %8s %7s %7s %8s\n", "case", "z2crlb",
               "z2rep", "f err%", "f bnd%", "rot deg", "rot bnd", "pos mm", "pos bnd", "dt us",
               "dt/sd", "dt z2", "l err%", "bundle s");
-  const TimeCase cases[] = {
-      {"synchronized 60 fps, sync model", false, 0.0, 60.0, false},
-      {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
-      {"free running 60 fps, sync model", true, 0.0, 60.0, false},
-      {"free running 60 fps, time model", true, 0.0, 60.0, true},
-      {"rolling 25 us/row 30 fps, sync", true, 25000.0, 30.0, false},
-      {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
-  };
-  for (const TimeCase& tc : cases) {
+  for (const TimeCase& tc : kTimeCases) {
     ZStats crlb, reported;
     double f_sq = 0, fb_sq = 0, rot_sq = 0, rotb_sq = 0, pos_sq = 0, posb_sq = 0, bundle_s = 0;
     int nf = 0, nr = 0, runs = 0;
@@ -564,13 +579,14 @@ void PrintTime(const Args& args) {
       spec.free_running = tc.free_running;
       spec.line_delay_ns = tc.line_delay_ns;
       spec.seed = args.first_seed + s;
+      spec.latency_spread_ns = tc.latency_spread_ns;
       StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
       if (!room.ok()) continue;
       NetworkCalibrationOptions options;
       options.bundle.num_threads = args.threads;
       options.init.num_threads = args.threads;
       options.continuous_time = tc.model;
-      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(room->observations.dataset, options);
+      StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(CaseData(tc, *room), options);
       if (!r.ok() || !r->has_covariance) continue;
       ++runs;
       bundle_s += r->bundle_seconds;
@@ -649,6 +665,99 @@ void PrintTime(const Args& args) {
         rms(rotb_sq, nr), rms(pos_sq, nr), rms(posb_sq, nr), tc.model ? dt_max : std::nan(""),
         tc.model ? dt_z_max : std::nan(""), dt_n ? dt_z2 / dt_n : std::nan(""),
         tc.model && tc.line_delay_ns > 0 ? l_max : std::nan(""), bundle_s / runs);
+  }
+}
+
+// The offsets' error split into the estimator's bias and its scatter (issue 11: the reported sd
+// is too small). Per scene (seed) and camera: the error with noise-free observations (the bias of
+// the estimator, model and motion fit included: no noise), then `draws` noise draws of the same
+// scene: the mean error over the draws, their scatter (sd over the draws) and the mean reported
+// sd. Printed: mean z^2 (error / reported sd)^2 over all and the largest |z|, the noise-free
+// bias^2 / sd^2, the
+// scatter^2 / reported sd^2 (1 when the covariance describes the noise), the squared mean error
+// over the draws / sd^2 (the part that does not average out).
+void PrintTimeZ2(const Args& args) {
+  const int draws = 5;
+  std::printf(
+      "\n== Offset z^2 split: 5 cameras, %d instants, 0.3 px, %d scenes x (noise-free + %d noise "
+      "draws) ==\n",
+      args.time_instants, args.time_seeds, draws);
+  std::printf("%-32s %7s %7s %9s %9s %9s %9s %8s\n", "case", "z2", "max|z|", "bias0 us",
+              "bias0^2/v", "scat^2/v", "mean^2/v", "sd us");
+  const TimeCase cases[] = {
+      {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
+      {"free running 60 fps, time model", true, 0.0, 60.0, true},
+      {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
+  };
+  for (const TimeCase& tc : cases) {
+    double z_max = 0, z2 = 0, bias0_sq = 0, bias0_v = 0, scatter_v = 0, mean_v = 0, sd_sum = 0;
+    int n = 0, nb = 0;
+    for (int s = 0; s < args.time_seeds; ++s) {
+      RoomSpec spec;
+      spec.num_cameras = 5;
+      spec.num_instants = args.time_instants;
+      spec.instant_rate_hz = tc.rate_hz;
+      spec.free_running = tc.free_running;
+      spec.line_delay_ns = tc.line_delay_ns;
+      spec.seed = args.first_seed + s;
+      StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(testing::SceneOptionsFor(spec));
+      if (!scene.ok()) continue;
+      NetworkCalibrationOptions options;
+      options.bundle.num_threads = args.threads;
+      options.init.num_threads = args.threads;
+      // Per camera: the error of its offset against camera 0's in each run (run 0 noise-free),
+      // and its reported variance (from the full covariance: runs may pick another reference).
+      std::vector<std::vector<double>> err(spec.num_cameras), var(spec.num_cameras);
+      for (int k = 0; k <= draws; ++k) {
+        sim::ObservationOptions oo;
+        oo.noise_sigma_px = k == 0 ? 0.0 : 0.3;
+        oo.seed = spec.seed + 1000 + 7 * k;
+        StatusOr<sim::SimulatedObservations> obs = sim::MakeObservations(*scene, oo);
+        if (!obs.ok()) break;
+        StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(obs->dataset, options);
+        if (!r.ok() || !r->problem.continuous_time || !r->has_covariance) break;
+        testing::SimulatedRoom room{*scene, std::move(*obs)};
+        const std::vector<double> truth = testing::TrueTimeOffsetsNs(room, 0);
+        const NetworkCovariance& cov = r->covariance;
+        auto index = [&](int c) { return cov.time_index[c][kParamTimeOffset]; };
+        for (int c = 1; c < spec.num_cameras; ++c) {
+          const double est =
+              r->problem.cameras[c].time_offset_ns - r->problem.cameras[0].time_offset_ns;
+          const int a = index(c), b = index(0);
+          double v = 0.0;
+          if (a >= 0) v += cov.covariance(a, a);
+          if (b >= 0) v += cov.covariance(b, b);
+          if (a >= 0 && b >= 0) v -= 2.0 * cov.covariance(a, b);
+          err[c].push_back(est - truth[c]);
+          var[c].push_back(v);
+        }
+      }
+      for (int c = 0; c < spec.num_cameras; ++c) {
+        if (c == 0 || static_cast<int>(err[c].size()) != draws + 1) continue;
+        double mean = 0, rep = 0, scatter = 0;
+        for (int k = 1; k <= draws; ++k) {
+          mean += err[c][k] / draws;
+          rep += var[c][k] / draws;
+          z2 += err[c][k] * err[c][k] / var[c][k];
+          z_max = std::max(z_max, std::abs(err[c][k]) / std::sqrt(var[c][k]));
+          ++n;
+        }
+        for (int k = 1; k <= draws; ++k) scatter += std::pow(err[c][k] - mean, 2) / (draws - 1);
+        bias0_sq += err[c][0] * err[c][0];
+        bias0_v += err[c][0] * err[c][0] / rep;
+        scatter_v += scatter / rep;
+        mean_v += mean * mean / rep;
+        sd_sum += std::sqrt(rep);
+        ++nb;
+      }
+    }
+    if (nb == 0) {
+      std::printf("%-32s failed\n", tc.name);
+      continue;
+    }
+    std::printf("%-32s %7.2f %7.2f %9.1f %9.2f %9.2f %9.2f %8.1f\n", tc.name, z2 / n, z_max,
+                1e-3 * std::sqrt(bias0_sq / nb), bias0_v / nb, scatter_v / nb, mean_v / nb,
+                1e-3 * sd_sum / nb);
   }
 }
 
@@ -806,7 +915,8 @@ int main(int argc, char** argv) {
           stderr,
           "usage: %s [--seeds S] [--first-seed S0] [--instants N] [--speed-instants N] "
           "[--threads T] [--section accuracy|speed|all] [--config 0-3] [--verbose] "
-          "[--speed-single] [--linear-solver sparse|dense|iterative] [--section time|time-speed] "
+          "[--speed-single] [--linear-solver sparse|dense|iterative] "
+          "[--section time|time-speed|time-z2] "
           "[--time-seeds S] [--time-instants N] [--time-speed-instants N] [--section wand] "
           "[--wand-seeds S] [--wand-instants N] [--wand-cameras C]\n",
           argv[0]);
@@ -823,6 +933,7 @@ int main(int argc, char** argv) {
   if (args.section == "accuracy" || args.section == "all") plumb::PrintAccuracy(args);
   if (args.section == "time" || args.section == "all") plumb::PrintTime(args);
   if (args.section == "time-speed" || args.section == "all") plumb::PrintTimeSpeed(args);
+  if (args.section == "time-z2") plumb::PrintTimeZ2(args);
   if (args.section == "wand" || args.section == "all") plumb::PrintWand(args);
   return 0;
 }
