@@ -21,6 +21,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -29,6 +30,7 @@
 #include "daemon/collector.h"
 #include "daemon/control_socket.h"
 #include "daemon/event_log.h"
+#include "daemon/http_command.h"
 #include "daemon/http_server.h"
 #include "daemon/lcm_messages.h"
 #include "daemon/live_page.h"
@@ -139,6 +141,7 @@ class Daemon::Impl {
   std::string HandleCommand(const command_t& m, const std::string& via);
   void HandleObservation(const uint8_t* data, uint32_t size);
   ControlReply OnControlRequest(const std::vector<uint8_t>& request, const ControlPeer& peer);
+  HttpReply OnHttpCommand(const HttpCommandRequest& request);
   void OnStatus(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
 
   // State machine.
@@ -253,6 +256,11 @@ class Daemon::Impl {
   // of a repair; "" = none.
   std::string last_observations_csv_;
   std::unique_ptr<HttpServer> http_;
+  // POST /api/command, only with a key file: the request threads' mailbox, and the verifier of
+  // the HTTP key derived from the command key (kept across reloads with the same key, like
+  // verifier_, so that a reload does not forget the nonces seen).
+  std::shared_ptr<HttpCommandMailbox> http_commands_;
+  std::optional<Verifier> http_verifier_;
   LiveView live_view_;
 
   // The watch: observations arriving after the calibration (not collecting), grouped into
@@ -350,6 +358,10 @@ Status Daemon::Impl::Run() {
       control_->Service(fds, [this](const std::vector<uint8_t>& request, const ControlPeer& peer) {
         return OnControlRequest(request, peer);
       });
+    }
+    if (http_commands_) {
+      http_commands_->Serve(
+          [this](const HttpCommandRequest& request) { return OnHttpCommand(request); });
     }
     if (job_) {
       bool done;
@@ -640,7 +652,9 @@ void Daemon::Impl::Teardown() {
   watch_ = Watch{};
   collector_.reset();
   live_view_ = LiveView{};
+  if (http_commands_) http_commands_->Close();  // Before the request threads are joined.
   http_.reset();
+  http_commands_.reset();
   report_job_.reset();
   state_dir_.reset();
   control_.reset();
@@ -751,6 +765,21 @@ ControlReply Daemon::Impl::OnControlRequest(const std::vector<uint8_t>& request,
   const std::string text = HandleCommand(*m, "the control socket");
   const bool refused = text.find("refused") != std::string::npos;
   return ControlReply{(refused ? "refused: " : "ok: ") + text, Encode(CurrentStatus())};
+}
+
+HttpReply Daemon::Impl::OnHttpCommand(const HttpCommandRequest& request) {
+  AuthenticatedCommand a = AuthenticateHttpCommand(request, &*http_verifier_, NowNanos());
+  if (!a.command) {
+    CountRefusal(a.refusal, "http", a.why);
+    PublishStatus();
+    return a.reply;
+  }
+  PLUMB_LOG(kInfo, kLogCategory) << "live page: " << CommandName(a.command->command);
+  const std::string text = HandleCommand(*a.command, "the live page");
+  const bool refused = text.find("refused") != std::string::npos;
+  const nlohmann::json j = {{"ok", !refused}, {"reply", text}};
+  return HttpReply{refused ? 409 : 200,
+                   j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)};
 }
 
 std::string Daemon::Impl::HandleCommand(const command_t& m, const std::string& via) {
@@ -1293,13 +1322,35 @@ void Daemon::Impl::SetupHttp() {
   options.threads = config_.http.threads;
   options.max_request_bytes = config_.http.max_request_bytes;
   options.timeout_s = config_.http.timeout_s;
+  if (verifier_ && key_from_file_) {
+    HmacKey key = DeriveHttpKey(verifier_->key());
+    if (!http_verifier_ || http_verifier_->key().bytes != key.bytes) {
+      VerifierOptions verifier_options;
+      verifier_options.replay_window_s = config_.security.replay_window_s;
+      verifier_options.nonce_cache_size = config_.security.nonce_cache_size;
+      http_verifier_.emplace(std::move(key), verifier_options);
+    }
+    // The eventfd outlives the server: Teardown() joins the request threads before Run()
+    // closes it.
+    http_commands_ = std::make_shared<HttpCommandMailbox>([wake = wake_fd_] {
+      const uint64_t one = 1;
+      (void)::write(wake, &one, sizeof(one));
+    });
+    options.command_handler = [mailbox = http_commands_](const HttpCommandRequest& request) {
+      return mailbox->Submit(request, std::chrono::seconds(3));
+    };
+  } else {
+    http_verifier_.reset();
+  }
   auto server = HttpServer::Start(options);
   if (!server.ok()) {
     warnings_.Add("http", "no live page: " + server.status().message());
     return;
   }
   http_ = std::move(*server);
-  PLUMB_LOG(kInfo, kLogCategory) << "live page at " << http_->Url();
+  PLUMB_LOG(kInfo, kLogCategory) << "live page at " << http_->Url()
+                                 << (http_commands_ ? " (buttons: commands signed with the key)"
+                                                    : " (read-only: no security.key_file)");
 }
 
 void Daemon::Impl::PublishLive(const status_v2_t& status) {

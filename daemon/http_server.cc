@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// The read-only web server of plumbd on cpp-httplib: three GET routes, every other method 405,
-// oversized requests 413/431, unknown paths 404; the content is a snapshot under a mutex.
+// The web server of plumbd on cpp-httplib: three GET routes, POST /api/command (handed to the
+// command handler, or 403 without one), every other method 405, oversized requests 413/431,
+// unknown paths 404; the content is a snapshot under a mutex.
 #include "daemon/http_server.h"
 
 #include <httplib.h>
@@ -20,6 +21,8 @@ namespace {
 // Where the page wants the status of the moment it is served (it paints without waiting for
 // its first poll).
 constexpr char kInitialStatusMarker[] = "/*PLUMB_INITIAL_STATUS*/null";
+// Where the page wants to know whether it may show the command buttons.
+constexpr char kCommandsMarker[] = "/*PLUMB_COMMANDS*/false";
 
 // JSON inside a <script> element: "</" would end the element early (a camera id or a warning
 // could hold "</script>").
@@ -180,6 +183,10 @@ void HttpServer::Impl::Routes() {
     if (at != std::string::npos && !c->status_json.empty()) {
       page.replace(at, sizeof(kInitialStatusMarker) - 1, ScriptSafe(c->status_json));
     }
+    const size_t commands = page.find(kCommandsMarker);
+    if (commands != std::string::npos && options_.command_handler) {
+      page.replace(commands, sizeof(kCommandsMarker) - 1, "true");
+    }
     res.set_header("Cache-Control", "no-store");
     res.set_content(page, "text/html; charset=utf-8");
   });
@@ -201,10 +208,27 @@ void HttpServer::Impl::Routes() {
     res.set_header("Cache-Control", "no-store");
     res.set_content(*html, "text/html; charset=utf-8");
   });
-  // Read-only: every other method is refused on every path.
+  server_.Post("/api/command", [this](const httplib::Request& req, httplib::Response& res) {
+    HttpReply reply;
+    if (!options_.command_handler) {
+      reply = HttpRefusal(403, "commands off",
+                          "plumbd has no security.key_file: the live page is read-only (commands "
+                          "go through plumb ctl)");
+    } else {
+      reply = options_.command_handler(HttpCommandRequest{
+          req.get_header_value(kHttpKeyIdHeader), req.get_header_value(kHttpMacHeader), req.body});
+    }
+    res.status = reply.status;
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(reply.json + "\n", "application/json");
+  });
+  // Read-only otherwise: every other method is refused on every path.
   auto refuse = [](const httplib::Request& req, httplib::Response& res) {
     res.set_header("Allow", "GET, HEAD");
-    SetText(res, 405, "405 method " + req.method + " not allowed: this server is read-only");
+    SetText(res, 405,
+            "405 method " + req.method +
+                " not allowed: this server is read-only (commands: "
+                "POST /api/command)");
   };
   server_.Post(".*", refuse);
   server_.Put(".*", refuse);

@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
-// plumbd's read-only web server (cpp-httplib): the live page at /, its data at /api/status and
-// the HTML report of the last solve at /report. The request threads serve only what the main
-// loop last published with Publish() (under a mutex); they never touch the daemon's state.
+// plumbd's web server (cpp-httplib): the live page at /, its data at /api/status, the HTML
+// report of the last solve at /report, and, only when command authentication is configured,
+// authenticated commands at POST /api/command. The request threads serve only what the main
+// loop last published with Publish() (under a mutex) and hand commands to the options'
+// command_handler; they never touch the daemon's state.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 
+#include "daemon/http_command.h"
 #include "solver/status.h"
 
 namespace plumb::plumbd {
@@ -17,6 +21,10 @@ struct HttpServerOptions {
   int threads = 2;               // Request threads.
   int max_request_bytes = 8192;  // Request target + headers + body.
   double timeout_s = 5.0;        // Read and write timeout of a connection.
+  // Answers POST /api/command (daemon/http_command.h) on a request thread; empty = commands
+  // are off (no security.key_file): POST /api/command is a 403 saying so and the page shows
+  // no buttons.
+  std::function<HttpReply(const HttpCommandRequest&)> command_handler;
 
   Status Check() const;
 };

@@ -25,8 +25,6 @@ namespace plumb::plumbd {
 namespace {
 
 constexpr char kMacContext[] = "plumb-signed-message-v1";  // With its NUL.
-constexpr size_t kMacBytes = 32;
-constexpr size_t kNonceBytes = 16;
 
 void PutBigEndian(uint64_t v, int bytes, std::vector<uint8_t>* out) {
   for (int i = bytes - 1; i >= 0; --i) out->push_back(static_cast<uint8_t>(v >> (8 * i)));
@@ -36,24 +34,6 @@ int64_t Fingerprint(const std::vector<uint8_t>& payload) {
   uint64_t f = 0;
   for (size_t i = 0; i < 8 && i < payload.size(); ++i) f = (f << 8) | payload[i];
   return static_cast<int64_t>(f);
-}
-
-std::string Hex(const uint8_t* p, size_t n) {
-  static const char kDigits[] = "0123456789abcdef";
-  std::string s;
-  for (size_t i = 0; i < n; ++i) {
-    s += kDigits[p[i] >> 4];
-    s += kDigits[p[i] & 15];
-  }
-  return s;
-}
-
-bool ComputeMac(const HmacKey& key, const std::vector<uint8_t>& input, uint8_t* mac) {
-  unsigned int length = 0;
-  const unsigned char* out =
-      HMAC(EVP_sha256(), key.bytes.data(), static_cast<int>(key.bytes.size()), input.data(),
-           input.size(), mac, &length);
-  return out != nullptr && length == kMacBytes;
 }
 
 // The path of a key file, with "$CREDENTIALS_DIRECTORY/" taken from the environment.
@@ -71,11 +51,29 @@ StatusOr<std::string> ResolveKeyPath(const std::string& path) {
 
 }  // namespace
 
+std::string HexBytes(const uint8_t* p, size_t n) {
+  static const char kDigits[] = "0123456789abcdef";
+  std::string s;
+  for (size_t i = 0; i < n; ++i) {
+    s += kDigits[p[i] >> 4];
+    s += kDigits[p[i] & 15];
+  }
+  return s;
+}
+
+bool ComputeMac(const HmacKey& key, const std::vector<uint8_t>& input, uint8_t* mac) {
+  unsigned int length = 0;
+  const unsigned char* out =
+      HMAC(EVP_sha256(), key.bytes.data(), static_cast<int>(key.bytes.size()), input.data(),
+           input.size(), mac, &length);
+  return out != nullptr && static_cast<int>(length) == kMacBytes;
+}
+
 HmacKey MakeKey(std::vector<uint8_t> bytes) {
   HmacKey key;
   uint8_t digest[SHA256_DIGEST_LENGTH];
   SHA256(bytes.data(), bytes.size(), digest);
-  key.id = Hex(digest, 8);
+  key.id = HexBytes(digest, 8);
   key.bytes = std::move(bytes);
   return key;
 }
@@ -216,21 +214,35 @@ VerifyResult Verifier::Verify(const void* data, int size, int64_t expected_finge
     return refuse(Refusal::kMalformed,
                   "signed_message_t: the payload is not of the channel's type");
   }
-  if (m->key_id != key_.id) {
+  return Authenticate(m->key_id, MacInput(*m), m->mac, m->timestamp_ns, m->nonce, now_ns,
+                      std::move(m->payload));
+}
+
+VerifyResult Verifier::Authenticate(const std::string& key_id,
+                                    const std::vector<uint8_t>& mac_input, const uint8_t* mac_in,
+                                    int64_t timestamp_ns, const uint8_t* nonce_in, int64_t now_ns,
+                                    std::vector<uint8_t> payload) {
+  VerifyResult r;
+  auto refuse = [&r](Refusal why, std::string text) {
+    r.refusal = why;
+    r.why = std::move(text);
+    return r;
+  };
+  if (key_id != key_.id) {
     return refuse(Refusal::kWrongKey,
-                  "signed with key '" + m->key_id + "', this daemon's is '" + key_.id + "'");
+                  "signed with key '" + key_id + "', this daemon's is '" + key_.id + "'");
   }
   uint8_t mac[kMacBytes];
-  if (!ComputeMac(key_, MacInput(*m), mac) || CRYPTO_memcmp(mac, m->mac, kMacBytes) != 0) {
+  if (!ComputeMac(key_, mac_input, mac) || CRYPTO_memcmp(mac, mac_in, kMacBytes) != 0) {
     return refuse(Refusal::kBadSignature, "the HMAC does not match (forged or damaged)");
   }
-  const double age_s = (static_cast<double>(now_ns) - static_cast<double>(m->timestamp_ns)) * 1e-9;
-  if (std::fabs(age_s) > options_.replay_window_s || m->timestamp_ns <= floor_ns_) {
+  const double age_s = (static_cast<double>(now_ns) - static_cast<double>(timestamp_ns)) * 1e-9;
+  if (std::fabs(age_s) > options_.replay_window_s || timestamp_ns <= floor_ns_) {
     return refuse(Refusal::kStale, "signed " + std::to_string(age_s) +
                                        " s ago, outside the replay window of " +
                                        std::to_string(options_.replay_window_s) + " s");
   }
-  std::string nonce(reinterpret_cast<const char*>(m->nonce), kNonceBytes);
+  std::string nonce(reinterpret_cast<const char*>(nonce_in), kNonceBytes);
   if (nonces_.count(nonce) != 0) return refuse(Refusal::kReplayed, "its nonce was seen before");
   // Forget what the window no longer admits, then the oldest while the cache is full; each
   // forgotten nonce raises the floor.
@@ -243,8 +255,8 @@ VerifyResult Verifier::Verify(const void* data, int size, int64_t expected_finge
   while (!order_.empty() && order_.front().timestamp_ns < now_ns - window_ns) forget_front();
   while (static_cast<int>(order_.size()) >= options_.nonce_cache_size) forget_front();
   nonces_.insert(nonce);
-  order_.push_back(Seen{m->timestamp_ns, std::move(nonce)});
-  r.payload = std::move(m->payload);
+  order_.push_back(Seen{timestamp_ns, std::move(nonce)});
+  r.payload = std::move(payload);
   return r;
 }
 

@@ -17,6 +17,8 @@ namespace plumb::plumbd {
 
 constexpr int kMinKeyBytes = 16;
 constexpr int kMaxKeyBytes = 4096;
+constexpr int kMacBytes = 32;    // HMAC-SHA256.
+constexpr int kNonceBytes = 16;  // Random, against replay.
 
 // A shared HMAC key and its id (hex of the first 8 bytes of SHA-256 of the key: names the key
 // without revealing it, so that a message of another key is told from a forged one).
@@ -28,6 +30,10 @@ HmacKey MakeKey(std::vector<uint8_t> bytes);
 // 32 random bytes (RAND_bytes): the process-local key of role `all`, whose capture threads
 // sign the observations its own solver reads.
 StatusOr<HmacKey> RandomKey();
+// HMAC-SHA256 of `data` with `key` (kMacBytes into `mac`); false when OpenSSL fails.
+bool ComputeMac(const HmacKey& key, const std::vector<uint8_t>& data, uint8_t* mac);
+// Lower-case hex of `n` bytes.
+std::string HexBytes(const uint8_t* p, size_t n);
 
 // Reads a key file: its bytes, trailing whitespace removed (so that `openssl rand -hex 32 > f`
 // makes one), at least kMinKeyBytes. Refused (naming the file and the fix) when it is not a
@@ -77,6 +83,13 @@ class Verifier {
  public:
   Verifier(HmacKey key, VerifierOptions options);
   VerifyResult Verify(const void* data, int size, int64_t expected_fingerprint, int64_t now_ns);
+  // The checks after decoding, for an authenticated message in another wire format (the live
+  // page's POST /api/command, daemon/http_command.h): key id, the 32-byte `mac` of `mac_input`,
+  // timestamp window, the 16-byte `nonce`; the same order, refusals and nonce cache as Verify.
+  // `payload` is returned in the result when accepted.
+  VerifyResult Authenticate(const std::string& key_id, const std::vector<uint8_t>& mac_input,
+                            const uint8_t* mac, int64_t timestamp_ns, const uint8_t* nonce,
+                            int64_t now_ns, std::vector<uint8_t> payload);
   const HmacKey& key() const { return key_; }
 
  private:
