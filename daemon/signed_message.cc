@@ -214,7 +214,8 @@ VerifyResult Verifier::Verify(const void* data, int size, int64_t expected_finge
     return refuse(Refusal::kMalformed,
                   "signed_message_t: the payload is not of the channel's type");
   }
-  return Authenticate(m->key_id, MacInput(*m), m->mac, m->timestamp_ns, m->nonce, now_ns,
+  const std::vector<uint8_t> mac_input = MacInput(*m);  // Before the payload moves.
+  return Authenticate(m->key_id, mac_input, m->mac, m->timestamp_ns, m->nonce, now_ns,
                       std::move(m->payload));
 }
 

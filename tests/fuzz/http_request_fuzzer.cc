@@ -2,11 +2,15 @@
 // libFuzzer target: the bytes of one connection to plumbd's live page (daemon/http_server.h),
 // parsed by cpp-httplib and answered by plumbd's limits, routes and error handler exactly as
 // the listening server does (ServeRawRequests). Every request gets an answer with a status line;
-// the read-only server never answers a non-GET/HEAD method with 2xx.
+// the server never answers a non-GET/HEAD method with 2xx: POST /api/command goes through the
+// real parsing and authentication (daemon/http_command.h) with a key the input cannot know, so
+// a 2xx would be a forged command accepted.
 #include <algorithm>
 #include <cstdint>
 #include <string>
+#include <vector>
 
+#include "daemon/http_command.h"
 #include "daemon/http_server.h"
 #include "tests/fuzz/fuzz_support.h"
 
@@ -30,8 +34,16 @@ const plumb::plumbd::HttpContent& Content() {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   plumb::fuzz::QuietLogs();
+  static plumb::plumbd::Verifier verifier(
+      plumb::plumbd::DeriveHttpKey(plumb::plumbd::MakeKey(std::vector<uint8_t>(32, 'k'))),
+      plumb::plumbd::VerifierOptions{});
   plumb::plumbd::HttpServerOptions options;
   options.max_request_bytes = 1024;  // The smallest allowed: the limits are reached often.
+  options.command_handler = [](const plumb::plumbd::HttpCommandRequest& request) {
+    const auto a =
+        plumb::plumbd::AuthenticateHttpCommand(request, &verifier, 1700000000000LL * 1000000);
+    return a.command ? plumb::plumbd::HttpReply{200, "{}"} : a.reply;
+  };
   const std::string in(reinterpret_cast<const char*>(data), size);
   const std::string out = plumb::plumbd::ServeRawRequests(options, Content(), in, 4);
   if (out.empty()) return 0;  // Nothing parsable arrived before the end (the client hung up).
