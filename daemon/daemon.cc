@@ -770,7 +770,7 @@ ControlReply Daemon::Impl::OnControlRequest(const std::vector<uint8_t>& request,
 HttpReply Daemon::Impl::OnHttpCommand(const HttpCommandRequest& request) {
   AuthenticatedCommand a = AuthenticateHttpCommand(request, &*http_verifier_, NowNanos());
   if (!a.command) {
-    CountRefusal(a.refusal, "http", a.why);
+    CountRefusal(a.refusal, "POST /api/command", a.why);
     PublishStatus();
     return a.reply;
   }

@@ -4,9 +4,12 @@
 // Chromium loads it (one camera-<id> element per camera, numbers that change between two loads,
 // a screenshot); bad HTTP input gets 4xx and the daemon lives on; after the solve the report is
 // served; one camera turned by 0.2 degrees after the calibration is flagged, the others are
-// not, and the republished pose agrees with the truth within its reported uncertainty.
+// not, and the republished pose agrees with the truth within its reported uncertainty. With a
+// key file the page has start/stop/solve buttons: Chromium, driven over the DevTools protocol,
+// presses them with a wrong key (refused, the page says why) and with the right one (collecting).
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -95,6 +98,127 @@ std::string Body(const std::string& response) {
 std::string Get(int port, const std::string& path) {
   return RawHttp(port, "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
 }
+
+// Headless Chromium driven over --remote-debugging-pipe: the DevTools protocol as NUL-separated
+// JSON messages, read by Chromium on its fd 3 and written on its fd 4.
+class ChromiumPipe {
+ public:
+  ChromiumPipe() = default;
+  ChromiumPipe(const ChromiumPipe&) = delete;
+  ChromiumPipe& operator=(const ChromiumPipe&) = delete;
+  ~ChromiumPipe() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    if (to_ >= 0) ::close(to_);
+    if (from_ >= 0) ::close(from_);
+  }
+
+  // Starts Chromium (its output in `log`) and opens a tab on `url`; false when it failed.
+  bool Open(const std::string& user_data_dir, const std::string& log, const std::string& url) {
+    std::vector<std::string> args = {"/usr/bin/chromium",
+                                     "--headless",
+                                     "--no-sandbox",
+                                     "--disable-gpu",
+                                     "--user-data-dir=" + user_data_dir,
+                                     "--remote-debugging-pipe",
+                                     "about:blank"};
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    int in[2], out[2];
+    if (::pipe2(in, O_CLOEXEC) != 0 || ::pipe2(out, O_CLOEXEC) != 0) return false;
+    const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      // Above 4 first, so that the dup2()s below cannot overwrite one another.
+      const int r = ::fcntl(in[0], F_DUPFD, 10);
+      const int w = ::fcntl(out[1], F_DUPFD, 10);
+      ::dup2(r, 3);
+      ::dup2(w, 4);
+      if (log_fd >= 0) {
+        ::dup2(log_fd, 1);
+        ::dup2(log_fd, 2);
+      }
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    ::close(in[0]);
+    ::close(out[1]);
+    if (log_fd >= 0) ::close(log_fd);
+    to_ = in[1];
+    from_ = out[0];
+    if (pid_ < 0) return false;
+    const nlohmann::json target = Call("Target.createTarget", {{"url", url}});
+    if (!target.contains("targetId")) return false;
+    const nlohmann::json attached =
+        Call("Target.attachToTarget", {{"targetId", target["targetId"]}, {"flatten", true}});
+    if (!attached.contains("sessionId")) return false;
+    session_ = attached["sessionId"];
+    return true;
+  }
+
+  // The value of a JavaScript expression in the tab (awaited when it is a promise).
+  nlohmann::json Evaluate(const std::string& expression) {
+    const nlohmann::json r = Call(
+        "Runtime.evaluate",
+        {{"expression", expression}, {"returnByValue", true}, {"awaitPromise", true}}, session_);
+    if (r.contains("exceptionDetails")) {
+      ADD_FAILURE() << expression << ": " << r["exceptionDetails"].dump();
+      return nullptr;
+    }
+    return r.contains("result") && r["result"].contains("value") ? r["result"]["value"]
+                                                                 : nlohmann::json();
+  }
+
+  // Waits until `expression` is a non-empty string (or true); its last value.
+  nlohmann::json WaitFor(const std::string& expression, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    nlohmann::json v;
+    while (std::chrono::steady_clock::now() < end) {
+      v = Evaluate(expression);
+      if ((v.is_string() && !v.get<std::string>().empty()) || v == true) return v;
+      std::this_thread::sleep_for(milliseconds(50));
+    }
+    return v;
+  }
+
+ private:
+  // Sends one command and returns its result ({} on a failure or after 20 s).
+  nlohmann::json Call(const std::string& method, const nlohmann::json& params,
+                      const std::string& session = "") {
+    nlohmann::json m = {{"id", next_id_}, {"method", method}, {"params", params}};
+    if (!session.empty()) m["sessionId"] = session;
+    const std::string text = m.dump() + '\0';
+    if (::write(to_, text.data(), text.size()) != static_cast<ssize_t>(text.size())) return {};
+    const int id = next_id_++;
+    const auto end = std::chrono::steady_clock::now() + seconds(20);
+    while (std::chrono::steady_clock::now() < end) {
+      for (size_t at = buffer_.find('\0'); at != std::string::npos; at = buffer_.find('\0')) {
+        const nlohmann::json reply = nlohmann::json::parse(buffer_.substr(0, at), nullptr, false);
+        buffer_.erase(0, at + 1);
+        if (reply.is_object() && reply.value("id", -1) == id) {
+          if (reply.contains("error")) ADD_FAILURE() << method << ": " << reply["error"].dump();
+          return reply.value("result", nlohmann::json::object());
+        }
+      }
+      pollfd p{from_, POLLIN, 0};
+      if (::poll(&p, 1, 200) <= 0) continue;
+      char buf[65536];
+      const ssize_t n = ::read(from_, buf, sizeof(buf));
+      if (n <= 0) break;
+      buffer_.append(buf, static_cast<size_t>(n));
+    }
+    ADD_FAILURE() << method << ": no answer from Chromium";
+    return {};
+  }
+
+  pid_t pid_ = -1;
+  int to_ = -1, from_ = -1;
+  int next_id_ = 1;
+  std::string buffer_, session_;
+};
 
 class DaemonLiveTest : public daemon_test::DaemonTest {
  protected:
@@ -222,6 +346,8 @@ TEST_F(DaemonLiveTest, PageInHeadlessChromiumUpdatesAndTheReportIsServed) {
   }
   EXPECT_EQ(elements, room.dataset.rig.cameras.size());
   EXPECT_NE(dom2.find("all cameras are linked"), std::string::npos);
+  // No key file: read-only, no buttons.
+  EXPECT_NE(dom2.find("id=\"commands\" hidden=\"\""), std::string::npos);
 
   // The rest, the solve; its verdict and its report are served.
   ASSERT_TRUE(publish(2 * n / 3, n));
@@ -265,6 +391,67 @@ TEST_F(DaemonLiveTest, PageInHeadlessChromiumUpdatesAndTheReportIsServed) {
   EXPECT_GT(std::filesystem::file_size(png, ec), 10000u) << png;
   std::printf("screenshot: %s\n", png.c_str());
   EXPECT_TRUE(plumbd.Running()) << plumbd.Log();
+}
+
+// With a key file the page has the buttons; pressing start with a wrong key is refused (the
+// page says why, nothing changes), with the right key it starts the collection.
+TEST_F(DaemonLiveTest, ButtonsWithTheKeyStartTheCollectionAndAWrongKeyIsRefused) {
+  if (::access("/usr/bin/chromium", X_OK) != 0) GTEST_SKIP() << "no /usr/bin/chromium";
+  const auto room = MakeSimulatedRoom(10, 3, 0.3);
+  const std::string key_text = "6f2b1c0e9d8a7b6c5d4e3f2a1b0c9d8e7f6a5b4c3d2e1f0a9b8c7d6e5f4a3b2c";
+  const std::string key_file = dir_ + "/plumbd.key";
+  std::ofstream(key_file) << key_text << "\n";
+  ASSERT_EQ(::chmod(key_file.c_str(), 0600), 0);
+  Child plumbd;
+  const int port = StartDaemon(&plumbd, room.dataset.rig,
+                               "security: {control_socket: none, key_file: " + key_file + "}\n");
+  ASSERT_GT(port, 0) << plumbd.Log();
+  ASSERT_EQ(ApiStatus(port)["state"], "idle");
+  ChromiumPipe chromium;
+  ASSERT_TRUE(chromium.Open(dir_ + "/chromium", dir_ + "/chromium.log",
+                            "http://127.0.0.1:" + std::to_string(port) + "/"))
+      << daemon_test::ReadFile(dir_ + "/chromium.log");
+  // The buttons are shown and usable (127.0.0.1 is a secure context: Web Crypto is there).
+  ASSERT_EQ(chromium.WaitFor("(c => document.readyState === 'complete' && !!c && !c.hidden && "
+                             "!document.getElementById('command-start').disabled)("
+                             "document.getElementById('commands'))",
+                             seconds(10)),
+            true);
+  // Types `key` into the key field, presses "use key" and then "start"; the page's answer.
+  auto press_start = [&](const std::string& key) {
+    chromium.Evaluate(
+        "document.getElementById('command-result').textContent = '';"
+        "document.getElementById('command-key').value = " +
+        nlohmann::json(key).dump() + "; document.getElementById('command-key-set').click();");
+    chromium.WaitFor(
+        "document.getElementById('command-key-state').textContent === "
+        "'key set for this tab'",
+        seconds(5));
+    chromium.Evaluate("document.getElementById('command-start').click()");
+    return chromium
+        .WaitFor(
+            "(t => t === 'start: sent' ? '' : t)("
+            "document.getElementById('command-result').textContent)",
+            seconds(10))
+        .get<std::string>();
+  };
+  const std::string wrong = press_start("not the key of this daemon, 0123456789");
+  EXPECT_NE(wrong.find("start refused (HTTP 403): wrong key"), std::string::npos) << wrong;
+  EXPECT_EQ(chromium.Evaluate("document.getElementById('command-result').className"), "refused");
+  EXPECT_EQ(ApiStatus(port)["state"], "idle");
+  const std::string right = press_start(key_text);
+  EXPECT_EQ(right, "start: collecting, hanging 0");
+  EXPECT_TRUE(WaitStatus(
+      port, [](const nlohmann::json& s) { return s["state"] == "collecting"; }, seconds(5)))
+      << plumbd.Log();
+  // The key itself is not kept by the page, only the derived HTTP key.
+  const nlohmann::json stored = chromium.Evaluate("sessionStorage.getItem('plumbd-http-key')");
+  ASSERT_TRUE(stored.is_string());
+  EXPECT_EQ(stored.get<std::string>().size(), 64u);
+  EXPECT_EQ(stored.get<std::string>().find(key_text), std::string::npos);
+  EXPECT_NE(plumbd.Log().find("refused a message on POST /api/command (wrong key)"),
+            std::string::npos)
+      << plumbd.Log();
 }
 
 // What the page's poll (/api/status every second, "reconnecting" while it fails) sees across a
