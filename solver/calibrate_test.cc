@@ -51,7 +51,8 @@ TEST(Calibrate, SingleCameraIsCalibratedInItsOwnFrame) {
               4.0 * cam.intrinsics_stddev[p]);
   }
   EXPECT_EQ(cam.distortion_stddev[kK1], 0.0);  // Not estimated: fixed.
-  EXPECT_NEAR(cam.rms_px, 0.4, 0.1);           // ML residuals: sigma * sqrt(1 - p/m).
+  // ML residuals per point (two coordinates): sigma * sqrt(2 (1 - p/m)).
+  EXPECT_NEAR(cam.rms_px, 0.4 * std::sqrt(2.0), 0.1 * std::sqrt(2.0));
   EXPECT_EQ(cam.num_instants, so.num_instants);
   EXPECT_EQ(cam.num_observations, 3 * so.num_instants);
   EXPECT_GT(cam.coverage, 0.1);

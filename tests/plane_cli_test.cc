@@ -97,7 +97,7 @@ TEST_F(PlaneCli, CalibratePlaneMatchesOpenCvOnItsSamples) {
   ASSERT_EQ(calib->cameras.size(), 1u);
   const CameraCalibration& c = calib->cameras[0];
   const CvCalib cv = OpenCvOnImages(opencv_samples::SampleFiles(samples_, "left"));
-  const double plumb_rms = c.rms_px * std::sqrt(2.0);  // Per point, OpenCV's definition.
+  const double plumb_rms = c.rms_px;  // Per point, as OpenCV's.
   std::printf("calibrate-plane on %zu sample images   plumb                 OpenCV\n",
               cv.object.size());
   std::printf("  fx          %12.3f +- %-7.3f %12.3f\n", c.intrinsics.fx, c.intrinsics_stddev[kFx],
@@ -156,7 +156,7 @@ TEST_F(PlaneCli, CalibrateStereoMatchesOpenCvOnItsSamples) {
               kl.at<double>(0, 0));
   std::printf("  right fx    %12.3f            %12.3f\n", calib->cameras[1].intrinsics.fx,
               kr.at<double>(0, 0));
-  std::printf("  rms/point   %12.5f            %12.5f\n", calib->rms_px * std::sqrt(2.0), cv_rms);
+  std::printf("  rms/point   %12.5f            %12.5f\n", calib->rms_px, cv_rms);
   std::printf("  time s      %12.3f            %12.3f  (both: read, detect, calibrate)\n", plumb_s,
               cv_s);
   EXPECT_NEAR(baseline / cv::norm(t), 1.0, 0.005);

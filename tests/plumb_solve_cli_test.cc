@@ -128,8 +128,9 @@ TEST_F(PlumbSolveCli, CalibratesVisibleAndHiddenFixedPoint) {
     ASSERT_EQ(calib->fixed_points_world.size(), 1u);
     EXPECT_LT((calib->fixed_points_world[0] - so.fixed_point_in_cam).norm(), 0.02);
     EXPECT_TRUE(std::isnan(calib->bead_spacing_error_pct));
-    EXPECT_GT(calib->rms_px, 0.2);
-    EXPECT_LT(calib->rms_px, 0.6);
+    // Per point: two coordinates of sd 0.5 give about 0.5 sqrt(2).
+    EXPECT_GT(calib->rms_px, 0.2 * std::sqrt(2.0));
+    EXPECT_LT(calib->rms_px, 0.6 * std::sqrt(2.0));
     // A pinhole camera: the default model selection estimates no distortion.
     EXPECT_EQ(cam.distortion_model, "none") << cam.distortion_selection;
     EXPECT_EQ(cam.intrinsics.dist, (std::array<double, kNumDistortionParams>{}));

@@ -66,8 +66,8 @@ int RunCalibrate3d(const std::vector<std::string>& args) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!target.quiet) {
     for (const CameraCalibration& c : calib.cameras) cli::PrintCameraSummary(c);
-    std::printf("%zu view(s), rms %.3f px per coordinate; %.2f s\n", input->views.size(),
-                result->rms_px, seconds);
+    std::printf("%zu view(s), rms %.3f px per point; %.2f s\n", input->views.size(), result->rms_px,
+                seconds);
   }
   if (!result->summary.success) return Fail("not calibrated: " + result->summary.message);
   return 0;

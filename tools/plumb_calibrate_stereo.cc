@@ -108,8 +108,8 @@ int RunCalibrateStereo(const std::vector<std::string>& args) {
     const Eigen::Vector3d t = result->right_from_left.translation;
     std::printf("right_from_left t [%.6f, %.6f, %.6f] m, baseline %.6f +- %.6f m\n", t.x(), t.y(),
                 t.z(), result->baseline_m, result->baseline_stddev_m);
-    std::printf("%d pairs seen by both, rms %.3f px per coordinate; %.2f s\n",
-                result->num_pairs_both, result->rms_px, seconds);
+    std::printf("%d pairs seen by both, rms %.3f px per point; %.2f s\n", result->num_pairs_both,
+                result->rms_px, seconds);
   }
   if (!result->summary.success) return Fail("not calibrated: " + result->summary.message);
   return 0;

@@ -102,7 +102,7 @@ inline void PrintCameraSummary(const CameraCalibration& cam) {
   std::printf("  dist k1 %.6g +- %.2g  k2 %.6g +- %.2g  p1 %.6g  p2 %.6g  k3 %.6g (model %s)\n",
               k.dist[0], d[0], k.dist[1], d[1], k.dist[2], k.dist[3], k.dist[4],
               cam.distortion_model.c_str());
-  std::printf("  rms %.3f px per coordinate, %d points in %d views, coverage %.0f %%\n", cam.rms_px,
+  std::printf("  rms %.3f px per point, %d points in %d views, coverage %.0f %%\n", cam.rms_px,
               cam.num_observations, cam.num_instants, 100.0 * cam.coverage);
 }
 

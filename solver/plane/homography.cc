@@ -149,7 +149,8 @@ StatusOr<HomographyResult> EstimateHomography(const std::vector<Eigen::Vector2d>
     result.summary.message = "normalized DLT + ML refinement";
     Refine(board_points, image_points, options, &result);
   }
-  result.rms_px = std::sqrt(2.0 * result.summary.final_cost / (2.0 * board_points.size()));
+  // Per point, as everywhere in plumb: sqrt(mean(dx^2 + dy^2)); final_cost is half the sum.
+  result.rms_px = std::sqrt(2.0 * result.summary.final_cost / board_points.size());
   result.summary.success = result.image_from_board.allFinite();
   return result;
 }

@@ -43,7 +43,7 @@ struct HomographySummary {
 
 struct HomographyResult {
   Eigen::Matrix3d image_from_board = Eigen::Matrix3d::Identity();
-  double rms_px = 0.0;  // RMS image distance per coordinate.
+  double rms_px = 0.0;  // RMS image distance per point: sqrt(mean(dx^2 + dy^2)).
   // Singular values of the normalized DLT system divided by the largest (9 values).
   Eigen::VectorXd dlt_singular_values;
   HomographySummary summary;

@@ -52,8 +52,9 @@ TEST(Homography, MaximumLikelihoodBeatsTheDltOnNoisyPoints) {
     auto b = EstimateHomography(board, v.uv);
     ASSERT_TRUE(a.ok() && b.ok());
     EXPECT_LE(b->summary.final_cost, a->summary.final_cost + 1e-12);
-    // The ML residual of 54 points and 8 parameters: rms ~ sigma sqrt((108 - 8) / 108).
-    EXPECT_NEAR(b->rms_px, 0.5 * std::sqrt(100.0 / 108.0), 0.5 * 4.0 / std::sqrt(2.0 * 100.0));
+    // The ML residual of 54 points and 8 parameters, per point (two coordinates of sd 0.5):
+    // rms ~ 0.5 sqrt(2 (108 - 8) / 108).
+    EXPECT_NEAR(b->rms_px, 0.5 * std::sqrt(2.0 * 100.0 / 108.0), 0.5 * 4.0 / std::sqrt(100.0));
   }
 }
 

@@ -95,8 +95,8 @@ TEST(OpenCvSamples, PlaneCalibrationAgreesWithCalibrateCamera) {
     ASSERT_TRUE(r.ok()) << r.status().ToString();
     ASSERT_TRUE(r->summary.success) << r->summary.message;
     const CvMono cv = OpenCvCalibrate(in, s->board);
-    // OpenCV reports the RMS per point; plumb per coordinate.
-    const double plumb_rms = r->rms_px * std::sqrt(2.0);
+    // OpenCV and plumb both report the RMS per point.
+    const double plumb_rms = r->rms_px;
     const CameraIntrinsics& k = r->intrinsics;
     std::printf("%s, %zu views        plumb                OpenCV\n", in.camera.id.c_str(),
                 in.views.size());
@@ -169,7 +169,7 @@ TEST(OpenCvSamples, StereoCalibrationAgreesWithStereoCalibrate) {
               t.at<double>(2));
   std::printf("  left fx, right fx %11.3f %9.3f   %11.3f %9.3f\n", r->left.fx, r->right.fx,
               kl.at<double>(0, 0), kr.at<double>(0, 0));
-  std::printf("  rms/point px     %12.5f          %12.5f\n", r->rms_px * std::sqrt(2.0), cv_rms);
+  std::printf("  rms/point px     %12.5f          %12.5f\n", r->rms_px, cv_rms);
   std::printf("  time ms          %12.1f          %12.1f\n", plumb_ms, cv_ms);
   EXPECT_NEAR(r->baseline_m / cv_baseline, 1.0, 0.005);
   cv::Mat rot_plumb(3, 3, CV_64F);

@@ -89,7 +89,7 @@ struct PlanarCalibrationResult {
   std::string distortion_selection;  // "fixed by the options" or the selection's verdict.
   std::vector<DistortionCandidate> distortion_candidates;
   IntrinsicsCovariance covariance;  // NaN standard deviations when not computed.
-  double rms_px = 0.0;              // Per coordinate, over every used point.
+  double rms_px = 0.0;              // Per point (sqrt(mean(dx^2 + dy^2))), every used point.
   double sigma_px = 0.0;            // Noise from the residuals (dof-corrected).
   int num_views = 0;
   int num_observations = 0;

@@ -71,7 +71,7 @@ struct StereoCalibrationResult {
   IntrinsicsCovariance right_covariance;  // not computed.
   std::vector<Rigid3d> left_from_board;   // Per pair (identity when neither camera saw it).
   int num_pairs_both = 0;                 // Pairs in which both cameras saw the board.
-  double rms_px = 0.0;                    // Both cameras, per coordinate.
+  double rms_px = 0.0;                    // Both cameras, per point.
   double left_rms_px = 0.0;
   double right_rms_px = 0.0;
   double sigma_px = 0.0;

@@ -226,7 +226,8 @@ TargetResiduals ComputeTargetResiduals(const TargetBundleProblem& p) {
     ++place_n[o.placement];
     ++r.num_observations;
   }
-  auto rms = [](double sum, int n) { return n > 0 ? std::sqrt(sum / (2.0 * n)) : kNaN; };
+  // Per point (sqrt(mean(dx^2 + dy^2))), the meaning of rms_px everywhere in plumb.
+  auto rms = [](double sum, int n) { return n > 0 ? std::sqrt(sum / n) : kNaN; };
   r.rms_px = rms(r.sum_squared, r.num_observations);
   for (size_t c = 0; c < p.cameras.size(); ++c) {
     r.camera_rms_px.push_back(rms(cam_sum[c], cam_n[c]));

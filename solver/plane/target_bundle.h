@@ -85,7 +85,7 @@ StatusOr<TargetBundleSummary> RefineTargetBundle(TargetBundleProblem* problem,
 // Reprojection statistics at the current state.
 struct TargetResiduals {
   double sum_squared = 0.0;  // Sum of squared residuals, px^2.
-  double rms_px = 0.0;       // RMS per coordinate.
+  double rms_px = 0.0;       // RMS per point: sqrt(mean(dx^2 + dy^2)) (px).
   std::vector<double> camera_rms_px;
   std::vector<double> placement_rms_px;
   int num_observations = 0;

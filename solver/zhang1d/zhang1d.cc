@@ -144,8 +144,9 @@ void TakeRefinement(const RefinementResult& best, int num_global, Zhang1dResult*
   result->summary.iterations = best.summary.iterations;
   result->summary.initial_cost = best.summary.initial_cost;
   result->summary.final_cost = best.summary.final_cost;
+  // Per point, sqrt(mean(dx^2 + dy^2)), as every rms_px in plumb (final_cost is half the sum).
   result->rms_px = best.num_observations > 0
-                       ? std::sqrt(2.0 * best.summary.final_cost / (2.0 * best.num_observations))
+                       ? std::sqrt(2.0 * best.summary.final_cost / best.num_observations)
                        : kNaN;
   result->sigma_px = FitSigma(best, num_global + 2 * result->num_instants);
   // Spread of the estimated directions (reported; the verdict's wording uses the estimate-free

@@ -146,8 +146,8 @@ struct Zhang1dResult {
   // Zhang1dOptions::compute_covariance or when the camera is not calibrated).
   Zhang1dCovariance covariance;
 
-  double rms_px = 0.0;    // RMS reprojection error of the inlier beads (per coordinate).
-  double sigma_px = 0.0;  // Noise estimated from the ML residuals (dof-corrected).
+  double rms_px = 0.0;                 // RMS reprojection error of the inlier beads, per point.
+  double sigma_px = 0.0;               // Noise estimated from the ML residuals (dof-corrected).
   double collinearity_sigma_px = 0.0;  // Noise from the line fits and intersection alone.
   // The noise that the collinearity of each instant's beads shows, robust to a few wrong beads
   // (median over instants; NaN with fewer than 3 beads per instant).

@@ -71,9 +71,7 @@ def Summary(calib, obs, tri, inputs_used):
         "at one instant (a single camera) get their residuals from the string model instead, "
         "with --rig: the beads of an instant on a line from the fixed point of its hanging at "
         "RIG.yaml's distances, its direction fitted (2 dof per instant). The report's rms "
-        "is per bead, sqrt(mean |r|^2), as the multi-camera solver's rms_px; the single-camera "
-        "solver (solver/zhang1d) writes rms_px per coordinate, sqrt(sum |r|^2 / 2N), a factor "
-        "sqrt(2) smaller.</p>"
+        "is per bead, sqrt(mean |r|^2), the meaning of every rms_px that plumb writes.</p>"
         % _Fmt(tri.flag_threshold_px, "%.2f")
     )
 
