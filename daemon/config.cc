@@ -527,7 +527,8 @@ const OptionTable<DaemonConfig>& ConfigTable() {
            .Section("solver", &D::solver, SolverTable(), "solver options")
            .Section("security", &D::security, SecurityTable(),
                     "the control socket, signed LCM messages")
-           .Section("http", &D::http, HttpTable(), "the live page (read-only)")
+           .Section("http", &D::http, HttpTable(),
+                    "the live page (buttons only with security.key_file)")
            .Section("report", &D::report, ReportTable(), "the HTML report of every solve")
            .Section("watch", &D::watch, WatchTable(), "bumped-camera detection and repair");
   return *table;

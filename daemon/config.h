@@ -103,7 +103,8 @@ std::string ControlSocketPath(const SecurityConfig& security);
 // The channel of the signed envelopes of `channel`'s messages: `channel`_SIGNED.
 std::string SignedChannel(const std::string& channel);
 
-// The live page and its JSON (daemon/http_server.h): read-only, on the solver's host.
+// The live page and its JSON (daemon/http_server.h), on the solver's host: read-only, with
+// authenticated command buttons only when security.key_file is set (daemon/http_command.h).
 struct HttpConfig {
   bool enabled = true;
   std::string address = "127.0.0.1";  // Listen address (0.0.0.0 = every interface).

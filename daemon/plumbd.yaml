@@ -105,8 +105,9 @@ security:
 
 # The live page (http://127.0.0.1:8470/): per camera its coverage map, counts, frame rate, drops
 # and state; the cameras' co-visibility; the progress; after a solve the verdict and the report
-# (/report). JSON of the same at /api/status. Read-only: GET only (no start/stop buttons; use
-# `plumb ctl`). Served by the solver (role all/solver).
+# (/report). JSON of the same at /api/status. Read-only unless security.key_file is set: then
+# start/stop/solve buttons, each command signed in the browser with a key derived from that key
+# (the operator pastes the key file's text once per tab). Served by the solver (role all/solver).
 http:
   enabled: true
   address: 127.0.0.1         # This host only; 0.0.0.0 serves every interface (no password!).
