@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include "solver/io/text_file.h"
 #include "solver/io/yaml_options.h"
 #include "solver/logging.h"
+#include "solver/math/constants.h"
 #include "solver/simulation/random.h"
 
 namespace plumb::synthetic {
@@ -73,17 +75,71 @@ bool SyntheticWorld::Claim(int camera) {
   return open_.insert(camera).second;
 }
 
+void SyntheticWorld::ReadFaultsLocked() {
+  const auto now = std::chrono::steady_clock::now();
+  if (now - fault_read_ < std::chrono::milliseconds(100)) return;
+  fault_read_ = now;
+  unplugged_.clear();
+  bumps_.clear();
+  std::ifstream in(fault_file_);
+  int line_number = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_number;
+    std::istringstream words(line);
+    std::string first;
+    if (!(words >> first)) continue;
+    if (first != "bump") {
+      unplugged_.insert(first);
+      for (std::string id; words >> id;) unplugged_.insert(id);
+      continue;
+    }
+    // bump <id> (<axis>_deg <angle>)+: yaw (y), pitch (x), roll (z) of the camera frame.
+    std::string id, axis;
+    Eigen::Quaterniond turn = Eigen::Quaterniond::Identity();
+    bool ok = static_cast<bool>(words >> id);
+    int terms = 0;
+    for (double deg = 0; ok && words >> axis;) {
+      ok = static_cast<bool>(words >> deg) && std::isfinite(deg) && std::fabs(deg) <= 180.0;
+      const double rad = deg * kDegToRad;
+      if (!ok) break;
+      if (axis == "yaw_deg") {
+        turn = turn * Eigen::AngleAxisd(rad, Eigen::Vector3d::UnitY());
+      } else if (axis == "pitch_deg") {
+        turn = turn * Eigen::AngleAxisd(rad, Eigen::Vector3d::UnitX());
+      } else if (axis == "roll_deg") {
+        turn = turn * Eigen::AngleAxisd(rad, Eigen::Vector3d::UnitZ());
+      } else {
+        ok = false;
+      }
+      ++terms;
+    }
+    if (!ok || terms == 0) {
+      const std::string key = fault_file_ + ":" + std::to_string(line_number) + ": " + line;
+      if (warned_.insert(key).second) {
+        PLUMB_LOG(kWarning, kLogCategory)
+            << key
+            << ": ignored (expected `bump <camera> yaw_deg|pitch_deg|roll_deg <angle in "
+               "[-180, 180]> ...`)";
+      }
+      continue;
+    }
+    bumps_[id] = turn.normalized();
+  }
+}
+
 bool SyntheticWorld::Unplugged(const std::string& camera_id) {
   if (fault_file_.empty()) return false;
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto now = std::chrono::steady_clock::now();
-  if (now - fault_read_ >= std::chrono::milliseconds(100)) {
-    fault_read_ = now;
-    unplugged_.clear();
-    std::ifstream in(fault_file_);
-    for (std::string id; in >> id;) unplugged_.insert(id);
-  }
+  ReadFaultsLocked();
   return unplugged_.count(camera_id) > 0;
+}
+
+Eigen::Quaterniond SyntheticWorld::Bump(const std::string& camera_id) {
+  if (fault_file_.empty()) return Eigen::Quaterniond::Identity();
+  std::lock_guard<std::mutex> lock(mutex_);
+  ReadFaultsLocked();
+  const auto it = bumps_.find(camera_id);
+  return it == bumps_.end() ? Eigen::Quaterniond::Identity() : it->second;
 }
 
 void SyntheticWorld::Release(int camera) {
@@ -123,9 +179,11 @@ Status SyntheticFrameSource::MakeRenderer() {
     options.bead_level = std::min(255.0, options.bead_level * gain_);
     options.read_noise_dn = std::min(100.0, options.read_noise_dn * gain_);
   }
+  sim::SimCamera turned = camera();
+  turned.cam_from_world = Rigid3d(bump_, Eigen::Vector3d::Zero()) * turned.cam_from_world;
   PLUMB_ASSIGN_OR_RETURN_WITH_CONTEXT(
       renderer_,
-      CameraRenderer::Create(camera(), world_->room().scene.string,
+      CameraRenderer::Create(turned, world_->room().scene.string,
                              world_->room().scene.bead_radius_m, options, camera_),
       "camera '" + info_.id + "'");
   return Status::Ok();
@@ -386,6 +444,13 @@ StatusOr<Frame> SyntheticFrameSource::NextFrame(std::chrono::milliseconds timeou
       std::lock_guard<std::mutex> lock(mutex_);
       ++stats_.frames_dropped;  // Lost: a gap in the sequence numbers; wait for the next one.
       continue;
+    }
+    const Eigen::Quaterniond bump = world_->Bump(info_.id);
+    if (bump.coeffs() != bump_.coeffs()) {
+      // Turned (or turned back) by the fault file: rendered from the new pose from now on.
+      bump_ = bump;
+      loop_.clear();
+      PLUMB_RETURN_IF_ERROR(MakeRenderer());
     }
     Frame frame = world_->prerender_frames() > 0 ? LoopFrame(index, capture_ns, stamp_ns)
                                                  : RenderFrame(index, capture_ns, stamp_ns);

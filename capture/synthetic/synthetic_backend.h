@@ -25,7 +25,11 @@
 //   fault_file   path of a file listing camera ids (whitespace-separated) that are unplugged
 //                now: a listed camera's NextFrame() answers kUnavailable and Open() refuses it,
 //                until its id leaves the file (read at most every 100 ms; no file = none). Tests,
-//                tools/kill_test.sh and the flapping benchmark pull cameras out this way.
+//                tools/kill_test.sh and the flapping benchmark pull cameras out this way. A line
+//                `bump <id> <yaw_deg|pitch_deg|roll_deg> <angle> [...]` turns that camera about
+//                its own centre (yaw about its y axis, pitch x, roll z; applied in that order)
+//                while the line is there: its frames are rendered from the turned pose (a bumped
+//                camera, for the pose watch). A malformed bump line is ignored with a warning.
 //
 // Frame k of a free-running camera is exposed at k / frame_rate_hz + offset (+ jitter) on the
 // shared clock and carries sequence k, so all cameras give the same sequence number to the same
@@ -38,6 +42,7 @@
 // n / frame_rate_hz for the n-th trigger (simulated clock): trigger every camera once per instant.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -90,6 +95,9 @@ class SyntheticWorld {
   void SetFaultFile(std::string path) { fault_file_ = std::move(path); }
   const std::string& fault_file() const { return fault_file_; }
   bool Unplugged(const std::string& camera_id);
+  // The turn of `camera_id` by the fault file's bump line now (identity without one), to apply
+  // as turned_cam_from_world = bump * cam_from_world.
+  Eigen::Quaterniond Bump(const std::string& camera_id);
 
  private:
   SyntheticRoom room_;
@@ -104,6 +112,9 @@ class SyntheticWorld {
   std::set<int> open_;
   std::string fault_file_;
   std::set<std::string> unplugged_;  // Under mutex_: the fault file's ids at the last read.
+  std::map<std::string, Eigen::Quaterniond> bumps_;  // Under mutex_: its bump lines.
+  std::set<std::string> warned_;                     // Under mutex_: malformed lines told.
+  void ReadFaultsLocked();
   std::chrono::steady_clock::time_point fault_read_;
 };
 
@@ -161,6 +172,7 @@ class SyntheticFrameSource : public FrameSource {
   TriggerMode trigger_ = TriggerMode::kFreeRun;
   int buffer_count_ = 8;
   std::unique_ptr<CameraRenderer> renderer_;
+  Eigen::Quaterniond bump_ = Eigen::Quaterniond::Identity();  // The renderer's turn.
   bool started_ = false;
   uint64_t next_index_ = 0;  // Free run: the next frame index to expose.
   FrameTruth last_truth_;

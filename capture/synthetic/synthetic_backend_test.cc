@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // Tests of the synthetic backend through the registry: enumerate, open, configure, start,
 // NextFrame, stop; synchronized instants across cameras, drops as sequence gaps, software
-// trigger, timeouts, the recording length, the prerendered image loop, bad options, and a camera
-// unplugged through the fault file that a CaptureGroup reopens when it comes back.
+// trigger, timeouts, the recording length, the prerendered image loop, bad options, a camera
+// unplugged through the fault file that a CaptureGroup reopens when it comes back, and a camera
+// turned by the fault file's bump line.
 #include "capture/synthetic/synthetic_backend.h"
 
 #include <gtest/gtest.h>
@@ -10,6 +11,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <set>
@@ -17,6 +19,7 @@
 
 #include "capture/capture_group.h"
 #include "capture/frame_source.h"
+#include "solver/math/constants.h"
 
 namespace plumb::synthetic {
 namespace {
@@ -422,6 +425,60 @@ bool WaitFor(double seconds, F done) {
 // A camera pulled out mid-stream (listed in the fault file): its grab thread reports it lost,
 // with since when, the other cameras keep delivering, reopening is retried with backoff while it
 // is away, and once it is back (removed from the file) it delivers frames again.
+// `bump cam1 yaw_deg 2` in the fault file turns cam1 about its centre from its next frame on: its
+// beads move right by about f tan(2 deg) (yaw is about the camera's y axis; off the axis a
+// little more, up to f (tan(28) - tan(26)) at the edge of this 330 px lens), barely vertically;
+// the other cameras are unchanged, a malformed bump line is ignored (and unplugs nobody), and
+// without the line the camera is back where it was.
+TEST(SyntheticBackendTest, BumpLineTurnsTheCameraFromItsNextFrame) {
+  const std::string faults =
+      ::testing::TempDir() + "/synthetic_bump_" + std::to_string(::getpid()) + ".txt";
+  std::ofstream(faults) << "bump cam1 yaw_deg 2\nbump cam2 sideways 3\n";
+  auto plain = MakeBackend({{"room", SmallRoom(0.0)}});
+  auto bumped = MakeBackend({{"room", SmallRoom(0.0)}, {"fault_file", faults}});
+  std::vector<std::unique_ptr<FrameSource>> a, b;
+  for (const char* id : {"cam0", "cam1", "cam2"}) {
+    for (auto* pair : {&a, &b}) {
+      auto source = (pair == &a ? plain : bumped)->Open(id);
+      ASSERT_TRUE(source.ok()) << id << ": " << source.status().ToString();
+      ASSERT_TRUE((*source)->Start().ok());
+      pair->push_back(std::move(source).value());
+    }
+  }
+  const double shift = 330.0 * std::tan(2.0 * kDegToRad);  // 11.5 px.
+  // Frame by frame, each camera of both worlds; the beads' truth of the frame delivered.
+  auto compare = [&](bool expect_turned) {
+    int compared = 0;
+    for (size_t c = 0; c < 3; ++c) {
+      ASSERT_TRUE(a[c]->NextFrame(milliseconds(1000)).ok());
+      StatusOr<Frame> f = b[c]->NextFrame(milliseconds(1000));
+      ASSERT_TRUE(f.ok()) << c << ": " << f.status().ToString();  // Not unplugged.
+      const auto& ta = static_cast<SyntheticFrameSource*>(a[c].get())->last_truth().beads;
+      const auto& tb = static_cast<SyntheticFrameSource*>(b[c].get())->last_truth().beads;
+      ASSERT_EQ(ta.size(), tb.size());
+      for (size_t i = 0; i < ta.size(); ++i) {
+        if (!ta[i].projectable || !tb[i].projectable) continue;
+        const Eigen::Vector2d d = tb[i].uv - ta[i].uv;
+        if (c == 1 && expect_turned) {
+          EXPECT_GT(d.x(), 0.95 * shift) << "bead " << i;
+          EXPECT_LT(d.x(), 1.35 * shift) << "bead " << i;
+          EXPECT_LT(std::abs(d.y()), 3.0) << "bead " << i;
+          ++compared;
+        } else {
+          EXPECT_LT(d.norm(), 1e-9) << "camera " << c << ", bead " << i;
+        }
+      }
+    }
+    if (expect_turned) {
+      EXPECT_GT(compared, 0);
+    }
+  };
+  for (int k = 0; k < 3; ++k) compare(true);
+  std::ofstream(faults) << "\n";  // Back: read again after 100 ms.
+  std::this_thread::sleep_for(milliseconds(150));
+  compare(false);
+}
+
 TEST(SyntheticBackendTest, UnpluggedCameraIsReopenedWhenItComesBack) {
   const std::string faults =
       ::testing::TempDir() + "/synthetic_faults_" + std::to_string(::getpid()) + ".txt";
