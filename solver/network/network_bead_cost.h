@@ -231,10 +231,27 @@ inline Eigen::Vector3d MovedDirection(const Eigen::Vector3d& d, const double* mo
   return n;
 }
 
+// A free wand's origin at tau seconds from the instant's reference time under the
+// continuous-time model: o + v tau + a tau^2 / 2. `motion` holds v then a. Optionally
+// d origin / d tau.
+inline Eigen::Vector3d MovedOrigin(const Eigen::Vector3d& o, const double* motion, double tau,
+                                   Eigen::Vector3d* d_tau) {
+  const Eigen::Map<const Eigen::Vector3d> v(motion), a(motion + 3);
+  if (d_tau != nullptr) *d_tau = v + tau * a;
+  return o + tau * v + (0.5 * tau * tau) * a;
+}
+
+// Numbers of an instant's motion under the continuous-time model: the direction's velocity and
+// acceleration, then (a free wand only) its origin's velocity and acceleration.
+constexpr int kMotionSize = 12;
+constexpr int kMotionOrigin = 6;
+
 // The beads of one camera at one instant under the continuous-time model: four parameter blocks
 // (camera[17], fixed_point_in_world[3], direction[3] at the instant's reference time, and the
-// camera's time block [kTimeBlockSize]). The instant's motion (6 numbers: velocity, acceleration)
-// is read from `motion` at every evaluation and held constant by the solve (the bundle refits it
+// camera's time block [kTimeBlockSize]), or for a free wand three (camera[17], instant[6] = the
+// wand's origin then its direction at the reference time, time block). The instant's motion
+// (kMotionSize numbers: the direction's velocity and acceleration, then the wand origin's) is
+// read from `motion` at every evaluation and held constant by the solve (the bundle refits it
 // between solves). Each bead carries its stamp's delay from the reference time, seconds, and its
 // observed image row.
 class NetworkTimedViewCost final : public ceres::CostFunction {
@@ -247,10 +264,15 @@ class NetworkTimedViewCost final : public ceres::CostFunction {
     bool enabled = true;
   };
 
-  NetworkTimedViewCost(std::vector<Bead> beads, const double* motion)
-      : beads_(std::move(beads)), motion_(motion) {
+  // `motion`: 6 numbers (direction), kMotionSize for a free wand.
+  NetworkTimedViewCost(std::vector<Bead> beads, const double* motion, bool free_wand = false)
+      : beads_(std::move(beads)), motion_(motion), free_wand_(free_wand) {
     set_num_residuals(2 * static_cast<int>(beads_.size()));
-    mutable_parameter_block_sizes()->assign({kCameraBlockSize, 3, 3, kTimeBlockSize});
+    if (free_wand_) {
+      mutable_parameter_block_sizes()->assign({kCameraBlockSize, 6, kTimeBlockSize});
+    } else {
+      mutable_parameter_block_sizes()->assign({kCameraBlockSize, 3, 3, kTimeBlockSize});
+    }
   }
 
   int NumBeads() const { return static_cast<int>(beads_.size()); }
@@ -261,22 +283,24 @@ class NetworkTimedViewCost final : public ceres::CostFunction {
     const double* camera = parameters[0];
     const double* q = camera + kCameraBlockRotation;  // x y z w
     const double* t = camera + kCameraBlockTranslation;
-    const Eigen::Map<const Eigen::Vector3d> fixed_point(parameters[1]);
-    const Eigen::Map<const Eigen::Vector3d> direction(parameters[2]);
-    const double* time = parameters[3];
+    const Eigen::Map<const Eigen::Vector3d> origin(parameters[1]);
+    const Eigen::Map<const Eigen::Vector3d> direction(free_wand_ ? parameters[1] + 3
+                                                                 : parameters[2]);
+    const int time_block = free_wand_ ? 2 : 3;
+    const double* time = parameters[time_block];
     const Eigen::Matrix3d r = Eigen::Map<const Eigen::Quaterniond>(q).toRotationMatrix();
     const Eigen::Vector3d translation(t[0], t[1], t[2]), v(q[0], q[1], q[2]);
     const bool need = jacobians != nullptr;
-    static constexpr int kSizes[4] = {kCameraBlockSize, 3, 3, kTimeBlockSize};
+    const std::vector<int32_t>& sizes = parameter_block_sizes();
     for (int k = 0; k < NumBeads(); ++k) {
       const Bead& b = beads_[k];
       double* res = residuals + 2 * k;
       if (!b.enabled) {
         res[0] = res[1] = 0.0;
-        for (int blk = 0; need && blk < 4; ++blk) {
+        for (size_t blk = 0; need && blk < sizes.size(); ++blk) {
           if (jacobians[blk] == nullptr) continue;
-          std::fill(jacobians[blk] + 2 * k * kSizes[blk],
-                    jacobians[blk] + 2 * (k + 1) * kSizes[blk], 0.0);
+          std::fill(jacobians[blk] + 2 * k * sizes[blk], jacobians[blk] + 2 * (k + 1) * sizes[blk],
+                    0.0);
         }
         continue;
       }
@@ -285,10 +309,13 @@ class NetworkTimedViewCost final : public ceres::CostFunction {
           b.timed ? b.stamp_delay_s + kTimeOffsetUnitS * time[0] + kLineDelayUnitS * time[1] * row
                   : 0.0;
       Eigen::Matrix3d d_dir;
-      Eigen::Vector3d d_tau;
+      Eigen::Vector3d d_tau, d_tau_origin = Eigen::Vector3d::Zero();
       const Eigen::Vector3d n =
           MovedDirection(direction, motion_, tau, need ? &d_dir : nullptr, need ? &d_tau : nullptr);
-      const Eigen::Vector3d bead = fixed_point + b.distance_m * n;
+      const Eigen::Vector3d start =
+          free_wand_ ? MovedOrigin(origin, motion_ + kMotionOrigin, tau, &d_tau_origin)
+                     : Eigen::Vector3d(origin);
+      const Eigen::Vector3d bead = start + b.distance_m * n;
       const Eigen::Vector3d point_in_cam = r * bead + translation;
       Eigen::Matrix<double, 2, 5, Eigen::RowMajor> d_intr, d_dist;
       Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
@@ -306,17 +333,26 @@ class NetworkTimedViewCost final : public ceres::CostFunction {
                             jacobians[0] + 2 * k * kCameraBlockSize);
       }
       const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_bead = d_point * r;
-      if (jacobians[1] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians[1] + 6 * k) = d_bead;
+      const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_n = b.distance_m * d_bead * d_dir;
+      if (free_wand_) {
+        if (jacobians[1] != nullptr) {
+          Eigen::Map<Eigen::Matrix<double, 2, 6, Eigen::RowMajor>> j(jacobians[1] + 12 * k);
+          j.leftCols<3>() = d_bead;
+          j.rightCols<3>() = d_n;
+        }
+      } else {
+        if (jacobians[1] != nullptr) {
+          Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians[1] + 6 * k) = d_bead;
+        }
+        if (jacobians[2] != nullptr) {
+          Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians[2] + 6 * k) = d_n;
+        }
       }
-      if (jacobians[2] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>>(jacobians[2] + 6 * k) =
-            b.distance_m * d_bead * d_dir;
-      }
-      if (jacobians[3] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 2, 2, Eigen::RowMajor>> j(jacobians[3] + 4 * k);
+      if (jacobians[time_block] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 2, 2, Eigen::RowMajor>> j(jacobians[time_block] + 4 * k);
         const Eigen::Vector2d per_s =
-            b.timed ? Eigen::Vector2d(b.distance_m * d_bead * d_tau) : Eigen::Vector2d::Zero();
+            b.timed ? Eigen::Vector2d(d_bead * (b.distance_m * d_tau + d_tau_origin))
+                    : Eigen::Vector2d::Zero();
         j.col(0) = kTimeOffsetUnitS * per_s;
         j.col(1) = (kLineDelayUnitS * row) * per_s;
       }
@@ -326,7 +362,8 @@ class NetworkTimedViewCost final : public ceres::CostFunction {
 
  private:
   std::vector<Bead> beads_;
-  const double* motion_;  // Not owned: the instant's velocity and acceleration.
+  const double* motion_;  // Not owned: the instant's motion (see the constructor).
+  bool free_wand_;
 };
 
 }  // namespace plumb

@@ -39,9 +39,9 @@ struct ParameterBlocks {
   // Free wand instants: the origin then the direction (their `direction` entry is unused).
   std::vector<std::array<double, 6>> wand;
   // Continuous-time model: per camera [offset ms, line delay us/row]; per instant its motion
-  // (velocity, acceleration: data the costs read, not parameters).
+  // (kMotionSize numbers, NetworkTimedViewCost: data the costs read, not parameters).
   std::vector<std::array<double, kTimeBlockSize>> time;
-  std::vector<std::array<double, 6>> motion;
+  std::vector<std::array<double, kMotionSize>> motion;
 
   explicit ParameterBlocks(const BundleProblem& p) {
     const size_t nc = p.cameras.size();
@@ -76,12 +76,7 @@ struct ParameterBlocks {
   }
 
   void LoadMotion(const BundleProblem& p) {
-    for (size_t i = 0; i < p.instants.size(); ++i) {
-      for (int k = 0; k < 3; ++k) {
-        motion[i][k] = p.instants[i].velocity[k];
-        motion[i][3 + k] = p.instants[i].acceleration[k];
-      }
-    }
+    for (size_t i = 0; i < p.instants.size(); ++i) motion[i] = p.instants[i].Motion();
   }
 
   // The directions (and the wand instants' origins) of `p`.
@@ -300,11 +295,17 @@ class CeresBundle {
                            timed ? static_cast<double>(o.time_ns - reference) * 1e-9 : 0.0, timed,
                            o.inlier});
         }
-        auto* cost = new NetworkTimedViewCost(std::move(beads), blocks->motion[i].data());
-        // SetUpContinuousTime refuses wand instants with stamps; unstamped ones would be here.
-        ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
-                                 blocks->fixed_point[h].data(), blocks->direction[i].data(),
-                                 blocks->time[c].data());
+        const bool free_wand = problem.InstantIsFree(i);
+        auto* cost =
+            new NetworkTimedViewCost(std::move(beads), blocks->motion[i].data(), free_wand);
+        if (free_wand) {
+          ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                                   blocks->wand[i].data(), blocks->time[c].data());
+        } else {
+          ceres_->AddResidualBlock(cost, loss_.get(), blocks->camera[c].data(),
+                                   blocks->fixed_point[h].data(), blocks->direction[i].data(),
+                                   blocks->time[c].data());
+        }
         views_.push_back({nullptr, cost, std::move(members)});
       } else {
         std::vector<NetworkViewCost::Bead> beads;
@@ -473,12 +474,9 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
   for (size_t c = 0; c < problem->cameras.size(); ++c) {
     rotations[c] = problem->cameras[c].cam_from_world.RotationMatrix();
   }
-  std::vector<std::array<double, 6>> motion(ni);
-  for (int i = 0; i < ni && problem->continuous_time; ++i) {
-    const BundleInstant& in = problem->instants[i];
-    motion[i] = {in.velocity.x(),     in.velocity.y(),     in.velocity.z(),
-                 in.acceleration.x(), in.acceleration.y(), in.acceleration.z()};
-  }
+  std::vector<std::array<double, kMotionSize>> motion(ni);
+  for (int i = 0; i < ni && problem->continuous_time; ++i)
+    motion[i] = problem->instants[i].Motion();
   auto work = [&](int begin, int end) {
     for (int i = begin; i < end; ++i) {
       if (by_instant[i].empty()) continue;
@@ -488,7 +486,6 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
       const int nu = free_wand ? 5 : 2;
       for (int it = 0; it < iterations; ++it) {
         const Eigen::Vector3d n = in.direction;
-        const Eigen::Vector3d fp = problem->OriginOf(i);
         Eigen::Vector3d b1, b2;
         TangentBasis(n, &b1, &b2);
         Eigen::Matrix<double, 3, 2> tangent;
@@ -499,16 +496,16 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
           const BundleObservation& o = problem->observations[j];
           const BundleCamera& cam = problem->cameras[o.camera];
           const double d = problem->bead_distances_m[o.bead];
-          // Continuous time: the direction at the observation's time (the instant's motion and
-          // the camera's offset held), else the instant's.
+          // Continuous time: the direction (and a wand's origin) at the observation's time (the
+          // instant's motion and the camera's offset held), else the instant's.
           Eigen::Matrix3d d_dir = Eigen::Matrix3d::Identity();
           const Eigen::Vector3d seen =
               problem->continuous_time
                   ? MovedDirection(n, motion[i].data(), problem->ObservationDelay(o), &d_dir,
                                    nullptr)
                   : n;
-          const Eigen::Vector3d x =
-              rotations[o.camera] * (fp + d * seen) + cam.cam_from_world.translation;
+          const Eigen::Vector3d x = rotations[o.camera] * (problem->OriginAt(o) + d * seen) +
+                                    cam.cam_from_world.translation;
           const auto intr = cam.intrinsics.IntrinsicParams();
           double pixel[2];
           Eigen::Matrix<double, 2, 3, Eigen::RowMajor> d_point;
@@ -667,7 +664,9 @@ int HoldUnconstrainedTimes(int min_timed_beads, BundleProblem* problem) {
   for (const BundleObservation& o : problem->observations) {
     const BundleInstant& in = problem->instants[o.instant];
     if (!o.inlier || o.time_ns < 0 || in.reference_time_ns < 0) continue;
-    if (in.velocity.squaredNorm() > 0.0) ++timed[o.camera];
+    if (in.velocity.squaredNorm() > 0.0 || in.origin_velocity.squaredNorm() > 0.0) {
+      ++timed[o.camera];
+    }
   }
   int free = 0;
   for (size_t c = 0; c < problem->cameras.size(); ++c) {
@@ -960,6 +959,19 @@ StatusOr<int> MotionRounds(const NetworkBundleOptions& options, BundlePasses* pa
 
 }  // namespace
 
+static_assert(kMotionSize == 12, "BundleInstant::Motion has the layout of the timed cost");
+
+std::array<double, 12> BundleInstant::Motion() const {
+  std::array<double, kMotionSize> m{};
+  for (int k = 0; k < 3; ++k) {
+    m[k] = velocity[k];
+    m[3 + k] = acceleration[k];
+    m[kMotionOrigin + k] = origin_velocity[k];
+    m[kMotionOrigin + 3 + k] = origin_acceleration[k];
+  }
+  return m;
+}
+
 int BundleParameterization::NumFreeCameraParams() const {
   int n = (estimate_intrinsics ? 4 : 0) + (estimate_skew ? 1 : 0);
   for (bool b : estimate_distortion) n += b ? 1 : 0;
@@ -1015,7 +1027,8 @@ Status BundleProblem::Check() const {
       }
     }
     for (const BundleInstant& in : instants) {
-      if (!in.velocity.allFinite() || !in.acceleration.allFinite()) {
+      if (!in.velocity.allFinite() || !in.acceleration.allFinite() ||
+          !in.origin_velocity.allFinite() || !in.origin_acceleration.allFinite()) {
         return InvalidArgument("bundle: instant " + std::to_string(in.id.value()) +
                                " has a non-finite motion");
       }
@@ -1046,8 +1059,7 @@ bool BundleProblem::AnyFixed() const {
 bool BundleProblem::Residual(const BundleObservation& obs, Eigen::Vector2d* residual) const {
   const BundleCamera& cam = cameras[obs.camera];
   if (!cam.active) return false;
-  const Eigen::Vector3d bead =
-      OriginOf(obs.instant) + bead_distances_m[obs.bead] * DirectionAt(obs);
+  const Eigen::Vector3d bead = OriginAt(obs) + bead_distances_m[obs.bead] * DirectionAt(obs);
   Eigen::Vector2d pixel;
   if (!cam.intrinsics.Project(cam.cam_from_world * bead, &pixel)) return false;
   *residual = pixel - obs.uv;
@@ -1073,9 +1085,17 @@ double BundleProblem::ObservationDelay(const BundleObservation& obs) const {
 Eigen::Vector3d BundleProblem::DirectionAt(const BundleObservation& obs) const {
   const BundleInstant& in = instants[obs.instant];
   if (!continuous_time) return in.direction;
-  const double motion[6] = {in.velocity.x(),     in.velocity.y(),     in.velocity.z(),
-                            in.acceleration.x(), in.acceleration.y(), in.acceleration.z()};
-  return MovedDirection(in.direction, motion, ObservationDelay(obs), nullptr, nullptr);
+  return MovedDirection(in.direction, in.Motion().data(), ObservationDelay(obs), nullptr, nullptr);
+}
+
+Eigen::Vector3d BundleProblem::OriginAt(const BundleObservation& obs,
+                                        Eigen::Vector3d* d_tau) const {
+  const BundleInstant& in = instants[obs.instant];
+  if (!continuous_time || !IsFree(in.hanging)) {
+    if (d_tau != nullptr) d_tau->setZero();
+    return OriginOf(obs.instant);
+  }
+  return MovedOrigin(in.origin, in.Motion().data() + kMotionOrigin, ObservationDelay(obs), d_tau);
 }
 
 BundleProblem BundleProblemFromDataset(const Dataset& dataset) {
@@ -1189,14 +1209,6 @@ StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProbl
   problem->continuous_time = false;
   problem->time_reference_camera = -1;
   if (num_stamped < 2) return false;
-  if (problem->AnyFree()) {
-    return Unimplemented(
-        "motion: free with free-running cameras is not supported yet (the observations carry "
-        "timestamps from " +
-        std::to_string(num_stamped) +
-        " cameras, which plumb models only for a string with a fixed point); if the cameras are "
-        "triggered (synchronized), solve with --synchronized, or drop the time_ns column");
-  }
   PLUMB_RETURN_IF_ERROR(CheckStamps(rig, *problem));
   problem->continuous_time = true;
   SetReferenceTimes(problem);
@@ -1225,6 +1237,8 @@ int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
     BundleInstant& in = problem->instants[i];
     in.velocity.setZero();
     in.acceleration.setZero();
+    in.origin_velocity.setZero();
+    in.origin_acceleration.setZero();
     if (observed[i] && in.reference_time_ns >= 0)
       by_hanging[in.hanging].push_back(static_cast<int>(i));
   }
@@ -1259,18 +1273,25 @@ int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
         if (hi == hi_run) lo = hi - size;
       }
       BundleInstant& in = problem->instants[list[k]];
-      Eigen::MatrixXd a(hi - lo, 3), b(hi - lo, 3);
+      // A free wand's origin moves too: its quadratic is fitted alongside the direction's.
+      const bool free_wand = problem->IsFree(hanging);
+      Eigen::MatrixXd a(hi - lo, 3), b(hi - lo, free_wand ? 6 : 3);
       for (int m = lo; m < hi; ++m) {
         const BundleInstant& other = problem->instants[list[m]];
         const double tau =
             static_cast<double>(other.reference_time_ns - in.reference_time_ns) * 1e-9;
         a.row(m - lo) << 1.0, tau, 0.5 * tau * tau;
-        b.row(m - lo) = other.direction.transpose();
+        b.row(m - lo).head<3>() = other.direction.transpose();
+        if (free_wand) b.row(m - lo).tail<3>() = other.origin.transpose();
       }
       const Eigen::MatrixXd coef = a.colPivHouseholderQr().solve(b);
       if (!coef.allFinite()) continue;
-      in.velocity = coef.row(1).transpose();
-      in.acceleration = coef.row(2).transpose();
+      in.velocity = coef.row(1).head<3>().transpose();
+      in.acceleration = coef.row(2).head<3>().transpose();
+      if (free_wand) {
+        in.origin_velocity = coef.row(1).tail<3>().transpose();
+        in.origin_acceleration = coef.row(2).tail<3>().transpose();
+      }
       ++moving;
     }
   }

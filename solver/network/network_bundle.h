@@ -19,7 +19,10 @@
 // string swinging from a fixed point, each instant has its own origin (the wand's point at
 // distance 0) and direction; the bead positions are origin + d_k direction. The instant's origin
 // and direction are one parameter block (3 + 2 degrees of freedom), eliminated by the Schur
-// complement like a direction. The continuous-time model does not cover wand instants.
+// complement like a direction. Under the continuous-time model the origin moves like the
+// direction: the origin at t is o_i + v_i tau + a_i tau^2 / 2, the origin's velocity v_i and
+// acceleration a_i held during a solve and refitted with the direction's from the neighbouring
+// instants of the same hanging, so that the wand's instants constrain the offsets too.
 //
 // Frames. The bundle works in a "bundle frame" of the caller's choice (usually the gauge
 // camera's frame: its pose is the identity); `cam_from_world` below means cam_from_bundle. The
@@ -91,6 +94,14 @@ struct BundleInstant {
   int64_t reference_time_ns = -1;
   Eigen::Vector3d velocity{0.0, 0.0, 0.0};
   Eigen::Vector3d acceleration{0.0, 0.0, 0.0};
+  // Continuous-time model, free wand only: the origin's velocity and acceleration, m/s and
+  // m/s^2 (`origin` is at reference_time_ns).
+  Eigen::Vector3d origin_velocity{0.0, 0.0, 0.0};
+  Eigen::Vector3d origin_acceleration{0.0, 0.0, 0.0};
+
+  // velocity, acceleration, origin_velocity, origin_acceleration: the motion layout of
+  // NetworkTimedViewCost (network_bead_cost.h).
+  std::array<double, 12> Motion() const;
 };
 
 // The state of the bundle: parameters (updated in place by SolveNetworkBundle) and data.
@@ -135,6 +146,10 @@ struct BundleProblem {
   // The string direction at the observation's time (unit; the instant's direction when the
   // model is off).
   Eigen::Vector3d DirectionAt(const BundleObservation& obs) const;
+  // Where distance 0 is at the observation's time: OriginOf, moved by a free wand's origin
+  // motion under the continuous-time model; `d_tau` (optional) gets its derivative with respect
+  // to the observation's delay, m/s (zero for a fixed point).
+  Eigen::Vector3d OriginAt(const BundleObservation& obs, Eigen::Vector3d* d_tau = nullptr) const;
 };
 
 // Sets up the continuous-time model on a problem from the dataset's rig: on when at least two
@@ -146,10 +161,10 @@ struct BundleProblem {
 // stamps that repeat or go backwards within a camera (naming the instants).
 StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProblem* problem);
 
-// Fits every instant's velocity and acceleration from the directions of its neighbours in time
-// in the same hanging (a least-squares quadratic over `window` instants centred on it, the
-// observed ones, none farther than max_gap_s from the next); an instant without such neighbours
-// gets zeros (static). Returns how many instants got a motion.
+// Fits every instant's velocity and acceleration from the directions (and a free wand's origins)
+// of its neighbours in time in the same hanging (a least-squares quadratic over `window` instants
+// centred on it, the observed ones, none farther than max_gap_s from the next); an instant
+// without such neighbours gets zeros (static). Returns how many instants got a motion.
 int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem);
 
 // The data of a dataset laid out for the bundle: one BundleCamera per rig camera (identity pose,

@@ -344,30 +344,14 @@ TEST(NetworkCalibrateWand, FreeWandMeetsItsReportedUncertainty) {
   EXPECT_NE(r->calibration.world_frame.find("the frame of camera 'cam0'"), std::string::npos)
       << r->calibration.world_frame;
   EXPECT_TRUE(r->calibration.suggested_hangings.empty());
-  const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0);
-  const BundleProblem est = testing::InGaugeFrame(r->problem, 0);
-  double pose_z2 = 0.0, all_z2 = 0.0;
-  int pose_n = 0, all_n = 0;
-  for (int c = 0; c < 4; ++c) {
-    ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
-    const auto e = testing::CameraErrors(est.cameras[c], truth.cameras[c]);
-    for (int k = 0; k < kNumCameraParams; ++k) {
-      const double sd = r->covariance.StdDev(c, k);
-      if (!(sd > 0.0)) continue;
-      const double z = e[k] / sd;
-      EXPECT_LT(std::abs(z), 4.5) << "camera " << c << " " << CameraParamName(k) << " error "
-                                  << e[k] << " sd " << sd;
-      all_z2 += z * z;
-      ++all_n;
-      if (k >= kParamRx) {
-        pose_z2 += z * z;
-        ++pose_n;
-      }
-    }
-  }
-  ASSERT_EQ(pose_n, 18);  // Camera 0 is the gauge.
-  EXPECT_LE(pose_z2 / pose_n, 2.0);
-  EXPECT_LE(all_z2 / all_n, 2.0);
+  for (int c = 0; c < 4; ++c) ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
+  const testing::Z2Summary z =
+      testing::WandZ2(testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0),
+                      testing::InGaugeFrame(r->problem, 0), r->covariance);
+  EXPECT_LT(z.worst_abs_z, 4.5) << z.worst;
+  ASSERT_EQ(z.pose_n, 18);  // Camera 0 is the gauge.
+  EXPECT_LE(z.pose_mean_z2, 2.0);
+  EXPECT_LE(z.mean_z2, 2.0);
   // The metric scale from the bead distances: the rms px is the noise.
   EXPECT_NEAR(r->calibration.rms_px, 0.3 * std::sqrt(2.0), 0.1);
 }

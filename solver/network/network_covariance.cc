@@ -52,15 +52,14 @@ void DirectionAndTimeJacobians(const BundleProblem& p, const BundleObservation& 
     return;
   }
   const BundleInstant& in = p.instants[o.instant];
-  const double motion[6] = {in.velocity.x(),     in.velocity.y(),     in.velocity.z(),
-                            in.acceleration.x(), in.acceleration.y(), in.acceleration.z()};
   Eigen::Matrix3d d_dir;
-  Eigen::Vector3d d_tau;
-  MovedDirection(in.direction, motion, p.ObservationDelay(o), &d_dir, &d_tau);
+  Eigen::Vector3d d_tau, d_tau_origin;  // A free wand's origin moves too.
+  MovedDirection(in.direction, in.Motion().data(), p.ObservationDelay(o), &d_dir, &d_tau);
+  p.OriginAt(o, &d_tau_origin);
   j_e->leftCols<2>() = d * j_bead * d_dir * tangent;
   const bool timed = o.time_ns >= 0 && in.reference_time_ns >= 0;
   const Eigen::Vector2d per_ns =
-      timed ? Eigen::Vector2d(1e-9 * d * j_bead * d_tau) : Eigen::Vector2d::Zero();
+      timed ? Eigen::Vector2d(1e-9 * j_bead * (d * d_tau + d_tau_origin)) : Eigen::Vector2d::Zero();
   j_time->col(0) = per_ns;
   j_time->col(1) = o.uv.y() * per_ns;
 }
@@ -134,7 +133,6 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
     const bool free_wand = p.IsFree(in.hanging);
     const int ne = free_wand ? kMaxInstantParams : 2;  // Eliminated parameters.
     const int fp_offset = free_wand ? -1 : kNumCameraParams * nc + 3 * in.hanging;
-    const Eigen::Vector3d& fp = p.OriginOf(i);
     Eigen::Vector3d b1, b2;
     TangentBasis(in.direction, &b1, &b2);
     Eigen::Matrix<double, 3, 2> tangent;
@@ -149,7 +147,7 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       const BundleObservation& o = p.observations[j];
       const BundleCamera& cam = p.cameras[o.camera];
       const double d = p.bead_distances_m[o.bead];
-      const Eigen::Vector3d bead = fp + d * p.DirectionAt(o);
+      const Eigen::Vector3d bead = p.OriginAt(o) + d * p.DirectionAt(o);
       const Eigen::Matrix3d r = cam.cam_from_world.RotationMatrix();
       const Eigen::Vector3d rotated = r * bead;
       const Eigen::Vector3d x_cam = rotated + cam.cam_from_world.translation;
@@ -206,6 +204,9 @@ void AccumulateInstants(const BundleProblem& p, const std::vector<std::vector<in
       for (const View& view : views) {
         z.block<kNumCameraParams, kMaxInstantParams>(kNumCameraParams * view.camera, col) =
             view.w * l;
+        if (p.continuous_time) {
+          z.block<2, kMaxInstantParams>(TimeOffset(p, view.camera), col) = view.wt * l;
+        }
       }
     } else {
       const Eigen::Matrix2d l = InverseSqrt(Eigen::Matrix2d(v.topLeftCorner<2, 2>()));

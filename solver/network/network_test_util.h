@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -38,6 +39,10 @@ struct RoomSpec {
   bool free_running = false;
   int64_t latency_spread_ns = 8'000'000;
   double line_delay_ns = 0.0;
+  // A hand-held wand instead of the swinging string (one free hanging, `num_instants` over
+  // num_instants / instant_rate_hz seconds): 3 beads over 0.5 m waved through a box of
+  // +-0.35 x 0.35 x 0.25 m around [0, 0, 1.8] (room frame), WandMotionOptions' default period.
+  bool wand = false;
 };
 
 struct SimulatedRoom {
@@ -70,6 +75,15 @@ inline sim::SceneOptions SceneOptionsFor(const RoomSpec& spec) {
     so.room.timestamp_bias_spread_ns = spec.latency_spread_ns;
   }
   so.room.line_delay_ns = spec.line_delay_ns;
+  if (spec.wand) {
+    sim::HangingOptions ho;
+    ho.wand.volume_center_in_room = Eigen::Vector3d(0.0, 0.0, 1.8);
+    ho.wand.volume_half_size_m = Eigen::Vector3d(0.35, 0.35, 0.25);
+    ho.fixed_point_in_room = ho.wand.volume_center_in_room;
+    so.hangings = {ho};
+    so.string.bead_distances_m = {0.0, 0.2, 0.5};
+    so.string.hanging_motions = {StringMotion::kFree};
+  }
   so.SetNumInstantsPerHanging(spec.num_instants / spec.num_hangings);
   if (spec.planar) so.motion.mode = sim::MotionMode::kPlanar;
   return so;
@@ -143,20 +157,64 @@ inline std::array<double, kNumCameraParams> CameraErrors(const BundleCamera& est
   return e;
 }
 
-// Normalised errors (error / sd) of every parameter the bound covers (sd > 0).
-inline std::vector<double> NormalizedErrors(const BundleProblem& est_gauge,
-                                            const BundleProblem& truth_gauge,
-                                            const NetworkCovariance& bound) {
-  std::vector<double> z;
+// Calls fn(camera, parameter, error, sd) for every parameter of every active camera that the
+// bound covers (sd > 0); both problems in the same gauge frame.
+template <typename Fn>
+void ForEachBoundedError(const BundleProblem& est_gauge, const BundleProblem& truth_gauge,
+                         const NetworkCovariance& bound, Fn fn) {
   for (size_t c = 0; c < est_gauge.cameras.size(); ++c) {
     if (!est_gauge.cameras[c].active) continue;
     const auto e = CameraErrors(est_gauge.cameras[c], truth_gauge.cameras[c]);
     for (int k = 0; k < kNumCameraParams; ++k) {
       const double sd = bound.StdDev(static_cast<int>(c), k);
-      if (sd > 0.0) z.push_back(e[k] / sd);
+      if (sd > 0.0) fn(static_cast<int>(c), k, e[k], sd);
     }
   }
+}
+
+// Normalised errors (error / sd) of every parameter the bound covers (sd > 0).
+inline std::vector<double> NormalizedErrors(const BundleProblem& est_gauge,
+                                            const BundleProblem& truth_gauge,
+                                            const NetworkCovariance& bound) {
+  std::vector<double> z;
+  ForEachBoundedError(est_gauge, truth_gauge, bound,
+                      [&](int, int, double e, double sd) { z.push_back(e / sd); });
   return z;
+}
+
+// The normalized errors (error / reported sd) of a calibration against the truth, summarized:
+// the mean z^2 over every covered parameter and over the pose parameters (rotation and
+// translation), their counts, and the largest |z| with the camera and parameter it belongs to.
+struct Z2Summary {
+  double mean_z2 = 0.0;
+  int n = 0;
+  double pose_mean_z2 = 0.0;
+  int pose_n = 0;
+  double worst_abs_z = 0.0;
+  std::string worst;  // "camera 2 fx error 0.31 sd 0.12".
+};
+
+// `truth` and `est` in the same gauge frame (InGaugeFrame), `covariance` the estimate's.
+inline Z2Summary WandZ2(const BundleProblem& truth, const BundleProblem& est,
+                        const NetworkCovariance& covariance) {
+  Z2Summary s;
+  ForEachBoundedError(est, truth, covariance, [&](int c, int k, double e, double sd) {
+    const double z = e / sd;
+    s.mean_z2 += z * z;
+    ++s.n;
+    if (k >= kParamRx) {
+      s.pose_mean_z2 += z * z;
+      ++s.pose_n;
+    }
+    if (std::abs(z) > s.worst_abs_z) {
+      s.worst_abs_z = std::abs(z);
+      s.worst = "camera " + std::to_string(c) + " " + CameraParamName(k) + " error " +
+                std::to_string(e) + " sd " + std::to_string(sd);
+    }
+  });
+  if (s.n > 0) s.mean_z2 /= s.n;
+  if (s.pose_n > 0) s.pose_mean_z2 /= s.pose_n;
+  return s;
 }
 
 // The cameras of a wand simulation as a BundleProblem in the room frame (no instants), for

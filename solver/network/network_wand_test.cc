@@ -5,7 +5,10 @@
 // ceiling: its fixed_points entry is unused and must not move them).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
+#include <vector>
 
 #include "solver/network/network_calibrate.h"
 #include "solver/network/network_test_util.h"
@@ -46,14 +49,104 @@ StatusOr<MixedRoom> SimulateMixedRoom(uint64_t seed) {
   return room;
 }
 
-// Triggered cameras: the scene's observations carry the trigger times, and the continuous-time
-// model does not take a wand.
+// Triggered cameras: the scene's observations carry the trigger times; these tests solve them
+// synchronized (the continuous-time tests are below).
 NetworkCalibrationOptions Options() {
   NetworkCalibrationOptions options;
   options.bundle.num_threads = 2;
   options.init.num_threads = 2;
   options.continuous_time = false;
   return options;
+}
+
+// 5 cameras film a wand (3 beads over 0.5 m) waved for 5 s at 60 fps, 0.3 px; free running:
+// random phases over a frame period and stamp latencies within +-8 ms.
+testing::RoomSpec TimedWandRoom(bool free_running) {
+  testing::RoomSpec spec;
+  spec.wand = true;
+  spec.num_cameras = 5;
+  spec.num_instants = 300;
+  spec.instant_rate_hz = 60.0;
+  spec.noise_px = 0.3;
+  spec.free_running = free_running;
+  spec.latency_spread_ns = 8'000'000;
+  spec.seed = 41;
+  return spec;
+}
+
+struct TimedWandSolve {
+  testing::SimulatedRoom room;
+  NetworkCalibrationResult result;
+  testing::Z2Summary z;
+};
+
+std::optional<TimedWandSolve> SolveTimedWand(const testing::RoomSpec& spec, bool continuous) {
+  auto room = testing::SimulateRoom(spec);
+  EXPECT_TRUE(room.ok()) << room.status().ToString();
+  if (!room.ok()) return std::nullopt;
+  NetworkCalibrationOptions options = Options();
+  options.continuous_time = continuous;
+  auto r = CalibrateNetwork(room->observations.dataset, options);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  if (!r.ok()) return std::nullopt;
+  EXPECT_TRUE(r->has_covariance);
+  const int gauge = r->gauge_camera;
+  testing::Z2Summary z = testing::WandZ2(testing::InGaugeFrame(testing::TruthProblem(*room), gauge),
+                                         testing::InGaugeFrame(r->problem, gauge), r->covariance);
+  return TimedWandSolve{std::move(*room), std::move(*r), std::move(z)};
+}
+
+// Free-running cameras filming a wand: the continuous-time model moves each wand instant's
+// centre and direction with their refitted velocities, so the clock offsets are estimated from
+// the wand alone: within 0.2 ms of the truth and 3 reported sd, and the intrinsics and poses
+// meet their reported uncertainty (mean z^2 <= 2, none beyond 4.5 sd).
+TEST(NetworkWandTime, FreeRunningCamerasGetTheirOffsetsFromTheWand) {
+  const std::optional<TimedWandSolve> s = SolveTimedWand(TimedWandRoom(true), true);
+  ASSERT_TRUE(s.has_value());
+  const BundleProblem& p = s->result.problem;
+  ASSERT_TRUE(p.continuous_time) << s->result.calibration.message;
+  ASSERT_TRUE(p.AnyFree());
+  const int reference = p.time_reference_camera;
+  ASSERT_GE(reference, 0);
+  const std::vector<double> truth = testing::TrueTimeOffsetsNs(s->room, reference);
+  double largest_true_offset = 0.0;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibration& cc = s->result.calibration.cameras[c];
+    ASSERT_TRUE(cc.calibrated) << c;
+    largest_true_offset = std::max(largest_true_offset, std::abs(truth[c]));
+    if (static_cast<int>(c) == reference) continue;
+    const double error = cc.time_offset_ns - truth[c];
+    EXPECT_LT(std::abs(error), 0.2e6) << "camera " << c << " offset " << cc.time_offset_ns;
+    ASSERT_GT(cc.time_offset_stddev_ns, 0.0) << c;
+    EXPECT_LT(std::abs(error), 3.0 * cc.time_offset_stddev_ns)
+        << "camera " << c << " error " << error << " ns, sd " << cc.time_offset_stddev_ns;
+  }
+  EXPECT_GT(largest_true_offset,
+            3e6);  // The offsets are milliseconds: the data is not synchronized.
+  EXPECT_LT(s->z.worst_abs_z, 4.5) << s->z.worst;
+  EXPECT_LE(s->z.mean_z2, 2.0) << s->result.calibration.message;
+}
+
+// The same free-running wand solved as synchronized is far from its reported uncertainty (the
+// test above can fail); synchronized wand data solved with the time model keeps the accuracy of
+// the synchronized model and finds offsets consistent with 0.
+TEST(NetworkWandTime, SynchronizedWandCostsNothingAndFreeRunningNeedsTheTimeModel) {
+  const std::optional<TimedWandSolve> wrong = SolveTimedWand(TimedWandRoom(true), false);
+  ASSERT_TRUE(wrong.has_value());
+  EXPECT_FALSE(wrong->result.problem.continuous_time);
+  EXPECT_GT(wrong->z.mean_z2, 20.0);
+
+  const std::optional<TimedWandSolve> timed = SolveTimedWand(TimedWandRoom(false), true);
+  const std::optional<TimedWandSolve> sync = SolveTimedWand(TimedWandRoom(false), false);
+  ASSERT_TRUE(timed.has_value() && sync.has_value());
+  ASSERT_TRUE(timed->result.problem.continuous_time);
+  for (const CameraCalibration& cc : timed->result.calibration.cameras) {
+    EXPECT_LT(std::abs(cc.time_offset_ns), 3.0 * std::max(cc.time_offset_stddev_ns, 1.0))
+        << cc.camera.id << " offset " << cc.time_offset_ns << " sd " << cc.time_offset_stddev_ns;
+  }
+  EXPECT_LE(timed->z.mean_z2, 2.0);
+  EXPECT_LE(sync->z.mean_z2, 2.0);
+  EXPECT_LT(timed->z.worst_abs_z, 4.5) << timed->z.worst;
 }
 
 TEST(NetworkWand, MixedDatasetTakesItsWorldFrameFromTheFixedHanging) {
@@ -77,24 +170,12 @@ TEST(NetworkWand, MixedDatasetTakesItsWorldFrameFromTheFixedHanging) {
     truth.cameras.push_back(bc);
   }
   const int gauge = r->gauge_camera;
-  const BundleProblem est = testing::InGaugeFrame(r->problem, gauge);
-  const BundleProblem true_gauge = testing::InGaugeFrame(truth, gauge);
-  double z2 = 0.0;
-  int n = 0;
-  for (int cam = 0; cam < 6; ++cam) {
-    ASSERT_TRUE(c.cameras[cam].calibrated) << cam;
-    const auto e = testing::CameraErrors(est.cameras[cam], true_gauge.cameras[cam]);
-    for (int k = 0; k < kNumCameraParams; ++k) {
-      const double sd = r->covariance.StdDev(cam, k);
-      if (!(sd > 0.0)) continue;
-      EXPECT_LT(std::abs(e[k] / sd), 4.5)
-          << "camera " << cam << " " << CameraParamName(k) << " error " << e[k] << " sd " << sd;
-      z2 += (e[k] / sd) * (e[k] / sd);
-      ++n;
-    }
-  }
-  ASSERT_GT(n, 50);
-  EXPECT_LE(z2 / n, 2.0);
+  for (int cam = 0; cam < 6; ++cam) ASSERT_TRUE(c.cameras[cam].calibrated) << cam;
+  const testing::Z2Summary z = testing::WandZ2(
+      testing::InGaugeFrame(truth, gauge), testing::InGaugeFrame(r->problem, gauge), r->covariance);
+  EXPECT_LT(z.worst_abs_z, 4.5) << z.worst;
+  ASSERT_GT(z.n, 50);
+  EXPECT_LE(z.mean_z2, 2.0);
   // The world frame itself: origin at the true fixed point, +Z up. Its vertical comes from the
   // mean direction of a 15 s swing (tenths of a degree), so the camera centres, 2-3 m away, are
   // within 1 degree's arc (5 cm) of the truth and their axes within 1 degree.
@@ -188,24 +269,13 @@ TEST(NetworkWand, WideAndNarrowLensesInitializeWithTheirOwnFocalLengths) {
   ASSERT_TRUE(r->has_covariance);
   EXPECT_EQ(r->calibration.num_instants, 300);
   EXPECT_EQ(r->calibration.num_outliers, 0);
-  const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0);
-  const BundleProblem est = testing::InGaugeFrame(r->problem, 0);
-  double z2 = 0.0;
-  int n = 0;
-  for (int c = 0; c < 4; ++c) {
-    ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
-    const auto e = testing::CameraErrors(est.cameras[c], truth.cameras[c]);
-    for (int k = 0; k < kNumCameraParams; ++k) {
-      const double sd = r->covariance.StdDev(c, k);
-      if (!(sd > 0.0)) continue;
-      EXPECT_LT(std::abs(e[k] / sd), 4.5)
-          << "camera " << c << " " << CameraParamName(k) << " error " << e[k] << " sd " << sd;
-      z2 += (e[k] / sd) * (e[k] / sd);
-      ++n;
-    }
-  }
-  ASSERT_GT(n, 30);
-  EXPECT_LE(z2 / n, 2.0);
+  for (int c = 0; c < 4; ++c) ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
+  const testing::Z2Summary z =
+      testing::WandZ2(testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0),
+                      testing::InGaugeFrame(r->problem, 0), r->covariance);
+  EXPECT_LT(z.worst_abs_z, 4.5) << z.worst;
+  ASSERT_GT(z.n, 30);
+  EXPECT_LE(z.mean_z2, 2.0);
 }
 
 }  // namespace

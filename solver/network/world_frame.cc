@@ -257,6 +257,8 @@ void TransformBundleProblem(Rigid3d to_from_bundle, BundleProblem* problem) {
     in.direction = (to_from_bundle.rotation * in.direction).normalized();
     in.velocity = to_from_bundle.rotation * in.velocity;
     in.acceleration = to_from_bundle.rotation * in.acceleration;
+    in.origin_velocity = to_from_bundle.rotation * in.origin_velocity;
+    in.origin_acceleration = to_from_bundle.rotation * in.origin_acceleration;
   }
 }
 
