@@ -239,5 +239,46 @@ TEST(NetworkTimedViewCost, GradientCheckerAcceptsTheJacobianAndZeroMotionIsStati
   for (size_t k = 0; k < r_sync.size(); ++k) EXPECT_NEAR(r_timed[k], r_sync[k], 1e-9);
 }
 
+// The continuous-time cost in the free wand's form (camera, [origin, direction], time block):
+// its Jacobians against numeric differentiation with a moving origin and direction; with the
+// origin's motion zero it equals the fixed-point form at the same numbers.
+TEST(NetworkTimedViewCost, WandFormMovesItsOriginAndItsJacobianChecks) {
+  std::mt19937 rng(9);
+  Params p = RandomParams(&rng, true, false);
+  const std::vector<NetworkViewCost::Bead> plain = Beads(4);
+  std::vector<NetworkTimedViewCost::Bead> beads;
+  for (size_t k = 0; k < plain.size(); ++k) {
+    beads.push_back(
+        {plain[k].distance_m, plain[k].observed_px, 0.003 * (k + 1.0) - 0.008, k != 1, true});
+  }
+  double motion[kMotionSize] = {0.9, -0.4, 0.3, -3.0, 1.5, 0.7, 0.6, -0.2, 0.4, 2.0, -1.0, 0.5};
+  double time[kTimeBlockSize] = {-3.5, 12.0};
+  double instant[6] = {p.fp[0], p.fp[1], p.fp[2], p.dir[0], p.dir[1], p.dir[2]};
+  NetworkTimedViewCost wand(beads, motion, /*free_wand=*/true);
+  ceres::ProductManifold<ceres::EuclideanManifold<10>, ceres::EigenQuaternionManifold,
+                         ceres::EuclideanManifold<3>>
+      camera_manifold;
+  ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>> instant_manifold;
+  std::vector<const ceres::Manifold*> manifolds = {&camera_manifold, &instant_manifold, nullptr};
+  ceres::NumericDiffOptions numeric;
+  ceres::GradientChecker checker(&wand, &manifolds, numeric);
+  ceres::GradientChecker::ProbeResults results;
+  const std::vector<double*> blocks = {p.camera, instant, time};
+  EXPECT_TRUE(checker.Probe(blocks.data(), 1e-5, &results)) << results.error_log;
+
+  // A moving origin moves the beads: the residuals differ from those of a still origin.
+  std::vector<double> r_moving(2 * beads.size()), r_still(2 * beads.size());
+  ASSERT_TRUE(wand.Evaluate(blocks.data(), r_moving.data(), nullptr));
+  for (int k = kMotionOrigin; k < kMotionSize; ++k) motion[k] = 0.0;
+  ASSERT_TRUE(wand.Evaluate(blocks.data(), r_still.data(), nullptr));
+  EXPECT_GT(std::abs(r_moving[0] - r_still[0]), 1e-3);
+  NetworkTimedViewCost fixed(beads, motion);
+  std::vector<double*> fixed_blocks = p.Blocks();
+  fixed_blocks.push_back(time);
+  std::vector<double> r_fixed(2 * beads.size());
+  ASSERT_TRUE(fixed.Evaluate(fixed_blocks.data(), r_fixed.data(), nullptr));
+  for (size_t k = 0; k < r_fixed.size(); ++k) EXPECT_NEAR(r_still[k], r_fixed[k], 1e-9) << k;
+}
+
 }  // namespace
 }  // namespace plumb

@@ -425,23 +425,27 @@ TEST(NetworkCalibrateWand, UnlinkedCamerasAreNamed) {
       << none.status().message();
 }
 
-// Timestamps from free-running cameras are not modelled for a wand: refused with the way out.
-TEST(NetworkCalibrateWand, TimestampsAreRefusedUnlessSynchronized) {
+// A wand's timestamps are taken by the continuous-time model (the wand's instants move): these
+// cameras share their stamps, so the offsets come out consistent with 0; solved synchronized the
+// same data gives the same cameras.
+TEST(NetworkCalibrateWand, TimestampsAreSolvedInTheContinuousTimeModel) {
   auto wand = sim::SimulateWand(testing::WandRoom(3, 150, 0.3, 10));
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
   Dataset timed = wand->dataset;
   for (BeadPoint& p : timed.points) p.time_ns = 1'000'000'000 + 33'000'000 * p.instant.value();
   auto r = CalibrateNetwork(timed, WandOptions());
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kUnimplemented);
-  EXPECT_NE(r.status().message().find("motion: free with free-running cameras is not supported "
-                                      "yet"),
-            std::string::npos)
-      << r.status().message();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->problem.continuous_time);
+  for (const CameraCalibration& cc : r->calibration.cameras) {
+    ASSERT_TRUE(cc.calibrated) << cc.camera.id;
+    EXPECT_LT(std::abs(cc.time_offset_ns), 3.0 * std::max(cc.time_offset_stddev_ns, 1.0))
+        << cc.camera.id << " offset " << cc.time_offset_ns << " sd " << cc.time_offset_stddev_ns;
+  }
   NetworkCalibrationOptions synchronized = WandOptions();
   synchronized.continuous_time = false;
   auto s = CalibrateNetwork(timed, synchronized);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_FALSE(s->problem.continuous_time);
 }
 
 }  // namespace

@@ -127,15 +127,18 @@ TEST(NetworkWandTime, FreeRunningCamerasGetTheirOffsetsFromTheWand) {
   EXPECT_LE(s->z.mean_z2, 2.0) << s->result.calibration.message;
 }
 
-// The same free-running wand solved as synchronized is far from its reported uncertainty (the
-// test above can fail); synchronized wand data solved with the time model keeps the accuracy of
-// the synchronized model and finds offsets consistent with 0.
-TEST(NetworkWandTime, SynchronizedWandCostsNothingAndFreeRunningNeedsTheTimeModel) {
-  const std::optional<TimedWandSolve> wrong = SolveTimedWand(TimedWandRoom(true), false);
-  ASSERT_TRUE(wrong.has_value());
-  EXPECT_FALSE(wrong->result.problem.continuous_time);
-  EXPECT_GT(wrong->z.mean_z2, 20.0);
+// The same free-running wand solved as synchronized is far from its reported uncertainty: the
+// test above can fail.
+TEST(NetworkWandTime, SynchronizedModelFailsOnAFreeRunningWand) {
+  const std::optional<TimedWandSolve> s = SolveTimedWand(TimedWandRoom(true), false);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_FALSE(s->result.problem.continuous_time);
+  EXPECT_GT(s->z.mean_z2, 20.0);
+}
 
+// A synchronized wand solved with the time model keeps the accuracy of the synchronized model
+// and finds offsets consistent with 0.
+TEST(NetworkWandTime, SynchronizedWandCostsNothingInTheTimeModel) {
   const std::optional<TimedWandSolve> timed = SolveTimedWand(TimedWandRoom(false), true);
   const std::optional<TimedWandSolve> sync = SolveTimedWand(TimedWandRoom(false), false);
   ASSERT_TRUE(timed.has_value() && sync.has_value());

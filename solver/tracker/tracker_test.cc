@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <vector>
 
 #include "solver/math/constants.h"
 #include "solver/tracker/tracker_test_util.h"
@@ -102,6 +103,50 @@ TEST(BeadTrackerTest, SwingingStringLearnsTheFixedPointAndTracks) {
   EXPECT_EQ(tracker->summary().fixed_point_learned, 1);
 }
 
+// A free wand's tracker run over frames 0..frames-1, frame f drawn from scene_at(f) with the
+// noise seed seed + f, scored against the truth: `complete` frames show every bead in the image;
+// of those, `any` got an identification, `all` every bead identified; `wrong` beads are reported
+// farther than 1 px from the true position of the index they were given.
+struct WandScore {
+  int observations = 0;
+  int complete = 0, any = 0, all = 0, wrong = 0;
+  bool fixed_point_learned = false;
+};
+
+WandScore RunWand(const std::vector<double>& distances_m,
+                  const std::function<SwingScene(int)>& scene_at, int frames, uint64_t seed) {
+  BeadString wand;
+  wand.bead_distances_m = distances_m;
+  wand.motion = StringMotion::kFree;
+  auto tracker = BeadTracker::Create(wand, TrackerOptions{});
+  EXPECT_TRUE(tracker.ok()) << tracker.status().ToString();
+  WandScore score;
+  if (!tracker.ok()) return score;
+  std::vector<BeadObservation> obs;
+  for (int f = 0; f < frames; ++f) {
+    Frame frame = scene_at(f).Draw(f).Mono8(2.0, seed + f);
+    frame.sequence = f;
+    frame.camera_id = "cam";
+    EXPECT_TRUE((*tracker)->Process(frame, &obs).ok()) << f;
+  }
+  (*tracker)->Flush(&obs);
+  score.observations = static_cast<int>(obs.size());
+  score.fixed_point_learned = (*tracker)->fixed_point_image().has_value();
+  for (const BeadObservation& o : obs) {
+    const int f = static_cast<int>(o.frame_sequence);
+    const auto truth = scene_at(f).Truth(f);
+    bool all = true;
+    for (const auto& t : truth) all &= t.second;
+    score.complete += all;
+    score.any += !o.beads.empty() && all;
+    score.all += o.beads.size() == truth.size() && all;
+    for (const DetectedBead& b : o.beads) {
+      if ((b.uv - truth[b.bead].first).norm() > 1.0) ++score.wrong;
+    }
+  }
+  return score;
+}
+
 // A free wand (string.motion: free) of three beads with unequal gaps waved through the image in
 // every direction, upside down included: no fixed point to learn, every frame identified on its
 // own, never with a wrong index; frames where a bead is out of the image are skipped.
@@ -109,42 +154,19 @@ TEST(BeadTrackerTest, FreeWandIsIdentifiedFromItsSpacingAlone) {
   SwingScene base;
   base.distances_m = {0.0, 0.2, 0.5};
   base.pixels_per_m = 360.0;
-  BeadString wand;
-  wand.bead_distances_m = base.distances_m;
-  wand.motion = StringMotion::kFree;
-  auto tracker = BeadTracker::Create(wand, TrackerOptions{});
-  ASSERT_TRUE(tracker.ok()) << tracker.status().ToString();
-  std::vector<BeadObservation> obs;
-  std::vector<SwingScene> scenes;
-  constexpr int kFrames = 120;
-  for (int f = 0; f < kFrames; ++f) {
+  base.amplitude_rad = 3.0;  // The angle sweeps more than a half turn.
+  auto scene_at = [&](int f) {
     SwingScene sc = base;
     sc.fixed_point = {320.0 + 140.0 * std::sin(0.21 * f), 240.0 + 90.0 * std::cos(0.17 * f)};
-    sc.amplitude_rad = 3.0;  // The angle sweeps more than a half turn.
-    scenes.push_back(sc);
-    Frame frame = scenes.back().Draw(f).Mono8(2.0, 500 + f);
-    frame.sequence = f;
-    frame.camera_id = "cam";
-    ASSERT_TRUE((*tracker)->Process(frame, &obs).ok());
-  }
-  (*tracker)->Flush(&obs);
-  ASSERT_EQ(static_cast<int>(obs.size()), kFrames);
-  int complete = 0, identified = 0, wrong = 0;
-  for (const BeadObservation& o : obs) {
-    const int f = static_cast<int>(o.frame_sequence);
-    const auto truth = scenes[f].Truth(f);
-    bool all = true;
-    for (const auto& t : truth) all &= t.second;
-    complete += all;
-    if (!o.beads.empty() && all) ++identified;
-    for (const DetectedBead& b : o.beads) {
-      if ((b.uv - truth[b.bead].first).norm() > 1.0) ++wrong;
-    }
-  }
-  EXPECT_EQ(wrong, 0);
-  ASSERT_GT(complete, 60);
-  EXPECT_GE(identified, 0.9 * complete) << identified << " of " << complete;
-  EXPECT_FALSE((*tracker)->fixed_point_image().has_value());
+    return sc;
+  };
+  constexpr int kFrames = 120;
+  const WandScore s = RunWand(base.distances_m, scene_at, kFrames, 500);
+  ASSERT_EQ(s.observations, kFrames);
+  EXPECT_EQ(s.wrong, 0);
+  ASSERT_GT(s.complete, 60);
+  EXPECT_GE(s.any, 0.9 * s.complete) << s.any << " of " << s.complete;
+  EXPECT_FALSE(s.fixed_point_learned);
 }
 
 // A 2-bead wand: both orders fit any spacing. It starts with bead 0 as the upper end (the
@@ -156,43 +178,23 @@ TEST(BeadTrackerTest, TwoBeadWandIsFollowedFromFrameToFrame) {
   base.pixels_per_m = 300.0;
   base.amplitude_rad = 2.6;  // From hanging down to above the horizontal and back.
   base.period_frames = 90.0;
-  BeadString wand;
-  wand.bead_distances_m = base.distances_m;
-  wand.motion = StringMotion::kFree;
-  auto tracker = BeadTracker::Create(wand, TrackerOptions{});
-  ASSERT_TRUE(tracker.ok()) << tracker.status().ToString();
-  std::vector<BeadObservation> obs;
-  std::vector<SwingScene> scenes;
+  auto scene_at = [&](int f) {
+    SwingScene sc = base;
+    sc.fixed_point = {320.0 + 60.0 * std::sin(0.05 * f), 240.0 + 40.0 * std::cos(0.04 * f)};
+    return sc;
+  };
   constexpr int kFrames = 150;
   int upside_down = 0;
   for (int f = 0; f < kFrames; ++f) {
-    SwingScene sc = base;
-    sc.fixed_point = {320.0 + 60.0 * std::sin(0.05 * f), 240.0 + 40.0 * std::cos(0.04 * f)};
-    scenes.push_back(sc);
-    const auto truth = sc.Truth(f);
+    const auto truth = scene_at(f).Truth(f);
     upside_down += truth[0].first.y() > truth[1].first.y();
-    Frame frame = scenes.back().Draw(f).Mono8(2.0, 700 + f);
-    frame.sequence = f;
-    frame.camera_id = "cam";
-    ASSERT_TRUE((*tracker)->Process(frame, &obs).ok());
   }
-  (*tracker)->Flush(&obs);
-  ASSERT_EQ(static_cast<int>(obs.size()), kFrames);
+  const WandScore s = RunWand(base.distances_m, scene_at, kFrames, 700);
+  ASSERT_EQ(s.observations, kFrames);
   EXPECT_GT(upside_down, 20);  // The test means something: bead 0 is the lower end at times.
-  int complete = 0, identified = 0, wrong = 0;
-  for (const BeadObservation& o : obs) {
-    const int f = static_cast<int>(o.frame_sequence);
-    const auto truth = scenes[f].Truth(f);
-    const bool all = truth[0].second && truth[1].second;
-    complete += all;
-    if (o.beads.size() == 2 && all) ++identified;
-    for (const DetectedBead& b : o.beads) {
-      if ((b.uv - truth[b.bead].first).norm() > 1.0) ++wrong;
-    }
-  }
-  EXPECT_EQ(wrong, 0);
-  ASSERT_GT(complete, 100);
-  EXPECT_GE(identified, 0.95 * complete) << identified << " of " << complete;
+  EXPECT_EQ(s.wrong, 0);
+  ASSERT_GT(s.complete, 100);
+  EXPECT_GE(s.all, 0.95 * s.complete) << s.all << " of " << s.complete;
 }
 
 // Without a direction prior a 2-bead wand cannot be started: every frame is refused saying why;
