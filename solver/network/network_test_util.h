@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -228,6 +229,79 @@ inline BundleProblem WandTruthCameras(const sim::WandSimulation& wand) {
     truth.cameras.push_back(bc);
   }
   return truth;
+}
+
+// The truth of a wand simulation laid out like `layout` (a problem of its dataset, e.g. the one
+// InitializeWandNetwork returns: same cameras, instants and observations), in the frame of
+// camera `gauge` (its pose the identity, as the bundle holds it): the true intrinsics and poses,
+// every instant's true origin and direction.
+inline BundleProblem WandTruthStart(const sim::WandSimulation& wand, const BundleProblem& layout,
+                                    int gauge) {
+  BundleProblem truth = layout;
+  for (size_t c = 0; c < truth.cameras.size(); ++c) {
+    truth.cameras[c].intrinsics = wand.cameras[c].intrinsics;
+    truth.cameras[c].cam_from_world = wand.cameras[c].cam_from_world;
+  }
+  for (BundleInstant& in : truth.instants) {
+    const sim::WandPose& pose = wand.poses[in.id.value()];
+    in.origin = pose.origin_in_room;
+    in.direction = pose.direction_in_room.normalized();
+  }
+  TransformBundleProblem(wand.cameras[gauge].cam_from_world, &truth);
+  return truth;
+}
+
+// A start `fraction` away from `start` (e.g. 0.05 for 5 %), drawn from `seed`: every camera's
+// fx fy cx cy scaled by 1 + fraction N(0, 1) and its distortion zeroed; every camera but the
+// gauge turned by fraction N(0, 1) radians per axis and its centre moved by fraction x its
+// distance from the gauge camera's (N(0, 1/3) per axis); every instant's direction turned by
+// fraction N(0, 1) radians per axis and a wand's origin moved by fraction x the string's length
+// per axis.
+inline BundleProblem PerturbedStart(const BundleProblem& start, int gauge, double fraction,
+                                    uint64_t seed) {
+  BundleProblem p = start;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  auto vec = [&](double sd) { return Eigen::Vector3d(sd * n(rng), sd * n(rng), sd * n(rng)); };
+  auto turn = [&](double sd) {
+    const Eigen::Vector3d w = vec(sd);
+    if (!(w.norm() > 0.0)) return Eigen::Quaterniond::Identity();
+    return Eigen::Quaterniond(Eigen::AngleAxisd(w.norm(), w.normalized()));
+  };
+  const Eigen::Vector3d gauge_centre = start.cameras[gauge].cam_from_world.Inverse().translation;
+  for (size_t c = 0; c < p.cameras.size(); ++c) {
+    CameraIntrinsics& k = p.cameras[c].intrinsics;
+    k.fx *= 1.0 + fraction * n(rng);
+    k.fy *= 1.0 + fraction * n(rng);
+    k.cx *= 1.0 + fraction * n(rng);
+    k.cy *= 1.0 + fraction * n(rng);
+    k.dist.fill(0.0);
+    if (static_cast<int>(c) == gauge) continue;
+    Rigid3d world_from_cam = p.cameras[c].cam_from_world.Inverse();
+    const double distance = (world_from_cam.translation - gauge_centre).norm();
+    world_from_cam.translation += vec(fraction * distance / std::sqrt(3.0));
+    world_from_cam.rotation = (turn(fraction) * world_from_cam.rotation).normalized();
+    p.cameras[c].cam_from_world = world_from_cam.Inverse();
+  }
+  const double length = *std::max_element(p.bead_distances_m.begin(), p.bead_distances_m.end());
+  for (BundleInstant& in : p.instants) {
+    in.direction = (turn(fraction) * in.direction).normalized();
+    if (p.IsFree(in.hanging)) in.origin += vec(fraction * length);
+  }
+  return p;
+}
+
+// The largest |a - b| / sd over the camera parameters `bound` covers (both problems in the same
+// gauge frame), with the camera and parameter it belongs to in `where` (optional).
+inline double LargestDifferenceInSd(const BundleProblem& a, const BundleProblem& b,
+                                    const NetworkCovariance& bound, std::string* where = nullptr) {
+  double largest = 0.0;
+  ForEachBoundedError(a, b, bound, [&](int c, int k, double e, double sd) {
+    if (std::abs(e) / sd <= largest) return;
+    largest = std::abs(e) / sd;
+    if (where != nullptr) *where = "camera " + std::to_string(c) + " " + CameraParamName(k);
+  });
+  return largest;
 }
 
 // The wand room of the tests and of network_bundle_benchmark --section wand: `num_cameras` on

@@ -13,6 +13,7 @@
 #include "solver/network/network_calibrate.h"
 #include "solver/network/network_test_util.h"
 #include "solver/network/next_hanging.h"
+#include "solver/network/wand_init.h"
 #include "solver/network/world_frame.h"
 #include "solver/simulation/observation_generator.h"
 #include "solver/simulation/scene.h"
@@ -279,6 +280,47 @@ TEST(NetworkWand, WideAndNarrowLensesInitializeWithTheirOwnFocalLengths) {
   EXPECT_LT(z.worst_abs_z, 4.5) << z.worst;
   ASSERT_GT(z.n, 30);
   EXPECT_LE(z.mean_z2, 2.0);
+}
+
+// The wand start (pairwise essential matrices, the focal search, multi-view triangulation) is
+// good enough: the bundle from it reaches the minimum the bundle reaches from the truth (every
+// camera parameter within 0.05 of its reported sd, the same cost and inliers), and so does a
+// start 5 % off the truth.
+TEST(NetworkWand, InitReachesTheMinimumOfATruthStart) {
+  auto wand = sim::SimulateWand(testing::WandRoom(4, 300, 0.3, 51));
+  ASSERT_TRUE(wand.ok()) << wand.status().ToString();
+  WandInitOptions init_options;
+  auto init = InitializeWandNetwork(wand->dataset, init_options);
+  ASSERT_TRUE(init.ok()) << init.status().ToString();
+  const int gauge = init->root;
+  NetworkBundleOptions options;
+  options.num_threads = 2;
+  options.parameterization.gauge_camera = gauge;
+  auto solve = [&](BundleProblem p) {
+    for (BundleCamera& cam : p.cameras) cam.intrinsics.skew = 0.0;  // Held, as CalibrateNetwork.
+    StatusOr<NetworkBundleSummary> s = SolveNetworkBundle(options, &p);
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return std::make_pair(p, s.ok() ? *s : NetworkBundleSummary{});
+  };
+  const BundleProblem truth_start = testing::WandTruthStart(*wand, init->problem, gauge);
+  const auto [from_truth, truth_summary] = solve(truth_start);
+  const auto [from_init, init_summary] = solve(init->problem);
+  const auto [from_perturbed, perturbed_summary] =
+      solve(testing::PerturbedStart(truth_start, gauge, 0.05, 52));
+  NetworkCovarianceOptions cov_options;
+  cov_options.parameterization = options.parameterization;
+  cov_options.num_threads = 2;
+  auto cov = ComputeNetworkCovariance(from_truth, cov_options);
+  ASSERT_TRUE(cov.ok()) << cov.status().ToString();
+  std::string where;
+  EXPECT_LT(testing::LargestDifferenceInSd(from_init, from_truth, *cov, &where), 0.05) << where;
+  EXPECT_LT(testing::LargestDifferenceInSd(from_perturbed, from_truth, *cov, &where), 0.05)
+      << where;
+  EXPECT_NEAR(init_summary.final_cost, truth_summary.final_cost, 1e-6 * truth_summary.final_cost);
+  EXPECT_NEAR(perturbed_summary.final_cost, truth_summary.final_cost,
+              1e-6 * truth_summary.final_cost);
+  EXPECT_EQ(init_summary.num_inliers, truth_summary.num_inliers);
+  EXPECT_EQ(perturbed_summary.num_inliers, truth_summary.num_inliers);
 }
 
 }  // namespace
