@@ -118,17 +118,7 @@ double MeanZ2(const TimedSolve& s) {
   return z.empty() ? std::numeric_limits<double>::infinity() : sum / z.size();
 }
 
-RoomSpec FreeRunningRoom() {
-  RoomSpec spec;
-  spec.num_cameras = 5;
-  spec.num_instants = 300;
-  spec.instant_rate_hz = 60.0;
-  spec.noise_px = 0.3;
-  spec.free_running = true;
-  spec.latency_spread_ns = 8'000'000;
-  spec.seed = 11;
-  return spec;
-}
+RoomSpec FreeRunningRoom() { return testing::TimedRoom(true, 11); }
 
 // Five free-running cameras at 60 fps, random phases over a frame period and +-8 ms latencies:
 // the offsets are recovered within 0.2 ms and within 3 reported standard deviations, and the

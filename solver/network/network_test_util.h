@@ -46,6 +46,20 @@ struct RoomSpec {
   bool wand = false;
 };
 
+// The timed room of the continuous-time tests: 5 cameras, 300 instants at 60 fps, 0.3 px;
+// free running: random phases over a frame period and stamp latencies within +-8 ms.
+inline RoomSpec TimedRoom(bool free_running, uint64_t seed) {
+  RoomSpec spec;
+  spec.num_cameras = 5;
+  spec.num_instants = 300;
+  spec.instant_rate_hz = 60.0;
+  spec.noise_px = 0.3;
+  spec.free_running = free_running;
+  spec.latency_spread_ns = 8'000'000;
+  spec.seed = seed;
+  return spec;
+}
+
 struct SimulatedRoom {
   sim::SimulatedScene scene;
   sim::SimulatedObservations observations;

@@ -60,18 +60,10 @@ NetworkCalibrationOptions Options() {
   return options;
 }
 
-// 5 cameras film a wand (3 beads over 0.5 m) waved for 5 s at 60 fps, 0.3 px; free running:
-// random phases over a frame period and stamp latencies within +-8 ms.
+// 5 cameras film a wand (3 beads over 0.5 m) waved for 5 s at 60 fps, 0.3 px (TimedRoom).
 testing::RoomSpec TimedWandRoom(bool free_running) {
-  testing::RoomSpec spec;
+  testing::RoomSpec spec = testing::TimedRoom(free_running, 41);
   spec.wand = true;
-  spec.num_cameras = 5;
-  spec.num_instants = 300;
-  spec.instant_rate_hz = 60.0;
-  spec.noise_px = 0.3;
-  spec.free_running = free_running;
-  spec.latency_spread_ns = 8'000'000;
-  spec.seed = 41;
   return spec;
 }
 
