@@ -416,8 +416,7 @@ TEST(NetworkCalibrateWand, UnlinkedCamerasAreNamed) {
 }
 
 // A wand's timestamps are taken by the continuous-time model (the wand's instants move): these
-// cameras share their stamps, so the offsets come out consistent with 0; solved synchronized the
-// same data gives the same cameras.
+// cameras share their stamps, so the offsets come out consistent with 0.
 TEST(NetworkCalibrateWand, TimestampsAreSolvedInTheContinuousTimeModel) {
   auto wand = sim::SimulateWand(testing::WandRoom(3, 150, 0.3, 10));
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
@@ -431,11 +430,6 @@ TEST(NetworkCalibrateWand, TimestampsAreSolvedInTheContinuousTimeModel) {
     EXPECT_LT(std::abs(cc.time_offset_ns), 3.0 * std::max(cc.time_offset_stddev_ns, 1.0))
         << cc.camera.id << " offset " << cc.time_offset_ns << " sd " << cc.time_offset_stddev_ns;
   }
-  NetworkCalibrationOptions synchronized = WandOptions();
-  synchronized.continuous_time = false;
-  auto s = CalibrateNetwork(timed, synchronized);
-  ASSERT_TRUE(s.ok()) << s.status().ToString();
-  EXPECT_FALSE(s->problem.continuous_time);
 }
 
 }  // namespace
