@@ -124,17 +124,7 @@ double MeanZ2(const TimedSolve& s) {
   return z.empty() ? std::numeric_limits<double>::infinity() : sum / z.size();
 }
 
-RoomSpec FreeRunningRoom() {
-  RoomSpec spec;
-  spec.num_cameras = 5;
-  spec.num_instants = 300;
-  spec.instant_rate_hz = 60.0;
-  spec.noise_px = 0.3;
-  spec.free_running = true;
-  spec.latency_spread_ns = 8'000'000;
-  spec.seed = 11;
-  return spec;
-}
+RoomSpec FreeRunningRoom() { return testing::TimedRoom(true, 11); }
 
 // Five free-running cameras at 60 fps, random phases over a frame period and +-8 ms latencies:
 // the offsets are recovered within 0.2 ms and within 3 reported standard deviations, and the
@@ -370,30 +360,14 @@ TEST(NetworkCalibrateWand, FreeWandMeetsItsReportedUncertainty) {
   EXPECT_NE(r->calibration.world_frame.find("the frame of camera 'cam0'"), std::string::npos)
       << r->calibration.world_frame;
   EXPECT_TRUE(r->calibration.suggested_hangings.empty());
-  const BundleProblem truth = testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0);
-  const BundleProblem est = testing::InGaugeFrame(r->problem, 0);
-  double pose_z2 = 0.0, all_z2 = 0.0;
-  int pose_n = 0, all_n = 0;
-  for (int c = 0; c < 4; ++c) {
-    ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
-    const auto e = testing::CameraErrors(est.cameras[c], truth.cameras[c]);
-    for (int k = 0; k < kNumCameraParams; ++k) {
-      const double sd = r->covariance.StdDev(c, k);
-      if (!(sd > 0.0)) continue;
-      const double z = e[k] / sd;
-      EXPECT_LT(std::abs(z), 4.5) << "camera " << c << " " << CameraParamName(k) << " error "
-                                  << e[k] << " sd " << sd;
-      all_z2 += z * z;
-      ++all_n;
-      if (k >= kParamRx) {
-        pose_z2 += z * z;
-        ++pose_n;
-      }
-    }
-  }
-  ASSERT_EQ(pose_n, 18);  // Camera 0 is the gauge.
-  EXPECT_LE(pose_z2 / pose_n, 2.0);
-  EXPECT_LE(all_z2 / all_n, 2.0);
+  for (int c = 0; c < 4; ++c) ASSERT_TRUE(r->calibration.cameras[c].calibrated) << c;
+  const testing::Z2Summary z =
+      testing::WandZ2(testing::InGaugeFrame(testing::WandTruthCameras(*wand), 0),
+                      testing::InGaugeFrame(r->problem, 0), r->covariance);
+  EXPECT_LT(z.worst_abs_z, 4.5) << z.worst;
+  ASSERT_EQ(z.pose_n, 18);  // Camera 0 is the gauge.
+  EXPECT_LE(z.pose_mean_z2, 2.0);
+  EXPECT_LE(z.mean_z2, 2.0);
   // The metric scale from the bead distances: the rms px is the noise.
   EXPECT_NEAR(r->calibration.rms_px, 0.3 * std::sqrt(2.0), 0.1);
 }
@@ -467,23 +441,21 @@ TEST(NetworkCalibrateWand, UnlinkedCamerasAreNamed) {
       << none.status().message();
 }
 
-// Timestamps from free-running cameras are not modelled for a wand: refused with the way out.
-TEST(NetworkCalibrateWand, TimestampsAreRefusedUnlessSynchronized) {
+// A wand's timestamps are taken by the continuous-time model (the wand's instants move): these
+// cameras share their stamps, so the offsets come out consistent with 0.
+TEST(NetworkCalibrateWand, TimestampsAreSolvedInTheContinuousTimeModel) {
   auto wand = sim::SimulateWand(testing::WandRoom(3, 150, 0.3, 10));
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
   Dataset timed = wand->dataset;
   for (BeadPoint& p : timed.points) p.time_ns = 1'000'000'000 + 33'000'000 * p.instant.value();
   auto r = CalibrateNetwork(timed, WandOptions());
-  ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.status().code(), StatusCode::kUnimplemented);
-  EXPECT_NE(r.status().message().find("motion: free with free-running cameras is not supported "
-                                      "yet"),
-            std::string::npos)
-      << r.status().message();
-  NetworkCalibrationOptions synchronized = WandOptions();
-  synchronized.continuous_time = false;
-  auto s = CalibrateNetwork(timed, synchronized);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->problem.continuous_time);
+  for (const CameraCalibration& cc : r->calibration.cameras) {
+    ASSERT_TRUE(cc.calibrated) << cc.camera.id;
+    EXPECT_LT(std::abs(cc.time_offset_ns), 3.0 * std::max(cc.time_offset_stddev_ns, 1.0))
+        << cc.camera.id << " offset " << cc.time_offset_ns << " sd " << cc.time_offset_stddev_ns;
+  }
 }
 
 }  // namespace
