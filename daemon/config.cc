@@ -607,9 +607,6 @@ std::string ResolveSolverTiming(const DaemonConfig& config, std::string* why) {
   };
   const std::string& timing = config.solver.timing;
   if (timing != "auto") return answer(timing.c_str(), "solver.timing: " + timing);
-  if (config.string.AnyFree()) {
-    return answer("synchronized", "auto: a free wand (no continuous-time model for a wand yet)");
-  }
   if (config.collection.grouping == "nearest") {
     return answer("continuous", "auto: collection.grouping is nearest (free-running cameras)");
   }

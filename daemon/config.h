@@ -153,8 +153,7 @@ struct SolverConfig {
   // triggered cameras, whose stamps may be host arrival times with milliseconds of jitter),
   // "continuous" (free-running or rolling-shutter cameras: each camera's clock offset and line
   // delay are estimated from the frames' stamps, solver/network/network_bundle.h) or "auto"
-  // (ResolveSolverTiming below; a free wand is solved synchronized, having no continuous-time
-  // model yet).
+  // (ResolveSolverTiming below; a free wand follows the same rule).
   std::string timing = "auto";
 };
 

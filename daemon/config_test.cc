@@ -203,14 +203,13 @@ TEST(ConfigTest, SolverTimingAutoFollowsTheCamerasTrigger) {
   EXPECT_EQ(timing(two_triggered + "collection: {grouping: nearest}\n", &why), "continuous");
   // An explicit choice wins over the rule.
   EXPECT_EQ(timing(two_triggered + "solver: {timing: continuous}\n", &why), "continuous");
-  // A free wand has no continuous-time model: its room solves synchronized, saying why.
+  // A free wand follows the cameras' rule: free-running cameras solve it continuous.
   const StatusOr<DaemonConfig> wand = ParseConfig(
       "string: {bead_distances_m: [0, 0.25, 0.5], motion: free}\n"
       "cameras:\n  - {backend: synthetic, device: \"*\"}\n",
       "test.yaml");
   ASSERT_TRUE(wand.ok()) << wand.status().ToString();
-  EXPECT_EQ(ResolveSolverTiming(*wand, &why), "synchronized");
-  EXPECT_NE(why.find("free wand"), std::string::npos) << why;
+  EXPECT_EQ(ResolveSolverTiming(*wand, &why), "continuous");
   EXPECT_EQ(timing("cameras:\n  - {backend: synthetic, device: \"*\"}\n"
                    "solver: {timing: synchronized}\n",
                    &why),

@@ -60,7 +60,7 @@ TEST(DaemonTimingTest, TriggeredCamerasWithArrivalStampsSolveSynchronized) {
   ASSERT_TRUE(cont.ok()) << cont.status().ToString();
   ASSERT_TRUE(sync->success) << sync->message;
   // Synchronized: no clock offsets estimated from the stamps, and the residuals are the pixel
-  // noise (0.3 px per coordinate: an RMS over both coordinates near 0.3 px).
+  // noise (0.3 px per coordinate: a per-point RMS near 0.3 sqrt(2) = 0.42 px).
   for (const CameraCalibration& cam : sync->cameras) {
     EXPECT_TRUE(std::isnan(cam.time_offset_ns)) << cam.camera.id << ": " << cam.time_offset_ns;
     EXPECT_LT(cam.rms_px, 0.5) << cam.camera.id;

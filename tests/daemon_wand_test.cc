@@ -40,7 +40,10 @@ render: {distractors: {count: 0}}
 
 // Role all, the synthetic backend on the room above in real time (its simulated clock runs each
 // camera as fast as it renders: their times drift apart by seconds), 90 instants per camera,
-// then solve.
+// then solve. Every synthetic camera exposes at the instant, as a triggered room does, but a
+// frame is stamped with the wall clock when it is rendered: the solve is synchronized, since the
+// continuous-time model would fit that jitter as clock offsets (a free-running wand in that
+// model: NetworkWandTime in solver/network/network_wand_test.cc).
 std::string Config(const std::string& room) {
   return "name: plumbd-wand\nrole: all\nlog_level: info\n"
          "string: {bead_distances_m: [0, 0.2, 0.5], motion: free}\n"
@@ -49,6 +52,7 @@ std::string Config(const std::string& room) {
          ", realtime: true}\n"
          "cameras:\n  - {backend: synthetic, device: \"*\"}\n"
          "collection: {instants_per_camera: 90, min_beads: 3, start_on_boot: true}\n"
+         "solver: {timing: synchronized}\n"
          "http: {enabled: false}\nreport: {enabled: false}\nwatch: {enabled: false}\n" +
          daemon_test::kClosedNetworkSecurity;
 }

@@ -13,7 +13,8 @@
 //                                 [--section time|time-speed|time-z2] [--time-seeds S]
 //                                 [--time-instants N] [--time-speed-instants N]
 //                                 [--section wand] [--wand-seeds S] [--wand-instants N]
-//                                 [--wand-cameras C]
+//                                 [--wand-cameras C] [--section wand-start]
+//                                 [--section wand-time] [--wand-time-instants N]
 #include <sys/resource.h>
 
 #include <Eigen/Geometry>
@@ -35,6 +36,7 @@
 #include "solver/network/network_calibrate.h"
 #include "solver/network/network_covariance.h"
 #include "solver/network/network_test_util.h"
+#include "solver/network/wand_init.h"
 
 namespace plumb {
 namespace {
@@ -61,6 +63,7 @@ struct Args {
   int wand_seeds = 5;              // --wand-seeds.
   int wand_instants = 1500;        // --wand-instants.
   int wand_cameras = 8;            // --wand-cameras.
+  int wand_time_instants = 600;    // --wand-time-instants: the wand-time section, at 60 fps.
 };
 
 double PeakRssMb() {
@@ -875,6 +878,154 @@ void PrintWand(const Args& args) {
       "and the largest reported sd (rms over the 3 axes); df/f: largest focal length error)\n");
 }
 
+// The wand start against others (issue 12): the bundle (SolveNetworkBundle, default options)
+// from InitializeWandNetwork's start, from the truth, and from the truth perturbed by 5 % and
+// 20 % (testing::PerturbedStart), on the wand room of --section wand. Per start: Ceres
+// iterations, seconds, final rms, the final cost's difference from the truth start's, the
+// largest camera-parameter distance from the truth start's minimum in reported sd (at the start
+// and at the end), and the mean z^2 of the end against the truth.
+void PrintWandStarts(const Args& args) {
+  std::printf("\n== Wand starts: %d cameras, %d instants, 3 beads over 0.5 m, 0.3 px ==\n",
+              args.wand_cameras, args.wand_instants);
+  std::printf("%5s %-12s %6s %7s %8s %11s %6s %10s %10s %7s\n", "seed", "start", "iters", "s",
+              "rms px", "dcost px2", "dinl", "start sd", "end sd", "z2");
+  for (int seed = args.first_seed; seed < args.first_seed + args.wand_seeds; ++seed) {
+    StatusOr<sim::WandSimulation> wand = sim::SimulateWand(
+        testing::WandRoom(args.wand_cameras, args.wand_instants, 0.3, static_cast<uint64_t>(seed)));
+    if (!wand.ok()) continue;
+    WandInitOptions init_options;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto init = InitializeWandNetwork(wand->dataset, init_options);
+    const double init_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!init.ok()) {
+      std::printf("%5d init failed: %s\n", seed, init.status().ToString().c_str());
+      continue;
+    }
+    const int gauge = init->root;
+    NetworkBundleOptions options;
+    options.num_threads = args.threads;
+    options.parameterization.gauge_camera = gauge;
+    const BundleProblem truth_start = testing::WandTruthStart(*wand, init->problem, gauge);
+    const std::vector<std::pair<std::string, BundleProblem>> starts = {
+        {"truth", truth_start},
+        {"wand_init", init->problem},
+        {"truth+5%", testing::PerturbedStart(truth_start, gauge, 0.05, seed + 7)},
+        {"truth+20%", testing::PerturbedStart(truth_start, gauge, 0.20, seed + 7)}};
+    BundleProblem reference;
+    double reference_cost = 0.0;
+    int reference_inliers = 0;
+    NetworkCovariance cov;
+    for (const auto& [name, start] : starts) {
+      BundleProblem p = start;
+      for (BundleCamera& cam : p.cameras) cam.intrinsics.skew = 0.0;
+      const auto t1 = std::chrono::steady_clock::now();
+      StatusOr<NetworkBundleSummary> s = SolveNetworkBundle(options, &p);
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+      if (!s.ok()) {
+        std::printf("%5d %-12s failed: %s\n", seed, name.c_str(), s.status().ToString().c_str());
+        continue;
+      }
+      if (name == "truth") {
+        NetworkCovarianceOptions co;
+        co.parameterization = options.parameterization;
+        co.num_threads = args.threads;
+        auto c = ComputeNetworkCovariance(p, co);
+        if (!c.ok()) {
+          std::printf("%5d covariance failed: %s\n", seed, c.status().ToString().c_str());
+          break;
+        }
+        cov = *c;
+        reference = p;
+        reference_cost = s->final_cost;
+        reference_inliers = s->num_inliers;
+      }
+      const testing::Z2Summary z = testing::WandZ2(truth_start, p, cov);
+      std::printf("%5d %-12s %6d %7.2f %8.4f %11.2e %6d %10.1f %10.4f %7.2f\n", seed, name.c_str(),
+                  s->iterations, secs + (name == "wand_init" ? init_s : 0.0), s->rms_px,
+                  s->final_cost - reference_cost, s->num_inliers - reference_inliers,
+                  testing::LargestDifferenceInSd(start, reference, cov),
+                  testing::LargestDifferenceInSd(p, reference, cov), z.mean_z2);
+    }
+  }
+  std::printf(
+      "(s: bundle seconds, wand_init's with the init's; dcost: final cost minus the truth "
+      "start's; dinl: inliers minus the truth start's; start sd / end sd: largest camera-parameter "
+      "distance from the truth start's "
+      "minimum in its reported sd; z2: mean squared error / sd against the truth)\n");
+}
+
+// A wand filmed by triggered and by free-running cameras (random phase over a frame period,
+// +-8 ms stamp latencies), at 60 fps, solved with the synchronized and the continuous-time
+// model: mean z^2 of the cameras against the reported sd, largest rotation / centre error
+// relative to the gauge camera, focal error, largest offset error and mean (offset error / sd)^2.
+void PrintWandTime(const Args& args) {
+  std::printf(
+      "\n== Wand in time: %d cameras, %d instants at 60 fps, 3 beads over 0.5 m, 0.3 px ==\n",
+      args.wand_cameras, args.wand_time_instants);
+  std::printf("%5s %-22s %8s %9s %8s %8s %10s %7s %7s %7s\n", "seed", "case", "z2 all", "rot deg",
+              "ctr mm", "df/f %", "dt err us", "dt z2", "rounds", "s");
+  for (int seed = args.first_seed; seed < args.first_seed + args.wand_seeds; ++seed) {
+    for (const bool free_running : {false, true}) {
+      RoomSpec spec;
+      spec.wand = true;
+      spec.num_cameras = args.wand_cameras;
+      spec.num_instants = args.wand_time_instants;
+      spec.instant_rate_hz = 60.0;
+      spec.free_running = free_running;
+      spec.seed = static_cast<uint64_t>(seed);
+      StatusOr<testing::SimulatedRoom> room = testing::SimulateRoom(spec);
+      if (!room.ok()) continue;
+      for (const bool continuous : {false, true}) {
+        NetworkCalibrationOptions options;
+        options.bundle.num_threads = args.threads;
+        options.init.num_threads = args.threads;
+        options.continuous_time = continuous;
+        const std::string name = std::string(free_running ? "free data, " : "sync data, ") +
+                                 (continuous ? "time model" : "sync model");
+        const auto t0 = std::chrono::steady_clock::now();
+        StatusOr<NetworkCalibrationResult> r =
+            CalibrateNetwork(room->observations.dataset, options);
+        const double secs =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (!r.ok()) {
+          std::printf("%5d %-22s failed: %s\n", seed, name.c_str(), r.status().ToString().c_str());
+          continue;
+        }
+        const int gauge = r->gauge_camera;
+        const BundleProblem truth = testing::InGaugeFrame(testing::TruthProblem(*room), gauge);
+        const BundleProblem est = testing::InGaugeFrame(r->problem, gauge);
+        const testing::Z2Summary z = testing::WandZ2(truth, est, r->covariance);
+        double rot = 0.0, ctr = 0.0, df = 0.0, dt_max = 0.0, dt_z2 = 0.0;
+        int dt_n = 0;
+        const std::vector<double> offsets =
+            testing::TrueTimeOffsetsNs(*room, std::max(0, r->problem.time_reference_camera));
+        for (size_t c = 0; c < est.cameras.size(); ++c) {
+          const Rigid3d& te = est.cameras[c].cam_from_world;
+          const Rigid3d& tt = truth.cameras[c].cam_from_world;
+          rot = std::max(
+              rot, Eigen::AngleAxisd(te.rotation * tt.rotation.conjugate()).angle() / kDegToRad);
+          ctr = std::max(ctr, 1e3 * (te.Inverse().translation - tt.Inverse().translation).norm());
+          df = std::max(
+              df, 100.0 * std::abs(est.cameras[c].intrinsics.fx - truth.cameras[c].intrinsics.fx) /
+                      truth.cameras[c].intrinsics.fx);
+          const CameraCalibration& cc = r->calibration.cameras[c];
+          if (!r->problem.continuous_time || !(cc.time_offset_stddev_ns > 0.0)) continue;
+          const double e = cc.time_offset_ns - offsets[c];
+          dt_max = std::max(dt_max, std::abs(e) * 1e-3);
+          dt_z2 += (e / cc.time_offset_stddev_ns) * (e / cc.time_offset_stddev_ns);
+          ++dt_n;
+        }
+        std::printf("%5d %-22s %8.2f %9.4f %8.2f %8.3f %10.1f %7.2f %7d %7.2f\n", seed,
+                    name.c_str(), z.mean_z2, rot, ctr, df, dt_n ? dt_max : std::nan(""),
+                    dt_n ? dt_z2 / dt_n : std::nan(""), r->bundle.time_rounds, secs);
+        if (args.verbose) std::printf("    %s\n", r->calibration.message.c_str());
+      }
+    }
+  }
+  std::printf("(dt: the offsets of the continuous-time model against the true ones)\n");
+}
 }  // namespace
 }  // namespace plumb
 
@@ -894,7 +1045,8 @@ int main(int argc, char** argv) {
       {"--time-speed-instants", &args.time_speed_instants},
       {"--wand-seeds", &args.wand_seeds},
       {"--wand-instants", &args.wand_instants},
-      {"--wand-cameras", &args.wand_cameras}};
+      {"--wand-cameras", &args.wand_cameras},
+      {"--wand-time-instants", &args.wand_time_instants}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
@@ -918,7 +1070,8 @@ int main(int argc, char** argv) {
           "[--speed-single] [--linear-solver sparse|dense|iterative] "
           "[--section time|time-speed|time-z2] "
           "[--time-seeds S] [--time-instants N] [--time-speed-instants N] [--section wand] "
-          "[--wand-seeds S] [--wand-instants N] [--wand-cameras C]\n",
+          "[--wand-seeds S] [--wand-instants N] [--wand-cameras C] [--section wand-start] "
+          "[--section wand-time] [--wand-time-instants N]\n",
           argv[0]);
       return 2;
     }
@@ -935,5 +1088,7 @@ int main(int argc, char** argv) {
   if (args.section == "time-speed" || args.section == "all") plumb::PrintTimeSpeed(args);
   if (args.section == "time-z2") plumb::PrintTimeZ2(args);
   if (args.section == "wand" || args.section == "all") plumb::PrintWand(args);
+  if (args.section == "wand-start" || args.section == "all") plumb::PrintWandStarts(args);
+  if (args.section == "wand-time" || args.section == "all") plumb::PrintWandTime(args);
   return 0;
 }

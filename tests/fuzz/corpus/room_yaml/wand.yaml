@@ -2,7 +2,8 @@
 # looking at the volume, a 3-bead wand of 0.5 m (unequal gaps: the tracker tells its ends) waved
 # for 60 s. `plumb simulate --room capture/synthetic/rooms/wand.yaml --out DIR` then
 # `plumb solve --observations DIR/OBS_noisy.csv --rig DIR/RIG.yaml --out CALIB.json --synchronized`
-# (the cameras are triggered; a wand is not modelled with free-running cameras).
+# (the cameras are triggered; without --synchronized the continuous-time model also estimates
+# each camera's clock offset, as free-running cameras filming a wand need).
 seed: 1
 cameras:
   count: 8
