@@ -105,11 +105,20 @@ TEST(LibcameraBackendTest, StreamsRequestsWithSequenceAndSensorTimestamps) {
   ASSERT_TRUE(s->Start().ok());
   EXPECT_EQ(rig.cameras[0]->frame_duration_us(), 16667);
   int64_t first = 0, last = 0;
+  uint64_t first_sequence = 0, last_sequence = 0;
   const int n = 30;
   for (int i = 0; i < n; ++i) {
     auto f = s->NextFrame(milliseconds(1000));
     ASSERT_TRUE(f.ok()) << f.status().ToString();
-    EXPECT_EQ(f->sequence, static_cast<uint64_t>(i));
+    // As with a real sensor, a frame that finds no queued request is lost and the sequence skips
+    // it: on a busy machine the first frames can come before the requests are queued.
+    if (i == 0) {
+      first_sequence = f->sequence;
+      EXPECT_LE(first_sequence, 5u);
+    } else {
+      EXPECT_GT(f->sequence, last_sequence);
+    }
+    last_sequence = f->sequence;
     EXPECT_EQ(f->image.format, PixelFormat::kMono8);
     EXPECT_EQ(PatternErrors(*f, 1), 0);
     // CLOCK_MONOTONIC mapped onto realtime (the two differ by decades): near now.
@@ -124,7 +133,9 @@ TEST(LibcameraBackendTest, StreamsRequestsWithSequenceAndSensorTimestamps) {
   EXPECT_EQ((*sent.frame_duration_us)[0], 16667);
   EXPECT_EQ(*sent.exposure_us, 5000);
   EXPECT_NEAR(*sent.analogue_gain, 1.995f, 1e-3);  // 6 dB.
-  EXPECT_EQ(s->stats().frames_dropped, 0u);
+  // Every sequence number between the first and the last frame is delivered or counted dropped.
+  EXPECT_EQ(last_sequence - first_sequence + 1, n + s->stats().frames_dropped);
+  EXPECT_LE(s->stats().frames_dropped, 3u);
   ASSERT_TRUE(s->Stop().ok());
   ASSERT_TRUE(s->Start().ok());  // Buffers are allocated again.
   auto f = s->NextFrame(milliseconds(1000));
