@@ -862,8 +862,8 @@ class BundlePasses {
 
   // Continuous-time model: the instants' motion from the current directions, into the costs.
   int RefitMotion() {
-    const int moving =
-        FitInstantMotion(options_.motion_window, options_.motion_max_gap_s, problem_);
+    const int moving = FitInstantMotion(options_.motion_window, options_.motion_degree,
+                                        options_.motion_max_gap_s, problem_);
     blocks_.LoadMotion(*problem_);
     ComputeErrors();
     return moving;
@@ -1173,10 +1173,11 @@ Status NetworkBundleOptions::Check(int num_cameras) const {
     return InvalidArgument("NetworkBundleOptions.robust_max_instants must be >= 0");
   }
   if (max_time_rounds < 1 || !(time_tolerance_ns > 0.0) || !(motion_function_tolerance > 0.0) ||
-      motion_window < 3 || !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
+      motion_window < 3 || (motion_degree != 2 && motion_degree != 3) ||
+      !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
     return InvalidArgument(
         "NetworkBundleOptions: max_time_rounds >= 1, time_tolerance_ns > 0, "
-        "motion_function_tolerance > 0, motion_window >= 3, "
+        "motion_function_tolerance > 0, motion_window >= 3, motion_degree 2 or 3, "
         "motion_max_gap_s > 0 and min_timed_beads >= 0 are needed");
   }
   return Status::Ok();
@@ -1230,7 +1231,7 @@ StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProbl
   return true;
 }
 
-int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
+int FitInstantMotion(int window, int degree, double max_gap_s, BundleProblem* problem) {
   const std::vector<char> observed = problem->ObservedInstants();
   std::map<int, std::vector<int>> by_hanging;
   for (size_t i = 0; i < problem->instants.size(); ++i) {
@@ -1275,12 +1276,17 @@ int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
       BundleInstant& in = problem->instants[list[k]];
       // A free wand's origin moves too: its quadratic is fitted alongside the direction's.
       const bool free_wand = problem->IsFree(hanging);
-      Eigen::MatrixXd a(hi - lo, 3), b(hi - lo, free_wand ? 6 : 3);
+      // A cubic needs 5 instants to be a fit rather than an interpolation.
+      const int terms = degree == 3 && hi - lo >= 5 ? 4 : 3;
+      Eigen::MatrixXd a(hi - lo, terms), b(hi - lo, free_wand ? 6 : 3);
       for (int m = lo; m < hi; ++m) {
         const BundleInstant& other = problem->instants[list[m]];
         const double tau =
             static_cast<double>(other.reference_time_ns - in.reference_time_ns) * 1e-9;
-        a.row(m - lo) << 1.0, tau, 0.5 * tau * tau;
+        a(m - lo, 0) = 1.0;
+        a(m - lo, 1) = tau;
+        a(m - lo, 2) = 0.5 * tau * tau;
+        if (terms == 4) a(m - lo, 3) = tau * tau * tau / 6.0;
         b.row(m - lo).head<3>() = other.direction.transpose();
         if (free_wand) b.row(m - lo).tail<3>() = other.origin.transpose();
       }
@@ -1313,7 +1319,8 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
 
   int moving = 0;
   if (problem->continuous_time) {
-    moving = FitInstantMotion(options.motion_window, options.motion_max_gap_s, problem);
+    moving = FitInstantMotion(options.motion_window, options.motion_degree,
+                              options.motion_max_gap_s, problem);
     if (HoldUnconstrainedTimes(options.min_timed_beads, problem) == 0) {
       // Nothing to estimate (no instant has close neighbours in time, or no offset is free):
       // every observation is taken at its instant's direction, as in the synchronized model.

@@ -162,10 +162,12 @@ struct BundleProblem {
 StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProblem* problem);
 
 // Fits every instant's velocity and acceleration from the directions (and a free wand's origins)
-// of its neighbours in time in the same hanging (a least-squares quadratic over `window` instants
-// centred on it, the observed ones, none farther than max_gap_s from the next); an instant
-// without such neighbours gets zeros (static). Returns how many instants got a motion.
-int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem);
+// of its neighbours in time in the same hanging (a least-squares polynomial of `degree` 2 or 3
+// over `window` instants centred on it, the observed ones, none farther than max_gap_s from the
+// next; a quadratic when fewer than 5 are in the window); an instant without such neighbours
+// gets zeros (static). Returns how many instants got a motion. The velocity and acceleration
+// are the polynomial's at the instant (a cubic's jerk is not kept).
+int FitInstantMotion(int window, int degree, double max_gap_s, BundleProblem* problem);
 
 // The data of a dataset laid out for the bundle: one BundleCamera per rig camera (identity pose,
 // default intrinsics: the caller initialises them), hangings and instants in the order of their
@@ -231,7 +233,12 @@ struct NetworkBundleOptions {
   int max_time_rounds = 5;
   double time_tolerance_ns = 1000.0;
   double motion_function_tolerance = 1e-6;
-  int motion_window = 5;           // Instants per motion fit (odd, >= 3).
+  int motion_window = 5;  // Instants per motion fit (odd, >= 3).
+  // Degree of the motion fit, 2 or 3. The fitted velocity of a quadratic is off by O(h^2) of
+  // the swing (h: the instants' spacing), which biases the offsets in proportion to them; a
+  // cubic's by O(h^4). Noise-free offset bias, 5 cameras free running at 30 fps: 101.6 us RMS
+  // with 2, 10.3 with 3 (network_bundle_benchmark --section time-z2 --z2-draws 0).
+  int motion_degree = 3;
   double motion_max_gap_s = 0.05;  // Larger gaps between instants: no motion across them.
   // A camera's offset (line delay) is held when fewer than this many of its beads are at
   // instants with a motion (they alone constrain it).

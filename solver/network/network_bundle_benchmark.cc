@@ -15,6 +15,7 @@
 //                                 [--section wand] [--wand-seeds S] [--wand-instants N]
 //                                 [--wand-cameras C] [--section wand-start]
 //                                 [--section wand-time] [--wand-time-instants N]
+//                                 [--motion-window W] [--motion-degree 2|3] [--z2-draws D]
 #include <sys/resource.h>
 
 #include <Eigen/Geometry>
@@ -64,6 +65,9 @@ struct Args {
   int wand_instants = 1500;        // --wand-instants.
   int wand_cameras = 8;            // --wand-cameras.
   int wand_time_instants = 600;    // --wand-time-instants: the wand-time section, at 60 fps.
+  int motion_window = 0;  // --motion-window: NetworkBundleOptions.motion_window (0: default).
+  int motion_degree = 0;  // --motion-degree: NetworkBundleOptions.motion_degree (0: default).
+  int z2_draws = 5;       // --z2-draws: noise draws per scene of time-z2 (0: noise-free only).
 };
 
 double PeakRssMb() {
@@ -521,6 +525,12 @@ void PrintSpeed(const Args& args) {
 
 // --- The continuous-time model (issue 11).
 
+// The motion fit's window and degree from the command line (0: the default).
+void ApplyMotionArgs(const Args& args, NetworkBundleOptions* bundle) {
+  if (args.motion_window > 0) bundle->motion_window = args.motion_window;
+  if (args.motion_degree > 0) bundle->motion_degree = args.motion_degree;
+}
+
 struct TimeCase {
   const char* name;
   bool free_running;
@@ -589,6 +599,7 @@ void PrintTime(const Args& args) {
       options.bundle.num_threads = args.threads;
       options.init.num_threads = args.threads;
       options.continuous_time = tc.model;
+      ApplyMotionArgs(args, &options.bundle);
       StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(CaseData(tc, *room), options);
       if (!r.ok() || !r->has_covariance) continue;
       ++runs;
@@ -680,7 +691,7 @@ void PrintTime(const Args& args) {
 // scatter^2 / reported sd^2 (1 when the covariance describes the noise), the squared mean error
 // over the draws / sd^2 (the part that does not average out).
 void PrintTimeZ2(const Args& args) {
-  const int draws = 5;
+  const int draws = std::max(0, args.z2_draws);
   std::printf(
       "\n== Offset z^2 split: 5 cameras, %d instants, 0.3 px, %d scenes x (noise-free + %d noise "
       "draws) ==\n",
@@ -690,11 +701,14 @@ void PrintTimeZ2(const Args& args) {
   const TimeCase cases[] = {
       {"synchronized 60 fps, time model", false, 0.0, 60.0, true},
       {"free running 60 fps, time model", true, 0.0, 60.0, true},
+      {"free running 30 fps, time model", true, 0.0, 30.0, true},
       {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
+      {"rolling 25 us/row 60 fps, time", true, 25000.0, 60.0, true},
   };
   for (const TimeCase& tc : cases) {
     double z_max = 0, z2 = 0, bias0_sq = 0, bias0_v = 0, scatter_v = 0, mean_v = 0, sd_sum = 0;
     int n = 0, nb = 0;
+    std::string failure;  // The last failure, printed when no scene gave a result.
     for (int s = 0; s < args.time_seeds; ++s) {
       RoomSpec spec;
       spec.num_cameras = 5;
@@ -704,10 +718,14 @@ void PrintTimeZ2(const Args& args) {
       spec.line_delay_ns = tc.line_delay_ns;
       spec.seed = args.first_seed + s;
       StatusOr<sim::SimulatedScene> scene = sim::SimulateScene(testing::SceneOptionsFor(spec));
-      if (!scene.ok()) continue;
+      if (!scene.ok()) {
+        failure = scene.status().ToString();
+        continue;
+      }
       NetworkCalibrationOptions options;
       options.bundle.num_threads = args.threads;
       options.init.num_threads = args.threads;
+      ApplyMotionArgs(args, &options.bundle);
       // Per camera: the error of its offset against camera 0's in each run (run 0 noise-free),
       // and its reported variance (from the full covariance: runs may pick another reference).
       std::vector<std::vector<double>> err(spec.num_cameras), var(spec.num_cameras);
@@ -718,7 +736,10 @@ void PrintTimeZ2(const Args& args) {
         StatusOr<sim::SimulatedObservations> obs = sim::MakeObservations(*scene, oo);
         if (!obs.ok()) break;
         StatusOr<NetworkCalibrationResult> r = CalibrateNetwork(obs->dataset, options);
-        if (!r.ok() || !r->problem.continuous_time || !r->has_covariance) break;
+        if (!r.ok() || !r->problem.continuous_time || !r->has_covariance) {
+          failure = !r.ok() ? r.status().ToString() : "no continuous time or no covariance";
+          break;
+        }
         testing::SimulatedRoom room{*scene, std::move(*obs)};
         const std::vector<double> truth = testing::TrueTimeOffsetsNs(room, 0);
         const NetworkCovariance& cov = r->covariance;
@@ -737,7 +758,8 @@ void PrintTimeZ2(const Args& args) {
       }
       for (int c = 0; c < spec.num_cameras; ++c) {
         if (c == 0 || static_cast<int>(err[c].size()) != draws + 1) continue;
-        double mean = 0, rep = 0, scatter = 0;
+        // Without noise draws, the noise-free run's reported variance.
+        double mean = 0, rep = draws > 0 ? 0.0 : var[c][0], scatter = 0;
         for (int k = 1; k <= draws; ++k) {
           mean += err[c][k] / draws;
           rep += var[c][k] / draws;
@@ -745,7 +767,9 @@ void PrintTimeZ2(const Args& args) {
           z_max = std::max(z_max, std::abs(err[c][k]) / std::sqrt(var[c][k]));
           ++n;
         }
-        for (int k = 1; k <= draws; ++k) scatter += std::pow(err[c][k] - mean, 2) / (draws - 1);
+        for (int k = 1; k <= draws && draws > 1; ++k) {
+          scatter += std::pow(err[c][k] - mean, 2) / (draws - 1);
+        }
         bias0_sq += err[c][0] * err[c][0];
         bias0_v += err[c][0] * err[c][0] / rep;
         scatter_v += scatter / rep;
@@ -755,7 +779,7 @@ void PrintTimeZ2(const Args& args) {
       }
     }
     if (nb == 0) {
-      std::printf("%-32s failed\n", tc.name);
+      std::printf("%-32s failed: %s\n", tc.name, failure.c_str());
       continue;
     }
     std::printf("%-32s %7.2f %7.2f %9.1f %9.2f %9.2f %9.2f %8.1f\n", tc.name, z2 / n, z_max,
@@ -1046,7 +1070,10 @@ int main(int argc, char** argv) {
       {"--wand-seeds", &args.wand_seeds},
       {"--wand-instants", &args.wand_instants},
       {"--wand-cameras", &args.wand_cameras},
-      {"--wand-time-instants", &args.wand_time_instants}};
+      {"--wand-time-instants", &args.wand_time_instants},
+      {"--motion-window", &args.motion_window},
+      {"--motion-degree", &args.motion_degree},
+      {"--z2-draws", &args.z2_draws}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : ""; };
@@ -1071,7 +1098,9 @@ int main(int argc, char** argv) {
           "[--section time|time-speed|time-z2] "
           "[--time-seeds S] [--time-instants N] [--time-speed-instants N] [--section wand] "
           "[--wand-seeds S] [--wand-instants N] [--wand-cameras C] [--section wand-start] "
-          "[--section wand-time] [--wand-time-instants N]\n",
+          "[--section wand-time] [--wand-time-instants N] [--motion-window W] [--motion-degree "
+          "2|3] "
+          "[--z2-draws D]\n",
           argv[0]);
       return 2;
     }
