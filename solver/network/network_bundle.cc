@@ -742,11 +742,13 @@ class BundlePasses {
   }
 
   // Least-squares passes with outlier rejection until the inlier set is stable (at most
-  // max_outlier_rounds rejections; none when it is 0 and the robust pass ran).
-  Status LeastSquaresPasses() {
+  // max_outlier_rounds rejections; none when it is 0 and the robust pass ran). `settled`: the
+  // state is already a least-squares solve (the continuous-time rounds' last, whose refitted
+  // motion would move no offset by time_tolerance_ns): it stands unless the inliers change.
+  Status LeastSquaresPasses(bool settled) {
     const bool reject = options_.max_outlier_rounds > 0;
     if (!reject && options_.loss != RobustLoss::kNone) return Status::Ok();
-    bool final_pass_ok = false;
+    bool final_pass_ok = settled;
     for (int round = 0;; ++round) {
       if (reject) {
         const int changed = RejectOutliers();
@@ -825,6 +827,7 @@ class BundlePasses {
   }
 
   bool Converged() const { return last_.converged; }
+  int NumPasses() const { return pass_; }
 
   // Continuous-time model: the largest Gauss-Newton step of one estimated time offset with
   // every other parameter held, ns, at the current state: -(J^T r) / (J^T J) over the camera's
@@ -929,9 +932,11 @@ class BundlePasses {
 // LargestHeldOffsetStep (16 cameras x 3000 instants, free running: 6.9 us predicted where the
 // next round moved 6.3 us; synchronized data: 3 ns where it moved 0); at most
 // max_time_rounds - 1 (the final passes are the last round). Returns the number of rounds;
-// `moving` gets the refit's count.
+// `moving` gets the refit's count, `settled` whether the last prediction was within the
+// tolerance (the final passes then solve again only if the inliers change).
 StatusOr<int> MotionRounds(const NetworkBundleOptions& options, BundlePasses* passes,
-                           BundleProblem* problem, int* moving) {
+                           BundleProblem* problem, int* moving, bool* settled) {
+  *settled = false;
   int rounds = 0;
   while (rounds + 1 < options.max_time_rounds) {
     std::vector<double> before;
@@ -952,7 +957,10 @@ StatusOr<int> MotionRounds(const NetworkBundleOptions& options, BundlePasses* pa
         << " ns, next predicted " << predicted << " ns, cost decrease "
         << decrease / std::max(variance, 1e-300) << " noise variances, " << *moving
         << " moving instants";
-    if (predicted < options.time_tolerance_ns) break;
+    if (predicted < options.time_tolerance_ns) {
+      *settled = true;
+      break;
+    }
   }
   return rounds;
 }
@@ -1332,12 +1340,14 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
   BundlePasses passes(options, std::move(used), problem);
   PLUMB_RETURN_IF_ERROR(passes.RobustPass());
   int rounds = 0;
+  bool settled = false;
   if (problem->continuous_time) {
     moving = passes.RefitMotion();
-    PLUMB_ASSIGN_OR_RETURN(rounds, MotionRounds(options, &passes, problem, &moving));
+    PLUMB_ASSIGN_OR_RETURN(rounds, MotionRounds(options, &passes, problem, &moving, &settled));
   }
-  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
-  if (problem->continuous_time) ++rounds;
+  const int passes_before = passes.NumPasses();
+  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses(settled));
+  if (problem->continuous_time && passes.NumPasses() > passes_before) ++rounds;
   NetworkBundleSummary summary = passes.Summarize();
   summary.time_rounds = rounds;
   summary.num_moving_instants = problem->continuous_time ? moving : 0;

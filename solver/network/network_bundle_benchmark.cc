@@ -792,8 +792,8 @@ void PrintTimeZ2(const Args& args) {
 void PrintTimeSpeed(const Args& args) {
   std::printf("\n== Continuous time, speed: 16 cameras, %d instants at 60 fps, 5 beads ==\n",
               args.time_speed_instants);
-  std::printf("%-30s %9s %9s %9s %7s %6s\n", "case", "bundle s", "total s", "cov s", "rounds",
-              "ratio");
+  std::printf("%-30s %9s %9s %9s %7s %6s %6s %6s\n", "case", "bundle s", "total s", "cov s",
+              "rounds", "passes", "iters", "ratio");
   double reference_s = 0.0;
   for (const auto& [name, free_running, model] :
        {std::tuple<const char*, bool, bool>{"synchronized, sync model", false, false},
@@ -823,8 +823,9 @@ void PrintTimeSpeed(const Args& args) {
       continue;
     }
     if (reference_s == 0.0) reference_s = r->bundle_seconds;
-    std::printf("%-30s %9.2f %9.2f %9.2f %7d %6.2f\n", name, r->bundle_seconds, total,
-                r->covariance_seconds, r->bundle.time_rounds, r->bundle_seconds / reference_s);
+    std::printf("%-30s %9.2f %9.2f %9.2f %7d %6d %6d %6.2f\n", name, r->bundle_seconds, total,
+                r->covariance_seconds, r->bundle.time_rounds, r->bundle.passes,
+                r->bundle.iterations, r->bundle_seconds / reference_s);
     if (args.verbose) std::printf("    %s\n", r->calibration.message.c_str());
   }
   std::printf("(ratio: bundle seconds over the synchronized model's on synchronized data)\n");
