@@ -703,7 +703,8 @@ void PrintTimeZ2(const Args& args) {
       {"free running 60 fps, time model", true, 0.0, 60.0, true},
       {"free running 30 fps, time model", true, 0.0, 30.0, true},
       {"rolling 25 us/row 30 fps, time", true, 25000.0, 30.0, true},
-      {"rolling 25 us/row 60 fps, time", true, 25000.0, 60.0, true},
+      // 25 us/row would read out longer than a 60 fps frame: the simulator refuses it.
+      {"rolling 15 us/row 60 fps, time", true, 15000.0, 60.0, true},
   };
   for (const TimeCase& tc : cases) {
     double z_max = 0, z2 = 0, bias0_sq = 0, bias0_v = 0, scatter_v = 0, mean_v = 0, sd_sum = 0;
