@@ -1008,6 +1008,7 @@ void PrintWandTime(const Args& args) {
         options.bundle.num_threads = args.threads;
         options.init.num_threads = args.threads;
         options.continuous_time = continuous;
+        ApplyMotionArgs(args, &options.bundle);
         const std::string name = std::string(free_running ? "free data, " : "sync data, ") +
                                  (continuous ? "time model" : "sync model");
         const auto t0 = std::chrono::steady_clock::now();
