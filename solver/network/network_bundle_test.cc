@@ -6,8 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
+#include "solver/math/constants.h"
 #include "solver/network/network_covariance.h"
 #include "solver/network/network_test_util.h"
 
@@ -200,6 +203,45 @@ TEST(NetworkBundle, ProgressIsReportedPerIteration) {
   ASSERT_TRUE(SolveNetworkBundle(options, &p).ok());
   ASSERT_GE(lines.size(), 2u);
   EXPECT_NE(lines.front().find("iteration 0"), std::string::npos);
+}
+
+// The motion fit's velocity of a string swinging +-20 deg with a 1.5 s period, seen at 30 fps:
+// every offset is estimated through it, so its relative error is the offsets' relative bias (a
+// quadratic's 1.2 % is 200 us on a 16 ms offset, above the offsets' ~80 us sd at 0.3 px; the
+// bound 0.1 % is 16 us).
+TEST(NetworkBundle, MotionFitFollowsASwingAt30Fps) {
+  BundleProblem problem;
+  problem.bead_distances_m = {1.0};
+  problem.cameras.resize(1);
+  problem.fixed_points = {Eigen::Vector3d::Zero()};
+  const double amplitude = 20.0 * kDegToRad, omega = 2.0 * kPi / 1.5, rate_hz = 30.0;
+  const int n = 31;
+  std::vector<Eigen::Vector3d> truth_velocity;
+  for (int i = 0; i < n; ++i) {
+    const double t = (i - n / 2) / rate_hz;
+    const double angle = amplitude * std::sin(omega * t);
+    const double rate = amplitude * omega * std::cos(omega * t);
+    BundleInstant in;
+    in.direction = Eigen::Vector3d(std::sin(angle), 0.0, -std::cos(angle));
+    in.reference_time_ns = 1'000'000'000 + static_cast<int64_t>(std::llround(t * 1e9));
+    problem.instants.push_back(in);
+    truth_velocity.push_back(rate * Eigen::Vector3d(std::cos(angle), 0.0, std::sin(angle)));
+    BundleObservation o;
+    o.instant = i;
+    problem.observations.push_back(o);
+  }
+  const double peak = amplitude * omega;
+  auto largest_error = [&](int degree) {
+    EXPECT_EQ(FitInstantMotion(5, degree, 0.05, &problem), n);
+    double largest = 0.0;
+    for (int i = 2; i < n - 2; ++i) {
+      largest = std::max(largest, (problem.instants[i].velocity - truth_velocity[i]).norm() / peak);
+    }
+    return largest;
+  };
+  const double quadratic = largest_error(2), cubic = largest_error(3);
+  EXPECT_GT(quadratic, 0.005);  // The bias the cubic removes.
+  EXPECT_LT(cubic, 0.001);
 }
 
 TEST(NetworkBundle, RefusesBadInput) {
