@@ -742,11 +742,13 @@ class BundlePasses {
   }
 
   // Least-squares passes with outlier rejection until the inlier set is stable (at most
-  // max_outlier_rounds rejections; none when it is 0 and the robust pass ran).
-  Status LeastSquaresPasses() {
+  // max_outlier_rounds rejections; none when it is 0 and the robust pass ran). `settled`: the
+  // state is already a least-squares solve (the continuous-time rounds' last, whose refitted
+  // motion would move no offset by time_tolerance_ns): it stands unless the inliers change.
+  Status LeastSquaresPasses(bool settled) {
     const bool reject = options_.max_outlier_rounds > 0;
     if (!reject && options_.loss != RobustLoss::kNone) return Status::Ok();
-    bool final_pass_ok = false;
+    bool final_pass_ok = settled;
     for (int round = 0;; ++round) {
       if (reject) {
         const int changed = RejectOutliers();
@@ -825,6 +827,7 @@ class BundlePasses {
   }
 
   bool Converged() const { return last_.converged; }
+  int NumPasses() const { return pass_; }
 
   // Continuous-time model: the largest Gauss-Newton step of one estimated time offset with
   // every other parameter held, ns, at the current state: -(J^T r) / (J^T J) over the camera's
@@ -862,8 +865,8 @@ class BundlePasses {
 
   // Continuous-time model: the instants' motion from the current directions, into the costs.
   int RefitMotion() {
-    const int moving =
-        FitInstantMotion(options_.motion_window, options_.motion_max_gap_s, problem_);
+    const int moving = FitInstantMotion(options_.motion_window, options_.motion_degree,
+                                        options_.motion_max_gap_s, problem_);
     blocks_.LoadMotion(*problem_);
     ComputeErrors();
     return moving;
@@ -929,9 +932,11 @@ class BundlePasses {
 // LargestHeldOffsetStep (16 cameras x 3000 instants, free running: 6.9 us predicted where the
 // next round moved 6.3 us; synchronized data: 3 ns where it moved 0); at most
 // max_time_rounds - 1 (the final passes are the last round). Returns the number of rounds;
-// `moving` gets the refit's count.
+// `moving` gets the refit's count, `settled` whether the last prediction was within the
+// tolerance (the final passes then solve again only if the inliers change).
 StatusOr<int> MotionRounds(const NetworkBundleOptions& options, BundlePasses* passes,
-                           BundleProblem* problem, int* moving) {
+                           BundleProblem* problem, int* moving, bool* settled) {
+  *settled = false;
   int rounds = 0;
   while (rounds + 1 < options.max_time_rounds) {
     std::vector<double> before;
@@ -952,7 +957,10 @@ StatusOr<int> MotionRounds(const NetworkBundleOptions& options, BundlePasses* pa
         << " ns, next predicted " << predicted << " ns, cost decrease "
         << decrease / std::max(variance, 1e-300) << " noise variances, " << *moving
         << " moving instants";
-    if (predicted < options.time_tolerance_ns) break;
+    if (predicted < options.time_tolerance_ns) {
+      *settled = true;
+      break;
+    }
   }
   return rounds;
 }
@@ -1173,10 +1181,11 @@ Status NetworkBundleOptions::Check(int num_cameras) const {
     return InvalidArgument("NetworkBundleOptions.robust_max_instants must be >= 0");
   }
   if (max_time_rounds < 1 || !(time_tolerance_ns > 0.0) || !(motion_function_tolerance > 0.0) ||
-      motion_window < 3 || !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
+      motion_window < 3 || (motion_degree != 2 && motion_degree != 3) ||
+      !(motion_max_gap_s > 0.0) || min_timed_beads < 0) {
     return InvalidArgument(
         "NetworkBundleOptions: max_time_rounds >= 1, time_tolerance_ns > 0, "
-        "motion_function_tolerance > 0, motion_window >= 3, "
+        "motion_function_tolerance > 0, motion_window >= 3, motion_degree 2 or 3, "
         "motion_max_gap_s > 0 and min_timed_beads >= 0 are needed");
   }
   return Status::Ok();
@@ -1230,7 +1239,7 @@ StatusOr<bool> SetUpContinuousTime(const Rig& rig, int gauge_camera, BundleProbl
   return true;
 }
 
-int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
+int FitInstantMotion(int window, int degree, double max_gap_s, BundleProblem* problem) {
   const std::vector<char> observed = problem->ObservedInstants();
   std::map<int, std::vector<int>> by_hanging;
   for (size_t i = 0; i < problem->instants.size(); ++i) {
@@ -1275,12 +1284,17 @@ int FitInstantMotion(int window, double max_gap_s, BundleProblem* problem) {
       BundleInstant& in = problem->instants[list[k]];
       // A free wand's origin moves too: its quadratic is fitted alongside the direction's.
       const bool free_wand = problem->IsFree(hanging);
-      Eigen::MatrixXd a(hi - lo, 3), b(hi - lo, free_wand ? 6 : 3);
+      // A cubic needs 5 instants to be a fit rather than an interpolation.
+      const int terms = degree == 3 && hi - lo >= 5 ? 4 : 3;
+      Eigen::MatrixXd a(hi - lo, terms), b(hi - lo, free_wand ? 6 : 3);
       for (int m = lo; m < hi; ++m) {
         const BundleInstant& other = problem->instants[list[m]];
         const double tau =
             static_cast<double>(other.reference_time_ns - in.reference_time_ns) * 1e-9;
-        a.row(m - lo) << 1.0, tau, 0.5 * tau * tau;
+        a(m - lo, 0) = 1.0;
+        a(m - lo, 1) = tau;
+        a(m - lo, 2) = 0.5 * tau * tau;
+        if (terms == 4) a(m - lo, 3) = tau * tau * tau / 6.0;
         b.row(m - lo).head<3>() = other.direction.transpose();
         if (free_wand) b.row(m - lo).tail<3>() = other.origin.transpose();
       }
@@ -1313,7 +1327,8 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
 
   int moving = 0;
   if (problem->continuous_time) {
-    moving = FitInstantMotion(options.motion_window, options.motion_max_gap_s, problem);
+    moving = FitInstantMotion(options.motion_window, options.motion_degree,
+                              options.motion_max_gap_s, problem);
     if (HoldUnconstrainedTimes(options.min_timed_beads, problem) == 0) {
       // Nothing to estimate (no instant has close neighbours in time, or no offset is free):
       // every observation is taken at its instant's direction, as in the synchronized model.
@@ -1325,12 +1340,14 @@ StatusOr<NetworkBundleSummary> SolveNetworkBundle(const NetworkBundleOptions& op
   BundlePasses passes(options, std::move(used), problem);
   PLUMB_RETURN_IF_ERROR(passes.RobustPass());
   int rounds = 0;
+  bool settled = false;
   if (problem->continuous_time) {
     moving = passes.RefitMotion();
-    PLUMB_ASSIGN_OR_RETURN(rounds, MotionRounds(options, &passes, problem, &moving));
+    PLUMB_ASSIGN_OR_RETURN(rounds, MotionRounds(options, &passes, problem, &moving, &settled));
   }
-  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses());
-  if (problem->continuous_time) ++rounds;
+  const int passes_before = passes.NumPasses();
+  PLUMB_RETURN_IF_ERROR(passes.LeastSquaresPasses(settled));
+  if (problem->continuous_time && passes.NumPasses() > passes_before) ++rounds;
   NetworkBundleSummary summary = passes.Summarize();
   summary.time_rounds = rounds;
   summary.num_moving_instants = problem->continuous_time ? moving : 0;
