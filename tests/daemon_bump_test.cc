@@ -5,6 +5,7 @@
 // fault file's bump line mid-run (0.2 degrees) is flagged as moved, the others are not.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -95,9 +96,20 @@ TEST(DaemonBumpTest, RoleAllFlagsTheBumpedCameraAndNotTheOthers) {
     return false;
   };
   ASSERT_TRUE(wait_log("ready:", seconds(10))) << plumbd.Log();
-  // Undisturbed for a while (a full window per camera): no alarm.
-  std::this_thread::sleep_for(milliseconds(1000));
-  EXPECT_EQ(plumbd.Log().find("moved since calibration"), std::string::npos) << plumbd.Log();
+  // Undisturbed for a while (a full window per camera): no alarm. PLUMB_BUMP_TEST_UNDISTURBED_S
+  // makes this phase longer: 600 is the 10-minute run of the undisturbed room.
+  const char* undisturbed_env = std::getenv("PLUMB_BUMP_TEST_UNDISTURBED_S");
+  const double undisturbed_s = undisturbed_env != nullptr ? std::atof(undisturbed_env) : 1.0;
+  std::this_thread::sleep_for(milliseconds(static_cast<int64_t>(1000 * undisturbed_s)));
+  ASSERT_TRUE(plumbd.Running()) << plumbd.Log();
+  const std::string quiet_log = plumbd.Log();
+  size_t false_alarms = 0;
+  for (size_t at = quiet_log.find("moved since calibration"); at != std::string::npos;
+       at = quiet_log.find("moved since calibration", at + 1)) {
+    ++false_alarms;
+  }
+  std::printf("undisturbed %.0f s: %zu false alarms\n", undisturbed_s, false_alarms);
+  EXPECT_EQ(false_alarms, 0u) << quiet_log;
   const auto bumped = std::chrono::steady_clock::now();
   std::ofstream(faults) << "bump cam1 yaw_deg 0.2\n";  // The 0.2 degrees: 1.15 px.
   ASSERT_TRUE(wait_log("camera cam1 moved since calibration truth", seconds(3))) << plumbd.Log();
