@@ -87,7 +87,9 @@ StatusOr<TriangulatedPoint> TriangulatePoint(const std::vector<TriangulationView
   double max_angle = 0.0;
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
-      const double c = std::clamp(rays[i].dot(rays[j]), -1.0, 1.0);
+      // The angle between the rays' lines: two cameras facing each other through the point see
+      // it along one line (180 degrees between the rays), which fixes no depth on it.
+      const double c = std::min(std::abs(rays[i].dot(rays[j])), 1.0);
       max_angle = std::max(max_angle, std::acos(c) * 180.0 / kPi);
     }
   }

@@ -20,7 +20,8 @@ struct TriangulationView {
 };
 
 struct TriangulationOptions {
-  // Refuse rays that are (nearly) parallel: the largest angle between any two rays, degrees.
+  // Refuse rays that are (nearly) parallel: the largest angle between the lines of any two
+  // rays, degrees (0-90: rays of cameras facing each other through the point are parallel too).
   double min_triangulation_angle_deg = 1.0;
   // Gauss-Newton iterations on the reprojection error after the linear solution.
   int max_refinement_iterations = 10;
@@ -31,7 +32,7 @@ struct TriangulationOptions {
 struct TriangulatedPoint {
   Eigen::Vector3d point_in_world{0, 0, 0};
   double rms_px = 0.0;         // RMS reprojection error over the views.
-  double max_angle_deg = 0.0;  // Largest angle between two rays.
+  double max_angle_deg = 0.0;  // Largest angle between the lines of two rays, 0-90 degrees.
   int num_views = 0;
 };
 

@@ -118,6 +118,14 @@ TEST(Triangulation, RefusesTooFewViewsParallelRaysAndPointsBehind) {
   ASSERT_FALSE(parallel.ok());
   EXPECT_NE(parallel.status().message().find("parallel"), std::string::npos);
 
+  // Cameras facing each other through the point see it along one line: no depth on it.
+  Scene facing;
+  facing.cameras = {Camera(1000), Camera(1000)};
+  facing.poses = {LookAt({3, 0, 0}, {0, 0, 0}), LookAt({-3, 0.001, 0}, {0, 0, 0})};
+  auto along_one_line = TriangulatePoint(Views(facing, {0, 0, 0}, 0.0, &rng));
+  ASSERT_FALSE(along_one_line.ok());
+  EXPECT_NE(along_one_line.status().message().find("parallel"), std::string::npos);
+
   // Opposite cameras with pixels of a point that would be behind one of them: mirror a view.
   Scene opposite;
   opposite.cameras = {Camera(1000), Camera(1000)};
