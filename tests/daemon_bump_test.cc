@@ -59,9 +59,11 @@ Calibration TrueCalibration(const std::string& room) {
 // looks at the median residual of its last window_instants (60) instants and flags it after
 // confirm_instants (5) failed tests in a row, so a bump shows after about 30 + 5 instants; at
 // one instant per track_interval_s = 0.02 s that is 0.7 s (measured 0.5-0.8 s). The test allows
-// 3 s, 150 instants, inside the 200. Eight cameras: with four, a bead seen by two cameras
-// only splits the bumped camera's error with its partner, which was then flagged too (1 run in
-// 20).
+// 3 s, 150 instants, inside the 200. Eight cameras, the room. (Four cameras on a
+// ring once flagged a partner too, 1 run in 20; the watch now isolates the moved camera among
+// its partners and refuses to triangulate from two cameras facing each other: PoseWatch.
+// APartnerFailingWorseThanTheMovedCameraIsNotFlagged. This test with four cameras passed 20 of
+// 20 runs after that, and 90 of 90 before it: the 1 in 20 did not come back on this machine.)
 TEST(DaemonBumpTest, RoleAllFlagsTheBumpedCameraAndNotTheOthers) {
   const std::string why = daemon_test::EnterPrivateNetworkNamespace();
   if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;

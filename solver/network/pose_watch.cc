@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "solver/math/constants.h"
@@ -127,12 +128,15 @@ std::vector<int> PoseWatch::FlaggedCameras() const {
   return out;
 }
 
-bool PoseWatch::Triangulate(const std::vector<BeadPoint>& points, int bead, int skip,
+bool PoseWatch::Triangulate(const std::vector<BeadPoint>& points, int bead, int skip, int also_skip,
                             Eigen::Vector3d* point_in_world) const {
   std::vector<TriangulationView> views;
   for (const BeadPoint& p : points) {
     const int c = p.camera.value();
-    if (p.bead != bead || c == skip || watch_[c].flagged || !cameras_[c].calibrated) continue;
+    if (p.bead != bead || c == skip || c == also_skip || watch_[c].flagged ||
+        !cameras_[c].calibrated) {
+      continue;
+    }
     views.push_back({&cameras_[c].intrinsics, cameras_[c].cam_from_world, p.uv});
   }
   if (views.size() < 2) return false;
@@ -142,41 +146,106 @@ bool PoseWatch::Triangulate(const std::vector<BeadPoint>& points, int bead, int 
   return true;
 }
 
+std::vector<Eigen::Vector2d> PoseWatch::Residuals(const std::vector<BeadPoint>& points, int camera,
+                                                  int excluded) const {
+  std::vector<Eigen::Vector2d> out;
+  if (!cameras_[camera].calibrated) return out;
+  for (const BeadPoint& p : points) {
+    if (p.camera.value() != camera) continue;
+    Eigen::Vector3d x;
+    if (!Triangulate(points, p.bead, camera, excluded, &x)) continue;
+    Eigen::Vector2d projected;
+    if (!cameras_[camera].intrinsics.Project(cameras_[camera].cam_from_world * x, &projected)) {
+      continue;
+    }
+    out.push_back(p.uv - projected);
+  }
+  return out;
+}
+
 void PoseWatch::ComputeResiduals(Instant* instant) const {
   instant->residuals.assign(cameras_.size(), {});
-  for (const BeadPoint& p : instant->points) {
-    const int c = p.camera.value();
-    if (!cameras_[c].calibrated) continue;
-    Eigen::Vector3d x;
-    if (!Triangulate(instant->points, p.bead, c, &x)) continue;
-    Eigen::Vector2d projected;
-    if (!cameras_[c].intrinsics.Project(cameras_[c].cam_from_world * x, &projected)) continue;
-    instant->residuals[c].push_back(p.uv - projected);
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    instant->residuals[c] = Residuals(instant->points, static_cast<int>(c), -1);
   }
 }
 
+size_t PoseWatch::WindowStart() const {
+  const size_t window = static_cast<size_t>(options_.window_instants);
+  return instants_.size() > window ? instants_.size() - window : 0;
+}
+
+bool PoseWatch::Measure(const std::vector<Eigen::Vector2d>& r, CameraWatch* w) const {
+  w->num_beads = static_cast<int>(r.size());
+  if (w->num_beads < options_.min_beads) {
+    w->statistic = 0.0;
+    return false;
+  }
+  w->median_residual_px = MedianOf(r);
+  w->noise_px = std::max(options_.min_noise_px, RobustSigma(r, w->median_residual_px));
+  // The median of n normal values has variance pi/2 sigma^2 / n; the calibration's systematic
+  // error does not average out.
+  const double var = 0.5 * kPi * w->noise_px * w->noise_px / w->num_beads +
+                     options_.systematic_px * options_.systematic_px;
+  w->statistic = w->median_residual_px.squaredNorm() / var;
+  return true;
+}
+
 void PoseWatch::TestCamera(int camera) {
-  CameraWatch& w = watch_[camera];
   std::vector<Eigen::Vector2d> r;
-  const size_t first = instants_.size() > static_cast<size_t>(options_.window_instants)
-                           ? instants_.size() - options_.window_instants
-                           : 0;
-  for (size_t i = first; i < instants_.size(); ++i) {
+  for (size_t i = WindowStart(); i < instants_.size(); ++i) {
     const std::vector<Eigen::Vector2d>& ri = instants_[i].residuals[camera];
     r.insert(r.end(), ri.begin(), ri.end());
   }
-  w.num_beads = static_cast<int>(r.size());
-  if (w.num_beads < options_.min_beads) {
-    w.statistic = 0.0;
-    return;
+  Measure(r, &watch_[camera]);
+}
+
+int PoseWatch::Isolate(int worst, std::string* why) const {
+  // Every tested camera is a candidate, not only the failing ones: over a window that the bump
+  // splits, the moved camera's median residual grows only once half its beads are moved, while
+  // a partner's (larger, spread) residuals move its median sooner.
+  struct Score {
+    int failing = std::numeric_limits<int>::max();  // Others failing without the candidate.
+    double inconsistency = 0.0;                     // The sum of their statistics.
+    bool operator<(const Score& o) const {
+      return failing != o.failing ? failing < o.failing : inconsistency < o.inconsistency;
+    }
+  };
+  int best = -1;
+  Score best_score;
+  for (size_t k = 0; k < cameras_.size(); ++k) {
+    if (!cameras_[k].calibrated || watch_[k].flagged || watch_[k].num_beads < options_.min_beads) {
+      continue;
+    }
+    Score score{0, 0.0};
+    for (size_t j = 0; j < cameras_.size(); ++j) {
+      if (j == k || !cameras_[j].calibrated || watch_[j].flagged) continue;
+      std::vector<Eigen::Vector2d> r;
+      for (size_t i = WindowStart(); i < instants_.size(); ++i) {
+        const std::vector<Eigen::Vector2d> ri =
+            Residuals(instants_[i].points, static_cast<int>(j), static_cast<int>(k));
+        r.insert(r.end(), ri.begin(), ri.end());
+      }
+      CameraWatch wj = watch_[j];
+      if (!Measure(r, &wj)) continue;
+      score.inconsistency += wj.statistic;
+      if (wj.statistic > wj.threshold) ++score.failing;
+    }
+    if (score < best_score) {
+      best = static_cast<int>(k);
+      best_score = score;
+    }
   }
-  w.median_residual_px = MedianOf(r);
-  w.noise_px = std::max(options_.min_noise_px, RobustSigma(r, w.median_residual_px));
-  // The median of n normal values has variance pi/2 sigma^2 / n; the calibration's systematic
-  // error does not average out.
-  const double var = 0.5 * kPi * w.noise_px * w.noise_px / w.num_beads +
-                     options_.systematic_px * options_.systematic_px;
-  w.statistic = w.median_residual_px.squaredNorm() / var;
+  // The camera that explains the others' failures must fail its own test too; until it does
+  // (its window still mostly from before the bump), nobody is flagged.
+  if (best < 0 || !(watch_[best].statistic > watch_[best].threshold)) return -1;
+  *why = best == worst ? ""
+                       : fmt::format(
+                             "; camera '{}' failed worse, but through the beads this camera "
+                             "helped to triangulate: without this one as an anchor the others "
+                             "agree (chi-square sum {:.0f})",
+                             cameras_[worst].camera.id, best_score.inconsistency);
+  return best;
 }
 
 Status PoseWatch::AddInstant(const std::vector<BeadPoint>& points) {
@@ -215,15 +284,19 @@ Status PoseWatch::AddInstant(const std::vector<BeadPoint>& points) {
     watch_[c].failed_in_a_row = static_cast<int>(c) == worst ? watch_[c].failed_in_a_row + 1 : 0;
   }
   if (worst >= 0 && watch_[worst].failed_in_a_row >= options_.confirm_instants) {
-    CameraWatch& w = watch_[worst];
+    std::string isolation;
+    const int moved = Isolate(worst, &isolation);
+    if (moved < 0) return Status::Ok();
+    const int in_a_row = watch_[worst].failed_in_a_row;
+    CameraWatch& w = watch_[moved];
     w.flagged = true;
     w.flagged_at = instants_.back().id;
     w.reason = fmt::format(
         "its beads sit {:.2f} px ({:+.2f}, {:+.2f}) from where the other cameras put them, over "
-        "{} beads with {:.2f} px noise (chi-square {:.0f} > {:.0f} in {} instants in a row): the "
-        "camera has moved since the calibration",
+        "{} beads with {:.2f} px noise (chi-square {:.0f}, limit {:.0f}; the worst camera failed "
+        "{} instants in a row{}): the camera has moved since the calibration",
         w.median_residual_px.norm(), w.median_residual_px.x(), w.median_residual_px.y(),
-        w.num_beads, w.noise_px, w.statistic, w.threshold, w.failed_in_a_row);
+        w.num_beads, w.noise_px, w.statistic, w.threshold, in_a_row, isolation);
     // Without it as an anchor, the others' residuals are computed again.
     for (Instant& in : instants_) ComputeResiduals(&in);
     for (size_t c = 0; c < cameras_.size(); ++c) {
@@ -248,7 +321,7 @@ StatusOr<PoseRepair> PoseWatch::RepairPose(int camera) const {
     for (const BeadPoint& p : instants_[i].points) {
       if (p.camera.value() != camera) continue;
       Eigen::Vector3d x;
-      if (Triangulate(instants_[i].points, p.bead, camera, &x)) data.emplace_back(x, p.uv);
+      if (Triangulate(instants_[i].points, p.bead, camera, -1, &x)) data.emplace_back(x, p.uv);
     }
   }
   if (static_cast<int>(data.size()) < options_.min_beads) {

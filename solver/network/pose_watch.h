@@ -87,10 +87,15 @@ class PoseWatch {
                                     const PoseWatchOptions& options);
 
   // The beads of one instant (any cameras, any beads; BeadPoint::camera indexes the
-  // calibration's cameras). Triangulates each bead seen by enough cameras, tests every camera
-  // and flags the worst one when its tests fail `confirm_instants` times in a row; a flagged
-  // camera no longer serves as an anchor and the others' windows are recomputed without it.
-  // InvalidArgument for a camera index out of range or a non-finite pixel.
+  // calibration's cameras). Triangulates each bead seen by enough cameras and tests every
+  // camera. When the worst camera's tests have failed `confirm_instants` times in a row, the
+  // moved camera is isolated: the camera whose removal as an anchor leaves the fewest others
+  // failing (then the smallest sum of their statistics) is flagged once its own test fails
+  // too (until then nobody is). A moved camera biases the beads it helps to triangulate, so a
+  // partner that shares beads with it can fail worse; without the moved camera the partner
+  // agrees again, and not the other way round.
+  // A flagged camera no longer serves as an anchor and the others' windows are recomputed
+  // without it. InvalidArgument for a camera index out of range or a non-finite pixel.
   Status AddInstant(const std::vector<BeadPoint>& points);
 
   const std::vector<CameraWatch>& cameras() const { return watch_; }
@@ -110,11 +115,21 @@ class PoseWatch {
   };
 
   PoseWatch(const Calibration& calibration, const PoseWatchOptions& options);
-  // The bead's world position triangulated from every usable camera except `skip`.
-  bool Triangulate(const std::vector<BeadPoint>& points, int bead, int skip,
+  // The bead's world position triangulated from every usable camera except `skip` and
+  // `also_skip` (-1: none).
+  bool Triangulate(const std::vector<BeadPoint>& points, int bead, int skip, int also_skip,
                    Eigen::Vector3d* point_in_world) const;
+  // `camera`'s residuals in `points`, the beads triangulated without it and `excluded`.
+  std::vector<Eigen::Vector2d> Residuals(const std::vector<BeadPoint>& points, int camera,
+                                         int excluded) const;
   void ComputeResiduals(Instant* instant) const;
+  size_t WindowStart() const;
+  // The median residual, noise and statistic of a window's residuals into `w`; false (and a
+  // zero statistic) with fewer than min_beads residuals.
+  bool Measure(const std::vector<Eigen::Vector2d>& residuals, CameraWatch* w) const;
   void TestCamera(int camera);
+  // The camera to flag once `worst` is confirmed (see AddInstant) and the reason, or -1.
+  int Isolate(int worst, std::string* why) const;
 
   PoseWatchOptions options_;
   std::vector<CameraCalibration> cameras_;
