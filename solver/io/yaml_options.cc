@@ -335,6 +335,14 @@ StatusOr<std::vector<double>> YamlValue::Numbers(ListSize size, Range range) con
   return values;
 }
 
+StatusOr<std::pair<double, double>> YamlValue::Interval(Range range) const {
+  PLUMB_ASSIGN_OR_RETURN(const std::vector<double> x, Numbers(ListSize::Exactly(2), range));
+  if (x[1] < x[0]) {
+    return Error("must be [min, max] with min <= max, got " + internal::FormatNumbers(x));
+  }
+  return std::make_pair(x[0], x[1]);
+}
+
 Status YamlValue::ExpectMap() const {
   if (node_->IsMap()) return Status::Ok();
   return Error("must be a mapping, got " + node_->Describe());

@@ -28,6 +28,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -159,6 +160,8 @@ class YamlValue {
   StatusOr<int64_t> Integer(IntRange range = {}) const;
   StatusOr<double> Number(Range range = {}) const;  // Finite, in `range`.
   StatusOr<std::vector<double>> Numbers(ListSize size, Range range = {}) const;
+  // [min, max]: two numbers in `range` with min <= max.
+  StatusOr<std::pair<double, double>> Interval(Range range = {}) const;
   Status ExpectMap() const;
   Status ExpectList(ListSize size, const std::string& items = "") const;
 
@@ -232,6 +235,39 @@ std::string Format(const std::optional<V>& v) {
   return v ? FormatScalar(*v) : std::string();
 }
 std::string FormatNumbers(const std::vector<double>& v);
+template <typename V>
+void FillVector(const std::vector<double>& values, V* out) {
+  for (size_t i = 0; i < values.size(); ++i)
+    (*out)[static_cast<decltype(out->size())>(i)] = values[i];
+}
+template <typename V>
+std::string FormatVector(const V& v) {
+  std::vector<double> items;
+  for (decltype(v.size()) i = 0; i < v.size(); ++i) items.push_back(v[i]);
+  return FormatNumbers(items);
+}
+template <typename V>
+std::string FormatVector(const std::optional<V>& v) {
+  return v ? FormatVector(*v) : std::string();
+}
+
+// `scaled` (the value of `v` times its scale) as a V: rounded for an integer type, refused when
+// V cannot hold it.
+template <typename V>
+StatusOr<V> ScaledTo(const YamlValue& v, double scaled) {
+  const std::string got = ", got " + std::string(Trim(v.node().text));
+  if constexpr (std::is_integral_v<V>) {
+    // V's range as doubles: [min, 2 * (max / 2 + 1)) is exact for every integer type.
+    const double lo = static_cast<double>(std::numeric_limits<V>::min());
+    const double end = 2.0 * static_cast<double>(std::numeric_limits<V>::max() / 2 + 1);
+    const double rounded = std::round(scaled);
+    if (!(rounded >= lo && rounded < end)) return v.Error("is out of range" + got);
+    return static_cast<V>(rounded);
+  } else {
+    if (!std::isfinite(scaled)) return v.Error("is out of range" + got);
+    return static_cast<V>(scaled);
+  }
+}
 
 // The range of integer type I, within `range`.
 template <typename I>
@@ -381,6 +417,70 @@ class OptionTable {
           return Status::Ok();
         },
         [get](const T& o) { return internal::FormatNumbers(*get(&o)); });
+  }
+  // A fixed-size vector field (std::array<double, N>, an Eigen fixed-size vector, or a
+  // std::optional of one): a list of exactly its size of finite numbers, each in `range`.
+  template <typename F>
+  OptionTable& Vector(const char* key, F field, Range range, const char* help) {
+    auto get = internal::BindField(field);
+    using V = typename internal::Unwrap<internal::FieldType<T, F>>::type;
+    const size_t n = static_cast<size_t>(V{}.size());
+    return Add(
+        key, help,
+        [get, range, n](const YamlValue& v, T* o) -> Status {
+          PLUMB_ASSIGN_OR_RETURN(const std::vector<double> x,
+                                 v.Numbers(ListSize::Exactly(n), range));
+          auto* out = get(o);  // Filled in place: GCC cannot tell a temporary Eigen vector is set.
+          if constexpr (internal::IsOptional<std::remove_pointer_t<decltype(out)>>::value) {
+            internal::FillVector(x, &out->emplace());
+          } else {
+            internal::FillVector(x, out);
+          }
+          return Status::Ok();
+        },
+        [get](const T& o) { return internal::FormatVector(*get(&o)); });
+  }
+  // A number given in one unit and kept in another (milliseconds in the file, nanoseconds in the
+  // struct): the value x, in `range` in the file's unit, is stored as x * scale, rounded (half
+  // away from zero) for an integer field. The field: a double, an integer, or std::optional of
+  // one; a value whose scaled form the field cannot hold is refused.
+  template <typename F>
+  OptionTable& Scaled(const char* key, F field, double scale, Range range, const char* help) {
+    auto get = internal::BindField(field);
+    using V = typename internal::Unwrap<internal::FieldType<T, F>>::type;
+    static_assert(std::is_arithmetic_v<V> && !std::is_same_v<V, bool>, "Scaled() needs a number");
+    return Add(
+        key, help,
+        [get, scale, range](const YamlValue& v, T* o) -> Status {
+          PLUMB_ASSIGN_OR_RETURN(const double x, v.Number(range));
+          PLUMB_ASSIGN_OR_RETURN(*get(o), internal::ScaledTo<V>(v, x * scale));
+          return Status::Ok();
+        },
+        [get, scale](const T& o) -> std::string {
+          const auto& value = *get(&o);
+          if constexpr (internal::IsOptional<std::decay_t<decltype(value)>>::value) {
+            return value ? FormatDouble(static_cast<double>(*value) / scale) : std::string();
+          } else {
+            return FormatDouble(static_cast<double>(value) / scale);
+          }
+        });
+  }
+  // An interval [min, max] into two double fields: two finite numbers in `range`, min <= max.
+  template <typename F, typename G>
+  OptionTable& Interval(const char* key, F min_field, G max_field, Range range, const char* help) {
+    auto get_min = internal::BindField(min_field);
+    auto get_max = internal::BindField(max_field);
+    return Add(
+        key, help,
+        [get_min, get_max, range](const YamlValue& v, T* o) -> Status {
+          PLUMB_ASSIGN_OR_RETURN(const auto interval, v.Interval(range));
+          *get_min(o) = interval.first;
+          *get_max(o) = interval.second;
+          return Status::Ok();
+        },
+        [get_min, get_max](const T& o) {
+          return internal::FormatNumbers({*get_min(&o), *get_max(&o)});
+        });
   }
   // A std::map<std::string, std::string> field: a mapping of single values (a list of single
   // values becomes "a,b,c" with `allow_lists`). Its keys belong to someone else (a backend).

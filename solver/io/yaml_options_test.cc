@@ -1,10 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
 // Tests of the table-driven options reader: the key policy (unknown keys with the nearest valid
 // one, duplicates, required keys), typed values and their ranges, nested sections and lists,
-// key=value maps, and the rendered YAML reading back to the same values.
+// key=value maps, fixed-size vectors, scaled units and intervals, and the rendered YAML reading
+// back to the same values.
 #include "solver/io/yaml_options.h"
 
 #include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <array>
 
 namespace plumb::io {
 namespace {
@@ -268,6 +272,115 @@ TEST(YamlOptionsTest, HelpListsEveryKeyWithItsDefault) {
   ASSERT_NE(find("points[].colour"), nullptr);
   EXPECT_EQ(find("points[].colour")->default_value, "red");
   EXPECT_EQ(find("count")->help, "how many");
+}
+
+// Fixed-size vectors, numbers in another unit than the struct's, intervals.
+struct Geometry {
+  std::array<double, 3> colour{1.0, 1.0, 1.0};
+  std::optional<std::array<double, 2>> centre;
+  Eigen::Vector3d position{0.0, 0.0, 2.5};
+  int64_t offset_ns = 0;
+  double jitter_ns = 0.0;
+  std::optional<int64_t> latency_ns;
+  double window_min_s = 0.0;
+  double window_max_s = 1.0;
+};
+
+const OptionTable<Geometry>& GeometryTable() {
+  using G = Geometry;
+  static const auto* table =
+      &(*new OptionTable<G>())
+           .Vector("colour", &G::colour, Range::Closed(0.0, 1.0), "RGB multipliers")
+           .Vector("centre", &G::centre, Range{}, "x, y, metres")
+           .Vector("position", &G::position, Range{}, "x, y, z, metres")
+           .Scaled("offset_ms", &G::offset_ns, 1e6, Range{}, "offset, ms")
+           .Scaled("jitter_ms", &G::jitter_ns, 1e6, Range::AtLeast(0.0), "jitter, ms")
+           .Scaled("latency_ms", &G::latency_ns, 1e6, Range{}, "latency, ms")
+           .Interval("window_s", &G::window_min_s, &G::window_max_s, Range::AtLeast(0.0),
+                     "[min, max], seconds");
+  return *table;
+}
+
+StatusOr<Geometry> ReadGeometry(const std::string& yaml) {
+  Geometry g;
+  PLUMB_RETURN_IF_ERROR(GeometryTable().ReadDocument(yaml, "g.yaml", &g));
+  return g;
+}
+
+TEST(YamlOptionsTest, VectorsScaledNumbersAndIntervals) {
+  const StatusOr<Geometry> g = ReadGeometry(
+      "colour: [0, 0.5, 1]\ncentre: [2, -3]\nposition: [1, 2, 3]\noffset_ms: 1.5\n"
+      "jitter_ms: 0.25\nlatency_ms: -3\nwindow_s: [0.5, 150]\n");
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  EXPECT_EQ(g->colour, (std::array<double, 3>{0.0, 0.5, 1.0}));
+  ASSERT_TRUE(g->centre.has_value());
+  EXPECT_EQ(*g->centre, (std::array<double, 2>{2.0, -3.0}));
+  EXPECT_EQ(g->position, Eigen::Vector3d(1.0, 2.0, 3.0));
+  EXPECT_EQ(g->offset_ns, 1500000);
+  EXPECT_EQ(g->jitter_ns, 250000.0);
+  EXPECT_EQ(g->latency_ns, -3000000);
+  EXPECT_EQ(g->window_min_s, 0.5);
+  EXPECT_EQ(g->window_max_s, 150.0);
+  // Rounded half away from zero into an integer field.
+  const StatusOr<Geometry> rounded = ReadGeometry("offset_ms: -0.0000025\n");
+  ASSERT_TRUE(rounded.ok()) << rounded.status().ToString();
+  EXPECT_EQ(rounded->offset_ns, -3);
+  // Absent: the defaults, optional fields unset.
+  const StatusOr<Geometry> none = ReadGeometry("centre:\nlatency_ms: ~\n");
+  ASSERT_TRUE(none.ok()) << none.status().ToString();
+  EXPECT_FALSE(none->centre.has_value());
+  EXPECT_FALSE(none->latency_ns.has_value());
+  EXPECT_EQ(none->position, Eigen::Vector3d(0.0, 0.0, 2.5));
+}
+
+TEST(YamlOptionsTest, VectorScaledAndIntervalErrorsNameTheEntry) {
+  auto expect = [](const std::string& yaml, const std::string& message) {
+    const StatusOr<Geometry> g = ReadGeometry(yaml);
+    ASSERT_FALSE(g.ok()) << "accepted:\n" << yaml;
+    EXPECT_EQ(g.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(g.status().message(), message);
+  };
+  expect("colour: [0, 2, 1]\n", "g.yaml:1: colour[1] must be in [0, 1], got 2");
+  expect("colour: [0, 1]\n", "g.yaml:1: colour must be a list of 3 numbers, got a list of 2");
+  expect("centre: x\n", "g.yaml:1: centre must be a list of 2 numbers, got 'x'");
+  expect("\nposition: [1, 2, inf]\n", "g.yaml:2: position[2] must be finite, got 'inf'");
+  expect("jitter_ms: -1\n", "g.yaml:1: jitter_ms must be >= 0, got -1");
+  // 1e300 ms is finite, its nanoseconds fit no integer (and the double's would be infinite).
+  expect("offset_ms: 1e300\n", "g.yaml:1: offset_ms is out of range, got 1e300");
+  expect("jitter_ms: 1e303\n", "g.yaml:1: jitter_ms is out of range, got 1e303");
+  expect("window_s: [150, 30]\n",
+         "g.yaml:1: window_s must be [min, max] with min <= max, got [150, 30]");
+  expect("window_s: [-1, 30]\n", "g.yaml:1: window_s[0] must be >= 0, got -1");
+  expect("window_s: 30\n", "g.yaml:1: window_s must be a list of 2 numbers, got '30'");
+}
+
+TEST(YamlOptionsTest, VectorsScaledNumbersAndIntervalsRenderBack) {
+  Geometry g;
+  g.colour = {0.25, 0.5, 1.0};
+  g.centre = std::array<double, 2>{-1.5, 2.0};
+  g.position = Eigen::Vector3d(0.1, 0.2, 0.3);
+  g.offset_ns = -2500000;
+  g.jitter_ns = 125000.0;
+  g.latency_ns = 3000000;
+  g.window_min_s = 0.125;
+  g.window_max_s = 1.0 / 3.0;
+  const std::string yaml = GeometryTable().Render(g);
+  EXPECT_NE(yaml.find("offset_ms: -2.5\n"), std::string::npos) << yaml;
+  const StatusOr<Geometry> back = ReadGeometry(yaml);
+  ASSERT_TRUE(back.ok()) << back.status().ToString() << "\n" << yaml;
+  EXPECT_EQ(back->colour, g.colour);
+  EXPECT_EQ(back->centre, g.centre);
+  EXPECT_EQ(back->position, g.position);
+  EXPECT_EQ(back->offset_ns, g.offset_ns);
+  EXPECT_EQ(back->jitter_ns, g.jitter_ns);
+  EXPECT_EQ(back->latency_ns, g.latency_ns);
+  EXPECT_EQ(back->window_min_s, g.window_min_s);
+  EXPECT_EQ(back->window_max_s, g.window_max_s);
+  // The defaults: an unset optional is a comment, the others their values.
+  const std::string defaults = GeometryTable().Render(Geometry{});
+  EXPECT_NE(defaults.find("# centre:\n"), std::string::npos) << defaults;
+  EXPECT_NE(defaults.find("position: [0, 0, 2.5]\n"), std::string::npos) << defaults;
+  EXPECT_NE(defaults.find("window_s: [0, 1]\n"), std::string::npos) << defaults;
 }
 
 }  // namespace
