@@ -36,7 +36,7 @@ function(plumb_add_backend)
                                  LINK plumb_capture_backends ${lib} ${ARG_TEST_LINK})
 endfunction()
 
-plumb_add_backend(NAME synthetic LINK yaml-cpp)
+plumb_add_backend(NAME synthetic)
 plumb_add_backend(NAME file LINK opencv_imgcodecs opencv_videoio)
 if(PLUMB_WITH_V4L2)
   plumb_add_backend(NAME v4l2 LINK PkgConfig::LIBV4L2 opencv_imgcodecs)

@@ -1,14 +1,15 @@
 // SPDX-License-Identifier: Apache-2.0
-// Strict reader of the synthetic room YAML.
+// The synthetic room YAML, read through the tables of solver/io/yaml_options.h: one table per
+// section, the rules across keys (a hanging's motion and its keys, the string of the hangings,
+// the free-running phase) as the tables' checks, then the options' own Check().
 #include "capture/synthetic/room_config.h"
-
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <set>
+#include <optional>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 #include "solver/io/text_file.h"
@@ -19,727 +20,583 @@
 namespace plumb::synthetic {
 namespace {
 
-// Throws nothing: every problem becomes a Status naming the file, the line and the key path.
-class RoomParser {
- public:
-  explicit RoomParser(std::string source) : source_(std::move(source)) {}
+using io::IntRange;
+using io::ListSize;
+using io::OptionTable;
+using io::Range;
+using io::TextLength;
+using io::YamlNode;
+using io::YamlValue;
 
-  StatusOr<SyntheticRoom> Parse(const std::string& text) {
-    YAML::Node root;
-    try {
-      root = YAML::Load(text);
-    } catch (const YAML::Exception& e) {
-      return InvalidArgument(Where(e.mark) + ": not valid YAML: " + e.msg);
-    }
-    if (!root.IsMap()) {
-      return InvalidArgument(source_ +
-                             ": expected a mapping at the top (keys cameras, string, ...)");
-    }
-    SyntheticRoom room;
-    room.source = source_;
-    try {
-      PLUMB_RETURN_IF_ERROR(ParseRoot(root, &room));
-    } catch (const YAML::Exception& e) {
-      return InvalidArgument(Where(e.mark) + ": " + e.msg);
-    }
-    Status status = room.scene.Check();
-    if (status.ok()) status = room.observations.Check();
-    if (status.ok()) status = room.render.Check();
-    if (!status.ok()) return status.WithContext(source_);
-    return room;
-  }
+constexpr double kNsPerMs = 1e6;
+constexpr double kNsPerUs = 1e3;
 
- private:
-  std::string Where(const YAML::Mark& mark) const {
-    if (mark.is_null()) return source_;
-    return source_ + ":" + std::to_string(mark.line + 1);
-  }
-  std::string Where(const YAML::Node& node) const { return Where(node.Mark()); }
+// Fields of the cameras (sim::RoomOptions) and their clocks, for the tables on SyntheticRoom.
+template <typename M>
+auto InRoom(M sim::RoomOptions::*member) {
+  return [member](auto* room) { return &(room->scene.room.*member); };
+}
+template <typename M>
+auto InClocks(M CameraClockOptions::*member) {
+  return [member](auto* room) { return &(room->clocks.*member); };
+}
 
-  Status Error(const YAML::Node& node, const std::string& path, const std::string& problem) const {
-    return InvalidArgument(Where(node) + ": " + path + ": " + problem);
-  }
+// The entry `key` of a mapping when it is given (neither absent nor null), else nullptr.
+const YamlNode* Given(const YamlValue& map, const char* key) {
+  const YamlNode* node = map.node().Find(key);
+  return node != nullptr && !node->IsNull() ? node : nullptr;
+}
 
-  static std::string Describe(const YAML::Node& node) {
-    switch (node.Type()) {
-      case YAML::NodeType::Null:
-        return "nothing";
-      case YAML::NodeType::Scalar:
-        return "'" + node.Scalar() + "'";
-      case YAML::NodeType::Sequence:
-        return "a list";
-      case YAML::NodeType::Map:
-        return "a mapping";
-      default:
-        return "an undefined value";
-    }
-  }
+std::vector<std::pair<std::string, StringMotion>> MotionNames() {
+  return {{"fixed_point", StringMotion::kFixedPoint}, {"free", StringMotion::kFree}};
+}
 
-  // Refuses keys that are not in `known`, and a node that is not a mapping.
-  Status CheckMap(const YAML::Node& map, const std::string& path,
-                  const std::vector<std::string>& known) const {
-    if (!map.IsMap()) {
-      return Error(map, path.empty() ? "(top)" : path, "expected a mapping, got " + Describe(map));
-    }
-    std::set<std::string> seen;
-    for (const auto& kv : map) {
-      const std::string key = kv.first.Scalar();
-      bool is_known = false;
-      for (const std::string& k : known) is_known |= key == k;
-      if (!is_known) {
-        const std::string nearest = io::NearestKey(key, known);
-        return Error(kv.first, Join(path, key),
-                     nearest.empty()
-                         ? "unknown key (expected one of: " + io::Join(known, ", ") + ")"
-                         : "unknown key (did you mean '" + nearest + "'?)");
-      }
-      if (!seen.insert(key).second) return Error(kv.first, Join(path, key), "appears twice");
-    }
-    return Status::Ok();
-  }
+// ---- cameras
 
-  static std::string Join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
+// [width, height]: integers in 2..65536, at most sim::kMaxImagePixels.
+StatusOr<std::pair<int, int>> ReadImageSize(const YamlValue& v) {
+  if (!v.node().IsList() || v.node().children.size() != 2) {
+    const std::string got = v.node().IsList()
+                                ? "a list of " + std::to_string(v.node().children.size())
+                                : v.node().Describe();
+    return v.Error("must be [width, height] in pixels, got " + got);
   }
+  int64_t side[2] = {0, 0};
+  for (size_t i = 0; i < 2; ++i) {
+    PLUMB_ASSIGN_OR_RETURN(side[i], v.Item(i).Integer(IntRange::Closed(2, 65536)));
+  }
+  if (side[0] * side[1] > sim::kMaxImagePixels) {
+    return v.Error("must be at most " + std::to_string(sim::kMaxImagePixels / 1000000) +
+                   " megapixels, got [" + std::to_string(side[0]) + ", " + std::to_string(side[1]) +
+                   "]");
+  }
+  return std::make_pair(static_cast<int>(side[0]), static_cast<int>(side[1]));
+}
 
-  Status Require(const YAML::Node& map, const std::string& path, const std::string& key) const {
-    if (!map[key]) return Error(map, Join(path, key), "missing required key");
-    return Status::Ok();
-  }
+std::string FormatImageSize(int width, int height) {
+  return "[" + std::to_string(width) + ", " + std::to_string(height) + "]";
+}
 
-  // Scalars. Each returns ok without touching *out when the key is absent.
-  Status Double(const YAML::Node& map, const std::string& path, const std::string& key,
-                double* out) const {
-    const YAML::Node n = map[key];
-    if (!n) return Status::Ok();
-    double v = 0.0;
-    if (!n.IsScalar() || !io::ParseDouble(n.Scalar(), &v) || !std::isfinite(v)) {
-      return Error(n, Join(path, key), "expected a finite number, got " + Describe(n));
-    }
-    *out = v;
-    return Status::Ok();
-  }
-  // A number with lower bound `lo` (inclusive unless `strict`).
-  Status Bounded(const YAML::Node& map, const std::string& path, const std::string& key,
-                 double* out, double lo, bool strict, double hi = INFINITY) const {
-    double v = *out;
-    PLUMB_RETURN_IF_ERROR(Double(map, path, key, &v));
-    if (map[key]) {
-      if ((strict && !(v > lo)) || (!strict && !(v >= lo)) || v > hi) {
-        std::ostringstream range;
-        if (std::isinf(hi)) {
-          range << "must be " << (strict ? "> " : ">= ") << lo;
-        } else {
-          range << "must be in " << (strict ? "(" : "[") << lo << ", " << hi << "]";
-        }
-        return Error(map[key], Join(path, key), range.str() + ", got " + map[key].Scalar());
-      }
-    }
-    *out = v;
-    return Status::Ok();
-  }
-  Status Int64(const YAML::Node& map, const std::string& path, const std::string& key,
-               int64_t* out) const {
-    const YAML::Node n = map[key];
-    if (!n) return Status::Ok();
-    int64_t v = 0;
-    if (!n.IsScalar() || !io::ParseInt64(n.Scalar(), &v)) {
-      return Error(n, Join(path, key), "expected an integer, got " + Describe(n));
-    }
-    *out = v;
-    return Status::Ok();
-  }
-  Status Int(const YAML::Node& map, const std::string& path, const std::string& key, int* out,
-             int lo, int hi) const {
-    const YAML::Node n = map[key];
-    if (!n) return Status::Ok();
-    int64_t v = 0;
-    PLUMB_RETURN_IF_ERROR(Int64(map, path, key, &v));
-    if (v < lo || v > hi) {
-      return Error(
-          n, Join(path, key),
-          "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got " + n.Scalar());
-    }
-    *out = static_cast<int>(v);
-    return Status::Ok();
-  }
-  Status Bool(const YAML::Node& map, const std::string& path, const std::string& key,
-              bool* out) const {
-    const YAML::Node n = map[key];
-    if (!n) return Status::Ok();
-    bool v = false;
-    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) {
-      return Error(n, Join(path, key), "expected true or false, got " + Describe(n));
-    }
-    *out = v;
-    return Status::Ok();
-  }
-  Status String(const YAML::Node& map, const std::string& path, const std::string& key,
-                std::string* out) const {
-    const YAML::Node n = map[key];
-    if (!n) return Status::Ok();
-    if (!n.IsScalar() || n.Scalar().empty()) {
-      return Error(n, Join(path, key), "expected a non-empty text, got " + Describe(n));
-    }
-    *out = n.Scalar();
-    return Status::Ok();
-  }
-  // A list of exactly `size` finite numbers (any size when size < 0).
-  Status Numbers(const YAML::Node& map, const std::string& path, const std::string& key, int size,
-                 std::vector<double>* out) const {
-    const YAML::Node n = map[key];
-    if (!n) return Status::Ok();
-    const std::string what =
-        size >= 0 ? "a list of " + std::to_string(size) + " numbers" : "a list of numbers";
-    if (!n.IsSequence() || (size >= 0 && static_cast<int>(n.size()) != size)) {
-      return Error(n, Join(path, key),
-                   "expected " + what + ", got " +
-                       (n.IsSequence() ? "a list of " + std::to_string(n.size()) : Describe(n)));
-    }
-    std::vector<double> values;
-    for (size_t i = 0; i < n.size(); ++i) {
-      double v = 0.0;
-      if (!n[i].IsScalar() || !io::ParseDouble(n[i].Scalar(), &v) || !std::isfinite(v)) {
-        return Error(n[i], Join(path, key) + "[" + std::to_string(i) + "]",
-                     "expected a finite number, got " + Describe(n[i]));
-      }
-      values.push_back(v);
-    }
-    *out = values;
-    return Status::Ok();
-  }
-  Status Vector3(const YAML::Node& map, const std::string& path, const std::string& key,
-                 Eigen::Vector3d* out) const {
-    std::vector<double> v;
-    PLUMB_RETURN_IF_ERROR(Numbers(map, path, key, 3, &v));
-    if (!v.empty()) *out = Eigen::Vector3d(v[0], v[1], v[2]);
-    return Status::Ok();
-  }
-  Status Color(const YAML::Node& map, const std::string& path, const std::string& key,
-               std::array<double, 3>* out) const {
-    std::vector<double> v;
-    PLUMB_RETURN_IF_ERROR(Numbers(map, path, key, 3, &v));
-    if (v.empty()) return Status::Ok();
-    for (int c = 0; c < 3; ++c) {
-      if (v[c] < 0.0 || v[c] > 1.0) {
-        return Error(map[key], Join(path, key), "entries must be in [0, 1]");
-      }
-      (*out)[c] = v[c];
-    }
-    return Status::Ok();
-  }
-  // [min, max] with lo <= min <= max.
-  Status Range(const YAML::Node& map, const std::string& path, const std::string& key, double lo,
-               double* min, double* max) const {
-    std::vector<double> v;
-    PLUMB_RETURN_IF_ERROR(Numbers(map, path, key, 2, &v));
-    if (v.empty()) return Status::Ok();
-    if (v[0] < lo || v[1] < v[0]) {
-      std::ostringstream m;
-      m << "must be [min, max] with " << lo << " <= min <= max";
-      return Error(map[key], Join(path, key), m.str());
-    }
-    *min = v[0];
-    *max = v[1];
-    return Status::Ok();
-  }
-  Status ImageSize(const YAML::Node& map, const std::string& path, int* width, int* height) const {
-    const YAML::Node n = map["image_size"];
-    if (!n) return Status::Ok();
-    const std::string key = Join(path, "image_size");
-    if (!n.IsSequence() || n.size() != 2) {
-      return Error(n, key, "expected [width, height], got " + Describe(n));
-    }
-    int64_t v[2];
-    for (int i = 0; i < 2; ++i) {
-      long long x = 0;
-      if (!n[i].IsScalar() || !YAML::convert<long long>::decode(n[i], x)) {
-        return Error(n[i], key, "expected two integers, got " + Describe(n[i]));
-      }
-      v[i] = x;
-    }
-    if (v[0] < 2 || v[1] < 2 || v[0] > 65536 || v[1] > 65536 ||
-        v[0] * v[1] > sim::kMaxImagePixels) {
-      return Error(n, key,
-                   "width and height must be in 2..65536 pixels and at most 100 megapixels, "
-                   "got [" +
-                       n[0].Scalar() + ", " + n[1].Scalar() + "]");
-    }
-    *width = static_cast<int>(v[0]);
-    *height = static_cast<int>(v[1]);
-    return Status::Ok();
-  }
-  Status Milliseconds(const YAML::Node& map, const std::string& path, const std::string& key,
-                      bool allow_negative, double* ns) const {
-    double ms = *ns * 1e-6;
-    PLUMB_RETURN_IF_ERROR(allow_negative ? Double(map, path, key, &ms)
-                                         : Bounded(map, path, key, &ms, 0.0, false));
-    *ns = ms * 1e6;
-    return Status::Ok();
-  }
+Status ReadRoomImageSize(const YamlValue& v, SyntheticRoom* room) {
+  PLUMB_ASSIGN_OR_RETURN(const auto size, ReadImageSize(v));
+  room->scene.room.image_width = size.first;
+  room->scene.room.image_height = size.second;
+  return Status::Ok();
+}
 
-  Status ParseRoot(const YAML::Node& root, SyntheticRoom* room) {
-    PLUMB_RETURN_IF_ERROR(CheckMap(
-        root, "",
-        {"seed", "cameras", "string", "hangings", "motion", "sampling", "observations", "render"}));
-    PLUMB_RETURN_IF_ERROR(Require(root, "", "cameras"));
-    PLUMB_RETURN_IF_ERROR(Require(root, "", "string"));
-    int64_t seed = 1;
-    PLUMB_RETURN_IF_ERROR(Int64(root, "", "seed", &seed));
-    if (seed < 0) return Error(root["seed"], "seed", "must be >= 0");
-    room->scene.seed = static_cast<uint64_t>(seed);
-    room->observations.seed = static_cast<uint64_t>(seed) + 1000;
-    room->render.seed = static_cast<uint64_t>(seed);
-    PLUMB_RETURN_IF_ERROR(ParseCameras(root["cameras"], room));
-    PLUMB_RETURN_IF_ERROR(ParseString(root["string"], &room->scene));
-    if (root["hangings"]) {
-      PLUMB_RETURN_IF_ERROR(ParseHangings(root["hangings"], &room->scene));
-    } else if (room->scene.string.motion == StringMotion::kFree) {
-      // The default hanging, as a wand waved through the default volume.
-      sim::HangingOptions& h = room->scene.hangings.front();
-      h.fixed_point_in_room = h.wand.volume_center_in_room;
-    }
-    const YAML::Node string = root["string"];
-    if (Status valid = room->scene.string.Check(); !valid.ok()) {
-      return Error(string["bead_distances_m"], "string.bead_distances_m", valid.message());
-    }
-    if (root["motion"]) PLUMB_RETURN_IF_ERROR(ParseMotion(root["motion"], &room->scene.motion));
-    if (root["sampling"]) PLUMB_RETURN_IF_ERROR(ParseSampling(root["sampling"], &room->scene));
-    if (root["observations"]) {
-      PLUMB_RETURN_IF_ERROR(ParseObservations(root["observations"], &room->observations));
-    }
-    if (root["render"]) PLUMB_RETURN_IF_ERROR(ParseRender(root["render"], &room->render));
-    if (room->clocks.random_phase) {
-      // Free-running: a phase anywhere in the instant period.
-      room->scene.room.time_offset_spread_ns = std::llround(0.5e9 / room->scene.instant_rate_hz);
-    }
-    return Status::Ok();
-  }
+// cameras.timing: the clocks of every camera, for the synchronizer.
+const OptionTable<SyntheticRoom>& TimingTable() {
+  using R = sim::RoomOptions;
+  using C = CameraClockOptions;
+  static const auto* table =
+      &(*new OptionTable<SyntheticRoom>())
+           .Scaled("offset_ms", InRoom(&R::time_offset_ns), kNsPerMs, Range{},
+                   "exposure offset of every camera from the trigger, ms")
+           .Scaled("offset_spread_ms", InRoom(&R::time_offset_spread_ns), kNsPerMs,
+                   Range::AtLeast(0.0), "plus a per-camera offset drawn in [-spread, +spread], ms")
+           .Scaled("capture_jitter_ms", InRoom(&R::capture_jitter_ns), kNsPerMs,
+                   Range::AtLeast(0.0), "standard deviation of the exposure time, ms")
+           .Scaled("timestamp_bias_ms", InRoom(&R::timestamp_bias_ns), kNsPerMs, Range{},
+                   "error of the reported timestamps, ms")
+           .Scaled("timestamp_jitter_ms", InRoom(&R::timestamp_jitter_ns), kNsPerMs,
+                   Range::AtLeast(0.0), "standard deviation of the reported timestamps, ms")
+           .Number("drop_probability", InRoom(&R::drop_probability), Range::Closed(0.0, 0.99),
+                   "probability that a frame is lost")
+           .Enum("phase", InClocks(&C::random_phase),
+                 std::vector<std::pair<std::string, bool>>{{"fixed", false}, {"random", true}},
+                 "fixed: the offsets above; random: free-running cameras, each exposing at its "
+                 "own phase over a whole instant period")
+           .Scaled("latency_spread_ms", InClocks(&C::latency_spread_ns), kNsPerMs,
+                   Range::AtLeast(0.0),
+                   "per-camera timestamp latency drawn in [-spread, +spread] (plus the bias), ms")
+           .Bool("own_counters", InClocks(&C::own_counters),
+                 "each camera counts its frames from its own random start")
+           .Check([](const YamlValue& map, SyntheticRoom* room) -> Status {
+             const YamlNode* spread = Given(map, "offset_spread_ms");
+             if (!room->clocks.random_phase || spread == nullptr) return Status::Ok();
+             return map.Entry(*spread).Context(InvalidArgument(
+                 "phase: random draws the offsets over a whole period; give one of the two"));
+           });
+  return *table;
+}
 
-  Status ParseCameras(const YAML::Node& n, SyntheticRoom* room) {
-    sim::RoomOptions* r = &room->scene.room;
-    const std::string p = "cameras";
-    PLUMB_RETURN_IF_ERROR(CheckMap(n, p,
-                                   {"count",
-                                    "image_size",
-                                    "focal_length_px",
-                                    "ring_radius_m",
-                                    "ring_height_m",
-                                    "ring_center_m",
-                                    "start_azimuth_deg",
-                                    "look_at_m",
-                                    "focal_variation",
-                                    "aspect_variation",
-                                    "principal_point_variation_px",
-                                    "distortion",
-                                    "distortion_variation",
-                                    "azimuth_jitter_deg",
-                                    "position_jitter_m",
-                                    "look_at_jitter_m",
-                                    "roll_jitter_deg",
-                                    "frame_rate_hz",
-                                    "exposure_us",
-                                    "id_prefix",
-                                    "timing",
-                                    "line_delay_us",
-                                    "overrides"}));
-    for (const char* key : {"count", "image_size", "focal_length_px"}) {
-      PLUMB_RETURN_IF_ERROR(Require(n, p, key));
-    }
-    PLUMB_RETURN_IF_ERROR(Int(n, p, "count", &r->num_cameras, 1, 256));
-    PLUMB_RETURN_IF_ERROR(ImageSize(n, p, &r->image_width, &r->image_height));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "focal_length_px", &r->focal_length_px, 0.0, true));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "ring_radius_m", &r->ring_radius_m, 0.0, true));
-    PLUMB_RETURN_IF_ERROR(Double(n, p, "ring_height_m", &r->ring_height_m));
-    std::vector<double> v;
-    PLUMB_RETURN_IF_ERROR(Numbers(n, p, "ring_center_m", 2, &v));
-    if (!v.empty()) r->ring_center_in_room = Eigen::Vector2d(v[0], v[1]);
-    PLUMB_RETURN_IF_ERROR(Double(n, p, "start_azimuth_deg", &r->start_azimuth_deg));
-    if (n["look_at_m"]) {
-      Eigen::Vector3d look_at;
-      PLUMB_RETURN_IF_ERROR(Vector3(n, p, "look_at_m", &look_at));
-      r->look_at_in_room = look_at;
-    }
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "focal_variation", &r->focal_variation, 0.0, false, 0.49));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "aspect_variation", &r->aspect_variation, 0.0, false, 0.49));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "principal_point_variation_px",
-                                  &r->principal_point_variation_px, 0.0, false));
-    v.clear();
-    PLUMB_RETURN_IF_ERROR(Numbers(n, p, "distortion", kNumDistortionParams, &v));
-    for (size_t i = 0; i < v.size(); ++i) r->distortion[i] = v[i];
-    v.clear();
-    PLUMB_RETURN_IF_ERROR(Numbers(n, p, "distortion_variation", kNumDistortionParams, &v));
-    for (size_t i = 0; i < v.size(); ++i) {
-      if (v[i] < 0.0) {
-        return Error(n["distortion_variation"], p + ".distortion_variation",
-                     "entries must be >= 0");
-      }
-      r->distortion_variation[i] = v[i];
-    }
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "azimuth_jitter_deg", &r->azimuth_jitter_deg, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "position_jitter_m", &r->position_jitter_m, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "look_at_jitter_m", &r->look_at_jitter_m, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "roll_jitter_deg", &r->roll_jitter_deg, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "frame_rate_hz", &r->frame_rate_hz, 0.0, true, 10000.0));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "exposure_us", &r->exposure_us, 0.0, true));
-    PLUMB_RETURN_IF_ERROR(String(n, p, "id_prefix", &r->id_prefix));
-    double line_delay_us = r->line_delay_ns * 1e-3;
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "line_delay_us", &line_delay_us, 0.0, false));
-    r->line_delay_ns = line_delay_us * 1e3;
-    if (n["timing"]) PLUMB_RETURN_IF_ERROR(ParseTiming(n["timing"], p + ".timing", room));
-    if (n["overrides"]) {
-      PLUMB_RETURN_IF_ERROR(ParseOverrides(n["overrides"], p + ".overrides", room));
-    }
-    return Status::Ok();
-  }
-
-  Status ParseTiming(const YAML::Node& n, const std::string& p, SyntheticRoom* room) {
-    sim::RoomOptions* r = &room->scene.room;
-    PLUMB_RETURN_IF_ERROR(CheckMap(
-        n, p,
-        {"offset_ms", "offset_spread_ms", "capture_jitter_ms", "timestamp_bias_ms",
-         "timestamp_jitter_ms", "drop_probability", "phase", "latency_spread_ms", "own_counters"}));
-    std::string phase = "fixed";
-    PLUMB_RETURN_IF_ERROR(String(n, p, "phase", &phase));
-    if (phase != "fixed" && phase != "random") {
-      return Error(n["phase"], p + ".phase", "must be fixed or random, got '" + phase + "'");
-    }
-    if (phase == "random" && n["offset_spread_ms"]) {
-      return Error(n["offset_spread_ms"], p + ".offset_spread_ms",
-                   "phase: random draws the offsets over a whole period; give one of the two");
-    }
-    room->clocks.random_phase = phase == "random";
-    double latency_spread = 0.0;
-    PLUMB_RETURN_IF_ERROR(Milliseconds(n, p, "latency_spread_ms", false, &latency_spread));
-    room->clocks.latency_spread_ns = std::llround(latency_spread);
-    PLUMB_RETURN_IF_ERROR(Bool(n, p, "own_counters", &room->clocks.own_counters));
-    double offset = static_cast<double>(r->time_offset_ns);
-    double spread = static_cast<double>(r->time_offset_spread_ns);
-    double bias = static_cast<double>(r->timestamp_bias_ns);
-    PLUMB_RETURN_IF_ERROR(Milliseconds(n, p, "offset_ms", true, &offset));
-    PLUMB_RETURN_IF_ERROR(Milliseconds(n, p, "offset_spread_ms", false, &spread));
-    PLUMB_RETURN_IF_ERROR(Milliseconds(n, p, "capture_jitter_ms", false, &r->capture_jitter_ns));
-    PLUMB_RETURN_IF_ERROR(Milliseconds(n, p, "timestamp_bias_ms", true, &bias));
-    PLUMB_RETURN_IF_ERROR(
-        Milliseconds(n, p, "timestamp_jitter_ms", false, &r->timestamp_jitter_ns));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "drop_probability", &r->drop_probability, 0.0, false, 0.99));
-    r->time_offset_ns = std::llround(offset);
-    r->time_offset_spread_ns = std::llround(spread);
-    r->timestamp_bias_ns = std::llround(bias);
-    return Status::Ok();
-  }
-
-  Status ParseOverrides(const YAML::Node& n, const std::string& p, SyntheticRoom* room) {
-    sim::RoomOptions* r = &room->scene.room;
-    if (!n.IsSequence()) return Error(n, p, "expected a list, got " + Describe(n));
-    for (size_t i = 0; i < n.size(); ++i) {
-      const YAML::Node o = n[i];
-      const std::string q = p + "[" + std::to_string(i) + "]";
-      PLUMB_RETURN_IF_ERROR(CheckMap(
-          o, q,
-          {"index", "id", "image_size", "fx", "fy", "cx", "cy", "skew", "distortion", "position_m",
-           "look_at_m", "roll_deg", "frame_rate_hz", "exposure_us", "offset_ms", "drop_probability",
-           "latency_ms", "counter_start", "line_delay_us"}));
-      PLUMB_RETURN_IF_ERROR(Require(o, q, "index"));
-      sim::CameraOverride c;
-      PLUMB_RETURN_IF_ERROR(Int(o, q, "index", &c.index, 0, r->num_cameras - 1));
-      std::string id;
-      PLUMB_RETURN_IF_ERROR(String(o, q, "id", &id));
-      if (o["id"]) c.id = id;
-      int w = 0, h = 0;
-      PLUMB_RETURN_IF_ERROR(ImageSize(o, q, &w, &h));
-      if (o["image_size"]) {
-        c.width = w;
-        c.height = h;
-      }
-      auto optional = [&](const char* key, std::optional<double>* out, double lo, bool strict,
-                          bool bounded) -> Status {
-        if (!o[key]) return Status::Ok();
-        double v = 0.0;
-        PLUMB_RETURN_IF_ERROR(bounded ? Bounded(o, q, key, &v, lo, strict) : Double(o, q, key, &v));
-        *out = v;
-        return Status::Ok();
-      };
-      PLUMB_RETURN_IF_ERROR(optional("fx", &c.fx, 0.0, true, true));
-      PLUMB_RETURN_IF_ERROR(optional("fy", &c.fy, 0.0, true, true));
-      PLUMB_RETURN_IF_ERROR(optional("cx", &c.cx, 0.0, false, false));
-      PLUMB_RETURN_IF_ERROR(optional("cy", &c.cy, 0.0, false, false));
-      PLUMB_RETURN_IF_ERROR(optional("skew", &c.skew, 0.0, false, false));
-      PLUMB_RETURN_IF_ERROR(optional("roll_deg", &c.roll_deg, 0.0, false, false));
-      PLUMB_RETURN_IF_ERROR(optional("frame_rate_hz", &c.frame_rate_hz, 0.0, true, true));
-      PLUMB_RETURN_IF_ERROR(optional("exposure_us", &c.exposure_us, 0.0, true, true));
-      PLUMB_RETURN_IF_ERROR(optional("drop_probability", &c.drop_probability, 0.0, false, true));
-      if (c.drop_probability && *c.drop_probability >= 1.0) {
-        return Error(o["drop_probability"], q + ".drop_probability", "must be below 1");
-      }
-      std::optional<double> offset_ms;
-      PLUMB_RETURN_IF_ERROR(optional("offset_ms", &offset_ms, 0.0, false, false));
-      if (offset_ms) c.time_offset_ns = std::llround(*offset_ms * 1e6);
-      std::optional<double> latency_ms, line_delay_us;
-      PLUMB_RETURN_IF_ERROR(optional("latency_ms", &latency_ms, 0.0, false, false));
-      if (latency_ms) room->clocks.latency_ns[c.index] = std::llround(*latency_ms * 1e6);
-      PLUMB_RETURN_IF_ERROR(optional("line_delay_us", &line_delay_us, 0.0, false, true));
-      if (line_delay_us) c.line_delay_ns = *line_delay_us * 1e3;
-      if (o["counter_start"]) {
-        int64_t start = 0;
-        PLUMB_RETURN_IF_ERROR(Int64(o, q, "counter_start", &start));
-        if (start < 0 || static_cast<uint64_t>(start) >= kMaxCounterStart) {
-          return Error(o["counter_start"], q + ".counter_start",
-                       "must be in [0, " + std::to_string(kMaxCounterStart) + ")");
-        }
-        room->clocks.counter_start[c.index] = static_cast<uint64_t>(start);
-      }
-      std::vector<double> d;
-      PLUMB_RETURN_IF_ERROR(Numbers(o, q, "distortion", kNumDistortionParams, &d));
-      if (!d.empty()) {
-        std::array<double, kNumDistortionParams> dist{};
-        for (int j = 0; j < kNumDistortionParams; ++j) dist[j] = d[j];
-        c.dist = dist;
-      }
-      if (o["position_m"]) {
-        Eigen::Vector3d x;
-        PLUMB_RETURN_IF_ERROR(Vector3(o, q, "position_m", &x));
-        c.position_in_room = x;
-      }
-      if (o["look_at_m"]) {
-        Eigen::Vector3d x;
-        PLUMB_RETURN_IF_ERROR(Vector3(o, q, "look_at_m", &x));
-        c.look_at_in_room = x;
-      }
-      for (const sim::CameraOverride& other : r->overrides) {
-        if (other.index == c.index) {
-          return Error(o["index"], q + ".index",
-                       "camera " + std::to_string(c.index) + " is overridden twice");
-        }
-      }
-      r->overrides.push_back(c);
-    }
-    return Status::Ok();
-  }
-
-  Status ParseString(const YAML::Node& n, sim::SceneOptions* s) {
-    const std::string p = "string";
-    PLUMB_RETURN_IF_ERROR(CheckMap(n, p, {"bead_distances_m", "bead_radius_m", "motion"}));
-    PLUMB_RETURN_IF_ERROR(Require(n, p, "bead_distances_m"));
-    std::vector<double> d;
-    PLUMB_RETURN_IF_ERROR(Numbers(n, p, "bead_distances_m", -1, &d));
-    BeadString string;
-    string.bead_distances_m = d;
-    PLUMB_RETURN_IF_ERROR(Motion(n, p, &string.motion));
-    s->string = string;  // Checked once the hangings' motions are known (CheckString).
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "bead_radius_m", &s->bead_radius_m, 0.0, false, 1.0));
-    return Status::Ok();
-  }
-
-  // string.motion or hangings[i].motion: fixed_point | free.
-  Status Motion(const YAML::Node& map, const std::string& path, StringMotion* out) const {
-    if (!map["motion"]) return Status::Ok();
-    std::string text;
-    PLUMB_RETURN_IF_ERROR(String(map, path, "motion", &text));
-    if (text != "fixed_point" && text != "free") {
-      return Error(map["motion"], Join(path, "motion"),
-                   "must be fixed_point or free, got '" + text + "'");
-    }
-    *out = text == "free" ? StringMotion::kFree : StringMotion::kFixedPoint;
-    return Status::Ok();
-  }
-
-  // A free hanging's wand: the volume it is waved through and its sweep period.
-  Status Wand(const YAML::Node& n, const std::string& q, sim::WandMotionOptions* w) const {
-    PLUMB_RETURN_IF_ERROR(Vector3(n, q, "volume_center_m", &w->volume_center_in_room));
-    PLUMB_RETURN_IF_ERROR(Vector3(n, q, "volume_half_size_m", &w->volume_half_size_m));
-    if (n["volume_half_size_m"] && !(w->volume_half_size_m.minCoeff() >= 0.0)) {
-      return Error(n["volume_half_size_m"], q + ".volume_half_size_m", "entries must be >= 0");
-    }
-    return Bounded(n, q, "wave_period_s", &w->wave_period_s, 0.0, true);
-  }
-
-  // Each hanging swings from its fixed point, or (motion: free) is a wand waved by hand.
-  Status ParseHangings(const YAML::Node& n, sim::SceneOptions* s) {
-    const std::string p = "hangings";
-    if (!n.IsSequence() || n.size() == 0) {
-      return Error(n, p, "expected a non-empty list of hangings, got " + Describe(n));
-    }
-    s->hangings.clear();
-    std::vector<StringMotion> motions;
-    bool per_hanging = false;
-    for (size_t i = 0; i < n.size(); ++i) {
-      const std::string q = p + "[" + std::to_string(i) + "]";
-      PLUMB_RETURN_IF_ERROR(CheckMap(n[i], q,
-                                     {"motion", "fixed_point_m", "duration_s", "volume_center_m",
-                                      "volume_half_size_m", "wave_period_s"}));
-      StringMotion motion = s->string.motion;
-      PLUMB_RETURN_IF_ERROR(Motion(n[i], q, &motion));
-      per_hanging |= static_cast<bool>(n[i]["motion"]);
-      motions.push_back(motion);
-      sim::HangingOptions h;
-      if (motion == StringMotion::kFree) {
-        if (n[i]["fixed_point_m"]) {
-          return Error(n[i]["fixed_point_m"], q + ".fixed_point_m",
-                       "a free hanging (a wand) has no fixed point; give volume_center_m");
-        }
-        PLUMB_RETURN_IF_ERROR(Wand(n[i], q, &h.wand));
-        h.fixed_point_in_room = h.wand.volume_center_in_room;
-      } else {
-        for (const char* key : {"volume_center_m", "volume_half_size_m", "wave_period_s"}) {
-          if (n[i][key]) {
-            return Error(n[i][key], q + "." + key, "only for a free hanging (motion: free)");
-          }
-        }
-        PLUMB_RETURN_IF_ERROR(Require(n[i], q, "fixed_point_m"));
-        PLUMB_RETURN_IF_ERROR(Vector3(n[i], q, "fixed_point_m", &h.fixed_point_in_room));
-      }
-      PLUMB_RETURN_IF_ERROR(Bounded(n[i], q, "duration_s", &h.duration_s, 0.0, true));
-      s->hangings.push_back(h);
-    }
-    if (per_hanging) s->string.hanging_motions = motions;
-    return Status::Ok();
-  }
-
-  Status ParseMotion(const YAML::Node& n, sim::MotionOptions* m) {
-    const std::string p = "motion";
-    PLUMB_RETURN_IF_ERROR(
-        CheckMap(n, p,
-                 {"mode", "gravity_mps2", "equivalent_length_m", "damping_per_s", "push_rate_hz",
-                  "push_strength_rad_s", "max_swing_angle_deg", "initial_swing_angle_deg",
-                  "initial_ellipticity", "plane_azimuth_deg", "step_s", "theta_range_deg",
-                  "phi_range_deg", "direction_frame"}));
-    if (n["mode"]) {
-      std::string mode;
-      PLUMB_RETURN_IF_ERROR(String(n, p, "mode", &mode));
-      StatusOr<sim::MotionMode> parsed = sim::ParseMotionMode(mode);
-      if (!parsed.ok()) return Error(n["mode"], p + ".mode", parsed.status().message());
-      m->mode = *parsed;
-    }
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "gravity_mps2", &m->gravity_mps2, 0.0, true));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "equivalent_length_m", &m->equivalent_length_m, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "damping_per_s", &m->damping_per_s, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "push_rate_hz", &m->push_rate_hz, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "push_strength_rad_s", &m->push_strength_rad_s, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "max_swing_angle_deg", &m->max_swing_angle_deg, 0.0, true, 90.0));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "initial_swing_angle_deg", &m->initial_swing_angle_deg, 0.0, false, 90.0));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "initial_ellipticity", &m->initial_ellipticity, -1.0, false, 1.0));
-    PLUMB_RETURN_IF_ERROR(Double(n, p, "plane_azimuth_deg", &m->plane_azimuth_deg));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "step_s", &m->step_s, 0.0, true, 0.1));
-    double lo = m->theta_min_rad * 180.0 / kPi, hi = m->theta_max_rad * 180.0 / kPi;
-    PLUMB_RETURN_IF_ERROR(Range(n, p, "theta_range_deg", 0.0, &lo, &hi));
-    m->theta_min_rad = lo * kPi / 180.0;
-    m->theta_max_rad = hi * kPi / 180.0;
-    lo = m->phi_min_rad * 180.0 / kPi;
-    hi = m->phi_max_rad * 180.0 / kPi;
-    PLUMB_RETURN_IF_ERROR(Range(n, p, "phi_range_deg", -360.0, &lo, &hi));
-    m->phi_min_rad = lo * kPi / 180.0;
-    m->phi_max_rad = hi * kPi / 180.0;
-    if (n["direction_frame"]) {
-      std::string frame;
-      PLUMB_RETURN_IF_ERROR(String(n, p, "direction_frame", &frame));
-      StatusOr<sim::DirectionFrame> parsed = sim::ParseDirectionFrame(frame);
-      if (!parsed.ok()) {
-        return Error(n["direction_frame"], p + ".direction_frame", parsed.status().message());
-      }
-      m->direction_frame = *parsed;
-    }
-    if (m->initial_swing_angle_deg > m->max_swing_angle_deg) {
-      return Error(n, p + ".initial_swing_angle_deg", "must not exceed max_swing_angle_deg");
-    }
-    return Status::Ok();
-  }
-
-  Status ParseSampling(const YAML::Node& n, sim::SceneOptions* s) {
-    const std::string p = "sampling";
-    PLUMB_RETURN_IF_ERROR(CheckMap(n, p, {"instant_rate_hz", "start_time_ns"}));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "instant_rate_hz", &s->instant_rate_hz, 0.0, true, 10000.0));
-    PLUMB_RETURN_IF_ERROR(Int64(n, p, "start_time_ns", &s->start_time_ns));
-    if (s->start_time_ns < 0)
-      return Error(n["start_time_ns"], p + ".start_time_ns", "must be >= 0");
-    return Status::Ok();
-  }
-
-  Status ParseObservations(const YAML::Node& n, sim::ObservationOptions* o) {
-    const std::string p = "observations";
-    PLUMB_RETURN_IF_ERROR(
-        CheckMap(n, p,
-                 {"noise_sigma_px", "outlier_fraction", "outlier_range_px", "missing_probability",
-                  "border_margin_px", "include_invisible"}));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "noise_sigma_px", &o->noise_sigma_px, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "outlier_fraction", &o->outlier_fraction, 0.0, false, 0.99));
-    PLUMB_RETURN_IF_ERROR(
-        Range(n, p, "outlier_range_px", 0.0, &o->outlier_min_px, &o->outlier_max_px));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "missing_probability", &o->missing_probability, 0.0, false, 0.99));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "border_margin_px", &o->border_margin_px, 0.0, false));
-    PLUMB_RETURN_IF_ERROR(Bool(n, p, "include_invisible", &o->include_invisible));
-    return Status::Ok();
-  }
-
-  Status ParseRender(const YAML::Node& n, RenderOptions* r) {
-    const std::string p = "render";
-    PLUMB_RETURN_IF_ERROR(
-        CheckMap(n, p,
-                 {"pixel_format", "background_level", "texture_amplitude", "texture_scale_px",
-                  "vignetting", "background_tint", "bead_level", "bead_shading", "bead_color",
-                  "edge_width_px", "motion_blur", "blur_samples", "read_noise_dn",
-                  "shot_noise_gain", "distractors", "occluders"}));
-    if (n["pixel_format"]) {
-      std::string name;
-      PLUMB_RETURN_IF_ERROR(String(n, p, "pixel_format", &name));
-      StatusOr<PixelFormat> format = ParsePixelFormat(name);
-      if (!format.ok())
-        return Error(n["pixel_format"], p + ".pixel_format", format.status().message());
-      r->pixel_format = *format;
-    }
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "background_level", &r->background_level, 0.0, false, 255.0));
-    PLUMB_RETURN_IF_ERROR(
-        Bounded(n, p, "texture_amplitude", &r->texture_amplitude, 0.0, false, 255.0));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "texture_scale_px", &r->texture_scale_px, 1.0, false));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "vignetting", &r->vignetting, 0.0, false, 1.0));
-    PLUMB_RETURN_IF_ERROR(Color(n, p, "background_tint", &r->background_tint));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "bead_level", &r->bead_level, 0.0, false, 255.0));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "bead_shading", &r->bead_shading, 0.0, false, 1.0));
-    PLUMB_RETURN_IF_ERROR(Color(n, p, "bead_color", &r->bead_color));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "edge_width_px", &r->edge_width_px, 0.0, true, 20.0));
-    PLUMB_RETURN_IF_ERROR(Bool(n, p, "motion_blur", &r->motion_blur));
-    PLUMB_RETURN_IF_ERROR(Int(n, p, "blur_samples", &r->blur_samples, 1, 64));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "read_noise_dn", &r->read_noise_dn, 0.0, false, 100.0));
-    PLUMB_RETURN_IF_ERROR(Bounded(n, p, "shot_noise_gain", &r->shot_noise_gain, 0.0, false, 100.0));
-    if (n["distractors"]) {
-      const YAML::Node d = n["distractors"];
-      const std::string q = p + ".distractors";
-      PLUMB_RETURN_IF_ERROR(CheckMap(d, q, {"count", "radius_px", "level"}));
-      PLUMB_RETURN_IF_ERROR(Int(d, q, "count", &r->distractor_count, 0, 1000));
-      PLUMB_RETURN_IF_ERROR(Range(d, q, "radius_px", 1e-3, &r->distractor_min_radius_px,
-                                  &r->distractor_max_radius_px));
-      PLUMB_RETURN_IF_ERROR(Bounded(d, q, "level", &r->distractor_level, 0.0, false, 255.0));
-    }
-    if (n["occluders"]) {
-      const YAML::Node d = n["occluders"];
-      const std::string q = p + ".occluders";
-      PLUMB_RETURN_IF_ERROR(CheckMap(d, q, {"count", "width_px", "level"}));
-      PLUMB_RETURN_IF_ERROR(Int(d, q, "count", &r->occluder_count, 0, 100));
-      PLUMB_RETURN_IF_ERROR(
-          Range(d, q, "width_px", 1e-3, &r->occluder_min_width_px, &r->occluder_max_width_px));
-      PLUMB_RETURN_IF_ERROR(Bounded(d, q, "level", &r->occluder_level, 0.0, false, 255.0));
-    }
-    return Status::Ok();
-  }
-
-  std::string source_;
+// One entry of cameras.overrides: the camera's replacements and its clock.
+struct OverrideSpec {
+  sim::CameraOverride camera;
+  std::optional<int64_t> latency_ns;  // CameraClockOptions::latency_ns of the camera.
+  std::optional<uint64_t> counter_start;
+  int num_cameras = 1;  // cameras.count: the valid indices are 0..num_cameras-1.
 };
+
+template <typename M>
+auto InOverride(M sim::CameraOverride::*member) {
+  return [member](auto* spec) { return &(spec->camera.*member); };
+}
+
+Status ReadOverrideIndex(const YamlValue& v, OverrideSpec* spec) {
+  PLUMB_ASSIGN_OR_RETURN(const int64_t index,
+                         v.Integer(IntRange::Closed(0, spec->num_cameras - 1)));
+  spec->camera.index = static_cast<int>(index);
+  return Status::Ok();
+}
+
+Status ReadOverrideImageSize(const YamlValue& v, OverrideSpec* spec) {
+  PLUMB_ASSIGN_OR_RETURN(const auto size, ReadImageSize(v));
+  spec->camera.width = size.first;
+  spec->camera.height = size.second;
+  return Status::Ok();
+}
+
+const OptionTable<OverrideSpec>& OverrideTable() {
+  using C = sim::CameraOverride;
+  static const auto* table =
+      &(*new OptionTable<OverrideSpec>())
+           .Custom(
+               "index", &ReadOverrideIndex,
+               [](const OverrideSpec& s) { return std::to_string(s.camera.index); },
+               "the camera, 0..count-1")
+           .Required()
+           .Text("id", InOverride(&C::id), TextLength{1}, "its id")
+           .Custom(
+               "image_size", &ReadOverrideImageSize,
+               [](const OverrideSpec& s) {
+                 return s.camera.width ? FormatImageSize(*s.camera.width, *s.camera.height) : "";
+               },
+               "[width, height], pixels")
+           .Number("fx", InOverride(&C::fx), Range::Above(0.0), "focal length, pixels")
+           .Number("fy", InOverride(&C::fy), Range::Above(0.0), "focal length, pixels")
+           .Number("cx", InOverride(&C::cx), Range{}, "principal point, pixels")
+           .Number("cy", InOverride(&C::cy), Range{}, "principal point, pixels")
+           .Number("skew", InOverride(&C::skew), Range{}, "skew, pixels")
+           .Vector("distortion", InOverride(&C::dist), Range{}, "k1 k2 p1 p2 k3")
+           .Vector("position_m", InOverride(&C::position_in_room), Range{},
+                   "camera centre, room frame, metres")
+           .Vector("look_at_m", InOverride(&C::look_at_in_room), Range{},
+                   "a point on the optical axis, room frame, metres")
+           .Number("roll_deg", InOverride(&C::roll_deg), Range{}, "about the optical axis")
+           .Number("frame_rate_hz", InOverride(&C::frame_rate_hz), Range::Above(0.0), "Hz")
+           .Number("exposure_us", InOverride(&C::exposure_us), Range::Above(0.0), "us")
+           .Scaled("offset_ms", InOverride(&C::time_offset_ns), kNsPerMs, Range{},
+                   "exposure offset from the trigger, ms")
+           .Number("drop_probability", InOverride(&C::drop_probability),
+                   Range{0.0, 1.0, /*lo_open=*/false, /*hi_open=*/true},
+                   "probability that a frame is lost")
+           .Scaled("latency_ms", &OverrideSpec::latency_ns, kNsPerMs, Range{},
+                   "timestamp latency (replaces the one drawn), ms")
+           .Int("counter_start", &OverrideSpec::counter_start,
+                IntRange::Closed(0, static_cast<int64_t>(kMaxCounterStart) - 1),
+                "the frame counter at instant 0")
+           .Scaled("line_delay_us", InOverride(&C::line_delay_ns), kNsPerUs, Range::AtLeast(0.0),
+                   "rolling-shutter row delay, us");
+  return *table;
+}
+
+// cameras.overrides: a list of per-camera replacements, each camera at most once.
+Status ReadOverrides(const YamlValue& v, SyntheticRoom* room) {
+  PLUMB_RETURN_IF_ERROR(v.ExpectList(ListSize{}, "camera overrides"));
+  sim::RoomOptions& r = room->scene.room;
+  r.overrides.clear();
+  for (const YamlValue& item : v.Items()) {
+    OverrideSpec spec;
+    spec.num_cameras = r.num_cameras;
+    PLUMB_RETURN_IF_ERROR(OverrideTable().Read(item, &spec));
+    const int index = spec.camera.index;
+    for (const sim::CameraOverride& other : r.overrides) {
+      if (other.index == index) {
+        return item.Entry(*Given(item, "index"))
+            .Error("names camera " + std::to_string(index) + ", which is overridden twice");
+      }
+    }
+    if (spec.latency_ns) room->clocks.latency_ns[index] = *spec.latency_ns;
+    if (spec.counter_start) room->clocks.counter_start[index] = *spec.counter_start;
+    r.overrides.push_back(spec.camera);
+  }
+  return Status::Ok();
+}
+
+const OptionTable<SyntheticRoom>& CamerasTable() {
+  using R = sim::RoomOptions;
+  static const auto* table =
+      &(*new OptionTable<SyntheticRoom>())
+           .Int("count", InRoom(&R::num_cameras), IntRange::Closed(1, 256),
+                "cameras on a ring around the swing")
+           .Required()
+           .Custom(
+               "image_size", &ReadRoomImageSize,
+               [](const SyntheticRoom& r) {
+                 return FormatImageSize(r.scene.room.image_width, r.scene.room.image_height);
+               },
+               "[width, height], pixels")
+           .Required()
+           .Number("focal_length_px", InRoom(&R::focal_length_px), Range::Above(0.0),
+                   "nominal fx; fy = fx * (1 + aspect variation)")
+           .Required()
+           .Number("ring_radius_m", InRoom(&R::ring_radius_m), Range::Above(0.0),
+                   "horizontal distance of the cameras from the ring axis, m")
+           .Number("ring_height_m", InRoom(&R::ring_height_m), Range{},
+                   "height of the camera centres, m")
+           .Vector("ring_center_m", InRoom(&R::ring_center_in_room), Range{},
+                   "horizontal position of the ring axis, m")
+           .Number("start_azimuth_deg", InRoom(&R::start_azimuth_deg), Range{},
+                   "azimuth of camera 0 around the ring, degrees from +X towards +Y")
+           .Vector("look_at_m", InRoom(&R::look_at_in_room), Range{},
+                   "aim point of every camera (default: the swing volume's centre), m")
+           .Number("focal_variation", InRoom(&R::focal_variation), Range::Closed(0.0, 0.49),
+                   "per-camera variation of fx (relative), drawn in [-v, +v]")
+           .Number("aspect_variation", InRoom(&R::aspect_variation), Range::Closed(0.0, 0.49),
+                   "per-camera variation of fy / fx - 1")
+           .Number("principal_point_variation_px", InRoom(&R::principal_point_variation_px),
+                   Range::AtLeast(0.0), "per-camera variation of the principal point, pixels")
+           .Vector("distortion", InRoom(&R::distortion), Range{}, "k1 k2 p1 p2 k3 (OpenCV order)")
+           .Vector("distortion_variation", InRoom(&R::distortion_variation), Range::AtLeast(0.0),
+                   "per-camera variation of each distortion coefficient")
+           .Number("azimuth_jitter_deg", InRoom(&R::azimuth_jitter_deg), Range::AtLeast(0.0),
+                   "placement variation along the ring, degrees")
+           .Number("position_jitter_m", InRoom(&R::position_jitter_m), Range::AtLeast(0.0),
+                   "placement variation of the centre, m")
+           .Number("look_at_jitter_m", InRoom(&R::look_at_jitter_m), Range::AtLeast(0.0),
+                   "variation of the aim point, m")
+           .Number("roll_jitter_deg", InRoom(&R::roll_jitter_deg), Range::AtLeast(0.0),
+                   "variation about the optical axis, degrees")
+           .Number("frame_rate_hz", InRoom(&R::frame_rate_hz), Range::AboveUpTo(0.0, 10000.0),
+                   "free-running rate of the synthetic backend, Hz")
+           .Number("exposure_us", InRoom(&R::exposure_us), Range::Above(0.0),
+                   "exposure (motion blur), at most one frame period, us")
+           .Text("id_prefix", InRoom(&R::id_prefix), TextLength{1},
+                 "camera ids: <id_prefix><index>")
+           .Section(
+               "timing", [](auto* r) { return r; }, TimingTable(), "clocks, for the synchronizer")
+           .Scaled("line_delay_us", InRoom(&R::line_delay_ns), kNsPerUs, Range::AtLeast(0.0),
+                   "rolling shutter: row r is exposed r x line delay after row 0, us")
+           .Custom("overrides", &ReadOverrides, nullptr,
+                   "per-camera replacements: [{index: 3, id: side, fx: 700, ...}]");
+  return *table;
+}
+
+// ---- the string and its hangings
+
+const OptionTable<sim::SceneOptions>& StringTable() {
+  static const auto* table =
+      &(*new OptionTable<sim::SceneOptions>())
+           .Numbers(
+               "bead_distances_m", [](auto* s) { return &s->string.bead_distances_m; }, ListSize{},
+               Range{},
+               "metres from the fixed point (0 = a visible bead at it); of a wand: from bead 0")
+           .Required()
+           .Number("bead_radius_m", &sim::SceneOptions::bead_radius_m, Range::Closed(0.0, 1.0),
+                   "radius of every bead, m")
+           .Enum(
+               "motion", [](auto* s) { return &s->string.motion; }, MotionNames(),
+               "fixed_point (swings from a fixed point) or free (a hand-held wand)");
+  return *table;
+}
+
+// One entry of hangings: it swings from its fixed point or (motion: free) is a wand waved by
+// hand through a volume.
+struct HangingSpec {
+  sim::HangingOptions hanging;
+  std::optional<StringMotion> motion;                      // Its own motion: key.
+  StringMotion string_motion = StringMotion::kFixedPoint;  // string.motion: the default.
+
+  StringMotion Motion() const { return motion.value_or(string_motion); }
+};
+
+// A hanging's keys for its motion: a fixed point, or a wand's volume and period.
+Status CheckHanging(const YamlValue& map, HangingSpec* spec) {
+  if (spec->Motion() == StringMotion::kFree) {
+    if (const YamlNode* fixed_point = Given(map, "fixed_point_m")) {
+      return map.Entry(*fixed_point)
+          .Context(
+              InvalidArgument("a free hanging (a wand) has no fixed point; give volume_center_m"));
+    }
+    spec->hanging.fixed_point_in_room = spec->hanging.wand.volume_center_in_room;
+    return Status::Ok();
+  }
+  for (const char* key : {"volume_center_m", "volume_half_size_m", "wave_period_s"}) {
+    if (const YamlNode* wand = Given(map, key)) {
+      return map.Entry(*wand).Error("is only for a free hanging (motion: free)");
+    }
+  }
+  if (Given(map, "fixed_point_m") == nullptr) {
+    return InvalidArgument(map.Where() + ": missing required key '" + map.PathOf("fixed_point_m") +
+                           "' (a hanging swinging from a fixed point; motion: free for a wand)");
+  }
+  return Status::Ok();
+}
+
+const OptionTable<HangingSpec>& HangingTable() {
+  static const auto* table =
+      &(*new OptionTable<HangingSpec>())
+           .Enum("motion", &HangingSpec::motion, MotionNames(),
+                 "fixed_point or free (default: string.motion)")
+           .Vector(
+               "fixed_point_m", [](auto* h) { return &h->hanging.fixed_point_in_room; }, Range{},
+               "the fixed point, room frame, m (required for a fixed hanging)")
+           .Number(
+               "duration_s", [](auto* h) { return &h->hanging.duration_s; }, Range::Above(0.0),
+               "how long the string swings (the wand is waved), s")
+           .Vector(
+               "volume_center_m", [](auto* h) { return &h->hanging.wand.volume_center_in_room; },
+               Range{}, "a wand: centre of the box its centre sweeps, room frame, m")
+           .Vector(
+               "volume_half_size_m", [](auto* h) { return &h->hanging.wand.volume_half_size_m; },
+               Range::AtLeast(0.0), "a wand: half the box's size along x, y, z, m")
+           .Number(
+               "wave_period_s", [](auto* h) { return &h->hanging.wand.wave_period_s; },
+               Range::Above(0.0), "a wand: typical period of a sweep, s")
+           .Check(&CheckHanging);
+  return *table;
+}
+
+// hangings: one after another; string.hanging_motions when any gives its own motion.
+Status ReadHangings(const YamlValue& v, SyntheticRoom* room) {
+  sim::SceneOptions& s = room->scene;
+  PLUMB_RETURN_IF_ERROR(v.ExpectList(ListSize::AtLeast(1), "hangings"));
+  std::vector<sim::HangingOptions> hangings;
+  std::vector<StringMotion> motions;
+  bool per_hanging = false;
+  for (const YamlValue& item : v.Items()) {
+    HangingSpec spec;
+    spec.string_motion = s.string.motion;
+    PLUMB_RETURN_IF_ERROR(HangingTable().Read(item, &spec));
+    per_hanging |= spec.motion.has_value();
+    motions.push_back(spec.Motion());
+    hangings.push_back(spec.hanging);
+  }
+  s.hangings = std::move(hangings);
+  if (per_hanging) s.string.hanging_motions = std::move(motions);
+  return Status::Ok();
+}
+
+// ---- motion, sampling, observations, render
+
+// [min, max] in degrees into radians, as x * kPi / 180 (the rounding the motion has always had).
+Status ReadDegrees(const YamlValue& v, Range range, double* min_rad, double* max_rad) {
+  PLUMB_ASSIGN_OR_RETURN(const auto degrees, v.Interval(range));
+  *min_rad = degrees.first * kPi / 180.0;
+  *max_rad = degrees.second * kPi / 180.0;
+  return Status::Ok();
+}
+
+std::string FormatDegrees(double min_rad, double max_rad) {
+  return "[" + io::FormatDouble(min_rad * 180.0 / kPi) + ", " +
+         io::FormatDouble(max_rad * 180.0 / kPi) + "]";
+}
+
+Status CheckSwing(const YamlValue& map, sim::MotionOptions* m) {
+  if (m->initial_swing_angle_deg <= m->max_swing_angle_deg) return Status::Ok();
+  const YamlNode* initial = Given(map, "initial_swing_angle_deg");
+  const YamlValue at = initial != nullptr ? map.Entry(*initial)
+                                          : YamlValue(map.node(), map.source(),
+                                                      map.PathOf("initial_swing_angle_deg"));
+  return at.Error("(" + io::FormatDouble(m->initial_swing_angle_deg) + ") must not exceed " +
+                  map.PathOf("max_swing_angle_deg") + " (" +
+                  io::FormatDouble(m->max_swing_angle_deg) + ")");
+}
+
+const OptionTable<sim::MotionOptions>& MotionTable() {
+  using M = sim::MotionOptions;
+  static const auto* table =
+      &(*new OptionTable<M>())
+           .Parsed("mode", &M::mode, &sim::ParseMotionMode, &sim::MotionModeName,
+                   "spherical | planar (degenerate) | random_directions")
+           .Number("gravity_mps2", &M::gravity_mps2, Range::Above(0.0), "m/s^2")
+           .Number("equivalent_length_m", &M::equivalent_length_m, Range::AtLeast(0.0),
+                   "pendulum length, m (0: from the beads, a rigid rod of equal bead masses)")
+           .Number("damping_per_s", &M::damping_per_s, Range::AtLeast(0.0), "1/s")
+           .Number("push_rate_hz", &M::push_rate_hz, Range::AtLeast(0.0),
+                   "mean rate of the random pushes that change the swing, Hz")
+           .Number("push_strength_rad_s", &M::push_strength_rad_s, Range::AtLeast(0.0),
+                   "typical angular-velocity change of a push, rad/s")
+           .Number("max_swing_angle_deg", &M::max_swing_angle_deg, Range::AboveUpTo(0.0, 90.0),
+                   "degrees from the vertical")
+           .Number("initial_swing_angle_deg", &M::initial_swing_angle_deg, Range::Closed(0.0, 90.0),
+                   "release angle from the vertical, degrees")
+           .Number("initial_ellipticity", &M::initial_ellipticity, Range::Closed(-1.0, 1.0),
+                   "0: released at rest (planar until pushed), 1: circular")
+           .Custom(
+               "plane_azimuth_deg",
+               [](const YamlValue& v, M* m) -> Status {
+                 PLUMB_ASSIGN_OR_RETURN(m->plane_azimuth_deg, v.Number());
+                 return Status::Ok();
+               },
+               [](const M& m) {
+                 return std::isnan(m.plane_azimuth_deg) ? std::string()
+                                                        : io::FormatDouble(m.plane_azimuth_deg);
+               },
+               "planar: the swing plane's azimuth, world frame, degrees (default: random)")
+           .Number("step_s", &M::step_s, Range::AboveUpTo(0.0, 0.1), "integrator step (RK4), s")
+           .Custom(
+               "theta_range_deg",
+               [](const YamlValue& v, M* m) {
+                 return ReadDegrees(v, Range::AtLeast(0.0), &m->theta_min_rad, &m->theta_max_rad);
+               },
+               [](const M& m) { return FormatDegrees(m.theta_min_rad, m.theta_max_rad); },
+               "random_directions: [min, max] of theta, degrees")
+           .Custom(
+               "phi_range_deg",
+               [](const YamlValue& v, M* m) {
+                 return ReadDegrees(v, Range::AtLeast(-360.0), &m->phi_min_rad, &m->phi_max_rad);
+               },
+               [](const M& m) { return FormatDegrees(m.phi_min_rad, m.phi_max_rad); },
+               "random_directions: [min, max] of phi, degrees")
+           .Parsed("direction_frame", &M::direction_frame, &sim::ParseDirectionFrame,
+                   &sim::DirectionFrameName, "the frame of theta and phi: first_camera | world")
+           .Check(&CheckSwing);
+  return *table;
+}
+
+const OptionTable<sim::SceneOptions>& SamplingTable() {
+  using S = sim::SceneOptions;
+  static const auto* table =
+      &(*new OptionTable<S>())
+           .Number("instant_rate_hz", &S::instant_rate_hz, Range::AboveUpTo(0.0, 10000.0),
+                   "instants of plumb simulate (a synchronized trigger), Hz")
+           .Int("start_time_ns", &S::start_time_ns, IntRange::AtLeast(0),
+                "CLOCK_REALTIME of the start, ns");
+  return *table;
+}
+
+const OptionTable<sim::ObservationOptions>& ObservationsTable() {
+  using O = sim::ObservationOptions;
+  static const auto* table =
+      &(*new OptionTable<O>())
+           .Number("noise_sigma_px", &O::noise_sigma_px, Range::AtLeast(0.0),
+                   "standard deviation of the noise of each coordinate, pixels")
+           .Number("outlier_fraction", &O::outlier_fraction, Range::Closed(0.0, 0.99),
+                   "fraction of the points replaced by a gross error")
+           .Interval("outlier_range_px", &O::outlier_min_px, &O::outlier_max_px,
+                     Range::AtLeast(0.0), "[min, max] displacement of an outlier, pixels")
+           .Number("missing_probability", &O::missing_probability, Range::Closed(0.0, 0.99),
+                   "probability that a visible bead is not reported")
+           .Number("border_margin_px", &O::border_margin_px, Range::AtLeast(0.0),
+                   "beads nearer to the border are not reported, pixels")
+           .Bool("include_invisible", &O::include_invisible,
+                 "also report beads outside the image or hidden by other beads");
+  return *table;
+}
+
+// render.distractors and render.occluders.
+const OptionTable<RenderOptions>& DistractorTable() {
+  using R = RenderOptions;
+  static const auto* table =
+      &(*new OptionTable<R>())
+           .Int("count", &R::distractor_count, IntRange::Closed(0, 1000), "blobs per camera")
+           .Interval("radius_px", &R::distractor_min_radius_px, &R::distractor_max_radius_px,
+                     Range::AtLeast(1e-3), "[min, max] radius, pixels")
+           .Number("level", &R::distractor_level, Range::Closed(0.0, 255.0), "DN");
+  return *table;
+}
+
+const OptionTable<RenderOptions>& OccluderTable() {
+  using R = RenderOptions;
+  static const auto* table =
+      &(*new OptionTable<R>())
+           .Int("count", &R::occluder_count, IntRange::Closed(0, 100), "bars per camera")
+           .Interval("width_px", &R::occluder_min_width_px, &R::occluder_max_width_px,
+                     Range::AtLeast(1e-3), "[min, max] width, pixels")
+           .Number("level", &R::occluder_level, Range::Closed(0.0, 255.0), "DN");
+  return *table;
+}
+
+const OptionTable<RenderOptions>& RenderTable() {
+  using R = RenderOptions;
+  static const auto* table =
+      &(*new OptionTable<R>())
+           .Parsed("pixel_format", &R::pixel_format, &ParsePixelFormat, &PixelFormatName,
+                   "MONO8 MONO16 RGB8 BGR8 BAYER_RGGB8 YUYV")
+           .Number("background_level", &R::background_level, Range::Closed(0.0, 255.0), "DN")
+           .Number("texture_amplitude", &R::texture_amplitude, Range::Closed(0.0, 255.0), "DN")
+           .Number("texture_scale_px", &R::texture_scale_px, Range::AtLeast(1.0),
+                   "feature size of the background texture, pixels")
+           .Number("vignetting", &R::vignetting, Range::Closed(0.0, 1.0),
+                   "darkening at the image corners")
+           .Vector("background_tint", &R::background_tint, Range::Closed(0.0, 1.0),
+                   "RGB multipliers (colour formats)")
+           .Number("bead_level", &R::bead_level, Range::Closed(0.0, 255.0), "DN at a bead's centre")
+           .Number("bead_shading", &R::bead_shading, Range::Closed(0.0, 1.0),
+                   "darkening towards the rim")
+           .Vector("bead_color", &R::bead_color, Range::Closed(0.0, 1.0), "RGB multipliers")
+           .Number("edge_width_px", &R::edge_width_px, Range::AboveUpTo(0.0, 20.0),
+                   "anti-aliased edge, pixels")
+           .Bool("motion_blur", &R::motion_blur, "average the string over the exposure")
+           .Int("blur_samples", &R::blur_samples, IntRange::Closed(1, 64),
+                "string positions averaged")
+           .Number("read_noise_dn", &R::read_noise_dn, Range::Closed(0.0, 100.0),
+                   "sensor noise: sigma^2 = read^2 + shot_gain * level")
+           .Number("shot_noise_gain", &R::shot_noise_gain, Range::Closed(0.0, 100.0), "DN")
+           .Section(
+               "distractors", [](auto* r) { return r; }, DistractorTable(),
+               "static bright blobs (lamps, reflective markers)")
+           .Section(
+               "occluders", [](auto* r) { return r; }, OccluderTable(),
+               "vertical bars in front of the scene");
+  return *table;
+}
+
+// ---- the room
+
+// The rules across sections, once every key is read.
+Status FinishRoom(const YamlValue& root, SyntheticRoom* room) {
+  sim::SceneOptions& s = room->scene;
+  room->observations.seed = s.seed + 1000;
+  room->render.seed = s.seed;
+  if (Given(root, "hangings") == nullptr && s.string.motion == StringMotion::kFree) {
+    // The default hanging, as a wand waved through the default volume.
+    sim::HangingOptions& h = s.hangings.front();
+    h.fixed_point_in_room = h.wand.volume_center_in_room;
+  }
+  // The string with the hangings' motions (a wand needs two beads away from bead 0, ...).
+  if (const Status valid = s.string.Check(); !valid.ok()) {
+    const YamlValue string = root.Entry(*Given(root, "string"));
+    return string.Entry(*Given(string, "bead_distances_m")).Context(valid);
+  }
+  if (room->clocks.random_phase) {
+    // Free-running: a phase anywhere in the instant period.
+    s.room.time_offset_spread_ns = std::llround(0.5e9 / s.instant_rate_hz);
+  }
+  return Status::Ok();
+}
+
+const OptionTable<SyntheticRoom>& RoomTable() {
+  static const auto* table =
+      &(*new OptionTable<SyntheticRoom>())
+           .Int(
+               "seed", [](auto* r) { return &r->scene.seed; }, IntRange::AtLeast(0),
+               "everything random (room, motion, timing, noise, rendering) follows it")
+           .Section(
+               "cameras", [](auto* r) { return r; }, CamerasTable(), "the cameras on a ring")
+           .Required()
+           .Section(
+               "string", [](auto* r) { return &r->scene; }, StringTable(), "the bead string")
+           .Required()
+           .Custom("hangings", &ReadHangings, nullptr,
+                   "one after another; the first fixed point is the world origin")
+           .Section(
+               "motion", [](auto* r) { return &r->scene.motion; }, MotionTable(),
+               "the string's motion")
+           .Section(
+               "sampling", [](auto* r) { return &r->scene; }, SamplingTable(),
+               "the instants of plumb simulate")
+           .Section("observations", &SyntheticRoom::observations, ObservationsTable(),
+                    "the noisy observations of plumb simulate")
+           .Section("render", &SyntheticRoom::render, RenderTable(), "the rendered frames")
+           .Check(&FinishRoom);
+  return *table;
+}
 
 }  // namespace
 
 StatusOr<SyntheticRoom> ParseRoomYaml(const std::string& text, const std::string& source) {
-  return RoomParser(source).Parse(text);
+  SyntheticRoom room;
+  room.source = source;
+  PLUMB_RETURN_IF_ERROR(RoomTable().ReadDocument(text, source, &room));
+  // The options' own rules across keys (an exposure longer than a frame, ...).
+  Status status = room.scene.Check();
+  if (status.ok()) status = room.observations.Check();
+  if (status.ok()) status = room.render.Check();
+  if (!status.ok()) return status.WithContext(source);
+  return room;
 }
 
 StatusOr<SyntheticRoom> LoadRoom(const std::string& path) {

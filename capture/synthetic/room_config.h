@@ -3,8 +3,10 @@
 // sampling, observation noise and rendering, in one file, strictly validated. The commented
 // default room (kDefaultRoomYaml, also capture/synthetic/rooms/default.yaml) documents every key.
 //
-// Strictness: an unknown key, a missing required key, a value of the wrong type or out of its
-// range is refused with "<file>:<line>: <key.path>: <problem>"; nothing is silently ignored.
+// Read through the tables of solver/io/yaml_options.h, with their one policy: an unknown key is
+// refused naming the nearest valid key (or the valid keys), a key given twice and a missing
+// required key are refused, a value of the wrong type or out of its range is refused with
+// "<file>:<line>: <key.path> must be ..., got ..."; an absent or null key keeps its default.
 #pragma once
 
 #include <cstdint>

@@ -176,16 +176,16 @@ TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
        {"string.bead_distances_m", "missing required key"}},
       {"wrong type (text for a number)",
        Edit("count: 2", "count: two"),
-       {"room.yaml:3", "cameras.count", "expected an integer", "'two'"}},
+       {"room.yaml:3", "cameras.count", "must be an integer in 1..256", "'two'"}},
       {"wrong type (float for an integer)",
        Edit("count: 2", "count: 2.5"),
-       {"cameras.count", "expected an integer"}},
+       {"cameras.count", "must be an integer"}},
       {"wrong type (mapping for a list)",
        Edit("[640, 480]", "{w: 640, h: 480}"),
-       {"room.yaml:4", "cameras.image_size", "expected [width, height]"}},
+       {"room.yaml:4", "cameras.image_size", "must be [width, height]"}},
       {"wrong type (scalar for a section)",
        Edit("string:\n  bead_distances_m: [0.3, 0.6]", "string: 3"),
-       {"string", "expected a mapping"}},
+       {"string", "must be a mapping"}},
       {"negative size",
        Edit("[640, 480]", "[640, -480]"),
        {"room.yaml:4", "cameras.image_size", "2..65536", "-480"}},
@@ -214,7 +214,7 @@ TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
        {"string.bead_distances_m", "strictly increasing"}},
       {"non-numeric list entry",
        Edit("[0.3, 0.6]", "[0.3, x]"),
-       {"string.bead_distances_m[1]", "expected a finite number", "'x'"}},
+       {"string.bead_distances_m[1]", "must be a number", "'x'"}},
       {"vector of the wrong length",
        std::string(kMinimal) + "hangings: [{fixed_point_m: [0, 0]}]\n",
        {"hangings[0].fixed_point_m", "a list of 3 numbers", "a list of 2"}},
@@ -236,7 +236,7 @@ TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
        {"render.pixel_format", "JPEG"}},
       {"bad boolean",
        std::string(kMinimal) + "render: {motion_blur: maybe}\n",
-       {"render.motion_blur", "expected true or false"}},
+       {"render.motion_blur", "must be true or false"}},
       {"override of a missing camera",
        Edit("  focal_length_px: 600", "  focal_length_px: 600\n  overrides: [{index: 5}]"),
        {"cameras.overrides[0].index", "0..1", "5"}},
@@ -351,7 +351,7 @@ TEST(RoomConfigTest, BadWandKeysAreRefused) {
   // The string section comes first: the lines count from it.
   const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
       {"string: {bead_distances_m: [0, 0.5], motion: wobbly}",
-       {"room.yaml:1", "string.motion", "fixed_point or free", "wobbly"}},
+       {"room.yaml:1", "string.motion", "one of fixed_point, free", "wobbly"}},
       {"string: {bead_distances_m: [0, 0.5], motion: free}\n"
        "hangings: [{fixed_point_m: [0, 0, 2]}]",
        {"room.yaml:2", "hangings[0].fixed_point_m", "no fixed point", "volume_center_m"}},
@@ -420,9 +420,9 @@ TEST(RoomConfigTest, FreeRunningClocksAndRollingShutter) {
     EXPECT_EQ(c.counter_start, 0u);
   }
   for (const auto& [snippet, message] : std::vector<std::pair<std::string, std::string>>{
-           {"  timing: {phase: sometimes}\n", "cameras.timing.phase: must be fixed or random"},
+           {"  timing: {phase: sometimes}\n", "cameras.timing.phase must be one of fixed, random"},
            {"  timing: {phase: random, offset_spread_ms: 2}\n", "give one of the two"},
-           {"  overrides: [{index: 0, counter_start: -1}]\n", "counter_start: must be in"},
+           {"  overrides: [{index: 0, counter_start: -1}]\n", "counter_start must be in 0..999999"},
            {"  line_delay_us: -1\n", "line_delay_us"}}) {
     std::string bad = text;
     bad.insert(bad.find("string:"), snippet);
