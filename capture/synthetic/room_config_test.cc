@@ -271,6 +271,102 @@ TEST(RoomConfigTest, BadInputIsRefusedWithFileKeyAndProblem) {
   }
 }
 
+// The whole message of the tables' policy: file, line, key path, the problem and what was given.
+TEST(RoomConfigTest, MessagesNameTheFileLineAndKeyPath) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      // Unknown keys: the nearest valid key, or the valid keys of that level.
+      {std::string(kMinimal) + "render: {blur_sample: 4}\n",
+       "room.yaml:8: unknown key 'render.blur_sample' (did you mean 'blur_samples'?)"},
+      // A key at the wrong level: RIG.yaml's string.hangings, the cameras' timing at the top.
+      {Edit("  bead_distances_m: [0.3, 0.6]",
+            "  bead_distances_m: [0.3, 0.6]\n  hangings: [{motion: free}]"),
+       "room.yaml:8: unknown key 'string.hangings' (expected one of: bead_distances_m, "
+       "bead_radius_m, motion)"},
+      {std::string(kMinimal) + "timing: {phase: random}\n",
+       "room.yaml:8: unknown key 'timing' (expected one of: seed, cameras, string, hangings, "
+       "motion, sampling, observations, render)"},
+      {std::string(kMinimal) + "hangings: [{fixed_point_m: [0, 0, 2], wand: {}}]\n",
+       "room.yaml:8: unknown key 'hangings[0].wand' (expected one of: motion, fixed_point_m, "
+       "duration_s, volume_center_m, volume_half_size_m, wave_period_s)"},
+      // Keys given twice: a section, a key of a list's entry.
+      {std::string(kMinimal) + "string: {bead_distances_m: [0.5, 1]}\n",
+       "room.yaml:8: key 'string' appears twice"},
+      {std::string(kMinimal) + "hangings: [{fixed_point_m: [0, 0, 2], duration_s: 5, "
+                               "duration_s: 6}]\n",
+       "room.yaml:8: key 'hangings[0].duration_s' appears twice"},
+      // Values: the entry of a list, a unit the field cannot hold, the rules across keys.
+      {std::string(kMinimal) + "render: {bead_color: [1, 2, 1]}\n",
+       "room.yaml:8: render.bead_color[1] must be in [0, 1], got 2"},
+      {Edit("  focal_length_px: 600",
+            "  focal_length_px: 600\n  distortion_variation: [0, -1, 0, 0, 0]"),
+       "room.yaml:6: cameras.distortion_variation[1] must be >= 0, got -1"},
+      {Edit("  focal_length_px: 600", "  focal_length_px: 600\n  timing: {offset_ms: 1e300}"),
+       "room.yaml:6: cameras.timing.offset_ms is out of range, got 1e300"},
+      {Edit("  focal_length_px: 600",
+            "  focal_length_px: 600\n  overrides: [{index: 1}, {index: 1, fx: 500}]"),
+       "room.yaml:6: cameras.overrides[1].index names camera 1, which is overridden twice"},
+      {std::string(kMinimal) + "hangings:\n  - duration_s: 3\n",
+       "room.yaml:9: missing required key 'hangings[0].fixed_point_m' (a hanging swinging from a "
+       "fixed point; motion: free for a wand)"},
+      {std::string(kMinimal) + "motion: {theta_range_deg: [90, 30]}\n",
+       "room.yaml:8: motion.theta_range_deg must be [min, max] with min <= max, got [90, 30]"},
+      {std::string(kMinimal) + "motion: {max_swing_angle_deg: 20}\n",
+       "room.yaml:8: motion.initial_swing_angle_deg (25) must not exceed "
+       "motion.max_swing_angle_deg (20)"},
+      {std::string(kMinimal) + "seed: -1\n",
+       "room.yaml:8: seed must be a non-negative integer, got -1"},
+  };
+  for (const auto& [text, message] : cases) {
+    StatusOr<SyntheticRoom> room = ParseRoomYaml(text, "room.yaml");
+    ASSERT_FALSE(room.ok()) << "accepted:\n" << text;
+    EXPECT_EQ(room.status().code(), StatusCode::kInvalidArgument) << text;
+    EXPECT_EQ(room.status().message(), message) << text;
+  }
+}
+
+// An absent or null key (`key:`, `~`), a null section, keep the defaults.
+TEST(RoomConfigTest, NullKeysKeepTheDefaults) {
+  const std::string text = std::string(kMinimal) +
+                           "seed: ~\nmotion:\nsampling: {instant_rate_hz: ~}\n"
+                           "render:\n  bead_level: ~\n  motion_blur:\n  distractors:\n";
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(text, "null.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  const SyntheticRoom defaults = *ParseRoomYaml(kMinimal, "min.yaml");
+  EXPECT_EQ(room->scene.seed, 1u);
+  EXPECT_EQ(room->scene.instant_rate_hz, defaults.scene.instant_rate_hz);
+  EXPECT_EQ(room->scene.motion.max_swing_angle_deg, defaults.scene.motion.max_swing_angle_deg);
+  EXPECT_EQ(room->render.bead_level, RenderOptions{}.bead_level);
+  EXPECT_TRUE(room->render.motion_blur);
+  EXPECT_EQ(room->render.distractor_count, RenderOptions{}.distractor_count);
+  // A required key given as null is missing.
+  StatusOr<SyntheticRoom> missing = ParseRoomYaml(Edit("count: 2", "count:"), "room.yaml");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().message(), "room.yaml:3: missing required key 'cameras.count'");
+}
+
+// Units: milliseconds and microseconds of the file are the nanoseconds of the options, degrees
+// their radians.
+TEST(RoomConfigTest, UnitsAreConverted) {
+  const std::string text = Edit("  focal_length_px: 600",
+                                "  focal_length_px: 600\n  line_delay_us: 12.5\n"
+                                "  timing: {offset_ms: -0.25, capture_jitter_ms: 0.002}\n"
+                                "  overrides: [{index: 0, offset_ms: 3, line_delay_us: 7}]") +
+                           "motion: {theta_range_deg: [45, 90], phi_range_deg: [-90, 0]}\n";
+  StatusOr<SyntheticRoom> room = ParseRoomYaml(text, "units.yaml");
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  const sim::RoomOptions& r = room->scene.room;
+  EXPECT_DOUBLE_EQ(r.line_delay_ns, 12500.0);
+  EXPECT_EQ(r.time_offset_ns, -250000);
+  EXPECT_DOUBLE_EQ(r.capture_jitter_ns, 2000.0);
+  ASSERT_EQ(r.overrides.size(), 1u);
+  EXPECT_EQ(r.overrides[0].time_offset_ns, 3000000);
+  EXPECT_EQ(r.overrides[0].line_delay_ns, 7000.0);
+  EXPECT_DOUBLE_EQ(room->scene.motion.theta_min_rad, kPi / 4);
+  EXPECT_DOUBLE_EQ(room->scene.motion.theta_max_rad, kPi / 2);
+  EXPECT_DOUBLE_EQ(room->scene.motion.phi_min_rad, -kPi / 2);
+  EXPECT_EQ(room->scene.motion.phi_max_rad, 0.0);
+}
+
 constexpr const char* kWandRoom = R"(
 cameras: {count: 4, image_size: [640, 480], focal_length_px: 500}
 string: {bead_distances_m: [0, 0.2, 0.5], motion: free}
