@@ -65,7 +65,7 @@ StatusOr<AbsoluteOrientation> EstimateAbsoluteOrientation(
   var_a /= total_weight;
 
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cross, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Vector3d sv = svd.singularValues();
+  const Eigen::Vector3d& sv = svd.singularValues();
   if (!(sv(0) > 0.0) || sv(1) <= options.min_relative_singular_value * sv(0)) {
     return FailedPrecondition(
         "absolute orientation: the points lie on one line (or one point), so the rotation about "

@@ -99,6 +99,7 @@ StatusOr<SpeedSignal> AngularSpeed(const CoarseOffsetOptions& options, const Dat
   const int n = static_cast<int>(input.observations.size());
   if (options.max_start_instants > 0 && n > options.max_start_instants) {
     std::vector<StringObservation> kept;
+    kept.reserve(static_cast<size_t>(options.max_start_instants));
     for (int k = 0; k < options.max_start_instants; ++k) {
       kept.push_back(input.observations[static_cast<size_t>(k) * n / options.max_start_instants]);
     }
@@ -129,8 +130,9 @@ StatusOr<SpeedSignal> AngularSpeed(const CoarseOffsetOptions& options, const Dat
   for (BundleInstant& in : p.instants) in.direction.setZero();
   EstimateDirectionsFromRays(&p);
   std::unordered_map<int64_t, int> index;
-  for (size_t i = 0; i < p.instants.size(); ++i)
+  for (size_t i = 0; i < p.instants.size(); ++i) {
     index[p.instants[i].id.value()] = static_cast<int>(i);
+  }
   // Over a baseline of about speed_baseline_s (2m frame periods): a single camera's directions
   // are noisy along its line of sight, and the swing's speed changes over a second.
   const int m = std::max(
@@ -177,8 +179,9 @@ StatusOr<std::pair<double, double>> CorrelationPeak(const CoarseOffsetOptions& o
   double second = -1.0;
   for (int k = 1; k + 1 < static_cast<int>(rho.size()); ++k) {
     if (!std::isfinite(rho[k]) ||
-        std::abs(lags[k] - lags[std::max(best, 0)]) <= options.distinct_lag_s)
+        std::abs(lags[k] - lags[std::max(best, 0)]) <= options.distinct_lag_s) {
       continue;
+    }
     if (rho[k] >= rho[k - 1] && rho[k] >= rho[k + 1]) second = std::max(second, rho[k]);
   }
   const bool edge = best <= 0 || best + 1 >= static_cast<int>(rho.size()) ||

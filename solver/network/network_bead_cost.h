@@ -223,7 +223,7 @@ inline Eigen::Vector3d MovedDirection(const Eigen::Vector3d& d, const double* mo
   const Eigen::Map<const Eigen::Vector3d> w(motion), alpha(motion + 3);
   const Eigen::Vector3d u = d + tau * w + (0.5 * tau * tau) * alpha;
   const double inv_norm = 1.0 / u.norm();
-  const Eigen::Vector3d n = u * inv_norm;
+  Eigen::Vector3d n = u * inv_norm;
   if (d_direction != nullptr) {
     *d_direction = (Eigen::Matrix3d::Identity() - n * n.transpose()) * inv_norm;
     if (d_tau != nullptr) *d_tau = *d_direction * (w + tau * alpha);

@@ -475,8 +475,9 @@ void RefineDirections(const std::vector<char>& which, double huber_px, int itera
     rotations[c] = problem->cameras[c].cam_from_world.RotationMatrix();
   }
   std::vector<std::array<double, kMotionSize>> motion(ni);
-  for (int i = 0; i < ni && problem->continuous_time; ++i)
+  for (int i = 0; i < ni && problem->continuous_time; ++i) {
     motion[i] = problem->instants[i].Motion();
+  }
   auto work = [&](int begin, int end) {
     for (int i = begin; i < end; ++i) {
       if (by_instant[i].empty()) continue;
@@ -1170,8 +1171,9 @@ Status NetworkBundleOptions::Check(int num_cameras) const {
   if (max_outlier_rounds < 0) {
     return InvalidArgument("NetworkBundleOptions.max_outlier_rounds must be >= 0");
   }
-  if (max_iterations <= 0)
+  if (max_iterations <= 0) {
     return InvalidArgument("NetworkBundleOptions.max_iterations must be > 0");
+  }
   if (!(function_tolerance > 0.0) || !(robust_function_tolerance > 0.0) ||
       !(gradient_tolerance > 0.0) || !(parameter_tolerance > 0.0)) {
     return InvalidArgument("NetworkBundleOptions tolerances must be > 0");
@@ -1248,8 +1250,9 @@ int FitInstantMotion(int window, int degree, double max_gap_s, BundleProblem* pr
     in.acceleration.setZero();
     in.origin_velocity.setZero();
     in.origin_acceleration.setZero();
-    if (observed[i] && in.reference_time_ns >= 0)
+    if (observed[i] && in.reference_time_ns >= 0) {
       by_hanging[in.hanging].push_back(static_cast<int>(i));
+    }
   }
   const int half = std::max(1, window / 2);
   const int64_t max_gap_ns = static_cast<int64_t>(max_gap_s * 1e9);

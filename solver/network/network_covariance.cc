@@ -397,6 +397,7 @@ NetworkFailure UndeterminedCombination(const Eigen::VectorXd& null, double relat
                                        const std::vector<std::string>& names) {
   const int n = static_cast<int>(null.size());
   std::vector<std::pair<double, int>> weight;
+  weight.reserve(static_cast<size_t>(n));
   for (int a = 0; a < n; ++a) weight.push_back({std::abs(null[a]), a});
   std::sort(weight.rbegin(), weight.rend());
   std::ostringstream terms;

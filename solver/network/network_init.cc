@@ -169,7 +169,7 @@ void EstimateDirectionsFromRays(BundleProblem* problem) {
   for (int i = 0; i < ni; ++i) {
     if (count[i] == 0) continue;
     const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a[i], Eigen::ComputeFullU | Eigen::ComputeFullV);
-    const Eigen::Vector3d sv = svd.singularValues();
+    const Eigen::Vector3d& sv = svd.singularValues();
     if (!(sv(2) > 1e-9 * sv(0))) continue;
     const Eigen::Vector3d n = svd.solve(b[i]);
     if (n.allFinite() && n.norm() > 1e-9) problem->instants[i].direction = n.normalized();

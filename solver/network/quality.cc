@@ -103,8 +103,9 @@ BeadSpacingStats MeasureBeadSpacing(const BundleProblem& problem,
     sum_rms += rms[w];
     ++stats.num_triangulated;
   }
-  if (stats.num_triangulated > 0)
+  if (stats.num_triangulated > 0) {
     stats.mean_triangulation_rms_px = sum_rms / stats.num_triangulated;
+  }
   // Consecutive pairs: per pair type, mean and variance of measured / known.
   std::vector<double> sum(nb, 0.0), sum_sq(nb, 0.0);
   std::vector<int> count(nb, 0);

@@ -245,6 +245,7 @@ StatusOr<WorldFrame> ComputeWorldFrame(const BundleProblem& problem, int first_c
   return frame;
 }
 
+// NOLINTNEXTLINE(performance-unnecessary-value-param): a copy on purpose (see the header).
 void TransformBundleProblem(Rigid3d to_from_bundle, BundleProblem* problem) {
   const Rigid3d bundle_from_to = to_from_bundle.Inverse();
   for (BundleCamera& cam : problem->cameras) {

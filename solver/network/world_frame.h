@@ -62,7 +62,8 @@ StatusOr<SwingGravity> EstimateGravityFromSwing(const BundleProblem& problem,
                                                 const std::vector<char>& instant_seen,
                                                 int min_triples = 30, double max_gap_s = 0.1);
 
-// Re-expresses every pose, fixed point and direction of `problem` in the frame `to_from_bundle`.
+// Re-expresses every pose, fixed point and direction of `problem` in the frame `to_from_bundle`
+// (taken by value: it may be one of the problem's own poses, which the call changes).
 void TransformBundleProblem(Rigid3d to_from_bundle, BundleProblem* problem);
 
 }  // namespace plumb
