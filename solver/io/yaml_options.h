@@ -237,8 +237,9 @@ std::string Format(const std::optional<V>& v) {
 std::string FormatNumbers(const std::vector<double>& v);
 template <typename V>
 void FillVector(const std::vector<double>& values, V* out) {
-  for (size_t i = 0; i < values.size(); ++i)
+  for (size_t i = 0; i < values.size(); ++i) {
     (*out)[static_cast<decltype(out->size())>(i)] = values[i];
+  }
 }
 template <typename V>
 std::string FormatVector(const V& v) {
@@ -257,9 +258,11 @@ template <typename V>
 StatusOr<V> ScaledTo(const YamlValue& v, double scaled) {
   const std::string got = ", got " + std::string(Trim(v.node().text));
   if constexpr (std::is_integral_v<V>) {
-    // V's range as doubles: [min, 2 * (max / 2 + 1)) is exact for every integer type.
+    // V's range as doubles: [min, 2 * (max / 2 + 1)) is exact for every integer type (the
+    // division is an integer one on purpose: max / 2 + 1 is a power of two).
     const double lo = static_cast<double>(std::numeric_limits<V>::min());
-    const double end = 2.0 * static_cast<double>(std::numeric_limits<V>::max() / 2 + 1);
+    const V half_end = std::numeric_limits<V>::max() / 2 + 1;
+    const double end = 2.0 * static_cast<double>(half_end);
     const double rounded = std::round(scaled);
     if (!(rounded >= lo && rounded < end)) return v.Error("is out of range" + got);
     return static_cast<V>(rounded);
