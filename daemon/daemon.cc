@@ -122,6 +122,14 @@ class Daemon::Impl {
   Status Run();
 
  private:
+  // The stages of Run(): the signalfd and the wake eventfd (signals blocked first); one turn of
+  // the main loop's input (LCM, signals, wake-ups, the control socket, the live page's
+  // commands), waiting at most until the next timer; the SIGHUP reload, which falls back to the
+  // running config when the new one fails (non-OK only when even that cannot be set up again).
+  Status OpenLoopFds(int* sig_fd);
+  Status ServeInput(int sig_fd);
+  Status Reload();
+
   // Setup / teardown of everything that depends on the config (rebuilt on SIGHUP).
   Status Setup();
   void Teardown();
@@ -286,7 +294,7 @@ Daemon::Daemon(DaemonConfig config, DaemonOptions options, DaemonHooks hooks)
 Daemon::~Daemon() = default;
 Status Daemon::Run() { return impl_->Run(); }
 
-Status Daemon::Impl::Run() {
+Status Daemon::Impl::OpenLoopFds(int* sig_fd) {
   // Signals are taken through a signalfd by the main loop; block them before any thread exists
   // so that every later thread inherits the mask.
   sigset_t mask;
@@ -297,14 +305,92 @@ Status Daemon::Impl::Run() {
   if (pthread_sigmask(SIG_BLOCK, &mask, nullptr) != 0) return Internal("pthread_sigmask failed");
   ::signal(SIGPIPE, SIG_IGN);
   ::signal(SIGXFSZ, SIG_IGN);  // A file size limit shows as EFBIG from write(), like ENOSPC.
-  const int sig_fd = ::signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
-  if (sig_fd < 0) return Internal(std::string("signalfd: ") + std::strerror(errno));
+  *sig_fd = ::signalfd(-1, &mask, SFD_CLOEXEC | SFD_NONBLOCK);
+  if (*sig_fd < 0) return Internal(std::string("signalfd: ") + std::strerror(errno));
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (wake_fd_ < 0) {
-    ::close(sig_fd);
+    ::close(*sig_fd);
     return Internal(std::string("eventfd: ") + std::strerror(errno));
   }
+  return Status::Ok();
+}
 
+Status Daemon::Impl::ServeInput(int sig_fd) {
+  const auto now = Clock::now();
+  auto next = std::min(next_status_, next_watchdog_);
+  if (config_.publish.republish_period_s > 0 && !last_calibration_.empty()) {
+    next = std::min(next, next_republish_);
+  }
+  int timeout_ms =
+      static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count());
+  timeout_ms = std::clamp(timeout_ms, 0, 50);  // The collector is drained at >= 20 Hz.
+  std::vector<pollfd> fds = {
+      {lcm_->getFileno(), POLLIN, 0}, {sig_fd, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
+  if (control_) control_->AppendPollFds(&fds);
+  const int n = ::poll(fds.data(), static_cast<nfds_t>(fds.size()), timeout_ms);
+  if (n < 0 && errno != EINTR) return Internal(std::string("poll: ") + std::strerror(errno));
+  if (n > 0 && (fds[0].revents & POLLIN)) {
+    // Drain what is queued, but give the timers a turn every few hundred messages.
+    for (int i = 0; i < 500 && lcm_->handleTimeout(0) > 0; ++i) {
+    }
+  }
+  if (n > 0 && (fds[1].revents & POLLIN)) {
+    signalfd_siginfo info{};
+    while (::read(sig_fd, &info, sizeof(info)) == sizeof(info)) {
+      if (info.ssi_signo == SIGHUP) {
+        reload_ = true;
+      } else {
+        PLUMB_LOG(kInfo, kLogCategory) << "signal " << info.ssi_signo << ": shutting down";
+        stop_ = true;
+      }
+    }
+  }
+  if (n > 0 && (fds[2].revents & POLLIN)) {
+    uint64_t v;
+    (void)::read(wake_fd_, &v, sizeof(v));
+  }
+  if (control_) {
+    // Also when nothing is ready: a silent client's timeout runs out.
+    control_->Service(fds, [this](const std::vector<uint8_t>& request, const ControlPeer& peer) {
+      return OnControlRequest(request, peer);
+    });
+  }
+  if (http_commands_) {
+    http_commands_->Serve(
+        [this](const HttpCommandRequest& request) { return OnHttpCommand(request); });
+  }
+  return Status::Ok();
+}
+
+Status Daemon::Impl::Reload() {
+  (void)notifier_.Reloading();
+  auto fresh = LoadConfig(options_.config_path, options_.overrides);
+  if (!fresh.ok()) {
+    warnings_.Add("reload",
+                  "reload refused, keeping the running config: " + fresh.status().message());
+    (void)notifier_.Ready(StatusLine());
+    return Status::Ok();
+  }
+  PLUMB_LOG(kInfo, kLogCategory) << "SIGHUP: reloading " << fresh->source;
+  DaemonConfig previous = config_;
+  Teardown();
+  config_ = *fresh;
+  if (!options_.state_directory.empty()) config_.state_directory = options_.state_directory;
+  Status status = Setup();
+  if (!status.ok()) {
+    warnings_.Add("reload",
+                  "the new config failed (" + status.message() + "); back to the previous one");
+    Teardown();
+    config_ = previous;
+    PLUMB_RETURN_IF_ERROR(Setup());
+  }
+  (void)notifier_.Ready(StatusLine());
+  return Status::Ok();
+}
+
+Status Daemon::Impl::Run() {
+  int sig_fd = -1;
+  PLUMB_RETURN_IF_ERROR(OpenLoopFds(&sig_fd));
   Status status = Setup();
   if (!status.ok()) {
     Teardown();
@@ -317,52 +403,8 @@ Status Daemon::Impl::Run() {
                                  << StatusLine();
 
   while (!stop_) {
-    const auto now = Clock::now();
-    auto next = std::min(next_status_, next_watchdog_);
-    if (config_.publish.republish_period_s > 0 && !last_calibration_.empty()) {
-      next = std::min(next, next_republish_);
-    }
-    int timeout_ms =
-        static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(next - now).count());
-    timeout_ms = std::clamp(timeout_ms, 0, 50);  // The collector is drained at >= 20 Hz.
-    std::vector<pollfd> fds = {
-        {lcm_->getFileno(), POLLIN, 0}, {sig_fd, POLLIN, 0}, {wake_fd_, POLLIN, 0}};
-    if (control_) control_->AppendPollFds(&fds);
-    const int n = ::poll(fds.data(), static_cast<nfds_t>(fds.size()), timeout_ms);
-    if (n < 0 && errno != EINTR) {
-      status = Internal(std::string("poll: ") + std::strerror(errno));
-      break;
-    }
-    if (n > 0 && (fds[0].revents & POLLIN)) {
-      // Drain what is queued, but give the timers a turn every few hundred messages.
-      for (int i = 0; i < 500 && lcm_->handleTimeout(0) > 0; ++i) {
-      }
-    }
-    if (n > 0 && (fds[1].revents & POLLIN)) {
-      signalfd_siginfo info{};
-      while (::read(sig_fd, &info, sizeof(info)) == sizeof(info)) {
-        if (info.ssi_signo == SIGHUP) {
-          reload_ = true;
-        } else {
-          PLUMB_LOG(kInfo, kLogCategory) << "signal " << info.ssi_signo << ": shutting down";
-          stop_ = true;
-        }
-      }
-    }
-    if (n > 0 && (fds[2].revents & POLLIN)) {
-      uint64_t v;
-      (void)::read(wake_fd_, &v, sizeof(v));
-    }
-    if (control_) {
-      // Also when nothing is ready: a silent client's timeout runs out.
-      control_->Service(fds, [this](const std::vector<uint8_t>& request, const ControlPeer& peer) {
-        return OnControlRequest(request, peer);
-      });
-    }
-    if (http_commands_) {
-      http_commands_->Serve(
-          [this](const HttpCommandRequest& request) { return OnHttpCommand(request); });
-    }
+    status = ServeInput(sig_fd);
+    if (!status.ok()) break;
     if (job_) {
       bool done;
       {
@@ -374,29 +416,8 @@ Status Daemon::Impl::Run() {
     Tick();
     if (reload_ && !job_) {
       reload_ = false;
-      (void)notifier_.Reloading();
-      auto fresh = LoadConfig(options_.config_path, options_.overrides);
-      if (!fresh.ok()) {
-        warnings_.Add("reload",
-                      "reload refused, keeping the running config: " + fresh.status().message());
-        (void)notifier_.Ready(StatusLine());
-        continue;
-      }
-      PLUMB_LOG(kInfo, kLogCategory) << "SIGHUP: reloading " << fresh->source;
-      DaemonConfig previous = config_;
-      Teardown();
-      config_ = *fresh;
-      if (!options_.state_directory.empty()) config_.state_directory = options_.state_directory;
-      status = Setup();
-      if (!status.ok()) {
-        warnings_.Add("reload",
-                      "the new config failed (" + status.message() + "); back to the previous one");
-        Teardown();
-        config_ = previous;
-        status = Setup();
-        if (!status.ok()) break;
-      }
-      (void)notifier_.Ready(StatusLine());
+      status = Reload();
+      if (!status.ok()) break;
     }
   }
   (void)notifier_.Stopping();
