@@ -35,8 +35,8 @@ const char* RoleName(Role role) {
 }
 
 const std::string& EmbeddedDefaultConfigText() {
-  static const std::string text(kEmbeddedDefaultConfig);
-  return text;
+  static const std::string kText(kEmbeddedDefaultConfig);
+  return kText;
 }
 
 Status ApplyTrackerOptions(const std::map<std::string, std::string>& values,
@@ -333,8 +333,8 @@ const OptionTable<CollectionConfig>& CollectionTable() {
 }
 
 const std::vector<std::string>& ExportNames() {
-  static const std::vector<std::string> names = {"opencv", "ros", "kalibr", "colmap"};
-  return names;
+  static const std::vector<std::string> kNames = {"opencv", "ros", "kalibr", "colmap"};
+  return kNames;
 }
 
 Status ReadExports(const YamlValue& v, PublishConfig* p) {
@@ -579,8 +579,9 @@ Status CheckRole(const YamlValue& root, DaemonConfig* config) {
   if (config->RunsSolver() && config->string.bead_distances_m.empty()) {
     const YamlNode* s = root.node().Find("string");
     const std::string problem = "is required for role " + std::string(RoleName(config->role));
-    if (s == nullptr)
+    if (s == nullptr) {
       return InvalidArgument(root.source() + ": string.bead_distances_m " + problem);
+    }
     const YamlValue at(*s, root.source(), "string.bead_distances_m");
     return at.Error(problem);
   }

@@ -33,7 +33,7 @@ std::string Errno(const std::string& what) { return what + ": " + std::strerror(
 
 // The CRC-32C table (reflected polynomial 0x82F63B78), built once.
 const std::array<uint32_t, 256>& CrcTable() {
-  static const std::array<uint32_t, 256> table = [] {
+  static const std::array<uint32_t, 256> kTable = [] {
     std::array<uint32_t, 256> t{};
     for (uint32_t i = 0; i < 256; ++i) {
       uint32_t c = i;
@@ -42,7 +42,7 @@ const std::array<uint32_t, 256>& CrcTable() {
     }
     return t;
   }();
-  return table;
+  return kTable;
 }
 
 // An event as found in the file, with its byte range.

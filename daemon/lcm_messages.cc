@@ -490,8 +490,9 @@ void FillCalibration(const Calibration& c, int64_t calibration_id, int64_t utime
   m.calibration_id = calibration_id;
   m.world_frame = c.world_frame;
   m.num_fixed_points = static_cast<int32_t>(c.fixed_points_world.size());
-  for (const Eigen::Vector3d& p : c.fixed_points_world)
+  for (const Eigen::Vector3d& p : c.fixed_points_world) {
     m.fixed_points_world.push_back({p.x(), p.y(), p.z()});
+  }
   m.num_cameras = static_cast<int32_t>(c.cameras.size());
   for (const CameraCalibration& cc : c.cameras) {
     camera_intrinsics_t in;

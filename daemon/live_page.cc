@@ -12,8 +12,8 @@ namespace plumb::plumbd {
 extern const char kLivePageHtml[];  // Generated from daemon/live_page.html by CMake.
 
 const std::string& LivePageHtml() {
-  static const std::string text(kLivePageHtml);
-  return text;
+  static const std::string kText(kLivePageHtml);
+  return kText;
 }
 
 namespace {
@@ -110,7 +110,9 @@ void LiveView::Update(const Dataset& dataset) {
                                  options_.grid_cols - 1);
       const int row = std::clamp(static_cast<int>(p.uv.y() * options_.grid_rows / info.height), 0,
                                  options_.grid_rows - 1);
-      ++cells_[static_cast<size_t>(c)][static_cast<size_t>(row * options_.grid_cols + col)];
+      ++cells_[static_cast<size_t>(c)]
+              [static_cast<size_t>(row) * static_cast<size_t>(options_.grid_cols) +
+               static_cast<size_t>(col)];
     }
     if (c >= kMaxMatrixCameras) continue;
     uint64_t& seen = instant_cameras_[p.instant.value()];

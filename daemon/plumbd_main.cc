@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <exception>
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,9 +37,7 @@ std::string Description() {
          "default (a simulated room of 8 cameras).";
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int RunPlumbd(int argc, char** argv) {
   using namespace plumb::plumbd;
   std::string config_path;
   std::vector<std::string> sets;
@@ -134,4 +133,19 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+// An exception that escapes (out of memory, a library's) ends plumbd with its message and
+// status 1, not with std::terminate; systemd restarts it either way.
+int main(int argc, char** argv) {
+  try {
+    return RunPlumbd(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "plumbd: fatal: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "plumbd: fatal: an unknown exception\n");
+  }
+  return 1;
 }

@@ -88,7 +88,7 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       if (n == 0) errno = ENOSPC;
-      const Status s = IoError(Errno("writing " + tmp));
+      Status s = IoError(Errno("writing " + tmp));
       ::close(fd);
       ::unlink(tmp.c_str());
       return s;
@@ -96,14 +96,14 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
     done += static_cast<size_t>(n);
   }
   if (::fsync(fd) != 0) {
-    const Status s = IoError(Errno("fsync of " + tmp));
+    Status s = IoError(Errno("fsync of " + tmp));
     ::close(fd);
     ::unlink(tmp.c_str());
     return s;
   }
   ::close(fd);
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const Status s = IoError(Errno("renaming " + tmp + " to " + path));
+    Status s = IoError(Errno("renaming " + tmp + " to " + path));
     ::unlink(tmp.c_str());
     return s;
   }
