@@ -427,10 +427,10 @@ class OptionTable {
   OptionTable& Vector(const char* key, F field, Range range, const char* help) {
     auto get = internal::BindField(field);
     using V = typename internal::Unwrap<internal::FieldType<T, F>>::type;
-    const size_t n = static_cast<size_t>(V{}.size());
     return Add(
         key, help,
-        [get, range, n](const YamlValue& v, T* o) -> Status {
+        [get, range](const YamlValue& v, T* o) -> Status {
+          const size_t n = static_cast<size_t>(V{}.size());  // The vector's fixed size.
           PLUMB_ASSIGN_OR_RETURN(const std::vector<double> x,
                                  v.Numbers(ListSize::Exactly(n), range));
           auto* out = get(o);  // Filled in place: GCC cannot tell a temporary Eigen vector is set.
