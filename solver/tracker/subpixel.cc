@@ -25,6 +25,7 @@ struct Sample {
 struct Scratch {
   std::vector<Sample> inner;
   std::vector<float> ring;
+  std::vector<Sample> ring_xy;  // The ring's pixels, x and y relative to the window's c0.
   std::vector<int64_t> prefix;
 };
 Scratch& ThreadScratch() {
@@ -176,23 +177,61 @@ bool MakeCentroidWindow(const Plane& plane, const Eigen::Vector2d& c0, double r_
   return true;
 }
 
-// The local background of a bead and the brightest sample near it.
+// The local background of a bead and the brightest sample near it. The background is a plane,
+// background + slope . (x - c0): the renderer's and a real room's backgrounds (texture,
+// vignetting, a lamp's falloff) are sloped under a bead, and a constant level leaves the slope
+// in the weights, which pulls the centroid towards the brighter side by a fraction of a
+// hundredth of a pixel that does not average out over frames for a bead that moves little.
 struct RingLevels {
-  double background = 0;
+  double background = 0;  // The plane's level at c0 (the ring's median when it is flat).
+  Eigen::Vector2d slope{0, 0};
   double noise = 0;
   double spread = 0;
   int peak = 0;
 };
 
+// The least-squares plane v = a + g . (x, y) through the ring's pixels within 3 noise of its
+// median (the light of a neighbour or of the bead's own blur left out); keeps the median level
+// and no slope with fewer than 12 such pixels or a degenerate ring.
+void FitRingPlane(const std::vector<Sample>& ring, RingLevels* levels) {
+  // The normal equations' sums, in floats of the samples' own size (a ring has ~100 pixels).
+  double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sv = 0, sxv = 0, syv = 0;
+  const float lo = static_cast<float>(levels->background - 3.0 * levels->noise);
+  const float hi = static_cast<float>(levels->background + 3.0 * levels->noise);
+  for (const Sample& p : ring) {
+    if (p.v < lo || p.v > hi) continue;
+    n += 1;
+    sx += p.x;
+    sy += p.y;
+    sxx += p.x * p.x;
+    sxy += p.x * p.y;
+    syy += p.y * p.y;
+    sv += p.v;
+    sxv += p.x * p.v;
+    syv += p.y * p.v;
+  }
+  if (n < 12) return;
+  Eigen::Matrix3d ata;
+  ata << n, sx, sy, sx, sxx, sxy, sy, sxy, syy;
+  const Eigen::Vector3d atb(sv, sxv, syv);
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-9)) return;
+  const Eigen::Vector3d plane = ldlt.solve(atb);
+  if (!plane.allFinite()) return;
+  levels->background = plane[0];
+  levels->slope = plane.tail<2>();
+}
+
 // Centroid pass 1: the ring r_in < d <= r_out around the blob's centroid (its order statistics:
 // RingStats, or RingStatsHistogram for 8-bit samples) and the peak inside the reach. False when
 // the ring is too small.
 bool MeasureRing(const Plane& plane, const CentroidWindow& win, double min_noise,
-                 std::vector<float>* ring, RingLevels* levels) {
+                 std::vector<float>* ring, std::vector<Sample>* ring_xy, RingLevels* levels) {
   uint16_t hist[256];
   int ring_n = 0;
   if (!win.wide) std::fill(hist, hist + 256, uint16_t{0});
   ring->clear();
+  ring_xy->clear();
   int peak_raw = 0;
   for (int j = 0; j < win.height; ++j) {
     const int y = win.y0 + j;
@@ -206,8 +245,13 @@ bool MeasureRing(const Plane& plane, const CentroidWindow& win, double min_noise
       n1 = o1;
     }
     const uint8_t* row = win.Row(plane, j);
+    const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
+    const auto value = [&](int i) { return win.wide ? r16[i] : row[i]; };
+    const auto add_ring = [&](int i) {
+      ring_xy->push_back(Sample{static_cast<float>(i - win.cx0), static_cast<float>(dy),
+                                static_cast<float>(value(i))});
+    };
     if (win.wide) {
-      const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
       for (int i = a0; i <= a1; ++i) peak_raw = std::max<int>(peak_raw, r16[i]);
       for (int i = o0; i < n0; ++i) ring->push_back(r16[i]);
       for (int i = n1 + 1; i <= o1; ++i) ring->push_back(r16[i]);
@@ -217,49 +261,52 @@ bool MeasureRing(const Plane& plane, const CentroidWindow& win, double min_noise
       for (int i = n1 + 1; i <= o1; ++i) ++hist[row[i]];
       ring_n += std::max(0, n0 - o0) + std::max(0, o1 - n1);
     }
+    for (int i = o0; i < n0; ++i) add_ring(i);
+    for (int i = n1 + 1; i <= o1; ++i) add_ring(i);
   }
   levels->peak = peak_raw;
-  if (win.wide) {
-    return RingStats(ring, min_noise, &levels->background, &levels->noise, &levels->spread);
-  }
-  return RingStatsHistogram(hist, ring_n, min_noise, &levels->background, &levels->noise,
-                            &levels->spread);
+  const bool ok =
+      win.wide ? RingStats(ring, min_noise, &levels->background, &levels->noise, &levels->spread)
+               : RingStatsHistogram(hist, ring_n, min_noise, &levels->background, &levels->noise,
+                                    &levels->spread);
+  if (ok) FitRingPlane(*ring_xy, levels);
+  return ok;
 }
 
-// Per-row prefix sums over the window's columns i of the weights w = max(v - background, 0) and
-// of w i: window row j's sums over columns [i0, i1] are W(j, i1 + 1) - W(j, i0) (likewise WI).
+// Per-row prefix sums over the window's columns i of the weights w = max(v - background, 0)
+// (the ring's plane) and of w i: window row j's sums over columns [i0, i1] are W(j, i1 + 1) -
+// W(j, i0) (likewise WI).
 class WeightPrefixSums {
  public:
-  // Centroid pass 2. The background is a sample value, so the weights are integers.
-  void Build(const Plane& plane, const CentroidWindow& win, int background,
+  // The weights in fixed point, 1/kScale of a sample unit (a rounding far below the noise), so
+  // that the running sums stay integer additions.
+  static constexpr double kScale = 16.0;
+
+  // Centroid pass 2.
+  void Build(const Plane& plane, const CentroidWindow& win, const RingLevels& ring,
              std::vector<int64_t>* storage) {
     stride_ = win.width + 1;
     storage->resize(static_cast<size_t>(2) * stride_ * win.height);
     data_ = storage->data();
+    const double cy0 = win.c0.y() - win.y0;
     for (int j = 0; j < win.height; ++j) {
       int64_t* p0 = W(j);
       int64_t* p1 = WI(j);
       const uint8_t* row = win.Row(plane, j);
+      const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
+      // The background along the row, scaled: level + slope . (i - cx0, j - cy0).
+      const double b0 =
+          kScale * (ring.background - ring.slope.x() * win.cx0 + ring.slope.y() * (j - cy0));
+      const double bi = kScale * ring.slope.x();
       int64_t a = 0, b = 0;
       p0[0] = p1[0] = 0;
-      if (win.wide) {
-        const uint16_t* r16 = reinterpret_cast<const uint16_t*>(row);
-        for (int i = 0; i < win.width; ++i) {
-          const int w = std::max(static_cast<int>(r16[i]) - background, 0);
-          a += w;
-          b += static_cast<int64_t>(w) * i;
-          p0[i + 1] = a;
-          p1[i + 1] = b;
-        }
-      } else {
-        int32_t a32 = 0, b32 = 0;  // 8-bit: a row's sums fit (255 * 2^11 * 2^11 < 2^31).
-        for (int i = 0; i < win.width; ++i) {
-          const int w = std::max(static_cast<int>(row[i]) - background, 0);
-          a32 += w;
-          b32 += w * i;
-          p0[i + 1] = a32;
-          p1[i + 1] = b32;
-        }
+      for (int i = 0; i < win.width; ++i) {
+        const double v = kScale * (win.wide ? r16[i] : row[i]);
+        const int64_t w = static_cast<int64_t>(std::max(v - (b0 + bi * i), 0.0) + 0.5);
+        a += w;
+        b += w * i;
+        p0[i + 1] = a;
+        p1[i + 1] = b;
       }
     }
   }
@@ -294,8 +341,8 @@ bool Recentre(const WeightPrefixSums& sums, const CentroidWindow& win, double r_
       swy += w * j;
     }
     if (sw <= 0) return false;
-    const double nx = static_cast<double>(swx) / sw;
-    const double ny = static_cast<double>(swy) / sw;
+    const double nx = static_cast<double>(swx) / static_cast<double>(sw);
+    const double ny = static_cast<double>(swy) / static_cast<double>(sw);
     const double step2 = (nx - cx) * (nx - cx) + (ny - cy) * (ny - cy);
     cx = nx;
     cy = ny;
@@ -341,15 +388,15 @@ bool Centroid(const Plane& plane, const Blob& blob, const LocalizerOptions& o, d
   CentroidWindow win;
   if (!MakeCentroidWindow(plane, blob.centroid, r_in, r_out, &win)) return false;
   RingLevels ring;
-  if (!MeasureRing(plane, win, o.min_noise, &s.ring, &ring)) return false;
+  if (!MeasureRing(plane, win, o.min_noise, &s.ring, &s.ring_xy, &ring)) return false;
   WeightPrefixSums sums;
-  sums.Build(plane, win, static_cast<int>(ring.background), &s.prefix);
+  sums.Build(plane, win, ring, &s.prefix);
   double cx = win.cx0, cy = win.c0.y() - win.y0;
   int64_t w_sum = 0;
   if (!Recentre(sums, win, r_in, o.centroid_iterations, &cx, &cy, &w_sum)) return false;
   const double sigma_sum = WeightedPixelSpread(sums, win, r_in, cx, cy);
   out->uv = Eigen::Vector2d(cx + win.x0, cy + win.y0);
-  out->sigma_px = ring.noise * sigma_sum / static_cast<double>(w_sum);
+  out->sigma_px = ring.noise * sigma_sum / (static_cast<double>(w_sum) / WeightPrefixSums::kScale);
   out->amplitude = std::max(ring.peak - ring.background, 0.0);
   out->background = ring.background;
   out->noise = ring.noise;

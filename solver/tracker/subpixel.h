@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // Subpixel localisation of a bead from its blob: an intensity-weighted centroid over a circular
-// window with the local background (median of a surrounding ring) removed, or a 2D Gaussian fit
+// window with the local background removed (the plane fitted to a surrounding ring, so that a
+// sloped background leaves no bias), or a 2D Gaussian fit
 // (amplitude, centre, width, background) by Levenberg-Marquardt; both report the uncertainty of
 // the centre from the noise measured in the ring and the bead's profile.
 //
@@ -28,8 +29,8 @@ struct LocalizerOptions {
   // The window is a disk of radius (equivalent radius of the thresholded blob + margin), so
   // that the soft edge of the bead is inside it but a neighbouring bead mostly is not.
   double window_margin_px = 2.5;
-  // Width of the ring around the window whose median is the local background and whose MAD is
-  // the noise.
+  // Width of the ring around the window: its median and MAD give the level and the noise, the
+  // plane through its pixels within 3 noise of the median the centroid's background.
   double ring_width_px = 2.0;
   // Centroid: re-centre the window on the estimate this many times.
   int centroid_iterations = 3;

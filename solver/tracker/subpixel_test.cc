@@ -104,6 +104,50 @@ TEST(SubpixelTest, CentroidAndGaussianFitAccuracyAndUncertainty) {
   }
 }
 
+// A bead on a sloped background (vignetting, a textured wall, a lamp's falloff: 1.5 and -1 grey
+// levels per pixel here) is found where it is: the local background is the plane of the ring
+// around the window, not its median, whose leftover slope would pull the centroid towards the
+// brighter side (0.24 px here; a few hundredths on the renderer's textured background,
+// where it did not average out for the slow beads near the fixed point). The mean error over
+// 300 beads at random subpixel centres (the bias) stays under 0.005 px.
+TEST(SubpixelTest, SlopedBackgroundLeavesNoBias) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  LocalizerOptions lo;
+  DetectorOptions dop;
+  dop.min_area_px = 1;
+  BlobDetector det(dop);
+  Eigen::Vector2d bias(0, 0);
+  int n = 0;
+  for (int t = 0; t < 300; ++t) {
+    testing::Canvas canvas(48, 48, {80, 80, 80});
+    canvas.AddGradient(1.5, -1.0, 24, 24);
+    const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
+    canvas.AddDisk(c, 4.0, 150);
+    const Frame f = canvas.Mono8(1.0, 7000 + t);
+    Plane p;
+    p.data = f.image.data;
+    p.width = 48;
+    p.height = 48;
+    p.stride_bytes = 48;
+    std::vector<Blob> blobs;
+    ASSERT_TRUE(det.Detect(p, Rect::Of(p), 160, &blobs).ok());
+    ASSERT_FALSE(blobs.empty());
+    const Blob* b = &blobs[0];
+    for (const Blob& x : blobs) {
+      if (x.area > b->area) b = &x;
+    }
+    BeadCandidate cand;
+    ASSERT_TRUE(LocalizeBlob(p, *b, lo, &cand));
+    bias += cand.uv - c;
+    ++n;
+  }
+  bias /= n;
+  std::printf("bias on a sloped background: (%+.4f, %+.4f) px over %d beads\n", bias.x(), bias.y(),
+              n);
+  EXPECT_LT(bias.norm(), 0.005);
+}
+
 TEST(SubpixelTest, Mono16PlaneGivesTheSameCentre) {
   testing::Canvas canvas(40, 40, {20, 20, 20});
   canvas.AddDisk({19.37, 20.81}, 3.5, 180);

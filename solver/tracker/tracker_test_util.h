@@ -61,6 +61,16 @@ class Canvas {
     }
   }
 
+  // A linear ramp added to the background: gx, gy grey levels per pixel, 0 at (x0, y0).
+  void AddGradient(double gx, double gy, double x0, double y0) {
+    for (int y = 0; y < h_; ++y) {
+      for (int x = 0; x < w_; ++x) {
+        const double t = gx * (x - x0) + gy * (y - y0);
+        for (int c = 0; c < 3; ++c) rgb_[3 * (static_cast<size_t>(y) * w_ + x) + c] += t;
+      }
+    }
+  }
+
   // A disk of radius `radius` and colour `color` (added to the background) with a Gaussian
   // edge of `edge_sigma` px, integrated over each pixel by 5x5 supersampling.
   void AddDisk(const Eigen::Vector2d& center, double radius, std::array<double, 3> color,
