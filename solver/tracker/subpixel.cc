@@ -179,9 +179,10 @@ bool MakeCentroidWindow(const Plane& plane, const Eigen::Vector2d& c0, double r_
 
 // The local background of a bead and the brightest sample near it. The background is a plane,
 // background + slope . (x - c0): the renderer's and a real room's backgrounds (texture,
-// vignetting, a lamp's falloff) are sloped under a bead, and a constant level leaves the slope
-// in the weights, which pulls the centroid towards the brighter side by a fraction of a
-// hundredth of a pixel that does not average out over frames for a bead that moves little.
+// vignetting, a lamp's falloff) are sloped around a bead, and a constant level leaves the slope
+// in the weights of the pixels beside the bead, which pulls the centroid towards the brighter
+// side by a fraction of a hundredth of a pixel that does not average out over frames for a bead
+// that moves little.
 struct RingLevels {
   double background = 0;  // The plane's level at c0 (the ring's median when it is flat).
   Eigen::Vector2d slope{0, 0};
@@ -273,9 +274,21 @@ bool MeasureRing(const Plane& plane, const CentroidWindow& win, double min_noise
   return ok;
 }
 
-// Per-row prefix sums over the window's columns i of the weights w = max(v - background, 0)
-// (the ring's plane) and of w i: window row j's sums over columns [i0, i1] are W(j, i1 + 1) -
-// W(j, i0) (likewise WI).
+// Per-row prefix sums over the window's columns i of the weights w and of w i: window row j's
+// sums over columns [i0, i1] are W(j, i1 + 1) - W(j, i0) (likewise WI).
+//
+// A bead is an object in front of the background: a pixel that it covers by a fraction a reads
+// v = (1 - a) B + a F, B the background there (the ring's plane) and F the bead's level, so
+// that a = (v - B) / (F - B). The weights are these coverages (times the contrast at the
+// centre, F - B(c0), to keep the units of v): the centroid of the bead's silhouette, whatever
+// the background does under it. The plain v - B leaves (F - B) in the weights, heavier on the
+// darker side of a sloped background by g r / (F - B): a bias of about g r^2 / (4 (F - B)),
+// 0.005 px for a slope g of 0.2 grey levels per pixel across a bead of radius 4 px and contrast
+// 150, the size of a texture's slope and fixed where the texture is, so it did not average out
+// over frames (the rendered 5-camera room's intrinsics at 3-4 times their reported sd). F is the
+// peak sample; an error in it changes the slope's correction only, a second-order effect. The
+// denominator is kept above a quarter of the centre's contrast (a background as bright as the
+// bead makes its coverage unmeasurable there).
 class WeightPrefixSums {
  public:
   // The weights in fixed point, 1/kScale of a sample unit (a rounding far below the noise), so
@@ -289,6 +302,9 @@ class WeightPrefixSums {
     storage->resize(static_cast<size_t>(2) * stride_ * win.height);
     data_ = storage->data();
     const double cy0 = win.c0.y() - win.y0;
+    // The bead's level and its contrast over the background at the centre, scaled.
+    const double peak = kScale * ring.peak;
+    const double contrast = peak - kScale * ring.background;
     for (int j = 0; j < win.height; ++j) {
       int64_t* p0 = W(j);
       int64_t* p1 = WI(j);
@@ -302,7 +318,10 @@ class WeightPrefixSums {
       p0[0] = p1[0] = 0;
       for (int i = 0; i < win.width; ++i) {
         const double v = kScale * (win.wide ? r16[i] : row[i]);
-        const int64_t w = static_cast<int64_t>(std::max(v - (b0 + bi * i), 0.0) + 0.5);
+        const double bg = b0 + bi * i;
+        double w_pixel = std::max(v - bg, 0.0);
+        if (contrast > 0) w_pixel *= contrast / std::max(peak - bg, 0.25 * contrast);
+        const int64_t w = static_cast<int64_t>(w_pixel + 0.5);
         a += w;
         b += w * i;
         p0[i + 1] = a;

@@ -110,6 +110,11 @@ TEST(SubpixelTest, CentroidAndGaussianFitAccuracyAndUncertainty) {
 // brighter side (0.24 px here; a few hundredths on the renderer's textured background,
 // where it did not average out for the slow beads near the fixed point). The mean error over
 // 300 beads at random subpixel centres (the bias) stays under 0.005 px.
+// A bead is in front of the background: on a sloped one (1.5 and -1 grey levels per pixel, a
+// lamp's falloff or a texture's slope) its pixels read its own level, the pixels beside it the
+// slope. Weights of v - background would carry the slope into the bead, towards its darker side
+// by g r^2 / (4 contrast) = (-0.050, +0.033) px here; a level without the slope would weigh the
+// brighter pixels beside it. The centre of the silhouette has neither.
 TEST(SubpixelTest, SlopedBackgroundLeavesNoBias) {
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
@@ -123,7 +128,7 @@ TEST(SubpixelTest, SlopedBackgroundLeavesNoBias) {
     testing::Canvas canvas(48, 48, {80, 80, 80});
     canvas.AddGradient(1.5, -1.0, 24, 24);
     const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
-    canvas.AddDisk(c, 4.0, 150);
+    canvas.PaintDisk(c, 4.0, 200);
     const Frame f = canvas.Mono8(1.0, 7000 + t);
     Plane p;
     p.data = f.image.data;

@@ -71,10 +71,11 @@ class Canvas {
     }
   }
 
-  // A disk of radius `radius` and colour `color` (added to the background) with a Gaussian
-  // edge of `edge_sigma` px, integrated over each pixel by 5x5 supersampling.
+  // A disk of radius `radius` and colour `color` (added to the background, or in front of it
+  // when `opaque`: a pixel it covers by a fraction a becomes (1 - a) background + a colour) with
+  // a Gaussian edge of `edge_sigma` px, integrated over each pixel by 5x5 supersampling.
   void AddDisk(const Eigen::Vector2d& center, double radius, std::array<double, 3> color,
-               double edge_sigma = 0.5) {
+               double edge_sigma = 0.5, bool opaque = false) {
     const double reach = radius + 4 * edge_sigma + 1;
     const int x0 = std::max(0, static_cast<int>(std::floor(center.x() - reach)));
     const int x1 = std::min(w_ - 1, static_cast<int>(std::ceil(center.x() + reach)));
@@ -92,14 +93,21 @@ class Canvas {
           }
         }
         acc /= 25.0;
-        for (int c = 0; c < 3; ++c)
-          rgb_[3 * (static_cast<size_t>(y) * w_ + x) + c] += acc * color[c];
+        for (int c = 0; c < 3; ++c) {
+          double& value = rgb_[3 * (static_cast<size_t>(y) * w_ + x) + c];
+          value = opaque ? (1 - acc) * value + acc * color[c] : value + acc * color[c];
+        }
       }
     }
   }
   void AddDisk(const Eigen::Vector2d& center, double radius, double amplitude,
                double edge_sigma = 0.5) {
     AddDisk(center, radius, {amplitude, amplitude, amplitude}, edge_sigma);
+  }
+  // A bead in front of the background, of grey level `level`.
+  void PaintDisk(const Eigen::Vector2d& center, double radius, double level,
+                 double edge_sigma = 0.5) {
+    AddDisk(center, radius, {level, level, level}, edge_sigma, /*opaque=*/true);
   }
 
   // Sets the pixels [x0, x1) x [y0, y1) to `level` (an occluder in front of everything).
