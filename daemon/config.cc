@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "solver/calibrate.h"
 #include "solver/camera_model.h"
 #include "solver/io/rig_yaml.h"
 #include "solver/io/text_file.h"
@@ -384,8 +385,19 @@ const OptionTable<PersistenceConfig>& PersistenceTable() {
 const OptionTable<SolverConfig>& SolverTable() {
   static const auto* table =
       &(*new OptionTable<SolverConfig>())
-           .Choice("distortion", &SolverConfig::distortion, DistortionPresetNames(),
-                   "the distortion model")
+           .Custom(
+               "distortion",
+               [](const YamlValue& v, SolverConfig* c) -> Status {
+                 PLUMB_ASSIGN_OR_RETURN(std::string choice, v.Text());
+                 CalibrateOptions check;
+                 if (Status s = SetDistortionChoice(choice, &check); !s.ok()) return v.Context(s);
+                 c->distortion = std::move(choice);
+                 return Status::Ok();
+               },
+               [](const SolverConfig& c) { return io::YamlQuote(c.distortion); },
+               "the distortion coefficients: auto (one camera: the smallest of none < k1 < "
+               "k1k2 < k1k2p1p2 that no larger one beats; several: k1 k2 p1 p2), auto:MODEL, or "
+               "a MODEL: none | k1 | k1k2 | k1k2k3 | k1k2p1p2 | full | a list such as k1,p1,p2")
            .Bool("fix_skew", &SolverConfig::fix_skew, "skew held at 0 (rectangular pixels)")
            .Choice("robust_loss", &SolverConfig::robust_loss, RobustLossNames(),
                    "the robust loss of the reprojection errors")

@@ -143,7 +143,7 @@ struct WatchConfig {
 
 // Solver options that make sense to set from the daemon's config.
 struct SolverConfig {
-  std::string distortion = "k1k2";    // none | k1 | k1k2 | k1k2p1p2 | full (k1 k2 p1 p2 k3).
+  std::string distortion = "auto";    // SetDistortionChoice() of solver/calibrate.h.
   bool fix_skew = true;               // Skew held at 0 (rectangular pixels).
   std::string robust_loss = "huber";  // none | huber | cauchy.
   double robust_loss_scale_px = 1.0;

@@ -260,7 +260,7 @@ TEST(ConfigTest, MalformedInputNamesTheKey) {
   ExpectError(std::string(kSolverConfig) + "publish: {exports: [opencv, pdf]}\n",
               "publish.exports[1]", "must be one of");
   ExpectError(std::string(kSolverConfig) + "solver: {distortion: fisheye}\n", "solver.distortion",
-              "must be one of");
+              "'fisheye' is not auto, auto:MODEL or a MODEL (none, k1, k1k2");
   ExpectError("role: master\n", "role", "must be one of all, capture, solver");
   ExpectError("role: solver\nstring: {bead_distances_m: [0.5, 0.25, 1]}\ncameras: []\n",
               "string.bead_distances_m", "increasing");

@@ -13,9 +13,7 @@ namespace {
 StatusOr<CalibrateOptions> ToCalibrateOptions(const SolverConfig& config) {
   CalibrateOptions o;
   Zhang1dOptions& z = o.zhang1d;
-  if (!ParseDistortionModel(config.distortion, &z.estimate_distortion)) {
-    return InvalidArgument("solver.distortion: unknown model '" + config.distortion + "'");
-  }
+  PLUMB_RETURN_IF_ERROR(SetDistortionChoice(config.distortion, &o).WithContext("solver"));
   z.fix_skew = config.fix_skew;
   if (!ParseRobustLoss(config.robust_loss, &z.loss)) {
     return InvalidArgument("solver.robust_loss: unknown loss '" + config.robust_loss + "'");
@@ -25,7 +23,6 @@ StatusOr<CalibrateOptions> ToCalibrateOptions(const SolverConfig& config) {
   z.num_threads = config.num_threads;
   // The network path (several cameras): the same model choice for the joint bundle.
   NetworkCalibrationOptions& n = o.network;
-  n.parameterization.estimate_distortion = z.estimate_distortion;
   n.parameterization.estimate_skew = !config.fix_skew;
   n.bundle.loss = z.loss;
   n.bundle.loss_scale_px = config.robust_loss_scale_px;

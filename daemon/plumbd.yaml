@@ -62,7 +62,11 @@ collection:
   start_on_boot: true        # Start collecting when plumbd starts (else wait for `plumb ctl start`).
 
 solver:
-  distortion: k1k2           # none | k1 | k1k2 | k1k2p1p2 | full
+  # auto: one camera estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that no larger one
+  # beats, several cameras k1 k2 p1 p2 (a lens' tangential part left out goes into the principal
+  # point); auto:MODEL selects within MODEL; or a MODEL: none | k1 | k1k2 | k1k2k3 | k1k2p1p2 |
+  # full | a list such as k1,p1,p2.
+  distortion: auto
   fix_skew: true
   robust_loss: huber         # none | huber | cauchy
   robust_loss_scale_px: 1.0

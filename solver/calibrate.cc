@@ -2,8 +2,10 @@
 // The dispatcher from a Dataset to a Calibration, and the single-camera path.
 #include "solver/calibrate.h"
 
+#include <array>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "solver/logging.h"
 
@@ -17,6 +19,27 @@ constexpr char kLogCategory[] = "solver";
 Status CalibrateOptions::Check() const {
   PLUMB_RETURN_IF_ERROR(zhang1d.Check().WithContext("zhang1d"));
   return network.Check().WithContext("network");
+}
+
+Status SetDistortionChoice(const std::string& choice, CalibrateOptions* options) {
+  const bool select = choice == "auto" || choice.rfind("auto:", 0) == 0;
+  const std::string model = choice == "auto" ? "k1k2p1p2" : (select ? choice.substr(5) : choice);
+  std::array<bool, kNumDistortionParams> estimate{};
+  if (!ParseDistortionModel(model, &estimate)) {
+    std::string names;
+    for (const std::string& name : DistortionPresetNames()) names += name + ", ";
+    std::string coefficients;
+    for (const char* name : kDistortionParamNames) {
+      coefficients += (coefficients.empty() ? "" : ",") + std::string(name);
+    }
+    return InvalidArgument("'" + choice + "' is not auto, auto:MODEL or a MODEL (" +
+                           names.substr(0, names.size() - 2) + " or a list of " + coefficients +
+                           ")");
+  }
+  options->zhang1d.select_distortion = select;
+  options->zhang1d.estimate_distortion = estimate;
+  options->network.parameterization.estimate_distortion = estimate;
+  return Status::Ok();
 }
 
 double ImageCoverage(const std::vector<Eigen::Vector2d>& points, int width, int height, int grid) {

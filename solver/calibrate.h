@@ -29,7 +29,16 @@ struct CalibrateOptions {
   Status Check() const;
 };
 
-// The distortion model of the options, by name: ParseDistortionModel() of solver/camera_model.h.
+// The distortion choice of `plumb solve --distortion` and plumbd's `solver.distortion`, into
+// both paths of `options`:
+//  - "auto": a single camera estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that no
+//    larger one beats (Zhang1dOptions::select_distortion); several cameras estimate k1 k2 p1 p2
+//    jointly (a lens' tangential part left out would go into the principal point);
+//  - "auto:MODEL": the same within MODEL, several cameras estimate MODEL;
+//  - a MODEL (ParseDistortionModel() of solver/camera_model.h: a preset or a comma list):
+//    estimated as given.
+// InvalidArgument naming the accepted forms for anything else (options unchanged).
+Status SetDistortionChoice(const std::string& choice, CalibrateOptions* options);
 
 // Validates the dataset (Dataset::Check) and the options, then calibrates. Errors: invalid
 // input (kInvalidArgument / kOutOfRange), a camera that cannot be calibrated (kFailedPrecondition

@@ -65,12 +65,14 @@ uint32_t PaintedIndex(const Frame& f) {
 }
 
 // A calibration of the room against the scene's cameras. Intrinsics: error <= 6 reported
-// standard deviations + a floor for the tracker's systematic error on rendered beads (which no
-// covariance can see; see tests/daemon_room_test.cc): 0.2 % of the focal length, 3 px of
+// standard deviations + a floor for what no covariance can see (the perspective offset of a
+// sphere's silhouette; see tests/daemon_room_test.cc): 0.01 % of the focal length, 0.1 px of
 // principal point. Poses are compared relative to camera 0 (the world frame's vertical comes
 // from the mean hanging direction of the swing and is off by a degree or so): rotation within
-// 6 sigma + 0.2 deg, camera centre within 6 sigma + 1 % of its distance to camera 0. A mirrored,
-// swapped or mis-scaled camera misses these by far.
+// 6 sigma + 0.01 deg, camera centre within 6 sigma + 0.5 mm. (The floors were 0.2 %, 3 px,
+// 0.2 deg and 1 % of the distance while the tracker's weights carried the background's slope
+// into the beads.) The worst check uses 27 % of its bound; a mirrored, swapped or mis-scaled
+// camera misses these by far.
 void ExpectRoomMatchesTruth(const Calibration& c, const sim::SimulatedScene& scene) {
   const Rigid3d ref = c.cameras[0].cam_from_world, true_ref = scene.cameras[0].cam_from_world;
   double worst_focal_pct = 0, worst_pp_px = 0, worst_rot_deg = 0, worst_pos_mm = 0;
@@ -83,7 +85,7 @@ void ExpectRoomMatchesTruth(const Calibration& c, const sim::SimulatedScene& sce
     const auto value = cam.intrinsics.IntrinsicParams();
     const auto true_value = truth.intrinsics.IntrinsicParams();
     for (int k = 0; k < 4; ++k) {
-      const double floor = k < 2 ? 2e-3 * true_value[k] : 3.0;
+      const double floor = k < 2 ? 1e-4 * true_value[k] : 0.1;
       const double sd = cam.intrinsics_stddev[k];
       EXPECT_TRUE(std::isfinite(sd) && sd > 0) << cam.camera.id << " parameter " << k;
       bound_used = std::max(bound_used, std::abs(value[k] - true_value[k]) / (6 * sd + floor));
@@ -113,11 +115,10 @@ void ExpectRoomMatchesTruth(const Calibration& c, const sim::SimulatedScene& sce
     const double sd_pos_mm =
         1000 * std::sqrt(cam.pose_covariance.bottomRightCorner<3, 3>().trace() +
                          c.cameras[0].pose_covariance.bottomRightCorner<3, 3>().trace());
-    bound_used = std::max({bound_used, rot_deg / (6 * sd_rot_deg + 0.2),
-                           pos_mm / (6 * sd_pos_mm + 10 * true_centre.norm())});
-    EXPECT_LE(rot_deg, 6 * sd_rot_deg + 0.2) << cam.camera.id << ", sd " << sd_rot_deg;
-    EXPECT_LE(pos_mm, 6 * sd_pos_mm + 10 * true_centre.norm())
-        << cam.camera.id << ", sd " << sd_pos_mm << " mm";
+    bound_used =
+        std::max({bound_used, rot_deg / (6 * sd_rot_deg + 0.01), pos_mm / (6 * sd_pos_mm + 0.5)});
+    EXPECT_LE(rot_deg, 6 * sd_rot_deg + 0.01) << cam.camera.id << ", sd " << sd_rot_deg;
+    EXPECT_LE(pos_mm, 6 * sd_pos_mm + 0.5) << cam.camera.id << ", sd " << sd_pos_mm << " mm";
     worst_rot_deg = std::max(worst_rot_deg, rot_deg);
     worst_pos_mm = std::max(worst_pos_mm, pos_mm);
   }

@@ -73,14 +73,16 @@ Eigen::Vector3d RotationVector(const Eigen::Matrix3d& r) {
 //    pose; its rotation error <= 6 sigma + floor and its centre's error <= 6 sigma + floor, the
 //    sigmas from the largest eigenvalue of the published 6x6 covariance (the centre's propagated
 //    through c = -R^T t). The Mahalanobis distance of the 6-vector error is printed.
-// 6 sigma is a 1e-9 tail for a Gaussian: the random part. The floors allow for the tracker's
-// systematic error on rendered beads (perspective and motion-blur offsets of a few hundredths of
-// a pixel, correlated over the image), which no covariance of the solver can see: principal
-// points come out up to 13 sigma (2.3 px) off, pose errors at a Mahalanobis distance of ~15.
-// Floors: 0.1 % of the focal length, 3 px of principal point, 0.15 deg and 5 mm of relative
-// pose. In repeated runs (100 instants per camera) the worst check used 50-60 % of its bound; a
-// mirrored, swapped or mis-scaled camera is off by tens of percent, hundreds of pixels, degrees
-// and decimetres.
+// 6 sigma is a 1e-9 tail for a Gaussian: the random part. The floors allow for what the
+// covariance cannot see: the perspective offset of a sphere's silhouette (0.003 px rms here; on
+// the rendered 5-camera room it moves the focal length by 0.003 % and a centre by 0.2 mm).
+// Floors: 0.01 % of the focal length, 0.1 px of principal point, 0.01 deg and 0.5 mm of relative
+// pose. They were 10-30 times larger while two systematic errors stood: the daemon estimated k1
+// k2 only, which left the lens' tangential part in the principal points (13 sigma, 1 px off),
+// and the tracker's weights carried the background's slope into the beads. Without them the
+// worst check uses 56-58 % of a 6-sigma bound with no floor (the worst error: a focal length at
+// 3.4 sigma); a mirrored, swapped or mis-scaled camera is off by tens of percent, hundreds of
+// pixels, degrees and decimetres.
 struct TruthErrors {
   double focal_pct = 0, pp_px = 0, rel_rot_deg = 0, rel_pos_mm = 0;  // Worst over the cameras.
   double focal_sigma = 0, pp_sigma = 0, pose_mahalanobis = 0;        // Worst normalised.
@@ -125,7 +127,7 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
     // Intrinsics, in sigmas.
     const double value[4] = {in.K[0], in.K[4], in.K[2], in.K[5]};
     const double true_value[4] = {g.K(0, 0), g.K(1, 1), g.K(0, 2), g.K(1, 2)};
-    const double floor[4] = {1e-3 * g.K(0, 0), 1e-3 * g.K(1, 1), 3.0, 3.0};
+    const double floor[4] = {1e-4 * g.K(0, 0), 1e-4 * g.K(1, 1), 0.1, 0.1};
     double sigmas[4];
     for (int k = 0; k < 4; ++k) {
       const double sd = in.K_stddev[k];
@@ -193,11 +195,11 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
       const double sd_pos_mm =
           1000 *
           std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov_c).eigenvalues().maxCoeff());
-      worst.bound_used = std::max({worst.bound_used, rel_rot_deg / (6 * sd_rot_deg + 0.15),
-                                   rel_pos_mm / (6 * sd_pos_mm + 5.0)});
-      EXPECT_LE(rel_rot_deg, 6 * sd_rot_deg + 0.15)
+      worst.bound_used = std::max({worst.bound_used, rel_rot_deg / (6 * sd_rot_deg + 0.01),
+                                   rel_pos_mm / (6 * sd_pos_mm + 0.5)});
+      EXPECT_LE(rel_rot_deg, 6 * sd_rot_deg + 0.01)
           << in.camera_id << ": relative rotation error, sd " << sd_rot_deg << " deg";
-      EXPECT_LE(rel_pos_mm, 6 * sd_pos_mm + 5.0)
+      EXPECT_LE(rel_pos_mm, 6 * sd_pos_mm + 0.5)
           << in.camera_id << ": relative position error, sd " << sd_pos_mm << " mm";
     } else {
       EXPECT_LT(e.norm(), 1e-9);  // The gauge aligned onto itself.

@@ -57,9 +57,11 @@ std::string Config(const std::string& room) {
          daemon_test::kClosedNetworkSecurity;
 }
 
-// The bounds of tests/truth_check.h with the floors of tests/daemon_room_test.cc for the
-// tracker's systematic error on rendered beads (which no covariance sees): 0.1 % of the focal
-// length, 3 px of principal point, 0.15 deg and 5 mm of relative pose.
+// The bounds of tests/truth_check.h with the floors of tests/daemon_room_test.cc for what no
+// covariance sees (the perspective offset of a sphere's silhouette): 0.01 % of the focal length,
+// 0.1 px of principal point, 0.01 deg and 0.5 mm of relative pose (they were 10-30 times larger
+// while the tracker's weights carried the background's slope into the beads). The worst check
+// uses ~25 % of its bound.
 TEST(DaemonWandTest, CollectsAWandAndCalibratesTheRoom) {
   const std::string why = daemon_test::EnterPrivateNetworkNamespace();
   if (!why.empty()) GTEST_SKIP() << "no private network namespace: " << why;
@@ -98,10 +100,10 @@ TEST(DaemonWandTest, CollectsAWandAndCalibratesTheRoom) {
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_NE(c->world_frame.find("the frame of camera"), std::string::npos) << c->world_frame;
   truth_check::Floors floors;
-  floors.focal_fraction = 1e-3;
-  floors.principal_point_px = 3.0;
-  floors.rotation_deg = 0.15;
-  floors.position_mm = 5.0;
+  floors.focal_fraction = 1e-4;
+  floors.principal_point_px = 0.1;
+  floors.rotation_deg = 0.01;
+  floors.position_mm = 0.5;
   const truth_check::Worst worst = truth_check::ExpectMatchesTruth(
       *c, nlohmann::json::parse(daemon_test::ReadFile(dir + "/truth/ground_truth.json")), floors,
       "plumbd on a wand room");

@@ -39,16 +39,15 @@ struct SolveFlags {
   std::string robust_loss = "none";
   bool synchronized = false;
   int threads = 0;
-  CLI::Option* distortion_flag = nullptr;
   CLI::Option* max_iterations_flag = nullptr;
 
   void Add(CLI::App& app, Zhang1dOptions& z) {
-    distortion_flag = app.add_option(
+    app.add_option(
         "--distortion", distortion,
         "coefficients to estimate: auto, none, k1, k1k2, k1k2k3, k1k2p1p2, full, or a list such "
         "as k1,p1,p2. auto estimates the smallest of none < k1 < k1k2 < k1k2p1p2 that no larger "
-        "one beats by a likelihood-ratio test; auto:MODEL selects within MODEL (auto = "
-        "auto:k1k2p1p2)");
+        "one beats by a likelihood-ratio test (several cameras: k1 k2 p1 p2 jointly); auto:MODEL "
+        "selects within MODEL (auto = auto:k1k2p1p2)");
     app.add_option("--distortion-level", z.distortion_test_level,
                    "false-selection probability of that test");
     app.add_option("--robust-loss", robust_loss, "none, huber or cauchy");
@@ -76,26 +75,14 @@ struct SolveFlags {
     Zhang1dOptions& z = options->zhang1d;
     // The default estimates what the data supports: no distortion on a pinhole camera, k1 k2
     // p1 p2 on a real lens (a fixed model could leave a lens' distortion in the principal point).
-    std::string model = distortion;
-    z.select_distortion = model == "auto" || model.rfind("auto:", 0) == 0;
-    if (model == "auto") model = "k1k2p1p2";
-    if (z.select_distortion && model.rfind("auto:", 0) == 0) model = model.substr(5);
-    if (!ParseDistortionModel(model, &z.estimate_distortion)) {
-      return "--distortion '" + distortion +
-             "': expected auto, auto:MODEL or a MODEL: " + io::Join(DistortionPresetNames(), ", ") +
-             " or a list of " +
-             io::Join(std::vector<std::string>(std::begin(kDistortionParamNames),
-                                               std::end(kDistortionParamNames)),
-                      ",");
+    if (const Status s = SetDistortionChoice(distortion, options); !s.ok()) {
+      return "--distortion " + s.message();
     }
     if (!ParseRobustLoss(robust_loss, &z.loss)) {
       return "--robust-loss '" + robust_loss + "': expected one of " +
              io::Join(RobustLossNames(), ", ");
     }
     NetworkCalibrationOptions& net = options->network;
-    if (distortion_flag->count() > 0) {
-      net.parameterization.estimate_distortion = z.estimate_distortion;
-    }
     if (max_iterations_flag->count() > 0) net.bundle.max_iterations = z.max_iterations;
     if (threads > 0) net.bundle.num_threads = net.init.num_threads = z.num_threads = threads;
     net.continuous_time = !synchronized;
