@@ -167,12 +167,9 @@ Status ReadIntegers(const YamlValue& v, size_t n, IntRange range, const std::str
 }
 
 Status ReadImageSize(const YamlValue& v, CameraConfig* cam) {
-  std::vector<int> size;
-  PLUMB_RETURN_IF_ERROR(ReadIntegers(v, 2, IntRange::Closed(1, 65535),
-                                     "must be a list [width, height] of two integers in 1..65535",
-                                     &size));
-  cam->width = size[0];
-  cam->height = size[1];
+  PLUMB_ASSIGN_OR_RETURN(const auto size, v.ImageSize(IntRange::Closed(1, 65535)));
+  cam->width = size.first;
+  cam->height = size.second;
   return Status::Ok();
 }
 

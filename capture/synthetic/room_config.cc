@@ -55,22 +55,7 @@ std::vector<std::pair<std::string, StringMotion>> MotionNames() {
 
 // [width, height]: integers in 2..65536, at most sim::kMaxImagePixels.
 StatusOr<std::pair<int, int>> ReadImageSize(const YamlValue& v) {
-  if (!v.node().IsList() || v.node().children.size() != 2) {
-    const std::string got = v.node().IsList()
-                                ? "a list of " + std::to_string(v.node().children.size())
-                                : v.node().Describe();
-    return v.Error("must be [width, height] in pixels, got " + got);
-  }
-  int64_t side[2] = {0, 0};
-  for (size_t i = 0; i < 2; ++i) {
-    PLUMB_ASSIGN_OR_RETURN(side[i], v.Item(i).Integer(IntRange::Closed(2, 65536)));
-  }
-  if (side[0] * side[1] > sim::kMaxImagePixels) {
-    return v.Error("must be at most " + std::to_string(sim::kMaxImagePixels / 1000000) +
-                   " megapixels, got [" + std::to_string(side[0]) + ", " + std::to_string(side[1]) +
-                   "]");
-  }
-  return std::make_pair(static_cast<int>(side[0]), static_cast<int>(side[1]));
+  return v.ImageSize(IntRange::Closed(2, 65536), sim::kMaxImagePixels);
 }
 
 std::string FormatImageSize(int width, int height) {

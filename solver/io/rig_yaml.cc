@@ -53,31 +53,9 @@ bool IsUtf8(const std::string& s) {
 
 // [width, height] (or {width: w, height: h}), positive integers.
 Status ReadImageSize(const io::YamlValue& v, CameraInfo* c) {
-  static const auto* as_map =
-      &(*new io::OptionTable<CameraInfo>())
-           .Int("width", &CameraInfo::width, io::IntRange::AtLeast(1), "pixels")
-           .Required()
-           .Int("height", &CameraInfo::height, io::IntRange::AtLeast(1), "pixels")
-           .Required();
-  if (v.node().IsMap()) return as_map->Read(v, c);
-  if (!v.node().IsList() || v.node().children.size() != 2) {
-    const std::string got = v.node().IsList()
-                                ? "a list of " + std::to_string(v.node().children.size())
-                                : v.node().Describe();
-    return v.Error("must be [width, height] in pixels, got " + got);
-  }
-  int* sides[2] = {&c->width, &c->height};
-  const char* names[2] = {" (width)", " (height)"};
-  for (size_t i = 0; i < 2; ++i) {
-    const io::YamlValue item = v.Item(i);
-    const io::YamlValue side(item.node(), item.source(), item.path() + names[i]);
-    PLUMB_ASSIGN_OR_RETURN(const int64_t n, side.Integer(io::IntRange::AtLeast(1)));
-    if (n > std::numeric_limits<int>::max()) {
-      return side.Error("must be at most " + std::to_string(std::numeric_limits<int>::max()) +
-                        ", got " + std::to_string(n));
-    }
-    *sides[i] = static_cast<int>(n);
-  }
+  PLUMB_ASSIGN_OR_RETURN(const auto size, v.ImageSize(io::IntRange::AtLeast(1)));
+  c->width = size.first;
+  c->height = size.second;
   return Status::Ok();
 }
 

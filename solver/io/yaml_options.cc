@@ -343,6 +343,42 @@ StatusOr<std::pair<double, double>> YamlValue::Interval(Range range) const {
   return std::make_pair(x[0], x[1]);
 }
 
+StatusOr<std::pair<int, int>> YamlValue::ImageSize(IntRange side, int64_t max_pixels) const {
+  side.lo = std::max<int64_t>(side.lo, std::numeric_limits<int>::min());
+  side.hi = std::min<int64_t>(side.hi, std::numeric_limits<int>::max());
+  const char* names[2] = {"width", "height"};
+  const YamlNode* nodes[2] = {nullptr, nullptr};
+  std::string paths[2];
+  if (node_->IsList() && node_->children.size() == 2) {
+    for (int i = 0; i < 2; ++i) {
+      nodes[i] = &node_->children[static_cast<size_t>(i)];
+      paths[i] = path_ + "[" + std::to_string(i) + "] (" + names[i] + ")";
+    }
+  } else if (node_->IsMap()) {
+    // A mapping follows the tables' rules: an unknown key is named with the nearest valid one.
+    PLUMB_RETURN_IF_ERROR(internal::CheckKeys(*this, {"width", "height"}, "key"));
+    for (int i = 0; i < 2; ++i) {
+      nodes[i] = node_->Find(names[i]);
+      if (nodes[i] == nullptr) return internal::MissingKey(*this, names[i], "key");
+      paths[i] = PathOf(names[i]);
+    }
+  } else {
+    const std::string got =
+        node_->IsList() ? "a list of " + std::to_string(node_->children.size()) : node_->Describe();
+    return Error("must be [width, height] in pixels (or {width: W, height: H}), got " + got);
+  }
+  int64_t size[2] = {0, 0};
+  for (int i = 0; i < 2; ++i) {
+    PLUMB_ASSIGN_OR_RETURN(size[i], YamlValue(*nodes[i], source_, paths[i]).Integer(side));
+  }
+  if (max_pixels > 0 && size[0] * size[1] > max_pixels) {
+    return Error("must be at most " + FormatDouble(static_cast<double>(max_pixels) / 1e6) +
+                 " megapixels, got [" + std::to_string(size[0]) + ", " + std::to_string(size[1]) +
+                 "]");
+  }
+  return std::make_pair(static_cast<int>(size[0]), static_cast<int>(size[1]));
+}
+
 Status YamlValue::ExpectMap() const {
   if (node_->IsMap()) return Status::Ok();
   return Error("must be a mapping, got " + node_->Describe());

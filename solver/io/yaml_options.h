@@ -162,6 +162,10 @@ class YamlValue {
   StatusOr<std::vector<double>> Numbers(ListSize size, Range range = {}) const;
   // [min, max]: two numbers in `range` with min <= max.
   StatusOr<std::pair<double, double>> Interval(Range range = {}) const;
+  // An image size, [width, height] or {width: W, height: H}: integers in `side` (clipped to
+  // int), width x height at most `max_pixels` (0: no limit). Messages name the side
+  // ("image_size[1] (height) must be ...").
+  StatusOr<std::pair<int, int>> ImageSize(IntRange side, int64_t max_pixels = 0) const;
   Status ExpectMap() const;
   Status ExpectList(ListSize size, const std::string& items = "") const;
 

@@ -383,5 +383,39 @@ TEST(YamlOptionsTest, VectorsScaledNumbersAndIntervalsRenderBack) {
   EXPECT_NE(defaults.find("window_s: [0, 1]\n"), std::string::npos) << defaults;
 }
 
+// The one image-size reader of RIG.yaml, plumbd.yaml and the synthetic room: [w, h] or
+// {width, height}, each side in its range, the product bounded; errors name the side or the key.
+TEST(YamlOptionsTest, ImageSizesAsListsOrMappingsWithNamedErrors) {
+  const auto size = [](const std::string& value) {
+    const StatusOr<YamlNode> root = ParseYaml("image_size: " + value + "\n", "c.yaml");
+    EXPECT_TRUE(root.ok()) << root.status().ToString();
+    const YamlValue v(root->children[0], "c.yaml", "image_size");
+    return v.ImageSize(IntRange::Closed(2, 65536), 100'000'000);
+  };
+  StatusOr<std::pair<int, int>> s = size("[640, 480]");
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(*s, std::make_pair(640, 480));
+  s = size("{height: 480, width: 640}");
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(*s, std::make_pair(640, 480));
+  const std::pair<const char*, std::vector<std::string>> bad[] = {
+      {"640", {"c.yaml:1", "image_size must be [width, height]", "got '640'"}},
+      {"[640, 480, 3]", {"image_size must be [width, height]", "a list of 3"}},
+      {"[640, -480]", {"image_size[1] (height) must be in 2..65536, got -480"}},
+      {"[640.5, 480]", {"image_size[0] (width) must be"}},
+      {"{width: 640, hieght: 480}", {"unknown key 'image_size.hieght'", "did you mean 'height'"}},
+      {"{width: 640}", {"missing required key 'image_size.height'"}},
+      {"[65536, 65536]", {"at most 100 megapixels", "[65536, 65536]"}},
+  };
+  for (const auto& [value, fragments] : bad) {
+    s = size(value);
+    ASSERT_FALSE(s.ok()) << value;
+    for (const std::string& f : fragments) {
+      EXPECT_NE(s.status().message().find(f), std::string::npos)
+          << value << ": '" << f << "' not in " << s.status().message();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace plumb::io
