@@ -8,6 +8,7 @@
 #                       frame counters, 2 ms exposure
 #   rolling 20 us/row   synchronized, rows read 20 us apart (the issue's 25 us/row reads 768
 #                       rows out in 19.2 ms, longer than the 16.7 ms frame: refused as bad input)
+#   rolling 25 us/row   the issue's line delay at 50 fps, whose 20 ms frame holds the readout
 #   4 ms exposure       synchronized, motion blur
 #   bound               the synchronized case's exact bead centres + 0.03 px noise (the tracker's
 #                       accuracy), same instants: what the room allows
@@ -20,13 +21,13 @@
 #   --build DIR   the build folder with tools/plumb (default: build)
 #   --work DIR    scratch folder (default: DIR/rendered-table)
 #   --seed S      the rooms' seed (default 1)
-#   --cases LIST  comma list of sync,free,rolling,blur,bound (default: all)
+#   --cases LIST  comma list of sync,free,rolling,rolling25,blur,bound (default: all)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build"
 work=""
 seed=1
-cases="sync,free,rolling,blur,bound"
+cases="sync,free,rolling,rolling25,blur,bound"
 while (($#)); do
   case "$1" in
     --build) build="$2"; shift 2 ;;
@@ -45,7 +46,7 @@ work="${work:-$build/rendered-table}"
 mkdir -p "$work"
 
 # The room of one case: $1 exposure (us), $2 phase, $3 latency spread (ms), $4 own counters,
-# $5 line delay (us), $6 noise of OBS_noisy.csv (px).
+# $5 line delay (us), $6 noise of OBS_noisy.csv (px), $7 frame rate (Hz, default 60).
 room() {
   cat <<EOF
 seed: $seed
@@ -54,14 +55,14 @@ cameras:
   image_size: [1024, 768]
   focal_length_px: 900
   ring_radius_m: 2.5
-  frame_rate_hz: 60
+  frame_rate_hz: ${7:-60}
   exposure_us: $1
   timing: {phase: $2, latency_spread_ms: $3, own_counters: $4}
   line_delay_us: $5
 string: {bead_distances_m: [0.25, 0.5, 0.75, 1.0]}
 hangings:
   - {fixed_point_m: [0, 0, 2.5], duration_s: 5}
-sampling: {instant_rate_hz: 60}
+sampling: {instant_rate_hz: ${7:-60}}
 observations: {noise_sigma_px: $6}
 render: {distractors: {count: 0}}
 EOF
@@ -102,6 +103,7 @@ for c in "${selected[@]}"; do
     sync) run_case sync "synchronized" 500 fixed 0 false 0 0.3 ;;
     free) run_case free "free running, 2 ms exp." 2000 random 8 true 0 0.3 ;;
     rolling) run_case rolling "rolling 20 us/row" 500 fixed 0 false 20 0.3 ;;
+    rolling25) run_case rolling25 "rolling 25 us/row, 50 fps" 500 fixed 0 false 25 0.3 50 ;;
     blur) run_case blur "4 ms exposure" 4000 fixed 0 false 0 0.3 ;;
     bound) run_case bound "bound (exact + 0.03 px)" 500 fixed 0 false 0 0.03 ;;
     *) echo "rendered_table.sh: unknown case $c" >&2; exit 2 ;;
