@@ -8,12 +8,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 
-#include "solver/io/calibration_json.h"
+#include "tests/daemon_room_run.h"
 #include "tests/daemon_test_support.h"
 #include "tests/truth_check.h"
 
@@ -69,34 +67,14 @@ TEST(DaemonFreeRunningTest, FreeRunningCamerasAreGroupedByTimeAndTheirClocksEsti
     if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
   }
   const std::string dir = daemon_test::FreshDir("daemon_free_running");
-  std::ofstream(dir + "/room.yaml") << kRoom;
-  std::ofstream(dir + "/plumbd.yaml") << Config(dir + "/room.yaml");
-  std::string out;
-  ASSERT_EQ(
-      daemon_test::RunCommand({daemon_test::PlumbPath(), "simulate", "--room", dir + "/room.yaml",
-                               "--out", dir + "/truth", "--frames", "1", "--no-images", "--quiet"},
-                              &out),
-      0)
-      << out;
-  daemon_test::Peer peer;
-  ASSERT_TRUE(peer.good());
   Child plumbd;
-  ASSERT_TRUE(plumbd.Start(
-      {daemon_test::PlumbdPath(), "--config", dir + "/plumbd.yaml", "--state-dir", dir + "/state"},
-      dir + "/plumbd.log"));
-  ASSERT_TRUE(
-      peer.WaitFor([&] { return !peer.calibrations().empty() || !plumbd.Running(); }, seconds(120)))
-      << plumbd.Log();
-  ASSERT_FALSE(peer.calibrations().empty()) << plumbd.Log();
-  ASSERT_NE(peer.calibrations().front().status, +calibration_t::STATUS_FAILED) << plumbd.Log();
-  EXPECT_EQ(peer.calibrations().front().num_cameras, 4);
-  const std::string file = dir + "/state/calibration.json";
-  ASSERT_TRUE(peer.WaitFor([&] { return std::filesystem::exists(file); }, seconds(10)))
-      << plumbd.Log();
-  StatusOr<Calibration> c = ReadCalibrationJson(file);
-  ASSERT_TRUE(c.ok()) << c.status().ToString();
-  const nlohmann::json truth =
-      nlohmann::json::parse(daemon_test::ReadFile(dir + "/truth/ground_truth.json"));
+  daemon_test::RoomRun run;
+  daemon_test::RunRoomUntilCalibrated(dir, kRoom, Config(dir + "/room.yaml"), seconds(120), &plumbd,
+                                      &run);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(run.message.num_cameras, 4);
+  const Calibration* c = &run.calibration;
+  const nlohmann::json& truth = run.truth;
   truth_check::Floors floors;
   floors.focal_fraction = 1e-4;
   floors.principal_point_px = 0.1;

@@ -6,11 +6,9 @@
 // the calibration is checked against the ground truth of `plumb simulate` for the same room.
 #include <gtest/gtest.h>
 
-#include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "solver/io/calibration_json.h"
+#include "tests/daemon_room_run.h"
 #include "tests/daemon_test_support.h"
 #include "tests/truth_check.h"
 
@@ -69,44 +67,22 @@ TEST(DaemonWandTest, CollectsAWandAndCalibratesTheRoom) {
     if (::access(p.c_str(), X_OK) != 0) GTEST_SKIP() << p << " is not built";
   }
   const std::string dir = daemon_test::FreshDir("daemon_wand");
-  std::ofstream(dir + "/room.yaml") << kRoom;
-  std::ofstream(dir + "/plumbd.yaml") << Config(dir + "/room.yaml");
-  std::string out;
-  ASSERT_EQ(
-      daemon_test::RunCommand({daemon_test::PlumbPath(), "simulate", "--room", dir + "/room.yaml",
-                               "--out", dir + "/truth", "--frames", "1", "--no-images", "--quiet"},
-                              &out),
-      0)
-      << out;
-  daemon_test::Peer peer;
-  ASSERT_TRUE(peer.good());
   Child plumbd;
-  ASSERT_TRUE(plumbd.Start(
-      {daemon_test::PlumbdPath(), "--config", dir + "/plumbd.yaml", "--state-dir", dir + "/state"},
-      dir + "/plumbd.log"));
-  ASSERT_TRUE(
-      peer.WaitFor([&] { return !peer.calibrations().empty() || !plumbd.Running(); }, seconds(60)))
-      << plumbd.Log();
-  ASSERT_FALSE(peer.calibrations().empty()) << plumbd.Log();
-  const calibration_t& message = peer.calibrations().front();
-  ASSERT_NE(message.status, +calibration_t::STATUS_FAILED) << plumbd.Log();
-  EXPECT_EQ(message.num_cameras, 4);
-  EXPECT_GE(message.num_instants, 90);
-  // The calibration file is written after the message is sent.
-  const std::string file = dir + "/state/calibration.json";
-  ASSERT_TRUE(peer.WaitFor([&] { return std::filesystem::exists(file); }, seconds(10)))
-      << plumbd.Log();
-  StatusOr<Calibration> c = ReadCalibrationJson(file);
-  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  daemon_test::RoomRun run;
+  daemon_test::RunRoomUntilCalibrated(dir, kRoom, Config(dir + "/room.yaml"), seconds(60), &plumbd,
+                                      &run);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(run.message.num_cameras, 4);
+  EXPECT_GE(run.message.num_instants, 90);
+  const Calibration* c = &run.calibration;
   EXPECT_NE(c->world_frame.find("the frame of camera"), std::string::npos) << c->world_frame;
   truth_check::Floors floors;
   floors.focal_fraction = 1e-4;
   floors.principal_point_px = 0.1;
   floors.rotation_deg = 0.01;
   floors.position_mm = 0.5;
-  const truth_check::Worst worst = truth_check::ExpectMatchesTruth(
-      *c, nlohmann::json::parse(daemon_test::ReadFile(dir + "/truth/ground_truth.json")), floors,
-      "plumbd on a wand room");
+  const truth_check::Worst worst =
+      truth_check::ExpectMatchesTruth(*c, run.truth, floors, "plumbd on a wand room");
   RecordProperty("relative_position_error_mm", std::to_string(worst.position_mm));
   plumbd.Signal(SIGTERM);
   EXPECT_NE(plumbd.Wait(seconds(20)), -1);
