@@ -254,7 +254,16 @@ int ResectInactiveCameras(const NetworkCalibrationOptions& options, PipelineStat
                                 fmt::format("{:.1f}", median) + " px); left uncalibrated");
       continue;
     }
+    // The resection poses the camera; its clock stays as the continuous-time set-up left it (its
+    // offset, line delay and whether the bundle estimates them): a resected free-running camera
+    // taken as on the reference clock was posed from beads milliseconds off (a calibration
+    // centimetres off, published as a success).
+    const BundleCamera before = problem.cameras[c];
     problem.cameras[c] = *cam;
+    problem.cameras[c].time_offset_ns = before.time_offset_ns;
+    problem.cameras[c].line_delay_ns = before.line_delay_ns;
+    problem.cameras[c].estimate_time_offset = before.estimate_time_offset;
+    problem.cameras[c].estimate_line_delay = before.estimate_line_delay;
     // The DLT estimates a skew; a skew the bundle does not estimate is held at its start, so a
     // resected camera would keep the DLT's noisy skew (biasing all its other parameters and,
     // through the shared beads, the other cameras'). Start it at the model's zero skew.
