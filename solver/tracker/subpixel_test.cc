@@ -14,6 +14,16 @@
 namespace plumb::tracker {
 namespace {
 
+// The plane of a Mono8 canvas frame of width x height.
+Plane Mono8Plane(const Frame& f, int width, int height) {
+  Plane p;
+  p.data = f.image.data;
+  p.width = width;
+  p.height = height;
+  p.stride_bytes = width;
+  return p;
+}
+
 struct Stats {
   double rms = 0;         // RMS of the centre error (per coordinate), px.
   double mean_sigma = 0;  // Mean reported sigma_px.
@@ -43,11 +53,7 @@ Stats Measure(LocalizationMethod method, double noise, bool gaussian_profile, do
       canvas.AddDisk(c, radius, amplitude);
     }
     const Frame f = canvas.Mono8(noise, seed * 1000 + t);
-    Plane p;
-    p.data = f.image.data;
-    p.width = 48;
-    p.height = 48;
-    p.stride_bytes = 48;
+    const Plane p = Mono8Plane(f, 48, 48);
     std::vector<Blob> blobs;
     const int thr = static_cast<int>(40 + std::max(5 * noise, amplitude * 0.3));
     if (!det.Detect(p, Rect::Of(p), thr, &blobs).ok() || blobs.empty()) {
@@ -130,11 +136,7 @@ TEST(SubpixelTest, SlopedBackgroundLeavesNoBias) {
     const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
     canvas.PaintDisk(c, 4.0, 200);
     const Frame f = canvas.Mono8(1.0, 7000 + t);
-    Plane p;
-    p.data = f.image.data;
-    p.width = 48;
-    p.height = 48;
-    p.stride_bytes = 48;
+    const Plane p = Mono8Plane(f, 48, 48);
     std::vector<Blob> blobs;
     ASSERT_TRUE(det.Detect(p, Rect::Of(p), 160, &blobs).ok());
     ASSERT_FALSE(blobs.empty());
