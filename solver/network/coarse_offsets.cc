@@ -162,40 +162,46 @@ StatusOr<SpeedSignal> AngularSpeed(const CoarseOffsetOptions& options, const Dat
   return s;
 }
 
+// Samples a lag of the correlation needs.
+constexpr int kMinCorrelationSamples = 20;
+
 // The offset of `cam` against `ref` (seconds) from the peak of their correlation, or the reason
 // it is not distinct.
 StatusOr<std::pair<double, double>> CorrelationPeak(const CoarseOffsetOptions& options,
                                                     const SpeedSignal& ref, const SpeedSignal& cam,
-                                                    double max_gap_s, const std::string& id) {
+                                                    double max_gap_s, const std::string& id,
+                                                    const std::string& ref_id) {
   std::vector<double> lags;
   const int half = static_cast<int>(std::ceil(options.max_offset_s / options.lag_step_s));
   for (int k = -half; k <= half; ++k) lags.push_back(k * options.lag_step_s);
-  const std::vector<double> rho =
-      LaggedCorrelation(cam.t_s, cam.speed, ref.t_s, ref.speed, lags, max_gap_s, 20);
-  int best = -1;
-  for (int k = 0; k < static_cast<int>(rho.size()); ++k) {
-    if (std::isfinite(rho[k]) && (best < 0 || rho[k] > rho[best])) best = k;
+  const std::vector<double> rho = LaggedCorrelation(cam.t_s, cam.speed, ref.t_s, ref.speed, lags,
+                                                    max_gap_s, kMinCorrelationSamples);
+  const CorrelationPeaks peaks = FindCorrelationPeaks(lags, rho, options);
+  const int best = peaks.best;
+  if (best < 0 && !cam.t_s.empty() && !ref.t_s.empty()) {
+    return FailedPrecondition(fmt::format(
+        "camera '{}': its clock offset cannot be resolved from the motion: its frames span {:.2f} "
+        "to {:.2f} s and the reference camera '{}''s {:.2f} to {:.2f} s (times from the first "
+        "frame), but at no offset up to +-{:.2f} s do {} of its frames fall among the "
+        "reference's (no gap over {:.0f} ms): the cameras need a common clock or trigger",
+        id, cam.t_s.front(), cam.t_s.back(), ref_id, ref.t_s.front(), ref.t_s.back(),
+        options.max_offset_s, kMinCorrelationSamples, 1e3 * max_gap_s));
   }
-  double second = -1.0;
-  for (int k = 1; k + 1 < static_cast<int>(rho.size()); ++k) {
-    if (!std::isfinite(rho[k]) ||
-        std::abs(lags[k] - lags[std::max(best, 0)]) <= options.distinct_lag_s) {
-      continue;
-    }
-    if (rho[k] >= rho[k - 1] && rho[k] >= rho[k + 1]) second = std::max(second, rho[k]);
-  }
-  const bool edge = best <= 0 || best + 1 >= static_cast<int>(rho.size()) ||
-                    !std::isfinite(rho[best - 1]) || !std::isfinite(rho[best + 1]);
-  if (best < 0 || edge || rho[best] < options.min_peak_correlation ||
-      second > rho[best] - options.min_peak_margin) {
+  if (best < 0 || peaks.at_edge || rho[best] < options.min_peak_correlation ||
+      peaks.rival_correlation > rho[best] - options.min_peak_margin) {
+    const std::string rival =
+        peaks.rival < 0
+            ? std::string(", no other peak")
+            : fmt::format(", the next peak at {:.3f} ({:+.0f} ms from it)", peaks.rival_correlation,
+                          1e3 * (lags[peaks.rival] - lags[best]));
     return FailedPrecondition(fmt::format(
         "camera '{}': its clock offset cannot be resolved from the motion (the correlation of "
         "the string's angular speed with the reference camera's over offsets up to +-{:.2f} s "
-        "peaks at {:.3f}{}, the next peak at {:.3f}; a distinct peak needs >= {:.2f} and a "
-        "margin of {:.2f}): the cameras need a common clock or trigger",
+        "peaks at {:.3f}{}{}; a distinct peak needs >= {:.2f} and a margin of {:.2f}): the "
+        "cameras need a common clock or trigger",
         id, options.max_offset_s, best < 0 ? 0.0 : rho[best],
-        edge && best >= 0 ? " at the edge of the range" : "", second, options.min_peak_correlation,
-        options.min_peak_margin));
+        peaks.at_edge && best >= 0 ? " at the edge of the range" : "", rival,
+        options.min_peak_correlation, options.min_peak_margin));
   }
   const double ym = rho[best - 1], y0 = rho[best], yp = rho[best + 1];
   const double den = ym - 2.0 * y0 + yp;
@@ -356,6 +362,41 @@ void StartTimeOffsets(const CoarseOffsets& offsets, BundleProblem* problem) {
   }
 }
 
+CorrelationPeaks FindCorrelationPeaks(const std::vector<double>& lags_s,
+                                      const std::vector<double>& rho,
+                                      const CoarseOffsetOptions& options) {
+  CorrelationPeaks out;
+  const int n = static_cast<int>(std::min(lags_s.size(), rho.size()));
+  for (int k = 0; k < n; ++k) {
+    if (std::isfinite(rho[k]) && (out.best < 0 || rho[k] > rho[out.best])) out.best = k;
+  }
+  if (out.best < 0) return out;
+  const int best = out.best;
+  out.at_edge =
+      best == 0 || best + 1 >= n || !std::isfinite(rho[best - 1]) || !std::isfinite(rho[best + 1]);
+  // Walk away from the best peak on either side, keeping the lowest value passed: a local
+  // maximum counts as a rival when the curve dipped at least half the margin below it on the
+  // way (a hill of its own), not a wobble on the best peak's flank.
+  for (int dir : {-1, 1}) {
+    double low = rho[best];
+    for (int k = best + dir; k - 1 >= 0 && k + 1 < n; k += dir) {
+      if (!std::isfinite(rho[k])) continue;
+      low = std::min(low, rho[k]);
+      const bool local_max = (!std::isfinite(rho[k - 1]) || rho[k] >= rho[k - 1]) &&
+                             (!std::isfinite(rho[k + 1]) || rho[k] >= rho[k + 1]);
+      if (!local_max || std::abs(lags_s[k] - lags_s[best]) <= options.distinct_lag_s ||
+          rho[k] - low < 0.5 * options.min_peak_margin) {
+        continue;
+      }
+      if (out.rival < 0 || rho[k] > out.rival_correlation) {
+        out.rival = k;
+        out.rival_correlation = rho[k];
+      }
+    }
+  }
+  return out;
+}
+
 std::vector<double> LaggedCorrelation(const std::vector<double>& ta, const std::vector<double>& a,
                                       const std::vector<double>& tb, const std::vector<double>& b,
                                       const std::vector<double>& lags_s, double max_gap_s,
@@ -438,9 +479,10 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
       out.peak[c] = 1.0;
       continue;
     }
-    PLUMB_ASSIGN_OR_RETURN(const auto peak,
-                           CorrelationPeak(options, speeds[out.reference], speeds[c], max_gap_s,
-                                           dataset->rig.cameras[c].id));
+    PLUMB_ASSIGN_OR_RETURN(
+        const auto peak,
+        CorrelationPeak(options, speeds[out.reference], speeds[c], max_gap_s,
+                        dataset->rig.cameras[c].id, dataset->rig.cameras[out.reference].id));
     out.offset_ns[c] =
         1e9 * RefineByAlignment(options, speeds[out.reference], speeds[c], peak.first, max_gap_s);
     out.peak[c] = peak.second;

@@ -11,7 +11,8 @@
 // its angular speed with the reference camera's, over lags up to max_offset_s, on a grid of
 // lag_step_s refined by a parabola through the peak, then refined by aligning the directions
 // themselves (RefineByAlignment). A camera whose peak is low or not distinct
-// (another local maximum nearly as high) is refused: its times cannot be related to the others'.
+// (another hill of the correlation nearly as high) is refused: its times cannot be related to
+// the others'.
 //
 // Then every frame of every camera is placed on the reference camera's frame grid by its shifted
 // time (time_ns + offset), nearest frame within half a frame period: those are the instants the
@@ -38,8 +39,9 @@ struct CoarseOffsetOptions {
   double speed_baseline_s = 0.1;
   double max_offset_s = 0.5;  // Largest offset searched, either sign.
   double lag_step_s = 0.002;  // Lag grid (then a parabola through the peak).
-  // The peak's normalised correlation must reach this, and every other local maximum farther
-  // than distinct_lag_s from it must stay at least min_peak_margin below it.
+  // The peak's normalised correlation must reach this, and every rival peak farther than
+  // distinct_lag_s from it (a hill of its own, FindCorrelationPeaks) must stay at least
+  // min_peak_margin below it.
   double min_peak_correlation = 0.6;
   double min_peak_margin = 0.1;
   double distinct_lag_s = 0.05;
@@ -89,5 +91,20 @@ std::vector<double> LaggedCorrelation(const std::vector<double>& ta, const std::
                                       const std::vector<double>& tb, const std::vector<double>& b,
                                       const std::vector<double>& lags_s, double max_gap_s,
                                       int min_samples);
+
+// The peaks of a lagged correlation (LaggedCorrelation over `lags_s`): the highest finite
+// value, and its strongest rival: the highest local maximum farther than options.distinct_lag_s
+// from it that is a hill of its own (between the two the curve dips at least half of
+// options.min_peak_margin below the rival). A wobble on the best peak's flank (noise, a gap in a
+// camera's frames) is no rival: the flank of a swing's correlation falls only slowly.
+struct CorrelationPeaks {
+  int best = -1;         // Index of the highest value; -1 when none is finite.
+  bool at_edge = false;  // The best is at the end of the lags or next to a NaN (no interior peak).
+  int rival = -1;        // -1 when there is none.
+  double rival_correlation = -1.0;
+};
+CorrelationPeaks FindCorrelationPeaks(const std::vector<double>& lags_s,
+                                      const std::vector<double>& rho,
+                                      const CoarseOffsetOptions& options);
 
 }  // namespace plumb
