@@ -290,9 +290,14 @@ TEST_F(NetworkSolveCli, SolverFlagsReachTheNetworkPath) {
     for (int k : {kK2, kP1, kP2, kK3}) EXPECT_EQ(cam.intrinsics.dist[k], 0.0) << cam.camera.id;
   }
   EXPECT_EQ(calibrated, 8) << r.output;
-  // One iteration cannot reach the optimum of the bundle: the limit is reported, not ignored.
+  // One iteration cannot reach the optimum of the bundle: a state that is no minimum is no
+  // calibration. Refused (exit 1), naming the limit and how to raise it; no CALIB.json written.
+  std::remove(Path("calib.json").c_str());
   r = Solve(Path("sim/OBS_noisy.csv"), Path("sim/RIG.yaml"), "--distortion k1 --max-iterations 1");
-  EXPECT_NE(r.output.find("iteration limit"), std::string::npos) << r.output;
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("stopped at its iteration limit"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--max-iterations"), std::string::npos) << r.output;
+  EXPECT_FALSE(ReadCalibrationJson(Path("calib.json")).ok());
 }
 
 // Free-running cameras (own phases and stamp latencies, 60 fps) through OBS.csv with time_ns:

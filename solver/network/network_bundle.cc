@@ -818,6 +818,7 @@ class BundlePasses {
     const int dof = 2 * inliers - summary.num_parameters;
     summary.sigma_px = dof > 0 ? std::sqrt(2.0 * cost / dof) : 0.0;
     summary.success = last_.usable;
+    summary.converged = last_.converged;
     std::ostringstream msg;
     msg << "bundle: " << pass_ << " passes, " << summary.iterations << " iterations, " << inliers
         << " inlier beads, " << summary.num_outliers << " outliers (threshold "

@@ -251,6 +251,9 @@ struct NetworkBundleOptions {
 
 struct NetworkBundleSummary {
   bool success = false;
+  // The last pass met Ceres' convergence criteria (false: it stopped at max_iterations, and the
+  // state is not a minimum: CalibrateNetwork refuses it).
+  bool converged = false;
   int iterations = 0;         // Ceres iterations over all passes.
   int passes = 0;             // Solver passes (robust pass + least-squares passes).
   double initial_cost = 0.0;  // 1/2 sum |r|^2 over the inliers at the start, px^2.

@@ -289,6 +289,22 @@ Status BundleWithResection(const NetworkCalibrationOptions& options, PipelineSta
   return Status::Ok();
 }
 
+// A bundle whose last pass stopped at the iteration limit is not at a minimum: its parameters
+// and covariance describe no solution (of the plumbd runs on clocks seconds apart that ended so,
+// every one was wrong or incomplete: 92 mm off at z^2 255, 13 mm at z^2 7.5, a camera lost).
+NetworkFailure RefuseUnconvergedBundle(const PipelineState& state) {
+  const NetworkBundleSummary& b = state.out.bundle;
+  if (b.converged) return NetworkFailure();
+  return NetworkFailure{
+      NetworkFailureKind::kNotConverged, -1,
+      NotConverged(fmt::format(
+          "the bundle adjustment stopped at its iteration limit ({} iterations per solve, {} in "
+          "{} passes) before converging, so its result is no calibration: raise the limit "
+          "(plumbd: solver.max_iterations; plumb solve: --max-iterations), or look for what "
+          "keeps it from settling (cameras without a common clock, wrong bead distances)",
+          state.bundle_options.max_iterations, b.iterations, b.passes))};
+}
+
 // --- Stage 3: covariance; cameras the data do not determine are left out and the bundle
 // repeated.
 
@@ -687,6 +703,8 @@ NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
 
   PLUMB_RETURN_IF_ERROR(BundleWithResection(options, &state));
   out.bundle_seconds = clock.Lap();
+  failure = RefuseUnconvergedBundle(state);
+  if (!failure.ok()) return failure;
 
   failure = CovarianceOfDeterminedCameras(options, &state);
   if (!failure.ok()) return failure;

@@ -85,6 +85,30 @@ TEST(NetworkCalibrate, PlanarSwingIsRefusedAsAPlanarSwing) {
   EXPECT_NE(r.status().message().find("one plane"), std::string::npos) << r.status().message();
 }
 
+// A bundle that stops at its iteration limit is no minimum: refused as not converged, naming
+// the limit, where the same room with the default limit calibrates.
+TEST(NetworkCalibrate, ABundleAtItsIterationLimitIsRefused) {
+  RoomSpec spec;
+  spec.num_cameras = 3;
+  spec.num_instants = 120;
+  auto room = testing::SimulateRoom(spec);
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  auto good = CalibrateNetwork(room->observations.dataset, options);
+  ASSERT_TRUE(good.ok()) << good.status().ToString();
+  EXPECT_TRUE(good->bundle.converged);
+  options.bundle.max_iterations = 1;
+  auto r = CalibrateNetwork(room->observations.dataset, options);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kNotConverged);
+  EXPECT_EQ(r.failure().kind, NetworkFailureKind::kNotConverged)
+      << NetworkFailureKindName(r.failure().kind) << ": " << r.status().message();
+  EXPECT_NE(r.status().message().find("iteration limit (1 iterations per solve"), std::string::npos)
+      << r.status().message();
+}
+
 // --- The continuous-time model (free-running and rolling-shutter cameras, issue 11).
 
 struct TimedSolve {
