@@ -184,6 +184,43 @@ TEST(NetworkCalibrateTime, FreeRunningOffsetsAreRecovered) {
   ExpectOffsetsRecovered(SolveRoom(FreeRunningRoom(), true));
 }
 
+constexpr size_t kSparseInstants = 25;
+
+// A free-running camera that saw the string at only a few instants: the 1D method cannot start
+// it, so it is posed by resection from the other cameras' reconstruction, and it keeps its own
+// clock: its offset is estimated and recovered within ExpectOffsetsRecovered's bounds, like the
+// others'. (It used to take the timing of the resection's camera: offset 0, nothing estimated,
+// and in the continuous-time model it was posed from beads milliseconds off its own time.)
+TEST(NetworkCalibrateTime, AResectedFreeRunningCameraKeepsItsClock) {
+  auto room = testing::SimulateRoom(FreeRunningRoom());
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  constexpr int kSparse = 3;
+  Dataset d = room->observations.dataset;
+  std::set<int64_t> seen;
+  std::vector<BeadPoint> kept;
+  for (const BeadPoint& p : d.points) {
+    if (p.camera.value() == kSparse) {
+      if (seen.count(p.instant.value()) == 0 && seen.size() >= kSparseInstants) continue;
+      seen.insert(p.instant.value());
+    }
+    kept.push_back(p);
+  }
+  d.points = std::move(kept);
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  auto r = CalibrateNetwork(d, options);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  bool resected = false;
+  for (const std::string& w : r->calibration.warnings) {
+    resected |= w.find("'" + d.rig.cameras[kSparse].id + "'") != std::string::npos &&
+                w.find("posed by resection") != std::string::npos;
+  }
+  ASSERT_TRUE(resected) << "the sparse camera was not resected; the test no longer covers it: "
+                        << r->calibration.message;
+  ExpectOffsetsRecovered(TimedSolve{std::move(*room), std::move(*r)});
+}
+
 // The same room with stamp latencies of +-150 ms (offsets of up to 300 ms, beyond what the
 // bundle's time model refines from zero) and every camera counting its frames from its own
 // start: the instants are regrouped by time, the coarse offsets from the swing start the bundle,
