@@ -467,13 +467,25 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
     if (f.timed) origin = std::min(origin, f.times_ns.front());
   }
   std::vector<SpeedSignal> speeds(nc);
+  std::vector<CameraFrames> aligned = frames;  // Cameras set apart lose their times.
   for (int c = 0; c < nc; ++c) {
     if (!frames[c].timed) continue;
-    PLUMB_ASSIGN_OR_RETURN(speeds[c], AngularSpeed(options, *dataset, c, frames[c], origin));
+    StatusOr<SpeedSignal> speed = AngularSpeed(options, *dataset, c, frames[c], origin);
+    if (speed.ok()) {
+      speeds[c] = std::move(*speed);
+      continue;
+    }
+    // Too little of this camera to calibrate it alone: without a clock offset its frames have no
+    // partner, so it is left out of the grouping (and of the calibration, which names it) rather
+    // than the whole room refused. The reference (most frames) is needed by every camera.
+    if (c == out.reference) return speed.status();
+    out.set_apart.push_back(speed.status().message() +
+                            ": its frames are kept apart (left uncalibrated)");
+    aligned[c].timed = false;
   }
   const double max_gap_s = 2.5e-9 * ref.period_ns;
   for (int c = 0; c < nc; ++c) {
-    if (!frames[c].timed) continue;
+    if (!aligned[c].timed) continue;
     if (c == out.reference) {
       out.offset_ns[c] = 0.0;
       out.peak[c] = 1.0;
@@ -487,7 +499,7 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
         1e9 * RefineByAlignment(options, speeds[out.reference], speeds[c], peak.first, max_gap_s);
     out.peak[c] = peak.second;
   }
-  out.num_own_instants = RegroupByTime(frames, out, dataset);
+  out.num_own_instants = RegroupByTime(aligned, out, dataset);
   std::map<int64_t, char> instants;
   for (const BeadPoint& p : dataset->points) instants[p.instant.value()] = 1;
   out.num_instants = static_cast<int>(instants.size());

@@ -69,12 +69,17 @@ struct CoarseOffsets {
   double period_ns = 0.0;         // The reference's frame period.
   int num_instants = 0;           // Instants after the regrouping.
   int num_own_instants = 0;       // Frames that got an instant of their own (no reference slot).
+  // Cameras too sparse to be calibrated alone (no offset: their frames got instants of their own),
+  // one sentence each naming the camera and why.
+  std::vector<std::string> set_apart;
 };
 
 // Estimates the offsets and regroups `dataset` by time when its instants do not follow the
 // times (see the file comment). FailedPrecondition naming the camera when its offset cannot be
 // resolved from the motion ("the cameras need a common clock or trigger"); the dataset is then
-// unchanged.
+// unchanged. A camera the 1D method cannot calibrate alone (too few frames) gets no offset: its
+// frames keep instants of their own and `set_apart` says so (the reference camera, which has
+// the most frames, must calibrate).
 StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Dataset* dataset);
 
 // Starts the continuous-time model of a problem set up by SetUpContinuousTime (on the dataset

@@ -694,6 +694,7 @@ NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
   StageClock clock;
   state.coarse = std::move(*offsets);
   if (state.coarse.applied) state.warnings.push_back(RegroupedMessage(state));
+  for (const std::string& w : state.coarse.set_apart) state.warnings.push_back(w);
 
   NetworkFailure failure = Initialize(options, &state);
   if (!failure.ok()) return failure;

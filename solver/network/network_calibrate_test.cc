@@ -221,6 +221,53 @@ TEST(NetworkCalibrateTime, AResectedFreeRunningCameraKeepsItsClock) {
   ExpectOffsetsRecovered(TimedSolve{std::move(*room), std::move(*r)});
 }
 
+// The same room with own counters, where camera 2 saw the string at 4 instants only (plumbd
+// kept it out while its clock looked seconds off): too little to calibrate it alone, so it gets
+// no clock offset and no partner frames. It is left uncalibrated, named in a warning, and the
+// other four are calibrated with their offsets (it used to refuse the whole room).
+TEST(NetworkCalibrateTime, ACameraTooSparseForItsClockIsLeftOutNotTheRoom) {
+  auto room = testing::SimulateRoom(FreeRunningRoom());
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  constexpr int kSparse = 2;
+  Dataset d = room->observations.dataset;
+  std::set<int64_t> seen;
+  std::vector<BeadPoint> kept;
+  for (BeadPoint p : d.points) {
+    if (p.camera.value() == kSparse) {
+      if (seen.count(p.instant.value()) == 0 && seen.size() >= 4) continue;
+      seen.insert(p.instant.value());
+    }
+    p.instant = InstantId(p.instant.value() + 100'003 * (p.camera.value() + 1));  // Own counters.
+    kept.push_back(p);
+  }
+  d.points = std::move(kept);
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  auto r = CalibrateNetwork(d, options);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const std::string& id = d.rig.cameras[kSparse].id;
+  bool said = false;
+  for (const std::string& w : r->calibration.warnings) {
+    said |= w.find("camera '" + id + "'") != std::string::npos &&
+            w.find("kept apart") != std::string::npos;
+  }
+  EXPECT_TRUE(said) << r->calibration.message;
+  const int reference = r->problem.time_reference_camera;
+  ASSERT_GE(reference, 0);
+  ASSERT_NE(reference, kSparse);
+  const std::vector<double> truth = testing::TrueTimeOffsetsNs(*room, reference);
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibration& cc = r->calibration.cameras[c];
+    if (static_cast<int>(c) == kSparse) {
+      EXPECT_FALSE(cc.calibrated);
+      continue;
+    }
+    ASSERT_TRUE(cc.calibrated) << c;
+    EXPECT_LT(std::abs(cc.time_offset_ns - truth[c]), 0.2e6) << "camera " << c;
+  }
+}
+
 // The same room with stamp latencies of +-150 ms (offsets of up to 300 ms, beyond what the
 // bundle's time model refines from zero) and every camera counting its frames from its own
 // start: the instants are regrouped by time, the coarse offsets from the swing start the bundle,
