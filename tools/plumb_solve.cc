@@ -31,7 +31,9 @@ constexpr char kDescription[] =
     "when the instants of a camera with times do not follow them (free-running cameras counting\n"
     "from their own start, or clock offsets beyond a frame period), each camera's offset is\n"
     "estimated from the swing (up to +-0.5 s) and the frames are regrouped by time (said in a\n"
-    "warning); a camera whose offset the motion cannot resolve is refused by name.";
+    "warning); a camera whose offset the motion cannot resolve is refused by name. A free wand\n"
+    "gives no swing: its frames are regrouped at their stamped times, which must then agree\n"
+    "within about half a frame period (the bundle estimates offsets that small).";
 
 // The model and solver flags of `plumb solve`, bound to the options they set.
 struct SolveFlags {

@@ -320,6 +320,15 @@ int RegroupByTime(const std::vector<CameraFrames>& frames, const CoarseOffsets& 
   return static_cast<int>(own.size());
 }
 
+// RegroupByTime, and the counts and flag of `out` that follow from it.
+void Regroup(const std::vector<CameraFrames>& frames, CoarseOffsets* out, Dataset* dataset) {
+  out->num_own_instants = RegroupByTime(frames, *out, dataset);
+  std::map<int64_t, char> instants;
+  for (const BeadPoint& p : dataset->points) instants[p.instant.value()] = 1;
+  out->num_instants = static_cast<int>(instants.size());
+  out->applied = true;
+}
+
 }  // namespace
 
 Status CoarseOffsetOptions::Check() const {
@@ -435,10 +444,6 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
   const int nc = dataset->rig.NumCameras();
   out.offset_ns.assign(nc, std::nan(""));
   out.peak.assign(nc, std::nan(""));
-  if (dataset->rig.string.AnyFree()) {
-    out.reason = "a free wand (its motion is not a swing)";
-    return out;
-  }
   const std::vector<CameraFrames> frames = FramesOf(*dataset);
   int timed = 0;
   for (int c = 0; c < nc; ++c) {
@@ -460,6 +465,18 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
   }
   if (follow) {
     out.reason = "the instants follow the cameras' times";
+    return out;
+  }
+  if (dataset->rig.string.AnyFree()) {
+    // A free wand's motion is no swing: no single-camera signal to correlate. The frames are
+    // regrouped at their stamped times; the bundle's time model refines offsets within about
+    // half a frame period of that.
+    for (int c = 0; c < nc; ++c) {
+      if (frames[c].timed) out.offset_ns[c] = 0.0;
+    }
+    out.from_swing = false;
+    Regroup(frames, &out, dataset);
+    out.reason = "the instants did not follow the cameras' times: regrouped by time_ns as stamped";
     return out;
   }
   int64_t origin = ref.times_ns.front();
@@ -499,11 +516,7 @@ StatusOr<CoarseOffsets> AlignCameraClocks(const CoarseOffsetOptions& options, Da
         1e9 * RefineByAlignment(options, speeds[out.reference], speeds[c], peak.first, max_gap_s);
     out.peak[c] = peak.second;
   }
-  out.num_own_instants = RegroupByTime(aligned, out, dataset);
-  std::map<int64_t, char> instants;
-  for (const BeadPoint& p : dataset->points) instants[p.instant.value()] = 1;
-  out.num_instants = static_cast<int>(instants.size());
-  out.applied = true;
+  Regroup(aligned, &out, dataset);
   out.reason = "the instants did not follow the cameras' times: regrouped by time_ns";
   return out;
 }

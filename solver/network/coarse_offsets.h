@@ -59,9 +59,13 @@ struct CoarseOffsetOptions {
 };
 
 struct CoarseOffsets {
-  // False: the dataset was left as it was (fewer than two timed cameras, a free wand, or counters
-  // consistent with the times; `reason` says which).
+  // False: the dataset was left as it was (fewer than two timed cameras, or counters consistent
+  // with the times; `reason` says which).
   bool applied = false;
+  // False for a free wand: its motion is no swing, so the frames were regrouped at their stamped
+  // times (every offset 0, no correlation); the bundle refines offsets of up to about half a
+  // frame period from there.
+  bool from_swing = true;
   std::string reason;
   int reference = -1;             // The camera whose clock the offsets are on.
   std::vector<double> offset_ns;  // Per camera: time_ns + offset is on the reference's clock.

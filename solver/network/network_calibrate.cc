@@ -116,6 +116,16 @@ StatusOr<CoarseOffsets> GroupByTime(const NetworkCalibrationOptions& options,
 
 // "the frame numbers of the cameras do not follow their times: ..." (the coarse offsets).
 std::string RegroupedMessage(const PipelineState& state) {
+  if (!state.coarse.from_swing) {
+    return fmt::format(
+        "the cameras' instant numbers do not follow their timestamps (free-running cameras "
+        "counting from their own start): the frames were regrouped by time into {} instants ({} "
+        "frames without a partner) as stamped on camera '{}''s frame grid. A free wand gives no "
+        "swing to measure clock offsets from, so the timestamps must agree within about half a "
+        "frame period ({:.1f} ms; the bundle estimates offsets that small)",
+        state.coarse.num_instants, state.coarse.num_own_instants,
+        state.names[state.coarse.reference], 0.5e-6 * state.coarse.period_ns);
+  }
   std::string offsets;
   for (int c = 0; c < state.NumCameras(); ++c) {
     if (std::isnan(state.coarse.offset_ns[c]) || c == state.coarse.reference) continue;

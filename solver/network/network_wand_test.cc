@@ -120,6 +120,47 @@ TEST(NetworkWandTime, FreeRunningCamerasGetTheirOffsetsFromTheWand) {
   EXPECT_LE(s->z.mean_z2, 2.0) << s->result.calibration.message;
 }
 
+// The same free-running wand with every camera counting its frames from its own start (plumb
+// track on folders whose counters do not correspond): a wand gives no swing to align clocks
+// from, so the frames are regrouped by their times as stamped (latencies within +-8 ms, inside
+// half a frame period of the bundle's reach), said in a warning, and the result meets the same
+// bounds as with common counters.
+TEST(NetworkWandTime, OwnCountersAreRegroupedByTheStampedTimes) {
+  auto room = testing::SimulateRoom(TimedWandRoom(true));
+  ASSERT_TRUE(room.ok()) << room.status().ToString();
+  Dataset d = room->observations.dataset;
+  for (BeadPoint& p : d.points) {
+    p.instant = InstantId(p.instant.value() + 100'003 * (p.camera.value() + 1));
+  }
+  NetworkCalibrationOptions options = Options();
+  options.continuous_time = true;
+  auto r = CalibrateNetwork(d, options);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  bool said = false;
+  for (const std::string& w : r->calibration.warnings) {
+    said |= w.find("as stamped") != std::string::npos;
+  }
+  EXPECT_TRUE(said) << r->calibration.message;
+  const int reference = r->problem.time_reference_camera;
+  ASSERT_GE(reference, 0);
+  const std::vector<double> truth = testing::TrueTimeOffsetsNs(*room, reference);
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibration& cc = r->calibration.cameras[c];
+    ASSERT_TRUE(cc.calibrated) << c;
+    if (static_cast<int>(c) == reference) continue;
+    const double error = cc.time_offset_ns - truth[c];
+    EXPECT_LT(std::abs(error), 0.2e6) << "camera " << c << " offset " << cc.time_offset_ns;
+    EXPECT_LT(std::abs(error), 3.0 * cc.time_offset_stddev_ns)
+        << "camera " << c << " error " << error << " ns, sd " << cc.time_offset_stddev_ns;
+  }
+  const int gauge = r->gauge_camera;
+  const testing::Z2Summary z =
+      testing::WandZ2(testing::InGaugeFrame(testing::TruthProblem(*room), gauge),
+                      testing::InGaugeFrame(r->problem, gauge), r->covariance);
+  EXPECT_LT(z.worst_abs_z, 4.5) << z.worst;
+  EXPECT_LE(z.mean_z2, 2.0) << r->calibration.message;
+}
+
 // The same free-running wand solved as synchronized is far from its reported uncertainty: the
 // test above can fail.
 TEST(NetworkWandTime, SynchronizedModelFailsOnAFreeRunningWand) {
