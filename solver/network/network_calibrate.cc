@@ -279,7 +279,7 @@ int ResectInactiveCameras(const NetworkCalibrationOptions& options, PipelineStat
     // through the shared beads, the other cameras'). Start it at the model's zero skew.
     if (!options.parameterization.estimate_skew) problem.cameras[c].intrinsics.skew = 0.0;
     state->warnings.push_back(
-        name + ": the 1D method could not start it; posed by resection from " +
+        name + ": not posed by the network's start; posed by resection from " +
         std::to_string(data.num_instants) + " instants reconstructed by the other cameras");
     ++added;
   }
@@ -318,10 +318,19 @@ NetworkFailure RefuseUnconvergedBundle(const PipelineState& state) {
 // --- Stage 3: covariance; cameras the data do not determine are left out and the bundle
 // repeated.
 
+// A camera fewer than this fraction of whose beads are inliers after the bundle is left out.
+constexpr double kMinInlierFraction = 0.5;
+
 // The camera that a covariance leaves undetermined (its focal length too uncertain; never the
 // gauge camera), with the reason; -1 when every camera is determined.
 int UndeterminedCamera(const NetworkCalibrationOptions& options, const PipelineState& state,
                        const NetworkCovariance& cov, std::string* reason) {
+  // A camera whose beads are (nearly) all outliers has a covariance of nothing (zero standard
+  // deviations): seen in plumbd on free-running clocks, a resected camera 941 mm off, published
+  // as calibrated.
+  const int unfit =
+      PoorlyFittingCamera(state.problem, state.out.gauge_camera, kMinInlierFraction, reason);
+  if (unfit >= 0) return unfit;
   for (int c = 0; c < state.NumCameras(); ++c) {
     const BundleCamera& cam = state.problem.cameras[c];
     if (!cam.active) continue;

@@ -336,6 +336,34 @@ void AssessMotion(const BundleProblem& problem, const std::vector<char>& instant
 
 }  // namespace
 
+CameraFit FitOfCamera(const BundleProblem& problem, int c) {
+  CameraFit fit;
+  for (const BundleObservation& o : problem.observations) {
+    if (o.camera != c || o.instant < 0) continue;
+    ++fit.beads;
+    fit.inliers += o.inlier ? 1 : 0;
+  }
+  return fit;
+}
+
+int PoorlyFittingCamera(const BundleProblem& problem, int keep, double min_fraction,
+                        std::string* reason) {
+  for (int c = 0; c < static_cast<int>(problem.cameras.size()); ++c) {
+    if (c == keep || !problem.cameras[c].active) continue;
+    const CameraFit fit = FitOfCamera(problem, c);
+    if (fit.beads == 0 ||
+        (fit.inliers > 0 && fit.inliers >= min_fraction * static_cast<double>(fit.beads))) {
+      continue;
+    }
+    *reason = fmt::format(
+        "only {} of its {} beads fit after the bundle, the others are outliers: its pose or clock "
+        "does not fit its observations",
+        fit.inliers, fit.beads);
+    return c;
+  }
+  return -1;
+}
+
 std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem) {
   return SpreadsOf(problem, problem.ObservedInstants());
 }

@@ -94,6 +94,21 @@ struct QualityReport {
 // 0; a string that hardly moved, a second one.
 std::vector<Eigen::Vector3d> DirectionSpreads(const BundleProblem& problem);
 
+// How many of camera c's beads (observations at instants of the problem) are inliers, and of how
+// many.
+struct CameraFit {
+  int inliers = 0;
+  int beads = 0;
+};
+CameraFit FitOfCamera(const BundleProblem& problem, int c);
+
+// The first active camera other than `keep` (the gauge) of whose beads fewer than `min_fraction`
+// are inliers after a bundle (none at all, or a pose or clock that fits only some of them: a
+// camera posed from too little, whose parameters then rest on nothing), with the reason; -1 when
+// every camera fits.
+int PoorlyFittingCamera(const BundleProblem& problem, int keep, double min_fraction,
+                        std::string* reason);
+
 // `covariance` may be null (no weak-parameter analysis). `camera_names` (optional) name the
 // cameras in messages; `image_sizes` (width, height) per camera are needed for coverage.
 QualityReport AssessQuality(const BundleProblem& problem, const NetworkCovariance* covariance,

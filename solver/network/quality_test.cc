@@ -76,6 +76,41 @@ TEST(WorldFrame, RefusesAnInactiveCameraAndNoObservation) {
   EXPECT_EQ(frame.status().code(), StatusCode::kFailedPrecondition);
 }
 
+// A camera whose beads are all outliers, or most of them, fits poorly and is named with its
+// counts; a few outliers, the kept (gauge) camera and an inactive camera are not.
+TEST(Quality, ACameraWhoseBeadsAreMostlyOutliersFitsPoorly) {
+  auto room = testing::SimulateRoom(Room(0.0));
+  ASSERT_TRUE(room.ok());
+  BundleProblem p = testing::TruthProblem(*room);
+  std::string reason;
+  EXPECT_EQ(PoorlyFittingCamera(p, 0, 0.5, &reason), -1) << reason;
+  int k = 0;
+  for (BundleObservation& o : p.observations) {
+    if (o.camera == 2) o.inlier = (k++ % 10) == 0;  // 10 % inliers.
+  }
+  const CameraFit fit = FitOfCamera(p, 2);
+  EXPECT_EQ(fit.beads, k);
+  EXPECT_EQ(fit.inliers, (k + 9) / 10);
+  EXPECT_EQ(PoorlyFittingCamera(p, 0, 0.5, &reason), 2);
+  EXPECT_NE(reason.find("only " + std::to_string(fit.inliers) + " of its " +
+                        std::to_string(fit.beads) + " beads fit"),
+            std::string::npos)
+      << reason;
+  EXPECT_EQ(PoorlyFittingCamera(p, 2, 0.5, &reason), -1);  // Kept.
+  for (BundleObservation& o : p.observations) {
+    if (o.camera == 2) o.inlier = false;
+  }
+  EXPECT_EQ(PoorlyFittingCamera(p, 0, 0.0, &reason), 2);  // None at all: even at fraction 0.
+  p.cameras[2].active = false;
+  EXPECT_EQ(PoorlyFittingCamera(p, 0, 0.5, &reason), -1);
+  p.cameras[2].active = true;
+  k = 0;
+  for (BundleObservation& o : p.observations) {
+    if (o.camera == 2) o.inlier = (k++ % 10) != 0;  // 90 % inliers.
+  }
+  EXPECT_EQ(PoorlyFittingCamera(p, 0, 0.5, &reason), -1) << reason;
+}
+
 TEST(Quality, BeadSpacingIsExactWithoutNoiseAndSmallWithIt) {
   auto exact = testing::SimulateRoom(Room(0.0));
   ASSERT_TRUE(exact.ok());
