@@ -56,8 +56,9 @@ TEST(CollectorTest, RebuildsTheSimulatedDataset) {
   for (const BeadPoint& p : room.dataset.points) {
     a.insert({p.camera.value(), p.time_ns, p.bead, p.uv.x(), p.uv.y()});
   }
-  for (const BeadPoint& p : d.points)
+  for (const BeadPoint& p : d.points) {
     b.insert({p.camera.value(), p.time_ns, p.bead, p.uv.x(), p.uv.y()});
+  }
   EXPECT_TRUE(a == b);
 }
 

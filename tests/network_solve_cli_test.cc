@@ -129,8 +129,9 @@ class NetworkSolveCli : public ::testing::Test {
                                   Vector3(c["t_cam_from_world"]));
       t.cameras[c["id"].get<std::string>()] = tc;
     }
-    for (const nlohmann::json& f : j["fixed_points_world"])
+    for (const nlohmann::json& f : j["fixed_points_world"]) {
       t.fixed_points_world.push_back(Vector3(f));
+    }
     return t;
   }
 

@@ -84,8 +84,9 @@ CvCalib OpenCvOnImages(const std::vector<std::string>& files) {
 }
 
 TEST_F(PlaneCli, CalibratePlaneMatchesOpenCvOnItsSamples) {
-  if (samples_.empty())
+  if (samples_.empty()) {
     GTEST_SKIP() << "OpenCV's sample chessboards (package opencv-doc) not found";
+  }
   const auto t0 = Clock::now();
   const auto run =
       RunPlumb("calibrate-plane --images " + Pattern("left") +
@@ -125,8 +126,9 @@ TEST_F(PlaneCli, CalibratePlaneMatchesOpenCvOnItsSamples) {
 }
 
 TEST_F(PlaneCli, CalibrateStereoMatchesOpenCvOnItsSamples) {
-  if (samples_.empty())
+  if (samples_.empty()) {
     GTEST_SKIP() << "OpenCV's sample chessboards (package opencv-doc) not found";
+  }
   const auto t0 = Clock::now();
   const auto run =
       RunPlumb("calibrate-stereo --left " + Pattern("left") + " --right " + Pattern("right") +
@@ -163,8 +165,9 @@ TEST_F(PlaneCli, CalibrateStereoMatchesOpenCvOnItsSamples) {
 }
 
 TEST_F(PlaneCli, BoardsNotFoundAreListedAndCounted) {
-  if (samples_.empty())
+  if (samples_.empty()) {
     GTEST_SKIP() << "OpenCV's sample chessboards (package opencv-doc) not found";
+  }
   for (const char* name : {"left01.jpg", "left02.jpg", "left03.jpg", "left04.jpg"}) {
     fs::copy_file(samples_ + "/" + name, Path(name));
   }
@@ -181,8 +184,9 @@ TEST_F(PlaneCli, BoardsNotFoundAreListedAndCounted) {
 }
 
 TEST_F(PlaneCli, BadInputIsRefusedWithTheReason) {
-  if (samples_.empty())
+  if (samples_.empty()) {
     GTEST_SKIP() << "OpenCV's sample chessboards (package opencv-doc) not found";
+  }
   const std::string out = " --square 0.025 --out " + Path("c.json");
   // Wrong board size: found nowhere.
   auto wrong = RunPlumb("calibrate-plane --images " + Pattern("left") + " --board 8x5" + out);

@@ -120,8 +120,9 @@ TEST_F(SyntheticSimulateTest, WritesAConsistentRecording) {
 
   for (const CameraInfo& c : rig->cameras) {
     int frames = 0;
-    for (const auto& e : fs::directory_iterator(out / c.id))
+    for (const auto& e : fs::directory_iterator(out / c.id)) {
       frames += e.path().extension() == ".png";
+    }
     EXPECT_EQ(frames, 20) << c.id;
     const cv::Mat image = cv::imread((out / c.id / "000007.png").string(), cv::IMREAD_UNCHANGED);
     ASSERT_FALSE(image.empty()) << c.id;
@@ -162,8 +163,9 @@ TEST_F(SyntheticSimulateTest, TrackerFindsTheBeadsWhereTheTruthSays) {
   StatusOr<Dataset> tracked = ReadDataset((dir_ / "tracked.csv").string(), *rig);
   ASSERT_TRUE(exact.ok() && tracked.ok()) << tracked.status().ToString();
   std::map<std::tuple<int, int64_t, int>, Eigen::Vector2d> truth;
-  for (const BeadPoint& p : exact->points)
+  for (const BeadPoint& p : exact->points) {
     truth[{p.camera.value(), p.instant.value(), p.bead}] = p.uv;
+  }
   int matched = 0;
   std::vector<double> errors;
   for (const BeadPoint& p : tracked->points) {

@@ -424,8 +424,9 @@ void CameraRenderer::DrawBead(const sim::StringMotion& motion, const std::vector
           px[0] = ToByte(px[0] * (1.0 - a) + light);
           break;
         case Layout::kRgb:
-          for (int c = 0; c < 3; ++c)
+          for (int c = 0; c < 3; ++c) {
             px[c] = ToByte(px[c] * (1.0 - a) + light * options_.bead_color[c]);
+          }
           break;
         case Layout::kBgr:
           for (int c = 0; c < 3; ++c) {

@@ -22,8 +22,9 @@ TEST(ParallelFor, CallsEveryIndexExactlyOnce) {
     for (int n : {0, 1, 2, 7, 1000}) {
       std::vector<std::atomic<int>> calls(n);
       ParallelFor(n, threads, [&](int i) { ++calls[i]; });
-      for (int i = 0; i < n; ++i)
+      for (int i = 0; i < n; ++i) {
         EXPECT_EQ(calls[i].load(), 1) << "n " << n << " threads " << threads;
+      }
     }
   }
 }

@@ -146,8 +146,9 @@ TEST(NetworkViewCost, DisabledBeadsContributeNothing) {
   EXPECT_EQ(residuals[3], 0.0);
   EXPECT_NE(residuals[0], 0.0);
   for (int row = 2; row < 4; ++row) {
-    for (int col = 0; col < kCameraBlockSize; ++col)
+    for (int col = 0; col < kCameraBlockSize; ++col) {
       EXPECT_EQ(j_cam[row * kCameraBlockSize + col], 0.0);
+    }
     for (int col = 0; col < 3; ++col) {
       EXPECT_EQ(j_fp[row * 3 + col], 0.0);
       EXPECT_EQ(j_dir[row * 3 + col], 0.0);

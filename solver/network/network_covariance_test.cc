@@ -65,8 +65,9 @@ Eigen::VectorXd Residuals(const BundleProblem& p, const NetworkCovariance& cov,
   }
   for (size_t h = 0; h < q.fixed_points.size(); ++h) {
     for (int k = 0; k < 3; ++k) {
-      if (cov.fixed_point_index[h][k] >= 0)
+      if (cov.fixed_point_index[h][k] >= 0) {
         q.fixed_points[h][k] += delta[cov.fixed_point_index[h][k]];
+      }
     }
   }
   for (size_t i = 0; i < q.instants.size(); ++i) {

@@ -65,8 +65,9 @@ Object3dInput Render(const Truth& truth, double sigma, uint64_t seed,
   for (size_t c = 0; c < truth.cameras.size(); ++c) {
     in.cameras.push_back(CameraInfo{"cam" + std::to_string(c), 640, 480});
   }
-  for (size_t v = 0; v < truth.world_from_target.size(); ++v)
+  for (size_t v = 0; v < truth.world_from_target.size(); ++v) {
     in.views.push_back(static_cast<int64_t>(10 + v));
+  }
   for (size_t c = 0; c < truth.cameras.size(); ++c) {
     for (size_t v = 0; v < truth.world_from_target.size(); ++v) {
       if (!sees(static_cast<int>(c), static_cast<int>(v))) continue;

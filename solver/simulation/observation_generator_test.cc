@@ -135,8 +135,9 @@ TEST(ObservationGeneratorTest, DroppedCapturesReportNothing) {
   StatusOr<SimulatedObservations> obs = MakeObservations(scene, ObservationOptions());
   ASSERT_TRUE(obs.ok()) << obs.status().ToString();
   std::set<std::pair<int, int64_t>> reported;
-  for (const BeadPoint& p : obs->dataset.points)
+  for (const BeadPoint& p : obs->dataset.points) {
     reported.insert({p.camera.value(), p.instant.value()});
+  }
   int dropped = 0;
   for (const SimInstant& instant : scene.instants) {
     for (int c = 0; c < scene.NumCameras(); ++c) {

@@ -336,8 +336,9 @@ TEST(BeadTrackerTest, ReHungStringIsLearnedAgain) {
   // No frame lost to the change: the frames from the first one of the new hanging were held
   // and identified with the new fixed point; they start hanging 1.
   int identified_after_change = 0;
-  for (const BeadObservation& o : obs)
+  for (const BeadObservation& o : obs) {
     identified_after_change += o.frame_sequence >= 90 && !o.beads.empty();
+  }
   EXPECT_GE(identified_after_change, 108);
   ASSERT_EQ((*tracker)->summary().hanging_starts.size(), 1u);
   EXPECT_GE((*tracker)->summary().hanging_starts[0], 90u);

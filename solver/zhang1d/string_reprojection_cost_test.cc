@@ -26,8 +26,9 @@ TEST(StringReprojectionCost, MatchesTheAutodiffBeadFunctor) {
     n.normalize();
     const std::vector<double> d = {0.0, 0.2, 0.45, 0.7};
     std::vector<Eigen::Vector2d> obs;
-    for (size_t k = 0; k < d.size(); ++k)
+    for (size_t k = 0; k < d.size(); ++k) {
       obs.emplace_back(300 + 40 * normal(rng), 200 + 40 * normal(rng));
+    }
     const double sigma = 0.7;
     StringReprojectionCost cost(obs, d, sigma);
     ASSERT_EQ(cost.num_residuals(), 8);
