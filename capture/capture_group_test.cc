@@ -33,7 +33,9 @@ class ScriptedSource : public FrameSource {
     std::set<int> drop_frames;  // These frame numbers are skipped (sequence gap).
     bool software_trigger = false;
   };
-  ScriptedSource(std::string id, Script script) : script_(std::move(script)) { info_.id = id; }
+  ScriptedSource(std::string id, Script script) : script_(std::move(script)) {
+    info_.id = std::move(id);
+  }
 
   const DeviceInfo& info() const override { return info_; }
   Status Configure(const StreamConfig& config) override {

@@ -362,7 +362,7 @@ std::vector<std::set<int64_t>> StreamFrames(Synchronizer<BeadObservation>* sync,
                                             const FreeRunning& run,
                                             const std::vector<std::string>& cameras) {
   std::vector<std::set<int64_t>> frames_of_instant;
-  auto collect = [&](std::vector<SyncedInstant<BeadObservation>> instants) {
+  auto collect = [&](const std::vector<SyncedInstant<BeadObservation>>& instants) {
     for (const auto& instant : instants) {
       std::set<int64_t> frames;
       for (const auto& item : instant.items) {

@@ -253,7 +253,7 @@ TEST(CollectorTest, NearestGroupingOfFreeRunningCameras) {
     return static_cast<int64_t>(ids.size());
   }();
   auto run = [&](CollectionConfig c, std::vector<std::string>* warnings) {
-    Collector collector(room.dataset.rig, c);
+    Collector collector(room.dataset.rig, std::move(c));
     for (const BeadObservation& o : items) {
       EXPECT_TRUE(collector.Add(o, 0).ok());
       collector.Update(false);

@@ -22,7 +22,7 @@ namespace {
 std::string TempPath(const std::string& name) {
   const std::string dir = ::testing::TempDir() + "/event_log_test_" + std::to_string(::getpid());
   std::filesystem::create_directories(dir);
-  const std::string p = dir + "/" + name;
+  std::string p = dir + "/" + name;
   std::filesystem::remove(p);
   return p;
 }

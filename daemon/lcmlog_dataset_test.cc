@@ -16,7 +16,7 @@ namespace {
 
 std::string WriteLog(const std::string& name, const daemon_test::SimulatedRoom& room,
                      bool with_noise_events) {
-  const std::string path = daemon_test::FreshDir("lcmlog_dataset") + "/" + name;
+  std::string path = daemon_test::FreshDir("lcmlog_dataset") + "/" + name;
   auto w = EventLogWriter::Open(path);
   EXPECT_TRUE(w.ok());
   int i = 0;

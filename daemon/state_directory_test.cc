@@ -17,7 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string Fresh(const std::string& name) {
-  const std::string d =
+  std::string d =
       ::testing::TempDir() + "/state_dir_test_" + std::to_string(::getpid()) + "_" + name;
   fs::remove_all(d);
   return d;

@@ -26,6 +26,7 @@ TEST(CameraModel, ProjectMatchesOpenCvProjectPoints) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> xy(-1.2, 1.2), z(1.5, 6.0);
   std::vector<cv::Point3d> points;
+  points.reserve(500);
   for (int i = 0; i < 500; ++i) points.emplace_back(xy(rng), xy(rng), z(rng));
   const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
   const std::vector<double> dist(cam.dist.begin(), cam.dist.end());

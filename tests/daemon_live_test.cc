@@ -125,6 +125,7 @@ class ChromiumPipe {
                                      "--remote-debugging-pipe",
                                      "about:blank"};
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     int in[2], out[2];

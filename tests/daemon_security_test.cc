@@ -119,6 +119,7 @@ TEST_F(DaemonSecurityTest, ControlSocketObeysPlumbCtlAndSurvivesBadClients) {
             "encoded command_t)");
   ::close(huge);
   std::vector<int> silent;
+  silent.reserve(12);
   for (int i = 0; i < 12; ++i) silent.push_back(Connect(socket_));
   const int64_t statuses = peer.status_count();
   peer.WaitFor([] { return false; }, milliseconds(1500));

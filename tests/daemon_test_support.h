@@ -132,7 +132,7 @@ inline std::string PythonPath() {
 }
 
 inline std::string FreshDir(const std::string& name) {
-  const std::string d = ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid());
+  std::string d = ::testing::TempDir() + "/" + name + "_" + std::to_string(::getpid());
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
@@ -172,6 +172,7 @@ class Child {
       }
       for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
       std::vector<char*> args;
+      args.reserve(argv.size() + 1);
       for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
       args.push_back(nullptr);
       ::execv(args[0], args.data());
@@ -274,6 +275,7 @@ inline SimulatedRoom MakeSimulatedRoom(int num_instants, uint64_t seed, double n
     hanging[{p.instant.value(), p.camera.value()}] = p.hanging.value();
   }
   std::vector<std::pair<int64_t, bead_observation_t>> timed;
+  timed.reserve(groups.size());
   for (const auto& [key, o] : groups) {
     timed.emplace_back(o.timestamp_ns, plumbd::ToLcm(o, "test-capture", hanging[key], 1));
   }

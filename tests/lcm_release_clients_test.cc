@@ -51,6 +51,7 @@ std::string Text(T v) {
 template <typename Container>
 std::vector<std::string> Texts(const Container& values) {
   std::vector<std::string> out;
+  out.reserve(values.size());
   for (const auto& v : values) out.push_back(Text(v));
   return out;
 }

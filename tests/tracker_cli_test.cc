@@ -79,7 +79,7 @@ class TrackerCliTest : public ::testing::Test {
     Rig rig;
     rig.string.bead_distances_m = cams.front().second.distances_m;
     for (const auto& [id, scene] : cams) rig.cameras.push_back({id, scene.width, scene.height});
-    const std::string path = (dir_ / "RIG.yaml").string();
+    std::string path = (dir_ / "RIG.yaml").string();
     std::ofstream(path) << RigToYaml(rig) << extra;
     return path;
   }

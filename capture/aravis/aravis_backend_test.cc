@@ -202,7 +202,7 @@ TEST_F(AravisBackendTest, RefusesWhatTheCameraDoesNotOffer) {
   ASSERT_TRUE(fake);
   auto source = OpenCamera("CONF2");
   ASSERT_TRUE(source);
-  auto expect_error = [&](StreamConfig c, StatusCode code, const std::string& text) {
+  auto expect_error = [&](const StreamConfig& c, StatusCode code, const std::string& text) {
     Status s = source->Configure(c);
     EXPECT_EQ(s.code(), code) << s.ToString();
     EXPECT_NE(s.message().find("'CONF2'"), std::string::npos) << s.message();

@@ -33,7 +33,7 @@ class FileBackendTest : public ::testing::Test {
   // Grey frames whose pixel (x, y) is x + 2y + 10k, written as <folder>/<prefix><k>.png.
   fs::path WriteSequence(const std::string& folder, int n, const std::string& prefix = "frame",
                          int w = 64, int h = 48) {
-    const fs::path p = dir_ / folder;
+    fs::path p = dir_ / folder;
     fs::create_directories(p);
     for (int k = 0; k < n; ++k) {
       cv::Mat m(h, w, CV_8UC1);
@@ -89,7 +89,8 @@ TEST_F(FileBackendTest, SidecarCsvGivesTimestampsAndFrameCounterGaps) {
   ASSERT_TRUE(s->Configure(StreamConfig()).ok());
   ASSERT_TRUE(s->Start().ok());
   std::vector<Frame> frames;
-  for (int k = 0; k < 4; ++k) frames.push_back(std::move(*s->NextFrame(milliseconds(100))));
+  frames.reserve(4);
+  for (int k = 0; k < 4; ++k) frames.push_back(s->NextFrame(milliseconds(100)).value());
   EXPECT_EQ(frames[2].sequence, 104u);
   EXPECT_EQ(frames[2].timestamp_ns, 5'133'000'000);
   EXPECT_EQ(s->stats().frames_dropped, 2u);  // 102 and 103 were never recorded.

@@ -44,8 +44,8 @@ StreamConfig Config(const std::string& format, int w = 640, int h = 480) {
 }
 
 struct Rig {
-  explicit Rig(std::vector<FakeLcCameraSpec> specs) {
-    for (auto& s : specs) cameras.push_back(std::make_shared<FakeLcCamera>(s));
+  explicit Rig(const std::vector<FakeLcCameraSpec>& specs) {
+    for (const auto& s : specs) cameras.push_back(std::make_shared<FakeLcCamera>(s));
     backend = std::make_unique<LibcameraBackend>(std::make_shared<FakeLcManager>(cameras));
   }
   std::unique_ptr<FrameSource> Open(const std::string& id) {
@@ -148,7 +148,8 @@ TEST(LibcameraBackendTest, NegotiatesFormatsAndRefusesAdjustments) {
   no_limits.has_exposure = false;
   Rig rig({Spec("cam-a", {lf::YUYV, lf::R8}), no_limits});
   auto s = rig.Open("cam-a");
-  auto expect = [](FrameSource* src, StreamConfig c, StatusCode code, const std::string& text) {
+  auto expect = [](FrameSource* src, const StreamConfig& c, StatusCode code,
+                   const std::string& text) {
     Status st = src->Configure(c);
     EXPECT_EQ(st.code(), code) << st.ToString();
     EXPECT_NE(st.message().find(text), std::string::npos) << st.message();
@@ -260,7 +261,8 @@ TEST(LibcameraBackendTest, HeldFramesStarveTheCameraUntilReleased) {
   ASSERT_TRUE(s->Configure(c).ok());
   ASSERT_TRUE(s->Start().ok());
   std::vector<Frame> held;
-  for (int i = 0; i < 2; ++i) held.push_back(std::move(*s->NextFrame(milliseconds(1000))));
+  held.reserve(2);
+  for (int i = 0; i < 2; ++i) held.push_back(s->NextFrame(milliseconds(1000)).value());
   EXPECT_EQ(s->NextFrame(milliseconds(150)).status().code(), StatusCode::kDeadlineExceeded);
   held.clear();
   auto f = s->NextFrame(milliseconds(1000));

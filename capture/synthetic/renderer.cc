@@ -512,6 +512,7 @@ RenderedFrame CameraRenderer::Render(const sim::StringMotion& motion, double t_s
   const int n = options_.motion_blur ? options_.blur_samples : 1;
   const double exposure_s = std::max(0.0, exposure_us) * 1e-6;
   std::vector<double> times;
+  times.reserve(n);
   for (int j = 0; j < n; ++j) {
     times.push_back(n == 1 ? t_s : t_s - 0.5 * exposure_s + (j + 0.5) * exposure_s / n);
   }

@@ -36,7 +36,7 @@ std::unique_ptr<Backend> MakeBackend(const std::map<std::string, std::string>& o
 
 std::string WriteRoom(const std::string& name, const std::string& text) {
   // The process id keeps parallel ctest processes, which share TempDir, off each other's files.
-  const std::string path = ::testing::TempDir() + "/" + std::to_string(::getpid()) + "_" + name;
+  std::string path = ::testing::TempDir() + "/" + std::to_string(::getpid()) + "_" + name;
   std::ofstream(path) << text;
   return path;
 }
@@ -247,7 +247,7 @@ TEST(SyntheticBackendTest, ConfigureFormatsAndRefusals) {
   EXPECT_EQ(yuyv->image.stride_bytes, 640);
   ASSERT_TRUE((*s)->Stop().ok());
 
-  auto refused = [&](StreamConfig c, StatusCode code, const std::string& text) {
+  auto refused = [&](const StreamConfig& c, StatusCode code, const std::string& text) {
     const Status status = (*s)->Configure(c);
     EXPECT_EQ(status.code(), code) << status.ToString();
     EXPECT_NE(status.message().find("cam0"), std::string::npos) << status.ToString();

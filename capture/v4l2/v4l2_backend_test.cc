@@ -235,7 +235,8 @@ TEST(V4l2BackendTest, RefusesSizesRatesControlsAndTriggersItCannotDo) {
   no_controls.has_gain = false;
   Rig rig({Spec("/dev/video0", {V4L2_PIX_FMT_GREY}), no_controls});
   auto s = rig.Open("/dev/video0");
-  auto expect = [&](FrameSource* src, StreamConfig c, StatusCode code, const std::string& text) {
+  auto expect = [&](FrameSource* src, const StreamConfig& c, StatusCode code,
+                    const std::string& text) {
     Status st = src->Configure(c);
     EXPECT_EQ(st.code(), code) << st.ToString();
     EXPECT_NE(st.message().find(text), std::string::npos) << st.message();

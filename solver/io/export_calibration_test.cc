@@ -62,7 +62,7 @@ Calibration Sample() {
 }
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir =
+  fs::path dir =
       fs::temp_directory_path() / ("plumb_export_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   return dir;

@@ -53,6 +53,7 @@ Params RandomParams(std::mt19937* rng, bool distortion, bool skew) {
 
 std::vector<NetworkViewCost::Bead> Beads(int trial) {
   std::vector<NetworkViewCost::Bead> beads;
+  beads.reserve(4);
   for (int k = 0; k < 4; ++k) {
     beads.push_back({0.25 * (k + 1), Eigen::Vector2d(600.0 + trial + 10 * k, 480.0 - trial), true});
   }

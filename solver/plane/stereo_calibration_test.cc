@@ -36,6 +36,7 @@ StereoInput MakeInput(double sigma, uint64_t seed, int views = 10) {
   std::vector<Rigid3d> poses = plane_test::TestPoses(views, 40, in.board_points);
   for (Rigid3d& p : poses) p.translation.x() += 0.06;
   std::vector<Rigid3d> right_poses;
+  right_poses.reserve(poses.size());
   for (const Rigid3d& p : poses) right_poses.push_back(kRightFromLeft * p);
   in.left_views =
       plane_test::RenderViews(plane_test::TestCamera(true), in.board_points, poses, sigma, seed);

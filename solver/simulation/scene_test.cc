@@ -27,6 +27,7 @@ SceneOptions SmallScene(int instants = 60) {
 std::vector<cv::Point2d> OpenCvProject(const SimCamera& camera,
                                        const std::vector<Eigen::Vector3d>& points) {
   std::vector<cv::Point3d> object;
+  object.reserve(points.size());
   for (const Eigen::Vector3d& p : points) object.emplace_back(p.x(), p.y(), p.z());
   cv::Mat rotation;
   cv::eigen2cv(Eigen::Matrix3d(camera.cam_from_world.RotationMatrix()), rotation);

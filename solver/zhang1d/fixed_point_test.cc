@@ -32,6 +32,7 @@ Lines MakeLines(const Eigen::Vector2d& a, int count, const std::vector<double>& 
     const double s = scale(*rng);
     const Eigen::Vector2d dir(std::cos(psi), std::sin(psi));
     std::vector<Eigen::Vector2d> pts;
+    pts.reserve(t.size());
     for (double ti : t) pts.push_back(a + s * ti * dir + Eigen::Vector2d(noise(*rng), noise(*rng)));
     ImageLine line;
     EXPECT_TRUE(FitImageLine(pts, &line));
