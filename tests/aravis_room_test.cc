@@ -139,6 +139,9 @@ class AravisRoomTest : public ::testing::Test {
   void SetUp() override {
     if (!network_.ok()) GTEST_SKIP() << "no private network namespace: " << network_.message();
   }
+  // Google style names a static data member like a field (trailing _); .clang-tidy sets no
+  // ClassMember style, so the check applies the local-variable rule to it.
+  // NOLINTNEXTLINE(readability-identifier-naming)
   static Status network_;
 };
 Status AravisRoomTest::network_ = Status::Ok();

@@ -108,9 +108,9 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
              .toRotationMatrix();
     *t = Eigen::Vector3d(p.t_cam_from_world[0], p.t_cam_from_world[1], p.t_cam_from_world[2]);
   };
-  Eigen::Matrix3d R_g;
+  Eigen::Matrix3d r_g;
   Eigen::Vector3d t_g;
-  pose_of(gauge, &R_g, &t_g);
+  pose_of(gauge, &r_g, &t_g);
   const std::string gauge_id = c.intrinsics[static_cast<size_t>(gauge)].camera_id;
   EXPECT_TRUE(truth.count(gauge_id)) << gauge_id;
   if (!truth.count(gauge_id)) return worst;
@@ -153,16 +153,16 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
     // The world frame itself (its vertical from the mean hanging direction): loosely.
     EXPECT_LT(Eigen::AngleAxisd(R * g.R.transpose()).angle() * 180.0 / kPi, 5.0) << in.camera_id;
     EXPECT_LT((-R.transpose() * t + g.R.transpose() * g.t).norm(), 0.15) << in.camera_id;
-    const Eigen::Matrix3d R_rel = R * R_g.transpose();  // cam_from_gauge
-    const Eigen::Vector3d t_rel = t - R_rel * t_g;
-    const Eigen::Matrix3d R_aligned = R_rel * true_g.R;
-    const Eigen::Vector3d t_aligned = R_rel * true_g.t + t_rel;
+    const Eigen::Matrix3d r_rel = R * r_g.transpose();  // cam_from_gauge
+    const Eigen::Vector3d t_rel = t - r_rel * t_g;
+    const Eigen::Matrix3d r_aligned = r_rel * true_g.R;
+    const Eigen::Vector3d t_aligned = r_rel * true_g.t + t_rel;
     Eigen::Matrix<double, 6, 1> e;
-    e.head<3>() = RotationVector(R_aligned * g.R.transpose());
+    e.head<3>() = RotationVector(r_aligned * g.R.transpose());
     e.tail<3>() = t_aligned - g.t;
     const Eigen::Matrix3d true_rel = g.R * true_g.R.transpose();
-    const double rel_rot_deg = Eigen::AngleAxisd(R_rel * true_rel.transpose()).angle() * 180 / kPi;
-    const Eigen::Vector3d centre = -R_aligned.transpose() * t_aligned;
+    const double rel_rot_deg = Eigen::AngleAxisd(r_rel * true_rel.transpose()).angle() * 180 / kPi;
+    const Eigen::Vector3d centre = -r_aligned.transpose() * t_aligned;
     const Eigen::Vector3d true_centre = -g.R.transpose() * g.t;
     const double rel_pos_mm = 1000 * (centre - true_centre).norm();
     worst.rel_rot_deg = std::max(worst.rel_rot_deg, rel_rot_deg);
@@ -184,8 +184,8 @@ TruthErrors ExpectMatchesTruth(const calibration_t& c,
       Eigen::Matrix3d tx;
       tx << 0, -t_aligned.z(), t_aligned.y(), t_aligned.z(), 0, -t_aligned.x(), -t_aligned.y(),
           t_aligned.x(), 0;
-      jc.leftCols<3>() = -R_aligned.transpose() * tx;
-      jc.rightCols<3>() = -R_aligned.transpose();
+      jc.leftCols<3>() = -r_aligned.transpose() * tx;
+      jc.rightCols<3>() = -r_aligned.transpose();
       const Eigen::Matrix3d cov_c = jc * cov * jc.transpose();
       const double sd_rot_deg =
           std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov.topLeftCorner<3, 3>())

@@ -95,6 +95,9 @@ class AravisBackendTest : public ::testing::Test {
     return c;
   }
 
+  // Google style names a static data member like a field (trailing _); .clang-tidy sets no
+  // ClassMember style, so the check applies the local-variable rule to it.
+  // NOLINTNEXTLINE(readability-identifier-naming)
   static Status network_;
   AravisBackend backend_;
 };

@@ -22,7 +22,7 @@ namespace plumb::fuzz {
 // A folder of this process, removed at exit: in /dev/shm when it is there (the file harnesses
 // write every input), else in $TMPDIR or /tmp.
 inline const std::string& ScratchDir() {
-  static const std::string dir = [] {
+  static const std::string kDir = [] {
     std::string base = "/dev/shm";
     if (::access(base.c_str(), W_OK) != 0) {
       const char* tmp = std::getenv("TMPDIR");
@@ -38,16 +38,16 @@ inline const std::string& ScratchDir() {
     });
     return pattern;
   }();
-  return dir;
+  return kDir;
 }
 
 // Silences plumb's log (rejected inputs log warnings; a fuzzer makes millions of them).
 inline void QuietLogs() {
-  static const bool done = [] {
+  static const bool kDone = [] {
     SetLogLevel(LogLevel::kOff);
     return true;
   }();
-  (void)done;
+  (void)kDone;
 }
 
 // Replaces the file at `path` with `size` bytes of `data`.

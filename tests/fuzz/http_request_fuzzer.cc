@@ -17,7 +17,7 @@
 namespace {
 
 const plumb::plumbd::HttpContent& Content() {
-  static const plumb::plumbd::HttpContent content = [] {
+  static const plumb::plumbd::HttpContent kContent = [] {
     plumb::plumbd::HttpContent c;
     c.page_html = "<!doctype html><script>const s = /*PLUMB_INITIAL_STATUS*/null;</script>";
     c.status_json = R"({"state":"collecting","cameras":[{"id":"cam0</script>"}]})";
@@ -27,7 +27,7 @@ const plumb::plumbd::HttpContent& Content() {
                            report.size());
     return c;
   }();
-  return content;
+  return kContent;
 }
 
 }  // namespace

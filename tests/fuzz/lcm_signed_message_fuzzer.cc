@@ -22,11 +22,11 @@ using namespace plumb::plumbd;
 constexpr int64_t kFuzzNow = 1765000000000000000;  // The verifier's clock, ns.
 
 const HmacKey& FuzzKey() {
-  static const HmacKey key = [] {
+  static const HmacKey kKey = [] {
     const std::string text = "plumb fuzz key 0123456789abcdef";
     return MakeKey(std::vector<uint8_t>(text.begin(), text.end()));
   }();
-  return key;
+  return kKey;
 }
 
 // An envelope of `payload` with a fixed nonce (deterministic seeds), MAC by `key`.

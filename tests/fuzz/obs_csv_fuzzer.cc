@@ -11,13 +11,13 @@
 namespace {
 
 const plumb::Rig& FuzzRig() {
-  static const plumb::Rig rig = [] {
+  static const plumb::Rig kRig = [] {
     plumb::Rig r;
     r.cameras = {{"cam0", 640, 480}, {"1", 1280, 1024}, {"cam 2", 320, 240}};
     r.string.bead_distances_m = {0.0, 0.25, 0.5, 0.75};
     return r;
   }();
-  return rig;
+  return kRig;
 }
 
 }  // namespace

@@ -14,13 +14,13 @@
 namespace {
 
 const plumb::Rig& FuzzRig() {
-  static const plumb::Rig rig = [] {
+  static const plumb::Rig kRig = [] {
     plumb::Rig r;
     r.cameras = {{"cam0", 640, 480}, {"cam7", 1280, 1024}};
     r.string.bead_distances_m = {0.0, 0.25, 0.5, 0.75, 1.0};
     return r;
   }();
-  return rig;
+  return kRig;
 }
 
 }  // namespace
