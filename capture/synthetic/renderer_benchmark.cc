@@ -34,11 +34,14 @@ Room MakeRoom(PixelFormat format, bool blur, bool noise) {
 }
 
 // Args: pixel format, blur, noise.
+// BM_ is Google Benchmark's convention, and the function name is the benchmark's name in its
+// results (ARCHITECTURE.md quotes them).
+// NOLINTNEXTLINE(readability-identifier-naming)
 void BM_RenderInstant(benchmark::State& state) {
   const auto format = static_cast<PixelFormat>(state.range(0));
   Room r = MakeRoom(format, state.range(1) != 0, state.range(2) != 0);
   uint64_t k = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop.
     const double t = 0.033 * static_cast<double>(k);
     for (const auto& renderer : r.renderers) {
       RenderedFrame f = renderer->Render(*r.scene.motion, t, 3000.0, k);
@@ -61,10 +64,13 @@ BENCHMARK(BM_RenderInstant)
     ->Args({static_cast<int>(PixelFormat::kYuyv), 1, 1})
     ->Unit(benchmark::kMillisecond);
 
+// BM_ is Google Benchmark's convention, and the function name is the benchmark's name in its
+// results (ARCHITECTURE.md quotes them).
+// NOLINTNEXTLINE(readability-identifier-naming)
 void BM_BuildBackground(benchmark::State& state) {
   SyntheticRoom room = LoadRoom("default").value();
   sim::SimulatedScene scene = sim::BuildScene(room.scene).value();
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop.
     auto r = CameraRenderer::Create(scene.cameras[0], room.scene.string, room.scene.bead_radius_m,
                                     room.render, 0);
     benchmark::DoNotOptimize(r.ok());

@@ -81,23 +81,27 @@ Rendered RenderFrame(const Room& room, int camera, int index) {
 
 // The same frames for every detection row: 24 frames of camera 0.
 const std::vector<Rendered>& DetectionFrames() {
-  static const std::vector<Rendered> frames = [] {
+  static const std::vector<Rendered> kFrames = [] {
     const Room room = MakeRoom(StandardRender(2.0));
     std::vector<Rendered> out;
+    out.reserve(24);
     for (int i = 0; i < 24; ++i) out.push_back(RenderFrame(room, 0, 7 * i));
     return out;
   }();
-  return frames;
+  return kFrames;
 }
 
 double Pixels(const Frame& f) { return static_cast<double>(f.image.width) * f.image.height; }
 
+// BM_ is Google Benchmark's convention, and the function name is the benchmark's name in its
+// results (ARCHITECTURE.md quotes them).
+// NOLINTNEXTLINE(readability-identifier-naming)
 void BM_Detect_OpenCvBaseline(benchmark::State& state) {
   const auto& frames = DetectionFrames();
   size_t i = 0;
   double px = 0;
   cv::Mat bin, labels, stats, centroids;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop.
     const Frame& f = frames[i++ % frames.size()].frame;
     const cv::Mat img(f.image.height, f.image.width, CV_8UC1, const_cast<uint8_t*>(f.image.data),
                       f.image.stride_bytes);
@@ -111,6 +115,9 @@ void BM_Detect_OpenCvBaseline(benchmark::State& state) {
 BENCHMARK(BM_Detect_OpenCvBaseline)->Unit(benchmark::kMillisecond);
 
 // Threshold (automatic) + row scan + connected components + centroid + filters.
+// BM_ is Google Benchmark's convention, and the function name is the benchmark's name in its
+// results (ARCHITECTURE.md quotes them).
+// NOLINTNEXTLINE(readability-identifier-naming)
 void BM_Detect_PlumbBlobs(benchmark::State& state, const char* scanner) {
   if (!tracker::SetRowScanner(scanner)) {
     state.SkipWithError("scanner not available on this CPU");
@@ -122,7 +129,7 @@ void BM_Detect_PlumbBlobs(benchmark::State& state, const char* scanner) {
   std::vector<uint8_t> buffer;
   size_t i = 0;
   double px = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop.
     const Frame& f = frames[i++ % frames.size()].frame;
     const tracker::Plane p = *tracker::MakeScorePlane(f.image, {}, &buffer);
     const int t = tracker::ThresholdFor(p, tracker::EstimateBackground(p), det.options());
@@ -138,6 +145,9 @@ BENCHMARK_CAPTURE(BM_Detect_PlumbBlobs, sse2, "sse2")->Unit(benchmark::kMillisec
 BENCHMARK_CAPTURE(BM_Detect_PlumbBlobs, scalar, "scalar")->Unit(benchmark::kMillisecond);
 
 // Everything the tracker does on a full frame before identification: blobs + subpixel.
+// BM_ is Google Benchmark's convention, and the function name is the benchmark's name in its
+// results (ARCHITECTURE.md quotes them).
+// NOLINTNEXTLINE(readability-identifier-naming)
 void BM_Detect_PlumbCandidates(benchmark::State& state, tracker::LocalizationMethod method) {
   const auto& frames = DetectionFrames();
   TrackerOptions o;
@@ -145,7 +155,7 @@ void BM_Detect_PlumbCandidates(benchmark::State& state, tracker::LocalizationMet
   tracker::FrameDetector det(o);
   size_t i = 0;
   double px = 0;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop.
     const Frame& f = frames[i++ % frames.size()].frame;
     benchmark::DoNotOptimize(det.Detect(f.image).ok());
     px += Pixels(f);
@@ -160,15 +170,19 @@ BENCHMARK_CAPTURE(BM_Detect_PlumbCandidates, gaussian, tracker::LocalizationMeth
 // Tracking mode: one camera's sequence played forwards then backwards (time reversal keeps the
 // motion continuous), after a warm-up that learns the fixed point.
 const std::vector<Rendered>& TrackingFrames() {
-  static const std::vector<Rendered> frames = [] {
+  static const std::vector<Rendered> kFrames = [] {
     const Room room = MakeRoom(StandardRender(2.0));
     std::vector<Rendered> out;
+    out.reserve(150);
     for (int i = 0; i < 150; ++i) out.push_back(RenderFrame(room, 0, i));
     return out;
   }();
-  return frames;
+  return kFrames;
 }
 
+// BM_ is Google Benchmark's convention, and the function name is the benchmark's name in its
+// results (ARCHITECTURE.md quotes them).
+// NOLINTNEXTLINE(readability-identifier-naming)
 void BM_Track(benchmark::State& state, tracker::LocalizationMethod method, bool roi) {
   const auto& frames = TrackingFrames();
   TrackerOptions o;
@@ -177,11 +191,15 @@ void BM_Track(benchmark::State& state, tracker::LocalizationMethod method, bool 
   auto t = BeadTracker::Create(sim::SimulatedScene{}.options.string, o);
   std::vector<BeadObservation> out;
   const int n = static_cast<int>(frames.size());
+  if (n == 0) {  // Never (TrackingFrames has 150); k % (2 * n) below needs it.
+    state.SkipWithError("no frames");
+    return;
+  }
   for (int i = 0; i < n; ++i) (void)(*t)->Process(frames[i].frame, &out);
   int64_t k = 0;
   int64_t beads = 0;
   const int64_t tracked0 = (*t)->summary().frames_tracked;
-  for (auto _ : state) {
+  for (auto _ : state) {  // NOLINT(clang-analyzer-deadcode.DeadStores): the benchmark loop.
     const int64_t phase = k % (2 * n);
     const int idx = static_cast<int>(phase < n ? n - 1 - phase : phase - n);
     out.clear();
@@ -278,10 +296,10 @@ Tally RunRoom(const synthetic::RenderOptions& render, int instants,
               tracker::LocalizationMethod method, int only_camera = -1) {
   const Room room = MakeRoom(render);
   Tally tally;
+  const char* env_camera = std::getenv("PLUMB_BENCH_CAMERA");
   for (int c = 0; c < room.scene.NumCameras(); ++c) {
     if (only_camera >= 0 && c != only_camera) continue;
-    if (only_camera < 0 && std::getenv("PLUMB_BENCH_CAMERA") &&
-        c != std::atoi(std::getenv("PLUMB_BENCH_CAMERA"))) {
+    if (only_camera < 0 && env_camera && c != std::atoi(env_camera)) {
       continue;
     }
     TrackerOptions o;
