@@ -17,6 +17,9 @@
 
 namespace plumb::daemon_test {
 
+// clang-tidy 14 reports an exception escaping the implicit special members of a plain struct
+// (llvm/llvm-project#54668); RoomRun declares none of its own.
+// NOLINTNEXTLINE(bugprone-exception-escape)
 struct RoomRun {
   calibration_t message;    // The first calibration plumbd published (not failed).
   Calibration calibration;  // Its file, dir/state/calibration.json.

@@ -135,7 +135,8 @@ TEST_F(TrackerCliTest, TracksGreyColourAndSixteenBitFoldersOfDifferentSizes) {
   }
   EXPECT_EQ(wrong, 0);
   const int beads = static_cast<int>(a.distances_m.size());
-  EXPECT_GE(counts[0], (frames - frames / 10) * beads * 0.97);
+  const int unblanked_frames = frames - frames / 10;  // Camera 0's frames f % 10 == 9 are blank.
+  EXPECT_GE(counts[0], unblanked_frames * beads * 0.97);
   EXPECT_GE(counts[1], frames * beads * 0.97);
   EXPECT_GE(counts[2], frames * beads * 0.97);
   EXPECT_LT(std::sqrt(sum_sq / (2.0 * obs->points.size())), 0.05);

@@ -234,7 +234,8 @@ TEST(RendererTest, MotionBlurSpreadsTheBeadAlongItsPath) {
   auto b = MakeRenderer(f, 0, blurred);
   // Find a time where the lowest bead moves fast (bottom of the swing) in camera 0.
   double best_t = 0, best_speed = 0;
-  for (double t = 0; t < 2.0; t += 0.01) {
+  for (int i = 0; i < 200; ++i) {  // t = 0, 0.01, ..., 1.99 s.
+    const double t = 0.01 * i;
     const double speed = (a->Project(f.scene.motion->PoseAt(t + 0.001))[3].uv -
                           a->Project(f.scene.motion->PoseAt(t))[3].uv)
                              .norm();
@@ -282,7 +283,8 @@ TEST(RendererTest, RollingShutterDrawsEachRowAtItsTime) {
   const sim::StringMotion& motion = *f.scene.motion;
   int measured = 0;
   double worst_shift = 0.0, worst_excess = 0.0;
-  for (double t = 0.3; t < 2.0; t += 0.1) {
+  for (int i = 0; i < 17; ++i) {  // t = 0.3, 0.4, ..., 1.9 s.
+    const double t = 0.3 + 0.1 * i;
     const std::vector<sim::BeadProjection> at_t = global->Project(motion.PoseAt(t));
     const RenderedFrame r = rolling.Render(motion, t, 0.0, 0);
     for (size_t b = 0; b < r.beads.size(); ++b) {
@@ -335,7 +337,8 @@ TEST(RendererTest, MotionBlurIsCentredOnMidExposure) {
   const double exposure_s = 0.01;
   int measured = 0;
   double worst = 0.0, worst_bound = 0.0;
-  for (double t = 0.3; t < 2.0; t += 0.1) {
+  for (int i = 0; i < 17; ++i) {  // t = 0.3, 0.4, ..., 1.9 s.
+    const double t = 0.3 + 0.1 * i;
     const RenderedFrame s = a->Render(motion, t, 0.0, 0);
     const RenderedFrame m = b->Render(motion, t, exposure_s * 1e6, 0);
     const sim::BeadProjection& p = m.beads[3];

@@ -234,9 +234,9 @@ TEST(RigYaml, CamerasOnlyRigHasAnOptionalString) {
 TEST(RigYaml, CameraIdsMustBeUtf8) {
   const std::string head = "string:\n  bead_distances_m: [0.0, 0.35, 0.70]\ncameras:\n  - id: ";
   const std::string tail = "\n    image_size: [640, 480]\n";
-  for (const std::string bad : {"cam0\xbc\xbc"
-                                "1",
-                                "\xc0\xafx", "a\xed\xa0\x80", "z\xe2\x82", "\xf4\x90\x80\x80"}) {
+  // \x31 is '1' (a 1 right after \xbc would extend that escape).
+  for (const std::string bad :
+       {"cam0\xbc\xbc\x31", "\xc0\xafx", "a\xed\xa0\x80", "z\xe2\x82", "\xf4\x90\x80\x80"}) {
     ExpectError(head + bad + tail, "cameras[0].id is not valid UTF-8 text");
   }
   for (const std::string good : {"cam0", "kam\xc3\xa9ra", "\xe2\x82\xac", "\xf0\x9f\x93\xb7"}) {

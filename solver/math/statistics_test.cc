@@ -115,7 +115,8 @@ TEST(Statistics, ChiSquareQuantileIsMonotoneInTheDegreesOfFreedom) {
   // Non-integer degrees of freedom (the median of a count of beads minus 2 may be 1.5).
   for (double p : {0.1, 0.5, 0.999}) {
     double previous = 0.0;
-    for (double nu = 0.5; nu <= 8.0; nu += 0.5) {
+    for (int k = 1; k <= 16; ++k) {  // nu = 0.5, 1.0, ..., 8.0.
+      const double nu = 0.5 * k;
       const double q = ChiSquareQuantile(nu, p);
       EXPECT_GT(q, previous) << "nu " << nu << " p " << p;
       previous = q;

@@ -28,7 +28,8 @@ double MaxRelativeEnergyError(double step_s, double duration_s) {
   PendulumTrajectory trajectory(o, release);
   const double e0 = trajectory.Energy(release);
   double worst = 0.0;
-  for (double t = 0.0; t <= duration_s; t += 0.0137) {  // Also between grid points.
+  for (int i = 0; 0.0137 * i <= duration_s; ++i) {  // Also between grid points.
+    const double t = 0.0137 * i;
     worst = std::max(worst, std::abs(trajectory.Energy(trajectory.StateAt(t)) - e0));
   }
   return worst / (o.gravity_mps2 / o.equivalent_length_m);
@@ -80,7 +81,8 @@ TEST(PendulumTest, DampingNeverAddsEnergy) {
   const PendulumState release = ReleaseState(0.5, 1.0, 0.7, o.gravity_mps2, 0.75);
   PendulumTrajectory trajectory(o, release);
   double previous = trajectory.Energy(release);
-  for (double t = 0.05; t < 20.0; t += 0.05) {
+  for (int i = 1; i < 400; ++i) {  // t = 0.05, 0.10, ..., 19.95 s.
+    const double t = 0.05 * i;
     const double e = trajectory.Energy(trajectory.StateAt(t));
     EXPECT_LE(e, previous + 1e-9) << "t = " << t;
     previous = e;
@@ -94,7 +96,8 @@ TEST(PendulumTest, StateStaysOnTheSphere) {
   PendulumOptions o = FreeOptions(0.005);
   o.push_rate_hz = 1.0;
   PendulumTrajectory trajectory(o, ReleaseState(0.4, 2.0, 0.3, o.gravity_mps2, 0.75));
-  for (double t = 0.0; t < 30.0; t += 0.0731) {
+  for (int i = 0; i < 411; ++i) {  // t = 0, 0.0731, ..., 29.971 s.
+    const double t = 0.0731 * i;
     const PendulumState s = trajectory.StateAt(t);
     EXPECT_NEAR(s.direction.norm(), 1.0, 1e-12);
     EXPECT_NEAR(s.direction.dot(s.angular_velocity), 0.0, 1e-12);
@@ -111,7 +114,8 @@ TEST(PendulumTest, PlanarModeStaysInItsPlaneThroughPushes) {
   o.seed = 3;
   PendulumTrajectory trajectory(o, ReleaseState(0.3, azimuth, 0.0, o.gravity_mps2, 0.75));
   double min_energy = 1e9, max_energy = -1e9;
-  for (double t = 0.0; t < 60.0; t += 0.0517) {
+  for (int i = 0; i < 1161; ++i) {  // t = 0, 0.0517, ..., 59.972 s.
+    const double t = 0.0517 * i;
     const PendulumState s = trajectory.StateAt(t);
     EXPECT_NEAR(s.direction.dot(o.plane_normal), 0.0, 1e-12) << "t = " << t;
     const double e = trajectory.Energy(s);
@@ -135,7 +139,8 @@ TEST(PendulumTest, PushesChangeTheSwingPlane) {
   ASSERT_GE(pushes.size(), 2u);
   ASSERT_GT(pushes[0], 0.5);
   double before = 0.0;
-  for (double t = 0.0; t < pushes[0] - 1e-3; t += 0.01) {
+  for (int i = 0; 0.01 * i < pushes[0] - 1e-3; ++i) {
+    const double t = 0.01 * i;
     before = std::max(before, std::abs(trajectory.StateAt(t).direction.dot(normal)));
   }
   EXPECT_LT(before, 1e-9);
@@ -145,7 +150,8 @@ TEST(PendulumTest, PushesChangeTheSwingPlane) {
   const double lz_after = trajectory.StateAt(pushes[0] + 0.01).angular_velocity.z();
   EXPECT_GT(std::abs(lz_after), 1e-3);
   double after = 0.0;
-  for (double t = pushes[0]; t < pushes[1]; t += 0.01) {
+  for (int i = 0; pushes[0] + 0.01 * i < pushes[1]; ++i) {
+    const double t = pushes[0] + 0.01 * i;
     after = std::max(after, std::abs(trajectory.StateAt(t).direction.dot(normal)));
     // Between pushes, L_z is conserved (gravity's torque is horizontal).
     EXPECT_NEAR(trajectory.StateAt(t).angular_velocity.z(), lz_after, 1e-6);
@@ -161,7 +167,8 @@ TEST(PendulumTest, PushesNeverExceedTheMaximumSwingAngle) {
   o.seed = 5;
   PendulumTrajectory trajectory(o, ReleaseState(0.2, 0.0, 0.5, o.gravity_mps2, 0.75));
   double max_angle = 0.0;
-  for (double t = 0.0; t < 60.0; t += 0.01) {
+  for (int i = 0; i <= 6000; ++i) {  // t = 0, 0.01, ..., 60 s.
+    const double t = 0.01 * i;
     const Eigen::Vector3d u = trajectory.StateAt(t).direction;
     max_angle = std::max(max_angle, std::acos(std::clamp(-u.z(), -1.0, 1.0)));
   }

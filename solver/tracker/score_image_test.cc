@@ -70,7 +70,7 @@ TEST(ScoreImageTest, BayerLuminanceFilterRemovesTheMosaic) {
   std::vector<uint8_t> buffer;
   const Plane filtered = *MakeScorePlane(f.image, ScoreOptions{}, &buffer);
   for (int y = 0; y < 10; ++y) {
-    for (int x = 0; x < 12; ++x) EXPECT_NEAR(At(filtered, x, y), (200 + 2 * 100 + 40) / 4, 1);
+    for (int x = 0; x < 12; ++x) EXPECT_NEAR(At(filtered, x, y), (200 + 2 * 100 + 40) / 4.0, 1);
   }
   ScoreOptions raw;
   raw.bayer_mode = BayerMode::kRaw;
