@@ -56,8 +56,9 @@ TEST(CollectorTest, RebuildsTheSimulatedDataset) {
   for (const BeadPoint& p : room.dataset.points) {
     a.insert({p.camera.value(), p.time_ns, p.bead, p.uv.x(), p.uv.y()});
   }
-  for (const BeadPoint& p : d.points)
+  for (const BeadPoint& p : d.points) {
     b.insert({p.camera.value(), p.time_ns, p.bead, p.uv.x(), p.uv.y()});
+  }
   EXPECT_TRUE(a == b);
 }
 
@@ -252,7 +253,7 @@ TEST(CollectorTest, NearestGroupingOfFreeRunningCameras) {
     return static_cast<int64_t>(ids.size());
   }();
   auto run = [&](CollectionConfig c, std::vector<std::string>* warnings) {
-    Collector collector(room.dataset.rig, c);
+    Collector collector(room.dataset.rig, std::move(c));
     for (const BeadObservation& o : items) {
       EXPECT_TRUE(collector.Add(o, 0).ok());
       collector.Update(false);

@@ -95,6 +95,9 @@ class AravisBackendTest : public ::testing::Test {
     return c;
   }
 
+  // Google style names a static data member like a field (trailing _); .clang-tidy sets no
+  // ClassMember style, so the check applies the local-variable rule to it.
+  // NOLINTNEXTLINE(readability-identifier-naming)
   static Status network_;
   AravisBackend backend_;
 };
@@ -202,7 +205,7 @@ TEST_F(AravisBackendTest, RefusesWhatTheCameraDoesNotOffer) {
   ASSERT_TRUE(fake);
   auto source = OpenCamera("CONF2");
   ASSERT_TRUE(source);
-  auto expect_error = [&](StreamConfig c, StatusCode code, const std::string& text) {
+  auto expect_error = [&](const StreamConfig& c, StatusCode code, const std::string& text) {
     Status s = source->Configure(c);
     EXPECT_EQ(s.code(), code) << s.ToString();
     EXPECT_NE(s.message().find("'CONF2'"), std::string::npos) << s.message();

@@ -53,6 +53,7 @@ Params RandomParams(std::mt19937* rng, bool distortion, bool skew) {
 
 std::vector<NetworkViewCost::Bead> Beads(int trial) {
   std::vector<NetworkViewCost::Bead> beads;
+  beads.reserve(4);
   for (int k = 0; k < 4; ++k) {
     beads.push_back({0.25 * (k + 1), Eigen::Vector2d(600.0 + trial + 10 * k, 480.0 - trial), true});
   }
@@ -146,8 +147,9 @@ TEST(NetworkViewCost, DisabledBeadsContributeNothing) {
   EXPECT_EQ(residuals[3], 0.0);
   EXPECT_NE(residuals[0], 0.0);
   for (int row = 2; row < 4; ++row) {
-    for (int col = 0; col < kCameraBlockSize; ++col)
+    for (int col = 0; col < kCameraBlockSize; ++col) {
       EXPECT_EQ(j_cam[row * kCameraBlockSize + col], 0.0);
+    }
     for (int col = 0; col < 3; ++col) {
       EXPECT_EQ(j_fp[row * 3 + col], 0.0);
       EXPECT_EQ(j_dir[row * 3 + col], 0.0);
