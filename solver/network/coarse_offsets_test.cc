@@ -236,6 +236,7 @@ TEST(AlignCameraClocks, ShuffledTimesAreRefusedNamingTheCamera) {
     if (p.camera.value() == 2) time_of[p.instant.value()] = p.time_ns;
   }
   std::vector<int64_t> times;
+  times.reserve(time_of.size());
   for (const auto& [instant, t] : time_of) times.push_back(t);
   std::shuffle(times.begin(), times.end(), std::mt19937_64(5));
   size_t k = 0;

@@ -218,7 +218,8 @@ TEST(NetworkBundle, MotionFitFollowsASwingAt30Fps) {
   const int n = 31;
   std::vector<Eigen::Vector3d> truth_velocity;
   for (int i = 0; i < n; ++i) {
-    const double t = (i - n / 2) / rate_hz;
+    const int from_middle = i - n / 2;  // Instants -15..15 around the middle one.
+    const double t = from_middle / rate_hz;
     const double angle = amplitude * std::sin(omega * t);
     const double rate = amplitude * omega * std::cos(omega * t);
     BundleInstant in;
