@@ -708,6 +708,7 @@ NetworkStatusOr<NetworkCalibrationResult> CalibrateNetwork(
   Dataset regrouped;
   StatusOr<CoarseOffsets> offsets = GroupByTime(options, dataset, &regrouped);
   if (!offsets.ok()) return NetworkFailure::FromStatus(offsets.status());
+  if (!offsets->applied) regrouped = Dataset();  // The copy is not used: free it for the solve.
   PipelineState state(offsets->applied ? regrouped : dataset);
   NetworkCalibrationResult& out = state.out;
   StageClock clock;
