@@ -143,6 +143,14 @@ TEST(AlignCameraClocks, LargeOffsetsAndOwnCountersAreRegroupedByTime) {
   EXPECT_LE(r->num_instants, 310);
 }
 
+// LargeOffsetRoom with webcam latencies (+-8 ms) and `instants` frames at 60 fps.
+testing::RoomSpec WebcamRoom(int instants) {
+  testing::RoomSpec spec = LargeOffsetRoom();
+  spec.num_instants = instants;
+  spec.latency_spread_ns = 8'000'000;
+  return spec;
+}
+
 // Keeps camera c's points whose time is within one of `keep` (seconds from the first point).
 void KeepTimes(int c, const std::vector<std::pair<double, double>>& keep, Dataset* d) {
   int64_t first = INT64_MAX;
@@ -161,9 +169,7 @@ void KeepTimes(int c, const std::vector<std::pair<double, double>>& keep, Datase
 // for a while, dropped frames): the samples each lag correlates change with the lag, yet the
 // peak is found and the offsets are right.
 TEST(AlignCameraClocks, ACameraWithGapsInItsFramesIsAligned) {
-  testing::RoomSpec spec = LargeOffsetRoom();
-  spec.num_instants = 1200;
-  spec.latency_spread_ns = 8'000'000;
+  const testing::RoomSpec spec = WebcamRoom(1200);
   auto room = testing::SimulateRoom(spec);
   ASSERT_TRUE(room.ok()) << room.status().ToString();
   Dataset d = room->observations.dataset;
@@ -192,10 +198,7 @@ TEST(AlignCameraClocks, ACameraWithGapsInItsFramesIsAligned) {
 // A camera whose frames share no time with the reference's (it was filmed before the others
 // started): refused, saying when each camera's frames are.
 TEST(AlignCameraClocks, FramesThatShareNoTimeAreRefusedSayingWhen) {
-  testing::RoomSpec spec = LargeOffsetRoom();
-  spec.num_instants = 600;
-  spec.latency_spread_ns = 8'000'000;
-  auto room = testing::SimulateRoom(spec);
+  auto room = testing::SimulateRoom(WebcamRoom(600));
   ASSERT_TRUE(room.ok()) << room.status().ToString();
   Dataset d = room->observations.dataset;
   OwnCounters(5, &d);

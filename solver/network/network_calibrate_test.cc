@@ -19,6 +19,35 @@ namespace {
 
 using testing::RoomSpec;
 
+// The pipeline's default options on two threads (this machine's cores).
+NetworkCalibrationOptions TwoThreads() {
+  NetworkCalibrationOptions options;
+  options.bundle.num_threads = 2;
+  options.init.num_threads = 2;
+  return options;
+}
+
+// Camera c keeps its beads of its first `n` instants (in the order of the points) only.
+void KeepFirstInstantsOf(int c, size_t n, Dataset* d) {
+  std::set<int64_t> seen;
+  std::vector<BeadPoint> kept;
+  for (const BeadPoint& p : d->points) {
+    if (p.camera.value() == c) {
+      if (seen.count(p.instant.value()) == 0 && seen.size() >= n) continue;
+      seen.insert(p.instant.value());
+    }
+    kept.push_back(p);
+  }
+  d->points = std::move(kept);
+}
+
+// Every camera's instants renumbered from its own start, as free-running cameras count.
+void OwnCounters(Dataset* d) {
+  for (BeadPoint& p : d->points) {
+    p.instant = InstantId(p.instant.value() + 100'003 * (p.camera.value() + 1));
+  }
+}
+
 // Regression: the DLT of the resection estimates a skew, and the bundle holds a skew it does not
 // estimate at its start; a resected camera kept the DLT's skew (a few px), which biased its
 // distortion, principal point and pose by up to 25 standard deviations (4-hanging rooms of
@@ -36,9 +65,7 @@ TEST(NetworkCalibrate, ResectedCameraIsHeldToZeroSkewAndMeetsItsUncertainty) {
   ASSERT_TRUE(room.ok()) << room.status().ToString();
   constexpr int kSparse = 2;
   const Dataset& dataset = room->observations.dataset;
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   auto r = CalibrateNetwork(dataset, options);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   bool resected = false;
@@ -74,9 +101,7 @@ TEST(NetworkCalibrate, PlanarSwingIsRefusedAsAPlanarSwing) {
   spec.planar = true;
   auto room = testing::SimulateRoom(spec);
   ASSERT_TRUE(room.ok()) << room.status().ToString();
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   auto r = CalibrateNetwork(room->observations.dataset, options);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
@@ -93,9 +118,7 @@ TEST(NetworkCalibrate, ABundleAtItsIterationLimitIsRefused) {
   spec.num_instants = 120;
   auto room = testing::SimulateRoom(spec);
   ASSERT_TRUE(room.ok()) << room.status().ToString();
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   auto good = CalibrateNetwork(room->observations.dataset, options);
   ASSERT_TRUE(good.ok()) << good.status().ToString();
   EXPECT_TRUE(good->bundle.converged);
@@ -123,14 +146,10 @@ std::optional<TimedSolve> SolveRoom(const RoomSpec& spec, bool continuous_time,
   auto room = testing::SimulateRoom(spec);
   EXPECT_TRUE(room.ok()) << room.status().ToString();
   if (!room.ok()) return std::nullopt;
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   options.continuous_time = continuous_time;
   Dataset d = room->observations.dataset;
-  for (BeadPoint& p : d.points) {
-    if (own_counters) p.instant = InstantId(p.instant.value() + 100'003 * (p.camera.value() + 1));
-  }
+  if (own_counters) OwnCounters(&d);
   auto r = CalibrateNetwork(d, options);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   if (!r.ok()) return std::nullopt;
@@ -196,19 +215,8 @@ TEST(NetworkCalibrateTime, AResectedFreeRunningCameraKeepsItsClock) {
   ASSERT_TRUE(room.ok()) << room.status().ToString();
   constexpr int kSparse = 3;
   Dataset d = room->observations.dataset;
-  std::set<int64_t> seen;
-  std::vector<BeadPoint> kept;
-  for (const BeadPoint& p : d.points) {
-    if (p.camera.value() == kSparse) {
-      if (seen.count(p.instant.value()) == 0 && seen.size() >= kSparseInstants) continue;
-      seen.insert(p.instant.value());
-    }
-    kept.push_back(p);
-  }
-  d.points = std::move(kept);
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  KeepFirstInstantsOf(kSparse, kSparseInstants, &d);
+  NetworkCalibrationOptions options = TwoThreads();
   auto r = CalibrateNetwork(d, options);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   bool resected = false;
@@ -230,20 +238,9 @@ TEST(NetworkCalibrateTime, ACameraTooSparseForItsClockIsLeftOutNotTheRoom) {
   ASSERT_TRUE(room.ok()) << room.status().ToString();
   constexpr int kSparse = 2;
   Dataset d = room->observations.dataset;
-  std::set<int64_t> seen;
-  std::vector<BeadPoint> kept;
-  for (BeadPoint p : d.points) {
-    if (p.camera.value() == kSparse) {
-      if (seen.count(p.instant.value()) == 0 && seen.size() >= 4) continue;
-      seen.insert(p.instant.value());
-    }
-    p.instant = InstantId(p.instant.value() + 100'003 * (p.camera.value() + 1));  // Own counters.
-    kept.push_back(p);
-  }
-  d.points = std::move(kept);
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  KeepFirstInstantsOf(kSparse, 4, &d);
+  OwnCounters(&d);
+  NetworkCalibrationOptions options = TwoThreads();
   auto r = CalibrateNetwork(d, options);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const std::string& id = d.rig.cameras[kSparse].id;
@@ -341,9 +338,7 @@ TEST(NetworkCalibrateTime, GivenLineDelayIsHeld) {
   ASSERT_TRUE(room.ok()) << room.status().ToString();
   Dataset d = room->observations.dataset;
   for (CameraInfo& c : d.rig.cameras) c.line_delay_ns = 25'000.0;
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   auto r = CalibrateNetwork(d, options);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_TRUE(r->problem.continuous_time);
@@ -365,9 +360,7 @@ TEST(NetworkCalibrateTime, BadTimestampsAreRefusedNamingTheCamera) {
   spec.num_instants = 120;
   auto room = testing::SimulateRoom(spec);
   ASSERT_TRUE(room.ok()) << room.status().ToString();
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   {
     Dataset d = room->observations.dataset;
     d.rig.cameras[1].shutter = Shutter::kRolling;
@@ -422,9 +415,7 @@ TEST(NetworkCalibrateTime, InstantIdsOutOfTimeOrderAreAccepted) {
   spec.num_instants = 120;
   auto room = testing::SimulateRoom(spec);
   ASSERT_TRUE(room.ok()) << room.status().ToString();
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   auto forward = CalibrateNetwork(room->observations.dataset, options);
   ASSERT_TRUE(forward.ok()) << forward.status().ToString();
   Dataset d = room->observations.dataset;
@@ -448,9 +439,7 @@ TEST(NetworkCalibrateTime, InstantIdsOutOfTimeOrderAreAccepted) {
 // --- A free-moving wand (RIG.yaml string.motion: free, issue 12).
 
 NetworkCalibrationOptions WandOptions() {
-  NetworkCalibrationOptions options;
-  options.bundle.num_threads = 2;
-  options.init.num_threads = 2;
+  NetworkCalibrationOptions options = TwoThreads();
   return options;
 }
 
