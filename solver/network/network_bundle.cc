@@ -287,6 +287,7 @@ class CeresBundle {
       const int c = first.camera, i = first.instant, h = problem.instants[i].hanging;
       if (problem.continuous_time) {
         std::vector<NetworkTimedViewCost::Bead> beads;
+        beads.reserve(members.size());
         const int64_t reference = problem.instants[i].reference_time_ns;
         for (int j : members) {
           const BundleObservation& o = problem.observations[j];
@@ -309,6 +310,7 @@ class CeresBundle {
         views_.push_back({nullptr, cost, std::move(members)});
       } else {
         std::vector<NetworkViewCost::Bead> beads;
+        beads.reserve(members.size());  // Exactly: a room's views add up (16 x 3000: 7 MB).
         for (int j : members) {
           const BundleObservation& o = problem.observations[j];
           beads.push_back({problem.bead_distances_m[o.bead], o.uv, o.inlier});
