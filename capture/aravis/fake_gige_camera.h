@@ -16,7 +16,9 @@
 #include "solver/frame.h"
 #include "solver/status.h"
 
-typedef struct _ArvGvFakeCamera ArvGvFakeCamera;
+// Aravis's own declaration of its fake camera (arvgvfakecamera.h), repeated so that this header
+// needs no GLib include; the tag must be Aravis's.
+typedef struct _ArvGvFakeCamera ArvGvFakeCamera;  // NOLINT(bugprone-reserved-identifier)
 
 namespace plumb {
 
