@@ -383,6 +383,9 @@ NetworkFailure CovarianceOfDeterminedCameras(const NetworkCalibrationOptions& op
         SolveNetworkBundle(state->bundle_options, &state->problem);
     if (!bundle.ok()) return NetworkFailure::FromStatus(bundle.status());
     state->out.bundle = *bundle;
+    // The repeated solve is the one published: it too must have converged.
+    NetworkFailure unconverged = RefuseUnconvergedBundle(*state);
+    if (!unconverged.ok()) return unconverged;
   }
 }
 
